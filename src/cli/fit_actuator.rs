@@ -1,0 +1,16 @@
+//! `sysid fit-actuator`.
+
+use std::process::ExitCode;
+
+/// Arguments of `sysid fit-actuator`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// input path
+    pub path: std::path::PathBuf,
+}
+
+/// Run `sysid fit-actuator`.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _ = args;
+    anyhow::bail!("not written yet")
+}

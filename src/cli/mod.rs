@@ -1,0 +1,30 @@
+//! The subcommands, one file each. Each has `Args` (clap) and `run`.
+
+pub mod fit_actuator;
+pub mod fit_pump;
+pub mod fit_transient;
+pub mod inspect;
+pub mod report;
+pub mod synth;
+
+use std::process::ExitCode;
+
+/// Print an error chain once and return the exit code: 2 for bad input, 1 otherwise.
+pub fn report_error(e: &anyhow::Error) -> ExitCode {
+    eprintln!("error: {e}");
+    for cause in e.chain().skip(1) {
+        eprintln!("  caused by: {cause}");
+    }
+    let bad_input = e.chain().any(|c| c.downcast_ref::<sysid::Error>().is_some_and(|s| s.is_bad_input()))
+        || e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some());
+    if bad_input {
+        ExitCode::from(2)
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// Print `value` as pretty JSON on stdout.
+pub fn print_json(value: &serde_json::Value) {
+    println!("{}", serde_json::to_string_pretty(value).expect("json serialises"));
+}

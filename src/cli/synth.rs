@@ -1,0 +1,16 @@
+//! `sysid synth`.
+
+use std::process::ExitCode;
+
+/// Arguments of `sysid synth`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// input path
+    pub path: std::path::PathBuf,
+}
+
+/// Run `sysid synth`.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _ = args;
+    anyhow::bail!("not written yet")
+}

@@ -1,0 +1,294 @@
+//! A data set folder (FORMATS.md): `rig.toml`, `instron/pump/`, `instron/actuator/`,
+//! `transient/`, and the typed views of its logs that the models use.
+//!
+//! The typed views apply the rig and the sign conventions once: pump force is
+//! compression-positive (PHYSICS.md section 3: `Load = -F`), actuator force is
+//! pushing-positive (section 4), pressure is gauge, lengths are the physical `d`.
+
+use crate::log::{self, Log, Quantity, ReadOptions, Sign};
+use crate::rig::Rig;
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// Which test a log belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kind {
+    /// pump on the tensile tester, `instron/pump/`
+    Pump,
+    /// actuator, quasi-static, `instron/actuator/`
+    Actuator,
+    /// valve-step force transients, `transient/`
+    Transient,
+}
+
+impl Kind {
+    /// "pump", "actuator" or "transient".
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Pump => "pump",
+            Kind::Actuator => "actuator",
+            Kind::Transient => "transient",
+        }
+    }
+    /// Where this kind's logs sit inside a data set.
+    pub fn subdir(self) -> &'static str {
+        match self {
+            Kind::Pump => "instron/pump",
+            Kind::Actuator => "instron/actuator",
+            Kind::Transient => "transient",
+        }
+    }
+    /// Every kind, in data-flow order.
+    pub const ALL: [Kind; 3] = [Kind::Pump, Kind::Actuator, Kind::Transient];
+}
+
+/// A data set: its rig and its log files by kind, each list in name order.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// the folder holding `rig.toml`
+    pub root: PathBuf,
+    /// the checked rig
+    pub rig: Rig,
+    /// pump logs
+    pub pump: Vec<PathBuf>,
+    /// actuator logs
+    pub actuator: Vec<PathBuf>,
+    /// transient logs
+    pub transient: Vec<PathBuf>,
+}
+
+/// The log files (`.csv`, `.txt`, `.tsv`, `.lvm`, `.dat`) directly inside `dir`, in name order.
+pub fn log_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    for entry in rd {
+        let p = entry.map_err(|e| Error::io(dir, e))?.path();
+        let ext = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        if p.is_file() && matches!(ext.as_deref(), Some("csv" | "txt" | "tsv" | "lvm" | "dat")) {
+            out.push(p);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+impl Dataset {
+    /// Open a data set folder, or a folder of logs of one kind (`DATASET/instron/pump`)
+    /// with a `rig.toml` in it or in a parent. A folder of logs of one kind fills only
+    /// that kind's list.
+    pub fn open(path: &Path) -> Result<Dataset> {
+        if path.is_file() {
+            return Err(Error::File {
+                path: path.to_path_buf(),
+                message: "expected a data-set folder (with rig.toml) or a folder of logs, found a file".into(),
+            });
+        }
+        if !path.is_dir() {
+            return Err(Error::File { path: path.to_path_buf(), message: "no such folder".into() });
+        }
+        let mut root = None;
+        let mut cur = Some(path);
+        while let Some(dir) = cur {
+            if dir.join("rig.toml").is_file() {
+                root = Some(dir.to_path_buf());
+                break;
+            }
+            cur = dir.parent();
+        }
+        let root = root.ok_or_else(|| Error::File {
+            path: path.to_path_buf(),
+            message: "no rig.toml here or in a parent folder; a data set needs one (see FORMATS.md, or make one with `sysid synth`)".into(),
+        })?;
+        let rig = Rig::load(&root.join("rig.toml"))?;
+        let mut ds = Dataset { root: root.clone(), rig, pump: vec![], actuator: vec![], transient: vec![] };
+        let sub_of = |k: Kind| root.join(k.subdir());
+        let canon = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+        let here = canon(path);
+        let one_kind = Kind::ALL.into_iter().find(|k| canon(&sub_of(*k)) == here);
+        for k in Kind::ALL {
+            let dir = sub_of(k);
+            let wanted = match one_kind {
+                Some(only) => only == k,
+                None => here == canon(&root),
+            };
+            if wanted && dir.is_dir() {
+                *ds.files_mut(k) = log_files(&dir)?;
+            }
+        }
+        if one_kind.is_none() && here != canon(&root) {
+            // A folder of logs below the rig that is not one of the standard ones: its kind is
+            // not known from the layout; callers that know the kind use `with_files`.
+            let files = log_files(path)?;
+            ds.pump = files;
+        }
+        Ok(ds)
+    }
+
+    /// The files of one kind.
+    pub fn files(&self, k: Kind) -> &[PathBuf] {
+        match k {
+            Kind::Pump => &self.pump,
+            Kind::Actuator => &self.actuator,
+            Kind::Transient => &self.transient,
+        }
+    }
+
+    fn files_mut(&mut self, k: Kind) -> &mut Vec<PathBuf> {
+        match k {
+            Kind::Pump => &mut self.pump,
+            Kind::Actuator => &mut self.actuator,
+            Kind::Transient => &mut self.transient,
+        }
+    }
+
+    /// Reading options from the rig (`[columns]`).
+    pub fn read_options(&self) -> ReadOptions {
+        ReadOptions { columns: self.rig.columns.clone(), specimen: None }
+    }
+
+    /// Read every pump log, typed.
+    pub fn pump_logs(&self) -> Result<Vec<PumpLog>> {
+        let o = self.read_options();
+        self.pump.iter().map(|p| PumpLog::from_log(&log::read_log(p, &o)?, &self.rig)).collect()
+    }
+
+    /// Read every actuator log, typed.
+    pub fn actuator_logs(&self) -> Result<Vec<ActuatorLog>> {
+        let o = self.read_options();
+        self.actuator.iter().map(|p| ActuatorLog::from_log(&log::read_log(p, &o)?, &self.rig)).collect()
+    }
+
+    /// Read every transient log, typed.
+    pub fn transient_logs(&self) -> Result<Vec<TransientLog>> {
+        let o = self.read_options();
+        self.transient.iter().map(|p| TransientLog::from_log(&log::read_log(p, &o)?, &self.rig)).collect()
+    }
+}
+
+fn need<'a>(log: &'a Log, q: Quantity, what: &str) -> Result<&'a log::Channel> {
+    log.channel(q).ok_or_else(|| Error::File {
+        path: log.path.clone(),
+        message: format!(
+            "no {} channel: {what} needs one (found: {}); name it in rig.toml [columns] if the file calls it something else",
+            q.name(),
+            log.channels.iter().map(|c| format!("\"{}\"", c.name)).collect::<Vec<_>>().join(", ")
+        ),
+    })
+}
+
+/// Values with compression (pump) or push (actuator) positive: `Load = -F` for a
+/// tension-positive channel.
+fn compression_positive(c: &log::Channel) -> Vec<f64> {
+    match c.sign {
+        Sign::TensionPositive => c.values.iter().map(|v| -v).collect(),
+        Sign::CompressionPositive => c.values.clone(),
+    }
+}
+
+/// Extension with tension (lengthening) positive.
+fn extension_positive(c: &log::Channel) -> Vec<f64> {
+    match c.sign {
+        Sign::TensionPositive => c.values.clone(),
+        Sign::CompressionPositive => c.values.iter().map(|v| -v).collect(),
+    }
+}
+
+/// A pump log (PHYSICS.md section 3), SI units.
+#[derive(Debug, Clone)]
+pub struct PumpLog {
+    /// the file
+    pub path: PathBuf,
+    /// time, s
+    pub t: Vec<f64>,
+    /// pump length d = initial length + Extension, m
+    pub d: Vec<f64>,
+    /// force on the tester, compression positive (F = -Load), N
+    pub force: Vec<f64>,
+    /// tank pressure, gauge, Pa
+    pub p_tank: Vec<f64>,
+    /// 1-based file line of each row
+    pub lines: Vec<usize>,
+}
+
+impl PumpLog {
+    /// Type a parsed log as a pump log: needs time, displacement, force and pressure.
+    pub fn from_log(log: &Log, rig: &Rig) -> Result<PumpLog> {
+        let what = "a pump log";
+        let t = need(log, Quantity::Time, what)?.values.clone();
+        let ext = extension_positive(need(log, Quantity::Displacement, what)?);
+        let force = compression_positive(need(log, Quantity::Force, what)?);
+        let p_tank = need(log, Quantity::Pressure, what)?.values.iter().map(|&p| rig.to_gauge(p)).collect();
+        let d = ext.iter().map(|e| rig.pump_initial_length + e).collect();
+        Ok(PumpLog { path: log.path.clone(), t, d, force, p_tank, lines: log.row_lines.clone() })
+    }
+}
+
+/// An actuator log (PHYSICS.md section 4), SI units.
+#[derive(Debug, Clone)]
+pub struct ActuatorLog {
+    /// the file
+    pub path: PathBuf,
+    /// time, s
+    pub t: Vec<f64>,
+    /// actuator extension d = initial length + Extension, m
+    pub d: Vec<f64>,
+    /// actuator force, pushing positive (F = -Load), N
+    pub force: Vec<f64>,
+    /// tank pressure, gauge, Pa
+    pub p_tank: Vec<f64>,
+    /// valve command, 0 or 1
+    pub valve: Vec<f64>,
+    /// 1-based file line of each row
+    pub lines: Vec<usize>,
+}
+
+impl ActuatorLog {
+    /// Type a parsed log as an actuator log: needs time, displacement, force, pressure, valve.
+    pub fn from_log(log: &Log, rig: &Rig) -> Result<ActuatorLog> {
+        let what = "an actuator log";
+        let t = need(log, Quantity::Time, what)?.values.clone();
+        let ext = extension_positive(need(log, Quantity::Displacement, what)?);
+        let force = compression_positive(need(log, Quantity::Force, what)?);
+        let p_tank = need(log, Quantity::Pressure, what)?.values.iter().map(|&p| rig.to_gauge(p)).collect();
+        let valve = need(log, Quantity::Valve, what)?.values.clone();
+        let d = ext.iter().map(|e| rig.actuator_initial_length + e).collect();
+        Ok(ActuatorLog { path: log.path.clone(), t, d, force, p_tank, valve, lines: log.row_lines.clone() })
+    }
+}
+
+/// A valve-step transient log (PHYSICS.md section 5), SI units.
+#[derive(Debug, Clone)]
+pub struct TransientLog {
+    /// the file
+    pub path: PathBuf,
+    /// time, s
+    pub t: Vec<f64>,
+    /// actuator force, pushing positive (F = -Load), N
+    pub force: Vec<f64>,
+    /// valve command, 0 or 1
+    pub valve: Vec<f64>,
+    /// tank pressure, gauge, Pa (empty when the log has none)
+    pub p_tank: Vec<f64>,
+    /// actuator extension held by the tester, m (empty when the log has none)
+    pub d: Vec<f64>,
+    /// 1-based file line of each row
+    pub lines: Vec<usize>,
+}
+
+impl TransientLog {
+    /// Type a parsed log as a transient log: needs time, force and valve; pressure and
+    /// displacement are optional.
+    pub fn from_log(log: &Log, rig: &Rig) -> Result<TransientLog> {
+        let what = "a transient log";
+        let t = need(log, Quantity::Time, what)?.values.clone();
+        let force = compression_positive(need(log, Quantity::Force, what)?);
+        let valve = need(log, Quantity::Valve, what)?.values.clone();
+        let p_tank = log.channel(Quantity::Pressure).map(|c| c.values.iter().map(|&p| rig.to_gauge(p)).collect()).unwrap_or_default();
+        let d = log
+            .channel(Quantity::Displacement)
+            .map(|c| extension_positive(c).iter().map(|e| rig.actuator_initial_length + e).collect())
+            .unwrap_or_default();
+        Ok(TransientLog { path: log.path.clone(), t, force, valve, p_tank, d, lines: log.row_lines.clone() })
+    }
+}

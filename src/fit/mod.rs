@@ -1,0 +1,35 @@
+//! Fitting: linear least squares through faer, nonlinear least squares through a
+//! Levenberg-Marquardt solver, and the statistics every fit reports (covariance,
+//! standard errors, BIC, noise floors).
+
+pub mod linear;
+pub mod nonlinear;
+pub mod stats;
+
+pub use nonlinear::{solve, Problem, SolveOptions};
+
+/// The result of a least-squares fit, in the problem's own parameterisation.
+#[derive(Debug, Clone)]
+pub struct FitResult {
+    /// parameters at the optimum
+    pub params: Vec<f64>,
+    /// covariance of the parameters: `s^2 (J^T J)^-1`, `s^2 = chi^2 / (N - k)`
+    pub covariance: Vec<Vec<f64>>,
+    /// standard errors, `sqrt(diag(covariance))`
+    pub stderr: Vec<f64>,
+    /// the (weighted) residuals at the optimum
+    pub residuals: Vec<f64>,
+    /// sum of squared weighted residuals at the optimum
+    pub chi2: f64,
+    /// residual-function evaluations (Jacobian columns included)
+    pub evaluations: usize,
+    /// why the solver stopped
+    pub termination: String,
+}
+
+impl FitResult {
+    /// The correlation matrix `C_ij / sqrt(C_ii C_jj)`.
+    pub fn correlation(&self) -> Vec<Vec<f64>> {
+        stats::correlation(&self.covariance)
+    }
+}

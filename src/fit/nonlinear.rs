@@ -1,0 +1,237 @@
+//! Nonlinear least squares: `min sum_i r_i(x)^2` by Levenberg-Marquardt (the MINPACK
+//! algorithm of the `levenberg-marquardt` crate, on nalgebra), with a central-difference
+//! Jacobian computed on every core unless the problem supplies an analytic one.
+//!
+//! argmin 0.11 offers Gauss-Newton with a line search but no trust-region
+//! Levenberg-Marquardt for residual vectors; the stiff, badly scaled pump and transient
+//! problems need the trust region, so this adapter uses the MINPACK port instead.
+
+use super::FitResult;
+use crate::{Error, Result};
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use nalgebra::{DMatrix, DVector, Dyn, Owned};
+
+/// A least-squares problem: weighted residuals of a parameter vector.
+///
+/// Residuals should already be divided by each channel's noise, so that their sum of
+/// squares is the chi^2 of PHYSICS.md section 7.
+pub trait Problem: Sync {
+    /// number of free parameters
+    fn n_params(&self) -> usize;
+    /// Write the residuals at `x` into `out` (cleared first). Return false when `x` is
+    /// outside the model's domain (the solver then shrinks its step).
+    fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool;
+    /// The Jacobian `d r_i / d x_j` at `x`, when the problem has an analytic one.
+    fn jacobian(&self, _x: &[f64]) -> Option<DMatrix<f64>> {
+        None
+    }
+    /// Typical magnitude of each parameter, for finite-difference steps (default: 1).
+    fn scales(&self) -> Vec<f64> {
+        vec![1.0; self.n_params()]
+    }
+}
+
+/// Solver settings.
+#[derive(Debug, Clone)]
+pub struct SolveOptions {
+    /// relative tolerance on the cost and the step
+    pub tol: f64,
+    /// at most this many evaluations per parameter (MINPACK's `patience`)
+    pub patience: usize,
+    /// relative finite-difference step
+    pub fd_step: f64,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions { tol: 1e-10, patience: 200, fd_step: 1e-6 }
+    }
+}
+
+/// Central-difference Jacobian of `p` at `x`, columns spread over the available cores.
+pub fn numeric_jacobian<P: Problem + ?Sized>(p: &P, x: &[f64], step: f64) -> Option<DMatrix<f64>> {
+    let k = x.len();
+    let scales = p.scales();
+    let mut r0 = Vec::new();
+    if !p.residuals(x, &mut r0) {
+        return None;
+    }
+    let m = r0.len();
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(k.max(1));
+    let column = |j: usize| -> Option<Vec<f64>> {
+        let h = step * x[j].abs().max(scales.get(j).copied().unwrap_or(1.0).abs()).max(1e-12);
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[j] += h;
+        xm[j] -= h;
+        let (mut rp, mut rm) = (Vec::with_capacity(m), Vec::with_capacity(m));
+        if p.residuals(&xp, &mut rp) && p.residuals(&xm, &mut rm) && rp.len() == m && rm.len() == m {
+            Some(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect())
+        } else if p.residuals(&xp, &mut rp) && rp.len() == m {
+            Some(rp.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect())
+        } else {
+            xm[j] = x[j] - h;
+            if p.residuals(&xm, &mut rm) && rm.len() == m {
+                Some(r0.iter().zip(&rm).map(|(a, b)| (a - b) / h).collect())
+            } else {
+                None
+            }
+        }
+    };
+    let cols: Vec<Option<Vec<f64>>> = if threads <= 1 {
+        (0..k).map(column).collect()
+    } else {
+        let mut out: Vec<Option<Vec<f64>>> = vec![None; k];
+        std::thread::scope(|s| {
+            let handles: Vec<_> = (0..threads)
+                .map(|t| {
+                    let column = &column;
+                    s.spawn(move || (t..k).step_by(threads).map(|j| (j, column(j))).collect::<Vec<_>>())
+                })
+                .collect();
+            for h in handles {
+                for (j, c) in h.join().expect("jacobian thread") {
+                    out[j] = c;
+                }
+            }
+        });
+        out
+    };
+    let mut jac = DMatrix::zeros(m, k);
+    for (j, c) in cols.into_iter().enumerate() {
+        let c = c?;
+        for i in 0..m {
+            jac[(i, j)] = c[i];
+        }
+    }
+    Some(jac)
+}
+
+struct Adapter<'a, P: Problem + ?Sized> {
+    problem: &'a P,
+    x: DVector<f64>,
+    step: f64,
+    evaluations: std::cell::Cell<usize>,
+}
+
+impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+    fn params(&self) -> DVector<f64> {
+        self.x.clone()
+    }
+    fn residuals(&self) -> Option<DVector<f64>> {
+        self.evaluations.set(self.evaluations.get() + 1);
+        let mut r = Vec::new();
+        if self.problem.residuals(self.x.as_slice(), &mut r) && r.iter().all(|v| v.is_finite()) {
+            Some(DVector::from_vec(r))
+        } else {
+            None
+        }
+    }
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        self.evaluations.set(self.evaluations.get() + 2 * self.x.len());
+        self.problem
+            .jacobian(self.x.as_slice())
+            .or_else(|| numeric_jacobian(self.problem, self.x.as_slice(), self.step))
+            .filter(|j| j.iter().all(|v| v.is_finite()))
+    }
+}
+
+/// Minimise `sum r_i(x)^2` from `x0`. Fails with [`Error::NoConvergence`] when the solver
+/// stops without a usable optimum (residuals undefined at the start, or a usage error).
+pub fn solve<P: Problem + ?Sized>(problem: &P, x0: &[f64], opts: &SolveOptions) -> Result<FitResult> {
+    let k = problem.n_params();
+    if x0.len() != k {
+        return Err(Error::Data(format!("start vector has {} entries, the problem {k} parameters", x0.len())));
+    }
+    let mut r0 = Vec::new();
+    if !problem.residuals(x0, &mut r0) || r0.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NoConvergence("the model is undefined at the starting point".into()));
+    }
+    if r0.len() <= k {
+        return Err(Error::Data(format!("{} residuals cannot determine {k} parameters", r0.len())));
+    }
+    let adapter = Adapter { problem, x: DVector::from_column_slice(x0), step: opts.fd_step, evaluations: std::cell::Cell::new(0) };
+    let lm = LevenbergMarquardt::new().with_tol(opts.tol).with_patience(opts.patience);
+    let (adapter, report) = lm.minimize(adapter);
+    if report.termination.was_usage_issue() {
+        return Err(Error::NoConvergence(format!("{:?}", report.termination)));
+    }
+    let x: Vec<f64> = adapter.x.iter().copied().collect();
+    let mut r = Vec::new();
+    if !problem.residuals(&x, &mut r) || r.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NoConvergence(format!("the solver ended where the model is undefined ({:?})", report.termination)));
+    }
+    if !report.termination.was_successful() && !matches!(report.termination, levenberg_marquardt::TerminationReason::LostPatience) {
+        // Stalled: still report what it reached if it improved on the start; the caller's
+        // metrics show the quality.
+        let c0: f64 = r0.iter().map(|v| v * v).sum();
+        let c: f64 = r.iter().map(|v| v * v).sum();
+        if c > c0 {
+            return Err(Error::NoConvergence(format!("{:?}", report.termination)));
+        }
+    }
+    let chi2: f64 = r.iter().map(|v| v * v).sum();
+    let jac = problem.jacobian(&x).or_else(|| numeric_jacobian(problem, &x, opts.fd_step));
+    let covariance = match &jac {
+        Some(j) => super::stats::covariance_from_jacobian(j, chi2),
+        None => vec![vec![f64::NAN; k]; k],
+    };
+    let stderr = (0..k).map(|i| covariance[i][i].max(0.0).sqrt()).collect();
+    Ok(FitResult {
+        params: x,
+        covariance,
+        stderr,
+        residuals: r,
+        chi2,
+        evaluations: adapter.evaluations.get() + 2 * k,
+        termination: format!("{:?}", report.termination),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// y = a exp(-b t) with noise-free data: the optimum is exact.
+    struct Decay {
+        t: Vec<f64>,
+        y: Vec<f64>,
+    }
+    impl Problem for Decay {
+        fn n_params(&self) -> usize {
+            2
+        }
+        fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
+            out.clear();
+            out.extend(self.t.iter().zip(&self.y).map(|(t, y)| x[0] * (-x[1] * t).exp() - y));
+            true
+        }
+    }
+
+    #[test]
+    fn finds_an_exponential_decay() {
+        let t: Vec<f64> = (0..100).map(|i| i as f64 * 0.05).collect();
+        let y = t.iter().map(|t| 3.0 * (-0.7 * t).exp()).collect();
+        let p = Decay { t, y };
+        let f = solve(&p, &[1.0, 0.1], &SolveOptions::default()).unwrap();
+        assert!((f.params[0] - 3.0).abs() < 1e-8 && (f.params[1] - 0.7).abs() < 1e-8, "{:?}", f.params);
+    }
+
+    #[test]
+    fn numeric_jacobian_matches_the_analytic_one() {
+        let t: Vec<f64> = (0..10).map(|i| i as f64 * 0.3).collect();
+        let p = Decay { y: vec![0.0; 10], t: t.clone() };
+        let j = numeric_jacobian(&p, &[2.0, 0.5], 1e-6).unwrap();
+        for (i, t) in t.iter().enumerate() {
+            let da = (-0.5 * t).exp();
+            let db = -2.0 * t * (-0.5 * t).exp();
+            assert!((j[(i, 0)] - da).abs() < 1e-7 && (j[(i, 1)] - db).abs() < 1e-7);
+        }
+    }
+}

@@ -1,0 +1,41 @@
+//! # sysid: system identification for the pneumatic augmentation of a hopping robot
+//!
+//! A one-legged hopping robot charges a tank with a pump in its leg and releases the
+//! stored air through a solenoid valve into a pneumatic actuator for one explosive jump.
+//! `sysid` identifies the models its controller and trajectory optimiser need (the pump,
+//! the check valve, the actuator and the valve transient) from tensile-tester
+//! force-displacement logs and valve-step logs, writes them as versioned model files,
+//! draws SVG fit reports, and tells the user which physical effect a model is missing.
+//!
+//! The data flows through the modules in this order:
+//! [`log`] (reading exports) -> [`rig`] (the checked rig description) -> [`dataset`]
+//! (a folder of logs, typed per test) -> [`segment`] (strokes, valve edges) ->
+//! [`model`] (the paper's and PHYSICS.md's models and their effects) -> [`fit`]
+//! (least squares and statistics) -> [`modelfile`] (versioned JSON) -> [`report`] (SVG).
+//! [`synth`] simulates the rig, with every effect of PHYSICS.md section 6.
+//!
+//! ```no_run
+//! use sysid::dataset::Dataset;
+//! let ds = Dataset::open(std::path::Path::new("data")).unwrap();
+//! for log in ds.pump_logs().unwrap() {
+//!     println!("{}: {} rows", log.path.display(), log.t.len());
+//! }
+//! ```
+#![deny(missing_docs)]
+
+pub mod dataset;
+pub mod error;
+pub mod fit;
+pub mod log;
+pub mod model;
+pub mod modelfile;
+pub mod report;
+pub mod rig;
+pub mod segment;
+pub mod synth;
+pub mod units;
+
+pub use error::{Error, Result};
+
+/// The version of this tool, as written into model files.
+pub const TOOL_VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,165 @@
+//! Reading tensile-tester and DAQ exports (`FORMATS.md`): sniffing the dialect and
+//! encoding, the metadata block, channel names and units, and the flags for what looks wrong.
+//!
+//! [`read_log`] turns a file into a [`Log`]: every channel's values in SI units
+//! (s, m, N, Pa; unitless channels as written), each with its canonical [`Quantity`],
+//! its original name and unit, and its sign convention, plus [`Flag`]s for time gaps,
+//! time going backwards, x10 decimal jumps and coarse quantisation.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// The canonical quantity a channel measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Quantity {
+    /// time, s
+    Time,
+    /// crosshead displacement / extension, m
+    Displacement,
+    /// load cell force, N
+    Force,
+    /// tank pressure, Pa (gauge or absolute as `rig.toml` says)
+    Pressure,
+    /// solenoid valve command, 0 or 1
+    Valve,
+    /// anything else (strain, stress, cycle counts, ...), kept as written
+    Other,
+}
+
+impl Quantity {
+    /// The lowercase name used in `--json` output and `[columns]` keys.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::Time => "time",
+            Quantity::Displacement => "displacement",
+            Quantity::Force => "force",
+            Quantity::Pressure => "pressure",
+            Quantity::Valve => "valve",
+            Quantity::Other => "other",
+        }
+    }
+}
+
+/// The sign convention of a force or displacement channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sign {
+    /// tension positive, compression negative (Bluehill's `Load`, `Extension`)
+    TensionPositive,
+    /// compression positive (`Compressive load`, `Compressive extension`)
+    CompressionPositive,
+}
+
+/// One column of a log.
+#[derive(Debug, Clone)]
+pub struct Channel {
+    /// canonical quantity
+    pub quantity: Quantity,
+    /// the name as the file writes it
+    pub name: String,
+    /// the unit as the file writes it ("" when none)
+    pub unit: String,
+    /// sign convention (meaningful for force and displacement)
+    pub sign: Sign,
+    /// 0-based column index in the file
+    pub column: usize,
+    /// values in SI (s, m, N, Pa), with the file's own sign; `Other` channels as written
+    /// (NaN where a cell was not a number)
+    pub values: Vec<f64>,
+}
+
+/// One `key, value, unit` line of the metadata block.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Meta {
+    /// the key, with any `Group : ` prefix kept
+    pub key: String,
+    /// the value, unquoted
+    pub value: String,
+    /// the unit, "" when none
+    pub unit: String,
+}
+
+/// What kind of thing looks wrong in a log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FlagKind {
+    /// a value jumps by about x10 and back, as a misplaced decimal mark does
+    DecimalJump,
+    /// a gap in time much longer than the usual sample interval
+    TimeGap,
+    /// time decreases from one row to the next
+    TimeBackwards,
+    /// a channel has few distinct levels for its span (rounded export)
+    CoarseQuantisation,
+    /// the same time stamp on consecutive rows
+    TimeRepeat,
+}
+
+/// A warning about a log; reading went on.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Flag {
+    /// what looks wrong
+    pub kind: FlagKind,
+    /// the channel's name as the file writes it, when one channel is meant
+    pub channel: Option<String>,
+    /// 1-based line number in the file where it starts
+    pub line: usize,
+    /// a sentence for people
+    pub message: String,
+}
+
+/// The file's dialect as sniffed.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Format {
+    /// field delimiter: ',', ';' or '\t'
+    pub delimiter: char,
+    /// decimal mark: '.' or ','
+    pub decimal: char,
+    /// "UTF-8", "UTF-8 (BOM)", "windows-1250", "windows-1251", "windows-1252", ...
+    pub encoding: String,
+}
+
+/// A parsed log.
+#[derive(Debug, Clone)]
+pub struct Log {
+    /// where it came from
+    pub path: PathBuf,
+    /// delimiter, decimal mark, encoding
+    pub format: Format,
+    /// the metadata block (provenance), in file order
+    pub metadata: Vec<Meta>,
+    /// the channels in column order
+    pub channels: Vec<Channel>,
+    /// number of data rows
+    pub rows: usize,
+    /// 1-based line number of the first data row (row i is on line `first_data_line + i`
+    /// when the file has no blank lines inside its data)
+    pub first_data_line: usize,
+    /// line number of each data row (1-based), same length as `rows`
+    pub row_lines: Vec<usize>,
+    /// what looks wrong
+    pub flags: Vec<Flag>,
+}
+
+impl Log {
+    /// The first channel of this quantity (the reader puts the best match first).
+    pub fn channel(&self, q: Quantity) -> Option<&Channel> {
+        self.channels.iter().find(|c| c.quantity == q)
+    }
+}
+
+/// User-given channel names (`rig.toml` `[columns]`): canonical quantity -> the name a log uses.
+pub type ColumnMap = BTreeMap<Quantity, String>;
+
+/// How to read a file beyond what the file itself says.
+#[derive(Debug, Clone, Default)]
+pub struct ReadOptions {
+    /// extra names from `rig.toml` `[columns]`
+    pub columns: ColumnMap,
+    /// which specimen of a side-by-side multi-specimen export to read (1-based)
+    pub specimen: Option<usize>,
+}
+
+mod read;
+pub use read::{read_bytes, read_log};

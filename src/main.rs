@@ -1,0 +1,48 @@
+//! `sysid`: the command line. Parses flags, calls the library, maps errors to exit codes
+//! (2 bad input, 1 a check that failed, 0 fine). Nothing else lives here.
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod cli;
+
+/// System identification for the pneumatic augmentation of a hopping robot: read
+/// tensile-tester logs, fit the pump, actuator and valve-transient models, report, diagnose.
+#[derive(Parser)]
+#[command(name = "sysid", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Show what sysid finds in a log or a data set: dialect, channels, units, flags.
+    Inspect(cli::inspect::Args),
+    /// Simulate the rig (PHYSICS.md) and write a whole data set with noise.
+    Synth(cli::synth::Args),
+    /// Fit the pump model (Boyle-law or the paper's stage-wise polynomials) to pump logs.
+    FitPump(cli::fit_pump::Args),
+    /// Fit the quasi-static actuator force curve to actuator logs.
+    FitActuator(cli::fit_actuator::Args),
+    /// Fit the valve-step transient ODE k1 d'' + k2 d' + k3 d = s_v(t) to transient logs.
+    FitTransient(cli::fit_transient::Args),
+    /// Draw SVG figures of a model against its data.
+    Report(cli::report::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Inspect(a) => cli::inspect::run(a),
+        Command::Synth(a) => cli::synth::run(a),
+        Command::FitPump(a) => cli::fit_pump::run(a),
+        Command::FitActuator(a) => cli::fit_actuator::run(a),
+        Command::FitTransient(a) => cli::fit_transient::run(a),
+        Command::Report(a) => cli::report::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => cli::report_error(&e),
+    }
+}

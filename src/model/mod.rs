@@ -1,0 +1,7 @@
+//! The models `sysid` fits: the pump (PHYSICS.md section 3, the paper's eqs. 1-5), the
+//! quasi-static actuator (section 4, eq. 6), the valve transient (section 5, eqs. 7-8),
+//! the lumped pneumatic force (eq. 9), and the catalogue of physical effects (section 6).
+
+pub mod effects;
+
+pub use effects::{Effect, ParamSpec};

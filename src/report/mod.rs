@@ -1,0 +1,6 @@
+//! SVG fit reports drawn with plotters. [`figure`] holds the one chart type every report
+//! uses (lines and dots over labelled axes); the per-kind modules lay out their figures.
+
+pub mod figure;
+
+pub use figure::{Figure, Series, Style};

@@ -1,0 +1,1 @@
+//! Pump strokes: compression and extension phases from the displacement's trend.

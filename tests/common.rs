@@ -1,0 +1,14 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+/// The `sysid` binary built for these tests.
+pub fn sysid() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_sysid"))
+}
+
+/// A fixture under `tests/data/`.
+pub fn fixture(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
+}
