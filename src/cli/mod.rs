@@ -1,6 +1,7 @@
 //! The subcommands, one file each. Each has `Args` (clap) and `run`.
 
 pub mod fit_actuator;
+pub mod fit_output;
 pub mod fit_pump;
 pub mod fit_transient;
 pub mod inspect;

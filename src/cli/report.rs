@@ -1,16 +1,54 @@
-//! `sysid report`.
+//! `sysid report`: SVG figures of a model against its data.
 
+use anyhow::Context;
+use std::path::PathBuf;
 use std::process::ExitCode;
+use sysid::dataset::{Dataset, Kind};
+use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid report`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// input path
-    pub path: std::path::PathBuf,
+    /// the model file to report on (fits/<kind>/vNNNN.json)
+    pub model_file: PathBuf,
+    /// the data set to draw against (default: the data the model was fitted from)
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// where the figures go
+    #[arg(long, default_value = "reports")]
+    pub out: PathBuf,
 }
 
 /// Run `sysid report`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let _ = args;
-    anyhow::bail!("not written yet")
+    let model = ModelFile::load(&args.model_file)?;
+    let data = match &args.data {
+        Some(d) => d.clone(),
+        None => recorded_dataset(&model).context("the model file names no data; pass --data DATASET")?,
+    };
+    let ds = Dataset::open(&data)?;
+    let stem = format!("{}-v{:04}", model.kind.name(), model.version);
+    let out = args.out.join(&stem);
+    let files = match model.kind {
+        Kind::Pump => sysid::report::pump::write(&model, &ds, &out)?,
+        Kind::Actuator => sysid::report::actuator::write(&model, &ds, &out)?,
+        Kind::Transient => sysid::report::transient::write(&model, &ds, &out)?,
+    };
+    for f in &files {
+        println!("{}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The data set the model was fitted from: the folder holding `rig.toml` above its first file.
+fn recorded_dataset(m: &ModelFile) -> Option<PathBuf> {
+    let first = PathBuf::from(&m.data.first()?.path);
+    let mut cur = first.parent();
+    while let Some(d) = cur {
+        if d.join("rig.toml").is_file() {
+            return Some(d.to_path_buf());
+        }
+        cur = d.parent();
+    }
+    None
 }

@@ -4,3 +4,6 @@
 pub mod figure;
 
 pub use figure::{Figure, Series, Style};
+pub mod actuator;
+pub mod pump;
+pub mod transient;

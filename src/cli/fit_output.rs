@@ -1,0 +1,74 @@
+//! What every `fit-*` command prints: the `--json` object of the issues, or a table.
+
+use sysid::modelfile::ModelFile;
+
+/// The `--json` object: `{"model_file", "kind", "model", "effects", "rmse", "noise_floor", "parameters", ...}`.
+pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
+    let mut params = serde_json::Map::new();
+    for (k, p) in &m.parameters {
+        params.insert(k.clone(), serde_json::json!({"value": p.value, "stderr": p.stderr, "unit": p.unit}));
+    }
+    serde_json::json!({
+        "model_file": path.display().to_string(),
+        "kind": m.kind.name(),
+        "model": m.model,
+        "effects": m.effects.iter().map(|e| e.name()).collect::<Vec<_>>(),
+        "rmse": m.metrics.rmse,
+        "noise_floor": m.metrics.noise_floor,
+        "bic": m.metrics.bic,
+        "n_samples": m.metrics.n_samples,
+        "n_params": m.metrics.n_params,
+        "parameters": params,
+        "derived": m.extra.get("derived").cloned().unwrap_or(serde_json::Value::Null),
+        "parent": m.parent,
+        "version": m.version,
+    })
+}
+
+/// The same as a table for people.
+pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let effects = if m.effects.is_empty() { "none".to_string() } else { m.effects.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ") };
+    let _ = writeln!(s, "{} model `{}`, effects: {effects}", m.kind.name(), m.model);
+    let _ = writeln!(s, "written to {}", path.display());
+    let _ = writeln!(s);
+    let _ = writeln!(s, "  {:<10} {:>14} {:>12}  {}", "parameter", "value", "stderr", "unit");
+    for (k, p) in &m.parameters {
+        let _ = writeln!(s, "  {:<10} {:>14.6} {:>12.3e}  {}", k, p.value, p.stderr, p.unit);
+    }
+    if let Some(d) = m.extra.get("derived").and_then(|d| d.as_object()) {
+        for (k, v) in d {
+            if let Some(x) = v.get("value").and_then(|x| x.as_f64()) {
+                let se = v.get("stderr").and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+                let u = v.get("unit").and_then(|x| x.as_str()).unwrap_or("");
+                let _ = writeln!(s, "  {:<10} {:>14.6} {:>12.3e}  {} (derived)", k, x, se, u);
+            }
+        }
+    }
+    let _ = writeln!(s);
+    let r = &m.metrics;
+    let _ = write!(s, "  RMSE force {:.4} N (noise floor {:.4} N)", r.rmse.force_n, r.noise_floor.force_n);
+    if let (Some(p), Some(f)) = (r.rmse.pressure_kpa, r.noise_floor.pressure_kpa) {
+        let _ = write!(s, ", tank pressure {p:.4} kPa (noise floor {f:.4} kPa)");
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "  BIC {:.1} over {} samples, {} free parameters", r.bic, r.n_samples, r.n_params);
+    if !r.regimes.is_empty() {
+        let _ = writeln!(s);
+        let _ = writeln!(s, "  {:<22} {:>8} {:>12} {:>12}", "regime", "samples", "RMSE (N)", "mean (N)");
+        for g in &r.regimes {
+            let _ = writeln!(s, "  {:<22} {:>8} {:>12.4} {:>12.4}", g.name, g.n, g.rmse_force_n, g.mean_force_n);
+        }
+    }
+    s
+}
+
+/// Print a fit result as `--json` or a table.
+pub fn print_fit(path: &std::path::Path, m: &ModelFile, json: bool) {
+    if json {
+        super::print_json(&fit_json(path, m));
+    } else {
+        print!("{}", fit_table(path, m));
+    }
+}
