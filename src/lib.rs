@@ -24,6 +24,7 @@
 #![deny(missing_docs)]
 
 pub mod dataset;
+pub mod diagnose;
 pub mod error;
 pub mod fit;
 pub mod log;
@@ -34,6 +35,7 @@ pub mod rig;
 pub mod segment;
 pub mod synth;
 pub mod units;
+pub mod validate;
 
 pub use error::{Error, Result};
 

@@ -29,6 +29,8 @@ enum Command {
     FitTransient(cli::fit_transient::Args),
     /// Draw SVG figures of a model against its data.
     Report(cli::report::Args),
+    /// Check model files: schema, physical bounds, stale data, limits, and (with --data) a refit.
+    Validate(cli::validate::Args),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
         Command::FitActuator(a) => cli::fit_actuator::run(a),
         Command::FitTransient(a) => cli::fit_transient::run(a),
         Command::Report(a) => cli::report::run(a),
+        Command::Validate(a) => cli::validate::run(a),
     };
     match result {
         Ok(code) => code,

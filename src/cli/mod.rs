@@ -5,8 +5,10 @@ pub mod fit_output;
 pub mod fit_pump;
 pub mod fit_transient;
 pub mod inspect;
+pub mod refit;
 pub mod report;
 pub mod synth;
+pub mod validate;
 
 use std::process::ExitCode;
 

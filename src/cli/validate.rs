@@ -1,0 +1,72 @@
+//! `sysid validate`: check the model files the controller and optimiser load.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use sysid::modelfile::ModelFile;
+use sysid::validate::{self, Failure, Limits};
+
+/// Arguments of `sysid validate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// the folder of model files (`<kind>/vNNNN.json` below it)
+    #[arg(default_value = "fits")]
+    pub fits_dir: PathBuf,
+    /// refit from this data set with each file's recorded effects and check the parameters and RMSE hold
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// the lab's limits (default: FITS_DIR/limits.toml when it exists)
+    #[arg(long)]
+    pub limits: Option<PathBuf>,
+    /// only the newest version of each kind
+    #[arg(long)]
+    pub latest: bool,
+}
+
+/// Run `sysid validate`: exit 0 when every check holds, 1 when any fails (one line each).
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let mut files = validate::model_files(&args.fits_dir)?;
+    if files.is_empty() {
+        anyhow::bail!("{}: no model files (<kind>/vNNNN.json) to validate", args.fits_dir.display());
+    }
+    if args.latest {
+        let mut last = std::collections::BTreeMap::new();
+        for f in &files {
+            last.insert(f.parent().map(|p| p.to_path_buf()), f.clone());
+        }
+        files = last.into_values().collect();
+    }
+    let limits_path = args.limits.clone().or_else(|| Some(args.fits_dir.join("limits.toml")).filter(|p| p.is_file()));
+    let limits = match &limits_path {
+        Some(p) => Some(Limits::load(p)?),
+        None => None,
+    };
+    let base = std::env::current_dir()?;
+    let mut failures: Vec<Failure> = vec![];
+    for f in &files {
+        let m = match ModelFile::load(f) {
+            Ok(m) => m,
+            Err(e) => {
+                failures.push(Failure { file: f.clone(), what: e.to_string() });
+                continue;
+            }
+        };
+        failures.extend(validate::check_model(f, &m));
+        failures.extend(validate::check_data(f, &m, &base));
+        if let Some(l) = &limits {
+            failures.extend(validate::check_limits(f, &m, l));
+        }
+        if let Some(data) = &args.data {
+            failures.extend(super::refit::check_refit(f, &m, data)?);
+        }
+    }
+    for fl in &failures {
+        println!("FAIL {}: {}", fl.file.display(), fl.what);
+    }
+    if failures.is_empty() {
+        println!("ok: {} model file(s) hold", files.len());
+        Ok(ExitCode::SUCCESS)
+    } else {
+        println!("{} failure(s) in {} model file(s)", failures.len(), files.len());
+        Ok(ExitCode::from(1))
+    }
+}

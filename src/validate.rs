@@ -1,0 +1,221 @@
+//! Checks that a model file can be trusted (issue 6): its schema, finite parameters inside
+//! physical bounds, the data it names unchanged since the fit, and the lab's limits.
+
+use crate::dataset::Kind;
+use crate::model::Effect;
+use crate::modelfile::{sha256_hex, ModelFile};
+use crate::{Error, Result};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One failed check.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Failure {
+    /// the model file
+    pub file: PathBuf,
+    /// what failed, in a sentence
+    pub what: String,
+}
+
+/// `fits/limits.toml`: per kind, the largest RMSE and the parameter ranges the lab accepts.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// `[pump]`
+    #[serde(default)]
+    pub pump: Option<KindLimits>,
+    /// `[actuator]`
+    #[serde(default)]
+    pub actuator: Option<KindLimits>,
+    /// `[transient]`
+    #[serde(default)]
+    pub transient: Option<KindLimits>,
+}
+
+/// The limits of one kind.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KindLimits {
+    /// largest accepted force RMSE, N
+    pub max_rmse_force_n: Option<f64>,
+    /// largest accepted tank-pressure RMSE, kPa
+    pub max_rmse_pressure_kpa: Option<f64>,
+    /// accepted `[low, high]` per parameter, in the file's units
+    #[serde(default)]
+    pub parameters: BTreeMap<String, [f64; 2]>,
+}
+
+impl Limits {
+    /// Read a limits file; unknown keys are errors naming the key.
+    pub fn load(path: &Path) -> Result<Limits> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        toml::from_str(&text).map_err(|e| Error::File { path: path.to_path_buf(), message: e.to_string() })
+    }
+
+    fn of(&self, k: Kind) -> Option<&KindLimits> {
+        match k {
+            Kind::Pump => self.pump.as_ref(),
+            Kind::Actuator => self.actuator.as_ref(),
+            Kind::Transient => self.transient.as_ref(),
+        }
+    }
+}
+
+/// Physical bounds of a model's own parameters (file units), beyond its effects' bounds.
+fn base_bounds(kind: Kind, name: &str, m: &ModelFile) -> Option<(f64, f64)> {
+    let stroke = m.rig.pump.initial_length_mm;
+    match (kind, name) {
+        (_, "V_t") => Some((1e-3, 1e5)),
+        (Kind::Pump, "bore1" | "bore2") => Some((1e-3, 500.0)),
+        (Kind::Pump, "l1" | "l2") => Some((0.0, stroke)),
+        (Kind::Actuator, "bore") => Some((1e-3, 500.0)),
+        (Kind::Transient, "k1" | "k2" | "k3") => Some((0.0, f64::INFINITY)),
+        _ => None,
+    }
+}
+
+/// Schema, finiteness and physical bounds of one loaded model file.
+pub fn check_model(path: &Path, m: &ModelFile) -> Vec<Failure> {
+    let mut out = vec![];
+    let fail = |what: String| Failure { file: path.to_path_buf(), what };
+    if m.parameters.is_empty() {
+        out.push(fail("has no parameters".into()));
+    }
+    for (name, p) in &m.parameters {
+        if !p.value.is_finite() {
+            out.push(fail(format!("parameter {name} is not finite ({})", p.value)));
+            continue;
+        }
+        if !(p.stderr.is_finite() || p.stderr.is_nan()) || p.stderr < 0.0 {
+            out.push(fail(format!("parameter {name} has an invalid standard error ({})", p.stderr)));
+        }
+        let spec = m.effects.iter().flat_map(|e: &Effect| e.params(m.kind).iter()).find(|s| s.name == name);
+        let bounds = spec.map(|s| (s.lower, s.upper)).or_else(|| base_bounds(m.kind, name, m));
+        if let Some((lo, hi)) = bounds {
+            if p.value < lo || p.value > hi {
+                out.push(fail(format!("parameter {name} = {} {} is outside its physical bounds [{lo}, {hi}]", p.value, p.unit)));
+            }
+        }
+    }
+    if let (Some(l1), Some(l2)) = (m.value("l1"), m.value("l2")) {
+        if l2 >= l1 {
+            out.push(fail(format!("l2 = {l2} mm is not below l1 = {l1} mm")));
+        }
+    }
+    if m.kind == Kind::Transient {
+        if let (Some(k1), Some(k2), Some(k3)) = (m.value("k1"), m.value("k2"), m.value("k3")) {
+            let wn = (k3 / k1).sqrt();
+            let zeta = k2 / (2.0 * (k1 * k3).sqrt());
+            if !(wn.is_finite() && wn > 0.0 && zeta.is_finite() && zeta > 0.0) {
+                out.push(fail(format!("the transient is not stable: omega_n = {wn}, zeta = {zeta}")));
+            }
+        }
+    }
+    for (name, v) in [("rmse.force_n", m.metrics.rmse.force_n), ("noise_floor.force_n", m.metrics.noise_floor.force_n)] {
+        if !v.is_finite() || v < 0.0 {
+            out.push(fail(format!("metric {name} is not a finite non-negative number ({v})")));
+        }
+    }
+    out
+}
+
+/// Whether each data file the model names still has its recorded sha256. Paths are tried
+/// as recorded, then relative to `base` (the folder validation runs from).
+pub fn check_data(path: &Path, m: &ModelFile, base: &Path) -> Vec<Failure> {
+    let mut out = vec![];
+    for d in &m.data {
+        let p = PathBuf::from(&d.path);
+        let p = if p.exists() { p } else { base.join(&d.path) };
+        match std::fs::read(&p) {
+            Ok(bytes) => {
+                if sha256_hex(&bytes) != d.sha256 {
+                    out.push(Failure {
+                        file: path.to_path_buf(),
+                        what: format!("stale: data file {} has changed since the fit (sha256 differs); refit on purpose", d.path),
+                    });
+                }
+            }
+            Err(e) => out.push(Failure { file: path.to_path_buf(), what: format!("data file {} cannot be read: {e}", d.path) }),
+        }
+    }
+    out
+}
+
+/// The lab's limits for this model's kind.
+pub fn check_limits(path: &Path, m: &ModelFile, limits: &Limits) -> Vec<Failure> {
+    let mut out = vec![];
+    let Some(l) = limits.of(m.kind) else { return out };
+    let fail = |what: String| Failure { file: path.to_path_buf(), what };
+    if let Some(max) = l.max_rmse_force_n {
+        if m.metrics.rmse.force_n > max {
+            out.push(fail(format!("force RMSE {:.4} N exceeds the limit {max} N", m.metrics.rmse.force_n)));
+        }
+    }
+    if let (Some(max), Some(r)) = (l.max_rmse_pressure_kpa, m.metrics.rmse.pressure_kpa) {
+        if r > max {
+            out.push(fail(format!("tank-pressure RMSE {r:.4} kPa exceeds the limit {max} kPa")));
+        }
+    }
+    for (name, [lo, hi]) in &l.parameters {
+        match m.parameters.get(name) {
+            Some(p) if p.value < *lo || p.value > *hi => {
+                out.push(fail(format!("parameter {name} = {} {} is outside the lab's range [{lo}, {hi}]", p.value, p.unit)))
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Every model file below `fits_dir` (`<kind>/vNNNN.json`), in kind and version order.
+pub fn model_files(fits_dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = vec![];
+    for k in Kind::ALL {
+        for (_, p) in crate::modelfile::versions(&fits_dir.join(k.name()))? {
+            out.push(p);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::modelfile::{Param, ParamOwned};
+    use crate::rig::RawRig;
+
+    fn pump() -> ModelFile {
+        let mut m = ModelFile::new(Kind::Pump, "boyle", vec![Effect::SealFriction], RawRig::default());
+        for (n, v, u) in [("V_t", 200.0, "mL"), ("l1", 56.0, "mm"), ("l2", 50.0, "mm"), ("bore1", 14.0, "mm"), ("bore2", 17.0, "mm"), ("F_c", 1.5, "N")] {
+            m.parameters.insert(n.into(), ParamOwned::from(Param { value: v, stderr: 0.01, unit: u }));
+        }
+        m.metrics.rmse.force_n = 0.05;
+        m.metrics.noise_floor.force_n = 0.05;
+        m
+    }
+
+    #[test]
+    fn a_sound_model_passes_and_each_fault_has_its_own_message() {
+        let p = Path::new("v0001.json");
+        assert!(check_model(p, &pump()).is_empty());
+        let mut m = pump();
+        m.parameters.get_mut("l2").unwrap().value = 60.0;
+        let f = check_model(p, &m);
+        assert!(f.iter().any(|f| f.what.contains("l2 = 60")), "{f:?}");
+        let mut m = pump();
+        m.parameters.get_mut("F_c").unwrap().value = -3.0;
+        assert!(check_model(p, &m).iter().any(|f| f.what.contains("F_c") && f.what.contains("bounds")));
+        let mut m = pump();
+        m.parameters.get_mut("V_t").unwrap().value = f64::NAN;
+        assert!(check_model(p, &m).iter().any(|f| f.what.contains("not finite")));
+    }
+
+    #[test]
+    fn limits_catch_a_large_rmse() {
+        let limits: Limits = toml::from_str("[pump]\nmax_rmse_force_n = 0.01\n[pump.parameters]\nV_t = [150.0, 250.0]\n").unwrap();
+        let f = check_limits(Path::new("v"), &pump(), &limits);
+        assert_eq!(f.len(), 1, "{f:?}");
+        assert!(toml::from_str::<Limits>("[pmup]\n").is_err());
+    }
+}
