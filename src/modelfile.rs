@@ -34,8 +34,18 @@ pub struct Param {
 pub struct Covariance {
     /// parameter names, the order of rows and columns
     pub names: Vec<String>,
-    /// the matrix
+    /// the matrix (`null` where not finite)
+    #[serde(deserialize_with = "matrix_or_null")]
     pub matrix: Vec<Vec<f64>>,
+}
+
+fn number_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn matrix_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<Vec<f64>>, D::Error> {
+    let m = Vec::<Vec<Option<f64>>>::deserialize(d)?;
+    Ok(m.into_iter().map(|r| r.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect())
 }
 
 /// Force and pressure figures; pressure is absent for models that do not predict it.
@@ -154,12 +164,15 @@ pub struct ModelFile {
     pub extra: serde_json::Value,
 }
 
-/// [`Param`] with an owned unit, as read back from a file.
+/// [`Param`] with an owned unit, as read back from a file. JSON has no NaN: a value or
+/// standard error that was not finite is written as `null` and read back as NaN.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParamOwned {
     /// value, in `unit`
+    #[serde(deserialize_with = "number_or_null")]
     pub value: f64,
     /// standard error, in `unit`
+    #[serde(deserialize_with = "number_or_null")]
     pub stderr: f64,
     /// unit
     pub unit: String,

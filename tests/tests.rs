@@ -3,4 +3,5 @@
 mod common;
 mod realworld;
 mod roundtrip;
+mod schema;
 mod signatures;
