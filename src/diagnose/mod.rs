@@ -1,5 +1,13 @@
 //! Diagnosis: where a model fails and which physical effect of the catalogue is missing
-//! (issue 5). [`residuals`] analyses a residual: whiteness, correlation with the physical
-//! variables effects act through, spectral peaks.
+//! (issue 5). [`residuals`] analyses a residual (whiteness, correlation with the physical
+//! variables effects act through, spectral peaks); [`engine`] fits every missing effect
+//! as the model plus that effect and ranks them; a [`subject::Subject`] is what each kind
+//! of model provides for that.
 
+pub mod engine;
+pub mod evidence;
 pub mod residuals;
+pub mod subject;
+
+pub use engine::{diagnose, Candidate, Diagnosis};
+pub use subject::{Evaluation, Part, Subject, Variable};

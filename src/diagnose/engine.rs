@@ -1,0 +1,270 @@
+//! The diagnosis itself (issue 5): analyse the residual, fit every missing effect of the
+//! catalogue as the model plus that effect, score each by the drop in BIC and by the error
+//! on held-out data, rank them and recommend one or none (PHYSICS.md section 7).
+
+use super::evidence::{evidence, var};
+use super::residuals::{self, Peak, Whiteness};
+use super::subject::{Evaluation, Part, Subject};
+use crate::fit::stats;
+use crate::model::Effect;
+use crate::modelfile::{Channels, ModelFile, ParamOwned};
+use crate::Result;
+use std::collections::BTreeMap;
+
+/// An effect earns its parameter only when it beats the model by this many BIC points...
+pub const BIC_THRESHOLD: f64 = 10.0;
+/// ... and cuts its channel's RMSE by at least this fraction (PHYSICS.md section 7: 10 %).
+pub const MIN_RMSE_CUT: f64 = 0.10;
+/// A residual within this factor of its noise floor is at the noise floor.
+pub const AT_FLOOR: f64 = 1.10;
+
+/// One candidate effect, fitted.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Candidate {
+    /// the effect
+    pub effect: Effect,
+    /// RMSE the model with it reaches
+    pub rmse: Channels,
+    /// BIC of the model minus BIC with the effect (positive: the effect helps)
+    pub delta_bic: f64,
+    /// normalised RMS residual on held-out data, with the effect (`sqrt(chi^2/N)`)
+    pub heldout: Option<f64>,
+    /// the effect's parameters, fitted
+    pub parameters: BTreeMap<String, ParamOwned>,
+    /// one line of evidence in plain words
+    pub evidence: String,
+    /// whether it beats the BIC threshold, the RMSE margin and the held-out check
+    pub earns: bool,
+    /// when it does not, why
+    pub why_not: Option<String>,
+    /// the fitted model (not serialised)
+    #[serde(skip)]
+    pub model: Option<ModelFile>,
+}
+
+/// Correlation of the residual with one physical variable.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct VariableCorrelation {
+    /// the variable
+    pub variable: String,
+    /// Pearson r of the force residual with it
+    pub r: f64,
+    /// the 95 % band of a white residual, allowing for its autocorrelation
+    pub band: f64,
+}
+
+/// Step 1: what the residual looks like.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Analysis {
+    /// is it white?
+    pub whiteness: Whiteness,
+    /// correlation with the variables effects act through
+    pub correlations: Vec<VariableCorrelation>,
+    /// the residual spectrum's strongest peaks
+    pub peaks: Vec<Peak>,
+    /// every channel within [`AT_FLOOR`] of its noise floor
+    pub at_noise_floor: bool,
+}
+
+/// The whole diagnosis.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Diagnosis {
+    /// the model's RMSE on this data
+    pub rmse: Channels,
+    /// noise floors from the data
+    pub noise_floor: Channels,
+    /// the model's BIC on this data
+    pub bic: f64,
+    /// normalised RMS residual on held-out data, without any new effect
+    pub heldout: Option<f64>,
+    /// residual analysis
+    pub analysis: Analysis,
+    /// candidates, best first
+    pub candidates: Vec<Candidate>,
+    /// the effect to add, or none
+    pub recommended: Option<Effect>,
+    /// the verdict in a sentence or two
+    pub verdict: String,
+}
+
+fn channels(e: &Evaluation) -> Channels {
+    Channels {
+        force_n: stats::rmse(&e.force_residual),
+        pressure_kpa: (!e.pressure_residual.is_empty()).then(|| stats::rmse(&e.pressure_residual)),
+    }
+}
+
+fn floors(e: &Evaluation) -> Channels {
+    Channels { force_n: e.force_noise, pressure_kpa: e.pressure_noise.is_finite().then_some(e.pressure_noise) }
+}
+
+fn normalised_rms(e: &Evaluation) -> f64 {
+    (e.chi2() / e.n().max(1) as f64).sqrt()
+}
+
+/// The BIC of a model on its evaluation: chi^2 + k ln N, k counting every fitted parameter.
+pub fn bic_of(m: &ModelFile, e: &Evaluation) -> f64 {
+    stats::bic(e.chi2(), m.parameters.len() + m.nuisance.len(), e.n())
+}
+
+/// Step 1: analyse the residual of an evaluation.
+pub fn analyse(e: &Evaluation) -> Analysis {
+    let r = &e.force_residual;
+    let whiteness = residuals::whiteness(r, 50.min(r.len() / 4).max(1));
+    // Effective sample count of an autocorrelated residual, for honest correlation bands.
+    let acf1 = residuals::autocorrelation(r, 1).first().copied().unwrap_or(0.0).clamp(-0.99, 0.99);
+    let n_eff = ((r.len() as f64) * (1.0 - acf1) / (1.0 + acf1)).max(3.0) as usize;
+    let band = residuals::correlation_band(n_eff);
+    let correlations = e
+        .variables
+        .iter()
+        .map(|v| VariableCorrelation { variable: v.name.to_string(), r: residuals::correlation(r, &v.values), band })
+        .collect();
+    let spec = residuals::periodogram(r, e.dt, 1.0, 400);
+    let peaks = residuals::peaks(&spec, 8.0).into_iter().take(3).collect();
+    let ch = channels(e);
+    let f = floors(e);
+    let at_force = ch.force_n <= AT_FLOOR * f.force_n;
+    let at_pressure = match (ch.pressure_kpa, f.pressure_kpa) {
+        (Some(r), Some(n)) => r <= AT_FLOOR * n,
+        _ => true,
+    };
+    Analysis { whiteness, correlations, peaks, at_noise_floor: at_force && at_pressure }
+}
+
+fn relative_cut(base: &Channels, cand: &Channels, floor: &Channels) -> f64 {
+    // Only channels above their noise floor can show a real cut.
+    let mut best = 0.0f64;
+    if base.force_n > AT_FLOOR * floor.force_n {
+        best = best.max((base.force_n - cand.force_n) / base.force_n);
+    }
+    if let (Some(b), Some(c), Some(n)) = (base.pressure_kpa, cand.pressure_kpa, floor.pressure_kpa) {
+        if b > AT_FLOOR * n {
+            best = best.max((b - c) / b);
+        }
+    }
+    best
+}
+
+/// Diagnose `model` on the subject's data: steps 1-4 of issue 5.
+pub fn diagnose<S: Subject + ?Sized>(subject: &S, model: &ModelFile) -> Result<Diagnosis> {
+    let kind = subject.kind();
+    let base_eval = subject.evaluate(model, Part::All)?;
+    let base = channels(&base_eval);
+    let floor = floors(&base_eval);
+    let bic = bic_of(model, &base_eval);
+    let analysis = analyse(&base_eval);
+    let hold = subject.can_hold_out();
+    let base_held = if hold {
+        let m = subject.fit(&model.effects, model, Part::Train)?;
+        Some(normalised_rms(&subject.evaluate(&m, Part::Test)?))
+    } else {
+        None
+    };
+    let missing: Vec<Effect> = Effect::ALL.into_iter().filter(|e| e.applies_to(kind) && !model.effects.contains(e)).collect();
+    let fit_one = |effect: Effect| -> Candidate {
+        let mut effects = model.effects.clone();
+        effects.push(effect);
+        effects.sort();
+        let ev = evidence(effect, kind, &base_eval);
+        let failed = |why: String| Candidate {
+            effect,
+            rmse: base,
+            delta_bic: f64::NEG_INFINITY,
+            heldout: None,
+            parameters: BTreeMap::new(),
+            evidence: ev.clone(),
+            earns: false,
+            why_not: Some(why),
+            model: None,
+        };
+        let m = match subject.fit(&effects, model, Part::All) {
+            Ok(m) => m,
+            Err(e) => return failed(format!("the fit with it failed: {e}")),
+        };
+        let e = match subject.evaluate(&m, Part::All) {
+            Ok(e) => e,
+            Err(e) => return failed(format!("the model with it cannot be evaluated: {e}")),
+        };
+        let rmse = channels(&e);
+        let delta_bic = bic - bic_of(&m, &e);
+        let heldout = if hold {
+            subject.fit(&effects, model, Part::Train).and_then(|mt| subject.evaluate(&mt, Part::Test)).ok().map(|e| normalised_rms(&e))
+        } else {
+            None
+        };
+        let parameters = effect
+            .params(kind)
+            .iter()
+            .filter_map(|s| m.parameters.get(s.name).map(|p| (s.name.to_string(), p.clone())))
+            .collect();
+        let cut = relative_cut(&base, &rmse, &floor);
+        let why_not = if analysis.at_noise_floor {
+            Some("the residual is already at the noise floor".to_string())
+        } else if delta_bic <= BIC_THRESHOLD {
+            Some(format!("BIC drops by only {delta_bic:.1} (threshold {BIC_THRESHOLD})"))
+        } else if cut < MIN_RMSE_CUT {
+            Some(format!("cuts the RMSE by only {:.1} % (needs {:.0} %)", 100.0 * cut, 100.0 * MIN_RMSE_CUT))
+        } else if let (Some(h), Some(b)) = (heldout, base_held) {
+            (h > b * 0.97).then(|| format!("does not help on held-out data ({h:.3} against {b:.3})"))
+        } else {
+            None
+        };
+        Candidate { effect, rmse, delta_bic, heldout, parameters, evidence: ev, earns: why_not.is_none(), why_not, model: Some(m) }
+    };
+    let mut candidates: Vec<Candidate> = std::thread::scope(|s| {
+        let hs: Vec<_> = missing.iter().map(|&e| s.spawn(move || fit_one(e))).collect();
+        hs.into_iter().map(|h| h.join().expect("candidate fit thread")).collect()
+    });
+    candidates.sort_by(|a, b| b.earns.cmp(&a.earns).then(b.delta_bic.total_cmp(&a.delta_bic)));
+    let (recommended, verdict) = verdict(&analysis, &candidates, &base_eval);
+    Ok(Diagnosis { rmse: base, noise_floor: floor, bic, heldout: base_held, analysis, candidates, recommended, verdict })
+}
+
+fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<Effect>, String) {
+    if a.at_noise_floor {
+        return (None, "none: the residual is at the noise floor; no effect earns its parameter".into());
+    }
+    let earning: Vec<&Candidate> = cands.iter().filter(|c| c.earns).collect();
+    if let Some(best) = earning.first() {
+        // Seal and viscous friction are one constant offset when every log runs at one speed.
+        let pair = [Effect::SealFriction, Effect::ViscousFriction];
+        if e.single_speed && pair.contains(&best.effect) {
+            if let Some(other) = earning.iter().find(|c| c.effect != best.effect && pair.contains(&c.effect)) {
+                if other.delta_bic >= 0.9 * best.delta_bic {
+                    return (
+                        None,
+                        format!(
+                            "seal friction and viscous friction explain the residual equally well ({} and {}): every log runs at one speed, so they are the same offset; log a second speed to separate them",
+                            best.evidence, other.evidence
+                        ),
+                    );
+                }
+            }
+        }
+        return (Some(best.effect), format!("add {}: {}", best.effect, best.evidence));
+    }
+    // Structured but unexplained?
+    let strong: Vec<String> = a
+        .correlations
+        .iter()
+        .filter(|c| c.r.abs() > 2.0 * c.band && c.r.abs() > 0.1)
+        .map(|c| format!("{} (r = {:.2})", c.variable, c.r))
+        .collect();
+    let mut parts = vec![];
+    if !a.whiteness.white {
+        parts.push(format!("the residual is not white (autocorrelation up to {:.2}, band {:.3})", a.whiteness.max_abs, a.whiteness.band));
+    }
+    if !strong.is_empty() {
+        parts.push(format!("it correlates with {}", strong.join(", ")));
+    }
+    if let Some(p) = a.peaks.first() {
+        parts.push(format!("its spectrum peaks near {:.1} Hz", p.freq_hz));
+    }
+    let _ = var::TIME;
+    if parts.is_empty() {
+        (None, "none: no effect of the catalogue earns its parameter and the residual shows no structure".into())
+    } else {
+        (None, format!("none of the catalogue explains the residual: {}", parts.join("; ")))
+    }
+}

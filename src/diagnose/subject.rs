@@ -1,0 +1,95 @@
+//! What diagnosis needs from a kind of model: fit it with a set of effects (from a parent's
+//! parameters, on all data or on one half), and evaluate it sample by sample.
+
+use crate::dataset::Kind;
+use crate::model::Effect;
+use crate::modelfile::ModelFile;
+use crate::Result;
+
+/// Which part of the data a fit or an evaluation uses. The halves are whole files or whole
+/// strokes, alternating, never neighbouring samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    /// everything
+    All,
+    /// the half a held-out check trains on
+    Train,
+    /// the other half, held out of that fit
+    Test,
+}
+
+/// A physical variable an effect acts through, sample by sample.
+#[derive(Debug, Clone)]
+pub struct Variable {
+    /// name for people ("direction of motion", "speed (mm/s)", ...)
+    pub name: &'static str,
+    /// values aligned with the residuals
+    pub values: Vec<f64>,
+}
+
+/// A model evaluated on data, sample by sample.
+#[derive(Debug, Clone, Default)]
+pub struct Evaluation {
+    /// measured minus modelled force, N
+    pub force_residual: Vec<f64>,
+    /// measured minus modelled tank pressure, kPa (empty when the model predicts none)
+    pub pressure_residual: Vec<f64>,
+    /// measured force, N (for NRMSE fit %)
+    pub force: Vec<f64>,
+    /// modelled force, N
+    pub force_model: Vec<f64>,
+    /// time within its file, s
+    pub time: Vec<f64>,
+    /// index of the file each sample came from
+    pub file: Vec<usize>,
+    /// the files, by index
+    pub files: Vec<String>,
+    /// regime label of each sample
+    pub regime: Vec<&'static str>,
+    /// physical variables effects act through
+    pub variables: Vec<Variable>,
+    /// noise floor of the force channel estimated from the data, N
+    pub force_noise: f64,
+    /// noise floor of the pressure channel, kPa (NaN when none)
+    pub pressure_noise: f64,
+    /// median sample interval, s
+    pub dt: f64,
+    /// whether every log ran at (about) one speed, so that seal and viscous friction are the same offset
+    pub single_speed: bool,
+}
+
+impl Evaluation {
+    /// A variable by name.
+    pub fn variable(&self, name: &str) -> Option<&[f64]> {
+        self.variables.iter().find(|v| v.name == name).map(|v| v.values.as_slice())
+    }
+
+    /// chi^2 of PHYSICS.md section 7: each channel's residuals over its noise floor, squared, summed.
+    pub fn chi2(&self) -> f64 {
+        let f: f64 = self.force_residual.iter().map(|r| (r / self.force_noise).powi(2)).sum();
+        let p: f64 = if self.pressure_noise.is_finite() && self.pressure_noise > 0.0 {
+            self.pressure_residual.iter().map(|r| (r / self.pressure_noise).powi(2)).sum()
+        } else {
+            0.0
+        };
+        f + p
+    }
+
+    /// Scored samples N.
+    pub fn n(&self) -> usize {
+        self.force_residual.len() + if self.pressure_noise.is_finite() { self.pressure_residual.len() } else { 0 }
+    }
+}
+
+/// A kind of model that diagnosis can refit and evaluate.
+pub trait Subject: Sync {
+    /// pump, actuator or transient
+    fn kind(&self) -> Kind;
+    /// Fit the model with exactly `effects`, starting from `start`'s parameters where it has them,
+    /// on `part` of the data. Returns the model file (not written).
+    fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile>;
+    /// Evaluate a model on `part` of the data.
+    fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation>;
+    /// Whether the data can be split into halves for a held-out check.
+    fn can_hold_out(&self) -> bool;
+}
