@@ -2,6 +2,7 @@
 //! uses (lines and dots over labelled axes); the per-kind modules lay out their figures.
 
 pub mod figure;
+pub mod history;
 
 pub use figure::{Figure, Series, Style};
 pub mod actuator;
