@@ -4,6 +4,7 @@
 //! as the model plus that effect and ranks them; a [`subject::Subject`] is what each kind
 //! of model provides for that.
 
+pub mod compare;
 pub mod engine;
 pub mod evidence;
 pub mod residuals;
