@@ -29,6 +29,12 @@ enum Command {
     FitTransient(cli::fit_transient::Args),
     /// Draw SVG figures of a model against its data.
     Report(cli::report::Args),
+    /// Compare a model with measurements: RMSE and fit % per file and regime, the worst stretch.
+    Compare(cli::compare::Args),
+    /// Where a model fails and which physical effect of the catalogue is missing.
+    Diagnose(cli::diagnose::Args),
+    /// List every version of a kind's model with its effects and error, and draw the error waterfall.
+    History(cli::history::Args),
     /// Check model files: schema, physical bounds, stale data, limits, and (with --data) a refit.
     Validate(cli::validate::Args),
 }
@@ -43,6 +49,9 @@ fn main() -> ExitCode {
         Command::FitTransient(a) => cli::fit_transient::run(a),
         Command::Report(a) => cli::report::run(a),
         Command::Validate(a) => cli::validate::run(a),
+        Command::Diagnose(a) => cli::diagnose::run(a),
+        Command::Compare(a) => cli::compare::run(a),
+        Command::History(a) => cli::history::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,9 +1,12 @@
 //! The subcommands, one file each. Each has `Args` (clap) and `run`.
 
+pub mod compare;
+pub mod diagnose;
 pub mod fit_actuator;
 pub mod fit_output;
 pub mod fit_pump;
 pub mod fit_transient;
+pub mod history;
 pub mod inspect;
 pub mod refit;
 pub mod report;

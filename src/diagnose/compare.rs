@@ -86,18 +86,12 @@ pub fn compare(e: &Evaluation, window: usize) -> Comparison {
         })
         .filter(|g| g.n > 0)
         .collect();
-    let mut names: Vec<&'static str> = vec![];
-    for r in &e.regime {
-        if !names.contains(r) {
-            names.push(r);
-        }
-    }
-    let regimes = names
-        .iter()
-        .map(|name| {
-            let idx: Vec<usize> = all.iter().copied().filter(|&i| e.regime[i] == *name).collect();
-            group(name.to_string(), e, &idx)
+    let regimes = (0..e.regime_names.len())
+        .map(|k| {
+            let idx: Vec<usize> = all.iter().copied().filter(|&i| e.regime[i] as usize == k).collect();
+            group(e.regime_names[k].clone(), e, &idx)
         })
+        .filter(|g| g.n > 0)
         .collect();
     Comparison {
         overall,
@@ -134,9 +128,10 @@ fn worst_stretch(e: &Evaluation, w: usize) -> Option<WorstStretch> {
     let mean_r = r[idx.clone()].iter().sum::<f64>() / w as f64;
     let mut counts: Vec<(&str, usize)> = vec![];
     for i in idx.clone() {
-        match counts.iter_mut().find(|c| c.0 == e.regime[i]) {
+        let name = e.regime_of(i);
+        match counts.iter_mut().find(|c| c.0 == name) {
             Some(c) => c.1 += 1,
-            None => counts.push((e.regime[i], 1)),
+            None => counts.push((name, 1)),
         }
     }
     let regime = counts.iter().max_by_key(|c| c.1).map(|c| c.0.to_string()).unwrap_or_default();
@@ -169,7 +164,8 @@ mod tests {
             time: (0..n).map(|i| i as f64 * 0.01).collect(),
             file: vec![0; n],
             files: vec!["a.csv".into()],
-            regime: vec!["stage 1"; n],
+            regime: vec![0; n],
+            regime_names: vec!["stage 1".into(), "valve open".into()],
             force_noise: 0.01,
             pressure_noise: f64::NAN,
             dt: 0.01,
@@ -177,7 +173,7 @@ mod tests {
         };
         for i in 600..650 {
             e.force_residual[i] = -0.5;
-            e.regime[i] = "valve open";
+            e.regime[i] = 1;
         }
         let c = compare(&e, 50);
         let w = c.worst.unwrap();

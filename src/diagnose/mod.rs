@@ -4,11 +4,14 @@
 //! as the model plus that effect and ranks them; a [`subject::Subject`] is what each kind
 //! of model provides for that.
 
+pub mod actuator;
 pub mod compare;
 pub mod engine;
 pub mod evidence;
+pub mod pump;
 pub mod residuals;
 pub mod subject;
+pub mod transient;
 
 pub use engine::{diagnose, Candidate, Diagnosis};
 pub use subject::{Evaluation, Part, Subject, Variable};

@@ -44,8 +44,10 @@ pub struct Evaluation {
     pub file: Vec<usize>,
     /// the files, by index
     pub files: Vec<String>,
-    /// regime label of each sample
-    pub regime: Vec<&'static str>,
+    /// regime of each sample, an index into `regime_names`
+    pub regime: Vec<u16>,
+    /// the regimes' names
+    pub regime_names: Vec<String>,
     /// physical variables effects act through
     pub variables: Vec<Variable>,
     /// noise floor of the force channel estimated from the data, N
@@ -59,6 +61,23 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
+    /// Append the regime `name` for the next sample.
+    pub fn push_regime(&mut self, name: &str) {
+        let i = match self.regime_names.iter().position(|n| n == name) {
+            Some(i) => i,
+            None => {
+                self.regime_names.push(name.to_string());
+                self.regime_names.len() - 1
+            }
+        };
+        self.regime.push(i as u16);
+    }
+
+    /// The regime name of sample `i`.
+    pub fn regime_of(&self, i: usize) -> &str {
+        &self.regime_names[self.regime[i] as usize]
+    }
+
     /// A variable by name.
     pub fn variable(&self, name: &str) -> Option<&[f64]> {
         self.variables.iter().find(|v| v.name == name).map(|v| v.values.as_slice())

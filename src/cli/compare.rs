@@ -1,0 +1,81 @@
+//! `sysid compare`: a model against measurements, per file and per regime.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use sysid::dataset::Dataset;
+use sysid::diagnose::compare::{compare, Comparison, GroupFit};
+use sysid::diagnose::Part;
+use sysid::modelfile::ModelFile;
+
+/// Arguments of `sysid compare`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// the model file (fits/<kind>/vNNNN.json)
+    pub model_file: PathBuf,
+    /// the data set to compare it with (it may never have seen it)
+    pub dataset: PathBuf,
+    /// length of the stretch searched for the worst fit, s
+    #[arg(long, default_value_t = 1.0)]
+    pub window: f64,
+    /// print one JSON object instead of tables
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Run `sysid compare`.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let model = ModelFile::load(&args.model_file)?;
+    let ds = Dataset::open(&args.dataset)?;
+    if ds.files(model.kind).is_empty() {
+        anyhow::bail!("{}: no {} logs in this data set ({}/)", args.dataset.display(), model.kind.name(), model.kind.subdir());
+    }
+    let subject = super::diagnose::subject(model.kind, &ds)?;
+    let e = subject.evaluate(&model, Part::All)?;
+    let window = ((args.window / e.dt).round() as usize).max(2);
+    let c = compare(&e, window);
+    if args.json {
+        let mut v = serde_json::to_value(&c)?;
+        v["model_file"] = serde_json::json!(args.model_file.display().to_string());
+        v["kind"] = serde_json::json!(model.kind.name());
+        super::print_json(&v);
+    } else {
+        print!("{}", table(&args.model_file, &model, &c));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn row(s: &mut String, g: &GroupFit) {
+    use std::fmt::Write;
+    let p = g.rmse_pressure_kpa.map(|p| format!("{p:.4}")).unwrap_or_else(|| "-".into());
+    let _ = writeln!(
+        s,
+        "  {:<44} {:>8} {:>10.4} {:>8.2} {:>10.4} {:>8.2} {:>10}",
+        g.name, g.n, g.rmse_force_n, g.fit_percent, g.mean_residual_n, g.rmse_over_noise, p
+    );
+}
+
+fn table(path: &std::path::Path, m: &ModelFile, c: &Comparison) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "{} ({} model `{}`) against the data", path.display(), m.kind.name(), m.model);
+    let _ = writeln!(s, "  noise floor: force {:.4} N{}", c.noise_floor_force_n, c.noise_floor_pressure_kpa.map(|p| format!(", tank pressure {p:.4} kPa")).unwrap_or_default());
+    let head = format!("  {:<44} {:>8} {:>10} {:>8} {:>10} {:>8} {:>10}", "", "samples", "RMSE (N)", "fit %", "mean (N)", "x noise", "P (kPa)");
+    let _ = writeln!(s, "\n{head}");
+    row(&mut s, &c.overall);
+    let _ = writeln!(s, "  per file");
+    for g in &c.files {
+        row(&mut s, g);
+    }
+    let _ = writeln!(s, "  per regime");
+    for g in &c.regimes {
+        row(&mut s, g);
+    }
+    if let Some(w) = &c.worst {
+        let _ = writeln!(
+            s,
+            "\n  worst stretch: {} from {:.2} s to {:.2} s, RMSE {:.4} N: {}",
+            w.file, w.t_start, w.t_end, w.rmse_force_n, w.what
+        );
+    }
+    s
+}

@@ -1,0 +1,102 @@
+//! Diagnosis of quasi-static actuator models; held-out halves are whole files.
+
+use super::evidence::var;
+use super::subject::{Evaluation, Part, Subject, Variable};
+use crate::dataset::{ActuatorLog, Kind};
+use crate::fit::actuator::{fit_actuator, predict_actuator, start_values, ActuatorOptions};
+use crate::fit::stats;
+use crate::model::Effect;
+use crate::modelfile::ModelFile;
+use crate::rig::Rig;
+use crate::units::{KPA, MM};
+use crate::Result;
+
+/// Actuator logs, whole and split by file into two halves.
+pub struct ActuatorSubject {
+    rig: Rig,
+    logs: Vec<ActuatorLog>,
+}
+
+impl ActuatorSubject {
+    /// The subject over these logs.
+    pub fn new(logs: Vec<ActuatorLog>, rig: Rig) -> ActuatorSubject {
+        ActuatorSubject { rig, logs }
+    }
+
+    fn logs(&self, part: Part) -> Vec<ActuatorLog> {
+        split(&self.logs, part)
+    }
+}
+
+/// Whole files, alternating: even-numbered ones train, odd-numbered ones are held out.
+pub(super) fn split<T: Clone>(logs: &[T], part: Part) -> Vec<T> {
+    match part {
+        Part::All => logs.to_vec(),
+        Part::Train => logs.iter().step_by(2).cloned().collect(),
+        Part::Test => logs.iter().skip(1).step_by(2).cloned().collect(),
+    }
+}
+
+impl Subject for ActuatorSubject {
+    fn kind(&self) -> Kind {
+        Kind::Actuator
+    }
+
+    fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
+        let opts = ActuatorOptions { effects: effects.to_vec(), start: Some(start_values(start)) };
+        Ok(fit_actuator(&self.logs(part), &self.rig, &opts)?.model_file)
+    }
+
+    fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
+        let logs = self.logs(part);
+        let preds = predict_actuator(model, &logs)?;
+        let mut e = Evaluation::default();
+        let (mut dir, mut speed, mut d, mut p, mut time, mut p0) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+        let mut dts = vec![];
+        let mut speeds = vec![];
+        for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
+            e.files.push(log.path.display().to_string());
+            let n = log.t.len();
+            for i in 0..n {
+                let (a, b) = (i.saturating_sub(3), (i + 4).min(n));
+                let v = if log.t[b - 1] > log.t[a] { (log.d[b - 1] - log.d[a]) / (log.t[b - 1] - log.t[a]) } else { 0.0 };
+                let moving = v.abs() > 0.2 * MM;
+                e.force.push(pr.force_measured[i]);
+                e.force_model.push(pr.force[i]);
+                e.force_residual.push(pr.force_measured[i] - pr.force[i]);
+                e.pressure_residual.push((pr.pressure_measured[i] - pr.pressure[i]) / KPA);
+                e.time.push(log.t[i]);
+                e.file.push(fi);
+                e.push_regime(if i < pr.edge { "closed" } else { &pr.regime[i] });
+                dir.push(if moving { v.signum() } else { 0.0 });
+                speed.push(if moving { v / MM } else { 0.0 });
+                if moving {
+                    speeds.push(v.abs());
+                }
+                d.push(log.d[i] / MM);
+                p.push(pr.pressure_measured[i] / KPA);
+                time.push(log.t[i]);
+                p0.push(pr.p_t0_gauge / KPA);
+            }
+            dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
+        }
+        e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
+        e.pressure_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice())) / KPA;
+        e.dt = stats::median(&dts);
+        let (lo, hi) = (stats::median(&speeds) * 0.85, stats::median(&speeds) * 1.15);
+        e.single_speed = speeds.iter().all(|s| *s >= lo && *s <= hi);
+        e.variables = vec![
+            Variable { name: var::DIRECTION, values: dir },
+            Variable { name: var::SPEED, values: speed },
+            Variable { name: var::D, values: d },
+            Variable { name: var::PRESSURE, values: p },
+            Variable { name: var::TIME, values: time },
+            Variable { name: var::P0_LOG, values: p0 },
+        ];
+        Ok(e)
+    }
+
+    fn can_hold_out(&self) -> bool {
+        self.logs.len() >= 4
+    }
+}

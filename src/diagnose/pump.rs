@@ -1,0 +1,148 @@
+//! Diagnosis of pump models: refit with candidate effects and evaluate, the held-out
+//! halves made of whole blocks of strokes (each block its own log, its tank pressure
+//! started from its first readings).
+
+use super::evidence::var;
+use super::subject::{Evaluation, Part, Subject, Variable};
+use crate::dataset::{Kind, PumpLog};
+use crate::fit::pump::{fit_pump, predict, PumpFitOptions, PumpModelKind, Start};
+use crate::fit::stats;
+use crate::model::Effect;
+use crate::modelfile::ModelFile;
+use crate::rig::Rig;
+use crate::segment::strokes;
+use crate::units::{KPA, MM};
+use crate::{Error, Result};
+
+/// Pump logs, whole and cut into alternating blocks of strokes.
+pub struct PumpSubject {
+    rig: Rig,
+    logs: Vec<PumpLog>,
+    train: Vec<PumpLog>,
+    test: Vec<PumpLog>,
+}
+
+fn slice(log: &PumpLog, a: usize, b: usize, tag: &str) -> PumpLog {
+    let mut path = log.path.clone().into_os_string();
+    path.push(format!("#{tag}"));
+    PumpLog {
+        path: path.into(),
+        t: log.t[a..b].to_vec(),
+        d: log.d[a..b].to_vec(),
+        force: log.force[a..b].to_vec(),
+        p_tank: log.p_tank[a..b].to_vec(),
+        lines: log.lines.get(a..b).map(<[usize]>::to_vec).unwrap_or_default(),
+    }
+}
+
+impl PumpSubject {
+    /// Prepare the logs: find their strokes and cut them into blocks for the held-out check.
+    pub fn new(logs: Vec<PumpLog>, rig: Rig) -> PumpSubject {
+        let (mut train, mut test) = (vec![], vec![]);
+        for log in &logs {
+            let m = strokes::motion(&log.t, &log.d);
+            let travel = 0.2 * (rig.pump_initial_length - rig.pump_l2).max(5.0 * MM);
+            let st = strokes::strokes(&log.d, &m, travel);
+            if st.len() < 4 {
+                continue;
+            }
+            // Blocks of whole strokes, cut in the rest between strokes, at least four per log.
+            let per = (st.len() / 6).max(1);
+            let mut cuts = vec![0usize];
+            for (k, s) in st.iter().enumerate().skip(per).step_by(per) {
+                let prev_end = st[k - 1].end.min(s.start);
+                cuts.push((prev_end + s.start) / 2);
+            }
+            cuts.push(log.t.len());
+            cuts.dedup();
+            for (j, w) in cuts.windows(2).enumerate() {
+                if w[1] - w[0] < 20 {
+                    continue;
+                }
+                let part = slice(log, w[0], w[1], &format!("block{j}"));
+                if j % 2 == 0 {
+                    train.push(part);
+                } else {
+                    test.push(part);
+                }
+            }
+        }
+        PumpSubject { rig, logs, train, test }
+    }
+
+    fn logs(&self, part: Part) -> &[PumpLog] {
+        match part {
+            Part::All => &self.logs,
+            Part::Train => &self.train,
+            Part::Test => &self.test,
+        }
+    }
+}
+
+impl Subject for PumpSubject {
+    fn kind(&self) -> Kind {
+        Kind::Pump
+    }
+
+    fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
+        let model = PumpModelKind::from_name(&start.model)
+            .ok_or_else(|| Error::Data(format!("pump model `{}` is not one this sysid fits", start.model)))?;
+        let opts = PumpFitOptions { model, effects: effects.to_vec(), start: Some(Start::from_model_file(start, None)) };
+        Ok(fit_pump(self.logs(part), &self.rig, &opts)?.to_model_file_unhashed())
+    }
+
+    fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
+        let logs = self.logs(part);
+        let preds = predict(model, logs)?;
+        let mut e = Evaluation { dt: f64::NAN, pressure_noise: f64::NAN, ..Default::default() };
+        let (mut dir, mut speed, mut d, mut p, mut time) = (vec![], vec![], vec![], vec![], vec![]);
+        let mut dts = vec![];
+        for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
+            let m = strokes::motion(&log.t, &log.d);
+            e.files.push(log.path.display().to_string());
+            for i in 0..log.t.len() {
+                e.force.push(log.force[i]);
+                e.force_model.push(pr.force[i]);
+                e.force_residual.push(log.force[i] - pr.force[i]);
+                e.pressure_residual.push((log.p_tank[i] - pr.p_tank[i]) / KPA);
+                e.time.push(log.t[i]);
+                e.file.push(fi);
+                e.push_regime(pr.regime[i].name());
+                dir.push(f64::from(m.dir[i]));
+                speed.push(m.speed[i] / MM);
+                d.push(log.d[i] / MM);
+                p.push(log.p_tank[i] / KPA);
+                time.push(log.t[i]);
+            }
+            dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
+        }
+        e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
+        e.pressure_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice())) / KPA;
+        e.dt = stats::median(&dts);
+        e.single_speed = single_speed(logs);
+        e.variables = vec![
+            Variable { name: var::DIRECTION, values: dir },
+            Variable { name: var::SPEED, values: speed },
+            Variable { name: var::D, values: d },
+            Variable { name: var::PRESSURE, values: p },
+            Variable { name: var::TIME, values: time },
+        ];
+        Ok(e)
+    }
+
+    fn can_hold_out(&self) -> bool {
+        self.train.len() >= 2 && self.test.len() >= 2
+    }
+}
+
+/// Whether every stroke of every log runs at about one speed (within 15 %).
+fn single_speed(logs: &[PumpLog]) -> bool {
+    let mut v = vec![];
+    for log in logs {
+        let m = strokes::motion(&log.t, &log.d);
+        let st = strokes::strokes(&log.d, &m, 5.0 * MM);
+        v.extend(st.iter().map(|s| s.speed.abs()).filter(|s| *s > 0.0));
+    }
+    let (lo, hi) = v.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    v.is_empty() || hi <= 1.15 * lo
+}

@@ -1,0 +1,81 @@
+//! Diagnosis of valve-step transient models; held-out halves are whole files.
+
+use super::actuator::split;
+use super::evidence::var;
+use super::subject::{Evaluation, Part, Subject, Variable};
+use crate::dataset::{Kind, TransientLog};
+use crate::fit::stats;
+use crate::fit::transient::{fit_transient, predict_transient, TransientOptions};
+use crate::model::Effect;
+use crate::modelfile::ModelFile;
+use crate::rig::Rig;
+use crate::units::KPA;
+use crate::Result;
+
+/// Transient logs, whole and split by file into two halves.
+pub struct TransientSubject {
+    rig: Rig,
+    logs: Vec<TransientLog>,
+}
+
+impl TransientSubject {
+    /// The subject over these logs.
+    pub fn new(logs: Vec<TransientLog>, rig: Rig) -> TransientSubject {
+        TransientSubject { rig, logs }
+    }
+}
+
+impl Subject for TransientSubject {
+    fn kind(&self) -> Kind {
+        Kind::Transient
+    }
+
+    fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
+        let opts = TransientOptions {
+            effects: effects.to_vec(),
+            start: Some(start.parameters.iter().map(|(k, p)| (k.clone(), p.value)).collect()),
+            ..Default::default()
+        };
+        Ok(fit_transient(&split(&self.logs, part), &self.rig, &opts)?.model_file)
+    }
+
+    fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
+        let logs = split(&self.logs, part);
+        let preds = predict_transient(model, &logs)?;
+        let mut e = Evaluation { pressure_noise: f64::NAN, ..Default::default() };
+        let (mut since, mut p0, mut time, mut dfdt) = (vec![], vec![], vec![], vec![]);
+        let mut dts = vec![];
+        for (fi, pr) in preds.iter().enumerate() {
+            e.files.push(pr.path.display().to_string());
+            let n = pr.t.len();
+            for i in 0..n {
+                e.force.push(pr.force_measured[i]);
+                e.force_model.push(pr.force[i]);
+                e.force_residual.push(pr.force_measured[i] - pr.force[i]);
+                e.time.push(pr.t[i]);
+                e.file.push(fi);
+                e.push_regime(pr.regime[i]);
+                since.push(pr.t[i] - pr.t_c);
+                p0.push(pr.p_t0_gauge / KPA);
+                time.push(pr.t[i]);
+                let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+                dfdt.push(if pr.t[b] > pr.t[a] { (pr.force[b] - pr.force[a]) / (pr.t[b] - pr.t[a]) } else { 0.0 });
+            }
+            dts.extend(pr.t.windows(2).map(|w| w[1] - w[0]));
+        }
+        e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
+        e.dt = stats::median(&dts);
+        e.single_speed = false;
+        e.variables = vec![
+            Variable { name: var::SINCE_EDGE, values: since },
+            Variable { name: var::P0_LOG, values: p0 },
+            Variable { name: var::TIME, values: time },
+            Variable { name: var::DFDT, values: dfdt },
+        ];
+        Ok(e)
+    }
+
+    fn can_hold_out(&self) -> bool {
+        self.logs.len() >= 4
+    }
+}
