@@ -53,7 +53,7 @@ fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::
         .iter()
         .map(|c| {
             serde_json::json!({
-                "effect": c.effect.name(),
+                "effect": c.effect,
                 "rmse": c.rmse,
                 "delta_bic": if c.delta_bic.is_finite() { serde_json::json!(c.delta_bic) } else { serde_json::Value::Null },
                 "heldout": c.heldout,
@@ -74,7 +74,7 @@ fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::
         "heldout": d.heldout,
         "analysis": d.analysis,
         "candidates": candidates,
-        "recommended": d.recommended.map(|e| e.name()),
+        "recommended": d.recommended,
         "verdict": d.verdict,
     })
 }
@@ -109,7 +109,7 @@ fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
     for c in &d.candidates {
         let params: Vec<String> = c.parameters.iter().map(|(k, p)| format!("{k} = {:.4} ± {:.2e} {}", p.value, p.stderr, p.unit)).collect();
         let held = c.heldout.map(|h| format!("{h:.3}")).unwrap_or_else(|| "-".into());
-        let _ = writeln!(s, "  {:<20} {:>10.4} {:>12.1} {:>10}  {}", c.effect.name(), c.rmse.force_n, c.delta_bic, held, params.join(", "));
+        let _ = writeln!(s, "  {:<20} {:>10.4} {:>12.1} {:>10}  {}", c.effect, c.rmse.force_n, c.delta_bic, held, params.join(", "));
         let _ = writeln!(s, "      {}", c.evidence);
         if let Some(w) = &c.why_not {
             let _ = writeln!(s, "      not recommended: {w}");
@@ -117,8 +117,8 @@ fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
     }
     let _ = writeln!(s);
     let _ = writeln!(s, "  verdict: {}", d.verdict);
-    if let Some(e) = d.recommended {
-        let _ = writeln!(s, "  next: sysid fit-{} DATASET --from {} --add {}", m.kind.name(), path.display(), e.name());
+    if let Some(e) = &d.recommended {
+        let _ = writeln!(s, "  next: sysid fit-{} DATASET --from {} --add {e}", m.kind.name(), path.display());
     }
     s
 }

@@ -1,11 +1,82 @@
-//! Refit a model file from a data set with its recorded effects (for `validate --data`).
+//! Refit a model file from a data set with its recorded model and effects, from the
+//! rig's nominal start as `fit-*` would, and compare (for `validate --data`).
 
 use std::path::Path;
+use sysid::dataset::{Dataset, Kind};
+use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
+use sysid::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind};
+use sysid::fit::transient::{fit_transient, TransientOptions};
 use sysid::modelfile::ModelFile;
 use sysid::validate::Failure;
 
-/// Refit `m` on `data` and compare; one failure per parameter or metric that moved.
+/// Refit `m` from scratch on `data` (the same kind's logs) with the model and effects it
+/// records.
+pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
+    let ds = Dataset::open(data)?;
+    Ok(match m.kind {
+        Kind::Pump => {
+            let model = PumpModelKind::from_name(&m.model).ok_or_else(|| anyhow::anyhow!("unknown pump model `{}`", m.model))?;
+            let opts = PumpFitOptions { model, effects: m.effects.clone(), start: None };
+            fit_pump(&ds.pump_logs()?, &ds.rig, &opts)?.to_model_file_unhashed()
+        }
+        Kind::Actuator => fit_actuator(&ds.actuator_logs()?, &ds.rig, &ActuatorOptions { effects: m.effects.clone(), start: None })?.model_file,
+        Kind::Transient => {
+            let mut opts = TransientOptions { effects: m.effects.clone(), ..Default::default() };
+            if let Some(p) = m.extra.get("normalisation").and_then(|v| v.as_str()).and_then(|s| s.strip_prefix("static:")) {
+                opts.static_model = Some(ModelFile::load(Path::new(p))?);
+                opts.static_path = Some(p.into());
+            }
+            fit_transient(&ds.transient_logs()?, &ds.rig, &opts)?.model_file
+        }
+    })
+}
+
+fn base(p: &str) -> &str {
+    p.rsplit(['/', '\\']).next().unwrap_or(p)
+}
+
+/// Refit `m` on `data` and compare: one failure per parameter that moved by more than its
+/// standard error, and one if the RMSE grew by more than 2 %.
 pub fn check_refit(path: &Path, m: &ModelFile, data: &Path) -> anyhow::Result<Vec<Failure>> {
-    let _ = (m, data);
-    Ok(vec![Failure { file: path.to_path_buf(), what: "refit check not available yet".into() }])
+    let fail = |what: String| Failure { file: path.to_path_buf(), what };
+    let ds = Dataset::open(data)?;
+    let mut want: Vec<&str> = m.data.iter().map(|d| base(&d.path)).collect();
+    let have_paths: Vec<String> = ds.files(m.kind).iter().map(|p| p.display().to_string()).collect();
+    let mut have: Vec<&str> = have_paths.iter().map(|p| base(p)).collect();
+    want.sort();
+    have.sort();
+    if want != have {
+        return Ok(vec![fail(format!(
+            "the data set's {} logs ({}) are not the ones the model was fitted to ({})",
+            m.kind.name(),
+            have.join(", "),
+            want.join(", ")
+        ))]);
+    }
+    let new = match refit(m, data) {
+        Ok(n) => n,
+        Err(e) => return Ok(vec![fail(format!("the refit failed: {e}"))]),
+    };
+    let mut out = vec![];
+    for (name, p) in &m.parameters {
+        let Some(q) = new.parameters.get(name) else {
+            out.push(fail(format!("the refit has no parameter {name}")));
+            continue;
+        };
+        let tol = p.stderr.max(1e-9 * p.value.abs()).max(1e-12);
+        if !((q.value - p.value).abs() <= tol) {
+            out.push(fail(format!(
+                "refit moved {name} from {} to {} {} ({:.1} standard errors): refresh the fits on purpose if the change is meant",
+                p.value,
+                q.value,
+                p.unit,
+                (q.value - p.value).abs() / p.stderr
+            )));
+        }
+    }
+    let (old, now) = (m.metrics.rmse.force_n, new.metrics.rmse.force_n);
+    if now > old * 1.02 + 1e-12 {
+        out.push(fail(format!("the recorded force RMSE {old:.4} N does not hold: the refit reaches {now:.4} N")));
+    }
+    Ok(out)
 }

@@ -1,7 +1,7 @@
 //! Diagnosis of quasi-static actuator models; held-out halves are whole files.
 
 use super::evidence::var;
-use super::subject::{Evaluation, Part, Subject, Variable};
+use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::actuator::{fit_actuator, predict_actuator, start_values, ActuatorOptions};
 use crate::fit::stats;
@@ -98,5 +98,10 @@ impl Subject for ActuatorSubject {
 
     fn can_hold_out(&self) -> bool {
         self.logs.len() >= 4
+    }
+
+    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
+        let logs = subtract(self.logs(part), offsets, |l: &mut ActuatorLog| &mut l.force);
+        Box::new(ActuatorSubject { rig: self.rig.clone(), logs })
     }
 }

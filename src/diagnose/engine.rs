@@ -4,6 +4,7 @@
 
 use super::evidence::{evidence, var};
 use super::residuals::{self, Peak, Whiteness};
+use super::custom::{fit_custom, param_table, terms, CustomEffect, Registry};
 use super::subject::{Evaluation, Part, Subject};
 use crate::fit::stats;
 use crate::model::Effect;
@@ -21,8 +22,11 @@ pub const AT_FLOOR: f64 = 1.10;
 /// One candidate effect, fitted.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Candidate {
-    /// the effect
-    pub effect: Effect,
+    /// the effect's name (a catalogue name, or a registered custom effect's)
+    pub effect: String,
+    /// the catalogue effect, when it is one
+    #[serde(skip)]
+    pub builtin: Option<Effect>,
     /// RMSE the model with it reaches
     pub rmse: Channels,
     /// BIC of the model minus BIC with the effect (positive: the effect helps)
@@ -81,8 +85,8 @@ pub struct Diagnosis {
     pub analysis: Analysis,
     /// candidates, best first
     pub candidates: Vec<Candidate>,
-    /// the effect to add, or none
-    pub recommended: Option<Effect>,
+    /// the effect to add (its name), or none
+    pub recommended: Option<String>,
     /// the verdict in a sentence or two
     pub verdict: String,
 }
@@ -146,8 +150,22 @@ fn relative_cut(base: &Channels, cand: &Channels, floor: &Channels) -> f64 {
     best
 }
 
-/// Diagnose `model` on the subject's data: steps 1-4 of issue 5.
+/// Diagnose `model` on the subject's data against the catalogue: steps 1-4 of issue 5.
 pub fn diagnose<S: Subject + ?Sized>(subject: &S, model: &ModelFile) -> Result<Diagnosis> {
+    diagnose_with(subject, model, &Registry::new())
+}
+
+/// What a candidate fit produced, before it is scored.
+struct Fitted {
+    model: ModelFile,
+    eval: Evaluation,
+    extra_params: usize,
+    parameters: BTreeMap<String, ParamOwned>,
+    heldout: Option<f64>,
+}
+
+/// [`diagnose`], with the custom effects of `registry` as candidates beside the catalogue's.
+pub fn diagnose_with<S: Subject + ?Sized>(subject: &S, model: &ModelFile, registry: &Registry) -> Result<Diagnosis> {
     let kind = subject.kind();
     let base_eval = subject.evaluate(model, Part::All)?;
     let base = channels(&base_eval);
@@ -161,43 +179,27 @@ pub fn diagnose<S: Subject + ?Sized>(subject: &S, model: &ModelFile) -> Result<D
     } else {
         None
     };
-    let missing: Vec<Effect> = Effect::ALL.into_iter().filter(|e| e.applies_to(kind) && !model.effects.contains(e)).collect();
-    let fit_one = |effect: Effect| -> Candidate {
-        let mut effects = model.effects.clone();
-        effects.push(effect);
-        effects.sort();
-        let ev = evidence(effect, kind, &base_eval);
-        let failed = |why: String| Candidate {
-            effect,
-            rmse: base,
-            delta_bic: f64::NEG_INFINITY,
-            heldout: None,
-            parameters: BTreeMap::new(),
-            evidence: ev.clone(),
-            earns: false,
-            why_not: Some(why),
-            model: None,
+    let score = |name: String, builtin: Option<Effect>, ev: String, fitted: Result<Fitted>| -> Candidate {
+        let f = match fitted {
+            Ok(f) => f,
+            Err(e) => {
+                return Candidate {
+                    effect: name,
+                    builtin,
+                    rmse: base,
+                    delta_bic: f64::NEG_INFINITY,
+                    heldout: None,
+                    parameters: BTreeMap::new(),
+                    evidence: ev,
+                    earns: false,
+                    why_not: Some(format!("the fit with it failed: {e}")),
+                    model: None,
+                }
+            }
         };
-        let m = match subject.fit(&effects, model, Part::All) {
-            Ok(m) => m,
-            Err(e) => return failed(format!("the fit with it failed: {e}")),
-        };
-        let e = match subject.evaluate(&m, Part::All) {
-            Ok(e) => e,
-            Err(e) => return failed(format!("the model with it cannot be evaluated: {e}")),
-        };
-        let rmse = channels(&e);
-        let delta_bic = bic - bic_of(&m, &e);
-        let heldout = if hold {
-            subject.fit(&effects, model, Part::Train).and_then(|mt| subject.evaluate(&mt, Part::Test)).ok().map(|e| normalised_rms(&e))
-        } else {
-            None
-        };
-        let parameters = effect
-            .params(kind)
-            .iter()
-            .filter_map(|s| m.parameters.get(s.name).map(|p| (s.name.to_string(), p.clone())))
-            .collect();
+        let rmse = channels(&f.eval);
+        let k = f.model.parameters.len() + f.model.nuisance.len() + f.extra_params;
+        let delta_bic = bic - stats::bic(f.eval.chi2(), k, f.eval.n());
         let cut = relative_cut(&base, &rmse, &floor);
         let why_not = if analysis.at_noise_floor {
             Some("the residual is already at the noise floor".to_string())
@@ -205,15 +207,67 @@ pub fn diagnose<S: Subject + ?Sized>(subject: &S, model: &ModelFile) -> Result<D
             Some(format!("BIC drops by only {delta_bic:.1} (threshold {BIC_THRESHOLD})"))
         } else if cut < MIN_RMSE_CUT {
             Some(format!("cuts the RMSE by only {:.1} % (needs {:.0} %)", 100.0 * cut, 100.0 * MIN_RMSE_CUT))
-        } else if let (Some(h), Some(b)) = (heldout, base_held) {
+        } else if let (Some(h), Some(b)) = (f.heldout, base_held) {
             (h > b * 0.97).then(|| format!("does not help on held-out data ({h:.3} against {b:.3})"))
         } else {
             None
         };
-        Candidate { effect, rmse, delta_bic, heldout, parameters, evidence: ev, earns: why_not.is_none(), why_not, model: Some(m) }
+        Candidate {
+            effect: name,
+            builtin,
+            rmse,
+            delta_bic,
+            heldout: f.heldout,
+            parameters: f.parameters,
+            evidence: ev,
+            earns: why_not.is_none(),
+            why_not,
+            model: Some(f.model),
+        }
     };
+    let fit_builtin = |effect: Effect| -> Result<Fitted> {
+        let mut effects = model.effects.clone();
+        effects.push(effect);
+        effects.sort();
+        let m = subject.fit(&effects, model, Part::All)?;
+        let eval = subject.evaluate(&m, Part::All)?;
+        let heldout = if hold {
+            subject.fit(&effects, model, Part::Train).and_then(|mt| subject.evaluate(&mt, Part::Test)).ok().map(|e| normalised_rms(&e))
+        } else {
+            None
+        };
+        let parameters = effect.params(kind).iter().filter_map(|s| m.parameters.get(s.name).map(|p| (s.name.to_string(), p.clone()))).collect();
+        Ok(Fitted { model: m, eval, extra_params: 0, parameters, heldout })
+    };
+    let fit_user = |effect: &dyn CustomEffect| -> Result<Fitted> {
+        let all = fit_custom(subject, effect, model, Part::All)?;
+        let heldout = if hold {
+            fit_custom(subject, effect, model, Part::Train).ok().and_then(|tr| {
+                let mut test = subject.evaluate(&tr.model, Part::Test).ok()?;
+                let t = terms(effect, &test, &tr.params);
+                for (r, t) in test.force_residual.iter_mut().zip(&t) {
+                    *r -= t;
+                }
+                Some(normalised_rms(&test))
+            })
+        } else {
+            None
+        };
+        let parameters = param_table(effect, &all.params, &all.stderr);
+        Ok(Fitted { extra_params: all.params.len(), model: all.model, eval: all.evaluation, parameters, heldout })
+    };
+    let missing: Vec<Effect> = Effect::ALL.into_iter().filter(|e| e.applies_to(kind) && !model.effects.contains(e)).collect();
+    let custom: Vec<&dyn CustomEffect> = registry.for_kind(kind).collect();
     let mut candidates: Vec<Candidate> = std::thread::scope(|s| {
-        let hs: Vec<_> = missing.iter().map(|&e| s.spawn(move || fit_one(e))).collect();
+        let mut hs = vec![];
+        for &e in &missing {
+            let (score, fit_builtin, base_eval) = (&score, &fit_builtin, &base_eval);
+            hs.push(s.spawn(move || score(e.name().to_string(), Some(e), evidence(e, kind, base_eval), fit_builtin(e))));
+        }
+        for &c in &custom {
+            let (score, fit_user, base_eval) = (&score, &fit_user, &base_eval);
+            hs.push(s.spawn(move || score(c.name().to_string(), None, c.evidence(base_eval), fit_user(c))));
+        }
         hs.into_iter().map(|h| h.join().expect("candidate fit thread")).collect()
     });
     candidates.sort_by(|a, b| b.earns.cmp(&a.earns).then(b.delta_bic.total_cmp(&a.delta_bic)));
@@ -221,7 +275,7 @@ pub fn diagnose<S: Subject + ?Sized>(subject: &S, model: &ModelFile) -> Result<D
     Ok(Diagnosis { rmse: base, noise_floor: floor, bic, heldout: base_held, analysis, candidates, recommended, verdict })
 }
 
-fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<Effect>, String) {
+fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<String>, String) {
     if a.at_noise_floor {
         return (None, "none: the residual is at the noise floor; no effect earns its parameter".into());
     }
@@ -229,8 +283,9 @@ fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<Effect>
     if let Some(best) = earning.first() {
         // Seal and viscous friction are one constant offset when every log runs at one speed.
         let pair = [Effect::SealFriction, Effect::ViscousFriction];
-        if e.single_speed && pair.contains(&best.effect) {
-            if let Some(other) = earning.iter().find(|c| c.effect != best.effect && pair.contains(&c.effect)) {
+        let in_pair = |c: &Candidate| c.builtin.is_some_and(|b| pair.contains(&b));
+        if e.single_speed && in_pair(best) {
+            if let Some(other) = earning.iter().find(|c| c.effect != best.effect && in_pair(c)) {
                 if other.delta_bic >= 0.9 * best.delta_bic {
                     return (
                         None,
@@ -242,7 +297,7 @@ fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<Effect>
                 }
             }
         }
-        return (Some(best.effect), format!("add {}: {}", best.effect, best.evidence));
+        return (Some(best.effect.clone()), format!("add {}: {}", best.effect, best.evidence));
     }
     // Structured but unexplained?
     let strong: Vec<String> = a

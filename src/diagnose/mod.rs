@@ -6,6 +6,7 @@
 
 pub mod actuator;
 pub mod compare;
+pub mod custom;
 pub mod engine;
 pub mod evidence;
 pub mod pump;

@@ -3,7 +3,7 @@
 //! started from its first readings).
 
 use super::evidence::var;
-use super::subject::{Evaluation, Part, Subject, Variable};
+use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::pump::{fit_pump, predict, PumpFitOptions, PumpModelKind, Start};
 use crate::fit::stats;
@@ -132,6 +132,11 @@ impl Subject for PumpSubject {
 
     fn can_hold_out(&self) -> bool {
         self.train.len() >= 2 && self.test.len() >= 2
+    }
+
+    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
+        let logs = subtract(self.logs(part).to_vec(), offsets, |l: &mut PumpLog| &mut l.force);
+        Box::new(PumpSubject { rig: self.rig.clone(), logs, train: vec![], test: vec![] })
     }
 }
 

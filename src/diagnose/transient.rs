@@ -2,7 +2,7 @@
 
 use super::actuator::split;
 use super::evidence::var;
-use super::subject::{Evaluation, Part, Subject, Variable};
+use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::stats;
 use crate::fit::transient::{fit_transient, predict_transient, TransientOptions};
@@ -77,5 +77,10 @@ impl Subject for TransientSubject {
 
     fn can_hold_out(&self) -> bool {
         self.logs.len() >= 4
+    }
+
+    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
+        let logs = subtract(split(&self.logs, part), offsets, |l: &mut TransientLog| &mut l.force);
+        Box::new(TransientSubject { rig: self.rig.clone(), logs })
     }
 }
