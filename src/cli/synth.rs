@@ -1,16 +1,317 @@
-//! `sysid synth`.
+//! `sysid synth`: simulate the rig and write a data set with noise and its truth.
 
+use anyhow::Context;
 use std::process::ExitCode;
+use sysid::dataset::Kind;
+use sysid::model::effects::Effect;
+use sysid::synth::{
+    self, Delimiter, SynthConfig, TextEncoding, WriteOptions, WriterStyle, RIG_KEYS,
+};
 
 /// Arguments of `sysid synth`.
 #[derive(clap::Args)]
+#[command(after_long_help = help_tail(), after_help = "Run with --help for the effect names, their units and the rig keys.")]
 pub struct Args {
-    /// input path
-    pub path: std::path::PathBuf,
+    /// the data-set folder to write (rig.toml, instron/pump, instron/actuator, transient, truth.json)
+    pub out: std::path::PathBuf,
+    /// effects to switch on: NAME=VALUE[:VALUE],... ; `KIND.NAME=...` for one kind only
+    /// (`pump.seal-friction=1.2`); a name alone takes the nominal magnitude
+    #[arg(long, value_name = "LIST")]
+    pub effects: Option<String>,
+    /// noise seed (the same seed gives the same bytes)
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// which tests to simulate
+    #[arg(long, value_name = "LIST", default_value = "pump,actuator,transient")]
+    pub kinds: String,
+    /// the true rig, KEY=VALUE,... (see the keys below); rig.toml keeps the nominal values
+    #[arg(long, value_name = "LIST")]
+    pub rig: Option<String>,
+    /// multiply every noise level by this (0: noise-free)
+    #[arg(long, value_name = "X", default_value_t = 1.0)]
+    pub noise_scale: f64,
+    /// pump log speeds, mm/s, one log each
+    #[arg(long, value_name = "LIST", default_value = "10,5")]
+    pub pump_speeds: String,
+    /// tank gauge pressure at the start of each pump log, kPa (one value, or one per speed)
+    #[arg(long, value_name = "LIST", default_value = "0,100")]
+    pub pump_start: String,
+    /// pump logs stop after the stroke that reaches this tank gauge pressure, kPa
+    #[arg(long, value_name = "KPA", default_value_t = 225.0)]
+    pub pump_target: f64,
+    /// sampling rate of the tensile-tester logs (pump, actuator), Hz
+    #[arg(long, value_name = "HZ", default_value_t = 50.0)]
+    pub instron_hz: f64,
+    /// initial tank gauge pressures of the actuator logs, kPa
+    #[arg(long, value_name = "LIST", default_value = "100,150,200,250")]
+    pub actuator_pressures: String,
+    /// tank gauge pressures of the transient logs, kPa
+    #[arg(long, value_name = "LIST", default_value = "100,150,200,250")]
+    pub transient_pressures: String,
+    /// write into a non-empty folder, replacing its data set
+    #[arg(long)]
+    pub force: bool,
+    /// field delimiter of the logs: comma, semicolon or tab
+    #[arg(long, value_name = "D", default_value = "comma")]
+    pub delimiter: String,
+    /// write a decimal comma (with --delimiter semicolon or tab)
+    #[arg(long)]
+    pub decimal_comma: bool,
+    /// quote every cell
+    #[arg(long)]
+    pub quoted: bool,
+    /// units inline in the names (`Time (s)`) instead of a units row
+    #[arg(long)]
+    pub inline_units: bool,
+    /// text encoding: utf-8, utf-8-bom or windows-1252
+    #[arg(long, value_name = "E", default_value = "utf-8")]
+    pub encoding: String,
+    /// units of time, length, force, pressure (s|ms, mm|m|in, N|kN|lbf, kPa|Pa|MPa|bar|psi)
+    #[arg(long, value_name = "LIST", default_value = "s,mm,N,kPa")]
+    pub units: String,
+    /// compression-positive `Compressive load` / `Compressive extension` columns
+    #[arg(long)]
+    pub compressive: bool,
+    /// CRLF line endings
+    #[arg(long)]
+    pub crlf: bool,
+    /// leave out the metadata block
+    #[arg(long)]
+    pub no_metadata: bool,
+}
+
+fn style(args: &Args) -> anyhow::Result<WriterStyle> {
+    let delimiter = match args.delimiter.as_str() {
+        "comma" | "," => Delimiter::Comma,
+        "semicolon" | ";" => Delimiter::Semicolon,
+        "tab" | "\\t" => Delimiter::Tab,
+        other => {
+            return Err(bad(format!(
+                "--delimiter: `{other}`; use comma, semicolon or tab"
+            )))
+        }
+    };
+    let encoding = match args.encoding.to_ascii_lowercase().as_str() {
+        "utf-8" | "utf8" => TextEncoding::Utf8,
+        "utf-8-bom" | "utf8-bom" => TextEncoding::Utf8Bom,
+        "windows-1252" | "cp1252" => TextEncoding::Windows1252,
+        other => {
+            return Err(bad(format!(
+                "--encoding: `{other}`; use utf-8, utf-8-bom or windows-1252"
+            )))
+        }
+    };
+    if args.decimal_comma && delimiter == Delimiter::Comma {
+        return Err(bad(
+            "--decimal-comma needs --delimiter semicolon or tab".into()
+        ));
+    }
+    let units: Vec<&str> = args.units.split(',').map(str::trim).collect();
+    let [tu, lu, fu, pu] = units[..] else {
+        return Err(bad(format!(
+            "--units: expected four units (time, length, force, pressure), found `{}`",
+            args.units
+        )));
+    };
+    let style = WriterStyle {
+        delimiter,
+        decimal_comma: args.decimal_comma,
+        quoted: args.quoted,
+        inline_units: args.inline_units,
+        encoding,
+        time_unit: tu.into(),
+        length_unit: lu.into(),
+        force_unit: fu.into(),
+        pressure_unit: pu.into(),
+        compressive: args.compressive,
+        metadata: !args.no_metadata,
+        crlf: args.crlf,
+    };
+    style.check().map_err(|e| bad(format!("--units: {e}")))?;
+    Ok(style)
+}
+
+fn help_tail() -> String {
+    let mut s =
+        String::from("Effects (PHYSICS.md section 6): NAME=VALUE, units and nominal magnitudes:\n");
+    for e in Effect::ALL {
+        let kinds: Vec<Kind> = Kind::ALL.into_iter().filter(|k| e.applies_to(*k)).collect();
+        let specs = e.params(kinds[0]);
+        let params: Vec<String> = (0..specs.len())
+            .map(|i| {
+                let mut names: Vec<&str> = kinds.iter().map(|k| e.params(*k)[i].name).collect();
+                names.dedup();
+                let unit = if specs[i].unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" [{}]", specs[i].unit)
+                };
+                format!("{}{unit}", names.join("|"))
+            })
+            .collect();
+        let mut nominal: Vec<String> = kinds
+            .iter()
+            .map(|k| {
+                e.params(*k)
+                    .iter()
+                    .map(|p| p.nominal.to_string())
+                    .collect::<Vec<_>>()
+                    .join(":")
+            })
+            .collect();
+        nominal.dedup();
+        let kinds: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
+        s += &format!(
+            "  {:<20} {:<22} {:<16} {}\n",
+            e.name(),
+            params.join(", "),
+            kinds.join(","),
+            nominal.join(" | ")
+        );
+    }
+    s += "  Values are separated by ':' (line-resonance=40:0.06; line-resonance=40 takes\n  zeta_r = 0.06). A bare name takes the nominal magnitude; KIND.NAME=VALUE\n  (pump.seal-friction=1.2) sets an effect for one kind only.\n\nRig keys (--rig KEY=VALUE,...):\n";
+    for (k, what, unit) in RIG_KEYS {
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" [{unit}]")
+        };
+        s += &format!("  {k:<9} {what}{unit}\n");
+    }
+    s += "\nExample: sysid synth data --seed 7 --effects pump.seal-friction=1.2,valve-delay=9\n";
+    s
+}
+
+/// A bad-input error (exit code 2).
+fn bad(msg: String) -> anyhow::Error {
+    anyhow::Error::new(sysid::Error::Data(msg))
+}
+
+fn numbers(list: &str, what: &str) -> anyhow::Result<Vec<f64>> {
+    list.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|v| {
+            v.parse::<f64>()
+                .map_err(|_| bad(format!("{what}: `{v}` is not a number")))
+        })
+        .collect()
+}
+
+/// Build the config from the flags.
+fn config(args: &Args) -> anyhow::Result<SynthConfig> {
+    let mut cfg = SynthConfig {
+        seed: args.seed,
+        ..SynthConfig::default()
+    };
+    cfg.kinds = Vec::new();
+    for k in args
+        .kinds
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+    {
+        let kind = Kind::ALL
+            .into_iter()
+            .find(|x| x.name() == k)
+            .ok_or_else(|| {
+                bad(format!(
+                    "--kinds: unknown kind `{k}`; the kinds are pump, actuator, transient"
+                ))
+            })?;
+        if !cfg.kinds.contains(&kind) {
+            cfg.kinds.push(kind);
+        }
+    }
+    synth::parse_effects(args.effects.as_deref().unwrap_or(""), &mut cfg)
+        .map_err(|e| bad(format!("--effects: {e}")))?;
+    for item in args
+        .rig
+        .as_deref()
+        .unwrap_or("")
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+    {
+        let (k, v) = item
+            .split_once('=')
+            .ok_or_else(|| bad(format!("--rig: expected KEY=VALUE, found `{item}`")))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| bad(format!("--rig: `{item}`: not a number")))?;
+        cfg.truth
+            .set(k, v)
+            .map_err(|e| bad(format!("--rig: {e}")))?;
+    }
+    if !(args.noise_scale.is_finite() && args.noise_scale >= 0.0) {
+        return Err(bad(format!(
+            "--noise-scale must be >= 0, found {}",
+            args.noise_scale
+        )));
+    }
+    cfg.noise = cfg.noise.scaled(args.noise_scale);
+    let speeds = numbers(&args.pump_speeds, "--pump-speeds")?;
+    let starts = numbers(&args.pump_start, "--pump-start")?;
+    if starts.len() != 1 && starts.len() != speeds.len() {
+        return Err(bad(format!(
+            "--pump-start: give one pressure or one per speed ({} speeds, {} pressures)",
+            speeds.len(),
+            starts.len()
+        )));
+    }
+    cfg.pump.runs = speeds
+        .iter()
+        .enumerate()
+        .map(|(i, s)| synth::PumpRun {
+            speed_mm_s: *s,
+            p_start_kpa: starts[i.min(starts.len() - 1)],
+        })
+        .collect();
+    cfg.pump.target_kpa = args.pump_target;
+    cfg.pump.sample_hz = args.instron_hz;
+    cfg.actuator.sample_hz = args.instron_hz;
+    cfg.actuator.p_t0_kpa = numbers(&args.actuator_pressures, "--actuator-pressures")?;
+    cfg.transient.p_t0_kpa = numbers(&args.transient_pressures, "--transient-pressures")?;
+    cfg.style = style(args)?;
+    Ok(cfg)
 }
 
 /// Run `sysid synth`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let _ = args;
-    anyhow::bail!("not written yet")
+    let cfg = config(&args)?;
+    let started = std::time::Instant::now();
+    let truth = synth::write_with(&cfg, &args.out, WriteOptions { force: args.force })
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    let secs = started.elapsed().as_secs_f64();
+    println!(
+        "wrote {} logs to {} in {secs:.2} s",
+        truth.logs.len(),
+        args.out.display()
+    );
+    for kind in Kind::ALL {
+        let logs: Vec<_> = truth.logs.iter().filter(|l| l.kind == kind).collect();
+        if logs.is_empty() {
+            continue;
+        }
+        let rows: usize = logs.iter().map(|l| l.rows).sum();
+        let on = truth
+            .effects
+            .get(&kind)
+            .map(|m| m.keys().map(|e| e.name()).collect::<Vec<_>>().join(", "))
+            .unwrap_or_default();
+        let on = if on.is_empty() {
+            "none (baseline)".to_string()
+        } else {
+            on
+        };
+        println!(
+            "  {:<9} {} logs, {rows} rows, in {}/; effects: {on}",
+            kind.name(),
+            logs.len(),
+            kind.subdir()
+        );
+    }
+    println!("  rig.toml (nominal rig) and truth.json (the true rig, effects, per-log truth)");
+    Ok(ExitCode::SUCCESS)
 }

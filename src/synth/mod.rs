@@ -1,2 +1,346 @@
 //! The rig simulator (`sysid synth`): PHYSICS.md sections 2-6 with every effect, and the
 //! writer of Bluehill-style logs.
+//!
+//! [`simulate`] runs the pump, actuator and transient tests of a [`SynthConfig`] in memory
+//! and returns noisy and noise-free channels with their [`Truth`]; [`write`] puts the same
+//! logs into a data-set folder (`rig.toml`, `instron/pump/`, `instron/actuator/`,
+//! `transient/`, `truth.json`). The true rig ([`RigTruth`]) may differ from the nominal
+//! `rig.toml` ([`SynthConfig::nominal`]): fitters start from `rig.toml`, never from truth.
+//!
+//! ```
+//! use sysid::synth::{simulate, SynthConfig};
+//! use sysid::model::effects::Effect;
+//! let cfg = SynthConfig::default().with_effect(Effect::SealFriction, &[1.2]);
+//! let data = simulate(&cfg).unwrap();
+//! assert!(data.logs.iter().any(|l| l.kind == sysid::dataset::Kind::Pump));
+//! ```
+
+mod actuator;
+pub mod config;
+mod files;
+mod integrate;
+pub mod plan;
+mod pump;
+mod transient;
+pub mod truth;
+pub mod writer;
+
+pub use config::{parse_effects, spec_list, Physics, SynthConfig};
+pub use files::{log_bytes, write, write_with, WriteOptions};
+pub use plan::{ActuatorPlan, Noise, PumpPlan, PumpRun, RigTruth, TransientPlan, RIG_KEYS};
+pub use truth::{
+    ActuatorTruth, LogTruth, ParamValue, PumpTruth, StrokeTruth, TransientTruth, Truth,
+};
+pub use writer::{write_table, Column, Delimiter, TextEncoding, WriterStyle};
+
+use crate::dataset::{ActuatorLog, Kind, PumpLog, TransientLog};
+use crate::rig::Rig;
+use crate::units::{KPA, MM};
+use crate::Result;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// A log's channels as logged, SI: Extension (m, tension-positive: `d - d_max` for the
+/// pump, `d - d0` for the actuator), Load (N, tension-positive: `-F`), Tank pressure
+/// (Pa, gauge), Valve (0 or 1). A channel the log does not have is empty.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Channels {
+    /// Extension, m (empty for transients)
+    pub extension: Vec<f64>,
+    /// Load = -F, N
+    pub load: Vec<f64>,
+    /// tank pressure, gauge, Pa
+    pub p_tank: Vec<f64>,
+    /// valve command (empty for pump logs)
+    pub valve: Vec<f64>,
+}
+
+/// One simulated log.
+#[derive(Debug, Clone)]
+pub struct SimLog {
+    /// which test
+    pub kind: Kind,
+    /// file stem (`pump_01`)
+    pub name: String,
+    /// path inside the data set (`instron/pump/pump_01.csv`)
+    pub path: String,
+    /// sample times, s
+    pub t: Vec<f64>,
+    /// the channels with noise, as written
+    pub measured: Channels,
+    /// the same channels without noise
+    pub clean: Channels,
+    /// line number (1-based) of the first data row in the written file
+    pub first_data_line: usize,
+    /// the log's truth
+    pub truth: LogTruth,
+}
+
+/// Everything a simulation produced.
+#[derive(Debug, Clone)]
+pub struct SimData {
+    /// the logs in the order written: pump, actuator, transient
+    pub logs: Vec<SimLog>,
+    /// the truth (what `truth.json` holds)
+    pub truth: Truth,
+}
+
+impl SimData {
+    /// The logs of one kind.
+    pub fn of(&self, kind: Kind) -> impl Iterator<Item = &SimLog> {
+        self.logs.iter().filter(move |l| l.kind == kind)
+    }
+}
+
+impl SimLog {
+    fn lines(&self) -> Vec<usize> {
+        (0..self.t.len())
+            .map(|i| self.first_data_line + i)
+            .collect()
+    }
+
+    /// The typed pump log the data set would give (dataset.rs conventions: d = initial
+    /// length + Extension, force compression-positive = -Load, gauge Pa). `rig` is the rig
+    /// the reader would use (normally the nominal `rig.toml`).
+    pub fn to_pump_log(&self, rig: &Rig) -> PumpLog {
+        PumpLog {
+            path: PathBuf::from(&self.path),
+            t: self.t.clone(),
+            d: self
+                .measured
+                .extension
+                .iter()
+                .map(|e| rig.pump_initial_length + e)
+                .collect(),
+            force: self.measured.load.iter().map(|l| -l).collect(),
+            p_tank: self.measured.p_tank.clone(),
+            lines: self.lines(),
+        }
+    }
+
+    /// The typed actuator log (dataset.rs conventions: d = initial length + Extension,
+    /// force pushing-positive = -Load, gauge Pa).
+    pub fn to_actuator_log(&self, rig: &Rig) -> ActuatorLog {
+        ActuatorLog {
+            path: PathBuf::from(&self.path),
+            t: self.t.clone(),
+            d: self
+                .measured
+                .extension
+                .iter()
+                .map(|e| rig.actuator_initial_length + e)
+                .collect(),
+            force: self.measured.load.iter().map(|l| -l).collect(),
+            p_tank: self.measured.p_tank.clone(),
+            valve: self.measured.valve.clone(),
+            lines: self.lines(),
+        }
+    }
+
+    /// The typed transient log (dataset.rs conventions: force pushing-positive = -Load).
+    pub fn to_transient_log(&self, rig: &Rig) -> TransientLog {
+        TransientLog {
+            path: PathBuf::from(&self.path),
+            t: self.t.clone(),
+            force: self.measured.load.iter().map(|l| -l).collect(),
+            valve: self.measured.valve.clone(),
+            p_tank: self.measured.p_tank.clone(),
+            d: self
+                .measured
+                .extension
+                .iter()
+                .map(|e| rig.actuator_initial_length + e)
+                .collect(),
+            lines: self.lines(),
+        }
+    }
+}
+
+/// Simulate every log of `cfg` in memory, with noise (no files).
+pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
+    cfg.check()?;
+    cfg.style.check()?;
+    let mut logs = Vec::new();
+    let make = |kind: Kind,
+                i: usize,
+                t: Vec<f64>,
+                clean: Channels,
+                p_t0_kpa: f64,
+                speed: f64,
+                rate: f64| {
+        let name = format!("{}_{:02}", kind.name(), i + 1);
+        let path = format!("{}/{name}.csv", kind.subdir());
+        let measured = add_noise(cfg, kind, i, &clean);
+        let truth = LogTruth {
+            kind,
+            path: path.clone(),
+            rows: t.len(),
+            sample_hz: rate,
+            p_t0_kpa,
+            speed_mm_s: speed,
+            pump: None,
+            actuator: None,
+            transient: None,
+        };
+        let first_data_line = files::header_lines(&cfg.style) + 1;
+        SimLog {
+            kind,
+            name,
+            path,
+            t,
+            measured,
+            clean,
+            first_data_line,
+            truth,
+        }
+    };
+    if cfg.kinds.contains(&Kind::Pump) {
+        for (i, run) in cfg.pump.runs.iter().enumerate() {
+            let (t, ch, tr) = pump::simulate(cfg, run);
+            let mut log = make(
+                Kind::Pump,
+                i,
+                t,
+                ch,
+                run.p_start_kpa,
+                run.speed_mm_s,
+                cfg.pump.sample_hz,
+            );
+            log.truth.pump = Some(tr);
+            logs.push(log);
+        }
+    }
+    if cfg.kinds.contains(&Kind::Actuator) {
+        for (i, p) in cfg.actuator.p_t0_kpa.iter().enumerate() {
+            let (t, ch, tr) = actuator::simulate(cfg, *p);
+            let mut log = make(
+                Kind::Actuator,
+                i,
+                t,
+                ch,
+                *p,
+                cfg.actuator.speed_mm_s,
+                cfg.actuator.sample_hz,
+            );
+            log.truth.actuator = Some(tr);
+            logs.push(log);
+        }
+    }
+    if cfg.kinds.contains(&Kind::Transient) {
+        for (i, p) in cfg.transient.p_t0_kpa.iter().enumerate() {
+            let (t, ch, tr) = transient::simulate(cfg, *p);
+            let mut log = make(Kind::Transient, i, t, ch, *p, 0.0, cfg.transient.sample_hz);
+            log.truth.transient = Some(tr);
+            logs.push(log);
+        }
+    }
+    let mut effects = BTreeMap::new();
+    for kind in Kind::ALL.into_iter().filter(|k| cfg.kinds.contains(k)) {
+        let on = cfg
+            .effects_for(kind)
+            .into_iter()
+            .map(|(e, v)| {
+                let params = e
+                    .params(kind)
+                    .iter()
+                    .zip(v)
+                    .map(|(s, value)| ParamValue {
+                        name: s.name.into(),
+                        unit: s.unit.into(),
+                        value,
+                    })
+                    .collect();
+                (e, params)
+            })
+            .collect();
+        effects.insert(kind, on);
+    }
+    let truth = Truth {
+        seed: cfg.seed,
+        effects,
+        rig: cfg.truth.clone(),
+        nominal_rig: cfg.nominal.clone(),
+        noise: cfg.noise.clone(),
+        logs: logs.iter().map(|l| l.truth.clone()).collect(),
+    };
+    Ok(SimData { logs, truth })
+}
+
+/// Gaussian noise, one ChaCha8 stream per log, so each log's noise depends only on the
+/// seed, its kind and its index.
+fn add_noise(cfg: &SynthConfig, kind: Kind, index: usize, clean: &Channels) -> Channels {
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let kind_no = Kind::ALL.iter().position(|k| *k == kind).unwrap_or(0) as u64;
+    rng.set_stream((kind_no << 32) | index as u64);
+    let n = &cfg.noise;
+    let load_sd = if kind == Kind::Transient {
+        n.transient_load_n
+    } else {
+        n.load_n
+    };
+    let mut noisy = |x: &[f64], sd: f64| -> Vec<f64> {
+        match Normal::new(0.0, sd) {
+            Ok(dist) if sd > 0.0 => x.iter().map(|v| v + dist.sample(&mut rng)).collect(),
+            _ => x.to_vec(),
+        }
+    };
+    Channels {
+        extension: noisy(&clean.extension, n.extension_mm * MM),
+        load: noisy(&clean.load, load_sd),
+        p_tank: noisy(&clean.p_tank, n.pressure_kpa * KPA),
+        valve: clean.valve.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::effects::Effect;
+
+    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Halving the integration step changes no output by more than 1e-3 of its noise
+    /// (0.05 N, 0.2 N transient, 0.15 kPa), with every effect that shapes the dynamics on.
+    #[test]
+    fn halving_the_step_changes_outputs_far_below_the_noise() {
+        let cfg = SynthConfig::default()
+            .with_effect(Effect::Polytropic, &[1.3])
+            .with_effect(Effect::Leak, &[60.0])
+            .with_effect(Effect::DeadVolume, &[3.0])
+            .with_effect(Effect::ValveCracking, &[15.0])
+            .with_effect(Effect::LineResonance, &[40.0, 0.06])
+            .with_effect(Effect::PressureDependence, &[0.4]);
+        for run in &cfg.pump.runs {
+            let (_, a, _) = pump::simulate_stepped(&cfg, run, 1.0);
+            let (_, b, _) = pump::simulate_stepped(&cfg, run, 0.5);
+            assert!(
+                max_diff(&a.load, &b.load) < 5e-5,
+                "pump load {}",
+                max_diff(&a.load, &b.load)
+            );
+            assert!(
+                max_diff(&a.p_tank, &b.p_tank) < 0.15,
+                "pump p {}",
+                max_diff(&a.p_tank, &b.p_tank)
+            );
+        }
+        let (_, a, _) = actuator::simulate_stepped(&cfg, 250.0, 1.0);
+        let (_, b, _) = actuator::simulate_stepped(&cfg, 250.0, 0.5);
+        assert!(max_diff(&a.load, &b.load) < 5e-5 && max_diff(&a.p_tank, &b.p_tank) < 0.15);
+        let (_, a, _) = transient::simulate_stepped(&cfg, 250.0, 1.0);
+        let (_, b, _) = transient::simulate_stepped(&cfg, 250.0, 0.5);
+        assert!(
+            max_diff(&a.load, &b.load) < 2e-4,
+            "transient {}",
+            max_diff(&a.load, &b.load)
+        );
+    }
+}

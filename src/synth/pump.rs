@@ -1,0 +1,388 @@
+//! The pump on the tensile tester (PHYSICS.md section 3), simulated stroke by stroke.
+//!
+//! Closed phases use their exact closed forms (closed chamber `P V^n = const`, isothermal
+//! tank leak `P_t - P0 ~ exp(-t/tau)`); the valve-open phase integrates the chamber and
+//! tank equations with RK4, stepping onto the area kinks at l1 and l2.
+
+use super::config::{Physics, SynthConfig};
+use super::integrate::{decay, rk4, Recorder};
+use super::plan::PumpRun;
+use super::truth::{PumpTruth, StrokeTruth};
+use super::Channels;
+use crate::dataset::Kind;
+use crate::units::{KPA, ML, MM};
+
+/// The two-stage pump's geometry in SI: area A(d) and chamber volume V(d).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PumpGeometry {
+    /// stage-1 area (d > l1), m^2
+    pub a1: f64,
+    /// stage-2 area (d <= l2), m^2
+    pub a2: f64,
+    /// end of stage 2, m
+    pub l2: f64,
+    /// start of stage 1, m
+    pub l1: f64,
+    /// dead volume V_c, m^3
+    pub v_c: f64,
+}
+
+impl PumpGeometry {
+    /// A(d): A2 for d <= l2, A1 for d > l1, linear in between, m^2.
+    pub fn area(&self, d: f64) -> f64 {
+        if d <= self.l2 {
+            self.a2
+        } else if d > self.l1 {
+            self.a1
+        } else {
+            self.a2 + (self.a1 - self.a2) * (d - self.l2) / (self.l1 - self.l2)
+        }
+    }
+
+    /// V(d) = V_c + integral_0^d A(s) ds, m^3.
+    pub fn volume(&self, d: f64) -> f64 {
+        let (a1, a2, l1, l2) = (self.a1, self.a2, self.l1, self.l2);
+        let d = d.max(0.0);
+        let v = if d <= l2 {
+            a2 * d
+        } else if d <= l1 {
+            a2 * d + (a1 - a2) * (d - l2).powi(2) / (2.0 * (l1 - l2))
+        } else {
+            a2 * l2 + 0.5 * (a1 + a2) * (l1 - l2) + a1 * (d - l1)
+        };
+        self.v_c + v
+    }
+}
+
+/// The pump's resolved parameters, SI.
+struct Pump {
+    g: PumpGeometry,
+    p0: f64,
+    v_t: f64,
+    d_max: f64,
+    d_min: f64,
+    ph: Physics,
+}
+
+impl Pump {
+    /// F = (P - P0) A(d) + F_c sgn(v) + c_v v, v = -dd/dt (compression positive).
+    fn force(&self, p: f64, d: f64, v: f64) -> f64 {
+        let sgn = if v > 0.0 {
+            1.0
+        } else if v < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        (p - self.p0) * self.g.area(d) + self.ph.f_c * sgn + self.ph.c_v * v
+    }
+
+    /// dP_t/dt with the check valve open (P = P_t + dP_c), the pump at d moving at dd/dt.
+    fn open_rate(&self, p_t: f64, d: f64, dd: f64) -> f64 {
+        let n = self.ph.n;
+        let p = p_t + self.ph.dp_c;
+        let v = self.g.volume(d);
+        let dv = self.g.area(d) * dd;
+        let leak = (p_t - self.p0) / self.ph.tau;
+        let q = (-n * p * dv / v + leak) / (n / v + 1.0 / self.v_t);
+        q / self.v_t - leak
+    }
+
+    /// Closed-chamber pressure during compression from P0 at d_max.
+    fn closed_compression(&self, d: f64) -> f64 {
+        self.p0 * (self.g.volume(self.d_max) / self.g.volume(d)).powf(self.ph.n)
+    }
+}
+
+/// The pump geometry of the true rig of `cfg`.
+pub(crate) fn geometry(cfg: &SynthConfig) -> PumpGeometry {
+    let r = &cfg.truth;
+    let area = |bore_mm: f64| std::f64::consts::PI * (0.5 * bore_mm * MM).powi(2);
+    PumpGeometry {
+        a1: area(r.pump_bore1_mm),
+        a2: area(r.pump_bore2_mm),
+        l2: r.pump_l2_mm * MM,
+        l1: r.pump_l1_mm * MM,
+        v_c: cfg.physics(Kind::Pump).dead_volume,
+    }
+}
+
+/// One pump log, noise-free: sample times, channels (Extension, Load, Tank pressure) and
+/// the stroke truth.
+pub(crate) fn simulate(cfg: &SynthConfig, run: &PumpRun) -> (Vec<f64>, Channels, PumpTruth) {
+    simulate_stepped(cfg, run, 1.0)
+}
+
+/// [`simulate`] with the integration step multiplied by `step` (the step-halving check).
+pub(crate) fn simulate_stepped(
+    cfg: &SynthConfig,
+    run: &PumpRun,
+    step: f64,
+) -> (Vec<f64>, Channels, PumpTruth) {
+    let r = &cfg.truth;
+    let pump = Pump {
+        g: geometry(cfg),
+        p0: r.p0_kpa * KPA,
+        v_t: r.tank_volume_ml * ML,
+        d_max: r.pump_d_max_mm * MM,
+        d_min: r.pump_d_min_mm * MM,
+        ph: cfg.physics(Kind::Pump),
+    };
+    let plan = &cfg.pump;
+    let (p0, d_max, d_min) = (pump.p0, pump.d_max, pump.d_min);
+    let speed = run.speed_mm_s * MM;
+    let stroke_time = (d_max - d_min) / speed;
+    // Steps of at most 1 ms and 0.01 mm of travel: far finer than the dynamics (see the
+    // step-halving test).
+    let h = step * (1e-3f64).min(1e-5 / speed);
+    let tau = pump.ph.tau;
+    let mut rec = Recorder::new(plan.sample_hz, 3);
+    let mut t = 0.0;
+    let mut p_t = p0 + run.p_start_kpa * KPA;
+    let mut strokes = Vec::new();
+    let push = |d: f64, f: f64, pt: f64| vec![d - d_max, -f, pt - p0];
+    let mut reached = false;
+    for s in 0..plan.max_strokes {
+        // rest at the top, chamber at P0, tank leaking
+        let dwell = if s == 0 {
+            plan.lead_s
+        } else {
+            plan.dwell_top_s
+        };
+        let (t0, pt0) = (t, p_t);
+        rec.fill_until(t0 + dwell, |ts| {
+            push(d_max, 0.0, decay(pt0, p0, ts - t0, tau))
+        });
+        t += dwell;
+        p_t = decay(p_t, p0, dwell, tau);
+
+        // compression: closed until the check valve opens at t_k
+        let (tc, ptc) = (t, p_t);
+        let t_bottom = tc + stroke_time;
+        let d_of = |ts: f64| d_max - speed * (ts - tc);
+        let gap = |ts: f64| {
+            pump.closed_compression(d_of(ts)) - decay(ptc, p0, ts - tc, tau) - pump.ph.dp_c
+        };
+        let knee = if gap(t_bottom) < 0.0 {
+            None
+        } else if gap(tc) >= 0.0 {
+            Some(tc)
+        } else {
+            let (mut lo, mut hi) = (tc, t_bottom);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if gap(mid) >= 0.0 {
+                    hi = mid
+                } else {
+                    lo = mid
+                }
+                if hi - lo < 1e-13 {
+                    break;
+                }
+            }
+            Some(hi)
+        };
+        let t_open = knee.unwrap_or(t_bottom);
+        rec.fill_until(t_open, |ts| {
+            let d = d_of(ts);
+            push(
+                d,
+                pump.force(pump.closed_compression(d), d, speed),
+                decay(ptc, p0, ts - tc, tau),
+            )
+        });
+        let kinks = [
+            tc + (d_max - pump.g.l1) / speed,
+            tc + (d_max - pump.g.l2) / speed,
+        ];
+        let p_chamber_bottom;
+        if let Some(tk) = knee {
+            let rate = |ts: f64, y: &[f64; 1]| [pump.open_rate(y[0], d_of(ts), -speed)];
+            let mut cur = (tk, [decay(ptc, p0, tk - tc, tau)]);
+            rec.fill_until(t_bottom, |ts| {
+                cur = (ts, rk4(&rate, cur.0, cur.1, ts, h, &kinks));
+                let d = d_of(ts);
+                push(d, pump.force(cur.1[0] + pump.ph.dp_c, d, speed), cur.1[0])
+            });
+            p_t = rk4(&rate, cur.0, cur.1, t_bottom, h, &kinks)[0];
+            p_chamber_bottom = p_t + pump.ph.dp_c;
+        } else {
+            p_t = decay(ptc, p0, stroke_time, tau);
+            p_chamber_bottom = pump.closed_compression(d_min);
+        }
+        t = t_bottom;
+
+        // rest at the bottom: with the valve open the chamber follows the leaking tank
+        let (tb, ptb) = (t, p_t);
+        let p_ch_end;
+        if knee.is_some() {
+            let rate = |_ts: f64, y: &[f64; 1]| [pump.open_rate(y[0], d_min, 0.0)];
+            let mut cur = (tb, [ptb]);
+            rec.fill_until(tb + plan.dwell_bottom_s, |ts| {
+                cur = (ts, rk4(&rate, cur.0, cur.1, ts, h, &[]));
+                push(
+                    d_min,
+                    pump.force(cur.1[0] + pump.ph.dp_c, d_min, 0.0),
+                    cur.1[0],
+                )
+            });
+            p_t = rk4(&rate, cur.0, cur.1, tb + plan.dwell_bottom_s, h, &[])[0];
+            p_ch_end = p_t + pump.ph.dp_c;
+        } else {
+            rec.fill_until(tb + plan.dwell_bottom_s, |ts| {
+                push(
+                    d_min,
+                    pump.force(p_chamber_bottom, d_min, 0.0),
+                    decay(ptb, p0, ts - tb, tau),
+                )
+            });
+            p_t = decay(ptb, p0, plan.dwell_bottom_s, tau);
+            p_ch_end = p_chamber_bottom;
+        }
+        t += plan.dwell_bottom_s;
+
+        // extension: the check valve closes, the chamber gas re-expands down to P0
+        let (te, pte) = (t, p_t);
+        let v_bottom = pump.g.volume(d_min);
+        let expand = |d: f64| (p_ch_end * (v_bottom / pump.g.volume(d)).powf(pump.ph.n)).max(p0);
+        rec.fill_until(te + stroke_time, |ts| {
+            let d = d_min + speed * (ts - te);
+            push(
+                d,
+                pump.force(expand(d), d, -speed),
+                decay(pte, p0, ts - te, tau),
+            )
+        });
+        t += stroke_time;
+        p_t = decay(pte, p0, stroke_time, tau);
+        strokes.push(StrokeTruth {
+            t_start_s: tc,
+            t_bottom_s: t_bottom,
+            t_end_s: t,
+            p_tank_start_kpa: (ptc - p0) / KPA,
+            p_tank_end_kpa: (p_t - p0) / KPA,
+            knee_d_mm: knee.map(|tk| d_of(tk) / MM),
+            knee_t_s: knee,
+        });
+        if p_t - p0 >= plan.target_kpa * KPA {
+            reached = true;
+            break;
+        }
+    }
+    // a last rest at the top, its final sample included
+    let (tl, ptl) = (t, p_t);
+    let t_end = t + plan.dwell_top_s.max(1.0 / plan.sample_hz);
+    rec.fill_until(t_end + 0.5 / plan.sample_hz, |ts| {
+        push(d_max, 0.0, decay(ptl, p0, ts - tl, tau))
+    });
+    let p_end = decay(ptl, p0, rec.t.last().copied().unwrap_or(tl) - tl, tau);
+    let mut ch = rec.ch.into_iter();
+    let channels = Channels {
+        extension: ch.next().unwrap_or_default(),
+        load: ch.next().unwrap_or_default(),
+        p_tank: ch.next().unwrap_or_default(),
+        valve: Vec::new(),
+    };
+    (
+        rec.t,
+        channels,
+        PumpTruth {
+            strokes,
+            p_end_kpa: (p_end - p0) / KPA,
+            reached_target: reached,
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn volume_integrates_area() {
+        let g = PumpGeometry {
+            a1: 1.5e-4,
+            a2: 2.3e-4,
+            l2: 0.05,
+            l1: 0.056,
+            v_c: 1e-6,
+        };
+        let mut v = g.v_c;
+        let n = 200_000;
+        let dx = 0.104 / n as f64;
+        for i in 0..n {
+            v += g.area((i as f64 + 0.5) * dx) * dx;
+        }
+        assert!(
+            (v - g.volume(0.104)).abs() < 1e-12,
+            "{v} {}",
+            g.volume(0.104)
+        );
+    }
+
+    #[test]
+    fn halving_the_step_changes_nothing_that_matters() {
+        // h scales with the sampling rate only through the grid; compare the open-phase
+        // integration at the default step with one at a quarter of it.
+        let cfg = SynthConfig::default().with_effect(crate::model::effects::Effect::Leak, &[50.0]);
+        let run = PumpRun {
+            speed_mm_s: 10.0,
+            p_start_kpa: 0.0,
+        };
+        let pump = Pump {
+            g: geometry(&cfg),
+            p0: 101_325.0,
+            v_t: 200e-6,
+            d_max: 0.104,
+            d_min: 0.004,
+            ph: cfg.physics(Kind::Pump),
+        };
+        let speed = run.speed_mm_s * MM;
+        let rate = |ts: f64, y: &[f64; 1]| [pump.open_rate(y[0], 0.06 - speed * ts, -speed)];
+        let t1 = 0.056 / speed;
+        let kinks = [(0.06 - 0.056) / speed, (0.06 - 0.05) / speed];
+        let coarse = rk4(&rate, 0.0, [250e3], t1, 1e-3, &kinks)[0];
+        let fine = rk4(&rate, 0.0, [250e3], t1, 0.25e-3, &kinks)[0];
+        // pressure noise is 150 Pa; the step error must be far below 1e-3 of it
+        assert!((coarse - fine).abs() < 0.15, "{coarse} {fine}");
+    }
+
+    #[test]
+    fn baseline_obeys_boyle() {
+        let cfg = SynthConfig::default();
+        let run = PumpRun {
+            speed_mm_s: 10.0,
+            p_start_kpa: 0.0,
+        };
+        let (t, ch, tr) = simulate(&cfg, &run);
+        let g = geometry(&cfg);
+        let (p0, v_t, d_max, d_min) = (101_325.0, 200e-6, 0.104, 0.004);
+        // about 25 strokes to 225 kPa, as in the paper
+        assert!(
+            tr.reached_target && (20..=30).contains(&tr.strokes.len()),
+            "{} strokes",
+            tr.strokes.len()
+        );
+        // per stroke, P_end (V_t + V(d_min)) = P_start V_t + P0 V(d_max), isothermal, no leak
+        for s in &tr.strokes {
+            let (ps, pe) = (s.p_tank_start_kpa * KPA + p0, s.p_tank_end_kpa * KPA + p0);
+            let want = (ps * v_t + p0 * g.volume(d_max)) / (v_t + g.volume(d_min));
+            assert!((pe - want).abs() < 1e-3, "{pe} vs {want}");
+            let knee = s.knee_d_mm.unwrap() * MM;
+            assert!((p0 * g.volume(d_max) / g.volume(knee) - ps).abs() < 1e-3);
+        }
+        // closed valve: F = (P0 V(d_max)/V(d) - P0) A(d), Load = -F
+        let s1 = &tr.strokes[3];
+        for (i, ti) in t.iter().enumerate() {
+            if *ti > s1.t_start_s && *ti < s1.knee_t_s.unwrap() {
+                let d = d_max + ch.extension[i];
+                let f = (p0 * g.volume(d_max) / g.volume(d) - p0) * g.area(d);
+                assert!(
+                    (-ch.load[i] - f).abs() < 1e-9,
+                    "t {ti}: {} vs {f}",
+                    -ch.load[i]
+                );
+            }
+        }
+    }
+}
