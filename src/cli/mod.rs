@@ -30,7 +30,9 @@ pub fn report_error(e: &anyhow::Error) -> ExitCode {
     }
 }
 
-/// Print `value` as pretty JSON on stdout.
+/// Print `value` as pretty JSON on stdout (a closed pipe is not an error).
 pub fn print_json(value: &serde_json::Value) {
-    println!("{}", serde_json::to_string_pretty(value).expect("json serialises"));
+    use std::io::Write;
+    let text = serde_json::to_string_pretty(value).expect("json serialises") + "\n";
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
 }

@@ -5,6 +5,15 @@
 //! (s, m, N, Pa; unitless channels as written), each with its canonical [`Quantity`],
 //! its original name and unit, and its sign convention, plus [`Flag`]s for time gaps,
 //! time going backwards, x10 decimal jumps and coarse quantisation.
+//!
+//! What it reads: delimiter `,` `;` or tab (sniffed from the data rows); decimal point, or
+//! decimal comma with `;`/tab, or with `,` when every cell is quoted; bare or quoted cells,
+//! exponents, trailing delimiters, CRLF; UTF-8 (BOM or not), UTF-16 with a BOM, Windows
+//! 1250/1251/1252; a metadata block up to the first blank line; an optional specimen-name
+//! row; a names row with units in a row below (`(s)`, `[mm]`, bare `sec`, empty cells) or
+//! inline (`Time (s)`, `Force [kN]`, `C_1_Temps[s]`); side-by-side multi-specimen exports
+//! through [`ReadOptions::specimen`]; LabVIEW `.lvm` files. A results table (one row per
+//! specimen) is refused. Errors name file, line and column.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -116,7 +125,7 @@ pub struct Format {
     pub delimiter: char,
     /// decimal mark: '.' or ','
     pub decimal: char,
-    /// "UTF-8", "UTF-8 (BOM)", "windows-1250", "windows-1251", "windows-1252", ...
+    /// "UTF-8", "UTF-8 (BOM)", "UTF-16LE", "UTF-16BE", "windows-1250", "windows-1251", "windows-1252"
     pub encoding: String,
 }
 
@@ -161,5 +170,12 @@ pub struct ReadOptions {
     pub specimen: Option<usize>,
 }
 
+mod dialect;
+mod encoding;
+mod flags;
+mod header;
+mod lvm;
+mod names;
 mod read;
+mod table;
 pub use read::{read_bytes, read_log};

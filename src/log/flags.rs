@@ -1,0 +1,322 @@
+//! What looks wrong in a log that was read: time gaps, time going backwards (an error
+//! beyond half a sample interval, a flag within it), repeated time stamps, x10 decimal
+//! jumps and coarse quantisation. Values are flagged, never repaired.
+
+use super::{Flag, FlagKind, Log, Quantity};
+use crate::units::{display_unit, Dimension};
+use crate::{Error, Result};
+
+/// How many flags of one kind one channel may raise; the last one says more were found.
+const MAX_PER_KIND: usize = 20;
+
+/// The longest run of rows a misplaced decimal mark is looked for in.
+const JUMP_RUN_MAX: usize = 100;
+
+/// A gap is this many usual sample intervals.
+const GAP_FACTOR: f64 = 10.0;
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return None;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    Some(*m)
+}
+
+/// The dimension of a canonical quantity.
+pub(crate) fn dimension(q: Quantity) -> Dimension {
+    match q {
+        Quantity::Time => Dimension::Time,
+        Quantity::Displacement => Dimension::Length,
+        Quantity::Force => Dimension::Force,
+        Quantity::Pressure => Dimension::Pressure,
+        Quantity::Valve | Quantity::Other => Dimension::None,
+    }
+}
+
+/// `x` with four significant digits, for messages.
+fn significant(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return x.to_string();
+    }
+    let decimals = (3 - x.abs().log10().floor() as i32).clamp(0, 15) as usize;
+    format!("{x:.decimals$}")
+}
+
+fn push(flags: &mut Vec<Flag>, count: &mut usize, flag: Flag) {
+    *count += 1;
+    if *count <= MAX_PER_KIND {
+        flags.push(flag);
+    }
+}
+
+/// Check time and flag every canonical channel. Errors when time goes backwards by more
+/// than half the usual sample interval.
+pub(crate) fn check(log: &mut Log) -> Result<()> {
+    let mut flags = Vec::new();
+    if let Some(tc) = log.channel(Quantity::Time) {
+        let t = &tc.values;
+        let dt = median(
+            t.windows(2)
+                .map(|w| w[1] - w[0])
+                .filter(|d| *d > 0.0)
+                .collect(),
+        )
+        .unwrap_or(0.0);
+        let (mut back, mut repeat, mut gaps) = (0, 0, 0);
+        for i in 1..t.len() {
+            let d = t[i] - t[i - 1];
+            let line = log.row_lines.get(i).copied().unwrap_or(0);
+            let prev_line = log.row_lines.get(i - 1).copied().unwrap_or(0);
+            if d < 0.0 {
+                if -d > 0.5 * dt {
+                    return Err(Error::Parse {
+                        path: log.path.clone(),
+                        line,
+                        column: tc.column + 1,
+                        message: format!(
+                            "time goes backwards from {} s (line {prev_line}) to {} s; expected time that does not decrease",
+                            t[i - 1], t[i]
+                        ),
+                    });
+                }
+                let message = format!(
+                    "time steps back from {} s to {} s (within half a sample interval)",
+                    t[i - 1],
+                    t[i]
+                );
+                push(
+                    &mut flags,
+                    &mut back,
+                    Flag {
+                        kind: FlagKind::TimeBackwards,
+                        channel: Some(tc.name.clone()),
+                        line,
+                        message,
+                    },
+                );
+            } else if d == 0.0 {
+                let message = format!(
+                    "time stamp {} s repeats (line {prev_line} and this one)",
+                    t[i]
+                );
+                push(
+                    &mut flags,
+                    &mut repeat,
+                    Flag {
+                        kind: FlagKind::TimeRepeat,
+                        channel: Some(tc.name.clone()),
+                        line,
+                        message,
+                    },
+                );
+            } else if dt > 0.0 && d > GAP_FACTOR * dt {
+                let message = format!(
+                    "time jumps from {} s to {} s, {:.0} times the usual interval of {} s: rows are missing here",
+                    t[i - 1],
+                    t[i],
+                    d / dt,
+                    significant(dt)
+                );
+                push(
+                    &mut flags,
+                    &mut gaps,
+                    Flag {
+                        kind: FlagKind::TimeGap,
+                        channel: Some(tc.name.clone()),
+                        line,
+                        message,
+                    },
+                );
+            }
+        }
+    }
+    for c in &log.channels {
+        if !matches!(
+            c.quantity,
+            Quantity::Displacement | Quantity::Force | Quantity::Pressure
+        ) {
+            continue;
+        }
+        let (unit, per) = display_unit(dimension(c.quantity));
+        let v = &c.values;
+        let Some(step) = median(
+            v.windows(2)
+                .map(|w| (w[1] - w[0]).abs())
+                .filter(|d| *d > 0.0)
+                .collect(),
+        ) else {
+            continue;
+        };
+        // Candidate jumps: a step of many usual steps to a value that is x10 or /10 of one
+        // that continues the previous value. A decimal mark misplaced in a run of rows
+        // starts and ends with such jumps in opposite directions; a real fast change
+        // (a stroke reversing) rarely comes back by exactly x10 too, so only pairs count.
+        let candidates: Vec<(usize, bool)> = (1..v.len())
+            .filter_map(|i| {
+                let (p, x) = (v[i - 1], v[i]);
+                let up = x.abs() > p.abs();
+                let (small, big) = if up { (p, x) } else { (x, p) };
+                let ratio = big / small;
+                let fits = (big / 10.0 - small).abs() <= 3.0 * step;
+                ((x - p).abs() > 8.0 * step && (8.0..=12.5).contains(&ratio) && fits)
+                    .then_some((i, up))
+            })
+            .collect();
+        let mut jumps = 0;
+        let mut k = 0;
+        while k < candidates.len() {
+            let (i, up) = candidates[k];
+            let back = candidates[k + 1..]
+                .iter()
+                .position(|&(j, u)| u != up && j <= i + JUMP_RUN_MAX);
+            let Some(b) = back else {
+                k += 1;
+                continue;
+            };
+            let j = candidates[k + 1 + b].0;
+            let line = log.row_lines.get(i).copied().unwrap_or(0);
+            let last = log.row_lines.get(j - 1).copied().unwrap_or(line);
+            let (p, x) = (v[i - 1], v[i]);
+            let message = format!(
+                "\"{}\" jumps from {} to {} {unit} (x{}) and back on line {}: a misplaced decimal mark on lines {line} to {last}? Kept as written",
+                c.name,
+                p / per,
+                x / per,
+                if up { "10" } else { "0.1" },
+                log.row_lines.get(j).copied().unwrap_or(0),
+            );
+            push(
+                &mut flags,
+                &mut jumps,
+                Flag {
+                    kind: FlagKind::DecimalJump,
+                    channel: Some(c.name.clone()),
+                    line,
+                    message,
+                },
+            );
+            k += 2 + b;
+        }
+        if v.len() >= 200 {
+            let stride = (v.len() / 20_000).max(1);
+            let mut levels: Vec<f64> = v
+                .iter()
+                .step_by(stride)
+                .copied()
+                .filter(|x| x.is_finite())
+                .collect();
+            levels.sort_unstable_by(|a, b| a.total_cmp(b));
+            levels.dedup();
+            if levels.len() >= 2 && levels.len() <= 32 {
+                let message = format!(
+                    "\"{}\" takes only {} distinct values over {} rows: a rounded export?",
+                    c.name,
+                    levels.len(),
+                    v.len()
+                );
+                let line = log.first_data_line;
+                flags.push(Flag {
+                    kind: FlagKind::CoarseQuantisation,
+                    channel: Some(c.name.clone()),
+                    line,
+                    message,
+                });
+            }
+        }
+    }
+    flags.sort_by_key(|f| f.line);
+    log.flags = flags;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::log::{Channel, Format, Sign};
+
+    fn log(t: Vec<f64>, d: Vec<f64>) -> Log {
+        let ch = |quantity, name: &str, column, values: Vec<f64>| Channel {
+            quantity,
+            name: name.into(),
+            unit: String::new(),
+            sign: Sign::TensionPositive,
+            column,
+            values,
+        };
+        let rows = t.len();
+        Log {
+            path: "x.csv".into(),
+            format: Format {
+                delimiter: ',',
+                decimal: '.',
+                encoding: "UTF-8".into(),
+            },
+            metadata: vec![],
+            channels: vec![
+                ch(Quantity::Time, "Time", 0, t),
+                ch(Quantity::Displacement, "Extension", 1, d),
+            ],
+            rows,
+            first_data_line: 3,
+            row_lines: (3..3 + rows).collect(),
+            flags: vec![],
+        }
+    }
+
+    fn ramp(n: usize) -> (Vec<f64>, Vec<f64>) {
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
+        let d = t.iter().map(|t| 1e-3 * (0.5 + 0.02 * t * 10.0)).collect();
+        (t, d)
+    }
+
+    #[test]
+    fn a_decimal_run_is_flagged_where_it_starts() {
+        let (t, mut d) = ramp(60);
+        for v in &mut d[30..33] {
+            *v *= 10.0;
+        }
+        let mut l = log(t, d);
+        check(&mut l).unwrap();
+        let f: Vec<_> = l
+            .flags
+            .iter()
+            .filter(|f| f.kind == FlagKind::DecimalJump)
+            .collect();
+        assert_eq!(f.len(), 1, "{:?}", l.flags);
+        assert_eq!(f[0].line, 33);
+    }
+
+    #[test]
+    fn a_real_drop_is_not_a_decimal_jump() {
+        let (t, mut d) = ramp(60);
+        for v in &mut d[30..] {
+            *v /= 10.0;
+        }
+        let mut l = log(t, d);
+        check(&mut l).unwrap();
+        assert!(l.flags.is_empty(), "{:?}", l.flags);
+    }
+
+    #[test]
+    fn gaps_repeats_and_backwards_time() {
+        let mut l = log(vec![0.0, 0.1, 0.1, 0.2, 5.0, 5.1], vec![0.0; 6]);
+        check(&mut l).unwrap();
+        let kinds: Vec<_> = l.flags.iter().map(|f| (f.kind, f.line)).collect();
+        assert_eq!(
+            kinds,
+            vec![(FlagKind::TimeRepeat, 5), (FlagKind::TimeGap, 7)]
+        );
+        let mut l = log(vec![0.0, 0.1, 0.2, 0.19, 0.3], vec![0.0; 5]);
+        check(&mut l).unwrap();
+        assert_eq!(l.flags[0].kind, FlagKind::TimeBackwards);
+        let mut l = log(vec![0.0, 0.1, 0.2, 0.05, 0.3], vec![0.0; 5]);
+        let e = check(&mut l).unwrap_err().to_string();
+        assert!(
+            e.starts_with("x.csv:6:1:") && e.contains("backwards"),
+            "{e}"
+        );
+    }
+}
