@@ -83,8 +83,11 @@ impl Subject for ActuatorSubject {
         e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
         e.pressure_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice())) / KPA;
         e.dt = stats::median(&dts);
+        // One speed when nearly every moving sample (all but the ramps at start and stop)
+        // runs within 15 % of the median speed.
         let (lo, hi) = (stats::median(&speeds) * 0.85, stats::median(&speeds) * 1.15);
-        e.single_speed = speeds.iter().all(|s| *s >= lo && *s <= hi);
+        let within = speeds.iter().filter(|s| **s >= lo && **s <= hi).count();
+        e.single_speed = within as f64 >= 0.95 * speeds.len() as f64;
         e.variables = vec![
             Variable { name: var::DIRECTION, values: dir },
             Variable { name: var::SPEED, values: speed },

@@ -1,0 +1,179 @@
+//! Data with a hidden effect: for every effect of the catalogue, `sysid synth` data with
+//! that effect alone; the baseline's diagnosis must recommend it, and the model with it
+//! added must reach the noise floor and recover the parameter (issue 5). Clean data: no
+//! recommendation, for every kind. Two pump effects at once: two rounds find both.
+
+use sysid::dataset::Kind;
+use sysid::diagnose::actuator::ActuatorSubject;
+use sysid::diagnose::pump::PumpSubject;
+use sysid::diagnose::transient::TransientSubject;
+use sysid::diagnose::{diagnose, Diagnosis, Part, Subject};
+use sysid::model::Effect;
+use sysid::modelfile::ModelFile;
+use sysid::rig::Rig;
+use sysid::synth::{simulate, PumpPlan, SynthConfig};
+
+/// A subject over simulated logs of one kind, read through the nominal rig. Actuator
+/// logs are simulated at two speeds (5 and 12 mm/s), the experiment that separates seal
+/// from viscous friction (PHYSICS.md section 7).
+fn subject(cfg: &SynthConfig, kind: Kind) -> Box<dyn Subject> {
+    let mut sim = simulate(cfg).unwrap();
+    if kind == Kind::Actuator {
+        let mut fast = cfg.clone();
+        fast.seed += 1000;
+        fast.actuator.speed_mm_s = 12.0;
+        for mut l in simulate(&fast).unwrap().logs {
+            l.path = l.path.replace(".csv", "_fast.csv");
+            sim.logs.push(l);
+        }
+    }
+    subject_of(sim, kind)
+}
+
+fn subject_of(sim: sysid::synth::SimData, kind: Kind) -> Box<dyn Subject> {
+    let rig = Rig::default();
+    match kind {
+        Kind::Pump => Box::new(PumpSubject::new(sim.of(kind).map(|l| l.to_pump_log(&rig)).collect(), rig)),
+        Kind::Actuator => Box::new(ActuatorSubject::new(sim.of(kind).map(|l| l.to_actuator_log(&rig)).collect(), rig)),
+        Kind::Transient => Box::new(TransientSubject::new(sim.of(kind).map(|l| l.to_transient_log(&rig)).collect(), rig)),
+    }
+}
+
+fn config(kind: Kind, seed: u64, effects: &[(Effect, &[f64])], rig: &[(&str, f64)]) -> SynthConfig {
+    let mut cfg = SynthConfig { seed, kinds: vec![kind], ..SynthConfig::default() };
+    // small pump logs: 20 Hz is plenty for strokes of several seconds
+    cfg.pump = PumpPlan { sample_hz: 20.0, ..cfg.pump };
+    for (e, v) in effects {
+        cfg = cfg.with_kind_effect(kind, *e, v);
+    }
+    for (k, v) in rig {
+        cfg.truth.set(k, *v).unwrap();
+    }
+    cfg
+}
+
+/// Fit the baseline (no effects) of `kind` on the subject, from the rig's nominal start.
+fn baseline(s: &dyn Subject, kind: Kind, effects: &[Effect]) -> ModelFile {
+    let model = match kind {
+        Kind::Pump => "boyle",
+        Kind::Actuator => "quasi-static",
+        Kind::Transient => "ode2",
+    };
+    let start = ModelFile::new(kind, model, vec![], Rig::default().raw);
+    s.fit(effects, &start, Part::All).unwrap()
+}
+
+fn tolerance(e: Effect, name: &str, truth: f64) -> f64 {
+    // The issue's tolerances (pump and actuator issues).
+    match (e, name) {
+        (Effect::SealFriction, _) => 0.10 * truth,
+        (Effect::ViscousFriction, _) => 0.20 * truth,
+        (Effect::DeadVolume, _) => 0.15 * truth,
+        (Effect::ValveCracking, _) => 0.15 * truth,
+        (Effect::Polytropic, _) => 0.03,
+        (Effect::Leak, _) => 0.20 * truth,
+        (Effect::ValveDelay, _) => 1.0,
+        (Effect::PressureDependence, _) => 0.05,
+        (Effect::LineResonance, "f_r") => 0.03 * truth,
+        (Effect::LineResonance, _) => f64::INFINITY,
+    }
+}
+
+fn check_found(kind: Kind, effect: Effect, values: &[f64], seed: u64, rig: &[(&str, f64)]) {
+    let cfg = config(kind, seed, &[(effect, values)], rig);
+    let s = subject(&cfg, kind);
+    let base = baseline(s.as_ref(), kind, &[]);
+    let d: Diagnosis = diagnose(s.as_ref(), &base).unwrap();
+    let ctx = format!("{} {effect} {values:?} seed {seed} rig {rig:?}: {}", kind.name(), d.verdict);
+    assert_eq!(d.recommended.as_deref(), Some(effect.name()), "{ctx}");
+    let c = d.candidates.iter().find(|c| c.effect == effect.name()).unwrap();
+    assert!(c.rmse.force_n <= 1.2 * d.noise_floor.force_n, "{ctx}: RMSE {} against noise floor {}", c.rmse.force_n, d.noise_floor.force_n);
+    for (spec, truth) in effect.params(kind).iter().zip(values) {
+        let got = c.parameters.get(spec.name).unwrap_or_else(|| panic!("{ctx}: no {} among {:?}", spec.name, c.parameters.keys())).value;
+        let tol = tolerance(effect, spec.name, *truth);
+        assert!((got - truth).abs() <= tol, "{ctx}: {} = {got} against {truth} (tolerance {tol})", spec.name);
+    }
+}
+
+#[test]
+fn every_pump_effect_is_found_alone() {
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 6] = [
+        (Effect::SealFriction, &[1.0], 21, &[("V_t", 185.0)]),
+        (Effect::ViscousFriction, &[0.08], 22, &[("l1", 57.0)]),
+        (Effect::DeadVolume, &[2.0], 23, &[("V_t", 215.0)]),
+        (Effect::ValveCracking, &[15.0], 24, &[]),
+        (Effect::Polytropic, &[1.2], 25, &[("bore1", 14.2)]),
+        (Effect::Leak, &[300.0], 26, &[]),
+    ];
+    for (e, v, seed, rig) in cases {
+        check_found(Kind::Pump, e, v, seed, rig);
+    }
+}
+
+#[test]
+fn every_actuator_effect_is_found_alone() {
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 5] = [
+        (Effect::SealFriction, &[2.5], 31, &[("V_t", 190.0)]),
+        (Effect::ViscousFriction, &[0.06], 32, &[]),
+        (Effect::DeadVolume, &[10.0], 33, &[("bore_pa", 33.0)]),
+        (Effect::Polytropic, &[1.25], 34, &[]),
+        (Effect::Leak, &[90.0], 35, &[("V_t", 210.0)]),
+    ];
+    for (e, v, seed, rig) in cases {
+        check_found(Kind::Actuator, e, v, seed, rig);
+    }
+}
+
+#[test]
+fn every_transient_effect_is_found_alone() {
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 3] = [
+        (Effect::ValveDelay, &[15.0], 41, &[("f_n", 9.0)]),
+        (Effect::PressureDependence, &[0.3], 42, &[]),
+        (Effect::LineResonance, &[45.0, 0.08], 43, &[("zeta", 0.65)]),
+    ];
+    for (e, v, seed, rig) in cases {
+        check_found(Kind::Transient, e, v, seed, rig);
+    }
+}
+
+#[test]
+fn one_speed_cannot_tell_seal_from_viscous_friction_and_says_so() {
+    let cfg = config(Kind::Actuator, 71, &[(Effect::ViscousFriction, &[0.08])], &[]);
+    let s = subject_of(simulate(&cfg).unwrap(), Kind::Actuator);
+    let d = diagnose(s.as_ref(), &baseline(s.as_ref(), Kind::Actuator, &[])).unwrap();
+    let summary: Vec<String> = d.candidates.iter().map(|c| format!("{} dBIC {:.1} earns {} rmse {:.4}", c.effect, c.delta_bic, c.earns, c.rmse.force_n)).collect();
+    assert_eq!(d.recommended, None, "{}: {summary:?}", d.verdict);
+    assert!(d.verdict.contains("second speed"), "{}", d.verdict);
+}
+
+#[test]
+fn clean_data_gets_no_recommendation_for_any_kind() {
+    for (kind, seed) in [(Kind::Pump, 51), (Kind::Actuator, 52), (Kind::Transient, 53)] {
+        let cfg = config(kind, seed, &[], &[("V_t", 195.0)]);
+        let s = subject(&cfg, kind);
+        let d = diagnose(s.as_ref(), &baseline(s.as_ref(), kind, &[])).unwrap();
+        assert_eq!(d.recommended, None, "{}: {}", kind.name(), d.verdict);
+    }
+}
+
+#[test]
+fn two_pump_effects_are_found_in_two_rounds_and_a_third_says_none() {
+    let cfg = config(Kind::Pump, 61, &[(Effect::SealFriction, &[1.3]), (Effect::ValveCracking, &[10.0])], &[]);
+    let s = subject(&cfg, Kind::Pump);
+    let mut model = baseline(s.as_ref(), Kind::Pump, &[]);
+    let mut found = vec![];
+    for round in 0..2 {
+        let d = diagnose(s.as_ref(), &model).unwrap();
+        let name = d.recommended.clone().unwrap_or_else(|| panic!("round {round}: {}", d.verdict));
+        let e = Effect::from_name(&name).unwrap();
+        found.push(e);
+        let mut effects = model.effects.clone();
+        effects.push(e);
+        effects.sort();
+        model = s.fit(&effects, &model, Part::All).unwrap();
+    }
+    found.sort();
+    assert_eq!(found, vec![Effect::SealFriction, Effect::ValveCracking]);
+    let d = diagnose(s.as_ref(), &model).unwrap();
+    assert_eq!(d.recommended, None, "third round: {}", d.verdict);
+}
