@@ -26,6 +26,7 @@
 pub mod dataset;
 pub mod diagnose;
 pub mod error;
+pub mod export;
 pub mod fit;
 pub mod log;
 pub mod model;

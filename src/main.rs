@@ -37,6 +37,8 @@ enum Command {
     History(cli::history::Args),
     /// Check model files: schema, physical bounds, stale data, limits, and (with --data) a refit.
     Validate(cli::validate::Args),
+    /// Write model files as C99 (for the controller) or MATLAB functions (for Simulink and optimisers).
+    Export(cli::export::Args),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Diagnose(a) => cli::diagnose::run(a),
         Command::Compare(a) => cli::compare::run(a),
         Command::History(a) => cli::history::run(a),
+        Command::Export(a) => cli::export::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,16 +1,61 @@
-//! `sysid fit-actuator`.
+//! `sysid fit-actuator`: fit the quasi-static actuator force curve (PHYSICS.md section 4,
+//! the paper's eq. 6) to every actuator log at once and write a new model file version.
 
+use anyhow::Context;
+use std::path::PathBuf;
 use std::process::ExitCode;
+use sysid::dataset::{Dataset, Kind};
+use sysid::fit::actuator::{fit_actuator, start_values, ActuatorOptions};
+use sysid::model::Effect;
+use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-actuator`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// input path
-    pub path: std::path::PathBuf,
+    /// the data set (a folder with rig.toml), or its instron/actuator folder
+    pub path: PathBuf,
+    /// effects to add, NAME,... (seal-friction, viscous-friction, dead-volume, polytropic, leak)
+    #[arg(long, value_name = "LIST", default_value = "")]
+    pub effects: String,
+    /// start from this model file's parameters and record it as the parent
+    #[arg(long, value_name = "MODEL_FILE")]
+    pub from: Option<PathBuf>,
+    /// where model files go (`OUT/actuator/vNNNN.json`)
+    #[arg(long, default_value = "fits")]
+    pub out: PathBuf,
+    /// print the result as one JSON object
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Run `sysid fit-actuator`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let _ = args;
-    anyhow::bail!("not written yet")
+    let effects = Effect::parse_list(&args.effects, Kind::Actuator)
+        .map_err(|e| anyhow::anyhow!("--effects: {e}"))?;
+    let ds = Dataset::open(&args.path)?;
+    if ds.actuator.is_empty() {
+        anyhow::bail!(
+            "{}: no actuator logs (expected .csv files in {}/instron/actuator)",
+            args.path.display(),
+            ds.root.display()
+        );
+    }
+    let logs = ds.actuator_logs()?;
+    let start = args
+        .from
+        .as_ref()
+        .map(|p| ModelFile::load(p).map(|m| start_values(&m)))
+        .transpose()?;
+    let fit =
+        fit_actuator(&logs, &ds.rig, &ActuatorOptions { effects, start }).with_context(|| {
+            format!(
+                "fitting the quasi-static actuator model to {}",
+                args.path.display()
+            )
+        })?;
+    let mut file = fit.model_file;
+    file.parent = args.from.as_ref().map(|p| p.display().to_string());
+    let path = file.write_new(&args.out)?;
+    super::fit_output::print_fit(&path, &file, args.json);
+    Ok(ExitCode::SUCCESS)
 }

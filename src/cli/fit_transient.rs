@@ -1,16 +1,81 @@
-//! `sysid fit-transient`.
+//! `sysid fit-transient`: fit the valve-step ODE `k1 d'' + k2 d' + k3 d = s_v(t)`
+//! (PHYSICS.md section 5, the paper's eqs. 7-8) jointly to every transient log and write a
+//! new model file version.
 
+use anyhow::Context;
+use std::path::PathBuf;
 use std::process::ExitCode;
+use sysid::dataset::{Dataset, Kind};
+use sysid::fit::actuator::start_values;
+use sysid::fit::transient::{fit_transient, TransientOptions};
+use sysid::model::Effect;
+use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-transient`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// input path
-    pub path: std::path::PathBuf,
+    /// the data set (a folder with rig.toml), or its transient folder
+    pub path: PathBuf,
+    /// effects to add, NAME,... (valve-delay, pressure-dependence, line-resonance)
+    #[arg(long, value_name = "LIST", default_value = "")]
+    pub effects: String,
+    /// normalise each log by F_static(d_hold) of this actuator model file instead of its plateau
+    #[arg(long = "static", value_name = "MODEL_FILE")]
+    pub static_model: Option<PathBuf>,
+    /// start from this model file's parameters and record it as the parent
+    #[arg(long, value_name = "MODEL_FILE")]
+    pub from: Option<PathBuf>,
+    /// where model files go (`OUT/transient/vNNNN.json`)
+    #[arg(long, default_value = "fits")]
+    pub out: PathBuf,
+    /// print the result as one JSON object
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Run `sysid fit-transient`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let _ = args;
-    anyhow::bail!("not written yet")
+    let effects = Effect::parse_list(&args.effects, Kind::Transient)
+        .map_err(|e| anyhow::anyhow!("--effects: {e}"))?;
+    let ds = Dataset::open(&args.path)?;
+    if ds.transient.is_empty() {
+        anyhow::bail!(
+            "{}: no transient logs (expected .csv files in {}/transient)",
+            args.path.display(),
+            ds.root.display()
+        );
+    }
+    let logs = ds.transient_logs()?;
+    let static_model = args
+        .static_model
+        .as_ref()
+        .map(|p| ModelFile::load(p))
+        .transpose()?;
+    if let Some(m) = &static_model {
+        if m.kind != Kind::Actuator {
+            anyhow::bail!(
+                "--static {}: expected an actuator model file, found a {} one",
+                args.static_model.as_ref().unwrap().display(),
+                m.kind.name()
+            );
+        }
+    }
+    let start = args
+        .from
+        .as_ref()
+        .map(|p| ModelFile::load(p).map(|m| start_values(&m)))
+        .transpose()?;
+    let opts = TransientOptions {
+        effects,
+        static_model,
+        static_path: args.static_model.clone(),
+        start,
+    };
+    let fit = fit_transient(&logs, &ds.rig, &opts)
+        .with_context(|| format!("fitting the transient ODE to {}", args.path.display()))?;
+    let mut file = fit.model_file;
+    file.parent = args.from.as_ref().map(|p| p.display().to_string());
+    let path = file.write_new(&args.out)?;
+    super::fit_output::print_fit(&path, &file, args.json);
+    Ok(ExitCode::SUCCESS)
 }

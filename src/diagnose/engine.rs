@@ -164,6 +164,42 @@ struct Fitted {
     heldout: Option<f64>,
 }
 
+/// A fit whose parameters are all finite and inside their physical bounds, or an error
+/// that says which are not (a solver can stop in a degenerate corner and call it converged).
+fn sound_fit<S: Subject + ?Sized>(subject: &S, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
+    let m = subject.fit(effects, start, part)?;
+    let bad = crate::validate::check_model(std::path::Path::new("candidate"), &m);
+    let bad: Vec<String> = bad.into_iter().filter(|f| !f.what.starts_with("metric")).map(|f| f.what).collect();
+    if bad.is_empty() {
+        Ok(m)
+    } else {
+        Err(crate::Error::NoConvergence(format!("the fit ended outside the physical range: {}", bad.join("; "))))
+    }
+}
+
+/// [`sound_fit`] from the model's own parameters; when that does not reach the noise
+/// floor and the parent sits against a bound of its parameters (a zero standard error: the
+/// missing effect pushed it into a corner), also from the rig's nominal values, keeping
+/// the fit with the lower chi^2.
+fn best_fit<S: Subject + ?Sized>(subject: &S, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
+    let first = sound_fit(subject, effects, start, part);
+    let at_floor = |m: &ModelFile| {
+        let (r, f) = (&m.metrics.rmse, &m.metrics.noise_floor);
+        r.force_n <= 1.2 * f.force_n && r.pressure_kpa.zip(f.pressure_kpa).is_none_or(|(r, f)| r <= 1.2 * f)
+    };
+    let cornered = start.parameters.values().any(|p| !(p.stderr > 1e-9 * p.value.abs()));
+    if !cornered || first.as_ref().is_ok_and(at_floor) {
+        return first;
+    }
+    let nominal = ModelFile::new(start.kind, &start.model, vec![], start.rig.clone());
+    match (first, sound_fit(subject, effects, &nominal, part)) {
+        (Ok(a), Ok(b)) => Ok(if b.metrics.chi2 < a.metrics.chi2 { b } else { a }),
+        (Ok(a), Err(_)) => Ok(a),
+        (Err(_), Ok(b)) => Ok(b),
+        (Err(e), Err(_)) => Err(e),
+    }
+}
+
 /// [`diagnose`], with the custom effects of `registry` as candidates beside the catalogue's.
 pub fn diagnose_with<S: Subject + ?Sized>(subject: &S, model: &ModelFile, registry: &Registry) -> Result<Diagnosis> {
     let kind = subject.kind();
@@ -173,12 +209,8 @@ pub fn diagnose_with<S: Subject + ?Sized>(subject: &S, model: &ModelFile, regist
     let bic = bic_of(model, &base_eval);
     let analysis = analyse(&base_eval);
     let hold = subject.can_hold_out();
-    let base_held = if hold {
-        let m = subject.fit(&model.effects, model, Part::Train)?;
-        Some(normalised_rms(&subject.evaluate(&m, Part::Test)?))
-    } else {
-        None
-    };
+    // A held-out check that cannot be made (the half does not fit) is left out, not fatal.
+    let base_held = if hold { sound_fit(subject, &model.effects, model, Part::Train).and_then(|m| subject.evaluate(&m, Part::Test)).ok().map(|e| normalised_rms(&e)) } else { None };
     let score = |name: String, builtin: Option<Effect>, ev: String, fitted: Result<Fitted>| -> Candidate {
         let f = match fitted {
             Ok(f) => f,
@@ -229,10 +261,10 @@ pub fn diagnose_with<S: Subject + ?Sized>(subject: &S, model: &ModelFile, regist
         let mut effects = model.effects.clone();
         effects.push(effect);
         effects.sort();
-        let m = subject.fit(&effects, model, Part::All)?;
+        let m = best_fit(subject, &effects, model, Part::All)?;
         let eval = subject.evaluate(&m, Part::All)?;
         let heldout = if hold {
-            subject.fit(&effects, model, Part::Train).and_then(|mt| subject.evaluate(&mt, Part::Test)).ok().map(|e| normalised_rms(&e))
+            best_fit(subject, &effects, model, Part::Train).and_then(|mt| subject.evaluate(&mt, Part::Test)).ok().map(|e| normalised_rms(&e))
         } else {
             None
         };

@@ -4,6 +4,7 @@
 
 pub mod linear;
 pub mod nonlinear;
+pub mod pump;
 pub mod stats;
 
 pub use nonlinear::{solve, Problem, SolveOptions};
@@ -33,3 +34,5 @@ impl FitResult {
         stats::correlation(&self.covariance)
     }
 }
+pub mod actuator;
+pub mod transient;

@@ -19,7 +19,8 @@ pub trait Problem: Sync {
     /// number of free parameters
     fn n_params(&self) -> usize;
     /// Write the residuals at `x` into `out` (cleared first). Return false when `x` is
-    /// outside the model's domain (the solver then shrinks its step).
+    /// outside the model's domain: the solver sees a huge residual there, rejects the step
+    /// and shrinks its trust region.
     fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool;
     /// The Jacobian `d r_i / d x_j` at `x`, when the problem has an analytic one.
     fn jacobian(&self, _x: &[f64]) -> Option<DMatrix<f64>> {
@@ -108,6 +109,8 @@ pub fn numeric_jacobian<P: Problem + ?Sized>(p: &P, x: &[f64], step: f64) -> Opt
 
 struct Adapter<'a, P: Problem + ?Sized> {
     problem: &'a P,
+    /// residual count at the start; an undefined point reports this many huge residuals
+    m: usize,
     x: DVector<f64>,
     step: f64,
     evaluations: std::cell::Cell<usize>,
@@ -127,10 +130,11 @@ impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> 
     fn residuals(&self) -> Option<DVector<f64>> {
         self.evaluations.set(self.evaluations.get() + 1);
         let mut r = Vec::new();
-        if self.problem.residuals(self.x.as_slice(), &mut r) && r.iter().all(|v| v.is_finite()) {
+        if self.problem.residuals(self.x.as_slice(), &mut r) && r.len() == self.m && r.iter().all(|v| v.is_finite()) {
             Some(DVector::from_vec(r))
         } else {
-            None
+            // Outside the domain: a cost far above any real one, so the step is rejected.
+            Some(DVector::from_element(self.m, 1e100))
         }
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
@@ -156,7 +160,7 @@ pub fn solve<P: Problem + ?Sized>(problem: &P, x0: &[f64], opts: &SolveOptions) 
     if r0.len() <= k {
         return Err(Error::Data(format!("{} residuals cannot determine {k} parameters", r0.len())));
     }
-    let adapter = Adapter { problem, x: DVector::from_column_slice(x0), step: opts.fd_step, evaluations: std::cell::Cell::new(0) };
+    let adapter = Adapter { problem, m: r0.len(), x: DVector::from_column_slice(x0), step: opts.fd_step, evaluations: std::cell::Cell::new(0) };
     let lm = LevenbergMarquardt::new().with_tol(opts.tol).with_patience(opts.patience);
     let (adapter, report) = lm.minimize(adapter);
     if report.termination.was_usage_issue() {

@@ -3,5 +3,9 @@
 //! the lumped pneumatic force (eq. 9), and the catalogue of physical effects (section 6).
 
 pub mod effects;
+pub mod pump;
 
 pub use effects::{Effect, ParamSpec};
+pub mod actuator;
+pub mod transient;
+pub mod lumped;

@@ -1,12 +1,131 @@
-//! The actuator report's figures.
+//! The actuator report's figures: measured and modelled force against d for each initial
+//! tank pressure, the force residuals against d, and the tank pressure against d (it pins
+//! each log's `P_t0` and shows the equalisation drop a dead volume causes).
 
 use crate::dataset::Dataset;
+use crate::fit::actuator::predict_actuator;
 use crate::modelfile::ModelFile;
+use crate::report::figure::{thin, write_atomic};
+use crate::report::{Figure, Series};
+use crate::units::{KPA, MM};
 use crate::Result;
 use std::path::{Path, PathBuf};
 
-/// Draw the actuator figures for `model` against `data` into `out_dir`; returns the files written.
+/// At most this many points per series.
+const MAX_POINTS: usize = 1500;
+
+/// Draw the actuator figures for `model` against `data` into `out_dir`; returns the files
+/// written (`force.svg`, `residual.svg`, `pressure.svg`, `index.html`).
 pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>> {
-    let _ = (model, data, out_dir);
-    Err(crate::Error::Data("the actuator report is not written yet".into()))
+    let logs = data.actuator_logs()?;
+    let preds = predict_actuator(model, &logs)?;
+    let effects = if model.effects.is_empty() {
+        "baseline".to_string()
+    } else {
+        model
+            .effects
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let title = |what: &str| format!("actuator v{:04} ({effects}): {what}", model.version);
+    let mut force = Figure::new(
+        title("force against extension"),
+        "d (mm)",
+        "force, pushing (N)",
+    );
+    let mut resid = Figure::new(
+        title("force residual (measured - model)"),
+        "d (mm)",
+        "residual (N)",
+    );
+    let mut press = Figure::new(
+        title("tank pressure against extension"),
+        "d (mm)",
+        "tank pressure, gauge (kPa)",
+    );
+    for (i, p) in preds.iter().enumerate() {
+        let c = i + 1;
+        let name = p.regime[p.edge].clone();
+        let open = p.edge..p.t.len();
+        let pts = |y: &[f64], scale: f64| {
+            thin(
+                open.clone().map(|j| (p.d[j] / MM, y[j] / scale)).collect(),
+                MAX_POINTS,
+            )
+        };
+        force.series.push(Series::dots(
+            format!("{name} measured"),
+            pts(&p.force_measured, 1.0),
+            c,
+        ));
+        force
+            .series
+            .push(Series::line(format!("{name} model"), pts(&p.force, 1.0), c));
+        let r: Vec<f64> = p
+            .force_measured
+            .iter()
+            .zip(&p.force)
+            .map(|(y, m)| y - m)
+            .collect();
+        resid
+            .series
+            .push(Series::dots(name.clone(), pts(&r, 1.0), c));
+        press.series.push(Series::dots(
+            format!("{name} measured"),
+            pts(&p.pressure_measured, KPA),
+            c,
+        ));
+        press.series.push(Series::line(
+            format!("{name} model"),
+            pts(&p.pressure, KPA),
+            c,
+        ));
+    }
+    let nf = model.metrics.noise_floor.force_n;
+    resid.hlines.push((nf, format!("+ noise floor {nf:.3} N")));
+    resid.hlines.push((-nf, "- noise floor".into()));
+    let mut out = Vec::new();
+    for (fig, name) in [
+        (force, "force.svg"),
+        (resid, "residual.svg"),
+        (press, "pressure.svg"),
+    ] {
+        let path = out_dir.join(name);
+        fig.write(&path)?;
+        out.push(path);
+    }
+    let html = index_html(&title("report"), &out, model);
+    let index = out_dir.join("index.html");
+    write_atomic(&index, html.as_bytes())?;
+    out.push(index);
+    Ok(out)
+}
+
+/// A page that shows the figures with the fit's headline figures.
+pub(crate) fn index_html(title: &str, figures: &[PathBuf], m: &ModelFile) -> String {
+    let mut s = format!("<!doctype html>\n<meta charset=\"utf-8\">\n<title>{title}</title>\n<h1>{title}</h1>\n<table>\n");
+    for (k, p) in &m.parameters {
+        s += &format!(
+            "<tr><td>{k}</td><td>{:.6}</td><td>&plusmn; {:.2e}</td><td>{}</td></tr>\n",
+            p.value, p.stderr, p.unit
+        );
+    }
+    if let Some(d) = m.extra.get("derived").and_then(|d| d.as_object()) {
+        for (k, v) in d {
+            let g = |f: &str| v.get(f).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+            let u = v.get("unit").and_then(|x| x.as_str()).unwrap_or("");
+            s += &format!("<tr><td>{k} (derived)</td><td>{:.6}</td><td>&plusmn; {:.2e}</td><td>{u}</td></tr>\n", g("value"), g("stderr"));
+        }
+    }
+    s += &format!(
+        "</table>\n<p>RMSE force {:.4} N, noise floor {:.4} N; BIC {:.1} over {} samples, {} parameters.</p>\n",
+        m.metrics.rmse.force_n, m.metrics.noise_floor.force_n, m.metrics.bic, m.metrics.n_samples, m.metrics.n_params
+    );
+    for f in figures {
+        let name = f.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        s += &format!("<p><img src=\"{name}\" alt=\"{name}\"></p>\n");
+    }
+    s
 }

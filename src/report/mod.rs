@@ -3,6 +3,7 @@
 
 pub mod figure;
 pub mod history;
+pub mod index;
 
 pub use figure::{Figure, Series, Style};
 pub mod actuator;

@@ -1,12 +1,128 @@
-//! The transient report's figures.
+//! The transient report's figures: the step responses per tank pressure, raw and
+//! normalised, model over data with the residual below, and the residual's spectrum
+//! (a plain periodogram, where a line resonance shows as a peak).
 
 use crate::dataset::Dataset;
+use crate::fit::transient::{predict_transient, spectrum};
 use crate::modelfile::ModelFile;
+use crate::report::actuator::index_html;
+use crate::report::figure::{thin, write_atomic};
+use crate::report::{Figure, Series};
+use crate::units::{KPA, MS};
 use crate::Result;
 use std::path::{Path, PathBuf};
 
-/// Draw the transient figures for `model` against `data` into `out_dir`; returns the files written.
+const MAX_POINTS: usize = 1500;
+
+/// Draw the transient figures for `model` against `data` into `out_dir`; returns the
+/// files written (`raw.svg`, `normalised.svg`, `residual.svg`, `spectrum.svg`, `index.html`).
 pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>> {
-    let _ = (model, data, out_dir);
-    Err(crate::Error::Data("the transient report is not written yet".into()))
+    let logs = data.transient_logs()?;
+    let preds = predict_transient(model, &logs)?;
+    let effects = if model.effects.is_empty() {
+        "baseline".to_string()
+    } else {
+        model
+            .effects
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let title = |what: &str| format!("transient v{:04} ({effects}): {what}", model.version);
+    let mut raw = Figure::new(
+        title("step responses"),
+        "t - t_c (ms)",
+        "force, pushing (N)",
+    );
+    let mut norm = Figure::new(
+        title("normalised step responses"),
+        "t - t_c (ms)",
+        "delta = F / F_ref",
+    );
+    let mut resid = Figure::new(
+        title("residual (measured - model)"),
+        "t - t_c (ms)",
+        "residual (N)",
+    );
+    let mut spec = Figure::new(
+        title("residual spectrum after the edge"),
+        "frequency (Hz)",
+        "periodogram (N^2)",
+    );
+    for (i, p) in preds.iter().enumerate() {
+        let c = i + 1;
+        let name = if p.p_t0_gauge.is_finite() {
+            format!("{:.0} kPa", p.p_t0_gauge / KPA)
+        } else {
+            p.path.display().to_string()
+        };
+        let pts = |y: &[f64], scale: f64| {
+            thin(
+                p.t.iter()
+                    .zip(y)
+                    .map(|(t, y)| ((t - p.t_c) / MS, y / scale))
+                    .collect(),
+                MAX_POINTS,
+            )
+        };
+        raw.series.push(Series::dots(
+            format!("{name} measured"),
+            pts(&p.force_measured, 1.0),
+            c,
+        ));
+        raw.series
+            .push(Series::line(format!("{name} model"), pts(&p.force, 1.0), c));
+        norm.series.push(Series::dots(
+            format!("{name} measured"),
+            pts(&p.force_measured, p.f_ref),
+            c,
+        ));
+        norm.series.push(Series::line(
+            format!("{name} model"),
+            pts(&p.force, p.f_ref),
+            c,
+        ));
+        let r: Vec<f64> = p
+            .force_measured
+            .iter()
+            .zip(&p.force)
+            .map(|(y, m)| y - m)
+            .collect();
+        resid
+            .series
+            .push(Series::line(name.clone(), pts(&r, 1.0), c));
+        let from = p.t.iter().position(|&t| t >= p.t_c).unwrap_or(0);
+        let n = p.t.len() - from;
+        if n > 16 {
+            let dt = (p.t[p.t.len() - 1] - p.t[from]) / (n - 1) as f64;
+            let f_max = (0.5 / dt).min(500.0);
+            let df = (1.0 / (n as f64 * dt)).max(0.25) / 2.0;
+            let freqs: Vec<f64> = (1..)
+                .map(|k| k as f64 * df)
+                .take_while(|f| *f <= f_max)
+                .collect();
+            let s = spectrum(&p.t[from..], &r[from..], &freqs);
+            spec.series
+                .push(Series::line(name, freqs.into_iter().zip(s).collect(), c));
+        }
+    }
+    let nf = model.metrics.noise_floor.force_n;
+    resid.hlines.push((nf, format!("+ noise floor {nf:.3} N")));
+    resid.hlines.push((-nf, "- noise floor".into()));
+    let mut out = Vec::new();
+    for (fig, name) in [
+        (raw, "raw.svg"),
+        (norm, "normalised.svg"),
+        (resid, "residual.svg"),
+        (spec, "spectrum.svg"),
+    ] {
+        let path = out_dir.join(name);
+        fig.write(&path)?;
+        out.push(path);
+    }
+    let index = out_dir.join("index.html");
+    write_atomic(&index, index_html(&title("report"), &out, model).as_bytes())?;
+    out.push(index);
+    Ok(out)
 }

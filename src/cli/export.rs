@@ -1,0 +1,45 @@
+//! `sysid export`: model files as C99 for the controller or MATLAB functions for
+//! Simulink and optimisers.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use sysid::export::{self, Format, Options, Source};
+
+/// Arguments of `sysid export`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// the model files to export (fits/<kind>/vNNNN.json), at most one of each kind
+    #[arg(required = true)]
+    pub model_files: Vec<PathBuf>,
+    /// `c` (a header and a source per model) or `matlab` (a function file per model)
+    #[arg(long, default_value = "c")]
+    pub format: String,
+    /// where the files go (created if needed)
+    #[arg(long)]
+    pub out: PathBuf,
+    /// C: evaluate in float instead of double
+    #[arg(long)]
+    pub float: bool,
+}
+
+/// Run `sysid export`: prints the files written, one a line.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let format = Format::from_name(&args.format)
+        .ok_or_else(|| anyhow::anyhow!("unknown --format `{}`; use c or matlab", args.format))?;
+    let sources = args
+        .model_files
+        .iter()
+        .map(|p| Source::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    for f in export::export(
+        &sources,
+        &args.out,
+        Options {
+            format,
+            float: args.float,
+        },
+    )? {
+        println!("{}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,230 @@
+//! The C99 export: per model a header and a source with no allocation and no state
+//! outside the caller's structs (parameters are `static const`), in `double` or, with
+//! `--float`, `float` (each file's own typedef, `sysid_<kind>_real`).
+//!
+//! The sources are the library's evaluators transcribed branch by branch:
+//! - pump: [`PumpModel::force`] and [`PumpModel::dforce_dd`] (`boyle`: geometry of
+//!   [`Geometry`](crate::model::pump::Geometry) and the valve-capped chamber pressure;
+//!   `stagewise`: eq. 4 with the knee found by the same 2000-step scan and 60 bisections
+//!   as [`Stagewise::knee`](crate::model::pump::Stagewise::knee));
+//! - actuator: [`ActuatorModel::force_static_at`] and [`ActuatorModel::dforce_dd_at`];
+//! - transient: [`StepEvaluator`](crate::model::transient::StepEvaluator), with the
+//!   valve delay applied exactly (below).
+//!
+//! Transient: `init(p_t0_gauge, dt)` computes `Phi = e^{A dt}` (kept as `Phi - I`, so
+//! that float keeps its digits at small `dt`) and `Gamma` in C with
+//! the same scaling-and-squaring Taylor series as
+//! [`Mat::expm`](crate::model::transient::Mat::expm) (so `pressure-dependence` works at
+//! any tank pressure, no table). The delay `tau_d = (m + f) dt` (whole `m`, fraction
+//! `f`) is a ring buffer of past inputs: over a sample interval the delayed input is
+//! `u[k-m-1]` for the first `f dt` and `u[k-m]` for the rest, so
+//! `x[k+1] = Phi x[k] + Gamma_prev u[k-m-1] + Gamma_now u[k-m]` with
+//! `Gamma_now = Gamma((1-f) dt)`, `Gamma_prev = e^{A (1-f) dt} Gamma(f dt)`: exact for
+//! inputs held over each sample, as [`TransientModel::response`] is for a step.
+//!
+//! [`PumpModel::force`]: crate::model::pump::PumpModel::force
+//! [`PumpModel::dforce_dd`]: crate::model::pump::PumpModel::dforce_dd
+//! [`ActuatorModel::force_static_at`]: crate::model::actuator::ActuatorModel::force_static_at
+//! [`ActuatorModel::dforce_dd_at`]: crate::model::actuator::ActuatorModel::dforce_dd_at
+//! [`TransientModel::response`]: crate::model::transient::TransientModel::response
+
+use super::{num, provenance, Evaluator, Source};
+use crate::model::pump::PumpModel;
+use crate::Result;
+
+mod templates;
+
+/// The smallest sample time the default delay buffer of the transient export holds, s
+/// (`SYSID_TRANSIENT_DELAY_CAPACITY = ceil(tau_d / MIN_DT) + 2`; define it before
+/// including the header for a faster loop).
+pub const MIN_DT: f64 = 2e-5;
+
+/// Names used while filling a template.
+struct Names {
+    stem: String,
+    up: String,
+    real: String,
+    float: bool,
+}
+
+impl Names {
+    fn of(s: &Source, float: bool) -> Names {
+        let stem = s.stem();
+        Names {
+            up: stem.to_ascii_uppercase(),
+            real: format!("{stem}_real"),
+            stem,
+            float,
+        }
+    }
+
+    fn fill(&self, template: &str) -> String {
+        template
+            .replace("$REAL", &self.real)
+            .replace("$STEM", &self.stem)
+            .replace("$UP", &self.up)
+    }
+
+    /// The literal and math-function macros the sources use, in the chosen precision.
+    fn prelude(&self) -> String {
+        let (lit, f) = if self.float { ("x##f", "f") } else { ("x", "") };
+        let mut s = format!("#include \"{}.h\"\n#include <math.h>\n\n/* literals and math in the precision of {} */\n", self.stem, self.real);
+        s += &format!("#define L_(x) {lit}\n");
+        for (m, c) in [("POW_", "pow"), ("FLOOR_", "floor"), ("FABS_", "fabs")] {
+            s += &format!("#define {m} {c}{f}\n");
+        }
+        s + "\n"
+    }
+}
+
+/// Render the header and source of one model: `[(file name, text); 2]`.
+pub fn render(s: &Source, float: bool) -> Result<Vec<(String, String)>> {
+    let n = Names::of(s, float);
+    let (consts, api_doc, header_body, source_body) = match &s.model {
+        Evaluator::Pump(PumpModel::Boyle { params: p, d_max }) => {
+            let g = &p.geometry;
+            let c = vec![
+                ("P0", p.p0, "ambient pressure, Pa absolute"),
+                ("A1", g.a1, "stage-1 area (d > l1), m^2"),
+                ("A2", g.a2, "stage-2 area (d <= l2), m^2"),
+                ("L2", g.l2, "end of stage 2, m"),
+                ("L1", g.l1, "start of stage 1, m"),
+                ("V_C", g.v_c, "dead volume V_c, m^3"),
+                ("F_C", p.f_c, "seal friction F_c, N"),
+                ("C_V", p.c_v, "viscous friction c_v, N s/m"),
+                ("DP_C", p.dp_c, "check-valve cracking pressure, Pa"),
+                ("N_POLY", p.n, "polytropic index n"),
+                (
+                    "V_MAX",
+                    g.volume(*d_max),
+                    "chamber volume at the top of the stroke, V(d_max), m^3",
+                ),
+            ];
+            (
+                c,
+                templates::PUMP_DOC,
+                templates::PUMP_H,
+                templates::PUMP_BOYLE_C,
+            )
+        }
+        Evaluator::Pump(PumpModel::Stagewise(w)) => {
+            let c = vec![
+                ("L2", w.l2, "end of stage 2, m"),
+                ("L1", w.l1, "start of stage 1, m"),
+                ("M1", w.closed[0], "m1, N/m"),
+                ("B1", w.closed[1], "b1, N"),
+                ("M2", w.closed[2], "m2, N/m"),
+                ("B2", w.closed[3], "b2, N"),
+                ("C1", w.closed[4], "c1, N/m^2"),
+                ("C2", w.closed[5], "c2, N/m"),
+                ("C3", w.closed[6], "c3, N"),
+                ("C4", w.open[0], "c4, 1/m^2"),
+                ("C5", w.open[1], "c5, 1/m"),
+                ("C6", w.open[2], "c6"),
+                ("F_EXT", w.f_ext, "force while extending, N"),
+                ("A1", w.geometry.a1, "stage-1 area, m^2 (knee condition)"),
+                ("A2", w.geometry.a2, "stage-2 area, m^2 (knee condition)"),
+                ("D_MAX", w.d_max, "top of the stroke, m"),
+                ("D_MIN", w.d_min, "lowest knee searched, m"),
+            ];
+            (
+                c,
+                templates::PUMP_STAGEWISE_DOC,
+                templates::PUMP_STAGEWISE_H,
+                templates::PUMP_STAGEWISE_C,
+            )
+        }
+        Evaluator::Actuator(a) => {
+            let c = vec![
+                ("V_T", a.v_t, "tank volume V_t, m^3"),
+                ("V_D", a.v_d, "dead volume V_d, m^3"),
+                ("AREA", a.area, "piston area A_pa, m^2"),
+                ("N_POLY", a.n, "polytropic index n"),
+                ("P0", a.p0, "ambient pressure, Pa absolute"),
+            ];
+            (
+                c,
+                templates::ACTUATOR_DOC,
+                templates::ACTUATOR_H,
+                templates::ACTUATOR_C,
+            )
+        }
+        Evaluator::Transient(t) => {
+            let mut c = vec![
+                ("OMEGA_N", t.omega_n, "natural frequency at P_REF, rad/s"),
+                ("ZETA", t.zeta, "damping ratio"),
+                ("K3", t.k3, "k3 (steady state delta = 1 / k3)"),
+                ("TAU_D", t.tau_d, "valve delay, s"),
+                ("BETA", t.beta, "pressure exponent of omega_n"),
+                (
+                    "P_REF",
+                    crate::model::transient::P_REF,
+                    "reference gauge pressure of beta, Pa",
+                ),
+            ];
+            if let Some((f_r, zeta_r)) = t.line {
+                c.push(("F_R", f_r, "line resonance frequency, Hz"));
+                c.push(("ZETA_R", zeta_r, "line resonance damping ratio"));
+            }
+            (
+                c,
+                templates::TRANSIENT_DOC,
+                templates::TRANSIENT_H,
+                templates::TRANSIENT_C,
+            )
+        }
+    };
+    let mut comment = String::from("/*\n");
+    for line in provenance(s)
+        .iter()
+        .chain(std::iter::once(&String::new()))
+        .map(String::as_str)
+        .chain(api_doc.lines())
+    {
+        comment += format!(" * {}", line.replace("*/", "* /")).trim_end();
+        comment += "\n";
+    }
+    comment += &format!(
+        " *\n * values used (SI, evaluated in {}):\n",
+        if float { "float" } else { "double" }
+    );
+    let mut table = String::new();
+    for (name, v, what) in &consts {
+        comment += &format!(" *   {name} = {} ({what})\n", num(*v)?);
+        table += &format!("static const $REAL {name} = {};\n", num(*v)?);
+    }
+    comment += " */\n";
+    let real_type = if float { "float" } else { "double" };
+    let mut extra = String::new();
+    if let Evaluator::Transient(t) = &s.model {
+        let nx = if t.line.is_some() { 4 } else { 2 };
+        let cap = ((t.tau_d / MIN_DT).ceil() as usize)
+            .saturating_add(2)
+            .max(2);
+        extra += &format!("#define $UP_NX {nx}\n#ifndef $UP_DELAY_CAPACITY\n#define $UP_DELAY_CAPACITY {cap}\n#endif\n");
+    }
+    if let Evaluator::Actuator(a) = &s.model {
+        extra += &format!("/** the tank pressure the model file's logs started at (mean), Pa gauge */\n#define $UP_P_T0_GAUGE {}\n", num(a.p_t0_gauge)?);
+    }
+    let header = n.fill(&format!(
+        "{comment}#ifndef $UP_H\n#define $UP_H\n\n/** the precision of this model's evaluation */\ntypedef {real_type} $REAL;\n\n{extra}{header_body}\n#endif /* $UP_H */\n"
+    ));
+    let mut defines = String::new();
+    if let Evaluator::Transient(t) = &s.model {
+        defines += &format!(
+            "#define HAS_LINE_ {}\n#define OUT_ {}\n\n",
+            u8::from(t.line.is_some()),
+            if t.line.is_some() { 2 } else { 0 }
+        );
+    }
+    let source = n.fill(&format!(
+        "/* generated by sysid from {}; see {}.h */\n{}{table}\n{defines}{source_body}",
+        s.path.replace("*/", "* /"),
+        n.stem,
+        n.prelude()
+    ));
+    Ok(vec![
+        (format!("{}.h", n.stem), header),
+        (format!("{}.c", n.stem), source),
+    ])
+}

@@ -1,0 +1,220 @@
+//! Exports of fitted models for the robot: C99 for the TI C2000 controller ([`c`]) and
+//! MATLAB function files for Simulink and MATLAB optimisers ([`matlab`]).
+//!
+//! Both evaluate exactly what the library evaluates, with the same formulas and
+//! branches: the pump force of [`PumpModel`] (`boyle` and
+//! `stagewise`), the quasi-static actuator force of
+//! [`ActuatorModel`], and the transient `delta(t)` of
+//! [`TransientModel`] stepped at a fixed sample
+//! time. The APIs are SI: m, m/s, Pa gauge, N, s.
+//!
+//! Each model file becomes `sysid_<kind>.h` + `sysid_<kind>.c` (C) or `sysid_<kind>.m`
+//! (MATLAB), so one call exports at most one model of each kind. Every file is written
+//! whole or not at all.
+
+pub mod c;
+pub mod matlab;
+
+use crate::dataset::Kind;
+use crate::model::actuator::ActuatorModel;
+use crate::model::pump::PumpModel;
+use crate::model::transient::TransientModel;
+use crate::modelfile::ModelFile;
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// The target language of an export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// a C99 header and source per model
+    C,
+    /// a MATLAB function file per model
+    Matlab,
+}
+
+impl Format {
+    /// Parse `c` or `matlab`.
+    pub fn from_name(name: &str) -> Option<Format> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "c" => Some(Format::C),
+            "matlab" | "m" => Some(Format::Matlab),
+            _ => None,
+        }
+    }
+}
+
+/// A loaded model, ready to be written out.
+#[derive(Debug, Clone)]
+pub enum Evaluator {
+    /// a pump model
+    Pump(PumpModel),
+    /// an actuator model
+    Actuator(ActuatorModel),
+    /// a transient model
+    Transient(TransientModel),
+}
+
+/// A model file with the path it was read from (the exports name it) and its evaluator.
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// the model file's path, as given
+    pub path: String,
+    /// the file
+    pub file: ModelFile,
+    /// what the file evaluates to
+    pub model: Evaluator,
+}
+
+impl Source {
+    /// Load a model file from disk.
+    pub fn load(path: &Path) -> Result<Source> {
+        Source::new(path.display().to_string(), ModelFile::load(path)?)
+    }
+
+    /// From a model file already in memory; `path` is what the exports say it came from.
+    pub fn new(path: String, file: ModelFile) -> Result<Source> {
+        let model = match file.kind {
+            Kind::Pump => Evaluator::Pump(PumpModel::from_model_file(&file)?),
+            Kind::Actuator => Evaluator::Actuator(ActuatorModel::from_model_file(&file)?),
+            Kind::Transient => Evaluator::Transient(TransientModel::from_model_file(&file)?),
+        };
+        Ok(Source { path, file, model })
+    }
+
+    /// The stem of the exported files, `sysid_<kind>`.
+    pub fn stem(&self) -> String {
+        format!("sysid_{}", self.file.kind.name())
+    }
+}
+
+/// Options of an export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Options {
+    /// C or MATLAB
+    pub format: Format,
+    /// C: evaluate in `float` instead of `double` (ignored for MATLAB)
+    pub float: bool,
+}
+
+/// Write the exports of `sources` into `out_dir` (created if needed); returns the files
+/// written. Refuses two models of one kind (their files would share a name).
+pub fn export(sources: &[Source], out_dir: &Path, opts: Options) -> Result<Vec<PathBuf>> {
+    let mut kinds = vec![];
+    for s in sources {
+        if kinds.contains(&s.file.kind) {
+            return Err(Error::ModelFile {
+                path: s.path.clone().into(),
+                message: format!(
+                    "a second {} model in one export; the files are named by kind (sysid_{}.*): export it into another --out folder",
+                    s.file.kind.name(),
+                    s.file.kind.name()
+                ),
+            });
+        }
+        kinds.push(s.file.kind);
+    }
+    let mut rendered = vec![];
+    for s in sources {
+        match opts.format {
+            Format::C => rendered.extend(c::render(s, opts.float)?),
+            Format::Matlab => rendered.push(matlab::render(s)?),
+        }
+    }
+    let mut written = vec![];
+    for (name, text) in rendered {
+        let path = out_dir.join(name);
+        crate::report::figure::write_atomic(&path, text.as_bytes())?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// The file's description for a comment block: path, version, model, effects, the data
+/// and its sha256, and the parameters in file units with their standard errors.
+pub(crate) fn provenance(s: &Source) -> Vec<String> {
+    let f = &s.file;
+    let mut out = vec![
+        format!("model file: {}", s.path),
+        format!(
+            "kind {}, model {}, version v{:04}, schema {} v{}",
+            f.kind.name(),
+            f.model,
+            f.version,
+            f.schema,
+            f.schema_version
+        ),
+        format!(
+            "effects: {}",
+            if f.effects.is_empty() {
+                "none (baseline)".to_string()
+            } else {
+                f.effects
+                    .iter()
+                    .map(|e| e.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        ),
+        format!(
+            "written by sysid {} at {}{}",
+            f.tool_version,
+            f.created,
+            f.parent
+                .as_ref()
+                .map(|p| format!(", refitted from {p}"))
+                .unwrap_or_default()
+        ),
+    ];
+    if f.data.is_empty() {
+        out.push("data: none recorded".into());
+    }
+    for d in &f.data {
+        out.push(format!(
+            "data: {} ({} rows) sha256 {}",
+            d.path, d.rows, d.sha256
+        ));
+    }
+    out.push("parameters (file units, value +- standard error):".into());
+    for (name, p) in &f.parameters {
+        out.push(format!("  {name} = {} +- {} {}", p.value, p.stderr, p.unit));
+    }
+    if !f.nuisance.is_empty() {
+        out.push(format!(
+            "per-log parameters: {} (see the model file)",
+            f.nuisance.len()
+        ));
+    }
+    out
+}
+
+/// A finite number as a C / MATLAB literal that reads back to the same f64.
+pub(crate) fn num(v: f64) -> Result<String> {
+    if !v.is_finite() {
+        return Err(Error::Data(format!(
+            "cannot export the non-finite value {v}"
+        )));
+    }
+    // `{:e}` is the shortest representation that round-trips
+    Ok(format!("{v:e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn literals_round_trip_and_refuse_non_finite() {
+        for v in [0.0, -0.0, 1.0, 101_325.0, 1.0 / 3.0, -2.5e-300, f64::MAX] {
+            let s = num(v).unwrap();
+            assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{s}");
+        }
+        assert!(num(f64::NAN).is_err() && num(f64::INFINITY).is_err());
+    }
+
+    #[test]
+    fn formats_parse() {
+        assert_eq!(Format::from_name("C"), Some(Format::C));
+        assert_eq!(Format::from_name("matlab"), Some(Format::Matlab));
+        assert_eq!(Format::from_name("fortran"), None);
+    }
+}

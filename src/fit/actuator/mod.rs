@@ -1,0 +1,512 @@
+//! Fitting the quasi-static actuator (PHYSICS.md section 4) to every actuator log at once.
+//!
+//! Free: `V_t` (mL) and `bore` (mm), the parameters of the chosen effects, and one
+//! nuisance parameter per log, its tank pressure `P_t0` (kPa gauge) at the valve edge,
+//! started from the readings before the valve opens. Scored: the force from the valve
+//! edge on and the tank pressure over the whole log, each divided by its noise floor
+//! estimated from the data (section 7).
+
+mod output;
+pub(crate) use output::{data_refs, summary};
+pub use output::{force_noise_floor, predict_actuator, start_values};
+use output::{metrics, prediction};
+
+use super::stats;
+use super::{FitResult, Problem, SolveOptions};
+use crate::dataset::{ActuatorLog, Kind};
+use crate::model::actuator::{ActuatorModel, Motion};
+use crate::model::Effect;
+use crate::modelfile::{Covariance, ModelFile, ParamOwned};
+use crate::rig::Rig;
+use crate::segment::valve::{valve_edge, ValveEdge};
+use crate::units::{KPA, ML, MM, NS_PER_MM};
+use crate::{Error, Result};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// What to fit.
+#[derive(Debug, Clone, Default)]
+pub struct ActuatorOptions {
+    /// effects beyond the baseline (actuator effects only)
+    pub effects: Vec<Effect>,
+    /// start from these parameter values (file units, by name; a parent model's), else
+    /// from the rig's nominal values and the baseline (no effect)
+    pub start: Option<BTreeMap<String, f64>>,
+}
+
+/// A fitted actuator model.
+#[derive(Debug, Clone)]
+pub struct ActuatorFit {
+    /// the model at the optimum (its `p_t0_gauge` the mean of the logs')
+    pub model: ActuatorModel,
+    /// the solver's result, in the fit's internal parameterisation
+    pub result: FitResult,
+    /// per log: the fitted tank pressure at the edge, Pa gauge
+    pub p_t0_gauge: Vec<f64>,
+    /// per log: model against data
+    pub predictions: Vec<ActuatorPrediction>,
+    /// the model file (not yet written; `write_new` it)
+    pub model_file: ModelFile,
+}
+
+/// Per-sample model and data of one actuator log.
+#[derive(Debug, Clone)]
+pub struct ActuatorPrediction {
+    /// the log
+    pub path: PathBuf,
+    /// time, s
+    pub t: Vec<f64>,
+    /// actuator extension, m
+    pub d: Vec<f64>,
+    /// measured force, pushing positive, N
+    pub force_measured: Vec<f64>,
+    /// modelled force, N
+    pub force: Vec<f64>,
+    /// measured tank pressure, Pa gauge
+    pub pressure_measured: Vec<f64>,
+    /// modelled tank pressure, Pa gauge
+    pub pressure: Vec<f64>,
+    /// index of the first sample with the valve open (force is scored from here on)
+    pub edge: usize,
+    /// tank pressure at the edge, Pa gauge
+    pub p_t0_gauge: f64,
+    /// regime of each sample: `closed` before the edge, else `P_t0 NNN kPa`
+    pub regime: Vec<String>,
+}
+
+/// One log prepared for fitting.
+struct Prepared<'a> {
+    log: &'a ActuatorLog,
+    edge: ValveEdge,
+    motion: Motion,
+    p_start: f64,
+}
+
+fn prepare(logs: &[ActuatorLog]) -> Result<Vec<Prepared<'_>>> {
+    if logs.is_empty() {
+        return Err(Error::Data(
+            "no actuator logs: the data set needs instron/actuator/*.csv".into(),
+        ));
+    }
+    logs.iter()
+        .map(|log| {
+            let edge = valve_edge(&log.t, &log.valve, &log.lines, &log.path)?;
+            let before: Vec<f64> = log.p_tank[..edge.index]
+                .iter()
+                .copied()
+                .filter(|p| p.is_finite())
+                .collect();
+            if before.is_empty() {
+                return Err(Error::File {
+                    path: log.path.clone(),
+                    message: "no tank-pressure reading before the valve opens".into(),
+                });
+            }
+            let p_start = stats::median(&before);
+            Ok(Prepared {
+                log,
+                edge,
+                motion: Motion::of(&log.t, &log.d),
+                p_start,
+            })
+        })
+        .collect()
+}
+
+/// Internal parameter layout: V_t mL, bore mm, effect parameters (leak as a rate 1/tau
+/// in 1/s), then P_t0 kPa gauge per log.
+struct Layout {
+    effects: Vec<Effect>,
+    n_logs: usize,
+}
+
+impl Layout {
+    fn n_model(&self) -> usize {
+        2 + self.effects.len()
+    }
+    /// The model of `x`. The tank volume and the index enter through their magnitude
+    /// and the leak as a rate of either sign, so every trial step of the solver is a
+    /// model it can evaluate (the solver stops outright where residuals are undefined).
+    fn model(&self, x: &[f64], p0: f64) -> Option<ActuatorModel> {
+        let mut a = ActuatorModel::baseline(x[0].abs() * ML, x[1] * MM, p0, 0.0);
+        a.effects = self.effects.clone();
+        for (k, e) in self.effects.iter().enumerate() {
+            let v = x[2 + k];
+            match e {
+                Effect::SealFriction => a.f_c = v,
+                Effect::ViscousFriction => a.c_v = v * NS_PER_MM,
+                Effect::DeadVolume => a.v_d = v * ML,
+                Effect::Polytropic => a.n = v.abs(),
+                Effect::Leak => a.tau = if v != 0.0 { 1.0 / v } else { f64::INFINITY },
+                _ => return None,
+            }
+        }
+        let ok = x.iter().all(|v| v.is_finite())
+            && a.v_t > 0.0
+            && a.area > 0.0
+            && a.v_t + a.v_d > 0.0
+            && a.n > 0.0;
+        ok.then_some(a)
+    }
+    fn scales(&self) -> Vec<f64> {
+        let mut s = vec![200.0, 30.0];
+        for e in &self.effects {
+            s.push(match e {
+                Effect::SealFriction => 1.0,
+                Effect::ViscousFriction => 0.01,
+                Effect::DeadVolume => 10.0,
+                Effect::Polytropic => 0.1,
+                _ => 0.01,
+            });
+        }
+        s.extend(std::iter::repeat_n(100.0, self.n_logs));
+        s
+    }
+    /// names and units (file units) of the model parameters, and the value in file units
+    /// and d(file value)/d(internal value) of each
+    fn to_file(&self, x: &[f64]) -> Vec<(&'static str, &'static str, f64, f64)> {
+        // V_t, bore and n enter through their magnitude (see `model`)
+        let mut out = vec![
+            ("V_t", "mL", x[0].abs(), x[0].signum()),
+            ("bore", "mm", x[1].abs(), x[1].signum()),
+        ];
+        for (k, e) in self.effects.iter().enumerate() {
+            let spec = e.params(Kind::Actuator)[0];
+            let v = x[2 + k];
+            if *e == Effect::Leak {
+                let r = v.max(1.0 / spec.upper);
+                out.push((spec.name, spec.unit, 1.0 / r, -1.0 / (r * r)));
+            } else {
+                let sign = if *e == Effect::Polytropic {
+                    v.signum()
+                } else {
+                    1.0
+                };
+                out.push((
+                    spec.name,
+                    spec.unit,
+                    if *e == Effect::Polytropic { v.abs() } else { v },
+                    sign,
+                ));
+            }
+        }
+        out
+    }
+}
+
+struct ActuatorProblem<'a> {
+    logs: &'a [Prepared<'a>],
+    layout: Layout,
+    p0: f64,
+    sigma_f: f64,
+    sigma_p: f64,
+}
+
+impl ActuatorProblem<'_> {
+    fn simulate(&self, x: &[f64]) -> Option<Vec<(Vec<f64>, Vec<f64>)>> {
+        let a = self.layout.model(x, self.p0)?;
+        let k = self.layout.n_model();
+        Some(
+            self.logs
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    a.simulate(&p.log.t, &p.log.d, p.edge.index, x[k + i] * KPA, &p.motion)
+                })
+                .collect(),
+        )
+    }
+}
+
+impl Problem for ActuatorProblem<'_> {
+    fn n_params(&self) -> usize {
+        self.layout.n_model() + self.logs.len()
+    }
+    fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
+        out.clear();
+        let Some(sims) = self.simulate(x) else {
+            return false;
+        };
+        for (p, (f, pr)) in self.logs.iter().zip(&sims) {
+            let e = p.edge.index;
+            out.extend(
+                f[e..]
+                    .iter()
+                    .zip(&p.log.force[e..])
+                    .map(|(m, y)| (m - y) / self.sigma_f),
+            );
+            out.extend(
+                pr.iter()
+                    .zip(&p.log.p_tank)
+                    .map(|(m, y)| (m - y) / self.sigma_p),
+            );
+        }
+        true
+    }
+    fn scales(&self) -> Vec<f64> {
+        self.layout.scales()
+    }
+}
+
+/// The regime name of a tank pressure (Pa gauge): `P_t0 NNN kPa`, to 10 kPa.
+pub fn pressure_regime(p_t0_gauge: f64) -> String {
+    format!("P_t0 {:.0} kPa", (p_t0_gauge / KPA / 10.0).round() * 10.0)
+}
+
+/// Fit the quasi-static actuator to `logs` on `rig`.
+pub fn fit_actuator(
+    logs: &[ActuatorLog],
+    rig: &Rig,
+    opts: &ActuatorOptions,
+) -> Result<ActuatorFit> {
+    let mut effects = opts.effects.clone();
+    effects.sort();
+    effects.dedup();
+    if let Some(e) = effects.iter().find(|e| !e.applies_to(Kind::Actuator)) {
+        return Err(Error::Data(format!(
+            "effect `{e}` does not apply to actuator logs; they take: {}",
+            Effect::names_for(Kind::Actuator).join(", ")
+        )));
+    }
+    let prepared = prepare(logs)?;
+    let layout = Layout {
+        effects: effects.clone(),
+        n_logs: prepared.len(),
+    };
+    let start = |name: &str, default: f64| {
+        opts.start
+            .as_ref()
+            .and_then(|s| s.get(name).copied())
+            .unwrap_or(default)
+    };
+    let mut x0 = vec![
+        start("V_t", rig.tank_volume / ML),
+        start("bore", rig.actuator_bore / MM),
+    ];
+    for e in &effects {
+        x0.push(match e {
+            Effect::SealFriction => start("F_c", 0.0),
+            Effect::ViscousFriction => start("c_v", 0.0),
+            Effect::DeadVolume => start("V_d", 0.0),
+            Effect::Polytropic => start("n", 1.0),
+            Effect::Leak => opts
+                .start
+                .as_ref()
+                .and_then(|s| s.get("tau"))
+                .map(|t| 1.0 / t)
+                .unwrap_or(0.0),
+            _ => 0.0,
+        });
+    }
+    x0.extend(prepared.iter().map(|p| {
+        let key = format!("{}:P_t0", p.log.path.display());
+        opts.start
+            .as_ref()
+            .and_then(|s| s.get(&key).copied())
+            .unwrap_or(p.p_start / KPA)
+    }));
+    let sigma_f = stats::pooled_noise_floor(prepared.iter().map(|p| &p.log.force[p.edge.index..]));
+    let sigma_p = stats::pooled_noise_floor(prepared.iter().map(|p| p.log.p_tank.as_slice()));
+    if !(sigma_f > 0.0 && sigma_p > 0.0) {
+        return Err(Error::Data("cannot estimate the noise floors of force and tank pressure (constant or too short logs)".into()));
+    }
+    let problem = ActuatorProblem {
+        logs: &prepared,
+        layout,
+        p0: rig.p0,
+        sigma_f,
+        sigma_p,
+    };
+    let result = super::solve(&problem, &x0, &SolveOptions::default())?;
+    let x = &result.params;
+    let k = problem.layout.n_model();
+    let sims = problem
+        .simulate(x)
+        .ok_or_else(|| Error::NoConvergence("the optimum is outside the model's domain".into()))?;
+    let p_t0_gauge: Vec<f64> = x[k..].iter().map(|g| g * KPA).collect();
+    let model = problem
+        .layout
+        .model(x, rig.p0)
+        .expect("checked above")
+        .at_pressure(p_t0_gauge.iter().sum::<f64>() / p_t0_gauge.len() as f64);
+    let predictions: Vec<ActuatorPrediction> = prepared
+        .iter()
+        .zip(sims)
+        .zip(&p_t0_gauge)
+        .map(|((p, (force, pressure)), &g)| prediction(p.log, p.edge.index, g, force, pressure))
+        .collect();
+
+    // the model file
+    let mut mf = ModelFile::new(
+        Kind::Actuator,
+        "quasi-static",
+        effects.clone(),
+        rig.raw.clone(),
+    );
+    let file = problem.layout.to_file(x);
+    for (j, (name, unit, v, dv)) in file.iter().enumerate() {
+        let se = result.stderr[j] * dv.abs();
+        mf.parameters.insert(
+            name.to_string(),
+            ParamOwned {
+                value: *v,
+                stderr: se,
+                unit: unit.to_string(),
+            },
+        );
+    }
+    mf.covariance = Covariance {
+        names: file.iter().map(|f| f.0.to_string()).collect(),
+        matrix: (0..k)
+            .map(|i| {
+                (0..k)
+                    .map(|j| result.covariance[i][j] * file[i].3 * file[j].3)
+                    .collect()
+            })
+            .collect(),
+    };
+    for (i, p) in prepared.iter().enumerate() {
+        mf.nuisance.insert(
+            format!("{}:P_t0", p.log.path.display()),
+            ParamOwned {
+                value: x[k + i],
+                stderr: result.stderr[k + i],
+                unit: "kPa".into(),
+            },
+        );
+    }
+    mf.metrics = metrics(&predictions, sigma_f, sigma_p, problem.n_params(), &result);
+    mf.data = data_refs(logs.iter().map(|l| (l.path.clone(), l.t.len())))?;
+    Ok(ActuatorFit {
+        model,
+        result,
+        p_t0_gauge,
+        predictions,
+        model_file: mf,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    /// Logs from this crate's own forward model (mechanics only): hold 1 s shut, open,
+    /// hold 0.5 s, extend 100 mm at 10 mm/s, at 50 Hz.
+    fn synth(truth: &ActuatorModel, pressures_kpa: &[f64], seed: u64) -> Vec<ActuatorLog> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (nf, np, nd) = (
+            Normal::new(0.0, 0.05).unwrap(),
+            Normal::new(0.0, 150.0).unwrap(),
+            Normal::new(0.0, 2e-6).unwrap(),
+        );
+        pressures_kpa
+            .iter()
+            .enumerate()
+            .map(|(k, &g)| {
+                let t: Vec<f64> = (0..625).map(|i| i as f64 * 0.02).collect();
+                let d_true: Vec<f64> = t
+                    .iter()
+                    .map(|&t| (0.01 * (t - 1.5)).clamp(0.0, 0.1))
+                    .collect();
+                // right-continuous: the sample at the start corner moves, the one at the end rests
+                let speed: Vec<f64> = (0..t.len())
+                    .map(|i| if (75..575).contains(&i) { 0.01 } else { 0.0 })
+                    .collect();
+                let motion = Motion {
+                    direction: speed
+                        .iter()
+                        .map(|v: &f64| v.signum() * (v.abs() > 0.0) as i32 as f64)
+                        .collect(),
+                    speed,
+                };
+                let edge = 50;
+                let (f, p) = truth.simulate(&t, &d_true, edge, g * KPA, &motion);
+                ActuatorLog {
+                    path: PathBuf::from(format!("mem/act{k}.csv")),
+                    force: f.iter().map(|v| v + nf.sample(&mut rng)).collect(),
+                    p_tank: p.iter().map(|v| v + np.sample(&mut rng)).collect(),
+                    d: d_true.iter().map(|v| v + nd.sample(&mut rng)).collect(),
+                    valve: (0..t.len()).map(|i| (i >= edge) as i32 as f64).collect(),
+                    lines: (0..t.len()).map(|i| i + 2).collect(),
+                    t,
+                }
+            })
+            .collect()
+    }
+
+    fn truth() -> ActuatorModel {
+        ActuatorModel::baseline(214.0 * ML, 33.1 * MM, 101_325.0, 0.0)
+    }
+
+    #[test]
+    fn recovers_tank_volume_and_bore_from_clean_logs() {
+        let logs = synth(&truth(), &[120.0, 200.0, 290.0], 1);
+        let f = fit_actuator(&logs, &Rig::default(), &ActuatorOptions::default()).unwrap();
+        let m = &f.model_file;
+        let vt = m.value("V_t").unwrap();
+        let bore = m.value("bore").unwrap();
+        assert!((vt / 214.0 - 1.0).abs() < 0.02, "V_t {vt}");
+        assert!((bore / 33.1 - 1.0).abs() < 0.01, "bore {bore}");
+        assert!(
+            m.metrics.rmse.force_n <= 1.2 * m.metrics.noise_floor.force_n,
+            "{:?}",
+            m.metrics
+        );
+        assert_eq!(m.metrics.regimes.len(), 3);
+    }
+
+    #[test]
+    fn each_effect_alone_is_recovered() {
+        let cases: [(Effect, f64, f64); 4] = [
+            (Effect::SealFriction, 2.3, 0.1),
+            (Effect::DeadVolume, 9.0, 0.15),
+            (Effect::Polytropic, 1.17, 0.03),
+            (Effect::Leak, 100.0, 0.2),
+        ];
+        for (e, value, tol) in cases {
+            let mut a = truth();
+            match e {
+                Effect::SealFriction => a.f_c = value,
+                Effect::DeadVolume => a.v_d = value * ML,
+                Effect::Polytropic => a.n = value,
+                _ => a.tau = value,
+            }
+            let logs = synth(&a, &[120.0, 200.0, 290.0], 2);
+            let f = fit_actuator(
+                &logs,
+                &Rig::default(),
+                &ActuatorOptions {
+                    effects: vec![e],
+                    start: None,
+                },
+            )
+            .unwrap();
+            let name = e.params(Kind::Actuator)[0].name;
+            let got = f.model_file.value(name).unwrap();
+            let err = if e == Effect::Polytropic {
+                (got - value).abs()
+            } else {
+                (got / value - 1.0).abs()
+            };
+            assert!(err < tol, "{e}: {got} vs {value}");
+            let m = &f.model_file.metrics;
+            assert!(
+                m.rmse.force_n <= 1.2 * m.noise_floor.force_n,
+                "{e}: {:?}",
+                m.rmse
+            );
+        }
+    }
+
+    #[test]
+    fn a_log_without_an_edge_is_refused() {
+        let mut logs = synth(&truth(), &[200.0], 3);
+        logs[0].valve.iter_mut().for_each(|v| *v = 0.0);
+        let e = fit_actuator(&logs, &Rig::default(), &ActuatorOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no valve edge"), "{e}");
+    }
+}

@@ -1,0 +1,164 @@
+//! What a fitted actuator model gives back: per-sample predictions with regime labels,
+//! the metrics of the model file, data references, and the start values of a refit.
+
+use super::{prepare, pressure_regime, ActuatorPrediction};
+use crate::dataset::ActuatorLog;
+use crate::fit::{stats, FitResult};
+use crate::model::actuator::ActuatorModel;
+use crate::modelfile::{Channels, DataRef, Metrics, ModelFile, RegimeSummary};
+use crate::units::KPA;
+use crate::Result;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+pub(super) fn prediction(
+    log: &ActuatorLog,
+    edge: usize,
+    p_t0_gauge: f64,
+    force: Vec<f64>,
+    pressure: Vec<f64>,
+) -> ActuatorPrediction {
+    let name = pressure_regime(p_t0_gauge);
+    let regime = (0..log.t.len())
+        .map(|i| {
+            if i < edge {
+                "closed".to_string()
+            } else {
+                name.clone()
+            }
+        })
+        .collect();
+    ActuatorPrediction {
+        path: log.path.clone(),
+        t: log.t.clone(),
+        d: log.d.clone(),
+        force_measured: log.force.clone(),
+        force,
+        pressure_measured: log.p_tank.clone(),
+        pressure,
+        edge,
+        p_t0_gauge,
+        regime,
+    }
+}
+
+/// Data references of logs: sha256 of each file that exists (empty for logs built in memory).
+pub(crate) fn data_refs(logs: impl IntoIterator<Item = (PathBuf, usize)>) -> Result<Vec<DataRef>> {
+    logs.into_iter()
+        .map(|(p, rows)| {
+            if p.is_file() {
+                DataRef::of(&p, rows)
+            } else {
+                Ok(DataRef {
+                    path: p.display().to_string(),
+                    sha256: String::new(),
+                    rows,
+                })
+            }
+        })
+        .collect()
+}
+
+pub(super) fn metrics(
+    preds: &[ActuatorPrediction],
+    sigma_f: f64,
+    sigma_p: f64,
+    k: usize,
+    result: &FitResult,
+) -> Metrics {
+    let mut rf = Vec::new();
+    let mut rp = Vec::new();
+    let mut regimes: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut files = Vec::new();
+    for p in preds {
+        let r: Vec<f64> = (p.edge..p.t.len())
+            .map(|i| p.force_measured[i] - p.force[i])
+            .collect();
+        regimes
+            .entry(p.regime[p.edge].clone())
+            .or_default()
+            .extend(&r);
+        files.push(summary(p.path.display().to_string(), &r));
+        rf.extend(r);
+        rp.extend(
+            p.pressure_measured
+                .iter()
+                .zip(&p.pressure)
+                .map(|(y, m)| y - m),
+        );
+    }
+    let n = rf.len() + rp.len();
+    Metrics {
+        rmse: Channels {
+            force_n: stats::rmse(&rf),
+            pressure_kpa: Some(stats::rmse(&rp) / KPA),
+        },
+        noise_floor: Channels {
+            force_n: sigma_f,
+            pressure_kpa: Some(sigma_p / KPA),
+        },
+        bic: stats::bic(result.chi2, k, n),
+        chi2: result.chi2,
+        n_samples: n,
+        n_params: k,
+        regimes: regimes
+            .into_iter()
+            .map(|(name, r)| summary(name, &r))
+            .collect(),
+        files,
+        solver: format!("{}, {} evaluations", result.termination, result.evaluations),
+    }
+}
+
+pub(crate) fn summary(name: String, r: &[f64]) -> RegimeSummary {
+    let mean = if r.is_empty() {
+        0.0
+    } else {
+        r.iter().sum::<f64>() / r.len() as f64
+    };
+    RegimeSummary {
+        name,
+        n: r.len(),
+        rmse_force_n: stats::rmse(r),
+        mean_force_n: mean,
+    }
+}
+
+/// The model of `model` (an actuator model file) against `logs`: per-sample predictions.
+/// Each log's tank pressure is the model file's fitted one when the file lists the log,
+/// else the median of its readings before the valve opens.
+pub fn predict_actuator(
+    model: &ModelFile,
+    logs: &[ActuatorLog],
+) -> Result<Vec<ActuatorPrediction>> {
+    let a = ActuatorModel::from_model_file(model)?;
+    let prepared = prepare(logs)?;
+    Ok(prepared
+        .iter()
+        .map(|p| {
+            let key = format!("{}:P_t0", p.log.path.display());
+            let g = model
+                .nuisance
+                .get(&key)
+                .map(|v| v.value * KPA)
+                .unwrap_or(p.p_start);
+            let (force, pressure) = a.simulate(&p.log.t, &p.log.d, p.edge.index, g, &p.motion);
+            prediction(p.log, p.edge.index, g, force, pressure)
+        })
+        .collect())
+}
+
+/// A model file's parameter values and per-log nuisance values (file units, by name and
+/// by `file:name`): the start of a refit from a parent.
+pub fn start_values(m: &ModelFile) -> BTreeMap<String, f64> {
+    m.parameters
+        .iter()
+        .chain(&m.nuisance)
+        .map(|(k, p)| (k.clone(), p.value))
+        .collect()
+}
+
+/// The noise floor of a channel over a set of logs (exposed for reports).
+pub fn force_noise_floor(logs: &[ActuatorLog]) -> f64 {
+    stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()))
+}

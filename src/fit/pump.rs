@@ -1,0 +1,293 @@
+//! Fitting the pump models to pump logs: the Boyle-law model (PHYSICS.md section 3) by
+//! nonlinear least squares on force and tank pressure together, and the paper's
+//! stage-wise polynomials (eq. 4) by linear least squares. [`fit_pump`] is the entry
+//! point; [`predict`] evaluates a model file over logs.
+
+mod boyle;
+mod prepare;
+mod stagewise;
+
+pub use boyle::BoyleLayout;
+pub use prepare::{Prepared, StrokeInfo};
+
+use crate::dataset::{Kind, PumpLog};
+use crate::fit::FitResult;
+use crate::model::pump::Regime;
+use crate::model::Effect;
+use crate::modelfile::{Covariance, DataRef, Metrics, ModelFile, ParamOwned, RegimeSummary};
+use crate::rig::Rig;
+use crate::{Error, Result};
+use std::collections::BTreeMap;
+
+/// Which pump model to fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PumpModelKind {
+    /// the Boyle-law check-valve model of PHYSICS.md section 3
+    #[default]
+    Boyle,
+    /// the paper's stage-wise polynomials (eq. 4 and the lumped pump force)
+    Stagewise,
+}
+
+impl PumpModelKind {
+    /// `boyle` or `stagewise`, as model files and the command line spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            PumpModelKind::Boyle => "boyle",
+            PumpModelKind::Stagewise => "stagewise",
+        }
+    }
+    /// Parse `boyle` or `stagewise`.
+    pub fn from_name(s: &str) -> Option<PumpModelKind> {
+        match s.trim() {
+            "boyle" => Some(PumpModelKind::Boyle),
+            "stagewise" => Some(PumpModelKind::Stagewise),
+            _ => None,
+        }
+    }
+}
+
+/// Start values taken from a parent model file (file units, by PHYSICS.md name).
+#[derive(Debug, Clone, Default)]
+pub struct Start {
+    /// model parameters, file units (`V_t` mL, `l1` mm, `F_c` N, ...)
+    pub parameters: BTreeMap<String, f64>,
+    /// the parent model file's path, recorded as the new file's parent
+    pub parent: Option<String>,
+}
+
+impl Start {
+    /// The parameters of a parent model file, to start a refit (with more effects) from.
+    pub fn from_model_file(m: &ModelFile, path: Option<&std::path::Path>) -> Start {
+        Start {
+            parameters: m
+                .parameters
+                .iter()
+                .map(|(k, p)| (k.clone(), p.value))
+                .collect(),
+            parent: path
+                .map(|p| p.display().to_string())
+                .or_else(|| (m.version > 0).then(|| format!("pump/v{:04}.json", m.version))),
+        }
+    }
+}
+
+/// What to fit.
+#[derive(Debug, Clone, Default)]
+pub struct PumpFitOptions {
+    /// boyle or stagewise
+    pub model: PumpModelKind,
+    /// the effects to add (pump effects only; ignored by `stagewise`)
+    pub effects: Vec<Effect>,
+    /// start from a parent model's parameters instead of the rig's nominal values
+    pub start: Option<Start>,
+}
+
+/// One fitted parameter, file units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedParam {
+    /// PHYSICS.md name
+    pub name: String,
+    /// unit in files
+    pub unit: String,
+    /// value
+    pub value: f64,
+    /// standard error
+    pub stderr: f64,
+}
+
+/// A pump fit: parameters, covariance, metrics and per-stroke figures.
+#[derive(Debug, Clone)]
+pub struct PumpFit {
+    /// the model fitted
+    pub model: PumpModelKind,
+    /// effects included
+    pub effects: Vec<Effect>,
+    /// parameters (file units), the order of the covariance
+    pub parameters: Vec<FittedParam>,
+    /// per-log nuisance parameters (`file:P_t0`, kPa)
+    pub nuisance: Vec<FittedParam>,
+    /// covariance of `parameters`, file units
+    pub covariance: Vec<Vec<f64>>,
+    /// metrics (RMSE, noise floors, BIC, per regime and per file)
+    pub metrics: Metrics,
+    /// per stroke: file, start pressure, measured and predicted knee, RMSE
+    pub strokes: Vec<StrokeInfo>,
+    /// the solver's result in its own parameterisation (None for linear fits)
+    pub solver: Option<FitResult>,
+    /// the files fitted, with their row counts
+    pub files: Vec<(std::path::PathBuf, usize)>,
+    /// the rig
+    pub rig: Rig,
+    /// the parent model file
+    pub parent: Option<String>,
+    /// the shortest pump length in the data, m (the stage-wise knee search stops there)
+    pub d_min: f64,
+}
+
+impl PumpFit {
+    /// The model file of this fit (not yet written; `write_new` gives it a version).
+    /// Hashes the data files it was fitted from.
+    pub fn to_model_file(&self) -> Result<ModelFile> {
+        let mut m = self.to_model_file_unhashed();
+        m.data = self
+            .files
+            .iter()
+            .map(|(p, rows)| DataRef::of(p, *rows))
+            .collect::<Result<_>>()?;
+        Ok(m)
+    }
+
+    /// [`PumpFit::to_model_file`] without reading the data files: data references carry
+    /// paths and rows but no hash (for logs that exist only in memory).
+    pub fn to_model_file_unhashed(&self) -> ModelFile {
+        let mut m = ModelFile::new(
+            Kind::Pump,
+            self.model.name(),
+            self.effects.clone(),
+            self.rig.raw.clone(),
+        );
+        for p in &self.parameters {
+            m.parameters.insert(
+                p.name.clone(),
+                ParamOwned {
+                    value: p.value,
+                    stderr: p.stderr,
+                    unit: p.unit.clone(),
+                },
+            );
+        }
+        for p in &self.nuisance {
+            m.nuisance.insert(
+                p.name.clone(),
+                ParamOwned {
+                    value: p.value,
+                    stderr: p.stderr,
+                    unit: p.unit.clone(),
+                },
+            );
+        }
+        m.covariance = Covariance {
+            names: self.parameters.iter().map(|p| p.name.clone()).collect(),
+            matrix: self.covariance.clone(),
+        };
+        m.metrics = self.metrics.clone();
+        m.data = self
+            .files
+            .iter()
+            .map(|(p, rows)| DataRef {
+                path: p.display().to_string(),
+                sha256: String::new(),
+                rows: *rows,
+            })
+            .collect();
+        m.parent = self.parent.clone();
+        let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
+        m.extra = serde_json::json!({
+            "strokes": self.strokes,
+            "correlation": crate::fit::stats::correlation(&self.covariance),
+            "correlation_names": names,
+            "d_min_mm": self.d_min / crate::units::MM,
+        });
+        m
+    }
+}
+
+/// Per-sample prediction of a pump model over one log.
+#[derive(Debug, Clone, Default)]
+pub struct PumpPrediction {
+    /// the log
+    pub path: std::path::PathBuf,
+    /// predicted force, compressive positive, N
+    pub force: Vec<f64>,
+    /// predicted tank pressure, gauge, Pa
+    pub p_tank: Vec<f64>,
+    /// regime of each sample
+    pub regime: Vec<Regime>,
+    /// per stroke: start pressure, measured and predicted knees
+    pub strokes: Vec<StrokeInfo>,
+}
+
+/// Fit a pump model to pump logs.
+///
+/// Errors: [`Error::Data`] when the logs hold no strokes, no tank pressure, or a pressure
+/// that never rises; [`Error::NoConvergence`] when the solver fails.
+pub fn fit_pump(logs: &[PumpLog], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
+    for e in &opts.effects {
+        if !e.applies_to(Kind::Pump) {
+            return Err(Error::Data(format!(
+                "effect `{e}` does not apply to pump logs; pump effects are: {}",
+                Effect::names_for(Kind::Pump).join(", ")
+            )));
+        }
+    }
+    let prepared = prepare::prepare(logs, rig)?;
+    match opts.model {
+        PumpModelKind::Boyle => boyle::fit(&prepared, rig, opts),
+        PumpModelKind::Stagewise => stagewise::fit(&prepared, rig, opts),
+    }
+}
+
+/// Evaluate a model file (boyle or stagewise) over logs: predicted force, tank pressure
+/// and regime per sample. A boyle model takes each log's initial tank pressure from the
+/// model file when it was fitted to that file, else from the log's first readings.
+pub fn predict(model: &ModelFile, logs: &[PumpLog]) -> Result<Vec<PumpPrediction>> {
+    let rig = model
+        .rig
+        .check(std::path::Path::new("rig.toml (in the model file)"))?;
+    let prepared = prepare::prepare(logs, &rig)?;
+    match PumpModelKind::from_name(&model.model) {
+        Some(PumpModelKind::Boyle) => boyle::predict(model, &prepared, &rig),
+        Some(PumpModelKind::Stagewise) => stagewise::predict(model, &prepared, &rig),
+        None => Err(Error::Data(format!(
+            "pump model `{}` is not one this sysid evaluates (boyle, stagewise)",
+            model.model
+        ))),
+    }
+}
+
+/// Residual summaries: per regime, per file and the RMSEs, from predictions.
+pub(crate) fn summarise(
+    prepared: &[Prepared],
+    preds: &[PumpPrediction],
+) -> (Vec<RegimeSummary>, Vec<RegimeSummary>, f64, f64) {
+    let mut by: BTreeMap<Regime, (usize, f64, f64)> = BTreeMap::new();
+    let mut files = Vec::new();
+    let (mut sf, mut sp, mut nn) = (0.0, 0.0, 0usize);
+    for (p, pr) in prepared.iter().zip(preds) {
+        let (mut fs, mut fm) = (0.0, 0.0);
+        for i in 0..p.t.len() {
+            let r = pr.force[i] - p.force[i];
+            let e = by.entry(pr.regime[i]).or_insert((0, 0.0, 0.0));
+            e.0 += 1;
+            e.1 += r * r;
+            e.2 += r;
+            fs += r * r;
+            fm += r;
+            sf += r * r;
+            let rp = pr.p_tank[i] - p.p_tank[i];
+            sp += rp * rp;
+        }
+        nn += p.t.len();
+        let n = p.t.len().max(1) as f64;
+        files.push(RegimeSummary {
+            name: p.path.display().to_string(),
+            n: p.t.len(),
+            rmse_force_n: (fs / n).sqrt(),
+            mean_force_n: fm / n,
+        });
+    }
+    let regimes = Regime::ALL
+        .iter()
+        .filter_map(|g| {
+            by.get(g).map(|&(n, s, m)| RegimeSummary {
+                name: g.name().into(),
+                n,
+                rmse_force_n: (s / n as f64).sqrt(),
+                mean_force_n: m / n as f64,
+            })
+        })
+        .collect();
+    let nn = nn.max(1) as f64;
+    (regimes, files, (sf / nn).sqrt(), (sp / nn).sqrt())
+}

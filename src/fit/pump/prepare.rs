@@ -1,0 +1,177 @@
+//! Logs made ready for the pump fits: motion, strokes, starting pressures, checks.
+
+use crate::dataset::PumpLog;
+use crate::fit::stats;
+use crate::model::pump::Geometry;
+use crate::rig::Rig;
+use crate::segment::strokes::{self, Motion, Stroke};
+use crate::units::{KPA, MM};
+use crate::{Error, Result};
+use std::path::PathBuf;
+
+/// A pump log with its motion and strokes.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// the file
+    pub path: PathBuf,
+    /// time, s
+    pub t: Vec<f64>,
+    /// pump length, m
+    pub d: Vec<f64>,
+    /// force, compressive positive, N
+    pub force: Vec<f64>,
+    /// tank pressure, gauge, Pa
+    pub p_tank: Vec<f64>,
+    /// direction, speed, reversals
+    pub motion: Motion,
+    /// the strokes
+    pub strokes: Vec<Stroke>,
+    /// initial tank pressure from the first readings, gauge, Pa
+    pub p_t0: f64,
+    /// initial chamber gauge pressure, Pa: 0 for a log that starts at rest at the top;
+    /// for one cut from inside a stroke, the first forces over the area (friction ignored)
+    pub p_ch0: f64,
+}
+
+/// One stroke's figures, as model files and reports show them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StrokeInfo {
+    /// the file
+    pub file: String,
+    /// stroke number in the file, from 0
+    pub index: usize,
+    /// time the compression starts, s
+    pub t_start_s: f64,
+    /// tank pressure at the start (logged), kPa gauge
+    pub p_start_kpa: f64,
+    /// knee d_C measured from the force (where F reaches P_t,gauge A(d)), mm
+    pub knee_measured_mm: Option<f64>,
+    /// knee d_C the model predicts, mm
+    pub knee_predicted_mm: Option<f64>,
+    /// RMS force residual over the stroke, N
+    pub rmse_force_n: f64,
+}
+
+/// Median of the first readings of a signal (up to 5).
+pub fn first_readings(p: &[f64]) -> f64 {
+    stats::median(&p[..p.len().min(5)])
+}
+
+/// Check the logs and find their strokes. Errors name the file and what is missing.
+pub fn prepare(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
+    if logs.is_empty() {
+        return Err(Error::Data(
+            "no pump logs to fit: the data set's instron/pump/ folder is empty or missing".into(),
+        ));
+    }
+    let mut out = Vec::with_capacity(logs.len());
+    for log in logs {
+        let name = log.path.display();
+        let n = log.t.len();
+        if log.p_tank.len() != n || log.d.len() != n || log.force.len() != n {
+            return Err(Error::Data(format!(
+                "{name}: a pump log needs time, displacement, force and tank pressure on every row"
+            )));
+        }
+        if n < 20 {
+            return Err(Error::Data(format!(
+                "{name}: only {n} rows; a pump log needs whole strokes"
+            )));
+        }
+        if log.t.windows(2).any(|w| !(w[1] > w[0])) {
+            return Err(Error::Data(format!(
+                "{name}: time does not increase on every row"
+            )));
+        }
+        let motion = strokes::motion(&log.t, &log.d);
+        let travel = 0.2 * (rig.pump_initial_length - rig.pump_l2).max(5.0 * MM);
+        let st = strokes::strokes(&log.d, &motion, travel);
+        if st.is_empty() {
+            return Err(Error::Data(format!(
+                "{name}: no pump strokes found (no compression of at least {:.1} mm followed by an extension)",
+                travel / MM
+            )));
+        }
+        let p_t0 = first_readings(&log.p_tank);
+        let sigma_p = stats::noise_floor(&log.p_tank).max(0.01 * KPA);
+        // The pump charges the tank during each compression: the largest gain from a
+        // stroke's start to its bottom (a leaky tank may still lose pressure overall).
+        let around = |i: usize| stats::median(&log.p_tank[i.saturating_sub(2)..(i + 3).min(n)]);
+        let gain = st
+            .iter()
+            .map(|s| around(s.turn.saturating_sub(1)) - strokes::start_pressure(&log.p_tank, s))
+            .fold(f64::NEG_INFINITY, f64::max);
+        if !(gain > (5.0 * sigma_p).max(0.5 * KPA)) {
+            return Err(Error::Data(format!(
+                "{name}: the tank pressure never rises during a compression (at most {:.2} kPa over {} strokes, from {:.2} kPa): the pump is not charging the tank, or the pressure channel is not the tank's",
+                gain / KPA,
+                st.len(),
+                p_t0 / KPA
+            )));
+        }
+        // A log cut from inside a stroke starts with gas above ambient in the chamber.
+        let f0 = stats::median(&log.force[..3]);
+        let sigma_f = stats::noise_floor(&log.force);
+        let nominal = Geometry::new(
+            rig.pump_bore1,
+            rig.pump_bore2,
+            rig.pump_l2,
+            rig.pump_l1,
+            0.0,
+        );
+        let p_ch0 = if motion.dir[0] != 0 && f0 > 5.0 * sigma_f {
+            f0 / nominal.area(log.d[0])
+        } else {
+            0.0
+        };
+        out.push(Prepared {
+            path: log.path.clone(),
+            t: log.t.clone(),
+            d: log.d.clone(),
+            force: log.force.clone(),
+            p_tank: log.p_tank.clone(),
+            motion,
+            strokes: st,
+            p_t0,
+            p_ch0,
+        });
+    }
+    Ok(out)
+}
+
+/// Noise floors of force (N) and tank pressure (Pa), from the data alone.
+pub fn noise_floors(p: &[Prepared]) -> (f64, f64) {
+    let f = stats::pooled_noise_floor(p.iter().map(|x| x.force.as_slice()));
+    let pp = stats::pooled_noise_floor(p.iter().map(|x| x.p_tank.as_slice()));
+    let f = if f.is_finite() && f > 0.0 { f } else { 1e-4 };
+    let pp = if pp.is_finite() && pp > 0.0 { pp } else { 1.0 };
+    (f, pp)
+}
+
+/// Per-stroke figures from a prediction and the measured knees.
+pub fn stroke_infos(
+    p: &Prepared,
+    force: &[f64],
+    knees_pred: &[Option<f64>],
+    area: impl Fn(f64) -> f64,
+) -> Vec<StrokeInfo> {
+    let sigma = stats::noise_floor(&p.force);
+    p.strokes
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let p_start = strokes::start_pressure(&p.p_tank, s);
+            let knee = strokes::knee(&p.d, &p.force, s, p_start, sigma, &area);
+            let r: Vec<f64> = (s.start..s.end).map(|i| force[i] - p.force[i]).collect();
+            StrokeInfo {
+                file: p.path.display().to_string(),
+                index: k,
+                t_start_s: p.t[s.start],
+                p_start_kpa: p_start / KPA,
+                knee_measured_mm: knee.map(|x| x / MM),
+                knee_predicted_mm: knees_pred.get(k).copied().flatten().map(|x| x / MM),
+                rmse_force_n: stats::rmse(&r),
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,402 @@
+//! Fitting the valve-step transient ODE (PHYSICS.md section 5, eqs. 7-8) jointly to every
+//! transient log.
+//!
+//! Each log's force is modelled as `F_ref * y(t)`, `y` the ODE's response (through the line
+//! filter with `line-resonance`) to a step at its valve command. `F_ref` is
+//! `F_static(d_hold)` from an actuator model when given (then `k3 = F_static / plateau`),
+//! else the log's own plateau (then `k3 ~ 1`). Free: `omega_n`, `zeta`, `k3`, the
+//! effects' parameters, and per log the instant of the command inside the sample interval
+//! where `Valve` goes 0 -> 1 (a bounded nuisance parameter: it cannot stand in for a valve
+//! delay). Scored: every force sample, divided by the force noise floor.
+
+mod output;
+mod start;
+use output::model_file;
+pub use output::predict_transient;
+pub use start::spectrum;
+
+use super::stats;
+use super::{FitResult, Problem, SolveOptions};
+use crate::dataset::{Kind, TransientLog};
+use crate::model::actuator::ActuatorModel;
+use crate::model::transient::{TransientModel, P_REF};
+use crate::model::Effect;
+use crate::modelfile::ModelFile;
+use crate::rig::Rig;
+use crate::segment::valve::{valve_edge, ValveEdge};
+use crate::units::MS;
+use crate::{Error, Result};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// What to fit.
+#[derive(Debug, Clone, Default)]
+pub struct TransientOptions {
+    /// effects beyond the baseline (transient effects only)
+    pub effects: Vec<Effect>,
+    /// normalise by this actuator model's `F_static(d_hold)` instead of each log's plateau
+    pub static_model: Option<ModelFile>,
+    /// where `static_model` was read from (recorded in the model file)
+    pub static_path: Option<PathBuf>,
+    /// start from these parameter values (file units, by name: `k1`, `k2`, `k3`, `tau_d`,
+    /// ...; a parent model's), else from data-derived guesses
+    pub start: Option<BTreeMap<String, f64>>,
+}
+
+/// A fitted transient model.
+#[derive(Debug, Clone)]
+pub struct TransientFit {
+    /// the model at the optimum
+    pub model: TransientModel,
+    /// the solver's result, internal parameterisation `[omega_n, zeta, k3, effects.., edges..]`
+    pub result: FitResult,
+    /// per log: model against data
+    pub predictions: Vec<TransientPrediction>,
+    /// the model file (not yet written; `write_new` it)
+    pub model_file: ModelFile,
+}
+
+/// Per-sample model and data of one transient log.
+#[derive(Debug, Clone)]
+pub struct TransientPrediction {
+    /// the log
+    pub path: PathBuf,
+    /// time, s
+    pub t: Vec<f64>,
+    /// measured force, pushing positive, N
+    pub force_measured: Vec<f64>,
+    /// modelled force, N
+    pub force: Vec<f64>,
+    /// the normalising force F_ref, N
+    pub f_ref: f64,
+    /// the valve command instant, s
+    pub t_c: f64,
+    /// tank pressure before the edge, Pa gauge (NaN when the log has none)
+    pub p_t0_gauge: f64,
+    /// regime of each sample: `before`, `rise` or `after`
+    pub regime: Vec<&'static str>,
+}
+
+pub(crate) struct Prepared<'a> {
+    pub(crate) log: &'a TransientLog,
+    pub(crate) edge: ValveEdge,
+    pub(crate) p_t0: f64,
+    pub(crate) plateau: f64,
+    pub(crate) f_ref: f64,
+}
+
+/// The plateau of a log: the mean of its last 15 %, which must agree with the 15 %
+/// before it (to 1 % and the noise), else the force never settled.
+pub fn plateau(log: &TransientLog, edge: &ValveEdge, sigma: f64) -> Result<f64> {
+    let n = log.force.len() - edge.index;
+    let w = n * 15 / 100;
+    if w < 10 {
+        return Err(Error::File {
+            path: log.path.clone(),
+            message: format!("only {n} rows after the valve edge: too few to find the plateau"),
+        });
+    }
+    let end = log.force.len();
+    let mean = |a: usize, b: usize| log.force[a..b].iter().sum::<f64>() / (b - a) as f64;
+    let (last, prev) = (mean(end - w, end), mean(end - 2 * w, end - w));
+    let tol = 0.01 * last.abs() + 5.0 * sigma * (2.0 / w as f64).sqrt();
+    if (last - prev).abs() > tol || last.abs() < 20.0 * sigma {
+        return Err(Error::File {
+            path: log.path.clone(),
+            message: format!(
+                "the force never settles to a plateau: its last 15 % averages {last:.3} N, the 15 % before {prev:.3} N; \
+                 record longer after the valve edge, or normalise by an actuator model with --static"
+            ),
+        });
+    }
+    Ok(last)
+}
+
+pub(crate) fn prepare<'a>(
+    logs: &'a [TransientLog],
+    opts: &TransientOptions,
+    need_p: bool,
+) -> Result<Vec<Prepared<'a>>> {
+    if logs.is_empty() {
+        return Err(Error::Data(
+            "no transient logs: the data set needs transient/*.csv".into(),
+        ));
+    }
+    let actuator = opts
+        .static_model
+        .as_ref()
+        .map(ActuatorModel::from_model_file)
+        .transpose()?;
+    logs.iter()
+        .map(|log| {
+            let edge = valve_edge(&log.t, &log.valve, &log.lines, &log.path)?;
+            let before: Vec<f64> = log.p_tank.iter().take(edge.index).copied().filter(|p| p.is_finite()).collect();
+            let p_t0 = if before.is_empty() { f64::NAN } else { stats::median(&before) };
+            if (need_p || actuator.is_some()) && (p_t0.is_nan() || p_t0 <= 0.0) {
+                return Err(Error::File {
+                    path: log.path.clone(),
+                    message: "needs a positive tank pressure before the valve edge (for --static or pressure-dependence), found none".into(),
+                });
+            }
+            let sigma = stats::noise_floor(&log.force);
+            let plateau = match &actuator {
+                None => plateau(log, &edge, sigma)?,
+                Some(_) => plateau(log, &edge, sigma).unwrap_or_else(|_| log.force[log.force.len() - 1]),
+            };
+            let f_ref = match &actuator {
+                None => plateau,
+                Some(a) => {
+                    let d: Vec<f64> = log.d.iter().copied().filter(|v| v.is_finite()).collect();
+                    let d_hold = if d.is_empty() { 0.0 } else { stats::median(&d) };
+                    a.force_static_at(d_hold, p_t0)
+                }
+            };
+            Ok(Prepared { log, edge, p_t0, plateau, f_ref })
+        })
+        .collect()
+}
+
+/// Internal layout: `omega_n` rad/s, `zeta`, `k3`, effects (`tau_d` ms, `beta`, `f_r` Hz,
+/// `zeta_r`), then per log `s` with `t_c = t_before + dt (1 + sin s) / 2`.
+pub(crate) struct Layout {
+    pub(crate) effects: Vec<Effect>,
+}
+
+impl Layout {
+    pub(crate) fn n_model(&self) -> usize {
+        3 + self
+            .effects
+            .iter()
+            .map(|e| e.params(Kind::Transient).len())
+            .sum::<usize>()
+    }
+    /// The model of `x`. Scales and rates enter through their magnitude (`omega_n`,
+    /// `zeta`, `k3`, `f_r`, `zeta_r`), so every trial step of the solver is a valid model
+    /// (the solver stops outright where residuals are undefined).
+    pub(crate) fn model(&self, x: &[f64]) -> Option<TransientModel> {
+        let mut m = TransientModel::baseline(x[0].abs(), x[1].abs(), x[2].abs());
+        m.effects = self.effects.clone();
+        let mut j = 3;
+        for e in &self.effects {
+            match e {
+                Effect::ValveDelay => m.tau_d = x[j] * MS,
+                Effect::PressureDependence => m.beta = x[j],
+                _ => m.line = Some((x[j].abs(), x[j + 1].abs())),
+            }
+            j += e.params(Kind::Transient).len();
+        }
+        let ok = x.iter().all(|v| v.is_finite()) && m.omega_n > 0.0 && m.zeta > 0.0 && m.k3 > 0.0;
+        let line_ok = m.line.is_none_or(|(f, z)| f > 0.0 && z > 0.0);
+        (ok && line_ok).then_some(m)
+    }
+    /// d(magnitude)/d(x) of each model parameter: the sign of those that enter as `|x|`.
+    fn signs(&self, x: &[f64]) -> Vec<f64> {
+        let mut s: Vec<f64> = x[..3].iter().map(|v| v.signum()).collect();
+        let mut j = 3;
+        for e in &self.effects {
+            match e {
+                Effect::LineResonance => s.extend([x[j].signum(), x[j + 1].signum()]),
+                _ => s.push(1.0),
+            }
+            j += e.params(Kind::Transient).len();
+        }
+        s
+    }
+    fn scales(&self, n_logs: usize) -> Vec<f64> {
+        let mut s = vec![50.0, 0.5, 1.0];
+        for e in &self.effects {
+            match e {
+                Effect::ValveDelay => s.push(10.0),
+                Effect::PressureDependence => s.push(0.3),
+                _ => s.extend([40.0, 0.1]),
+            }
+        }
+        s.extend(std::iter::repeat_n(1.0, n_logs));
+        s
+    }
+}
+
+/// The command instant of a log for the nuisance value `s`.
+pub(crate) fn t_c(edge: &ValveEdge, s: f64) -> f64 {
+    edge.t_before + (edge.t_after - edge.t_before) * 0.5 * (1.0 + s.sin())
+}
+
+pub(crate) fn simulate(m: &TransientModel, p: &Prepared<'_>, s: f64) -> Vec<f64> {
+    let p_t0 = if p.p_t0.is_finite() { p.p_t0 } else { P_REF };
+    m.response(&p.log.t, t_c(&p.edge, s), p_t0)
+        .into_iter()
+        .map(|y| y * p.f_ref)
+        .collect()
+}
+
+struct TransientProblem<'a> {
+    logs: &'a [Prepared<'a>],
+    layout: Layout,
+    sigma: f64,
+}
+
+impl Problem for TransientProblem<'_> {
+    fn n_params(&self) -> usize {
+        self.layout.n_model() + self.logs.len()
+    }
+    fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
+        out.clear();
+        let Some(m) = self.layout.model(x) else {
+            return false;
+        };
+        let k = self.layout.n_model();
+        for (i, p) in self.logs.iter().enumerate() {
+            let f = simulate(&m, p, x[k + i]);
+            out.extend(
+                f.iter()
+                    .zip(&p.log.force)
+                    .map(|(a, b)| (a - b) / self.sigma),
+            );
+        }
+        true
+    }
+    fn scales(&self) -> Vec<f64> {
+        self.layout.scales(self.logs.len())
+    }
+}
+
+/// Fit the transient ODE to `logs` on `rig`.
+pub fn fit_transient(
+    logs: &[TransientLog],
+    rig: &Rig,
+    opts: &TransientOptions,
+) -> Result<TransientFit> {
+    let mut effects = opts.effects.clone();
+    effects.sort();
+    effects.dedup();
+    if let Some(e) = effects.iter().find(|e| !e.applies_to(Kind::Transient)) {
+        return Err(Error::Data(format!(
+            "effect `{e}` does not apply to transient logs; they take: {}",
+            Effect::names_for(Kind::Transient).join(", ")
+        )));
+    }
+    let prepared = prepare(logs, opts, effects.contains(&Effect::PressureDependence))?;
+    let sigma = stats::pooled_noise_floor(prepared.iter().map(|p| p.log.force.as_slice()));
+    if sigma.is_nan() || sigma <= 0.0 {
+        return Err(Error::Data(
+            "cannot estimate the force noise floor of the transient logs".into(),
+        ));
+    }
+    let x0 = start::start(&prepared, &effects, opts, sigma)?;
+    let layout = Layout {
+        effects: effects.clone(),
+    };
+    let problem = TransientProblem {
+        logs: &prepared,
+        layout,
+        sigma,
+    };
+    let mut result = super::solve(&problem, &x0, &SolveOptions::default())?;
+    conditional_covariance(&problem, &mut result, &prepared);
+    let x = result.params.clone();
+    let model = problem
+        .layout
+        .model(&x)
+        .ok_or_else(|| Error::NoConvergence("the optimum is outside the model's domain".into()))?;
+    let k = problem.layout.n_model();
+    let predictions: Vec<TransientPrediction> = prepared
+        .iter()
+        .enumerate()
+        .map(|(i, p)| prediction(&model, p, x[k + i]))
+        .collect();
+    let model_file = model_file(
+        &model,
+        &result,
+        &prepared,
+        &predictions,
+        rig,
+        opts,
+        sigma,
+        problem.n_params(),
+    )?;
+    Ok(TransientFit {
+        model,
+        result,
+        predictions,
+        model_file,
+    })
+}
+
+/// The model parameters' covariance given the fitted command instants, plus, for the
+/// valve delay, the variance `dt^2 / 12` of where in its sample interval a command fell:
+/// the delay and the instants are identifiable only as sums, and the instants' bounds
+/// (their sample intervals) are what separates them, so the full covariance is singular
+/// where an instant sits on a bound.
+fn conditional_covariance(
+    problem: &TransientProblem<'_>,
+    r: &mut FitResult,
+    prepared: &[Prepared<'_>],
+) {
+    let k = problem.layout.n_model();
+    let Some(j) = super::nonlinear::numeric_jacobian(problem, &r.params, 1e-6) else {
+        return;
+    };
+    let cm = stats::covariance_from_jacobian(&j.columns(0, k).into_owned(), r.chi2);
+    for a in 0..k {
+        r.covariance[a][..k].copy_from_slice(&cm[a]);
+    }
+    if let Some(jd) = problem
+        .layout
+        .effects
+        .iter()
+        .position(|e| *e == Effect::ValveDelay)
+    {
+        // tau_d is the first effect parameter when present (effects are sorted)
+        let jd = 3 + problem.layout.effects[..jd]
+            .iter()
+            .map(|e| e.params(Kind::Transient).len())
+            .sum::<usize>();
+        let dt_ms = prepared
+            .iter()
+            .map(|p| (p.edge.t_after - p.edge.t_before) / MS)
+            .sum::<f64>()
+            / prepared.len() as f64;
+        r.covariance[jd][jd] += dt_ms * dt_ms / 12.0;
+    }
+    for a in 0..k {
+        r.stderr[a] = r.covariance[a][a].max(0.0).sqrt();
+    }
+}
+
+fn prediction(m: &TransientModel, p: &Prepared<'_>, s: f64) -> TransientPrediction {
+    let force = simulate(m, p, s);
+    let tc = t_c(&p.edge, s);
+    let t_s = tc + m.tau_d;
+    let fin = p.f_ref / m.k3;
+    // the rise ends where the model last leaves a 2 % band around its final value
+    let settle = force
+        .iter()
+        .zip(&p.log.t)
+        .filter(|(f, _)| (*f - fin).abs() > 0.02 * fin.abs())
+        .map(|(_, t)| *t)
+        .fold(t_s, f64::max);
+    let regime = p
+        .log
+        .t
+        .iter()
+        .map(|&t| {
+            if t < t_s {
+                "before"
+            } else if t <= settle {
+                "rise"
+            } else {
+                "after"
+            }
+        })
+        .collect();
+    TransientPrediction {
+        path: p.log.path.clone(),
+        t: p.log.t.clone(),
+        force_measured: p.log.force.clone(),
+        force,
+        f_ref: p.f_ref,
+        t_c: tc,
+        p_t0_gauge: p.p_t0,
+        regime,
+    }
+}

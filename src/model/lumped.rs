@@ -1,0 +1,223 @@
+//! The lumped pneumatic force on the leg (the paper's eq. 9): pump and actuator act in
+//! parallel on one prismatic joint, so
+//!
+//! ```text
+//! F_pneu = F_pump(d)              while compressing (d_dot < 0)
+//!        = 0                      while extending with the valve shut
+//!        = F_static(d) delta(t)   while extending with the valve open (eqs. 6-8)
+//! ```
+//!
+//! Force pushing the leg apart is positive (the pump's compressive resistance and the
+//! actuator's push). The joint coordinate `d` is the pump length (the paper's `d`, m);
+//! the actuator's extension is `d - actuator_zero`, the pump length at which the actuator
+//! sits fully retracted (where the valve opens at the bottom of a stance). At rest
+//! (`d_dot = 0`) an open valve means the actuator pushes, a shut one the pump holds.
+
+use crate::model::actuator::ActuatorModel;
+use crate::model::pump::PumpModel;
+use crate::model::transient::TransientModel;
+use crate::modelfile::ModelFile;
+use crate::units::MM;
+use crate::Result;
+
+/// The pump's part of eq. 9: what [`PumpModel`] provides, as a trait so another pump
+/// model (or a test double) can stand in.
+pub trait PumpForce {
+    /// Pump force, compressive positive, N, at length `d` (m), rate `d_dot` (m/s) and
+    /// tank pressure `p_tank_gauge` (Pa gauge).
+    fn force(&self, d: f64, d_dot: f64, p_tank_gauge: f64) -> f64;
+    /// Its derivative in `d`, N/m.
+    fn dforce_dd(&self, d: f64, d_dot: f64, p_tank_gauge: f64) -> f64;
+}
+
+impl PumpForce for PumpModel {
+    fn force(&self, d: f64, d_dot: f64, p_tank_gauge: f64) -> f64 {
+        PumpModel::force(self, d, d_dot, p_tank_gauge)
+    }
+    fn dforce_dd(&self, d: f64, d_dot: f64, p_tank_gauge: f64) -> f64 {
+        PumpModel::dforce_dd(self, d, d_dot, p_tank_gauge)
+    }
+}
+
+/// The state eq. 9 needs at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PneuState {
+    /// pump length d, m
+    pub d: f64,
+    /// dd/dt, m/s (negative while the leg compresses)
+    pub d_dot: f64,
+    /// tank pressure, Pa gauge: the pump pushes against it; when the valve opened, the
+    /// tank pressure just before it did (the actuator's `P_t0`)
+    pub p_tank_gauge: f64,
+    /// whether the solenoid valve is open (`s_v = 1`)
+    pub valve_open: bool,
+    /// time since the valve command, s (ignored while it is shut)
+    pub t_since_open: f64,
+}
+
+/// The lumped pneumatic force of eq. 9, loaded from the three model files.
+#[derive(Debug, Clone)]
+pub struct PneumaticModel<P: PumpForce = PumpModel> {
+    /// the pump
+    pub pump: P,
+    /// the quasi-static actuator
+    pub actuator: ActuatorModel,
+    /// the valve transient
+    pub transient: TransientModel,
+    /// pump length at which the actuator extension is 0, m (default 4 mm, the bottom of
+    /// a pump stroke in PHYSICS.md section 1)
+    pub actuator_zero: f64,
+}
+
+impl PneumaticModel<PumpModel> {
+    /// Load from a pump, an actuator and a transient model file.
+    pub fn from_model_files(
+        pump: &ModelFile,
+        actuator: &ModelFile,
+        transient: &ModelFile,
+    ) -> Result<PneumaticModel<PumpModel>> {
+        Ok(PneumaticModel::new(
+            PumpModel::from_model_file(pump)?,
+            ActuatorModel::from_model_file(actuator)?,
+            TransientModel::from_model_file(transient)?,
+        ))
+    }
+}
+
+impl<P: PumpForce> PneumaticModel<P> {
+    /// Assemble from loaded parts, with the actuator zero at a pump length of 4 mm.
+    pub fn new(pump: P, actuator: ActuatorModel, transient: TransientModel) -> PneumaticModel<P> {
+        PneumaticModel {
+            pump,
+            actuator,
+            transient,
+            actuator_zero: 4.0 * MM,
+        }
+    }
+
+    /// The same model with another actuator zero (pump length, m).
+    pub fn with_actuator_zero(mut self, d: f64) -> Self {
+        self.actuator_zero = d;
+        self
+    }
+
+    /// `delta(t)` of the transient at a tank pressure (Pa gauge), `t` after the command.
+    pub fn delta(&self, t_since_open: f64, p_t0_gauge: f64) -> f64 {
+        self.transient.response(&[t_since_open], 0.0, p_t0_gauge)[0]
+    }
+
+    fn actuator_pushes(s: &PneuState) -> bool {
+        s.valve_open && s.d_dot >= 0.0
+    }
+
+    /// F_pneu, N, pushing the leg apart positive.
+    pub fn force(&self, s: &PneuState) -> f64 {
+        if Self::actuator_pushes(s) {
+            self.actuator
+                .force_static_at(s.d - self.actuator_zero, s.p_tank_gauge)
+                * self.delta(s.t_since_open, s.p_tank_gauge)
+        } else if s.d_dot > 0.0 {
+            0.0
+        } else {
+            self.pump.force(s.d, s.d_dot, s.p_tank_gauge)
+        }
+    }
+
+    /// dF_pneu/dd at fixed `d_dot`, valve state and time, N/m.
+    pub fn dforce_dd(&self, s: &PneuState) -> f64 {
+        if Self::actuator_pushes(s) {
+            self.actuator
+                .dforce_dd_at(s.d - self.actuator_zero, s.p_tank_gauge)
+                * self.delta(s.t_since_open, s.p_tank_gauge)
+        } else if s.d_dot > 0.0 {
+            0.0
+        } else {
+            self.pump.dforce_dd(s.d, s.d_dot, s.p_tank_gauge)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::units::{KPA, ML};
+
+    /// A linear spring standing in for the pump.
+    struct Spring;
+    impl PumpForce for Spring {
+        fn force(&self, d: f64, _: f64, _: f64) -> f64 {
+            1000.0 * (0.104 - d)
+        }
+        fn dforce_dd(&self, _: f64, _: f64, _: f64) -> f64 {
+            -1000.0
+        }
+    }
+
+    fn model() -> PneumaticModel<Spring> {
+        let a = ActuatorModel::baseline(200.0 * ML, 32.5 * MM, 101_325.0, 200.0 * KPA);
+        PneumaticModel::new(Spring, a, TransientModel::baseline(63.0, 0.7, 1.0))
+    }
+
+    #[test]
+    fn the_three_cases_of_eq_9() {
+        let m = model();
+        let s = PneuState {
+            d: 0.05,
+            d_dot: -0.1,
+            p_tank_gauge: 200.0 * KPA,
+            valve_open: false,
+            t_since_open: 0.0,
+        };
+        assert!((m.force(&s) - 1000.0 * 0.054).abs() < 1e-12);
+        assert_eq!(m.force(&PneuState { d_dot: 0.1, ..s }), 0.0);
+        let open = PneuState {
+            d_dot: 0.1,
+            valve_open: true,
+            t_since_open: 1.0,
+            ..s
+        };
+        let f_static = m.actuator.force_static_at(0.05 - 0.004, 200.0 * KPA);
+        assert!(
+            (m.force(&open) / f_static - 1.0).abs() < 1e-6,
+            "settled delta is 1/k3"
+        );
+        assert!(
+            m.force(&PneuState {
+                t_since_open: 0.01,
+                ..open
+            }) < 0.5 * f_static,
+            "rising"
+        );
+    }
+
+    #[test]
+    fn the_slope_matches_a_central_difference() {
+        let m = model();
+        for s in [
+            PneuState {
+                d: 0.05,
+                d_dot: 0.2,
+                p_tank_gauge: 150.0 * KPA,
+                valve_open: true,
+                t_since_open: 0.03,
+            },
+            PneuState {
+                d: 0.05,
+                d_dot: -0.2,
+                p_tank_gauge: 150.0 * KPA,
+                valve_open: false,
+                t_since_open: 0.0,
+            },
+        ] {
+            let h = 1e-6;
+            let fd = (m.force(&PneuState { d: s.d + h, ..s })
+                - m.force(&PneuState { d: s.d - h, ..s }))
+                / (2.0 * h);
+            assert!(
+                (m.dforce_dd(&s) - fd).abs() < 1e-5 * fd.abs(),
+                "{} vs {fd}",
+                m.dforce_dd(&s)
+            );
+        }
+    }
+}

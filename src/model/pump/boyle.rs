@@ -1,0 +1,333 @@
+//! The Boyle-law check-valve pump model of PHYSICS.md section 3, simulated over a whole
+//! log from its first tank-pressure reading, with measured `d(t)` and `t` as inputs.
+//!
+//! State: the chamber invariant `K = P V(d)^n` (closed chamber), the absolute tank
+//! pressure `P_t`, and whether the check valve is open.
+//! - compression, valve closed: `P = K / V(d)^n`; the valve opens at `P = P_t + dP_c`;
+//! - valve open: chamber and tank move together, `P = P_t + dP_c`; eliminating `qdot_t`
+//!   from the chamber equation (index n) and the isothermal tank gives
+//!   `dP/dV = -n P / (n V_t + V)`, so `P (n V_t + V)^n` is constant along the stroke
+//!   (for n = 1: `P (V + V_t)`), integrated exactly between samples; the leak enters as
+//!   `dP_t/dt = -(n V_t / (n V_t + V)) (P_t - P0) / tau` (operator splitting per step);
+//! - extension: valve closed, `P V^n = K` until `P` falls to `P0`, then the intake
+//!   holds `P = P0`; tank leak `dP_t/dt = -(P_t - P0)/tau` whenever it is not pumped into;
+//! - force, compressive positive: `F = (P - P0) A(d) + F_c sgn(v) + c_v v`, `v = -dd/dt`.
+
+use super::geometry::Geometry;
+use super::Regime;
+use crate::segment::strokes::Motion;
+
+/// The physical parameters of the Boyle-law pump, SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoyleParams {
+    /// ambient absolute pressure P0, Pa
+    pub p0: f64,
+    /// tank volume V_t, m^3
+    pub v_t: f64,
+    /// geometry (bores, l1, l2, V_c)
+    pub geometry: Geometry,
+    /// seal friction F_c, N
+    pub f_c: f64,
+    /// viscous friction c_v, N*s/m
+    pub c_v: f64,
+    /// check-valve cracking pressure dP_c, Pa
+    pub dp_c: f64,
+    /// polytropic index n of the chamber gas
+    pub n: f64,
+    /// tank leak rate 1/tau, 1/s (0: no leak)
+    pub leak_rate: f64,
+}
+
+/// A simulated log.
+#[derive(Debug, Clone, Default)]
+pub struct Simulation {
+    /// force on the tester, compressive positive, N
+    pub force: Vec<f64>,
+    /// tank pressure, gauge, Pa
+    pub p_tank: Vec<f64>,
+    /// regime of each sample
+    pub regime: Vec<Regime>,
+    /// where the valve opened: (sample index after the opening, d at opening m, tank gauge Pa)
+    pub knees: Vec<(usize, f64, f64)>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct State {
+    k: f64,
+    pt: f64,
+    open: bool,
+    last_dir: i8,
+}
+
+impl BoyleParams {
+    fn vn(&self, v: f64) -> f64 {
+        if self.n == 1.0 {
+            v
+        } else {
+            v.powf(self.n)
+        }
+    }
+
+    fn leak(&self, st: &mut State, dt: f64, weight: f64) {
+        if self.leak_rate != 0.0 && dt > 0.0 {
+            st.pt = self.p0 + (st.pt - self.p0) * (-weight * self.leak_rate * dt).exp();
+        }
+    }
+
+    /// Move the piston from chamber volume `v0` to `v1` (`vn1 = v1^n`) in `dt`, in
+    /// direction `dir`; returns the chamber volume at which the valve opened.
+    fn advance(&self, st: &mut State, v0: f64, v1: f64, vn1: f64, dt: f64, dir: i8) -> Option<f64> {
+        let mut knee = None;
+        if dir == 1 && v1 < v0 {
+            let mut v_from = v0;
+            let mut dt_open = dt;
+            if !st.open {
+                self.leak(st, dt, 1.0);
+                let thr = st.pt + self.dp_c;
+                if st.k / vn1 >= thr {
+                    let v_star = if self.n == 1.0 {
+                        st.k / thr
+                    } else {
+                        (st.k / thr).powf(1.0 / self.n)
+                    };
+                    let v_star = v_star.clamp(v1, v0);
+                    st.open = true;
+                    knee = Some(v_star);
+                    v_from = v_star;
+                    dt_open = dt * (v_star - v1) / (v0 - v1).max(1e-300);
+                } else {
+                    return None;
+                }
+            }
+            // valve open: P (n V_t + V)^n is constant along the stroke
+            let p = st.pt + self.dp_c;
+            let nvt = self.n * self.v_t;
+            let ratio = (nvt + v_from) / (nvt + v1);
+            let p_new = if self.n == 1.0 {
+                p * ratio
+            } else {
+                p * ratio.powf(self.n)
+            };
+            st.pt = p_new - self.dp_c;
+            let w = nvt / (nvt + 0.5 * (v_from + v1));
+            self.leak(st, dt_open, w);
+            st.k = (st.pt + self.dp_c) * vn1;
+        } else if st.open && dir != -1 {
+            // at rest with the valve open the chamber follows the leaking tank
+            let nvt = self.n * self.v_t;
+            self.leak(st, dt, nvt / (nvt + v1));
+            st.k = (st.pt + self.dp_c) * vn1;
+        } else {
+            self.leak(st, dt, 1.0);
+            if dir == -1 {
+                st.open = false;
+                if st.k / vn1 < self.p0 {
+                    st.k = self.p0 * vn1;
+                }
+            }
+        }
+        knee
+    }
+
+    /// Simulate a log from its start: chamber at `P0` (the top of a stroke), tank at
+    /// `p_t0_gauge` (Pa). `motion` gives direction, speed and reversals per sample.
+    pub fn simulate(&self, t: &[f64], d: &[f64], motion: &Motion, p_t0_gauge: f64) -> Simulation {
+        let n = t.len().min(d.len());
+        let mut sim = Simulation {
+            force: Vec::with_capacity(n),
+            p_tank: Vec::with_capacity(n),
+            regime: Vec::with_capacity(n),
+            knees: vec![],
+        };
+        self.simulate_into(t, d, motion, p_t0_gauge, 0.0, &mut sim);
+        sim
+    }
+
+    /// [`BoyleParams::simulate`] into a reused buffer, the chamber starting at gauge
+    /// pressure `p_ch0_gauge` (see [`BoyleParams::run_from`]).
+    pub fn simulate_into(
+        &self,
+        t: &[f64],
+        d: &[f64],
+        motion: &Motion,
+        p_t0_gauge: f64,
+        p_ch0_gauge: f64,
+        sim: &mut Simulation,
+    ) {
+        sim.force.clear();
+        sim.p_tank.clear();
+        sim.regime.clear();
+        sim.knees.clear();
+        let g = self.geometry;
+        let knees = &mut sim.knees;
+        let (force, p_tank, regime) = (&mut sim.force, &mut sim.p_tank, &mut sim.regime);
+        self.run_from(
+            t,
+            d,
+            motion,
+            p_t0_gauge,
+            p_ch0_gauge,
+            |i, f, pt, open, last_dir, knee| {
+                force.push(f);
+                p_tank.push(pt);
+                regime.push(if last_dir == -1 {
+                    Regime::Extension
+                } else if open {
+                    Regime::ValveOpen
+                } else {
+                    Regime::of_closed(d[i], &g)
+                });
+                if let Some(dk) = knee {
+                    knees.push((i, dk, pt));
+                }
+            },
+        );
+    }
+
+    /// The simulation loop: calls `out(i, force N, tank gauge Pa, valve open, last
+    /// moving direction, knee d m if the valve opened on the way to sample i)` per sample.
+    pub fn run(
+        &self,
+        t: &[f64],
+        d: &[f64],
+        motion: &Motion,
+        p_t0_gauge: f64,
+        out: impl FnMut(usize, f64, f64, bool, i8, Option<f64>),
+    ) {
+        self.run_from(t, d, motion, p_t0_gauge, 0.0, out)
+    }
+
+    /// [`BoyleParams::run`] for a log that may start inside a stroke: the chamber starts
+    /// at gauge pressure `p_ch0_gauge` (Pa; 0 at the top of a stroke), capped at the tank
+    /// pressure plus cracking, where the valve is open.
+    pub fn run_from(
+        &self,
+        t: &[f64],
+        d: &[f64],
+        motion: &Motion,
+        p_t0_gauge: f64,
+        p_ch0_gauge: f64,
+        mut out: impl FnMut(usize, f64, f64, bool, i8, Option<f64>),
+    ) {
+        let n = t.len().min(d.len());
+        if n == 0 {
+            return;
+        }
+        let g = &self.geometry;
+        let mut v_prev = g.volume(d[0]);
+        let pt = self.p0 + p_t0_gauge;
+        let p_ch = (self.p0 + p_ch0_gauge.max(0.0))
+            .min(pt + self.dp_c)
+            .max(self.p0);
+        let open = p_ch0_gauge > 0.0 && p_ch >= pt + self.dp_c;
+        let mut st = State {
+            k: p_ch * self.vn(v_prev),
+            pt,
+            open,
+            last_dir: 0,
+        };
+        for i in 0..n {
+            let dir = motion.dir.get(i).copied().unwrap_or(0);
+            let v = g.volume(d[i]);
+            let vn = self.vn(v);
+            let mut knee = None;
+            if i > 0 {
+                let dt = t[i] - t[i - 1];
+                let turn = motion.turn.get(i).copied().flatten();
+                let prev = motion.dir.get(i - 1).copied().unwrap_or(0);
+                let kv = match turn {
+                    Some(dr) => {
+                        let (l0, l1) = ((d[i - 1] - dr).abs(), (d[i] - dr).abs());
+                        let f = if l0 + l1 > 0.0 { l0 / (l0 + l1) } else { 0.5 };
+                        let vr = g.volume(dr);
+                        let k = self.advance(&mut st, v_prev, vr, self.vn(vr), dt * f, prev);
+                        self.advance(&mut st, vr, v, vn, dt * (1.0 - f), dir);
+                        k
+                    }
+                    None => self.advance(&mut st, v_prev, v, vn, dt, dir),
+                };
+                knee = kv.map(|vk| g.d_of_volume(vk));
+            }
+            if dir != 0 {
+                st.last_dir = dir;
+            }
+            let p = st.k / vn;
+            let speed = motion.speed.get(i).copied().unwrap_or(0.0);
+            let f = (p - self.p0) * g.area(d[i]) + self.f_c * f64::from(dir) + self.c_v * speed;
+            out(i, f, st.pt - self.p0, st.open, st.last_dir, knee);
+            v_prev = v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::segment::strokes;
+
+    fn params() -> BoyleParams {
+        BoyleParams {
+            p0: 101_325.0,
+            v_t: 200e-6,
+            geometry: Geometry::new(0.014, 0.017, 0.050, 0.056, 0.0),
+            f_c: 0.0,
+            c_v: 0.0,
+            dp_c: 0.0,
+            n: 1.0,
+            leak_rate: 0.0,
+        }
+    }
+
+    fn strokes_log(k: usize) -> (Vec<f64>, Vec<f64>) {
+        let (mut t, mut d) = (vec![], vec![]);
+        let mut i = 0;
+        loop {
+            let tt = i as f64 * 0.04;
+            let ph = tt % 20.0;
+            if tt > 20.0 * k as f64 {
+                break;
+            }
+            t.push(tt);
+            d.push(if ph < 10.0 {
+                0.104 - 0.01 * ph
+            } else {
+                0.004 + 0.01 * (ph - 10.0)
+            });
+            i += 1;
+        }
+        (t, d)
+    }
+
+    #[test]
+    fn open_phase_conserves_p_times_total_volume_and_knee_is_boyle() {
+        let p = params();
+        let (t, d) = strokes_log(1);
+        let m = strokes::motion(&t, &d);
+        let pt0 = 150e3;
+        let sim = p.simulate(&t, &d, &m, pt0);
+        let g = &p.geometry;
+        let (_, dk, _) = sim.knees[0];
+        // knee: P0 V(d_max) = (P0 + pt0) V(d_C)
+        let v_c = p.p0 * g.volume(0.104) / (p.p0 + pt0);
+        assert!((g.volume(dk) - v_c).abs() < 1e-12, "{dk}");
+        // end of compression: (P_t + P0)(V_t + V(d_min)) = (P0 + pt0)(V_t + V(d_C))
+        let bottom = m.turn.iter().position(|x| x.is_some()).unwrap();
+        let pt_end = sim.p_tank[bottom] + p.p0;
+        let want = (p.p0 + pt0) * (p.v_t + v_c) / (p.v_t + g.volume(0.004));
+        assert!((pt_end - want).abs() < 1e-6 * want, "{pt_end} {want}");
+        // the gas pushed equals the tank's gain (n = 1, no leak): mass is conserved
+        assert!(sim.force.iter().all(|f| f.is_finite() && *f >= -1e-9));
+    }
+
+    #[test]
+    fn leak_decays_the_tank_at_rest() {
+        let mut p = params();
+        p.leak_rate = 1.0 / 100.0;
+        let t: Vec<f64> = (0..101).map(|i| i as f64).collect();
+        let d = vec![0.104; 101];
+        let m = strokes::motion(&t, &d);
+        let sim = p.simulate(&t, &d, &m, 100e3);
+        let want = 100e3 * (-1.0f64).exp();
+        assert!((sim.p_tank[100] - want).abs() < 1e-6 * want);
+    }
+}

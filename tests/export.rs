@@ -1,0 +1,547 @@
+//! `sysid export`: the C99 export compiled with the machine's `cc` and run on a grid
+//! (and step sequences) against the library's own evaluation; the MATLAB export run
+//! with Octave when it is installed.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::Command;
+use sysid::dataset::Kind;
+use sysid::export::{self, Evaluator, Format, Options, Source};
+use sysid::model::pump::PumpModel;
+use sysid::model::transient::TransientModel;
+use sysid::model::Effect;
+use sysid::modelfile::{DataRef, ModelFile, Param};
+use sysid::rig::RawRig;
+
+fn file(
+    kind: Kind,
+    model: &str,
+    effects: Vec<Effect>,
+    params: &[(&str, f64, &'static str)],
+) -> Source {
+    let mut m = ModelFile::new(kind, model, effects, RawRig::default());
+    for &(name, value, unit) in params {
+        m.parameters.insert(
+            name.into(),
+            Param {
+                value,
+                stderr: 0.01 * value.abs(),
+                unit,
+            }
+            .into(),
+        );
+    }
+    m.version = 3;
+    m.data.push(DataRef {
+        path: format!("data/{}/a.csv", kind.name()),
+        sha256: "ab".repeat(32),
+        rows: 100,
+    });
+    Source::new(format!("fits/{}/v0003.json", kind.name()), m).unwrap()
+}
+
+/// Every model the export handles, every effect at least once; plausible magnitudes (PHYSICS.md).
+fn models() -> Vec<Source> {
+    use Effect::*;
+    let pump_all = file(
+        Kind::Pump,
+        "boyle",
+        vec![
+            SealFriction,
+            ViscousFriction,
+            DeadVolume,
+            ValveCracking,
+            Polytropic,
+            Leak,
+        ],
+        &[
+            ("V_t", 200.0, "mL"),
+            ("bore1", 14.0, "mm"),
+            ("bore2", 17.0, "mm"),
+            ("l2", 50.0, "mm"),
+            ("l1", 56.0, "mm"),
+            ("V_c", 1.5, "mL"),
+            ("F_c", 1.5, "N"),
+            ("c_v", 0.05, "N*s/mm"),
+            ("dP_c", 12.0, "kPa"),
+            ("n", 1.15, ""),
+            ("tau", 400.0, "s"),
+        ],
+    );
+    let pump_base = file(
+        Kind::Pump,
+        "boyle",
+        vec![],
+        &[
+            ("V_t", 210.0, "mL"),
+            ("bore1", 14.2, "mm"),
+            ("bore2", 16.8, "mm"),
+            ("l2", 49.0, "mm"),
+            ("l1", 57.0, "mm"),
+        ],
+    );
+    let mut sw = vec![("l2", 50.0, "mm"), ("l1", 56.0, "mm"), ("F_ext", -1.8, "N")];
+    // d in mm in the file: F = m d + b, c1 d^2 + c2 d + c3, shape c4 d^2 + c5 d + c6
+    for (n, v, u) in [
+        ("m1", -0.3, "N/mm"),
+        ("b1", 31.0, "N"),
+        ("m2", -1.5, "N/mm"),
+        ("b2", 98.0, "N"),
+        ("c1", 0.02, "N/mm^2"),
+        ("c2", -3.5, "N/mm"),
+        ("c3", 150.0, "N"),
+    ] {
+        sw.push((n, v, u));
+    }
+    sw.extend([
+        ("c4", 1e-5, "1/mm^2"),
+        ("c5", -2e-3, "1/mm"),
+        ("c6", 1.1, ""),
+    ]);
+    let pump_sw = file(Kind::Pump, "stagewise", vec![], &sw);
+    let mut act_all = file(
+        Kind::Actuator,
+        "quasi-static",
+        vec![SealFriction, ViscousFriction, DeadVolume, Polytropic, Leak],
+        &[
+            ("V_t", 200.0, "mL"),
+            ("bore", 32.5, "mm"),
+            ("F_c", 2.0, "N"),
+            ("c_v", 0.05, "N*s/mm"),
+            ("V_d", 8.0, "mL"),
+            ("n", 1.15, ""),
+            ("tau", 120.0, "s"),
+        ],
+    );
+    act_all.file.nuisance.insert(
+        "a.csv:P_t0".into(),
+        Param {
+            value: 250.0,
+            stderr: 0.5,
+            unit: "kPa",
+        }
+        .into(),
+    );
+    let act_all = Source::new(act_all.path, act_all.file).unwrap();
+    let act_base = file(
+        Kind::Actuator,
+        "quasi-static",
+        vec![],
+        &[("V_t", 190.0, "mL"), ("bore", 32.0, "mm")],
+    );
+    let (w, z, k3) = (2.0 * std::f64::consts::PI * 12.0, 0.6, 1.05);
+    let k = [
+        ("k1", k3 / (w * w), "s^2"),
+        ("k2", 2.0 * z * k3 / w, "s"),
+        ("k3", k3, ""),
+    ];
+    let tr_base = file(Kind::Transient, "ode2", vec![], &k);
+    let mut all = k.to_vec();
+    all.extend([
+        ("tau_d", 12.34, "ms"),
+        ("beta", 0.4, ""),
+        ("f_r", 40.0, "Hz"),
+        ("zeta_r", 0.06, ""),
+    ]);
+    let tr_all = file(
+        Kind::Transient,
+        "ode2",
+        vec![ValveDelay, PressureDependence, LineResonance],
+        &all,
+    );
+    let mut whole = k.to_vec();
+    whole.extend([("tau_d", 12.0, "ms"), ("beta", -0.3, "")]);
+    let tr_whole = file(
+        Kind::Transient,
+        "ode2",
+        vec![ValveDelay, PressureDependence],
+        &whole,
+    );
+    vec![
+        pump_all, pump_base, pump_sw, act_all, act_base, tr_base, tr_all, tr_whole,
+    ]
+}
+
+fn which(tool: &str) -> bool {
+    Command::new("sh")
+        .arg("-c")
+        .arg(format!("command -v {tool}"))
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false)
+}
+
+/// Inputs, the values the library gives there, and whether a value may be compared in
+/// float (not within float rounding of a jump: a knee or the valve opening).
+struct Case {
+    driver: String,
+    reference: Vec<f64>,
+    smooth: Vec<bool>,
+}
+
+const D_DOTS: [f64; 4] = [-0.05, -0.01, 0.0, 0.02];
+
+fn pump_grid() -> Vec<(f64, f64, f64)> {
+    let mut g = vec![];
+    for i in 0..40 {
+        for &dd in &D_DOTS {
+            for p in [0.0, 60e3, 150e3, 320e3] {
+                g.push((0.0043 + 0.0025 * i as f64, dd, p));
+            }
+        }
+    }
+    g
+}
+
+fn actuator_grid() -> Vec<(f64, f64)> {
+    (0..41)
+        .flat_map(|i| [50e3, 150e3, 250e3, 400e3].map(|p| (0.0025 * i as f64, p)))
+        .collect()
+}
+
+/// Valve sequences: (tank gauge Pa, dt s, first open sample, first closed sample again, steps).
+const SEQUENCES: [(f64, f64, usize, usize, usize); 6] = [
+    (100e3, 1e-4, 5, usize::MAX, 1500),
+    (200e3, 1e-4, 5, 505, 1500),
+    (350e3, 1e-4, 0, 900, 1500),
+    (200e3, 5e-4, 3, usize::MAX, 800),
+    (350e3, 5e-4, 2, 300, 800),
+    (120e3, 2e-5, 7, 2000, 3000),
+];
+
+/// The library's delta after each step: the response to the opening minus the response
+/// to the closing (the model is linear), with the valve command at a sample instant.
+fn transient_reference(
+    m: &TransientModel,
+    p: f64,
+    dt: f64,
+    on: usize,
+    off: usize,
+    n: usize,
+) -> Vec<f64> {
+    let t: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
+    let up = m.response(&t, on as f64 * dt, p);
+    let down = if off < n {
+        m.response(&t, off as f64 * dt, p)
+    } else {
+        vec![0.0; n + 1]
+    };
+    (1..=n).map(|k| up[k] - down[k]).collect()
+}
+
+fn case(s: &Source) -> Case {
+    let stem = s.stem();
+    let mut c = format!(
+        "#include <stdio.h>\n#include \"{stem}.h\"\ntypedef {stem}_real R;\nint main(void)\n{{\n"
+    );
+    let (mut reference, mut smooth) = (vec![], vec![]);
+    // a value is smooth where moving the input by float rounding cannot jump it
+    let jump = |f: &dyn Fn(f64) -> f64, x: f64| {
+        let (a, b) = (f(x * (1.0 - 1e-6)), f(x * (1.0 + 1e-6)));
+        (a - b).abs() <= 1e-4 * f(x).abs().max(1e-3)
+    };
+    match &s.model {
+        Evaluator::Pump(m) => {
+            for (d, dd, p) in pump_grid() {
+                writeln!(c, "    printf(\"%.17g\\n%.17g\\n\", (double){stem}_force((R){d:e}, (R){dd:e}, (R){p:e}), (double){stem}_dforce_dd((R){d:e}, (R){dd:e}, (R){p:e}));").unwrap();
+                reference.extend([m.force(d, dd, p), m.dforce_dd(d, dd, p)]);
+                smooth.extend([
+                    jump(&|x| m.force(x, dd, p), d),
+                    jump(&|x| m.dforce_dd(x, dd, p), d),
+                ]);
+            }
+            if let PumpModel::Stagewise(w) = m {
+                // the cached-knee entry points give the same values
+                for p in [60e3, 150e3] {
+                    let dc = w.knee(p);
+                    writeln!(c, "    {{ R dc = 0; int has = {stem}_knee((R){p:e}, &dc); printf(\"%d\\n%.17g\\n%.17g\\n\", has, (double)dc, (double){stem}_force_knee((R)0.02, (R)-0.01, has, dc)); }}").unwrap();
+                    reference.extend([
+                        f64::from(u8::from(dc.is_some())),
+                        dc.unwrap_or(0.0),
+                        m.force(0.02, -0.01, p),
+                    ]);
+                    smooth.extend([true, true, true]);
+                }
+            }
+        }
+        Evaluator::Actuator(a) => {
+            for (d, p) in actuator_grid() {
+                writeln!(c, "    printf(\"%.17g\\n%.17g\\n\", (double){stem}_force_static((R){d:e}, (R){p:e}), (double){stem}_dforce_dd((R){d:e}, (R){p:e}));").unwrap();
+                reference.extend([a.force_static_at(d, p), a.dforce_dd_at(d, p)]);
+                smooth.extend([true, true]);
+            }
+        }
+        Evaluator::Transient(m) => {
+            c += &format!("    {stem}_state s;\n    int k;\n");
+            for (p, dt, on, off, n) in SEQUENCES {
+                writeln!(
+                    c,
+                    "    if ({stem}_init(&s, (R){p:e}, (R){dt:e}) != 0) return 3;"
+                )
+                .unwrap();
+                writeln!(c, "    for (k = 0; k < {n}; k++) printf(\"%.17g\\n\", (double){stem}_step(&s, k >= {on} && k < {} ? (R)1 : (R)0));", off.min(n)).unwrap();
+                let r = transient_reference(m, p, dt, on, off, n);
+                smooth.extend(vec![true; r.len()]);
+                reference.extend(r);
+            }
+            // refusals: a sample time that is not positive, a pressure with no model
+            writeln!(c, "    printf(\"%d\\n%d\\n\", {stem}_init(&s, (R)1e5, (R)0), {stem}_init(&s, (R)-1e5, (R)1e-4));").unwrap();
+            reference.extend([-1.0, if m.beta != 0.0 { -3.0 } else { 0.0 }]);
+            smooth.extend([true, true]);
+        }
+    }
+    c += "    return 0;\n}\n";
+    Case {
+        driver: c,
+        reference,
+        smooth,
+    }
+}
+
+/// Largest relative error (absolute floor: 1e-3 of the largest value of that run).
+fn worst(got: &[f64], want: &[f64], smooth: &[bool], float: bool) -> (f64, usize, usize) {
+    assert_eq!(
+        got.len(),
+        want.len(),
+        "the driver printed {} values, expected {}",
+        got.len(),
+        want.len()
+    );
+    let floor = 1e-3 * want.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
+    let (mut max, mut n, mut skipped) = (0.0f64, 0, 0);
+    for ((g, w), ok) in got.iter().zip(want).zip(smooth) {
+        if float && !ok {
+            skipped += 1;
+            continue;
+        }
+        let e = (g - w).abs() / w.abs().max(floor);
+        assert!(e.is_finite(), "{g} vs {w}");
+        max = max.max(e);
+        n += 1;
+    }
+    (max, n, skipped)
+}
+
+fn run_c(dir: &Path, s: &Source, float: bool) -> (f64, usize, usize) {
+    let out = dir.join(format!(
+        "{}-{}",
+        s.stem(),
+        if float { "float" } else { "double" }
+    ));
+    let files = export::export(
+        std::slice::from_ref(s),
+        &out,
+        Options {
+            format: Format::C,
+            float,
+        },
+    )
+    .unwrap();
+    assert_eq!(files.len(), 2);
+    let header = std::fs::read_to_string(out.join(format!("{}.h", s.stem()))).unwrap();
+    assert!(
+        header.contains(&s.path) && header.contains(&"ab".repeat(32)) && header.contains("v0003"),
+        "{header}"
+    );
+    for e in &s.file.effects {
+        assert!(header.contains(e.name()), "the header does not name {e}");
+    }
+    let cs = case(s);
+    std::fs::write(out.join("driver.c"), &cs.driver).unwrap();
+    let mut cmd = Command::new("cc");
+    cmd.current_dir(&out).args([
+        "-std=c99",
+        "-pedantic",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-O2",
+    ]);
+    if float {
+        // every operation in float: a stray double literal or function would promote
+        cmd.arg("-Wdouble-promotion");
+    }
+    let o = cmd
+        .args(["-o", "driver", "driver.c"])
+        .arg(format!("{}.c", s.stem()))
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "cc failed on {}:\n{}",
+        out.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let run = Command::new(out.join("driver")).output().unwrap();
+    assert!(run.status.success(), "driver exit {:?}", run.status);
+    let got: Vec<f64> = String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.trim().parse().unwrap())
+        .collect();
+    worst(&got, &cs.reference, &cs.smooth, float)
+}
+
+#[test]
+fn the_c_export_evaluates_what_the_library_does_in_double_and_float() {
+    if !which("cc") {
+        println!("skipped: no `cc` on this machine to compile the C export");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (mut total, mut skipped_all) = (0, 0);
+    let (mut max_d, mut max_f) = (0.0f64, 0.0f64);
+    for s in models() {
+        let (ed, nd, _) = run_c(dir.path(), &s, false);
+        let (ef, nf, skipped) = run_c(dir.path(), &s, true);
+        println!("{} {} {:?}: double max rel {ed:.2e} ({nd} values), float {ef:.2e} ({nf} values, {skipped} within rounding of a jump)", s.stem(), s.file.model, s.file.effects);
+        assert!(ed < 1e-5, "{}: double {ed}", s.path);
+        assert!(ef < 1e-3, "{}: float {ef}", s.path);
+        // a jump is a point, not a stretch
+        assert!(skipped * 50 <= nd, "{skipped} of {nd} values skipped");
+        total += nd;
+        skipped_all += skipped;
+        max_d = max_d.max(ed);
+        max_f = max_f.max(ef);
+    }
+    println!("all models: {total} values, max relative error double {max_d:.2e}, float {max_f:.2e} ({skipped_all} float values skipped at jumps)");
+}
+
+#[test]
+fn two_models_of_one_kind_are_refused_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = models();
+    let e = export::export(
+        &[m[0].clone(), m[1].clone()],
+        dir.path(),
+        Options {
+            format: Format::C,
+            float: false,
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("second pump model"), "{e}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+/// Octave script lines printing what [`case`] compares, through the MATLAB handles.
+fn octave_script(s: &Source) -> (String, Vec<f64>) {
+    let mut o = format!("m = {}();\n", s.stem());
+    let mut want = vec![];
+    let pr = "printf('%.17g\\n', y(:));\n";
+    match &s.model {
+        Evaluator::Pump(m) => {
+            // the stagewise knee search is a slow loop in Octave: a coarser grid
+            let step = if matches!(m, PumpModel::Stagewise(_)) {
+                7
+            } else {
+                1
+            };
+            let g: Vec<_> = pump_grid().into_iter().step_by(step).collect();
+            let list = |f: fn(&(f64, f64, f64)) -> f64| {
+                g.iter()
+                    .map(|x| format!("{:e}", f(x)))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
+            o += &format!(
+                "d = [{}]; dd = [{}]; p = [{}];\n",
+                list(|x| x.0),
+                list(|x| x.1),
+                list(|x| x.2)
+            );
+            o += &format!("y = m.force(d, dd, p); {pr}y = m.dforce_dd(d, dd, p); {pr}");
+            want.extend(g.iter().map(|&(d, dd, p)| m.force(d, dd, p)));
+            want.extend(g.iter().map(|&(d, dd, p)| m.dforce_dd(d, dd, p)));
+        }
+        Evaluator::Actuator(a) => {
+            let g = actuator_grid();
+            let d: Vec<_> = g.iter().map(|x| format!("{:e}", x.0)).collect();
+            let p: Vec<_> = g.iter().map(|x| format!("{:e}", x.1)).collect();
+            o += &format!("d = [{}]; p = [{}];\n", d.join(" "), p.join(" "));
+            o += &format!("y = m.force_static(d, p); {pr}y = m.dforce_dd(d, p); {pr}");
+            want.extend(g.iter().map(|&(d, p)| a.force_static_at(d, p)));
+            want.extend(g.iter().map(|&(d, p)| a.dforce_dd_at(d, p)));
+        }
+        Evaluator::Transient(m) => {
+            for (p, dt, on, off, n) in SEQUENCES.into_iter().take(5) {
+                o += &format!("s = m.init({p:e}, {dt:e}); y = zeros({n}, 1);\nfor k = 0:{}\n  [y(k + 1), s] = m.step(s, k >= {on} && k < {});\nend\n{pr}", n - 1, off.min(n));
+                want.extend(transient_reference(m, p, dt, on, off, n));
+                o += &format!(
+                    "t = (0:{n}) * {dt:e}; y = m.response(t, {:e}, {p:e}); {pr}",
+                    on as f64 * dt
+                );
+                let t: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
+                want.extend(m.response(&t, on as f64 * dt, p));
+            }
+        }
+    }
+    (o, want)
+}
+
+#[test]
+fn the_matlab_export_evaluates_what_the_library_does_in_octave() {
+    let dir = tempfile::tempdir().unwrap();
+    let sources = models();
+    // the files are written whatever happens next
+    let folder = |i: usize, s: &Source| dir.path().join(format!("{}-{i}", s.stem()));
+    for (i, s) in sources.iter().enumerate() {
+        let out = folder(i, s);
+        let f = export::export(
+            std::slice::from_ref(s),
+            &out,
+            Options {
+                format: Format::Matlab,
+                float: false,
+            },
+        )
+        .unwrap();
+        let text = std::fs::read_to_string(&f[0]).unwrap();
+        assert!(
+            text.starts_with(&format!("function m = {}()", s.stem()))
+                && text.contains(&"ab".repeat(32))
+        );
+    }
+    if !which("octave-cli") {
+        println!("skipped running the MATLAB export: no octave-cli on this machine");
+        return;
+    }
+    let results: Vec<(String, f64, usize)> = std::thread::scope(|scope| {
+        let hs: Vec<_> = sources
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let out = folder(i, s);
+                scope.spawn(move || {
+                    let (script, want) = octave_script(s);
+                    std::fs::write(out.join("check.m"), script).unwrap();
+                    let o = Command::new("octave-cli")
+                        .current_dir(&out)
+                        .args(["--no-gui", "--norc", "--quiet", "check.m"])
+                        .output()
+                        .unwrap();
+                    let text = String::from_utf8_lossy(&o.stdout);
+                    let got: Vec<f64> =
+                        text.lines().filter_map(|l| l.trim().parse().ok()).collect();
+                    assert_eq!(
+                        got.len(),
+                        want.len(),
+                        "{}: octave printed {} values\n{}",
+                        s.path,
+                        got.len(),
+                        String::from_utf8_lossy(&o.stderr)
+                    );
+                    let (e, n, _) = worst(&got, &want, &vec![true; want.len()], false);
+                    (format!("{} {}", s.stem(), s.file.model), e, n)
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (name, e, n) in results {
+        println!("octave {name}: max rel {e:.2e} over {n} values");
+        assert!(e < 1e-8, "{name}: {e}");
+    }
+}
