@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
 use sysid::fit::actuator::{fit_actuator, start_values, ActuatorOptions};
-use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-actuator`.
@@ -17,9 +16,12 @@ pub struct Args {
     /// effects to add, NAME,... (seal-friction, viscous-friction, dead-volume, polytropic, leak)
     #[arg(long, value_name = "LIST", default_value = "")]
     pub effects: String,
-    /// start from this model file's parameters and record it as the parent
+    /// start from this model file's parameters, keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
+    /// add this effect to the parent's (`--from`) or to `--effects` (repeatable)
+    #[arg(long, value_name = "NAME")]
+    pub add: Vec<String>,
     /// where model files go (`OUT/actuator/vNNNN.json`)
     #[arg(long, default_value = "fits")]
     pub out: PathBuf,
@@ -30,8 +32,8 @@ pub struct Args {
 
 /// Run `sysid fit-actuator`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let effects = Effect::parse_list(&args.effects, Kind::Actuator)
-        .map_err(|e| anyhow::anyhow!("--effects: {e}"))?;
+    let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let effects = super::fit_output::lineage_effects(Kind::Actuator, &args.effects, parent.as_ref(), &args.add)?;
     let ds = Dataset::open(&args.path)?;
     if ds.actuator.is_empty() {
         anyhow::bail!(
@@ -41,11 +43,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
     }
     let logs = ds.actuator_logs()?;
-    let start = args
-        .from
-        .as_ref()
-        .map(|p| ModelFile::load(p).map(|m| start_values(&m)))
-        .transpose()?;
+    let start = parent.as_ref().map(start_values);
     let fit =
         fit_actuator(&logs, &ds.rig, &ActuatorOptions { effects, start }).with_context(|| {
             format!(

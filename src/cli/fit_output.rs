@@ -72,3 +72,37 @@ pub fn print_fit(path: &std::path::Path, m: &ModelFile, json: bool) {
         print!("{}", fit_table(path, m));
     }
 }
+
+/// The effects of a refit: `--effects` when given, else the parent's (`--from`), plus
+/// every `--add`. An `--add` that is already there, or of another kind, is an error that says so.
+pub fn lineage_effects(
+    kind: sysid::dataset::Kind,
+    effects: &str,
+    parent: Option<&ModelFile>,
+    add: &[String],
+) -> anyhow::Result<Vec<sysid::model::Effect>> {
+    use sysid::model::Effect;
+    let bad = sysid::Error::Data;
+    let mut out = if !effects.trim().is_empty() {
+        Effect::parse_list(effects, kind).map_err(|e| bad(format!("--effects: {e}")))?
+    } else {
+        parent.map(|m| m.effects.clone()).unwrap_or_default()
+    };
+    if let Some(p) = parent {
+        if p.kind != kind {
+            return Err(bad(format!("--from: a {} model file cannot be the parent of a {} fit", p.kind.name(), kind.name())).into());
+        }
+    }
+    for a in add.iter().flat_map(|a| a.split(',')).map(str::trim).filter(|a| !a.is_empty()) {
+        let e = Effect::parse_list(a, kind).map_err(|e| bad(format!("--add: {e}")))?;
+        for e in e {
+            if out.contains(&e) {
+                let has = out.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ");
+                return Err(bad(format!("--add {e}: the model already has it (effects: {has})")).into());
+            }
+            out.push(e);
+        }
+    }
+    out.sort();
+    Ok(out)
+}

@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
 use sysid::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind, Start};
-use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-pump`.
@@ -21,9 +20,12 @@ pub struct Args {
     /// dead-volume, valve-cracking, polytropic, leak)
     #[arg(long, value_name = "LIST", default_value = "")]
     pub effects: String,
-    /// start from this model file's parameters and record it as the parent
+    /// start from this model file's parameters, keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
+    /// add this effect to the parent's (`--from`) or to `--effects` (repeatable)
+    #[arg(long, value_name = "NAME")]
+    pub add: Vec<String>,
     /// where model files go (`OUT/pump/vNNNN.json`)
     #[arg(long, default_value = "fits")]
     pub out: PathBuf,
@@ -41,8 +43,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.model
         ))
     })?;
-    let effects = Effect::parse_list(&args.effects, Kind::Pump)
-        .map_err(|e| bad(format!("--effects: {e}")))?;
+    let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let effects = super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &args.add)?;
     let ds = Dataset::open(&args.path)?;
     if ds.pump.is_empty() {
         return Err(bad(format!(
@@ -53,9 +55,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .into());
     }
     let logs = ds.pump_logs()?;
-    let start = match &args.from {
-        Some(p) => Some(Start::from_model_file(&ModelFile::load(p)?, Some(p))),
-        None => None,
+    let start = match (&args.from, &parent) {
+        (Some(p), Some(m)) => Some(Start::from_model_file(m, Some(p))),
+        _ => None,
     };
     let fit = fit_pump(
         &logs,

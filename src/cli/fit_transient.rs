@@ -8,7 +8,6 @@ use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
 use sysid::fit::actuator::start_values;
 use sysid::fit::transient::{fit_transient, TransientOptions};
-use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-transient`.
@@ -22,9 +21,12 @@ pub struct Args {
     /// normalise each log by F_static(d_hold) of this actuator model file instead of its plateau
     #[arg(long = "static", value_name = "MODEL_FILE")]
     pub static_model: Option<PathBuf>,
-    /// start from this model file's parameters and record it as the parent
+    /// start from this model file's parameters, keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
+    /// add this effect to the parent's (`--from`) or to `--effects` (repeatable)
+    #[arg(long, value_name = "NAME")]
+    pub add: Vec<String>,
     /// where model files go (`OUT/transient/vNNNN.json`)
     #[arg(long, default_value = "fits")]
     pub out: PathBuf,
@@ -35,8 +37,8 @@ pub struct Args {
 
 /// Run `sysid fit-transient`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let effects = Effect::parse_list(&args.effects, Kind::Transient)
-        .map_err(|e| anyhow::anyhow!("--effects: {e}"))?;
+    let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let effects = super::fit_output::lineage_effects(Kind::Transient, &args.effects, parent.as_ref(), &args.add)?;
     let ds = Dataset::open(&args.path)?;
     if ds.transient.is_empty() {
         anyhow::bail!(
@@ -60,11 +62,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    let start = args
-        .from
-        .as_ref()
-        .map(|p| ModelFile::load(p).map(|m| start_values(&m)))
-        .transpose()?;
+    let start = parent.as_ref().map(start_values);
     let opts = TransientOptions {
         effects,
         static_model,

@@ -244,6 +244,8 @@ pub fn diagnose_with<S: Subject + ?Sized>(subject: &S, model: &ModelFile, regist
         } else {
             None
         };
+        let fitted: Vec<String> = f.parameters.iter().map(|(k, p)| format!("{k} = {:.4} {}", p.value, p.unit).trim_end().to_string()).collect();
+        let ev = if fitted.is_empty() { ev } else { format!("{ev} (fitted {})", fitted.join(", ")) };
         Candidate {
             effect: name,
             builtin,

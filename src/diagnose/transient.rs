@@ -33,7 +33,7 @@ impl Subject for TransientSubject {
     fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
         let opts = TransientOptions {
             effects: effects.to_vec(),
-            start: Some(start.parameters.iter().map(|(k, p)| (k.clone(), p.value)).collect()),
+            start: Some(crate::fit::actuator::start_values(start)),
             ..Default::default()
         };
         Ok(fit_transient(&split(&self.logs, part), &self.rig, &opts)?.model_file)
