@@ -12,3 +12,4 @@ mod transient;
 mod actuator;
 mod pump;
 mod export;
+mod validate;

@@ -37,6 +37,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for f in &files {
         println!("{}", f.display());
     }
+    // The page that shows every model of the fits folder this one belongs to.
+    if let Some(fits) = args.model_file.parent().and_then(|k| k.parent()) {
+        let index = sysid::report::index::write_index(&args.out, fits)?;
+        println!("{}", index.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -233,6 +233,10 @@ struct TransientProblem<'a> {
     logs: &'a [Prepared<'a>],
     layout: Layout,
     sigma: f64,
+    /// hold every command instant at the middle of its edge interval: with a valve delay
+    /// free, where the command fell inside its sample interval and the delay are one
+    /// direction the data cannot split (tau_d's error carries the dt^2/12 for it)
+    hold_edges: bool,
 }
 
 impl Problem for TransientProblem<'_> {
@@ -246,7 +250,7 @@ impl Problem for TransientProblem<'_> {
         };
         let k = self.layout.n_model();
         for (i, p) in self.logs.iter().enumerate() {
-            let f = simulate(&m, p, x[k + i]);
+            let f = simulate(&m, p, if self.hold_edges { 0.0 } else { x[k + i] });
             out.extend(
                 f.iter()
                     .zip(&p.log.force)
@@ -282,14 +286,20 @@ pub fn fit_transient(
             "cannot estimate the force noise floor of the transient logs".into(),
         ));
     }
-    let x0 = start::start(&prepared, &effects, opts, sigma)?;
+    let mut x0 = start::start(&prepared, &effects, opts, sigma)?;
     let layout = Layout {
         effects: effects.clone(),
     };
+    let hold_edges = effects.contains(&Effect::ValveDelay);
+    if hold_edges {
+        let k = layout.n_model();
+        x0[k..].iter_mut().for_each(|s| *s = 0.0);
+    }
     let problem = TransientProblem {
         logs: &prepared,
         layout,
         sigma,
+        hold_edges,
     };
     let mut result = super::solve(&problem, &x0, &SolveOptions::default())?;
     conditional_covariance(&problem, &mut result, &prepared);
