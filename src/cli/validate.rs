@@ -14,7 +14,8 @@ pub struct Args {
     /// refit from this data set with each file's recorded effects and check the parameters and RMSE hold
     #[arg(long)]
     pub data: Option<PathBuf>,
-    /// the lab's limits (default: FITS_DIR/limits.toml when it exists)
+    /// the lab's limits (default: FITS_DIR/limits.toml when it exists); they apply to the
+    /// newest version of each kind, the one the robot loads (earlier versions are history)
     #[arg(long)]
     pub limits: Option<PathBuf>,
     /// only the newest version of each kind
@@ -41,6 +42,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => None,
     };
     let base = std::env::current_dir()?;
+    let newest: std::collections::BTreeMap<_, _> = files.iter().map(|f| (f.parent().map(|p| p.to_path_buf()), f.clone())).collect();
     let mut failures: Vec<Failure> = vec![];
     for f in &files {
         let m = match ModelFile::load(f) {
@@ -52,7 +54,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         };
         failures.extend(validate::check_model(f, &m));
         failures.extend(validate::check_data(f, &m, &base));
-        if let Some(l) = &limits {
+        if let Some(l) = limits.as_ref().filter(|_| newest.values().any(|n| n == f)) {
             failures.extend(validate::check_limits(f, &m, l));
         }
         if let Some(data) = &args.data {

@@ -15,7 +15,7 @@ pub struct Rung {
     pub effects: String,
     /// training force RMSE, N
     pub rmse: f64,
-    /// held-out force RMSE, N, when measured
+    /// force RMSE on another data set (`history --data`), N, when measured
     pub heldout: Option<f64>,
 }
 
@@ -62,7 +62,7 @@ pub fn waterfall_svg(title: &str, rungs: &[Rung], noise_floor: f64) -> Result<St
                     r.heldout.map(|h| Rectangle::new([(i as f64 + 0.5, 0.0), (i as f64 + 0.85, h)], held.filled()))
                 }))
                 .map_err(|x| e(&x))?
-                .label("held-out RMSE")
+                .label("RMSE on the --data set")
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], held.filled()));
         }
         let nf = color(2);
