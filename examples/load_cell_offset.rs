@@ -28,7 +28,13 @@ impl CustomEffect for LoadCellOffset {
         true
     }
     fn params(&self) -> Vec<CustomParam> {
-        vec![CustomParam { name: "F_off".into(), unit: "N".into(), lower: -100.0, upper: 100.0, start: 0.0 }]
+        vec![CustomParam {
+            name: "F_off".into(),
+            unit: "N".into(),
+            lower: -100.0,
+            upper: 100.0,
+            start: 0.0,
+        }]
     }
     fn term(&self, _e: &Evaluation, _i: usize, p: &[f64]) -> f64 {
         p[0]
@@ -48,7 +54,14 @@ pub fn demo(offset: f64, seed: u64) -> sysid::Result<Diagnosis> {
     let cfg = SynthConfig {
         seed,
         kinds: vec![Kind::Pump],
-        pump: PumpPlan { runs: vec![PumpRun { speed_mm_s: 10.0, p_start_kpa: 0.0 }], sample_hz: 20.0, ..PumpPlan::default() },
+        pump: PumpPlan {
+            runs: vec![PumpRun {
+                speed_mm_s: 10.0,
+                p_start_kpa: 0.0,
+            }],
+            sample_hz: 20.0,
+            ..PumpPlan::default()
+        },
         ..SynthConfig::default()
     };
     let sim = simulate(&cfg)?;
@@ -70,11 +83,28 @@ pub fn demo(offset: f64, seed: u64) -> sysid::Result<Diagnosis> {
 #[allow(dead_code)]
 fn main() -> sysid::Result<()> {
     let d = demo(0.8, 7)?;
-    println!("baseline RMSE {:.4} N (noise floor {:.4} N)", d.rmse.force_n, d.noise_floor.force_n);
+    println!(
+        "baseline RMSE {:.4} N (noise floor {:.4} N)",
+        d.rmse.force_n, d.noise_floor.force_n
+    );
     for c in &d.candidates {
-        let p: Vec<String> = c.parameters.iter().map(|(k, p)| format!("{k} = {:.4} ± {:.1e} {}", p.value, p.stderr, p.unit)).collect();
-        println!("  {:<18} RMSE {:.4} N  dBIC {:>12.1}  {}  {}", c.effect, c.rmse.force_n, c.delta_bic, p.join(", "), c.evidence);
+        let p: Vec<String> = c
+            .parameters
+            .iter()
+            .map(|(k, p)| format!("{k} = {:.4} ± {:.1e} {}", p.value, p.stderr, p.unit))
+            .collect();
+        println!(
+            "  {:<18} RMSE {:.4} N  dBIC {:>12.1}  {}  {}",
+            c.effect,
+            c.rmse.force_n,
+            c.delta_bic,
+            p.join(", "),
+            c.evidence
+        );
     }
-    println!("recommended: {}", d.recommended.as_deref().unwrap_or("none"));
+    println!(
+        "recommended: {}",
+        d.recommended.as_deref().unwrap_or("none")
+    );
     Ok(())
 }

@@ -11,7 +11,9 @@ use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// Which test a log belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Kind {
     /// pump on the tensile tester, `instron/pump/`
@@ -64,7 +66,10 @@ pub fn log_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
     for entry in rd {
         let p = entry.map_err(|e| Error::io(dir, e))?.path();
-        let ext = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let ext = p
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
         if p.is_file() && matches!(ext.as_deref(), Some("csv" | "txt" | "tsv" | "lvm" | "dat")) {
             out.push(p);
         }
@@ -81,11 +86,16 @@ impl Dataset {
         if path.is_file() {
             return Err(Error::File {
                 path: path.to_path_buf(),
-                message: "expected a data-set folder (with rig.toml) or a folder of logs, found a file".into(),
+                message:
+                    "expected a data-set folder (with rig.toml) or a folder of logs, found a file"
+                        .into(),
             });
         }
         if !path.is_dir() {
-            return Err(Error::File { path: path.to_path_buf(), message: "no such folder".into() });
+            return Err(Error::File {
+                path: path.to_path_buf(),
+                message: "no such folder".into(),
+            });
         }
         let mut root = None;
         let mut cur = Some(path);
@@ -101,7 +111,13 @@ impl Dataset {
             message: "no rig.toml here or in a parent folder; a data set needs one (see FORMATS.md, or make one with `sysid synth`)".into(),
         })?;
         let rig = Rig::load(&root.join("rig.toml"))?;
-        let mut ds = Dataset { root: root.clone(), rig, pump: vec![], actuator: vec![], transient: vec![] };
+        let mut ds = Dataset {
+            root: root.clone(),
+            rig,
+            pump: vec![],
+            actuator: vec![],
+            transient: vec![],
+        };
         let sub_of = |k: Kind| root.join(k.subdir());
         let canon = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
         let here = canon(path);
@@ -144,25 +160,37 @@ impl Dataset {
 
     /// Reading options from the rig (`[columns]`).
     pub fn read_options(&self) -> ReadOptions {
-        ReadOptions { columns: self.rig.columns.clone(), specimen: None }
+        ReadOptions {
+            columns: self.rig.columns.clone(),
+            specimen: None,
+        }
     }
 
     /// Read every pump log, typed.
     pub fn pump_logs(&self) -> Result<Vec<PumpLog>> {
         let o = self.read_options();
-        self.pump.iter().map(|p| PumpLog::from_log(&log::read_log(p, &o)?, &self.rig)).collect()
+        self.pump
+            .iter()
+            .map(|p| PumpLog::from_log(&log::read_log(p, &o)?, &self.rig))
+            .collect()
     }
 
     /// Read every actuator log, typed.
     pub fn actuator_logs(&self) -> Result<Vec<ActuatorLog>> {
         let o = self.read_options();
-        self.actuator.iter().map(|p| ActuatorLog::from_log(&log::read_log(p, &o)?, &self.rig)).collect()
+        self.actuator
+            .iter()
+            .map(|p| ActuatorLog::from_log(&log::read_log(p, &o)?, &self.rig))
+            .collect()
     }
 
     /// Read every transient log, typed.
     pub fn transient_logs(&self) -> Result<Vec<TransientLog>> {
         let o = self.read_options();
-        self.transient.iter().map(|p| TransientLog::from_log(&log::read_log(p, &o)?, &self.rig)).collect()
+        self.transient
+            .iter()
+            .map(|p| TransientLog::from_log(&log::read_log(p, &o)?, &self.rig))
+            .collect()
     }
 }
 
@@ -218,9 +246,20 @@ impl PumpLog {
         let t = need(log, Quantity::Time, what)?.values.clone();
         let ext = extension_positive(need(log, Quantity::Displacement, what)?);
         let force = compression_positive(need(log, Quantity::Force, what)?);
-        let p_tank = need(log, Quantity::Pressure, what)?.values.iter().map(|&p| rig.to_gauge(p)).collect();
+        let p_tank = need(log, Quantity::Pressure, what)?
+            .values
+            .iter()
+            .map(|&p| rig.to_gauge(p))
+            .collect();
         let d = ext.iter().map(|e| rig.pump_initial_length + e).collect();
-        Ok(PumpLog { path: log.path.clone(), t, d, force, p_tank, lines: log.row_lines.clone() })
+        Ok(PumpLog {
+            path: log.path.clone(),
+            t,
+            d,
+            force,
+            p_tank,
+            lines: log.row_lines.clone(),
+        })
     }
 }
 
@@ -250,10 +289,25 @@ impl ActuatorLog {
         let t = need(log, Quantity::Time, what)?.values.clone();
         let ext = extension_positive(need(log, Quantity::Displacement, what)?);
         let force = compression_positive(need(log, Quantity::Force, what)?);
-        let p_tank = need(log, Quantity::Pressure, what)?.values.iter().map(|&p| rig.to_gauge(p)).collect();
+        let p_tank = need(log, Quantity::Pressure, what)?
+            .values
+            .iter()
+            .map(|&p| rig.to_gauge(p))
+            .collect();
         let valve = need(log, Quantity::Valve, what)?.values.clone();
-        let d = ext.iter().map(|e| rig.actuator_initial_length + e).collect();
-        Ok(ActuatorLog { path: log.path.clone(), t, d, force, p_tank, valve, lines: log.row_lines.clone() })
+        let d = ext
+            .iter()
+            .map(|e| rig.actuator_initial_length + e)
+            .collect();
+        Ok(ActuatorLog {
+            path: log.path.clone(),
+            t,
+            d,
+            force,
+            p_tank,
+            valve,
+            lines: log.row_lines.clone(),
+        })
     }
 }
 
@@ -284,11 +338,27 @@ impl TransientLog {
         let t = need(log, Quantity::Time, what)?.values.clone();
         let force = compression_positive(need(log, Quantity::Force, what)?);
         let valve = need(log, Quantity::Valve, what)?.values.clone();
-        let p_tank = log.channel(Quantity::Pressure).map(|c| c.values.iter().map(|&p| rig.to_gauge(p)).collect()).unwrap_or_default();
+        let p_tank = log
+            .channel(Quantity::Pressure)
+            .map(|c| c.values.iter().map(|&p| rig.to_gauge(p)).collect())
+            .unwrap_or_default();
         let d = log
             .channel(Quantity::Displacement)
-            .map(|c| extension_positive(c).iter().map(|e| rig.actuator_initial_length + e).collect())
+            .map(|c| {
+                extension_positive(c)
+                    .iter()
+                    .map(|e| rig.actuator_initial_length + e)
+                    .collect()
+            })
             .unwrap_or_default();
-        Ok(TransientLog { path: log.path.clone(), t, force, valve, p_tank, d, lines: log.row_lines.clone() })
+        Ok(TransientLog {
+            path: log.path.clone(),
+            t,
+            force,
+            valve,
+            p_tank,
+            d,
+            lines: log.row_lines.clone(),
+        })
     }
 }

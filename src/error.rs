@@ -60,7 +60,10 @@ pub enum Error {
 impl Error {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), source }
+        Error::Io {
+            path: path.into(),
+            source,
+        }
     }
     /// Whether this error is the user's input (exit code 2) rather than a failed check.
     pub fn is_bad_input(&self) -> bool {

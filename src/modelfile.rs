@@ -43,9 +43,13 @@ fn number_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-fn matrix_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<Vec<f64>>, D::Error> {
+fn matrix_or_null<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<Vec<f64>>, D::Error> {
     let m = Vec::<Vec<Option<f64>>>::deserialize(d)?;
-    Ok(m.into_iter().map(|r| r.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect())
+    Ok(m.into_iter()
+        .map(|r| r.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        .collect())
 }
 
 /// Force and pressure figures; pressure is absent for models that do not predict it.
@@ -112,7 +116,11 @@ impl DataRef {
     /// Hash a file and record it.
     pub fn of(path: &Path, rows: usize) -> Result<DataRef> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        Ok(DataRef { path: path.display().to_string(), sha256: sha256_hex(&bytes), rows })
+        Ok(DataRef {
+            path: path.display().to_string(),
+            sha256: sha256_hex(&bytes),
+            rows,
+        })
     }
 }
 
@@ -180,7 +188,11 @@ pub struct ParamOwned {
 
 impl From<Param> for ParamOwned {
     fn from(p: Param) -> Self {
-        ParamOwned { value: p.value, stderr: p.stderr, unit: p.unit.to_string() }
+        ParamOwned {
+            value: p.value,
+            stderr: p.stderr,
+            unit: p.unit.to_string(),
+        }
     }
 }
 
@@ -215,20 +227,31 @@ impl ModelFile {
     /// Read a model file, checking its schema name and version.
     pub fn load(path: &Path) -> Result<ModelFile> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let bad = |m: String| Error::ModelFile { path: path.to_path_buf(), message: m };
-        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(format!("line {}, column {}: {e}", e.line(), e.column())))?;
+        let bad = |m: String| Error::ModelFile {
+            path: path.to_path_buf(),
+            message: m,
+        };
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| bad(format!("line {}, column {}: {e}", e.line(), e.column())))?;
         let schema = v.get("schema").and_then(|s| s.as_str()).unwrap_or("");
         if schema != SCHEMA {
-            return Err(bad(format!("not a sysid model file (schema \"{schema}\", expected \"{SCHEMA}\")")));
+            return Err(bad(format!(
+                "not a sysid model file (schema \"{schema}\", expected \"{SCHEMA}\")"
+            )));
         }
-        let ver = v.get("schema_version").and_then(|s| s.as_u64()).unwrap_or(0);
+        let ver = v
+            .get("schema_version")
+            .and_then(|s| s.as_u64())
+            .unwrap_or(0);
         if ver as u32 > SCHEMA_VERSION {
             return Err(bad(format!(
                 "schema version {ver} is newer than this sysid reads (version {SCHEMA_VERSION}); upgrade sysid"
             )));
         }
         if ver as u32 != SCHEMA_VERSION {
-            return Err(bad(format!("schema version {ver} is not one this sysid reads (version {SCHEMA_VERSION})")));
+            return Err(bad(format!(
+                "schema version {ver} is not one this sysid reads (version {SCHEMA_VERSION})"
+            )));
         }
         serde_json::from_value(v).map_err(|e| bad(e.to_string()))
     }
@@ -245,7 +268,8 @@ impl ModelFile {
             let text = serde_json::to_string_pretty(self).expect("model file serialises") + "\n";
             {
                 let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-                f.write_all(text.as_bytes()).map_err(|e| Error::io(&tmp, e))?;
+                f.write_all(text.as_bytes())
+                    .map_err(|e| Error::io(&tmp, e))?;
                 f.sync_all().map_err(|e| Error::io(&tmp, e))?;
             }
             let target = dir.join(format!("v{version:04}.json"));
@@ -269,8 +293,13 @@ impl ModelFile {
 fn unique() -> u64 {
     use std::sync::atomic::{AtomicU64, Ordering};
     static N: AtomicU64 = AtomicU64::new(0);
-    let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0);
-    t ^ N.fetch_add(1, Ordering::Relaxed).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0);
+    t ^ N
+        .fetch_add(1, Ordering::Relaxed)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
 }
 
 /// The versions present in a kind's folder, ascending.
@@ -282,7 +311,11 @@ pub fn versions(dir: &Path) -> Result<Vec<(u32, PathBuf)>> {
     for e in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
         let p = e.map_err(|e| Error::io(dir, e))?.path();
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if let Some(n) = name.strip_prefix('v').and_then(|r| r.strip_suffix(".json")).and_then(|n| n.parse::<u32>().ok()) {
+        if let Some(n) = name
+            .strip_prefix('v')
+            .and_then(|r| r.strip_suffix(".json"))
+            .and_then(|n| n.parse::<u32>().ok())
+        {
             out.push((n, p));
         }
     }
@@ -296,7 +329,10 @@ fn next_version(dir: &Path) -> Result<u32> {
 
 /// Now as RFC 3339 UTC (`2026-12-15T03:47:50Z`).
 pub fn now_rfc3339() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs() as i64).unwrap_or(0);
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
     let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
     // civil-from-days (Howard Hinnant's algorithm)
     let z = days + 719_468;
@@ -308,7 +344,12 @@ pub fn now_rfc3339() -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 #[cfg(test)]
@@ -319,7 +360,15 @@ mod tests {
     fn versions_are_never_overwritten_and_files_load_back() {
         let dir = tempfile::tempdir().unwrap();
         let mut a = ModelFile::new(Kind::Pump, "boyle", vec![], RawRig::default());
-        a.parameters.insert("V_t".into(), Param { value: 200.0, stderr: 1.0, unit: "mL" }.into());
+        a.parameters.insert(
+            "V_t".into(),
+            Param {
+                value: 200.0,
+                stderr: 1.0,
+                unit: "mL",
+            }
+            .into(),
+        );
         let p1 = a.write_new(dir.path()).unwrap();
         let p2 = a.clone().write_new(dir.path()).unwrap();
         assert_ne!(p1, p2);
@@ -328,7 +377,10 @@ mod tests {
         assert_eq!(back.value("V_t"), Some(200.0));
         assert_eq!(back.version, 1);
         // no temporary files left behind
-        assert_eq!(std::fs::read_dir(dir.path().join("pump")).unwrap().count(), 2);
+        assert_eq!(
+            std::fs::read_dir(dir.path().join("pump")).unwrap().count(),
+            2
+        );
     }
 
     #[test]
@@ -336,11 +388,20 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let paths: Vec<PathBuf> = std::thread::scope(|s| {
             let hs: Vec<_> = (0..8)
-                .map(|_| s.spawn(|| ModelFile::new(Kind::Transient, "ode2", vec![], RawRig::default()).write_new(dir.path()).unwrap()))
+                .map(|_| {
+                    s.spawn(|| {
+                        ModelFile::new(Kind::Transient, "ode2", vec![], RawRig::default())
+                            .write_new(dir.path())
+                            .unwrap()
+                    })
+                })
                 .collect();
             hs.into_iter().map(|h| h.join().unwrap()).collect()
         });
-        let mut names: Vec<_> = paths.iter().map(|p| p.file_name().unwrap().to_owned()).collect();
+        let mut names: Vec<_> = paths
+            .iter()
+            .map(|p| p.file_name().unwrap().to_owned())
+            .collect();
         names.sort();
         names.dedup();
         assert_eq!(names.len(), 8);

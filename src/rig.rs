@@ -37,7 +37,9 @@ pub struct RawAmbient {
 }
 impl Default for RawAmbient {
     fn default() -> Self {
-        RawAmbient { pressure_kpa: 101.325 }
+        RawAmbient {
+            pressure_kpa: 101.325,
+        }
     }
 }
 
@@ -50,7 +52,9 @@ pub struct RawPressure {
 }
 impl Default for RawPressure {
     fn default() -> Self {
-        RawPressure { reference: "gauge".into() }
+        RawPressure {
+            reference: "gauge".into(),
+        }
     }
 }
 
@@ -69,7 +73,12 @@ pub struct RawPump {
 }
 impl Default for RawPump {
     fn default() -> Self {
-        RawPump { initial_length_mm: 104.0, stage1_bore_mm: 14.0, stage2_bore_mm: 17.0, transition_mm: [50.0, 56.0] }
+        RawPump {
+            initial_length_mm: 104.0,
+            stage1_bore_mm: 14.0,
+            stage2_bore_mm: 17.0,
+            transition_mm: [50.0, 56.0],
+        }
     }
 }
 
@@ -97,7 +106,10 @@ pub struct RawActuator {
 }
 impl Default for RawActuator {
     fn default() -> Self {
-        RawActuator { bore_mm: 32.5, initial_length_mm: 0.0 }
+        RawActuator {
+            bore_mm: 32.5,
+            initial_length_mm: 0.0,
+        }
     }
 }
 
@@ -144,29 +156,49 @@ pub struct Rig {
 
 impl Default for Rig {
     fn default() -> Self {
-        RawRig::default().check(Path::new("rig.toml")).expect("defaults are valid")
+        RawRig::default()
+            .check(Path::new("rig.toml"))
+            .expect("defaults are valid")
     }
 }
 
 impl RawRig {
     /// Check every value and convert to SI. `path` is used in messages.
     pub fn check(&self, path: &Path) -> Result<Rig> {
-        let err = |key: &str, what: &str| Error::Rig { path: path.to_path_buf(), message: format!("`{key}`: {what}") };
-        let positive = |key: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(v) } else { Err(err(key, &format!("must be a positive number, found {v}"))) };
+        let err = |key: &str, what: &str| Error::Rig {
+            path: path.to_path_buf(),
+            message: format!("`{key}`: {what}"),
+        };
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(err(key, &format!("must be a positive number, found {v}")))
+            }
+        };
         let p0 = positive("ambient.pressure_kpa", self.ambient.pressure_kpa)? * KPA;
         let pressure_reference = match self.pressure.reference.as_str() {
             "gauge" => PressureReference::Gauge,
             "absolute" => PressureReference::Absolute,
-            other => return Err(err("pressure.reference", &format!("expected \"gauge\" or \"absolute\", found \"{other}\""))),
+            other => {
+                return Err(err(
+                    "pressure.reference",
+                    &format!("expected \"gauge\" or \"absolute\", found \"{other}\""),
+                ))
+            }
         };
-        let pump_initial_length = positive("pump.initial_length_mm", self.pump.initial_length_mm)? * MM;
+        let pump_initial_length =
+            positive("pump.initial_length_mm", self.pump.initial_length_mm)? * MM;
         let pump_bore1 = positive("pump.stage1_bore_mm", self.pump.stage1_bore_mm)? * MM;
         let pump_bore2 = positive("pump.stage2_bore_mm", self.pump.stage2_bore_mm)? * MM;
         let [l2, l1] = self.pump.transition_mm;
         let pump_l2 = positive("pump.transition_mm", l2)? * MM;
         let pump_l1 = positive("pump.transition_mm", l1)? * MM;
         if pump_l2 >= pump_l1 {
-            return Err(err("pump.transition_mm", &format!("expected [l2, l1] with l2 < l1, found [{l2}, {l1}]")));
+            return Err(err(
+                "pump.transition_mm",
+                &format!("expected [l2, l1] with l2 < l1, found [{l2}, {l1}]"),
+            ));
         }
         let tank_volume = positive("tank.volume_ml", self.tank.volume_ml)? * ML;
         let actuator_bore = positive("actuator.bore_mm", self.actuator.bore_mm)? * MM;
@@ -181,12 +213,10 @@ impl RawRig {
                 "force" => Quantity::Force,
                 "pressure" => Quantity::Pressure,
                 "valve" => Quantity::Valve,
-                other => {
-                    return Err(err(
-                        &format!("columns.{other}"),
-                        "unknown quantity; expected one of time, displacement, force, pressure, valve",
-                    ))
-                }
+                other => return Err(err(
+                    &format!("columns.{other}"),
+                    "unknown quantity; expected one of time, displacement, force, pressure, valve",
+                )),
             };
             columns.insert(q, v.clone());
         }
@@ -222,11 +252,18 @@ impl Rig {
                 .map(|s| {
                     let before = &text[..s.start.min(text.len())];
                     let line = before.matches('\n').count() + 1;
-                    let col = before.rsplit('\n').next().map(|l| l.chars().count() + 1).unwrap_or(1);
+                    let col = before
+                        .rsplit('\n')
+                        .next()
+                        .map(|l| l.chars().count() + 1)
+                        .unwrap_or(1);
                     (line, col)
                 })
                 .unwrap_or((0, 0));
-            Error::Rig { path: path.to_path_buf(), message: format!("line {line}, column {col}: {}", e.message()) }
+            Error::Rig {
+                path: path.to_path_buf(),
+                message: format!("line {line}, column {col}: {}", e.message()),
+            }
         })?;
         raw.check(path)
     }
@@ -259,15 +296,24 @@ mod tests {
 
     #[test]
     fn a_typo_names_the_key() {
-        let e = Rig::parse("[tank]\nvolum_ml = 3\n", Path::new("r/rig.toml")).unwrap_err().to_string();
+        let e = Rig::parse("[tank]\nvolum_ml = 3\n", Path::new("r/rig.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("volum_ml"), "{e}");
         assert!(e.contains("line 2"), "{e}");
     }
 
     #[test]
     fn columns_map_to_quantities() {
-        let rig = Rig::parse("[columns]\nforce = \"Response (Trigger)\"\n", Path::new("rig.toml")).unwrap();
-        assert_eq!(rig.columns.get(&Quantity::Force).map(String::as_str), Some("Response (Trigger)"));
+        let rig = Rig::parse(
+            "[columns]\nforce = \"Response (Trigger)\"\n",
+            Path::new("rig.toml"),
+        )
+        .unwrap();
+        assert_eq!(
+            rig.columns.get(&Quantity::Force).map(String::as_str),
+            Some("Response (Trigger)")
+        );
         assert!(Rig::parse("[columns]\nfroce = \"x\"\n", Path::new("rig.toml")).is_err());
     }
 

@@ -35,7 +35,10 @@ pub enum Dimension {
 /// `N`, `kN`, `lbf`; `kPa`, `Pa`, `MPa`, `bar`, `mbar`, `psi`. Matching ignores case and
 /// surrounding brackets.
 pub fn to_si(dim: Dimension, unit: &str) -> Option<f64> {
-    let u = unit.trim().trim_matches(|c| matches!(c, '(' | ')' | '[' | ']')).trim();
+    let u = unit
+        .trim()
+        .trim_matches(|c| matches!(c, '(' | ')' | '[' | ']'))
+        .trim();
     let l = u.to_lowercase();
     match dim {
         Dimension::Time => match l.as_str() {

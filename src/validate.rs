@@ -50,7 +50,10 @@ impl Limits {
     /// Read a limits file; unknown keys are errors naming the key.
     pub fn load(path: &Path) -> Result<Limits> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        toml::from_str(&text).map_err(|e| Error::File { path: path.to_path_buf(), message: e.to_string() })
+        toml::from_str(&text).map_err(|e| Error::File {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
     }
 
     fn of(&self, k: Kind) -> Option<&KindLimits> {
@@ -78,23 +81,41 @@ fn base_bounds(kind: Kind, name: &str, m: &ModelFile) -> Option<(f64, f64)> {
 /// Schema, finiteness and physical bounds of one loaded model file.
 pub fn check_model(path: &Path, m: &ModelFile) -> Vec<Failure> {
     let mut out = vec![];
-    let fail = |what: String| Failure { file: path.to_path_buf(), what };
+    let fail = |what: String| Failure {
+        file: path.to_path_buf(),
+        what,
+    };
     if m.parameters.is_empty() {
         out.push(fail("has no parameters".into()));
     }
     for (name, p) in &m.parameters {
         if !p.value.is_finite() {
-            out.push(fail(format!("parameter {name} is not finite ({})", p.value)));
+            out.push(fail(format!(
+                "parameter {name} is not finite ({})",
+                p.value
+            )));
             continue;
         }
         if !(p.stderr.is_finite() || p.stderr.is_nan()) || p.stderr < 0.0 {
-            out.push(fail(format!("parameter {name} has an invalid standard error ({})", p.stderr)));
+            out.push(fail(format!(
+                "parameter {name} has an invalid standard error ({})",
+                p.stderr
+            )));
         }
-        let spec = m.effects.iter().flat_map(|e: &Effect| e.params(m.kind).iter()).find(|s| s.name == name);
-        let bounds = spec.map(|s| (s.lower, s.upper)).or_else(|| base_bounds(m.kind, name, m));
+        let spec = m
+            .effects
+            .iter()
+            .flat_map(|e: &Effect| e.params(m.kind).iter())
+            .find(|s| s.name == name);
+        let bounds = spec
+            .map(|s| (s.lower, s.upper))
+            .or_else(|| base_bounds(m.kind, name, m));
         if let Some((lo, hi)) = bounds {
             if p.value < lo || p.value > hi {
-                out.push(fail(format!("parameter {name} = {} {} is outside its physical bounds [{lo}, {hi}]", p.value, p.unit)));
+                out.push(fail(format!(
+                    "parameter {name} = {} {} is outside its physical bounds [{lo}, {hi}]",
+                    p.value, p.unit
+                )));
             }
         }
     }
@@ -108,13 +129,20 @@ pub fn check_model(path: &Path, m: &ModelFile) -> Vec<Failure> {
             let wn = (k3 / k1).sqrt();
             let zeta = k2 / (2.0 * (k1 * k3).sqrt());
             if !(wn.is_finite() && wn > 0.0 && zeta.is_finite() && zeta > 0.0) {
-                out.push(fail(format!("the transient is not stable: omega_n = {wn}, zeta = {zeta}")));
+                out.push(fail(format!(
+                    "the transient is not stable: omega_n = {wn}, zeta = {zeta}"
+                )));
             }
         }
     }
-    for (name, v) in [("rmse.force_n", m.metrics.rmse.force_n), ("noise_floor.force_n", m.metrics.noise_floor.force_n)] {
+    for (name, v) in [
+        ("rmse.force_n", m.metrics.rmse.force_n),
+        ("noise_floor.force_n", m.metrics.noise_floor.force_n),
+    ] {
         if !v.is_finite() || v < 0.0 {
-            out.push(fail(format!("metric {name} is not a finite non-negative number ({v})")));
+            out.push(fail(format!(
+                "metric {name} is not a finite non-negative number ({v})"
+            )));
         }
     }
     out
@@ -136,7 +164,10 @@ pub fn check_data(path: &Path, m: &ModelFile, base: &Path) -> Vec<Failure> {
                     });
                 }
             }
-            Err(e) => out.push(Failure { file: path.to_path_buf(), what: format!("data file {} cannot be read: {e}", d.path) }),
+            Err(e) => out.push(Failure {
+                file: path.to_path_buf(),
+                what: format!("data file {} cannot be read: {e}", d.path),
+            }),
         }
     }
     out
@@ -145,23 +176,34 @@ pub fn check_data(path: &Path, m: &ModelFile, base: &Path) -> Vec<Failure> {
 /// The lab's limits for this model's kind.
 pub fn check_limits(path: &Path, m: &ModelFile, limits: &Limits) -> Vec<Failure> {
     let mut out = vec![];
-    let Some(l) = limits.of(m.kind) else { return out };
-    let fail = |what: String| Failure { file: path.to_path_buf(), what };
+    let Some(l) = limits.of(m.kind) else {
+        return out;
+    };
+    let fail = |what: String| Failure {
+        file: path.to_path_buf(),
+        what,
+    };
     if let Some(max) = l.max_rmse_force_n {
         if m.metrics.rmse.force_n > max {
-            out.push(fail(format!("force RMSE {:.4} N exceeds the limit {max} N", m.metrics.rmse.force_n)));
+            out.push(fail(format!(
+                "force RMSE {:.4} N exceeds the limit {max} N",
+                m.metrics.rmse.force_n
+            )));
         }
     }
     if let (Some(max), Some(r)) = (l.max_rmse_pressure_kpa, m.metrics.rmse.pressure_kpa) {
         if r > max {
-            out.push(fail(format!("tank-pressure RMSE {r:.4} kPa exceeds the limit {max} kPa")));
+            out.push(fail(format!(
+                "tank-pressure RMSE {r:.4} kPa exceeds the limit {max} kPa"
+            )));
         }
     }
     for (name, [lo, hi]) in &l.parameters {
         match m.parameters.get(name) {
-            Some(p) if p.value < *lo || p.value > *hi => {
-                out.push(fail(format!("parameter {name} = {} {} is outside the lab's range [{lo}, {hi}]", p.value, p.unit)))
-            }
+            Some(p) if p.value < *lo || p.value > *hi => out.push(fail(format!(
+                "parameter {name} = {} {} is outside the lab's range [{lo}, {hi}]",
+                p.value, p.unit
+            ))),
             _ => {}
         }
     }
@@ -186,9 +228,28 @@ mod tests {
     use crate::rig::RawRig;
 
     fn pump() -> ModelFile {
-        let mut m = ModelFile::new(Kind::Pump, "boyle", vec![Effect::SealFriction], RawRig::default());
-        for (n, v, u) in [("V_t", 200.0, "mL"), ("l1", 56.0, "mm"), ("l2", 50.0, "mm"), ("bore1", 14.0, "mm"), ("bore2", 17.0, "mm"), ("F_c", 1.5, "N")] {
-            m.parameters.insert(n.into(), ParamOwned::from(Param { value: v, stderr: 0.01, unit: u }));
+        let mut m = ModelFile::new(
+            Kind::Pump,
+            "boyle",
+            vec![Effect::SealFriction],
+            RawRig::default(),
+        );
+        for (n, v, u) in [
+            ("V_t", 200.0, "mL"),
+            ("l1", 56.0, "mm"),
+            ("l2", 50.0, "mm"),
+            ("bore1", 14.0, "mm"),
+            ("bore2", 17.0, "mm"),
+            ("F_c", 1.5, "N"),
+        ] {
+            m.parameters.insert(
+                n.into(),
+                ParamOwned::from(Param {
+                    value: v,
+                    stderr: 0.01,
+                    unit: u,
+                }),
+            );
         }
         m.metrics.rmse.force_n = 0.05;
         m.metrics.noise_floor.force_n = 0.05;
@@ -205,15 +266,22 @@ mod tests {
         assert!(f.iter().any(|f| f.what.contains("l2 = 60")), "{f:?}");
         let mut m = pump();
         m.parameters.get_mut("F_c").unwrap().value = -3.0;
-        assert!(check_model(p, &m).iter().any(|f| f.what.contains("F_c") && f.what.contains("bounds")));
+        assert!(check_model(p, &m)
+            .iter()
+            .any(|f| f.what.contains("F_c") && f.what.contains("bounds")));
         let mut m = pump();
         m.parameters.get_mut("V_t").unwrap().value = f64::NAN;
-        assert!(check_model(p, &m).iter().any(|f| f.what.contains("not finite")));
+        assert!(check_model(p, &m)
+            .iter()
+            .any(|f| f.what.contains("not finite")));
     }
 
     #[test]
     fn limits_catch_a_large_rmse() {
-        let limits: Limits = toml::from_str("[pump]\nmax_rmse_force_n = 0.01\n[pump.parameters]\nV_t = [150.0, 250.0]\n").unwrap();
+        let limits: Limits = toml::from_str(
+            "[pump]\nmax_rmse_force_n = 0.01\n[pump.parameters]\nV_t = [150.0, 250.0]\n",
+        )
+        .unwrap();
         let f = check_limits(Path::new("v"), &pump(), &limits);
         assert_eq!(f.len(), 1, "{f:?}");
         assert!(toml::from_str::<Limits>("[pmup]\n").is_err());

@@ -33,16 +33,32 @@ fn subject(cfg: &SynthConfig, kind: Kind) -> Box<dyn Subject> {
 fn subject_of(sim: sysid::synth::SimData, kind: Kind) -> Box<dyn Subject> {
     let rig = Rig::default();
     match kind {
-        Kind::Pump => Box::new(PumpSubject::new(sim.of(kind).map(|l| l.to_pump_log(&rig)).collect(), rig)),
-        Kind::Actuator => Box::new(ActuatorSubject::new(sim.of(kind).map(|l| l.to_actuator_log(&rig)).collect(), rig)),
-        Kind::Transient => Box::new(TransientSubject::new(sim.of(kind).map(|l| l.to_transient_log(&rig)).collect(), rig)),
+        Kind::Pump => Box::new(PumpSubject::new(
+            sim.of(kind).map(|l| l.to_pump_log(&rig)).collect(),
+            rig,
+        )),
+        Kind::Actuator => Box::new(ActuatorSubject::new(
+            sim.of(kind).map(|l| l.to_actuator_log(&rig)).collect(),
+            rig,
+        )),
+        Kind::Transient => Box::new(TransientSubject::new(
+            sim.of(kind).map(|l| l.to_transient_log(&rig)).collect(),
+            rig,
+        )),
     }
 }
 
 fn config(kind: Kind, seed: u64, effects: &[(Effect, &[f64])], rig: &[(&str, f64)]) -> SynthConfig {
-    let mut cfg = SynthConfig { seed, kinds: vec![kind], ..SynthConfig::default() };
+    let mut cfg = SynthConfig {
+        seed,
+        kinds: vec![kind],
+        ..SynthConfig::default()
+    };
     // small pump logs: 20 Hz is plenty for strokes of several seconds
-    cfg.pump = PumpPlan { sample_hz: 20.0, ..cfg.pump };
+    cfg.pump = PumpPlan {
+        sample_hz: 20.0,
+        ..cfg.pump
+    };
     for (e, v) in effects {
         cfg = cfg.with_kind_effect(kind, *e, v);
     }
@@ -84,14 +100,35 @@ fn check_found(kind: Kind, effect: Effect, values: &[f64], seed: u64, rig: &[(&s
     let s = subject(&cfg, kind);
     let base = baseline(s.as_ref(), kind, &[]);
     let d: Diagnosis = diagnose(s.as_ref(), &base).unwrap();
-    let ctx = format!("{} {effect} {values:?} seed {seed} rig {rig:?}: {}", kind.name(), d.verdict);
+    let ctx = format!(
+        "{} {effect} {values:?} seed {seed} rig {rig:?}: {}",
+        kind.name(),
+        d.verdict
+    );
     assert_eq!(d.recommended.as_deref(), Some(effect.name()), "{ctx}");
-    let c = d.candidates.iter().find(|c| c.effect == effect.name()).unwrap();
-    assert!(c.rmse.force_n <= 1.2 * d.noise_floor.force_n, "{ctx}: RMSE {} against noise floor {}", c.rmse.force_n, d.noise_floor.force_n);
+    let c = d
+        .candidates
+        .iter()
+        .find(|c| c.effect == effect.name())
+        .unwrap();
+    assert!(
+        c.rmse.force_n <= 1.2 * d.noise_floor.force_n,
+        "{ctx}: RMSE {} against noise floor {}",
+        c.rmse.force_n,
+        d.noise_floor.force_n
+    );
     for (spec, truth) in effect.params(kind).iter().zip(values) {
-        let got = c.parameters.get(spec.name).unwrap_or_else(|| panic!("{ctx}: no {} among {:?}", spec.name, c.parameters.keys())).value;
+        let got = c
+            .parameters
+            .get(spec.name)
+            .unwrap_or_else(|| panic!("{ctx}: no {} among {:?}", spec.name, c.parameters.keys()))
+            .value;
         let tol = tolerance(effect, spec.name, *truth);
-        assert!((got - truth).abs() <= tol, "{ctx}: {} = {got} against {truth} (tolerance {tol})", spec.name);
+        assert!(
+            (got - truth).abs() <= tol,
+            "{ctx}: {} = {got} against {truth} (tolerance {tol})",
+            spec.name
+        );
     }
 }
 
@@ -138,17 +175,35 @@ fn every_transient_effect_is_found_alone() {
 
 #[test]
 fn one_speed_cannot_tell_seal_from_viscous_friction_and_says_so() {
-    let cfg = config(Kind::Actuator, 71, &[(Effect::ViscousFriction, &[0.08])], &[]);
+    let cfg = config(
+        Kind::Actuator,
+        71,
+        &[(Effect::ViscousFriction, &[0.08])],
+        &[],
+    );
     let s = subject_of(simulate(&cfg).unwrap(), Kind::Actuator);
     let d = diagnose(s.as_ref(), &baseline(s.as_ref(), Kind::Actuator, &[])).unwrap();
-    let summary: Vec<String> = d.candidates.iter().map(|c| format!("{} dBIC {:.1} earns {} rmse {:.4}", c.effect, c.delta_bic, c.earns, c.rmse.force_n)).collect();
+    let summary: Vec<String> = d
+        .candidates
+        .iter()
+        .map(|c| {
+            format!(
+                "{} dBIC {:.1} earns {} rmse {:.4}",
+                c.effect, c.delta_bic, c.earns, c.rmse.force_n
+            )
+        })
+        .collect();
     assert_eq!(d.recommended, None, "{}: {summary:?}", d.verdict);
     assert!(d.verdict.contains("second speed"), "{}", d.verdict);
 }
 
 #[test]
 fn clean_data_gets_no_recommendation_for_any_kind() {
-    for (kind, seed) in [(Kind::Pump, 51), (Kind::Actuator, 52), (Kind::Transient, 53)] {
+    for (kind, seed) in [
+        (Kind::Pump, 51),
+        (Kind::Actuator, 52),
+        (Kind::Transient, 53),
+    ] {
         let cfg = config(kind, seed, &[], &[("V_t", 195.0)]);
         let s = subject(&cfg, kind);
         let d = diagnose(s.as_ref(), &baseline(s.as_ref(), kind, &[])).unwrap();
@@ -158,13 +213,24 @@ fn clean_data_gets_no_recommendation_for_any_kind() {
 
 #[test]
 fn two_pump_effects_are_found_in_two_rounds_and_a_third_says_none() {
-    let cfg = config(Kind::Pump, 61, &[(Effect::SealFriction, &[1.3]), (Effect::ValveCracking, &[10.0])], &[]);
+    let cfg = config(
+        Kind::Pump,
+        61,
+        &[
+            (Effect::SealFriction, &[1.3]),
+            (Effect::ValveCracking, &[10.0]),
+        ],
+        &[],
+    );
     let s = subject(&cfg, Kind::Pump);
     let mut model = baseline(s.as_ref(), Kind::Pump, &[]);
     let mut found = vec![];
     for round in 0..2 {
         let d = diagnose(s.as_ref(), &model).unwrap();
-        let name = d.recommended.clone().unwrap_or_else(|| panic!("round {round}: {}", d.verdict));
+        let name = d
+            .recommended
+            .clone()
+            .unwrap_or_else(|| panic!("round {round}: {}", d.verdict));
         let e = Effect::from_name(&name).unwrap();
         found.push(e);
         let mut effects = model.effects.clone();

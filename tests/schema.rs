@@ -46,7 +46,9 @@ pub fn validate(root: &Value, s: &Value, v: &Value, at: &str, errs: &mut Vec<Str
         }
     }
     match s.get("type") {
-        Some(Value::String(t)) if !type_ok(t, v) => errs.push(format!("{at}: expected {t}, found {v}")),
+        Some(Value::String(t)) if !type_ok(t, v) => {
+            errs.push(format!("{at}: expected {t}, found {v}"))
+        }
         Some(Value::Array(ts)) if !ts.iter().any(|t| type_ok(t.as_str().unwrap_or(""), v)) => {
             errs.push(format!("{at}: expected one of {ts:?}, found {v}"))
         }
@@ -95,17 +97,35 @@ fn a_written_model_file_conforms_and_a_broken_one_does_not() {
     use sysid::dataset::Kind;
     use sysid::modelfile::{ModelFile, Param};
     let dir = tempfile::tempdir().unwrap();
-    let mut m = ModelFile::new(Kind::Transient, "ode2", vec![sysid::model::Effect::ValveDelay], sysid::rig::RawRig::default());
-    m.parameters.insert("k1".into(), Param { value: 2.5e-4, stderr: f64::NAN, unit: "s^2" }.into());
+    let mut m = ModelFile::new(
+        Kind::Transient,
+        "ode2",
+        vec![sysid::model::Effect::ValveDelay],
+        sysid::rig::RawRig::default(),
+    );
+    m.parameters.insert(
+        "k1".into(),
+        Param {
+            value: 2.5e-4,
+            stderr: f64::NAN,
+            unit: "s^2",
+        }
+        .into(),
+    );
     let p = m.write_new(dir.path()).unwrap();
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
     let errs = check(&v);
     assert!(errs.is_empty(), "{errs:?}");
     // the NaN standard error went out as null and comes back as NaN
-    assert!(ModelFile::load(&p).unwrap().parameters["k1"].stderr.is_nan());
+    assert!(ModelFile::load(&p).unwrap().parameters["k1"]
+        .stderr
+        .is_nan());
     let mut broken = v.clone();
     broken.as_object_mut().unwrap().remove("metrics");
     broken["kind"] = Value::from("pomp");
     let errs = check(&broken);
-    assert!(errs.iter().any(|e| e.contains("metrics")) && errs.iter().any(|e| e.contains("pomp")), "{errs:?}");
+    assert!(
+        errs.iter().any(|e| e.contains("metrics")) && errs.iter().any(|e| e.contains("pomp")),
+        "{errs:?}"
+    );
 }

@@ -27,7 +27,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let model = ModelFile::load(&args.model_file)?;
     let ds = Dataset::open(&args.dataset)?;
     if ds.files(model.kind).is_empty() {
-        anyhow::bail!("{}: no {} logs in this data set ({}/)", args.dataset.display(), model.kind.name(), model.kind.subdir());
+        anyhow::bail!(
+            "{}: no {} logs in this data set ({}/)",
+            args.dataset.display(),
+            model.kind.name(),
+            model.kind.subdir()
+        );
     }
     let subject = super::diagnose::subject(model.kind, &ds)?;
     let e = subject.evaluate(&model, Part::All)?;
@@ -46,7 +51,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 
 fn row(s: &mut String, g: &GroupFit) {
     use std::fmt::Write;
-    let p = g.rmse_pressure_kpa.map(|p| format!("{p:.4}")).unwrap_or_else(|| "-".into());
+    let p = g
+        .rmse_pressure_kpa
+        .map(|p| format!("{p:.4}"))
+        .unwrap_or_else(|| "-".into());
     let _ = writeln!(
         s,
         "  {:<44} {:>8} {:>10.4} {:>8.2} {:>10.4} {:>8.2} {:>10}",
@@ -57,9 +65,25 @@ fn row(s: &mut String, g: &GroupFit) {
 fn table(path: &std::path::Path, m: &ModelFile, c: &Comparison) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "{} ({} model `{}`) against the data", path.display(), m.kind.name(), m.model);
-    let _ = writeln!(s, "  noise floor: force {:.4} N{}", c.noise_floor_force_n, c.noise_floor_pressure_kpa.map(|p| format!(", tank pressure {p:.4} kPa")).unwrap_or_default());
-    let head = format!("  {:<44} {:>8} {:>10} {:>8} {:>10} {:>8} {:>10}", "", "samples", "RMSE (N)", "fit %", "mean (N)", "x noise", "P (kPa)");
+    let _ = writeln!(
+        s,
+        "{} ({} model `{}`) against the data",
+        path.display(),
+        m.kind.name(),
+        m.model
+    );
+    let _ = writeln!(
+        s,
+        "  noise floor: force {:.4} N{}",
+        c.noise_floor_force_n,
+        c.noise_floor_pressure_kpa
+            .map(|p| format!(", tank pressure {p:.4} kPa"))
+            .unwrap_or_default()
+    );
+    let head = format!(
+        "  {:<44} {:>8} {:>10} {:>8} {:>10} {:>8} {:>10}",
+        "", "samples", "RMSE (N)", "fit %", "mean (N)", "x noise", "P (kPa)"
+    );
     let _ = writeln!(s, "\n{head}");
     row(&mut s, &c.overall);
     let _ = writeln!(s, "  per file");

@@ -21,9 +21,18 @@ pub struct Args {
 /// The diagnosis subject for a model's kind, over a data set.
 pub fn subject(kind: Kind, ds: &Dataset) -> anyhow::Result<Box<dyn Subject>> {
     Ok(match kind {
-        Kind::Pump => Box::new(sysid::diagnose::pump::PumpSubject::new(ds.pump_logs()?, ds.rig.clone())),
-        Kind::Actuator => Box::new(sysid::diagnose::actuator::ActuatorSubject::new(ds.actuator_logs()?, ds.rig.clone())),
-        Kind::Transient => Box::new(sysid::diagnose::transient::TransientSubject::new(ds.transient_logs()?, ds.rig.clone())),
+        Kind::Pump => Box::new(sysid::diagnose::pump::PumpSubject::new(
+            ds.pump_logs()?,
+            ds.rig.clone(),
+        )),
+        Kind::Actuator => Box::new(sysid::diagnose::actuator::ActuatorSubject::new(
+            ds.actuator_logs()?,
+            ds.rig.clone(),
+        )),
+        Kind::Transient => Box::new(sysid::diagnose::transient::TransientSubject::new(
+            ds.transient_logs()?,
+            ds.rig.clone(),
+        )),
     })
 }
 
@@ -32,9 +41,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let model = ModelFile::load(&args.model_file)?;
     let ds = Dataset::open(&args.dataset)?;
     if ds.files(model.kind).is_empty() {
-        anyhow::bail!("{}: no {} logs in this data set ({}/)", args.dataset.display(), model.kind.name(), model.kind.subdir());
+        anyhow::bail!(
+            "{}: no {} logs in this data set ({}/)",
+            args.dataset.display(),
+            model.kind.name(),
+            model.kind.subdir()
+        );
     }
-    eprintln!("diagnosing {} on {} {} log(s): fitting every candidate effect ...", args.model_file.display(), ds.files(model.kind).len(), model.kind.name());
+    eprintln!(
+        "diagnosing {} on {} {} log(s): fitting every candidate effect ...",
+        args.model_file.display(),
+        ds.files(model.kind).len(),
+        model.kind.name()
+    );
     let started = std::time::Instant::now();
     let subj = subject(model.kind, &ds)?;
     let d = diagnose::diagnose(subj.as_ref(), &model)?;
@@ -82,9 +101,27 @@ fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::
 fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let effects = if m.effects.is_empty() { "none".into() } else { m.effects.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ") };
-    let _ = writeln!(s, "{} ({} model `{}`, effects: {effects})", path.display(), m.kind.name(), m.model);
-    let _ = write!(s, "  RMSE force {:.4} N against a noise floor of {:.4} N", d.rmse.force_n, d.noise_floor.force_n);
+    let effects = if m.effects.is_empty() {
+        "none".into()
+    } else {
+        m.effects
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let _ = writeln!(
+        s,
+        "{} ({} model `{}`, effects: {effects})",
+        path.display(),
+        m.kind.name(),
+        m.model
+    );
+    let _ = write!(
+        s,
+        "  RMSE force {:.4} N against a noise floor of {:.4} N",
+        d.rmse.force_n, d.noise_floor.force_n
+    );
     if let (Some(p), Some(f)) = (d.rmse.pressure_kpa, d.noise_floor.pressure_kpa) {
         let _ = write!(s, "; tank pressure {p:.4} kPa against {f:.4} kPa");
     }
@@ -93,23 +130,54 @@ fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
     let _ = writeln!(
         s,
         "  residual: {} (autocorrelation up to {:.2}, white band {:.3})",
-        if a.whiteness.white { "white" } else { "not white" },
+        if a.whiteness.white {
+            "white"
+        } else {
+            "not white"
+        },
         a.whiteness.max_abs,
         a.whiteness.band
     );
     for c in &a.correlations {
         let mark = if c.r.abs() > 2.0 * c.band { "  <-" } else { "" };
-        let _ = writeln!(s, "    correlation with {:<34} r = {:+.3}{mark}", c.variable, c.r);
+        let _ = writeln!(
+            s,
+            "    correlation with {:<34} r = {:+.3}{mark}",
+            c.variable, c.r
+        );
     }
     for p in &a.peaks {
-        let _ = writeln!(s, "    spectral peak at {:.1} Hz, {:.0} x the median power", p.freq_hz, p.prominence);
+        let _ = writeln!(
+            s,
+            "    spectral peak at {:.1} Hz, {:.0} x the median power",
+            p.freq_hz, p.prominence
+        );
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "  {:<20} {:>10} {:>12} {:>10}  parameters", "candidate", "RMSE (N)", "dBIC", "held-out");
+    let _ = writeln!(
+        s,
+        "  {:<20} {:>10} {:>12} {:>10}  parameters",
+        "candidate", "RMSE (N)", "dBIC", "held-out"
+    );
     for c in &d.candidates {
-        let params: Vec<String> = c.parameters.iter().map(|(k, p)| format!("{k} = {:.4} ± {:.2e} {}", p.value, p.stderr, p.unit)).collect();
-        let held = c.heldout.map(|h| format!("{h:.3}")).unwrap_or_else(|| "-".into());
-        let _ = writeln!(s, "  {:<20} {:>10.4} {:>12.1} {:>10}  {}", c.effect, c.rmse.force_n, c.delta_bic, held, params.join(", "));
+        let params: Vec<String> = c
+            .parameters
+            .iter()
+            .map(|(k, p)| format!("{k} = {:.4} ± {:.2e} {}", p.value, p.stderr, p.unit))
+            .collect();
+        let held = c
+            .heldout
+            .map(|h| format!("{h:.3}"))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            s,
+            "  {:<20} {:>10.4} {:>12.1} {:>10}  {}",
+            c.effect,
+            c.rmse.force_n,
+            c.delta_bic,
+            held,
+            params.join(", ")
+        );
         let _ = writeln!(s, "      {}", c.evidence);
         if let Some(w) = &c.why_not {
             let _ = writeln!(s, "      not recommended: {w}");
@@ -118,7 +186,12 @@ fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
     let _ = writeln!(s);
     let _ = writeln!(s, "  verdict: {}", d.verdict);
     if let Some(e) = &d.recommended {
-        let _ = writeln!(s, "  next: sysid fit-{} DATASET --from {} --add {e}", m.kind.name(), path.display());
+        let _ = writeln!(
+            s,
+            "  next: sysid fit-{} DATASET --from {} --add {e}",
+            m.kind.name(),
+            path.display()
+        );
     }
     s
 }

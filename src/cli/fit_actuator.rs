@@ -33,7 +33,12 @@ pub struct Args {
 /// Run `sysid fit-actuator`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
-    let effects = super::fit_output::lineage_effects(Kind::Actuator, &args.effects, parent.as_ref(), &args.add)?;
+    let effects = super::fit_output::lineage_effects(
+        Kind::Actuator,
+        &args.effects,
+        parent.as_ref(),
+        &args.add,
+    )?;
     let ds = Dataset::open(&args.path)?;
     if ds.actuator.is_empty() {
         anyhow::bail!(

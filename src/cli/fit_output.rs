@@ -6,7 +6,10 @@ use sysid::modelfile::ModelFile;
 pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
     let mut params = serde_json::Map::new();
     for (k, p) in &m.parameters {
-        params.insert(k.clone(), serde_json::json!({"value": p.value, "stderr": p.stderr, "unit": p.unit}));
+        params.insert(
+            k.clone(),
+            serde_json::json!({"value": p.value, "stderr": p.stderr, "unit": p.unit}),
+        );
     }
     serde_json::json!({
         "model_file": path.display().to_string(),
@@ -29,13 +32,34 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
 pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let effects = if m.effects.is_empty() { "none".to_string() } else { m.effects.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ") };
-    let _ = writeln!(s, "{} model `{}`, effects: {effects}", m.kind.name(), m.model);
+    let effects = if m.effects.is_empty() {
+        "none".to_string()
+    } else {
+        m.effects
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let _ = writeln!(
+        s,
+        "{} model `{}`, effects: {effects}",
+        m.kind.name(),
+        m.model
+    );
     let _ = writeln!(s, "written to {}", path.display());
     let _ = writeln!(s);
-    let _ = writeln!(s, "  {:<10} {:>14} {:>12}  {}", "parameter", "value", "stderr", "unit");
+    let _ = writeln!(
+        s,
+        "  {:<10} {:>14} {:>12}  {}",
+        "parameter", "value", "stderr", "unit"
+    );
     for (k, p) in &m.parameters {
-        let _ = writeln!(s, "  {:<10} {:>14.6} {:>12.3e}  {}", k, p.value, p.stderr, p.unit);
+        let _ = writeln!(
+            s,
+            "  {:<10} {:>14.6} {:>12.3e}  {}",
+            k, p.value, p.stderr, p.unit
+        );
     }
     if let Some(d) = m.extra.get("derived").and_then(|d| d.as_object()) {
         for (k, v) in d {
@@ -48,17 +72,33 @@ pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
     }
     let _ = writeln!(s);
     let r = &m.metrics;
-    let _ = write!(s, "  RMSE force {:.4} N (noise floor {:.4} N)", r.rmse.force_n, r.noise_floor.force_n);
+    let _ = write!(
+        s,
+        "  RMSE force {:.4} N (noise floor {:.4} N)",
+        r.rmse.force_n, r.noise_floor.force_n
+    );
     if let (Some(p), Some(f)) = (r.rmse.pressure_kpa, r.noise_floor.pressure_kpa) {
         let _ = write!(s, ", tank pressure {p:.4} kPa (noise floor {f:.4} kPa)");
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "  BIC {:.1} over {} samples, {} free parameters", r.bic, r.n_samples, r.n_params);
+    let _ = writeln!(
+        s,
+        "  BIC {:.1} over {} samples, {} free parameters",
+        r.bic, r.n_samples, r.n_params
+    );
     if !r.regimes.is_empty() {
         let _ = writeln!(s);
-        let _ = writeln!(s, "  {:<22} {:>8} {:>12} {:>12}", "regime", "samples", "RMSE (N)", "mean (N)");
+        let _ = writeln!(
+            s,
+            "  {:<22} {:>8} {:>12} {:>12}",
+            "regime", "samples", "RMSE (N)", "mean (N)"
+        );
         for g in &r.regimes {
-            let _ = writeln!(s, "  {:<22} {:>8} {:>12.4} {:>12.4}", g.name, g.n, g.rmse_force_n, g.mean_force_n);
+            let _ = writeln!(
+                s,
+                "  {:<22} {:>8} {:>12.4} {:>12.4}",
+                g.name, g.n, g.rmse_force_n, g.mean_force_n
+            );
         }
     }
     s
@@ -90,15 +130,28 @@ pub fn lineage_effects(
     };
     if let Some(p) = parent {
         if p.kind != kind {
-            return Err(bad(format!("--from: a {} model file cannot be the parent of a {} fit", p.kind.name(), kind.name())).into());
+            return Err(bad(format!(
+                "--from: a {} model file cannot be the parent of a {} fit",
+                p.kind.name(),
+                kind.name()
+            ))
+            .into());
         }
     }
-    for a in add.iter().flat_map(|a| a.split(',')).map(str::trim).filter(|a| !a.is_empty()) {
+    for a in add
+        .iter()
+        .flat_map(|a| a.split(','))
+        .map(str::trim)
+        .filter(|a| !a.is_empty())
+    {
         let e = Effect::parse_list(a, kind).map_err(|e| bad(format!("--add: {e}")))?;
         for e in e {
             if out.contains(&e) {
                 let has = out.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ");
-                return Err(bad(format!("--add {e}: the model already has it (effects: {has})")).into());
+                return Err(bad(format!(
+                    "--add {e}: the model already has it (effects: {has})"
+                ))
+                .into());
             }
             out.push(e);
         }

@@ -44,7 +44,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ))
     })?;
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
-    let effects = super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &args.add)?;
+    let effects =
+        super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &args.add)?;
     let ds = Dataset::open(&args.path)?;
     if ds.pump.is_empty() {
         return Err(bad(format!(

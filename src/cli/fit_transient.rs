@@ -38,7 +38,12 @@ pub struct Args {
 /// Run `sysid fit-transient`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
-    let effects = super::fit_output::lineage_effects(Kind::Transient, &args.effects, parent.as_ref(), &args.add)?;
+    let effects = super::fit_output::lineage_effects(
+        Kind::Transient,
+        &args.effects,
+        parent.as_ref(),
+        &args.add,
+    )?;
     let ds = Dataset::open(&args.path)?;
     if ds.transient.is_empty() {
         anyhow::bail!(

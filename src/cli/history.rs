@@ -29,9 +29,15 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let vs = versions(&args.dir)?;
     if vs.is_empty() {
-        anyhow::bail!("{}: no model files (vNNNN.json); fit one first, e.g. `sysid fit-pump data/`", args.dir.display());
+        anyhow::bail!(
+            "{}: no model files (vNNNN.json); fit one first, e.g. `sysid fit-pump data/`",
+            args.dir.display()
+        );
     }
-    let models: Vec<(PathBuf, ModelFile)> = vs.into_iter().map(|(_, p)| ModelFile::load(&p).map(|m| (p, m))).collect::<Result<_, _>>()?;
+    let models: Vec<(PathBuf, ModelFile)> = vs
+        .into_iter()
+        .map(|(_, p)| ModelFile::load(&p).map(|m| (p, m)))
+        .collect::<Result<_, _>>()?;
     let kind = models[0].1.kind;
     let subject = match &args.data {
         Some(d) => Some(super::diagnose::subject(kind, &Dataset::open(d)?)?),
@@ -47,8 +53,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             }
             None => None,
         };
-        let effects = if m.effects.is_empty() { "baseline".to_string() } else { m.effects.iter().map(|e| e.name()).collect::<Vec<_>>().join("+") };
-        rungs.push(Rung { label: format!("v{:04}", m.version), effects: effects.clone(), rmse: m.metrics.rmse.force_n, heldout });
+        let effects = if m.effects.is_empty() {
+            "baseline".to_string()
+        } else {
+            m.effects
+                .iter()
+                .map(|e| e.name())
+                .collect::<Vec<_>>()
+                .join("+")
+        };
+        rungs.push(Rung {
+            label: format!("v{:04}", m.version),
+            effects: effects.clone(),
+            rmse: m.metrics.rmse.force_n,
+            heldout,
+        });
         rows.push(serde_json::json!({
             "model_file": p.display().to_string(),
             "version": m.version,
@@ -62,17 +81,40 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "created": m.created,
         }));
     }
-    let noise = models.last().map(|(_, m)| m.metrics.noise_floor.force_n).unwrap_or(0.0);
+    let noise = models
+        .last()
+        .map(|(_, m)| m.metrics.noise_floor.force_n)
+        .unwrap_or(0.0);
     let svg = args.out.join(format!("{}-history.svg", kind.name()));
-    write_waterfall(&svg, &format!("{} models: force RMSE per version", kind.name()), &rungs, noise)?;
+    write_waterfall(
+        &svg,
+        &format!("{} models: force RMSE per version", kind.name()),
+        &rungs,
+        noise,
+    )?;
     if args.json {
-        super::print_json(&serde_json::json!({"kind": kind.name(), "versions": rows, "waterfall": svg.display().to_string()}));
+        super::print_json(
+            &serde_json::json!({"kind": kind.name(), "versions": rows, "waterfall": svg.display().to_string()}),
+        );
     } else {
-        println!("{:<8} {:<10} {:<40} {:<22} {:>10} {:>10} {:>14}", "version", "model", "effects", "parent", "RMSE (N)", "data (N)", "BIC");
+        println!(
+            "{:<8} {:<10} {:<40} {:<22} {:>10} {:>10} {:>14}",
+            "version", "model", "effects", "parent", "RMSE (N)", "data (N)", "BIC"
+        );
         for (r, (_, m)) in rungs.iter().zip(&models) {
-            let parent = m.parent.as_deref().map(|p| p.rsplit('/').next().unwrap_or(p).to_string()).unwrap_or_else(|| "-".into());
-            let held = r.heldout.map(|h| format!("{h:.4}")).unwrap_or_else(|| "-".into());
-            println!("{:<8} {:<10} {:<40} {:<22} {:>10.4} {:>10} {:>14.1}", r.label, m.model, r.effects, parent, r.rmse, held, m.metrics.bic);
+            let parent = m
+                .parent
+                .as_deref()
+                .map(|p| p.rsplit('/').next().unwrap_or(p).to_string())
+                .unwrap_or_else(|| "-".into());
+            let held = r
+                .heldout
+                .map(|h| format!("{h:.4}"))
+                .unwrap_or_else(|| "-".into());
+            println!(
+                "{:<8} {:<10} {:<40} {:<22} {:>10.4} {:>10} {:>14.1}",
+                r.label, m.model, r.effects, parent, r.rmse, held, m.metrics.bic
+            );
         }
         println!("noise floor {noise:.4} N; waterfall: {}", svg.display());
     }

@@ -22,8 +22,12 @@ pub fn report_error(e: &anyhow::Error) -> ExitCode {
     for cause in e.chain().skip(1) {
         eprintln!("  caused by: {cause}");
     }
-    let bad_input = e.chain().any(|c| c.downcast_ref::<sysid::Error>().is_some_and(|s| s.is_bad_input()))
-        || e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some());
+    let bad_input = e.chain().any(|c| {
+        c.downcast_ref::<sysid::Error>()
+            .is_some_and(|s| s.is_bad_input())
+    }) || e
+        .chain()
+        .any(|c| c.downcast_ref::<std::io::Error>().is_some());
     if bad_input {
         ExitCode::from(2)
     } else {

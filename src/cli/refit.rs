@@ -15,14 +15,37 @@ pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
     let ds = Dataset::open(data)?;
     Ok(match m.kind {
         Kind::Pump => {
-            let model = PumpModelKind::from_name(&m.model).ok_or_else(|| anyhow::anyhow!("unknown pump model `{}`", m.model))?;
-            let opts = PumpFitOptions { model, effects: m.effects.clone(), start: None };
+            let model = PumpModelKind::from_name(&m.model)
+                .ok_or_else(|| anyhow::anyhow!("unknown pump model `{}`", m.model))?;
+            let opts = PumpFitOptions {
+                model,
+                effects: m.effects.clone(),
+                start: None,
+            };
             fit_pump(&ds.pump_logs()?, &ds.rig, &opts)?.to_model_file_unhashed()
         }
-        Kind::Actuator => fit_actuator(&ds.actuator_logs()?, &ds.rig, &ActuatorOptions { effects: m.effects.clone(), start: None })?.model_file,
+        Kind::Actuator => {
+            fit_actuator(
+                &ds.actuator_logs()?,
+                &ds.rig,
+                &ActuatorOptions {
+                    effects: m.effects.clone(),
+                    start: None,
+                },
+            )?
+            .model_file
+        }
         Kind::Transient => {
-            let mut opts = TransientOptions { effects: m.effects.clone(), ..Default::default() };
-            if let Some(p) = m.extra.get("normalisation").and_then(|v| v.as_str()).and_then(|s| s.strip_prefix("static:")) {
+            let mut opts = TransientOptions {
+                effects: m.effects.clone(),
+                ..Default::default()
+            };
+            if let Some(p) = m
+                .extra
+                .get("normalisation")
+                .and_then(|v| v.as_str())
+                .and_then(|s| s.strip_prefix("static:"))
+            {
                 opts.static_model = Some(ModelFile::load(Path::new(p))?);
                 opts.static_path = Some(p.into());
             }
@@ -38,10 +61,17 @@ fn base(p: &str) -> &str {
 /// Refit `m` on `data` and compare: one failure per parameter that moved by more than its
 /// standard error, and one if the RMSE grew by more than 2 %.
 pub fn check_refit(path: &Path, m: &ModelFile, data: &Path) -> anyhow::Result<Vec<Failure>> {
-    let fail = |what: String| Failure { file: path.to_path_buf(), what };
+    let fail = |what: String| Failure {
+        file: path.to_path_buf(),
+        what,
+    };
     let ds = Dataset::open(data)?;
     let mut want: Vec<&str> = m.data.iter().map(|d| base(&d.path)).collect();
-    let have_paths: Vec<String> = ds.files(m.kind).iter().map(|p| p.display().to_string()).collect();
+    let have_paths: Vec<String> = ds
+        .files(m.kind)
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
     let mut have: Vec<&str> = have_paths.iter().map(|p| base(p)).collect();
     want.sort();
     have.sort();
@@ -76,7 +106,9 @@ pub fn check_refit(path: &Path, m: &ModelFile, data: &Path) -> anyhow::Result<Ve
     }
     let (old, now) = (m.metrics.rmse.force_n, new.metrics.rmse.force_n);
     if now > old * 1.02 + 1e-12 {
-        out.push(fail(format!("the recorded force RMSE {old:.4} N does not hold: the refit reaches {now:.4} N")));
+        out.push(fail(format!(
+            "the recorded force RMSE {old:.4} N does not hold: the refit reaches {now:.4} N"
+        )));
     }
     Ok(out)
 }

@@ -24,7 +24,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let model = ModelFile::load(&args.model_file)?;
     let data = match &args.data {
         Some(d) => d.clone(),
-        None => recorded_dataset(&model).context("the model file names no data; pass --data DATASET")?,
+        None => {
+            recorded_dataset(&model).context("the model file names no data; pass --data DATASET")?
+        }
     };
     let ds = Dataset::open(&data)?;
     let stem = format!("{}-v{:04}", model.kind.name(), model.version);

@@ -27,7 +27,10 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut files = validate::model_files(&args.fits_dir)?;
     if files.is_empty() {
-        anyhow::bail!("{}: no model files (<kind>/vNNNN.json) to validate", args.fits_dir.display());
+        anyhow::bail!(
+            "{}: no model files (<kind>/vNNNN.json) to validate",
+            args.fits_dir.display()
+        );
     }
     if args.latest {
         let mut last = std::collections::BTreeMap::new();
@@ -36,19 +39,28 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         files = last.into_values().collect();
     }
-    let limits_path = args.limits.clone().or_else(|| Some(args.fits_dir.join("limits.toml")).filter(|p| p.is_file()));
+    let limits_path = args
+        .limits
+        .clone()
+        .or_else(|| Some(args.fits_dir.join("limits.toml")).filter(|p| p.is_file()));
     let limits = match &limits_path {
         Some(p) => Some(Limits::load(p)?),
         None => None,
     };
     let base = std::env::current_dir()?;
-    let newest: std::collections::BTreeMap<_, _> = files.iter().map(|f| (f.parent().map(|p| p.to_path_buf()), f.clone())).collect();
+    let newest: std::collections::BTreeMap<_, _> = files
+        .iter()
+        .map(|f| (f.parent().map(|p| p.to_path_buf()), f.clone()))
+        .collect();
     let mut failures: Vec<Failure> = vec![];
     for f in &files {
         let m = match ModelFile::load(f) {
             Ok(m) => m,
             Err(e) => {
-                failures.push(Failure { file: f.clone(), what: e.to_string() });
+                failures.push(Failure {
+                    file: f.clone(),
+                    what: e.to_string(),
+                });
                 continue;
             }
         };
@@ -68,7 +80,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         println!("ok: {} model file(s) hold", files.len());
         Ok(ExitCode::SUCCESS)
     } else {
-        println!("{} failure(s) in {} model file(s)", failures.len(), files.len());
+        println!(
+            "{} failure(s) in {} model file(s)",
+            failures.len(),
+            files.len()
+        );
         Ok(ExitCode::from(1))
     }
 }

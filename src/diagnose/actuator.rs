@@ -43,7 +43,10 @@ impl Subject for ActuatorSubject {
     }
 
     fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
-        let opts = ActuatorOptions { effects: effects.to_vec(), start: Some(start_values(start)) };
+        let opts = ActuatorOptions {
+            effects: effects.to_vec(),
+            start: Some(start_values(start)),
+        };
         Ok(fit_actuator(&self.logs(part), &self.rig, &opts)?.model_file)
     }
 
@@ -51,7 +54,8 @@ impl Subject for ActuatorSubject {
         let logs = self.logs(part);
         let preds = predict_actuator(model, &logs)?;
         let mut e = Evaluation::default();
-        let (mut dir, mut speed, mut d, mut p, mut time, mut p0) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+        let (mut dir, mut speed, mut d, mut p, mut time, mut p0) =
+            (vec![], vec![], vec![], vec![], vec![], vec![]);
         let mut dts = vec![];
         let mut speeds = vec![];
         for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
@@ -59,12 +63,17 @@ impl Subject for ActuatorSubject {
             let n = log.t.len();
             for i in 0..n {
                 let (a, b) = (i.saturating_sub(3), (i + 4).min(n));
-                let v = if log.t[b - 1] > log.t[a] { (log.d[b - 1] - log.d[a]) / (log.t[b - 1] - log.t[a]) } else { 0.0 };
+                let v = if log.t[b - 1] > log.t[a] {
+                    (log.d[b - 1] - log.d[a]) / (log.t[b - 1] - log.t[a])
+                } else {
+                    0.0
+                };
                 let moving = v.abs() > 0.2 * MM;
                 e.force.push(pr.force_measured[i]);
                 e.force_model.push(pr.force[i]);
                 e.force_residual.push(pr.force_measured[i] - pr.force[i]);
-                e.pressure_residual.push((pr.pressure_measured[i] - pr.pressure[i]) / KPA);
+                e.pressure_residual
+                    .push((pr.pressure_measured[i] - pr.pressure[i]) / KPA);
                 e.time.push(log.t[i]);
                 e.file.push(fi);
                 e.push_regime(if i < pr.edge { "closed" } else { &pr.regime[i] });
@@ -81,7 +90,8 @@ impl Subject for ActuatorSubject {
             dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
         }
         e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
-        e.pressure_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice())) / KPA;
+        e.pressure_noise =
+            stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice())) / KPA;
         e.dt = stats::median(&dts);
         // One speed when nearly every moving sample (all but the ramps at start and stop)
         // runs within 15 % of the median speed.
@@ -89,12 +99,30 @@ impl Subject for ActuatorSubject {
         let within = speeds.iter().filter(|s| **s >= lo && **s <= hi).count();
         e.single_speed = within as f64 >= 0.95 * speeds.len() as f64;
         e.variables = vec![
-            Variable { name: var::DIRECTION, values: dir },
-            Variable { name: var::SPEED, values: speed },
-            Variable { name: var::D, values: d },
-            Variable { name: var::PRESSURE, values: p },
-            Variable { name: var::TIME, values: time },
-            Variable { name: var::P0_LOG, values: p0 },
+            Variable {
+                name: var::DIRECTION,
+                values: dir,
+            },
+            Variable {
+                name: var::SPEED,
+                values: speed,
+            },
+            Variable {
+                name: var::D,
+                values: d,
+            },
+            Variable {
+                name: var::PRESSURE,
+                values: p,
+            },
+            Variable {
+                name: var::TIME,
+                values: time,
+            },
+            Variable {
+                name: var::P0_LOG,
+                values: p0,
+            },
         ];
         Ok(e)
     }
@@ -105,6 +133,9 @@ impl Subject for ActuatorSubject {
 
     fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
         let logs = subtract(self.logs(part), offsets, |l: &mut ActuatorLog| &mut l.force);
-        Box::new(ActuatorSubject { rig: self.rig.clone(), logs })
+        Box::new(ActuatorSubject {
+            rig: self.rig.clone(),
+            logs,
+        })
     }
 }

@@ -63,13 +63,21 @@ fn group(name: String, e: &Evaluation, idx: &[usize]) -> GroupFit {
     let y: Vec<f64> = idx.iter().map(|&i| e.force[i]).collect();
     let yh: Vec<f64> = idx.iter().map(|&i| e.force_model[i]).collect();
     let rmse = stats::rmse(&r);
-    let pr: Vec<f64> = if e.pressure_residual.len() == e.force_residual.len() { idx.iter().map(|&i| e.pressure_residual[i]).collect() } else { vec![] };
+    let pr: Vec<f64> = if e.pressure_residual.len() == e.force_residual.len() {
+        idx.iter().map(|&i| e.pressure_residual[i]).collect()
+    } else {
+        vec![]
+    };
     GroupFit {
         name,
         n: idx.len(),
         rmse_force_n: rmse,
         fit_percent: stats::nrmse_fit(&y, &yh),
-        mean_residual_n: if r.is_empty() { 0.0 } else { r.iter().sum::<f64>() / r.len() as f64 },
+        mean_residual_n: if r.is_empty() {
+            0.0
+        } else {
+            r.iter().sum::<f64>() / r.len() as f64
+        },
         rmse_over_noise: rmse / e.force_noise,
         rmse_pressure_kpa: (!pr.is_empty()).then(|| stats::rmse(&pr)),
     }
@@ -88,7 +96,11 @@ pub fn compare(e: &Evaluation, window: usize) -> Comparison {
         .collect();
     let regimes = (0..e.regime_names.len())
         .map(|k| {
-            let idx: Vec<usize> = all.iter().copied().filter(|&i| e.regime[i] as usize == k).collect();
+            let idx: Vec<usize> = all
+                .iter()
+                .copied()
+                .filter(|&i| e.regime[i] as usize == k)
+                .collect();
             group(e.regime_names[k].clone(), e, &idx)
         })
         .filter(|g| g.n > 0)
@@ -134,11 +146,21 @@ fn worst_stretch(e: &Evaluation, w: usize) -> Option<WorstStretch> {
             None => counts.push((name, 1)),
         }
     }
-    let regime = counts.iter().max_by_key(|c| c.1).map(|c| c.0.to_string()).unwrap_or_default();
+    let regime = counts
+        .iter()
+        .max_by_key(|c| c.1)
+        .map(|c| c.0.to_string())
+        .unwrap_or_default();
     let what = if mean_r > 0.0 {
-        format!("the model under-predicts the force by {:.3} N on average ({regime})", mean_r)
+        format!(
+            "the model under-predicts the force by {:.3} N on average ({regime})",
+            mean_r
+        )
     } else {
-        format!("the model over-predicts the force by {:.3} N on average ({regime})", -mean_r)
+        format!(
+            "the model over-predicts the force by {:.3} N on average ({regime})",
+            -mean_r
+        )
     };
     Some(WorstStretch {
         file: e.files.get(e.file[start]).cloned().unwrap_or_default(),

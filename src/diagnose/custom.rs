@@ -66,7 +66,10 @@ impl Registry {
     }
     /// The registered effects that apply to `kind`.
     pub fn for_kind(&self, kind: Kind) -> impl Iterator<Item = &dyn CustomEffect> {
-        self.effects.iter().map(|b| b.as_ref()).filter(move |e| e.applies_to(kind))
+        self.effects
+            .iter()
+            .map(|b| b.as_ref())
+            .filter(move |e| e.applies_to(kind))
     }
 }
 
@@ -82,7 +85,10 @@ impl Problem for TermProblem<'_> {
     fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
         out.clear();
         let s = self.e.force_noise.max(1e-12);
-        out.extend((0..self.e.force_residual.len()).map(|i| (self.e.force_residual[i] - self.effect.term(self.e, i, x)) / s));
+        out.extend(
+            (0..self.e.force_residual.len())
+                .map(|i| (self.e.force_residual[i] - self.effect.term(self.e, i, x)) / s),
+        );
         true
     }
     fn jacobian(&self, x: &[f64]) -> Option<nalgebra::DMatrix<f64>> {
@@ -99,13 +105,24 @@ impl Problem for TermProblem<'_> {
         Some(j)
     }
     fn scales(&self) -> Vec<f64> {
-        self.effect.params().iter().map(|p| p.start.abs().max((p.upper - p.lower).abs() * 1e-3).max(1e-9)).collect()
+        self.effect
+            .params()
+            .iter()
+            .map(|p| {
+                p.start
+                    .abs()
+                    .max((p.upper - p.lower).abs() * 1e-3)
+                    .max(1e-9)
+            })
+            .collect()
     }
 }
 
 /// The terms of `effect` at `params` over the samples of `e`.
 pub fn terms(effect: &dyn CustomEffect, e: &Evaluation, params: &[f64]) -> Vec<f64> {
-    (0..e.force_residual.len()).map(|i| effect.term(e, i, params)).collect()
+    (0..e.force_residual.len())
+        .map(|i| effect.term(e, i, params))
+        .collect()
 }
 
 /// A custom effect fitted together with the model.
@@ -121,7 +138,12 @@ pub struct CustomFit {
 }
 
 /// Fit `effect` with `start`'s model on `part` of the subject's data.
-pub fn fit_custom<S: Subject + ?Sized>(subject: &S, effect: &dyn CustomEffect, start: &ModelFile, part: Part) -> Result<CustomFit> {
+pub fn fit_custom<S: Subject + ?Sized>(
+    subject: &S,
+    effect: &dyn CustomEffect,
+    start: &ModelFile,
+    part: Part,
+) -> Result<CustomFit> {
     let specs = effect.params();
     let mut theta: Vec<f64> = specs.iter().map(|p| p.start).collect();
     let mut model = start.clone();
@@ -129,20 +151,39 @@ pub fn fit_custom<S: Subject + ?Sized>(subject: &S, effect: &dyn CustomEffect, s
     let mut eval = subject.evaluate(&model, part)?;
     for _round in 0..4 {
         // the term's parameters on the current model's residual ...
-        let fit = fit::solve(&TermProblem { effect, e: &eval }, &theta, &SolveOptions::default())?;
-        let settled = fit.params.iter().zip(&theta).zip(&fit.stderr).all(|((a, b), s)| (a - b).abs() <= 0.05 * s.max(1e-12));
-        theta = fit.params.iter().zip(&specs).map(|(v, p)| v.clamp(p.lower, p.upper)).collect();
+        let fit = fit::solve(
+            &TermProblem { effect, e: &eval },
+            &theta,
+            &SolveOptions::default(),
+        )?;
+        let settled = fit
+            .params
+            .iter()
+            .zip(&theta)
+            .zip(&fit.stderr)
+            .all(|((a, b), s)| (a - b).abs() <= 0.05 * s.max(1e-12));
+        theta = fit
+            .params
+            .iter()
+            .zip(&specs)
+            .map(|(v, p)| v.clamp(p.lower, p.upper))
+            .collect();
         stderr = fit.stderr;
         // ... then the model on the force with the term taken off
         let offsets = terms(effect, &eval, &theta);
-        model = subject.adjusted(part, &offsets).fit(&start.effects, &model, Part::All)?;
+        model = subject
+            .adjusted(part, &offsets)
+            .fit(&start.effects, &model, Part::All)?;
         eval = subject.evaluate(&model, part)?;
         if settled {
             break;
         }
     }
     if theta.iter().any(|v| !v.is_finite()) {
-        return Err(Error::NoConvergence(format!("custom effect `{}` did not converge", effect.name())));
+        return Err(Error::NoConvergence(format!(
+            "custom effect `{}` did not converge",
+            effect.name()
+        )));
     }
     // The final evaluation: residual of model + term.
     let mut final_eval = eval;
@@ -153,15 +194,33 @@ pub fn fit_custom<S: Subject + ?Sized>(subject: &S, effect: &dyn CustomEffect, s
     for (m, t) in final_eval.force_model.iter_mut().zip(&t) {
         *m += t;
     }
-    Ok(CustomFit { model, params: theta, stderr, evaluation: final_eval })
+    Ok(CustomFit {
+        model,
+        params: theta,
+        stderr,
+        evaluation: final_eval,
+    })
 }
 
 /// The fitted parameters as model files show them.
-pub fn param_table(effect: &dyn CustomEffect, params: &[f64], stderr: &[f64]) -> std::collections::BTreeMap<String, ParamOwned> {
+pub fn param_table(
+    effect: &dyn CustomEffect,
+    params: &[f64],
+    stderr: &[f64],
+) -> std::collections::BTreeMap<String, ParamOwned> {
     effect
         .params()
         .iter()
         .zip(params.iter().zip(stderr))
-        .map(|(p, (v, s))| (p.name.clone(), ParamOwned { value: *v, stderr: *s, unit: p.unit.clone() }))
+        .map(|(p, (v, s))| {
+            (
+                p.name.clone(),
+                ParamOwned {
+                    value: *v,
+                    stderr: *s,
+                    unit: p.unit.clone(),
+                },
+            )
+        })
         .collect()
 }

@@ -2,9 +2,9 @@
 //! catalogue as the model plus that effect, score each by the drop in BIC and by the error
 //! on held-out data, rank them and recommend one or none (PHYSICS.md section 7).
 
+use super::custom::{fit_custom, param_table, terms, CustomEffect, Registry};
 use super::evidence::{evidence, var};
 use super::residuals::{self, Peak, Whiteness};
-use super::custom::{fit_custom, param_table, terms, CustomEffect, Registry};
 use super::subject::{Evaluation, Part, Subject};
 use crate::fit::stats;
 use crate::model::Effect;
@@ -99,7 +99,10 @@ fn channels(e: &Evaluation) -> Channels {
 }
 
 fn floors(e: &Evaluation) -> Channels {
-    Channels { force_n: e.force_noise, pressure_kpa: e.pressure_noise.is_finite().then_some(e.pressure_noise) }
+    Channels {
+        force_n: e.force_noise,
+        pressure_kpa: e.pressure_noise.is_finite().then_some(e.pressure_noise),
+    }
 }
 
 fn normalised_rms(e: &Evaluation) -> f64 {
@@ -116,13 +119,21 @@ pub fn analyse(e: &Evaluation) -> Analysis {
     let r = &e.force_residual;
     let whiteness = residuals::whiteness(r, 50.min(r.len() / 4).max(1));
     // Effective sample count of an autocorrelated residual, for honest correlation bands.
-    let acf1 = residuals::autocorrelation(r, 1).first().copied().unwrap_or(0.0).clamp(-0.99, 0.99);
+    let acf1 = residuals::autocorrelation(r, 1)
+        .first()
+        .copied()
+        .unwrap_or(0.0)
+        .clamp(-0.99, 0.99);
     let n_eff = ((r.len() as f64) * (1.0 - acf1) / (1.0 + acf1)).max(3.0) as usize;
     let band = residuals::correlation_band(n_eff);
     let correlations = e
         .variables
         .iter()
-        .map(|v| VariableCorrelation { variable: v.name.to_string(), r: residuals::correlation(r, &v.values), band })
+        .map(|v| VariableCorrelation {
+            variable: v.name.to_string(),
+            r: residuals::correlation(r, &v.values),
+            band,
+        })
         .collect();
     let spec = residuals::periodogram(r, e.dt, 1.0, 400);
     let peaks = residuals::peaks(&spec, 8.0).into_iter().take(3).collect();
@@ -133,7 +144,12 @@ pub fn analyse(e: &Evaluation) -> Analysis {
         (Some(r), Some(n)) => r <= AT_FLOOR * n,
         _ => true,
     };
-    Analysis { whiteness, correlations, peaks, at_noise_floor: at_force && at_pressure }
+    Analysis {
+        whiteness,
+        correlations,
+        peaks,
+        at_noise_floor: at_force && at_pressure,
+    }
 }
 
 fn relative_cut(base: &Channels, cand: &Channels, floor: &Channels) -> f64 {
@@ -142,7 +158,8 @@ fn relative_cut(base: &Channels, cand: &Channels, floor: &Channels) -> f64 {
     if base.force_n > AT_FLOOR * floor.force_n {
         best = best.max((base.force_n - cand.force_n) / base.force_n);
     }
-    if let (Some(b), Some(c), Some(n)) = (base.pressure_kpa, cand.pressure_kpa, floor.pressure_kpa) {
+    if let (Some(b), Some(c), Some(n)) = (base.pressure_kpa, cand.pressure_kpa, floor.pressure_kpa)
+    {
         if b > AT_FLOOR * n {
             best = best.max((b - c) / b);
         }
@@ -166,14 +183,26 @@ struct Fitted {
 
 /// A fit whose parameters are all finite and inside their physical bounds, or an error
 /// that says which are not (a solver can stop in a degenerate corner and call it converged).
-fn sound_fit<S: Subject + ?Sized>(subject: &S, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
+fn sound_fit<S: Subject + ?Sized>(
+    subject: &S,
+    effects: &[Effect],
+    start: &ModelFile,
+    part: Part,
+) -> Result<ModelFile> {
     let m = subject.fit(effects, start, part)?;
     let bad = crate::validate::check_model(std::path::Path::new("candidate"), &m);
-    let bad: Vec<String> = bad.into_iter().filter(|f| !f.what.starts_with("metric")).map(|f| f.what).collect();
+    let bad: Vec<String> = bad
+        .into_iter()
+        .filter(|f| !f.what.starts_with("metric"))
+        .map(|f| f.what)
+        .collect();
     if bad.is_empty() {
         Ok(m)
     } else {
-        Err(crate::Error::NoConvergence(format!("the fit ended outside the physical range: {}", bad.join("; "))))
+        Err(crate::Error::NoConvergence(format!(
+            "the fit ended outside the physical range: {}",
+            bad.join("; ")
+        )))
     }
 }
 
@@ -181,19 +210,34 @@ fn sound_fit<S: Subject + ?Sized>(subject: &S, effects: &[Effect], start: &Model
 /// floor and the parent sits against a bound of its parameters (a zero standard error: the
 /// missing effect pushed it into a corner), also from the rig's nominal values, keeping
 /// the fit with the lower chi^2.
-fn best_fit<S: Subject + ?Sized>(subject: &S, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
+fn best_fit<S: Subject + ?Sized>(
+    subject: &S,
+    effects: &[Effect],
+    start: &ModelFile,
+    part: Part,
+) -> Result<ModelFile> {
     let first = sound_fit(subject, effects, start, part);
     let at_floor = |m: &ModelFile| {
         let (r, f) = (&m.metrics.rmse, &m.metrics.noise_floor);
-        r.force_n <= 1.2 * f.force_n && r.pressure_kpa.zip(f.pressure_kpa).is_none_or(|(r, f)| r <= 1.2 * f)
+        r.force_n <= 1.2 * f.force_n
+            && r.pressure_kpa
+                .zip(f.pressure_kpa)
+                .is_none_or(|(r, f)| r <= 1.2 * f)
     };
-    let cornered = start.parameters.values().any(|p| !(p.stderr > 1e-9 * p.value.abs()));
+    let cornered = start
+        .parameters
+        .values()
+        .any(|p| !(p.stderr > 1e-9 * p.value.abs()));
     if !cornered || first.as_ref().is_ok_and(at_floor) {
         return first;
     }
     let nominal = ModelFile::new(start.kind, &start.model, vec![], start.rig.clone());
     match (first, sound_fit(subject, effects, &nominal, part)) {
-        (Ok(a), Ok(b)) => Ok(if b.metrics.chi2 < a.metrics.chi2 { b } else { a }),
+        (Ok(a), Ok(b)) => Ok(if b.metrics.chi2 < a.metrics.chi2 {
+            b
+        } else {
+            a
+        }),
         (Ok(a), Err(_)) => Ok(a),
         (Err(_), Ok(b)) => Ok(b),
         (Err(e), Err(_)) => Err(e),
@@ -201,7 +245,11 @@ fn best_fit<S: Subject + ?Sized>(subject: &S, effects: &[Effect], start: &ModelF
 }
 
 /// [`diagnose`], with the custom effects of `registry` as candidates beside the catalogue's.
-pub fn diagnose_with<S: Subject + ?Sized>(subject: &S, model: &ModelFile, registry: &Registry) -> Result<Diagnosis> {
+pub fn diagnose_with<S: Subject + ?Sized>(
+    subject: &S,
+    model: &ModelFile,
+    registry: &Registry,
+) -> Result<Diagnosis> {
     let kind = subject.kind();
     let base_eval = subject.evaluate(model, Part::All)?;
     let base = channels(&base_eval);
@@ -210,55 +258,82 @@ pub fn diagnose_with<S: Subject + ?Sized>(subject: &S, model: &ModelFile, regist
     let analysis = analyse(&base_eval);
     let hold = subject.can_hold_out();
     // A held-out check that cannot be made (the half does not fit) is left out, not fatal.
-    let base_held = if hold { sound_fit(subject, &model.effects, model, Part::Train).and_then(|m| subject.evaluate(&m, Part::Test)).ok().map(|e| normalised_rms(&e)) } else { None };
-    let score = |name: String, builtin: Option<Effect>, ev: String, fitted: Result<Fitted>| -> Candidate {
-        let f = match fitted {
-            Ok(f) => f,
-            Err(e) => {
-                return Candidate {
-                    effect: name,
-                    builtin,
-                    rmse: base,
-                    delta_bic: f64::NEG_INFINITY,
-                    heldout: None,
-                    parameters: BTreeMap::new(),
-                    evidence: ev,
-                    earns: false,
-                    why_not: Some(format!("the fit with it failed: {e}")),
-                    model: None,
+    let base_held = if hold {
+        sound_fit(subject, &model.effects, model, Part::Train)
+            .and_then(|m| subject.evaluate(&m, Part::Test))
+            .ok()
+            .map(|e| normalised_rms(&e))
+    } else {
+        None
+    };
+    let score =
+        |name: String, builtin: Option<Effect>, ev: String, fitted: Result<Fitted>| -> Candidate {
+            let f = match fitted {
+                Ok(f) => f,
+                Err(e) => {
+                    return Candidate {
+                        effect: name,
+                        builtin,
+                        rmse: base,
+                        delta_bic: f64::NEG_INFINITY,
+                        heldout: None,
+                        parameters: BTreeMap::new(),
+                        evidence: ev,
+                        earns: false,
+                        why_not: Some(format!("the fit with it failed: {e}")),
+                        model: None,
+                    }
                 }
+            };
+            let rmse = channels(&f.eval);
+            let k = f.model.parameters.len() + f.model.nuisance.len() + f.extra_params;
+            let delta_bic = bic - stats::bic(f.eval.chi2(), k, f.eval.n());
+            let cut = relative_cut(&base, &rmse, &floor);
+            let why_not = if analysis.at_noise_floor {
+                Some("the residual is already at the noise floor".to_string())
+            } else if delta_bic <= BIC_THRESHOLD {
+                Some(format!(
+                    "BIC drops by only {delta_bic:.1} (threshold {BIC_THRESHOLD})"
+                ))
+            } else if cut < MIN_RMSE_CUT {
+                Some(format!(
+                    "cuts the RMSE by only {:.1} % (needs {:.0} %)",
+                    100.0 * cut,
+                    100.0 * MIN_RMSE_CUT
+                ))
+            } else if let (Some(h), Some(b)) = (f.heldout, base_held) {
+                (h > b * 0.97)
+                    .then(|| format!("does not help on held-out data ({h:.3} against {b:.3})"))
+            } else {
+                None
+            };
+            let fitted: Vec<String> = f
+                .parameters
+                .iter()
+                .map(|(k, p)| {
+                    format!("{k} = {:.4} {}", p.value, p.unit)
+                        .trim_end()
+                        .to_string()
+                })
+                .collect();
+            let ev = if fitted.is_empty() {
+                ev
+            } else {
+                format!("{ev} (fitted {})", fitted.join(", "))
+            };
+            Candidate {
+                effect: name,
+                builtin,
+                rmse,
+                delta_bic,
+                heldout: f.heldout,
+                parameters: f.parameters,
+                evidence: ev,
+                earns: why_not.is_none(),
+                why_not,
+                model: Some(f.model),
             }
         };
-        let rmse = channels(&f.eval);
-        let k = f.model.parameters.len() + f.model.nuisance.len() + f.extra_params;
-        let delta_bic = bic - stats::bic(f.eval.chi2(), k, f.eval.n());
-        let cut = relative_cut(&base, &rmse, &floor);
-        let why_not = if analysis.at_noise_floor {
-            Some("the residual is already at the noise floor".to_string())
-        } else if delta_bic <= BIC_THRESHOLD {
-            Some(format!("BIC drops by only {delta_bic:.1} (threshold {BIC_THRESHOLD})"))
-        } else if cut < MIN_RMSE_CUT {
-            Some(format!("cuts the RMSE by only {:.1} % (needs {:.0} %)", 100.0 * cut, 100.0 * MIN_RMSE_CUT))
-        } else if let (Some(h), Some(b)) = (f.heldout, base_held) {
-            (h > b * 0.97).then(|| format!("does not help on held-out data ({h:.3} against {b:.3})"))
-        } else {
-            None
-        };
-        let fitted: Vec<String> = f.parameters.iter().map(|(k, p)| format!("{k} = {:.4} {}", p.value, p.unit).trim_end().to_string()).collect();
-        let ev = if fitted.is_empty() { ev } else { format!("{ev} (fitted {})", fitted.join(", ")) };
-        Candidate {
-            effect: name,
-            builtin,
-            rmse,
-            delta_bic,
-            heldout: f.heldout,
-            parameters: f.parameters,
-            evidence: ev,
-            earns: why_not.is_none(),
-            why_not,
-            model: Some(f.model),
-        }
-    };
     let fit_builtin = |effect: Effect| -> Result<Fitted> {
         let mut effects = model.effects.clone();
         effects.push(effect);
@@ -266,52 +341,112 @@ pub fn diagnose_with<S: Subject + ?Sized>(subject: &S, model: &ModelFile, regist
         let m = best_fit(subject, &effects, model, Part::All)?;
         let eval = subject.evaluate(&m, Part::All)?;
         let heldout = if hold {
-            best_fit(subject, &effects, model, Part::Train).and_then(|mt| subject.evaluate(&mt, Part::Test)).ok().map(|e| normalised_rms(&e))
+            best_fit(subject, &effects, model, Part::Train)
+                .and_then(|mt| subject.evaluate(&mt, Part::Test))
+                .ok()
+                .map(|e| normalised_rms(&e))
         } else {
             None
         };
-        let parameters = effect.params(kind).iter().filter_map(|s| m.parameters.get(s.name).map(|p| (s.name.to_string(), p.clone()))).collect();
-        Ok(Fitted { model: m, eval, extra_params: 0, parameters, heldout })
+        let parameters = effect
+            .params(kind)
+            .iter()
+            .filter_map(|s| {
+                m.parameters
+                    .get(s.name)
+                    .map(|p| (s.name.to_string(), p.clone()))
+            })
+            .collect();
+        Ok(Fitted {
+            model: m,
+            eval,
+            extra_params: 0,
+            parameters,
+            heldout,
+        })
     };
     let fit_user = |effect: &dyn CustomEffect| -> Result<Fitted> {
         let all = fit_custom(subject, effect, model, Part::All)?;
         let heldout = if hold {
-            fit_custom(subject, effect, model, Part::Train).ok().and_then(|tr| {
-                let mut test = subject.evaluate(&tr.model, Part::Test).ok()?;
-                let t = terms(effect, &test, &tr.params);
-                for (r, t) in test.force_residual.iter_mut().zip(&t) {
-                    *r -= t;
-                }
-                Some(normalised_rms(&test))
-            })
+            fit_custom(subject, effect, model, Part::Train)
+                .ok()
+                .and_then(|tr| {
+                    let mut test = subject.evaluate(&tr.model, Part::Test).ok()?;
+                    let t = terms(effect, &test, &tr.params);
+                    for (r, t) in test.force_residual.iter_mut().zip(&t) {
+                        *r -= t;
+                    }
+                    Some(normalised_rms(&test))
+                })
         } else {
             None
         };
         let parameters = param_table(effect, &all.params, &all.stderr);
-        Ok(Fitted { extra_params: all.params.len(), model: all.model, eval: all.evaluation, parameters, heldout })
+        Ok(Fitted {
+            extra_params: all.params.len(),
+            model: all.model,
+            eval: all.evaluation,
+            parameters,
+            heldout,
+        })
     };
-    let missing: Vec<Effect> = Effect::ALL.into_iter().filter(|e| e.applies_to(kind) && !model.effects.contains(e)).collect();
+    let missing: Vec<Effect> = Effect::ALL
+        .into_iter()
+        .filter(|e| e.applies_to(kind) && !model.effects.contains(e))
+        .collect();
     let custom: Vec<&dyn CustomEffect> = registry.for_kind(kind).collect();
     let mut candidates: Vec<Candidate> = std::thread::scope(|s| {
         let mut hs = vec![];
         for &e in &missing {
             let (score, fit_builtin, base_eval) = (&score, &fit_builtin, &base_eval);
-            hs.push(s.spawn(move || score(e.name().to_string(), Some(e), evidence(e, kind, base_eval), fit_builtin(e))));
+            hs.push(s.spawn(move || {
+                score(
+                    e.name().to_string(),
+                    Some(e),
+                    evidence(e, kind, base_eval),
+                    fit_builtin(e),
+                )
+            }));
         }
         for &c in &custom {
             let (score, fit_user, base_eval) = (&score, &fit_user, &base_eval);
-            hs.push(s.spawn(move || score(c.name().to_string(), None, c.evidence(base_eval), fit_user(c))));
+            hs.push(s.spawn(move || {
+                score(
+                    c.name().to_string(),
+                    None,
+                    c.evidence(base_eval),
+                    fit_user(c),
+                )
+            }));
         }
-        hs.into_iter().map(|h| h.join().expect("candidate fit thread")).collect()
+        hs.into_iter()
+            .map(|h| h.join().expect("candidate fit thread"))
+            .collect()
     });
-    candidates.sort_by(|a, b| b.earns.cmp(&a.earns).then(b.delta_bic.total_cmp(&a.delta_bic)));
+    candidates.sort_by(|a, b| {
+        b.earns
+            .cmp(&a.earns)
+            .then(b.delta_bic.total_cmp(&a.delta_bic))
+    });
     let (recommended, verdict) = verdict(&analysis, &candidates, &base_eval);
-    Ok(Diagnosis { rmse: base, noise_floor: floor, bic, heldout: base_held, analysis, candidates, recommended, verdict })
+    Ok(Diagnosis {
+        rmse: base,
+        noise_floor: floor,
+        bic,
+        heldout: base_held,
+        analysis,
+        candidates,
+        recommended,
+        verdict,
+    })
 }
 
 fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<String>, String) {
     if a.at_noise_floor {
-        return (None, "none: the residual is at the noise floor; no effect earns its parameter".into());
+        return (
+            None,
+            "none: the residual is at the noise floor; no effect earns its parameter".into(),
+        );
     }
     let earning: Vec<&Candidate> = cands.iter().filter(|c| c.earns).collect();
     if let Some(best) = earning.first() {
@@ -319,7 +454,10 @@ fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<String>
         let pair = [Effect::SealFriction, Effect::ViscousFriction];
         let in_pair = |c: &Candidate| c.builtin.is_some_and(|b| pair.contains(&b));
         if e.single_speed && in_pair(best) {
-            if let Some(other) = earning.iter().find(|c| c.effect != best.effect && in_pair(c)) {
+            if let Some(other) = earning
+                .iter()
+                .find(|c| c.effect != best.effect && in_pair(c))
+            {
                 if other.delta_bic >= 0.9 * best.delta_bic {
                     return (
                         None,
@@ -331,7 +469,10 @@ fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<String>
                 }
             }
         }
-        return (Some(best.effect.clone()), format!("add {}: {}", best.effect, best.evidence));
+        return (
+            Some(best.effect.clone()),
+            format!("add {}: {}", best.effect, best.evidence),
+        );
     }
     // Structured but unexplained?
     let strong: Vec<String> = a
@@ -342,7 +483,10 @@ fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<String>
         .collect();
     let mut parts = vec![];
     if !a.whiteness.white {
-        parts.push(format!("the residual is not white (autocorrelation up to {:.2}, band {:.3})", a.whiteness.max_abs, a.whiteness.band));
+        parts.push(format!(
+            "the residual is not white (autocorrelation up to {:.2}, band {:.3})",
+            a.whiteness.max_abs, a.whiteness.band
+        ));
     }
     if !strong.is_empty() {
         parts.push(format!("it correlates with {}", strong.join(", ")));
@@ -354,6 +498,12 @@ fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<String>
     if parts.is_empty() {
         (None, "none: no effect of the catalogue earns its parameter and the residual shows no structure".into())
     } else {
-        (None, format!("none of the catalogue explains the residual: {}", parts.join("; ")))
+        (
+            None,
+            format!(
+                "none of the catalogue explains the residual: {}",
+                parts.join("; ")
+            ),
+        )
     }
 }

@@ -75,13 +75,15 @@ pub fn evidence(effect: Effect, kind: Kind, base: &Evaluation) -> String {
             }
             None => "no direction of motion in these logs".into(),
         },
-        Effect::ViscousFriction => match base.variable(var::SPEED) {
-            Some(v) => {
-                let c = residuals::correlation(r, v);
-                format!("residual grows with speed, {:+.4} N per mm/s (r = {c:.2}): viscous friction", slope(r, v))
+        Effect::ViscousFriction => {
+            match base.variable(var::SPEED) {
+                Some(v) => {
+                    let c = residuals::correlation(r, v);
+                    format!("residual grows with speed, {:+.4} N per mm/s (r = {c:.2}): viscous friction", slope(r, v))
+                }
+                None => "no speed in these logs".into(),
             }
-            None => "no speed in these logs".into(),
-        },
+        }
         Effect::DeadVolume => match (kind, base.variable(var::D), base.variable(var::PRESSURE)) {
             (Kind::Pump, Some(d), _) => {
                 let small = mean_where(r, d, |x| x < 20.0).unwrap_or(f64::NAN);
@@ -89,7 +91,13 @@ pub fn evidence(effect: Effect, kind: Kind, base: &Evaluation) -> String {
                 format!("error grows toward small d: {small:+.2} N below 20 mm against {large:+.2} N above 60 mm: a dead volume moves the knee")
             }
             (_, Some(d), Some(p)) => {
-                let near: Vec<(f64, f64)> = r.iter().zip(d).zip(p).filter(|((_, d), _)| **d < 5.0).map(|((r, _), p)| (*r, *p)).collect();
+                let near: Vec<(f64, f64)> = r
+                    .iter()
+                    .zip(d)
+                    .zip(p)
+                    .filter(|((_, d), _)| **d < 5.0)
+                    .map(|((r, _), p)| (*r, *p))
+                    .collect();
                 let (rr, pp): (Vec<f64>, Vec<f64>) = near.into_iter().unzip();
                 format!(
                     "force near d = 0 is off by {:+.3} N per kPa of tank pressure: a dead volume lowers the equalised pressure",
@@ -102,11 +110,13 @@ pub fn evidence(effect: Effect, kind: Kind, base: &Evaluation) -> String {
             let pr = &base.pressure_residual;
             let t = base.variable(var::TIME).unwrap_or(&[]);
             let s = slope(pr, t) * 100.0;
-            let end = pr.iter().rev().take(pr.len() / 10 + 1).sum::<f64>() / (pr.len() / 10 + 1) as f64;
+            let end =
+                pr.iter().rev().take(pr.len() / 10 + 1).sum::<f64>() / (pr.len() / 10 + 1) as f64;
             if effect == Effect::Leak {
                 format!("logged tank pressure falls behind the model by {s:+.2} kPa per 100 s (last tenth {end:+.2} kPa): a leak")
             } else {
-                let open = mean_where(r, base.variable(var::D).unwrap_or(&[]), |_| true).unwrap_or(0.0);
+                let open =
+                    mean_where(r, base.variable(var::D).unwrap_or(&[]), |_| true).unwrap_or(0.0);
                 format!("tank gains less per stroke than Boyle predicts ({end:+.2} kPa by the end, force {open:+.2} N): check-valve cracking pressure")
             }
         }

@@ -31,7 +31,11 @@ fn slice(log: &PumpLog, a: usize, b: usize, tag: &str) -> PumpLog {
         d: log.d[a..b].to_vec(),
         force: log.force[a..b].to_vec(),
         p_tank: log.p_tank[a..b].to_vec(),
-        lines: log.lines.get(a..b).map(<[usize]>::to_vec).unwrap_or_default(),
+        lines: log
+            .lines
+            .get(a..b)
+            .map(<[usize]>::to_vec)
+            .unwrap_or_default(),
     }
 }
 
@@ -67,7 +71,12 @@ impl PumpSubject {
                 }
             }
         }
-        PumpSubject { rig, logs, train, test }
+        PumpSubject {
+            rig,
+            logs,
+            train,
+            test,
+        }
     }
 
     fn logs(&self, part: Part) -> &[PumpLog] {
@@ -85,16 +94,28 @@ impl Subject for PumpSubject {
     }
 
     fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
-        let model = PumpModelKind::from_name(&start.model)
-            .ok_or_else(|| Error::Data(format!("pump model `{}` is not one this sysid fits", start.model)))?;
-        let opts = PumpFitOptions { model, effects: effects.to_vec(), start: Some(Start::from_model_file(start, None)) };
+        let model = PumpModelKind::from_name(&start.model).ok_or_else(|| {
+            Error::Data(format!(
+                "pump model `{}` is not one this sysid fits",
+                start.model
+            ))
+        })?;
+        let opts = PumpFitOptions {
+            model,
+            effects: effects.to_vec(),
+            start: Some(Start::from_model_file(start, None)),
+        };
         Ok(fit_pump(self.logs(part), &self.rig, &opts)?.to_model_file_unhashed())
     }
 
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
         let logs = self.logs(part);
         let preds = predict(model, logs)?;
-        let mut e = Evaluation { dt: f64::NAN, pressure_noise: f64::NAN, ..Default::default() };
+        let mut e = Evaluation {
+            dt: f64::NAN,
+            pressure_noise: f64::NAN,
+            ..Default::default()
+        };
         let (mut dir, mut speed, mut d, mut p, mut time) = (vec![], vec![], vec![], vec![], vec![]);
         let mut dts = vec![];
         for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
@@ -104,7 +125,8 @@ impl Subject for PumpSubject {
                 e.force.push(log.force[i]);
                 e.force_model.push(pr.force[i]);
                 e.force_residual.push(log.force[i] - pr.force[i]);
-                e.pressure_residual.push((log.p_tank[i] - pr.p_tank[i]) / KPA);
+                e.pressure_residual
+                    .push((log.p_tank[i] - pr.p_tank[i]) / KPA);
                 e.time.push(log.t[i]);
                 e.file.push(fi);
                 e.push_regime(pr.regime[i].name());
@@ -117,15 +139,31 @@ impl Subject for PumpSubject {
             dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
         }
         e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
-        e.pressure_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice())) / KPA;
+        e.pressure_noise =
+            stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice())) / KPA;
         e.dt = stats::median(&dts);
         e.single_speed = single_speed(logs);
         e.variables = vec![
-            Variable { name: var::DIRECTION, values: dir },
-            Variable { name: var::SPEED, values: speed },
-            Variable { name: var::D, values: d },
-            Variable { name: var::PRESSURE, values: p },
-            Variable { name: var::TIME, values: time },
+            Variable {
+                name: var::DIRECTION,
+                values: dir,
+            },
+            Variable {
+                name: var::SPEED,
+                values: speed,
+            },
+            Variable {
+                name: var::D,
+                values: d,
+            },
+            Variable {
+                name: var::PRESSURE,
+                values: p,
+            },
+            Variable {
+                name: var::TIME,
+                values: time,
+            },
         ];
         Ok(e)
     }
@@ -135,8 +173,15 @@ impl Subject for PumpSubject {
     }
 
     fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
-        let logs = subtract(self.logs(part).to_vec(), offsets, |l: &mut PumpLog| &mut l.force);
-        Box::new(PumpSubject { rig: self.rig.clone(), logs, train: vec![], test: vec![] })
+        let logs = subtract(self.logs(part).to_vec(), offsets, |l: &mut PumpLog| {
+            &mut l.force
+        });
+        Box::new(PumpSubject {
+            rig: self.rig.clone(),
+            logs,
+            train: vec![],
+            test: vec![],
+        })
     }
 }
 
@@ -148,6 +193,8 @@ fn single_speed(logs: &[PumpLog]) -> bool {
         let st = strokes::strokes(&log.d, &m, 5.0 * MM);
         v.extend(st.iter().map(|s| s.speed.abs()).filter(|s| *s > 0.0));
     }
-    let (lo, hi) = v.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
     v.is_empty() || hi <= 1.15 * lo
 }

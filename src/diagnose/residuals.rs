@@ -13,7 +13,12 @@ pub fn autocorrelation(r: &[f64], max_lag: usize) -> Vec<f64> {
         return vec![0.0; max_lag.min(n - 1)];
     }
     (1..=max_lag.min(n - 1))
-        .map(|k| (0..n - k).map(|i| (r[i] - mean) * (r[i + k] - mean)).sum::<f64>() / c0)
+        .map(|k| {
+            (0..n - k)
+                .map(|i| (r[i] - mean) * (r[i + k] - mean))
+                .sum::<f64>()
+                / c0
+        })
         .collect()
 }
 
@@ -43,18 +48,36 @@ pub fn whiteness(r: &[f64], max_lag: usize) -> Whiteness {
     let band = white_band(r.len());
     let outside = acf.iter().filter(|a| a.abs() > band).count();
     let max_abs = acf.iter().fold(0.0f64, |m, a| m.max(a.abs()));
-    let frac = if acf.is_empty() { 0.0 } else { outside as f64 / acf.len() as f64 };
-    Whiteness { lags: acf.len(), outside_fraction: frac, max_abs, band, white: frac <= 0.10 && max_abs <= 4.0 * band }
+    let frac = if acf.is_empty() {
+        0.0
+    } else {
+        outside as f64 / acf.len() as f64
+    };
+    Whiteness {
+        lags: acf.len(),
+        outside_fraction: frac,
+        max_abs,
+        band,
+        white: frac <= 0.10 && max_abs <= 4.0 * band,
+    }
 }
 
 /// Pearson correlation of `a` and `b` (NaN pairs skipped); 0 when either is constant.
 pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
-    let pairs: Vec<(f64, f64)> = a.iter().zip(b).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
+    let pairs: Vec<(f64, f64)> = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(x, y)| (*x, *y))
+        .collect();
     let n = pairs.len() as f64;
     if n < 3.0 {
         return 0.0;
     }
-    let (ma, mb) = (pairs.iter().map(|p| p.0).sum::<f64>() / n, pairs.iter().map(|p| p.1).sum::<f64>() / n);
+    let (ma, mb) = (
+        pairs.iter().map(|p| p.0).sum::<f64>() / n,
+        pairs.iter().map(|p| p.1).sum::<f64>() / n,
+    );
     let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
     for (x, y) in &pairs {
         sab += (x - ma) * (y - mb);
@@ -122,7 +145,10 @@ pub fn peaks(spectrum: &[(f64, f64)], min_prominence: f64) -> Vec<Peak> {
     }
     let mut out: Vec<Peak> = (1..spectrum.len().saturating_sub(1))
         .filter(|&i| spectrum[i].1 >= spectrum[i - 1].1 && spectrum[i].1 >= spectrum[i + 1].1)
-        .map(|i| Peak { freq_hz: spectrum[i].0, prominence: spectrum[i].1 / med })
+        .map(|i| Peak {
+            freq_hz: spectrum[i].0,
+            prominence: spectrum[i].1 / med,
+        })
         .filter(|p| p.prominence >= min_prominence)
         .collect();
     out.sort_by(|a, b| b.prominence.total_cmp(&a.prominence));
@@ -145,7 +171,9 @@ mod tests {
     fn white_noise_is_white_and_a_sine_is_not() {
         let w = white(4000, 1);
         assert!(whiteness(&w, 50).white);
-        let s: Vec<f64> = (0..4000).map(|i| (i as f64 * 0.05).sin() + 0.1 * w[i]).collect();
+        let s: Vec<f64> = (0..4000)
+            .map(|i| (i as f64 * 0.05).sin() + 0.1 * w[i])
+            .collect();
         assert!(!whiteness(&s, 50).white);
     }
 
@@ -153,7 +181,9 @@ mod tests {
     fn a_buried_oscillation_shows_as_the_top_peak() {
         let dt = 1e-3;
         let w = white(2000, 2);
-        let r: Vec<f64> = (0..2000).map(|i| 0.5 * (2.0 * std::f64::consts::PI * 40.0 * i as f64 * dt).sin() + w[i]).collect();
+        let r: Vec<f64> = (0..2000)
+            .map(|i| 0.5 * (2.0 * std::f64::consts::PI * 40.0 * i as f64 * dt).sin() + w[i])
+            .collect();
         let spec = periodogram(&r, dt, 1.0, 500);
         let p = peaks(&spec, 5.0);
         assert!(!p.is_empty());

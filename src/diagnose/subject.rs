@@ -80,14 +80,24 @@ impl Evaluation {
 
     /// A variable by name.
     pub fn variable(&self, name: &str) -> Option<&[f64]> {
-        self.variables.iter().find(|v| v.name == name).map(|v| v.values.as_slice())
+        self.variables
+            .iter()
+            .find(|v| v.name == name)
+            .map(|v| v.values.as_slice())
     }
 
     /// chi^2 of PHYSICS.md section 7: each channel's residuals over its noise floor, squared, summed.
     pub fn chi2(&self) -> f64 {
-        let f: f64 = self.force_residual.iter().map(|r| (r / self.force_noise).powi(2)).sum();
+        let f: f64 = self
+            .force_residual
+            .iter()
+            .map(|r| (r / self.force_noise).powi(2))
+            .sum();
         let p: f64 = if self.pressure_noise.is_finite() && self.pressure_noise > 0.0 {
-            self.pressure_residual.iter().map(|r| (r / self.pressure_noise).powi(2)).sum()
+            self.pressure_residual
+                .iter()
+                .map(|r| (r / self.pressure_noise).powi(2))
+                .sum()
         } else {
             0.0
         };
@@ -96,7 +106,12 @@ impl Evaluation {
 
     /// Scored samples N.
     pub fn n(&self) -> usize {
-        self.force_residual.len() + if self.pressure_noise.is_finite() { self.pressure_residual.len() } else { 0 }
+        self.force_residual.len()
+            + if self.pressure_noise.is_finite() {
+                self.pressure_residual.len()
+            } else {
+                0
+            }
     }
 }
 
@@ -118,7 +133,11 @@ pub trait Subject: Sync {
 }
 
 /// Take `offsets` off each log's force, in order; returns the logs.
-pub fn subtract<T>(mut logs: Vec<T>, offsets: &[f64], force: impl Fn(&mut T) -> &mut Vec<f64>) -> Vec<T> {
+pub fn subtract<T>(
+    mut logs: Vec<T>,
+    offsets: &[f64],
+    force: impl Fn(&mut T) -> &mut Vec<f64>,
+) -> Vec<T> {
     let mut k = 0;
     for log in &mut logs {
         for f in force(log).iter_mut() {

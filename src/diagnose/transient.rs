@@ -42,7 +42,10 @@ impl Subject for TransientSubject {
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
         let logs = split(&self.logs, part);
         let preds = predict_transient(model, &logs)?;
-        let mut e = Evaluation { pressure_noise: f64::NAN, ..Default::default() };
+        let mut e = Evaluation {
+            pressure_noise: f64::NAN,
+            ..Default::default()
+        };
         let (mut since, mut p0, mut time, mut dfdt) = (vec![], vec![], vec![], vec![]);
         let mut dts = vec![];
         for (fi, pr) in preds.iter().enumerate() {
@@ -59,7 +62,11 @@ impl Subject for TransientSubject {
                 p0.push(pr.p_t0_gauge / KPA);
                 time.push(pr.t[i]);
                 let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
-                dfdt.push(if pr.t[b] > pr.t[a] { (pr.force[b] - pr.force[a]) / (pr.t[b] - pr.t[a]) } else { 0.0 });
+                dfdt.push(if pr.t[b] > pr.t[a] {
+                    (pr.force[b] - pr.force[a]) / (pr.t[b] - pr.t[a])
+                } else {
+                    0.0
+                });
             }
             dts.extend(pr.t.windows(2).map(|w| w[1] - w[0]));
         }
@@ -67,10 +74,22 @@ impl Subject for TransientSubject {
         e.dt = stats::median(&dts);
         e.single_speed = false;
         e.variables = vec![
-            Variable { name: var::SINCE_EDGE, values: since },
-            Variable { name: var::P0_LOG, values: p0 },
-            Variable { name: var::TIME, values: time },
-            Variable { name: var::DFDT, values: dfdt },
+            Variable {
+                name: var::SINCE_EDGE,
+                values: since,
+            },
+            Variable {
+                name: var::P0_LOG,
+                values: p0,
+            },
+            Variable {
+                name: var::TIME,
+                values: time,
+            },
+            Variable {
+                name: var::DFDT,
+                values: dfdt,
+            },
         ];
         Ok(e)
     }
@@ -80,7 +99,12 @@ impl Subject for TransientSubject {
     }
 
     fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
-        let logs = subtract(split(&self.logs, part), offsets, |l: &mut TransientLog| &mut l.force);
-        Box::new(TransientSubject { rig: self.rig.clone(), logs })
+        let logs = subtract(split(&self.logs, part), offsets, |l: &mut TransientLog| {
+            &mut l.force
+        });
+        Box::new(TransientSubject {
+            rig: self.rig.clone(),
+            logs,
+        })
     }
 }

@@ -18,7 +18,9 @@ pub fn lstsq(rows: &[Vec<f64>], b: &[f64]) -> Result<LinearFit> {
     let n = rows.len();
     let k = rows.first().map(Vec::len).unwrap_or(0);
     if n < k || k == 0 || b.len() != n {
-        return Err(Error::Data(format!("linear fit needs at least {k} rows with {k} columns, found {n}")));
+        return Err(Error::Data(format!(
+            "linear fit needs at least {k} rows with {k} columns, found {n}"
+        )));
     }
     let a = faer::Mat::<f64>::from_fn(n, k, |i, j| rows[i][j]);
     let rhs = faer::Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
@@ -27,13 +29,21 @@ pub fn lstsq(rows: &[Vec<f64>], b: &[f64]) -> Result<LinearFit> {
     let x = qr.solve_lstsq(&rhs);
     let coef: Vec<f64> = (0..k).map(|j| x[(j, 0)]).collect();
     if coef.iter().any(|c| !c.is_finite()) {
-        return Err(Error::Data("linear fit is singular: the data do not determine every coefficient".into()));
+        return Err(Error::Data(
+            "linear fit is singular: the data do not determine every coefficient".into(),
+        ));
     }
-    let residuals: Vec<f64> = (0..n).map(|i| b[i] - (0..k).map(|j| rows[i][j] * coef[j]).sum::<f64>()).collect();
+    let residuals: Vec<f64> = (0..n)
+        .map(|i| b[i] - (0..k).map(|j| rows[i][j] * coef[j]).sum::<f64>())
+        .collect();
     let chi2: f64 = residuals.iter().map(|r| r * r).sum();
     let jac = nalgebra::DMatrix::from_fn(n, k, |i, j| rows[i][j]);
     let covariance = super::stats::covariance_from_jacobian(&jac, chi2);
-    Ok(LinearFit { coef, covariance, residuals })
+    Ok(LinearFit {
+        coef,
+        covariance,
+        residuals,
+    })
 }
 
 #[cfg(test)]
@@ -43,7 +53,11 @@ mod tests {
     #[test]
     fn recovers_a_line_and_its_normal_equations_hold() {
         let xs: Vec<f64> = (0..50).map(|i| i as f64 * 0.1).collect();
-        let b: Vec<f64> = xs.iter().enumerate().map(|(i, x)| 2.0 * x - 1.0 + if i % 2 == 0 { 0.01 } else { -0.01 }).collect();
+        let b: Vec<f64> = xs
+            .iter()
+            .enumerate()
+            .map(|(i, x)| 2.0 * x - 1.0 + if i % 2 == 0 { 0.01 } else { -0.01 })
+            .collect();
         let rows: Vec<Vec<f64>> = xs.iter().map(|x| vec![*x, 1.0]).collect();
         let f = lstsq(&rows, &b).unwrap();
         // A^T r = 0 at the optimum, to rounding.

@@ -45,7 +45,11 @@ pub struct SolveOptions {
 
 impl Default for SolveOptions {
     fn default() -> Self {
-        SolveOptions { tol: 1e-10, patience: 200, fd_step: 1e-6 }
+        SolveOptions {
+            tol: 1e-10,
+            patience: 200,
+            fd_step: 1e-6,
+        }
     }
 }
 
@@ -58,15 +62,28 @@ pub fn numeric_jacobian<P: Problem + ?Sized>(p: &P, x: &[f64], step: f64) -> Opt
         return None;
     }
     let m = r0.len();
-    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(k.max(1));
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(k.max(1));
     let column = |j: usize| -> Option<Vec<f64>> {
-        let h = step * x[j].abs().max(scales.get(j).copied().unwrap_or(1.0).abs()).max(1e-12);
+        let h = step
+            * x[j]
+                .abs()
+                .max(scales.get(j).copied().unwrap_or(1.0).abs())
+                .max(1e-12);
         let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
         xp[j] += h;
         xm[j] -= h;
         let (mut rp, mut rm) = (Vec::with_capacity(m), Vec::with_capacity(m));
-        if p.residuals(&xp, &mut rp) && p.residuals(&xm, &mut rm) && rp.len() == m && rm.len() == m {
-            Some(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect())
+        if p.residuals(&xp, &mut rp) && p.residuals(&xm, &mut rm) && rp.len() == m && rm.len() == m
+        {
+            Some(
+                rp.iter()
+                    .zip(&rm)
+                    .map(|(a, b)| (a - b) / (2.0 * h))
+                    .collect(),
+            )
         } else if p.residuals(&xp, &mut rp) && rp.len() == m {
             Some(rp.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect())
         } else {
@@ -86,7 +103,12 @@ pub fn numeric_jacobian<P: Problem + ?Sized>(p: &P, x: &[f64], step: f64) -> Opt
             let handles: Vec<_> = (0..threads)
                 .map(|t| {
                     let column = &column;
-                    s.spawn(move || (t..k).step_by(threads).map(|j| (j, column(j))).collect::<Vec<_>>())
+                    s.spawn(move || {
+                        (t..k)
+                            .step_by(threads)
+                            .map(|j| (j, column(j)))
+                            .collect::<Vec<_>>()
+                    })
                 })
                 .collect();
             for h in handles {
@@ -130,7 +152,10 @@ impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> 
     fn residuals(&self) -> Option<DVector<f64>> {
         self.evaluations.set(self.evaluations.get() + 1);
         let mut r = Vec::new();
-        if self.problem.residuals(self.x.as_slice(), &mut r) && r.len() == self.m && r.iter().all(|v| v.is_finite()) {
+        if self.problem.residuals(self.x.as_slice(), &mut r)
+            && r.len() == self.m
+            && r.iter().all(|v| v.is_finite())
+        {
             Some(DVector::from_vec(r))
         } else {
             // Outside the domain: a cost far above any real one, so the step is rejected.
@@ -138,7 +163,8 @@ impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> 
         }
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        self.evaluations.set(self.evaluations.get() + 2 * self.x.len());
+        self.evaluations
+            .set(self.evaluations.get() + 2 * self.x.len());
         self.problem
             .jacobian(self.x.as_slice())
             .or_else(|| numeric_jacobian(self.problem, self.x.as_slice(), self.step))
@@ -148,20 +174,40 @@ impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> 
 
 /// Minimise `sum r_i(x)^2` from `x0`. Fails with [`Error::NoConvergence`] when the solver
 /// stops without a usable optimum (residuals undefined at the start, or a usage error).
-pub fn solve<P: Problem + ?Sized>(problem: &P, x0: &[f64], opts: &SolveOptions) -> Result<FitResult> {
+pub fn solve<P: Problem + ?Sized>(
+    problem: &P,
+    x0: &[f64],
+    opts: &SolveOptions,
+) -> Result<FitResult> {
     let k = problem.n_params();
     if x0.len() != k {
-        return Err(Error::Data(format!("start vector has {} entries, the problem {k} parameters", x0.len())));
+        return Err(Error::Data(format!(
+            "start vector has {} entries, the problem {k} parameters",
+            x0.len()
+        )));
     }
     let mut r0 = Vec::new();
     if !problem.residuals(x0, &mut r0) || r0.iter().any(|v| !v.is_finite()) {
-        return Err(Error::NoConvergence("the model is undefined at the starting point".into()));
+        return Err(Error::NoConvergence(
+            "the model is undefined at the starting point".into(),
+        ));
     }
     if r0.len() <= k {
-        return Err(Error::Data(format!("{} residuals cannot determine {k} parameters", r0.len())));
+        return Err(Error::Data(format!(
+            "{} residuals cannot determine {k} parameters",
+            r0.len()
+        )));
     }
-    let adapter = Adapter { problem, m: r0.len(), x: DVector::from_column_slice(x0), step: opts.fd_step, evaluations: std::cell::Cell::new(0) };
-    let lm = LevenbergMarquardt::new().with_tol(opts.tol).with_patience(opts.patience);
+    let adapter = Adapter {
+        problem,
+        m: r0.len(),
+        x: DVector::from_column_slice(x0),
+        step: opts.fd_step,
+        evaluations: std::cell::Cell::new(0),
+    };
+    let lm = LevenbergMarquardt::new()
+        .with_tol(opts.tol)
+        .with_patience(opts.patience);
     let (adapter, report) = lm.minimize(adapter);
     if report.termination.was_usage_issue() {
         return Err(Error::NoConvergence(format!("{:?}", report.termination)));
@@ -169,9 +215,17 @@ pub fn solve<P: Problem + ?Sized>(problem: &P, x0: &[f64], opts: &SolveOptions) 
     let x: Vec<f64> = adapter.x.iter().copied().collect();
     let mut r = Vec::new();
     if !problem.residuals(&x, &mut r) || r.iter().any(|v| !v.is_finite()) {
-        return Err(Error::NoConvergence(format!("the solver ended where the model is undefined ({:?})", report.termination)));
+        return Err(Error::NoConvergence(format!(
+            "the solver ended where the model is undefined ({:?})",
+            report.termination
+        )));
     }
-    if !report.termination.was_successful() && !matches!(report.termination, levenberg_marquardt::TerminationReason::LostPatience) {
+    if !report.termination.was_successful()
+        && !matches!(
+            report.termination,
+            levenberg_marquardt::TerminationReason::LostPatience
+        )
+    {
         // Stalled: still report what it reached if it improved on the start; the caller's
         // metrics show the quality.
         let c0: f64 = r0.iter().map(|v| v * v).sum();
@@ -181,7 +235,9 @@ pub fn solve<P: Problem + ?Sized>(problem: &P, x0: &[f64], opts: &SolveOptions) 
         }
     }
     let chi2: f64 = r.iter().map(|v| v * v).sum();
-    let jac = problem.jacobian(&x).or_else(|| numeric_jacobian(problem, &x, opts.fd_step));
+    let jac = problem
+        .jacobian(&x)
+        .or_else(|| numeric_jacobian(problem, &x, opts.fd_step));
     let covariance = match &jac {
         Some(j) => super::stats::covariance_from_jacobian(j, chi2),
         None => vec![vec![f64::NAN; k]; k],
@@ -213,7 +269,12 @@ mod tests {
         }
         fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
             out.clear();
-            out.extend(self.t.iter().zip(&self.y).map(|(t, y)| x[0] * (-x[1] * t).exp() - y));
+            out.extend(
+                self.t
+                    .iter()
+                    .zip(&self.y)
+                    .map(|(t, y)| x[0] * (-x[1] * t).exp() - y),
+            );
             true
         }
     }
@@ -224,13 +285,20 @@ mod tests {
         let y = t.iter().map(|t| 3.0 * (-0.7 * t).exp()).collect();
         let p = Decay { t, y };
         let f = solve(&p, &[1.0, 0.1], &SolveOptions::default()).unwrap();
-        assert!((f.params[0] - 3.0).abs() < 1e-8 && (f.params[1] - 0.7).abs() < 1e-8, "{:?}", f.params);
+        assert!(
+            (f.params[0] - 3.0).abs() < 1e-8 && (f.params[1] - 0.7).abs() < 1e-8,
+            "{:?}",
+            f.params
+        );
     }
 
     #[test]
     fn numeric_jacobian_matches_the_analytic_one() {
         let t: Vec<f64> = (0..10).map(|i| i as f64 * 0.3).collect();
-        let p = Decay { y: vec![0.0; 10], t: t.clone() };
+        let p = Decay {
+            y: vec![0.0; 10],
+            t: t.clone(),
+        };
         let j = numeric_jacobian(&p, &[2.0, 0.5], 1e-6).unwrap();
         for (i, t) in t.iter().enumerate() {
             let da = (-0.5 * t).exp();

@@ -101,16 +101,23 @@ pub fn correlation(cov: &[Vec<f64>]) -> Vec<Vec<f64>> {
 /// with `s^2 = chi2 / (N - k)`. Singular directions get infinite variance.
 pub fn covariance_from_jacobian(jac: &nalgebra::DMatrix<f64>, chi2: f64) -> Vec<Vec<f64>> {
     let (n, k) = jac.shape();
-    let s2 = if n > k { chi2 / (n - k) as f64 } else { f64::NAN };
+    let s2 = if n > k {
+        chi2 / (n - k) as f64
+    } else {
+        f64::NAN
+    };
     let jtj = jac.transpose() * jac;
     // Scale to unit diagonal before inverting: parameters differ by many orders of magnitude.
     let d: Vec<f64> = (0..k).map(|i| jtj[(i, i)].sqrt().max(1e-300)).collect();
     let scaled = nalgebra::DMatrix::from_fn(k, k, |i, j| jtj[(i, j)] / (d[i] * d[j]));
-    let inv = scaled
-        .clone()
-        .try_inverse()
-        .unwrap_or_else(|| scaled.pseudo_inverse(1e-12).unwrap_or_else(|_| nalgebra::DMatrix::from_element(k, k, f64::INFINITY)));
-    (0..k).map(|i| (0..k).map(|j| s2 * inv[(i, j)] / (d[i] * d[j])).collect()).collect()
+    let inv = scaled.clone().try_inverse().unwrap_or_else(|| {
+        scaled
+            .pseudo_inverse(1e-12)
+            .unwrap_or_else(|_| nalgebra::DMatrix::from_element(k, k, f64::INFINITY))
+    });
+    (0..k)
+        .map(|i| (0..k).map(|j| s2 * inv[(i, j)] / (d[i] * d[j])).collect())
+        .collect()
 }
 
 #[cfg(test)]
@@ -123,7 +130,9 @@ mod tests {
     fn noise_floor_finds_white_noise_on_a_smooth_signal() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let noise = Normal::new(0.0, 0.05).unwrap();
-        let x: Vec<f64> = (0..20_000).map(|i| (i as f64 * 1e-3).sin() * 100.0 + noise.sample(&mut rng)).collect();
+        let x: Vec<f64> = (0..20_000)
+            .map(|i| (i as f64 * 1e-3).sin() * 100.0 + noise.sample(&mut rng))
+            .collect();
         let f = noise_floor(&x);
         // 20k samples: the robust estimate's relative spread is about 1 %.
         assert!((f - 0.05).abs() < 0.05 * 0.05, "{f}");

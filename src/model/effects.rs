@@ -7,7 +7,9 @@ use crate::dataset::Kind;
 use crate::units::{KPA, ML, MS, NS_PER_MM};
 
 /// A physical effect of PHYSICS.md section 6.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Effect {
     /// Coulomb seal friction `F_c * sgn(v)` (pump, actuator)
@@ -47,8 +49,22 @@ pub struct ParamSpec {
     pub nominal: f64,
 }
 
-const fn p(name: &'static str, unit: &'static str, to_si: f64, lower: f64, upper: f64, nominal: f64) -> ParamSpec {
-    ParamSpec { name, unit, to_si, lower, upper, nominal }
+const fn p(
+    name: &'static str,
+    unit: &'static str,
+    to_si: f64,
+    lower: f64,
+    upper: f64,
+    nominal: f64,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        unit,
+        to_si,
+        lower,
+        upper,
+        nominal,
+    }
 }
 
 impl Effect {
@@ -90,7 +106,11 @@ impl Effect {
         let mut out = Vec::new();
         for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let e = Effect::from_name(name).ok_or_else(|| {
-                format!("unknown effect `{name}`; {} effects are: {}", kind.name(), Effect::names_for(kind).join(", "))
+                format!(
+                    "unknown effect `{name}`; {} effects are: {}",
+                    kind.name(),
+                    Effect::names_for(kind).join(", ")
+                )
             })?;
             if !e.applies_to(kind) {
                 return Err(format!(
@@ -110,15 +130,25 @@ impl Effect {
 
     /// The names of the effects that apply to `kind`.
     pub fn names_for(kind: Kind) -> Vec<&'static str> {
-        Effect::ALL.into_iter().filter(|e| e.applies_to(kind)).map(Effect::name).collect()
+        Effect::ALL
+            .into_iter()
+            .filter(|e| e.applies_to(kind))
+            .map(Effect::name)
+            .collect()
     }
 
     /// Whether the effect applies to a kind of test.
     pub fn applies_to(self, kind: Kind) -> bool {
         use Effect::*;
         match kind {
-            Kind::Pump => matches!(self, SealFriction | ViscousFriction | DeadVolume | ValveCracking | Polytropic | Leak),
-            Kind::Actuator => matches!(self, SealFriction | ViscousFriction | DeadVolume | Polytropic | Leak),
+            Kind::Pump => matches!(
+                self,
+                SealFriction | ViscousFriction | DeadVolume | ValveCracking | Polytropic | Leak
+            ),
+            Kind::Actuator => matches!(
+                self,
+                SealFriction | ViscousFriction | DeadVolume | Polytropic | Leak
+            ),
             Kind::Transient => matches!(self, ValveDelay | PressureDependence | LineResonance),
         }
     }
@@ -137,7 +167,10 @@ impl Effect {
         const LEAK_ACT: [ParamSpec; 1] = [p("tau", "s", 1.0, 1.0, 1e6, 120.0)];
         const DELAY: [ParamSpec; 1] = [p("tau_d", "ms", MS, 0.0, 200.0, 12.0)];
         const BETA: [ParamSpec; 1] = [p("beta", "", 1.0, -3.0, 3.0, 0.4)];
-        const LINE: [ParamSpec; 2] = [p("f_r", "Hz", 1.0, 1.0, 2000.0, 40.0), p("zeta_r", "", 1.0, 0.0, 2.0, 0.06)];
+        const LINE: [ParamSpec; 2] = [
+            p("f_r", "Hz", 1.0, 1.0, 2000.0, 40.0),
+            p("zeta_r", "", 1.0, 0.0, 2.0, 0.06),
+        ];
         match (self, kind) {
             (SealFriction, Kind::Pump) => &SEAL_PUMP,
             (SealFriction, _) => &SEAL_ACT,
@@ -175,8 +208,14 @@ mod tests {
     #[test]
     fn lists_refuse_effects_of_other_kinds() {
         assert!(Effect::parse_list("valve-delay", Kind::Pump).is_err());
-        assert_eq!(Effect::parse_list("leak, seal-friction", Kind::Pump).unwrap(), vec![Effect::SealFriction, Effect::Leak]);
+        assert_eq!(
+            Effect::parse_list("leak, seal-friction", Kind::Pump).unwrap(),
+            vec![Effect::SealFriction, Effect::Leak]
+        );
         let e = Effect::parse_list("seal-fiction", Kind::Pump).unwrap_err();
-        assert!(e.contains("seal-fiction") && e.contains("seal-friction"), "{e}");
+        assert!(
+            e.contains("seal-fiction") && e.contains("seal-friction"),
+            "{e}"
+        );
     }
 }

@@ -7,5 +7,5 @@ pub mod pump;
 
 pub use effects::{Effect, ParamSpec};
 pub mod actuator;
-pub mod transient;
 pub mod lumped;
+pub mod transient;

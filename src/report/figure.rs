@@ -29,11 +29,21 @@ pub struct Series {
 impl Series {
     /// A line series.
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>, color: usize) -> Series {
-        Series { name: name.into(), points, style: Style::Line, color }
+        Series {
+            name: name.into(),
+            points,
+            style: Style::Line,
+            color,
+        }
     }
     /// A dot series.
     pub fn dots(name: impl Into<String>, points: Vec<(f64, f64)>, color: usize) -> Series {
-        Series { name: name.into(), points, style: Style::Dots, color }
+        Series {
+            name: name.into(),
+            points,
+            style: Style::Dots,
+            color,
+        }
     }
 }
 
@@ -78,8 +88,17 @@ pub fn thin(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
 
 impl Figure {
     /// A figure with a title and axis labels.
-    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Figure {
-        Figure { title: title.into(), x_label: x_label.into(), y_label: y_label.into(), ..Default::default() }
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Figure {
+        Figure {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            ..Default::default()
+        }
     }
 
     /// Add a series.
@@ -89,7 +108,12 @@ impl Figure {
     }
 
     fn bounds(&self) -> ((f64, f64), (f64, f64)) {
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for s in &self.series {
             for &(x, y) in &s.points {
                 if x.is_finite() && y.is_finite() {
@@ -119,7 +143,8 @@ impl Figure {
         let mut out = String::new();
         {
             let root = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
-            let e = |e: &dyn std::fmt::Display| Error::Data(format!("drawing \"{}\": {e}", self.title));
+            let e =
+                |e: &dyn std::fmt::Display| Error::Data(format!("drawing \"{}\": {e}", self.title));
             root.fill(&WHITE).map_err(|x| e(&x))?;
             let ((x0, x1), (y0, y1)) = self.bounds();
             let mut chart = ChartBuilder::on(&root)
@@ -145,16 +170,28 @@ impl Figure {
                             if run.is_empty() {
                                 continue;
                             }
-                            let ann = chart.draw_series(LineSeries::new(run.iter().copied(), c.stroke_width(2))).map_err(|x| e(&x))?;
+                            let ann = chart
+                                .draw_series(LineSeries::new(
+                                    run.iter().copied(),
+                                    c.stroke_width(2),
+                                ))
+                                .map_err(|x| e(&x))?;
                             if first {
-                                ann.label(&s.name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                                ann.label(&s.name).legend(move |(x, y)| {
+                                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                                });
                                 first = false;
                             }
                         }
                     }
                     Style::Dots => {
                         chart
-                            .draw_series(s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()).map(|&p| Circle::new(p, 2, c.filled())))
+                            .draw_series(
+                                s.points
+                                    .iter()
+                                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                                    .map(|&p| Circle::new(p, 2, c.filled())),
+                            )
                             .map_err(|x| e(&x))?
                             .label(&s.name)
                             .legend(move |(x, y)| Circle::new((x + 9, y), 3, c.filled()));
@@ -167,7 +204,9 @@ impl Figure {
                     .draw_series(LineSeries::new(vec![(x0, *y), (x1, *y)], c.stroke_width(1)))
                     .map_err(|x| e(&x))?
                     .label(name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1))
+                    });
             }
             if !self.series.is_empty() {
                 chart
@@ -209,11 +248,25 @@ mod tests {
     #[test]
     fn draws_an_svg_with_labels_and_legend() {
         let f = Figure::new("force against d", "d (mm)", "force (N)")
-            .with(Series::dots("measured", (0..50).map(|i| (i as f64, (i as f64).sqrt())).collect(), 0))
-            .with(Series::line("model", (0..50).map(|i| (i as f64, (i as f64).sqrt())).collect(), 1));
+            .with(Series::dots(
+                "measured",
+                (0..50).map(|i| (i as f64, (i as f64).sqrt())).collect(),
+                0,
+            ))
+            .with(Series::line(
+                "model",
+                (0..50).map(|i| (i as f64, (i as f64).sqrt())).collect(),
+                1,
+            ));
         let svg = f.to_svg(600, 400).unwrap();
         assert!(svg.starts_with("<svg"));
-        for s in ["force against d", "d (mm)", "force (N)", "measured", "model"] {
+        for s in [
+            "force against d",
+            "d (mm)",
+            "force (N)",
+            "measured",
+            "model",
+        ] {
             assert!(svg.contains(s), "missing {s}");
         }
     }

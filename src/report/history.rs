@@ -26,7 +26,12 @@ pub fn waterfall_svg(title: &str, rungs: &[Rung], noise_floor: f64) -> Result<St
         let root = SVGBackend::with_string(&mut out, (900, 520)).into_drawing_area();
         let e = |x: &dyn std::fmt::Display| Error::Data(format!("drawing the waterfall: {x}"));
         root.fill(&WHITE).map_err(|x| e(&x))?;
-        let top = rungs.iter().flat_map(|r| [Some(r.rmse), r.heldout]).flatten().fold(noise_floor, f64::max) * 1.15;
+        let top = rungs
+            .iter()
+            .flat_map(|r| [Some(r.rmse), r.heldout])
+            .flatten()
+            .fold(noise_floor, f64::max)
+            * 1.15;
         let n = rungs.len().max(1);
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 18))
@@ -46,12 +51,21 @@ pub fn waterfall_svg(title: &str, rungs: &[Rung], noise_floor: f64) -> Result<St
         chart
             .draw_series(rungs.iter().enumerate().map(|(i, r)| {
                 let y = r.rmse.max(r.heldout.unwrap_or(0.0));
-                Text::new(format!("{} {}", r.label, r.effects), (i as f64 + 0.1, y + 0.03 * top), ("sans-serif", 13))
+                Text::new(
+                    format!("{} {}", r.label, r.effects),
+                    (i as f64 + 0.1, y + 0.03 * top),
+                    ("sans-serif", 13),
+                )
             }))
             .map_err(|x| e(&x))?;
         let train = color(1);
         chart
-            .draw_series(rungs.iter().enumerate().map(|(i, r)| Rectangle::new([(i as f64 + 0.15, 0.0), (i as f64 + 0.5, r.rmse)], train.filled())))
+            .draw_series(rungs.iter().enumerate().map(|(i, r)| {
+                Rectangle::new(
+                    [(i as f64 + 0.15, 0.0), (i as f64 + 0.5, r.rmse)],
+                    train.filled(),
+                )
+            }))
             .map_err(|x| e(&x))?
             .label("training RMSE")
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], train.filled()));
@@ -59,7 +73,9 @@ pub fn waterfall_svg(title: &str, rungs: &[Rung], noise_floor: f64) -> Result<St
         if rungs.iter().any(|r| r.heldout.is_some()) {
             chart
                 .draw_series(rungs.iter().enumerate().filter_map(|(i, r)| {
-                    r.heldout.map(|h| Rectangle::new([(i as f64 + 0.5, 0.0), (i as f64 + 0.85, h)], held.filled()))
+                    r.heldout.map(|h| {
+                        Rectangle::new([(i as f64 + 0.5, 0.0), (i as f64 + 0.85, h)], held.filled())
+                    })
                 }))
                 .map_err(|x| e(&x))?
                 .label("RMSE on the --data set")
@@ -67,7 +83,10 @@ pub fn waterfall_svg(title: &str, rungs: &[Rung], noise_floor: f64) -> Result<St
         }
         let nf = color(2);
         chart
-            .draw_series(LineSeries::new(vec![(0.0, noise_floor), (n as f64, noise_floor)], nf.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                vec![(0.0, noise_floor), (n as f64, noise_floor)],
+                nf.stroke_width(2),
+            ))
             .map_err(|x| e(&x))?
             .label(format!("noise floor {noise_floor:.3} N"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], nf.stroke_width(2)));
@@ -95,8 +114,18 @@ mod tests {
     #[test]
     fn a_ladder_draws_with_its_labels() {
         let rungs = vec![
-            Rung { label: "v0001".into(), effects: "baseline".into(), rmse: 1.2, heldout: Some(1.3) },
-            Rung { label: "v0002".into(), effects: "seal-friction".into(), rmse: 0.06, heldout: Some(0.061) },
+            Rung {
+                label: "v0001".into(),
+                effects: "baseline".into(),
+                rmse: 1.2,
+                heldout: Some(1.3),
+            },
+            Rung {
+                label: "v0002".into(),
+                effects: "seal-friction".into(),
+                rmse: 0.06,
+                heldout: Some(0.061),
+            },
         ];
         let svg = waterfall_svg("pump", &rungs, 0.05).unwrap();
         assert!(svg.contains("v0002 seal-friction") && svg.contains("noise floor"));

@@ -46,7 +46,11 @@ fn sigmoid(x: f64) -> f64 {
 impl BoyleLayout {
     /// The layout for these effects and logs, with ranges around the rig's nominal values.
     pub fn new(effects: Vec<Effect>, logs: usize, rig: &Rig) -> BoyleLayout {
-        let (v, b1, b2) = (rig.tank_volume / ML, rig.pump_bore1 / MM, rig.pump_bore2 / MM);
+        let (v, b1, b2) = (
+            rig.tank_volume / ML,
+            rig.pump_bore1 / MM,
+            rig.pump_bore2 / MM,
+        );
         let (l2, dmax) = (rig.pump_l2 / MM, rig.pump_initial_length / MM);
         BoyleLayout {
             effects,
@@ -66,7 +70,10 @@ impl BoyleLayout {
     fn l1_of(&self, l2: f64, x: f64) -> (f64, f64) {
         let lo = l2 + 0.05;
         let s = sigmoid(x);
-        (lo + (self.d_max - lo) * s, (self.d_max - lo) * s * (1.0 - s))
+        (
+            lo + (self.d_max - lo) * s,
+            (self.d_max - lo) * s * (1.0 - s),
+        )
     }
 
     /// Geometric parameter `i` (file units) at solver value `x`, and its derivative.
@@ -85,7 +92,11 @@ impl BoyleLayout {
     /// The solver value of geometric parameter `i` at file value `v` (clamped inside its range).
     fn geo_inv(&self, i: usize, v: f64) -> f64 {
         let (lo, hi, log) = self.bounds[i];
-        let u = if log { (v.max(1e-300).ln() - lo.ln()) / (hi.ln() - lo.ln()) } else { (v - lo) / (hi - lo) };
+        let u = if log {
+            (v.max(1e-300).ln() - lo.ln()) / (hi.ln() - lo.ln())
+        } else {
+            (v - lo) / (hi - lo)
+        };
         Self::logit(u)
     }
 

@@ -87,7 +87,11 @@ fn the_forward_difference_jacobian_matches_central_differences() {
     ];
     let rig = Rig::default();
     let prepared = super::super::prepare::prepare(&logs, &rig).unwrap();
-    let layout = BoyleLayout::new(vec![Effect::SealFriction, Effect::Polytropic, Effect::Leak], 2, &rig);
+    let layout = BoyleLayout::new(
+        vec![Effect::SealFriction, Effect::Polytropic, Effect::Leak],
+        2,
+        &rig,
+    );
     let problem = BoyleProblem {
         logs: &prepared,
         layout: layout.clone(),
