@@ -4,6 +4,7 @@ use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
+use sysid::diagnose::Part;
 use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid report`.
@@ -36,6 +37,28 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         Kind::Actuator => sysid::report::actuator::write(&model, &ds, &out)?,
         Kind::Transient => sysid::report::transient::write(&model, &ds, &out)?,
     };
+    let mut files = files;
+    if let Some(parent_path) = model
+        .parent
+        .as_deref()
+        .map(PathBuf::from)
+        .filter(|p| p.is_file())
+    {
+        let parent = ModelFile::load(&parent_path)?;
+        let subject = super::diagnose::subject(model.kind, &ds)?;
+        let (me, them) = (
+            subject.evaluate(&model, Part::All)?,
+            subject.evaluate(&parent, Part::All)?,
+        );
+        let label = |m: &ModelFile| format!("v{:04}", m.version);
+        files.push(sysid::report::lineage::write_parent_comparison(
+            &label(&model),
+            &me,
+            &label(&parent),
+            &them,
+            &out,
+        )?);
+    }
     for f in &files {
         println!("{}", f.display());
     }

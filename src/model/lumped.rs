@@ -70,6 +70,45 @@ pub struct PneumaticModel<P: PumpForce = PumpModel> {
 }
 
 impl PneumaticModel<PumpModel> {
+    /// Load the newest model of each kind from a fits folder (`DIR/pump/vNNNN.json`,
+    /// `DIR/actuator/...`, `DIR/transient/...`), what a trajectory optimiser starts from.
+    ///
+    /// ```
+    /// use sysid::model::lumped::{PneumaticModel, PneuState};
+    /// // the models fitted from the shipped demo data
+    /// let m = PneumaticModel::from_fits_dir(std::path::Path::new("fits")).unwrap();
+    /// // compressing the leg at 0.2 m/s against a tank at 150 kPa gauge: the pump resists
+    /// let s = PneuState { d: 0.03, d_dot: -0.2, p_tank_gauge: 150e3, valve_open: false, t_since_open: 0.0 };
+    /// let (f, dfdd) = (m.force(&s), m.dforce_dd(&s));
+    /// assert!(f > 0.0 && dfdd.is_finite());
+    /// // extending with the valve open, 50 ms after the command: the actuator pushes
+    /// let s = PneuState { d: 0.02, d_dot: 0.5, p_tank_gauge: 200e3, valve_open: true, t_since_open: 0.05 };
+    /// assert!(m.force(&s) > 0.0);
+    /// ```
+    pub fn from_fits_dir(dir: &std::path::Path) -> Result<PneumaticModel<PumpModel>> {
+        let newest = |kind: crate::dataset::Kind| -> Result<ModelFile> {
+            let sub = dir.join(kind.name());
+            let (_, path) =
+                crate::modelfile::versions(&sub)?
+                    .pop()
+                    .ok_or_else(|| crate::Error::File {
+                        path: sub.clone(),
+                        message: format!(
+                            "no {} model file (vNNNN.json); fit one with `sysid fit-{}`",
+                            kind.name(),
+                            kind.name()
+                        ),
+                    })?;
+            ModelFile::load(&path)
+        };
+        use crate::dataset::Kind;
+        Self::from_model_files(
+            &newest(Kind::Pump)?,
+            &newest(Kind::Actuator)?,
+            &newest(Kind::Transient)?,
+        )
+    }
+
     /// Load from a pump, an actuator and a transient model file.
     pub fn from_model_files(
         pump: &ModelFile,

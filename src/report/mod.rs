@@ -4,6 +4,7 @@
 pub mod figure;
 pub mod history;
 pub mod index;
+pub mod lineage;
 
 pub use figure::{Figure, Series, Style};
 pub mod actuator;
