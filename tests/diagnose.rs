@@ -134,13 +134,24 @@ fn check_found(kind: Kind, effect: Effect, values: &[f64], seed: u64, rig: &[(&s
 
 #[test]
 fn every_pump_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 6] = [
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 12] = [
         (Effect::SealFriction, &[1.0], 21, &[("V_t", 185.0)]),
+        (
+            Effect::SealFriction,
+            &[2.1],
+            121,
+            &[("l2", 48.0), ("l1", 55.0)],
+        ),
         (Effect::ViscousFriction, &[0.08], 22, &[("l1", 57.0)]),
+        (Effect::ViscousFriction, &[0.03], 122, &[("V_t", 230.0)]),
         (Effect::DeadVolume, &[2.0], 23, &[("V_t", 215.0)]),
+        (Effect::DeadVolume, &[1.2], 123, &[("bore2", 16.8)]),
         (Effect::ValveCracking, &[15.0], 24, &[]),
+        (Effect::ValveCracking, &[8.0], 124, &[("V_t", 170.0)]),
         (Effect::Polytropic, &[1.2], 25, &[("bore1", 14.2)]),
+        (Effect::Polytropic, &[1.1], 125, &[("V_t", 240.0)]),
         (Effect::Leak, &[300.0], 26, &[]),
+        (Effect::Leak, &[700.0], 126, &[("l1", 57.0)]),
     ];
     for (e, v, seed, rig) in cases {
         check_found(Kind::Pump, e, v, seed, rig);
@@ -149,12 +160,17 @@ fn every_pump_effect_is_found_alone() {
 
 #[test]
 fn every_actuator_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 5] = [
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 10] = [
         (Effect::SealFriction, &[2.5], 31, &[("V_t", 190.0)]),
+        (Effect::SealFriction, &[1.4], 131, &[("bore_pa", 32.0)]),
         (Effect::ViscousFriction, &[0.06], 32, &[]),
+        (Effect::ViscousFriction, &[0.1], 132, &[("V_t", 225.0)]),
         (Effect::DeadVolume, &[10.0], 33, &[("bore_pa", 33.0)]),
+        (Effect::DeadVolume, &[6.0], 133, &[("V_t", 180.0)]),
         (Effect::Polytropic, &[1.25], 34, &[]),
+        (Effect::Polytropic, &[1.1], 134, &[("bore_pa", 33.5)]),
         (Effect::Leak, &[90.0], 35, &[("V_t", 210.0)]),
+        (Effect::Leak, &[200.0], 135, &[]),
     ];
     for (e, v, seed, rig) in cases {
         check_found(Kind::Actuator, e, v, seed, rig);
@@ -163,10 +179,13 @@ fn every_actuator_effect_is_found_alone() {
 
 #[test]
 fn every_transient_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 3] = [
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 6] = [
         (Effect::ValveDelay, &[15.0], 41, &[("f_n", 9.0)]),
+        (Effect::ValveDelay, &[6.0], 141, &[("zeta", 0.75)]),
         (Effect::PressureDependence, &[0.3], 42, &[]),
+        (Effect::PressureDependence, &[0.5], 142, &[("f_n", 11.0)]),
         (Effect::LineResonance, &[45.0, 0.08], 43, &[("zeta", 0.65)]),
+        (Effect::LineResonance, &[35.0, 0.05], 143, &[("f_n", 10.5)]),
     ];
     for (e, v, seed, rig) in cases {
         check_found(Kind::Transient, e, v, seed, rig);
@@ -207,7 +226,13 @@ fn clean_data_gets_no_recommendation_for_any_kind() {
         let cfg = config(kind, seed, &[], &[("V_t", 195.0)]);
         let s = subject(&cfg, kind);
         let d = diagnose(s.as_ref(), &baseline(s.as_ref(), kind, &[])).unwrap();
-        assert_eq!(d.recommended, None, "{}: {}", kind.name(), d.verdict);
+        assert_eq!(
+            d.recommended,
+            None,
+            "{} seed {seed}: {}",
+            kind.name(),
+            d.verdict
+        );
     }
 }
 
