@@ -219,6 +219,19 @@ impl ModelFile {
         }
     }
 
+    /// The effects for people: `"seal-friction, leak"`, or `"baseline"` when there are none.
+    pub fn effects_label(&self) -> String {
+        if self.effects.is_empty() {
+            "baseline".to_string()
+        } else {
+            self.effects
+                .iter()
+                .map(|e| e.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    }
+
     /// A parameter's value in file units, if present.
     pub fn value(&self, name: &str) -> Option<f64> {
         self.parameters.get(name).map(|p| p.value)

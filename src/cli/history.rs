@@ -53,15 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             }
             None => None,
         };
-        let effects = if m.effects.is_empty() {
-            "baseline".to_string()
-        } else {
-            m.effects
-                .iter()
-                .map(|e| e.name())
-                .collect::<Vec<_>>()
-                .join("+")
-        };
+        let effects = m.effects_label();
         rungs.push(Rung {
             label: format!("v{:04}", m.version),
             effects: effects.clone(),

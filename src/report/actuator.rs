@@ -19,16 +19,7 @@ const MAX_POINTS: usize = 1500;
 pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>> {
     let logs = data.actuator_logs()?;
     let preds = predict_actuator(model, &logs)?;
-    let effects = if model.effects.is_empty() {
-        "baseline".to_string()
-    } else {
-        model
-            .effects
-            .iter()
-            .map(|e| e.name())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let effects = model.effects_label();
     let title = |what: &str| format!("actuator v{:04} ({effects}): {what}", model.version);
     let mut force = Figure::new(
         title("force against extension"),

@@ -94,15 +94,7 @@ fn svgs(dir: &Path) -> Result<Vec<String>> {
 
 fn model_section(html: &mut String, m: &ModelFile, path: &Path, reports_dir: &Path) -> Result<()> {
     let stem = format!("{}-v{:04}", m.kind.name(), m.version);
-    let effects = if m.effects.is_empty() {
-        "baseline".to_string()
-    } else {
-        m.effects
-            .iter()
-            .map(|e| e.name())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let effects = m.effects_label();
     let _ = write!(
         html,
         "<div class=\"model\" id=\"{id}\"><h3>{kind} v{v:04} &middot; {model}</h3>\n<p>effects: <b>{effects}</b><br>parent: {parent}<br><span class=\"muted\">{path} &middot; written {created} by sysid {tool}</span></p>\n",
