@@ -71,7 +71,7 @@ pub struct RegimeSummary {
     pub n: usize,
     /// RMS force residual, N
     pub rmse_force_n: f64,
-    /// mean force residual, N (a bias shows here)
+    /// mean force residual (measured minus model), N: a bias shows here
     pub mean_force_n: f64,
 }
 

@@ -257,7 +257,8 @@ pub(crate) fn summarise(
     for (p, pr) in prepared.iter().zip(preds) {
         let (mut fs, mut fm) = (0.0, 0.0);
         for i in 0..p.t.len() {
-            let r = pr.force[i] - p.force[i];
+            // measured minus model, as every residual in sysid
+            let r = p.force[i] - pr.force[i];
             let e = by.entry(pr.regime[i]).or_insert((0, 0.0, 0.0));
             e.0 += 1;
             e.1 += r * r;

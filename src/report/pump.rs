@@ -42,7 +42,7 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     let mut res_d = Figure::new(
         title("residual against length"),
         "pump length d (mm)",
-        "model - measured force (N)",
+        "measured - model force (N)",
     );
     for g in Regime::ALL {
         let mut pts = vec![];
@@ -51,7 +51,7 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
             for i in 0..l.t.len() {
                 if p.regime[i] == g {
                     pts.push((l.d[i] / MM, p.force[i]));
-                    res.push((l.d[i] / MM, p.force[i] - l.force[i]));
+                    res.push((l.d[i] / MM, l.force[i] - p.force[i]));
                 }
             }
         }
@@ -79,7 +79,7 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     let mut res_t = Figure::new(
         title("residual against time"),
         "time (s)",
-        "model - measured force (N)",
+        "measured - model force (N)",
     );
     let mut tank = Figure::new(
         title("tank pressure"),
@@ -94,8 +94,8 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
             .unwrap_or_default();
         let r: Vec<(f64, f64)> =
             l.t.iter()
-                .zip(p.force.iter().zip(&l.force))
-                .map(|(t, (a, b))| (*t, a - b))
+                .zip(l.force.iter().zip(&p.force))
+                .map(|(t, (measured, model))| (*t, measured - model))
                 .collect();
         res_t.series.push(Series::dots(
             name.clone(),
