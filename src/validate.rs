@@ -78,8 +78,26 @@ fn base_bounds(kind: Kind, name: &str, m: &ModelFile) -> Option<(f64, f64)> {
     }
 }
 
-/// Schema, finiteness and physical bounds of one loaded model file.
+/// Schema, finiteness and physical bounds of one loaded model file: its parameters
+/// ([`check_parameters`]) and its metrics.
 pub fn check_model(path: &Path, m: &ModelFile) -> Vec<Failure> {
+    let mut out = check_parameters(path, m);
+    for (name, v) in [
+        ("rmse.force_n", m.metrics.rmse.force_n),
+        ("noise_floor.force_n", m.metrics.noise_floor.force_n),
+    ] {
+        if !v.is_finite() || v < 0.0 {
+            out.push(Failure {
+                file: path.to_path_buf(),
+                what: format!("metric {name} is not a finite non-negative number ({v})"),
+            });
+        }
+    }
+    out
+}
+
+/// Every parameter finite and inside its physical bounds, `l2 < l1`, a stable transient.
+pub fn check_parameters(path: &Path, m: &ModelFile) -> Vec<Failure> {
     let mut out = vec![];
     let fail = |what: String| Failure {
         file: path.to_path_buf(),
@@ -133,16 +151,6 @@ pub fn check_model(path: &Path, m: &ModelFile) -> Vec<Failure> {
                     "the transient is not stable: omega_n = {wn}, zeta = {zeta}"
                 )));
             }
-        }
-    }
-    for (name, v) in [
-        ("rmse.force_n", m.metrics.rmse.force_n),
-        ("noise_floor.force_n", m.metrics.noise_floor.force_n),
-    ] {
-        if !v.is_finite() || v < 0.0 {
-            out.push(fail(format!(
-                "metric {name} is not a finite non-negative number ({v})"
-            )));
         }
     }
     out

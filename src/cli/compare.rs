@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use sysid::dataset::Dataset;
 use sysid::diagnose::compare::{compare, Comparison, GroupFit};
 use sysid::diagnose::Part;
 use sysid::modelfile::ModelFile;
@@ -25,15 +24,7 @@ pub struct Args {
 /// Run `sysid compare`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let model = ModelFile::load(&args.model_file)?;
-    let ds = Dataset::open(&args.dataset)?;
-    if ds.files(model.kind).is_empty() {
-        anyhow::bail!(
-            "{}: no {} logs in this data set ({}/)",
-            args.dataset.display(),
-            model.kind.name(),
-            model.kind.subdir()
-        );
-    }
+    let ds = super::open_with(&args.dataset, model.kind)?;
     let subject = super::diagnose::subject(model.kind, &ds)?;
     let e = subject.evaluate(&model, Part::All)?;
     let window = ((args.window / e.dt).round() as usize).max(2);

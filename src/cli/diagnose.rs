@@ -39,15 +39,7 @@ pub fn subject(kind: Kind, ds: &Dataset) -> anyhow::Result<Box<dyn Subject>> {
 /// Run `sysid diagnose`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let model = ModelFile::load(&args.model_file)?;
-    let ds = Dataset::open(&args.dataset)?;
-    if ds.files(model.kind).is_empty() {
-        anyhow::bail!(
-            "{}: no {} logs in this data set ({}/)",
-            args.dataset.display(),
-            model.kind.name(),
-            model.kind.subdir()
-        );
-    }
+    let ds = super::open_with(&args.dataset, model.kind)?;
     eprintln!(
         "diagnosing {} on {} {} log(s): fitting every candidate effect ...",
         args.model_file.display(),

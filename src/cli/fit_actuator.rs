@@ -4,7 +4,7 @@
 use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use sysid::dataset::{Dataset, Kind};
+use sysid::dataset::Kind;
 use sysid::fit::actuator::{fit_actuator, start_values, ActuatorOptions};
 use sysid::modelfile::ModelFile;
 
@@ -39,14 +39,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         parent.as_ref(),
         &args.add,
     )?;
-    let ds = Dataset::open(&args.path)?;
-    if ds.actuator.is_empty() {
-        anyhow::bail!(
-            "{}: no actuator logs (expected .csv files in {}/instron/actuator)",
-            args.path.display(),
-            ds.root.display()
-        );
-    }
+    let ds = super::open_with(&args.path, Kind::Actuator)?;
     let logs = ds.actuator_logs()?;
     let start = parent.as_ref().map(start_values);
     let fit =

@@ -4,7 +4,7 @@
 use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use sysid::dataset::{Dataset, Kind};
+use sysid::dataset::Kind;
 use sysid::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind, Start};
 use sysid::modelfile::ModelFile;
 
@@ -46,15 +46,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
     let effects =
         super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &args.add)?;
-    let ds = Dataset::open(&args.path)?;
-    if ds.pump.is_empty() {
-        return Err(bad(format!(
-            "{}: no pump logs (expected log files in {}/instron/pump)",
-            args.path.display(),
-            ds.root.display()
-        ))
-        .into());
-    }
+    let ds = super::open_with(&args.path, Kind::Pump)?;
     let logs = ds.pump_logs()?;
     let start = match (&args.from, &parent) {
         (Some(p), Some(m)) => Some(Start::from_model_file(m, Some(p))),

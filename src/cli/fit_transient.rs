@@ -5,7 +5,7 @@
 use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use sysid::dataset::{Dataset, Kind};
+use sysid::dataset::Kind;
 use sysid::fit::actuator::start_values;
 use sysid::fit::transient::{fit_transient, TransientOptions};
 use sysid::modelfile::ModelFile;
@@ -44,14 +44,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         parent.as_ref(),
         &args.add,
     )?;
-    let ds = Dataset::open(&args.path)?;
-    if ds.transient.is_empty() {
-        anyhow::bail!(
-            "{}: no transient logs (expected .csv files in {}/transient)",
-            args.path.display(),
-            ds.root.display()
-        );
-    }
+    let ds = super::open_with(&args.path, Kind::Transient)?;
     let logs = ds.transient_logs()?;
     let static_model = args
         .static_model

@@ -35,6 +35,26 @@ pub fn report_error(e: &anyhow::Error) -> ExitCode {
     }
 }
 
+/// Open the data set at `path` and check it holds logs of `kind`; a data set without them
+/// is bad input (exit code 2) with a message naming the folder they belong in.
+pub fn open_with(
+    path: &std::path::Path,
+    kind: sysid::dataset::Kind,
+) -> anyhow::Result<sysid::dataset::Dataset> {
+    let ds = sysid::dataset::Dataset::open(path)?;
+    if ds.files(kind).is_empty() {
+        return Err(sysid::Error::Data(format!(
+            "{}: no {} logs (expected log files in {}/{})",
+            path.display(),
+            kind.name(),
+            ds.root.display(),
+            kind.subdir()
+        ))
+        .into());
+    }
+    Ok(ds)
+}
+
 /// Print `value` as pretty JSON on stdout (a closed pipe is not an error).
 pub fn print_json(value: &serde_json::Value) {
     use std::io::Write;

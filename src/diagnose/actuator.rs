@@ -99,30 +99,12 @@ impl Subject for ActuatorSubject {
         let within = speeds.iter().filter(|s| **s >= lo && **s <= hi).count();
         e.single_speed = within as f64 >= 0.95 * speeds.len() as f64;
         e.variables = vec![
-            Variable {
-                name: var::DIRECTION,
-                values: dir,
-            },
-            Variable {
-                name: var::SPEED,
-                values: speed,
-            },
-            Variable {
-                name: var::D,
-                values: d,
-            },
-            Variable {
-                name: var::PRESSURE,
-                values: p,
-            },
-            Variable {
-                name: var::TIME,
-                values: time,
-            },
-            Variable {
-                name: var::P0_LOG,
-                values: p0,
-            },
+            Variable::new(var::DIRECTION, dir),
+            Variable::new(var::SPEED, speed),
+            Variable::new(var::D, d),
+            Variable::new(var::PRESSURE, p),
+            Variable::new(var::TIME, time),
+            Variable::new(var::P0_LOG, p0),
         ];
         Ok(e)
     }

@@ -190,10 +190,8 @@ fn sound_fit<S: Subject + ?Sized>(
     part: Part,
 ) -> Result<ModelFile> {
     let m = subject.fit(effects, start, part)?;
-    let bad = crate::validate::check_model(std::path::Path::new("candidate"), &m);
-    let bad: Vec<String> = bad
+    let bad: Vec<String> = crate::validate::check_parameters(std::path::Path::new("candidate"), &m)
         .into_iter()
-        .filter(|f| !f.what.starts_with("metric"))
         .map(|f| f.what)
         .collect();
     if bad.is_empty() {

@@ -144,26 +144,11 @@ impl Subject for PumpSubject {
         e.dt = stats::median(&dts);
         e.single_speed = single_speed(logs);
         e.variables = vec![
-            Variable {
-                name: var::DIRECTION,
-                values: dir,
-            },
-            Variable {
-                name: var::SPEED,
-                values: speed,
-            },
-            Variable {
-                name: var::D,
-                values: d,
-            },
-            Variable {
-                name: var::PRESSURE,
-                values: p,
-            },
-            Variable {
-                name: var::TIME,
-                values: time,
-            },
+            Variable::new(var::DIRECTION, dir),
+            Variable::new(var::SPEED, speed),
+            Variable::new(var::D, d),
+            Variable::new(var::PRESSURE, p),
+            Variable::new(var::TIME, time),
         ];
         Ok(e)
     }

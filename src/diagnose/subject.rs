@@ -27,6 +27,13 @@ pub struct Variable {
     pub values: Vec<f64>,
 }
 
+impl Variable {
+    /// A named variable.
+    pub fn new(name: &'static str, values: Vec<f64>) -> Variable {
+        Variable { name, values }
+    }
+}
+
 /// A model evaluated on data, sample by sample.
 #[derive(Debug, Clone, Default)]
 pub struct Evaluation {

@@ -74,22 +74,10 @@ impl Subject for TransientSubject {
         e.dt = stats::median(&dts);
         e.single_speed = false;
         e.variables = vec![
-            Variable {
-                name: var::SINCE_EDGE,
-                values: since,
-            },
-            Variable {
-                name: var::P0_LOG,
-                values: p0,
-            },
-            Variable {
-                name: var::TIME,
-                values: time,
-            },
-            Variable {
-                name: var::DFDT,
-                values: dfdt,
-            },
+            Variable::new(var::SINCE_EDGE, since),
+            Variable::new(var::P0_LOG, p0),
+            Variable::new(var::TIME, time),
+            Variable::new(var::DFDT, dfdt),
         ];
         Ok(e)
     }
