@@ -17,6 +17,17 @@ pub enum Error {
         /// what was found and what was expected
         message: String,
     },
+    /// A row of a typed log that a model cannot use (a pump length below zero, time that
+    /// does not increase): names the file and the row's line.
+    #[error("{path}:{line}: {message}")]
+    Row {
+        /// the file
+        path: PathBuf,
+        /// 1-based line number of the row
+        line: usize,
+        /// what is wrong and what to do
+        message: String,
+    },
     /// A file that is not what was asked of it (a results table, a log without a needed channel).
     #[error("{path}: {message}")]
     File {

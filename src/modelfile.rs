@@ -4,7 +4,8 @@
 //! hard-linked to its name, which fails rather than overwrite), and a version is never
 //! overwritten: two fits at once get two versions.
 
-use crate::dataset::Kind;
+use crate::dataset::{Excluded, FlagPolicy, Kind};
+use crate::log::FlagKind;
 use crate::model::Effect;
 use crate::rig::RawRig;
 use crate::{Error, Result};
@@ -170,6 +171,13 @@ pub struct ModelFile {
     /// anything model-specific (derived figures such as omega_n and zeta, per-stroke knees)
     #[serde(default)]
     pub extra: serde_json::Value,
+    /// the flagged rows the fit left out, per file and stretch
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub excluded: Vec<Excluded>,
+    /// the flag kinds whose rows were left out; `None` (files before this field) is the
+    /// default policy, an empty list `--keep-flagged`
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exclude_flags: Option<Vec<FlagKind>>,
 }
 
 /// [`Param`] with an owned unit, as read back from a file. JSON has no NaN: a value or
@@ -216,6 +224,18 @@ impl ModelFile {
             parent: None,
             version: 0,
             extra: serde_json::Value::Null,
+            excluded: vec![],
+            exclude_flags: None,
+        }
+    }
+
+    /// The flag policy the fit used, to refit or compare under the same one.
+    pub fn flag_policy(&self) -> FlagPolicy {
+        match &self.exclude_flags {
+            None => FlagPolicy::default(),
+            Some(kinds) => FlagPolicy {
+                exclude: kinds.clone(),
+            },
         }
     }
 

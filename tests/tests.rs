@@ -1,10 +1,13 @@
 //! The integration tests: one binary, one module per area (ripgrep's layout).
 
+mod absolute;
 mod actuator;
 mod common;
 mod custom_effect;
 mod diagnose;
 mod export;
+mod flagged;
+mod onset;
 mod pump;
 mod reader_props;
 mod realworld;

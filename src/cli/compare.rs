@@ -16,6 +16,8 @@ pub struct Args {
     /// length of the stretch searched for the worst fit, s
     #[arg(long, default_value_t = 1.0)]
     pub window: f64,
+    #[command(flatten)]
+    pub flags: super::flagged::FlagArgs,
     /// print one JSON object instead of tables
     #[arg(long)]
     pub json: bool,
@@ -24,8 +26,8 @@ pub struct Args {
 /// Run `sysid compare`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let model = ModelFile::load(&args.model_file)?;
-    let ds = super::open_with(&args.dataset, model.kind)?;
-    let subject = super::diagnose::subject(model.kind, &ds)?;
+    let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
+    let (subject, excluded) = super::diagnose::subject_and_excluded(model.kind, &ds)?;
     let e = subject.evaluate(&model, Part::All)?;
     let window = ((args.window / e.dt).round() as usize).max(2);
     let c = compare(&e, window);
@@ -33,9 +35,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let mut v = serde_json::to_value(&c)?;
         v["model_file"] = serde_json::json!(args.model_file.display().to_string());
         v["kind"] = serde_json::json!(model.kind.name());
+        v["excluded"] = serde_json::to_value(&excluded)?;
         super::print_json(&v);
     } else {
         print!("{}", table(&args.model_file, &model, &c));
+        print!("{}", super::flagged::excluded_table(&excluded));
     }
     Ok(ExitCode::SUCCESS)
 }

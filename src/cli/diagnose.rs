@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use sysid::dataset::{Dataset, Kind};
+use sysid::dataset::{Dataset, Excluded, Kind};
 use sysid::diagnose::{self, Diagnosis, Subject};
 use sysid::modelfile::ModelFile;
 
@@ -13,6 +13,8 @@ pub struct Args {
     pub model_file: PathBuf,
     /// the data set to diagnose it on
     pub dataset: PathBuf,
+    #[command(flatten)]
+    pub flags: super::flagged::FlagArgs,
     /// print one JSON object instead of the readable report
     #[arg(long)]
     pub json: bool,
@@ -20,26 +22,43 @@ pub struct Args {
 
 /// The diagnosis subject for a model's kind, over a data set.
 pub fn subject(kind: Kind, ds: &Dataset) -> anyhow::Result<Box<dyn Subject>> {
+    Ok(subject_and_excluded(kind, ds)?.0)
+}
+
+/// [`subject`] and the flagged rows its logs left out.
+pub fn subject_and_excluded(
+    kind: Kind,
+    ds: &Dataset,
+) -> anyhow::Result<(Box<dyn Subject>, Vec<Excluded>)> {
+    fn left_out<'a, T: 'a>(logs: &'a [T], f: impl Fn(&T) -> &[Excluded]) -> Vec<Excluded> {
+        logs.iter().flat_map(|l| f(l).to_vec()).collect()
+    }
     Ok(match kind {
-        Kind::Pump => Box::new(sysid::diagnose::pump::PumpSubject::new(
-            ds.pump_logs()?,
-            ds.rig.clone(),
-        )),
-        Kind::Actuator => Box::new(sysid::diagnose::actuator::ActuatorSubject::new(
-            ds.actuator_logs()?,
-            ds.rig.clone(),
-        )),
-        Kind::Transient => Box::new(sysid::diagnose::transient::TransientSubject::new(
-            ds.transient_logs()?,
-            ds.rig.clone(),
-        )),
+        Kind::Pump => {
+            let logs = ds.pump_logs()?;
+            let ex = left_out(&logs, |l| &l.excluded);
+            let s = sysid::diagnose::pump::PumpSubject::new(logs, ds.rig.clone());
+            (Box::new(s), ex)
+        }
+        Kind::Actuator => {
+            let logs = ds.actuator_logs()?;
+            let ex = left_out(&logs, |l| &l.excluded);
+            let s = sysid::diagnose::actuator::ActuatorSubject::new(logs, ds.rig.clone());
+            (Box::new(s), ex)
+        }
+        Kind::Transient => {
+            let logs = ds.transient_logs()?;
+            let ex = left_out(&logs, |l| &l.excluded);
+            let s = sysid::diagnose::transient::TransientSubject::new(logs, ds.rig.clone());
+            (Box::new(s), ex)
+        }
     })
 }
 
 /// Run `sysid diagnose`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let model = ModelFile::load(&args.model_file)?;
-    let ds = super::open_with(&args.dataset, model.kind)?;
+    let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
     eprintln!(
         "diagnosing {} on {} {} log(s): fitting every candidate effect ...",
         args.model_file.display(),
@@ -47,13 +66,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         model.kind.name()
     );
     let started = std::time::Instant::now();
-    let subj = subject(model.kind, &ds)?;
+    let (subj, excluded) = subject_and_excluded(model.kind, &ds)?;
     let d = diagnose::diagnose(subj.as_ref(), &model)?;
     eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
     if args.json {
-        super::print_json(&to_json(&args.model_file, &model, &d));
+        let mut v = to_json(&args.model_file, &model, &d);
+        v["excluded"] = serde_json::to_value(&excluded)?;
+        super::print_json(&v);
     } else {
         print!("{}", table(&args.model_file, &model, &d));
+        print!("{}", super::flagged::excluded_table(&excluded));
     }
     Ok(ExitCode::SUCCESS)
 }

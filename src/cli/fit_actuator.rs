@@ -28,6 +28,8 @@ pub struct Args {
     /// print the result as one JSON object
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub flags: super::flagged::FlagArgs,
 }
 
 /// Run `sysid fit-actuator`.
@@ -39,7 +41,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         parent.as_ref(),
         &args.add,
     )?;
-    let ds = super::open_with(&args.path, Kind::Actuator)?;
+    let ds = super::open_with(&args.path, Kind::Actuator, &args.flags)?;
     let logs = ds.actuator_logs()?;
     let start = parent.as_ref().map(start_values);
     let fit =
@@ -51,6 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         })?;
     let mut file = fit.model_file;
     file.parent = args.from.as_ref().map(|p| p.display().to_string());
+    file.exclude_flags = Some(ds.flagged.exclude.clone());
     let path = file.write_new(&args.out)?;
     super::fit_output::print_fit(&path, &file, args.json);
     Ok(ExitCode::SUCCESS)

@@ -25,6 +25,7 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
         "derived": m.extra.get("derived").cloned().unwrap_or(serde_json::Value::Null),
         "parent": m.parent,
         "version": m.version,
+        "excluded": m.excluded,
     })
 }
 
@@ -100,6 +101,11 @@ pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
                 g.name, g.n, g.rmse_force_n, g.mean_force_n
             );
         }
+    }
+    let left_out = super::flagged::excluded_table(&m.excluded);
+    if !left_out.is_empty() {
+        let _ = writeln!(s);
+        s.push_str(&left_out);
     }
     s
 }

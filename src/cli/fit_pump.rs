@@ -32,6 +32,8 @@ pub struct Args {
     /// print the result as one JSON object
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub flags: super::flagged::FlagArgs,
 }
 
 /// Run `sysid fit-pump`.
@@ -46,7 +48,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
     let effects =
         super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &args.add)?;
-    let ds = super::open_with(&args.path, Kind::Pump)?;
+    let ds = super::open_with(&args.path, Kind::Pump, &args.flags)?;
     let logs = ds.pump_logs()?;
     let start = match (&args.from, &parent) {
         (Some(p), Some(m)) => Some(Start::from_model_file(m, Some(p))),
@@ -69,6 +71,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         )
     })?;
     let mut file = fit.to_model_file()?;
+    file.exclude_flags = Some(ds.flagged.exclude.clone());
     let path = file.write_new(&args.out)?;
     super::fit_output::print_fit(&path, &file, args.json);
     Ok(ExitCode::SUCCESS)

@@ -33,6 +33,8 @@ pub struct Args {
     /// print the result as one JSON object
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub flags: super::flagged::FlagArgs,
 }
 
 /// Run `sysid fit-transient`.
@@ -44,7 +46,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         parent.as_ref(),
         &args.add,
     )?;
-    let ds = super::open_with(&args.path, Kind::Transient)?;
+    let ds = super::open_with(&args.path, Kind::Transient, &args.flags)?;
     let logs = ds.transient_logs()?;
     let static_model = args
         .static_model
@@ -71,6 +73,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("fitting the transient ODE to {}", args.path.display()))?;
     let mut file = fit.model_file;
     file.parent = args.from.as_ref().map(|p| p.display().to_string());
+    file.exclude_flags = Some(ds.flagged.exclude.clone());
     let path = file.write_new(&args.out)?;
     super::fit_output::print_fit(&path, &file, args.json);
     Ok(ExitCode::SUCCESS)

@@ -112,6 +112,9 @@ fn delimiter_name(c: char) -> String {
 }
 
 /// Time span (s) and sample rate (Hz, from the median interval) of a log with a time channel.
+/// How many flags of one kind the table shows per file.
+const FLAGS_SHOWN: usize = 20;
+
 fn timing(log: &Log) -> Option<(f64, f64, f64)> {
     let t = &log.channel(Quantity::Time)?.values;
     let (first, last) = (*t.first()?, *t.last()?);
@@ -147,7 +150,7 @@ fn file_json(item: &Item, log: &Log) -> Value {
         .flags
         .iter()
         .map(
-            |f| json!({"kind": f.kind, "channel": f.channel, "line": f.line, "message": f.message}),
+            |f| json!({"kind": f.kind, "channel": f.channel, "line": f.line, "last_line": f.last_line, "message": f.message}),
         )
         .collect();
     let timing = timing(log);
@@ -242,21 +245,25 @@ fn text(item: &Item, log: &Log) -> String {
         let _ = writeln!(o, "  flags: none");
     } else {
         let _ = writeln!(o, "  flags:");
+        let mut shown = std::collections::BTreeMap::new();
         for f in &log.flags {
+            let n = shown.entry(f.kind).or_insert(0usize);
+            *n += 1;
+            if *n > FLAGS_SHOWN {
+                continue;
+            }
             let ch = f
                 .channel
                 .as_deref()
                 .map(|c| format!(" \"{c}\""))
                 .unwrap_or_default();
+            let _ = writeln!(o, "    {} line {}{ch}: {}", f.kind, f.line, f.message);
+        }
+        for (kind, n) in shown.into_iter().filter(|(_, n)| *n > FLAGS_SHOWN) {
             let _ = writeln!(
                 o,
-                "    {} line {}{ch}: {}",
-                serde_json::to_value(f.kind)
-                    .unwrap_or_default()
-                    .as_str()
-                    .unwrap_or(""),
-                f.line,
-                f.message
+                "    {kind}: {} more (--json lists them all)",
+                n - FLAGS_SHOWN
             );
         }
     }

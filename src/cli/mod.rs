@@ -7,6 +7,7 @@ pub mod fit_actuator;
 pub mod fit_output;
 pub mod fit_pump;
 pub mod fit_transient;
+pub mod flagged;
 pub mod history;
 pub mod inspect;
 pub mod refit;
@@ -36,12 +37,15 @@ pub fn report_error(e: &anyhow::Error) -> ExitCode {
 }
 
 /// Open the data set at `path` and check it holds logs of `kind`; a data set without them
-/// is bad input (exit code 2) with a message naming the folder they belong in.
+/// is bad input (exit code 2) with a message naming the folder they belong in. Its typed
+/// logs leave out the flagged rows `flags` asks for.
 pub fn open_with(
     path: &std::path::Path,
     kind: sysid::dataset::Kind,
+    flags: &flagged::FlagArgs,
 ) -> anyhow::Result<sysid::dataset::Dataset> {
-    let ds = sysid::dataset::Dataset::open(path)?;
+    let mut ds = sysid::dataset::Dataset::open(path)?;
+    flags.apply(&mut ds)?;
     if ds.files(kind).is_empty() {
         return Err(sysid::Error::Data(format!(
             "{}: no {} logs (expected log files in {}/{})",

@@ -12,7 +12,8 @@ use sysid::validate::Failure;
 /// Refit `m` from scratch on `data` (the same kind's logs) with the model and effects it
 /// records.
 pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
-    let ds = Dataset::open(data)?;
+    let mut ds = Dataset::open(data)?;
+    ds.flagged = m.flag_policy();
     Ok(match m.kind {
         Kind::Pump => {
             let model = PumpModelKind::from_name(&m.model)

@@ -29,7 +29,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             recorded_dataset(&model).context("the model file names no data; pass --data DATASET")?
         }
     };
-    let ds = Dataset::open(&data)?;
+    let mut ds = Dataset::open(&data)?;
+    ds.flagged = model.flag_policy();
     let stem = format!("{}-v{:04}", model.kind.name(), model.version);
     let out = args.out.join(&stem);
     let files = match model.kind {

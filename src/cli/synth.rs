@@ -48,6 +48,12 @@ pub struct Args {
     /// tank gauge pressures of the transient logs, kPa
     #[arg(long, value_name = "LIST", default_value = "100,150,200,250")]
     pub transient_pressures: String,
+    /// the tank-pressure channel's reference: gauge, or absolute (rig.toml says which)
+    #[arg(long, value_name = "REF", default_value = "gauge")]
+    pub pressure_reference: String,
+    /// the ambient absolute pressure P0, kPa: the true rig's and rig.toml's
+    #[arg(long, value_name = "KPA")]
+    pub ambient: Option<f64>,
     /// write into a non-empty folder, replacing its data set
     #[arg(long)]
     pub force: bool,
@@ -274,6 +280,23 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
     cfg.actuator.p_t0_kpa = numbers(&args.actuator_pressures, "--actuator-pressures")?;
     cfg.transient.p_t0_kpa = numbers(&args.transient_pressures, "--transient-pressures")?;
     cfg.style = style(args)?;
+    match args.pressure_reference.as_str() {
+        "gauge" | "absolute" => cfg.nominal.pressure.reference = args.pressure_reference.clone(),
+        other => {
+            return Err(bad(format!(
+                "--pressure-reference: `{other}`; use gauge or absolute"
+            )))
+        }
+    }
+    if let Some(p0) = args.ambient {
+        if !(p0.is_finite() && p0 > 0.0) {
+            return Err(bad(format!(
+                "--ambient: expected a positive pressure in kPa, found {p0}"
+            )));
+        }
+        cfg.truth.p0_kpa = p0;
+        cfg.nominal.ambient.pressure_kpa = p0;
+    }
     Ok(cfg)
 }
 

@@ -36,6 +36,7 @@ fn slice(log: &PumpLog, a: usize, b: usize, tag: &str) -> PumpLog {
             .get(a..b)
             .map(<[usize]>::to_vec)
             .unwrap_or_default(),
+        excluded: log.excluded.clone(),
     }
 }
 

@@ -123,6 +123,8 @@ pub struct PumpFit {
     pub parent: Option<String>,
     /// the shortest pump length in the data, m (the stage-wise knee search stops there)
     pub d_min: f64,
+    /// the flagged rows the logs left out
+    pub excluded: Vec<crate::dataset::Excluded>,
 }
 
 impl PumpFit {
@@ -172,6 +174,7 @@ impl PumpFit {
             matrix: self.covariance.clone(),
         };
         m.metrics = self.metrics.clone();
+        m.excluded = self.excluded.clone();
         m.data = self
             .files
             .iter()
@@ -222,10 +225,12 @@ pub fn fit_pump(logs: &[PumpLog], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
         }
     }
     let prepared = prepare::prepare(logs, rig)?;
-    match opts.model {
+    let mut fit = match opts.model {
         PumpModelKind::Boyle => boyle::fit(&prepared, rig, opts),
         PumpModelKind::Stagewise => stagewise::fit(&prepared, rig, opts),
-    }
+    }?;
+    fit.excluded = logs.iter().flat_map(|l| l.excluded.clone()).collect();
+    Ok(fit)
 }
 
 /// Evaluate a model file (boyle or stagewise) over logs: predicted force, tank pressure

@@ -6,9 +6,6 @@ use super::{Flag, FlagKind, Log, Quantity};
 use crate::units::{display_unit, Dimension};
 use crate::{Error, Result};
 
-/// How many flags of one kind one channel may raise; the last one says more were found.
-const MAX_PER_KIND: usize = 20;
-
 /// The longest run of rows a misplaced decimal mark is looked for in.
 const JUMP_RUN_MAX: usize = 100;
 
@@ -45,10 +42,22 @@ fn significant(x: f64) -> String {
     format!("{x:.decimals$}")
 }
 
-fn push(flags: &mut Vec<Flag>, count: &mut usize, flag: Flag) {
-    *count += 1;
-    if *count <= MAX_PER_KIND {
-        flags.push(flag);
+/// A flag on data rows `first..=last`, with their file lines.
+fn flag(
+    log: &Log,
+    kind: FlagKind,
+    channel: &str,
+    (first, last): (usize, usize),
+    message: String,
+) -> Flag {
+    let line_of = |i: usize| log.row_lines.get(i).copied().unwrap_or(0);
+    Flag {
+        kind,
+        channel: Some(channel.to_string()),
+        line: line_of(first),
+        last_line: line_of(last),
+        rows: (first, last),
+        message,
     }
 }
 
@@ -65,7 +74,6 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
                 .collect(),
         )
         .unwrap_or(0.0);
-        let (mut back, mut repeat, mut gaps) = (0, 0, 0);
         for i in 1..t.len() {
             let d = t[i] - t[i - 1];
             let line = log.row_lines.get(i).copied().unwrap_or(0);
@@ -87,31 +95,19 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
                     t[i - 1],
                     t[i]
                 );
-                push(
-                    &mut flags,
-                    &mut back,
-                    Flag {
-                        kind: FlagKind::TimeBackwards,
-                        channel: Some(tc.name.clone()),
-                        line,
-                        message,
-                    },
-                );
+                flags.push(flag(
+                    log,
+                    FlagKind::TimeBackwards,
+                    &tc.name,
+                    (i, i),
+                    message,
+                ));
             } else if d == 0.0 {
                 let message = format!(
                     "time stamp {} s repeats (line {prev_line} and this one)",
                     t[i]
                 );
-                push(
-                    &mut flags,
-                    &mut repeat,
-                    Flag {
-                        kind: FlagKind::TimeRepeat,
-                        channel: Some(tc.name.clone()),
-                        line,
-                        message,
-                    },
-                );
+                flags.push(flag(log, FlagKind::TimeRepeat, &tc.name, (i, i), message));
             } else if dt > 0.0 && d > GAP_FACTOR * dt {
                 let message = format!(
                     "time jumps from {} s to {} s, {:.0} times the usual interval of {} s: rows are missing here",
@@ -120,16 +116,7 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
                     d / dt,
                     significant(dt)
                 );
-                push(
-                    &mut flags,
-                    &mut gaps,
-                    Flag {
-                        kind: FlagKind::TimeGap,
-                        channel: Some(tc.name.clone()),
-                        line,
-                        message,
-                    },
-                );
+                flags.push(flag(log, FlagKind::TimeGap, &tc.name, (i, i), message));
             }
         }
     }
@@ -165,7 +152,6 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
                     .then_some((i, up))
             })
             .collect();
-        let mut jumps = 0;
         let mut k = 0;
         while k < candidates.len() {
             let (i, up) = candidates[k];
@@ -188,16 +174,13 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
                 if up { "10" } else { "0.1" },
                 log.row_lines.get(j).copied().unwrap_or(0),
             );
-            push(
-                &mut flags,
-                &mut jumps,
-                Flag {
-                    kind: FlagKind::DecimalJump,
-                    channel: Some(c.name.clone()),
-                    line,
-                    message,
-                },
-            );
+            flags.push(flag(
+                log,
+                FlagKind::DecimalJump,
+                &c.name,
+                (i, j - 1),
+                message,
+            ));
             k += 2 + b;
         }
         if v.len() >= 200 {
@@ -217,13 +200,10 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
                     levels.len(),
                     v.len()
                 );
-                let line = log.first_data_line;
-                flags.push(Flag {
-                    kind: FlagKind::CoarseQuantisation,
-                    channel: Some(c.name.clone()),
-                    line,
-                    message,
-                });
+                let all = (0, v.len() - 1);
+                let mut f = flag(log, FlagKind::CoarseQuantisation, &c.name, all, message);
+                f.line = log.first_data_line;
+                flags.push(f);
             }
         }
     }

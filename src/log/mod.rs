@@ -92,7 +92,9 @@ pub struct Meta {
 }
 
 /// What kind of thing looks wrong in a log.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum FlagKind {
     /// a value jumps by about x10 and back, as a misplaced decimal mark does
@@ -116,8 +118,55 @@ pub struct Flag {
     pub channel: Option<String>,
     /// 1-based line number in the file where it starts
     pub line: usize,
+    /// 1-based line number of the last line it covers (`line` for one row)
+    pub last_line: usize,
+    /// the data rows it covers, 0-based, first and last inclusive
+    #[serde(skip)]
+    pub rows: (usize, usize),
     /// a sentence for people
     pub message: String,
+}
+
+impl FlagKind {
+    /// Every kind, in declaration order.
+    pub const ALL: [FlagKind; 5] = [
+        FlagKind::DecimalJump,
+        FlagKind::TimeGap,
+        FlagKind::TimeBackwards,
+        FlagKind::CoarseQuantisation,
+        FlagKind::TimeRepeat,
+    ];
+
+    /// The stable name (`decimal-jump`, ...), as `inspect --json` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FlagKind::DecimalJump => "decimal-jump",
+            FlagKind::TimeGap => "time-gap",
+            FlagKind::TimeBackwards => "time-backwards",
+            FlagKind::CoarseQuantisation => "coarse-quantisation",
+            FlagKind::TimeRepeat => "time-repeat",
+        }
+    }
+
+    /// Look a kind up by its stable name.
+    pub fn from_name(name: &str) -> Option<FlagKind> {
+        FlagKind::ALL.into_iter().find(|k| k.name() == name.trim())
+    }
+
+    /// Whether the flag marks rows whose values are wrong (so a fit should leave them
+    /// out), rather than a property of the whole channel or of the rows between.
+    pub fn marks_rows(self) -> bool {
+        match self {
+            FlagKind::DecimalJump | FlagKind::TimeBackwards | FlagKind::TimeRepeat => true,
+            FlagKind::TimeGap | FlagKind::CoarseQuantisation => false,
+        }
+    }
+}
+
+impl std::fmt::Display for FlagKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// The file's dialect as sniffed.

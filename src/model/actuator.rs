@@ -243,106 +243,27 @@ impl ActuatorModel {
 /// samples (PHYSICS.md section 3: never from one noisy difference; `sgn(0) = 0`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Motion {
-    /// dd/dt, m/s: the slope of a least-squares line over a window centred on each sample
+    /// dd/dt, m/s: the fitted speed of the phase each sample lies in (0 at rest)
     pub speed: Vec<f64>,
-    /// sgn(dd/dt): +1, -1, or 0 where the slope is not distinguishable from the noise
+    /// sgn(dd/dt): +1, -1, or 0 at rest and on a corner of the motion
     pub direction: Vec<f64>,
 }
 
 impl Motion {
-    /// Half-width of the window, samples.
-    pub const HALF_WINDOW: usize = 5;
-
     /// Speed and direction of `d(t)`; the noise of `d` is estimated from `d` itself.
     ///
-    /// Each sample takes the motion of the interval that starts at it (right-continuous,
-    /// so a sample at a corner from rest to a ramp moves). An interval moves when the
-    /// majority of the sample-to-sample steps in a window centred on it stand out of
-    /// the noise one by one with the same sign (exact at a sharp corner: the window's majority decides), or when the
-    /// least-squares slopes of the windows before and after it both do with the same
-    /// sign (slow motion, steps below the noise). Its speed is the least-squares slope
-    /// over the run of like intervals around it, clipped to the window.
+    /// The phases and their corners are the pump's ([`crate::segment::strokes::motion`]),
+    /// in this model's sign convention (`dd/dt`, extension positive): lines fitted to the
+    /// samples either side of each corner meet at the instant the motion changes, so a
+    /// sample still at its rest displacement is at rest and the sample after an onset
+    /// that falls between two samples moves (PHYSICS.md section 3, "Motion between
+    /// samples").
     pub fn of(t: &[f64], d: &[f64]) -> Motion {
-        let n = t.len().min(d.len());
-        if n < 2 {
-            return Motion {
-                speed: vec![0.0; n],
-                direction: vec![0.0; n],
-            };
+        let m = crate::segment::strokes::motion(t, d);
+        Motion {
+            speed: m.speed.iter().map(|v| -v).collect(),
+            direction: m.dir.iter().map(|&s| -f64::from(s)).collect(),
         }
-        let sigma_d = crate::fit::stats::noise_floor(&d[..n]);
-        let sigma_d = if sigma_d.is_finite() { sigma_d } else { 0.0 };
-        let w = Self::HALF_WINDOW;
-        let steps: Vec<f64> = (0..n - 1).map(|k| d[k + 1] - d[k]).collect();
-        // slope over samples [a, b) and whether it stands out of the noise
-        let slope = |a: usize, b: usize| -> Option<(f64, bool)> {
-            if b < a + 2 {
-                return None;
-            }
-            let m = (b - a) as f64;
-            let tm = t[a..b].iter().sum::<f64>() / m;
-            let dm = d[a..b].iter().sum::<f64>() / m;
-            let (mut sxy, mut sxx) = (0.0, 0.0);
-            for j in a..b {
-                sxy += (t[j] - tm) * (d[j] - dm);
-                sxx += (t[j] - tm) * (t[j] - tm);
-            }
-            if sxx <= 0.0 {
-                return None;
-            }
-            let v = sxy / sxx;
-            let span = (t[b - 1] - t[a]).max(1e-12);
-            Some((
-                v,
-                v.abs() > 4.0 * sigma_d / sxx.sqrt() && v.abs() * span > 1e-6,
-            ))
-        };
-        // direction of each interval k = [t_k, t_{k+1}]
-        let mut dir = vec![0.0; n - 1];
-        for (k, slot) in dir.iter_mut().enumerate() {
-            let (a, b) = (k.saturating_sub(w), (k + w + 1).min(n - 1));
-            let big = 4.0 * 2f64.sqrt() * sigma_d + 1e-9;
-            let up = steps[a..b].iter().filter(|&&x| x > big).count();
-            let down = steps[a..b].iter().filter(|&&x| x < -big).count();
-            if 2 * up > b - a || 2 * down > b - a {
-                *slot = if up > down { 1.0 } else { -1.0 };
-                continue;
-            }
-            let left = slope((k + 1).saturating_sub(w + 1), k + 1);
-            let right = slope(k + 1, (k + w + 2).min(n));
-            if let (Some((l, true)), Some((r, true))) = (left, right) {
-                if l.signum() == r.signum() {
-                    *slot = l.signum();
-                }
-            }
-        }
-        let mut speed = Vec::with_capacity(n);
-        let mut direction = Vec::with_capacity(n);
-        for i in 0..n {
-            let k = i.min(n - 2);
-            let s = dir[k];
-            if s == 0.0 {
-                speed.push(0.0);
-                direction.push(0.0);
-                continue;
-            }
-            // the run of like intervals around k, within the window
-            let mut a = k;
-            while a > 0 && k - a < w && dir[a - 1] == s {
-                a -= 1;
-            }
-            let mut b = k;
-            while b + 1 < n - 1 && b - k < w && dir[b + 1] == s {
-                b += 1;
-            }
-            let v = slope(a, b + 2)
-                .map(|x| x.0)
-                .unwrap_or(steps[k] / (t[k + 1] - t[k]).max(1e-12));
-            // a run too short to trust its slope still moves the right way
-            speed.push(if v.signum() == s { v } else { 0.0 });
-            direction.push(s);
-        }
-        Motion { speed, direction }
     }
 }
 

@@ -265,10 +265,21 @@ pub fn motion(t: &[f64], d: &[f64]) -> Motion {
             0.5 * (lo + hi)
         };
         corners.push(tc);
-        // A sample on a corner (to the corner's own uncertainty) belongs to the phase
-        // that starts there.
-        let v = s0.abs().max(s1.abs()).max(1e-12);
-        snaps.push((5.0 * sigma_d / v + 1e-6 * dt).min(0.25 * dt));
+        // A sample on a corner, to the corner's own uncertainty, has not left the
+        // displacement it had: it is at rest (PHYSICS.md section 3, "Motion between
+        // samples").
+        // The corner's time is as uncertain as the lines that meet there: each line's
+        // value at the corner (a rest level, the median of n samples: 1.25 sigma_d /
+        // sqrt(n); a moving line at its end: 2 sigma_d / sqrt(n)) over the difference of
+        // their slopes. A sample within 3.5 of that is on the corner.
+        let var_at_corner = |r: &(i8, usize, usize)| {
+            let (a, b) = if r.0 == 0 { (r.1, r.2) } else { inner(r) };
+            let c = if r.0 == 0 { 1.5625 } else { 4.0 };
+            c / (b - a).max(1) as f64
+        };
+        let dv = (s0 - s1).abs().max(1e-12);
+        let sigma_tc = sigma_d * (var_at_corner(ra) + var_at_corner(rb)).sqrt() / dv;
+        snaps.push((3.5 * sigma_tc + 1e-6 * dt).min(0.25 * dt));
         let dc = if rb.0 == 0 {
             b1
         } else if ra.0 == 0 {
@@ -277,7 +288,9 @@ pub fn motion(t: &[f64], d: &[f64]) -> Motion {
             s0 * tc + b0
         };
         let snap = snaps[w];
-        if let Some(i) = (1..n).find(|&i| t[i - 1] < tc - snap && t[i] >= tc - snap) {
+        // the first sample at or after the corner (time is sorted: a binary search)
+        let i = t.partition_point(|&x| x < tc - snap);
+        if i > 0 && i < n {
             m.turn[i] = Some(dc);
         }
     }
@@ -286,8 +299,9 @@ pub fn motion(t: &[f64], d: &[f64]) -> Motion {
         while w < corners.len() && t[i] >= corners[w] - snaps[w] {
             w += 1;
         }
-        m.dir[i] = runs[w].0;
-        m.speed[i] = if runs[w].0 == 0 { 0.0 } else { -lines[w].0 };
+        let on_corner = w > 0 && t[i] <= corners[w - 1] + snaps[w - 1];
+        m.dir[i] = if on_corner { 0 } else { runs[w].0 };
+        m.speed[i] = if m.dir[i] == 0 { 0.0 } else { -lines[w].0 };
     }
     m
 }

@@ -5,7 +5,7 @@
 //! extension to d_max with tank and actuator as one volume of index n, and a rest.
 
 use super::config::SynthConfig;
-use super::integrate::{decay, rk4, Recorder};
+use super::integrate::{decay, on_corner, rk4, Recorder};
 use super::truth::ActuatorTruth;
 use super::Channels;
 use crate::dataset::Kind;
@@ -69,7 +69,13 @@ pub(crate) fn simulate_stepped(
     let mut cur = (t_extend, p_ext);
     rec.fill_until(t_stop, |ts| {
         cur = (ts, rk4(&ext_rate, cur.0, cur.1, ts, h, &[]));
-        row(d_of(ts), force(cur.1[0], speed), cur.1[0], 1.0)
+        // a sample on the corner where the extension starts is still at rest
+        let v = if on_corner(ts, t_extend, plan.sample_hz) {
+            0.0
+        } else {
+            speed
+        };
+        row(d_of(ts), force(cur.1[0], v), cur.1[0], 1.0)
     });
     let p_stop = rk4(&ext_rate, cur.0, cur.1, t_stop, h, &[]);
 

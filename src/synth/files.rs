@@ -149,8 +149,18 @@ pub fn write_with(cfg: &SynthConfig, out: &Path, opts: WriteOptions) -> Result<T
     };
     let rig = toml::to_string(&cfg.nominal).map_err(|e| Error::Data(format!("rig.toml: {e}")))?;
     put("rig.toml", rig.as_bytes())?;
+    // Logs in the reference rig.toml declares: gauge as simulated, or absolute with the
+    // true ambient added (the lab's own barometer reading is what rig.toml records).
+    let absolute = cfg.nominal.pressure.reference == "absolute";
     for log in &data.logs {
-        put(&log.path, &log_bytes(&cfg.style, log))?;
+        if absolute && !log.measured.p_tank.is_empty() {
+            let mut abs = log.clone();
+            let p0 = cfg.truth.p0_kpa * crate::units::KPA;
+            abs.measured.p_tank.iter_mut().for_each(|p| *p += p0);
+            put(&log.path, &log_bytes(&cfg.style, &abs))?;
+        } else {
+            put(&log.path, &log_bytes(&cfg.style, log))?;
+        }
     }
     put("truth.json", data.truth.to_json().as_bytes())?;
     Ok(data.truth)

@@ -58,6 +58,14 @@ pub(crate) fn decay(p: f64, p0: f64, dt: f64, tau: f64) -> f64 {
     p0 + (p - p0) * (-dt / tau).exp()
 }
 
+/// Whether a sample at `ts` on a grid of `rate` Hz is the instant `start` itself (to the
+/// recorder's rounding): a sample there sits on a corner of the motion, its displacement
+/// has not left the value it had, so it is at rest (PHYSICS.md section 3, "Motion between
+/// samples").
+pub(crate) fn on_corner(ts: f64, start: f64, rate: f64) -> bool {
+    (ts - start).abs() <= 1e-9 / rate
+}
+
 /// Collects samples on the grid `t_i = i / rate`, segment by segment.
 pub(crate) struct Recorder {
     rate: f64,

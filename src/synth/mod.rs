@@ -118,6 +118,7 @@ impl SimLog {
             force: self.measured.load.iter().map(|l| -l).collect(),
             p_tank: self.measured.p_tank.clone(),
             lines: self.lines(),
+            excluded: vec![],
         }
     }
 
@@ -137,6 +138,7 @@ impl SimLog {
             p_tank: self.measured.p_tank.clone(),
             valve: self.measured.valve.clone(),
             lines: self.lines(),
+            excluded: vec![],
         }
     }
 
@@ -155,6 +157,7 @@ impl SimLog {
                 .map(|e| rig.actuator_initial_length + e)
                 .collect(),
             lines: self.lines(),
+            excluded: vec![],
         }
     }
 }

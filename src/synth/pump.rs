@@ -5,7 +5,7 @@
 //! tank equations with RK4, stepping onto the area kinks at l1 and l2.
 
 use super::config::{Physics, SynthConfig};
-use super::integrate::{decay, rk4, Recorder};
+use super::integrate::{decay, on_corner, rk4, Recorder};
 use super::plan::PumpRun;
 use super::truth::{PumpTruth, StrokeTruth};
 use super::Channels;
@@ -137,6 +137,7 @@ pub(crate) fn simulate_stepped(
     let h = step * (1e-3f64).min(1e-5 / speed);
     let tau = pump.ph.tau;
     let mut rec = Recorder::new(plan.sample_hz, 3);
+    let rec_at = |ts: f64, start: f64| on_corner(ts, start, plan.sample_hz);
     let mut t = 0.0;
     let mut p_t = p0 + run.p_start_kpa * KPA;
     let mut strokes = Vec::new();
@@ -183,11 +184,14 @@ pub(crate) fn simulate_stepped(
             Some(hi)
         };
         let t_open = knee.unwrap_or(t_bottom);
+        // the speed a sample sees: none on the corner where the compression starts
+        let v_c = |at_corner: bool| if at_corner { 0.0 } else { speed };
         rec.fill_until(t_open, |ts| {
             let d = d_of(ts);
+            let v = v_c(rec_at(ts, tc));
             push(
                 d,
-                pump.force(pump.closed_compression(d), d, speed),
+                pump.force(pump.closed_compression(d), d, v),
                 decay(ptc, p0, ts - tc, tau),
             )
         });
@@ -202,7 +206,8 @@ pub(crate) fn simulate_stepped(
             rec.fill_until(t_bottom, |ts| {
                 cur = (ts, rk4(&rate, cur.0, cur.1, ts, h, &kinks));
                 let d = d_of(ts);
-                push(d, pump.force(cur.1[0] + pump.ph.dp_c, d, speed), cur.1[0])
+                let v = v_c(rec_at(ts, tc));
+                push(d, pump.force(cur.1[0] + pump.ph.dp_c, d, v), cur.1[0])
             });
             p_t = rk4(&rate, cur.0, cur.1, t_bottom, h, &kinks)[0];
             p_chamber_bottom = p_t + pump.ph.dp_c;
@@ -247,11 +252,8 @@ pub(crate) fn simulate_stepped(
         let expand = |d: f64| (p_ch_end * (v_bottom / pump.g.volume(d)).powf(pump.ph.n)).max(p0);
         rec.fill_until(te + stroke_time, |ts| {
             let d = d_min + speed * (ts - te);
-            push(
-                d,
-                pump.force(expand(d), d, -speed),
-                decay(pte, p0, ts - te, tau),
-            )
+            let v = if rec_at(ts, te) { 0.0 } else { -speed };
+            push(d, pump.force(expand(d), d, v), decay(pte, p0, ts - te, tau))
         });
         t += stroke_time;
         p_t = decay(pte, p0, stroke_time, tau);

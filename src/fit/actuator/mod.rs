@@ -343,6 +343,10 @@ pub fn fit_actuator(
         effects.clone(),
         rig.raw.clone(),
     );
+    mf.excluded = prepared
+        .iter()
+        .flat_map(|p| p.log.excluded.clone())
+        .collect();
     let file = problem.layout.to_file(x);
     for (j, (name, unit, v, dv)) in file.iter().enumerate() {
         let se = result.stderr[j] * dv.abs();
@@ -410,9 +414,10 @@ mod tests {
                     .iter()
                     .map(|&t| (0.01 * (t - 1.5)).clamp(0.0, 0.1))
                     .collect();
-                // right-continuous: the sample at the start corner moves, the one at the end rests
+                // PHYSICS.md "Motion between samples": the samples on the corners (75, at
+                // the onset, and 575, at the stop) have not left their rest values
                 let speed: Vec<f64> = (0..t.len())
-                    .map(|i| if (75..575).contains(&i) { 0.01 } else { 0.0 })
+                    .map(|i| if (76..575).contains(&i) { 0.01 } else { 0.0 })
                     .collect();
                 let motion = Motion {
                     direction: speed
@@ -430,6 +435,7 @@ mod tests {
                     d: d_true.iter().map(|v| v + nd.sample(&mut rng)).collect(),
                     valve: (0..t.len()).map(|i| (i >= edge) as i32 as f64).collect(),
                     lines: (0..t.len()).map(|i| i + 2).collect(),
+                    excluded: vec![],
                     t,
                 }
             })

@@ -480,6 +480,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
             .iter()
             .flat_map(|p| p.d.iter().copied())
             .fold(f64::INFINITY, f64::min),
+        excluded: vec![],
     })
 }
 

@@ -57,6 +57,39 @@ pub fn first_readings(p: &[f64]) -> f64 {
     stats::median(&p[..p.len().min(5)])
 }
 
+/// Rows no pump model can start from, named by file and line: time that does not
+/// increase, or a pump length at or below zero (the chamber would have no volume). Both
+/// are what a misplaced decimal mark or a stepped-back clock leave when `--keep-flagged`
+/// keeps them.
+fn check_rows(log: &PumpLog) -> Result<()> {
+    let line = |i: usize| log.lines.get(i).copied().unwrap_or(i + 1);
+    let hint =
+        "the reader flags such rows (`sysid inspect`); fits leave them out unless --keep-flagged";
+    if let Some(i) = (1..log.t.len()).find(|&i| !(log.t[i] > log.t[i - 1])) {
+        return Err(Error::Row {
+            path: log.path.clone(),
+            line: line(i),
+            message: format!(
+                "time {} s does not increase from {} s on line {}: a pump model steps forward in time; {hint}",
+                log.t[i],
+                log.t[i - 1],
+                line(i - 1)
+            ),
+        });
+    }
+    if let Some(i) = log.d.iter().position(|d| !(*d > 0.0)) {
+        return Err(Error::Row {
+            path: log.path.clone(),
+            line: line(i),
+            message: format!(
+                "the pump length d = {:.3} mm is not positive (rig.toml's initial length plus Extension): the chamber would have no volume; {hint}",
+                log.d[i] / MM
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Check the logs and find their strokes. Errors name the file and what is missing.
 pub fn prepare(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
     if logs.is_empty() {
@@ -78,11 +111,7 @@ pub fn prepare(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
                 "{name}: only {n} rows; a pump log needs whole strokes"
             )));
         }
-        if log.t.windows(2).any(|w| !(w[1] > w[0])) {
-            return Err(Error::Data(format!(
-                "{name}: time does not increase on every row"
-            )));
-        }
+        check_rows(log)?;
         let motion = strokes::motion(&log.t, &log.d);
         let travel = 0.2 * (rig.pump_initial_length - rig.pump_l2).max(5.0 * MM);
         let st = strokes::strokes(&log.d, &motion, travel);

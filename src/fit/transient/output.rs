@@ -27,6 +27,10 @@ pub(super) fn model_file(
     n_params: usize,
 ) -> Result<ModelFile> {
     let mut mf = ModelFile::new(Kind::Transient, "ode2", m.effects.clone(), rig.raw.clone());
+    mf.excluded = prepared
+        .iter()
+        .flat_map(|p| p.log.excluded.clone())
+        .collect();
     let k = 3 + m
         .effects
         .iter()

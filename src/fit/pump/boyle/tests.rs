@@ -59,6 +59,7 @@ pub(crate) fn own_log(
         p_tank: sim.p_tank.iter().map(|p| p + np.sample(&mut rng)).collect(),
         d: d.iter().map(|x| x + nd.sample(&mut rng)).collect(),
         lines: (0..t.len()).map(|i| i + 2).collect(),
+        excluded: vec![],
         t,
     }
 }
@@ -124,6 +125,7 @@ fn a_log_cut_inside_a_stroke_starts_from_its_first_force() {
         force: cut(&whole.force),
         p_tank: cut(&whole.p_tank),
         lines: whole.lines[a..].to_vec(),
+        excluded: vec![],
     };
     assert!(
         log.d[0] < 0.03 && log.force[0] > 10.0,

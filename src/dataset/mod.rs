@@ -6,8 +6,14 @@
 //! pushing-positive (section 4), pressure is gauge, lengths are the physical `d`.
 
 use crate::log::{self, Log, Quantity, ReadOptions, Sign};
+
+mod flagged;
+mod reference;
+
 use crate::rig::Rig;
 use crate::{Error, Result};
+use flagged::kept;
+pub use flagged::{Excluded, FlagPolicy};
 use std::path::{Path, PathBuf};
 
 /// Which test a log belongs to.
@@ -58,6 +64,8 @@ pub struct Dataset {
     pub actuator: Vec<PathBuf>,
     /// transient logs
     pub transient: Vec<PathBuf>,
+    /// which flagged rows the typed logs leave out
+    pub flagged: FlagPolicy,
 }
 
 /// The log files (`.csv`, `.txt`, `.tsv`, `.lvm`, `.dat`) directly inside `dir`, in name order.
@@ -117,6 +125,7 @@ impl Dataset {
             pump: vec![],
             actuator: vec![],
             transient: vec![],
+            flagged: FlagPolicy::default(),
         };
         let sub_of = |k: Kind| root.join(k.subdir());
         let canon = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
@@ -166,30 +175,45 @@ impl Dataset {
         }
     }
 
-    /// Read every pump log, typed.
+    /// Read every pump log, typed; each is checked against the rig's pressure reference.
     pub fn pump_logs(&self) -> Result<Vec<PumpLog>> {
-        let o = self.read_options();
-        self.pump
-            .iter()
-            .map(|p| PumpLog::from_log(&log::read_log(p, &o)?, &self.rig))
-            .collect()
+        self.typed(&self.pump, PumpLog::from_log_with, reference::check_pump)
     }
 
-    /// Read every actuator log, typed.
+    /// Read every actuator log, typed and checked as [`Dataset::pump_logs`].
     pub fn actuator_logs(&self) -> Result<Vec<ActuatorLog>> {
-        let o = self.read_options();
-        self.actuator
-            .iter()
-            .map(|p| ActuatorLog::from_log(&log::read_log(p, &o)?, &self.rig))
-            .collect()
+        self.typed(
+            &self.actuator,
+            ActuatorLog::from_log_with,
+            reference::check_actuator,
+        )
     }
 
-    /// Read every transient log, typed.
+    /// Read every transient log, typed and checked as [`Dataset::pump_logs`].
     pub fn transient_logs(&self) -> Result<Vec<TransientLog>> {
+        self.typed(
+            &self.transient,
+            TransientLog::from_log_with,
+            reference::check_transient,
+        )
+    }
+
+    /// Read `files`, type each under this data set's flag policy, and check it.
+    fn typed<T>(
+        &self,
+        files: &[PathBuf],
+        from: impl Fn(&Log, &Rig, &FlagPolicy) -> Result<T>,
+        check: impl Fn(&Path, &Rig, &T) -> Result<()>,
+    ) -> Result<Vec<T>> {
         let o = self.read_options();
-        self.transient
+        let rig_path = self.root.join("rig.toml");
+        files
             .iter()
-            .map(|p| TransientLog::from_log(&log::read_log(p, &o)?, &self.rig))
+            .map(|p| {
+                let typed = from(&log::read_log(p, &o)?, &self.rig, &self.flagged)?;
+                check(&rig_path, &self.rig, &typed)?;
+                Ok(typed)
+            })
             .collect()
     }
 }
@@ -237,11 +261,18 @@ pub struct PumpLog {
     pub p_tank: Vec<f64>,
     /// 1-based file line of each row
     pub lines: Vec<usize>,
+    /// the flagged rows left out (see [`FlagPolicy`])
+    pub excluded: Vec<Excluded>,
 }
 
 impl PumpLog {
-    /// Type a parsed log as a pump log: needs time, displacement, force and pressure.
+    /// [`PumpLog::from_log_with`] under the default [`FlagPolicy`].
     pub fn from_log(log: &Log, rig: &Rig) -> Result<PumpLog> {
+        Self::from_log_with(log, rig, &FlagPolicy::default())
+    }
+
+    /// Type a parsed log as a pump log: needs time, displacement, force and pressure.
+    pub fn from_log_with(log: &Log, rig: &Rig, policy: &FlagPolicy) -> Result<PumpLog> {
         let what = "a pump log";
         let t = need(log, Quantity::Time, what)?.values.clone();
         let ext = extension_positive(need(log, Quantity::Displacement, what)?);
@@ -251,14 +282,16 @@ impl PumpLog {
             .iter()
             .map(|&p| rig.to_gauge(p))
             .collect();
-        let d = ext.iter().map(|e| rig.pump_initial_length + e).collect();
+        let d: Vec<f64> = ext.iter().map(|e| rig.pump_initial_length + e).collect();
+        let (keep, excluded) = policy.apply(log);
         Ok(PumpLog {
             path: log.path.clone(),
-            t,
-            d,
-            force,
-            p_tank,
-            lines: log.row_lines.clone(),
+            t: kept(t, &keep),
+            d: kept(d, &keep),
+            force: kept(force, &keep),
+            p_tank: kept(p_tank, &keep),
+            lines: kept(log.row_lines.clone(), &keep),
+            excluded,
         })
     }
 }
@@ -280,11 +313,18 @@ pub struct ActuatorLog {
     pub valve: Vec<f64>,
     /// 1-based file line of each row
     pub lines: Vec<usize>,
+    /// the flagged rows left out (see [`FlagPolicy`])
+    pub excluded: Vec<Excluded>,
 }
 
 impl ActuatorLog {
-    /// Type a parsed log as an actuator log: needs time, displacement, force, pressure, valve.
+    /// [`ActuatorLog::from_log_with`] under the default [`FlagPolicy`].
     pub fn from_log(log: &Log, rig: &Rig) -> Result<ActuatorLog> {
+        Self::from_log_with(log, rig, &FlagPolicy::default())
+    }
+
+    /// Type a parsed log as an actuator log: needs time, displacement, force, pressure, valve.
+    pub fn from_log_with(log: &Log, rig: &Rig, policy: &FlagPolicy) -> Result<ActuatorLog> {
         let what = "an actuator log";
         let t = need(log, Quantity::Time, what)?.values.clone();
         let ext = extension_positive(need(log, Quantity::Displacement, what)?);
@@ -299,14 +339,16 @@ impl ActuatorLog {
             .iter()
             .map(|e| rig.actuator_initial_length + e)
             .collect();
+        let (keep, excluded) = policy.apply(log);
         Ok(ActuatorLog {
             path: log.path.clone(),
-            t,
-            d,
-            force,
-            p_tank,
-            valve,
-            lines: log.row_lines.clone(),
+            t: kept(t, &keep),
+            d: kept(d, &keep),
+            force: kept(force, &keep),
+            p_tank: kept(p_tank, &keep),
+            valve: kept(valve, &keep),
+            lines: kept(log.row_lines.clone(), &keep),
+            excluded,
         })
     }
 }
@@ -328,12 +370,19 @@ pub struct TransientLog {
     pub d: Vec<f64>,
     /// 1-based file line of each row
     pub lines: Vec<usize>,
+    /// the flagged rows left out (see [`FlagPolicy`])
+    pub excluded: Vec<Excluded>,
 }
 
 impl TransientLog {
+    /// [`TransientLog::from_log_with`] under the default [`FlagPolicy`].
+    pub fn from_log(log: &Log, rig: &Rig) -> Result<TransientLog> {
+        Self::from_log_with(log, rig, &FlagPolicy::default())
+    }
+
     /// Type a parsed log as a transient log: needs time, force and valve; pressure and
     /// displacement are optional.
-    pub fn from_log(log: &Log, rig: &Rig) -> Result<TransientLog> {
+    pub fn from_log_with(log: &Log, rig: &Rig, policy: &FlagPolicy) -> Result<TransientLog> {
         let what = "a transient log";
         let t = need(log, Quantity::Time, what)?.values.clone();
         let force = compression_positive(need(log, Quantity::Force, what)?);
@@ -351,14 +400,16 @@ impl TransientLog {
                     .collect()
             })
             .unwrap_or_default();
+        let (keep, excluded) = policy.apply(log);
         Ok(TransientLog {
             path: log.path.clone(),
-            t,
-            force,
-            valve,
-            p_tank,
-            d,
-            lines: log.row_lines.clone(),
+            t: kept(t, &keep),
+            force: kept(force, &keep),
+            valve: kept(valve, &keep),
+            p_tank: kept(p_tank, &keep),
+            d: kept(d, &keep),
+            lines: kept(log.row_lines.clone(), &keep),
+            excluded,
         })
     }
 }

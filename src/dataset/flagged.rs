@@ -1,0 +1,103 @@
+//! Which flagged rows the typed logs leave out, and the record of what was left out
+//! (FORMATS.md "Flags and the rows fits leave out").
+
+use crate::log::{FlagKind, Log};
+
+/// Which flagged rows the typed logs leave out (FORMATS.md "Flags"): the rows of every
+/// flag of these kinds. A value the reader flags is never repaired; a fit either leaves
+/// the row out or, with [`FlagPolicy::keep_all`], uses it as written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FlagPolicy {
+    /// the kinds whose rows are left out (only kinds that mark rows have any)
+    pub exclude: Vec<FlagKind>,
+}
+
+impl Default for FlagPolicy {
+    /// `decimal-jump` and `time-backwards`: the rows whose values or time stamps are wrong.
+    fn default() -> Self {
+        FlagPolicy {
+            exclude: vec![FlagKind::DecimalJump, FlagKind::TimeBackwards],
+        }
+    }
+}
+
+impl FlagPolicy {
+    /// Keep every row as written (`--keep-flagged`).
+    pub fn keep_all() -> FlagPolicy {
+        FlagPolicy { exclude: vec![] }
+    }
+
+    /// The default kinds plus `more` (`--exclude-flags`).
+    pub fn with(more: &[FlagKind]) -> FlagPolicy {
+        let mut p = FlagPolicy::default();
+        for k in more {
+            if !p.exclude.contains(k) {
+                p.exclude.push(*k);
+            }
+        }
+        p
+    }
+
+    /// The rows of `log` this policy leaves out, as a keep-mask, and what was left out.
+    ///
+    /// Each flag of an excluded kind drops its own rows (a decimal slip: the rows between
+    /// its jump and its return). What remains is one log with a gap in time, which every
+    /// model carries its state across: the pump's gas laws hold along any path within a
+    /// stroke (`P V^n` closed, `P (n V_t + V)^n` open) and its reversals are found from the
+    /// lines either side; the actuator's joined volume follows `d`; the transient's
+    /// response is discretised exactly over any interval of its held input.
+    pub fn apply(&self, log: &Log) -> (Vec<bool>, Vec<Excluded>) {
+        let mut keep = vec![true; log.rows];
+        let mut out = Vec::new();
+        for f in &log.flags {
+            if !f.kind.marks_rows() || !self.exclude.contains(&f.kind) {
+                continue;
+            }
+            let (a, b) = (f.rows.0.min(log.rows), (f.rows.1 + 1).min(log.rows));
+            if a >= b {
+                continue;
+            }
+            keep[a..b].iter_mut().for_each(|k| *k = false);
+            let channel = f
+                .channel
+                .as_deref()
+                .map(|c| format!(" in \"{c}\""))
+                .unwrap_or_default();
+            out.push(Excluded {
+                path: log.path.display().to_string(),
+                lines: [f.line, f.last_line.max(f.line)],
+                reason: format!(
+                    "{}{channel}: {} row{} left out, the model bridges the gap",
+                    f.kind,
+                    b - a,
+                    if b - a == 1 { "" } else { "s" }
+                ),
+            });
+        }
+        (keep, out)
+    }
+}
+
+/// Rows a fit left out of one file (`--json`: `"excluded"`).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Excluded {
+    /// the file
+    pub path: String,
+    /// first and last file line left out (1-based, inclusive)
+    pub lines: [usize; 2],
+    /// the flag that caused it and what the model does about the gap
+    pub reason: String,
+}
+
+/// The entries of `v` whose `keep` is true (all of `v` when `keep` is shorter, as for an
+/// optional channel that is empty).
+pub(crate) fn kept<T>(v: Vec<T>, keep: &[bool]) -> Vec<T> {
+    if v.len() != keep.len() || keep.iter().all(|k| *k) {
+        return v;
+    }
+    v.into_iter()
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|(x, _)| x)
+        .collect()
+}
