@@ -13,6 +13,8 @@
 //! [`model`] (the paper's and PHYSICS.md's models and their effects) -> [`fit`]
 //! (least squares and statistics) -> [`modelfile`] (versioned JSON) -> [`report`] (SVG).
 //! [`synth`] simulates the rig, with every effect of PHYSICS.md section 6.
+//! [`progress`] lets the caller watch long work (fits, diagnoses, large reads); the
+//! library itself never prints.
 //!
 //! ```no_run
 //! use sysid::dataset::Dataset;
@@ -31,6 +33,7 @@ pub mod fit;
 pub mod log;
 pub mod model;
 pub mod modelfile;
+pub mod progress;
 pub mod report;
 pub mod rig;
 pub mod segment;

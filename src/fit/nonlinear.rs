@@ -7,6 +7,7 @@
 //! problems need the trust region, so this adapter uses the MINPACK port instead.
 
 use super::FitResult;
+use crate::progress::FitMeter;
 use crate::{Error, Result};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
@@ -136,6 +137,8 @@ struct Adapter<'a, P: Problem + ?Sized> {
     x: DVector<f64>,
     step: f64,
     evaluations: std::cell::Cell<usize>,
+    /// progress reports, when a sink listens
+    meter: Option<FitMeter>,
 }
 
 impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> {
@@ -156,6 +159,9 @@ impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> 
             && r.len() == self.m
             && r.iter().all(|v| v.is_finite())
         {
+            if let Some(m) = &self.meter {
+                m.tick(self.evaluations.get(), r.iter().map(|v| v * v).sum());
+            }
             Some(DVector::from_vec(r))
         } else {
             // Outside the domain: a cost far above any real one, so the step is rejected.
@@ -204,6 +210,7 @@ pub fn solve<P: Problem + ?Sized>(
         x: DVector::from_column_slice(x0),
         step: opts.fd_step,
         evaluations: std::cell::Cell::new(0),
+        meter: FitMeter::start(k, r0.len(), r0.iter().map(|v| v * v).sum()),
     };
     let lm = LevenbergMarquardt::new()
         .with_tol(opts.tol)
@@ -243,13 +250,17 @@ pub fn solve<P: Problem + ?Sized>(
         None => vec![vec![f64::NAN; k]; k],
     };
     let stderr = (0..k).map(|i| covariance[i][i].max(0.0).sqrt()).collect();
+    let evaluations = adapter.evaluations.get() + 2 * k;
+    if let Some(m) = &adapter.meter {
+        m.finish(evaluations, chi2, true);
+    }
     Ok(FitResult {
         params: x,
         covariance,
         stderr,
         residuals: r,
         chi2,
-        evaluations: adapter.evaluations.get() + 2 * k,
+        evaluations,
         termination: format!("{:?}", report.termination),
     })
 }
