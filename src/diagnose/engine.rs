@@ -9,6 +9,7 @@ use super::subject::{Evaluation, Part, Subject};
 use crate::fit::stats;
 use crate::model::Effect;
 use crate::modelfile::{Channels, ModelFile, ParamOwned};
+use crate::progress;
 use crate::Result;
 use std::collections::BTreeMap;
 
@@ -18,6 +19,8 @@ pub const BIC_THRESHOLD: f64 = 10.0;
 pub const MIN_RMSE_CUT: f64 = 0.10;
 /// A residual within this factor of its noise floor is at the noise floor.
 pub const AT_FLOOR: f64 = 1.10;
+/// The progress task of the model's own fit on the training half, before the candidates.
+pub const HELD_OUT_TASK: &str = "model, held-out half";
 
 /// One candidate effect, fitted.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -255,12 +258,15 @@ pub fn diagnose_with<S: Subject + ?Sized>(
     let bic = bic_of(model, &base_eval);
     let analysis = analyse(&base_eval);
     let hold = subject.can_hold_out();
+    let ctx = progress::Context::current();
     // A held-out check that cannot be made (the half does not fit) is left out, not fatal.
     let base_held = if hold {
-        sound_fit(subject, &model.effects, model, Part::Train)
-            .and_then(|m| subject.evaluate(&m, Part::Test))
-            .ok()
-            .map(|e| normalised_rms(&e))
+        ctx.with_task(HELD_OUT_TASK).enter(|| {
+            sound_fit(subject, &model.effects, model, Part::Train)
+                .and_then(|m| subject.evaluate(&m, Part::Test))
+                .ok()
+                .map(|e| normalised_rms(&e))
+        })
     } else {
         None
     };
@@ -396,25 +402,29 @@ pub fn diagnose_with<S: Subject + ?Sized>(
     let mut candidates: Vec<Candidate> = std::thread::scope(|s| {
         let mut hs = vec![];
         for &e in &missing {
-            let (score, fit_builtin, base_eval) = (&score, &fit_builtin, &base_eval);
+            let (score, fit_builtin, base_eval, ctx) = (&score, &fit_builtin, &base_eval, &ctx);
             hs.push(s.spawn(move || {
-                score(
-                    e.name().to_string(),
-                    Some(e),
-                    evidence(e, kind, base_eval),
-                    fit_builtin(e),
-                )
+                reported(ctx, e.name(), || {
+                    score(
+                        e.name().to_string(),
+                        Some(e),
+                        evidence(e, kind, base_eval),
+                        fit_builtin(e),
+                    )
+                })
             }));
         }
         for &c in &custom {
-            let (score, fit_user, base_eval) = (&score, &fit_user, &base_eval);
+            let (score, fit_user, base_eval, ctx) = (&score, &fit_user, &base_eval, &ctx);
             hs.push(s.spawn(move || {
-                score(
-                    c.name().to_string(),
-                    None,
-                    c.evidence(base_eval),
-                    fit_user(c),
-                )
+                reported(ctx, c.name(), || {
+                    score(
+                        c.name().to_string(),
+                        None,
+                        c.evidence(base_eval),
+                        fit_user(c),
+                    )
+                })
             }));
         }
         hs.into_iter()
@@ -436,6 +446,29 @@ pub fn diagnose_with<S: Subject + ?Sized>(
         candidates,
         recommended,
         verdict,
+    })
+}
+
+/// Fit and score one candidate under the caller's progress context, as task `effect`,
+/// reporting its start and its result.
+fn reported(
+    ctx: &progress::Context,
+    effect: &str,
+    fit_and_score: impl FnOnce() -> Candidate,
+) -> Candidate {
+    ctx.with_task(effect).enter(|| {
+        progress::emit(&progress::Event::CandidateStarted { effect });
+        let started = std::time::Instant::now();
+        let c = fit_and_score();
+        progress::emit(&progress::Event::CandidateFinished {
+            effect,
+            elapsed: started.elapsed(),
+            earns: c.earns,
+            delta_bic: c.delta_bic,
+            rmse_force_n: c.rmse.force_n,
+            why_not: c.why_not.as_deref(),
+        });
+        c
     })
 }
 
