@@ -6,6 +6,7 @@ use super::table::{self, Column, Layout};
 use super::{
     dialect, encoding, flags, lvm, names, Channel, Format, Log, Meta, Quantity, ReadOptions,
 };
+use crate::progress::{ReadMeter, ReadStage};
 use crate::units::to_si;
 use crate::{Error, Result};
 use std::path::Path;
@@ -13,14 +14,51 @@ use std::path::Path;
 /// How many of the last lines are used to sniff the delimiter and the decimal mark.
 const SAMPLE_LINES: usize = 64;
 
-/// Read one log file. Errors name file, line and column and what was expected.
+/// Read one log file. Errors name file, line and column and what was expected. A file
+/// over [`crate::progress::READ_MIN_BYTES`] reports its loading and parsing as
+/// [`crate::progress::Event::Read`].
 pub fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
-    let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path, e))?;
-    read_bytes(&bytes, path, opts)
+    let size = std::fs::metadata(path).map_or(0, |m| m.len());
+    let meter = ReadMeter::start(path, size);
+    let bytes = match &meter {
+        Some(m) => load(path, size, m),
+        None => std::fs::read(path),
+    }
+    .map_err(|e| crate::Error::io(path, e))?;
+    parse(&bytes, path, opts, meter.as_ref())
 }
 
 /// Read a log from bytes; `path` is used in messages and kept in the [`Log`].
 pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ReadOptions) -> Result<Log> {
+    parse(bytes, path, opts, None)
+}
+
+/// Load a large file in chunks, reporting the bytes loaded.
+fn load(path: &Path, size: u64, meter: &ReadMeter<'_>) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    const CHUNK: usize = 1 << 20;
+    let mut file = std::fs::File::open(path)?;
+    let mut bytes = Vec::with_capacity(usize::try_from(size).unwrap_or(0));
+    let mut chunk = vec![0u8; CHUNK];
+    loop {
+        match file.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => {
+                bytes.extend_from_slice(&chunk[..n]);
+                let done = bytes.len() as u64;
+                meter.tick(ReadStage::Loading, done, size.max(done + 1));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    let done = bytes.len() as u64;
+    meter.tick(ReadStage::Loading, done, done);
+    Ok(bytes)
+}
+
+/// [`read_bytes`], reporting the parsing to `meter` when there is one.
+fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter>) -> Result<Log> {
     let decoded = encoding::decode(bytes);
     let text: &str = &decoded.text;
     let lines = header::window(text);
@@ -122,12 +160,19 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ReadOptions) -> Result<Log> 
     {
         c.quantity = Quantity::Other; // filled below: the file's cells are empty
     }
+    let text_len = text.len() as u64;
+    let parsed = |done: usize| {
+        if let Some(m) = meter {
+            m.tick(ReadStage::Parsing, (first_data + done) as u64, text_len);
+        }
+    };
     let t = table::read_rows(
         text.get(first_data..).unwrap_or(""),
         first_line,
         &layout,
         &cols,
         path,
+        &parsed,
     )?;
     if t.row_lines.is_empty() {
         return Err(parse_err(

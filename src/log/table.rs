@@ -39,12 +39,15 @@ pub(crate) struct Table {
 
 /// Read every row of `text` (which starts at 1-based line `first_line`). Blank lines are
 /// skipped; any other line must be a full row, or reading stops with an error naming it.
+/// `parsed` hears every few thousand lines how many bytes of `text` are done, and at the
+/// end `text.len()`.
 pub(crate) fn read_rows(
     text: &str,
     first_line: usize,
     layout: &Layout,
     cols: &[Column<'_>],
     path: &Path,
+    parsed: &dyn Fn(usize),
 ) -> Result<Table> {
     let guess = text.find('\n').map_or(1, |n| text.len() / (n + 1) + 1);
     let mut values: Vec<Vec<f64>> = cols.iter().map(|_| Vec::with_capacity(guess)).collect();
@@ -58,6 +61,9 @@ pub(crate) fn read_rows(
     };
     for (k, raw) in text.split('\n').enumerate() {
         let line_no = first_line + k;
+        if k % 4096 == 0 {
+            parsed(raw.as_ptr() as usize - text.as_ptr() as usize);
+        }
         let line = raw.strip_suffix('\r').unwrap_or(raw);
         if line.trim().is_empty() {
             continue;
@@ -103,6 +109,7 @@ pub(crate) fn read_rows(
         }
         row_lines.push(line_no);
     }
+    parsed(text.len());
     Ok(Table { values, row_lines })
 }
 
@@ -135,7 +142,7 @@ mod tests {
             width: 2,
             names_line: 1,
         };
-        let t = read_rows("0,a\r\n\n1,2,\n", 2, &l, &cols(), Path::new("x")).unwrap();
+        let t = read_rows("0,a\r\n\n1,2,\n", 2, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
         assert_eq!(t.row_lines, vec![2, 4]);
         assert_eq!(t.values[0], vec![0.0, 1.0]);
         assert!(t.values[1][0].is_nan());
@@ -149,11 +156,11 @@ mod tests {
             width: 2,
             names_line: 1,
         };
-        let e = read_rows("0,1\nx,1\n", 2, &l, &cols(), Path::new("x"))
+        let e = read_rows("0,1\nx,1\n", 2, &l, &cols(), Path::new("x"), &|_| {})
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("x:3:1:"), "{e}");
-        let e = read_rows("0,1,2\n", 2, &l, &cols(), Path::new("x"))
+        let e = read_rows("0,1,2\n", 2, &l, &cols(), Path::new("x"), &|_| {})
             .unwrap_err()
             .to_string();
         assert!(e.contains("x:2:0") && e.contains("found 3"), "{e}");
