@@ -23,6 +23,7 @@ pub struct Args {
 
 /// Run `sysid compare`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
     let model = ModelFile::load(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind)?;
     let subject = super::diagnose::subject(model.kind, &ds)?;

@@ -38,6 +38,7 @@ pub fn subject(kind: Kind, ds: &Dataset) -> anyhow::Result<Box<dyn Subject>> {
 
 /// Run `sysid diagnose`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
     let model = ModelFile::load(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind)?;
     eprintln!(

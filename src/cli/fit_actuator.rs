@@ -32,6 +32,7 @@ pub struct Args {
 
 /// Run `sysid fit-actuator`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
     let effects = super::fit_output::lineage_effects(
         Kind::Actuator,

@@ -36,6 +36,7 @@ pub struct Args {
 
 /// Run `sysid fit-pump`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
     let bad = |m: String| sysid::Error::Data(m);
     let model = PumpModelKind::from_name(&args.model).ok_or_else(|| {
         bad(format!(

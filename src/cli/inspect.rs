@@ -265,6 +265,7 @@ fn text(item: &Item, log: &Log) -> String {
 
 /// Run `sysid inspect`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
     let (items, mut opts) = items(&args.path)?;
     opts.specimen = args.specimen;
     let mut failed = 0usize;

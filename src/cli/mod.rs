@@ -9,6 +9,7 @@ pub mod fit_pump;
 pub mod fit_transient;
 pub mod history;
 pub mod inspect;
+pub mod progress;
 pub mod refit;
 pub mod report;
 pub mod synth;
