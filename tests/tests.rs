@@ -5,6 +5,7 @@ mod common;
 mod custom_effect;
 mod diagnose;
 mod export;
+mod progress;
 mod pump;
 mod reader_props;
 mod realworld;
