@@ -87,6 +87,8 @@ pub enum Event<'a> {
     FitProgress {
         /// the fit's number
         fit: u64,
+        /// solver iterations so far (Jacobians computed)
+        iterations: usize,
         /// residual evaluations so far, Jacobian columns included
         evaluations: usize,
         /// the lowest cost reached so far
@@ -96,6 +98,8 @@ pub enum Event<'a> {
     FitFinished {
         /// the fit's number
         fit: u64,
+        /// solver iterations (Jacobians computed)
+        iterations: usize,
         /// residual evaluations, Jacobian columns included
         evaluations: usize,
         /// the lowest cost reached
@@ -235,6 +239,7 @@ pub(crate) struct FitMeter {
     fit: u64,
     last: Cell<Option<Instant>>,
     best: Cell<f64>,
+    iterations: Cell<usize>,
     evaluations: Cell<usize>,
     finished: Cell<bool>,
 }
@@ -259,9 +264,15 @@ impl FitMeter {
             fit,
             last: Cell::new(None),
             best: Cell::new(cost),
+            iterations: Cell::new(0),
             evaluations: Cell::new(0),
             finished: Cell::new(false),
         })
+    }
+
+    /// The solver computed a Jacobian: one more iteration.
+    pub(crate) fn iteration(&self) {
+        self.iterations.set(self.iterations.get() + 1);
     }
 
     /// One evaluation reached `cost` (not finite: outside the model's domain).
@@ -273,6 +284,7 @@ impl FitMeter {
         if due(&self.last) {
             self.ctx.emit(&Event::FitProgress {
                 fit: self.fit,
+                iterations: self.iterations.get(),
                 evaluations,
                 cost: self.best.get(),
             });
@@ -286,6 +298,7 @@ impl FitMeter {
         }
         self.ctx.emit(&Event::FitFinished {
             fit: self.fit,
+            iterations: self.iterations.get(),
             evaluations,
             cost,
             ok,

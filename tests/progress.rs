@@ -22,7 +22,7 @@ enum Heard {
     CandidateFinished(String, f64),
     FitStarted(u64),
     FitProgress(u64, usize, f64),
-    FitFinished(u64, bool),
+    FitFinished(u64, bool, usize),
     Read(ReadStage, u64, u64),
 }
 
@@ -41,8 +41,14 @@ impl Sink for Recorder {
                 fit,
                 evaluations,
                 cost,
+                ..
             } => Heard::FitProgress(fit, evaluations, cost),
-            Event::FitFinished { fit, ok, .. } => Heard::FitFinished(fit, ok),
+            Event::FitFinished {
+                fit,
+                ok,
+                iterations,
+                ..
+            } => Heard::FitFinished(fit, ok, iterations),
             Event::Read {
                 stage, done, total, ..
             } => Heard::Read(stage, done, total),
@@ -88,7 +94,12 @@ fn a_diagnosis_reports_every_candidate_and_the_fits_inside_it() {
         other => panic!("the baseline fit should start first, heard {other:?}"),
     };
     assert!(heard.iter().any(|h| matches!(h, (None, Heard::FitProgress(id, n, c)) if *id == first && *n > 0 && c.is_finite())));
-    assert!(heard.contains(&(None, Heard::FitFinished(first, true))));
+    assert!(
+        heard.iter().any(
+            |h| matches!(h, (None, Heard::FitFinished(id, true, iterations)) if *id == first && *iterations > 0)
+        ),
+        "the baseline fit should finish with its iterations"
+    );
     // Every candidate starts and finishes once, in its own task, with its result.
     let expected: BTreeSet<String> = Effect::ALL
         .into_iter()
@@ -144,7 +155,7 @@ fn a_diagnosis_reports_every_candidate_and_the_fits_inside_it() {
         _ => None,
     });
     let fits_finished = ids(|h| match h {
-        Heard::FitFinished(id, _) => Some(*id),
+        Heard::FitFinished(id, ..) => Some(*id),
         _ => None,
     });
     assert_eq!(fits_started, fits_finished);

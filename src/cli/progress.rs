@@ -46,9 +46,9 @@ fn done() -> ProgressStyle {
     style("{prefix:<22} {wide_msg}")
 }
 
-fn cost(evaluations: usize, cost: f64) -> String {
+fn cost(iterations: usize, evaluations: usize, cost: f64) -> String {
     let s = if evaluations == 1 { "" } else { "s" };
-    format!("{evaluations} evaluation{s}, cost {cost:.6e}")
+    format!("iteration {iterations}, {evaluations} evaluation{s}, cost {cost:.6e}")
 }
 
 fn outcome(elapsed: Duration, earns: bool, delta_bic: f64, rmse: f64, why: Option<&str>) -> String {
@@ -134,18 +134,23 @@ impl Sink for Bars {
             }
             Event::FitProgress {
                 fit,
+                iterations,
                 evaluations,
                 cost: c,
-            } => match task.and_then(|t| st.candidates.get(t)) {
-                Some((pb, n)) => pb.set_message(format!("fit {n}: {}", cost(evaluations, c))),
-                None => {
-                    if let Some(pb) = st.fits.get(&fit) {
-                        pb.set_message(cost(evaluations, c));
+            } => {
+                let now = cost(iterations, evaluations, c);
+                match task.and_then(|t| st.candidates.get(t)) {
+                    Some((pb, n)) => pb.set_message(format!("fit {n}: {now}")),
+                    None => {
+                        if let Some(pb) = st.fits.get(&fit) {
+                            pb.set_message(now);
+                        }
                     }
                 }
-            },
+            }
             Event::FitFinished {
                 fit,
+                iterations,
                 evaluations,
                 cost: c,
                 ok,
@@ -159,7 +164,10 @@ impl Sink for Bars {
                     } else {
                         format!("{name} (failed)")
                     });
-                    pb.finish_with_message(format!("{secs:>6.1} s  {}", cost(evaluations, c)));
+                    let s = if iterations == 1 { "" } else { "s" };
+                    pb.finish_with_message(format!(
+                        "{secs:>6.1} s  {iterations} iteration{s}, {evaluations} evaluations, cost {c:.6e}"
+                    ));
                 }
             }
             Event::Read {

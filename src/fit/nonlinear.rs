@@ -171,6 +171,9 @@ impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> 
     fn jacobian(&self) -> Option<DMatrix<f64>> {
         self.evaluations
             .set(self.evaluations.get() + 2 * self.x.len());
+        if let Some(m) = &self.meter {
+            m.iteration();
+        }
         self.problem
             .jacobian(self.x.as_slice())
             .or_else(|| numeric_jacobian(self.problem, self.x.as_slice(), self.step))
