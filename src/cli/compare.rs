@@ -25,6 +25,7 @@ pub struct Args {
 
 /// Run `sysid compare`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
     let model = ModelFile::load(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
     let (subject, excluded) = super::diagnose::subject_and_excluded(model.kind, &ds)?;

@@ -39,6 +39,7 @@ pub struct Args {
 
 /// Run `sysid fit-transient`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
     let effects = super::fit_output::lineage_effects(
         Kind::Transient,
