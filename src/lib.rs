@@ -9,7 +9,8 @@
 //!
 //! The data flows through the modules in this order:
 //! [`log`] (reading exports) -> [`rig`] (the checked rig description) -> [`dataset`]
-//! (a folder of logs, typed per test) -> [`segment`] (strokes, valve edges) ->
+//! (a folder of logs, typed per test, flagged rows left out) -> [`segment`] (motion
+//! between samples, strokes, valve edges) ->
 //! [`model`] (the paper's and PHYSICS.md's models and their effects) -> [`fit`]
 //! (least squares and statistics) -> [`modelfile`] (versioned JSON) -> [`report`] (SVG).
 //! [`synth`] simulates the rig, with every effect of PHYSICS.md section 6.
