@@ -295,7 +295,7 @@ fn a_slip_in_the_load_of_actuator_and_transient_logs_is_left_out() {
             "{cmd}: RMSE {rmse} against a floor of {floor}"
         );
         // kept as written the slip shows: a worse fit, or (the transient's plateau no
-        // longer settles) bad input naming the file
+        // longer settles) bad input naming the file and the first flagged line
         let (k, out) = json(&[cmd, "set", "--keep-flagged", "--out", "k"], tmp.path());
         if out.status.success() {
             let kept = k["rmse"]["force_n"].as_f64().unwrap();
@@ -303,7 +303,11 @@ fn a_slip_in_the_load_of_actuator_and_transient_logs_is_left_out() {
         } else {
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(2), "{cmd}: {err}");
-            assert!(err.contains("transient_03.csv"), "{cmd}: {err}");
+            // the first line at fault, named
+            assert!(
+                err.contains(&format!("transient_03.csv:{}", lines[0])),
+                "{cmd}: {err}"
+            );
         }
     }
 }

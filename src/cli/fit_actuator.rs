@@ -47,10 +47,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let start = parent.as_ref().map(start_values);
     let fit =
         fit_actuator(&logs, &ds.rig, &ActuatorOptions { effects, start }).with_context(|| {
-            format!(
+            let what = format!(
                 "fitting the quasi-static actuator model to {}",
                 args.path.display()
-            )
+            );
+            super::flagged::fit_context(&ds, Kind::Actuator, what)
         })?;
     let mut file = fit.model_file;
     file.parent = args.from.as_ref().map(|p| p.display().to_string());

@@ -65,11 +65,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         },
     )
     .with_context(|| {
-        format!(
+        let what = format!(
             "fitting the {} pump model to {}",
             model.name(),
             args.path.display()
-        )
+        );
+        super::flagged::fit_context(&ds, Kind::Pump, what)
     })?;
     let mut file = fit.to_model_file()?;
     file.exclude_flags = Some(ds.flagged.exclude.clone());

@@ -70,8 +70,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         static_path: args.static_model.clone(),
         start,
     };
-    let fit = fit_transient(&logs, &ds.rig, &opts)
-        .with_context(|| format!("fitting the transient ODE to {}", args.path.display()))?;
+    let fit = fit_transient(&logs, &ds.rig, &opts).with_context(|| {
+        let what = format!("fitting the transient ODE to {}", args.path.display());
+        super::flagged::fit_context(&ds, Kind::Transient, what)
+    })?;
     let mut file = fit.model_file;
     file.parent = args.from.as_ref().map(|p| p.display().to_string());
     file.exclude_flags = Some(ds.flagged.exclude.clone());

@@ -83,3 +83,25 @@ pub fn excluded_table(excluded: &[Excluded]) -> String {
     }
     s
 }
+
+/// `what` for an error's context; when the data set's policy kept flagged rows of logs
+/// of `kind`, it names the first of them: the first line at fault.
+pub fn fit_context(ds: &Dataset, kind: sysid::dataset::Kind, what: String) -> String {
+    let opts = ds.read_options();
+    let first = ds.files(kind).iter().find_map(|p| {
+        let log = sysid::log::read_log(p, &opts).ok()?;
+        log.flags
+            .into_iter()
+            .find(|f| f.kind.marks_rows() && !ds.flagged.exclude.contains(&f.kind))
+            .map(|f| (p.clone(), f))
+    });
+    match first {
+        None => what,
+        Some((path, f)) => format!(
+            "{what}; {}:{} is flagged {} and was kept as written, the first line at fault (without --keep-flagged such rows are left out)",
+            path.display(),
+            f.line,
+            f.kind
+        ),
+    }
+}
