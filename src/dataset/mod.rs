@@ -277,11 +277,7 @@ impl PumpLog {
         let t = need(log, Quantity::Time, what)?.values.clone();
         let ext = extension_positive(need(log, Quantity::Displacement, what)?);
         let force = compression_positive(need(log, Quantity::Force, what)?);
-        let p_tank = need(log, Quantity::Pressure, what)?
-            .values
-            .iter()
-            .map(|&p| rig.to_gauge(p))
-            .collect();
+        let p_tank = gauge(need(log, Quantity::Pressure, what)?, rig);
         let d: Vec<f64> = ext.iter().map(|e| rig.pump_initial_length + e).collect();
         let (keep, excluded) = policy.apply(log);
         Ok(PumpLog {
@@ -294,6 +290,11 @@ impl PumpLog {
             excluded,
         })
     }
+}
+
+/// A pressure channel as gauge pressure, Pa, whatever reference the rig says it logs.
+fn gauge(c: &log::Channel, rig: &Rig) -> Vec<f64> {
+    c.values.iter().map(|&p| rig.to_gauge(p)).collect()
 }
 
 /// An actuator log (PHYSICS.md section 4), SI units.
@@ -329,11 +330,7 @@ impl ActuatorLog {
         let t = need(log, Quantity::Time, what)?.values.clone();
         let ext = extension_positive(need(log, Quantity::Displacement, what)?);
         let force = compression_positive(need(log, Quantity::Force, what)?);
-        let p_tank = need(log, Quantity::Pressure, what)?
-            .values
-            .iter()
-            .map(|&p| rig.to_gauge(p))
-            .collect();
+        let p_tank = gauge(need(log, Quantity::Pressure, what)?, rig);
         let valve = need(log, Quantity::Valve, what)?.values.clone();
         let d = ext
             .iter()
@@ -389,7 +386,7 @@ impl TransientLog {
         let valve = need(log, Quantity::Valve, what)?.values.clone();
         let p_tank = log
             .channel(Quantity::Pressure)
-            .map(|c| c.values.iter().map(|&p| rig.to_gauge(p)).collect())
+            .map(|c| gauge(c, rig))
             .unwrap_or_default();
         let d = log
             .channel(Quantity::Displacement)

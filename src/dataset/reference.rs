@@ -29,42 +29,50 @@ fn median(v: &[f64]) -> f64 {
     v[v.len() / 2]
 }
 
-/// The error for a log whose pressure channel disagrees with its force by `gap` (Pa,
-/// logged minus force-implied gauge pressure); `slack` (Pa) more is allowed below zero
-/// where the force carries terms of its own (the pump's cracking and friction).
-fn mismatch(
-    rig_path: &Path,
-    rig: &Rig,
-    log: &Path,
+/// What one log says about its pressure reference: its first logged value and the gauge
+/// pressure its force implies where it also logs one (Pa, as read under the rig).
+struct Evidence<'a> {
+    log: &'a Path,
     first: f64,
     implied: f64,
-    (gap, slack): (f64, f64),
-) -> Option<Error> {
+    logged: f64,
+    /// how far (Pa) the logged value may lie below the implied one before it is read as
+    /// the other reference: where the force carries terms of its own (the pump's cracking
+    /// and friction)
+    slack: f64,
+}
+
+/// An error when the log disagrees with its force by more than half the ambient, in the
+/// direction of the other reference.
+fn mismatch(rig_path: &Path, rig: &Rig, e: Evidence<'_>) -> Result<()> {
+    let gap = e.logged - e.implied;
     let said = match rig.pressure_reference {
         PressureReference::Gauge => "gauge",
         PressureReference::Absolute => "absolute",
     };
-    let logged = match rig.pressure_reference {
-        PressureReference::Gauge => first,
-        PressureReference::Absolute => first + rig.p0,
+    // the values as the file writes them, kPa
+    let as_written = |p: f64| match rig.pressure_reference {
+        PressureReference::Gauge => p / KPA,
+        PressureReference::Absolute => (p + rig.p0) / KPA,
     };
     let (is, fix) = if gap > 0.5 * rig.p0 {
         ("absolute", "reference = \"absolute\"")
-    } else if gap < -0.5 * rig.p0 - slack {
+    } else if gap < -0.5 * rig.p0 - e.slack {
         ("gauge", "reference = \"gauge\"")
     } else {
-        return None;
+        return Ok(());
     };
     if is == said {
-        return None;
+        return Ok(());
     }
-    Some(Error::Rig {
+    Err(Error::Rig {
         path: rig_path.to_path_buf(),
         message: format!(
-            "[pressure] reference = \"{said}\", but {} logs a tank pressure that starts at {:.1} kPa while its force says {:.1} kPa gauge: a {said} log cannot start there; the log is {is}. Set [pressure] {fix} (and [ambient] pressure_kpa, now {:.3} kPa)",
-            log.display(),
-            logged / KPA,
-            implied / KPA,
+            "[pressure] reference = \"{said}\", but {} logs a tank pressure that starts at {:.1} kPa and reads {:.1} kPa where its force says {:.1} kPa gauge: a {said} log cannot read so; the log is {is}. Set [pressure] {fix} (and [ambient] pressure_kpa, now {:.3} kPa)",
+            e.log.display(),
+            as_written(e.first),
+            as_written(e.logged),
+            e.implied / KPA,
             rig.p0 / KPA
         ),
     })
@@ -84,17 +92,15 @@ pub(crate) fn check_actuator(rig_path: &Path, rig: &Rig, log: &ActuatorLog) -> R
     }
     let implied = median(&log.force[a..b]) / area;
     let logged = median(&log.p_tank[a..b]);
-    match mismatch(
-        rig_path,
-        rig,
-        &log.path,
-        log.p_tank[0],
+    let first = log.p_tank[0];
+    let e = Evidence {
+        log: &log.path,
+        first,
         implied,
-        (logged - implied, 0.0),
-    ) {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+        logged,
+        slack: 0.0,
+    };
+    mismatch(rig_path, rig, e)
 }
 
 /// Check a transient log: the plateau force against the tank pressure before the edge.
@@ -114,17 +120,15 @@ pub(crate) fn check_transient(rig_path: &Path, rig: &Rig, log: &TransientLog) ->
     let v = rig.tank_volume;
     let implied = (plateau / area + rig.p0) * (v + area * d) / v - rig.p0;
     let logged = median(&log.p_tank[..edge]);
-    match mismatch(
-        rig_path,
-        rig,
-        &log.path,
-        log.p_tank[0],
+    let first = log.p_tank[0];
+    let e = Evidence {
+        log: &log.path,
+        first,
         implied,
-        (logged - implied, 0.0),
-    ) {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+        logged,
+        slack: 0.0,
+    };
+    mismatch(rig_path, rig, e)
 }
 
 /// Check a pump log: the highest compressive force over the stage-2 area bounds the tank
@@ -150,9 +154,14 @@ pub(crate) fn check_pump(rig_path: &Path, rig: &Rig, log: &PumpLog) -> Result<()
         .copied()
         .unwrap_or(f64::NAN);
     let implied = f_max / area2;
-    let gap = (logged - implied, 0.4 * rig.p0);
-    match mismatch(rig_path, rig, &log.path, log.p_tank[0], implied, gap) {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+    let first = log.p_tank[0];
+    let slack = 0.4 * rig.p0;
+    let e = Evidence {
+        log: &log.path,
+        first,
+        implied,
+        logged,
+        slack,
+    };
+    mismatch(rig_path, rig, e)
 }
