@@ -311,3 +311,38 @@ fn a_slip_in_the_load_of_actuator_and_transient_logs_is_left_out() {
         }
     }
 }
+
+#[test]
+fn the_real_24zack_slip_is_the_stretch_a_fit_leaves_out() {
+    use sysid::dataset::FlagPolicy;
+    use sysid::log::{read_log, FlagKind, ReadOptions};
+    let path = crate::common::fixture("realworld/24Zack__Tensile_test_PE__first60.csv");
+    let log = read_log(&path, &ReadOptions::default()).unwrap();
+    let flag = log
+        .flags
+        .iter()
+        .find(|f| f.kind == FlagKind::DecimalJump)
+        .expect("the reader flags the slip");
+    let (keep, excluded) = FlagPolicy::default().apply(&log);
+    // exactly the flagged rows go, and the record names them
+    let dropped: Vec<usize> = (0..log.rows)
+        .filter(|&i| !keep[i])
+        .map(|i| log.row_lines[i])
+        .collect();
+    assert_eq!(dropped.first(), Some(&flag.line), "{dropped:?}");
+    assert_eq!(dropped.last(), Some(&flag.last_line), "{dropped:?}");
+    assert_eq!(dropped.len(), flag.last_line - flag.line + 1);
+    assert_eq!(excluded.len(), 1);
+    assert_eq!(excluded[0].lines, [flag.line, flag.last_line]);
+    // the slipped value itself (x10 on line 57) is among them, its neighbours are not
+    let d = &log
+        .channel(sysid::log::Quantity::Displacement)
+        .unwrap()
+        .values;
+    let i = log.row_lines.iter().position(|&l| l == 57).unwrap();
+    assert!(!keep[i] && keep[i - 1], "line 57 out, line 56 in");
+    assert!(d[i] > 5.0 * d[i - 1], "the slip is the x10 row");
+    // --keep-flagged keeps every row
+    let (all, none) = FlagPolicy::keep_all().apply(&log);
+    assert!(all.iter().all(|k| *k) && none.is_empty());
+}
