@@ -346,3 +346,60 @@ fn the_real_24zack_slip_is_the_stretch_a_fit_leaves_out() {
     let (all, none) = FlagPolicy::keep_all().apply(&log);
     assert!(all.iter().all(|k| *k) && none.is_empty());
 }
+
+#[test]
+fn synth_hides_a_decimal_slip_and_an_offset_where_it_is_told() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = sysid()
+        .arg("synth")
+        .arg(tmp.path().join("set"))
+        .args(["--kinds", "pump", "--seed", "33", "--pump-target", "120"])
+        .args(["--decimal-slip", "pump_01:400:3", "--offset", "0.7"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (inspect, _) = json(&["inspect", "set/instron/pump/pump_01.csv"], tmp.path());
+    let flag = inspect["files"][0]["flags"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["kind"] == "decimal-jump")
+        .cloned()
+        .expect("the slip is flagged");
+    assert_eq!(
+        (flag["line"].as_u64(), flag["last_line"].as_u64()),
+        (Some(400), Some(402))
+    );
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("set/truth.json")).unwrap())
+            .unwrap();
+    assert_eq!(truth["defects"]["offset_n"], 0.7);
+    assert_eq!(truth["defects"]["decimal_slips"][0]["line"], 400);
+    // at rest before the first stroke the force is the offset alone: Load = -0.7 N
+    let text = std::fs::read_to_string(tmp.path().join("set/instron/pump/pump_01.csv")).unwrap();
+    let loads: Vec<f64> = text
+        .lines()
+        .skip(6)
+        .take(40)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    let mean = loads.iter().sum::<f64>() / loads.len() as f64;
+    assert!((mean + 0.7).abs() < 0.05, "mean Load at rest {mean}");
+    // a slip in a log that does not exist is refused, naming the logs there are
+    let out = sysid()
+        .arg("synth")
+        .arg(tmp.path().join("other"))
+        .args(["--kinds", "pump", "--decimal-slip", "pump_07:400:3"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("pump_07") && err.contains("pump_01, pump_02"),
+        "{err}"
+    );
+}

@@ -8,6 +8,7 @@ mod diagnose;
 mod export;
 mod flagged;
 mod onset;
+mod outliers;
 mod progress;
 mod pump;
 mod reader_props;

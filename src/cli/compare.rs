@@ -32,17 +32,52 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let e = subject.evaluate(&model, Part::All)?;
     let window = ((args.window / e.dt).round() as usize).max(2);
     let c = compare(&e, window);
+    let outliers = sysid::diagnose::outliers::find(&e);
     if args.json {
         let mut v = serde_json::to_value(&c)?;
         v["model_file"] = serde_json::json!(args.model_file.display().to_string());
         v["kind"] = serde_json::json!(model.kind.name());
         v["excluded"] = serde_json::to_value(&excluded)?;
+        v["outliers"] = serde_json::to_value(&outliers.samples)?;
+        v["outliers_share_of_excess"] = serde_json::json!(outliers.share_of_excess);
         super::print_json(&v);
     } else {
         print!("{}", table(&args.model_file, &model, &c));
+        print!("{}", outlier_table(&outliers));
         print!("{}", super::flagged::excluded_table(&excluded));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The outliers for people: the sentence, then up to 20 samples.
+fn outlier_table(o: &sysid::diagnose::outliers::Outliers) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    if o.samples.is_empty() {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "\n  isolated outliers (residual out of the robust noise): {} carrying {:.0} % of the excess",
+        o.samples.len(),
+        100.0 * o.share_of_excess
+    );
+    for x in o.samples.iter().take(20) {
+        let unit = if x.channel == "force" { "N" } else { "kPa" };
+        let _ = writeln!(
+            s,
+            "    {}:{} {} {:+.3} {unit}",
+            x.path, x.line, x.channel, x.residual
+        );
+    }
+    if o.samples.len() > 20 {
+        let _ = writeln!(
+            s,
+            "    ... {} more (--json lists them all)",
+            o.samples.len() - 20
+        );
+    }
+    s
 }
 
 fn row(s: &mut String, g: &GroupFit) {

@@ -110,6 +110,8 @@ fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::
         "candidates": candidates,
         "recommended": d.recommended,
         "verdict": d.verdict,
+        "outliers": d.outliers.samples,
+        "outliers_share_of_excess": d.outliers.share_of_excess,
     })
 }
 

@@ -54,6 +54,23 @@ pub struct Args {
     /// the ambient absolute pressure P0, kPa: the true rig's and rig.toml's
     #[arg(long, value_name = "KPA")]
     pub ambient: Option<f64>,
+    /// a load-cell offset, N, added to every force reading (pump compressive, actuator
+    /// and transient pushing positive): a measurement defect, not physics
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    pub offset: f64,
+    /// isolated single-sample glitches on the force: COUNT per log of ±AMPLITUDE N
+    #[arg(long, value_name = "COUNT:AMPLITUDE")]
+    pub spikes: Option<String>,
+    /// a misplaced decimal mark: LOG:LINE:ROWS[:CHANNEL] writes ROWS rows of CHANNEL
+    /// (extension, load or pressure; default extension, load for transients) x10 from
+    /// file line LINE of log LOG (`pump_01`); repeatable
+    #[arg(long, value_name = "LOG:LINE:ROWS[:CHANNEL]")]
+    pub decimal_slip: Vec<String>,
     /// write into a non-empty folder, replacing its data set
     #[arg(long)]
     pub force: bool,
@@ -288,6 +305,7 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
             )))
         }
     }
+    defects(args, &mut cfg)?;
     if let Some(p0) = args.ambient {
         if !(p0.is_finite() && p0 > 0.0) {
             return Err(bad(format!(
@@ -298,6 +316,88 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
         cfg.nominal.ambient.pressure_kpa = p0;
     }
     Ok(cfg)
+}
+
+/// The measurement defects of `--offset`, `--spikes` and `--decimal-slip`.
+fn defects(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
+    use sysid::synth::defects::DecimalSlip;
+    let d = &mut cfg.defects;
+    if !args.offset.is_finite() {
+        return Err(bad(format!(
+            "--offset: expected newtons, found {}",
+            args.offset
+        )));
+    }
+    d.offset_n = args.offset;
+    if let Some(spec) = &args.spikes {
+        let parsed = spec.split_once(':').and_then(|(n, a)| {
+            Some((
+                n.trim().parse::<usize>().ok()?,
+                a.trim().parse::<f64>().ok()?,
+            ))
+        });
+        let Some((n, a)) = parsed.filter(|(_, a)| a.is_finite()) else {
+            return Err(bad(format!(
+                "--spikes: expected COUNT:AMPLITUDE (40:3.0), found `{spec}`"
+            )));
+        };
+        (d.spikes, d.spike_n) = (n, a);
+    }
+    let counts = [
+        (Kind::Pump, cfg.pump.runs.len()),
+        (Kind::Actuator, cfg.actuator.p_t0_kpa.len()),
+        (Kind::Transient, cfg.transient.p_t0_kpa.len()),
+    ];
+    let names: Vec<(String, Kind)> = counts
+        .iter()
+        .filter(|(k, _)| cfg.kinds.contains(k))
+        .flat_map(|(k, n)| (1..=*n).map(move |i| (format!("{}_{i:02}", k.name()), *k)))
+        .collect();
+    for spec in &args.decimal_slip {
+        let parts: Vec<&str> = spec.split(':').map(str::trim).collect();
+        let usage = || {
+            bad(format!(
+                "--decimal-slip: expected LOG:LINE:ROWS[:CHANNEL] (pump_01:400:3), found `{spec}`"
+            ))
+        };
+        let (log, line, rows) = match parts[..] {
+            [log, line, rows, ..] if parts.len() <= 4 => (
+                log,
+                line.parse::<usize>().map_err(|_| usage())?,
+                rows.parse::<usize>().map_err(|_| usage())?,
+            ),
+            _ => return Err(usage()),
+        };
+        let Some((_, kind)) = names.iter().find(|(n, _)| n == log) else {
+            let known: Vec<&str> = names.iter().map(|(n, _)| n.as_str()).collect();
+            return Err(bad(format!(
+                "--decimal-slip: no log `{log}` in this data set; its logs are {}",
+                known.join(", ")
+            )));
+        };
+        let channel = match parts.get(3).copied() {
+            None if *kind == Kind::Transient => "load",
+            None => "extension",
+            Some(c @ ("extension" | "load" | "pressure")) => c,
+            Some(other) => {
+                return Err(bad(format!(
+                    "--decimal-slip: channel `{other}`; use extension, load or pressure"
+                )))
+            }
+        };
+        if *kind == Kind::Transient && channel == "extension" {
+            return Err(bad(
+                "--decimal-slip: transient logs have no extension channel".into(),
+            ));
+        }
+        d.decimal_slips.push(DecimalSlip {
+            log: log.to_string(),
+            line,
+            rows,
+            channel: channel.to_string(),
+        });
+    }
+    Ok(())
 }
 
 /// Run `sysid synth`.
@@ -334,6 +434,25 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             logs.len(),
             kind.subdir()
         );
+    }
+    if let Some(d) = &truth.defects {
+        let mut parts = Vec::new();
+        if d.offset_n != 0.0 {
+            parts.push(format!("load-cell offset {:+} N", d.offset_n));
+        }
+        if d.spikes > 0 {
+            parts.push(format!("{} glitches of ±{} N per log", d.spikes, d.spike_n));
+        }
+        for s in &d.decimal_slips {
+            parts.push(format!(
+                "{} lines {}-{} {} x10",
+                s.log,
+                s.line,
+                s.line + s.rows.saturating_sub(1),
+                s.channel
+            ));
+        }
+        println!("  measurement defects: {}", parts.join("; "));
     }
     println!("  rig.toml (nominal rig) and truth.json (the true rig, effects, per-log truth)");
     Ok(ExitCode::SUCCESS)

@@ -76,6 +76,7 @@ impl Subject for ActuatorSubject {
                     .push((pr.pressure_measured[i] - pr.pressure[i]) / KPA);
                 e.time.push(log.t[i]);
                 e.file.push(fi);
+                e.line.push(log.lines.get(i).copied().unwrap_or(0));
                 e.push_regime(if i < pr.edge { "closed" } else { &pr.regime[i] });
                 dir.push(if moving { v.signum() } else { 0.0 });
                 speed.push(if moving { v / MM } else { 0.0 });

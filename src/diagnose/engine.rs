@@ -92,6 +92,8 @@ pub struct Diagnosis {
     pub recommended: Option<String>,
     /// the verdict in a sentence or two
     pub verdict: String,
+    /// isolated samples that stand out of the noise, with the share of the excess they carry
+    pub outliers: super::outliers::Outliers,
 }
 
 fn channels(e: &Evaluation) -> Channels {
@@ -437,6 +439,8 @@ pub fn diagnose_with<S: Subject + ?Sized>(
             .then(b.delta_bic.total_cmp(&a.delta_bic))
     });
     let (recommended, verdict) = verdict(&analysis, &candidates, &base_eval);
+    let outliers = super::outliers::find(&base_eval);
+    let verdict = outliers.amend(verdict, recommended.is_some());
     Ok(Diagnosis {
         rmse: base,
         noise_floor: floor,
@@ -446,6 +450,7 @@ pub fn diagnose_with<S: Subject + ?Sized>(
         candidates,
         recommended,
         verdict,
+        outliers,
     })
 }
 

@@ -9,6 +9,7 @@ pub mod compare;
 pub mod custom;
 pub mod engine;
 pub mod evidence;
+pub mod outliers;
 pub mod pump;
 pub mod residuals;
 pub mod subject;

@@ -130,6 +130,7 @@ impl Subject for PumpSubject {
                     .push((log.p_tank[i] - pr.p_tank[i]) / KPA);
                 e.time.push(log.t[i]);
                 e.file.push(fi);
+                e.line.push(log.lines.get(i).copied().unwrap_or(0));
                 e.push_regime(pr.regime[i].name());
                 dir.push(f64::from(m.dir[i]));
                 speed.push(m.speed[i] / MM);

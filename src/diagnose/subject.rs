@@ -49,6 +49,8 @@ pub struct Evaluation {
     pub time: Vec<f64>,
     /// index of the file each sample came from
     pub file: Vec<usize>,
+    /// the file line of each sample (1-based; 0 where not known)
+    pub line: Vec<usize>,
     /// the files, by index
     pub files: Vec<String>,
     /// regime of each sample, an index into `regime_names`

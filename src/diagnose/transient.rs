@@ -48,7 +48,7 @@ impl Subject for TransientSubject {
         };
         let (mut since, mut p0, mut time, mut dfdt) = (vec![], vec![], vec![], vec![]);
         let mut dts = vec![];
-        for (fi, pr) in preds.iter().enumerate() {
+        for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
             e.files.push(pr.path.display().to_string());
             let n = pr.t.len();
             for i in 0..n {
@@ -57,6 +57,7 @@ impl Subject for TransientSubject {
                 e.force_residual.push(pr.force_measured[i] - pr.force[i]);
                 e.time.push(pr.t[i]);
                 e.file.push(fi);
+                e.line.push(log.lines.get(i).copied().unwrap_or(0));
                 e.push_regime(pr.regime[i]);
                 since.push(pr.t[i] - pr.t_c);
                 p0.push(pr.p_t0_gauge / KPA);

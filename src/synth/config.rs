@@ -41,6 +41,8 @@ pub struct SynthConfig {
     pub style: WriterStyle,
     /// what `rig.toml` says (nominal values, FORMATS.md defaults)
     pub nominal: RawRig,
+    /// measurement defects hidden in the logs (none by default)
+    pub defects: super::defects::Defects,
 }
 
 impl Default for SynthConfig {
@@ -58,6 +60,7 @@ impl Default for SynthConfig {
             noise: Noise::default(),
             style: WriterStyle::default(),
             nominal: RawRig::default(),
+            defects: Default::default(),
         }
     }
 }

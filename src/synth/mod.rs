@@ -17,6 +17,7 @@
 
 mod actuator;
 pub mod config;
+pub mod defects;
 mod files;
 mod integrate;
 pub mod plan;
@@ -176,7 +177,10 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
                 rate: f64| {
         let name = format!("{}_{:02}", kind.name(), i + 1);
         let path = format!("{}/{name}.csv", kind.subdir());
-        let measured = add_noise(cfg, kind, i, &clean);
+        let mut measured = add_noise(cfg, kind, i, &clean);
+        let first_data_line = files::header_lines(&cfg.style) + 1;
+        cfg.defects
+            .apply((cfg.seed, kind, i), &name, first_data_line, &mut measured);
         let truth = LogTruth {
             kind,
             path: path.clone(),
@@ -188,7 +192,6 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
             actuator: None,
             transient: None,
         };
-        let first_data_line = files::header_lines(&cfg.style) + 1;
         SimLog {
             kind,
             name,
@@ -267,6 +270,7 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
         rig: cfg.truth.clone(),
         nominal_rig: cfg.nominal.clone(),
         noise: cfg.noise.clone(),
+        defects: cfg.defects.any().then(|| cfg.defects.clone()),
         logs: logs.iter().map(|l| l.truth.clone()).collect(),
     };
     Ok(SimData { logs, truth })

@@ -23,6 +23,9 @@ pub struct Truth {
     pub nominal_rig: RawRig,
     /// the noise standard deviations used
     pub noise: Noise,
+    /// the measurement defects hidden in the logs, when any
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub defects: Option<super::defects::Defects>,
     /// one entry per log, in the order written
     pub logs: Vec<LogTruth>,
 }
