@@ -2,6 +2,7 @@
 
 mod absolute;
 mod actuator;
+mod bounds;
 mod common;
 mod custom_effect;
 mod diagnose;

@@ -110,6 +110,25 @@ pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
     s
 }
 
+/// Write a fitted model as the next version in `out`, unless a parameter ended outside
+/// its physical bounds (an effect the data do not hold often fits a little below zero):
+/// such a file would fail `validate`, so it is refused with what went wrong (exit 1).
+pub fn write_model(
+    file: &mut ModelFile,
+    out: &std::path::Path,
+) -> anyhow::Result<std::path::PathBuf> {
+    let failures = sysid::validate::check_parameters(std::path::Path::new("the fit"), file);
+    if !failures.is_empty() {
+        let what: Vec<String> = failures.iter().map(|f| f.what.clone()).collect();
+        return Err(sysid::Error::NoConvergence(format!(
+            "the fit ended outside the physical range, so no model file was written: {}; an effect the data do not hold fits to an unphysical value (`sysid diagnose` on the parent says which effects the data support)",
+            what.join("; ")
+        ))
+        .into());
+    }
+    Ok(file.write_new(out)?)
+}
+
 /// Print a fit result as `--json` or a table.
 pub fn print_fit(path: &std::path::Path, m: &ModelFile, json: bool) {
     if json {

@@ -77,7 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut file = fit.model_file;
     file.parent = args.from.as_ref().map(|p| p.display().to_string());
     file.exclude_flags = Some(ds.flagged.exclude.clone());
-    let path = file.write_new(&args.out)?;
+    let path = super::fit_output::write_model(&mut file, &args.out)?;
     super::fit_output::print_fit(&path, &file, args.json);
     Ok(ExitCode::SUCCESS)
 }
