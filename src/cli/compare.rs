@@ -25,6 +25,12 @@ pub struct Args {
 
 /// Run `sysid compare`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    if !(args.window.is_finite() && args.window > 0.0) {
+        return Err(super::bad(format!(
+            "--window: expected a positive length in seconds, found {}",
+            args.window
+        )));
+    }
     let _progress = super::progress::show(args.json);
     let model = ModelFile::load(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;

@@ -24,8 +24,12 @@ pub struct Args {
 
 /// Run `sysid export`: prints the files written, one a line.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let format = Format::from_name(&args.format)
-        .ok_or_else(|| anyhow::anyhow!("unknown --format `{}`; use c or matlab", args.format))?;
+    let format = Format::from_name(&args.format).ok_or_else(|| {
+        sysid::Error::Data(format!(
+            "unknown --format `{}`; use c or matlab",
+            args.format
+        ))
+    })?;
     let sources = args
         .model_files
         .iter()

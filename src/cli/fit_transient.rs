@@ -56,11 +56,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .transpose()?;
     if let Some(m) = &static_model {
         if m.kind != Kind::Actuator {
-            anyhow::bail!(
-                "--static {}: expected an actuator model file, found a {} one",
+            return Err(super::bad(format!(
+                "--static {}: expected an actuator model file (fits/actuator/vNNNN.json), found a {} one",
                 args.static_model.as_ref().unwrap().display(),
                 m.kind.name()
-            );
+            )));
         }
     }
     let start = parent.as_ref().map(start_values);

@@ -29,16 +29,25 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let vs = versions(&args.dir)?;
     if vs.is_empty() {
-        anyhow::bail!(
-            "{}: no model files (vNNNN.json); fit one first, e.g. `sysid fit-pump data/`",
+        return Err(super::bad(format!(
+            "{}: no model files (vNNNN.json); give a kind's folder (fits/pump, fits/actuator, fits/transient) or fit one first, e.g. `sysid fit-pump data/`",
             args.dir.display()
-        );
+        )));
     }
     let models: Vec<(PathBuf, ModelFile)> = vs
         .into_iter()
         .map(|(_, p)| ModelFile::load(&p).map(|m| (p, m)))
         .collect::<Result<_, _>>()?;
     let kind = models[0].1.kind;
+    if let Some((p, m)) = models.iter().find(|(_, m)| m.kind != kind) {
+        return Err(super::bad(format!(
+            "{}: a model file of kind {} among ones of kind {}; history takes one kind's folder (fits/{})",
+            p.display(),
+            m.kind.name(),
+            kind.name(),
+            kind.name()
+        )));
+    }
     let subject = match &args.data {
         Some(d) => Some(super::diagnose::subject(kind, &Dataset::open(d)?)?),
         None => None,

@@ -18,6 +18,11 @@ pub mod validate;
 
 use std::process::ExitCode;
 
+/// A bad-input error (exit code 2): `msg` says what is wrong and what to do.
+pub fn bad(msg: String) -> anyhow::Error {
+    anyhow::Error::new(sysid::Error::Data(msg))
+}
+
 /// Print an error chain once and return the exit code: 2 for bad input, 1 otherwise.
 pub fn report_error(e: &anyhow::Error) -> ExitCode {
     eprintln!("error: {e}");

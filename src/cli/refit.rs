@@ -17,7 +17,12 @@ pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
     Ok(match m.kind {
         Kind::Pump => {
             let model = PumpModelKind::from_name(&m.model)
-                .ok_or_else(|| anyhow::anyhow!("unknown pump model `{}`", m.model))?;
+                .ok_or_else(|| {
+                    sysid::Error::Data(format!(
+                        "the model file's pump model `{}` is unknown; the pump models are boyle and stagewise",
+                        m.model
+                    ))
+                })?;
             let opts = PumpFitOptions {
                 model,
                 effects: m.effects.clone(),

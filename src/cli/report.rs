@@ -1,6 +1,5 @@
 //! `sysid report`: SVG figures of a model against its data.
 
-use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
@@ -25,9 +24,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let model = ModelFile::load(&args.model_file)?;
     let data = match &args.data {
         Some(d) => d.clone(),
-        None => {
-            recorded_dataset(&model).context("the model file names no data; pass --data DATASET")?
-        }
+        None => recorded_dataset(&model).ok_or_else(|| {
+            super::bad(format!(
+                "{}: the data set it was fitted from is not found (no rig.toml above its logs); pass --data DATASET",
+                args.model_file.display()
+            ))
+        })?,
     };
     let mut ds = Dataset::open(&data)?;
     ds.flagged = model.flag_policy();

@@ -1,5 +1,6 @@
 //! `sysid synth`: simulate the rig and write a data set with noise and its truth.
 
+use super::bad;
 use anyhow::Context;
 use std::process::ExitCode;
 use sysid::dataset::Kind;
@@ -186,11 +187,6 @@ fn help_tail() -> String {
     }
     s += "\nExample: sysid synth data --seed 7 --effects pump.seal-friction=1.2,valve-delay=9\n";
     s
-}
-
-/// A bad-input error (exit code 2).
-fn bad(msg: String) -> anyhow::Error {
-    anyhow::Error::new(sysid::Error::Data(msg))
 }
 
 fn numbers(list: &str, what: &str) -> anyhow::Result<Vec<f64>> {

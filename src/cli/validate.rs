@@ -27,10 +27,10 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut files = validate::model_files(&args.fits_dir)?;
     if files.is_empty() {
-        anyhow::bail!(
-            "{}: no model files (<kind>/vNNNN.json) to validate",
+        return Err(super::bad(format!(
+            "{}: no model files (<kind>/vNNNN.json) to validate; give the folder that holds pump/, actuator/ or transient/ (e.g. fits)",
             args.fits_dir.display()
-        );
+        )));
     }
     if args.latest {
         let mut last = std::collections::BTreeMap::new();
