@@ -43,10 +43,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         v["model_file"] = serde_json::json!(args.model_file.display().to_string());
         v["kind"] = serde_json::json!(model.kind.name());
         v["excluded"] = serde_json::to_value(&excluded)?;
-        super::print_json(&v);
+        super::print_json(&v)?;
     } else {
-        print!("{}", table(&args.model_file, &model, &c));
-        print!("{}", super::flagged::excluded_table(&excluded));
+        super::print(
+            &(table(&args.model_file, &model, &c) + &super::flagged::excluded_table(&excluded)),
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }

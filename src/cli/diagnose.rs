@@ -73,10 +73,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.json {
         let mut v = to_json(&args.model_file, &model, &d);
         v["excluded"] = serde_json::to_value(&excluded)?;
-        super::print_json(&v);
+        super::print_json(&v)?;
     } else {
-        print!("{}", table(&args.model_file, &model, &d));
-        print!("{}", super::flagged::excluded_table(&excluded));
+        super::print(
+            &(table(&args.model_file, &model, &d) + &super::flagged::excluded_table(&excluded)),
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -111,11 +111,11 @@ pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
 }
 
 /// Print a fit result as `--json` or a table.
-pub fn print_fit(path: &std::path::Path, m: &ModelFile, json: bool) {
+pub fn print_fit(path: &std::path::Path, m: &ModelFile, json: bool) -> anyhow::Result<()> {
     if json {
-        super::print_json(&fit_json(path, m));
+        super::print_json(&fit_json(path, m))
     } else {
-        print!("{}", fit_table(path, m));
+        super::print(&fit_table(path, m))
     }
 }
 

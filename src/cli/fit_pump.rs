@@ -74,6 +74,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut file = fit.to_model_file()?;
     file.exclude_flags = Some(ds.flagged.exclude.clone());
     let path = file.write_new(&args.out)?;
-    super::fit_output::print_fit(&path, &file, args.json);
+    super::fit_output::print_fit(&path, &file, args.json)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -76,6 +76,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     file.parent = args.from.as_ref().map(|p| p.display().to_string());
     file.exclude_flags = Some(ds.flagged.exclude.clone());
     let path = file.write_new(&args.out)?;
-    super::fit_output::print_fit(&path, &file, args.json);
+    super::fit_output::print_fit(&path, &file, args.json)?;
     Ok(ExitCode::SUCCESS)
 }

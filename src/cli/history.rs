@@ -96,9 +96,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.json {
         super::print_json(
             &serde_json::json!({"kind": kind.name(), "versions": rows, "waterfall": svg.display().to_string()}),
-        );
+        )?;
     } else {
-        println!(
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
             "{:<8} {:<10} {:<40} {:<22} {:>10} {:>10} {:>14}",
             "version", "model", "effects", "parent", "RMSE (N)", "data (N)", "BIC"
         );
@@ -112,12 +115,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 .heldout
                 .map(|h| format!("{h:.4}"))
                 .unwrap_or_else(|| "-".into());
-            println!(
+            let _ = writeln!(
+                s,
                 "{:<8} {:<10} {:<40} {:<22} {:>10.4} {:>10} {:>14.1}",
                 r.label, m.model, r.effects, parent, r.rmse, held, m.metrics.bic
             );
         }
-        println!("noise floor {noise:.4} N; waterfall: {}", svg.display());
+        let _ = writeln!(s, "noise floor {noise:.4} N; waterfall: {}", svg.display());
+        super::print(&s)?;
     }
     Ok(ExitCode::SUCCESS)
 }

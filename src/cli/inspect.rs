@@ -5,7 +5,6 @@
 
 use serde_json::{json, Value};
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use sysid::dataset::{self, Dataset};
@@ -283,9 +282,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 if args.json {
                     files.push(file_json(item, &log));
                 } else {
-                    let _ = std::io::stdout()
-                        .lock()
-                        .write_all(text(item, &log).as_bytes());
+                    super::print(&text(item, &log))?;
                 }
             }
             Err(e) => {
@@ -298,12 +295,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
     if args.json {
-        super::print_json(&json!({ "files": files }));
+        super::print_json(&json!({ "files": files }))?;
     } else if items.is_empty() {
-        println!(
-            "{}: no log files (.csv, .txt, .tsv, .lvm, .dat) found",
+        super::print(&format!(
+            "{}: no log files (.csv, .txt, .tsv, .lvm, .dat) found\n",
             args.path.display()
-        );
+        ))?;
     }
     Ok(if failed > 0 {
         ExitCode::from(2)

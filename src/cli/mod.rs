@@ -16,6 +16,7 @@ pub mod report;
 pub mod synth;
 pub mod validate;
 
+use std::io::Write as _;
 use std::process::ExitCode;
 
 /// A bad-input error (exit code 2): `msg` says what is wrong and what to do.
@@ -23,8 +24,34 @@ pub fn bad(msg: String) -> anyhow::Error {
     anyhow::Error::new(sysid::Error::Data(msg))
 }
 
-/// Print an error chain once and return the exit code: 2 for bad input, 1 otherwise.
+/// The reader of stdout went away (`sysid inspect data/ | head -1`): not a failure. The
+/// command stops writing and ends quietly with exit code 0, as ripgrep does.
+#[derive(Debug, thiserror::Error)]
+#[error("stdout was closed")]
+pub struct StdoutClosed;
+
+/// Write `text` to stdout: the one way the CLI prints its results, tables and JSON alike.
+/// A closed pipe is [`StdoutClosed`]; any other write error is an I/O error.
+pub fn print(text: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(StdoutClosed.into()),
+        Err(e) => Err(anyhow::Error::new(e).context("writing to stdout")),
+    }
+}
+
+/// Whether `e` is stdout closed by its reader (see [`StdoutClosed`]).
+pub fn is_stdout_closed(e: &anyhow::Error) -> bool {
+    e.downcast_ref::<StdoutClosed>().is_some()
+}
+
+/// Print an error chain once and return the exit code: 2 for bad input, 1 otherwise, and
+/// 0 without a word when stdout was closed by its reader.
 pub fn report_error(e: &anyhow::Error) -> ExitCode {
+    if is_stdout_closed(e) {
+        return ExitCode::SUCCESS;
+    }
     eprintln!("error: {e}");
     for cause in e.chain().skip(1) {
         eprintln!("  caused by: {cause}");
@@ -65,9 +92,7 @@ pub fn open_with(
     Ok(ds)
 }
 
-/// Print `value` as pretty JSON on stdout (a closed pipe is not an error).
-pub fn print_json(value: &serde_json::Value) {
-    use std::io::Write;
-    let text = serde_json::to_string_pretty(value).expect("json serialises") + "\n";
-    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+/// Print `value` as pretty JSON on stdout, through [`print`].
+pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
+    print(&(serde_json::to_string_pretty(value).expect("json serialises") + "\n"))
 }

@@ -62,13 +62,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             &out,
         )?);
     }
-    for f in &files {
-        println!("{}", f.display());
-    }
+    super::print(
+        &files
+            .iter()
+            .map(|f| format!("{}\n", f.display()))
+            .collect::<String>(),
+    )?;
     // The page that shows every model of the fits folder this one belongs to.
     if let Some(fits) = args.model_file.parent().and_then(|k| k.parent()) {
         let index = sysid::report::index::write_index(&args.out, fits)?;
-        println!("{}", index.display());
+        super::print(&format!("{}\n", index.display()))?;
     }
     Ok(ExitCode::SUCCESS)
 }

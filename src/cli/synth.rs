@@ -303,7 +303,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let truth = synth::write_with(&cfg, &args.out, WriteOptions { force: args.force })
         .with_context(|| format!("writing {}", args.out.display()))?;
     let secs = started.elapsed().as_secs_f64();
-    println!(
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
         "wrote {} logs to {} in {secs:.2} s",
         truth.logs.len(),
         args.out.display()
@@ -324,13 +327,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         } else {
             on
         };
-        println!(
+        let _ = writeln!(
+            s,
             "  {:<9} {} logs, {rows} rows, in {}/; effects: {on}",
             kind.name(),
             logs.len(),
             kind.subdir()
         );
     }
-    println!("  rig.toml (nominal rig) and truth.json (the true rig, effects, per-log truth)");
+    let _ = writeln!(
+        s,
+        "  rig.toml (nominal rig) and truth.json (the true rig, effects, per-log truth)"
+    );
+    super::print(&s)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -73,18 +73,26 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             failures.extend(super::refit::check_refit(f, &m, data)?);
         }
     }
+    use std::fmt::Write as _;
+    let mut s = String::new();
     for fl in &failures {
-        println!("FAIL {}: {}", fl.file.display(), fl.what);
+        let _ = writeln!(s, "FAIL {}: {}", fl.file.display(), fl.what);
     }
-    if failures.is_empty() {
-        println!("ok: {} model file(s) hold", files.len());
-        Ok(ExitCode::SUCCESS)
+    let code = if failures.is_empty() {
+        let _ = writeln!(s, "ok: {} model file(s) hold", files.len());
+        ExitCode::SUCCESS
     } else {
-        println!(
+        let _ = writeln!(
+            s,
             "{} failure(s) in {} model file(s)",
             failures.len(),
             files.len()
         );
-        Ok(ExitCode::from(1))
+        ExitCode::from(1)
+    };
+    // The verdict stands even when nobody reads it to the end (`| head -1`).
+    match super::print(&s) {
+        Err(e) if !super::is_stdout_closed(&e) => Err(e),
+        _ => Ok(code),
     }
 }
