@@ -2,6 +2,7 @@
 
 mod absolute;
 mod actuator;
+mod cli_exit;
 mod common;
 mod custom_effect;
 mod diagnose;

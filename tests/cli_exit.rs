@@ -1,0 +1,402 @@
+//! Exit codes of the command line (issue 11): every bad-input path of every subcommand
+//! exits 2 with a message that says what is wrong, a check that failed exits 1, and a
+//! reader that closes stdout early ends the command quietly with 0.
+
+use crate::common::sysid;
+use std::io::Read;
+use std::path::Path;
+use std::process::Stdio;
+
+/// Exit code, stdout and stderr of `sysid ARGS` run in `cwd`.
+fn run(args: &[&str], cwd: &Path) -> (i32, String, String) {
+    let out = sysid().args(args).current_dir(cwd).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn ok(args: &[&str], cwd: &Path) -> String {
+    let (c, out, err) = run(args, cwd);
+    assert_eq!(c, 0, "{args:?}:\n{out}{err}");
+    out
+}
+
+fn edit(path: &Path, to: &Path, f: impl FnOnce(&mut serde_json::Value)) {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    f(&mut v);
+    std::fs::write(to, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+}
+
+/// Inside `dir`: `data/` (every kind), `pumponly/` (pump logs only), a model file of each
+/// kind in `fits/`, and the broken inputs the table below names.
+fn setup(dir: &Path) {
+    ok(&["synth", "data", "--seed", "5", "--instron-hz", "20"], dir);
+    ok(
+        &[
+            "synth",
+            "pumponly",
+            "--seed",
+            "6",
+            "--kinds",
+            "pump",
+            "--instron-hz",
+            "20",
+        ],
+        dir,
+    );
+    for fit in ["fit-pump", "fit-actuator", "fit-transient"] {
+        ok(&[fit, "data", "--out", "fits"], dir);
+    }
+    let w = |rel: &str, text: &str| {
+        let p = dir.join(rel);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, text).unwrap();
+    };
+    w("corrupt.json", "{\"schema\": \"sysid-model\", \"kind\": ");
+    w("notamodel.json", "{\"name\": \"a package.json\"}\n");
+    w("garbage.csv", "\u{0}\u{1}\u{2} not a log\n");
+    w("limits-bad.toml", "[pump\nV_t = ");
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    // A model whose recorded logs are nowhere: `report` cannot find its data set.
+    edit(
+        &dir.join("fits/pump/v0001.json"),
+        &dir.join("orphan.json"),
+        |v| {
+            for d in v["data"].as_array_mut().unwrap() {
+                d["path"] = "nowhere/instron/pump/log.csv".into();
+            }
+        },
+    );
+    // A pump folder holding an actuator model.
+    std::fs::create_dir_all(dir.join("mixed/pump")).unwrap();
+    std::fs::copy(
+        dir.join("fits/pump/v0001.json"),
+        dir.join("mixed/pump/v0001.json"),
+    )
+    .unwrap();
+    std::fs::copy(
+        dir.join("fits/actuator/v0001.json"),
+        dir.join("mixed/pump/v0002.json"),
+    )
+    .unwrap();
+    // A sound model file but for a value outside its physical bounds.
+    std::fs::create_dir_all(dir.join("unphysical/pump")).unwrap();
+    edit(
+        &dir.join("fits/pump/v0001.json"),
+        &dir.join("unphysical/pump/v0001.json"),
+        |v| v["parameters"]["bore1"]["value"] = (-3.0).into(),
+    );
+    // A kind's folder whose only version is corrupt.
+    w("broken/pump/v0001.json", "{ not json");
+}
+
+/// One bad input: the arguments, the exit code, a fragment the message must hold.
+struct Row {
+    args: &'static str,
+    code: i32,
+    says: &'static str,
+}
+
+const fn row(args: &'static str, code: i32, says: &'static str) -> Row {
+    Row { args, code, says }
+}
+
+/// Every row is bad input (2) but the last ones, the checks of `validate` that fail (1).
+const ROWS: &[Row] = &[
+    // the command line itself
+    row("frobnicate", 2, "unrecognized subcommand"),
+    row("fit-pump", 2, "required"),
+    row("synth out-seed --seed many", 2, "invalid value"),
+    // inspect
+    row("inspect missing", 2, "no such file or folder"),
+    row("inspect garbage.csv", 2, "garbage.csv"),
+    // synth
+    row("synth out-e --effects pump.bogus=1", 2, "bogus"),
+    row("synth out-k --kinds pumps", 2, "unknown kind `pumps`"),
+    row(
+        "synth out-d --delimiter pipe",
+        2,
+        "use comma, semicolon or tab",
+    ),
+    row("synth out-n --noise-scale=-1", 2, "--noise-scale"),
+    row("synth out-u --units s,mm,N", 2, "expected four units"),
+    row("synth out-r --rig V_t=big", 2, "not a number"),
+    row(
+        "synth out-p --pressure-reference sea",
+        2,
+        "use gauge or absolute",
+    ),
+    row("synth out-a --ambient=-3", 2, "--ambient"),
+    row("synth data --seed 5", 2, "--force"),
+    // fit-pump
+    row("fit-pump missing", 2, "missing"),
+    row("fit-pump empty", 2, "rig.toml"),
+    row(
+        "fit-pump data --model cubic",
+        2,
+        "expected `boyle` or `stagewise`",
+    ),
+    row("fit-pump data --effects bogus", 2, "bogus"),
+    row("fit-pump data --add valve-delay", 2, "--add"),
+    row(
+        "fit-pump data --from fits/actuator/v0001.json",
+        2,
+        "cannot be the parent",
+    ),
+    row("fit-pump data --from corrupt.json", 2, "corrupt.json"),
+    row(
+        "fit-pump data --from notamodel.json",
+        2,
+        "not a sysid model file",
+    ),
+    row("fit-pump data --from missing.json", 2, "missing.json"),
+    row(
+        "fit-pump data --exclude-flags nonsense",
+        2,
+        "unknown flag kind `nonsense`",
+    ),
+    // fit-actuator
+    row("fit-actuator missing", 2, "missing"),
+    row("fit-actuator pumponly", 2, "no actuator logs"),
+    row(
+        "fit-actuator data --effects valve-cracking",
+        2,
+        "valve-cracking",
+    ),
+    row(
+        "fit-actuator data --from fits/pump/v0001.json",
+        2,
+        "cannot be the parent",
+    ),
+    row("fit-actuator data --from corrupt.json", 2, "corrupt.json"),
+    // fit-transient
+    row("fit-transient missing", 2, "missing"),
+    row("fit-transient pumponly", 2, "no transient logs"),
+    row(
+        "fit-transient data --effects seal-friction",
+        2,
+        "seal-friction",
+    ),
+    row("fit-transient data --add bogus", 2, "bogus"),
+    row(
+        "fit-transient data --from fits/pump/v0001.json",
+        2,
+        "cannot be the parent",
+    ),
+    row(
+        "fit-transient data --static fits/pump/v0001.json",
+        2,
+        "expected an actuator model file",
+    ),
+    row(
+        "fit-transient data --static missing.json",
+        2,
+        "missing.json",
+    ),
+    // report
+    row("report missing.json", 2, "missing.json"),
+    row("report corrupt.json", 2, "corrupt.json"),
+    row("report notamodel.json", 2, "not a sysid model file"),
+    row("report orphan.json --out rep", 2, "pass --data DATASET"),
+    row(
+        "report fits/pump/v0001.json --data missing --out rep",
+        2,
+        "missing",
+    ),
+    // compare
+    row("compare fits/pump/v0001.json missing", 2, "missing"),
+    row("compare corrupt.json data", 2, "corrupt.json"),
+    row(
+        "compare fits/actuator/v0001.json pumponly",
+        2,
+        "no actuator logs",
+    ),
+    row(
+        "compare fits/pump/v0001.json data --window 0",
+        2,
+        "--window",
+    ),
+    row(
+        "compare fits/pump/v0001.json data --exclude-flags time-gap",
+        2,
+        "`time-gap` marks no rows to leave out",
+    ),
+    // diagnose
+    row("diagnose missing.json data", 2, "missing.json"),
+    row("diagnose notamodel.json data", 2, "not a sysid model file"),
+    row(
+        "diagnose fits/transient/v0001.json pumponly",
+        2,
+        "no transient logs",
+    ),
+    row("diagnose fits/pump/v0001.json missing", 2, "missing"),
+    // history
+    row("history missing", 2, "no model files"),
+    row("history fits", 2, "give a kind's folder"),
+    row(
+        "history mixed/pump --out rep",
+        2,
+        "history takes one kind's folder",
+    ),
+    row("history broken/pump --out rep", 2, "v0001.json"),
+    row("history fits/pump --data missing --out rep", 2, "missing"),
+    // validate
+    row("validate missing", 2, "no model files"),
+    row("validate empty", 2, "no model files"),
+    row("validate fits --limits missing.toml", 2, "missing.toml"),
+    row(
+        "validate fits --limits limits-bad.toml",
+        2,
+        "limits-bad.toml",
+    ),
+    row("validate fits --data missing", 2, "missing"),
+    // export
+    row(
+        "export fits/pump/v0001.json --format fortran --out ex",
+        2,
+        "use c or matlab",
+    ),
+    row("export missing.json --out ex", 2, "missing.json"),
+    row("export corrupt.json --out ex", 2, "corrupt.json"),
+    row(
+        "export notamodel.json --out ex",
+        2,
+        "not a sysid model file",
+    ),
+    row(
+        "export fits/pump/v0001.json mixed/pump/v0001.json --out ex",
+        2,
+        "pump",
+    ),
+    // checks that fail, not bad input
+    row("validate broken", 1, "FAIL"),
+    row("validate unphysical", 1, "outside its physical bounds"),
+];
+
+#[test]
+fn every_bad_input_exits_2_with_a_message_that_says_what() {
+    let dir = tempfile::tempdir().unwrap();
+    setup(dir.path());
+    let mut wrong = vec![];
+    for r in ROWS {
+        let args: Vec<&str> = r.args.split_whitespace().collect();
+        let (code, out, err) = run(&args, dir.path());
+        let text = format!("{out}{err}");
+        if code != r.code || !text.contains(r.says) || text.contains("panicked") {
+            wrong.push(format!(
+                "sysid {}: exit {code} (want {}), want `{}` in:\n{text}",
+                r.args, r.code, r.says
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn every_subcommand_of_the_help_has_a_row() {
+    let (c, help, _) = run(&["--help"], Path::new("."));
+    assert_eq!(c, 0);
+    let commands: Vec<&str> = help
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter(|l| !l.starts_with("   ")) // a description's wrapped line
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert!(commands.len() >= 11, "{help}");
+    for c in commands {
+        assert!(
+            ROWS.iter()
+                .any(|r| r.code == 2 && r.args.split_whitespace().next() == Some(c)),
+            "no bad-input row for `sysid {c}`"
+        );
+    }
+}
+
+/// `sysid ARGS` with stdout read for `take` bytes (none: closed before it writes), then
+/// closed: its exit code and stderr.
+fn closed_early(args: &[&str], cwd: &Path, take: usize) -> (i32, String) {
+    let mut child = sysid()
+        .args(args)
+        .current_dir(cwd)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = child.stdout.take().unwrap();
+    if take > 0 {
+        let mut buf = vec![0u8; take];
+        stdout.read_exact(&mut buf).unwrap();
+    }
+    drop(stdout);
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_reader_that_closes_stdout_ends_the_command_quietly_with_0() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(
+        &[
+            "synth",
+            "data",
+            "--seed",
+            "3",
+            "--kinds",
+            "pump,actuator",
+            "--instron-hz",
+            "20",
+        ],
+        d,
+    );
+    ok(&["fit-pump", "data", "--out", "fits"], d);
+    // A folder of logs whose listing is far larger than a pipe's buffer (64 KiB), so the
+    // writer is still writing when the reader leaves, as with `sysid inspect logs | head -1`.
+    let logs = d.join("logs");
+    std::fs::create_dir(&logs).unwrap();
+    let one = std::fs::read_dir(d.join("data/instron/actuator"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "csv"))
+        .unwrap();
+    for i in 0..400 {
+        std::fs::copy(&one, logs.join(format!("log{i:03}.csv"))).unwrap();
+    }
+    let listing = ok(&["inspect", "logs"], d);
+    assert!(listing.len() > 4 * 65536, "{} bytes", listing.len());
+    let (c, err) = closed_early(&["inspect", "logs"], d, 16);
+    assert_eq!(c, 0, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.contains("error"), "{err}");
+
+    // Every table printer, its reader gone before the first line.
+    for args in [
+        vec!["inspect", "data"],
+        vec!["inspect", "data", "--json"],
+        vec!["synth", "again", "--kinds", "pump", "--instron-hz", "20"],
+        vec!["fit-pump", "data", "--out", "fits"],
+        vec!["fit-actuator", "data", "--out", "fits"],
+        vec!["compare", "fits/pump/v0001.json", "data"],
+        vec!["history", "fits/pump", "--out", "rep"],
+        vec!["report", "fits/pump/v0001.json", "--out", "rep"],
+        vec!["validate", "fits"],
+    ] {
+        let (c, err) = closed_early(&args, d, 0);
+        assert_eq!(c, 0, "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    // A check that fails still says so through its exit code when nobody reads the lines.
+    std::fs::write(d.join("fits/pump/v0001.json"), "{ not json").unwrap();
+    let (c, err) = closed_early(&["validate", "fits"], d, 0);
+    assert_eq!(c, 1, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
