@@ -1,12 +1,17 @@
 //! `sysid export`: the C99 export compiled with the machine's `cc` and run on a grid
 //! (and step sequences) against the library's own evaluation; the MATLAB export run
 //! with Octave when it is installed.
+//!
+//! This module holds what every export test shares (the models, their inputs and the
+//! library's values there, the error measure); `c` and `matlab` run the exports.
+
+mod c;
+mod matlab;
 
 use std::fmt::Write as _;
-use std::path::Path;
 use std::process::Command;
 use sysid::dataset::Kind;
-use sysid::export::{self, Evaluator, Format, Options, Source};
+use sysid::export::{Evaluator, Source};
 use sysid::model::pump::PumpModel;
 use sysid::model::transient::TransientModel;
 use sysid::model::Effect;
@@ -41,7 +46,7 @@ fn file(
 }
 
 /// Every model the export handles, every effect at least once; plausible magnitudes (PHYSICS.md).
-fn models() -> Vec<Source> {
+pub(crate) fn models() -> Vec<Source> {
     use Effect::*;
     let pump_all = file(
         Kind::Pump,
@@ -162,7 +167,7 @@ fn models() -> Vec<Source> {
     ]
 }
 
-fn which(tool: &str) -> bool {
+pub(crate) fn which(tool: &str) -> bool {
     Command::new("sh")
         .arg("-c")
         .arg(format!("command -v {tool}"))
@@ -173,15 +178,15 @@ fn which(tool: &str) -> bool {
 
 /// Inputs, the values the library gives there, and whether a value may be compared in
 /// float (not within float rounding of a jump: a knee or the valve opening).
-struct Case {
-    driver: String,
-    reference: Vec<f64>,
-    smooth: Vec<bool>,
+pub(crate) struct Case {
+    pub(crate) driver: String,
+    pub(crate) reference: Vec<f64>,
+    pub(crate) smooth: Vec<bool>,
 }
 
-const D_DOTS: [f64; 4] = [-0.05, -0.01, 0.0, 0.02];
+pub(crate) const D_DOTS: [f64; 4] = [-0.05, -0.01, 0.0, 0.02];
 
-fn pump_grid() -> Vec<(f64, f64, f64)> {
+pub(crate) fn pump_grid() -> Vec<(f64, f64, f64)> {
     let mut g = vec![];
     for i in 0..40 {
         for &dd in &D_DOTS {
@@ -193,14 +198,14 @@ fn pump_grid() -> Vec<(f64, f64, f64)> {
     g
 }
 
-fn actuator_grid() -> Vec<(f64, f64)> {
+pub(crate) fn actuator_grid() -> Vec<(f64, f64)> {
     (0..41)
         .flat_map(|i| [50e3, 150e3, 250e3, 400e3].map(|p| (0.0025 * i as f64, p)))
         .collect()
 }
 
 /// Valve sequences: (tank gauge Pa, dt s, first open sample, first closed sample again, steps).
-const SEQUENCES: [(f64, f64, usize, usize, usize); 6] = [
+pub(crate) const SEQUENCES: [(f64, f64, usize, usize, usize); 6] = [
     (100e3, 1e-4, 5, usize::MAX, 1500),
     (200e3, 1e-4, 5, 505, 1500),
     (350e3, 1e-4, 0, 900, 1500),
@@ -211,7 +216,7 @@ const SEQUENCES: [(f64, f64, usize, usize, usize); 6] = [
 
 /// The library's delta after each step: the response to the opening minus the response
 /// to the closing (the model is linear), with the valve command at a sample instant.
-fn transient_reference(
+pub(crate) fn transient_reference(
     m: &TransientModel,
     p: f64,
     dt: f64,
@@ -229,7 +234,7 @@ fn transient_reference(
     (1..=n).map(|k| up[k] - down[k]).collect()
 }
 
-fn case(s: &Source) -> Case {
+pub(crate) fn case(s: &Source) -> Case {
     let stem = s.stem();
     let mut c = format!(
         "#include <stdio.h>\n#include \"{stem}.h\"\ntypedef {stem}_real R;\nint main(void)\n{{\n"
@@ -299,7 +304,12 @@ fn case(s: &Source) -> Case {
 }
 
 /// Largest relative error (absolute floor: 1e-3 of the largest value of that run).
-fn worst(got: &[f64], want: &[f64], smooth: &[bool], float: bool) -> (f64, usize, usize) {
+pub(crate) fn worst(
+    got: &[f64],
+    want: &[f64],
+    smooth: &[bool],
+    float: bool,
+) -> (f64, usize, usize) {
     assert_eq!(
         got.len(),
         want.len(),
@@ -320,228 +330,4 @@ fn worst(got: &[f64], want: &[f64], smooth: &[bool], float: bool) -> (f64, usize
         n += 1;
     }
     (max, n, skipped)
-}
-
-fn run_c(dir: &Path, s: &Source, float: bool) -> (f64, usize, usize) {
-    let out = dir.join(format!(
-        "{}-{}",
-        s.stem(),
-        if float { "float" } else { "double" }
-    ));
-    let files = export::export(
-        std::slice::from_ref(s),
-        &out,
-        Options {
-            format: Format::C,
-            float,
-        },
-    )
-    .unwrap();
-    assert_eq!(files.len(), 2);
-    let header = std::fs::read_to_string(out.join(format!("{}.h", s.stem()))).unwrap();
-    assert!(
-        header.contains(&s.path) && header.contains(&"ab".repeat(32)) && header.contains("v0003"),
-        "{header}"
-    );
-    for e in &s.file.effects {
-        assert!(header.contains(e.name()), "the header does not name {e}");
-    }
-    let cs = case(s);
-    std::fs::write(out.join("driver.c"), &cs.driver).unwrap();
-    let mut cmd = Command::new("cc");
-    cmd.current_dir(&out).args([
-        "-std=c99",
-        "-pedantic",
-        "-Wall",
-        "-Wextra",
-        "-Werror",
-        "-O2",
-    ]);
-    if float {
-        // every operation in float: a stray double literal or function would promote
-        cmd.arg("-Wdouble-promotion");
-    }
-    let o = cmd
-        .args(["-o", "driver", "driver.c"])
-        .arg(format!("{}.c", s.stem()))
-        .arg("-lm")
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "cc failed on {}:\n{}",
-        out.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let run = Command::new(out.join("driver")).output().unwrap();
-    assert!(run.status.success(), "driver exit {:?}", run.status);
-    let got: Vec<f64> = String::from_utf8(run.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| l.trim().parse().unwrap())
-        .collect();
-    worst(&got, &cs.reference, &cs.smooth, float)
-}
-
-#[test]
-fn the_c_export_evaluates_what_the_library_does_in_double_and_float() {
-    if !which("cc") {
-        println!("skipped: no `cc` on this machine to compile the C export");
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let (mut total, mut skipped_all) = (0, 0);
-    let (mut max_d, mut max_f) = (0.0f64, 0.0f64);
-    for s in models() {
-        let (ed, nd, _) = run_c(dir.path(), &s, false);
-        let (ef, nf, skipped) = run_c(dir.path(), &s, true);
-        println!("{} {} {:?}: double max rel {ed:.2e} ({nd} values), float {ef:.2e} ({nf} values, {skipped} within rounding of a jump)", s.stem(), s.file.model, s.file.effects);
-        assert!(ed < 1e-5, "{}: double {ed}", s.path);
-        assert!(ef < 1e-3, "{}: float {ef}", s.path);
-        // a jump is a point, not a stretch
-        assert!(skipped * 50 <= nd, "{skipped} of {nd} values skipped");
-        total += nd;
-        skipped_all += skipped;
-        max_d = max_d.max(ed);
-        max_f = max_f.max(ef);
-    }
-    println!("all models: {total} values, max relative error double {max_d:.2e}, float {max_f:.2e} ({skipped_all} float values skipped at jumps)");
-}
-
-#[test]
-fn two_models_of_one_kind_are_refused_and_nothing_is_written() {
-    let dir = tempfile::tempdir().unwrap();
-    let m = models();
-    let e = export::export(
-        &[m[0].clone(), m[1].clone()],
-        dir.path(),
-        Options {
-            format: Format::C,
-            float: false,
-        },
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(e.contains("second pump model"), "{e}");
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
-}
-
-/// Octave script lines printing what [`case`] compares, through the MATLAB handles.
-fn octave_script(s: &Source) -> (String, Vec<f64>) {
-    let mut o = format!("m = {}();\n", s.stem());
-    let mut want = vec![];
-    let pr = "printf('%.17g\\n', y(:));\n";
-    match &s.model {
-        Evaluator::Pump(m) => {
-            // the stagewise knee search is a slow loop in Octave: a coarser grid
-            let step = if matches!(m, PumpModel::Stagewise(_)) {
-                7
-            } else {
-                1
-            };
-            let g: Vec<_> = pump_grid().into_iter().step_by(step).collect();
-            let list = |f: fn(&(f64, f64, f64)) -> f64| {
-                g.iter()
-                    .map(|x| format!("{:e}", f(x)))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            };
-            o += &format!(
-                "d = [{}]; dd = [{}]; p = [{}];\n",
-                list(|x| x.0),
-                list(|x| x.1),
-                list(|x| x.2)
-            );
-            o += &format!("y = m.force(d, dd, p); {pr}y = m.dforce_dd(d, dd, p); {pr}");
-            want.extend(g.iter().map(|&(d, dd, p)| m.force(d, dd, p)));
-            want.extend(g.iter().map(|&(d, dd, p)| m.dforce_dd(d, dd, p)));
-        }
-        Evaluator::Actuator(a) => {
-            let g = actuator_grid();
-            let d: Vec<_> = g.iter().map(|x| format!("{:e}", x.0)).collect();
-            let p: Vec<_> = g.iter().map(|x| format!("{:e}", x.1)).collect();
-            o += &format!("d = [{}]; p = [{}];\n", d.join(" "), p.join(" "));
-            o += &format!("y = m.force_static(d, p); {pr}y = m.dforce_dd(d, p); {pr}");
-            want.extend(g.iter().map(|&(d, p)| a.force_static_at(d, p)));
-            want.extend(g.iter().map(|&(d, p)| a.dforce_dd_at(d, p)));
-        }
-        Evaluator::Transient(m) => {
-            for (p, dt, on, off, n) in SEQUENCES.into_iter().take(5) {
-                o += &format!("s = m.init({p:e}, {dt:e}); y = zeros({n}, 1);\nfor k = 0:{}\n  [y(k + 1), s] = m.step(s, k >= {on} && k < {});\nend\n{pr}", n - 1, off.min(n));
-                want.extend(transient_reference(m, p, dt, on, off, n));
-                o += &format!(
-                    "t = (0:{n}) * {dt:e}; y = m.response(t, {:e}, {p:e}); {pr}",
-                    on as f64 * dt
-                );
-                let t: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
-                want.extend(m.response(&t, on as f64 * dt, p));
-            }
-        }
-    }
-    (o, want)
-}
-
-#[test]
-fn the_matlab_export_evaluates_what_the_library_does_in_octave() {
-    let dir = tempfile::tempdir().unwrap();
-    let sources = models();
-    // the files are written whatever happens next
-    let folder = |i: usize, s: &Source| dir.path().join(format!("{}-{i}", s.stem()));
-    for (i, s) in sources.iter().enumerate() {
-        let out = folder(i, s);
-        let f = export::export(
-            std::slice::from_ref(s),
-            &out,
-            Options {
-                format: Format::Matlab,
-                float: false,
-            },
-        )
-        .unwrap();
-        let text = std::fs::read_to_string(&f[0]).unwrap();
-        assert!(
-            text.starts_with(&format!("function m = {}()", s.stem()))
-                && text.contains(&"ab".repeat(32))
-        );
-    }
-    if !which("octave-cli") {
-        println!("skipped running the MATLAB export: no octave-cli on this machine");
-        return;
-    }
-    let results: Vec<(String, f64, usize)> = std::thread::scope(|scope| {
-        let hs: Vec<_> = sources
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let out = folder(i, s);
-                scope.spawn(move || {
-                    let (script, want) = octave_script(s);
-                    std::fs::write(out.join("check.m"), script).unwrap();
-                    let o = Command::new("octave-cli")
-                        .current_dir(&out)
-                        .args(["--no-gui", "--norc", "--quiet", "check.m"])
-                        .output()
-                        .unwrap();
-                    let text = String::from_utf8_lossy(&o.stdout);
-                    let got: Vec<f64> =
-                        text.lines().filter_map(|l| l.trim().parse().ok()).collect();
-                    assert_eq!(
-                        got.len(),
-                        want.len(),
-                        "{}: octave printed {} values\n{}",
-                        s.path,
-                        got.len(),
-                        String::from_utf8_lossy(&o.stderr)
-                    );
-                    let (e, n, _) = worst(&got, &want, &vec![true; want.len()], false);
-                    (format!("{} {}", s.stem(), s.file.model), e, n)
-                })
-            })
-            .collect();
-        hs.into_iter().map(|h| h.join().unwrap()).collect()
-    });
-    for (name, e, n) in results {
-        println!("octave {name}: max rel {e:.2e} over {n} values");
-        assert!(e < 1e-8, "{name}: {e}");
-    }
 }

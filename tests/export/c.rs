@@ -1,0 +1,110 @@
+//! The C99 export, compiled with the machine's `cc` and run against the library.
+
+use super::{case, models, which, worst};
+use std::path::Path;
+use std::process::Command;
+use sysid::export::{self, Format, Options, Source};
+
+fn run_c(dir: &Path, s: &Source, float: bool) -> (f64, usize, usize) {
+    let out = dir.join(format!(
+        "{}-{}",
+        s.stem(),
+        if float { "float" } else { "double" }
+    ));
+    let files = export::export(
+        std::slice::from_ref(s),
+        &out,
+        Options {
+            format: Format::C,
+            float,
+        },
+    )
+    .unwrap();
+    assert_eq!(files.len(), 2);
+    let header = std::fs::read_to_string(out.join(format!("{}.h", s.stem()))).unwrap();
+    assert!(
+        header.contains(&s.path) && header.contains(&"ab".repeat(32)) && header.contains("v0003"),
+        "{header}"
+    );
+    for e in &s.file.effects {
+        assert!(header.contains(e.name()), "the header does not name {e}");
+    }
+    let cs = case(s);
+    std::fs::write(out.join("driver.c"), &cs.driver).unwrap();
+    let mut cmd = Command::new("cc");
+    cmd.current_dir(&out).args([
+        "-std=c99",
+        "-pedantic",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-O2",
+    ]);
+    if float {
+        // every operation in float: a stray double literal or function would promote
+        cmd.arg("-Wdouble-promotion");
+    }
+    let o = cmd
+        .args(["-o", "driver", "driver.c"])
+        .arg(format!("{}.c", s.stem()))
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "cc failed on {}:\n{}",
+        out.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let run = Command::new(out.join("driver")).output().unwrap();
+    assert!(run.status.success(), "driver exit {:?}", run.status);
+    let got: Vec<f64> = String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.trim().parse().unwrap())
+        .collect();
+    worst(&got, &cs.reference, &cs.smooth, float)
+}
+
+#[test]
+fn the_c_export_evaluates_what_the_library_does_in_double_and_float() {
+    if !which("cc") {
+        println!("skipped: no `cc` on this machine to compile the C export");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (mut total, mut skipped_all) = (0, 0);
+    let (mut max_d, mut max_f) = (0.0f64, 0.0f64);
+    for s in models() {
+        let (ed, nd, _) = run_c(dir.path(), &s, false);
+        let (ef, nf, skipped) = run_c(dir.path(), &s, true);
+        println!("{} {} {:?}: double max rel {ed:.2e} ({nd} values), float {ef:.2e} ({nf} values, {skipped} within rounding of a jump)", s.stem(), s.file.model, s.file.effects);
+        assert!(ed < 1e-5, "{}: double {ed}", s.path);
+        assert!(ef < 1e-3, "{}: float {ef}", s.path);
+        // a jump is a point, not a stretch
+        assert!(skipped * 50 <= nd, "{skipped} of {nd} values skipped");
+        total += nd;
+        skipped_all += skipped;
+        max_d = max_d.max(ed);
+        max_f = max_f.max(ef);
+    }
+    println!("all models: {total} values, max relative error double {max_d:.2e}, float {max_f:.2e} ({skipped_all} float values skipped at jumps)");
+}
+
+#[test]
+fn two_models_of_one_kind_are_refused_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = models();
+    let e = export::export(
+        &[m[0].clone(), m[1].clone()],
+        dir.path(),
+        Options {
+            format: Format::C,
+            float: false,
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("second pump model"), "{e}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
