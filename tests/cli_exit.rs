@@ -257,7 +257,7 @@ const ROWS: &[Row] = &[
     row(
         "export fits/pump/v0001.json --format fortran --out ex",
         2,
-        "use c or matlab",
+        "unknown --format `fortran`",
     ),
     row("export missing.json --out ex", 2, "missing.json"),
     row("export corrupt.json --out ex", 2, "corrupt.json"),
