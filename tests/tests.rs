@@ -3,6 +3,7 @@
 mod absolute;
 mod actuator;
 mod bounds;
+mod cli_exit;
 mod common;
 mod custom_effect;
 mod diagnose;

@@ -25,6 +25,12 @@ pub struct Args {
 
 /// Run `sysid compare`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    if !(args.window.is_finite() && args.window > 0.0) {
+        return Err(super::bad(format!(
+            "--window: expected a positive length in seconds, found {}",
+            args.window
+        )));
+    }
     let _progress = super::progress::show(args.json);
     let model = ModelFile::load(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
@@ -40,11 +46,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         v["excluded"] = serde_json::to_value(&excluded)?;
         v["outliers"] = serde_json::to_value(&outliers.samples)?;
         v["outliers_share_of_excess"] = serde_json::json!(outliers.share_of_excess);
-        super::print_json(&v);
+        super::print_json(&v)?;
     } else {
-        print!("{}", table(&args.model_file, &model, &c));
-        print!("{}", outlier_table(&outliers));
-        print!("{}", super::flagged::excluded_table(&excluded));
+        super::print(
+            &(table(&args.model_file, &model, &c)
+                + &outlier_table(&outliers)
+                + &super::flagged::excluded_table(&excluded)),
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -56,11 +56,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .transpose()?;
     if let Some(m) = &static_model {
         if m.kind != Kind::Actuator {
-            anyhow::bail!(
-                "--static {}: expected an actuator model file, found a {} one",
+            return Err(super::bad(format!(
+                "--static {}: expected an actuator model file (fits/actuator/vNNNN.json), found a {} one",
                 args.static_model.as_ref().unwrap().display(),
                 m.kind.name()
-            );
+            )));
         }
     }
     let start = parent.as_ref().map(start_values);
@@ -78,6 +78,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     file.parent = args.from.as_ref().map(|p| p.display().to_string());
     file.exclude_flags = Some(ds.flagged.exclude.clone());
     let path = super::fit_output::write_model(&mut file, &args.out)?;
-    super::fit_output::print_fit(&path, &file, args.json);
+    super::fit_output::print_fit(&path, &file, args.json)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -29,16 +29,25 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let vs = versions(&args.dir)?;
     if vs.is_empty() {
-        anyhow::bail!(
-            "{}: no model files (vNNNN.json); fit one first, e.g. `sysid fit-pump data/`",
+        return Err(super::bad(format!(
+            "{}: no model files (vNNNN.json); give a kind's folder (fits/pump, fits/actuator, fits/transient) or fit one first, e.g. `sysid fit-pump data/`",
             args.dir.display()
-        );
+        )));
     }
     let models: Vec<(PathBuf, ModelFile)> = vs
         .into_iter()
         .map(|(_, p)| ModelFile::load(&p).map(|m| (p, m)))
         .collect::<Result<_, _>>()?;
     let kind = models[0].1.kind;
+    if let Some((p, m)) = models.iter().find(|(_, m)| m.kind != kind) {
+        return Err(super::bad(format!(
+            "{}: a model file of kind {} among ones of kind {}; history takes one kind's folder (fits/{})",
+            p.display(),
+            m.kind.name(),
+            kind.name(),
+            kind.name()
+        )));
+    }
     let subject = match &args.data {
         Some(d) => Some(super::diagnose::subject(kind, &Dataset::open(d)?)?),
         None => None,
@@ -87,9 +96,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.json {
         super::print_json(
             &serde_json::json!({"kind": kind.name(), "versions": rows, "waterfall": svg.display().to_string()}),
-        );
+        )?;
     } else {
-        println!(
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
             "{:<8} {:<10} {:<40} {:<22} {:>10} {:>10} {:>14}",
             "version", "model", "effects", "parent", "RMSE (N)", "data (N)", "BIC"
         );
@@ -103,12 +115,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 .heldout
                 .map(|h| format!("{h:.4}"))
                 .unwrap_or_else(|| "-".into());
-            println!(
+            let _ = writeln!(
+                s,
                 "{:<8} {:<10} {:<40} {:<22} {:>10.4} {:>10} {:>14.1}",
                 r.label, m.model, r.effects, parent, r.rmse, held, m.metrics.bic
             );
         }
-        println!("noise floor {noise:.4} N; waterfall: {}", svg.display());
+        let _ = writeln!(s, "noise floor {noise:.4} N; waterfall: {}", svg.display());
+        super::print(&s)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,5 +1,6 @@
 //! `sysid synth`: simulate the rig and write a data set with noise and its truth.
 
+use super::bad;
 use anyhow::Context;
 use std::process::ExitCode;
 use sysid::dataset::Kind;
@@ -205,11 +206,6 @@ fn help_tail() -> String {
     s
 }
 
-/// A bad-input error (exit code 2).
-fn bad(msg: String) -> anyhow::Error {
-    anyhow::Error::new(sysid::Error::Data(msg))
-}
-
 fn numbers(list: &str, what: &str) -> anyhow::Result<Vec<f64>> {
     list.split(',')
         .map(str::trim)
@@ -407,7 +403,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let truth = synth::write_with(&cfg, &args.out, WriteOptions { force: args.force })
         .with_context(|| format!("writing {}", args.out.display()))?;
     let secs = started.elapsed().as_secs_f64();
-    println!(
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
         "wrote {} logs to {} in {secs:.2} s",
         truth.logs.len(),
         args.out.display()
@@ -428,7 +427,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         } else {
             on
         };
-        println!(
+        let _ = writeln!(
+            s,
             "  {:<9} {} logs, {rows} rows, in {}/; effects: {on}",
             kind.name(),
             logs.len(),
@@ -443,17 +443,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         if d.spikes > 0 {
             parts.push(format!("{} glitches of ±{} N per log", d.spikes, d.spike_n));
         }
-        for s in &d.decimal_slips {
+        for x in &d.decimal_slips {
             parts.push(format!(
                 "{} lines {}-{} {} x10",
-                s.log,
-                s.line,
-                s.line + s.rows.saturating_sub(1),
-                s.channel
+                x.log,
+                x.line,
+                x.line + x.rows.saturating_sub(1),
+                x.channel
             ));
         }
-        println!("  measurement defects: {}", parts.join("; "));
+        let _ = writeln!(s, "  measurement defects: {}", parts.join("; "));
     }
-    println!("  rig.toml (nominal rig) and truth.json (the true rig, effects, per-log truth)");
+    let _ = writeln!(
+        s,
+        "  rig.toml (nominal rig) and truth.json (the true rig, effects, per-log truth)"
+    );
+    super::print(&s)?;
     Ok(ExitCode::SUCCESS)
 }
