@@ -1,5 +1,6 @@
-//! Exports of fitted models for the robot: C99 for the TI C2000 controller ([`c`]) and
-//! MATLAB function files for Simulink and MATLAB optimisers ([`matlab`]).
+//! Exports of fitted models for the robot: C99 for the TI C2000 controller ([`c`]),
+//! MATLAB function files for Simulink and MATLAB optimisers ([`matlab`]), and a Python
+//! module a trajectory optimiser can differentiate ([`python`]: math, numpy, CasADi).
 //!
 //! Both evaluate exactly what the library evaluates, with the same formulas and
 //! branches: the pump force of [`PumpModel`] (`boyle` and
@@ -9,11 +10,12 @@
 //! time. The APIs are SI: m, m/s, Pa gauge, N, s.
 //!
 //! Each model file becomes `sysid_<kind>.h` + `sysid_<kind>.c` (C) or `sysid_<kind>.m`
-//! (MATLAB), so one call exports at most one model of each kind. Every file is written
-//! whole or not at all.
+//! (MATLAB); Python writes one module, `sysid_model.py`, for all of them. So one call
+//! exports at most one model of each kind. Every file is written whole or not at all.
 
 pub mod c;
 pub mod matlab;
+pub mod python;
 
 use crate::dataset::Kind;
 use crate::model::actuator::ActuatorModel;
@@ -30,14 +32,17 @@ pub enum Format {
     C,
     /// a MATLAB function file per model
     Matlab,
+    /// one Python module for all the models (math, numpy and CasADi backends)
+    Python,
 }
 
 impl Format {
-    /// Parse `c` or `matlab`.
+    /// Parse `c`, `matlab` or `python`.
     pub fn from_name(name: &str) -> Option<Format> {
         match name.trim().to_ascii_lowercase().as_str() {
             "c" => Some(Format::C),
             "matlab" | "m" => Some(Format::Matlab),
+            "python" | "py" => Some(Format::Python),
             _ => None,
         }
     }
@@ -63,12 +68,18 @@ pub struct Source {
     pub file: ModelFile,
     /// what the file evaluates to
     pub model: Evaluator,
+    /// hex sha256 of the model file's bytes (read from disk), or of the JSON `sysid` would
+    /// write for it (built in memory)
+    pub sha256: String,
 }
 
 impl Source {
     /// Load a model file from disk.
     pub fn load(path: &Path) -> Result<Source> {
-        Source::new(path.display().to_string(), ModelFile::load(path)?)
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let mut s = Source::new(path.display().to_string(), ModelFile::load(path)?)?;
+        s.sha256 = crate::modelfile::sha256_hex(&bytes);
+        Ok(s)
     }
 
     /// From a model file already in memory; `path` is what the exports say it came from.
@@ -78,7 +89,13 @@ impl Source {
             Kind::Actuator => Evaluator::Actuator(ActuatorModel::from_model_file(&file)?),
             Kind::Transient => Evaluator::Transient(TransientModel::from_model_file(&file)?),
         };
-        Ok(Source { path, file, model })
+        let json = serde_json::to_string_pretty(&file).expect("model file serialises") + "\n";
+        Ok(Source {
+            sha256: crate::modelfile::sha256_hex(json.as_bytes()),
+            path,
+            file,
+            model,
+        })
     }
 
     /// The stem of the exported files, `sysid_<kind>`.
@@ -90,9 +107,9 @@ impl Source {
 /// Options of an export.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Options {
-    /// C or MATLAB
+    /// C, MATLAB or Python
     pub format: Format,
-    /// C: evaluate in `float` instead of `double` (ignored for MATLAB)
+    /// C: evaluate in `float` instead of `double` (ignored for MATLAB and Python)
     pub float: bool,
 }
 
@@ -114,10 +131,14 @@ pub fn export(sources: &[Source], out_dir: &Path, opts: Options) -> Result<Vec<P
         kinds.push(s.file.kind);
     }
     let mut rendered = vec![];
+    if opts.format == Format::Python {
+        rendered.push(python::render(sources)?);
+    }
     for s in sources {
         match opts.format {
             Format::C => rendered.extend(c::render(s, opts.float)?),
             Format::Matlab => rendered.push(matlab::render(s)?),
+            Format::Python => {}
         }
     }
     let mut written = vec![];
@@ -187,7 +208,7 @@ pub(crate) fn provenance(s: &Source) -> Vec<String> {
     out
 }
 
-/// A finite number as a C / MATLAB literal that reads back to the same f64.
+/// A finite number as a C / MATLAB / Python literal that reads back to the same f64.
 pub(crate) fn num(v: f64) -> Result<String> {
     if !v.is_finite() {
         return Err(Error::Data(format!(
@@ -215,6 +236,7 @@ mod tests {
     fn formats_parse() {
         assert_eq!(Format::from_name("C"), Some(Format::C));
         assert_eq!(Format::from_name("matlab"), Some(Format::Matlab));
+        assert_eq!(Format::from_name("python"), Some(Format::Python));
         assert_eq!(Format::from_name("fortran"), None);
     }
 }

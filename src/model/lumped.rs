@@ -20,6 +20,10 @@ use crate::modelfile::ModelFile;
 use crate::units::MM;
 use crate::Result;
 
+/// The default actuator zero, m: the pump length at which the actuator extension is 0
+/// (4 mm, the bottom of a pump stroke in PHYSICS.md section 1).
+pub const ACTUATOR_ZERO: f64 = 4.0 * MM;
+
 /// The pump's part of eq. 9: what [`PumpModel`] provides, as a trait so another pump
 /// model (or a test double) can stand in.
 pub trait PumpForce {
@@ -130,7 +134,7 @@ impl<P: PumpForce> PneumaticModel<P> {
             pump,
             actuator,
             transient,
-            actuator_zero: 4.0 * MM,
+            actuator_zero: ACTUATOR_ZERO,
         }
     }
 

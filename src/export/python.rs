@@ -1,0 +1,240 @@
+//! The Python export for trajectory optimisers: one module, [`MODULE`], holding every
+//! model of the export, whose functions take `backend="math"` (floats), `"numpy"`
+//! (arrays, elementwise) or `"casadi"` (SX/MX symbols) and evaluate the library's
+//! formulas with the backend's `if_else`, so that CasADi can differentiate them:
+//! - pump (`boyle`): `pump_force(d, d_dot, p_tank_gauge)` and `pump_dforce_dd`, as
+//!   [`PumpModel::force`] and [`PumpModel::dforce_dd`];
+//! - actuator: `actuator_force_static(d, p_t0_gauge)` and `actuator_dforce_dd`, as
+//!   [`ActuatorModel::force_static_at`] and [`ActuatorModel::dforce_dd_at`], and the
+//!   friction of PHYSICS.md section 4, `actuator_force(d, d_dot, p_t0_gauge)`;
+//! - transient: the right-hand side `x' = A(p) x + B(p) u` of
+//!   [`TransientModel::state_space`] (`transient_rhs`, with the delayed valve input
+//!   `transient_valve`), and the exact step response `transient_delta` on numbers;
+//! - with all three: `pneumatic_force` and `pneumatic_dforce_dd`, eq. 9 as
+//!   [`PneumaticModel`], with `delta` an argument (the optimiser's transient state).
+//!
+//! `sgn(v)` is `tanh(v / width)`, `width` a keyword ([`SPEED_WIDTH`] by default;
+//! 0 is the exact sign). The switches of the models themselves (valve open, compressing
+//! or extending, the pump's stages) stay switches (`if_else`): they are the physics.
+//!
+//! Refused: a `stagewise` pump, whose valve knee is found by a scan and bisection
+//! with no closed form to differentiate.
+//!
+//! [`PumpModel::force`]: crate::model::pump::PumpModel::force
+//! [`PumpModel::dforce_dd`]: crate::model::pump::PumpModel::dforce_dd
+//! [`ActuatorModel::force_static_at`]: crate::model::actuator::ActuatorModel::force_static_at
+//! [`ActuatorModel::dforce_dd_at`]: crate::model::actuator::ActuatorModel::dforce_dd_at
+//! [`TransientModel::state_space`]: crate::model::transient::TransientModel::state_space
+//! [`PneumaticModel`]: crate::model::lumped::PneumaticModel
+
+use super::{num, provenance, Evaluator, Source};
+use crate::dataset::Kind;
+use crate::model::pump::PumpModel;
+use crate::units::MM;
+use crate::{Error, Result};
+
+/// The file the Python export writes.
+pub const MODULE: &str = "sysid_model.py";
+
+/// The default width of the smoothing `sgn(v) = tanh(v / width)`, m/s: 1e-3 of the
+/// model files' speed unit (mm/s).
+pub const SPEED_WIDTH: f64 = 1e-3 * MM;
+
+const OPS: &str = include_str!("python/ops.py");
+const PUMP: &str = include_str!("python/pump.py");
+const ACTUATOR: &str = include_str!("python/actuator.py");
+const TRANSIENT: &str = include_str!("python/transient.py");
+const LUMPED: &str = include_str!("python/lumped.py");
+
+/// A constant of the module: name, SI value, what it is.
+type Const = (&'static str, f64, &'static str);
+
+/// Render the module for `sources` (at most one of each kind): `(file name, text)`.
+pub fn render(sources: &[Source]) -> Result<(String, String)> {
+    let mut consts = vec![(
+        "SPEED_WIDTH",
+        SPEED_WIDTH,
+        "default width of sgn(v) = tanh(v / width), m/s",
+    )];
+    let mut code = vec![OPS];
+    for s in sources {
+        let (c, body) = constants(s)?;
+        consts.extend(c);
+        code.push(body);
+    }
+    let has = |k: Kind| sources.iter().any(|s| s.file.kind == k);
+    let lumped = has(Kind::Pump) && has(Kind::Actuator) && has(Kind::Transient);
+    if lumped {
+        consts.push((
+            "ACTUATOR_ZERO",
+            crate::model::lumped::ACTUATOR_ZERO,
+            "pump length where the actuator extension is 0, m",
+        ));
+        code.push(LUMPED);
+    }
+    let mut text = docstring(sources, lumped);
+    text += "\nimport math\n\n";
+    text += &format!("SYSID_VERSION = {}\n", py_str(env!("CARGO_PKG_VERSION")));
+    text += "# the model files this module was generated from\nPROVENANCE = {\n";
+    for s in sources {
+        text += &format!(
+            "    {}: {{\"path\": {}, \"sha256\": {}, \"version\": {}, \"model\": {}, \"effects\": [{}]}},\n",
+            py_str(s.file.kind.name()),
+            py_str(&s.path),
+            py_str(&s.sha256),
+            s.file.version,
+            py_str(&s.file.model),
+            s.file.effects.iter().map(|e| py_str(e.name())).collect::<Vec<_>>().join(", ")
+        );
+    }
+    text += "}\n\n# coefficients, SI (m, m^2, m^3, Pa, N, s)\n";
+    for (name, v, what) in &consts {
+        text += &format!("{name} = {}  # {what}\n", num(*v)?);
+    }
+    for s in sources {
+        if let Evaluator::Transient(t) = &s.model {
+            let (nx, out) = if t.line.is_some() { (4, 2) } else { (2, 0) };
+            text += &format!("TRANSIENT_NX = {nx}  # states of the transient\nTRANSIENT_OUTPUT = {out}  # the state that is delta\n");
+        }
+    }
+    for c in code {
+        text += "\n\n";
+        text += c;
+    }
+    Ok((MODULE.into(), text))
+}
+
+/// The coefficients of one model and the code that uses them; refuses what cannot be
+/// written smoothly.
+fn constants(s: &Source) -> Result<(Vec<Const>, &'static str)> {
+    Ok(match &s.model {
+        Evaluator::Pump(PumpModel::Boyle { params: p, d_max }) => {
+            let g = &p.geometry;
+            let c = vec![
+                ("PUMP_P0", p.p0, "ambient pressure, Pa absolute"),
+                ("PUMP_A1", g.a1, "stage-1 area (d > l1), m^2"),
+                ("PUMP_A2", g.a2, "stage-2 area (d <= l2), m^2"),
+                ("PUMP_L2", g.l2, "end of stage 2, m"),
+                ("PUMP_L1", g.l1, "start of stage 1, m"),
+                ("PUMP_V_C", g.v_c, "dead volume V_c, m^3"),
+                ("PUMP_F_C", p.f_c, "seal friction F_c, N"),
+                ("PUMP_C_V", p.c_v, "viscous friction c_v, N s/m"),
+                ("PUMP_DP_C", p.dp_c, "check-valve cracking pressure dP_c, Pa"),
+                ("PUMP_N", p.n, "polytropic index n"),
+                (
+                    "PUMP_V_MAX",
+                    g.volume(*d_max),
+                    "chamber volume at the top of the stroke V(d_max), m^3",
+                ),
+            ];
+            (c, PUMP)
+        }
+        Evaluator::Pump(PumpModel::Stagewise(_)) => {
+            return Err(Error::ModelFile {
+                path: s.path.clone().into(),
+                message: "the Python export cannot write the stage-wise pump model smoothly: its valve knee d_C (F_closed(d_C) = p A(d_C)) is found by a scan and bisection, with no closed form an optimiser can differentiate; export a boyle pump model, or this one with --format c or matlab".into(),
+            })
+        }
+        Evaluator::Actuator(a) => {
+            let c = vec![
+                ("ACTUATOR_V_T", a.v_t, "tank volume V_t, m^3"),
+                ("ACTUATOR_V_D", a.v_d, "dead volume V_d, m^3"),
+                ("ACTUATOR_AREA", a.area, "piston area A_pa, m^2"),
+                ("ACTUATOR_N", a.n, "polytropic index n"),
+                ("ACTUATOR_P0", a.p0, "ambient pressure, Pa absolute"),
+                ("ACTUATOR_F_C", a.f_c, "seal friction F_c, N"),
+                ("ACTUATOR_C_V", a.c_v, "viscous friction c_v, N s/m"),
+                (
+                    "ACTUATOR_P_T0_GAUGE",
+                    a.p_t0_gauge,
+                    "the tank pressure the model file's logs started at (mean), Pa gauge",
+                ),
+            ];
+            (c, ACTUATOR)
+        }
+        Evaluator::Transient(t) => {
+            let mut c = vec![
+                (
+                    "TRANSIENT_OMEGA_N",
+                    t.omega_n,
+                    "natural frequency omega_n at P_REF, rad/s",
+                ),
+                ("TRANSIENT_ZETA", t.zeta, "damping ratio zeta"),
+                ("TRANSIENT_K3", t.k3, "k3 (steady state delta = 1 / k3)"),
+                ("TRANSIENT_K1", t.k1(), "k1 = k3 / omega_n^2 at P_REF, s^2"),
+                ("TRANSIENT_K2", t.k2(), "k2 = 2 zeta k3 / omega_n at P_REF, s"),
+                ("TRANSIENT_TAU_D", t.tau_d, "valve delay tau_d, s"),
+                ("TRANSIENT_BETA", t.beta, "pressure exponent beta of omega_n"),
+                (
+                    "TRANSIENT_P_REF",
+                    crate::model::transient::P_REF,
+                    "reference gauge pressure of beta, Pa",
+                ),
+            ];
+            if let Some((f_r, zeta_r)) = t.line {
+                c.push(("TRANSIENT_F_R", f_r, "line resonance frequency f_r, Hz"));
+                c.push((
+                    "TRANSIENT_ZETA_R",
+                    zeta_r,
+                    "line resonance damping ratio zeta_r",
+                ));
+            }
+            (c, TRANSIENT)
+        }
+    })
+}
+
+/// The module's docstring: what it holds, how to call it, where it came from.
+fn docstring(sources: &[Source], lumped: bool) -> String {
+    let mut d = String::from(
+        "sysid models for the trajectory optimiser (generated by sysid; do not edit).\n\n",
+    );
+    d += "Every function takes backend=\"math\" (floats), \"numpy\" (arrays, elementwise) or\n\
+          \"casadi\" (SX/MX symbols: differentiate with casadi.jacobian). SI throughout:\n\
+          m, m/s, Pa (gauge unless called absolute), N, s. sgn(v) is tanh(v / width) with\n\
+          width a keyword (SPEED_WIDTH m/s by default; width=0 is the exact sign).\n\
+          The models' own switches (valve open, compressing or extending, the pump's\n\
+          stages) are the backend's if_else.\n\nFunctions:\n";
+    for s in sources {
+        d += match s.file.kind {
+            Kind::Pump => "  pump_force(d, d_dot, p_tank_gauge)      F_pump, compressive positive, N\n\
+                           \x20 pump_dforce_dd(d, d_dot, p_tank_gauge)  dF_pump/dd, N/m\n\
+                           \x20 pump_area(d), pump_darea_dd(d), pump_volume(d)\n",
+            Kind::Actuator => "  actuator_force_static(d, p_t0_gauge)    F_static (eq. 6), N\n\
+                               \x20 actuator_dforce_dd(d, p_t0_gauge)       dF_static/dd, N/m\n\
+                               \x20 actuator_force(d, d_dot, p_t0_gauge)    F_static - F_c sgn(d_dot) - c_v d_dot, N\n\
+                               \x20 actuator_friction(d_dot), actuator_volume(d)\n",
+            Kind::Transient => "  transient_rhs(x, u, p_t0_gauge)         x' of k1 delta'' + k2 delta' + k3 delta = u\n\
+                                \x20 transient_valve(t, t_open)              u = s_v(t - tau_d)\n\
+                                \x20 transient_rhs_t(t, x, t_open, p_t0_gauge)\n\
+                                \x20 transient_output(x)                     delta from the state\n\
+                                \x20 transient_delta(t_since_open, p_t0_gauge)  exact step response (numbers)\n\
+                                \x20 transient_omega(p_t0_gauge)\n",
+        };
+    }
+    if lumped {
+        d += "  pneumatic_force(d, d_dot, p_tank_gauge, valve_open, delta)  eq. 9, N\n\
+              \x20 pneumatic_dforce_dd(d, d_dot, p_tank_gauge, valve_open, delta)  N/m\n";
+    }
+    d += "\nNot in these functions: the tank leak (tau), a dynamic effect of the tank\n\
+          pressure the caller integrates (dP_t/dt = -(P_t - P0) / tau); the actuator's\n\
+          friction is in actuator_force only (eq. 9 uses F_static, as sysid does).\n";
+    for s in sources {
+        d += &format!(
+            "\n{} model (sha256 of the model file {}):\n",
+            s.file.kind.name(),
+            s.sha256
+        );
+        for line in provenance(s) {
+            d += &format!("    {}\n", line.trim_end());
+        }
+    }
+    // a raw path may hold a backslash or a quote
+    let body = d.replace('\\', "\\\\").replace("\"\"\"", "\\\"\"\"");
+    format!("\"\"\"{body}\"\"\"\n")
+}
+
+/// A Python string literal (JSON's escapes are Python's).
+fn py_str(s: &str) -> String {
+    serde_json::to_string(s).expect("a string serialises")
+}
