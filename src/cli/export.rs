@@ -1,5 +1,5 @@
-//! `sysid export`: model files as C99 for the controller or MATLAB functions for
-//! Simulink and optimisers.
+//! `sysid export`: model files as C99 for the controller, MATLAB functions for
+//! Simulink and optimisers, or a Python module for trajectory optimisers (CasADi).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -11,7 +11,8 @@ pub struct Args {
     /// the model files to export (fits/<kind>/vNNNN.json), at most one of each kind
     #[arg(required = true)]
     pub model_files: Vec<PathBuf>,
-    /// `c` (a header and a source per model) or `matlab` (a function file per model)
+    /// `c` (a header and a source per model), `matlab` (a function file per model) or
+    /// `python` (one module, sysid_model.py, with math, numpy and CasADi backends)
     #[arg(long, default_value = "c")]
     pub format: String,
     /// where the files go (created if needed)
@@ -24,8 +25,12 @@ pub struct Args {
 
 /// Run `sysid export`: prints the files written, one a line.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let format = Format::from_name(&args.format)
-        .ok_or_else(|| anyhow::anyhow!("unknown --format `{}`; use c or matlab", args.format))?;
+    let format = Format::from_name(&args.format).ok_or_else(|| {
+        anyhow::anyhow!(
+            "unknown --format `{}`; use c, matlab or python",
+            args.format
+        )
+    })?;
     let sources = args
         .model_files
         .iter()
