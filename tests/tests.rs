@@ -6,6 +6,7 @@ mod common;
 mod custom_effect;
 mod diagnose;
 mod export;
+mod export_python;
 mod flagged;
 mod onset;
 mod progress;
