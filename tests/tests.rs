@@ -8,6 +8,7 @@ mod common;
 mod custom_effect;
 mod diagnose;
 mod export;
+mod export_python;
 mod flagged;
 mod onset;
 mod outliers;
