@@ -57,6 +57,7 @@ fn actuator_with_leak(bencher: divan::Bencher, rows_x: f64) {
     let opts = ActuatorOptions {
         effects: vec![Effect::Leak],
         start: None,
+        ..Default::default()
     };
     bencher.bench(|| fit_actuator(&logs, &Rig::default(), &opts).unwrap());
 }

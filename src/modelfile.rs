@@ -178,6 +178,9 @@ pub struct ModelFile {
     /// default policy, an empty list `--keep-flagged`
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exclude_flags: Option<Vec<FlagKind>>,
+    /// the loss the fit minimised, when not the sum of squares (`huber`, `soft-l1`)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss: Option<String>,
 }
 
 /// [`Param`] with an owned unit, as read back from a file. JSON has no NaN: a value or
@@ -226,7 +229,16 @@ impl ModelFile {
             extra: serde_json::Value::Null,
             excluded: vec![],
             exclude_flags: None,
+            loss: None,
         }
+    }
+
+    /// The loss the fit minimised (squares for files that name none).
+    pub fn fit_loss(&self) -> crate::fit::Loss {
+        self.loss
+            .as_deref()
+            .and_then(crate::fit::Loss::from_name)
+            .unwrap_or_default()
     }
 
     /// The flag policy the fit used, to refit or compare under the same one.

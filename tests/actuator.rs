@@ -35,6 +35,7 @@ fn fit(cfg: &SynthConfig, effects: &[Effect]) -> ActuatorFit {
         &ActuatorOptions {
             effects: effects.to_vec(),
             start: None,
+            ..Default::default()
         },
     )
     .unwrap()
@@ -163,6 +164,7 @@ fn a_refit_from_a_parent_lands_on_the_same_optimum() {
         &ActuatorOptions {
             effects: vec![Effect::DeadVolume],
             start: Some(start),
+            ..Default::default()
         },
     )
     .unwrap();

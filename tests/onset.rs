@@ -68,6 +68,7 @@ fn actuator_onsets_between_samples_leave_every_file_at_the_floor() {
             &ActuatorOptions {
                 effects: vec![Effect::SealFriction],
                 start: None,
+                ..Default::default()
             },
         )
         .unwrap();

@@ -133,3 +133,75 @@ fn clean_logs_have_no_outliers() {
         );
     }
 }
+
+#[test]
+fn a_huber_fit_sees_through_glitches() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = ["--kinds", "pump", "--seed", "53", "--pump-target", "150"];
+    let mut clean = vec!["synth", "clean"];
+    clean.extend(base);
+    run(tmp.path(), &clean);
+    let mut spiky = vec!["synth", "spiky", "--spikes", "40:4.0"];
+    spiky.extend(base);
+    run(tmp.path(), &spiky);
+    let fit = |set: &str, loss: &str| {
+        run(
+            tmp.path(),
+            &[
+                "fit-pump",
+                set,
+                "--loss",
+                loss,
+                "--out",
+                &format!("f-{set}-{loss}"),
+                "--json",
+            ],
+        )
+    };
+    let (c, s, h) = (
+        fit("clean", "squares"),
+        fit("spiky", "squares"),
+        fit("spiky", "huber"),
+    );
+    let p = |v: &Value, n: &str| {
+        let q = &v["parameters"][n];
+        (q["value"].as_f64().unwrap(), q["stderr"].as_f64().unwrap())
+    };
+    for name in ["V_t", "bore1", "bore2", "l1", "l2"] {
+        let ((vc, sc), (vs, ss), (vh, sh)) = (p(&c, name), p(&s, name), p(&h, name));
+        // the robust fit lands where the clean one does, within the clean fit's own errors
+        assert!(
+            (vh - vc).abs() < 3.0 * sc,
+            "{name}: huber {vh} vs clean {vc} ± {sc} (squares {vs})"
+        );
+        // and its standard errors are the clean fit's, not inflated by the glitches
+        assert!(
+            sh < 0.8 * ss && sh < 1.5 * sc,
+            "{name}: stderr huber {sh}, squares {ss}, clean {sc}"
+        );
+    }
+    let mf: Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("f-spiky-huber/pump/v0001.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(mf["loss"], "huber");
+    // validate refits with the recorded loss and finds the same optimum
+    let out = sysid()
+        .args(["validate", "f-spiky-huber", "--data", "spiky"])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    // an unknown loss is bad input
+    let out = sysid()
+        .args(["fit-pump", "clean", "--loss", "l3"])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("huber"));
+}

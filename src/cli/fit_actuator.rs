@@ -30,6 +30,8 @@ pub struct Args {
     pub json: bool,
     #[command(flatten)]
     pub flags: super::flagged::FlagArgs,
+    #[command(flatten)]
+    pub loss: super::loss::LossArg,
 }
 
 /// Run `sysid fit-actuator`.
@@ -45,17 +47,27 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let ds = super::open_with(&args.path, Kind::Actuator, &args.flags)?;
     let logs = ds.actuator_logs()?;
     let start = parent.as_ref().map(start_values);
-    let fit =
-        fit_actuator(&logs, &ds.rig, &ActuatorOptions { effects, start }).with_context(|| {
-            let what = format!(
-                "fitting the quasi-static actuator model to {}",
-                args.path.display()
-            );
-            super::flagged::fit_context(&ds, Kind::Actuator, what)
-        })?;
+    let fit = fit_actuator(
+        &logs,
+        &ds.rig,
+        &ActuatorOptions {
+            effects,
+            start,
+            loss: args.loss.loss()?,
+            ..Default::default()
+        },
+    )
+    .with_context(|| {
+        let what = format!(
+            "fitting the quasi-static actuator model to {}",
+            args.path.display()
+        );
+        super::flagged::fit_context(&ds, Kind::Actuator, what)
+    })?;
     let mut file = fit.model_file;
     file.parent = args.from.as_ref().map(|p| p.display().to_string());
     file.exclude_flags = Some(ds.flagged.exclude.clone());
+    args.loss.record(&mut file)?;
     let path = super::fit_output::write_model(&mut file, &args.out)?;
     super::fit_output::print_fit(&path, &file, args.json)?;
     Ok(ExitCode::SUCCESS)

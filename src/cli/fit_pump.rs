@@ -34,6 +34,8 @@ pub struct Args {
     pub json: bool,
     #[command(flatten)]
     pub flags: super::flagged::FlagArgs,
+    #[command(flatten)]
+    pub loss: super::loss::LossArg,
 }
 
 /// Run `sysid fit-pump`.
@@ -62,6 +64,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             model,
             effects,
             start,
+            loss: args.loss.loss()?,
+            ..Default::default()
         },
     )
     .with_context(|| {
@@ -74,6 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     })?;
     let mut file = fit.to_model_file()?;
     file.exclude_flags = Some(ds.flagged.exclude.clone());
+    args.loss.record(&mut file)?;
     let path = super::fit_output::write_model(&mut file, &args.out)?;
     super::fit_output::print_fit(&path, &file, args.json)?;
     Ok(ExitCode::SUCCESS)

@@ -35,6 +35,8 @@ pub struct Args {
     pub json: bool,
     #[command(flatten)]
     pub flags: super::flagged::FlagArgs,
+    #[command(flatten)]
+    pub loss: super::loss::LossArg,
 }
 
 /// Run `sysid fit-transient`.
@@ -69,6 +71,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         static_model,
         static_path: args.static_model.clone(),
         start,
+        loss: args.loss.loss()?,
+        ..Default::default()
     };
     let fit = fit_transient(&logs, &ds.rig, &opts).with_context(|| {
         let what = format!("fitting the transient ODE to {}", args.path.display());
@@ -77,6 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut file = fit.model_file;
     file.parent = args.from.as_ref().map(|p| p.display().to_string());
     file.exclude_flags = Some(ds.flagged.exclude.clone());
+    args.loss.record(&mut file)?;
     let path = super::fit_output::write_model(&mut file, &args.out)?;
     super::fit_output::print_fit(&path, &file, args.json)?;
     Ok(ExitCode::SUCCESS)

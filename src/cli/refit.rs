@@ -27,6 +27,8 @@ pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
                 model,
                 effects: m.effects.clone(),
                 start: None,
+                loss: m.fit_loss(),
+                ..Default::default()
             };
             fit_pump(&ds.pump_logs()?, &ds.rig, &opts)?.to_model_file_unhashed()
         }
@@ -37,6 +39,8 @@ pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
                 &ActuatorOptions {
                     effects: m.effects.clone(),
                     start: None,
+                    loss: m.fit_loss(),
+                    ..Default::default()
                 },
             )?
             .model_file
@@ -44,6 +48,7 @@ pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
         Kind::Transient => {
             let mut opts = TransientOptions {
                 effects: m.effects.clone(),
+                loss: m.fit_loss(),
                 ..Default::default()
             };
             if let Some(p) = m

@@ -46,6 +46,7 @@ impl Subject for ActuatorSubject {
         let opts = ActuatorOptions {
             effects: effects.to_vec(),
             start: Some(start_values(start)),
+            ..Default::default()
         };
         Ok(fit_actuator(&self.logs(part), &self.rig, &opts)?.model_file)
     }

@@ -105,6 +105,7 @@ impl Subject for PumpSubject {
             model,
             effects: effects.to_vec(),
             start: Some(Start::from_model_file(start, None)),
+            ..Default::default()
         };
         Ok(fit_pump(self.logs(part), &self.rig, &opts)?.to_model_file_unhashed())
     }

@@ -5,9 +5,11 @@
 pub mod linear;
 pub mod nonlinear;
 pub mod pump;
+pub mod robust;
 pub mod stats;
 
 pub use nonlinear::{solve, Problem, SolveOptions};
+pub use robust::Loss;
 
 /// The result of a least-squares fit, in the problem's own parameterisation.
 #[derive(Debug, Clone)]

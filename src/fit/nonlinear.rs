@@ -42,6 +42,8 @@ pub struct SolveOptions {
     pub patience: usize,
     /// relative finite-difference step
     pub fd_step: f64,
+    /// the loss: squares, or a robust one solved by reweighting ([`super::robust`])
+    pub loss: super::Loss,
 }
 
 impl Default for SolveOptions {
@@ -50,6 +52,7 @@ impl Default for SolveOptions {
             tol: 1e-10,
             patience: 200,
             fd_step: 1e-6,
+            loss: super::Loss::Squares,
         }
     }
 }
@@ -184,6 +187,55 @@ impl<P: Problem + ?Sized> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, P> 
 /// Minimise `sum r_i(x)^2` from `x0`. Fails with [`Error::NoConvergence`] when the solver
 /// stops without a usable optimum (residuals undefined at the start, or a usage error).
 pub fn solve<P: Problem + ?Sized>(
+    problem: &P,
+    x0: &[f64],
+    opts: &SolveOptions,
+) -> Result<FitResult> {
+    if opts.loss == super::Loss::Squares {
+        return solve_squares(problem, x0, opts);
+    }
+    // IRLS: weights from the last solution's residuals until they settle
+    let mut x = x0.to_vec();
+    let mut r = Vec::new();
+    if !problem.residuals(&x, &mut r) || r.iter().any(|v| !v.is_finite()) {
+        return solve_squares(problem, x0, opts);
+    }
+    let mut root_w: Vec<f64> = vec![1.0; r.len()];
+    let mut last = None;
+    for _ in 0..30 {
+        let weighted = super::robust::Weighted {
+            problem,
+            root_w: root_w.clone(),
+        };
+        let fit = solve_squares(&weighted, &x, opts)?;
+        x = fit.params.clone();
+        if !problem.residuals(&x, &mut r) {
+            return Err(Error::NoConvergence(
+                "the robust fit ended where the model is undefined".into(),
+            ));
+        }
+        let next: Vec<f64> = r.iter().map(|v| opts.loss.weight(*v).sqrt()).collect();
+        let change = next
+            .iter()
+            .zip(&root_w)
+            .map(|(a, b)| (a * a - b * b).abs())
+            .fold(0.0, f64::max);
+        root_w = next;
+        last = Some(fit);
+        if change < 1e-3 {
+            break;
+        }
+    }
+    let mut fit = last.expect("at least one pass");
+    // the residuals and chi^2 of the data as they are, the covariance of the weighted fit
+    fit.chi2 = r.iter().map(|v| v * v).sum();
+    fit.residuals = r;
+    fit.termination = format!("{} (IRLS, {} loss)", fit.termination, opts.loss.name());
+    Ok(fit)
+}
+
+/// [`solve`] for the sum of squares.
+fn solve_squares<P: Problem + ?Sized>(
     problem: &P,
     x0: &[f64],
     opts: &SolveOptions,

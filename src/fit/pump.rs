@@ -81,6 +81,8 @@ pub struct PumpFitOptions {
     pub effects: Vec<Effect>,
     /// start from a parent model's parameters instead of the rig's nominal values
     pub start: Option<Start>,
+    /// the loss minimised (`--loss`; the stage-wise fit is linear and always squares)
+    pub loss: crate::fit::Loss,
 }
 
 /// One fitted parameter, file units.

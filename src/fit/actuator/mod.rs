@@ -32,6 +32,8 @@ pub struct ActuatorOptions {
     /// start from these parameter values (file units, by name; a parent model's), else
     /// from the rig's nominal values and the baseline (no effect)
     pub start: Option<BTreeMap<String, f64>>,
+    /// the loss minimised (`--loss`)
+    pub loss: crate::fit::Loss,
 }
 
 /// A fitted actuator model.
@@ -317,7 +319,11 @@ pub fn fit_actuator(
         sigma_f,
         sigma_p,
     };
-    let result = super::solve(&problem, &x0, &SolveOptions::default())?;
+    let solve_opts = SolveOptions {
+        loss: opts.loss,
+        ..SolveOptions::default()
+    };
+    let result = super::solve(&problem, &x0, &solve_opts)?;
     let x = &result.params;
     let k = problem.layout.n_model();
     let sims = problem
@@ -486,6 +492,7 @@ mod tests {
                 &ActuatorOptions {
                     effects: vec![e],
                     start: None,
+                    ..Default::default()
                 },
             )
             .unwrap();

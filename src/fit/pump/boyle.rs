@@ -395,6 +395,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
             tol: 1e-8,
             patience: 100,
             fd_step: 1e-6,
+            loss: opts.loss,
         },
     )?;
     let x = &res.params;

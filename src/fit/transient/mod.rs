@@ -41,6 +41,8 @@ pub struct TransientOptions {
     /// start from these parameter values (file units, by name: `k1`, `k2`, `k3`, `tau_d`,
     /// ...; a parent model's), else from data-derived guesses
     pub start: Option<BTreeMap<String, f64>>,
+    /// the loss minimised (`--loss`)
+    pub loss: crate::fit::Loss,
 }
 
 /// A fitted transient model.
@@ -301,7 +303,11 @@ pub fn fit_transient(
         sigma,
         hold_edges,
     };
-    let mut result = super::solve(&problem, &x0, &SolveOptions::default())?;
+    let solve_opts = SolveOptions {
+        loss: opts.loss,
+        ..SolveOptions::default()
+    };
+    let mut result = super::solve(&problem, &x0, &solve_opts)?;
     conditional_covariance(&problem, &mut result, &prepared);
     let x = result.params.clone();
     let model = problem
