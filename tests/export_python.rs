@@ -11,39 +11,12 @@ use sysid::dataset::Kind;
 use sysid::export::{self, Evaluator, Format, Options, Source};
 use sysid::model::lumped::{PneuState, PneumaticModel};
 use sysid::model::Effect;
-use sysid::modelfile::{DataRef, ModelFile, Param};
-use sysid::rig::RawRig;
+use sysid::modelfile::{ModelFile, Param};
 
 /// Double precision with room for a few dozen roundings (the formulas are the library's).
 const TOL: f64 = 1e-9;
 
-fn file(
-    kind: Kind,
-    model: &str,
-    effects: Vec<Effect>,
-    params: &[(&str, f64, &'static str)],
-) -> ModelFile {
-    let mut m = ModelFile::new(kind, model, effects, RawRig::default());
-    for &(name, value, unit) in params {
-        let stderr = 0.01 * value.abs();
-        m.parameters.insert(
-            name.into(),
-            Param {
-                value,
-                stderr,
-                unit,
-            }
-            .into(),
-        );
-    }
-    m.version = 3;
-    m.data.push(DataRef {
-        path: format!("data/{}/a.csv", kind.name()),
-        sha256: "ab".repeat(32),
-        rows: 100,
-    });
-    m
-}
+use crate::export::model_file as file;
 
 fn source(m: ModelFile) -> Source {
     Source::new(format!("fits/{}/v0003.json", m.kind.name()), m).unwrap()

@@ -18,12 +18,14 @@ use sysid::model::Effect;
 use sysid::modelfile::{DataRef, ModelFile, Param};
 use sysid::rig::RawRig;
 
-fn file(
+/// A model file of `kind` with these parameters (file units; 1 % standard errors), as
+/// version 3 fitted from one data file.
+pub(crate) fn model_file(
     kind: Kind,
     model: &str,
     effects: Vec<Effect>,
     params: &[(&str, f64, &'static str)],
-) -> Source {
+) -> ModelFile {
     let mut m = ModelFile::new(kind, model, effects, RawRig::default());
     for &(name, value, unit) in params {
         m.parameters.insert(
@@ -42,7 +44,18 @@ fn file(
         sha256: "ab".repeat(32),
         rows: 100,
     });
-    Source::new(format!("fits/{}/v0003.json", kind.name()), m).unwrap()
+    m
+}
+
+/// [`model_file`] as an export source at `fits/<kind>/v0003.json`.
+fn file(
+    kind: Kind,
+    model: &str,
+    effects: Vec<Effect>,
+    params: &[(&str, f64, &'static str)],
+) -> Source {
+    let path = format!("fits/{}/v0003.json", kind.name());
+    Source::new(path, model_file(kind, model, effects, params)).unwrap()
 }
 
 /// Every model the export handles, every effect at least once; plausible magnitudes (PHYSICS.md).
