@@ -82,6 +82,22 @@ fn base_bounds(kind: Kind, name: &str, m: &ModelFile) -> Option<(f64, f64)> {
 /// ([`check_parameters`]) and its metrics.
 pub fn check_model(path: &Path, m: &ModelFile) -> Vec<Failure> {
     let mut out = check_parameters(path, m);
+    // fits/<kind>/vNNNN.json: a file in another kind's folder is found by the wrong consumer
+    let folder = path
+        .parent()
+        .and_then(|p| p.file_name())
+        .and_then(|n| n.to_str());
+    if let Some(folder) = folder.filter(|f| Kind::ALL.iter().any(|k| k.name() == *f)) {
+        if folder != m.kind.name() {
+            out.push(Failure {
+                file: path.to_path_buf(),
+                what: format!(
+                    "a model file of kind {} in a {folder}/ folder: fits/<kind>/ holds that kind's models only",
+                    m.kind.name()
+                ),
+            });
+        }
+    }
     for (name, v) in [
         ("rmse.force_n", m.metrics.rmse.force_n),
         ("noise_floor.force_n", m.metrics.noise_floor.force_n),

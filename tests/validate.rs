@@ -152,3 +152,23 @@ fn limits_the_lab_sets_are_checked() {
     assert_eq!(c, 2, "{t}");
     assert!(t.contains("transiant"), "{t}");
 }
+
+#[test]
+fn a_model_file_in_another_kinds_folder_fails() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::create_dir_all(tmp.path().join("pump")).unwrap();
+    std::fs::copy(
+        root.join("fits/actuator/v0001.json"),
+        tmp.path().join("pump/v0001.json"),
+    )
+    .unwrap();
+    let out = crate::common::sysid()
+        .arg("validate")
+        .arg(tmp.path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("kind actuator in a pump/ folder"), "{text}");
+}
