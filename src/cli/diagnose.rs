@@ -147,14 +147,16 @@ fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
     let a = &d.analysis;
     let _ = writeln!(
         s,
-        "  residual: {} (autocorrelation up to {:.2}, white band {:.3})",
+        "  residual: {} ({:.0} % of {} lags outside the white band ±{:.3}, largest {:.3})",
         if a.whiteness.white {
             "white"
         } else {
             "not white"
         },
-        a.whiteness.max_abs,
-        a.whiteness.band
+        100.0 * a.whiteness.outside_fraction,
+        a.whiteness.lags,
+        a.whiteness.band,
+        a.whiteness.max_abs
     );
     for c in &a.correlations {
         let mark = if c.r.abs() > 2.0 * c.band { "  <-" } else { "" };

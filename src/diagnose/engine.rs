@@ -520,8 +520,10 @@ fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<String>
     let mut parts = vec![];
     if !a.whiteness.white {
         parts.push(format!(
-            "the residual is not white (autocorrelation up to {:.2}, band {:.3})",
-            a.whiteness.max_abs, a.whiteness.band
+            "the residual is not white ({:.0} % of its lags outside the white band ±{:.3}, largest {:.3})",
+            100.0 * a.whiteness.outside_fraction,
+            a.whiteness.band,
+            a.whiteness.max_abs
         ));
     }
     if !strong.is_empty() {
