@@ -240,11 +240,18 @@ impl ModelFile {
     /// Read a model file, checking its schema name and version.
     pub fn load(path: &Path) -> Result<ModelFile> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parse the text of a model file, checking its schema name and version; `path` is
+    /// used in messages. What [`ModelFile::load`] does once the file is read (and what the
+    /// `model_file` fuzz target drives).
+    pub fn parse(text: &str, path: &Path) -> Result<ModelFile> {
         let bad = |m: String| Error::ModelFile {
             path: path.to_path_buf(),
             message: m,
         };
-        let v: serde_json::Value = serde_json::from_str(&text)
+        let v: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| bad(format!("line {}, column {}: {e}", e.line(), e.column())))?;
         let schema = v.get("schema").and_then(|s| s.as_str()).unwrap_or("");
         if schema != SCHEMA {
@@ -266,7 +273,9 @@ impl ModelFile {
                 "schema version {ver} is not one this sysid reads (version {SCHEMA_VERSION})"
             )));
         }
-        serde_json::from_value(v).map_err(|e| bad(e.to_string()))
+        // parsed again from the text, not from `v`, so that a bad field's error says where
+        serde_json::from_str(text)
+            .map_err(|e| bad(format!("line {}, column {}: {e}", e.line(), e.column())))
     }
 
     /// Write as the next free version in `fits_dir/<kind>/`, whole or not at all, never
@@ -428,6 +437,26 @@ mod tests {
         let p = a.write_new(dir.path()).unwrap();
         let e = ModelFile::load(&p).unwrap_err().to_string();
         assert!(e.contains("99") && e.contains("version 1"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_field_is_named_with_its_line() {
+        let mut text = serde_json::to_string_pretty(&ModelFile::new(
+            Kind::Pump,
+            "boyle",
+            vec![],
+            RawRig::default(),
+        ))
+        .unwrap();
+        text = text.replace("\"version\": 0", "\"version\": \"seven\"");
+        let line = text.lines().position(|l| l.contains("seven")).unwrap() + 1;
+        let e = ModelFile::parse(&text, Path::new("f/v0001.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(&format!("f/v0001.json: line {line}, column ")),
+            "{e}"
+        );
     }
 
     #[test]
