@@ -5,6 +5,7 @@ mod common;
 mod custom_effect;
 mod diagnose;
 mod export;
+mod fuzz_regressions;
 mod pump;
 mod reader_props;
 mod realworld;
