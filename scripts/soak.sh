@@ -16,7 +16,6 @@ cd "$(dirname "$0")/.."
 ROOT=$PWD
 N=${1:-200}
 PARALLEL=${2:-4}
-RANDOM=${SOAK_SEED:-1}
 
 cargo build --release --locked --quiet --bin sysid --example check_fits
 SYSID=$ROOT/target/release/sysid
@@ -25,35 +24,38 @@ mkdir -p "$WORK"
 FITS=$WORK/fits
 echo "== soak: $N data sets, $PARALLEL at a time, into $FITS"
 
-# --- the plan: one line per data set, drawn here so that SOAK_SEED replays it ------------
-PUMP_EFFECTS=(seal-friction viscous-friction dead-volume valve-cracking polytropic leak)
-ACT_EFFECTS=(seal-friction viscous-friction dead-volume polytropic leak)
-TR_EFFECTS=(valve-delay pressure-dependence line-resonance)
-STYLES=(
-    "" "--delimiter semicolon --decimal-comma" "--delimiter tab --encoding windows-1252"
-    "--quoted --crlf" "--inline-units --no-metadata" "--encoding utf-8-bom --compressive"
-    "--units ms,m,kN,bar" "--units s,in,lbf,psi" "--units s,mm,N,MPa --quoted"
-    "--delimiter tab --decimal-comma --inline-units"
-)
-pick() { local a=("$@"); echo "${a[RANDOM % ${#a[@]}]}"; }
-# 0, 1 or 2 effects of one kind (a repeat collapses), as KIND.NAME
-effects_of() {
-    local kind=$1; shift
-    local n=$((RANDOM % 3)) i out=()
-    for ((i = 0; i < n; i++)); do out+=("$kind.$(pick "$@")"); done
-    (IFS=,; echo "${out[*]}")
-}
-# a rig within +-10 % of nominal (l1, l2 kept apart)
-scale() { awk -v v="$1" -v r=$((RANDOM % 201)) 'BEGIN { printf "%.4g", v * (0.9 + r / 1000) }'; }
+# --- the plan: one line per data set, drawn by one awk so that SOAK_SEED replays it -------
+# (bash reseeds $RANDOM in every subshell, so draws in $(...) would not replay.)
+# Per set: the noise seed; 0-2 effects per kind from the catalogue at nominal magnitude
+# (a repeat collapses); a rig within +-10 % of nominal; a log style and a noise scale.
 PLAN=$WORK/plan.txt
-: >"$PLAN"
-for ((i = 1; i <= N; i++)); do
-    fx=$(printf '%s,' "$(effects_of pump "${PUMP_EFFECTS[@]}")" "$(effects_of actuator "${ACT_EFFECTS[@]}")" \
-        "$(effects_of transient "${TR_EFFECTS[@]}")" | tr -s , | sed 's/^,//; s/,$//')
-    rig="V_t=$(scale 200),bore1=$(scale 14),bore2=$(scale 17),bore_pa=$(scale 32.5),f_n=$(scale 30),zeta=$(scale 0.3)"
-    printf '%s\t%s\t%s\t%s\t%s\n' "$i" "$((RANDOM * 32768 + RANDOM))" "${fx:--}" "$rig" \
-        "$(pick "${STYLES[@]}")" >>"$PLAN"
-done
+awk -v n="$N" -v seed="${SOAK_SEED:-1}" 'BEGIN {
+    srand(seed)
+    split("pump actuator transient", kinds)
+    nk[1] = split("seal-friction viscous-friction dead-volume valve-cracking polytropic leak", f1)
+    nk[2] = split("seal-friction viscous-friction dead-volume polytropic leak", f2)
+    nk[3] = split("valve-delay pressure-dependence line-resonance", f3)
+    ns = split("|--delimiter semicolon --decimal-comma|--delimiter tab --encoding windows-1252|" \
+        "--quoted --crlf|--inline-units --no-metadata|--encoding utf-8-bom --compressive|" \
+        "--units ms,m,kN,bar|--units s,in,lbf,psi|--units s,mm,N,MPa --quoted|" \
+        "--delimiter tab --decimal-comma --inline-units", styles, "|")
+    split("0.5 1 2", noise)
+    nrig = split("V_t=200 bore1=14 bore2=17 bore_pa=32.5 f_n=30 zeta=0.3", rig, " ")
+    for (i = 1; i <= n; i++) {
+        e = ""
+        for (k = 1; k <= 3; k++) for (j = int(rand() * 3); j > 0; j--) {
+            m = 1 + int(rand() * nk[k])
+            e = e (e == "" ? "" : ",") kinds[k] "." (k == 1 ? f1[m] : k == 2 ? f2[m] : f3[m])
+        }
+        r = ""
+        for (j = 1; j <= nrig; j++) {
+            split(rig[j], kv, "=")
+            r = r (j > 1 ? "," : "") sprintf("%s=%.4g", kv[1], kv[2] * (0.9 + 0.2 * rand()))
+        }
+        printf "%d\t%d\t%s\t%s\t%s --noise-scale %s\n", i, int(rand() * 2^31), (e == "" ? "-" : e), r,
+            styles[1 + int(rand() * ns)], noise[1 + int(rand() * 3)]
+    }
+}' >"$PLAN"
 
 # --- one data set ---------------------------------------------------------------------------
 # Each step appends "set step exit-code class [model-file]" to $WORK/steps.txt.
