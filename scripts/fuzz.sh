@@ -105,7 +105,10 @@ seed_model_file() {
 echo "== seed corpora in fuzz/corpus/"
 for t in "${TARGETS[@]}"; do
     mkdir -p "$CORPUS/$t"
-    if [ -d "$ROOT/fuzz/seeds/$t" ]; then find "$ROOT/fuzz/seeds/$t" -type f -exec cp {} "$CORPUS/$t/" \;; fi
+    # the committed seeds and the regression inputs of this target
+    for d in "$ROOT/fuzz/seeds/$t" "$ROOT/tests/data/fuzz/$t"; do
+        if [ -d "$d" ]; then find "$d" -type f -exec cp {} "$CORPUS/$t/" \;; fi
+    done
     "seed_$t"
     echo "   $t: $(find "$CORPUS/$t" -type f | wc -l) files"
 done
