@@ -10,6 +10,7 @@ mod diagnose;
 mod export;
 mod export_python;
 mod flagged;
+mod fuzz_regressions;
 mod onset;
 mod outliers;
 mod progress;
