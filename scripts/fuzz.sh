@@ -66,8 +66,9 @@ for style in "${STYLES[@]}"; do
     # shellcheck disable=SC2086 # the style and the sizes are lists of flags
     "$SYSID" synth "$SEEDS/set$i" --seed "$i" $SMALL $style >/dev/null
 done
-# one set that every fit can run on, for the model files
-"$SYSID" synth "$SEEDS/fitset" --seed 99 --effects pump.seal-friction,transient.valve-delay \
+# one set that every fit can run on, for the model files: it holds every effect fitted
+# below (a fit of an effect the data lack may end outside its bounds and write nothing)
+"$SYSID" synth "$SEEDS/fitset" --seed 99 --effects pump.seal-friction,pump.leak=300,transient.valve-delay \
     --pump-speeds 10 --pump-start 0 --pump-target 120 --actuator-pressures 100,200 \
     --transient-pressures 100,200 >/dev/null
 
