@@ -120,7 +120,7 @@ fail=0
 echo "== steps by outcome"
 awk '{ n[$2 " " $4]++ } END { for (k in n) printf "   %-28s %d\n", k, n[k] }' "$WORK/steps.txt" | sort
 echo "== validate's failed checks (first of each kind)"
-cat "$WORK"/out/*.validate 2>/dev/null | grep '^FAIL ' | sed -E 's#^FAIL [^:]*/own/[0-9]+/##; s/-?[0-9][0-9.e-]*/#/g' |
+cat "$WORK"/out/*.validate 2>/dev/null | { grep '^FAIL ' || true; } | sed -E 's#^FAIL [^:]*/own/[0-9]+/##; s/-?[0-9][0-9.e-]*/#/g' |
     sort | uniq -c | sort -rn | head -n 12 | sed 's/^/  /'
 bad=$(awk '$4 == "panic" || $4 ~ /^(unclear|crash)/' "$WORK/steps.txt")
 if [ -n "$bad" ]; then
@@ -130,7 +130,7 @@ if [ -n "$bad" ]; then
 fi
 echo "== refused with a message (first line of each kind of message)"
 awk '$4 ~ /^refused/ { print $1 "." $2 }' "$WORK/steps.txt" | while read -r f; do
-    grep -m1 '^error: ' "$WORK/err/$f" | sed -E 's#/[^ ]*/sets/[0-9]+#SET#g; s/[0-9.]+/#/g'
+    { grep -m1 '^error: ' "$WORK/err/$f" || true; } | sed -E 's#/[^ ]*/sets/[0-9]+#SET#g; s/[0-9.]+/#/g'
 done | sort | uniq -c | sort -rn | head -n 12 | sed 's/^/  /'
 
 echo "== versions in the shared fits/"
