@@ -19,11 +19,7 @@ fn twins(dir: &Path) {
             .args(["--effects", "pump.seal-friction=1.1,actuator.dead-volume=7"])
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        crate::common::assert_ok(&out);
     }
 }
 
@@ -83,16 +79,8 @@ fn absolute_logs_fit_like_their_gauge_twin_and_a_wrong_reference_is_named() {
             fit(tmp.path(), cmd, "gauge", effects),
             fit(tmp.path(), cmd, "absolute", effects),
         );
-        assert!(
-            g.status.success(),
-            "{cmd}: {}",
-            String::from_utf8_lossy(&g.stderr)
-        );
-        assert!(
-            a.status.success(),
-            "{cmd}: {}",
-            String::from_utf8_lossy(&a.stderr)
-        );
+        crate::common::assert_ok(&g);
+        crate::common::assert_ok(&a);
         let (g, a): (Value, Value) = (
             serde_json::from_slice(&g.stdout).unwrap(),
             serde_json::from_slice(&a.stdout).unwrap(),

@@ -14,3 +14,13 @@ pub fn fixture(rel: &str) -> PathBuf {
         .join("tests/data")
         .join(rel)
 }
+
+/// Assert that a finished `sysid` run exited 0, showing its exit code and stderr if not.
+pub fn assert_ok(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

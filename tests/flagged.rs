@@ -15,11 +15,7 @@ fn pump_set(dir: &Path) {
         .args(["--effects", "pump.seal-friction=1.4"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_ok(&out);
 }
 
 /// Rewrite data rows of a Bluehill CSV: `f(line, fields)` may change any field. Returns
@@ -115,11 +111,7 @@ fn a_decimal_slip_in_extension_is_left_out_and_the_fit_lands_on_the_clean_one() 
         ],
         tmp.path(),
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_ok(&out);
     let (b, out) = json(
         &[
             "fit-pump",
@@ -131,11 +123,7 @@ fn a_decimal_slip_in_extension_is_left_out_and_the_fit_lands_on_the_clean_one() 
         ],
         tmp.path(),
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_ok(&out);
     let ex = b["excluded"].as_array().unwrap();
     assert_eq!(ex.len(), 1, "{ex:?}");
     assert!(ex[0]["path"].as_str().unwrap().ends_with("pump_01.csv"));
@@ -175,11 +163,7 @@ fn a_decimal_slip_in_extension_is_left_out_and_the_fit_lands_on_the_clean_one() 
     // compare and diagnose leave the rows out too, and say so
     let model = tmp.path().join("fb/pump/v0001.json");
     let (c, out) = json(&["compare", model.to_str().unwrap(), "slipped"], tmp.path());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_ok(&out);
     assert_eq!(
         c["excluded"][0]["lines"],
         serde_json::json!([lines[0], lines[2]])
@@ -218,11 +202,7 @@ fn a_clock_that_steps_back_is_left_out_and_unknown_kinds_are_refused() {
     });
     assert_eq!(lines.len(), 1);
     let (v, out) = json(&["fit-pump", "set", "--out", "f"], tmp.path());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_ok(&out);
     let ex = &v["excluded"][0];
     assert_eq!(ex["lines"], serde_json::json!([lines[0], lines[0]]));
     assert!(
@@ -259,7 +239,7 @@ fn a_slip_in_the_load_of_actuator_and_transient_logs_is_left_out() {
         .args(["--kinds", "actuator,transient", "--seed", "32"])
         .output()
         .unwrap();
-    assert!(out.status.success());
+    crate::common::assert_ok(&out);
     // Load is tension-positive: the pushing actuator logs a negative load
     // mid-extension (Extension > 50 mm) and on the plateau (Time > 0.3 s)
     let act = decimal_slip(
@@ -276,11 +256,7 @@ fn a_slip_in_the_load_of_actuator_and_transient_logs_is_left_out() {
     );
     for (cmd, lines) in [("fit-actuator", act), ("fit-transient", tr)] {
         let (v, out) = json(&[cmd, "set", "--out", "f"], tmp.path());
-        assert!(
-            out.status.success(),
-            "{cmd}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        crate::common::assert_ok(&out);
         assert_eq!(
             v["excluded"][0]["lines"],
             serde_json::json!([lines[0], lines[lines.len() - 1]]),
@@ -357,11 +333,7 @@ fn synth_hides_a_decimal_slip_and_an_offset_where_it_is_told() {
         .args(["--decimal-slip", "pump_01:400:3", "--offset", "0.7"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_ok(&out);
     let (inspect, _) = json(&["inspect", "set/instron/pump/pump_01.csv"], tmp.path());
     let flag = inspect["files"][0]["flags"]
         .as_array()
