@@ -64,11 +64,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
         super::flagged::fit_context(&ds, Kind::Actuator, what)
     })?;
-    let mut file = fit.model_file;
-    file.parent = args.from.as_ref().map(|p| p.display().to_string());
-    file.exclude_flags = Some(ds.flagged.exclude.clone());
-    args.loss.record(&mut file)?;
-    let path = super::fit_output::write_model(&mut file, &args.out)?;
-    super::fit_output::print_fit(&path, &file, args.json)?;
-    Ok(ExitCode::SUCCESS)
+    let from = args.from.as_deref();
+    super::fit_output::finish(fit.model_file, from, &ds, &args.loss, &args.out, args.json)
 }

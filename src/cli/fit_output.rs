@@ -129,6 +129,27 @@ pub fn write_model(
     Ok(file.write_new(out)?)
 }
 
+/// The end of every `fit-*` command: record the parent (`from`, when the library did not),
+/// the flag policy and the loss in the model file, write it as the next version in `out`
+/// (refused outside the physical range), and print it.
+pub fn finish(
+    mut file: ModelFile,
+    from: Option<&std::path::Path>,
+    ds: &sysid::dataset::Dataset,
+    loss: &super::loss::LossArg,
+    out: &std::path::Path,
+    json: bool,
+) -> anyhow::Result<std::process::ExitCode> {
+    if let Some(p) = from {
+        file.parent = Some(p.display().to_string());
+    }
+    file.exclude_flags = Some(ds.flagged.exclude.clone());
+    loss.record(&mut file)?;
+    let path = write_model(&mut file, out)?;
+    print_fit(&path, &file, json)?;
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
 /// Print a fit result as `--json` or a table.
 pub fn print_fit(path: &std::path::Path, m: &ModelFile, json: bool) -> anyhow::Result<()> {
     if json {

@@ -76,10 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
         super::flagged::fit_context(&ds, Kind::Pump, what)
     })?;
-    let mut file = fit.to_model_file()?;
-    file.exclude_flags = Some(ds.flagged.exclude.clone());
-    args.loss.record(&mut file)?;
-    let path = super::fit_output::write_model(&mut file, &args.out)?;
-    super::fit_output::print_fit(&path, &file, args.json)?;
-    Ok(ExitCode::SUCCESS)
+    // the pump's parent travels through the library (its `Start`)
+    let file = fit.to_model_file()?;
+    super::fit_output::finish(file, None, &ds, &args.loss, &args.out, args.json)
 }

@@ -42,6 +42,19 @@ struct Evidence<'a> {
     slack: f64,
 }
 
+impl<'a> Evidence<'a> {
+    /// The evidence of a log whose force carries nothing but the gauge pressure.
+    fn of(log: &'a Path, p_tank: &[f64], implied: f64, logged: f64) -> Evidence<'a> {
+        Evidence {
+            log,
+            first: p_tank.first().copied().unwrap_or(f64::NAN),
+            implied,
+            logged,
+            slack: 0.0,
+        }
+    }
+}
+
 /// An error when the log disagrees with its force by more than half the ambient, in the
 /// direction of the other reference.
 fn mismatch(rig_path: &Path, rig: &Rig, e: Evidence<'_>) -> Result<()> {
@@ -92,14 +105,7 @@ pub(crate) fn check_actuator(rig_path: &Path, rig: &Rig, log: &ActuatorLog) -> R
     }
     let implied = median(&log.force[a..b]) / area;
     let logged = median(&log.p_tank[a..b]);
-    let first = log.p_tank[0];
-    let e = Evidence {
-        log: &log.path,
-        first,
-        implied,
-        logged,
-        slack: 0.0,
-    };
+    let e = Evidence::of(&log.path, &log.p_tank, implied, logged);
     mismatch(rig_path, rig, e)
 }
 
@@ -120,14 +126,7 @@ pub(crate) fn check_transient(rig_path: &Path, rig: &Rig, log: &TransientLog) ->
     let v = rig.tank_volume;
     let implied = (plateau / area + rig.p0) * (v + area * d) / v - rig.p0;
     let logged = median(&log.p_tank[..edge]);
-    let first = log.p_tank[0];
-    let e = Evidence {
-        log: &log.path,
-        first,
-        implied,
-        logged,
-        slack: 0.0,
-    };
+    let e = Evidence::of(&log.path, &log.p_tank, implied, logged);
     mismatch(rig_path, rig, e)
 }
 
