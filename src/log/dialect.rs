@@ -68,22 +68,14 @@ fn count_delims(line: &str, delim: u8) -> usize {
 
 /// Parse a cell as a number with the given decimal mark (`.` always accepted too).
 /// Only finite numbers count: `inf`, `NaN` and friends are not numbers here.
+///
+/// The digits go to `fast-float2` (Eisel-Lemire, correctly rounded, as Rust's own
+/// parser); the whole cell must be the number, and a non-finite result (`inf`, `nan`,
+/// `1e999`) is refused, which leaves exactly what Rust's parser takes from cells made of
+/// digits, signs, marks and exponents.
 pub(crate) fn parse_number(cell: &str, decimal: u8) -> Option<f64> {
     let s = cell.as_bytes();
     if s.is_empty() || s.len() > 64 {
-        return None;
-    }
-    // Rust's parser also takes "inf", "nan", "infinity": only digits, signs, marks and exponents here.
-    let mut digits = false;
-    for &c in s {
-        match c {
-            b'0'..=b'9' => digits = true,
-            b'+' | b'-' | b'.' | b'e' | b'E' => {}
-            b',' if decimal == b',' => {}
-            _ => return None,
-        }
-    }
-    if !digits {
         return None;
     }
     let v = if decimal == b',' && s.contains(&b',') {
@@ -91,14 +83,19 @@ pub(crate) fn parse_number(cell: &str, decimal: u8) -> Option<f64> {
         for (d, &c) in buf.iter_mut().zip(s) {
             *d = if c == b',' { b'.' } else { c };
         }
-        std::str::from_utf8(&buf[..s.len()])
-            .ok()?
-            .parse::<f64>()
-            .ok()?
+        whole_number(&buf[..s.len()])?
     } else {
-        cell.parse::<f64>().ok()?
+        whole_number(s)?
     };
     v.is_finite().then_some(v)
+}
+
+/// `s` read as one floating-point number, or None when anything is left over.
+fn whole_number(s: &[u8]) -> Option<f64> {
+    match fast_float2::parse_partial::<f64, _>(s) {
+        Ok((v, n)) if n == s.len() => Some(v),
+        _ => None,
+    }
 }
 
 /// Guess the delimiter from sample lines (the data, usually the file's last lines):
@@ -160,6 +157,38 @@ pub(crate) fn sniff_decimal(sample: &[&str], delim: u8) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// The parser before fast-float2 (a character check, then Rust's own), the oracle.
+    fn std_number(cell: &str, decimal: u8) -> Option<f64> {
+        let s = cell.as_bytes();
+        if s.is_empty() || s.len() > 64 {
+            return None;
+        }
+        let allowed = |c: u8| c.is_ascii_digit() || b"+-.eE".contains(&c) || (c == b',' && decimal == b',');
+        if !s.iter().all(|&c| allowed(c)) || !s.iter().any(u8::is_ascii_digit) {
+            return None;
+        }
+        let v: f64 = cell.replace(',', ".").parse().ok()?;
+        v.is_finite().then_some(v)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 4096, ..ProptestConfig::default() })]
+        /// Every cell reads as Rust's own parser read it, bit for bit.
+        #[test]
+        fn numbers_read_as_rusts_parser_reads_them(
+            cell in "[0-9+\\-.eE,]{1,14}|[0-9a-zA-Z+\\-., _]{1,9}|-?[0-9]{1,20}\\.[0-9]{0,20}([eE][+-]?[0-9]{1,3})?",
+            comma in any::<bool>(),
+        ) {
+            let d = if comma { b',' } else { b'.' };
+            prop_assert_eq!(
+                parse_number(&cell, d).map(f64::to_bits),
+                std_number(&cell, d).map(f64::to_bits),
+                "{:?}", cell
+            );
+        }
+    }
 
     #[test]
     fn splits_quoted_and_bare_fields() {

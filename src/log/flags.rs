@@ -61,155 +61,192 @@ fn flag(
     }
 }
 
+/// Logs with more rows than this are checked a channel per thread.
+const PARALLEL_MIN_ROWS: usize = 100_000;
+
 /// Check time and flag every canonical channel. Errors when time goes backwards by more
-/// than half the usual sample interval.
+/// than half the usual sample interval. A long log is checked one channel per thread.
 pub(crate) fn check(log: &mut Log) -> Result<()> {
-    let mut flags = Vec::new();
-    if let Some(tc) = log.channel(Quantity::Time) {
-        let t = &tc.values;
-        let dt = median(
-            t.windows(2)
-                .map(|w| w[1] - w[0])
-                .filter(|d| *d > 0.0)
-                .collect(),
-        )
-        .unwrap_or(0.0);
-        for i in 1..t.len() {
-            let d = t[i] - t[i - 1];
-            let line = log.row_lines.get(i).copied().unwrap_or(0);
-            let prev_line = log.row_lines.get(i - 1).copied().unwrap_or(0);
-            if d < 0.0 {
-                if -d > 0.5 * dt {
-                    return Err(Error::Parse {
-                        path: log.path.clone(),
-                        line,
-                        column: tc.column + 1,
-                        message: format!(
-                            "time goes backwards from {} s (line {prev_line}) to {} s; expected time that does not decrease",
-                            t[i - 1], t[i]
-                        ),
-                    });
-                }
-                let message = format!(
-                    "time steps back from {} s to {} s (within half a sample interval)",
-                    t[i - 1],
-                    t[i]
-                );
-                flags.push(flag(
-                    log,
-                    FlagKind::TimeBackwards,
-                    &tc.name,
-                    (i, i),
-                    message,
-                ));
-            } else if d == 0.0 {
-                let message = format!(
-                    "time stamp {} s repeats (line {prev_line} and this one)",
-                    t[i]
-                );
-                flags.push(flag(log, FlagKind::TimeRepeat, &tc.name, (i, i), message));
-            } else if dt > 0.0 && d > GAP_FACTOR * dt {
-                let message = format!(
-                    "time jumps from {} s to {} s, {:.0} times the usual interval of {} s: rows are missing here",
-                    t[i - 1],
-                    t[i],
-                    d / dt,
-                    significant(dt)
-                );
-                flags.push(flag(log, FlagKind::TimeGap, &tc.name, (i, i), message));
-            }
-        }
-    }
-    for c in &log.channels {
-        if !matches!(
+    let shared: &Log = log;
+    let checked = shared.channels.iter().filter(|c| {
+        matches!(
             c.quantity,
             Quantity::Displacement | Quantity::Force | Quantity::Pressure
-        ) {
-            continue;
-        }
-        let (unit, per) = display_unit(dimension(c.quantity));
-        let v = &c.values;
-        let Some(step) = median(
-            v.windows(2)
-                .map(|w| (w[1] - w[0]).abs())
-                .filter(|d| *d > 0.0)
-                .collect(),
-        ) else {
-            continue;
-        };
-        // Candidate jumps: a step of many usual steps to a value that is x10 or /10 of one
-        // that continues the previous value. A decimal mark misplaced in a run of rows
-        // starts and ends with such jumps in opposite directions; a real fast change
-        // (a stroke reversing) rarely comes back by exactly x10 too, so only pairs count.
-        let candidates: Vec<(usize, bool)> = (1..v.len())
-            .filter_map(|i| {
-                let (p, x) = (v[i - 1], v[i]);
-                let up = x.abs() > p.abs();
-                let (small, big) = if up { (p, x) } else { (x, p) };
-                let ratio = big / small;
-                let fits = (big / 10.0 - small).abs() <= 3.0 * step;
-                ((x - p).abs() > 8.0 * step && (8.0..=12.5).contains(&ratio) && fits)
-                    .then_some((i, up))
-            })
-            .collect();
-        let mut k = 0;
-        while k < candidates.len() {
-            let (i, up) = candidates[k];
-            let back = candidates[k + 1..]
-                .iter()
-                .position(|&(j, u)| u != up && j <= i + JUMP_RUN_MAX);
-            let Some(b) = back else {
-                k += 1;
-                continue;
-            };
-            let j = candidates[k + 1 + b].0;
-            let line = log.row_lines.get(i).copied().unwrap_or(0);
-            let last = log.row_lines.get(j - 1).copied().unwrap_or(line);
-            let (p, x) = (v[i - 1], v[i]);
-            let message = format!(
-                "\"{}\" jumps from {} to {} {unit} (x{}) and back on line {}: a misplaced decimal mark on lines {line} to {last}? Kept as written",
-                c.name,
-                p / per,
-                x / per,
-                if up { "10" } else { "0.1" },
-                log.row_lines.get(j).copied().unwrap_or(0),
-            );
-            flags.push(flag(
-                log,
-                FlagKind::DecimalJump,
-                &c.name,
-                (i, j - 1),
-                message,
-            ));
-            k += 2 + b;
-        }
-        if v.len() >= 200 {
-            let stride = (v.len() / 20_000).max(1);
-            let mut levels: Vec<f64> = v
-                .iter()
-                .step_by(stride)
-                .copied()
-                .filter(|x| x.is_finite())
+        )
+    });
+    let (time, channels): (Result<Vec<Flag>>, Vec<Vec<Flag>>) = if shared.rows > PARALLEL_MIN_ROWS
+    {
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = checked
+                .map(|c| scope.spawn(move || channel_flags(shared, c)))
                 .collect();
-            levels.sort_unstable_by(|a, b| a.total_cmp(b));
-            levels.dedup();
-            if levels.len() >= 2 && levels.len() <= 32 {
-                let message = format!(
-                    "\"{}\" takes only {} distinct values over {} rows: a rounded export?",
-                    c.name,
-                    levels.len(),
-                    v.len()
-                );
-                let all = (0, v.len() - 1);
-                let mut f = flag(log, FlagKind::CoarseQuantisation, &c.name, all, message);
-                f.line = log.first_data_line;
-                flags.push(f);
-            }
-        }
-    }
+            let time = time_flags(shared);
+            let channels = workers
+                .into_iter()
+                .map(|w| w.join().expect("a flag-check thread panicked"))
+                .collect();
+            (time, channels)
+        })
+    } else {
+        (
+            time_flags(shared),
+            checked.map(|c| channel_flags(shared, c)).collect(),
+        )
+    };
+    let mut flags = time?;
+    flags.extend(channels.into_iter().flatten());
     flags.sort_by_key(|f| f.line);
     log.flags = flags;
     Ok(())
+}
+
+/// The time channel's flags: steps back within half a sample interval, repeats, gaps;
+/// an error when time goes further back.
+fn time_flags(log: &Log) -> Result<Vec<Flag>> {
+    let mut flags = Vec::new();
+    let Some(tc) = log.channel(Quantity::Time) else {
+        return Ok(flags);
+    };
+    let t = &tc.values;
+    let dt = median(
+        t.windows(2)
+            .map(|w| w[1] - w[0])
+            .filter(|d| *d > 0.0)
+            .collect(),
+    )
+    .unwrap_or(0.0);
+    for i in 1..t.len() {
+        let d = t[i] - t[i - 1];
+        let line = log.row_lines.get(i).copied().unwrap_or(0);
+        let prev_line = log.row_lines.get(i - 1).copied().unwrap_or(0);
+        if d < 0.0 {
+            if -d > 0.5 * dt {
+                return Err(Error::Parse {
+                    path: log.path.clone(),
+                    line,
+                    column: tc.column + 1,
+                    message: format!(
+                        "time goes backwards from {} s (line {prev_line}) to {} s; expected time that does not decrease",
+                        t[i - 1], t[i]
+                    ),
+                });
+            }
+            let message = format!(
+                "time steps back from {} s to {} s (within half a sample interval)",
+                t[i - 1],
+                t[i]
+            );
+            flags.push(flag(
+                log,
+                FlagKind::TimeBackwards,
+                &tc.name,
+                (i, i),
+                message,
+            ));
+        } else if d == 0.0 {
+            let message = format!(
+                "time stamp {} s repeats (line {prev_line} and this one)",
+                t[i]
+            );
+            flags.push(flag(log, FlagKind::TimeRepeat, &tc.name, (i, i), message));
+        } else if dt > 0.0 && d > GAP_FACTOR * dt {
+            let message = format!(
+                "time jumps from {} s to {} s, {:.0} times the usual interval of {} s: rows are missing here",
+                t[i - 1],
+                t[i],
+                d / dt,
+                significant(dt)
+            );
+            flags.push(flag(log, FlagKind::TimeGap, &tc.name, (i, i), message));
+        }
+    }
+    Ok(flags)
+}
+
+/// One displacement, force or pressure channel's flags: runs of x10 decimal jumps and
+/// coarse quantisation.
+fn channel_flags(log: &Log, c: &super::Channel) -> Vec<Flag> {
+    let mut flags = Vec::new();
+    let (unit, per) = display_unit(dimension(c.quantity));
+    let v = &c.values;
+    let Some(step) = median(
+        v.windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .filter(|d| *d > 0.0)
+            .collect(),
+    ) else {
+        return flags;
+    };
+    // Candidate jumps: a step of many usual steps to a value that is x10 or /10 of one
+    // that continues the previous value. A decimal mark misplaced in a run of rows
+    // starts and ends with such jumps in opposite directions; a real fast change
+    // (a stroke reversing) rarely comes back by exactly x10 too, so only pairs count.
+    let candidates: Vec<(usize, bool)> = (1..v.len())
+        .filter_map(|i| {
+            let (p, x) = (v[i - 1], v[i]);
+            let up = x.abs() > p.abs();
+            let (small, big) = if up { (p, x) } else { (x, p) };
+            let ratio = big / small;
+            let fits = (big / 10.0 - small).abs() <= 3.0 * step;
+            ((x - p).abs() > 8.0 * step && (8.0..=12.5).contains(&ratio) && fits)
+                .then_some((i, up))
+        })
+        .collect();
+    let mut k = 0;
+    while k < candidates.len() {
+        let (i, up) = candidates[k];
+        let back = candidates[k + 1..]
+            .iter()
+            .position(|&(j, u)| u != up && j <= i + JUMP_RUN_MAX);
+        let Some(b) = back else {
+            k += 1;
+            continue;
+        };
+        let j = candidates[k + 1 + b].0;
+        let line = log.row_lines.get(i).copied().unwrap_or(0);
+        let last = log.row_lines.get(j - 1).copied().unwrap_or(line);
+        let (p, x) = (v[i - 1], v[i]);
+        let message = format!(
+            "\"{}\" jumps from {} to {} {unit} (x{}) and back on line {}: a misplaced decimal mark on lines {line} to {last}? Kept as written",
+            c.name,
+            p / per,
+            x / per,
+            if up { "10" } else { "0.1" },
+            log.row_lines.get(j).copied().unwrap_or(0),
+        );
+        flags.push(flag(
+            log,
+            FlagKind::DecimalJump,
+            &c.name,
+            (i, j - 1),
+            message,
+        ));
+        k += 2 + b;
+    }
+    if v.len() >= 200 {
+        let stride = (v.len() / 20_000).max(1);
+        let mut levels: Vec<f64> = v
+            .iter()
+            .step_by(stride)
+            .copied()
+            .filter(|x| x.is_finite())
+            .collect();
+        levels.sort_unstable_by(|a, b| a.total_cmp(b));
+        levels.dedup();
+        if levels.len() >= 2 && levels.len() <= 32 {
+            let message = format!(
+                "\"{}\" takes only {} distinct values over {} rows: a rounded export?",
+                c.name,
+                levels.len(),
+                v.len()
+            );
+            let all = (0, v.len() - 1);
+            let mut f = flag(log, FlagKind::CoarseQuantisation, &c.name, all, message);
+            f.line = log.first_data_line;
+            flags.push(f);
+        }
+    }
+    flags
 }
 
 #[cfg(test)]

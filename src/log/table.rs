@@ -5,6 +5,7 @@ use super::dialect::{parse_number, split_into};
 use super::Quantity;
 use crate::{Error, Result};
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A column the table fills.
 pub(crate) struct Column<'h> {
@@ -37,10 +38,18 @@ pub(crate) struct Table {
     pub row_lines: Vec<usize>,
 }
 
+/// Texts shorter than this are read on one thread: below it, starting threads costs more
+/// than it saves.
+const PARALLEL_MIN_BYTES: usize = 1 << 20;
+
 /// Read every row of `text` (which starts at 1-based line `first_line`). Blank lines are
 /// skipped; any other line must be a full row, or reading stops with an error naming it.
 /// `parsed` hears every few thousand lines how many bytes of `text` are done, and at the
 /// end `text.len()`.
+///
+/// A long text is cut at line ends into one piece per core; the pieces are read at once
+/// and stitched in order, each piece's lines numbered from the line counts of those before
+/// it. The error reported is the first in the file, as a single pass would report it.
 pub(crate) fn read_rows(
     text: &str,
     first_line: usize,
@@ -49,20 +58,134 @@ pub(crate) fn read_rows(
     path: &Path,
     parsed: &dyn Fn(usize),
 ) -> Result<Table> {
+    read_pieces(&cut(text, threads_for(text.len())), first_line, layout, cols, path, parsed)
+}
+
+/// [`read_rows`] over `pieces` of one text, read at once.
+fn read_pieces(
+    pieces: &[&str],
+    first_line: usize,
+    layout: &Layout,
+    cols: &[Column<'_>],
+    path: &Path,
+    parsed: &dyn Fn(usize),
+) -> Result<Table> {
+    let done = AtomicUsize::new(0);
+    let results: Vec<std::result::Result<Piece, BadRow>> = std::thread::scope(|scope| {
+        let workers: Vec<_> = pieces[1..]
+            .iter()
+            .map(|&piece| {
+                let done = &done;
+                scope.spawn(move || {
+                    read_piece(piece, layout, cols, &|n| {
+                        done.fetch_add(n, Ordering::Relaxed);
+                    })
+                })
+            })
+            .collect();
+        let first = read_piece(pieces[0], layout, cols, &|n| {
+            parsed(done.fetch_add(n, Ordering::Relaxed) + n);
+        });
+        std::iter::once(first)
+            .chain(workers.into_iter().map(|w| w.join().expect("a reader thread panicked")))
+            .collect()
+    });
+    parsed(pieces.iter().map(|p| p.len()).sum());
+    stitch(results, first_line, cols.len(), path)
+}
+
+/// How many threads read a text of `len` bytes.
+fn threads_for(len: usize) -> usize {
+    if len < PARALLEL_MIN_BYTES {
+        return 1;
+    }
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(len / PARALLEL_MIN_BYTES))
+}
+
+/// `text` cut into `n` pieces (fewer if it is short), each ending just after a `\n` but the
+/// last.
+fn cut(text: &str, n: usize) -> Vec<&str> {
+    let mut pieces = Vec::with_capacity(n);
+    let mut rest = text;
+    for k in (1..n).rev() {
+        let want = rest.len() / (k + 1);
+        match memchr::memchr(b'\n', &rest.as_bytes()[want..]) {
+            Some(i) => {
+                let (head, tail) = rest.split_at(want + i + 1);
+                pieces.push(head);
+                rest = tail;
+            }
+            None => break,
+        }
+    }
+    pieces.push(rest);
+    pieces
+}
+
+/// One piece read: its values, the 0-based line (within the piece) of each row, and how
+/// many lines the piece holds.
+struct Piece {
+    values: Vec<Vec<f64>>,
+    rows: Vec<usize>,
+    lines: usize,
+}
+
+/// A row that cannot be read: its 0-based line within the piece, column and message.
+struct BadRow {
+    line: usize,
+    column: usize,
+    message: String,
+}
+
+/// The pieces joined in order, line numbers made whole; the first bad row is the error.
+fn stitch(
+    results: Vec<std::result::Result<Piece, BadRow>>,
+    first_line: usize,
+    n_cols: usize,
+    path: &Path,
+) -> Result<Table> {
+    let total: usize = results.iter().flatten().map(|p| p.rows.len()).sum();
+    let mut values: Vec<Vec<f64>> = (0..n_cols).map(|_| Vec::with_capacity(total)).collect();
+    let mut row_lines = Vec::with_capacity(total);
+    let mut line0 = first_line;
+    for result in results {
+        let piece = result.map_err(|bad| Error::Parse {
+            path: path.to_path_buf(),
+            line: line0 + bad.line,
+            column: bad.column,
+            message: bad.message,
+        })?;
+        for (all, part) in values.iter_mut().zip(&piece.values) {
+            all.extend_from_slice(part);
+        }
+        row_lines.extend(piece.rows.iter().map(|r| line0 + r));
+        line0 += piece.lines;
+    }
+    Ok(Table { values, row_lines })
+}
+
+/// Read the rows of one piece; `tick` hears every few thousand lines how many more bytes
+/// are done.
+fn read_piece(
+    text: &str,
+    layout: &Layout,
+    cols: &[Column<'_>],
+    tick: &dyn Fn(usize),
+) -> std::result::Result<Piece, BadRow> {
     let guess = text.find('\n').map_or(1, |n| text.len() / (n + 1) + 1);
     let mut values: Vec<Vec<f64>> = cols.iter().map(|_| Vec::with_capacity(guess)).collect();
-    let mut row_lines = Vec::with_capacity(guess);
+    let mut rows = Vec::with_capacity(guess);
     let mut buf: Vec<&str> = Vec::with_capacity(layout.width + 2);
-    let err = |line: usize, column: usize, message: String| Error::Parse {
-        path: path.to_path_buf(),
-        line,
-        column,
-        message,
-    };
-    for (k, raw) in text.split('\n').enumerate() {
-        let line_no = first_line + k;
+    let mut reported = 0;
+    let mut lines = 0;
+    // a piece ends just after a `\n`; the empty string after it is no line of its own
+    let body = text.strip_suffix('\n').unwrap_or(text);
+    for (k, raw) in body.split('\n').enumerate() {
+        lines = k + 1;
         if k % 4096 == 0 {
-            parsed(raw.as_ptr() as usize - text.as_ptr() as usize);
+            let at = raw.as_ptr() as usize - text.as_ptr() as usize;
+            tick(at - reported);
+            reported = at;
         }
         let line = raw.strip_suffix('\r').unwrap_or(raw);
         if line.trim().is_empty() {
@@ -74,14 +197,14 @@ pub(crate) fn read_rows(
             n -= 1;
         }
         if n != layout.width {
-            return Err(err(
-                line_no,
-                0,
-                format!(
+            return Err(BadRow {
+                line: k,
+                column: 0,
+                message: format!(
                     "expected {} fields, as the names row on line {} has, found {n}",
                     layout.width, layout.names_line
                 ),
-            ));
+            });
         }
         for (col, out) in cols.iter().zip(values.iter_mut()) {
             let cell = buf.get(col.index).copied().unwrap_or("");
@@ -95,22 +218,26 @@ pub(crate) fn read_rows(
                     } else {
                         format!("\"{cell}\"")
                     };
-                    return Err(err(
-                        line_no,
-                        col.index + 1,
-                        format!(
+                    return Err(BadRow {
+                        line: k,
+                        column: col.index + 1,
+                        message: format!(
                             "expected a number for the {} channel \"{}\", found {found}",
                             col.quantity.name(),
                             col.name
                         ),
-                    ));
+                    });
                 }
             }
         }
-        row_lines.push(line_no);
+        rows.push(k);
     }
-    parsed(text.len());
-    Ok(Table { values, row_lines })
+    tick(text.len() - reported);
+    Ok(Piece {
+        values,
+        rows,
+        lines,
+    })
 }
 
 #[cfg(test)]
@@ -146,6 +273,53 @@ mod tests {
         assert_eq!(t.row_lines, vec![2, 4]);
         assert_eq!(t.values[0], vec![0.0, 1.0]);
         assert!(t.values[1][0].is_nan());
+    }
+
+    /// A text cut into pieces reads exactly as in one pass: values, lines and the first error.
+    #[test]
+    fn pieces_read_as_one_pass() {
+        let l = Layout {
+            delim: b',',
+            decimal: b'.',
+            width: 2,
+            names_line: 1,
+        };
+        let mut text = String::new();
+        for i in 0..5000 {
+            text.push_str(&format!("{i},{}\r\n", i % 7));
+            if i % 97 == 0 {
+                text.push('\n');
+            }
+        }
+        let one = read_pieces(&[&text], 3, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
+        for n in 2..6 {
+            let pieces = cut(&text, n);
+            assert_eq!(pieces.len(), n);
+            assert_eq!(pieces.concat(), text);
+            let t = read_pieces(&pieces, 3, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
+            assert_eq!(t.row_lines, one.row_lines);
+            assert_eq!(t.values, one.values);
+        }
+        // two bad rows: the first in the file is the one named, whichever piece holds it
+        let bad = text.replacen("4000,", "4000x,", 1).replacen("100,", "1y0,", 1);
+        let want = read_pieces(&[&bad], 3, &l, &cols(), Path::new("x"), &|_| {})
+            .unwrap_err()
+            .to_string();
+        assert!(want.contains("1y0"), "{want}");
+        for n in 2..6 {
+            let e = read_pieces(&cut(&bad, n), 3, &l, &cols(), Path::new("x"), &|_| {})
+                .unwrap_err()
+                .to_string();
+            assert_eq!(e, want);
+        }
+        let late = text.replacen("4000,", "4000x,", 1);
+        let want = read_pieces(&[&late], 3, &l, &cols(), Path::new("x"), &|_| {})
+            .unwrap_err()
+            .to_string();
+        let got = read_pieces(&cut(&late, 4), 3, &l, &cols(), Path::new("x"), &|_| {})
+            .unwrap_err()
+            .to_string();
+        assert_eq!(got, want);
     }
 
     #[test]
