@@ -34,6 +34,7 @@ pub mod fit;
 pub mod log;
 pub mod model;
 pub mod modelfile;
+pub mod plan;
 pub mod progress;
 pub mod report;
 pub mod rig;

@@ -39,6 +39,8 @@ enum Command {
     Validate(cli::validate::Args),
     /// Write model files as C99 (for the controller) or MATLAB functions (for Simulink and optimisers).
     Export(cli::export::Args),
+    /// Which test to run next: candidate tests scored by the information they add to the model.
+    Plan(cli::plan::Args),
 }
 
 fn main() -> ExitCode {
@@ -55,6 +57,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => cli::compare::run(a),
         Command::History(a) => cli::history::run(a),
         Command::Export(a) => cli::export::run(a),
+        Command::Plan(a) => cli::plan::run(a),
     };
     match result {
         Ok(code) => code,

@@ -13,6 +13,7 @@ mod flagged;
 mod fuzz_regressions;
 mod onset;
 mod outliers;
+mod plan;
 mod progress;
 mod pump;
 mod reader_props;

@@ -11,6 +11,7 @@ pub mod flagged;
 pub mod history;
 pub mod inspect;
 pub mod loss;
+pub mod plan;
 pub mod progress;
 pub mod refit;
 pub mod report;

@@ -102,6 +102,10 @@ pub struct Args {
     /// leave out the metadata block
     #[arg(long)]
     pub no_metadata: bool,
+    /// simulate only the test of this test plan (written by `sysid plan --plan-out`): its
+    /// kind alone, with its speeds, pressures and sampling rate
+    #[arg(long, value_name = "FILE")]
+    pub plan: Option<std::path::PathBuf>,
 }
 
 fn style(args: &Args) -> anyhow::Result<WriterStyle> {
@@ -310,6 +314,9 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
         }
         cfg.truth.p0_kpa = p0;
         cfg.nominal.ambient.pressure_kpa = p0;
+    }
+    if let Some(path) = &args.plan {
+        sysid::plan::TestPlan::load(path)?.apply(&mut cfg);
     }
     Ok(cfg)
 }

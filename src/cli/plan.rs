@@ -1,0 +1,151 @@
+//! `sysid plan`: which test to run next, scored by the information it adds.
+
+use super::bad;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use sysid::model::Effect;
+use sysid::modelfile::ModelFile;
+use sysid::plan::{plan, Candidate, Criterion, Plan, PlanOptions};
+
+/// Arguments of `sysid plan`.
+#[derive(clap::Args)]
+#[command(after_help = "Each candidate test is simulated with the model (noise off) and scored by the \
+Fisher information it adds to the model file's covariance, with the noise floors the model file records. \
+Write the best test with --plan-out and play it with `sysid synth OUT --plan FILE` to check the prediction.")]
+pub struct Args {
+    /// the model file (fits/<kind>/vNNNN.json)
+    pub model_file: PathBuf,
+    /// a data set whose own tests (speeds, pressures, sampling rate) join the candidates
+    pub dataset: Option<PathBuf>,
+    /// how many candidates to show
+    #[arg(long, default_value_t = 3)]
+    pub top: usize,
+    /// ranking: d-optimal (ln det gain of the information) or confounded (variance removed
+    /// along the most confounded direction)
+    #[arg(long, value_name = "C", default_value = "d-optimal")]
+    pub criterion: String,
+    /// effects still in question, NAME,... : simulated at the catalogue's nominal magnitude
+    #[arg(long, value_name = "LIST")]
+    pub effects: Option<String>,
+    /// write the best test as a test plan `sysid synth --plan` reads (a new file)
+    #[arg(long, value_name = "FILE")]
+    pub plan_out: Option<PathBuf>,
+    /// print one JSON object instead of sentences
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn options(args: &Args, model: &ModelFile) -> anyhow::Result<PlanOptions> {
+    let criterion = match args.criterion.as_str() {
+        "d-optimal" => Criterion::DOptimal,
+        "confounded" => Criterion::Confounded,
+        other => {
+            return Err(bad(format!(
+                "--criterion: `{other}`; use d-optimal or confounded"
+            )))
+        }
+    };
+    if args.top == 0 {
+        return Err(bad("--top: expected at least 1".into()));
+    }
+    let effects = match &args.effects {
+        Some(list) => Effect::parse_list(list, model.kind)
+            .map_err(|e| bad(format!("--effects: {e}")))?,
+        None => Vec::new(),
+    };
+    Ok(PlanOptions {
+        criterion,
+        effects,
+        top: args.top,
+    })
+}
+
+/// Run `sysid plan`.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let model = ModelFile::load(&args.model_file)?;
+    let opts = options(&args, &model)?;
+    if let Some(p) = &args.plan_out {
+        if p.exists() {
+            return Err(bad(format!(
+                "--plan-out: {} exists; name a new file",
+                p.display()
+            )));
+        }
+    }
+    let ds = match &args.dataset {
+        Some(d) => Some(sysid::dataset::Dataset::open(d)?),
+        None => None,
+    };
+    let result = plan(&model, ds.as_ref(), &opts)?;
+    if let (Some(p), Some(best)) = (&args.plan_out, result.candidates.first()) {
+        std::fs::write(p, best.test.to_json())
+            .map_err(|e| bad(format!("--plan-out: cannot write {}: {e}", p.display())))?;
+    }
+    if args.json {
+        super::print_json(&json(&args, &result))?;
+    } else {
+        super::print(&text(&args, &result))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn candidate_json(c: &Candidate) -> serde_json::Value {
+    serde_json::json!({
+        "test": c.test,
+        "score": c.score,
+        "stderr_after": c.stderr_after,
+        "meaning": c.meaning,
+        "stderr_before": c.stderr_before,
+        "units": c.units,
+        "d_gain": c.d_gain,
+        "confounded_gain": c.confounded_gain,
+        "ambiguities": c.ambiguities.iter().map(|a| serde_json::json!({
+            "parameters": a.parameters,
+            "rho_before": a.rho_before,
+            "rho_after": a.rho_after,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn json(args: &Args, p: &Plan) -> serde_json::Value {
+    serde_json::json!({
+        "candidates": p.candidates.iter().map(candidate_json).collect::<Vec<_>>(),
+        "model_file": args.model_file.display().to_string(),
+        "criterion": p.criterion.name(),
+        "effects": p.effects.iter().map(|e| e.name()).collect::<Vec<_>>(),
+        "evaluated": p.evaluated,
+    })
+}
+
+fn text(args: &Args, p: &Plan) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: {} candidate tests scored ({}), the best {}:",
+        args.model_file.display(),
+        p.evaluated,
+        p.criterion.name(),
+        p.candidates.len()
+    );
+    for (i, c) in p.candidates.iter().enumerate() {
+        let _ = writeln!(s, "\n{}. {}", i + 1, c.meaning);
+        let _ = writeln!(s, "   score {:.3}; standard errors now -> after:", c.score);
+        for (name, after) in &c.stderr_after {
+            let _ = writeln!(
+                s,
+                "     {name:<8} {:>12.4e} -> {after:>12.4e} {}",
+                c.stderr_before[name], c.units[name]
+            );
+        }
+    }
+    if let Some(out) = &args.plan_out {
+        let _ = writeln!(
+            s,
+            "\nwrote the best test to {}: `sysid synth OUT --plan {}` plays it",
+            out.display(),
+            out.display()
+        );
+    }
+    s
+}
