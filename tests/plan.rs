@@ -3,84 +3,86 @@
 //! test and refitting on the old and new logs separates F_c and c_v with the standard
 //! errors plan predicted.
 
-use crate::common::{assert_ok, sysid};
-use std::path::Path;
+use sysid::dataset::{ActuatorLog, Kind};
+use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
+use sysid::model::Effect;
+use sysid::plan::{plan, PlanOptions, TestPlan};
+use sysid::rig::Rig;
+use sysid::synth::{simulate, SynthConfig};
 
 /// The true friction: F_c = 1.5 N, c_v = 0.08 N*s/mm (0.4 N at the logs' 5 mm/s).
-const EFFECTS: &str = "seal-friction=1.5,viscous-friction=0.08";
 const F_C: f64 = 1.5;
 const C_V: f64 = 0.08;
 
-fn run(dir: &Path, args: &[&str]) -> String {
-    let out = sysid().args(args).current_dir(dir).output().unwrap();
-    assert_ok(&out);
-    String::from_utf8(out.stdout).unwrap()
+fn logs(cfg: &SynthConfig, prefix: &str) -> Vec<ActuatorLog> {
+    let rig = Rig::default();
+    let mut sim = simulate(cfg).unwrap();
+    for l in &mut sim.logs {
+        l.path = format!("{prefix}/{}", l.path);
+    }
+    sim.of(Kind::Actuator)
+        .map(|l| l.to_actuator_log(&rig))
+        .collect()
 }
 
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn param(model: &serde_json::Value, name: &str, field: &str) -> f64 {
-    model["parameters"][name][field].as_f64().unwrap()
+fn fit_both(logs: &[ActuatorLog]) -> sysid::fit::actuator::ActuatorFit {
+    let opts = ActuatorOptions {
+        effects: vec![Effect::SealFriction, Effect::ViscousFriction],
+        ..Default::default()
+    };
+    fit_actuator(logs, &Rig::default(), &opts).unwrap()
 }
 
 #[test]
 fn one_speed_friction_gets_a_second_speed_that_separates_seal_from_viscous() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path();
-    let synth = |out: &str, seed: &str, extra: &[&str]| {
-        let mut a = vec!["synth", out, "--kinds", "actuator", "--effects", EFFECTS, "--seed", seed];
-        a.extend_from_slice(extra);
-        run(dir, &a);
+    let mut cfg = SynthConfig {
+        seed: 41,
+        kinds: vec![Kind::Actuator],
+        ..SynthConfig::default()
+    }
+    .with_effect(Effect::SealFriction, &[F_C])
+    .with_effect(Effect::ViscousFriction, &[C_V]);
+    // four logs at the default 5 mm/s: F_c + c_v v is all the data see of the friction
+    assert_eq!(cfg.actuator.speed_mm_s, 5.0);
+    let old = logs(&cfg, "old");
+    let before = fit_both(&old).model_file;
+    let se = |m: &sysid::modelfile::ModelFile, n: &str| m.parameters[n].stderr;
+
+    let p = plan(&before, None, &PlanOptions { top: 3, ..Default::default() }).unwrap();
+    let best = &p.candidates[0];
+    let TestPlan::Actuator(test) = &best.test else {
+        panic!("plan proposes {:?}", best.test)
     };
-    // four logs at the default 5 mm/s
-    synth("data", "41", &[]);
-    let both = "seal-friction,viscous-friction";
-    run(dir, &["fit-actuator", "data", "--effects", both, "--out", "fits"]);
-    let before = json(&dir.join("fits/actuator/v0001.json"));
-    let p = run(
-        dir,
-        &[
-            "plan",
-            "fits/actuator/v0001.json",
-            "data",
-            "--json",
-            "--plan-out",
-            "next.json",
-        ],
-    );
-    let p: serde_json::Value = serde_json::from_str(&p).unwrap();
-    let best = &p["candidates"][0];
-    assert_eq!(best["test"]["kind"], "actuator", "{best}");
-    let speed = best["test"]["speed_mm_s"].as_f64().unwrap();
-    assert!((speed - 5.0).abs() > 1.0, "plan proposes the same speed: {best}");
     assert!(
-        best["meaning"].as_str().unwrap().contains("F_c/c_v ambiguity is resolved"),
-        "{best}"
+        (test.speed_mm_s - 5.0).abs() > 1.0,
+        "plan proposes the same speed: {}",
+        best.meaning
+    );
+    assert!(
+        best.meaning.contains("F_c/c_v ambiguity is resolved"),
+        "{}",
+        best.meaning
     );
 
     // play the proposed test on the same rig, with new noise, and refit on old + new
-    synth("next", "42", &["--plan", "next.json"]);
-    for f in std::fs::read_dir(dir.join("next/instron/actuator")).unwrap() {
-        let f = f.unwrap().path();
-        let name = format!("next_{}", f.file_name().unwrap().to_string_lossy());
-        std::fs::copy(&f, dir.join("data/instron/actuator").join(name)).unwrap();
-    }
-    run(dir, &["fit-actuator", "data", "--effects", both, "--out", "fits"]);
-    let after = json(&dir.join("fits/actuator/v0002.json"));
+    best.test.apply(&mut cfg);
+    cfg.seed = 42;
+    let mut all = old.clone();
+    all.extend(logs(&cfg, "new"));
+    let after = fit_both(&all).model_file;
     for (name, truth) in [("F_c", F_C), ("c_v", C_V)] {
-        let predicted = best["stderr_after"][name].as_f64().unwrap();
-        let got = param(&after, name, "stderr");
-        let was = param(&before, name, "stderr");
-        // the prediction is linear (Fisher information at the current model, whose values
-        // are off by their one-speed errors) and the noise floors are estimates: +-30 %
+        let predicted = best.stderr_after[name];
+        let (was, got) = (se(&before, name), se(&after, name));
+        eprintln!("{name}: stderr {was} -> {got} measured, {predicted} predicted");
+        // the prediction is linear (the Fisher information at the one-speed model) and the
+        // noise floors are estimates from the data: +-30 %
         assert!(
             (got / predicted - 1.0).abs() < 0.3,
-            "{name}: stderr {got} after the test, plan predicted {predicted} (was {was})"
+            "{name}: stderr {got} after the test, plan predicted {predicted} (was {was}); {}",
+            best.meaning
         );
-        assert!(got < 0.5 * was, "{name}: {was} -> {got} is no separation");
-        let value = param(&after, name, "value");
+        assert!(got < 0.2 * was, "{name}: {was} -> {got} is no separation");
+        let value = after.parameters[name].value;
         // the truth within 4 standard errors (a 1-in-15000 miss for a Gaussian estimate)
         assert!(
             (value - truth).abs() < 4.0 * got,
@@ -88,3 +90,4 @@ fn one_speed_friction_gets_a_second_speed_that_separates_seal_from_viscous() {
         );
     }
 }
+

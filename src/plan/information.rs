@@ -36,6 +36,8 @@ pub struct Prior {
     worst: (nalgebra::DVector<f64>, f64),
 }
 
+/// The inverse of a symmetric positive semi-definite `m` with its eigenvalues floored at
+/// `FLOOR` times the largest, and `ln det m` of the floored eigenvalues.
 fn inverse_floored(m: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
     let e = SymmetricEigen::new(m.clone());
     let top = e.eigenvalues.iter().copied().fold(0.0, f64::max).max(FLOOR);
@@ -74,7 +76,7 @@ pub fn prior(model: &ModelFile) -> Result<Prior> {
         )));
     }
     let corr = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { c(i, j) / (se[i] * se[j]) });
-    let (info, ln_det_inv) = inverse_floored(&corr);
+    let (info, ln_det_corr) = inverse_floored(&corr);
     let e = SymmetricEigen::new(corr.clone());
     let k = e.eigenvalues.imax();
     let worst = (e.eigenvectors.column(k).into_owned(), e.eigenvalues[k]);
@@ -83,7 +85,7 @@ pub fn prior(model: &ModelFile) -> Result<Prior> {
         se,
         corr,
         info,
-        ln_det_corr: ln_det_inv,
+        ln_det_corr,
         worst,
     })
 }
@@ -120,7 +122,7 @@ pub struct After {
 pub fn after(prior: &Prior, added: &DMatrix<f64>) -> After {
     let total = &prior.info + added;
     let total = (&total + total.transpose()) * 0.5;
-    let (cs, ln_det_cov) = inverse_floored(&total);
+    let (cs, ln_det_total) = inverse_floored(&total);
     let n = prior.names.len();
     let se: Vec<f64> = (0..n).map(|i| prior.se[i] * cs[(i, i)].max(0.0).sqrt()).collect();
     let corr = DMatrix::from_fn(n, n, |i, j| cs[(i, j)] / (cs[(i, i)] * cs[(j, j)]).sqrt());
@@ -129,8 +131,8 @@ pub fn after(prior: &Prior, added: &DMatrix<f64>) -> After {
     After {
         se,
         corr,
-        // ln det(total) = -ln det(total^-1); ln det(R^-1) = -ln det R
-        d_gain: -ln_det_cov + prior.ln_det_corr,
+        // ln det(total) - ln det(R^-1), and ln det(R^-1) = -ln det R
+        d_gain: ln_det_total + prior.ln_det_corr,
         confounded_gain: 1.0 - var_after / lambda,
     }
 }
