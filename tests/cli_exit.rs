@@ -243,6 +243,32 @@ const ROWS: &[Row] = &[
     ),
     row("history broken/pump --out rep", 2, "v0001.json"),
     row("history fits/pump --data missing --out rep", 2, "missing"),
+    // plan
+    row("plan missing.json", 2, "missing.json"),
+    row("plan corrupt.json", 2, "corrupt.json"),
+    row("plan fits/actuator/v0001.json missing", 2, "missing"),
+    row(
+        "plan fits/actuator/v0001.json pumponly",
+        2,
+        "no actuator logs",
+    ),
+    row(
+        "plan fits/actuator/v0001.json --criterion best",
+        2,
+        "use d-optimal or confounded",
+    ),
+    row("plan fits/actuator/v0001.json --top 0", 2, "--top"),
+    row(
+        "plan fits/actuator/v0001.json --effects valve-cracking",
+        2,
+        "valve-cracking",
+    ),
+    row(
+        "plan fits/actuator/v0001.json --plan-out corrupt.json",
+        2,
+        "exists",
+    ),
+    row("synth out-pl --plan corrupt.json", 2, "not a test plan"),
     // validate
     row("validate missing", 2, "no model files"),
     row("validate empty", 2, "no model files"),

@@ -92,3 +92,53 @@ fn the_walkthrough_finds_the_two_hidden_effects_of_the_demo_data() {
     assert!(reports.join("index.html").is_file());
     assert!(reports.join("pump-history.svg").is_file());
 }
+
+/// The README's "Which test next" on the shipped fits and demo data: for every kind,
+/// `plan --json` proposes tests of that kind whose standard errors can only fall (a test
+/// adds information), and `synth --plan` plays the best one alone.
+#[test]
+fn the_readme_plans_the_next_test_of_every_kind() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let data = data();
+    for (kind, model, criterion) in [
+        ("actuator", "fits/actuator/v0001.json", "d-optimal"),
+        ("transient", "fits/transient/v0002.json", "confounded"),
+        ("pump", "fits/pump/v0002.json", "d-optimal"),
+    ] {
+        let next = tmp.path().join(format!("{kind}.json"));
+        let p = run_json(&[
+            "plan",
+            root.join(model).to_str().unwrap(),
+            data.to_str().unwrap(),
+            "--criterion",
+            criterion,
+            "--json",
+            "--plan-out",
+            next.to_str().unwrap(),
+        ]);
+        let c = p["candidates"].as_array().unwrap();
+        assert_eq!(c.len(), 3, "{kind}: {p}");
+        for c in c {
+            assert_eq!(c["test"]["kind"], kind, "{c}");
+            assert!(c["score"].as_f64().unwrap().is_finite(), "{c}");
+            assert!(c["meaning"].as_str().unwrap().starts_with("run "), "{c}");
+            for (name, after) in c["stderr_after"].as_object().unwrap() {
+                let before = c["stderr_before"][name].as_f64().unwrap();
+                let after = after.as_f64().unwrap();
+                assert!(after > 0.0 && after <= before * (1.0 + 1e-9), "{kind} {name}: {before} -> {after}");
+            }
+        }
+        let out = tmp.path().join(format!("{kind}-set"));
+        let played = sysid()
+            .args(["synth", out.to_str().unwrap(), "--plan", next.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(played.status.success(), "{}", String::from_utf8_lossy(&played.stderr));
+        let truth: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap())
+                .unwrap();
+        let logs = truth["logs"].as_array().unwrap();
+        assert!(!logs.is_empty() && logs.iter().all(|l| l["kind"] == kind), "{kind}: {truth}");
+    }
+}

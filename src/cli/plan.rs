@@ -74,7 +74,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let ds = match &args.dataset {
-        Some(d) => Some(sysid::dataset::Dataset::open(d)?),
+        Some(d) => {
+            let ds = sysid::dataset::Dataset::open(d)?;
+            if ds.files(model.kind).is_empty() {
+                return Err(bad(format!(
+                    "{}: no {} logs (expected log files in {}/{}); give the data set the model was fitted to, or none",
+                    d.display(),
+                    model.kind.name(),
+                    ds.root.display(),
+                    model.kind.subdir()
+                )));
+            }
+            Some(ds)
+        }
         None => None,
     };
     let result = plan(&model, ds.as_ref(), &opts)?;

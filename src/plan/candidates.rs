@@ -138,7 +138,7 @@ pub fn candidates(kind: Kind, existing: &Existing) -> Vec<TestPlan> {
                 &[50.0, 100.0, 150.0, 200.0, 250.0, 300.0],
                 &existing.pressures_kpa,
             );
-            let rates = merged(&[1000.0, 2000.0, 5000.0], &Vec::from_iter(existing.sample_hz));
+            let rates = merged(&[1000.0, 2000.0, 5000.0, 10000.0], &Vec::from_iter(existing.sample_hz));
             for &p in &pressures {
                 for &sample_hz in &rates {
                     out.push(TestPlan::Transient(TransientPlan {

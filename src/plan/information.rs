@@ -3,8 +3,9 @@
 //!
 //! With `S = diag(se)` the current standard errors and `R = S^-1 C S^-1` the correlation
 //! matrix, the current information is `R^-1`. A test with Jacobian `[J_theta  J_nu]`
-//! (model parameters scaled by `S`, then its own nuisance parameters) adds the Schur
-//! complement `I_new = J_theta^T J_theta - J_theta^T J_nu (J_nu^T J_nu)^+ J_nu^T J_theta`:
+//! (model parameters scaled by `S`, then its own nuisance parameters with prior
+//! information `P`) adds the Schur complement
+//! `I_new = J_theta^T J_theta - J_theta^T J_nu (J_nu^T J_nu + P)^+ J_nu^T J_theta`:
 //! its information on the model with the nuisance re-optimised. After it,
 //! `C' = S (R^-1 + I_new)^-1 S`, and
 //!
@@ -91,8 +92,9 @@ pub fn prior(model: &ModelFile) -> Result<Prior> {
 }
 
 /// The information on the model parameters of a test whose scaled Jacobian has the model
-/// parameters in its first `n` columns and nuisance parameters after: the Schur complement.
-pub fn added_information(jac: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
+/// parameters in its first `n` columns and nuisance parameters after, each nuisance with
+/// its prior information `nuisance_prior[k]` (0: none): the Schur complement.
+pub fn added_information(jac: &DMatrix<f64>, n: usize, nuisance_prior: &[f64]) -> DMatrix<f64> {
     let full = jac.transpose() * jac;
     let m = full.ncols() - n;
     let a = full.view((0, 0), (n, n)).into_owned();
@@ -100,7 +102,10 @@ pub fn added_information(jac: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
         return a;
     }
     let b = full.view((0, n), (n, m)).into_owned();
-    let d = full.view((n, n), (m, m)).into_owned();
+    let mut d = full.view((n, n), (m, m)).into_owned();
+    for (k, p) in nuisance_prior.iter().enumerate().take(m) {
+        d[(k, k)] += p;
+    }
     let dinv = d.pseudo_inverse(1e-12).unwrap_or_else(|_| DMatrix::zeros(m, m));
     a - &b * dinv * b.transpose()
 }
@@ -162,7 +167,7 @@ mod tests {
         let p = prior_of(r, vec![1.0, 1.0]);
         // a test with 100 samples that see parameter 0 alone, unit noise: I = 100 e0 e0^T
         let jac = DMatrix::from_fn(100, 1, |_, _| 1.0).insert_column(1, 0.0);
-        let a = after(&p, &added_information(&jac, 2));
+        let a = after(&p, &added_information(&jac, 2, &[]));
         assert!(a.se[0] < 0.11 && a.se[1] < 0.11, "{:?}", a.se);
         assert!(a.corr[(0, 1)].abs() < 0.95);
         assert!(a.d_gain > 1.0 && a.confounded_gain > 0.9, "{a:?}");
@@ -172,7 +177,7 @@ mod tests {
     fn a_nuisance_that_mimics_the_parameter_takes_its_information() {
         // the test sees parameter 0 and a nuisance offset through the same column
         let jac = DMatrix::from_fn(50, 2, |_, _| 1.0);
-        let i = added_information(&jac, 1);
+        let i = added_information(&jac, 1, &[0.0]);
         assert!(i[(0, 0)].abs() < 1e-9, "{i}");
     }
 }

@@ -131,8 +131,9 @@ pub fn plan(model: &ModelFile, data: Option<&Dataset>, opts: &PlanOptions) -> Re
     let mut scored = Vec::with_capacity(tests.len());
     for test in tests {
         let logs = sensitivity::simulate_test(&truth, &truth_model, &test)?;
-        let (jac, _) = sensitivity::jacobian(&truth_model, &prior.names, &prior.se, &logs)?;
-        let added = information::added_information(&jac, prior.names.len());
+        let (jac, nuisance_prior) =
+            sensitivity::jacobian(&truth_model, &prior.names, &prior.se, &logs)?;
+        let added = information::added_information(&jac, prior.names.len(), &nuisance_prior);
         let after = information::after(&prior, &added);
         scored.push(words::candidate(&truth_model, &prior, test, &after, opts.criterion));
     }

@@ -10,7 +10,10 @@
 //! with `sigma_i` the model file's noise floor of sample `i`'s channel, so that `J^T J` is
 //! the Fisher information of the test (PHYSICS.md section 7). Besides the model's
 //! parameters, each new pump or actuator log has its own nuisance tank pressure `P_t0`, as
-//! in the fit; transient logs keep their command instant and plateau from the log itself.
+//! in the fit. Each new transient log has its own command instant `t_c`, which the fit
+//! keeps inside the sample interval `dt` of the valve edge: its column is `-dy/dt` (the
+//! response shifts with `t_c`) and its prior information the uniform interval's
+//! `12 / dt^2`; the plateau `F_ref` is read from the log, as the fit reads it.
 
 use super::test::TestPlan;
 use crate::dataset::{ActuatorLog, Kind, PumpLog, TransientLog};
@@ -184,17 +187,20 @@ fn with_nuisance(model: &ModelFile, logs: &Logs) -> Result<(ModelFile, Vec<Strin
 
 /// The scaled Jacobian of the predictions on `logs`: one column per entry of `names`
 /// (model parameters, multiplied by `scale[j]` so a column is the change per `scale[j]`),
-/// then one per nuisance tank pressure (per kPa). Also returns the nuisance count.
+/// then one per nuisance parameter (a tank pressure per kPa, a command instant per s).
+/// Also returns each nuisance parameter's prior information (0: none).
 pub fn jacobian(
     model: &ModelFile,
     names: &[String],
     scale: &[f64],
     logs: &Logs,
-) -> Result<(DMatrix<f64>, usize)> {
+) -> Result<(DMatrix<f64>, Vec<f64>)> {
     let (base, nuisance) = with_nuisance(model, logs)?;
     let y0 = predictions(&base, logs)?;
     let n = names.len();
-    let mut jac = DMatrix::zeros(y0.len(), n + nuisance.len());
+    let shifts = command_instants(logs, &y0);
+    let q = nuisance.len() + shifts.len();
+    let mut jac = DMatrix::zeros(y0.len(), n + q);
     let column = |j: usize| -> Result<Vec<f64>> {
         let (get, unit_scale): (Box<dyn Fn(&mut ModelFile) -> &mut f64>, f64) = if j < n {
             let name = names[j].clone();
@@ -235,5 +241,37 @@ pub fn jacobian(
         let c = column(j)?;
         jac.set_column(j, &nalgebra::DVector::from_vec(c));
     }
-    Ok((jac, nuisance.len()))
+    let mut prior = vec![0.0; nuisance.len()];
+    for (k, (c, info)) in shifts.into_iter().enumerate() {
+        jac.set_column(n + nuisance.len() + k, &nalgebra::DVector::from_vec(c));
+        prior.push(info);
+    }
+    Ok((jac, prior))
+}
+
+/// Per transient log, the column of its command instant `t_c` (`dy/dt_c = -dy/dt` on the
+/// log's samples, zero elsewhere) and the prior information `12 / dt^2` of `t_c` uniform in
+/// one sample interval.
+fn command_instants(logs: &Logs, y: &[f64]) -> Vec<(Vec<f64>, f64)> {
+    let Logs::Transient(logs) = logs else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut offset = 0;
+    for log in logs {
+        let (t, m) = (&log.t, log.t.len());
+        if m < 3 || offset + m > y.len() {
+            break;
+        }
+        let mut c = vec![0.0; y.len()];
+        for i in 0..m {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(m - 1));
+            let d = -(y[offset + b] - y[offset + a]) / (t[b] - t[a]);
+            c[offset + i] = if d.is_finite() { d } else { 0.0 };
+        }
+        let dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        out.push((c, 12.0 / stats::median(&dt).powi(2)));
+        offset += m;
+    }
+    out
 }
