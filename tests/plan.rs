@@ -48,7 +48,15 @@ fn one_speed_friction_gets_a_second_speed_that_separates_seal_from_viscous() {
     let before = fit_both(&old).model_file;
     let se = |m: &sysid::modelfile::ModelFile, n: &str| m.parameters[n].stderr;
 
-    let p = plan(&before, None, &PlanOptions { top: 3, ..Default::default() }).unwrap();
+    let p = plan(
+        &before,
+        None,
+        &PlanOptions {
+            top: 3,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let best = &p.candidates[0];
     let TestPlan::Actuator(test) = &best.test else {
         panic!("plan proposes {:?}", best.test)
@@ -90,4 +98,3 @@ fn one_speed_friction_gets_a_second_speed_that_separates_seal_from_viscous() {
         );
     }
 }
-

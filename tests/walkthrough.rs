@@ -126,19 +126,34 @@ fn the_readme_plans_the_next_test_of_every_kind() {
             for (name, after) in c["stderr_after"].as_object().unwrap() {
                 let before = c["stderr_before"][name].as_f64().unwrap();
                 let after = after.as_f64().unwrap();
-                assert!(after > 0.0 && after <= before * (1.0 + 1e-9), "{kind} {name}: {before} -> {after}");
+                assert!(
+                    after > 0.0 && after <= before * (1.0 + 1e-9),
+                    "{kind} {name}: {before} -> {after}"
+                );
             }
         }
         let out = tmp.path().join(format!("{kind}-set"));
         let played = sysid()
-            .args(["synth", out.to_str().unwrap(), "--plan", next.to_str().unwrap()])
+            .args([
+                "synth",
+                out.to_str().unwrap(),
+                "--plan",
+                next.to_str().unwrap(),
+            ])
             .output()
             .unwrap();
-        assert!(played.status.success(), "{}", String::from_utf8_lossy(&played.stderr));
+        assert!(
+            played.status.success(),
+            "{}",
+            String::from_utf8_lossy(&played.stderr)
+        );
         let truth: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap())
                 .unwrap();
         let logs = truth["logs"].as_array().unwrap();
-        assert!(!logs.is_empty() && logs.iter().all(|l| l["kind"] == kind), "{kind}: {truth}");
+        assert!(
+            !logs.is_empty() && logs.iter().all(|l| l["kind"] == kind),
+            "{kind}: {truth}"
+        );
     }
 }

@@ -10,9 +10,11 @@ use sysid::plan::{plan, Candidate, Criterion, Plan, PlanOptions};
 
 /// Arguments of `sysid plan`.
 #[derive(clap::Args)]
-#[command(after_help = "Each candidate test is simulated with the model (noise off) and scored by the \
+#[command(
+    after_help = "Each candidate test is simulated with the model (noise off) and scored by the \
 Fisher information it adds to the model file's covariance, with the noise floors the model file records. \
-Write the best test with --plan-out and play it with `sysid synth OUT --plan FILE` to check the prediction.")]
+Write the best test with --plan-out and play it with `sysid synth OUT --plan FILE` to check the prediction."
+)]
 pub struct Args {
     /// the model file (fits/<kind>/vNNNN.json)
     pub model_file: PathBuf,
@@ -50,8 +52,9 @@ fn options(args: &Args, model: &ModelFile) -> anyhow::Result<PlanOptions> {
         return Err(bad("--top: expected at least 1".into()));
     }
     let effects = match &args.effects {
-        Some(list) => Effect::parse_list(list, model.kind)
-            .map_err(|e| bad(format!("--effects: {e}")))?,
+        Some(list) => {
+            Effect::parse_list(list, model.kind).map_err(|e| bad(format!("--effects: {e}")))?
+        }
         None => Vec::new(),
     };
     Ok(PlanOptions {

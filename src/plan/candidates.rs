@@ -26,7 +26,11 @@ pub struct Existing {
 
 /// Median sampling rate `1 / median(dt)`.
 fn rate(t: &[f64]) -> Option<f64> {
-    let dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+    let dt: Vec<f64> = t
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .collect();
     (!dt.is_empty()).then(|| 1.0 / stats::median(&dt))
 }
 
@@ -41,13 +45,17 @@ fn speed(t: &[f64], d: &[f64]) -> Option<f64> {
         .collect();
     let top = v.iter().copied().fold(0.0, f64::max);
     let moving: Vec<f64> = v.into_iter().filter(|x| *x > 0.1 * top).collect();
-    (top > 0.0 && !moving.is_empty())
-        .then(|| (stats::median(&moving) / MM * 10.0).round() / 10.0)
+    (top > 0.0 && !moving.is_empty()).then(|| (stats::median(&moving) / MM * 10.0).round() / 10.0)
 }
 
 /// Median of the first finite readings (up to 5), Pa in, kPa out to 1 kPa.
 fn start_pressure(p: &[f64]) -> Option<f64> {
-    let first: Vec<f64> = p.iter().copied().filter(|x| x.is_finite()).take(5).collect();
+    let first: Vec<f64> = p
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite())
+        .take(5)
+        .collect();
     (!first.is_empty()).then(|| (stats::median(&first) / KPA).round())
 }
 
@@ -63,12 +71,18 @@ pub fn existing(ds: &Dataset, kind: Kind) -> Result<Existing> {
         e.pressures_kpa.extend(start_pressure(p));
     };
     match kind {
-        Kind::Pump => ds.pump_logs()?.iter().for_each(|l| add(&l.t, Some(&l.d), &l.p_tank)),
+        Kind::Pump => ds
+            .pump_logs()?
+            .iter()
+            .for_each(|l| add(&l.t, Some(&l.d), &l.p_tank)),
         Kind::Actuator => ds
             .actuator_logs()?
             .iter()
             .for_each(|l| add(&l.t, Some(&l.d), &l.p_tank)),
-        Kind::Transient => ds.transient_logs()?.iter().for_each(|l| add(&l.t, None, &l.p_tank)),
+        Kind::Transient => ds
+            .transient_logs()?
+            .iter()
+            .for_each(|l| add(&l.t, None, &l.p_tank)),
     }
     e.sample_hz = (!rates.is_empty()).then(|| stats::median(&rates).round());
     Ok(e)
@@ -76,7 +90,12 @@ pub fn existing(ds: &Dataset, kind: Kind) -> Result<Existing> {
 
 /// `grid` with `more` added, sorted, without near-duplicates (within 2 %).
 fn merged(grid: &[f64], more: &[f64]) -> Vec<f64> {
-    let mut v: Vec<f64> = grid.iter().chain(more).copied().filter(|x| x.is_finite()).collect();
+    let mut v: Vec<f64> = grid
+        .iter()
+        .chain(more)
+        .copied()
+        .filter(|x| x.is_finite())
+        .collect();
     v.sort_by(f64::total_cmp);
     v.dedup_by(|a, b| (*a - *b).abs() <= 0.02 * b.abs().max(1e-9));
     v
@@ -138,7 +157,10 @@ pub fn candidates(kind: Kind, existing: &Existing) -> Vec<TestPlan> {
                 &[50.0, 100.0, 150.0, 200.0, 250.0, 300.0],
                 &existing.pressures_kpa,
             );
-            let rates = merged(&[1000.0, 2000.0, 5000.0, 10000.0], &Vec::from_iter(existing.sample_hz));
+            let rates = merged(
+                &[1000.0, 2000.0, 5000.0, 10000.0],
+                &Vec::from_iter(existing.sample_hz),
+            );
             for &p in &pressures {
                 for &sample_hz in &rates {
                     out.push(TestPlan::Transient(TransientPlan {

@@ -43,7 +43,9 @@ fn inverse_floored(m: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
     let e = SymmetricEigen::new(m.clone());
     let top = e.eigenvalues.iter().copied().fold(0.0, f64::max).max(FLOOR);
     let vals = e.eigenvalues.map(|v| v.max(FLOOR * top));
-    let inv = &e.eigenvectors * DMatrix::from_diagonal(&vals.map(|v| 1.0 / v)) * e.eigenvectors.transpose();
+    let inv = &e.eigenvectors
+        * DMatrix::from_diagonal(&vals.map(|v| 1.0 / v))
+        * e.eigenvectors.transpose();
     (inv, vals.iter().map(|v| v.ln()).sum())
 }
 
@@ -58,7 +60,13 @@ pub fn prior(model: &ModelFile) -> Result<Prior> {
         ));
     }
     let mut names = cov.names.clone();
-    names.extend(model.parameters.keys().filter(|k| !cov.names.contains(k)).cloned());
+    names.extend(
+        model
+            .parameters
+            .keys()
+            .filter(|k| !cov.names.contains(k))
+            .cloned(),
+    );
     let n = names.len();
     let c = |i: usize, j: usize| -> f64 {
         if i < cov.names.len() && j < cov.names.len() {
@@ -76,7 +84,13 @@ pub fn prior(model: &ModelFile) -> Result<Prior> {
             names[i], se[i]
         )));
     }
-    let corr = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { c(i, j) / (se[i] * se[j]) });
+    let corr = DMatrix::from_fn(n, n, |i, j| {
+        if i == j {
+            1.0
+        } else {
+            c(i, j) / (se[i] * se[j])
+        }
+    });
     let (info, ln_det_corr) = inverse_floored(&corr);
     let e = SymmetricEigen::new(corr.clone());
     let k = e.eigenvalues.imax();
@@ -106,7 +120,9 @@ pub fn added_information(jac: &DMatrix<f64>, n: usize, nuisance_prior: &[f64]) -
     for (k, p) in nuisance_prior.iter().enumerate().take(m) {
         d[(k, k)] += p;
     }
-    let dinv = d.pseudo_inverse(1e-12).unwrap_or_else(|_| DMatrix::zeros(m, m));
+    let dinv = d
+        .pseudo_inverse(1e-12)
+        .unwrap_or_else(|_| DMatrix::zeros(m, m));
     a - &b * dinv * b.transpose()
 }
 
@@ -129,7 +145,9 @@ pub fn after(prior: &Prior, added: &DMatrix<f64>) -> After {
     let total = (&total + total.transpose()) * 0.5;
     let (cs, ln_det_total) = inverse_floored(&total);
     let n = prior.names.len();
-    let se: Vec<f64> = (0..n).map(|i| prior.se[i] * cs[(i, i)].max(0.0).sqrt()).collect();
+    let se: Vec<f64> = (0..n)
+        .map(|i| prior.se[i] * cs[(i, i)].max(0.0).sqrt())
+        .collect();
     let corr = DMatrix::from_fn(n, n, |i, j| cs[(i, j)] / (cs[(i, i)] * cs[(j, j)]).sqrt());
     let (u, lambda) = &prior.worst;
     let var_after = (u.transpose() * &cs * u)[(0, 0)];

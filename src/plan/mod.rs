@@ -135,7 +135,13 @@ pub fn plan(model: &ModelFile, data: Option<&Dataset>, opts: &PlanOptions) -> Re
             sensitivity::jacobian(&truth_model, &prior.names, &prior.se, &logs)?;
         let added = information::added_information(&jac, prior.names.len(), &nuisance_prior);
         let after = information::after(&prior, &added);
-        scored.push(words::candidate(&truth_model, &prior, test, &after, opts.criterion));
+        scored.push(words::candidate(
+            &truth_model,
+            &prior,
+            test,
+            &after,
+            opts.criterion,
+        ));
     }
     let evaluated = scored.len();
     scored.sort_by(|a, b| b.score.total_cmp(&a.score));

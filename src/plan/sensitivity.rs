@@ -59,7 +59,9 @@ pub fn truth_config(model: &ModelFile) -> SynthConfig {
         };
         let _ = cfg.truth.set(key, p.value);
     }
-    if let (Some(k1), Some(k2), Some(k3)) = (model.value("k1"), model.value("k2"), model.value("k3")) {
+    if let (Some(k1), Some(k2), Some(k3)) =
+        (model.value("k1"), model.value("k2"), model.value("k3"))
+    {
         if k1 > 0.0 && k3 > 0.0 && k2 > 0.0 {
             cfg.truth.transient_f_n_hz = (k3 / k1).sqrt() / (2.0 * std::f64::consts::PI);
             cfg.truth.transient_zeta = k2 / (2.0 * (k1 * k3).sqrt());
@@ -69,7 +71,12 @@ pub fn truth_config(model: &ModelFile) -> SynthConfig {
         let values: Vec<f64> = e
             .params(kind)
             .iter()
-            .map(|s| model.value(s.name).unwrap_or(s.nominal).clamp(s.lower, s.upper))
+            .map(|s| {
+                model
+                    .value(s.name)
+                    .unwrap_or(s.nominal)
+                    .clamp(s.lower, s.upper)
+            })
             .collect();
         cfg = cfg.with_kind_effect(kind, *e, &values);
     }
@@ -85,11 +92,13 @@ pub fn with_nominal_effect(model: &ModelFile, effect: Effect) -> ModelFile {
         m.effects.sort();
     }
     for s in effect.params(model.kind) {
-        m.parameters.entry(s.name.to_string()).or_insert(ParamOwned {
-            value: s.nominal,
-            stderr: s.nominal.abs().max(1e-12),
-            unit: s.unit.to_string(),
-        });
+        m.parameters
+            .entry(s.name.to_string())
+            .or_insert(ParamOwned {
+                value: s.nominal,
+                stderr: s.nominal.abs().max(1e-12),
+                unit: s.unit.to_string(),
+            });
     }
     m
 }
@@ -174,7 +183,13 @@ fn with_nuisance(model: &ModelFile, logs: &Logs) -> Result<(ModelFile, Vec<Strin
         }
         Logs::Pump(l) => {
             for log in l {
-                let first: Vec<f64> = log.p_tank.iter().copied().filter(|v| v.is_finite()).take(5).collect();
+                let first: Vec<f64> = log
+                    .p_tank
+                    .iter()
+                    .copied()
+                    .filter(|v| v.is_finite())
+                    .take(5)
+                    .collect();
                 if !first.is_empty() {
                     add(&log.path, stats::median(&first) / KPA);
                 }
@@ -201,26 +216,29 @@ pub fn jacobian(
     let shifts = command_instants(logs, &y0);
     let q = nuisance.len() + shifts.len();
     let mut jac = DMatrix::zeros(y0.len(), n + q);
-    let column = |j: usize| -> Result<Vec<f64>> {
-        let (get, unit_scale): (Box<dyn Fn(&mut ModelFile) -> &mut f64>, f64) = if j < n {
-            let name = names[j].clone();
-            (
-                Box::new(move |m: &mut ModelFile| &mut m.parameters.get_mut(&name).expect("listed").value),
-                scale[j],
-            )
+    // the value a column moves: a model parameter (by name) or a nuisance entry (by key)
+    fn slot<'m>(m: &'m mut ModelFile, name: &str, nuisance: bool) -> &'m mut f64 {
+        let map = if nuisance {
+            &mut m.nuisance
         } else {
-            let key = nuisance[j - n].clone();
-            (
-                Box::new(move |m: &mut ModelFile| &mut m.nuisance.get_mut(&key).expect("added").value),
-                1.0,
-            )
+            &mut m.parameters
+        };
+        &mut map.get_mut(name).expect("listed or added above").value
+    }
+    let column = |j: usize| -> Result<Vec<f64>> {
+        let (name, is_nuisance, unit_scale) = if j < n {
+            (&names[j], false, scale[j])
+        } else {
+            (&nuisance[j - n], true, 1.0)
         };
         let mut probe = base.clone();
-        let v = *get(&mut probe);
+        let v = *slot(&mut probe, name, is_nuisance);
         let h = (1e-6 * v.abs()).max(1e-3 * unit_scale).max(1e-12);
         let mut at = |x: f64| -> Option<Vec<f64>> {
-            *get(&mut probe) = x;
-            predictions(&probe, logs).ok().filter(|y| y.len() == y0.len())
+            *slot(&mut probe, name, is_nuisance) = x;
+            predictions(&probe, logs)
+                .ok()
+                .filter(|y| y.len() == y0.len())
         };
         let (plus, minus) = (at(v + h), at(v - h));
         let d: Vec<f64> = match (plus, minus) {
@@ -229,13 +247,14 @@ pub fn jacobian(
             (None, Some(m)) => y0.iter().zip(&m).map(|(a, b)| (a - b) / h).collect(),
             (None, None) => {
                 return Err(Error::Data(format!(
-                    "plan: the model cannot be evaluated near its value of {}",
-                    if j < n { &names[j] } else { &nuisance[j - n] }
+                    "plan: the model cannot be evaluated near its value of {name}"
                 )))
             }
         };
         // a sample the model leaves undefined (NaN) carries no information
-        Ok(d.into_iter().map(|x| if x.is_finite() { x * unit_scale } else { 0.0 }).collect())
+        Ok(d.into_iter()
+            .map(|x| if x.is_finite() { x * unit_scale } else { 0.0 })
+            .collect())
     };
     for j in 0..n + nuisance.len() {
         let c = column(j)?;

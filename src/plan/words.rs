@@ -55,9 +55,7 @@ pub(super) fn candidate(
     let ambiguities = ambiguities(prior, after);
     // the parameter the test teaches most: the largest ratio of standard errors
     let best = (0..names.len())
-        .max_by(|&a, &b| {
-            (prior.se[a] / after.se[a]).total_cmp(&(prior.se[b] / after.se[b]))
-        })
+        .max_by(|&a, &b| (prior.se[a] / after.se[a]).total_cmp(&(prior.se[b] / after.se[b])))
         .expect("a model has parameters");
     let mut meaning = format!(
         "run {}: the standard error of {} falls from {} to {} {}",
