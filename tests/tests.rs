@@ -19,6 +19,7 @@ mod reader_props;
 mod realworld;
 mod roundtrip;
 mod schema;
+mod signature_terms;
 mod signatures;
 mod transient;
 mod validate;

@@ -113,6 +113,7 @@ fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::
         "verdict": d.verdict,
         "outliers": d.outliers.samples,
         "outliers_share_of_excess": d.outliers.share_of_excess,
+        "signature": d.signature,
     })
 }
 
@@ -203,6 +204,7 @@ fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
             let _ = writeln!(s, "      not recommended: {w}");
         }
     }
+    signature_block(&mut s, &d.signature);
     let _ = writeln!(s);
     let _ = writeln!(s, "  verdict: {}", d.verdict);
     if let Some(e) = &d.recommended {
@@ -214,4 +216,32 @@ fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
         );
     }
     s
+}
+
+/// The "signature" block: the excess per channel and each claimed term in a line.
+fn signature_block(s: &mut String, sig: &diagnose::Signature) {
+    use std::fmt::Write;
+    let _ = writeln!(s);
+    let _ = write!(s, "  signature: excess over the noise floor {:.4} N", sig.channel_excess.force_n);
+    if let Some(p) = sig.channel_excess.pressure_kpa {
+        let _ = write!(s, ", {p:.4} kPa");
+    }
+    if sig.terms.is_empty() {
+        let _ = writeln!(s, "; no term claims it");
+        return;
+    }
+    let _ = writeln!(s);
+    for t in &sig.terms {
+        let _ = writeln!(
+            s,
+            "    {:<9} {:<12} {:+.4e} ± {:.1e} {:<14} {:>3.0} % of the excess",
+            t.channel,
+            t.term,
+            t.coefficient,
+            t.stderr,
+            t.unit,
+            100.0 * t.share
+        );
+        let _ = writeln!(s, "      {}", t.meaning);
+    }
 }

@@ -1,6 +1,7 @@
 //! Diagnosis of quasi-static actuator models; held-out halves are whole files.
 
 use super::evidence::var;
+use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::actuator::{fit_actuator, predict_actuator, start_values, ActuatorOptions};
@@ -57,6 +58,8 @@ impl Subject for ActuatorSubject {
         let mut e = Evaluation::default();
         let (mut dir, mut speed, mut d, mut p, mut time, mut p0) =
             (vec![], vec![], vec![], vec![], vec![], vec![]);
+        // tank and actuator are one volume once the valve opens (PHYSICS.md section 4)
+        let mut p_c = vec![];
         let mut dts = vec![];
         let mut speeds = vec![];
         for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
@@ -88,6 +91,7 @@ impl Subject for ActuatorSubject {
                 p.push(pr.pressure_measured[i] / KPA);
                 time.push(log.t[i]);
                 p0.push(pr.p_t0_gauge / KPA);
+                p_c.push(pr.pressure[i] / KPA);
             }
             dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
         }
@@ -107,6 +111,7 @@ impl Subject for ActuatorSubject {
             Variable::new(var::PRESSURE, p),
             Variable::new(var::TIME, time),
             Variable::new(var::P0_LOG, p0),
+            Variable::new(extra::P_C, p_c),
         ];
         Ok(e)
     }

@@ -3,7 +3,7 @@
 //! on held-out data, rank them and recommend one or none (PHYSICS.md section 7).
 
 use super::custom::{fit_custom, param_table, terms, CustomEffect, Registry};
-use super::evidence::{evidence, var};
+use super::evidence::evidence;
 use super::residuals::{self, Peak, Whiteness};
 use super::subject::{Evaluation, Part, Subject};
 use crate::fit::stats;
@@ -94,6 +94,8 @@ pub struct Diagnosis {
     pub verdict: String,
     /// isolated samples that stand out of the noise, with the share of the excess they carry
     pub outliers: super::outliers::Outliers,
+    /// the residual's signature: the named terms that explain its excess error
+    pub signature: super::signature::Signature,
 }
 
 fn channels(e: &Evaluation) -> Channels {
@@ -438,7 +440,9 @@ pub fn diagnose_with<S: Subject + ?Sized>(
             .cmp(&a.earns)
             .then(b.delta_bic.total_cmp(&a.delta_bic))
     });
-    let (recommended, verdict) = verdict(&analysis, &candidates, &base_eval);
+    let signature = super::signature::signature(&base_eval);
+    let (recommended, verdict) =
+        super::verdict::verdict(&analysis, &candidates, &base_eval, &signature, &base, &floor);
     let outliers = super::outliers::find(&base_eval);
     let verdict = outliers.amend(verdict, recommended.is_some());
     Ok(Diagnosis {
@@ -451,6 +455,7 @@ pub fn diagnose_with<S: Subject + ?Sized>(
         recommended,
         verdict,
         outliers,
+        signature,
     })
 }
 
@@ -475,73 +480,4 @@ fn reported(
         });
         c
     })
-}
-
-fn verdict(a: &Analysis, cands: &[Candidate], e: &Evaluation) -> (Option<String>, String) {
-    if a.at_noise_floor {
-        return (
-            None,
-            "none: the residual is at the noise floor; no effect earns its parameter".into(),
-        );
-    }
-    let earning: Vec<&Candidate> = cands.iter().filter(|c| c.earns).collect();
-    if let Some(best) = earning.first() {
-        // Seal and viscous friction are one constant offset when every log runs at one speed.
-        let pair = [Effect::SealFriction, Effect::ViscousFriction];
-        let in_pair = |c: &Candidate| c.builtin.is_some_and(|b| pair.contains(&b));
-        if e.single_speed && in_pair(best) {
-            if let Some(other) = earning
-                .iter()
-                .find(|c| c.effect != best.effect && in_pair(c))
-            {
-                if other.delta_bic >= 0.9 * best.delta_bic {
-                    return (
-                        None,
-                        format!(
-                            "seal friction and viscous friction explain the residual equally well ({} and {}): every log runs at one speed, so they are the same offset; log a second speed to separate them",
-                            best.evidence, other.evidence
-                        ),
-                    );
-                }
-            }
-        }
-        return (
-            Some(best.effect.clone()),
-            format!("add {}: {}", best.effect, best.evidence),
-        );
-    }
-    // Structured but unexplained?
-    let strong: Vec<String> = a
-        .correlations
-        .iter()
-        .filter(|c| c.r.abs() > 2.0 * c.band && c.r.abs() > 0.1)
-        .map(|c| format!("{} (r = {:.2})", c.variable, c.r))
-        .collect();
-    let mut parts = vec![];
-    if !a.whiteness.white {
-        parts.push(format!(
-            "the residual is not white ({:.0} % of its lags outside the white band ±{:.3}, largest {:.3})",
-            100.0 * a.whiteness.outside_fraction,
-            a.whiteness.band,
-            a.whiteness.max_abs
-        ));
-    }
-    if !strong.is_empty() {
-        parts.push(format!("it correlates with {}", strong.join(", ")));
-    }
-    if let Some(p) = a.peaks.first() {
-        parts.push(format!("its spectrum peaks near {:.1} Hz", p.freq_hz));
-    }
-    let _ = var::TIME;
-    if parts.is_empty() {
-        (None, "none: no effect of the catalogue earns its parameter and the residual shows no structure".into())
-    } else {
-        (
-            None,
-            format!(
-                "none of the catalogue explains the residual: {}",
-                parts.join("; ")
-            ),
-        )
-    }
 }

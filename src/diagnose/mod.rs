@@ -12,8 +12,11 @@ pub mod evidence;
 pub mod outliers;
 pub mod pump;
 pub mod residuals;
+pub mod signature;
 pub mod subject;
 pub mod transient;
+pub mod verdict;
 
 pub use engine::{diagnose, Candidate, Diagnosis};
+pub use signature::{signature, Signature, SignatureTerm};
 pub use subject::{Evaluation, Part, Subject, Variable};

@@ -3,11 +3,14 @@
 //! started from its first readings).
 
 use super::evidence::var;
+use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::pump::{fit_pump, predict, PumpFitOptions, PumpModelKind, Start};
 use crate::fit::stats;
 use crate::model::Effect;
+use crate::model::pump::evaluate::{boyle_params, stagewise_params};
+use crate::model::pump::{BoyleParams, Geometry, Regime};
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::segment::strokes;
@@ -120,9 +123,16 @@ impl Subject for PumpSubject {
         };
         let (mut dir, mut speed, mut d, mut p, mut time) = (vec![], vec![], vec![], vec![], vec![]);
         let mut dts = vec![];
+        let chamber = Chamber::of(model)?;
+        let (mut p_c, mut area) = (vec![], vec![]);
         for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
             let m = strokes::motion(&log.t, &log.d);
             e.files.push(log.path.display().to_string());
+            for i in 0..log.t.len() {
+                let (pc, a) = chamber.at(log.d[i], pr.force[i], m.dir[i], m.speed[i], pr.regime[i]);
+                p_c.push(pc / KPA);
+                area.push(a / (MM * MM));
+            }
             for i in 0..log.t.len() {
                 e.force.push(log.force[i]);
                 e.force_model.push(pr.force[i]);
@@ -152,6 +162,8 @@ impl Subject for PumpSubject {
             Variable::new(var::D, d),
             Variable::new(var::PRESSURE, p),
             Variable::new(var::TIME, time),
+            Variable::new(extra::P_C, p_c),
+            Variable::new(extra::AREA, area),
         ];
         Ok(e)
     }
@@ -170,6 +182,41 @@ impl Subject for PumpSubject {
             train: vec![],
             test: vec![],
         })
+    }
+}
+
+/// How the modelled chamber gauge pressure is read back from a pump model's force.
+enum Chamber {
+    /// PHYSICS.md section 3: `F = (P - P0) A(d) + F_c sgn + c_v v`, solved for `P - P0`
+    Boyle(BoyleParams),
+    /// the stagewise fit has no gas state: its compression force over the area, an
+    /// approximation that includes the friction it absorbed; 0 while extending
+    Stagewise(Geometry),
+}
+
+impl Chamber {
+    fn of(model: &ModelFile) -> Result<Chamber> {
+        Ok(match PumpModelKind::from_name(&model.model) {
+            Some(PumpModelKind::Stagewise) => Chamber::Stagewise(stagewise_params(model)?.geometry),
+            _ => Chamber::Boyle(boyle_params(model)?),
+        })
+    }
+
+    /// Chamber gauge pressure (Pa) and piston area (m^2) at one sample: length `d` m,
+    /// modelled force N, direction and speed (m/s, compressing positive) of the motion.
+    fn at(&self, d: f64, force: f64, dir: i8, speed: f64, regime: Regime) -> (f64, f64) {
+        match self {
+            Chamber::Boyle(b) => {
+                let a = b.geometry.area(d);
+                let fr = b.f_c * f64::from(dir) + b.c_v * speed;
+                ((force - fr) / a, a)
+            }
+            Chamber::Stagewise(g) => {
+                let a = g.area(d);
+                let p = if regime == Regime::Extension { 0.0 } else { force / a };
+                (p, a)
+            }
+        }
     }
 }
 
