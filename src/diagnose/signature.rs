@@ -176,54 +176,106 @@ fn heldout_rss(y: &[f64], lib: &[Term], cols: &[usize], train: &[usize], test: &
     }
 }
 
-/// FROLS on one channel: which terms, in order, and the share of the excess each carries.
+/// The greedy step of FROLS: among `lib`'s terms not in `cols`, the one whose part
+/// orthogonal to `basis` (at `rows`) explains most of `y`, with that part and its gain
+/// `(w'y)^2 / w'w`. Of terms that explain the same within 1 % (v and sgn(v) when every
+/// stroke runs at one speed), the first in library order: the simpler physics.
+fn greedy(
+    y: &[f64],
+    lib: &[Term],
+    cols: &[usize],
+    rows: &[usize],
+    basis: &[Vec<f64>],
+) -> Option<(usize, f64, Vec<f64>)> {
+    let yr: Vec<f64> = rows.iter().map(|&i| y[i]).collect();
+    let all: Vec<(usize, f64, Vec<f64>)> = (0..lib.len())
+        .filter(|j| !cols.contains(j))
+        .filter_map(|j| {
+            let p: Vec<f64> = rows.iter().map(|&i| lib[j].values[i]).collect();
+            let pp = dot(&p, &p);
+            let w = orthogonal(p, basis);
+            let ww = dot(&w, &w);
+            // a term the chosen ones already span has nothing of its own
+            (pp > 0.0 && ww > 1e-8 * pp).then(|| (j, dot(&w, &yr).powi(2) / ww, w))
+        })
+        .collect();
+    let top = all.iter().map(|c| c.1).fold(0.0f64, f64::max);
+    all.into_iter().find(|c| c.1 >= 0.99 * top && top > 0.0)
+}
+
+/// Residual sum of squares at `rows` of `cols` fitted there.
+fn rss(y: &[f64], lib: &[Term], cols: &[usize], rows: &[usize]) -> f64 {
+    heldout_rss(y, lib, cols, rows, rows)
+}
+
+/// FROLS on one channel: which terms, and the share of the excess each carries.
 fn frols(y: &[f64], sigma: f64, lib: &[Term], rows: &[usize], held: &[bool]) -> Vec<Chosen> {
     let s2 = sigma * sigma;
     let train: Vec<usize> = rows.iter().copied().filter(|&i| !held[i]).collect();
     let test: Vec<usize> = rows.iter().copied().filter(|&i| held[i]).collect();
-    let yt: Vec<f64> = train.iter().map(|&i| y[i]).collect();
-    let yall: Vec<f64> = rows.iter().map(|&i| y[i]).collect();
-    let excess_energy = dot(&yall, &yall) - rows.len() as f64 * s2;
     let price = |n: usize| (n.max(2) as f64).ln() + BIC_MARGIN;
-    let (mut basis, mut basis_all) = (vec![], vec![]);
-    let mut chosen: Vec<Chosen> = vec![];
+    // forward: add while a term pays its BIC price on the training rows and on the held-out ones
+    let mut basis = vec![];
     let mut cols: Vec<usize> = vec![];
     let mut test_rss = heldout_rss(y, lib, &cols, &train, &test);
-    while chosen.len() < MAX_TERMS {
-        let best = (0..lib.len())
-            .filter(|j| !cols.contains(j))
-            .filter_map(|j| {
-                let p: Vec<f64> = train.iter().map(|&i| lib[j].values[i]).collect();
-                let pp = dot(&p, &p);
-                let w = orthogonal(p, &basis);
-                let ww = dot(&w, &w);
-                // a term the chosen ones already span has nothing of its own
-                (pp > 0.0 && ww > 1e-8 * pp).then(|| (j, dot(&w, &yt).powi(2) / ww, w))
-            })
-            .max_by(|a, b| a.1.total_cmp(&b.1));
-        let Some((j, gain, w)) = best else { break };
+    while cols.len() < MAX_TERMS {
+        let Some((j, gain, w)) = greedy(y, lib, &cols, &train, &basis) else {
+            break;
+        };
         if gain / s2 <= price(train.len()) {
             break;
         }
         cols.push(j);
         if !test.is_empty() {
-            let rss = heldout_rss(y, lib, &cols, &train, &test);
-            if (test_rss - rss) / s2 <= price(test.len()) {
+            let r = heldout_rss(y, lib, &cols, &train, &test);
+            if (test_rss - r) / s2 <= price(test.len()) {
                 cols.pop();
                 break;
             }
-            test_rss = rss;
+            test_rss = r;
         }
         basis.push(w);
-        // its share: the drop in the residual energy of all rows, in selection order
-        let p: Vec<f64> = rows.iter().map(|&i| lib[j].values[i]).collect();
-        let wa = orthogonal(p, &basis_all);
-        let share = dot(&wa, &yall).powi(2) / dot(&wa, &wa) / excess_energy;
-        basis_all.push(wa);
-        chosen.push(Chosen { term: j, share: share.clamp(0.0, 1.0) });
     }
-    chosen.retain(|c| c.share >= MIN_SHARE);
-    chosen
+    // backward: a term chosen early as a proxy of later ones no longer pays for itself
+    loop {
+        let full = rss(y, lib, &cols, &train);
+        let weakest = (0..cols.len())
+            .map(|k| {
+                let mut c = cols.clone();
+                c.remove(k);
+                (k, rss(y, lib, &c, &train) - full)
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match weakest {
+            Some((k, loss)) if loss / s2 <= price(train.len()) => {
+                cols.remove(k);
+            }
+            _ => break,
+        }
+    }
+    shares(y, sigma, lib, &cols, rows)
+}
+
+/// The terms `cols` in the order FROLS takes them on all `rows`, each with the drop in
+/// residual energy its orthogonal part gives, over the excess `sum y^2 - N sigma^2`.
+fn shares(y: &[f64], sigma: f64, lib: &[Term], cols: &[usize], rows: &[usize]) -> Vec<Chosen> {
+    let yr: Vec<f64> = rows.iter().map(|&i| y[i]).collect();
+    let excess_energy = dot(&yr, &yr) - rows.len() as f64 * sigma * sigma;
+    let others: Vec<usize> = (0..lib.len()).filter(|j| !cols.contains(j)).collect();
+    let (mut basis, mut out) = (vec![], vec![]);
+    let mut taken: Vec<usize> = others.clone();
+    while out.len() < cols.len() {
+        let Some((j, gain, w)) = greedy(y, lib, &taken, rows, &basis) else {
+            break;
+        };
+        taken.push(j);
+        basis.push(w);
+        out.push(Chosen {
+            term: j,
+            share: (gain / excess_energy).clamp(0.0, 1.0),
+        });
+    }
+    out
 }
 
 /// The coefficient's unit: the channel's over the term's.
@@ -288,9 +340,12 @@ fn select_channel(
         .unwrap_or(0.0)
         .clamp(0.0, 0.99);
     let widen = ((1.0 + rho) / (1.0 - rho)).sqrt();
+    // Every selected term is fitted, so that the coefficients are not biased by the
+    // small ones; only those that carry MIN_SHARE of the excess are claimed.
     chosen
         .iter()
         .enumerate()
+        .filter(|(_, c)| c.share >= MIN_SHARE)
         .map(|(k, c)| {
             let t = &lib[c.term];
             let u = unit_of(unit, t.unit);

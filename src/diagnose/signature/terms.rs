@@ -155,7 +155,7 @@ fn product(a: &[f64], b: &[f64]) -> Vec<f64> {
 }
 
 /// The library for an evaluation: every term its variables allow, in a fixed order.
-/// Pump and actuator: `1`, `v`, `sgn(v)`, `d`, `A(d)`, `P_c`, `P_c*sgn(v)`, `P_c*v`,
+/// Pump and actuator: `1`, `sgn(v)`, `v`, `d`, `A(d)`, `P_c`, `P_c*sgn(v)`, `P_c*v`,
 /// `P_t`, `P_t*sgn(v)`, `t`, `stroke`, `dP_t/dt`, then `1[regime]` per regime. Transient:
 /// `1`, `t`, `t-t_e` (time since the valve edge), `P_t0`, `dF/dt` (the model's force
 /// rate: a lagging load cell), then the regimes.
@@ -173,7 +173,6 @@ pub fn library(e: &Evaluation) -> Vec<Term> {
         let s = speed_sign(e);
         let v: Vec<f64> = speed.iter().map(|x| s * x).collect();
         let sgn: Vec<f64> = dir.iter().map(|x| s * x).collect();
-        out.push(Term::new("v", "mm/s", "velocity dd/dt", "damping: viscous friction", v.clone()));
         out.push(Term::new(
             "sgn(v)",
             "",
@@ -181,6 +180,7 @@ pub fn library(e: &Evaluation) -> Vec<Term> {
             "friction of constant size that flips with the motion: seal friction",
             sgn.clone(),
         ));
+        out.push(Term::new("v", "mm/s", "velocity dd/dt", "damping: viscous friction", v.clone()));
         if let Some(d) = get(var::D) {
             out.push(Term::new("d", "mm", "position d", "a force that grows with position: a spring, or a gain error of the displacement", d.to_vec()));
         }

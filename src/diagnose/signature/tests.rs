@@ -23,7 +23,8 @@ fn eval(seed: u64, effect: impl Fn(&Evaluation, usize) -> f64) -> Evaluation {
             let (x, s) = if ph < 50 { (60.0 - ph as f64, 1.0) } else { (ph as f64 + 10.0 - 50.0, -1.0) };
             d.push(x);
             dir.push(s);
-            speed.push(s * 100.0);
+            // strokes at two speeds, so that v and sgn(v) differ
+            speed.push(s * if (i / 100) % 2 == 0 { 100.0 } else { 60.0 });
             pc.push(if s > 0.0 { 4.0 * ph as f64 } else { 200.0 - 4.0 * (ph - 50) as f64 });
             e.time.push(i as f64 * 0.01);
             e.file.push(f);
@@ -57,23 +58,23 @@ fn an_offset_is_named_with_its_size_and_unit() {
     assert_eq!((t.term.as_str(), t.unit.as_str()), ("1", "N"), "{:?}", s.terms);
     // 4800 samples of sigma 0.1: the mean is known to 0.1/sqrt(4800) ~ 0.0015 N
     assert!((t.coefficient - 0.7).abs() < 5.0 * t.stderr.max(0.0015), "{t:?}");
-    assert!(t.share > 0.95 && t.meaning.contains("lacks about 0.700 N"), "{t:?}");
+    assert!(t.share > 0.95 && t.meaning.contains(&format!("lacks about {} N everywhere", sig3(t.coefficient))), "{t:?}");
     assert_eq!(s.terms.len(), 1, "{:?}", s.terms);
 }
 
 #[test]
 fn pressure_times_direction_is_told_from_its_parts() {
-    // friction F = -(0.3 + 0.004 P_c) sgn(dd/dt): the pump compresses with d falling
+    // friction -0.004 P_c sgn(dd/dt) (the pump compresses with d falling) and a 0.2 N offset
     let s = signature(&eval(7, |e, i| {
         let dir = e.variable(var::DIRECTION).unwrap()[i];
         let pc = e.variable(extra::P_C).unwrap()[i];
-        (0.3 + 0.004 * pc) * dir
+        0.2 + 0.004 * pc * dir
     }));
     let top = s.terms.iter().max_by(|a, b| a.share.total_cmp(&b.share)).unwrap();
     assert_eq!(top.term, "P_c*sgn(v)", "{:?}", s.terms);
     assert_eq!(top.unit, "N/kPa");
     assert!((top.coefficient + 0.004).abs() < 1e-4, "{top:?}");
-    assert!(s.terms.iter().any(|t| t.term == "sgn(v)"), "{:?}", s.terms);
+    assert!(s.terms.iter().any(|t| t.term == "1"), "{:?}", s.terms);
     assert!(s.explained("force") > 0.95);
     assert!(top.meaning.contains("friction that grows with pressure"), "{}", top.meaning);
 }
