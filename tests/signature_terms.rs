@@ -115,13 +115,20 @@ fn pressure_dependent_friction_is_named_after_seal_friction() {
 
 #[test]
 fn a_load_cell_offset_is_named_an_offset() {
+    // A model fitted before the load cell lost its tare, diagnosed on logs read 0.7 N
+    // high. (Refitted on the offset logs, the gas parameters take up most of the offset
+    // while the pump compresses and the residual is an offset of the extension only.)
     for seed in [7, 107] {
-        let mut data = sim(seed);
+        let clean = sim(seed);
+        let model = fit(&subject(&clean), &[]);
+        let mut data = sim(seed + 1);
         add_force(&mut data, |_, _, _| 0.7);
-        let s = subject(&data);
-        let d = diagnose(&s, &fit(&s, &[])).unwrap();
+        let d = diagnose(&subject(&data), &model).unwrap();
         let ctx = format!("seed {seed}: {:?}; {}", d.signature.terms, d.verdict);
         assert_eq!(top(&d, "force"), "1", "{ctx}");
+        let t = d.signature.terms.iter().find(|t| t.term == "1").unwrap();
+        // the model's own error on new logs is at the noise floor: 0.7 N within 5 %
+        assert!((t.coefficient - 0.7).abs() < 0.035, "{ctx}");
         assert!(d.verdict.contains("offset"), "{ctx}");
     }
 }

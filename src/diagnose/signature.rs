@@ -11,8 +11,11 @@
 //!   `ln N + BIC_THRESHOLD`;
 //! - refitted on those, it cuts the chi^2 of the held-out strokes by as much,
 //!
-//! and it carries at least [`MIN_SHARE`] of the channel's excess `sum r^2 - N sigma^2`. A
-//! channel within [`AT_FLOOR`] of its floor claims no term.
+//! then a backward pass drops any term that no longer pays on the training rows (one the
+//! forward pass took early as a proxy of later ones). The terms left are fitted together
+//! on all rows; each is claimed when its Shapley share of the explained energy carries at
+//! least [`MIN_SHARE`] of the channel's excess `sum r^2 - N sigma^2`. A channel within
+//! [`AT_FLOOR`] of its floor claims no term.
 
 pub mod terms;
 
@@ -256,25 +259,42 @@ fn frols(y: &[f64], sigma: f64, lib: &[Term], rows: &[usize], held: &[bool]) -> 
     shares(y, sigma, lib, &cols, rows)
 }
 
-/// The terms `cols` in the order FROLS takes them on all `rows`, each with the drop in
-/// residual energy its orthogonal part gives, over the excess `sum y^2 - N sigma^2`.
+/// Each term's share of the excess `sum y^2 - N sigma^2`: its Shapley value in the
+/// energy the terms explain together (Lindeman, Merenda and Gold's decomposition), the
+/// average over every order of adding them of the drop it gives. Terms that share
+/// their work (P_c and P_c*sgn(v) while the pump compresses) split it fairly, whatever
+/// order the forward selection happened to take; the shares sum to what all explain.
+/// Strongest first.
 fn shares(y: &[f64], sigma: f64, lib: &[Term], cols: &[usize], rows: &[usize]) -> Vec<Chosen> {
+    let k = cols.len();
     let yr: Vec<f64> = rows.iter().map(|&i| y[i]).collect();
-    let excess_energy = dot(&yr, &yr) - rows.len() as f64 * sigma * sigma;
-    let others: Vec<usize> = (0..lib.len()).filter(|j| !cols.contains(j)).collect();
-    let (mut basis, mut out) = (vec![], vec![]);
-    let mut taken: Vec<usize> = others.clone();
-    while out.len() < cols.len() {
-        let Some((j, gain, w)) = greedy(y, lib, &taken, rows, &basis) else {
-            break;
-        };
-        taken.push(j);
-        basis.push(w);
-        out.push(Chosen {
-            term: j,
-            share: (gain / excess_energy).clamp(0.0, 1.0),
-        });
-    }
+    let total = dot(&yr, &yr);
+    let excess_energy = total - rows.len() as f64 * sigma * sigma;
+    // energy explained by every subset of the terms (bit j: cols[j] in it)
+    let explained: Vec<f64> = (0..1usize << k)
+        .map(|mask| {
+            let sub: Vec<usize> = (0..k).filter(|j| mask >> j & 1 == 1).map(|j| cols[j]).collect();
+            total - rss(y, lib, &sub, rows)
+        })
+        .collect();
+    let fact = |n: usize| (1..=n).map(|x| x as f64).product::<f64>();
+    let mut out: Vec<Chosen> = (0..k)
+        .map(|j| {
+            let value: f64 = (0..1usize << k)
+                .filter(|m| m >> j & 1 == 0)
+                .map(|m| {
+                    let size = m.count_ones() as usize;
+                    let weight = fact(size) * fact(k - size - 1) / fact(k);
+                    weight * (explained[m | 1 << j] - explained[m])
+                })
+                .sum();
+            Chosen {
+                term: cols[j],
+                share: (value / excess_energy).clamp(0.0, 1.0),
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| b.share.total_cmp(&a.share));
     out
 }
 
