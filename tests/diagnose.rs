@@ -233,6 +233,12 @@ fn clean_data_gets_no_recommendation_for_any_kind() {
             kind.name(),
             d.verdict
         );
+        assert!(
+            d.signature.terms.is_empty(),
+            "{} seed {seed}: clean data claims {:?}",
+            kind.name(),
+            d.signature.terms
+        );
     }
 }
 
