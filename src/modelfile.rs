@@ -181,6 +181,9 @@ pub struct ModelFile {
     /// the loss the fit minimised, when not the sum of squares (`huber`, `soft-l1`)
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loss: Option<String>,
+    /// how sure each parameter is: 95 % intervals, the correlation matrix, confounding
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<crate::fit::Uncertainty>,
 }
 
 /// [`Param`] with an owned unit, as read back from a file. JSON has no NaN: a value or
@@ -230,6 +233,7 @@ impl ModelFile {
             excluded: vec![],
             exclude_flags: None,
             loss: None,
+            uncertainty: None,
         }
     }
 

@@ -66,6 +66,17 @@ impl Limits {
 }
 
 /// Physical bounds of a model's own parameters (file units), beyond its effects' bounds.
+/// The physical bounds of parameter `name` of `m`: its effect's `ParamSpec`
+/// (`lower`, `upper`), else the base model's.
+pub fn physical_bounds(m: &ModelFile, name: &str) -> Option<(f64, f64)> {
+    m.effects
+        .iter()
+        .flat_map(|e: &Effect| e.params(m.kind).iter())
+        .find(|s| s.name == name)
+        .map(|s| (s.lower, s.upper))
+        .or_else(|| base_bounds(m.kind, name, m))
+}
+
 fn base_bounds(kind: Kind, name: &str, m: &ModelFile) -> Option<(f64, f64)> {
     let stroke = m.rig.pump.initial_length_mm;
     match (kind, name) {

@@ -10,6 +10,7 @@ mod diagnose;
 mod export;
 mod export_python;
 mod flagged;
+mod intervals;
 mod fuzz_regressions;
 mod onset;
 mod outliers;

@@ -46,11 +46,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         v["excluded"] = serde_json::to_value(&excluded)?;
         v["outliers"] = serde_json::to_value(&outliers.samples)?;
         v["outliers_share_of_excess"] = serde_json::json!(outliers.share_of_excess);
+        v["confounded"] = serde_json::to_value(sysid::fit::uncertainty::confounded(&model))?;
         super::print_json(&v)?;
     } else {
         super::print(
             &(table(&args.model_file, &model, &c)
                 + &outlier_table(&outliers)
+                + &super::fit_output::confounded_text(&sysid::fit::uncertainty::confounded(&model))
                 + &super::flagged::excluded_table(&excluded)),
         )?;
     }

@@ -73,10 +73,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.json {
         let mut v = to_json(&args.model_file, &model, &d);
         v["excluded"] = serde_json::to_value(&excluded)?;
+        v["confounded"] = serde_json::to_value(sysid::fit::uncertainty::confounded(&model))?;
         super::print_json(&v)?;
     } else {
         super::print(
-            &(table(&args.model_file, &model, &d) + &super::flagged::excluded_table(&excluded)),
+            &(table(&args.model_file, &model, &d)
+                + &super::fit_output::confounded_text(&sysid::fit::uncertainty::confounded(&model))
+                + &super::flagged::excluded_table(&excluded)),
         )?;
     }
     Ok(ExitCode::SUCCESS)

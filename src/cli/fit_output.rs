@@ -5,10 +5,16 @@ use sysid::modelfile::ModelFile;
 /// The `--json` object: `{"model_file", "kind", "model", "effects", "rmse", "noise_floor", "parameters", ...}`.
 pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
     let mut params = serde_json::Map::new();
+    let u = m.uncertainty.as_ref();
     for (k, p) in &m.parameters {
+        let iv = u.and_then(|u| u.intervals.get(k));
         params.insert(
             k.clone(),
-            serde_json::json!({"value": p.value, "stderr": p.stderr, "unit": p.unit}),
+            serde_json::json!({
+                "value": p.value, "stderr": p.stderr, "unit": p.unit,
+                "interval": [iv.and_then(|i| i.lo), iv.and_then(|i| i.hi)],
+                "at_bound": iv.is_some_and(|i| i.at_bound),
+            }),
         );
     }
     serde_json::json!({
@@ -26,7 +32,45 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
         "parent": m.parent,
         "version": m.version,
         "excluded": m.excluded,
+        "correlation": u.map(|u| &u.correlation),
+        "confounded": u.map(|u| u.confounded.as_slice()).unwrap_or_default(),
+        "interval_method": u.map(|u| u.method.as_str()),
+        "interval_note": u.and_then(|u| u.note.as_deref()),
     })
+}
+
+/// A 95 % interval for people: `[lo, hi]`, an open end said as `unbounded`.
+fn interval_text(m: &ModelFile, name: &str) -> String {
+    let Some(iv) = m.uncertainty.as_ref().and_then(|u| u.intervals.get(name)) else {
+        return String::new();
+    };
+    let end = |e: Option<f64>| e.map_or("unbounded".to_string(), |v| format!("{v:.4}"));
+    let at = if iv.at_bound { "  at bound" } else { "" };
+    format!("[{}, {}]{at}", end(iv.lo), end(iv.hi))
+}
+
+/// The method of the intervals and the confounded parameters, in words.
+fn uncertainty_text(m: &ModelFile) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let Some(u) = &m.uncertainty else {
+        return s;
+    };
+    let _ = writeln!(s);
+    let _ = write!(s, "  95 % intervals: {}", u.method);
+    if let Some(n) = &u.note {
+        let _ = write!(s, " ({n})");
+    }
+    let _ = writeln!(s);
+    s.push_str(&confounded_text(&u.confounded));
+    s
+}
+
+/// One line per confounded pair or flat direction (`fit-*`, `compare`, `diagnose`).
+pub fn confounded_text(c: &[sysid::fit::uncertainty::Confounding]) -> String {
+    c.iter()
+        .map(|c| format!("  confounded: {}\n", c.meaning))
+        .collect()
 }
 
 /// The same as a table for people.
@@ -52,14 +96,18 @@ pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "  {:<10} {:>14} {:>12}  {}",
-        "parameter", "value", "stderr", "unit"
+        "  {:<10} {:>14} {:>12}  {:<8} {}",
+        "parameter", "value", "stderr", "unit", "95 % interval"
     );
     for (k, p) in &m.parameters {
         let _ = writeln!(
             s,
-            "  {:<10} {:>14.6} {:>12.3e}  {}",
-            k, p.value, p.stderr, p.unit
+            "  {:<10} {:>14.6} {:>12.3e}  {:<8} {}",
+            k,
+            p.value,
+            p.stderr,
+            p.unit,
+            interval_text(m, k)
         );
     }
     if let Some(d) = m.extra.get("derived").and_then(|d| d.as_object()) {
@@ -102,6 +150,7 @@ pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
             );
         }
     }
+    s.push_str(&uncertainty_text(m));
     let left_out = super::flagged::excluded_table(&m.excluded);
     if !left_out.is_empty() {
         let _ = writeln!(s);

@@ -36,6 +36,8 @@ pub struct Args {
     pub flags: super::flagged::FlagArgs,
     #[command(flatten)]
     pub loss: super::loss::LossArg,
+    #[command(flatten)]
+    pub intervals: super::intervals::IntervalsArg,
 }
 
 /// Run `sysid fit-pump`.
@@ -65,6 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             effects,
             start,
             loss: args.loss.loss()?,
+            intervals: args.intervals.method()?,
             ..Default::default()
         },
     )

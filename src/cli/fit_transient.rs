@@ -37,6 +37,8 @@ pub struct Args {
     pub flags: super::flagged::FlagArgs,
     #[command(flatten)]
     pub loss: super::loss::LossArg,
+    #[command(flatten)]
+    pub intervals: super::intervals::IntervalsArg,
 }
 
 /// Run `sysid fit-transient`.
@@ -72,6 +74,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         static_path: args.static_model.clone(),
         start,
         loss: args.loss.loss()?,
+        intervals: args.intervals.method()?,
         ..Default::default()
     };
     let fit = fit_transient(&logs, &ds.rig, &opts).with_context(|| {

@@ -10,6 +10,7 @@ pub mod fit_transient;
 pub mod flagged;
 pub mod history;
 pub mod inspect;
+pub mod intervals;
 pub mod loss;
 pub mod progress;
 pub mod refit;

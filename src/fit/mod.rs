@@ -4,12 +4,15 @@
 
 pub mod linear;
 pub mod nonlinear;
+pub mod profile;
 pub mod pump;
 pub mod robust;
 pub mod stats;
+pub mod uncertainty;
 
 pub use nonlinear::{solve, Problem, SolveOptions};
 pub use robust::Loss;
+pub use uncertainty::{IntervalMethod, Uncertainty};
 
 /// The result of a least-squares fit, in the problem's own parameterisation.
 #[derive(Debug, Clone)]

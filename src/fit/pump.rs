@@ -83,6 +83,8 @@ pub struct PumpFitOptions {
     pub start: Option<Start>,
     /// the loss minimised (`--loss`; the stage-wise fit is linear and always squares)
     pub loss: crate::fit::Loss,
+    /// how the parameters' intervals are found (`--intervals`)
+    pub intervals: crate::fit::IntervalMethod,
 }
 
 /// One fitted parameter, file units.
@@ -127,6 +129,8 @@ pub struct PumpFit {
     pub d_min: f64,
     /// the flagged rows the logs left out
     pub excluded: Vec<crate::dataset::Excluded>,
+    /// intervals, correlation and confounding of `parameters`
+    pub uncertainty: Option<crate::fit::Uncertainty>,
 }
 
 impl PumpFit {
@@ -187,6 +191,7 @@ impl PumpFit {
             })
             .collect();
         m.parent = self.parent.clone();
+        m.uncertainty = self.uncertainty.clone();
         let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
         m.extra = serde_json::json!({
             "strokes": self.strokes,

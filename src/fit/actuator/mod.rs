@@ -34,6 +34,8 @@ pub struct ActuatorOptions {
     pub start: Option<BTreeMap<String, f64>>,
     /// the loss minimised (`--loss`)
     pub loss: crate::fit::Loss,
+    /// how the parameters' intervals are found (`--intervals`)
+    pub intervals: crate::fit::IntervalMethod,
 }
 
 /// A fitted actuator model.
@@ -386,6 +388,12 @@ pub fn fit_actuator(
         );
     }
     mf.metrics = metrics(&predictions, sigma_f, sigma_p, problem.n_params(), &result);
+    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
+        problem.layout.model(x, rig.p0)?;
+        Some(problem.layout.to_file(x).iter().map(|f| f.2).collect())
+    };
+    let robust = opts.loss != crate::fit::Loss::Squares;
+    super::uncertainty::attach(&mut mf, &problem, &result, &file_values, opts.intervals, robust);
     mf.data = data_refs(logs.iter().map(|l| (l.path.clone(), l.t.len())))?;
     Ok(ActuatorFit {
         model,

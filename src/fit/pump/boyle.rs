@@ -462,7 +462,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
         files,
         solver: format!("{} after {} evaluations", res.termination, res.evaluations),
     };
-    Ok(PumpFit {
+    let mut fit = PumpFit {
         model: PumpModelKind::Boyle,
         effects,
         parameters,
@@ -482,7 +482,18 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
             .flat_map(|p| p.d.iter().copied())
             .fold(f64::INFINITY, f64::min),
         excluded: vec![],
-    })
+        uncertainty: None,
+    };
+    let mut mf = fit.to_model_file_unhashed();
+    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
+        layout.params(x)?;
+        Some(layout.file_values(x).0.iter().map(|v| v.2).collect())
+    };
+    let robust = opts.loss != fit::Loss::Squares;
+    let res = fit.solver.as_ref().expect("set above");
+    fit::uncertainty::attach(&mut mf, &problem, res, &file_values, opts.intervals, robust);
+    fit.uncertainty = mf.uncertainty;
+    Ok(fit)
 }
 
 fn predictions(params: &BoyleParams, prepared: &[Prepared], p_t0: &[f64]) -> Vec<PumpPrediction> {

@@ -301,7 +301,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
             "linear least squares (faer QR); breakpoints by grid search to {FINE_MM} mm"
         ),
     };
-    Ok(PumpFit {
+    let mut fit = PumpFit {
         model: PumpModelKind::Stagewise,
         effects: vec![],
         parameters,
@@ -321,7 +321,12 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
             .flat_map(|p| p.d.iter().copied())
             .fold(f64::INFINITY, f64::min),
         excluded: vec![],
-    })
+        uncertainty: None,
+    };
+    let mut mf = fit.to_model_file_unhashed();
+    crate::fit::uncertainty::attach_linear(&mut mf, opts.intervals);
+    fit.uncertainty = mf.uncertainty;
+    Ok(fit)
 }
 
 /// Evaluate the stage-wise model over prepared logs. The predicted tank pressure is each

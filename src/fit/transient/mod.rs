@@ -43,6 +43,8 @@ pub struct TransientOptions {
     pub start: Option<BTreeMap<String, f64>>,
     /// the loss minimised (`--loss`)
     pub loss: crate::fit::Loss,
+    /// how the parameters' intervals are found (`--intervals`)
+    pub intervals: crate::fit::IntervalMethod,
 }
 
 /// A fitted transient model.
@@ -320,7 +322,7 @@ pub fn fit_transient(
         .enumerate()
         .map(|(i, p)| prediction(&model, p, x[k + i]))
         .collect();
-    let model_file = model_file(
+    let mut model_file = model_file(
         &model,
         &result,
         &prepared,
@@ -330,6 +332,28 @@ pub fn fit_transient(
         sigma,
         problem.n_params(),
     )?;
+    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
+        let m = problem.layout.model(x)?;
+        let mut v = vec![m.k1(), m.k2(), m.k3];
+        let mut j = 3;
+        for e in &problem.layout.effects {
+            for _ in e.params(Kind::Transient) {
+                // line-resonance enters through |f_r|, |zeta_r| (Layout::model)
+                v.push(if *e == Effect::LineResonance { x[j].abs() } else { x[j] });
+                j += 1;
+            }
+        }
+        Some(v)
+    };
+    let robust = opts.loss != crate::fit::Loss::Squares;
+    super::uncertainty::attach(
+        &mut model_file,
+        &problem,
+        &result,
+        &file_values,
+        opts.intervals,
+        robust,
+    );
     Ok(TransientFit {
         model,
         result,

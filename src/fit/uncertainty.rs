@@ -1,0 +1,462 @@
+//! How sure is each number: the 95 % interval of every parameter (profile likelihood,
+//! [`super::profile`], or the covariance), the correlation matrix, and the parameter
+//! combinations the data cannot separate. Every fitter ends by calling [`attach`].
+
+use super::profile::{Budget, End, Profile, Z95};
+use super::{FitResult, Problem};
+use crate::modelfile::{Covariance, ModelFile};
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// How a fit finds its intervals (`--intervals`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IntervalMethod {
+    /// the profile when it costs less than [`AUTO_BUDGET`] times the fit, else the covariance
+    Auto,
+    /// profile likelihood, whatever it costs
+    Profile,
+    /// `value -+ 1.96 stderr`, clipped to the physical bounds
+    #[default]
+    Covariance,
+    /// no intervals
+    None,
+}
+
+/// `Auto` profiles when that costs less than this many times the fit's evaluations.
+pub const AUTO_BUDGET: usize = 5;
+
+/// |rho| above which two parameters are named as confounded.
+pub const RHO_CONFOUNDED: f64 = 0.95;
+
+impl IntervalMethod {
+    /// Parse `auto`, `profile`, `covariance` or `none`.
+    pub fn from_name(s: &str) -> Option<IntervalMethod> {
+        match s.trim() {
+            "auto" => Some(IntervalMethod::Auto),
+            "profile" => Some(IntervalMethod::Profile),
+            "covariance" => Some(IntervalMethod::Covariance),
+            "none" => Some(IntervalMethod::None),
+            _ => None,
+        }
+    }
+}
+
+/// A 95 % interval in file units; an end is `None` where the data do not bound it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    /// lower end
+    pub lo: Option<f64>,
+    /// upper end
+    pub hi: Option<f64>,
+    /// the optimum sits at a physical bound of the parameter
+    pub at_bound: bool,
+}
+
+/// Parameters the data pin only in combination.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Confounding {
+    /// the parameters, by PHYSICS.md name
+    pub parameters: Vec<String>,
+    /// their correlation, for a pair with |rho| > [`RHO_CONFOUNDED`]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rho: Option<f64>,
+    /// the singular value of the scaled Jacobian along a flat direction
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub singular_value: Option<f64>,
+    /// the finding in words
+    pub meaning: String,
+}
+
+/// The uncertainty section of a model file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Uncertainty {
+    /// how the intervals were found: `profile`, `covariance` or `none`
+    pub method: String,
+    /// why the method differs from the one asked for, when it does
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+    /// 95 % interval of each parameter, by name
+    #[serde(default)]
+    pub intervals: BTreeMap<String, Interval>,
+    /// the correlation matrix of the parameters (the covariance's order)
+    pub correlation: Covariance,
+    /// confounded pairs and flat directions
+    #[serde(default)]
+    pub confounded: Vec<Confounding>,
+}
+
+/// A parameter in words, for findings people read (one table for the whole tool).
+pub fn words(name: &str) -> &str {
+    match name {
+        "V_t" => "tank volume",
+        "bore" => "actuator bore",
+        "bore1" => "first-stage bore",
+        "bore2" => "second-stage bore",
+        "l1" => "first-stage length",
+        "l2" => "second-stage length",
+        "F_c" => "seal friction",
+        "c_v" => "viscous friction",
+        "V_c" | "V_d" => "dead volume",
+        "dP_c" => "valve cracking pressure",
+        "n" => "polytropic index",
+        "tau" => "leak time constant",
+        "tau_d" => "valve delay",
+        "beta" => "pressure dependence",
+        "f_r" => "line resonance frequency",
+        "zeta_r" => "line resonance damping",
+        "k1" => "inertia term k1",
+        "k2" => "damping term k2",
+        "k3" => "gain k3",
+        other => other,
+    }
+}
+
+/// The file-unit parameters as a function of the solver's vector, in the covariance's order.
+pub type FileValues<'a> = &'a (dyn Fn(&[f64]) -> Option<Vec<f64>> + Sync);
+
+/// Fill `mf.uncertainty` from a nonlinear fit: intervals by `method`, the correlation of
+/// `mf.covariance`, and the confounding found in the scaled Jacobian at the optimum. The
+/// first `mf.covariance.names.len()` solver parameters are the model's, the rest
+/// nuisance; `file_values` maps the solver vector to the named parameters. The optimum
+/// in `mf` is never changed.
+pub fn attach<P: Problem + ?Sized>(
+    mf: &mut ModelFile,
+    problem: &P,
+    fit: &FitResult,
+    file_values: FileValues<'_>,
+    method: IntervalMethod,
+    robust: bool,
+) {
+    let mut u = summarise(mf);
+    u.confounded.extend(flat_directions(mf, problem, fit, file_values));
+    let asked = method;
+    let method = if robust && method != IntervalMethod::None {
+        u.note = Some("profiles need the squares loss; covariance intervals instead".into());
+        IntervalMethod::Covariance
+    } else {
+        method
+    };
+    u.method = "covariance".into();
+    u.intervals = covariance_intervals(mf);
+    match method {
+        IntervalMethod::None => {
+            u.method = "none".into();
+            u.intervals.clear();
+        }
+        IntervalMethod::Covariance => {}
+        IntervalMethod::Auto | IntervalMethod::Profile => {
+            let limit = (asked == IntervalMethod::Auto).then(|| AUTO_BUDGET * fit.evaluations);
+            match crate::progress::Context::default()
+                .enter(|| profile_intervals(mf, problem, fit, file_values, limit))
+            {
+                Ok(iv) => {
+                    u.method = "profile".into();
+                    u.intervals = iv;
+                }
+                Err(why) => u.note = Some(format!("{why}; covariance intervals instead")),
+            }
+        }
+    }
+    mf.uncertainty = Some(u);
+}
+
+/// [`attach`] for a linear fit, where chi^2 is quadratic and the profile interval is
+/// exactly `value -+ 1.96 stderr`.
+pub fn attach_linear(mf: &mut ModelFile, method: IntervalMethod) {
+    let mut u = summarise(mf);
+    u.intervals = covariance_intervals(mf);
+    u.method = match method {
+        IntervalMethod::None => {
+            u.intervals.clear();
+            "none"
+        }
+        IntervalMethod::Covariance => "covariance",
+        IntervalMethod::Auto | IntervalMethod::Profile => {
+            u.note = Some(
+                "linear in its coefficients: the profile is value -+ 1.96 stderr exactly (breakpoints held at the grid's)".into(),
+            );
+            "profile"
+        }
+    }
+    .into();
+    mf.uncertainty = Some(u);
+}
+
+/// The confounding a model file records; for a file written before intervals were, the
+/// pairs its covariance names (the flat directions need the fit's Jacobian).
+pub fn confounded(mf: &ModelFile) -> Vec<Confounding> {
+    match &mf.uncertainty {
+        Some(u) => u.confounded.clone(),
+        None => summarise(mf).confounded,
+    }
+}
+
+/// The correlation matrix and the confounded pairs of `mf.covariance`.
+fn summarise(mf: &ModelFile) -> Uncertainty {
+    let names = mf.covariance.names.clone();
+    let matrix = super::stats::correlation(&mf.covariance.matrix);
+    let mut confounded = Vec::new();
+    for i in 0..names.len() {
+        for j in i + 1..names.len() {
+            let rho = matrix[i][j];
+            if rho.abs() > RHO_CONFOUNDED {
+                confounded.push(Confounding {
+                    parameters: vec![names[i].clone(), names[j].clone()],
+                    rho: Some(rho),
+                    singular_value: None,
+                    meaning: pair_meaning(&names[i], &names[j], rho),
+                });
+            }
+        }
+    }
+    Uncertainty {
+        method: String::new(),
+        note: None,
+        intervals: BTreeMap::new(),
+        correlation: Covariance { names, matrix },
+        confounded,
+    }
+}
+
+/// "dead volume and polytropic index move together (rho = 0.97): the data pin their
+/// combination, not each".
+pub fn pair_meaning(a: &str, b: &str, rho: f64) -> String {
+    let how = if rho > 0.0 {
+        "move together"
+    } else {
+        "trade off against each other"
+    };
+    format!(
+        "{} and {} {how} (rho = {rho:.2}): the data pin their combination, not each",
+        words(a),
+        words(b)
+    )
+}
+
+/// Physical bounds of a parameter (its effect's, else the base model's) and whether the
+/// value sits on one.
+fn bounds_of(mf: &ModelFile, name: &str) -> (f64, f64) {
+    crate::validate::physical_bounds(mf, name).unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
+}
+
+fn at_bound(v: f64, se: f64, (lo, hi): (f64, f64)) -> bool {
+    let tol = |b: f64| 1e-9 * b.abs().max(1.0) + 1e-3 * if se.is_finite() { se } else { 0.0 };
+    (lo.is_finite() && v - lo <= tol(lo)) || (hi.is_finite() && hi - v <= tol(hi))
+}
+
+/// `value -+ 1.96 stderr`, clipped to the bounds; unknown (`None`) where the standard
+/// error is not finite.
+fn covariance_intervals(mf: &ModelFile) -> BTreeMap<String, Interval> {
+    mf.parameters
+        .iter()
+        .map(|(name, p)| {
+            let b = bounds_of(mf, name);
+            let ok = p.stderr.is_finite();
+            let iv = Interval {
+                lo: ok.then(|| (p.value - Z95 * p.stderr).max(b.0)),
+                hi: ok.then(|| (p.value + Z95 * p.stderr).min(b.1)),
+                at_bound: at_bound(p.value, p.stderr, b),
+            };
+            (name.clone(), iv)
+        })
+        .collect()
+}
+
+/// Profile every named parameter; an error says why the covariance must stand in.
+fn profile_intervals<P: Problem + ?Sized>(
+    mf: &ModelFile,
+    problem: &P,
+    fit: &FitResult,
+    file_values: FileValues<'_>,
+    limit: Option<usize>,
+) -> Result<BTreeMap<String, Interval>, String> {
+    let names = &mf.covariance.names;
+    let mut budget = Budget { spent: 0, limit };
+    let mut out = BTreeMap::new();
+    for (i, name) in names.iter().enumerate() {
+        let Some(p) = mf.parameters.get(name) else {
+            continue;
+        };
+        let g = move |x: &[f64]| file_values(x).and_then(|v| v.get(i).copied());
+        let bounds = bounds_of(mf, name);
+        let prof = Profile {
+            problem,
+            fit,
+            g: &g,
+            stderr: p.stderr,
+            bounds,
+        };
+        // the projected cost of all profiles, from those done so far
+        if let (Some(l), true) = (limit, i > 0) {
+            if budget.spent * names.len() / i > l {
+                return Err(format!(
+                    "profiles would cost more than {AUTO_BUDGET}x the fit ({} evaluations)",
+                    fit.evaluations
+                ));
+            }
+        }
+        let Some((lo, hi)) = prof.ends(&mut budget) else {
+            if limit.is_some_and(|l| budget.spent > l) {
+                return Err(format!(
+                    "profiles would cost more than {AUTO_BUDGET}x the fit ({} evaluations)",
+                    fit.evaluations
+                ));
+            }
+            return Err(format!("the profile of {name} could not be followed"));
+        };
+        let at = at_bound(p.value, p.stderr, bounds);
+        let end = |e: End| e.value();
+        out.insert(
+            name.clone(),
+            Interval {
+                lo: end(lo),
+                hi: end(hi),
+                at_bound: at,
+            },
+        );
+    }
+    Ok(out)
+}
+
+/// Typical magnitude of a parameter, the column scale of the Jacobian: its value, or its
+/// effect's nominal magnitude where that is larger (a value near zero has no scale).
+fn scale_of(mf: &ModelFile, name: &str, value: f64) -> f64 {
+    let nominal = mf
+        .effects
+        .iter()
+        .flat_map(|e| e.params(mf.kind).iter())
+        .find(|s| s.name == name)
+        .map(|s| s.nominal.abs())
+        .unwrap_or(0.0);
+    value.abs().max(nominal).max(1e-12)
+}
+
+/// The flat directions: right singular vectors of `J_m D / s`, where `J_m` is the
+/// Jacobian with respect to the file-unit parameters with the nuisance parameters
+/// projected out, `D` their scales and `s^2 = chi2 / (N - k)`. Moving the parameters by
+/// the relative amounts `eps v` raises chi^2 by `(sigma eps)^2 s^2`, so a singular value
+/// `sigma < 4` means the data pin that combination no better than 25 % (one standard
+/// error). Listed when two or more parameters share the direction.
+fn flat_directions<P: Problem + ?Sized>(
+    mf: &ModelFile,
+    problem: &P,
+    fit: &FitResult,
+    file_values: FileValues<'_>,
+) -> Vec<Confounding> {
+    scaled_jacobian(mf, problem, fit, file_values)
+        .map(|j| directions(&mf.covariance.names, &j))
+        .unwrap_or_default()
+}
+
+fn directions(names: &[String], j: &DMatrix<f64>) -> Vec<Confounding> {
+    let svd = j.clone().svd(false, true);
+    let Some(vt) = svd.v_t else {
+        return vec![];
+    };
+    let mut out = Vec::new();
+    for (r, &sigma) in svd.singular_values.iter().enumerate() {
+        if sigma >= 4.0 || !sigma.is_finite() {
+            continue;
+        }
+        let v: Vec<f64> = vt.row(r).iter().copied().collect();
+        let mut members: Vec<usize> = (0..v.len()).filter(|&c| v[c].abs() > 0.3).collect();
+        if members.len() < 2 {
+            continue;
+        }
+        members.sort_by(|a, b| v[*b].abs().total_cmp(&v[*a].abs()));
+        let lead = v[members[0]].signum();
+        let combo: Vec<String> = members
+            .iter()
+            .map(|&c| format!("{:+.2} {}", lead * v[c], names[c]))
+            .collect();
+        let spoken: Vec<&str> = members.iter().map(|&c| words(&names[c])).collect();
+        out.push(Confounding {
+            parameters: members.iter().map(|&c| names[c].clone()).collect(),
+            rho: None,
+            singular_value: Some(sigma),
+            meaning: format!(
+                "flat direction {} (relative changes, singular value {sigma:.3}): the data cannot separate {}",
+                combo.join(" "),
+                spoken.join(" and ")
+            ),
+        });
+    }
+    out
+}
+
+/// `J_m D / s` of [`flat_directions`], rows the residuals, columns the named parameters.
+fn scaled_jacobian<P: Problem + ?Sized>(
+    mf: &ModelFile,
+    problem: &P,
+    fit: &FitResult,
+    file_values: FileValues<'_>,
+) -> Option<DMatrix<f64>> {
+    let k = mf.covariance.names.len();
+    let x = &fit.params;
+    let jac = super::profile::jacobian_at(problem, x)?;
+    let (m, big_k) = jac.shape();
+    if k == 0 || k > big_k || m <= big_k {
+        return None;
+    }
+    let mut jm = jac.columns(0, k).into_owned();
+    if big_k > k {
+        // project out what the nuisance parameters can absorb
+        let svd = jac.columns(k, big_k - k).into_owned().svd(true, false);
+        let u = svd.u?;
+        let smax = svd.singular_values.max();
+        for (c, s) in svd.singular_values.iter().enumerate() {
+            if *s > 1e-10 * smax {
+                let uc = u.column(c);
+                let proj = uc.transpose() * &jm;
+                jm -= uc * proj;
+            }
+        }
+    }
+    // d(file)/d(solver) on the model block, by central differences
+    let scales = problem.scales();
+    let mut g = DMatrix::zeros(k, k);
+    for c in 0..k {
+        let h = 1e-6 * x[c].abs().max(scales.get(c).copied().unwrap_or(1.0).abs());
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[c] += h;
+        xm[c] -= h;
+        let (fp, fm) = (file_values(&xp)?, file_values(&xm)?);
+        for r in 0..k {
+            g[(r, c)] = (fp[r] - fm[r]) / (2.0 * h);
+        }
+    }
+    let jf = jm * g.try_inverse()?;
+    let s = (fit.chi2 / (m - big_k) as f64).sqrt().max(1e-300);
+    let file = file_values(x)?;
+    Some(DMatrix::from_fn(m, k, |r, c| {
+        jf[(r, c)] * scale_of(mf, &mf.covariance.names[c], file[c]) / s
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_columns_that_move_together_make_one_flat_direction() {
+        // columns a and a(1 + 1e-4 noise): only their sum is pinned
+        let names = vec!["V_d".to_string(), "n".to_string()];
+        let j = DMatrix::from_fn(50, 2, |r, c| {
+            let a = 10.0 * ((r as f64) * 0.3).sin();
+            a * if c == 0 { 1.0 } else { 1.0 + 1e-4 * ((r * 7 % 5) as f64) }
+        });
+        let d = directions(&names, &j);
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert_eq!(d[0].parameters.len(), 2);
+        assert!(d[0].meaning.contains("dead volume and polytropic index"), "{}", d[0].meaning);
+    }
+
+    #[test]
+    fn a_pair_in_words() {
+        assert_eq!(
+            pair_meaning("V_d", "n", 0.97),
+            "dead volume and polytropic index move together (rho = 0.97): the data pin their combination, not each"
+        );
+    }
+}

@@ -1,0 +1,236 @@
+//! How sure is each number (issue 12): profile-likelihood intervals cover the truth 95 %
+//! of the time on simulated data, a parameter on its bound is flagged with a bound or
+//! open end, and two parameters the data cannot separate are named as confounded.
+
+use sysid::dataset::Kind;
+use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
+use sysid::fit::transient::{fit_transient, TransientOptions};
+use sysid::fit::IntervalMethod;
+use sysid::model::Effect;
+use sysid::modelfile::ModelFile;
+use sysid::rig::Rig;
+use sysid::synth::{simulate, SynthConfig};
+
+/// Small actuator sets: two tank pressures, 25 Hz, a short hold.
+fn actuator_config(seed: u64, effect: Option<(Effect, f64)>) -> SynthConfig {
+    let mut cfg = SynthConfig {
+        seed,
+        kinds: vec![Kind::Actuator],
+        ..SynthConfig::default()
+    };
+    cfg.actuator.p_t0_kpa = vec![120.0, 240.0];
+    cfg.actuator.sample_hz = 25.0;
+    if let Some((e, v)) = effect {
+        cfg = cfg.with_effect(e, &[v]);
+    }
+    cfg
+}
+
+fn fit_actuator_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
+    let rig = Rig::default();
+    let logs: Vec<_> = simulate(cfg)
+        .unwrap()
+        .of(Kind::Actuator)
+        .map(|l| l.to_actuator_log(&rig))
+        .collect();
+    fit_actuator(
+        &logs,
+        &rig,
+        &ActuatorOptions {
+            effects: effects.to_vec(),
+            intervals: IntervalMethod::Profile,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .model_file
+}
+
+/// Small transient sets: two step pressures, 2 kHz, 0.25 s.
+fn transient_config(seed: u64, effect: Option<(Effect, &[f64])>) -> SynthConfig {
+    let mut cfg = SynthConfig {
+        seed,
+        kinds: vec![Kind::Transient],
+        ..SynthConfig::default()
+    };
+    cfg.transient.p_t0_kpa = vec![120.0, 240.0];
+    cfg.transient.sample_hz = 2000.0;
+    cfg.transient.duration_s = 0.25;
+    if let Some((e, v)) = effect {
+        cfg = cfg.with_effect(e, v);
+    }
+    cfg
+}
+
+fn fit_transient_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
+    let rig = Rig::default();
+    let logs: Vec<_> = simulate(cfg)
+        .unwrap()
+        .of(Kind::Transient)
+        .map(|l| l.to_transient_log(&rig))
+        .collect();
+    fit_transient(
+        &logs,
+        &rig,
+        &TransientOptions {
+            effects: effects.to_vec(),
+            intervals: IntervalMethod::Profile,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .model_file
+}
+
+/// Whether the profile interval of `name` covers `truth` (an open end covers its side).
+fn covers(m: &ModelFile, name: &str, truth: f64) -> bool {
+    let u = m.uncertainty.as_ref().expect("uncertainty");
+    assert_eq!(u.method, "profile", "{:?}", u.note);
+    let iv = u.intervals[name];
+    iv.lo.is_none_or(|lo| lo <= truth) && iv.hi.is_none_or(|hi| truth <= hi)
+}
+
+/// One simulated case: the fit's effects and the true value of each parameter scored.
+struct Case {
+    kind: Kind,
+    effect: Option<(Effect, Vec<f64>)>,
+    truths: Vec<(&'static str, f64)>,
+}
+
+fn cases() -> Vec<Case> {
+    let t = SynthConfig::default().truth;
+    let act = |e: Option<(Effect, f64)>, extra: Vec<(&'static str, f64)>| {
+        let mut truths = vec![("V_t", t.tank_volume_ml), ("bore", t.actuator_bore_mm)];
+        truths.extend(extra);
+        Case {
+            kind: Kind::Actuator,
+            effect: e.map(|(e, v)| (e, vec![v])),
+            truths,
+        }
+    };
+    let (w, z) = (2.0 * std::f64::consts::PI * t.transient_f_n_hz, t.transient_zeta);
+    let tr = |e: Option<(Effect, Vec<f64>)>, extra: Vec<(&'static str, f64)>| {
+        let mut truths = vec![("k1", 1.0 / (w * w)), ("k2", 2.0 * z / w), ("k3", 1.0)];
+        truths.extend(extra);
+        Case {
+            kind: Kind::Transient,
+            effect: e,
+            truths,
+        }
+    };
+    vec![
+        act(Some((Effect::SealFriction, 2.0)), vec![("F_c", 2.0)]),
+        act(Some((Effect::ViscousFriction, 0.3)), vec![("c_v", 0.3)]),
+        act(Some((Effect::DeadVolume, 9.0)), vec![("V_d", 9.0)]),
+        act(Some((Effect::Polytropic, 1.2)), vec![("n", 1.2)]),
+        act(Some((Effect::Leak, 60.0)), vec![("tau", 60.0)]),
+        tr(Some((Effect::ValveDelay, vec![8.0])), vec![("tau_d", 8.0)]),
+        tr(
+            Some((Effect::PressureDependence, vec![0.3])),
+            vec![("beta", 0.3)],
+        ),
+    ]
+}
+
+/// Covered and scored intervals of one case over `seeds`.
+fn coverage(case: &Case, seeds: std::ops::Range<u64>) -> Vec<(&'static str, bool)> {
+    let effects: Vec<Effect> = case.effect.iter().map(|(e, _)| *e).collect();
+    let mut out = Vec::new();
+    for seed in seeds {
+        let m = match case.kind {
+            Kind::Actuator => {
+                let e = case.effect.as_ref().map(|(e, v)| (*e, v[0]));
+                fit_actuator_profiled(&actuator_config(seed, e), &effects)
+            }
+            _ => {
+                let e = case.effect.as_ref().map(|(e, v)| (*e, v.as_slice()));
+                fit_transient_profiled(&transient_config(seed, e), &effects)
+            }
+        };
+        for (name, truth) in &case.truths {
+            out.push((*name, covers(&m, name, *truth)));
+        }
+    }
+    out
+}
+
+/// Coverage pooled over every parameter of every case: each of the 7 cases (every
+/// actuator effect alone, two transient ones) is fitted over `SEEDS` seeds and scores
+/// 3-4 parameters, about 7 x 24 x 3.4 = 570 intervals. Pooled, the binomial standard
+/// error of a true 95 % coverage is sqrt(0.95 0.05 / 570) = 0.9 %, so 95 % -+ 3 % is
+/// over 3 standard errors wide (the parameters of one fit are correlated, which
+/// inflates that a little). Each parameter's own coverage (24 intervals) is only checked
+/// against gross failure (below 75 %: 4 standard errors of 4.4 %).
+#[test]
+fn profile_intervals_cover_the_truth_95_percent_of_the_time() {
+    const SEEDS: u64 = 24;
+    let cases = cases();
+    let results: Vec<Vec<(&'static str, bool)>> = std::thread::scope(|s| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|c| s.spawn(move || coverage(c, 100..100 + SEEDS)))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let mut report = Vec::new();
+    let (mut hit, mut n) = (0usize, 0usize);
+    for (case, r) in cases.iter().zip(&results) {
+        for (name, _) in &case.truths {
+            let mine: Vec<bool> = r.iter().filter(|(p, _)| p == name).map(|x| x.1).collect();
+            let c = mine.iter().filter(|&&b| b).count();
+            report.push(format!("{name}: {c}/{}", mine.len()));
+            assert!(
+                c as f64 >= 0.75 * mine.len() as f64,
+                "{name} covered {c} of {} times; all: {report:?}",
+                mine.len()
+            );
+            hit += c;
+            n += mine.len();
+        }
+    }
+    let cov = hit as f64 / n as f64;
+    assert!(
+        (cov - 0.95).abs() <= 0.03,
+        "pooled coverage {cov:.3} over {n} intervals: {report:?}"
+    );
+}
+
+/// A leak that is not there: the rate fits near zero, `tau` sits at its upper bound
+/// (1e6 s), the interval says so and its upper end is that bound.
+#[test]
+fn a_parameter_at_its_bound_is_flagged_with_a_bound_end() {
+    let m = fit_actuator_profiled(&actuator_config(5, None), &[Effect::Leak]);
+    let u = m.uncertainty.as_ref().unwrap();
+    let iv = u.intervals["tau"];
+    let upper = Effect::Leak.params(Kind::Actuator)[0].upper;
+    let v = m.value("tau").unwrap();
+    if v >= upper {
+        assert!(iv.at_bound, "tau = {v}: {iv:?}");
+    }
+    // with no leak in the data, large tau is as good as infinite: the top end is open
+    // or the bound
+    assert!(
+        iv.hi.is_none_or(|h| h >= upper * (1.0 - 1e-9)),
+        "tau = {v}: {iv:?}"
+    );
+    // and the base parameters are nowhere near theirs
+    assert!(!u.intervals["V_t"].at_bound && !u.intervals["bore"].at_bound);
+}
+
+/// One speed: seal friction and viscous friction add the same offset while the piston
+/// moves, so the fit names them as confounded.
+#[test]
+fn seal_and_viscous_friction_at_one_speed_are_named_confounded() {
+    let cfg = actuator_config(7, Some((Effect::SealFriction, 2.0)));
+    let m = fit_actuator_profiled(&cfg, &[Effect::SealFriction, Effect::ViscousFriction]);
+    let u = m.uncertainty.as_ref().unwrap();
+    let both = u.confounded.iter().find(|c| {
+        c.parameters.iter().any(|p| p == "F_c") && c.parameters.iter().any(|p| p == "c_v")
+    });
+    let c = both.unwrap_or_else(|| panic!("{:?}", u.confounded));
+    assert!(
+        c.meaning.contains("seal friction") && c.meaning.contains("viscous friction"),
+        "{}",
+        c.meaning
+    );
+}
