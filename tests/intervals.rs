@@ -234,3 +234,45 @@ fn seal_and_viscous_friction_at_one_speed_are_named_confounded() {
         c.meaning
     );
 }
+
+/// The README's "How sure is each number" commands, run as written on the demo data
+/// (`sysid` the test binary, `/tmp/fits` a fresh folder): each succeeds, the fits print
+/// intervals, and the leak fit and `compare` name the pair the section quotes.
+#[test]
+fn the_readme_section_runs_on_the_demo_data() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let section = readme
+        .split("## How sure is each number")
+        .nth(1)
+        .and_then(|s| s.split("\n## ").next())
+        .expect("README section");
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let commands: Vec<Vec<String>> = section
+        .lines()
+        .filter_map(|l| l.strip_prefix("    sysid "))
+        .map(|l| {
+            let l = l.split(" #").next().unwrap();
+            l.split_whitespace()
+                .map(|w| {
+                    w.replace("/tmp/fits", dir.path().to_str().unwrap())
+                        .replace("data/", &format!("{root}/data/"))
+                })
+                .collect()
+        })
+        .collect();
+    assert_eq!(commands.len(), 3, "{section}");
+    let mut outputs = Vec::new();
+    for args in &commands {
+        let out = crate::common::sysid().args(args).output().unwrap();
+        crate::common::assert_ok(&out);
+        outputs.push(String::from_utf8_lossy(&out.stdout).to_string());
+    }
+    assert!(outputs[0].contains("95 % interval") && outputs[1].contains("(bound)"), "{outputs:?}");
+    for o in &outputs[1..] {
+        assert!(
+            o.contains("tank volume and leak time constant trade off against each other"),
+            "{o}"
+        );
+    }
+}

@@ -44,9 +44,15 @@ fn interval_text(m: &ModelFile, name: &str) -> String {
     let Some(iv) = m.uncertainty.as_ref().and_then(|u| u.intervals.get(name)) else {
         return String::new();
     };
-    let end = |e: Option<f64>| e.map_or("unbounded".to_string(), |v| format!("{v:.4}"));
+    let (lo, hi) = sysid::validate::physical_bounds(m, name).unwrap_or((f64::NAN, f64::NAN));
+    // an end on the physical bound says so: the data alone would go further
+    let end = |e: Option<f64>, b: f64| match e {
+        None => "unbounded".to_string(),
+        Some(v) if v == b => format!("{v:.4} (bound)"),
+        Some(v) => format!("{v:.4}"),
+    };
     let at = if iv.at_bound { "  at bound" } else { "" };
-    format!("[{}, {}]{at}", end(iv.lo), end(iv.hi))
+    format!("[{}, {}]{at}", end(iv.lo, lo), end(iv.hi, hi))
 }
 
 /// The method of the intervals and the confounded parameters, in words.

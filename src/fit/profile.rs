@@ -405,13 +405,14 @@ mod tests {
         let (lo, hi) = prof.ends(&mut Budget::default()).unwrap();
         let (lo, hi) = (lo.value().unwrap(), hi.value().unwrap());
         assert!(lo < f.params[1] && f.params[1] < hi, "{lo} {hi}");
-        // re-optimise a with b held at each end: chi^2 rises by 3.84 s^2 within 2 %
+        // re-optimise a with b held at each end: chi^2 rises by 3.84 s^2, to the 2 % on
+        // z = sqrt(rise) the walk settles for (4 % on the rise)
         let s2 = f.chi2 / 38.0;
         for b in [lo, hi] {
             let a_only = FixB { d: &p, b };
             let fa = super::super::solve(&a_only, &[f.params[0]], &SolveOptions::default()).unwrap();
             let rise = (fa.chi2 - f.chi2) / s2;
-            assert!((rise - 3.84).abs() < 0.08, "b = {b}: rise {rise}");
+            assert!((rise - 3.84).abs() < 0.04 * 3.84 + 1e-3, "b = {b}: rise {rise}");
         }
     }
 
