@@ -46,7 +46,7 @@ fn fit_actuator_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
     .model_file
 }
 
-/// Small transient sets: two step pressures, 2 kHz, 0.25 s.
+/// Small transient sets: two step pressures, 1 kHz, 0.4 s.
 fn transient_config(seed: u64, effect: Option<(Effect, &[f64])>) -> SynthConfig {
     let mut cfg = SynthConfig {
         seed,
@@ -54,8 +54,14 @@ fn transient_config(seed: u64, effect: Option<(Effect, &[f64])>) -> SynthConfig 
         ..SynthConfig::default()
     };
     cfg.transient.p_t0_kpa = vec![120.0, 240.0];
-    cfg.transient.sample_hz = 2000.0;
-    cfg.transient.duration_s = 0.25;
+    // 0.35 s after the step: the response has settled to 1e-6 of the plateau, which the
+    // fit estimates from the last 15 % (at 0.25 s, 1e-3 is left and biases k3 by 7
+    // standard errors)
+    cfg.transient.sample_hz = 1000.0;
+    cfg.transient.duration_s = 0.4;
+    // the valve command falls anywhere in a sample interval, as on a real rig (on a
+    // sample instant, the held mid-interval instant biases tau_d by dt / 2)
+    cfg.transient.t_c_s = 0.05 + ((seed * 7919) % 97) as f64 / 97.0 / cfg.transient.sample_hz;
     if let Some((e, v)) = effect {
         cfg = cfg.with_effect(e, v);
     }
@@ -82,12 +88,17 @@ fn fit_transient_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
     .model_file
 }
 
-/// Whether the profile interval of `name` covers `truth` (an open end covers its side).
-fn covers(m: &ModelFile, name: &str, truth: f64) -> bool {
+/// Whether the profile interval of `name` covers `truth` (an open end covers its side),
+/// and the error in standard errors.
+fn covers(m: &ModelFile, name: &str, truth: f64) -> (bool, f64) {
     let u = m.uncertainty.as_ref().expect("uncertainty");
     assert_eq!(u.method, "profile", "{:?}", u.note);
     let iv = u.intervals[name];
-    iv.lo.is_none_or(|lo| lo <= truth) && iv.hi.is_none_or(|hi| truth <= hi)
+    let p = &m.parameters[name];
+    (
+        iv.lo.is_none_or(|lo| lo <= truth) && iv.hi.is_none_or(|hi| truth <= hi),
+        (p.value - truth) / p.stderr,
+    )
 }
 
 /// One simulated case: the fit's effects and the true value of each parameter scored.
@@ -133,7 +144,7 @@ fn cases() -> Vec<Case> {
 }
 
 /// Covered and scored intervals of one case over `seeds`.
-fn coverage(case: &Case, seeds: std::ops::Range<u64>) -> Vec<(&'static str, bool)> {
+fn coverage(case: &Case, seeds: std::ops::Range<u64>) -> Vec<(&'static str, (bool, f64))> {
     let effects: Vec<Effect> = case.effect.iter().map(|(e, _)| *e).collect();
     let mut out = Vec::new();
     for seed in seeds {
@@ -165,7 +176,7 @@ fn coverage(case: &Case, seeds: std::ops::Range<u64>) -> Vec<(&'static str, bool
 fn profile_intervals_cover_the_truth_95_percent_of_the_time() {
     const SEEDS: u64 = 24;
     let cases = cases();
-    let results: Vec<Vec<(&'static str, bool)>> = std::thread::scope(|s| {
+    let results: Vec<Vec<(&'static str, (bool, f64))>> = std::thread::scope(|s| {
         let handles: Vec<_> = cases
             .iter()
             .map(|c| s.spawn(move || coverage(c, 100..100 + SEEDS)))
@@ -173,22 +184,24 @@ fn profile_intervals_cover_the_truth_95_percent_of_the_time() {
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     let mut report = Vec::new();
+    let mut gross = Vec::new();
     let (mut hit, mut n) = (0usize, 0usize);
     for (case, r) in cases.iter().zip(&results) {
         for (name, _) in &case.truths {
-            let mine: Vec<bool> = r.iter().filter(|(p, _)| p == name).map(|x| x.1).collect();
-            let c = mine.iter().filter(|&&b| b).count();
-            report.push(format!("{name}: {c}/{}", mine.len()));
-            assert!(
-                c as f64 >= 0.75 * mine.len() as f64,
-                "{name} covered {c} of {} times; all: {report:?}",
-                mine.len()
-            );
+            let mine: Vec<(bool, f64)> = r.iter().filter(|(p, _)| p == name).map(|x| x.1).collect();
+            let c = mine.iter().filter(|b| b.0).count();
+            let bias = mine.iter().map(|b| b.1).sum::<f64>() / mine.len() as f64;
+            report.push(format!("{name}: {c}/{} (mean error {bias:+.2} stderr)", mine.len()));
+            if (c as f64) < 0.75 * mine.len() as f64 {
+                gross.push(*name);
+            }
             hit += c;
             n += mine.len();
         }
     }
     let cov = hit as f64 / n as f64;
+    eprintln!("pooled coverage {cov:.3} over {n} intervals: {report:?}");
+    assert!(gross.is_empty(), "{gross:?} covered below 75 %: {report:?}");
     assert!(
         (cov - 0.95).abs() <= 0.03,
         "pooled coverage {cov:.3} over {n} intervals: {report:?}"

@@ -293,7 +293,9 @@ impl<P: Problem + ?Sized> Profile<'_, P> {
         };
         let mut outer: Option<Point> = None;
         let mut c = clamp(g0 + side * Z95 * se);
-        for _ in 0..12 {
+        // consecutive steps that moved the same end of a bracket: past two, bisect
+        let mut same_end: i32 = 0;
+        for _ in 0..16 {
             if budget.limit.is_some_and(|l| budget.spent > l) {
                 return None;
             }
@@ -311,16 +313,18 @@ impl<P: Problem + ?Sized> Profile<'_, P> {
                 return Some(End::Crossed(p.g));
             }
             if z < Z95 {
-                if (p.g - g0) * side > (inner.g - g0) * side {
-                    inner = Point { z, ..p };
-                } else {
+                if (p.g - g0) * side <= (inner.g - g0) * side {
                     // the pin did not move g outward: the profile is flat here
                     return Some(End::Unbounded);
                 }
+                same_end = if outer.is_some() { same_end.max(0) + 1 } else { 0 };
+                inner = Point { z, ..p };
             } else {
+                same_end = if outer.is_some() { same_end.min(0) - 1 } else { 0 };
                 outer = Some(Point { z, ..p });
             }
             c = match &outer {
+                Some(o) if same_end.abs() >= 2 => 0.5 * (inner.g + o.g),
                 // bracketed: interpolate z = 1.96 linearly between the two
                 Some(o) => inner.g + (Z95 - inner.z) * (o.g - inner.g) / (o.z - inner.z),
                 None => {
@@ -336,9 +340,10 @@ impl<P: Problem + ?Sized> Profile<'_, P> {
                 }
             };
         }
-        // not settled within the steps: the nearest bracket end, or unbounded
+        // not settled within the steps: the bracket's outer end (the interval errs wide),
+        // or unbounded
         Some(match outer {
-            Some(o) => End::Crossed(0.5 * (inner.g + o.g)),
+            Some(o) => End::Crossed(o.g),
             None => End::Unbounded,
         })
     }
