@@ -119,7 +119,10 @@ fn cases() -> Vec<Case> {
             truths,
         }
     };
-    let (w, z) = (2.0 * std::f64::consts::PI * t.transient_f_n_hz, t.transient_zeta);
+    let (w, z) = (
+        2.0 * std::f64::consts::PI * t.transient_f_n_hz,
+        t.transient_zeta,
+    );
     let tr = |e: Option<(Effect, Vec<f64>)>, extra: Vec<(&'static str, f64)>| {
         let mut truths = vec![("k1", 1.0 / (w * w)), ("k2", 2.0 * z / w), ("k3", 1.0)];
         truths.extend(extra);
@@ -191,7 +194,10 @@ fn profile_intervals_cover_the_truth_95_percent_of_the_time() {
             let mine: Vec<(bool, f64)> = r.iter().filter(|(p, _)| p == name).map(|x| x.1).collect();
             let c = mine.iter().filter(|b| b.0).count();
             let bias = mine.iter().map(|b| b.1).sum::<f64>() / mine.len() as f64;
-            report.push(format!("{name}: {c}/{} (mean error {bias:+.2} stderr)", mine.len()));
+            report.push(format!(
+                "{name}: {c}/{} (mean error {bias:+.2} stderr)",
+                mine.len()
+            ));
             if (c as f64) < 0.75 * mine.len() as f64 {
                 gross.push(*name);
             }
@@ -253,7 +259,8 @@ fn seal_and_viscous_friction_at_one_speed_are_named_confounded() {
 /// intervals, and the leak fit and `compare` name the pair the section quotes.
 #[test]
 fn the_readme_section_runs_on_the_demo_data() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
     let section = readme
         .split("## How sure is each number")
         .nth(1)
@@ -281,7 +288,10 @@ fn the_readme_section_runs_on_the_demo_data() {
         crate::common::assert_ok(&out);
         outputs.push(String::from_utf8_lossy(&out.stdout).to_string());
     }
-    assert!(outputs[0].contains("95 % interval") && outputs[1].contains("(bound)"), "{outputs:?}");
+    assert!(
+        outputs[0].contains("95 % interval") && outputs[1].contains("(bound)"),
+        "{outputs:?}"
+    );
     for o in &outputs[1..] {
         assert!(
             o.contains("tank volume and leak time constant trade off against each other"),

@@ -52,7 +52,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         super::print(
             &(table(&args.model_file, &model, &c)
                 + &outlier_table(&outliers)
-                + &super::fit_output::confounded_text(&sysid::fit::uncertainty::confounded(&model))
+                + &super::fit_output::confounded_text(&sysid::fit::uncertainty::confounded(
+                    &model,
+                ))
                 + &super::flagged::excluded_table(&excluded)),
         )?;
     }

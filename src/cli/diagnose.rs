@@ -78,7 +78,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         super::print(
             &(table(&args.model_file, &model, &d)
-                + &super::fit_output::confounded_text(&sysid::fit::uncertainty::confounded(&model))
+                + &super::fit_output::confounded_text(&sysid::fit::uncertainty::confounded(
+                    &model,
+                ))
                 + &super::flagged::excluded_table(&excluded)),
         )?;
     }

@@ -132,20 +132,31 @@ impl<P: Problem + ?Sized> Pinned<'_, P> {
         let k = x.len();
         self.evaluations.fetch_add(k + 1, Ordering::Relaxed);
         let column = |c: usize| -> Option<Vec<f64>> {
-            let h = 1e-6 * x[c].abs().max(scales.get(c).copied().unwrap_or(1.0).abs()).max(1e-12);
+            let h = 1e-6
+                * x[c]
+                    .abs()
+                    .max(scales.get(c).copied().unwrap_or(1.0).abs())
+                    .max(1e-12);
             let mut xp = x.to_vec();
             xp[c] += h;
             let mut rp = Vec::with_capacity(m);
             (self.problem.residuals(&xp, &mut rp) && rp.len() == m)
                 .then(|| rp.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect())
         };
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(k.max(1));
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(k.max(1));
         let mut cols: Vec<Option<Vec<f64>>> = vec![None; k];
         std::thread::scope(|s| {
             let handles: Vec<_> = (0..threads)
                 .map(|t| {
                     let column = &column;
-                    s.spawn(move || (t..k).step_by(threads).map(|c| (c, column(c))).collect::<Vec<_>>())
+                    s.spawn(move || {
+                        (t..k)
+                            .step_by(threads)
+                            .map(|c| (c, column(c)))
+                            .collect::<Vec<_>>()
+                    })
                 })
                 .collect();
             for h in handles {
@@ -172,7 +183,11 @@ fn gradient(
 ) -> Option<Vec<f64>> {
     let mut out = Vec::with_capacity(x.len());
     for j in 0..x.len() {
-        let h = 1e-6 * x[j].abs().max(scales.get(j).copied().unwrap_or(1.0).abs()).max(1e-12);
+        let h = 1e-6
+            * x[j]
+                .abs()
+                .max(scales.get(j).copied().unwrap_or(1.0).abs())
+                .max(1e-12);
         let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
         xp[j] += h;
         xm[j] -= h;
@@ -278,7 +293,11 @@ impl<P: Problem + ?Sized> Profile<'_, P> {
         if !(se.is_finite() && se > 0.0) {
             return None;
         }
-        let bound = if side < 0.0 { self.bounds.0 } else { self.bounds.1 };
+        let bound = if side < 0.0 {
+            self.bounds.0
+        } else {
+            self.bounds.1
+        };
         let clamp = |c: f64| {
             if side < 0.0 {
                 c.max(bound)
@@ -317,10 +336,18 @@ impl<P: Problem + ?Sized> Profile<'_, P> {
                     // the pin did not move g outward: the profile is flat here
                     return Some(End::Unbounded);
                 }
-                same_end = if outer.is_some() { same_end.max(0) + 1 } else { 0 };
+                same_end = if outer.is_some() {
+                    same_end.max(0) + 1
+                } else {
+                    0
+                };
                 inner = Point { z, ..p };
             } else {
-                same_end = if outer.is_some() { same_end.min(0) - 1 } else { 0 };
+                same_end = if outer.is_some() {
+                    same_end.min(0) - 1
+                } else {
+                    0
+                };
                 outer = Some(Point { z, ..p });
             }
             c = match &outer {
@@ -415,9 +442,13 @@ mod tests {
         let s2 = f.chi2 / 38.0;
         for b in [lo, hi] {
             let a_only = FixB { d: &p, b };
-            let fa = super::super::solve(&a_only, &[f.params[0]], &SolveOptions::default()).unwrap();
+            let fa =
+                super::super::solve(&a_only, &[f.params[0]], &SolveOptions::default()).unwrap();
             let rise = (fa.chi2 - f.chi2) / s2;
-            assert!((rise - 3.84).abs() < 0.04 * 3.84 + 1e-3, "b = {b}: rise {rise}");
+            assert!(
+                (rise - 3.84).abs() < 0.04 * 3.84 + 1e-3,
+                "b = {b}: rise {rise}"
+            );
         }
     }
 

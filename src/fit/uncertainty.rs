@@ -129,7 +129,8 @@ pub fn attach<P: Problem + ?Sized>(
     robust: bool,
 ) {
     let mut u = summarise(mf);
-    u.confounded.extend(flat_directions(mf, problem, fit, file_values));
+    u.confounded
+        .extend(flat_directions(mf, problem, fit, file_values));
     let asked = method;
     let method = if robust && method != IntervalMethod::None {
         u.note = Some("profiles need the squares loss; covariance intervals instead".into());
@@ -444,12 +445,20 @@ mod tests {
         let names = vec!["V_d".to_string(), "n".to_string()];
         let j = DMatrix::from_fn(50, 2, |r, c| {
             let a = 10.0 * ((r as f64) * 0.3).sin();
-            a * if c == 0 { 1.0 } else { 1.0 + 1e-4 * ((r * 7 % 5) as f64) }
+            a * if c == 0 {
+                1.0
+            } else {
+                1.0 + 1e-4 * ((r * 7 % 5) as f64)
+            }
         });
         let d = directions(&names, &j);
         assert_eq!(d.len(), 1, "{d:?}");
         assert_eq!(d[0].parameters.len(), 2);
-        assert!(d[0].meaning.contains("dead volume and polytropic index"), "{}", d[0].meaning);
+        assert!(
+            d[0].meaning.contains("dead volume and polytropic index"),
+            "{}",
+            d[0].meaning
+        );
     }
 
     #[test]

@@ -393,7 +393,14 @@ pub fn fit_actuator(
         Some(problem.layout.to_file(x).iter().map(|f| f.2).collect())
     };
     let robust = opts.loss != crate::fit::Loss::Squares;
-    super::uncertainty::attach(&mut mf, &problem, &result, &file_values, opts.intervals, robust);
+    super::uncertainty::attach(
+        &mut mf,
+        &problem,
+        &result,
+        &file_values,
+        opts.intervals,
+        robust,
+    );
     mf.data = data_refs(logs.iter().map(|l| (l.path.clone(), l.t.len())))?;
     Ok(ActuatorFit {
         model,

@@ -9,6 +9,7 @@
 //! where `Valve` goes 0 -> 1 (a bounded nuisance parameter: it cannot stand in for a valve
 //! delay). Scored: every force sample, divided by the force noise floor.
 
+mod held;
 mod output;
 mod start;
 use output::model_file;
@@ -339,7 +340,11 @@ pub fn fit_transient(
         for e in &problem.layout.effects {
             for _ in e.params(Kind::Transient) {
                 // line-resonance enters through |f_r|, |zeta_r| (Layout::model)
-                v.push(if *e == Effect::LineResonance { x[j].abs() } else { x[j] });
+                v.push(if *e == Effect::LineResonance {
+                    x[j].abs()
+                } else {
+                    x[j]
+                });
                 j += 1;
             }
         }
@@ -354,66 +359,14 @@ pub fn fit_transient(
         opts.intervals,
         robust,
     );
-    widen_for_held_instants(&mut model_file, &prepared, hold_edges);
-    widen_for_the_plateau(&mut model_file, &prepared, sigma);
+    held::widen_for_held_instants(&mut model_file, &prepared, hold_edges);
+    held::widen_for_the_plateau(&mut model_file, &prepared, sigma);
     Ok(TransientFit {
         model,
         result,
         predictions,
         model_file,
     })
-}
-
-/// With a valve delay the command instants are held (the mid-points of their sample
-/// intervals), so the profile of `tau_d` is conditional on them; the `dt^2 / 12` of
-/// where in its interval each command fell (as in [`conditional_covariance`]) is added
-/// to each half-width in quadrature: `h' = sqrt(h^2 + 1.96^2 dt^2 / 12)`.
-fn widen_for_held_instants(mf: &mut ModelFile, prepared: &[Prepared<'_>], held: bool) {
-    let Some(u) = mf.uncertainty.as_mut().filter(|u| held && u.method == "profile") else {
-        return;
-    };
-    let (Some(iv), Some(v)) = (
-        u.intervals.get_mut("tau_d"),
-        mf.parameters.get("tau_d").map(|p| p.value),
-    ) else {
-        return;
-    };
-    let dt_ms = prepared
-        .iter()
-        .map(|p| (p.edge.t_after - p.edge.t_before) / MS)
-        .sum::<f64>()
-        / prepared.len() as f64;
-    let q = super::profile::Z95 * dt_ms / 12f64.sqrt();
-    let spec = Effect::ValveDelay.params(Kind::Transient)[0];
-    iv.lo = iv.lo.map(|lo| (v - (v - lo).hypot(q)).max(spec.lower));
-    iv.hi = iv.hi.map(|hi| (v + (hi - v).hypot(q)).min(spec.upper));
-}
-
-/// `k3` is relative to the plateaus `f_ref`, estimated from each log's last 15 % (`w_i`
-/// rows) and then held, so its profile is conditional on them. A plateau's relative error
-/// moves `k3` by the same amount; pooled over the logs its variance is
-/// `v_p = sigma^2 / sum_i w_i f_i^2`. Those rows also pull the fitted level the same way,
-/// which takes `2 se^2` back, so each half-width grows in quadrature by
-/// `1.96 sqrt(k3^2 v_p - 2 se^2)` (nothing when that is negative).
-fn widen_for_the_plateau(mf: &mut ModelFile, prepared: &[Prepared<'_>], sigma: f64) {
-    let (Some(u), Some(p)) = (mf.uncertainty.as_mut(), mf.parameters.get("k3")) else {
-        return;
-    };
-    let Some(iv) = u.intervals.get_mut("k3").filter(|_| u.method == "profile") else {
-        return;
-    };
-    let info: f64 = prepared
-        .iter()
-        .map(|p| ((p.log.force.len() - p.edge.index) * 15 / 100) as f64 * p.f_ref * p.f_ref)
-        .sum();
-    let extra = p.value * p.value * sigma * sigma / info - 2.0 * p.stderr * p.stderr;
-    if !(extra > 0.0 && extra.is_finite()) {
-        return;
-    }
-    let q = super::profile::Z95 * extra.sqrt();
-    let v = p.value;
-    iv.lo = iv.lo.map(|lo| (v - (v - lo).hypot(q)).max(0.0));
-    iv.hi = iv.hi.map(|hi| v + (hi - v).hypot(q));
 }
 
 /// The model parameters' covariance given the fitted command instants, plus, for the
