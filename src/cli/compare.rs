@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::diagnose::compare::{compare, Comparison, GroupFit};
+use sysid::diagnose::table::{ResidualTable, TableFormat};
 use sysid::diagnose::Part;
 use sysid::modelfile::ModelFile;
 
@@ -16,6 +17,12 @@ pub struct Args {
     /// length of the stretch searched for the worst fit, s
     #[arg(long, default_value_t = 1.0)]
     pub window: f64,
+    /// also write the residual table, one row per sample (file, line, t, d, v, regime,
+    /// measured and modelled force and pressure, residuals), to FILE: `.csv`, or
+    /// `.parquet` when sysid is built with `--features polars`. An existing FILE is
+    /// replaced (the table is derived output). Columns: docs/FORMATS.md
+    #[arg(long, value_name = "FILE")]
+    pub residuals: Option<PathBuf>,
     #[command(flatten)]
     pub flags: super::flagged::FlagArgs,
     /// print one JSON object instead of tables
@@ -31,6 +38,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.window
         )));
     }
+    if let Some(path) = &args.residuals {
+        TableFormat::of(path)?;
+    }
     let _progress = super::progress::show(args.json);
     let model = ModelFile::load(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
@@ -39,6 +49,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let window = ((args.window / e.dt).round() as usize).max(2);
     let c = compare(&e, window);
     let outliers = sysid::diagnose::outliers::find(&e);
+    let written = match &args.residuals {
+        Some(path) => {
+            let t = ResidualTable::new(model.kind, &e);
+            t.write(path)?;
+            format!("\n  residuals: {} rows written to {}\n", t.rows(), path.display())
+        }
+        None => String::new(),
+    };
     if args.json {
         let mut v = serde_json::to_value(&c)?;
         v["model_file"] = serde_json::json!(args.model_file.display().to_string());
@@ -51,7 +69,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         super::print(
             &(table(&args.model_file, &model, &c)
                 + &outlier_table(&outliers)
-                + &super::flagged::excluded_table(&excluded)),
+                + &super::flagged::excluded_table(&excluded)
+                + &written),
         )?;
     }
     Ok(ExitCode::SUCCESS)

@@ -10,9 +10,12 @@ pub mod custom;
 pub mod engine;
 pub mod evidence;
 pub mod outliers;
+#[cfg(feature = "polars")]
+pub mod parquet;
 pub mod pump;
 pub mod residuals;
 pub mod subject;
+pub mod table;
 pub mod transient;
 
 pub use engine::{diagnose, Candidate, Diagnosis};
