@@ -16,6 +16,7 @@ mod outliers;
 mod progress;
 mod pump;
 mod reader_props;
+mod residual_table;
 mod realworld;
 mod roundtrip;
 mod schema;
