@@ -110,12 +110,14 @@ impl ResidualTable {
                 .map(<[f64]>::to_vec)
         };
         // The pump's speed is its compression speed, -dd/dt; the actuator's is dd/dt.
+        // (`+ 0.0` writes a sample at rest as 0, not -0.)
         let sign = match kind {
             Kind::Pump => -1.0,
             Kind::Actuator | Kind::Transient => 1.0,
         };
-        let v = variable(var::SPEED).map(|s| s.iter().map(|x| sign * x).collect::<Vec<_>>());
-        let sgn_v = variable(var::DIRECTION).map(|s| s.iter().map(|x| sign * x).collect());
+        let flip = |s: Vec<f64>| -> Vec<f64> { s.iter().map(|x| sign * x + 0.0).collect() };
+        let v = variable(var::SPEED).map(flip);
+        let sgn_v = variable(var::DIRECTION).map(flip);
         let p_measured = variable(var::PRESSURE).filter(|_| e.pressure_residual.len() == n);
         let p_model = p_measured.as_ref().map(|p| {
             p.iter()
@@ -291,8 +293,9 @@ mod tests {
     fn pump_columns_are_in_the_physics_convention() {
         let t = ResidualTable::new(Kind::Pump, &evaluation());
         assert_eq!(t.rows(), 3);
-        assert_eq!(t.column("v_mm_s").unwrap(), &[-10.0, -0.0, 10.0]);
-        assert_eq!(t.column("sgn_v").unwrap(), &[-1.0, -0.0, 1.0]);
+        assert_eq!(t.column("v_mm_s").unwrap(), &[-10.0, 0.0, 10.0]);
+        assert_eq!(t.column("sgn_v").unwrap(), &[-1.0, 0.0, 1.0]);
+        assert!(t.column("sgn_v").unwrap()[1].is_sign_positive());
         let pm = t.column("pressure_modelled_kpa").unwrap();
         assert!((pm[2] - 101.7).abs() < 1e-12);
         assert!(t.column("d_mm").unwrap().iter().all(|x| x.is_nan()));
