@@ -43,7 +43,13 @@ impl Table {
     fn numbers(&self, name: &str) -> Vec<f64> {
         self.text(name)
             .iter()
-            .map(|s| if s.is_empty() { f64::NAN } else { s.parse().unwrap() })
+            .map(|s| {
+                if s.is_empty() {
+                    f64::NAN
+                } else {
+                    s.parse().unwrap()
+                }
+            })
             .collect()
     }
 }
@@ -59,8 +65,18 @@ fn pump_set(dir: &Path) -> String {
     assert_ok(&run(
         dir,
         &[
-            "synth", "set", "--kinds", "pump", "--seed", "61", "--pump-target", "100",
-            "--effects", "pump.seal-friction=1.2", "--decimal-slip", "pump_01:400:3",
+            "synth",
+            "set",
+            "--kinds",
+            "pump",
+            "--seed",
+            "61",
+            "--pump-target",
+            "100",
+            "--effects",
+            "pump.seal-friction=1.2",
+            "--decimal-slip",
+            "pump_01:400:3",
         ],
     ));
     let fit = run_json(dir, &["fit-pump", "set", "--out", "f", "--json"]);
@@ -84,7 +100,8 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
     let mut logs: HashMap<String, Vec<String>> = HashMap::new();
     let mut data_rows = 0;
     for name in ["pump_01", "pump_02"] {
-        let text = std::fs::read_to_string(dir.join(format!("set/instron/pump/{name}.csv"))).unwrap();
+        let text =
+            std::fs::read_to_string(dir.join(format!("set/instron/pump/{name}.csv"))).unwrap();
         let lines: Vec<String> = text.lines().map(String::from).collect();
         // Bluehill layout: 4 metadata lines, names, units; data from line 7
         data_rows += lines[6..].iter().filter(|l| !l.trim().is_empty()).count();
@@ -98,7 +115,11 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
         .map(|x| {
             let path = Path::new(x["path"].as_str().unwrap());
             let stem = path.file_stem().unwrap().to_str().unwrap().to_string();
-            (stem, x["lines"][0].as_u64().unwrap(), x["lines"][1].as_u64().unwrap())
+            (
+                stem,
+                x["lines"][0].as_u64().unwrap(),
+                x["lines"][1].as_u64().unwrap(),
+            )
         })
         .collect();
     let left_out: u64 = excluded.iter().map(|(_, a, b)| b - a + 1).sum();
@@ -111,7 +132,9 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
     for i in 0..t.rows.len() {
         let name = Path::new(files[i]).file_stem().unwrap().to_str().unwrap();
         let line = lines[i] as u64;
-        let out = excluded.iter().any(|(f, a, b)| f == name && (*a..=*b).contains(&line));
+        let out = excluded
+            .iter()
+            .any(|(f, a, b)| f == name && (*a..=*b).contains(&line));
         assert!(!out, "{name}:{line} was left out");
         let cell: f64 = logs[name][line as usize - 1]
             .split(',')
@@ -144,21 +167,39 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
     // the same order, written in round-trip form: equal but for summation rounding)
     let rmse_f = c["overall"]["rmse_force_n"].as_f64().unwrap();
     let rmse_p = c["overall"]["rmse_pressure_kpa"].as_f64().unwrap();
-    assert!((rms(&fr) - rmse_f).abs() <= 1e-12 * rmse_f, "{} vs {rmse_f}", rms(&fr));
-    assert!((rms(&pr) - rmse_p).abs() <= 1e-12 * rmse_p, "{} vs {rmse_p}", rms(&pr));
+    assert!(
+        (rms(&fr) - rmse_f).abs() <= 1e-12 * rmse_f,
+        "{} vs {rmse_f}",
+        rms(&fr)
+    );
+    assert!(
+        (rms(&pr) - rmse_p).abs() <= 1e-12 * rmse_p,
+        "{} vs {rmse_p}",
+        rms(&pr)
+    );
 
     // v = dd/dt: the pump shortens while it compresses; the d column agrees
     let (d, v, s) = (t.numbers("d_mm"), t.numbers("v_mm_s"), t.numbers("sgn_v"));
     for i in 1..t.rows.len() {
-        assert!(s[i] == 0.0 || s[i] == v[i].signum(), "row {i}: v {} sgn {}", v[i], s[i]);
+        assert!(
+            s[i] == 0.0 || s[i] == v[i].signum(),
+            "row {i}: v {} sgn {}",
+            v[i],
+            s[i]
+        );
     }
     let falling = (1..t.rows.len())
         .filter(|&i| files[i] == files[i - 1] && v[i] < 0.0)
         .filter(|&i| d[i] < d[i - 1])
         .count();
-    let moving_in = (1..t.rows.len()).filter(|&i| files[i] == files[i - 1] && v[i] < 0.0).count();
+    let moving_in = (1..t.rows.len())
+        .filter(|&i| files[i] == files[i - 1] && v[i] < 0.0)
+        .count();
     // d has 1 um of noise on a 10 mm/s ramp (0.2 mm a sample): nearly every step falls
-    assert!(falling as f64 >= 0.95 * moving_in as f64, "{falling} of {moving_in}");
+    assert!(
+        falling as f64 >= 0.95 * moving_in as f64,
+        "{falling} of {moving_in}"
+    );
     assert!(t.text("regime").iter().all(|r| !r.is_empty()));
 }
 
@@ -177,7 +218,12 @@ fn transient_tables_leave_what_the_kind_lacks_empty() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("rows written to out/r.csv"));
     let t = Table::read(&dir.join("out/r.csv"));
     assert!(!t.rows.is_empty());
-    for name in ["d_mm", "v_mm_s", "pressure_measured_kpa", "pressure_residual_kpa"] {
+    for name in [
+        "d_mm",
+        "v_mm_s",
+        "pressure_measured_kpa",
+        "pressure_residual_kpa",
+    ] {
         assert!(t.text(name).iter().all(|s| s.is_empty()), "{name}");
     }
     for name in ["t_s", "force_residual_n", "t_since_edge_s", "p_tank0_kpa"] {
@@ -221,7 +267,11 @@ fn parquet_reads_back_as_the_csv() {
     let csv = Table::read(&dir.join("r.csv"));
     let file = std::fs::File::open(dir.join("r.parquet")).unwrap();
     let df = ParquetReader::new(file).finish().unwrap();
-    let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
+    let names: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect();
     assert_eq!(names, csv.names);
     assert_eq!(df.height(), csv.rows.len());
     for name in ["file", "regime"] {
@@ -229,8 +279,18 @@ fn parquet_reads_back_as_the_csv() {
         let got: Vec<&str> = col.into_iter().map(|s| s.unwrap()).collect();
         assert_eq!(got, csv.text(name), "{name}");
     }
-    let line: Vec<Option<i64>> = df.column("line").unwrap().i64().unwrap().into_iter().collect();
-    let want: Vec<Option<i64>> = csv.numbers("line").iter().map(|x| Some(*x as i64)).collect();
+    let line: Vec<Option<i64>> = df
+        .column("line")
+        .unwrap()
+        .i64()
+        .unwrap()
+        .into_iter()
+        .collect();
+    let want: Vec<Option<i64>> = csv
+        .numbers("line")
+        .iter()
+        .map(|x| Some(*x as i64))
+        .collect();
     assert_eq!(line, want);
     for name in &csv.names[2..] {
         if name == "regime" {

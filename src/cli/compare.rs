@@ -53,7 +53,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         Some(path) => {
             let t = ResidualTable::new(model.kind, &e);
             t.write(path)?;
-            format!("\n  residuals: {} rows written to {}\n", t.rows(), path.display())
+            format!(
+                "\n  residuals: {} rows written to {}\n",
+                t.rows(),
+                path.display()
+            )
         }
         None => String::new(),
     };

@@ -18,7 +18,10 @@ pub fn to_dataframe(t: &ResidualTable) -> PolarsResult<DataFrame> {
     let mut columns = vec![
         Column::new("file".into(), &t.file),
         Column::new("line".into(), line),
-        Column::new(t.numbers[0].name.as_str().into(), numbers(&t.numbers[0].values)),
+        Column::new(
+            t.numbers[0].name.as_str().into(),
+            numbers(&t.numbers[0].values),
+        ),
         Column::new("regime".into(), &t.regime),
     ];
     columns.extend(

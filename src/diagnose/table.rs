@@ -145,10 +145,15 @@ impl ResidualTable {
                 .iter()
                 .map(|&f| e.files.get(f).cloned().unwrap_or_default())
                 .collect(),
-            line: (0..n).map(|i| e.line.get(i).copied().unwrap_or(0)).collect(),
+            line: (0..n)
+                .map(|i| e.line.get(i).copied().unwrap_or(0))
+                .collect(),
             regime: (0..n)
                 .map(|i| {
-                    let r = e.regime.get(i).and_then(|&r| e.regime_names.get(r as usize));
+                    let r = e
+                        .regime
+                        .get(i)
+                        .and_then(|&r| e.regime_names.get(r as usize));
                     r.cloned().unwrap_or_default()
                 })
                 .collect(),
@@ -156,7 +161,9 @@ impl ResidualTable {
                 .into_iter()
                 .map(|(name, values)| NumberColumn {
                     name: name.to_string(),
-                    values: values.filter(|v| v.len() == n).unwrap_or_else(|| vec![f64::NAN; n]),
+                    values: values
+                        .filter(|v| v.len() == n)
+                        .unwrap_or_else(|| vec![f64::NAN; n]),
                 })
                 .collect(),
         }
@@ -210,11 +217,18 @@ impl ResidualTable {
     /// written in the shortest form that reads back to the same f64; NaN is an empty field.
     pub fn to_csv(&self) -> Vec<u8> {
         let mut w = csv::Writer::from_writer(Vec::new());
-        let number = |x: f64| if x.is_nan() { String::new() } else { x.to_string() };
+        let number = |x: f64| {
+            if x.is_nan() {
+                String::new()
+            } else {
+                x.to_string()
+            }
+        };
         // Writing to memory cannot fail but for a row of the wrong width, which the
         // table's own shape rules out.
         let row = |w: &mut csv::Writer<Vec<u8>>, fields: Vec<String>| {
-            w.write_record(&fields).expect("a table row is written to memory");
+            w.write_record(&fields)
+                .expect("a table row is written to memory");
         };
         row(&mut w, self.names().iter().map(|s| s.to_string()).collect());
         for i in 0..self.rows() {
@@ -319,7 +333,10 @@ mod tests {
 
     #[test]
     fn formats_follow_the_extension() {
-        assert_eq!(TableFormat::of(Path::new("r.CSV")).unwrap(), TableFormat::Csv);
+        assert_eq!(
+            TableFormat::of(Path::new("r.CSV")).unwrap(),
+            TableFormat::Csv
+        );
         assert!(TableFormat::of(Path::new("r.txt")).is_err());
         assert_eq!(
             TableFormat::of(Path::new("r.parquet")).is_ok(),
