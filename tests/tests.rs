@@ -18,6 +18,7 @@ mod plan;
 mod progress;
 mod pump;
 mod reader_props;
+mod residual_table;
 mod realworld;
 mod roundtrip;
 mod schema;

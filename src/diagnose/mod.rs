@@ -10,10 +10,13 @@ pub mod custom;
 pub mod engine;
 pub mod evidence;
 pub mod outliers;
+#[cfg(feature = "polars")]
+pub mod parquet;
 pub mod pump;
 pub mod residuals;
 pub mod signature;
 pub mod subject;
+pub mod table;
 pub mod transient;
 pub mod verdict;
 
