@@ -28,6 +28,7 @@
 
 pub mod dataset;
 pub mod diagnose;
+pub mod effect_file;
 pub mod error;
 pub mod export;
 pub mod fit;

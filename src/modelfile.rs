@@ -253,14 +253,12 @@ impl ModelFile {
 
     /// The effects for people: `"seal-friction, leak"`, or `"baseline"` when there are none.
     pub fn effects_label(&self) -> String {
-        if self.effects.is_empty() {
+        let mut names: Vec<String> = self.effects.iter().map(|e| e.name().to_string()).collect();
+        names.extend(crate::effect_file::record::names(self));
+        if names.is_empty() {
             "baseline".to_string()
         } else {
-            self.effects
-                .iter()
-                .map(|e| e.name())
-                .collect::<Vec<_>>()
-                .join(", ")
+            names.join(", ")
         }
     }
 

@@ -15,6 +15,8 @@ pub struct Args {
     pub dataset: PathBuf,
     #[command(flatten)]
     pub flags: super::flagged::FlagArgs,
+    #[command(flatten)]
+    pub effect_file: super::effect_file::EffectFileArg,
     /// print one JSON object instead of the readable report
     #[arg(long)]
     pub json: bool,
@@ -60,6 +62,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
     let model = ModelFile::load(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
+    let registry = user_registry(&model, &args, &ds)?;
     eprintln!(
         "diagnosing {} on {} {} log(s): fitting every candidate effect ...",
         args.model_file.display(),
@@ -68,7 +71,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     );
     let started = std::time::Instant::now();
     let (subj, excluded) = subject_and_excluded(model.kind, &ds)?;
-    let d = diagnose::diagnose(subj.as_ref(), &model)?;
+    let d = diagnose::engine::diagnose_with(subj.as_ref(), &model, &registry)?;
     eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
     if args.json {
         let mut v = to_json(&args.model_file, &model, &d);
@@ -80,6 +83,29 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         )?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The user effects of the effect file that apply to the model's kind, as candidates.
+fn user_registry(
+    model: &ModelFile,
+    args: &Args,
+    ds: &Dataset,
+) -> anyhow::Result<diagnose::custom::Registry> {
+    let mut registry = diagnose::custom::Registry::new();
+    if let Some(r) = sysid::effect_file::record::records(model)?.first() {
+        return Err(super::bad(format!(
+            "{}: the model has the user effect `{}`; diagnose refits candidates without user effects, so diagnose its parent ({}) instead",
+            args.model_file.display(),
+            r.name,
+            model.parent.as_deref().unwrap_or("the model it was refitted from")
+        )));
+    }
+    if let Some(found) = args.effect_file.find(ds)? {
+        for e in found.file.effects {
+            registry.register(e);
+        }
+    }
+    Ok(registry)
 }
 
 fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::Value {

@@ -15,7 +15,7 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
         "model_file": path.display().to_string(),
         "kind": m.kind.name(),
         "model": m.model,
-        "effects": m.effects.iter().map(|e| e.name()).collect::<Vec<_>>(),
+        "effects": effect_names(m),
         "rmse": m.metrics.rmse,
         "noise_floor": m.metrics.noise_floor,
         "bic": m.metrics.bic,
@@ -29,18 +29,22 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
     })
 }
 
+/// The catalogue's effects and then the user effects of a model file, by name.
+pub fn effect_names(m: &ModelFile) -> Vec<String> {
+    let mut v: Vec<String> = m.effects.iter().map(|e| e.name().to_string()).collect();
+    v.extend(sysid::effect_file::record::names(m));
+    v
+}
+
 /// The same as a table for people.
 pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let effects = if m.effects.is_empty() {
+    let names = effect_names(m);
+    let effects = if names.is_empty() {
         "none".to_string()
     } else {
-        m.effects
-            .iter()
-            .map(|e| e.name())
-            .collect::<Vec<_>>()
-            .join(", ")
+        names.join(", ")
     };
     let _ = writeln!(
         s,

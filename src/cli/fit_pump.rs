@@ -23,9 +23,12 @@ pub struct Args {
     /// start from this model file's parameters, keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
-    /// add this effect to the parent's (`--from`) or to `--effects` (repeatable)
+    /// add this effect to the parent's (`--from`) or to `--effects` (repeatable): a
+    /// catalogue effect or a user effect of the effect file
     #[arg(long, value_name = "NAME")]
     pub add: Vec<String>,
+    #[command(flatten)]
+    pub effect_file: super::effect_file::EffectFileArg,
     /// where model files go (`OUT/pump/vNNNN.json`)
     #[arg(long, default_value = "fits")]
     pub out: PathBuf,
@@ -49,9 +52,27 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ))
     })?;
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let user_lineage = parent
+        .as_ref()
+        .is_some_and(|m| !sysid::effect_file::record::names(m).is_empty());
+    let (ds, found) = if super::effect_file::wants_user(&args.add)
+        || user_lineage
+        || args.effect_file.effect_file.is_some()
+    {
+        let ds = super::open_with(&args.path, Kind::Pump, &args.flags)?;
+        let found = args.effect_file.find(&ds)?;
+        (Some(ds), found)
+    } else {
+        (None, None)
+    };
+    let (add, user_add) = super::effect_file::split_add(Kind::Pump, &args.add, found.as_ref())?;
     let effects =
-        super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &args.add)?;
-    let ds = super::open_with(&args.path, Kind::Pump, &args.flags)?;
+        super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &add)?;
+    let user = super::effect_file::lineage(parent.as_ref(), &user_add, found.as_ref())?;
+    let ds = match ds {
+        Some(ds) => ds,
+        None => super::open_with(&args.path, Kind::Pump, &args.flags)?,
+    };
     let logs = ds.pump_logs()?;
     let start = match (&args.from, &parent) {
         (Some(p), Some(m)) => Some(Start::from_model_file(m, Some(p))),
@@ -78,5 +99,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     })?;
     // the pump's parent travels through the library (its `Start`)
     let file = fit.to_model_file()?;
+    let file = if user.is_empty() {
+        file
+    } else {
+        let subject = sysid::diagnose::pump::PumpSubject::new(logs, ds.rig.clone());
+        super::effect_file::fit(&subject, file, &user, found.as_ref())?
+    };
     super::fit_output::finish(file, None, &ds, &args.loss, &args.out, args.json)
 }

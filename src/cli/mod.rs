@@ -2,6 +2,7 @@
 
 pub mod compare;
 pub mod diagnose;
+pub mod effect_file;
 pub mod export;
 pub mod fit_actuator;
 pub mod fit_output;

@@ -14,7 +14,9 @@ use sysid::validate::Failure;
 pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
     let mut ds = Dataset::open(data)?;
     ds.flagged = m.flag_policy();
-    Ok(match m.kind {
+    let found = super::effect_file::for_refit(m, data)?;
+    let user = super::effect_file::lineage(Some(m), &[], found.as_ref())?;
+    let base = match m.kind {
         Kind::Pump => {
             let model = PumpModelKind::from_name(&m.model)
                 .ok_or_else(|| {
@@ -62,7 +64,12 @@ pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
             }
             fit_transient(&ds.transient_logs()?, &ds.rig, &opts)?.model_file
         }
-    })
+    };
+    if user.is_empty() {
+        return Ok(base);
+    }
+    let subject = super::diagnose::subject(m.kind, &ds)?;
+    super::effect_file::fit(subject.as_ref(), base, &user, found.as_ref())
 }
 
 fn base(p: &str) -> &str {

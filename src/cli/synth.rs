@@ -72,6 +72,12 @@ pub struct Args {
     /// file line LINE of log LOG (`pump_01`); repeatable
     #[arg(long, value_name = "LOG:LINE:ROWS[:CHANNEL]")]
     pub decimal_slip: Vec<String>,
+    /// a force term hidden in the pump and actuator logs, N, in each kind's convention (pump
+    /// compressive, actuator pushing positive): an expression of d (mm), v = dd/dt (mm/s),
+    /// P_c and P_t (kPa gauge), t (s), stroke and A (mm^2), with abs, sqrt, exp, tanh, min,
+    /// max, sgn, e.g. "-(0.8 + 0.01*P_c)*sgn(v)"; repeatable or `;`-separated
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub force_term: Vec<String>,
     /// write into a non-empty folder, replacing its data set
     #[arg(long)]
     pub force: bool,
@@ -302,6 +308,15 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
         }
     }
     defects(args, &mut cfg)?;
+    cfg.force_terms = args
+        .force_term
+        .iter()
+        .flat_map(|t| t.split(';'))
+        .map(str::trim)
+        .filter(|t| !t.is_empty())
+        .map(String::from)
+        .collect();
+    sysid::synth::force_terms::ForceTerms::compile(&cfg.force_terms)?;
     if let Some(p0) = args.ambient {
         if !(p0.is_finite() && p0 > 0.0) {
             return Err(bad(format!(
@@ -453,6 +468,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             ));
         }
         let _ = writeln!(s, "  measurement defects: {}", parts.join("; "));
+    }
+    if !truth.force_terms.is_empty() {
+        let _ = writeln!(
+            s,
+            "  hidden force terms (pump, actuator): {}",
+            truth.force_terms.join("; ")
+        );
     }
     let _ = writeln!(
         s,

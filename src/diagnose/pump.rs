@@ -139,6 +139,7 @@ impl Subject for PumpSubject {
                 p.push(log.p_tank[i] / KPA);
                 time.push(log.t[i]);
             }
+            e.physical.extend_from_slice(&pr.physical);
             dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
         }
         e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));

@@ -67,6 +67,10 @@ pub struct Evaluation {
     pub dt: f64,
     /// whether every log ran at (about) one speed, so that seal and viscous friction are the same offset
     pub single_speed: bool,
+    /// per sample, the variables user effects act through, in the order of
+    /// [`crate::effect_file::formula::VARIABLES`] (d mm, v = dd/dt mm/s, P_c and P_t kPa
+    /// gauge, t s, stroke, A mm^2); empty where the subject gives none
+    pub physical: Vec<[f64; 7]>,
 }
 
 impl Evaluation {

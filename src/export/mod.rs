@@ -84,6 +84,12 @@ impl Source {
 
     /// From a model file already in memory; `path` is what the exports say it came from.
     pub fn new(path: String, file: ModelFile) -> Result<Source> {
+        if let Some(r) = crate::effect_file::record::records(&file)?.first() {
+            return Err(Error::Data(format!(
+                "{path}: the model has the user effect `{}` (force = \"{}\", from {}), which export does not write into C, MATLAB or Python; export its parent without it, or add the term to the exported code by hand",
+                r.name, r.force, r.file
+            )));
+        }
         let model = match file.kind {
             Kind::Pump => Evaluator::Pump(PumpModel::from_model_file(&file)?),
             Kind::Actuator => Evaluator::Actuator(ActuatorModel::from_model_file(&file)?),

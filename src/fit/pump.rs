@@ -211,6 +211,9 @@ pub struct PumpPrediction {
     pub regime: Vec<Regime>,
     /// per stroke: start pressure, measured and predicted knees
     pub strokes: Vec<StrokeInfo>,
+    /// per sample, the variables user effects act through
+    /// ([`crate::effect_file::formula::VARIABLES`]), the chamber pressure the model's
+    pub physical: Vec<[f64; 7]>,
 }
 
 /// Fit a pump model to pump logs.
@@ -243,14 +246,36 @@ pub fn predict(model: &ModelFile, logs: &[PumpLog]) -> Result<Vec<PumpPrediction
         .rig
         .check(std::path::Path::new("rig.toml (in the model file)"))?;
     let prepared = prepare::prepare(logs, &rig)?;
-    match PumpModelKind::from_name(&model.model) {
+    let mut preds = match PumpModelKind::from_name(&model.model) {
         Some(PumpModelKind::Boyle) => boyle::predict(model, &prepared, &rig),
         Some(PumpModelKind::Stagewise) => stagewise::predict(model, &prepared, &rig),
         None => Err(Error::Data(format!(
             "pump model `{}` is not one this sysid evaluates (boyle, stagewise)",
             model.model
         ))),
+    }?;
+    for pr in &mut preds {
+        crate::effect_file::record::add_terms(model, &pr.physical, &mut pr.force)?;
     }
+    Ok(preds)
+}
+
+/// The variables user effects act through, per sample of a prepared log, with the
+/// model's chamber gauge pressure `p_c(i)` (Pa) and active area `area(d)` (m^2).
+pub(crate) fn physical(
+    p: &Prepared,
+    p_c: impl Fn(usize) -> f64,
+    area: impl Fn(f64) -> f64,
+) -> Vec<[f64; 7]> {
+    use crate::effect_file::vars;
+    let stroke = vars::stroke_index(&p.strokes, p.t.len());
+    (0..p.t.len())
+        .map(|i| {
+            // the motion's speed is the compression speed, -dd/dt
+            let v = -p.motion.speed.get(i).copied().unwrap_or(0.0);
+            vars::sample(p.d[i], v, p_c(i), p.p_tank[i], p.t[i], stroke[i], area(p.d[i]))
+        })
+        .collect()
 }
 
 /// Residual summaries: per regime, per file and the RMSEs, from predictions.

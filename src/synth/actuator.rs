@@ -43,12 +43,23 @@ pub(crate) fn simulate_stepped(
     };
     let h = step * (1e-3f64).min(1e-5 / speed);
     let mut rec = Recorder::new(plan.sample_hz, 4);
-    let row = |d: f64, f: f64, p: f64, valve: f64| vec![d - d0, -f, p - p0, valve];
+    // the hidden force terms, from the true state; the actuator's chamber and tank are one
+    // volume once the valve is open (P_c = P_t), the chamber at P0 before
+    let terms = super::force_terms::ForceTerms::compile(&cfg.force_terms).unwrap_or_default();
+    let row = |ts: f64, d: f64, dd: f64, f: f64, p: f64, valve: f64| {
+        let f = if terms.is_empty() {
+            f
+        } else {
+            let p_c = if valve > 0.0 { p } else { p0 };
+            f + terms.at(&crate::effect_file::vars::sample(d, dd, p_c - p0, p - p0, ts, 0.0, a_pa))
+        };
+        vec![d - d0, -f, p - p0, valve]
+    };
 
     // valve shut: the tank alone
     let p_start = p0 + p_t0_kpa * KPA;
     let t_open = plan.shut_s;
-    rec.fill_until(t_open, |ts| row(0.0, 0.0, decay(p_start, p0, ts, tau), 0.0));
+    rec.fill_until(t_open, |ts| row(ts, 0.0, 0.0, 0.0, decay(p_start, p0, ts, tau), 0.0));
     let p_open = decay(p_start, p0, t_open, tau);
     let p_eq = (p_open * v_t + p0 * v_d) / (v_t + v_d);
 
@@ -58,7 +69,7 @@ pub(crate) fn simulate_stepped(
     let mut cur = (t_open, [p_eq]);
     rec.fill_until(t_extend, |ts| {
         cur = (ts, rk4(&hold_rate, cur.0, cur.1, ts, h, &[]));
-        row(0.0, force(cur.1[0], 0.0), cur.1[0], 1.0)
+        row(ts, 0.0, 0.0, force(cur.1[0], 0.0), cur.1[0], 1.0)
     });
     let p_ext = rk4(&hold_rate, cur.0, cur.1, t_extend, h, &[]);
 
@@ -75,7 +86,7 @@ pub(crate) fn simulate_stepped(
         } else {
             speed
         };
-        row(d_of(ts), force(cur.1[0], v), cur.1[0], 1.0)
+        row(ts, d_of(ts), v, force(cur.1[0], v), cur.1[0], 1.0)
     });
     let p_stop = rk4(&ext_rate, cur.0, cur.1, t_stop, h, &[]);
 
@@ -85,7 +96,7 @@ pub(crate) fn simulate_stepped(
     let t_end = t_stop + plan.tail_s.max(1.0 / plan.sample_hz);
     rec.fill_until(t_end + 0.5 / plan.sample_hz, |ts| {
         cur = (ts, rk4(&tail_rate, cur.0, cur.1, ts, h, &[]));
-        row(d_max, force(cur.1[0], 0.0), cur.1[0], 1.0)
+        row(ts, d_max, 0.0, force(cur.1[0], 0.0), cur.1[0], 1.0)
     });
 
     let mut ch = rec.ch.into_iter();

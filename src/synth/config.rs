@@ -43,6 +43,10 @@ pub struct SynthConfig {
     pub nominal: RawRig,
     /// measurement defects hidden in the logs (none by default)
     pub defects: super::defects::Defects,
+    /// force terms hidden in pump and actuator logs, as written (`synth --force-term`,
+    /// [`super::force_terms`]); none by default
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub force_terms: Vec<String>,
 }
 
 impl Default for SynthConfig {
@@ -61,6 +65,7 @@ impl Default for SynthConfig {
             style: WriterStyle::default(),
             nominal: RawRig::default(),
             defects: Default::default(),
+            force_terms: vec![],
         }
     }
 }
@@ -160,6 +165,7 @@ impl SynthConfig {
     /// number of values within its bounds; the rig and plans are physical.
     pub fn check(&self) -> Result<()> {
         let err = |m: String| Err(Error::Data(format!("synth: {m}")));
+        super::force_terms::ForceTerms::compile(&self.force_terms)?;
         if self.kinds.is_empty() {
             return err("no kinds to simulate; pick some of pump, actuator, transient".into());
         }

@@ -18,6 +18,7 @@
 mod actuator;
 pub mod config;
 pub mod defects;
+pub mod force_terms;
 mod files;
 mod integrate;
 pub mod plan;
@@ -271,6 +272,7 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
         nominal_rig: cfg.nominal.clone(),
         noise: cfg.noise.clone(),
         defects: cfg.defects.any().then(|| cfg.defects.clone()),
+        force_terms: cfg.force_terms.clone(),
         logs: logs.iter().map(|l| l.truth.clone()).collect(),
     };
     Ok(SimData { logs, truth })

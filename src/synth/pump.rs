@@ -142,6 +142,16 @@ pub(crate) fn simulate_stepped(
     let mut p_t = p0 + run.p_start_kpa * KPA;
     let mut strokes = Vec::new();
     let push = |d: f64, f: f64, pt: f64| vec![d - d_max, -f, pt - p0];
+    // the hidden force terms, from the true state: time, stroke, d, chamber P (absolute),
+    // compression speed v and tank P_t (absolute)
+    let terms = super::force_terms::ForceTerms::compile(&cfg.force_terms).unwrap_or_default();
+    let with_terms = |f: f64, ts: f64, s: usize, d: f64, p: f64, v: f64, pt: f64| {
+        if terms.is_empty() {
+            return f;
+        }
+        let x = crate::effect_file::vars::sample(d, -v, p - p0, pt - p0, ts, s as f64, pump.g.area(d));
+        f + terms.at(&x)
+    };
     let mut reached = false;
     for s in 0..plan.max_strokes {
         // rest at the top, chamber at P0, tank leaking
@@ -151,8 +161,11 @@ pub(crate) fn simulate_stepped(
             plan.dwell_top_s
         };
         let (t0, pt0) = (t, p_t);
+        // the fitters count a stroke from its compression: the rest before it is the last one's
+        let before = s.saturating_sub(1);
         rec.fill_until(t0 + dwell, |ts| {
-            push(d_max, 0.0, decay(pt0, p0, ts - t0, tau))
+            let pt = decay(pt0, p0, ts - t0, tau);
+            push(d_max, with_terms(0.0, ts, before, d_max, p0, 0.0, pt), pt)
         });
         t += dwell;
         p_t = decay(p_t, p0, dwell, tau);
@@ -189,11 +202,8 @@ pub(crate) fn simulate_stepped(
         rec.fill_until(t_open, |ts| {
             let d = d_of(ts);
             let v = v_c(rec_at(ts, tc));
-            push(
-                d,
-                pump.force(pump.closed_compression(d), d, v),
-                decay(ptc, p0, ts - tc, tau),
-            )
+            let (p, pt) = (pump.closed_compression(d), decay(ptc, p0, ts - tc, tau));
+            push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, pt), pt)
         });
         let kinks = [
             tc + (d_max - pump.g.l1) / speed,
@@ -207,7 +217,8 @@ pub(crate) fn simulate_stepped(
                 cur = (ts, rk4(&rate, cur.0, cur.1, ts, h, &kinks));
                 let d = d_of(ts);
                 let v = v_c(rec_at(ts, tc));
-                push(d, pump.force(cur.1[0] + pump.ph.dp_c, d, v), cur.1[0])
+                let p = cur.1[0] + pump.ph.dp_c;
+                push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, cur.1[0]), cur.1[0])
             });
             p_t = rk4(&rate, cur.0, cur.1, t_bottom, h, &kinks)[0];
             p_chamber_bottom = p_t + pump.ph.dp_c;
@@ -225,21 +236,16 @@ pub(crate) fn simulate_stepped(
             let mut cur = (tb, [ptb]);
             rec.fill_until(tb + plan.dwell_bottom_s, |ts| {
                 cur = (ts, rk4(&rate, cur.0, cur.1, ts, h, &[]));
-                push(
-                    d_min,
-                    pump.force(cur.1[0] + pump.ph.dp_c, d_min, 0.0),
-                    cur.1[0],
-                )
+                let p = cur.1[0] + pump.ph.dp_c;
+                let f = with_terms(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, cur.1[0]);
+                push(d_min, f, cur.1[0])
             });
             p_t = rk4(&rate, cur.0, cur.1, tb + plan.dwell_bottom_s, h, &[])[0];
             p_ch_end = p_t + pump.ph.dp_c;
         } else {
             rec.fill_until(tb + plan.dwell_bottom_s, |ts| {
-                push(
-                    d_min,
-                    pump.force(p_chamber_bottom, d_min, 0.0),
-                    decay(ptb, p0, ts - tb, tau),
-                )
+                let (p, pt) = (p_chamber_bottom, decay(ptb, p0, ts - tb, tau));
+                push(d_min, with_terms(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, pt), pt)
             });
             p_t = decay(ptb, p0, plan.dwell_bottom_s, tau);
             p_ch_end = p_chamber_bottom;
@@ -253,7 +259,8 @@ pub(crate) fn simulate_stepped(
         rec.fill_until(te + stroke_time, |ts| {
             let d = d_min + speed * (ts - te);
             let v = if rec_at(ts, te) { 0.0 } else { -speed };
-            push(d, pump.force(expand(d), d, v), decay(pte, p0, ts - te, tau))
+            let (p, pt) = (expand(d), decay(pte, p0, ts - te, tau));
+            push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, pt), pt)
         });
         t += stroke_time;
         p_t = decay(pte, p0, stroke_time, tau);
@@ -274,8 +281,10 @@ pub(crate) fn simulate_stepped(
     // a last rest at the top, its final sample included
     let (tl, ptl) = (t, p_t);
     let t_end = t + plan.dwell_top_s.max(1.0 / plan.sample_hz);
+    let last = strokes.len().saturating_sub(1);
     rec.fill_until(t_end + 0.5 / plan.sample_hz, |ts| {
-        push(d_max, 0.0, decay(ptl, p0, ts - tl, tau))
+        let pt = decay(ptl, p0, ts - tl, tau);
+        push(d_max, with_terms(0.0, ts, last, d_max, p0, 0.0, pt), pt)
     });
     let p_end = decay(ptl, p0, rec.t.last().copied().unwrap_or(tl) - tl, tau);
     let mut ch = rec.ch.into_iter();

@@ -504,7 +504,19 @@ fn predictions(params: &BoyleParams, prepared: &[Prepared], p_t0: &[f64]) -> Vec
                 })
                 .collect();
             let strokes = stroke_infos(p, &sim.force, &knees, |d| params.geometry.area(d));
+            // the chamber gauge pressure is the force less friction, over the area
+            let g = params.geometry;
+            let physical = super::physical(
+                p,
+                |i| {
+                    let dir = f64::from(p.motion.dir.get(i).copied().unwrap_or(0));
+                    let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
+                    (sim.force[i] - params.f_c * dir - params.c_v * speed) / g.area(p.d[i])
+                },
+                |d| g.area(d),
+            );
             PumpPrediction {
+                physical,
                 path: p.path.clone(),
                 force: sim.force,
                 p_tank: sim.p_tank,

@@ -361,7 +361,18 @@ fn predictions(model: &Stagewise, prepared: &[Prepared]) -> Vec<PumpPrediction> 
                 }
             }
             let strokes = stroke_infos(p, &force, &knees, |d| model.geometry.area(d));
+            // no chamber in the paper's fit: its compression force over the area
+            let g = model.geometry;
+            let physical = super::physical(
+                p,
+                |i| match regime[i] {
+                    Regime::Extension => 0.0,
+                    _ => force[i] / g.area(p.d[i]),
+                },
+                |d| g.area(d),
+            );
             PumpPrediction {
+                physical,
                 path: p.path.clone(),
                 force,
                 p_tank,

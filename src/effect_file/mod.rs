@@ -1,0 +1,232 @@
+//! User-defined effects in a file (issue 9, part 4): `effects.toml` in a data set, or a
+//! file given with `--effect-file`, declares effects that the catalogue
+//! ([`crate::model::Effect`]) does not hold, each an expression of the physical variables
+//! of PHYSICS.md ([`formula::VARIABLES`]) and of its own parameters, compiled once by
+//! `exmex` (no Rust to write). An effect adds its `force` term to the measured force, in
+//! the kind's own convention (pump: compressive positive; actuator: pushing positive), N:
+//!
+//! ```toml
+//! [effects.pressure-friction]
+//! kinds = ["pump"]
+//! force = "-(F0 + k_p * P_c) * sgn(v)"
+//! [effects.pressure-friction.params]
+//! F0  = { unit = "N",     start = 0.5, min = 0.0,  max = 50.0 }
+//! k_p = { unit = "N/kPa", start = 0.0, min = -1.0, max = 1.0 }
+//! ```
+
+pub mod custom;
+pub mod fit;
+pub mod formula;
+pub mod record;
+pub mod vars;
+
+use crate::dataset::Kind;
+use crate::diagnose::custom::CustomParam;
+use crate::model::Effect;
+use crate::{Error, Result};
+use formula::{Formula, FUNCTIONS, VARIABLES};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// The name of the effect file a data set may hold in its root folder.
+pub const FILE_NAME: &str = "effects.toml";
+
+/// The kinds a user effect may apply to: those whose subjects give every variable.
+pub const KINDS: [Kind; 2] = [Kind::Pump, Kind::Actuator];
+
+/// One effect of the file, checked and compiled.
+#[derive(Debug, Clone)]
+pub struct UserEffect {
+    /// its name (`pressure-friction`), as `--add`, model files and `diagnose` show it
+    pub name: String,
+    /// the kinds of test it applies to
+    pub kinds: Vec<Kind>,
+    /// the extra force, N, in the kind's convention
+    pub force: Formula,
+    /// its parameters, in file order of names (alphabetical)
+    pub params: Vec<CustomParam>,
+}
+
+/// A checked effect file.
+#[derive(Debug, Clone)]
+pub struct EffectFile {
+    /// where it was read
+    pub path: PathBuf,
+    /// sha256 of its bytes, hex
+    pub sha256: String,
+    /// its effects, by name
+    pub effects: Vec<UserEffect>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFile {
+    #[serde(default)]
+    effects: BTreeMap<String, RawEffect>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEffect {
+    kinds: Vec<Spanned<String>>,
+    force: Spanned<String>,
+    #[serde(default)]
+    pressure: Option<Spanned<String>>,
+    #[serde(default)]
+    params: BTreeMap<String, Spanned<RawParam>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawParam {
+    unit: String,
+    start: f64,
+    min: f64,
+    max: f64,
+}
+
+/// 1-based line and column of byte `at` in `text`.
+fn line_col(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+struct Checker<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl Checker<'_> {
+    fn at(&self, byte: usize, message: String) -> Error {
+        let (line, column) = line_col(self.text, byte);
+        Error::Parse {
+            path: self.path.to_path_buf(),
+            line,
+            column,
+            message,
+        }
+    }
+
+    /// Where `[effects.NAME]` (or its first key) is declared.
+    fn effect_at(&self, name: &str) -> usize {
+        [format!("[effects.{name}]"), format!("effects.{name}")]
+            .iter()
+            .find_map(|h| self.text.find(h.as_str()))
+            .unwrap_or(0)
+    }
+
+    fn effect(&self, name: &str, raw: RawEffect) -> Result<UserEffect> {
+        let here = self.effect_at(name);
+        if let Some(e) = Effect::from_name(name) {
+            return Err(self.at(here, format!(
+                "effect `{name}`, force = \"{}\": the name clashes with the catalogue's effect `{e}`; give the user effect a name of its own (the catalogue: {})",
+                raw.force.get_ref(),
+                Effect::ALL.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ")
+            )));
+        }
+        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+            return Err(self.at(here, format!("effect `{name}`: a name holds letters, digits, `-` and `_` only")));
+        }
+        let mut kinds = vec![];
+        for k in &raw.kinds {
+            let kind = Kind::ALL.into_iter().find(|x| x.name() == k.get_ref()).filter(|x| KINDS.contains(x));
+            match kind {
+                Some(kind) if !kinds.contains(&kind) => kinds.push(kind),
+                Some(_) => {}
+                None => return Err(self.at(k.span().start, format!(
+                    "effect `{name}`: kind `{}` is not one a user effect applies to (pump, actuator)",
+                    k.get_ref()
+                ))),
+            }
+        }
+        if kinds.is_empty() {
+            return Err(self.at(here, format!("effect `{name}`: `kinds` is empty; say which tests it applies to, e.g. kinds = [\"pump\"]")));
+        }
+        let mut params = vec![];
+        for (p, spec) in &raw.params {
+            let at = spec.span().start;
+            let s = spec.get_ref();
+            let clash = VARIABLES.contains(&p.as_str()) || FUNCTIONS.contains(&p.as_str());
+            if clash {
+                return Err(self.at(at, format!("effect `{name}`: parameter `{p}` clashes with a variable or function of the same name ({}; {}); rename it", VARIABLES.join(", "), FUNCTIONS.join(", "))));
+            }
+            if !(s.min.is_finite() && s.max.is_finite() && s.min < s.max && s.start >= s.min && s.start <= s.max) {
+                return Err(self.at(at, format!("effect `{name}`: parameter `{p}` needs finite min < max with start between them (min {}, start {}, max {})", s.min, s.start, s.max)));
+            }
+            params.push(CustomParam { name: p.clone(), unit: s.unit.clone(), lower: s.min, upper: s.max, start: s.start });
+        }
+        if let Some(p) = &raw.pressure {
+            return Err(self.at(p.span().start, format!(
+                "effect `{name}`: `pressure = \"{}\"`: pressure terms are not fitted by this sysid yet; give the effect a `force` term only",
+                p.get_ref()
+            )));
+        }
+        let names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
+        let expr = raw.force.get_ref();
+        // the expression's first character: one past the opening quote
+        let start = raw.force.span().start + 1;
+        let force = Formula::compile(expr, &names).map_err(|e| {
+            self.at(start + e.offset, format!("effect `{name}`, force = \"{expr}\": {}", e.message))
+        })?;
+        if let Some(k) = (0..names.len()).find(|k| !force.uses_param(*k)) {
+            let at = raw.params[&names[k]].span().start;
+            return Err(self.at(at, format!(
+                "effect `{name}`: parameter `{}` is declared but force = \"{expr}\" does not use it; a parameter the term ignores cannot be fitted: remove it or use it",
+                names[k]
+            )));
+        }
+        Ok(UserEffect { name: name.to_string(), kinds, force, params })
+    }
+}
+
+impl EffectFile {
+    /// Read and check an effect file.
+    pub fn load(path: &Path) -> Result<EffectFile> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let text = String::from_utf8(bytes).map_err(|_| Error::File {
+            path: path.to_path_buf(),
+            message: "not UTF-8 text".into(),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parse and check the text of an effect file; `path` is used in messages.
+    pub fn parse(text: &str, path: &Path) -> Result<EffectFile> {
+        let ck = Checker { path, text };
+        let raw: RawFile = toml::from_str(text).map_err(|e| {
+            let at = e.span().map_or(0, |s| s.start);
+            ck.at(at, e.message().to_string())
+        })?;
+        let effects = raw
+            .effects
+            .into_iter()
+            .map(|(name, e)| ck.effect(&name, e))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(EffectFile {
+            path: path.to_path_buf(),
+            sha256: crate::modelfile::sha256_hex(text.as_bytes()),
+            effects,
+        })
+    }
+
+    /// The effect called `name`.
+    pub fn get(&self, name: &str) -> Option<&UserEffect> {
+        self.effects.iter().find(|e| e.name == name)
+    }
+
+    /// The names of the effects that apply to `kind`.
+    pub fn names_for(&self, kind: Kind) -> Vec<&str> {
+        self.effects
+            .iter()
+            .filter(|e| e.kinds.contains(&kind))
+            .map(|e| e.name.as_str())
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests;

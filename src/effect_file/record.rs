@@ -1,0 +1,205 @@
+//! User effects as a model file records them, in `extra.user_effects`: the formula, its
+//! parameters' units, bounds and starts, the effect file it came from and that file's
+//! sha256. The fitted values sit in the model file's `parameters` under their declared
+//! names, so `report`, `compare` and `history` read them like any other; model files
+//! without user effects load as before.
+
+use super::formula::{Formula, Vars};
+use super::{EffectFile, UserEffect};
+use crate::dataset::Kind;
+use crate::diagnose::custom::CustomParam;
+use crate::modelfile::ModelFile;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The key of `extra` that holds the records.
+pub const KEY: &str = "user_effects";
+
+/// One parameter's declaration, as the effect file gave it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamDecl {
+    /// unit
+    pub unit: String,
+    /// where the fit starts
+    pub start: f64,
+    /// smallest physical value
+    pub min: f64,
+    /// largest physical value
+    pub max: f64,
+}
+
+/// A user effect as a model file records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Record {
+    /// the effect's name
+    pub name: String,
+    /// the kinds it applies to
+    pub kinds: Vec<Kind>,
+    /// the force term, N
+    pub force: String,
+    /// its parameters' declarations
+    pub params: BTreeMap<String, ParamDecl>,
+    /// the effect file, as found (relative to the data set when it is the data set's own)
+    pub file: String,
+    /// sha256 of the effect file's bytes, hex
+    pub sha256: String,
+}
+
+impl Record {
+    /// The record of `effect` from `file`, recorded as `label`.
+    pub fn of(effect: &UserEffect, file: &EffectFile, label: &str) -> Record {
+        Record {
+            name: effect.name.clone(),
+            kinds: effect.kinds.clone(),
+            force: effect.force.text().to_string(),
+            params: effect
+                .params
+                .iter()
+                .map(|p| {
+                    let d = ParamDecl {
+                        unit: p.unit.clone(),
+                        start: p.start,
+                        min: p.lower,
+                        max: p.upper,
+                    };
+                    (p.name.clone(), d)
+                })
+                .collect(),
+            file: label.to_string(),
+            sha256: file.sha256.clone(),
+        }
+    }
+
+    /// The effect compiled again from the record (`path`, the model file, for messages).
+    pub fn compile(&self, path: &Path) -> Result<UserEffect> {
+        let names: Vec<String> = self.params.keys().cloned().collect();
+        let force = Formula::compile(&self.force, &names).map_err(|e| Error::ModelFile {
+            path: path.to_path_buf(),
+            message: format!(
+                "user effect `{}`, force = \"{}\", at character {}: {}",
+                self.name,
+                self.force,
+                e.offset + 1,
+                e.message
+            ),
+        })?;
+        let params = self
+            .params
+            .iter()
+            .map(|(n, d)| CustomParam {
+                name: n.clone(),
+                unit: d.unit.clone(),
+                lower: d.min,
+                upper: d.max,
+                start: d.start,
+            })
+            .collect();
+        Ok(UserEffect {
+            name: self.name.clone(),
+            kinds: self.kinds.clone(),
+            force,
+            params,
+        })
+    }
+}
+
+/// The user effects a model file records (none for files without them).
+pub fn records(m: &ModelFile) -> Result<Vec<Record>> {
+    match m.extra.get(KEY) {
+        None | Some(serde_json::Value::Null) => Ok(vec![]),
+        Some(v) => serde_json::from_value(v.clone()).map_err(|e| Error::ModelFile {
+            path: PathBuf::from(format!("model file v{:04}", m.version)),
+            message: format!("extra.{KEY}: {e}"),
+        }),
+    }
+}
+
+/// Record `effects` (from `file`, recorded as `label`) in `m`, beside any already there.
+pub fn store(m: &mut ModelFile, effects: &[&UserEffect], file: &EffectFile, label: &str) {
+    let mut all = records(m).unwrap_or_default();
+    all.extend(effects.iter().map(|e| Record::of(e, file, label)));
+    if !m.extra.is_object() {
+        m.extra = serde_json::json!({});
+    }
+    m.extra[KEY] = serde_json::to_value(all).expect("records serialise");
+}
+
+/// The names of the user effects `m` records.
+pub fn names(m: &ModelFile) -> Vec<String> {
+    records(m)
+        .unwrap_or_default()
+        .into_iter()
+        .map(|r| r.name)
+        .collect()
+}
+
+/// The user effects a model file records, compiled, each with its fitted parameters.
+pub fn fitted(m: &ModelFile) -> Result<Vec<(UserEffect, Vec<f64>)>> {
+    let here = PathBuf::from(format!("model file v{:04}", m.version));
+    records(m)?
+        .iter()
+        .map(|r| {
+            let e = r.compile(&here)?;
+            let p = e
+                .params
+                .iter()
+                .map(|p| {
+                    m.value(&p.name).ok_or_else(|| Error::ModelFile {
+                        path: here.clone(),
+                        message: format!(
+                            "user effect `{}` has no fitted value of its parameter `{}`",
+                            r.name, p.name
+                        ),
+                    })
+                })
+                .collect::<Result<Vec<f64>>>()?;
+            Ok((e, p))
+        })
+        .collect()
+}
+
+/// Add the terms of the user effects `m` records to a predicted force, sample by sample.
+pub fn add_terms(m: &ModelFile, physical: &[Vars], force: &mut [f64]) -> Result<()> {
+    for (e, p) in fitted(m)? {
+        for (f, x) in force.iter_mut().zip(physical) {
+            *f += e.force.eval(x, &p);
+        }
+    }
+    Ok(())
+}
+
+/// Find the effect file a model file's user effects came from again, for a refit on
+/// `data`: the recorded path relative to the data set, else as recorded; its sha256 must
+/// be the recorded one.
+pub fn find_file(m: &ModelFile, data: &Path) -> Result<Option<EffectFile>> {
+    let recs = records(m)?;
+    let Some(r) = recs.first() else {
+        return Ok(None);
+    };
+    let candidates = [data.join(&r.file), PathBuf::from(&r.file)];
+    let Some(path) = candidates.iter().find(|p| p.is_file()) else {
+        return Err(Error::Data(format!(
+            "the model's user effect `{}` came from the effect file {}, which is neither in {} nor at that path: put it back (or refit with --effect-file)",
+            r.name,
+            r.file,
+            data.display()
+        )));
+    };
+    let file = EffectFile::load(path)?;
+    for r in &recs {
+        if r.sha256 != file.sha256 {
+            return Err(Error::Data(format!(
+                "{}: the effect file has changed since the fit (sha256 {}, the model recorded {}); user effect `{}` may no longer be the one fitted: refit on purpose",
+                path.display(),
+                &file.sha256[..12],
+                &r.sha256[..12.min(r.sha256.len())],
+                r.name
+            )));
+        }
+    }
+    Ok(Some(file))
+}
