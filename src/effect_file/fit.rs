@@ -1,19 +1,16 @@
-//! Fit user effects beside a model: the block coordinate descent of
-//! [`crate::diagnose::custom::fit_custom`] on the model's own data, and the model file
-//! that records them ([`super::record`]) with metrics of model + terms.
+//! Fit user effects beside a model ([`super::joint`]) on the model's own data, and the
+//! model file that records them ([`super::record`]) with metrics of model + terms.
 
 use super::custom::Sum;
 use super::{record, EffectFile, UserEffect};
-use crate::diagnose::custom::{fit_custom, param_table, CustomEffect};
-use crate::diagnose::{Evaluation, Part, Subject};
+use crate::diagnose::custom::{param_table, CustomEffect};
+use crate::diagnose::{Evaluation, Subject};
 use crate::fit::stats;
 use crate::modelfile::{Channels, Metrics, ModelFile, RegimeSummary};
 use crate::{Error, Result};
 
 /// Fit `effects` (from `file`, recorded as `label`) beside `base`, a model fitted with
-/// its catalogue effects on the subject's data: the model is refitted with the terms
-/// taken off the force and the terms' parameters fitted on its residual, in turn, until
-/// they agree. Returns `base`'s file (data, rig, parent) with the refitted parameters,
+/// its catalogue effects on the subject's data, jointly ([`super::joint::fit_joint`]). Returns `base`'s file (data, rig, parent) with the refitted parameters,
 /// the user effects' parameters under their declared names, the records and the
 /// metrics of model + terms.
 pub fn fit_user_effects<S: Subject + ?Sized>(
@@ -43,7 +40,7 @@ pub fn fit_user_effects<S: Subject + ?Sized>(
         }
     }
     let sum = Sum::new(effects.to_vec());
-    let cf = fit_custom(subject, &sum, base, Part::All)?;
+    let cf = super::joint::fit_joint(subject, &sum, base)?;
     let mut out = base.clone();
     out.parameters = cf.model.parameters.clone();
     out.nuisance = cf.model.nuisance.clone();

@@ -17,6 +17,7 @@
 pub mod custom;
 pub mod fit;
 pub mod formula;
+pub mod joint;
 pub mod record;
 pub mod vars;
 

@@ -1,0 +1,162 @@
+//! The joint fit of user-effect parameters `u` and a model's parameters `theta`.
+//!
+//! A user term can be nearly collinear with the model (pressure-dependent friction while
+//! compressing is a larger bore: `P_c (A + k_p)`), and then plain block coordinate
+//! descent (term on the residual, model on the rest, in turn) crawls. Each round here
+//! takes a Gauss-Newton step on `u` with the model's parameters free in the
+//! linearisation, minimising over `(du, dtheta)`
+//!
+//!     sum_i ((r_f,i - term_i(u) - J_u,i du + dR_f,i/dtheta dtheta) / sigma_f)^2
+//!       + sum_i ((r_p,i + dR_p,i/dtheta dtheta) / sigma_p)^2,
+//!
+//! with `dR/dtheta` by forward differences of the model's residuals, and then refits the
+//! model exactly on the force with the term taken off. The standard errors of `u` come
+//! from the same normal matrix, so they carry the correlation with the model.
+
+use crate::diagnose::custom::{terms, CustomEffect};
+use crate::diagnose::{Evaluation, Part, Subject};
+use crate::modelfile::ModelFile;
+use crate::{Error, Result};
+use nalgebra::{DMatrix, DVector};
+
+/// A joint fit: the refitted model, the term's parameters and their standard errors,
+/// and the evaluation of model + term.
+pub struct Joint {
+    /// the model refitted on the force with the term taken off
+    pub model: ModelFile,
+    /// the term's parameters
+    pub params: Vec<f64>,
+    /// their standard errors
+    pub stderr: Vec<f64>,
+    /// residuals of model + term
+    pub evaluation: Evaluation,
+}
+
+/// The term's Jacobian at sample `i`: the effect's own, else central differences.
+fn term_gradient(effect: &dyn CustomEffect, e: &Evaluation, i: usize, u: &[f64], h: &[f64]) -> Vec<f64> {
+    effect.jacobian(e, i, u).unwrap_or_else(|| {
+        (0..u.len())
+            .map(|k| {
+                let (mut a, mut b) = (u.to_vec(), u.to_vec());
+                a[k] += h[k];
+                b[k] -= h[k];
+                (effect.term(e, i, &a) - effect.term(e, i, &b)) / (2.0 * h[k])
+            })
+            .collect()
+    })
+}
+
+/// One Gauss-Newton step on `u` with the model's parameters free: `(du, stderr of u)`.
+fn step<S: Subject + ?Sized>(
+    subject: &S,
+    effect: &dyn CustomEffect,
+    model: &ModelFile,
+    e: &Evaluation,
+    u: &[f64],
+    h: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let names: Vec<String> = model.parameters.keys().cloned().collect();
+    let nf = e.force_residual.len();
+    let use_p = e.pressure_noise.is_finite() && e.pressure_noise > 0.0 && !e.pressure_residual.is_empty();
+    let np = if use_p { e.pressure_residual.len() } else { 0 };
+    let (sf, sp) = (e.force_noise.max(1e-12), e.pressure_noise.max(1e-12));
+    let k = u.len() + names.len();
+    let mut d = DMatrix::<f64>::zeros(nf + np, k);
+    let mut r = DVector::<f64>::zeros(nf + np);
+    let t = terms(effect, e, u);
+    for i in 0..nf {
+        r[i] = (e.force_residual[i] - t[i]) / sf;
+        for (c, g) in term_gradient(effect, e, i, u, h).into_iter().enumerate() {
+            d[(i, c)] = -g / sf;
+        }
+    }
+    for i in 0..np {
+        r[nf + i] = e.pressure_residual[i] / sp;
+    }
+    for (j, name) in names.iter().enumerate() {
+        let mut m = model.clone();
+        let p = m.parameters.get_mut(name).expect("a model parameter");
+        let dv = (p.value.abs() * 1e-5).max(1e-9);
+        p.value += dv;
+        let ep = subject.evaluate(&m, Part::All)?;
+        for i in 0..nf {
+            d[(i, u.len() + j)] = (ep.force_residual[i] - e.force_residual[i]) / (dv * sf);
+        }
+        for i in 0..np {
+            d[(nf + i, u.len() + j)] = (ep.pressure_residual[i] - e.pressure_residual[i]) / (dv * sp);
+        }
+    }
+    let n = d.transpose() * &d;
+    let g = d.transpose() * &r;
+    // scale columns so that the normal matrix is well conditioned before inverting
+    let s = DVector::from_iterator(k, (0..k).map(|c| n[(c, c)].sqrt().max(1e-300)));
+    let ns = DMatrix::from_fn(k, k, |a, b| n[(a, b)] / (s[a] * s[b]));
+    let inv = ns.try_inverse().ok_or_else(|| {
+        Error::NoConvergence(format!(
+            "user effect `{}` cannot be told apart from the model's own parameters on this data",
+            effect.name()
+        ))
+    })?;
+    let delta: Vec<f64> = (0..k)
+        .map(|a| -(0..k).map(|b| inv[(a, b)] * g[b] / s[b]).sum::<f64>() / s[a])
+        .collect();
+    let dof = (nf + np).saturating_sub(k).max(1) as f64;
+    let var = (r.norm_squared() / dof).max(1.0);
+    let se = (0..u.len())
+        .map(|a| (inv[(a, a)] * var).sqrt() / s[a])
+        .collect();
+    Ok((delta[..u.len()].to_vec(), se))
+}
+
+/// Fit `effect` jointly with `start`'s model on the subject's data.
+pub fn fit_joint<S: Subject + ?Sized>(
+    subject: &S,
+    effect: &dyn CustomEffect,
+    start: &ModelFile,
+) -> Result<Joint> {
+    let specs = effect.params();
+    let mut u: Vec<f64> = specs.iter().map(|p| p.start).collect();
+    let h: Vec<f64> = specs
+        .iter()
+        .map(|p| ((p.upper - p.lower).abs() * 1e-6).max(1e-9))
+        .collect();
+    let mut model = start.clone();
+    let mut e = subject.evaluate(&model, Part::All)?;
+    let mut stderr = vec![f64::NAN; u.len()];
+    for _round in 0..8 {
+        let (du, se) = step(subject, effect, &model, &e, &u, &h)?;
+        let settled = du.iter().zip(&se).all(|(d, s)| d.abs() <= 0.05 * s);
+        u = u
+            .iter()
+            .zip(&du)
+            .zip(&specs)
+            .map(|((v, d), p)| (v + d).clamp(p.lower, p.upper))
+            .collect();
+        stderr = se;
+        let offsets = terms(effect, &e, &u);
+        model = subject
+            .adjusted(Part::All, &offsets)
+            .fit(&start.effects, &model, Part::All)?;
+        e = subject.evaluate(&model, Part::All)?;
+        if settled {
+            break;
+        }
+    }
+    if u.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NoConvergence(format!(
+            "user effect `{}` did not converge",
+            effect.name()
+        )));
+    }
+    let t = terms(effect, &e, &u);
+    for ((r, m), t) in e.force_residual.iter_mut().zip(e.force_model.iter_mut()).zip(&t) {
+        *r -= t;
+        *m += t;
+    }
+    Ok(Joint {
+        model,
+        params: u,
+        stderr,
+        evaluation: e,
+    })
+}
