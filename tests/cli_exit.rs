@@ -56,6 +56,7 @@ fn setup(dir: &Path) {
         std::fs::write(p, text).unwrap();
     };
     w("corrupt.json", "{\"schema\": \"sysid-model\", \"kind\": ");
+    w("bad_effects.toml", "[effects.x]\nkinds = [\"pump\"]\nforce = \"F0 * sgn(q)\"\n[effects.x.params]\nF0 = { unit = \"N\", start = 0.5, min = 0.0, max = 5.0 }\n");
     w("notamodel.json", "{\"name\": \"a package.json\"}\n");
     w("garbage.csv", "\u{0}\u{1}\u{2} not a log\n");
     w("limits-bad.toml", "[pump\nV_t = ");
@@ -130,6 +131,13 @@ const ROWS: &[Row] = &[
         "use gauge or absolute",
     ),
     row("synth out-a --ambient=-3", 2, "--ambient"),
+    row("synth out-ft --force-term 2*q", 2, "--force-term"),
+    row("synth out-fs --force-term (d", 2, "syntax error"),
+    row("fit-pump data --effect-file missing.toml", 2, "missing.toml"),
+    row("fit-pump data --effect-file bad_effects.toml --add x", 2, "bad_effects.toml:3:"),
+    row("fit-pump data --add no-such-effect --effect-file bad_effects.toml", 2, "bad_effects.toml"),
+    row("fit-pump data --add no-such-effect", 2, "no-such-effect"),
+    row("diagnose fits/pump/v0001.json data --effect-file missing.toml", 2, "missing.toml"),
     row("synth data --seed 5", 2, "--force"),
     // fit-pump
     row("fit-pump missing", 2, "missing"),

@@ -7,6 +7,7 @@ mod cli_exit;
 mod common;
 mod custom_effect;
 mod diagnose;
+mod effect_file;
 mod export;
 mod export_python;
 mod flagged;

@@ -1,0 +1,121 @@
+//! User-defined effects in a file (issue 9, parts 4 and 7): logs simulated with a force
+//! term the catalogue does not hold (`synth --force-term`), found again through an
+//! `effects.toml`, and the bad inputs of such a file.
+
+use crate::common::{assert_ok, sysid};
+use std::path::Path;
+
+/// The issue's pressure-dependent seal friction, as an effect file declares it.
+const EFFECTS: &str = r#"[effects.pressure-friction]
+kinds = ["pump"]
+force = "-(F0 + k_p * P_c) * sgn(v)"   # extra force, pump convention (compressive +), N
+[effects.pressure-friction.params]
+F0  = { unit = "N",     start = 0.5, min = 0.0,  max = 50.0 }
+k_p = { unit = "N/kPa", start = 0.0, min = -1.0, max = 1.0 }
+"#;
+
+/// The hidden term: friction against the motion (v = dd/dt < 0 compressing, so
+/// -sgn(v) > 0 adds to the compressive force), 0.8 N plus 0.01 N per kPa of chamber pressure.
+const HIDDEN: &str = "-(0.8 + 0.01*P_c)*sgn(v)";
+
+fn run(args: &[&str], cwd: &Path) -> std::process::Output {
+    sysid().args(args).current_dir(cwd).output().unwrap()
+}
+
+fn json(args: &[&str], cwd: &Path) -> serde_json::Value {
+    let out = run(args, cwd);
+    assert_ok(&out);
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn synth(dir: &Path, seed: &str) {
+    let out = run(
+        &["synth", "d", "--kinds", "pump", "--instron-hz", "20", "--seed", seed, "--force-term", HIDDEN],
+        dir,
+    );
+    assert_ok(&out);
+}
+
+fn rmse_over_floor(v: &serde_json::Value) -> f64 {
+    v["rmse"]["force_n"].as_f64().unwrap() / v["noise_floor"]["force_n"].as_f64().unwrap()
+}
+
+#[test]
+fn a_user_effect_in_effects_toml_brings_the_error_to_the_floor_and_recovers_k_p() {
+    for seed in ["3", "8"] {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        synth(dir, seed);
+        let truth: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("d/truth.json")).unwrap()).unwrap();
+        assert_eq!(truth["force_terms"][0], HIDDEN);
+        let base = json(&["fit-pump", "d", "--out", "f", "--json"], dir);
+        let v1 = base["model_file"].as_str().unwrap().to_string();
+        // the catalogue's best guess leaves the pressure-dependent part (errors of 0.1-1 N
+        // against a 0.05 N floor): well above 1.2x the floor
+        let seal = json(&["fit-pump", "d", "--from", &v1, "--add", "seal-friction", "--out", "f", "--json"], dir);
+        assert!(rmse_over_floor(&seal) > 2.0, "seed {seed}: seal-friction already at {:.2}x", rmse_over_floor(&seal));
+        std::fs::write(dir.join("d/effects.toml"), EFFECTS).unwrap();
+        let user = json(&["fit-pump", "d", "--from", &v1, "--add", "pressure-friction", "--out", "f", "--json"], dir);
+        assert_eq!(user["effects"], serde_json::json!(["pressure-friction"]));
+        // the model then holds the physics that made the logs: white noise is left
+        assert!(rmse_over_floor(&user) <= 1.2, "seed {seed}: {:.2}x the floor", rmse_over_floor(&user));
+        let k_p = user["parameters"]["k_p"]["value"].as_f64().unwrap();
+        assert!((k_p - 0.01).abs() <= 0.1 * 0.01, "seed {seed}: k_p = {k_p}");
+        assert_eq!(user["parameters"]["k_p"]["unit"], "N/kPa");
+        if seed == "3" {
+            model_file_with_a_user_effect(dir, user["model_file"].as_str().unwrap());
+        }
+    }
+}
+
+/// (c) The model file works with validate --data, compare, report and history; export refuses it.
+fn model_file_with_a_user_effect(dir: &Path, model: &str) {
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join(model)).unwrap()).unwrap();
+    let rec = &m["extra"]["user_effects"][0];
+    assert_eq!(rec["force"], "-(F0 + k_p * P_c) * sgn(v)");
+    assert_eq!(rec["file"], "effects.toml");
+    assert_eq!(rec["sha256"].as_str().unwrap().len(), 64);
+    std::fs::create_dir_all(dir.join("v/pump")).unwrap();
+    std::fs::copy(dir.join(model), dir.join("v/pump/v0001.json")).unwrap();
+    assert_ok(&run(&["validate", "v", "--data", "d"], dir));
+    let cmp = json(&["compare", model, "d", "--json"], dir);
+    assert!(cmp.is_object());
+    assert_ok(&run(&["report", model, "--out", "rep"], dir));
+    assert_ok(&run(&["history", "f/pump", "--out", "rep"], dir));
+    let ex = run(&["export", model, "--out", "ex"], dir);
+    let err = String::from_utf8_lossy(&ex.stderr);
+    assert_eq!(ex.status.code(), Some(2), "{err}");
+    assert!(err.contains("pressure-friction"), "{err}");
+    // an effect file edited since the fit is not silently refitted with
+    std::fs::write(dir.join("d/effects.toml"), EFFECTS.replace("start = 0.5", "start = 0.6")).unwrap();
+    let out = run(&["validate", "v", "--data", "d"], dir);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("effect file has changed"), "{text}");
+}
+
+#[test]
+fn each_bad_effect_file_exits_2_naming_file_effect_expression_and_position() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = run(&["synth", "d", "--kinds", "pump", "--instron-hz", "10", "--seed", "2"], dir);
+    assert_ok(&out);
+    let cases = [
+        ("unknown-variable", EFFECTS.replace("sgn(v)", "sgn(w)"), "pressure-friction", ":3:"),
+        ("undeclared", EFFECTS.replace("k_p * P_c", "k_q * P_c"), "pressure-friction", ":3:"),
+        ("syntax", EFFECTS.replace("-(F0", "-((F0"), "pressure-friction", ":3:"),
+        ("clash", EFFECTS.replace("pressure-friction", "seal-friction"), "seal-friction", ":1:"),
+    ];
+    for (name, text, effect, line) in cases {
+        let file = format!("{name}.toml");
+        std::fs::write(dir.join(&file), text).unwrap();
+        let out = run(&["fit-pump", "d", "--effect-file", &file, "--add", effect, "--out", "f"], dir);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(&format!("{file}{line}")) && err.contains(effect) && err.contains("force = \""),
+            "{name}: {err}"
+        );
+    }
+}
