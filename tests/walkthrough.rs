@@ -92,3 +92,79 @@ fn the_walkthrough_finds_the_two_hidden_effects_of_the_demo_data() {
     assert!(reports.join("index.html").is_file());
     assert!(reports.join("pump-history.svg").is_file());
 }
+
+/// The commands and the effect file of the README's "When the catalogue has no answer",
+/// in order: `Ok(command words)` or `Err(toml text)`.
+fn catalogue_has_no_answer_section() -> Vec<Result<Vec<String>, String>> {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let start = readme.find("## When the catalogue has no answer").expect("the README section");
+    let body = &readme[start..];
+    let end = body[3..].find("\n## ").map_or(body.len(), |e| e + 3);
+    let mut out = vec![];
+    let mut toml = String::new();
+    for line in body[..end].lines() {
+        let Some(code) = line.strip_prefix("    ") else {
+            if !toml.is_empty() {
+                out.push(Err(std::mem::take(&mut toml)));
+            }
+            continue;
+        };
+        if let Some(cmd) = code.strip_prefix("sysid ") {
+            // a comment starts after two spaces; the words are shell words in double quotes
+            let cmd = cmd.split("  #").next().unwrap();
+            let mut words = vec![];
+            for (i, part) in cmd.split('"').enumerate() {
+                if i % 2 == 1 {
+                    words.push(part.to_string());
+                } else {
+                    words.extend(part.split_whitespace().map(String::from));
+                }
+            }
+            out.push(Ok(words));
+        } else {
+            toml.push_str(code);
+            toml.push('\n');
+        }
+    }
+    if !toml.is_empty() {
+        out.push(Err(toml));
+    }
+    out
+}
+
+#[test]
+fn when_the_catalogue_has_no_answer_an_effect_file_brings_the_error_to_the_floor() {
+    let tmp = tempfile::tempdir().unwrap();
+    let at = |p: &str| p.replace("/tmp/", &format!("{}/", tmp.path().display()));
+    let steps = catalogue_has_no_answer_section();
+    assert!(steps.iter().any(|s| s.is_err()), "the section shows an effects.toml");
+    for step in steps {
+        match step {
+            Ok(words) => {
+                let words: Vec<String> = words.iter().map(|w| at(w)).collect();
+                let out = sysid().args(&words).output().unwrap();
+                assert!(
+                    out.status.success(),
+                    "sysid {}: {}",
+                    words.join(" "),
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            Err(toml) => std::fs::write(tmp.path().join("hidden/effects.toml"), toml).unwrap(),
+        }
+    }
+    let model = |v: u32| -> serde_json::Value {
+        let p = tmp.path().join(format!("hfits/pump/v{v:04}.json"));
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let ratio = |m: &serde_json::Value| {
+        m["metrics"]["rmse"]["force_n"].as_f64().unwrap()
+            / m["metrics"]["noise_floor"]["force_n"].as_f64().unwrap()
+    };
+    // what the section says: seal friction leaves several times the floor, the user
+    // effect reaches it (white noise left: within 1.2x)
+    let (seal, user) = (model(2), model(3));
+    assert!(ratio(&seal) > 3.0, "v0002 at {:.2}x the floor", ratio(&seal));
+    assert!(ratio(&user) <= 1.2, "v0003 at {:.2}x the floor", ratio(&user));
+    assert_eq!(user["extra"]["user_effects"][0]["name"], "pressure-friction");
+}

@@ -28,8 +28,7 @@ impl CustomEffect for UserEffect {
     fn evidence(&self, e: &Evaluation) -> String {
         let _ = e;
         format!(
-            "{}: the user effect force = \"{}\" (from the effect file)",
-            self.name,
+            "the user effect force = \"{}\" (from the effect file)",
             self.force.text()
         )
     }

@@ -91,6 +91,17 @@ fn step<S: Subject + ?Sized>(
     // scale columns so that the normal matrix is well conditioned before inverting
     let s = DVector::from_iterator(k, (0..k).map(|c| n[(c, c)].sqrt().max(1e-300)));
     let ns = DMatrix::from_fn(k, k, |a, b| n[(a, b)] / (s[a] * s[b]));
+    // a user parameter that moves the residuals as one of the model's does cannot be fitted
+    for a in 0..u.len() {
+        if let Some(b) = (u.len()..k).find(|&b| ns[(a, b)].abs() > 0.9999) {
+            return Err(Error::Data(format!(
+                "user effect `{}`: its parameter `{}` changes the residuals exactly as the model's `{}` does, so the two cannot be fitted together; fit the user effect on a model without that parameter's effect (e.g. --from its parent)",
+                effect.name(),
+                effect.params()[a].name,
+                names[b - u.len()]
+            )));
+        }
+    }
     let inv = ns.try_inverse().ok_or_else(|| {
         Error::NoConvergence(format!(
             "user effect `{}` cannot be told apart from the model's own parameters on this data",
