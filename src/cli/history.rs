@@ -73,7 +73,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "model_file": p.display().to_string(),
             "version": m.version,
             "model": m.model,
-            "effects": m.effects.iter().map(|e| e.name()).collect::<Vec<_>>(),
+            "effects": super::fit_output::effect_names(m),
             "parent": m.parent,
             "rmse": m.metrics.rmse,
             "noise_floor": m.metrics.noise_floor,
