@@ -133,11 +133,27 @@ const ROWS: &[Row] = &[
     row("synth out-a --ambient=-3", 2, "--ambient"),
     row("synth out-ft --force-term 2*q", 2, "--force-term"),
     row("synth out-fs --force-term (d", 2, "syntax error"),
-    row("fit-pump data --effect-file missing.toml", 2, "missing.toml"),
-    row("fit-pump data --effect-file bad_effects.toml --add x", 2, "bad_effects.toml:3:"),
-    row("fit-pump data --add no-such-effect --effect-file bad_effects.toml", 2, "bad_effects.toml"),
+    row(
+        "fit-pump data --effect-file missing.toml",
+        2,
+        "missing.toml",
+    ),
+    row(
+        "fit-pump data --effect-file bad_effects.toml --add x",
+        2,
+        "bad_effects.toml:3:",
+    ),
+    row(
+        "fit-pump data --add no-such-effect --effect-file bad_effects.toml",
+        2,
+        "bad_effects.toml",
+    ),
     row("fit-pump data --add no-such-effect", 2, "no-such-effect"),
-    row("diagnose fits/pump/v0001.json data --effect-file missing.toml", 2, "missing.toml"),
+    row(
+        "diagnose fits/pump/v0001.json data --effect-file missing.toml",
+        2,
+        "missing.toml",
+    ),
     row("synth data --seed 5", 2, "--force"),
     // fit-pump
     row("fit-pump missing", 2, "missing"),

@@ -30,7 +30,18 @@ fn json(args: &[&str], cwd: &Path) -> serde_json::Value {
 
 fn synth(dir: &Path, seed: &str) {
     let out = run(
-        &["synth", "d", "--kinds", "pump", "--instron-hz", "20", "--seed", seed, "--force-term", HIDDEN],
+        &[
+            "synth",
+            "d",
+            "--kinds",
+            "pump",
+            "--instron-hz",
+            "20",
+            "--seed",
+            seed,
+            "--force-term",
+            HIDDEN,
+        ],
         dir,
     );
     assert_ok(&out);
@@ -47,19 +58,54 @@ fn a_user_effect_in_effects_toml_brings_the_error_to_the_floor_and_recovers_k_p(
         let dir = tmp.path();
         synth(dir, seed);
         let truth: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("d/truth.json")).unwrap()).unwrap();
+            serde_json::from_str(&std::fs::read_to_string(dir.join("d/truth.json")).unwrap())
+                .unwrap();
         assert_eq!(truth["force_terms"][0], HIDDEN);
         let base = json(&["fit-pump", "d", "--out", "f", "--json"], dir);
         let v1 = base["model_file"].as_str().unwrap().to_string();
         // the catalogue's best guess leaves the pressure-dependent part (errors of 0.1-1 N
         // against a 0.05 N floor): well above 1.2x the floor
-        let seal = json(&["fit-pump", "d", "--from", &v1, "--add", "seal-friction", "--out", "f", "--json"], dir);
-        assert!(rmse_over_floor(&seal) > 2.0, "seed {seed}: seal-friction already at {:.2}x", rmse_over_floor(&seal));
+        let seal = json(
+            &[
+                "fit-pump",
+                "d",
+                "--from",
+                &v1,
+                "--add",
+                "seal-friction",
+                "--out",
+                "f",
+                "--json",
+            ],
+            dir,
+        );
+        assert!(
+            rmse_over_floor(&seal) > 2.0,
+            "seed {seed}: seal-friction already at {:.2}x",
+            rmse_over_floor(&seal)
+        );
         std::fs::write(dir.join("d/effects.toml"), EFFECTS).unwrap();
-        let user = json(&["fit-pump", "d", "--from", &v1, "--add", "pressure-friction", "--out", "f", "--json"], dir);
+        let user = json(
+            &[
+                "fit-pump",
+                "d",
+                "--from",
+                &v1,
+                "--add",
+                "pressure-friction",
+                "--out",
+                "f",
+                "--json",
+            ],
+            dir,
+        );
         assert_eq!(user["effects"], serde_json::json!(["pressure-friction"]));
         // the model then holds the physics that made the logs: white noise is left
-        assert!(rmse_over_floor(&user) <= 1.2, "seed {seed}: {:.2}x the floor", rmse_over_floor(&user));
+        assert!(
+            rmse_over_floor(&user) <= 1.2,
+            "seed {seed}: {:.2}x the floor",
+            rmse_over_floor(&user)
+        );
         let k_p = user["parameters"]["k_p"]["value"].as_f64().unwrap();
         assert!((k_p - 0.01).abs() <= 0.1 * 0.01, "seed {seed}: k_p = {k_p}");
         assert_eq!(user["parameters"]["k_p"]["unit"], "N/kPa");
@@ -71,7 +117,8 @@ fn a_user_effect_in_effects_toml_brings_the_error_to_the_floor_and_recovers_k_p(
 
 /// (c) The model file works with validate --data, compare, report and history; export refuses it.
 fn model_file_with_a_user_effect(dir: &Path, model: &str) {
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join(model)).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join(model)).unwrap()).unwrap();
     let rec = &m["extra"]["user_effects"][0];
     assert_eq!(rec["force"], "-(F0 + k_p * P_c) * sgn(v)");
     assert_eq!(rec["file"], "effects.toml");
@@ -88,7 +135,11 @@ fn model_file_with_a_user_effect(dir: &Path, model: &str) {
     assert_eq!(ex.status.code(), Some(2), "{err}");
     assert!(err.contains("pressure-friction"), "{err}");
     // an effect file edited since the fit is not silently refitted with
-    std::fs::write(dir.join("d/effects.toml"), EFFECTS.replace("start = 0.5", "start = 0.6")).unwrap();
+    std::fs::write(
+        dir.join("d/effects.toml"),
+        EFFECTS.replace("start = 0.5", "start = 0.6"),
+    )
+    .unwrap();
     let out = run(&["validate", "v", "--data", "d"], dir);
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{text}");
@@ -99,22 +150,68 @@ fn model_file_with_a_user_effect(dir: &Path, model: &str) {
 fn each_bad_effect_file_exits_2_naming_file_effect_expression_and_position() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let out = run(&["synth", "d", "--kinds", "pump", "--instron-hz", "10", "--seed", "2"], dir);
+    let out = run(
+        &[
+            "synth",
+            "d",
+            "--kinds",
+            "pump",
+            "--instron-hz",
+            "10",
+            "--seed",
+            "2",
+        ],
+        dir,
+    );
     assert_ok(&out);
     let cases = [
-        ("unknown-variable", EFFECTS.replace("sgn(v)", "sgn(w)"), "pressure-friction", ":3:"),
-        ("undeclared", EFFECTS.replace("k_p * P_c", "k_q * P_c"), "pressure-friction", ":3:"),
-        ("syntax", EFFECTS.replace("-(F0", "-((F0"), "pressure-friction", ":3:"),
-        ("clash", EFFECTS.replace("pressure-friction", "seal-friction"), "seal-friction", ":1:"),
+        (
+            "unknown-variable",
+            EFFECTS.replace("sgn(v)", "sgn(w)"),
+            "pressure-friction",
+            ":3:",
+        ),
+        (
+            "undeclared",
+            EFFECTS.replace("k_p * P_c", "k_q * P_c"),
+            "pressure-friction",
+            ":3:",
+        ),
+        (
+            "syntax",
+            EFFECTS.replace("-(F0", "-((F0"),
+            "pressure-friction",
+            ":3:",
+        ),
+        (
+            "clash",
+            EFFECTS.replace("pressure-friction", "seal-friction"),
+            "seal-friction",
+            ":1:",
+        ),
     ];
     for (name, text, effect, line) in cases {
         let file = format!("{name}.toml");
         std::fs::write(dir.join(&file), text).unwrap();
-        let out = run(&["fit-pump", "d", "--effect-file", &file, "--add", effect, "--out", "f"], dir);
+        let out = run(
+            &[
+                "fit-pump",
+                "d",
+                "--effect-file",
+                &file,
+                "--add",
+                effect,
+                "--out",
+                "f",
+            ],
+            dir,
+        );
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{name}: {err}");
         assert!(
-            err.contains(&format!("{file}{line}")) && err.contains(effect) && err.contains("force = \""),
+            err.contains(&format!("{file}{line}"))
+                && err.contains(effect)
+                && err.contains("force = \""),
             "{name}: {err}"
         );
     }

@@ -96,8 +96,11 @@ fn the_walkthrough_finds_the_two_hidden_effects_of_the_demo_data() {
 /// The commands and the effect file of the README's "When the catalogue has no answer",
 /// in order: `Ok(command words)` or `Err(toml text)`.
 fn catalogue_has_no_answer_section() -> Vec<Result<Vec<String>, String>> {
-    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
-    let start = readme.find("## When the catalogue has no answer").expect("the README section");
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let start = readme
+        .find("## When the catalogue has no answer")
+        .expect("the README section");
     let body = &readme[start..];
     let end = body[3..].find("\n## ").map_or(body.len(), |e| e + 3);
     let mut out = vec![];
@@ -137,7 +140,10 @@ fn when_the_catalogue_has_no_answer_an_effect_file_brings_the_error_to_the_floor
     let tmp = tempfile::tempdir().unwrap();
     let at = |p: &str| p.replace("/tmp/", &format!("{}/", tmp.path().display()));
     let steps = catalogue_has_no_answer_section();
-    assert!(steps.iter().any(|s| s.is_err()), "the section shows an effects.toml");
+    assert!(
+        steps.iter().any(|s| s.is_err()),
+        "the section shows an effects.toml"
+    );
     for step in steps {
         match step {
             Ok(words) => {
@@ -164,7 +170,18 @@ fn when_the_catalogue_has_no_answer_an_effect_file_brings_the_error_to_the_floor
     // what the section says: seal friction leaves several times the floor, the user
     // effect reaches it (white noise left: within 1.2x)
     let (seal, user) = (model(2), model(3));
-    assert!(ratio(&seal) > 3.0, "v0002 at {:.2}x the floor", ratio(&seal));
-    assert!(ratio(&user) <= 1.2, "v0003 at {:.2}x the floor", ratio(&user));
-    assert_eq!(user["extra"]["user_effects"][0]["name"], "pressure-friction");
+    assert!(
+        ratio(&seal) > 3.0,
+        "v0002 at {:.2}x the floor",
+        ratio(&seal)
+    );
+    assert!(
+        ratio(&user) <= 1.2,
+        "v0003 at {:.2}x the floor",
+        ratio(&user)
+    );
+    assert_eq!(
+        user["extra"]["user_effects"][0]["name"],
+        "pressure-friction"
+    );
 }

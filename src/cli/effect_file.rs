@@ -65,7 +65,11 @@ pub fn split_add(
                 return Err(super::bad(format!(
                     "--add {a}: the user effect in {} applies to {} logs, not {}",
                     found.map_or(String::new(), |f| f.file.path.display().to_string()),
-                    e.kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(", "),
+                    e.kinds
+                        .iter()
+                        .map(|k| k.name())
+                        .collect::<Vec<_>>()
+                        .join(", "),
                     kind.name()
                 )))
             }

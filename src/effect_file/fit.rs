@@ -26,10 +26,18 @@ pub fn fit_user_effects<S: Subject + ?Sized>(
                 "user effect `{}` does not apply to {} logs (its kinds: {})",
                 e.name,
                 subject.kind().name(),
-                e.kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(", ")
+                e.kinds
+                    .iter()
+                    .map(|k| k.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )));
         }
-        if let Some(p) = e.params.iter().find(|p| base.parameters.contains_key(&p.name)) {
+        if let Some(p) = e
+            .params
+            .iter()
+            .find(|p| base.parameters.contains_key(&p.name))
+        {
             return Err(Error::Data(format!(
                 "user effect `{}`: its parameter `{}` has the name of one of the model's own ({}); rename it in {}",
                 e.name,

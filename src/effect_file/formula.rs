@@ -13,7 +13,9 @@ use exmex::{FloatOpsFactory, MakeOperators, Operator};
 pub const VARIABLES: [&str; 7] = ["d", "v", "P_c", "P_t", "t", "stroke", "A"];
 
 /// The functions an expression may call beside `+ - * / ^`.
-pub const FUNCTIONS: [&str; 9] = ["abs", "sqrt", "exp", "ln", "tanh", "min", "max", "sgn", "signum"];
+pub const FUNCTIONS: [&str; 9] = [
+    "abs", "sqrt", "exp", "ln", "tanh", "min", "max", "sgn", "signum",
+];
 
 /// Values of [`VARIABLES`] at one sample, in that order.
 pub type Vars = [f64; 7];
@@ -81,7 +83,10 @@ fn find_word(text: &str, name: &str) -> usize {
     while let Some(k) = text[from..].find(name) {
         let at = from + k;
         let before = text[..at].chars().next_back().is_none_or(|c| !word(c));
-        let after = text[at + name.len()..].chars().next().is_none_or(|c| !word(c));
+        let after = text[at + name.len()..]
+            .chars()
+            .next()
+            .is_none_or(|c| !word(c));
         if before && after {
             return at;
         }
@@ -214,7 +219,11 @@ mod tests {
         assert_eq!(f.eval(&x, &[0.8, 0.01]), 1.8);
         x[1] = 0.0;
         assert_eq!(f.eval(&x, &[0.8, 0.01]), 0.0);
-        for text in ["abs(d) + sqrt(A) + exp(t) + tanh(v)", "min(d, v) + max(P_t, 1)", "signum(v)"] {
+        for text in [
+            "abs(d) + sqrt(A) + exp(t) + tanh(v)",
+            "min(d, v) + max(P_t, 1)",
+            "signum(v)",
+        ] {
             let f = Formula::compile(text, &p).unwrap_or_else(|e| panic!("{text}: {e:?}"));
             assert!(f.eval(&[1.0; 7], &[]).is_finite(), "{text}");
         }

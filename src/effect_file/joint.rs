@@ -33,7 +33,13 @@ pub struct Joint {
 }
 
 /// The term's Jacobian at sample `i`: the effect's own, else central differences.
-fn term_gradient(effect: &dyn CustomEffect, e: &Evaluation, i: usize, u: &[f64], h: &[f64]) -> Vec<f64> {
+fn term_gradient(
+    effect: &dyn CustomEffect,
+    e: &Evaluation,
+    i: usize,
+    u: &[f64],
+    h: &[f64],
+) -> Vec<f64> {
     effect.jacobian(e, i, u).unwrap_or_else(|| {
         (0..u.len())
             .map(|k| {
@@ -57,7 +63,8 @@ fn step<S: Subject + ?Sized>(
 ) -> Result<(Vec<f64>, Vec<f64>)> {
     let names: Vec<String> = model.parameters.keys().cloned().collect();
     let nf = e.force_residual.len();
-    let use_p = e.pressure_noise.is_finite() && e.pressure_noise > 0.0 && !e.pressure_residual.is_empty();
+    let use_p =
+        e.pressure_noise.is_finite() && e.pressure_noise > 0.0 && !e.pressure_residual.is_empty();
     let np = if use_p { e.pressure_residual.len() } else { 0 };
     let (sf, sp) = (e.force_noise.max(1e-12), e.pressure_noise.max(1e-12));
     let k = u.len() + names.len();
@@ -83,7 +90,8 @@ fn step<S: Subject + ?Sized>(
             d[(i, u.len() + j)] = (ep.force_residual[i] - e.force_residual[i]) / (dv * sf);
         }
         for i in 0..np {
-            d[(nf + i, u.len() + j)] = (ep.pressure_residual[i] - e.pressure_residual[i]) / (dv * sp);
+            d[(nf + i, u.len() + j)] =
+                (ep.pressure_residual[i] - e.pressure_residual[i]) / (dv * sp);
         }
     }
     let n = d.transpose() * &d;
@@ -160,7 +168,12 @@ pub fn fit_joint<S: Subject + ?Sized>(
         )));
     }
     let t = terms(effect, &e, &u);
-    for ((r, m), t) in e.force_residual.iter_mut().zip(e.force_model.iter_mut()).zip(&t) {
+    for ((r, m), t) in e
+        .force_residual
+        .iter_mut()
+        .zip(e.force_model.iter_mut())
+        .zip(&t)
+    {
         *r -= t;
         *m += t;
     }

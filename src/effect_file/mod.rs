@@ -129,12 +129,22 @@ impl Checker<'_> {
                 Effect::ALL.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ")
             )));
         }
-        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-            return Err(self.at(here, format!("effect `{name}`: a name holds letters, digits, `-` and `_` only")));
+        if name.is_empty()
+            || !name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(self.at(
+                here,
+                format!("effect `{name}`: a name holds letters, digits, `-` and `_` only"),
+            ));
         }
         let mut kinds = vec![];
         for k in &raw.kinds {
-            let kind = Kind::ALL.into_iter().find(|x| x.name() == k.get_ref()).filter(|x| KINDS.contains(x));
+            let kind = Kind::ALL
+                .into_iter()
+                .find(|x| x.name() == k.get_ref())
+                .filter(|x| KINDS.contains(x));
             match kind {
                 Some(kind) if !kinds.contains(&kind) => kinds.push(kind),
                 Some(_) => {}
@@ -155,10 +165,21 @@ impl Checker<'_> {
             if clash {
                 return Err(self.at(at, format!("effect `{name}`: parameter `{p}` clashes with a variable or function of the same name ({}; {}); rename it", VARIABLES.join(", "), FUNCTIONS.join(", "))));
             }
-            if !(s.min.is_finite() && s.max.is_finite() && s.min < s.max && s.start >= s.min && s.start <= s.max) {
+            if !(s.min.is_finite()
+                && s.max.is_finite()
+                && s.min < s.max
+                && s.start >= s.min
+                && s.start <= s.max)
+            {
                 return Err(self.at(at, format!("effect `{name}`: parameter `{p}` needs finite min < max with start between them (min {}, start {}, max {})", s.min, s.start, s.max)));
             }
-            params.push(CustomParam { name: p.clone(), unit: s.unit.clone(), lower: s.min, upper: s.max, start: s.start });
+            params.push(CustomParam {
+                name: p.clone(),
+                unit: s.unit.clone(),
+                lower: s.min,
+                upper: s.max,
+                start: s.start,
+            });
         }
         if let Some(p) = &raw.pressure {
             return Err(self.at(p.span().start, format!(
@@ -171,7 +192,10 @@ impl Checker<'_> {
         // the expression's first character: one past the opening quote
         let start = raw.force.span().start + 1;
         let force = Formula::compile(expr, &names).map_err(|e| {
-            self.at(start + e.offset, format!("effect `{name}`, force = \"{expr}\": {}", e.message))
+            self.at(
+                start + e.offset,
+                format!("effect `{name}`, force = \"{expr}\": {}", e.message),
+            )
         })?;
         if let Some(k) = (0..names.len()).find(|k| !force.uses_param(*k)) {
             let at = raw.params[&names[k]].span().start;
@@ -180,7 +204,12 @@ impl Checker<'_> {
                 names[k]
             )));
         }
-        Ok(UserEffect { name: name.to_string(), kinds, force, params })
+        Ok(UserEffect {
+            name: name.to_string(),
+            kinds,
+            force,
+            params,
+        })
     }
 }
 

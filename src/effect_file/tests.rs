@@ -32,17 +32,31 @@ fn each_bad_input_names_file_effect_expression_and_position() {
         // unknown variable, on line 4 at the `w`
         (GOOD.replace("sgn(v)", "sgn(w)"), "effects.toml:4:", "`w`"),
         // a parameter used but not declared
-        (GOOD.replace("k_p * P_c", "k_q * P_c"), "effects.toml:4:", "`k_q`"),
+        (
+            GOOD.replace("k_p * P_c", "k_q * P_c"),
+            "effects.toml:4:",
+            "`k_q`",
+        ),
         // a syntax error: the unclosed parenthesis
-        (GOOD.replace("-(F0", "-((F0"), "effects.toml:4:", "syntax error"),
+        (
+            GOOD.replace("-(F0", "-((F0"),
+            "effects.toml:4:",
+            "syntax error",
+        ),
     ];
     for (text, at, what) in cases {
         let e = err(&text);
         assert!(e.contains(at) && e.contains(what), "{e}");
-        assert!(e.contains("pressure-friction") && e.contains("force = \""), "{e}");
+        assert!(
+            e.contains("pressure-friction") && e.contains("force = \""),
+            "{e}"
+        );
     }
     let e = err(&GOOD.replace("pressure-friction", "seal-friction"));
-    assert!(e.contains("effects.toml:2:") && e.contains("clashes"), "{e}");
+    assert!(
+        e.contains("effects.toml:2:") && e.contains("clashes"),
+        "{e}"
+    );
     let e = err(&GOOD.replace("kinds = [\"pump\"]", "kinds = [\"pumps\"]"));
     assert!(e.contains("effects.toml:3:") && e.contains("pumps"), "{e}");
     let e = err(&GOOD.replace("k_p * P_c", "0.01 * P_c"));

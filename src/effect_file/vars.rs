@@ -19,5 +19,13 @@ pub fn stroke_index(strokes: &[Stroke], n: usize) -> Vec<f64> {
 /// One sample's variables from SI values: `d` m, `v` = dd/dt m/s, pressures gauge Pa,
 /// `t` s, the stroke index, `A` m^2 (converted to mm, mm/s, kPa, mm^2).
 pub fn sample(d: f64, v: f64, p_c: f64, p_t: f64, t: f64, stroke: f64, a: f64) -> Vars {
-    [d / MM, v / MM, p_c / KPA, p_t / KPA, t, stroke, a / (MM * MM)]
+    [
+        d / MM,
+        v / MM,
+        p_c / KPA,
+        p_t / KPA,
+        t,
+        stroke,
+        a / (MM * MM),
+    ]
 }

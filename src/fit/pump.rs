@@ -273,7 +273,15 @@ pub(crate) fn physical(
         .map(|i| {
             // the motion's speed is the compression speed, -dd/dt
             let v = -p.motion.speed.get(i).copied().unwrap_or(0.0);
-            vars::sample(p.d[i], v, p_c(i), p.p_tank[i], p.t[i], stroke[i], area(p.d[i]))
+            vars::sample(
+                p.d[i],
+                v,
+                p_c(i),
+                p.p_tank[i],
+                p.t[i],
+                stroke[i],
+                area(p.d[i]),
+            )
         })
         .collect()
 }

@@ -51,7 +51,15 @@ pub(crate) fn simulate_stepped(
             f
         } else {
             let p_c = if valve > 0.0 { p } else { p0 };
-            f + terms.at(&crate::effect_file::vars::sample(d, dd, p_c - p0, p - p0, ts, 0.0, a_pa))
+            f + terms.at(&crate::effect_file::vars::sample(
+                d,
+                dd,
+                p_c - p0,
+                p - p0,
+                ts,
+                0.0,
+                a_pa,
+            ))
         };
         vec![d - d0, -f, p - p0, valve]
     };
@@ -59,7 +67,9 @@ pub(crate) fn simulate_stepped(
     // valve shut: the tank alone
     let p_start = p0 + p_t0_kpa * KPA;
     let t_open = plan.shut_s;
-    rec.fill_until(t_open, |ts| row(ts, 0.0, 0.0, 0.0, decay(p_start, p0, ts, tau), 0.0));
+    rec.fill_until(t_open, |ts| {
+        row(ts, 0.0, 0.0, 0.0, decay(p_start, p0, ts, tau), 0.0)
+    });
     let p_open = decay(p_start, p0, t_open, tau);
     let p_eq = (p_open * v_t + p0 * v_d) / (v_t + v_d);
 

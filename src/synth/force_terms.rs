@@ -9,7 +9,8 @@ use crate::effect_file::formula::{Formula, Vars};
 use crate::{Error, Result};
 
 /// The kinds a force term is added to.
-pub const KINDS: [crate::dataset::Kind; 2] = [crate::dataset::Kind::Pump, crate::dataset::Kind::Actuator];
+pub const KINDS: [crate::dataset::Kind; 2] =
+    [crate::dataset::Kind::Pump, crate::dataset::Kind::Actuator];
 
 /// Compiled force terms, summed.
 #[derive(Debug, Clone, Default)]

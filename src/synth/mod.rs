@@ -18,8 +18,8 @@
 mod actuator;
 pub mod config;
 pub mod defects;
-pub mod force_terms;
 mod files;
+pub mod force_terms;
 mod integrate;
 pub mod plan;
 mod pump;

@@ -149,7 +149,8 @@ pub(crate) fn simulate_stepped(
         if terms.is_empty() {
             return f;
         }
-        let x = crate::effect_file::vars::sample(d, -v, p - p0, pt - p0, ts, s as f64, pump.g.area(d));
+        let x =
+            crate::effect_file::vars::sample(d, -v, p - p0, pt - p0, ts, s as f64, pump.g.area(d));
         f + terms.at(&x)
     };
     let mut reached = false;
@@ -218,7 +219,11 @@ pub(crate) fn simulate_stepped(
                 let d = d_of(ts);
                 let v = v_c(rec_at(ts, tc));
                 let p = cur.1[0] + pump.ph.dp_c;
-                push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, cur.1[0]), cur.1[0])
+                push(
+                    d,
+                    with_terms(pump.force(p, d, v), ts, s, d, p, v, cur.1[0]),
+                    cur.1[0],
+                )
             });
             p_t = rk4(&rate, cur.0, cur.1, t_bottom, h, &kinks)[0];
             p_chamber_bottom = p_t + pump.ph.dp_c;
@@ -245,7 +250,11 @@ pub(crate) fn simulate_stepped(
         } else {
             rec.fill_until(tb + plan.dwell_bottom_s, |ts| {
                 let (p, pt) = (p_chamber_bottom, decay(ptb, p0, ts - tb, tau));
-                push(d_min, with_terms(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, pt), pt)
+                push(
+                    d_min,
+                    with_terms(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, pt),
+                    pt,
+                )
             });
             p_t = decay(ptb, p0, plan.dwell_bottom_s, tau);
             p_ch_end = p_chamber_bottom;
