@@ -34,8 +34,9 @@ use toml::Spanned;
 /// The name of the effect file a data set may hold in its root folder.
 pub const FILE_NAME: &str = "effects.toml";
 
-/// The kinds a user effect may apply to: those whose subjects give every variable.
-pub const KINDS: [Kind; 2] = [Kind::Pump, Kind::Actuator];
+/// The kinds a user effect may apply to: those whose fits and diagnosis give every
+/// variable (pump; the actuator's and transient's subjects do not yet).
+pub const KINDS: [Kind; 1] = [Kind::Pump];
 
 /// One effect of the file, checked and compiled.
 #[derive(Debug, Clone)]
@@ -149,8 +150,9 @@ impl Checker<'_> {
                 Some(kind) if !kinds.contains(&kind) => kinds.push(kind),
                 Some(_) => {}
                 None => return Err(self.at(k.span().start, format!(
-                    "effect `{name}`: kind `{}` is not one a user effect applies to (pump, actuator)",
-                    k.get_ref()
+                    "effect `{name}`: kind `{}` is not one a user effect applies to ({}): actuator and transient fits do not take user effects yet",
+                    k.get_ref(),
+                    KINDS.map(|k| k.name()).join(", ")
                 ))),
             }
         }
