@@ -1,6 +1,7 @@
 //! The integration tests: one binary, one module per area (ripgrep's layout).
 
 mod absolute;
+mod band;
 mod actuator;
 mod bounds;
 mod cli_exit;

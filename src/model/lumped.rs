@@ -14,11 +14,13 @@
 //! (`d_dot = 0`) an open valve means the actuator pushes, a shut one the pump holds.
 
 use crate::model::actuator::ActuatorModel;
+use crate::model::band::{self, Band, Stencil, Uncertain};
 use crate::model::pump::PumpModel;
 use crate::model::transient::TransientModel;
 use crate::modelfile::ModelFile;
 use crate::units::MM;
 use crate::Result;
+use std::sync::Arc;
 
 /// The default actuator zero, m: the pump length at which the actuator extension is 0
 /// (4 mm, the bottom of a pump stroke in PHYSICS.md section 1).
@@ -71,6 +73,53 @@ pub struct PneumaticModel<P: PumpForce = PumpModel> {
     /// pump length at which the actuator extension is 0, m (default 4 mm, the bottom of
     /// a pump stroke in PHYSICS.md section 1)
     pub actuator_zero: f64,
+    /// the three files' covariance and the models the band's differences evaluate
+    /// (present when loaded from model files)
+    sensitivity: Option<Arc<Sensitivity>>,
+}
+
+/// The parameters of the three model files, their covariance, and the parts rebuilt with
+/// each parameter moved (what [`PneumaticModel::force_band`] differences).
+#[derive(Debug)]
+struct Sensitivity {
+    params: Uncertain,
+    stencils: Vec<Stencil<Parts>>,
+}
+
+/// The three parts of eq. 9 as one set of model files gives them.
+#[derive(Debug, Clone)]
+struct Parts {
+    pump: PumpModel,
+    actuator: ActuatorModel,
+    transient: TransientModel,
+}
+
+impl Parts {
+    fn of(files: &[ModelFile]) -> Result<Parts> {
+        Ok(Parts {
+            pump: PumpModel::from_model_file(&files[0])?,
+            actuator: ActuatorModel::from_model_file(&files[1])?,
+            transient: TransientModel::from_model_file(&files[2])?,
+        })
+    }
+}
+
+/// Eq. 9 from its parts (see [`PneumaticModel::force`]).
+fn force_of(
+    pump: &impl PumpForce,
+    actuator: &ActuatorModel,
+    transient: &TransientModel,
+    actuator_zero: f64,
+    s: &PneuState,
+) -> f64 {
+    if s.valve_open && s.d_dot >= 0.0 {
+        actuator.force_static_at(s.d - actuator_zero, s.p_tank_gauge)
+            * transient.response(&[s.t_since_open], 0.0, s.p_tank_gauge)[0]
+    } else if s.d_dot > 0.0 {
+        0.0
+    } else {
+        pump.force(s.d, s.d_dot, s.p_tank_gauge)
+    }
 }
 
 impl PneumaticModel<PumpModel> {
@@ -119,11 +168,16 @@ impl PneumaticModel<PumpModel> {
         actuator: &ModelFile,
         transient: &ModelFile,
     ) -> Result<PneumaticModel<PumpModel>> {
-        Ok(PneumaticModel::new(
-            PumpModel::from_model_file(pump)?,
-            ActuatorModel::from_model_file(actuator)?,
-            TransientModel::from_model_file(transient)?,
-        ))
+        let params = Uncertain::of(&[pump, actuator, transient])?;
+        let stencils = params.stencils(Parts::of)?;
+        let Parts {
+            pump,
+            actuator,
+            transient,
+        } = Parts::of(&params.files)?;
+        let mut m = PneumaticModel::new(pump, actuator, transient);
+        m.sensitivity = Some(Arc::new(Sensitivity { params, stencils }));
+        Ok(m)
     }
 }
 
@@ -135,6 +189,7 @@ impl<P: PumpForce> PneumaticModel<P> {
             actuator,
             transient,
             actuator_zero: ACTUATOR_ZERO,
+            sensitivity: None,
         }
     }
 
@@ -155,15 +210,35 @@ impl<P: PumpForce> PneumaticModel<P> {
 
     /// F_pneu, N, pushing the leg apart positive.
     pub fn force(&self, s: &PneuState) -> f64 {
-        if Self::actuator_pushes(s) {
-            self.actuator
-                .force_static_at(s.d - self.actuator_zero, s.p_tank_gauge)
-                * self.delta(s.t_since_open, s.p_tank_gauge)
-        } else if s.d_dot > 0.0 {
-            0.0
-        } else {
-            self.pump.force(s.d, s.d_dot, s.p_tank_gauge)
-        }
+        force_of(
+            &self.pump,
+            &self.actuator,
+            &self.transient,
+            self.actuator_zero,
+            s,
+        )
+    }
+
+    /// The delta-method band of F_pneu at a state (N): `var F = g^T C g`, `g = dF/dtheta`
+    /// by central differences in the parameters of the three model files (file units),
+    /// `C` their covariance (block diagonal: the fits are independent), and the band
+    /// `F +- z sigma` holding probability `level` two-sided (0.95: `z` = 1.96; see
+    /// [`band`](crate::model::band)). It describes the parameters as the files
+    /// hold them: a model changed after loading keeps the files' band.
+    ///
+    /// Fails for a `level` outside (0, 1), or a model assembled with [`Self::new`]
+    /// (no covariance: load it with `from_model_files` or `from_fits_dir`).
+    pub fn force_band(&self, s: &PneuState, level: f64) -> Result<Band> {
+        let z = band::z_of_level(level)?;
+        let sens = self.sensitivity.as_ref().ok_or_else(|| {
+            crate::Error::Data(
+                "this pneumatic model was assembled from parts, without the model files' covariance; load it with PneumaticModel::from_model_files or from_fits_dir for a band".into(),
+            )
+        })?;
+        let zero = self.actuator_zero;
+        Ok(sens.params.band(&sens.stencils, self.force(s), z, |p| {
+            force_of(&p.pump, &p.actuator, &p.transient, zero, s)
+        }))
     }
 
     /// dF_pneu/dd at fixed `d_dot`, valve state and time, N/m.
