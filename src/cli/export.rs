@@ -21,6 +21,11 @@ pub struct Args {
     /// C: evaluate in float instead of double
     #[arg(long)]
     pub float: bool,
+    /// C: `sigma` also writes each model shifted by ±1σ along each principal axis of its
+    /// parameters' covariance (sysid_<kind>_pc<k>_plus/_minus, listed in
+    /// sysid_<kind>_variants.h), for robust-control studies; `none` the nominal only
+    #[arg(long, default_value = "none")]
+    pub variants: String,
 }
 
 /// Run `sysid export`: prints the files written, one a line.
@@ -31,18 +36,25 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.format
         ))
     })?;
+    let variants = export::Variants::from_name(&args.variants).ok_or_else(|| {
+        sysid::Error::Data(format!(
+            "unknown --variants `{}`; use none or sigma",
+            args.variants
+        ))
+    })?;
     let sources = args
         .model_files
         .iter()
         .map(|p| Source::load(p))
         .collect::<Result<Vec<_>, _>>()?;
-    for f in export::export(
+    for f in export::export_with(
         &sources,
         &args.out,
         Options {
             format,
             float: args.float,
         },
+        variants,
     )? {
         super::print(&format!("{}\n", f.display()))?;
     }

@@ -48,8 +48,8 @@ struct Names {
 }
 
 impl Names {
-    fn of(s: &Source, float: bool) -> Names {
-        let stem = s.stem();
+    fn of(stem: &str, float: bool) -> Names {
+        let stem = stem.to_string();
         Names {
             up: stem.to_ascii_uppercase(),
             real: format!("{stem}_real"),
@@ -79,7 +79,13 @@ impl Names {
 
 /// Render the header and source of one model: `[(file name, text); 2]`.
 pub fn render(s: &Source, float: bool) -> Result<Vec<(String, String)>> {
-    let n = Names::of(s, float);
+    render_as(s, &s.stem(), float)
+}
+
+/// [`render`] under another stem (`<stem>.h`, `<stem>.c`, every name prefixed `<stem>_`),
+/// so that several sets of one kind's parameters link into one program.
+pub fn render_as(s: &Source, stem: &str, float: bool) -> Result<Vec<(String, String)>> {
+    let n = Names::of(stem, float);
     let (consts, api_doc, header_body, source_body) = match &s.model {
         Evaluator::Pump(PumpModel::Boyle { params: p, d_max }) => {
             let g = &p.geometry;

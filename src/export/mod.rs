@@ -12,10 +12,13 @@
 //! Each model file becomes `sysid_<kind>.h` + `sysid_<kind>.c` (C) or `sysid_<kind>.m`
 //! (MATLAB); Python writes one module, `sysid_model.py`, for all of them. So one call
 //! exports at most one model of each kind. Every file is written whole or not at all.
+//! The C export can add ±1σ variants of each model for robust-control studies
+//! ([`variants`]).
 
 pub mod c;
 pub mod matlab;
 pub mod python;
+pub mod variants;
 
 use crate::dataset::Kind;
 use crate::model::actuator::ActuatorModel;
@@ -113,9 +116,47 @@ pub struct Options {
     pub float: bool,
 }
 
+/// Which parameter sets an export writes besides the nominal one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Variants {
+    /// the nominal model only
+    #[default]
+    None,
+    /// C only: also the model shifted by ±1σ along each principal axis of its
+    /// parameters' covariance ([`variants`])
+    Sigma,
+}
+
+impl Variants {
+    /// Parse `none` or `sigma`.
+    pub fn from_name(name: &str) -> Option<Variants> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "none" => Some(Variants::None),
+            "sigma" => Some(Variants::Sigma),
+            _ => None,
+        }
+    }
+}
+
 /// Write the exports of `sources` into `out_dir` (created if needed); returns the files
 /// written. Refuses two models of one kind (their files would share a name).
 pub fn export(sources: &[Source], out_dir: &Path, opts: Options) -> Result<Vec<PathBuf>> {
+    export_with(sources, out_dir, opts, Variants::None)
+}
+
+/// [`export`], with the `variants` asked for. Every file is rendered before any is
+/// written, so a model that has no covariance to shift along writes nothing.
+pub fn export_with(
+    sources: &[Source],
+    out_dir: &Path,
+    opts: Options,
+    variants: Variants,
+) -> Result<Vec<PathBuf>> {
+    if variants == Variants::Sigma && opts.format != Format::C {
+        return Err(Error::Data(
+            "--variants sigma is written for --format c only; export the variants as C, or leave --variants off".into(),
+        ));
+    }
     let mut kinds = vec![];
     for s in sources {
         if kinds.contains(&s.file.kind) {
@@ -139,6 +180,9 @@ pub fn export(sources: &[Source], out_dir: &Path, opts: Options) -> Result<Vec<P
             Format::C => rendered.extend(c::render(s, opts.float)?),
             Format::Matlab => rendered.push(matlab::render(s)?),
             Format::Python => {}
+        }
+        if variants == Variants::Sigma {
+            rendered.extend(variants::render(s, opts.float)?);
         }
     }
     let mut written = vec![];

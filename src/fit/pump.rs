@@ -243,9 +243,25 @@ pub fn predict(model: &ModelFile, logs: &[PumpLog]) -> Result<Vec<PumpPrediction
         .rig
         .check(std::path::Path::new("rig.toml (in the model file)"))?;
     let prepared = prepare::prepare(logs, &rig)?;
+    predict_prepared(model, &prepared, &rig)
+}
+
+/// Segment pump logs into strokes once, for [`predict_prepared`] (what [`predict`] does
+/// on each call).
+pub fn prepare_logs(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
+    prepare::prepare(logs, rig)
+}
+
+/// [`predict`] over logs already segmented ([`prepare_logs`]): a report's band predicts
+/// a dozen parameter sets over the same logs.
+pub fn predict_prepared(
+    model: &ModelFile,
+    prepared: &[Prepared],
+    rig: &Rig,
+) -> Result<Vec<PumpPrediction>> {
     match PumpModelKind::from_name(&model.model) {
-        Some(PumpModelKind::Boyle) => boyle::predict(model, &prepared, &rig),
-        Some(PumpModelKind::Stagewise) => stagewise::predict(model, &prepared, &rig),
+        Some(PumpModelKind::Boyle) => boyle::predict(model, prepared, rig),
+        Some(PumpModelKind::Stagewise) => stagewise::predict(model, prepared, rig),
         None => Err(Error::Data(format!(
             "pump model `{}` is not one this sysid evaluates (boyle, stagewise)",
             model.model

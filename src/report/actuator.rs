@@ -1,10 +1,11 @@
 //! The actuator report's figures: measured and modelled force against d for each initial
-//! tank pressure, the force residuals against d, and the tank pressure against d (it pins
+//! tank pressure (the model over its 95 % band from the parameters' covariance), the force residuals against d, and the tank pressure against d (it pins
 //! each log's `P_t0` and shows the equalisation drop a dead volume causes).
 
 use crate::dataset::Dataset;
 use crate::fit::actuator::predict_actuator;
 use crate::modelfile::ModelFile;
+use crate::report::band;
 use crate::report::figure::{thin, write_atomic};
 use crate::report::{Figure, Series};
 use crate::units::{KPA, MM};
@@ -36,8 +37,23 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
         "d (mm)",
         "tank pressure, gauge (kPa)",
     );
+    // the band of each predicted force, log after log (left off when the model cannot
+    // be re-run with its parameters moved: the figures do not depend on it)
+    let flat = |ps: Vec<crate::fit::actuator::ActuatorPrediction>| {
+        ps.into_iter().flat_map(|p| p.force).collect()
+    };
+    let bands = band::bands(model, |m| predict_actuator(m, &logs).map(flat)).ok();
+    let mut at = 0;
     for (i, p) in preds.iter().enumerate() {
         let c = i + 1;
+        if let Some(b) = &bands {
+            let mine = &b[at..at + p.t.len()];
+            // one legend entry stands for the band of every log
+            let name = if i == 0 { band::legend(b, "N") } else { String::new() };
+            let pts = (p.edge..p.t.len()).map(|j| (p.d[j] / MM, mine[j])).collect();
+            force.shades.push(band::shade(name, pts, MAX_POINTS, c));
+            at += p.t.len();
+        }
         let name = p.regime[p.edge].clone();
         let open = p.edge..p.t.len();
         let pts = |y: &[f64], scale: f64| {

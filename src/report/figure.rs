@@ -1,4 +1,5 @@
-//! One chart: labelled axes, a legend, and series drawn as lines or dots.
+//! One chart: labelled axes, a legend, series drawn as lines or dots, and shaded bands
+//! beneath them (a model's uncertainty band).
 
 use crate::{Error, Result};
 use plotters::prelude::*;
@@ -47,6 +48,57 @@ impl Series {
     }
 }
 
+/// A shaded band around a curve, drawn beneath the series: for each x, the band's lower
+/// and upper ends.
+#[derive(Debug, Clone)]
+pub struct Shade {
+    /// legend text; empty for none (one entry can stand for several shades)
+    pub name: String,
+    /// (x, lo, hi) in order; a NaN or a turn in the direction of x (the next stroke)
+    /// starts a new piece
+    pub points: Vec<(f64, f64, f64)>,
+    /// palette index, as [`Series::color`]
+    pub color: usize,
+}
+
+impl Shade {
+    /// The polygons of the band, one a piece: the upper ends forward, the lower back.
+    fn pieces(&self) -> Vec<Vec<(f64, f64)>> {
+        let mut out = vec![];
+        let mut run: Vec<(f64, f64, f64)> = vec![];
+        let mut dir = 0.0f64;
+        let mut close = |run: &mut Vec<(f64, f64, f64)>| {
+            if run.len() >= 2 {
+                let mut poly: Vec<(f64, f64)> = run.iter().map(|p| (p.0, p.2)).collect();
+                poly.extend(run.iter().rev().map(|p| (p.0, p.1)));
+                out.push(poly);
+            }
+            run.clear();
+        };
+        for &p in &self.points {
+            if !(p.0.is_finite() && p.1.is_finite() && p.2.is_finite()) {
+                close(&mut run);
+                dir = 0.0;
+                continue;
+            }
+            if let Some(last) = run.last().copied() {
+                let step = p.0 - last.0;
+                if step * dir < 0.0 {
+                    close(&mut run);
+                    run.push(last);
+                    dir = 0.0;
+                }
+                if step != 0.0 {
+                    dir = step.signum();
+                }
+            }
+            run.push(p);
+        }
+        close(&mut run);
+        out
+    }
+}
+
 /// A chart.
 #[derive(Debug, Clone, Default)]
 pub struct Figure {
@@ -60,6 +112,8 @@ pub struct Figure {
     pub series: Vec<Series>,
     /// horizontal reference lines (y, legend text), e.g. a noise floor
     pub hlines: Vec<(f64, String)>,
+    /// shaded bands, drawn beneath the series
+    pub shades: Vec<Shade>,
 }
 
 /// The palette: data in dark grey, models and regimes in distinct colours.
@@ -78,7 +132,7 @@ pub fn color(i: usize) -> RGBColor {
 }
 
 /// Keep at most `max` points, evenly strided (SVGs of 100k points are slow to open).
-pub fn thin(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
+pub fn thin<T>(points: Vec<T>, max: usize) -> Vec<T> {
     if points.len() <= max || max == 0 {
         return points;
     }
@@ -128,6 +182,14 @@ impl Figure {
             y0 = y0.min(*y);
             y1 = y1.max(*y);
         }
+        for &(x, lo, hi) in self.shades.iter().flat_map(|s| &s.points) {
+            if x.is_finite() && lo.is_finite() && hi.is_finite() {
+                x0 = x0.min(x);
+                x1 = x1.max(x);
+                y0 = y0.min(lo);
+                y1 = y1.max(hi);
+            }
+        }
         if !x0.is_finite() {
             return ((0.0, 1.0), (0.0, 1.0));
         }
@@ -161,6 +223,18 @@ impl Figure {
                 .light_line_style(RGBColor(235, 235, 235))
                 .draw()
                 .map_err(|x| e(&x))?;
+            for shade in &self.shades {
+                let c = color(shade.color);
+                let fill = c.mix(0.25).filled();
+                let ann = chart
+                    .draw_series(shade.pieces().into_iter().map(|p| Polygon::new(p, fill)))
+                    .map_err(|x| e(&x))?;
+                if !shade.name.is_empty() {
+                    ann.label(&shade.name).legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 18, y + 5)], c.mix(0.25).filled())
+                    });
+                }
+            }
             for s in &self.series {
                 let c = color(s.color);
                 match s.style {
@@ -208,7 +282,7 @@ impl Figure {
                         PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1))
                     });
             }
-            if !self.series.is_empty() {
+            if !self.series.is_empty() || !self.shades.is_empty() {
                 chart
                     .configure_series_labels()
                     .background_style(WHITE.mix(0.85))
@@ -269,5 +343,25 @@ mod tests {
         ] {
             assert!(svg.contains(s), "missing {s}");
         }
+    }
+
+    #[test]
+    fn a_band_splits_where_x_turns_and_draws_beneath_with_its_legend() {
+        let out = (0..5).map(|i| (i as f64, -1.0, 1.0));
+        let back = (0..5).rev().map(|i| (i as f64 + 0.5, 0.0, 2.0));
+        let shade = Shade {
+            name: "model 95 % band".into(),
+            points: out.chain(back).collect(),
+            color: 1,
+        };
+        let pieces = shade.pieces();
+        // out to 4.5, then back from 4.5: each piece its upper ends forward, lower back
+        assert_eq!(pieces.iter().map(Vec::len).collect::<Vec<_>>(), [12, 10]);
+        assert_eq!((pieces[0][0], pieces[0][11]), ((0.0, 1.0), (0.0, -1.0)));
+        assert_eq!(pieces[1][0], (4.5, 2.0));
+        let mut f = Figure::new("t", "x", "y");
+        f.shades.push(shade);
+        let svg = f.to_svg(600, 400).unwrap();
+        assert!(svg.contains("model 95 % band") && svg.contains("<polygon"), "{svg}");
     }
 }

@@ -1,7 +1,8 @@
 //! The pump report's figures: force against d (measured, and the model coloured by
-//! regime), residuals against d and against time, tank pressure logged against
+//! regime over its 95 % band from the parameters' covariance), residuals against d and against time, tank pressure logged against
 //! predicted, and the knee d_C per stroke against the tank pressure.
 
+use super::band;
 use super::figure::thin;
 use super::{Figure, Series};
 use crate::dataset::Dataset;
@@ -13,6 +14,8 @@ use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
 const MAX_POINTS: usize = 4000;
+/// The band's palette index: apart from the regimes' (1 to 5).
+const BAND_COLOR: usize = 7;
 
 /// Draw the pump figures for `model` against `data` into `out_dir`; returns the files written.
 pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>> {
@@ -39,6 +42,25 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     force
         .series
         .push(Series::dots("measured", thin(measured, MAX_POINTS), 0));
+    // the band of the predicted force (left off when the model cannot be re-run with
+    // its parameters moved: the figures do not depend on it)
+    let flat = |ps: Vec<crate::fit::pump::PumpPrediction>| ps.into_iter().flat_map(|p| p.force).collect();
+    let banded = |rig: &crate::rig::Rig| {
+        let prepared = crate::fit::pump::prepare_logs(&logs, rig)?;
+        band::bands(model, |m| {
+            crate::fit::pump::predict_prepared(m, &prepared, rig).map(flat)
+        })
+    };
+    let rig = model.rig.check(Path::new("rig.toml (in the model file)"));
+    if let Ok(bands) = rig.and_then(|r| banded(&r)) {
+        let d = logs.iter().flat_map(|l| l.d.iter().map(|d| d / MM));
+        force.shades.push(band::shade(
+            band::legend(&bands, "N"),
+            d.zip(bands.iter().copied()).collect(),
+            MAX_POINTS,
+            BAND_COLOR,
+        ));
+    }
     let mut res_d = Figure::new(
         title("residual against length"),
         "pump length d (mm)",

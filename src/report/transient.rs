@@ -1,11 +1,12 @@
 //! The transient report's figures: the step responses per tank pressure, raw and
-//! normalised, model over data with the residual below, and the residual's spectrum
+//! normalised, model (over its 95 % band from the parameters' covariance) over data with the residual below, and the residual's spectrum
 //! (a plain periodogram, where a line resonance shows as a peak).
 
 use crate::dataset::Dataset;
 use crate::fit::transient::{predict_transient, spectrum};
 use crate::modelfile::ModelFile;
 use crate::report::actuator::index_html;
+use crate::report::band;
 use crate::report::figure::{thin, write_atomic};
 use crate::report::{Figure, Series};
 use crate::units::{KPA, MS};
@@ -41,8 +42,33 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
         "frequency (Hz)",
         "periodogram (N^2)",
     );
+    // the band of each predicted response, log after log (left off when the model
+    // cannot be re-run with its parameters moved: the figures do not depend on it)
+    let flat = |ps: Vec<crate::fit::transient::TransientPrediction>| {
+        ps.into_iter().flat_map(|p| p.force).collect()
+    };
+    let bands = band::bands(model, |m| predict_transient(m, &logs).map(flat)).ok();
+    let (mut at, mut norm_all) = (0, vec![]);
     for (i, p) in preds.iter().enumerate() {
         let c = i + 1;
+        if let Some(b) = &bands {
+            let mine = &b[at..at + p.t.len()];
+            let x = |j: usize| (p.t[j] - p.t_c) / MS;
+            // one legend entry stands for the band of every log
+            let name = if i == 0 { band::legend(b, "N") } else { String::new() };
+            let raw_pts = (0..p.t.len()).map(|j| (x(j), mine[j])).collect();
+            raw.shades.push(band::shade(name, raw_pts, MAX_POINTS, c));
+            let scaled = |v: &crate::model::band::Band| crate::model::band::Band {
+                nominal: v.nominal / p.f_ref,
+                lo: v.lo / p.f_ref,
+                hi: v.hi / p.f_ref,
+                sigma: v.sigma / p.f_ref.abs(),
+            };
+            norm_all.extend(mine.iter().map(scaled));
+            let norm_pts = (0..p.t.len()).map(|j| (x(j), scaled(&mine[j]))).collect();
+            norm.shades.push(band::shade(String::new(), norm_pts, MAX_POINTS, c));
+            at += p.t.len();
+        }
         let name = if p.p_t0_gauge.is_finite() {
             format!("{:.0} kPa", p.p_t0_gauge / KPA)
         } else {
@@ -97,6 +123,9 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
             spec.series
                 .push(Series::line(name, freqs.into_iter().zip(s).collect(), c));
         }
+    }
+    if let Some(first) = norm.shades.first_mut() {
+        first.name = band::legend(&norm_all, "");
     }
     let nf = model.metrics.noise_floor.force_n;
     resid.hlines.push((nf, format!("+ noise floor {nf:.3} N")));
