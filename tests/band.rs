@@ -16,7 +16,7 @@ use sysid::modelfile::{Covariance, ModelFile};
 
 /// Give `m` a covariance: standard deviations `rel` of each value, correlations from
 /// `B B^T + I` normalised (a fixed random `B`, so the parameters move together).
-fn with_covariance(mut m: ModelFile, rel: f64, seed: u64) -> ModelFile {
+pub(crate) fn with_covariance(mut m: ModelFile, rel: f64, seed: u64) -> ModelFile {
     let names: Vec<String> = m.parameters.keys().cloned().collect();
     let n = names.len();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);

@@ -89,6 +89,10 @@ fn setup(dir: &Path) {
         &dir.join("unphysical/pump/v0001.json"),
         |v| v["parameters"]["bore1"]["value"] = (-3.0).into(),
     );
+    // A model file without a covariance: nothing for `export --variants sigma` to shift along.
+    edit(&dir.join("fits/pump/v0001.json"), &dir.join("nocov.json"), |v| {
+        v["covariance"] = serde_json::json!({"names": [], "matrix": []});
+    });
     // A kind's folder whose only version is corrupt.
     w("broken/pump/v0001.json", "{ not json");
 }
@@ -270,6 +274,21 @@ const ROWS: &[Row] = &[
         "export fits/pump/v0001.json mixed/pump/v0001.json --out ex",
         2,
         "pump",
+    ),
+    row(
+        "export fits/pump/v0001.json --variants pm --out ex",
+        2,
+        "unknown --variants `pm`; use none or sigma",
+    ),
+    row(
+        "export fits/pump/v0001.json --format matlab --variants sigma --out ex",
+        2,
+        "--format c only",
+    ),
+    row(
+        "export nocov.json --variants sigma --out ex",
+        2,
+        "nocov.json: no parameter covariance",
     ),
     // checks that fail, not bad input
     row("validate broken", 1, "FAIL"),

@@ -64,7 +64,7 @@ pub fn render(s: &Source, float: bool) -> Result<Vec<(String, String)>> {
     comment += &one_at_a_time(&u);
     for (k, axis) in axes.iter().enumerate() {
         comment += &format!(
-            " *\n * axis {} (eigenvalue {:.4} of the correlation matrix): {} and {}\n",
+            " *\n * axis {} (eigenvalue {:.4} of the correlation matrix): {} adds the shift, {} subtracts it\n",
             k + 1,
             axis.eigenvalue,
             stem(s, k, true),
@@ -72,7 +72,13 @@ pub fn render(s: &Source, float: bool) -> Result<Vec<(String, String)>> {
         );
         for (p, d) in u.params.iter().zip(&axis.shift) {
             let unit = &s.file.parameters[&p.name].unit;
-            comment += &format!(" *   {} = {} ± {} {unit}\n", p.name, num(p.value)?, num(d.abs())?);
+            comment += &format!(
+                " *   {}: nominal {} {unit}, shift {}{}\n",
+                p.name,
+                num(p.value)?,
+                if *d >= 0.0 { "+" } else { "" },
+                num(*d)?
+            );
         }
         for plus in [true, false] {
             let sign = if plus { 1.0 } else { -1.0 };

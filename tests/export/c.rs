@@ -1,9 +1,9 @@
 //! The C99 export, compiled with the machine's `cc` and run against the library.
 
-use super::{case, models, which, worst};
+use super::{case, case_as, models, which, worst};
 use std::path::Path;
 use std::process::Command;
-use sysid::export::{self, Format, Options, Source};
+use sysid::export::{self, variants, Format, Options, Source, Variants};
 
 fn run_c(dir: &Path, s: &Source, float: bool) -> (f64, usize, usize) {
     let out = dir.join(format!(
@@ -107,4 +107,99 @@ fn two_models_of_one_kind_are_refused_and_nothing_is_written() {
     .to_string();
     assert!(e.contains("second pump model"), "{e}");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
+    if !which("cc") {
+        println!("skipped: no `cc` on this machine to compile the C export");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for (k, s) in models().into_iter().enumerate() {
+        // 1 % standard errors, correlated within the file
+        let file = crate::band::with_covariance(s.file.clone(), 0.01, 20 + k as u64);
+        let s = Source::new(s.path.clone(), file).unwrap();
+        let out = dir.path().join(format!("{}-{k}", s.stem()));
+        let opts = Options {
+            format: Format::C,
+            float: false,
+        };
+        let files = export::export_with(std::slice::from_ref(&s), &out, opts, Variants::Sigma)
+            .unwrap();
+        let (u, axes) = variants::axes(&s).unwrap();
+        // the shifts reproduce the covariance: sum_k shift_k shift_k^T = C
+        let n = u.params.len();
+        for i in 0..n {
+            for j in 0..n {
+                let sum: f64 = axes.iter().map(|a| a.shift[i] * a.shift[j]).sum();
+                let scale = (u.covariance[i][i] * u.covariance[j][j]).sqrt();
+                assert!((sum - u.covariance[i][j]).abs() <= 1e-9 * scale, "{}: C[{i}][{j}]", s.path);
+            }
+        }
+        assert_eq!(files.len(), 2 + 4 * axes.len() + 1, "{}", s.path);
+        let header =
+            std::fs::read_to_string(out.join(format!("{}_variants.h", s.stem()))).unwrap();
+        assert!(header.contains(&format!("_VARIANTS_COUNT {}", 2 * axes.len())), "{header}");
+        assert!(header.contains("principal axis"), "{header}");
+
+        // one driver runs every variant: one kind's variants link into one program
+        let nominal = case(&s).reference;
+        let mut includes = format!("#include <stdio.h>\n#include \"{}_variants.h\"\n", s.stem());
+        let (mut body, mut reference, mut smooth) = (String::new(), vec![], vec![]);
+        let mut sources = vec![];
+        for (a, axis) in axes.iter().enumerate() {
+            for (plus, sign) in [(true, 1.0), (false, -1.0)] {
+                // the library's evaluation of the file with each parameter moved, here
+                let mut f = s.file.clone();
+                for (p, d) in u.params.iter().zip(&axis.shift) {
+                    f.parameters.get_mut(&p.name).unwrap().value = p.value + sign * d;
+                }
+                let shifted = Source::new(s.path.clone(), f).unwrap();
+                let stem = variants::stem(&s, a, plus);
+                let cs = case_as(&shifted, &stem);
+                assert!(
+                    cs.reference.iter().zip(&nominal).any(|(v, w)| (v - w).abs() > 1e-9 * w.abs()),
+                    "{stem} evaluates as the nominal"
+                );
+                body += &cs.block;
+                reference.extend(cs.reference);
+                smooth.extend(cs.smooth);
+                sources.push(format!("{stem}.c"));
+            }
+        }
+        includes += &format!("int main(void)\n{{\n{body}    return 0;\n}}\n");
+        std::fs::write(out.join("driver.c"), includes).unwrap();
+        let o = Command::new("cc")
+            .current_dir(&out)
+            .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"])
+            .args(["-o", "driver", "driver.c"])
+            .args(&sources)
+            .arg("-lm")
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "cc failed on {}:\n{}",
+            out.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let run = Command::new(out.join("driver")).output().unwrap();
+        assert!(run.status.success(), "driver exit {:?}", run.status);
+        let got: Vec<f64> = String::from_utf8(run.stdout)
+            .unwrap()
+            .lines()
+            .map(|l| l.trim().parse().unwrap())
+            .collect();
+        let (e, values, _) = worst(&got, &reference, &smooth, false);
+        println!(
+            "{} {} {:?}: {} variants, {values} values, max relative error {e:.2e}",
+            s.stem(),
+            s.file.model,
+            s.file.effects,
+            2 * axes.len()
+        );
+        // as the nominal export in double
+        assert!(e < 1e-5, "{}: {e}", s.path);
+    }
 }

@@ -193,6 +193,8 @@ pub(crate) fn which(tool: &str) -> bool {
 /// float (not within float rounding of a jump: a knee or the valve opening).
 pub(crate) struct Case {
     pub(crate) driver: String,
+    /// the driver's body as one `{ ... }` block, to join with others' in one `main`
+    pub(crate) block: String,
     pub(crate) reference: Vec<f64>,
     pub(crate) smooth: Vec<bool>,
 }
@@ -248,10 +250,12 @@ pub(crate) fn transient_reference(
 }
 
 pub(crate) fn case(s: &Source) -> Case {
-    let stem = s.stem();
-    let mut c = format!(
-        "#include <stdio.h>\n#include \"{stem}.h\"\ntypedef {stem}_real R;\nint main(void)\n{{\n"
-    );
+    case_as(s, &s.stem())
+}
+
+/// [`case`] for `s` exported under another stem (a variant).
+pub(crate) fn case_as(s: &Source, stem: &str) -> Case {
+    let mut c = format!("    {{\n    typedef {stem}_real R;\n");
     let (mut reference, mut smooth) = (vec![], vec![]);
     // a value is smooth where moving the input by float rounding cannot jump it
     let jump = |f: &dyn Fn(f64) -> f64, x: f64| {
@@ -308,9 +312,12 @@ pub(crate) fn case(s: &Source) -> Case {
             smooth.extend([true, true]);
         }
     }
-    c += "    return 0;\n}\n";
+    c += "    }\n";
     Case {
-        driver: c,
+        driver: format!(
+            "#include <stdio.h>\n#include \"{stem}.h\"\nint main(void)\n{{\n{c}    return 0;\n}}\n"
+        ),
+        block: c,
         reference,
         smooth,
     }
