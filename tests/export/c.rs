@@ -116,7 +116,14 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    for (k, s) in models().into_iter().enumerate() {
+    // the model of each kind and form with the most effects (the nominal test runs all)
+    let all = models();
+    let pick = [&all[0], &all[2], &all[3], &all[6]];
+    assert_eq!(
+        pick.map(|s| (s.file.kind.name(), s.file.effects.len())),
+        [("pump", 6), ("pump", 0), ("actuator", 5), ("transient", 3)]
+    );
+    for (k, s) in pick.into_iter().enumerate() {
         // 1 % standard errors, correlated within the file
         let file = crate::band::with_covariance(s.file.clone(), 0.01, 20 + k as u64);
         let s = Source::new(s.path.clone(), file).unwrap();
@@ -172,7 +179,8 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
         std::fs::write(out.join("driver.c"), includes).unwrap();
         let o = Command::new("cc")
             .current_dir(&out)
-            .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"])
+            // -O0: a few dozen files compile fast; the nominal test compiles with -O2
+            .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O0"])
             .args(["-o", "driver", "driver.c"])
             .args(&sources)
             .arg("-lm")
