@@ -22,7 +22,10 @@ pub(crate) fn with_covariance(mut m: ModelFile, rel: f64, seed: u64) -> ModelFil
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let b = DMatrix::<f64>::from_fn(n, n, |_, _| StandardNormal.sample(&mut rng));
     let a = &b * b.transpose() + DMatrix::<f64>::identity(n, n);
-    let sd: Vec<f64> = names.iter().map(|k| rel * m.value(k).unwrap().abs()).collect();
+    let sd: Vec<f64> = names
+        .iter()
+        .map(|k| rel * m.value(k).unwrap().abs())
+        .collect();
     let matrix = (0..n)
         .map(|i| {
             (0..n)
@@ -44,7 +47,13 @@ pub(crate) fn files() -> [ModelFile; 3] {
     let pump = model_file(
         Kind::Pump,
         "boyle",
-        vec![SealFriction, ViscousFriction, DeadVolume, ValveCracking, Polytropic],
+        vec![
+            SealFriction,
+            ViscousFriction,
+            DeadVolume,
+            ValveCracking,
+            Polytropic,
+        ],
         &[
             ("V_t", 200.0, "mL"),
             ("bore1", 14.0, "mm"),
@@ -170,8 +179,16 @@ fn the_force_band_matches_monte_carlo() {
             100.0 * inside
         );
         assert_eq!(b.nominal, model.force(s));
-        assert!(b.sigma > 1e-4 * b.nominal.abs(), "{name}: a band of {}", b.sigma);
-        assert!((sd / b.sigma - 1.0).abs() < tol, "{name}: {sd} vs {}", b.sigma);
+        assert!(
+            b.sigma > 1e-4 * b.nominal.abs(),
+            "{name}: a band of {}",
+            b.sigma
+        );
+        assert!(
+            (sd / b.sigma - 1.0).abs() < tol,
+            "{name}: {sd} vs {}",
+            b.sigma
+        );
         assert!((inside - 0.95).abs() < share_tol, "{name}: {inside}");
         assert!((b.hi - b.nominal - 1.959964 * b.sigma).abs() < 1e-6 * b.sigma);
     }
@@ -195,7 +212,11 @@ fn no_force_no_band_and_the_level_is_a_probability() {
         assert!(e.contains("between 0 and 1"), "{e}");
     }
     // a model assembled from parts has no covariance to draw on
-    let parts = PneumaticModel::new(model.pump.clone(), model.actuator.clone(), model.transient.clone());
+    let parts = PneumaticModel::new(
+        model.pump.clone(),
+        model.actuator.clone(),
+        model.transient.clone(),
+    );
     let e = parts.force_band(&extending, 0.95).unwrap_err().to_string();
     assert!(e.contains("from_model_files"), "{e}");
 }

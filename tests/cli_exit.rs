@@ -90,9 +90,13 @@ fn setup(dir: &Path) {
         |v| v["parameters"]["bore1"]["value"] = (-3.0).into(),
     );
     // A model file without a covariance: nothing for `export --variants sigma` to shift along.
-    edit(&dir.join("fits/pump/v0001.json"), &dir.join("nocov.json"), |v| {
-        v["covariance"] = serde_json::json!({"names": [], "matrix": []});
-    });
+    edit(
+        &dir.join("fits/pump/v0001.json"),
+        &dir.join("nocov.json"),
+        |v| {
+            v["covariance"] = serde_json::json!({"names": [], "matrix": []});
+        },
+    );
     // A kind's folder whose only version is corrupt.
     w("broken/pump/v0001.json", "{ not json");
 }

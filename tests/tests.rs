@@ -1,8 +1,8 @@
 //! The integration tests: one binary, one module per area (ripgrep's layout).
 
 mod absolute;
-mod band;
 mod actuator;
+mod band;
 mod bounds;
 mod cli_exit;
 mod common;

@@ -110,7 +110,8 @@ pub fn render(s: &Source, float: bool) -> Result<Vec<(String, String)>> {
 }
 
 /// Why the header holds the variants it does.
-const WHY: &str = "Each variant is the nominal model with every parameter shifted by plus or minus one
+const WHY: &str =
+    "Each variant is the nominal model with every parameter shifted by plus or minus one
 standard deviation along one principal axis of the parameters' covariance C: with
 C = S R S (S the standard errors, R the correlation matrix) and R = U L U^T, axis k
 shifts the parameters by S u_k sqrt(l_k). Why principal axes and not each parameter

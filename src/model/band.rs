@@ -137,7 +137,9 @@ impl Uncertain {
                 let value = f.value(name).ok_or_else(|| {
                     file_err(
                         f,
-                        format!("the covariance names `{name}`, which is not one of its parameters"),
+                        format!(
+                            "the covariance names `{name}`, which is not one of its parameters"
+                        ),
                     )
                 })?;
                 params.push(Param {
@@ -176,7 +178,10 @@ impl Uncertain {
     /// Build the central-difference stencils of every parameter with `build`, which turns
     /// the (shifted) files into whatever the output is evaluated on. A parameter of unknown
     /// variance is moved by `1e-6 |theta|` (its slope decides whether the band is unknown).
-    pub fn stencils<M>(&self, build: impl Fn(&[ModelFile]) -> Result<M>) -> Result<Vec<Stencil<M>>> {
+    pub fn stencils<M>(
+        &self,
+        build: impl Fn(&[ModelFile]) -> Result<M>,
+    ) -> Result<Vec<Stencil<M>>> {
         let n = self.params.len();
         let mut out = vec![];
         for (i, p) in self.params.iter().enumerate() {
@@ -241,13 +246,23 @@ impl Uncertain {
     }
 
     /// The band of one output: its nominal value and the slope from the stencils.
-    pub fn band<M>(&self, stencils: &[Stencil<M>], nominal: f64, z: f64, y: impl Fn(&M) -> f64) -> Band {
+    pub fn band<M>(
+        &self,
+        stencils: &[Stencil<M>],
+        nominal: f64,
+        z: f64,
+        y: impl Fn(&M) -> f64,
+    ) -> Band {
         Band::new(nominal, self.sigma(&self.gradient(stencils, y)), z)
     }
 
     /// Bands of a vector output (one model evaluation gives every value, as a
     /// prediction over a log does): `eval` of the nominal files and of each stencil.
-    pub fn bands(&self, level: f64, eval: impl Fn(&[ModelFile]) -> Result<Vec<f64>>) -> Result<Vec<Band>> {
+    pub fn bands(
+        &self,
+        level: f64,
+        eval: impl Fn(&[ModelFile]) -> Result<Vec<f64>>,
+    ) -> Result<Vec<Band>> {
         let z = z_of_level(level)?;
         let nominal = eval(&self.files)?;
         let stencils = self.stencils(&eval)?;
@@ -309,7 +324,10 @@ impl Uncertain {
         if m == 0 {
             return Ok(vec![]);
         }
-        let sd: Vec<f64> = moving.iter().map(|&i| self.covariance[i][i].sqrt()).collect();
+        let sd: Vec<f64> = moving
+            .iter()
+            .map(|&i| self.covariance[i][i].sqrt())
+            .collect();
         let r = nalgebra::DMatrix::from_fn(m, m, |a, b| {
             self.covariance[moving[a]][moving[b]] / (sd[a] * sd[b])
         });
@@ -324,7 +342,9 @@ impl Uncertain {
                 continue;
             }
             let u = eig.eigenvectors.column(k);
-            let big = (0..m).max_by(|&a, &b| u[a].abs().total_cmp(&u[b].abs())).unwrap_or(0);
+            let big = (0..m)
+                .max_by(|&a, &b| u[a].abs().total_cmp(&u[b].abs()))
+                .unwrap_or(0);
             let sign = if u[big] < 0.0 { -1.0 } else { 1.0 };
             let mut shift = vec![0.0; self.params.len()];
             for (a, &i) in moving.iter().enumerate() {
@@ -352,7 +372,11 @@ mod tests {
 
     #[test]
     fn z_of_the_usual_levels() {
-        for (level, z) in [(0.95, 1.959_963_984_540_054), (0.682_689_492_137_086, 1.0), (0.99, 2.575_829_303_548_901)] {
+        for (level, z) in [
+            (0.95, 1.959_963_984_540_054),
+            (0.682_689_492_137_086, 1.0),
+            (0.99, 2.575_829_303_548_901),
+        ] {
             assert!((z_of_level(level).unwrap() - z).abs() < 1e-9, "{level}");
         }
         for bad in [0.0, 1.0, -0.5, 95.0, f64::NAN] {

@@ -49,8 +49,14 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
         if let Some(b) = &bands {
             let mine = &b[at..at + p.t.len()];
             // one legend entry stands for the band of every log
-            let name = if i == 0 { band::legend(b, "N") } else { String::new() };
-            let pts = (p.edge..p.t.len()).map(|j| (p.d[j] / MM, mine[j])).collect();
+            let name = if i == 0 {
+                band::legend(b, "N")
+            } else {
+                String::new()
+            };
+            let pts = (p.edge..p.t.len())
+                .map(|j| (p.d[j] / MM, mine[j]))
+                .collect();
             force.shades.push(band::shade(name, pts, MAX_POINTS, c));
             at += p.t.len();
         }

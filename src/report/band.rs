@@ -22,15 +22,22 @@ pub fn bands(
 /// The legend of a band: its level and its widest half-width, so that a band too thin
 /// to see still says how thin it is; "unknown" when the covariance is not known.
 pub fn legend(bands: &[Band], unit: &str) -> String {
-    let widest = bands
-        .iter()
-        .map(|b| b.hi - b.nominal)
-        .fold(0.0f64, |a, w| if w.is_nan() || a.is_nan() { f64::NAN } else { a.max(w) });
+    let widest = bands.iter().map(|b| b.hi - b.nominal).fold(0.0f64, |a, w| {
+        if w.is_nan() || a.is_nan() {
+            f64::NAN
+        } else {
+            a.max(w)
+        }
+    });
     if widest.is_nan() {
         format!("model {:.0} % band: covariance unknown", 100.0 * LEVEL)
     } else {
         let w = format!("±{widest:.2e} {unit}");
-        format!("model {:.0} % band (widest {})", 100.0 * LEVEL, w.trim_end())
+        format!(
+            "model {:.0} % band (widest {})",
+            100.0 * LEVEL,
+            w.trim_end()
+        )
     }
 }
 

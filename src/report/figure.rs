@@ -362,6 +362,9 @@ mod tests {
         let mut f = Figure::new("t", "x", "y");
         f.shades.push(shade);
         let svg = f.to_svg(600, 400).unwrap();
-        assert!(svg.contains("model 95 % band") && svg.contains("<polygon"), "{svg}");
+        assert!(
+            svg.contains("model 95 % band") && svg.contains("<polygon"),
+            "{svg}"
+        );
     }
 }

@@ -44,7 +44,8 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
         .push(Series::dots("measured", thin(measured, MAX_POINTS), 0));
     // the band of the predicted force (left off when the model cannot be re-run with
     // its parameters moved: the figures do not depend on it)
-    let flat = |ps: Vec<crate::fit::pump::PumpPrediction>| ps.into_iter().flat_map(|p| p.force).collect();
+    let flat =
+        |ps: Vec<crate::fit::pump::PumpPrediction>| ps.into_iter().flat_map(|p| p.force).collect();
     let banded = |rig: &crate::rig::Rig| {
         let prepared = crate::fit::pump::prepare_logs(&logs, rig)?;
         band::bands(model, |m| {

@@ -55,7 +55,11 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
             let mine = &b[at..at + p.t.len()];
             let x = |j: usize| (p.t[j] - p.t_c) / MS;
             // one legend entry stands for the band of every log
-            let name = if i == 0 { band::legend(b, "N") } else { String::new() };
+            let name = if i == 0 {
+                band::legend(b, "N")
+            } else {
+                String::new()
+            };
             let raw_pts = (0..p.t.len()).map(|j| (x(j), mine[j])).collect();
             raw.shades.push(band::shade(name, raw_pts, MAX_POINTS, c));
             let scaled = |v: &crate::model::band::Band| crate::model::band::Band {
@@ -66,7 +70,8 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
             };
             norm_all.extend(mine.iter().map(scaled));
             let norm_pts = (0..p.t.len()).map(|j| (x(j), scaled(&mine[j]))).collect();
-            norm.shades.push(band::shade(String::new(), norm_pts, MAX_POINTS, c));
+            norm.shades
+                .push(band::shade(String::new(), norm_pts, MAX_POINTS, c));
             at += p.t.len();
         }
         let name = if p.p_t0_gauge.is_finite() {

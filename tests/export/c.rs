@@ -132,8 +132,8 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
             format: Format::C,
             float: false,
         };
-        let files = export::export_with(std::slice::from_ref(&s), &out, opts, Variants::Sigma)
-            .unwrap();
+        let files =
+            export::export_with(std::slice::from_ref(&s), &out, opts, Variants::Sigma).unwrap();
         let (u, axes) = variants::axes(&s).unwrap();
         // the shifts reproduce the covariance: sum_k shift_k shift_k^T = C
         let n = u.params.len();
@@ -141,13 +141,19 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
             for j in 0..n {
                 let sum: f64 = axes.iter().map(|a| a.shift[i] * a.shift[j]).sum();
                 let scale = (u.covariance[i][i] * u.covariance[j][j]).sqrt();
-                assert!((sum - u.covariance[i][j]).abs() <= 1e-9 * scale, "{}: C[{i}][{j}]", s.path);
+                assert!(
+                    (sum - u.covariance[i][j]).abs() <= 1e-9 * scale,
+                    "{}: C[{i}][{j}]",
+                    s.path
+                );
             }
         }
         assert_eq!(files.len(), 2 + 4 * axes.len() + 1, "{}", s.path);
-        let header =
-            std::fs::read_to_string(out.join(format!("{}_variants.h", s.stem()))).unwrap();
-        assert!(header.contains(&format!("_VARIANTS_COUNT {}", 2 * axes.len())), "{header}");
+        let header = std::fs::read_to_string(out.join(format!("{}_variants.h", s.stem()))).unwrap();
+        assert!(
+            header.contains(&format!("_VARIANTS_COUNT {}", 2 * axes.len())),
+            "{header}"
+        );
         assert!(header.contains("principal axis"), "{header}");
 
         // one driver runs every variant: one kind's variants link into one program
@@ -166,7 +172,10 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
                 let stem = variants::stem(&s, a, plus);
                 let cs = case_as(&shifted, &stem);
                 assert!(
-                    cs.reference.iter().zip(&nominal).any(|(v, w)| (v - w).abs() > 1e-9 * w.abs()),
+                    cs.reference
+                        .iter()
+                        .zip(&nominal)
+                        .any(|(v, w)| (v - w).abs() > 1e-9 * w.abs()),
                     "{stem} evaluates as the nominal"
                 );
                 body += &cs.block;
@@ -180,7 +189,14 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
         let o = Command::new("cc")
             .current_dir(&out)
             // -O0: a few dozen files compile fast; the nominal test compiles with -O2
-            .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O0"])
+            .args([
+                "-std=c99",
+                "-pedantic",
+                "-Wall",
+                "-Wextra",
+                "-Werror",
+                "-O0",
+            ])
             .args(["-o", "driver", "driver.c"])
             .args(&sources)
             .arg("-lm")
