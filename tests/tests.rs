@@ -2,6 +2,7 @@
 
 mod absolute;
 mod actuator;
+mod band;
 mod bounds;
 mod cli_exit;
 mod common;
