@@ -1,30 +1,33 @@
-//! The custom-effect example (a load-cell offset, `examples/load_cell_offset.rs`) runs,
-//! and diagnose finds the offset it hides and nothing when there is none.
+//! The custom-effect example (a drifting load-cell zero, `examples/load_cell_drift.rs`)
+//! runs, and diagnose finds the drift it hides, beside the catalogue's constant
+//! `load-cell-offset`, and nothing when there is none.
 
-#[path = "../examples/load_cell_offset.rs"]
+#[path = "../examples/load_cell_drift.rs"]
 #[allow(dead_code)]
 mod example;
 
 #[test]
 fn a_registered_custom_effect_is_found_and_recovered() {
-    for (seed, offset) in [(3u64, 0.6), (11, -1.1)] {
-        let d = example::demo(offset, seed).unwrap();
+    // 0.004 N/s is about 0.8 N by the end of a 200 s log, -0.006 N/s about -1.2 N
+    for (seed, rate) in [(3u64, 0.004), (11, -0.006)] {
+        let d = example::demo(rate, seed).unwrap();
         assert_eq!(
             d.recommended.as_deref(),
-            Some("load-cell-offset"),
+            Some("load-cell-drift"),
             "seed {seed}: {}",
             d.verdict
         );
         let c = d
             .candidates
             .iter()
-            .find(|c| c.effect == "load-cell-offset")
+            .find(|c| c.effect == "load-cell-drift")
             .unwrap();
-        let f = c.parameters["F_off"].value;
-        // The offset is pinned by tens of thousands of samples at 0.05 N noise: within 2 %.
+        let r = c.parameters["r"].value;
+        // The slope is pinned by thousands of samples over 200 s at 0.05 N noise (its
+        // standard error is about 0.05 / (sqrt(N) x 60 s), 1e-5 N/s): within 2 %.
         assert!(
-            (f - offset).abs() < 0.02 * offset.abs(),
-            "seed {seed}: F_off {f} against {offset}"
+            (r - rate).abs() < 0.02 * rate.abs(),
+            "seed {seed}: r {r} against {rate}"
         );
         assert!(
             c.rmse.force_n < 1.2 * d.noise_floor.force_n,
@@ -36,7 +39,7 @@ fn a_registered_custom_effect_is_found_and_recovered() {
 }
 
 #[test]
-fn without_an_offset_nothing_is_recommended() {
+fn without_a_drift_nothing_is_recommended() {
     let d = example::demo(0.0, 5).unwrap();
     assert_eq!(d.recommended, None, "{}", d.verdict);
 }

@@ -92,6 +92,8 @@ fn tolerance(e: Effect, name: &str, truth: f64) -> f64 {
         (Effect::PressureDependence, _) => 0.05,
         (Effect::LineResonance, "f_r") => 0.03 * truth,
         (Effect::LineResonance, _) => f64::INFINITY,
+        // the issue's 5 % (issue 9)
+        (Effect::LoadCellOffset, _) => 0.05 * truth.abs(),
     }
 }
 
@@ -134,7 +136,7 @@ fn check_found(kind: Kind, effect: Effect, values: &[f64], seed: u64, rig: &[(&s
 
 #[test]
 fn every_pump_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 12] = [
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 14] = [
         (Effect::SealFriction, &[1.0], 21, &[("V_t", 185.0)]),
         (
             Effect::SealFriction,
@@ -152,6 +154,8 @@ fn every_pump_effect_is_found_alone() {
         (Effect::Polytropic, &[1.1], 125, &[("V_t", 240.0)]),
         (Effect::Leak, &[300.0], 26, &[]),
         (Effect::Leak, &[700.0], 126, &[("l1", 57.0)]),
+        (Effect::LoadCellOffset, &[0.7], 27, &[("V_t", 205.0)]),
+        (Effect::LoadCellOffset, &[-0.5], 127, &[("bore2", 17.2)]),
     ];
     for (e, v, seed, rig) in cases {
         check_found(Kind::Pump, e, v, seed, rig);
@@ -160,7 +164,7 @@ fn every_pump_effect_is_found_alone() {
 
 #[test]
 fn every_actuator_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 10] = [
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 12] = [
         (Effect::SealFriction, &[2.5], 31, &[("V_t", 190.0)]),
         (Effect::SealFriction, &[1.4], 131, &[("bore_pa", 32.0)]),
         (Effect::ViscousFriction, &[0.06], 32, &[]),
@@ -171,6 +175,8 @@ fn every_actuator_effect_is_found_alone() {
         (Effect::Polytropic, &[1.1], 134, &[("bore_pa", 33.5)]),
         (Effect::Leak, &[90.0], 35, &[("V_t", 210.0)]),
         (Effect::Leak, &[200.0], 135, &[]),
+        (Effect::LoadCellOffset, &[0.7], 36, &[("V_t", 195.0)]),
+        (Effect::LoadCellOffset, &[-0.6], 136, &[("bore_pa", 32.8)]),
     ];
     for (e, v, seed, rig) in cases {
         check_found(Kind::Actuator, e, v, seed, rig);
@@ -179,13 +185,15 @@ fn every_actuator_effect_is_found_alone() {
 
 #[test]
 fn every_transient_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 6] = [
+    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 8] = [
         (Effect::ValveDelay, &[15.0], 41, &[("f_n", 9.0)]),
         (Effect::ValveDelay, &[6.0], 141, &[("zeta", 0.75)]),
         (Effect::PressureDependence, &[0.3], 42, &[]),
         (Effect::PressureDependence, &[0.5], 142, &[("f_n", 11.0)]),
         (Effect::LineResonance, &[45.0, 0.08], 43, &[("zeta", 0.65)]),
         (Effect::LineResonance, &[35.0, 0.05], 143, &[("f_n", 10.5)]),
+        (Effect::LoadCellOffset, &[0.7], 44, &[("zeta", 0.72)]),
+        (Effect::LoadCellOffset, &[-0.8], 144, &[("f_n", 9.5)]),
     ];
     for (e, v, seed, rig) in cases {
         check_found(Kind::Transient, e, v, seed, rig);

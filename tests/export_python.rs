@@ -37,6 +37,7 @@ fn model_files() -> (Vec<ModelFile>, Vec<ModelFile>, ModelFile) {
             ValveCracking,
             Polytropic,
             Leak,
+            LoadCellOffset,
         ],
         &[
             ("V_t", 200.0, "mL"),
@@ -50,6 +51,9 @@ fn model_files() -> (Vec<ModelFile>, Vec<ModelFile>, ModelFile) {
             ("dP_c", 12.0, "kPa"),
             ("n", 1.15, ""),
             ("tau", 400.0, "s"),
+            // a sensor offset: the export leaves it out, as the library's evaluator does
+            ("F_off", 0.7, "N"),
+            ("P_off", 1.5, "kPa"),
         ],
     );
     let pump_base = file(
@@ -367,6 +371,9 @@ fn check(dir: &Path, sources: &[Source]) -> Vec<(String, f64, usize)> {
         );
         for e in &s.file.effects {
             assert!(text.contains(e.name()), "the module does not name {e}");
+        }
+        if s.file.effects.contains(&Effect::LoadCellOffset) {
+            assert!(text.contains("load-cell-offset (F_off, P_off) is left out"), "{text}");
         }
     }
     let grids_path = dir.join("grids.json");

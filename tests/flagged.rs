@@ -349,7 +349,11 @@ fn synth_hides_a_decimal_slip_and_an_offset_where_it_is_told() {
     let truth: Value =
         serde_json::from_str(&std::fs::read_to_string(tmp.path().join("set/truth.json")).unwrap())
             .unwrap();
-    assert_eq!(truth["defects"]["offset_n"], 0.7);
+    // `--offset` is the catalogue's load-cell-offset (F_off), not a defect of its own
+    assert_eq!(
+        truth["effects"]["pump"]["load-cell-offset"][0]["value"],
+        0.7
+    );
     assert_eq!(truth["defects"]["decimal_slips"][0]["line"], 400);
     // at rest before the first stroke the force is the offset alone: Load = -0.7 N
     let text = std::fs::read_to_string(tmp.path().join("set/instron/pump/pump_01.csv")).unwrap();

@@ -11,6 +11,7 @@ mod export;
 mod export_python;
 mod flagged;
 mod fuzz_regressions;
+mod load_cell_offset;
 mod onset;
 mod outliers;
 mod progress;

@@ -13,7 +13,8 @@ use sysid::modelfile::ModelFile;
 pub struct Args {
     /// the data set (a folder with rig.toml), or its instron/actuator folder
     pub path: PathBuf,
-    /// effects to add, NAME,... (seal-friction, viscous-friction, dead-volume, polytropic, leak)
+    /// effects to add, NAME,... (seal-friction, viscous-friction, dead-volume, polytropic, leak,
+    /// load-cell-offset)
     #[arg(long, value_name = "LIST", default_value = "")]
     pub effects: String,
     /// start from this model file's parameters, keep its effects, and record it as the parent

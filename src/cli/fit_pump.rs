@@ -17,7 +17,7 @@ pub struct Args {
     #[arg(long, default_value = "boyle")]
     pub model: String,
     /// effects to add to the boyle model, NAME,... (seal-friction, viscous-friction,
-    /// dead-volume, valve-cracking, polytropic, leak)
+    /// dead-volume, valve-cracking, polytropic, leak, load-cell-offset)
     #[arg(long, value_name = "LIST", default_value = "")]
     pub effects: String,
     /// start from this model file's parameters, keep its effects, and record it as the parent

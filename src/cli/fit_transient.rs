@@ -15,7 +15,8 @@ use sysid::modelfile::ModelFile;
 pub struct Args {
     /// the data set (a folder with rig.toml), or its transient folder
     pub path: PathBuf,
-    /// effects to add, NAME,... (valve-delay, pressure-dependence, line-resonance)
+    /// effects to add, NAME,... (valve-delay, pressure-dependence, line-resonance,
+    /// load-cell-offset)
     #[arg(long, value_name = "LIST", default_value = "")]
     pub effects: String,
     /// normalise each log by F_static(d_hold) of this actuator model file instead of its plateau

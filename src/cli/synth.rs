@@ -56,7 +56,7 @@ pub struct Args {
     #[arg(long, value_name = "KPA")]
     pub ambient: Option<f64>,
     /// a load-cell offset, N, added to every force reading (pump compressive, actuator
-    /// and transient pushing positive): a measurement defect, not physics
+    /// and transient pushing positive): sugar for `--effects load-cell-offset=N`
     #[arg(
         long,
         value_name = "N",
@@ -163,7 +163,12 @@ fn help_tail() -> String {
         let specs = e.params(kinds[0]);
         let params: Vec<String> = (0..specs.len())
             .map(|i| {
-                let mut names: Vec<&str> = kinds.iter().map(|k| e.params(*k)[i].name).collect();
+                // a kind may take fewer values (load-cell-offset: no P_off on transients)
+                let mut names: Vec<&str> = kinds
+                    .iter()
+                    .filter_map(|k| e.params(*k).get(i))
+                    .map(|p| p.name)
+                    .collect();
                 names.dedup();
                 let unit = if specs[i].unit.is_empty() {
                     String::new()
@@ -193,7 +198,7 @@ fn help_tail() -> String {
             nominal.join(" | ")
         );
     }
-    s += "  Values are separated by ':' (line-resonance=40:0.06; line-resonance=40 takes\n  zeta_r = 0.06). A bare name takes the nominal magnitude; KIND.NAME=VALUE\n  (pump.seal-friction=1.2) sets an effect for one kind only.\n\nRig keys (--rig KEY=VALUE,...):\n";
+    s += "  Values are separated by ':' (line-resonance=40:0.06; line-resonance=40 takes\n  zeta_r = 0.06). A bare name takes the nominal magnitude; KIND.NAME=VALUE\n  (pump.seal-friction=1.2) sets an effect for one kind only. load-cell-offset takes\n  P_off only where a kind scores tank pressure (pump, actuator); --offset N is\n  load-cell-offset=N.\n\nRig keys (--rig KEY=VALUE,...):\n";
     for (k, what, unit) in RIG_KEYS {
         let unit = if unit.is_empty() {
             String::new()
@@ -314,17 +319,35 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
     Ok(cfg)
 }
 
-/// The measurement defects of `--offset`, `--spikes` and `--decimal-slip`.
-fn defects(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
-    use sysid::synth::defects::DecimalSlip;
-    let d = &mut cfg.defects;
+/// `--offset N`: the catalogue's `load-cell-offset` on the force of every kind, as
+/// `--effects load-cell-offset=N` sets it (one code path for the physics).
+fn offset(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
     if !args.offset.is_finite() {
         return Err(bad(format!(
             "--offset: expected newtons, found {}",
             args.offset
         )));
     }
-    d.offset_n = args.offset;
+    if args.offset == 0.0 {
+        return Ok(());
+    }
+    let set = cfg.effects.contains_key(&Effect::LoadCellOffset)
+        || cfg
+            .kind_effects
+            .values()
+            .any(|m| m.contains_key(&Effect::LoadCellOffset));
+    if set {
+        return Err(bad("--offset and --effects load-cell-offset both set the load-cell offset; give one (--effects load-cell-offset=F_off:P_off also sets the pressure offset)".into()));
+    }
+    cfg.effects.insert(Effect::LoadCellOffset, vec![args.offset]);
+    Ok(())
+}
+
+/// The measurement defects of `--spikes` and `--decimal-slip`.
+fn defects(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
+    use sysid::synth::defects::DecimalSlip;
+    offset(args, cfg)?;
+    let d = &mut cfg.defects;
     if let Some(spec) = &args.spikes {
         let parsed = spec.split_once(':').and_then(|(n, a)| {
             Some((
@@ -437,9 +460,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     if let Some(d) = &truth.defects {
         let mut parts = Vec::new();
-        if d.offset_n != 0.0 {
-            parts.push(format!("load-cell offset {:+} N", d.offset_n));
-        }
         if d.spikes > 0 {
             parts.push(format!("{} glitches of ±{} N per log", d.spikes, d.spike_n));
         }

@@ -1,6 +1,8 @@
 //! One line of evidence per effect, in plain words, from the residual of a model without it
 //! (PHYSICS.md section 6, last column).
 
+mod offset;
+
 use super::residuals;
 use super::subject::Evaluation;
 use crate::dataset::Kind;
@@ -253,6 +255,7 @@ pub fn evidence(effect: Effect, kind: Kind, base: &Evaluation) -> String {
             }
             None => "no tank pressure in these logs".into(),
         },
+        Effect::LoadCellOffset => offset::offset(kind, base),
         Effect::LineResonance => {
             let spec = residuals::periodogram(r, base.dt, 2.0, 400);
             match residuals::peaks(&spec, 8.0).first() {
@@ -271,7 +274,7 @@ mod tests {
     use crate::diagnose::subject::Variable;
 
     /// The numbers a sentence prints, in order (`+0.25`, `-0.69`, `0.0123`, `12`).
-    fn numbers(s: &str) -> Vec<f64> {
+    pub(super) fn numbers(s: &str) -> Vec<f64> {
         let b = s.as_bytes();
         let mut out = Vec::new();
         let mut i = 0;

@@ -7,7 +7,9 @@
 //! `stagewise`), the quasi-static actuator force of
 //! [`ActuatorModel`], and the transient `delta(t)` of
 //! [`TransientModel`] stepped at a fixed sample
-//! time. The APIs are SI: m, m/s, Pa gauge, N, s.
+//! time. The APIs are SI: m, m/s, Pa gauge, N, s. A fitted `load-cell-offset` is left
+//! out, with a comment saying so: it is the test rig's sensor reading off, not a force the
+//! robot's controller should add.
 //!
 //! Each model file becomes `sysid_<kind>.h` + `sysid_<kind>.c` (C) or `sysid_<kind>.m`
 //! (MATLAB); Python writes one module, `sysid_model.py`, for all of them. So one call
@@ -186,6 +188,13 @@ pub(crate) fn provenance(s: &Source) -> Vec<String> {
                 .unwrap_or_default()
         ),
     ];
+    if f.effects.contains(&crate::model::Effect::LoadCellOffset) {
+        // a tare error of the rig's sensors, not a force on the robot (model::offset)
+        out.push(
+            "load-cell-offset (F_off, P_off) is left out: it offsets the rig's sensor readings, not the robot's force"
+                .into(),
+        );
+    }
     if f.data.is_empty() {
         out.push("data: none recorded".into());
     }

@@ -107,6 +107,8 @@ impl ActuatorModel {
                 Effect::DeadVolume => a.v_d = get("V_d")? * ML,
                 Effect::Polytropic => a.n = get("n")?,
                 Effect::Leak => a.tau = get("tau")?,
+                // the readings' offsets (`model::offset`), not the actuator's force
+                Effect::LoadCellOffset => {}
                 other => {
                     return Err(bad(format!(
                         "effect `{other}` does not apply to the actuator"

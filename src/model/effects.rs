@@ -30,6 +30,10 @@ pub enum Effect {
     PressureDependence,
     /// pneumatic line resonance `H(s) = w_r^2 / (s^2 + 2 zeta_r w_r s + w_r^2)` (transient)
     LineResonance,
+    /// sensor offsets (a tare error): measured force = model force + `F_off` (every kind),
+    /// and where the kind scores tank pressure (pump, actuator) measured tank pressure =
+    /// model + `P_off`. A measurement defect, not physics of the robot: exports leave it out.
+    LoadCellOffset,
 }
 
 /// One parameter of a model or effect, in the units files and reports use.
@@ -69,7 +73,7 @@ const fn p(
 
 impl Effect {
     /// Every effect, in catalogue order.
-    pub const ALL: [Effect; 9] = [
+    pub const ALL: [Effect; 10] = [
         Effect::SealFriction,
         Effect::ViscousFriction,
         Effect::DeadVolume,
@@ -79,6 +83,7 @@ impl Effect {
         Effect::ValveDelay,
         Effect::PressureDependence,
         Effect::LineResonance,
+        Effect::LoadCellOffset,
     ];
 
     /// The stable name (`seal-friction`, ...).
@@ -93,6 +98,7 @@ impl Effect {
             Effect::ValveDelay => "valve-delay",
             Effect::PressureDependence => "pressure-dependence",
             Effect::LineResonance => "line-resonance",
+            Effect::LoadCellOffset => "load-cell-offset",
         }
     }
 
@@ -143,13 +149,22 @@ impl Effect {
         match kind {
             Kind::Pump => matches!(
                 self,
-                SealFriction | ViscousFriction | DeadVolume | ValveCracking | Polytropic | Leak
+                SealFriction
+                    | ViscousFriction
+                    | DeadVolume
+                    | ValveCracking
+                    | Polytropic
+                    | Leak
+                    | LoadCellOffset
             ),
             Kind::Actuator => matches!(
                 self,
-                SealFriction | ViscousFriction | DeadVolume | Polytropic | Leak
+                SealFriction | ViscousFriction | DeadVolume | Polytropic | Leak | LoadCellOffset
             ),
-            Kind::Transient => matches!(self, ValveDelay | PressureDependence | LineResonance),
+            Kind::Transient => matches!(
+                self,
+                ValveDelay | PressureDependence | LineResonance | LoadCellOffset
+            ),
         }
     }
 
@@ -171,6 +186,11 @@ impl Effect {
             p("f_r", "Hz", 1.0, 1.0, 2000.0, 40.0),
             p("zeta_r", "", 1.0, 0.0, 2.0, 0.06),
         ];
+        // offsets of either sign; the pressure sensor's nominal offset is 0, so that
+        // `load-cell-offset=0.7` alone is a tare error of the load cell only
+        const F_OFF: ParamSpec = p("F_off", "N", 1.0, -100.0, 100.0, 0.5);
+        const OFFSET_SCORED_P: [ParamSpec; 2] = [F_OFF, p("P_off", "kPa", KPA, -100.0, 100.0, 0.0)];
+        const OFFSET_FORCE: [ParamSpec; 1] = [F_OFF];
         match (self, kind) {
             (SealFriction, Kind::Pump) => &SEAL_PUMP,
             (SealFriction, _) => &SEAL_ACT,
@@ -184,6 +204,8 @@ impl Effect {
             (ValveDelay, _) => &DELAY,
             (PressureDependence, _) => &BETA,
             (LineResonance, _) => &LINE,
+            (LoadCellOffset, Kind::Pump | Kind::Actuator) => &OFFSET_SCORED_P,
+            (LoadCellOffset, Kind::Transient) => &OFFSET_FORCE,
         }
     }
 }

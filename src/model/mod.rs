@@ -8,4 +8,5 @@ pub mod pump;
 pub use effects::{Effect, ParamSpec};
 pub mod actuator;
 pub mod lumped;
+pub mod offset;
 pub mod transient;

@@ -103,6 +103,8 @@ impl TransientModel {
                 Effect::ValveDelay => t.tau_d = get("tau_d")? * MS,
                 Effect::PressureDependence => t.beta = get("beta")?,
                 Effect::LineResonance => t.line = Some((get("f_r")?, get("zeta_r")?)),
+                // the reading's offset (`model::offset`), not the transient's dynamics
+                Effect::LoadCellOffset => {}
                 other => {
                     return Err(bad(format!(
                         "effect `{other}` does not apply to the transient"

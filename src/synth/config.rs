@@ -67,7 +67,7 @@ impl Default for SynthConfig {
 
 /// The effect parameters of one kind, resolved and in SI. Every effect off is the baseline:
 /// no friction, no dead volume, no cracking pressure, n = 1, no leak (tau = infinity),
-/// no valve delay, no pressure dependence, no line resonance.
+/// no valve delay, no pressure dependence, no line resonance, no sensor offset.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Physics {
     /// seal friction F_c, N
@@ -88,6 +88,10 @@ pub struct Physics {
     pub beta: f64,
     /// line resonance (f_r Hz, zeta_r), when present
     pub line: Option<(f64, f64)>,
+    /// load-cell offset F_off, N, added to the force reading in the kind's convention
+    pub f_off: f64,
+    /// pressure-sensor offset P_off, Pa, added to the tank-pressure reading (pump, actuator)
+    pub p_off: f64,
 }
 
 impl SynthConfig {
@@ -153,6 +157,12 @@ impl SynthConfig {
             line: self
                 .effect_values(kind, Effect::LineResonance)
                 .map(|v| (v[0], v[1])),
+            f_off: si(Effect::LoadCellOffset, 0).unwrap_or(0.0),
+            p_off: if Effect::LoadCellOffset.params(kind).len() > 1 {
+                si(Effect::LoadCellOffset, 1).unwrap_or(0.0)
+            } else {
+                0.0
+            },
         }
     }
 

@@ -1,7 +1,8 @@
-//! Measurement defects the simulator can hide in its logs, beside the physics: a
-//! load-cell offset, isolated single-sample glitches, and a misplaced decimal mark. They
-//! act on the measured channels after the noise, never on the rig's physics, so they are
-//! what a fit must see through or name (issues 9 and 13).
+//! Measurement defects the simulator can hide in its logs, beside the physics: isolated
+//! single-sample glitches and a misplaced decimal mark. They act on the measured channels
+//! after the noise, never on the rig's physics, so they are what a fit must see through or
+//! name (issues 9 and 13). A load-cell offset is the catalogue's `load-cell-offset`
+//! (`synth --offset` sets it), so it has one code path, the effect's.
 
 use super::Channels;
 use crate::dataset::Kind;
@@ -13,10 +14,6 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Defects {
-    /// load-cell offset, N, added to every force reading in the kind's convention (pump
-    /// compression positive, actuator and transient pushing positive): `Load = -(F + offset)`
-    #[serde(default)]
-    pub offset_n: f64,
     /// isolated glitches: this many single samples per log, at seeded random rows away
     /// from each other, each `±spike_n` N on the force
     #[serde(default)]
@@ -46,7 +43,7 @@ pub struct DecimalSlip {
 impl Defects {
     /// Whether any defect is switched on.
     pub fn any(&self) -> bool {
-        self.offset_n != 0.0 || self.spikes > 0 || !self.decimal_slips.is_empty()
+        self.spikes > 0 || !self.decimal_slips.is_empty()
     }
 
     /// The rows of a log of `n` rows that carry a glitch, seeded by (`seed`, kind, index):
@@ -78,10 +75,6 @@ impl Defects {
         first_data_line: usize,
         m: &mut Channels,
     ) {
-        // Load = -F in every kind's convention (dataset.rs): an offset on F is -offset on Load
-        if self.offset_n != 0.0 {
-            m.load.iter_mut().for_each(|l| *l -= self.offset_n);
-        }
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xa11_5e9);
         rng.set_stream(index as u64);
         for i in self.spike_rows(seed, kind, index, m.load.len()) {

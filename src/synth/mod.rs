@@ -177,6 +177,7 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
                 rate: f64| {
         let name = format!("{}_{:02}", kind.name(), i + 1);
         let path = format!("{}/{name}.csv", kind.subdir());
+        let clean = read_off(&cfg.physics(kind), clean);
         let mut measured = add_noise(cfg, kind, i, &clean);
         let first_data_line = files::header_lines(&cfg.style) + 1;
         cfg.defects
@@ -274,6 +275,20 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
         logs: logs.iter().map(|l| l.truth.clone()).collect(),
     };
     Ok(SimData { logs, truth })
+}
+
+/// The sensors' readings of the rig's true channels: `load-cell-offset` adds `F_off` to
+/// the force (`Load = -(F + F_off)`, Load being `-F` in every kind's convention) and
+/// `P_off` to the tank pressure (PHYSICS.md section 6).
+fn read_off(physics: &Physics, mut ch: Channels) -> Channels {
+    // without an offset the channels stay bit for bit what they were (no -0 + 0 = +0)
+    if physics.f_off != 0.0 {
+        ch.load.iter_mut().for_each(|l| *l -= physics.f_off);
+    }
+    if physics.p_off != 0.0 {
+        ch.p_tank.iter_mut().for_each(|p| *p += physics.p_off);
+    }
+    ch
 }
 
 /// Gaussian noise, one ChaCha8 stream per log, so each log's noise depends only on the

@@ -71,6 +71,7 @@ pub(crate) fn models() -> Vec<Source> {
             ValveCracking,
             Polytropic,
             Leak,
+            LoadCellOffset,
         ],
         &[
             ("V_t", 200.0, "mL"),
@@ -84,6 +85,9 @@ pub(crate) fn models() -> Vec<Source> {
             ("dP_c", 12.0, "kPa"),
             ("n", 1.15, ""),
             ("tau", 400.0, "s"),
+            // a sensor offset: the export leaves it out, as the library's evaluator does
+            ("F_off", 0.7, "N"),
+            ("P_off", 1.5, "kPa"),
         ],
     );
     let pump_base = file(
@@ -120,7 +124,14 @@ pub(crate) fn models() -> Vec<Source> {
     let mut act_all = file(
         Kind::Actuator,
         "quasi-static",
-        vec![SealFriction, ViscousFriction, DeadVolume, Polytropic, Leak],
+        vec![
+            SealFriction,
+            ViscousFriction,
+            DeadVolume,
+            Polytropic,
+            Leak,
+            LoadCellOffset,
+        ],
         &[
             ("V_t", 200.0, "mL"),
             ("bore", 32.5, "mm"),
@@ -129,6 +140,8 @@ pub(crate) fn models() -> Vec<Source> {
             ("V_d", 8.0, "mL"),
             ("n", 1.15, ""),
             ("tau", 120.0, "s"),
+            ("F_off", -0.4, "N"),
+            ("P_off", 0.8, "kPa"),
         ],
     );
     act_all.file.nuisance.insert(
@@ -160,11 +173,12 @@ pub(crate) fn models() -> Vec<Source> {
         ("beta", 0.4, ""),
         ("f_r", 40.0, "Hz"),
         ("zeta_r", 0.06, ""),
+        ("F_off", 0.3, "N"),
     ]);
     let tr_all = file(
         Kind::Transient,
         "ode2",
-        vec![ValveDelay, PressureDependence, LineResonance],
+        vec![ValveDelay, PressureDependence, LineResonance, LoadCellOffset],
         &all,
     );
     let mut whole = k.to_vec();

@@ -2,7 +2,8 @@
 //!
 //! Free: `V_t` (mL) and `bore` (mm), the parameters of the chosen effects, and one
 //! nuisance parameter per log, its tank pressure `P_t0` (kPa gauge) at the valve edge,
-//! started from the readings before the valve opens. Scored: the force from the valve
+//! started from the readings before the valve opens. With `load-cell-offset` the readings
+//! are the model plus `F_off` (force) and `P_off` (tank pressure). Scored: the force from the valve
 //! edge on and the tank pressure over the whole log, each divided by its noise floor
 //! estimated from the data (section 7).
 
@@ -15,6 +16,7 @@ use super::stats;
 use super::{FitResult, Problem, SolveOptions};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::model::actuator::{ActuatorModel, Motion};
+use crate::model::offset::SensorOffset;
 use crate::model::Effect;
 use crate::modelfile::{Covariance, ModelFile, ParamOwned};
 use crate::rig::Rig;
@@ -116,7 +118,7 @@ fn prepare(logs: &[ActuatorLog]) -> Result<Vec<Prepared<'_>>> {
 }
 
 /// Internal parameter layout: V_t mL, bore mm, effect parameters (leak as a rate 1/tau
-/// in 1/s), then P_t0 kPa gauge per log.
+/// in 1/s, `F_off` N and `P_off` kPa for the offset), then P_t0 kPa gauge per log.
 struct Layout {
     effects: Vec<Effect>,
     n_logs: usize,
@@ -124,7 +126,29 @@ struct Layout {
 
 impl Layout {
     fn n_model(&self) -> usize {
-        2 + self.effects.len()
+        2 + self
+            .effects
+            .iter()
+            .map(|e| e.params(Kind::Actuator).len())
+            .sum::<usize>()
+    }
+    /// Each effect with the index of its first parameter in the solver vector.
+    fn slots(&self) -> impl Iterator<Item = (Effect, usize)> + '_ {
+        self.effects.iter().scan(2, |at, e| {
+            let k = *at;
+            *at += e.params(Kind::Actuator).len();
+            Some((*e, k))
+        })
+    }
+    /// The sensor offsets at `x` (`F_off` N, `P_off` kPa), zero without `load-cell-offset`.
+    fn offset(&self, x: &[f64]) -> SensorOffset {
+        self.slots()
+            .find(|(e, _)| *e == Effect::LoadCellOffset)
+            .map(|(_, k)| SensorOffset {
+                force: x[k],
+                pressure: x[k + 1] * KPA,
+            })
+            .unwrap_or(SensorOffset::NONE)
     }
     /// The model of `x`. The tank volume and the index enter through their magnitude
     /// and the leak as a rate of either sign, so every trial step of the solver is a
@@ -132,15 +156,20 @@ impl Layout {
     fn model(&self, x: &[f64], p0: f64) -> Option<ActuatorModel> {
         let mut a = ActuatorModel::baseline(x[0].abs() * ML, x[1] * MM, p0, 0.0);
         a.effects = self.effects.clone();
-        for (k, e) in self.effects.iter().enumerate() {
-            let v = x[2 + k];
+        for (e, k) in self.slots() {
+            let v = x[k];
             match e {
                 Effect::SealFriction => a.f_c = v,
                 Effect::ViscousFriction => a.c_v = v * NS_PER_MM,
                 Effect::DeadVolume => a.v_d = v * ML,
                 Effect::Polytropic => a.n = v.abs(),
                 Effect::Leak => a.tau = if v != 0.0 { 1.0 / v } else { f64::INFINITY },
-                _ => return None,
+                // the readings' offsets, not the actuator's physics: see `offset`
+                Effect::LoadCellOffset => {}
+                Effect::ValveCracking
+                | Effect::ValveDelay
+                | Effect::PressureDependence
+                | Effect::LineResonance => return None,
             }
         }
         let ok = x.iter().all(|v| v.is_finite())
@@ -153,13 +182,18 @@ impl Layout {
     fn scales(&self) -> Vec<f64> {
         let mut s = vec![200.0, 30.0];
         for e in &self.effects {
-            s.push(match e {
-                Effect::SealFriction => 1.0,
-                Effect::ViscousFriction => 0.01,
-                Effect::DeadVolume => 10.0,
-                Effect::Polytropic => 0.1,
-                _ => 0.01,
-            });
+            match e {
+                Effect::SealFriction => s.push(1.0),
+                Effect::ViscousFriction => s.push(0.01),
+                Effect::DeadVolume => s.push(10.0),
+                Effect::Polytropic => s.push(0.1),
+                Effect::Leak => s.push(0.01),
+                Effect::LoadCellOffset => s.extend([1.0, 1.0]),
+                Effect::ValveCracking
+                | Effect::ValveDelay
+                | Effect::PressureDependence
+                | Effect::LineResonance => s.push(0.01),
+            }
         }
         s.extend(std::iter::repeat_n(100.0, self.n_logs));
         s
@@ -172,24 +206,27 @@ impl Layout {
             ("V_t", "mL", x[0].abs(), x[0].signum()),
             ("bore", "mm", x[1].abs(), x[1].signum()),
         ];
-        for (k, e) in self.effects.iter().enumerate() {
+        for (e, k) in self.slots() {
+            let v = x[k];
             let spec = e.params(Kind::Actuator)[0];
-            let v = x[2 + k];
-            if *e == Effect::Leak {
-                let r = v.max(1.0 / spec.upper);
-                out.push((spec.name, spec.unit, 1.0 / r, -1.0 / (r * r)));
-            } else {
-                let sign = if *e == Effect::Polytropic {
-                    v.signum()
-                } else {
-                    1.0
-                };
-                out.push((
-                    spec.name,
-                    spec.unit,
-                    if *e == Effect::Polytropic { v.abs() } else { v },
-                    sign,
-                ));
+            match e {
+                Effect::Leak => {
+                    let r = v.max(1.0 / spec.upper);
+                    out.push((spec.name, spec.unit, 1.0 / r, -1.0 / (r * r)));
+                }
+                Effect::Polytropic => out.push((spec.name, spec.unit, v.abs(), v.signum())),
+                Effect::LoadCellOffset => {
+                    for (j, s) in e.params(Kind::Actuator).iter().enumerate() {
+                        out.push((s.name, s.unit, x[k + j], 1.0));
+                    }
+                }
+                Effect::SealFriction
+                | Effect::ViscousFriction
+                | Effect::DeadVolume
+                | Effect::ValveCracking
+                | Effect::ValveDelay
+                | Effect::PressureDependence
+                | Effect::LineResonance => out.push((spec.name, spec.unit, v, 1.0)),
             }
         }
         out
@@ -207,13 +244,16 @@ struct ActuatorProblem<'a> {
 impl ActuatorProblem<'_> {
     fn simulate(&self, x: &[f64]) -> Option<Vec<(Vec<f64>, Vec<f64>)>> {
         let a = self.layout.model(x, self.p0)?;
+        let off = self.layout.offset(x);
         let k = self.layout.n_model();
         Some(
             self.logs
                 .iter()
                 .enumerate()
                 .map(|(i, p)| {
-                    a.simulate(&p.log.t, &p.log.d, p.edge.index, x[k + i] * KPA, &p.motion)
+                    let sim =
+                        a.simulate(&p.log.t, &p.log.d, p.edge.index, x[k + i] * KPA, &p.motion);
+                    readings(sim, off)
                 })
                 .collect(),
         )
@@ -248,6 +288,13 @@ impl Problem for ActuatorProblem<'_> {
     fn scales(&self) -> Vec<f64> {
         self.layout.scales()
     }
+}
+
+/// The readings of a simulated (force, tank pressure): each plus its sensor offset.
+fn readings((mut f, mut p): (Vec<f64>, Vec<f64>), off: SensorOffset) -> (Vec<f64>, Vec<f64>) {
+    f.iter_mut().for_each(|v| *v = off.force_reading(*v));
+    p.iter_mut().for_each(|v| *v = off.pressure_reading(*v));
+    (f, p)
 }
 
 /// The regime name of a tank pressure (Pa gauge): `P_t0 NNN kPa`, to 10 kPa.
@@ -286,19 +333,24 @@ pub fn fit_actuator(
         start("bore", rig.actuator_bore / MM),
     ];
     for e in &effects {
-        x0.push(match e {
-            Effect::SealFriction => start("F_c", 0.0),
-            Effect::ViscousFriction => start("c_v", 0.0),
-            Effect::DeadVolume => start("V_d", 0.0),
-            Effect::Polytropic => start("n", 1.0),
-            Effect::Leak => opts
-                .start
-                .as_ref()
-                .and_then(|s| s.get("tau"))
-                .map(|t| 1.0 / t)
-                .unwrap_or(0.0),
-            _ => 0.0,
-        });
+        match e {
+            Effect::SealFriction => x0.push(start("F_c", 0.0)),
+            Effect::ViscousFriction => x0.push(start("c_v", 0.0)),
+            Effect::DeadVolume => x0.push(start("V_d", 0.0)),
+            Effect::Polytropic => x0.push(start("n", 1.0)),
+            Effect::Leak => x0.push(
+                opts.start
+                    .as_ref()
+                    .and_then(|s| s.get("tau"))
+                    .map(|t| 1.0 / t)
+                    .unwrap_or(0.0),
+            ),
+            Effect::LoadCellOffset => x0.extend([start("F_off", 0.0), start("P_off", 0.0)]),
+            Effect::ValveCracking
+            | Effect::ValveDelay
+            | Effect::PressureDependence
+            | Effect::LineResonance => x0.push(0.0),
+        }
     }
     x0.extend(prepared.iter().map(|p| {
         let key = format!("{}:P_t0", p.log.path.display());
@@ -483,7 +535,8 @@ mod tests {
                 Effect::SealFriction => a.f_c = value,
                 Effect::DeadVolume => a.v_d = value * ML,
                 Effect::Polytropic => a.n = value,
-                _ => a.tau = value,
+                Effect::Leak => a.tau = value,
+                other => unreachable!("no case for {other}"),
             }
             let logs = synth(&a, &[120.0, 200.0, 290.0], 2);
             let f = fit_actuator(

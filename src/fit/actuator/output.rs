@@ -5,6 +5,7 @@ use super::{prepare, pressure_regime, ActuatorPrediction};
 use crate::dataset::ActuatorLog;
 use crate::fit::{stats, FitResult};
 use crate::model::actuator::ActuatorModel;
+use crate::model::offset::SensorOffset;
 use crate::modelfile::{Channels, DataRef, Metrics, ModelFile, RegimeSummary};
 use crate::units::KPA;
 use crate::Result;
@@ -142,7 +143,10 @@ pub fn predict_actuator(
                 .get(&key)
                 .map(|v| v.value * KPA)
                 .unwrap_or(p.p_start);
-            let (force, pressure) = a.simulate(&p.log.t, &p.log.d, p.edge.index, g, &p.motion);
+            let (force, pressure) = super::readings(
+                a.simulate(&p.log.t, &p.log.d, p.edge.index, g, &p.motion),
+                SensorOffset::of_model_file(model),
+            );
             prediction(p.log, p.edge.index, g, force, pressure)
         })
         .collect())

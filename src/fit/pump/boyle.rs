@@ -7,13 +7,15 @@
 //! baseline fit of leaky data does exactly that without bounds): `V_t` in [0.2, 5] x
 //! nominal, bores in [0.75, 1.33] x nominal (both on a log scale), `l2` in
 //! [0.3 l2_nom, d_max - 2 mm], `l1` in [l2 + 0.05 mm, d_max]; then each effect's
-//! parameter in file units (`F_c` N, `c_v` N*s/mm, `V_c` mL, `dP_c` kPa, `n`, and the leak
-//! as the rate `1/tau` in 1/s), then one initial tank pressure (kPa gauge) per log.
+//! parameters in file units (`F_c` N, `c_v` N*s/mm, `V_c` mL, `dP_c` kPa, `n`, the leak
+//! as the rate `1/tau` in 1/s, the sensor offsets `F_off` N and `P_off` kPa), then one
+//! initial tank pressure (kPa gauge) per log.
 
 use super::prepare::{noise_floors, stroke_infos, Prepared};
 use super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind, PumpPrediction};
 use crate::dataset::Kind;
 use crate::fit::{self, stats, Problem, SolveOptions};
+use crate::model::offset::SensorOffset;
 use crate::model::pump::{BoyleParams, Geometry};
 use crate::model::Effect;
 use crate::modelfile::{Metrics, ModelFile};
@@ -108,14 +110,34 @@ impl BoyleLayout {
 
     /// Model parameters (without nuisance).
     pub fn n_model(&self) -> usize {
-        BASE + self.effects.len()
+        BASE + self
+            .effects
+            .iter()
+            .map(|e| e.params(Kind::Pump).len())
+            .sum::<usize>()
     }
     /// All parameters.
     pub fn n_params(&self) -> usize {
         self.n_model() + self.logs
     }
+    /// Where the first parameter of `e` sits in the solver vector.
     fn slot(&self, e: Effect) -> Option<usize> {
-        self.effects.iter().position(|x| *x == e).map(|k| BASE + k)
+        let k = self.effects.iter().position(|x| *x == e)?;
+        Some(
+            BASE + self.effects[..k]
+                .iter()
+                .map(|x| x.params(Kind::Pump).len())
+                .sum::<usize>(),
+        )
+    }
+    /// The sensor offsets at solver vector `x` (`load-cell-offset`: `F_off` N, `P_off` kPa).
+    pub fn offset(&self, x: &[f64]) -> SensorOffset {
+        self.slot(Effect::LoadCellOffset)
+            .map(|k| SensorOffset {
+                force: x[k],
+                pressure: x[k + 1] * KPA,
+            })
+            .unwrap_or(SensorOffset::NONE)
     }
     /// The physical parameters at solver vector `x`, or None outside the domain.
     pub fn params(&self, x: &[f64]) -> Option<BoyleParams> {
@@ -162,15 +184,17 @@ impl BoyleLayout {
         g[3][3] = gv[3].1;
         g[4][3] = gv[3].1 * (1.0 - s4);
         g[4][4] = dl1;
-        for (j, e) in self.effects.iter().enumerate() {
-            let i = BASE + j;
-            let spec = e.params(Kind::Pump)[0];
-            if *e == Effect::Leak {
-                v.push((spec.name, spec.unit, 1.0 / x[i]));
-                g[i][i] = -1.0 / (x[i] * x[i]);
-            } else {
-                v.push((spec.name, spec.unit, x[i]));
-                g[i][i] = 1.0;
+        let mut i = BASE;
+        for e in &self.effects {
+            for spec in e.params(Kind::Pump) {
+                if *e == Effect::Leak {
+                    v.push((spec.name, spec.unit, 1.0 / x[i]));
+                    g[i][i] = -1.0 / (x[i] * x[i]);
+                } else {
+                    v.push((spec.name, spec.unit, x[i]));
+                    g[i][i] = 1.0;
+                }
+                i += 1;
             }
         }
         (v, g)
@@ -202,13 +226,14 @@ impl BoyleLayout {
             },
         ];
         for e in &self.effects {
-            let spec = e.params(Kind::Pump)[0];
-            let v = get(spec.name, spec.nominal);
-            x.push(if *e == Effect::Leak {
-                1.0 / v.max(1.0)
-            } else {
-                v
-            });
+            for spec in e.params(Kind::Pump) {
+                x.push(match e {
+                    Effect::Leak => 1.0 / get(spec.name, spec.nominal).max(1.0),
+                    // offsets start at the baseline's zero: they enter linearly
+                    Effect::LoadCellOffset => get(spec.name, 0.0),
+                    _ => get(spec.name, spec.nominal),
+                });
+            }
         }
         x.extend(p_t0.iter().map(|p| p / KPA));
         x
@@ -216,15 +241,18 @@ impl BoyleLayout {
     fn scales(&self) -> Vec<f64> {
         let mut s = vec![1.0; BASE];
         for e in &self.effects {
-            s.push(match e {
-                Effect::SealFriction => 1.0,
-                Effect::ViscousFriction => 0.05,
-                Effect::DeadVolume => 1.0,
-                Effect::ValveCracking => 10.0,
-                Effect::Polytropic => 1.0,
-                Effect::Leak => 1e-3,
-                _ => 1.0,
-            });
+            match e {
+                Effect::SealFriction => s.push(1.0),
+                Effect::ViscousFriction => s.push(0.05),
+                Effect::DeadVolume => s.push(1.0),
+                Effect::ValveCracking => s.push(10.0),
+                Effect::Polytropic => s.push(1.0),
+                Effect::Leak => s.push(1e-3),
+                Effect::LoadCellOffset => s.extend([1.0, 1.0]),
+                Effect::ValveDelay | Effect::PressureDependence | Effect::LineResonance => {
+                    s.push(1.0)
+                }
+            }
         }
         s.extend(std::iter::repeat_n(100.0, self.logs));
         s
@@ -245,6 +273,7 @@ impl BoyleProblem<'_> {
         let n = p.t.len();
         let (rf, rp) = out.split_at_mut(n);
         let (sf, sp) = (1.0 / self.sigma_f, 1.0 / self.sigma_p);
+        let off = self.layout.offset(x);
         params.run_from(
             &p.t,
             &p.d,
@@ -252,8 +281,8 @@ impl BoyleProblem<'_> {
             x[self.layout.n_model() + j] * KPA,
             p.p_ch0,
             |i, f, pt, _, _, _| {
-                rf[i] = (f - p.force[i]) * sf;
-                rp[i] = (pt - p.p_tank[i]) * sp;
+                rf[i] = (off.force_reading(f) - p.force[i]) * sf;
+                rp[i] = (off.pressure_reading(pt) - p.p_tank[i]) * sp;
             },
         );
     }
@@ -442,7 +471,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
         })
         .collect();
     let p_t0_fit: Vec<f64> = (0..prepared.len()).map(|j| x[k + j] * KPA).collect();
-    let preds = predictions(&params, prepared, &p_t0_fit);
+    let preds = predictions(&params, layout.offset(x), prepared, &p_t0_fit);
     let (regimes, files, rmse_f, rmse_p) = summarise(prepared, &preds);
     let n_samples = res.residuals.len();
     let metrics = Metrics {
@@ -485,13 +514,21 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
     })
 }
 
-fn predictions(params: &BoyleParams, prepared: &[Prepared], p_t0: &[f64]) -> Vec<PumpPrediction> {
+/// The readings the model predicts: the simulation plus the sensor offsets.
+fn predictions(
+    params: &BoyleParams,
+    offset: SensorOffset,
+    prepared: &[Prepared],
+    p_t0: &[f64],
+) -> Vec<PumpPrediction> {
     prepared
         .iter()
         .zip(p_t0)
         .map(|(p, &pt0)| {
             let mut sim = crate::model::pump::Simulation::default();
             params.simulate_into(&p.t, &p.d, &p.motion, pt0, p.p_ch0, &mut sim);
+            sim.force.iter_mut().for_each(|f| *f = offset.force_reading(*f));
+            sim.p_tank.iter_mut().for_each(|q| *q = offset.pressure_reading(*q));
             // the predicted knee of each stroke: the first valve opening inside it
             let knees: Vec<Option<f64>> = p
                 .strokes
@@ -532,7 +569,12 @@ pub fn predict(
                 .unwrap_or(p.p_t0)
         })
         .collect();
-    Ok(predictions(&params, prepared, &p_t0))
+    Ok(predictions(
+        &params,
+        SensorOffset::of_model_file(model),
+        prepared,
+        &p_t0,
+    ))
 }
 
 #[cfg(test)]

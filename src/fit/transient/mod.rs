@@ -8,6 +8,11 @@
 //! effects' parameters, and per log the instant of the command inside the sample interval
 //! where `Valve` goes 0 -> 1 (a bounded nuisance parameter: it cannot stand in for a valve
 //! delay). Scored: every force sample, divided by the force noise floor.
+//!
+//! With `load-cell-offset` the reading is `F_off + F_scale y(t)`: the log reads `F_off`
+//! before the step, and `F_scale` is `F_ref` for a static normalisation but the plateau
+//! less the offset (`F_ref - F_off`) for a plateau one, so that `y` still settles to
+//! `1 / k3 ~ 1` (PHYSICS.md section 6).
 
 mod output;
 mod start;
@@ -85,6 +90,8 @@ pub(crate) struct Prepared<'a> {
     pub(crate) p_t0: f64,
     pub(crate) plateau: f64,
     pub(crate) f_ref: f64,
+    /// whether `f_ref` is the log's own plateau (a reading, so it holds the force offset)
+    pub(crate) by_plateau: bool,
 }
 
 /// The plateau of a log: the mean of its last 15 %, which must agree with the 15 %
@@ -153,13 +160,13 @@ pub(crate) fn prepare<'a>(
                     a.force_static_at(d_hold, p_t0)
                 }
             };
-            Ok(Prepared { log, edge, p_t0, plateau, f_ref })
+            Ok(Prepared { log, edge, p_t0, plateau, f_ref, by_plateau: actuator.is_none() })
         })
         .collect()
 }
 
 /// Internal layout: `omega_n` rad/s, `zeta`, `k3`, effects (`tau_d` ms, `beta`, `f_r` Hz,
-/// `zeta_r`), then per log `s` with `t_c = t_before + dt (1 + sin s) / 2`.
+/// `zeta_r`, `F_off` N), then per log `s` with `t_c = t_before + dt (1 + sin s) / 2`.
 pub(crate) struct Layout {
     pub(crate) effects: Vec<Effect>,
 }
@@ -183,13 +190,32 @@ impl Layout {
             match e {
                 Effect::ValveDelay => m.tau_d = x[j] * MS,
                 Effect::PressureDependence => m.beta = x[j],
-                _ => m.line = Some((x[j].abs(), x[j + 1].abs())),
+                Effect::LineResonance => m.line = Some((x[j].abs(), x[j + 1].abs())),
+                // the reading's offset, not the transient's dynamics: see `offset`
+                Effect::LoadCellOffset => {}
+                Effect::SealFriction
+                | Effect::ViscousFriction
+                | Effect::DeadVolume
+                | Effect::ValveCracking
+                | Effect::Polytropic
+                | Effect::Leak => return None,
             }
             j += e.params(Kind::Transient).len();
         }
         let ok = x.iter().all(|v| v.is_finite()) && m.omega_n > 0.0 && m.zeta > 0.0 && m.k3 > 0.0;
         let line_ok = m.line.is_none_or(|(f, z)| f > 0.0 && z > 0.0);
         (ok && line_ok).then_some(m)
+    }
+    /// The force offset `F_off` at `x`, N (0 without `load-cell-offset`).
+    pub(crate) fn offset(&self, x: &[f64]) -> f64 {
+        let mut j = 3;
+        for e in &self.effects {
+            if *e == Effect::LoadCellOffset {
+                return x[j];
+            }
+            j += e.params(Kind::Transient).len();
+        }
+        0.0
     }
     /// d(magnitude)/d(x) of each model parameter: the sign of those that enter as `|x|`.
     fn signs(&self, x: &[f64]) -> Vec<f64> {
@@ -198,7 +224,15 @@ impl Layout {
         for e in &self.effects {
             match e {
                 Effect::LineResonance => s.extend([x[j].signum(), x[j + 1].signum()]),
-                _ => s.push(1.0),
+                Effect::ValveDelay | Effect::PressureDependence | Effect::LoadCellOffset => {
+                    s.push(1.0)
+                }
+                Effect::SealFriction
+                | Effect::ViscousFriction
+                | Effect::DeadVolume
+                | Effect::ValveCracking
+                | Effect::Polytropic
+                | Effect::Leak => s.push(1.0),
             }
             j += e.params(Kind::Transient).len();
         }
@@ -210,7 +244,14 @@ impl Layout {
             match e {
                 Effect::ValveDelay => s.push(10.0),
                 Effect::PressureDependence => s.push(0.3),
-                _ => s.extend([40.0, 0.1]),
+                Effect::LineResonance => s.extend([40.0, 0.1]),
+                Effect::LoadCellOffset => s.push(1.0),
+                Effect::SealFriction
+                | Effect::ViscousFriction
+                | Effect::DeadVolume
+                | Effect::ValveCracking
+                | Effect::Polytropic
+                | Effect::Leak => s.push(1.0),
             }
         }
         s.extend(std::iter::repeat_n(1.0, n_logs));
@@ -223,11 +264,23 @@ pub(crate) fn t_c(edge: &ValveEdge, s: f64) -> f64 {
     edge.t_before + (edge.t_after - edge.t_before) * 0.5 * (1.0 + s.sin())
 }
 
-pub(crate) fn simulate(m: &TransientModel, p: &Prepared<'_>, s: f64) -> Vec<f64> {
+/// The force `F_scale y` scales the response by: `F_ref`, less the offset `f_off` (N) when
+/// `F_ref` is the log's plateau, a reading that holds it.
+fn scale(p: &Prepared<'_>, f_off: f64) -> f64 {
+    if p.by_plateau {
+        p.f_ref - f_off
+    } else {
+        p.f_ref
+    }
+}
+
+/// The force reading the model predicts for log `p`: `f_off + F_scale y(t)`, N.
+pub(crate) fn simulate(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64) -> Vec<f64> {
     let p_t0 = if p.p_t0.is_finite() { p.p_t0 } else { P_REF };
+    let f = scale(p, f_off);
     m.response(&p.log.t, t_c(&p.edge, s), p_t0)
         .into_iter()
-        .map(|y| y * p.f_ref)
+        .map(|y| f_off + y * f)
         .collect()
 }
 
@@ -252,7 +305,8 @@ impl Problem for TransientProblem<'_> {
         };
         let k = self.layout.n_model();
         for (i, p) in self.logs.iter().enumerate() {
-            let f = simulate(&m, p, if self.hold_edges { 0.0 } else { x[k + i] });
+            let s = if self.hold_edges { 0.0 } else { x[k + i] };
+            let f = simulate(&m, p, s, self.layout.offset(x));
             out.extend(
                 f.iter()
                     .zip(&p.log.force)
@@ -318,7 +372,7 @@ pub fn fit_transient(
     let predictions: Vec<TransientPrediction> = prepared
         .iter()
         .enumerate()
-        .map(|(i, p)| prediction(&model, p, x[k + i]))
+        .map(|(i, p)| prediction(&model, p, x[k + i], problem.layout.offset(&x)))
         .collect();
     let model_file = model_file(
         &model,
@@ -379,11 +433,11 @@ fn conditional_covariance(
     }
 }
 
-fn prediction(m: &TransientModel, p: &Prepared<'_>, s: f64) -> TransientPrediction {
-    let force = simulate(m, p, s);
+fn prediction(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64) -> TransientPrediction {
+    let force = simulate(m, p, s, f_off);
     let tc = t_c(&p.edge, s);
     let t_s = tc + m.tau_d;
-    let fin = p.f_ref / m.k3;
+    let fin = f_off + scale(p, f_off) / m.k3;
     // the rise ends where the model last leaves a 2 % band around its final value
     let settle = force
         .iter()

@@ -239,6 +239,7 @@ pub fn predict_transient(
                 p_t0,
                 plateau: f64::NAN,
                 f_ref: f64::NAN,
+                by_plateau: true,
             }]
         } else {
             prepare(one, &opts, false)?
@@ -254,7 +255,8 @@ pub fn predict_transient(
             }
             None => 0.0,
         };
-        out.push(prediction(&m, p, s));
+        let f_off = crate::model::offset::SensorOffset::of_model_file(model).force;
+        out.push(prediction(&m, p, s, f_off));
     }
     Ok(out)
 }

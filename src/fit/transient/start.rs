@@ -161,12 +161,31 @@ pub(super) fn start(
                 x.push(from_parent("tau_d").unwrap_or(median(&mut lags).max(0.0) * 1e3));
             }
             Effect::PressureDependence => x.push(from_parent("beta").unwrap_or(beta)),
-            _ => {
+            // before the valve edge the log reads the offset alone
+            Effect::LoadCellOffset => x.push(from_parent("F_off").unwrap_or_else(|| {
+                median(
+                    &mut prepared
+                        .iter()
+                        .flat_map(|p| p.log.force[..p.edge.index].iter().copied())
+                        .collect::<Vec<_>>(),
+                )
+            })),
+            Effect::LineResonance => {
                 let (f_r, zeta_r) = match (from_parent("f_r"), from_parent("zeta_r")) {
                     (Some(f), Some(z)) => (f, z),
                     _ => (resonance_peak(prepared, effects, opts, sigma)?, 0.1),
                 };
                 x.extend([f_r, zeta_r]);
+            }
+            Effect::SealFriction
+            | Effect::ViscousFriction
+            | Effect::DeadVolume
+            | Effect::ValveCracking
+            | Effect::Polytropic
+            | Effect::Leak => {
+                return Err(Error::Data(format!(
+                    "effect `{e}` does not apply to transient logs"
+                )))
             }
         }
     }
