@@ -1,5 +1,6 @@
-//! The evidence for `load-cell-offset`: the residual's mean level, by regime and direction
-//! (pump, actuator) or before the valve edge, where the model is at rest (transient).
+//! The evidence for `load-cell-offset`: the residual's mean at rest where the model's force
+//! is zero (the top of a pump stroke, before a valve edge), where neither friction nor a
+//! refitted geometry can take an offset up; else its level by regime and direction.
 
 use super::{mean_where, shown, var};
 use crate::dataset::Kind;
@@ -18,16 +19,58 @@ pub(super) fn offset(kind: Kind, base: &Evaluation) -> String {
     if r.is_empty() {
         return "no force residual in these logs".into();
     }
-    let mut s = match kind {
-        Kind::Transient => before_edge(base),
-        Kind::Pump | Kind::Actuator => levels(kind, base),
-    };
+    let mut s = at_rest(base).unwrap_or_else(|| levels(kind, base));
     if !base.pressure_residual.is_empty() {
         let n = base.pressure_residual.len() as f64;
         let p = shown(base.pressure_residual.iter().sum::<f64>() / n, 2);
         s += &format!("; the tank-pressure residual's mean is {p:+.2} kPa");
     }
     s
+}
+
+/// The residual where nothing can take the offset up: at rest (friction is zero there)
+/// and where the model's force is within a few noise floors of zero (before the valve
+/// edge, at the top of a stroke). None when too few samples are such.
+fn at_rest(base: &Evaluation) -> Option<String> {
+    let r = &base.force_residual;
+    let dir = base.variable(var::DIRECTION);
+    let zero = 5.0 * base.force_noise;
+    let bare: Vec<bool> = (0..r.len())
+        .map(|i| {
+            let still = dir.is_none_or(|d| d.get(i).is_some_and(|v| *v == 0.0));
+            still && base.force_model.get(i).is_some_and(|f| f.abs() <= zero)
+        })
+        .collect();
+    let pick = |want: bool| -> Vec<f64> {
+        r.iter()
+            .zip(&bare)
+            .filter(|(_, b)| **b == want)
+            .map(|(x, _)| *x)
+            .collect()
+    };
+    let (at, rest) = (pick(true), pick(false));
+    if at.len() < 3 {
+        return None;
+    }
+    let n = at.len() as f64;
+    let m = at.iter().sum::<f64>() / n;
+    let sd = (at.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let (m, se) = (shown(m, 2), shown(sd / n.sqrt(), 3));
+    let verdict = if m.abs() > 3.0 * se {
+        "the load cell reads off with no force to read, as a load-cell offset leaves"
+    } else {
+        "the load cell reads zero there, within its error"
+    };
+    let elsewhere = if rest.is_empty() {
+        String::new()
+    } else {
+        let e = shown(rest.iter().sum::<f64>() / rest.len() as f64, 2);
+        format!("; elsewhere its mean is {e:+.2} N")
+    };
+    Some(format!(
+        "at rest where the model's force is zero, the residual's mean is {m:+.2} ± {se:.3} N over {} samples: {verdict}{elsewhere}",
+        at.len()
+    ))
 }
 
 /// Pump and actuator: the mean in every regime and both directions, one level or not.
@@ -58,7 +101,7 @@ fn levels(kind: Kind, base: &Evaluation) -> String {
     } else if lo * hi > 0.0 {
         "the same sign everywhere but not one level"
     } else {
-        "not one offset: the levels differ in sign"
+        "not one offset: the levels do not share a sign"
     };
     let ways = if ways.is_empty() {
         String::new()
@@ -70,64 +113,45 @@ fn levels(kind: Kind, base: &Evaluation) -> String {
     )
 }
 
-/// Transient: the reading before the valve edge, where the modelled force is zero.
-fn before_edge(base: &Evaluation) -> String {
-    let r = &base.force_residual;
-    let Some(since) = base.variable(var::SINCE_EDGE) else {
-        return "no valve edge in these logs".into();
-    };
-    let before: Vec<f64> = r
-        .iter()
-        .zip(since)
-        .filter(|(_, t)| **t < 0.0)
-        .map(|(x, _)| *x)
-        .collect();
-    if before.len() < 3 {
-        return "too few samples before the valve edge to read the load cell at rest".into();
-    }
-    let n = before.len() as f64;
-    let m = before.iter().sum::<f64>() / n;
-    let sd = (before.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    let (m, se) = (shown(m, 2), shown(sd / n.sqrt(), 3));
-    let verdict = if m.abs() > 3.0 * se {
-        ": the load cell reads off at rest, a load-cell offset"
-    } else {
-        ": the load cell reads zero at rest, within its error"
-    };
-    format!("before the valve edge, where the model's force is zero, the residual's mean is {m:+.2} ± {se:.3} N{verdict}")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diagnose::subject::Variable;
 
-    /// Two regimes alternating, the given mean levels per regime and direction.
-    fn eval(levels: [f64; 2]) -> Evaluation {
-        let mut e = Evaluation::default();
+    /// Two halves alternating: `levels[0]` at rest with no modelled force, `levels[1]`
+    /// moving under a large modelled force; a ripple as noise.
+    fn eval(levels: [f64; 2], rest: bool) -> Evaluation {
+        let mut e = Evaluation {
+            force_noise: 0.05,
+            ..Default::default()
+        };
         let mut dir = vec![];
-        let mut since = vec![];
         for i in 0..400 {
             let g = (i / 50) % 2;
             e.force_residual
                 .push(levels[g] + 0.01 * ((i % 7) as f64 - 3.0));
+            e.force_model.push(if g == 0 { 0.0 } else { 80.0 });
             e.push_regime(if g == 0 { "a" } else { "b" });
-            dir.push(if g == 0 { 1.0 } else { -1.0 });
-            since.push(if g == 0 { -1.0 } else { 1.0 });
+            dir.push(if g == 0 && rest { 0.0 } else if g == 0 { -1.0 } else { 1.0 });
         }
-        e.variables = vec![
-            crate::diagnose::subject::Variable::new(var::DIRECTION, dir),
-            crate::diagnose::subject::Variable::new(var::SINCE_EDGE, since),
-        ];
+        e.variables = vec![Variable::new(var::DIRECTION, dir)];
         e
     }
 
     #[test]
-    fn a_constant_offset_is_claimed_only_when_the_printed_levels_agree() {
-        for levels in [[0.7, 0.68], [-0.5, -0.52], [0.7, 0.1], [0.4, -0.4], [0.0, 0.0]] {
-            for kind in [Kind::Pump, Kind::Actuator] {
-                let s = offset(kind, &eval(levels));
-                let n = super::super::tests::numbers(&s);
-                // all, lo, hi, then the two directions
+    fn an_offset_is_claimed_only_when_the_printed_figures_show_one() {
+        let numbers = super::super::tests::numbers;
+        for levels in [[0.7, 0.68], [-0.5, -0.1], [0.0, 0.3], [0.004, -0.4]] {
+            for kind in [Kind::Pump, Kind::Actuator, Kind::Transient] {
+                // at rest with no modelled force: mean ± stderr, the claim decided on them
+                let s = offset(kind, &eval(levels, true));
+                let n = numbers(&s);
+                assert!(s.starts_with("at rest"), "{s}");
+                assert_eq!(s.contains("a load-cell offset"), n[0].abs() > 3.0 * n[1], "{s}");
+                assert_eq!(s.contains("reads zero"), n[0].abs() <= 3.0 * n[1], "{s}");
+                // never at rest: the levels by regime and direction
+                let s = offset(kind, &eval(levels, false));
+                let n = numbers(&s);
                 let (lo, hi) = (n[1], n[2]);
                 assert!(n[3..].iter().all(|m| *m >= lo && *m <= hi), "{s}");
                 assert_eq!(
@@ -135,11 +159,8 @@ mod tests {
                     lo * hi > 0.0 && hi - lo <= 0.5 * lo.abs().max(hi.abs()),
                     "{s}"
                 );
-                assert_eq!(s.contains("differ in sign"), lo * hi <= 0.0, "{s}");
+                assert_eq!(s.contains("do not share a sign"), lo * hi <= 0.0, "{s}");
             }
-            let s = offset(Kind::Transient, &eval(levels));
-            let n = super::super::tests::numbers(&s);
-            assert_eq!(s.contains("a load-cell offset"), n[0].abs() > 3.0 * n[1], "{s}");
         }
     }
 }

@@ -133,6 +133,7 @@ pub fn predict_actuator(
     logs: &[ActuatorLog],
 ) -> Result<Vec<ActuatorPrediction>> {
     let a = ActuatorModel::from_model_file(model)?;
+    let offset = SensorOffset::of_model_file(model);
     let prepared = prepare(logs)?;
     Ok(prepared
         .iter()
@@ -142,10 +143,11 @@ pub fn predict_actuator(
                 .nuisance
                 .get(&key)
                 .map(|v| v.value * KPA)
-                .unwrap_or(p.p_start);
+                // the readings hold the pressure sensor's offset, the tank does not
+                .unwrap_or(p.p_start - offset.pressure);
             let (force, pressure) = super::readings(
                 a.simulate(&p.log.t, &p.log.d, p.edge.index, g, &p.motion),
-                SensorOffset::of_model_file(model),
+                offset,
             );
             prediction(p.log, p.edge.index, g, force, pressure)
         })

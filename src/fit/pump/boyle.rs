@@ -559,6 +559,7 @@ pub fn predict(
     _rig: &Rig,
 ) -> Result<Vec<PumpPrediction>> {
     let params = crate::model::pump::evaluate::boyle_params(model)?;
+    let offset = SensorOffset::of_model_file(model);
     let p_t0: Vec<f64> = prepared
         .iter()
         .map(|p| {
@@ -566,15 +567,11 @@ pub fn predict(
                 .nuisance
                 .get(&format!("{}:P_t0", p.path.display()))
                 .map(|v| v.value * KPA)
-                .unwrap_or(p.p_t0)
+                // the readings hold the pressure sensor's offset, the tank does not
+                .unwrap_or(p.p_t0 - offset.pressure)
         })
         .collect();
-    Ok(predictions(
-        &params,
-        SensorOffset::of_model_file(model),
-        prepared,
-        &p_t0,
-    ))
+    Ok(predictions(&params, offset, prepared, &p_t0))
 }
 
 #[cfg(test)]
