@@ -3,7 +3,8 @@
 //! Free: `V_t` (mL) and `bore` (mm), the parameters of the chosen effects, and one
 //! nuisance parameter per log, its tank pressure `P_t0` (kPa gauge) at the valve edge,
 //! started from the readings before the valve opens. With `load-cell-offset` the readings
-//! are the model plus `F_off` (force) and `P_off` (tank pressure). Scored: the force from the valve
+//! are the model plus `F_off` (force) and `P_off` (tank pressure), and the force is scored
+//! before the edge too, where it reads `F_off` alone. Scored: the force from the valve
 //! edge on and the tank pressure over the whole log, each divided by its noise floor
 //! estimated from the data (section 7).
 
@@ -269,8 +270,11 @@ impl Problem for ActuatorProblem<'_> {
         let Some(sims) = self.simulate(x) else {
             return false;
         };
+        // with a load-cell offset the force at rest before the edge reads F_off bare, the
+        // one place it is not tied to P_off through A_pa: score it there too
+        let all = self.layout.effects.contains(&Effect::LoadCellOffset);
         for (p, (f, pr)) in self.logs.iter().zip(&sims) {
-            let e = p.edge.index;
+            let e = if all { 0 } else { p.edge.index };
             out.extend(
                 f[e..]
                     .iter()
