@@ -156,6 +156,8 @@ fn the_readme_plans_the_next_test_of_every_kind() {
             "{kind}: {truth}"
         );
     }
+}
+
 /// The commands and the effect file of the README's "When the catalogue has no answer",
 /// in order: `Ok(command words)` or `Err(toml text)`.
 fn catalogue_has_no_answer_section() -> Vec<Result<Vec<String>, String>> {

@@ -10,4 +10,5 @@ pub use effects::{Effect, ParamSpec};
 pub mod actuator;
 pub mod band;
 pub mod lumped;
+pub mod offset;
 pub mod transient;

@@ -5,6 +5,7 @@ use super::{prepare, pressure_regime, ActuatorPrediction};
 use crate::dataset::ActuatorLog;
 use crate::fit::{stats, FitResult};
 use crate::model::actuator::ActuatorModel;
+use crate::model::offset::SensorOffset;
 use crate::modelfile::{Channels, DataRef, Metrics, ModelFile, RegimeSummary};
 use crate::units::KPA;
 use crate::Result;
@@ -132,6 +133,7 @@ pub fn predict_actuator(
     logs: &[ActuatorLog],
 ) -> Result<Vec<ActuatorPrediction>> {
     let a = ActuatorModel::from_model_file(model)?;
+    let offset = SensorOffset::of_model_file(model);
     let prepared = prepare(logs)?;
     Ok(prepared
         .iter()
@@ -141,8 +143,12 @@ pub fn predict_actuator(
                 .nuisance
                 .get(&key)
                 .map(|v| v.value * KPA)
-                .unwrap_or(p.p_start);
-            let (force, pressure) = a.simulate(&p.log.t, &p.log.d, p.edge.index, g, &p.motion);
+                // the readings hold the pressure sensor's offset, the tank does not
+                .unwrap_or(p.p_start - offset.pressure);
+            let (force, pressure) = super::readings(
+                a.simulate(&p.log.t, &p.log.d, p.edge.index, g, &p.motion),
+                offset,
+            );
             prediction(p.log, p.edge.index, g, force, pressure)
         })
         .collect())
