@@ -172,9 +172,12 @@ fn catalogue_has_no_answer_section() -> Vec<Result<Vec<String>, String>> {
     let mut toml = String::new();
     for line in body[..end].lines() {
         let Some(code) = line.strip_prefix("    ") else {
-            if !toml.is_empty() {
+            // a block of text that is no command: the effect file when it opens with a
+            // table header, else printed output, shown and not run
+            if toml.starts_with('[') {
                 out.push(Err(std::mem::take(&mut toml)));
             }
+            toml.clear();
             continue;
         };
         if let Some(cmd) = code.strip_prefix("sysid ") {
@@ -194,7 +197,7 @@ fn catalogue_has_no_answer_section() -> Vec<Result<Vec<String>, String>> {
             toml.push('\n');
         }
     }
-    if !toml.is_empty() {
+    if toml.starts_with('[') {
         out.push(Err(toml));
     }
     out
@@ -232,6 +235,23 @@ fn when_the_catalogue_has_no_answer_an_effect_file_brings_the_error_to_the_floor
         m["metrics"]["rmse"]["force_n"].as_f64().unwrap()
             / m["metrics"]["noise_floor"]["force_n"].as_f64().unwrap()
     };
+    // what the section shows: after seal friction, the signature's top term is friction
+    // that grows with pressure, k_p within 10 % of the hidden 0.01 N/kPa (the coefficient
+    // is -k_p: sgn(v) is -1 while the pump compresses)
+    let diag = sysid()
+        .args([
+            "diagnose",
+            tmp.path().join("hfits/pump/v0002.json").to_str().unwrap(),
+            tmp.path().join("hidden").to_str().unwrap(),
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let diag: serde_json::Value = serde_json::from_slice(&diag.stdout).unwrap();
+    let top = &diag["signature"]["terms"][0];
+    assert_eq!(top["term"], "P_c*sgn(v)", "{}", diag["signature"]);
+    let k = -top["coefficient"].as_f64().unwrap();
+    assert!((k - 0.01).abs() <= 0.1 * 0.01, "k_p {k}");
     // what the section says: seal friction leaves several times the floor, the user
     // effect reaches it (white noise left: within 1.2x)
     let (seal, user) = (model(2), model(3));

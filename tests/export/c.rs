@@ -121,7 +121,7 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
     let pick = [&all[0], &all[2], &all[3], &all[6]];
     assert_eq!(
         pick.map(|s| (s.file.kind.name(), s.file.effects.len())),
-        [("pump", 6), ("pump", 0), ("actuator", 5), ("transient", 3)]
+        [("pump", 7), ("pump", 0), ("actuator", 6), ("transient", 4)]
     );
     for (k, s) in pick.into_iter().enumerate() {
         // 1 % standard errors, correlated within the file
