@@ -146,6 +146,72 @@ fn model_file_with_a_user_effect(dir: &Path, model: &str) {
     assert!(text.contains("effect file has changed"), "{text}");
 }
 
+/// The `diagnose --json` candidate called `name`.
+fn candidate<'a>(d: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    d["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["effect"] == name)
+        .unwrap_or_else(|| panic!("no candidate `{name}`: {d}"))
+}
+
+/// `diagnose` scores a user effect with the fit `fit-pump --add` runs, so the candidate
+/// it recommends is the model the user then gets; and after seal friction, whose `F_c`
+/// is the effect's `F0` again, it does not propose what `fit-pump` would refuse.
+#[test]
+fn diagnose_scores_a_user_effect_as_fit_pump_then_fits_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    synth(dir, "5");
+    let base = json(&["fit-pump", "d", "--out", "f", "--json"], dir);
+    let v1 = base["model_file"].as_str().unwrap().to_string();
+    let seal = json(
+        &["fit-pump", "d", "--from", &v1, "--add", "seal-friction", "--out", "f", "--json"],
+        dir,
+    );
+    let v2 = seal["model_file"].as_str().unwrap().to_string();
+    std::fs::write(dir.join("d/effects.toml"), EFFECTS).unwrap();
+    let diag = json(&["diagnose", &v1, "d", "--json"], dir);
+    assert_eq!(diag["recommended"], "pressure-friction", "{diag}");
+    let c = candidate(&diag, "pressure-friction");
+    let user = json(
+        &["fit-pump", "d", "--from", &v1, "--add", "pressure-friction", "--out", "f", "--json"],
+        dir,
+    );
+    // Both run the same joint fit from the same model and stop once a step moves each
+    // parameter by under 5 % of its standard error, so they agree well inside one
+    // standard error (the block descent diagnose ran before stopped at k_p = 0.0059
+    // against 0.01, dozens of standard errors off).
+    for p in ["F0", "k_p"] {
+        let (a, b) = (
+            c["parameters"][p]["value"].as_f64().unwrap(),
+            user["parameters"][p]["value"].as_f64().unwrap(),
+        );
+        let se = user["parameters"][p]["stderr"].as_f64().unwrap();
+        assert!((a - b).abs() <= se, "{p}: diagnose {a}, fit-pump {b} +- {se}");
+    }
+    // the same residual: the RMSE agrees to 1 % (a parameter moved by 1 stderr changes
+    // chi^2 by about 1 in thousands of samples)
+    let (a, b) = (
+        c["rmse"]["force_n"].as_f64().unwrap(),
+        user["rmse"]["force_n"].as_f64().unwrap(),
+    );
+    assert!((a - b).abs() <= 0.01 * b, "RMSE: diagnose {a}, fit-pump {b}");
+    // after seal friction the candidate is not proposed, and says why
+    let diag2 = json(&["diagnose", &v2, "d", "--json"], dir);
+    assert_ne!(diag2["recommended"], "pressure-friction", "{diag2}");
+    let c2 = candidate(&diag2, "pressure-friction");
+    assert_eq!(c2["earns"], false, "{c2}");
+    let why = c2["why_not"].as_str().unwrap();
+    assert!(why.contains("F0") && why.contains("F_c"), "{why}");
+    let refused = run(
+        &["fit-pump", "d", "--from", &v2, "--add", "pressure-friction", "--out", "f"],
+        dir,
+    );
+    assert_eq!(refused.status.code(), Some(2), "{}", String::from_utf8_lossy(&refused.stderr));
+}
+
 #[test]
 fn each_bad_effect_file_exits_2_naming_file_effect_expression_and_position() {
     let tmp = tempfile::tempdir().unwrap();

@@ -1,15 +1,14 @@
 //! Effects that are not in the catalogue, added by a library user: a [`CustomEffect`] is
 //! an additive term on the measured force with its own parameters. Registered in a
 //! [`Registry`], it is fitted and diagnosed beside the catalogue's effects without
-//! touching any fitting code: the term's parameters are fitted on the model's residual,
-//! the model is refitted on the force with the term taken off, and the two alternate
-//! until they agree (block coordinate descent, a few rounds).
+//! touching any fitting code: Gauss-Newton steps on the term's parameters, with the
+//! model's parameters free in the linearisation, alternate with exact refits of the model
+//! on the force with the term taken off ([`super::joint`]).
 
 use super::subject::{Evaluation, Part, Subject};
 use crate::dataset::Kind;
-use crate::fit::{self, Problem, SolveOptions};
 use crate::modelfile::{ModelFile, ParamOwned};
-use crate::{Error, Result};
+use crate::Result;
 
 /// One parameter of a custom effect, in the units it is reported in.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,51 +72,6 @@ impl Registry {
     }
 }
 
-struct TermProblem<'a> {
-    effect: &'a dyn CustomEffect,
-    e: &'a Evaluation,
-}
-
-impl Problem for TermProblem<'_> {
-    fn n_params(&self) -> usize {
-        self.effect.params().len()
-    }
-    fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
-        out.clear();
-        let s = self.e.force_noise.max(1e-12);
-        out.extend(
-            (0..self.e.force_residual.len())
-                .map(|i| (self.e.force_residual[i] - self.effect.term(self.e, i, x)) / s),
-        );
-        true
-    }
-    fn jacobian(&self, x: &[f64]) -> Option<nalgebra::DMatrix<f64>> {
-        let k = x.len();
-        let n = self.e.force_residual.len();
-        let s = self.e.force_noise.max(1e-12);
-        let mut j = nalgebra::DMatrix::zeros(n, k);
-        for i in 0..n {
-            let g = self.effect.jacobian(self.e, i, x)?;
-            for c in 0..k {
-                j[(i, c)] = -g[c] / s;
-            }
-        }
-        Some(j)
-    }
-    fn scales(&self) -> Vec<f64> {
-        self.effect
-            .params()
-            .iter()
-            .map(|p| {
-                p.start
-                    .abs()
-                    .max((p.upper - p.lower).abs() * 1e-3)
-                    .max(1e-9)
-            })
-            .collect()
-    }
-}
-
 /// The terms of `effect` at `params` over the samples of `e`.
 pub fn terms(effect: &dyn CustomEffect, e: &Evaluation, params: &[f64]) -> Vec<f64> {
     (0..e.force_residual.len())
@@ -137,68 +91,23 @@ pub struct CustomFit {
     pub evaluation: Evaluation,
 }
 
-/// Fit `effect` with `start`'s model on `part` of the subject's data.
+/// Fit `effect` with `start`'s model on `part` of the subject's data, jointly
+/// ([`super::joint::fit_joint`]): Gauss-Newton steps on the term's parameters with the
+/// model's parameters free, each followed by an exact refit of the model on the force
+/// with the term taken off. `diagnose` scores a candidate with this, and `fit-* --add`
+/// of a user effect fits it with this, so the two agree.
 pub fn fit_custom<S: Subject + ?Sized>(
     subject: &S,
     effect: &dyn CustomEffect,
     start: &ModelFile,
     part: Part,
 ) -> Result<CustomFit> {
-    let specs = effect.params();
-    let mut theta: Vec<f64> = specs.iter().map(|p| p.start).collect();
-    let mut model = start.clone();
-    let mut stderr = vec![f64::NAN; theta.len()];
-    let mut eval = subject.evaluate(&model, part)?;
-    for _round in 0..4 {
-        // the term's parameters on the current model's residual ...
-        let fit = fit::solve(
-            &TermProblem { effect, e: &eval },
-            &theta,
-            &SolveOptions::default(),
-        )?;
-        let settled = fit
-            .params
-            .iter()
-            .zip(&theta)
-            .zip(&fit.stderr)
-            .all(|((a, b), s)| (a - b).abs() <= 0.05 * s.max(1e-12));
-        theta = fit
-            .params
-            .iter()
-            .zip(&specs)
-            .map(|(v, p)| v.clamp(p.lower, p.upper))
-            .collect();
-        stderr = fit.stderr;
-        // ... then the model on the force with the term taken off
-        let offsets = terms(effect, &eval, &theta);
-        model = subject
-            .adjusted(part, &offsets)
-            .fit(&start.effects, &model, Part::All)?;
-        eval = subject.evaluate(&model, part)?;
-        if settled {
-            break;
-        }
-    }
-    if theta.iter().any(|v| !v.is_finite()) {
-        return Err(Error::NoConvergence(format!(
-            "custom effect `{}` did not converge",
-            effect.name()
-        )));
-    }
-    // The final evaluation: residual of model + term.
-    let mut final_eval = eval;
-    let t = terms(effect, &final_eval, &theta);
-    for (r, t) in final_eval.force_residual.iter_mut().zip(&t) {
-        *r -= t;
-    }
-    for (m, t) in final_eval.force_model.iter_mut().zip(&t) {
-        *m += t;
-    }
+    let j = super::joint::fit_joint(subject, effect, start, part)?;
     Ok(CustomFit {
-        model,
-        params: theta,
-        stderr,
-        evaluation: final_eval,
+        model: j.model,
+        params: j.params,
+        stderr: j.stderr,
+        evaluation: j.evaluation,
     })
 }
 

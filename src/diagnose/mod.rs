@@ -9,6 +9,7 @@ pub mod compare;
 pub mod custom;
 pub mod engine;
 pub mod evidence;
+pub mod joint;
 pub mod outliers;
 #[cfg(feature = "polars")]
 pub mod parquet;

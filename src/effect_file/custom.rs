@@ -1,5 +1,5 @@
 //! A user effect as a [`CustomEffect`]: fitted and diagnosed beside the catalogue by the
-//! block coordinate descent of [`crate::diagnose::custom`].
+//! joint fit of [`crate::diagnose::custom::fit_custom`].
 
 use super::UserEffect;
 use crate::dataset::Kind;
@@ -35,7 +35,7 @@ impl CustomEffect for UserEffect {
 }
 
 /// Several user effects as one: their terms summed, their parameters side by side (in
-/// the order given), so that one block coordinate descent fits them together.
+/// the order given), so that one joint fit takes them together.
 pub struct Sum<'a> {
     name: String,
     parts: Vec<&'a UserEffect>,

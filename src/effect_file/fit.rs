@@ -1,17 +1,17 @@
-//! Fit user effects beside a model ([`super::joint`]) on the model's own data, and the
+//! Fit user effects beside a model ([`crate::diagnose::joint`]) on the model's own data, and the
 //! model file that records them ([`super::record`]) with metrics of model + terms.
 
 use super::custom::Sum;
 use super::{record, EffectFile, UserEffect};
-use crate::diagnose::custom::{param_table, CustomEffect};
-use crate::diagnose::{Evaluation, Subject};
+use crate::diagnose::custom::{fit_custom, param_table, CustomEffect};
+use crate::diagnose::{Evaluation, Part, Subject};
 use crate::fit::stats;
 use crate::modelfile::{Channels, Metrics, ModelFile, RegimeSummary};
 use crate::{Error, Result};
 
 /// Fit `effects` (from `file`, recorded as `label`) beside `base`, a model fitted with
-/// its catalogue effects on the subject's data, jointly ([`super::joint::fit_joint`]). Returns `base`'s file (data, rig, parent) with the refitted parameters,
-/// the user effects' parameters under their declared names, the records and the
+/// its catalogue effects on the subject's data, jointly ([`fit_custom`], as `diagnose` scores them). Returns `base`'s file (data, rig,
+/// parent) with the refitted parameters, the user effects' parameters under their declared names, the records and the
 /// metrics of model + terms.
 pub fn fit_user_effects<S: Subject + ?Sized>(
     subject: &S,
@@ -48,7 +48,7 @@ pub fn fit_user_effects<S: Subject + ?Sized>(
         }
     }
     let sum = Sum::new(effects.to_vec());
-    let cf = super::joint::fit_joint(subject, &sum, base)?;
+    let cf = fit_custom(subject, &sum, base, Part::All)?;
     let mut out = base.clone();
     out.parameters = cf.model.parameters.clone();
     out.nuisance = cf.model.nuisance.clone();
@@ -112,6 +112,6 @@ pub fn metrics(e: &Evaluation, k: usize, solver: &str) -> Metrics {
         n_params: k,
         regimes: group(&|i| e.regime[i] as usize, &e.regime_names),
         files: group(&|i| e.file[i], &e.files),
-        solver: format!("{solver}; user effects by block coordinate descent"),
+        solver: format!("{solver}; user effects jointly by Gauss-Newton"),
     }
 }

@@ -17,7 +17,6 @@
 pub mod custom;
 pub mod fit;
 pub mod formula;
-pub mod joint;
 pub mod record;
 pub mod vars;
 

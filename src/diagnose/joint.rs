@@ -1,6 +1,8 @@
-//! The joint fit of user-effect parameters `u` and a model's parameters `theta`.
+//! The joint fit of a custom effect's parameters `u` and a model's parameters `theta`,
+//! as [`super::custom::fit_custom`] runs it for every [`CustomEffect`] (a library one or
+//! a user effect of an effect file), in `diagnose` and in `fit-* --add` alike.
 //!
-//! A user term can be nearly collinear with the model (pressure-dependent friction while
+//! A custom term can be nearly collinear with the model (pressure-dependent friction while
 //! compressing is a larger bore: `P_c (A + k_p)`), and then plain block coordinate
 //! descent (term on the residual, model on the rest, in turn) crawls. Each round here
 //! takes a Gauss-Newton step on `u` with the model's parameters free in the
@@ -13,8 +15,8 @@
 //! model exactly on the force with the term taken off. The standard errors of `u` come
 //! from the same normal matrix, so they carry the correlation with the model.
 
-use crate::diagnose::custom::{terms, CustomEffect};
-use crate::diagnose::{Evaluation, Part, Subject};
+use super::custom::{terms, CustomEffect};
+use super::{Evaluation, Part, Subject};
 use crate::modelfile::ModelFile;
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
@@ -52,9 +54,11 @@ fn term_gradient(
     })
 }
 
-/// One Gauss-Newton step on `u` with the model's parameters free: `(du, stderr of u)`.
+/// One Gauss-Newton step on `u` with the model's parameters free: `(du, stderr of u)`,
+/// on `part` of the data (`e` is the model's evaluation there).
 fn step<S: Subject + ?Sized>(
     subject: &S,
+    part: Part,
     effect: &dyn CustomEffect,
     model: &ModelFile,
     e: &Evaluation,
@@ -85,7 +89,7 @@ fn step<S: Subject + ?Sized>(
         let p = m.parameters.get_mut(name).expect("a model parameter");
         let dv = (p.value.abs() * 1e-5).max(1e-9);
         p.value += dv;
-        let ep = subject.evaluate(&m, Part::All)?;
+        let ep = subject.evaluate(&m, part)?;
         for i in 0..nf {
             d[(i, u.len() + j)] = (ep.force_residual[i] - e.force_residual[i]) / (dv * sf);
         }
@@ -103,9 +107,10 @@ fn step<S: Subject + ?Sized>(
     for a in 0..u.len() {
         if let Some(b) = (u.len()..k).find(|&b| ns[(a, b)].abs() > 0.9999) {
             return Err(Error::Data(format!(
-                "user effect `{}`: its parameter `{}` changes the residuals exactly as the model's `{}` does, so the two cannot be fitted together; fit the user effect on a model without that parameter's effect (e.g. --from its parent)",
+                "user effect `{}`: its parameter `{}` changes the residuals exactly as the model's `{}` does, so the two cannot be fitted together: add it to a model without the effect that owns `{}` (e.g. the model's parent)",
                 effect.name(),
                 effect.params()[a].name,
+                names[b - u.len()],
                 names[b - u.len()]
             )));
         }
@@ -127,11 +132,12 @@ fn step<S: Subject + ?Sized>(
     Ok((delta[..u.len()].to_vec(), se))
 }
 
-/// Fit `effect` jointly with `start`'s model on the subject's data.
+/// Fit `effect` jointly with `start`'s model on `part` of the subject's data.
 pub fn fit_joint<S: Subject + ?Sized>(
     subject: &S,
     effect: &dyn CustomEffect,
     start: &ModelFile,
+    part: Part,
 ) -> Result<Joint> {
     let specs = effect.params();
     let mut u: Vec<f64> = specs.iter().map(|p| p.start).collect();
@@ -140,10 +146,10 @@ pub fn fit_joint<S: Subject + ?Sized>(
         .map(|p| ((p.upper - p.lower).abs() * 1e-6).max(1e-9))
         .collect();
     let mut model = start.clone();
-    let mut e = subject.evaluate(&model, Part::All)?;
+    let mut e = subject.evaluate(&model, part)?;
     let mut stderr = vec![f64::NAN; u.len()];
     for _round in 0..8 {
-        let (du, se) = step(subject, effect, &model, &e, &u, &h)?;
+        let (du, se) = step(subject, part, effect, &model, &e, &u, &h)?;
         let settled = du.iter().zip(&se).all(|(d, s)| d.abs() <= 0.05 * s);
         u = u
             .iter()
@@ -154,16 +160,16 @@ pub fn fit_joint<S: Subject + ?Sized>(
         stderr = se;
         let offsets = terms(effect, &e, &u);
         model = subject
-            .adjusted(Part::All, &offsets)
+            .adjusted(part, &offsets)
             .fit(&start.effects, &model, Part::All)?;
-        e = subject.evaluate(&model, Part::All)?;
+        e = subject.evaluate(&model, part)?;
         if settled {
             break;
         }
     }
     if u.iter().any(|v| !v.is_finite()) {
         return Err(Error::NoConvergence(format!(
-            "user effect `{}` did not converge",
+            "custom effect `{}` did not converge",
             effect.name()
         )));
     }
