@@ -212,6 +212,56 @@ fn diagnose_scores_a_user_effect_as_fit_pump_then_fits_it() {
     assert_eq!(refused.status.code(), Some(2), "{}", String::from_utf8_lossy(&refused.stderr));
 }
 
+/// The same friction hidden in actuator logs (pushing positive; the actuator extends, so
+/// `-sgn(v)` is -1 while it moves and 0 at rest) and declared for both kinds: `fit-actuator
+/// --add` fits it, `diagnose` recommends it with the same numbers, `validate` refits it.
+#[test]
+fn fit_actuator_adds_a_user_effect_and_diagnose_agrees() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = run(
+        &["synth", "d", "--kinds", "actuator", "--seed", "4", "--force-term", HIDDEN],
+        dir,
+    );
+    assert_ok(&out);
+    let both = EFFECTS.replace(r#"kinds = ["pump"]"#, r#"kinds = ["pump", "actuator"]"#);
+    std::fs::write(dir.join("d/effects.toml"), both).unwrap();
+    let base = json(&["fit-actuator", "d", "--out", "f", "--json"], dir);
+    let v1 = base["model_file"].as_str().unwrap().to_string();
+    assert!(
+        rmse_over_floor(&base) > 2.0,
+        "the baseline is already at {:.2}x the floor",
+        rmse_over_floor(&base)
+    );
+    let user = json(
+        &["fit-actuator", "d", "--from", &v1, "--add", "pressure-friction", "--out", "f", "--json"],
+        dir,
+    );
+    assert_eq!(user["effects"], serde_json::json!(["pressure-friction"]));
+    assert!(
+        rmse_over_floor(&user) <= 1.2,
+        "{:.2}x the floor",
+        rmse_over_floor(&user)
+    );
+    let k_p = user["parameters"]["k_p"]["value"].as_f64().unwrap();
+    assert!((k_p - 0.01).abs() <= 0.1 * 0.01, "k_p = {k_p}");
+    let diag = json(&["diagnose", &v1, "d", "--json"], dir);
+    assert_eq!(diag["recommended"], "pressure-friction", "{diag}");
+    let c = candidate(&diag, "pressure-friction");
+    for p in ["F0", "k_p"] {
+        let (a, b) = (
+            c["parameters"][p]["value"].as_f64().unwrap(),
+            user["parameters"][p]["value"].as_f64().unwrap(),
+        );
+        let se = user["parameters"][p]["stderr"].as_f64().unwrap();
+        assert!((a - b).abs() <= se, "{p}: diagnose {a}, fit-actuator {b} +- {se}");
+    }
+    std::fs::create_dir_all(dir.join("v/actuator")).unwrap();
+    let model = user["model_file"].as_str().unwrap();
+    std::fs::copy(dir.join(model), dir.join("v/actuator/v0001.json")).unwrap();
+    assert_ok(&run(&["validate", "v", "--data", "d"], dir));
+}
+
 #[test]
 fn each_bad_effect_file_exits_2_naming_file_effect_expression_and_position() {
     let tmp = tempfile::tempdir().unwrap();

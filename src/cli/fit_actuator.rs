@@ -20,9 +20,12 @@ pub struct Args {
     /// start from this model file's parameters, keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
-    /// add this effect to the parent's (`--from`) or to `--effects` (repeatable)
+    /// add this effect to the parent's (`--from`) or to `--effects` (repeatable): a
+    /// catalogue effect or a user effect of the effect file
     #[arg(long, value_name = "NAME")]
     pub add: Vec<String>,
+    #[command(flatten)]
+    pub effect_file: super::effect_file::EffectFileArg,
     /// where model files go (`OUT/actuator/vNNNN.json`)
     #[arg(long, default_value = "fits")]
     pub out: PathBuf,
@@ -41,13 +44,34 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
     let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let user_lineage = parent
+        .as_ref()
+        .is_some_and(|m| !sysid::effect_file::record::names(m).is_empty());
+    // the data set is opened first only when an effect file may be needed, so that a bad
+    // --effects or --add name is refused before the logs are read
+    let (ds, found) = if super::effect_file::wants_user(&args.add)
+        || user_lineage
+        || args.effect_file.effect_file.is_some()
+    {
+        let ds = super::open_with(&args.path, Kind::Actuator, &args.flags)?;
+        let found = args.effect_file.find(&ds)?;
+        (Some(ds), found)
+    } else {
+        (None, None)
+    };
+    let (add, user_add) =
+        super::effect_file::split_add(Kind::Actuator, &args.add, found.as_ref())?;
     let effects = super::fit_output::lineage_effects(
         Kind::Actuator,
         &args.effects,
         parent.as_ref(),
-        &args.add,
+        &add,
     )?;
-    let ds = super::open_with(&args.path, Kind::Actuator, &args.flags)?;
+    let user = super::effect_file::lineage(parent.as_ref(), &user_add, found.as_ref())?;
+    let ds = match ds {
+        Some(ds) => ds,
+        None => super::open_with(&args.path, Kind::Actuator, &args.flags)?,
+    };
     let logs = ds.actuator_logs()?;
     let start = parent.as_ref().map(start_values);
     let fit = fit_actuator(
@@ -68,6 +92,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
         super::flagged::fit_context(&ds, Kind::Actuator, what)
     })?;
+    let file = if user.is_empty() {
+        fit.model_file
+    } else {
+        let subject = sysid::diagnose::actuator::ActuatorSubject::new(logs, ds.rig.clone());
+        super::effect_file::fit(&subject, fit.model_file, &user, found.as_ref())?
+    };
     let from = args.from.as_deref();
-    super::fit_output::finish(fit.model_file, from, &ds, &args.loss, &args.out, args.json)
+    super::fit_output::finish(file, from, &ds, &args.loss, &args.out, args.json)
 }

@@ -34,8 +34,8 @@ use toml::Spanned;
 pub const FILE_NAME: &str = "effects.toml";
 
 /// The kinds a user effect may apply to: those whose fits and diagnosis give every
-/// variable (pump; the actuator's and transient's subjects do not yet).
-pub const KINDS: [Kind; 1] = [Kind::Pump];
+/// variable (pump and actuator; the transient's subject does not yet).
+pub const KINDS: [Kind; 2] = [Kind::Pump, Kind::Actuator];
 
 /// One effect of the file, checked and compiled.
 #[derive(Debug, Clone)]
@@ -149,7 +149,7 @@ impl Checker<'_> {
                 Some(kind) if !kinds.contains(&kind) => kinds.push(kind),
                 Some(_) => {}
                 None => return Err(self.at(k.span().start, format!(
-                    "effect `{name}`: kind `{}` is not one a user effect applies to ({}): actuator and transient fits do not take user effects yet",
+                    "effect `{name}`: kind `{}` is not one a user effect applies to ({}): transient fits do not take user effects yet",
                     k.get_ref(),
                     KINDS.map(|k| k.name()).join(", ")
                 ))),
