@@ -167,7 +167,17 @@ fn diagnose_scores_a_user_effect_as_fit_pump_then_fits_it() {
     let base = json(&["fit-pump", "d", "--out", "f", "--json"], dir);
     let v1 = base["model_file"].as_str().unwrap().to_string();
     let seal = json(
-        &["fit-pump", "d", "--from", &v1, "--add", "seal-friction", "--out", "f", "--json"],
+        &[
+            "fit-pump",
+            "d",
+            "--from",
+            &v1,
+            "--add",
+            "seal-friction",
+            "--out",
+            "f",
+            "--json",
+        ],
         dir,
     );
     let v2 = seal["model_file"].as_str().unwrap().to_string();
@@ -176,7 +186,17 @@ fn diagnose_scores_a_user_effect_as_fit_pump_then_fits_it() {
     assert_eq!(diag["recommended"], "pressure-friction", "{diag}");
     let c = candidate(&diag, "pressure-friction");
     let user = json(
-        &["fit-pump", "d", "--from", &v1, "--add", "pressure-friction", "--out", "f", "--json"],
+        &[
+            "fit-pump",
+            "d",
+            "--from",
+            &v1,
+            "--add",
+            "pressure-friction",
+            "--out",
+            "f",
+            "--json",
+        ],
         dir,
     );
     // Both run the same joint fit from the same model and stop once a step moves each
@@ -189,7 +209,10 @@ fn diagnose_scores_a_user_effect_as_fit_pump_then_fits_it() {
             user["parameters"][p]["value"].as_f64().unwrap(),
         );
         let se = user["parameters"][p]["stderr"].as_f64().unwrap();
-        assert!((a - b).abs() <= se, "{p}: diagnose {a}, fit-pump {b} +- {se}");
+        assert!(
+            (a - b).abs() <= se,
+            "{p}: diagnose {a}, fit-pump {b} +- {se}"
+        );
     }
     // the same residual: the RMSE agrees to 1 % (a parameter moved by 1 stderr changes
     // chi^2 by about 1 in thousands of samples)
@@ -197,7 +220,10 @@ fn diagnose_scores_a_user_effect_as_fit_pump_then_fits_it() {
         c["rmse"]["force_n"].as_f64().unwrap(),
         user["rmse"]["force_n"].as_f64().unwrap(),
     );
-    assert!((a - b).abs() <= 0.01 * b, "RMSE: diagnose {a}, fit-pump {b}");
+    assert!(
+        (a - b).abs() <= 0.01 * b,
+        "RMSE: diagnose {a}, fit-pump {b}"
+    );
     // after seal friction the candidate is not proposed, and says why
     let diag2 = json(&["diagnose", &v2, "d", "--json"], dir);
     assert_ne!(diag2["recommended"], "pressure-friction", "{diag2}");
@@ -206,10 +232,24 @@ fn diagnose_scores_a_user_effect_as_fit_pump_then_fits_it() {
     let why = c2["why_not"].as_str().unwrap();
     assert!(why.contains("F0") && why.contains("F_c"), "{why}");
     let refused = run(
-        &["fit-pump", "d", "--from", &v2, "--add", "pressure-friction", "--out", "f"],
+        &[
+            "fit-pump",
+            "d",
+            "--from",
+            &v2,
+            "--add",
+            "pressure-friction",
+            "--out",
+            "f",
+        ],
         dir,
     );
-    assert_eq!(refused.status.code(), Some(2), "{}", String::from_utf8_lossy(&refused.stderr));
+    assert_eq!(
+        refused.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
 }
 
 /// The same friction hidden in actuator logs (pushing positive; the actuator extends, so
@@ -220,7 +260,16 @@ fn fit_actuator_adds_a_user_effect_and_diagnose_agrees() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     let out = run(
-        &["synth", "d", "--kinds", "actuator", "--seed", "4", "--force-term", HIDDEN],
+        &[
+            "synth",
+            "d",
+            "--kinds",
+            "actuator",
+            "--seed",
+            "4",
+            "--force-term",
+            HIDDEN,
+        ],
         dir,
     );
     assert_ok(&out);
@@ -234,7 +283,17 @@ fn fit_actuator_adds_a_user_effect_and_diagnose_agrees() {
         rmse_over_floor(&base)
     );
     let user = json(
-        &["fit-actuator", "d", "--from", &v1, "--add", "pressure-friction", "--out", "f", "--json"],
+        &[
+            "fit-actuator",
+            "d",
+            "--from",
+            &v1,
+            "--add",
+            "pressure-friction",
+            "--out",
+            "f",
+            "--json",
+        ],
         dir,
     );
     assert_eq!(user["effects"], serde_json::json!(["pressure-friction"]));
@@ -254,10 +313,18 @@ fn fit_actuator_adds_a_user_effect_and_diagnose_agrees() {
             user["parameters"][p]["value"].as_f64().unwrap(),
         );
         let se = user["parameters"][p]["stderr"].as_f64().unwrap();
-        assert!((a - b).abs() <= se, "{p}: diagnose {a}, fit-actuator {b} +- {se}");
+        assert!(
+            (a - b).abs() <= se,
+            "{p}: diagnose {a}, fit-actuator {b} +- {se}"
+        );
     }
-    std::fs::create_dir_all(dir.join("v/actuator")).unwrap();
     let model = user["model_file"].as_str().unwrap();
+    // compare predicts with the recorded term: the floor, where the baseline is > 2x
+    let cmp = json(&["compare", model, "d", "--json"], dir);
+    let ratio = cmp["overall"]["rmse_force_n"].as_f64().unwrap()
+        / cmp["noise_floor_force_n"].as_f64().unwrap();
+    assert!(ratio <= 1.2, "compare: {ratio:.2}x the floor");
+    std::fs::create_dir_all(dir.join("v/actuator")).unwrap();
     std::fs::copy(dir.join(model), dir.join("v/actuator/v0001.json")).unwrap();
     assert_ok(&run(&["validate", "v", "--data", "d"], dir));
 }

@@ -59,14 +59,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         (None, None)
     };
-    let (add, user_add) =
-        super::effect_file::split_add(Kind::Actuator, &args.add, found.as_ref())?;
-    let effects = super::fit_output::lineage_effects(
-        Kind::Actuator,
-        &args.effects,
-        parent.as_ref(),
-        &add,
-    )?;
+    let (add, user_add) = super::effect_file::split_add(Kind::Actuator, &args.add, found.as_ref())?;
+    let effects =
+        super::fit_output::lineage_effects(Kind::Actuator, &args.effects, parent.as_ref(), &add)?;
     let user = super::effect_file::lineage(parent.as_ref(), &user_add, found.as_ref())?;
     let ds = match ds {
         Some(ds) => ds,

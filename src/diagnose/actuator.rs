@@ -6,8 +6,6 @@ use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::actuator::{fit_actuator, predict_actuator, start_values, ActuatorOptions};
 use crate::fit::stats;
-use crate::effect_file::vars;
-use crate::model::actuator::{ActuatorModel, Motion};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
@@ -57,7 +55,6 @@ impl Subject for ActuatorSubject {
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
         let logs = self.logs(part);
         let preds = predict_actuator(model, &logs)?;
-        let area = ActuatorModel::from_model_file(model)?.area;
         let mut e = Evaluation::default();
         let (mut dir, mut speed, mut d, mut p, mut time, mut p0) =
             (vec![], vec![], vec![], vec![], vec![], vec![]);
@@ -68,9 +65,6 @@ impl Subject for ActuatorSubject {
         for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
             e.files.push(log.path.display().to_string());
             let n = log.t.len();
-            // the fit's own motion (its corners, not a window's), so that a user term in
-            // sgn(v) switches where the model's friction does
-            let motion = Motion::of(&log.t, &log.d);
             for i in 0..n {
                 let (a, b) = (i.saturating_sub(3), (i + 4).min(n));
                 let v = if log.t[b - 1] > log.t[a] {
@@ -98,21 +92,9 @@ impl Subject for ActuatorSubject {
                 time.push(log.t[i]);
                 p0.push(pr.p_t0_gauge / KPA);
                 p_c.push(pr.pressure[i] / KPA);
-                // the user effects' variables: one stroke per log, the chamber at
-                // ambient (gauge 0) until the valve opens, the tank's modelled pressure after
-                let chamber = if i < pr.edge { 0.0 } else { pr.pressure[i] };
-                let dd = if motion.direction[i] == 0.0 { 0.0 } else { motion.speed[i] };
-                e.physical.push(vars::sample(
-                    log.d[i],
-                    dd,
-                    chamber,
-                    pr.pressure_measured[i],
-                    log.t[i],
-                    0.0,
-                    area,
-                ));
             }
             dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
+            e.physical.extend_from_slice(&pr.physical);
         }
         e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
         e.pressure_noise =

@@ -79,6 +79,9 @@ pub struct ActuatorPrediction {
     pub p_t0_gauge: f64,
     /// regime of each sample: `closed` before the edge, else `P_t0 NNN kPa`
     pub regime: Vec<String>,
+    /// per sample, the variables user effects act through
+    /// ([`crate::effect_file::formula::VARIABLES`]); empty from the fit itself
+    pub physical: Vec<[f64; 7]>,
 }
 
 /// One log prepared for fitting.

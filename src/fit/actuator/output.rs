@@ -1,8 +1,9 @@
 //! What a fitted actuator model gives back: per-sample predictions with regime labels,
 //! the metrics of the model file, data references, and the start values of a refit.
 
-use super::{prepare, pressure_regime, ActuatorPrediction};
+use super::{prepare, pressure_regime, ActuatorPrediction, Prepared};
 use crate::dataset::ActuatorLog;
+use crate::effect_file::{record, vars};
 use crate::fit::{stats, FitResult};
 use crate::model::actuator::ActuatorModel;
 use crate::model::offset::SensorOffset;
@@ -40,7 +41,27 @@ pub(super) fn prediction(
         edge,
         p_t0_gauge,
         regime,
+        physical: vec![],
     }
+}
+
+/// The variables user effects act through at each sample of `p`, with the modelled tank
+/// gauge pressure `pressure` (Pa) and piston area `area` (m^2): one stroke per log, the
+/// chamber at ambient (gauge 0) until the valve opens and one volume with the tank after
+/// (PHYSICS.md section 4), `v` = dd/dt of the fit's own motion (0 at rest and on a corner).
+fn physical(p: &Prepared, pressure: &[f64], area: f64) -> Vec<[f64; 7]> {
+    let log = p.log;
+    (0..log.t.len())
+        .map(|i| {
+            let chamber = if i < p.edge.index { 0.0 } else { pressure[i] };
+            let v = if p.motion.direction[i] == 0.0 {
+                0.0
+            } else {
+                p.motion.speed[i]
+            };
+            vars::sample(log.d[i], v, chamber, log.p_tank[i], log.t[i], 0.0, area)
+        })
+        .collect()
 }
 
 /// Data references of logs: sha256 of each file that exists (empty for logs built in memory).
@@ -125,9 +146,10 @@ pub(crate) fn summary(name: String, r: &[f64]) -> RegimeSummary {
     }
 }
 
-/// The model of `model` (an actuator model file) against `logs`: per-sample predictions.
-/// Each log's tank pressure is the model file's fitted one when the file lists the log,
-/// else the median of its readings before the valve opens.
+/// The model of `model` (an actuator model file) against `logs`: per-sample predictions,
+/// with the terms of the user effects the file records added to the force. Each log's
+/// tank pressure is the model file's fitted one when the file lists the log, else the
+/// median of its readings before the valve opens.
 pub fn predict_actuator(
     model: &ModelFile,
     logs: &[ActuatorLog],
@@ -135,7 +157,7 @@ pub fn predict_actuator(
     let a = ActuatorModel::from_model_file(model)?;
     let offset = SensorOffset::of_model_file(model);
     let prepared = prepare(logs)?;
-    Ok(prepared
+    prepared
         .iter()
         .map(|p| {
             let key = format!("{}:P_t0", p.log.path.display());
@@ -149,9 +171,12 @@ pub fn predict_actuator(
                 a.simulate(&p.log.t, &p.log.d, p.edge.index, g, &p.motion),
                 offset,
             );
-            prediction(p.log, p.edge.index, g, force, pressure)
+            let mut pr = prediction(p.log, p.edge.index, g, force, pressure);
+            pr.physical = physical(p, &pr.pressure, a.area);
+            record::add_terms(model, &pr.physical, &mut pr.force)?;
+            Ok(pr)
         })
-        .collect())
+        .collect()
 }
 
 /// A model file's parameter values and per-log nuisance values (file units, by name and
