@@ -94,6 +94,7 @@ impl Subject for ActuatorSubject {
                 p_c.push(pr.pressure[i] / KPA);
             }
             dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
+            e.physical.extend_from_slice(&pr.physical);
         }
         e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
         e.pressure_noise =
