@@ -12,7 +12,7 @@ use sysid::rig::Rig;
 use sysid::synth::{simulate, SynthConfig};
 
 /// Small actuator sets: two tank pressures, 25 Hz, a short hold.
-fn actuator_config(seed: u64, effect: Option<(Effect, f64)>) -> SynthConfig {
+pub(crate) fn actuator_config(seed: u64, effect: Option<(Effect, f64)>) -> SynthConfig {
     let mut cfg = SynthConfig {
         seed,
         kinds: vec![Kind::Actuator],
@@ -26,7 +26,7 @@ fn actuator_config(seed: u64, effect: Option<(Effect, f64)>) -> SynthConfig {
     cfg
 }
 
-fn fit_actuator_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
+pub(crate) fn fit_actuator_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
     let rig = Rig::default();
     let logs: Vec<_> = simulate(cfg)
         .unwrap()
@@ -47,7 +47,7 @@ fn fit_actuator_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
 }
 
 /// Small transient sets: two step pressures, 1 kHz, 0.4 s.
-fn transient_config(seed: u64, effect: Option<(Effect, &[f64])>) -> SynthConfig {
+pub(crate) fn transient_config(seed: u64, effect: Option<(Effect, &[f64])>) -> SynthConfig {
     let mut cfg = SynthConfig {
         seed,
         kinds: vec![Kind::Transient],
@@ -68,7 +68,7 @@ fn transient_config(seed: u64, effect: Option<(Effect, &[f64])>) -> SynthConfig 
     cfg
 }
 
-fn fit_transient_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
+pub(crate) fn fit_transient_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
     let rig = Rig::default();
     let logs: Vec<_> = simulate(cfg)
         .unwrap()
@@ -90,7 +90,7 @@ fn fit_transient_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
 
 /// Whether the profile interval of `name` covers `truth` (an open end covers its side),
 /// and the error in standard errors.
-fn covers(m: &ModelFile, name: &str, truth: f64) -> (bool, f64) {
+pub(crate) fn covers(m: &ModelFile, name: &str, truth: f64) -> (bool, f64) {
     let u = m.uncertainty.as_ref().expect("uncertainty");
     assert_eq!(u.method, "profile", "{:?}", u.note);
     let iv = u.intervals[name];

@@ -14,6 +14,7 @@ mod export_python;
 mod flagged;
 mod fuzz_regressions;
 mod intervals;
+mod intervals_catalogue;
 mod load_cell_offset;
 mod onset;
 mod outliers;

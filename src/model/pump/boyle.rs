@@ -82,6 +82,7 @@ impl BoyleParams {
             let mut v_from = v0;
             let mut dt_open = dt;
             if !st.open {
+                let pt_before = st.pt;
                 self.leak(st, dt, 1.0);
                 let thr = st.pt + self.dp_c;
                 if st.k / vn1 >= thr {
@@ -95,6 +96,11 @@ impl BoyleParams {
                     knee = Some(v_star);
                     v_from = v_star;
                     dt_open = dt * (v_star - v1) / (v0 - v1).max(1e-300);
+                    // the tank leaks alone only until the valve opens; from there on the
+                    // open-valve leak below takes over (leaking the whole step here as
+                    // well counted dt_open twice: tau came out 5e-4 long at 20 Hz)
+                    st.pt = pt_before;
+                    self.leak(st, dt - dt_open, 1.0);
                 } else {
                     return None;
                 }

@@ -1,0 +1,315 @@
+//! Profile-interval coverage for the rest of the catalogue (issue 12): every pump effect
+//! of the Boyle model, and the actuator and transient effects `tests/intervals.rs` does
+//! not pool (line resonance, and the load-cell offset of the actuator and the transient).
+//! Each case simulates one effect, fits the baseline plus that effect with profile
+//! intervals, and asks whether each interval covers the true value.
+
+use crate::intervals::{
+    actuator_config, covers, fit_actuator_profiled, fit_transient_profiled, transient_config,
+};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use sysid::dataset::Kind;
+use sysid::fit::pump::{fit_pump, PumpFitOptions};
+use sysid::fit::IntervalMethod;
+use sysid::model::Effect;
+use sysid::modelfile::ModelFile;
+use sysid::rig::Rig;
+use sysid::synth::{simulate, PumpPlan, PumpRun, SynthConfig};
+
+/// Small pump sets: two speeds (so friction's two parts and the valve's timing are
+/// seen at two rates), three strokes a log, 20 Hz (a stroke lasts 10-20 s each way).
+fn pump_config(seed: u64, effect: Effect, values: &[f64]) -> SynthConfig {
+    let mut cfg = SynthConfig {
+        seed,
+        kinds: vec![Kind::Pump],
+        ..SynthConfig::default()
+    };
+    cfg.pump = PumpPlan {
+        runs: vec![
+            PumpRun {
+                speed_mm_s: 10.0,
+                p_start_kpa: 0.0,
+            },
+            PumpRun {
+                speed_mm_s: 5.0,
+                p_start_kpa: 100.0,
+            },
+        ],
+        max_strokes: 3,
+        sample_hz: 20.0,
+        ..PumpPlan::default()
+    };
+    cfg.with_effect(effect, values)
+}
+
+fn fit_pump_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
+    let rig = Rig::default();
+    let logs: Vec<_> = simulate(cfg)
+        .unwrap()
+        .of(Kind::Pump)
+        .map(|l| l.to_pump_log(&rig))
+        .collect();
+    let fit = fit_pump(
+        &logs,
+        &rig,
+        &PumpFitOptions {
+            effects: effects.to_vec(),
+            intervals: IntervalMethod::Profile,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    fit.to_model_file_unhashed()
+}
+
+/// One simulated case: the effect simulated and fitted, its true values (file units,
+/// `ParamSpec` order), and the parameters scored with their true values.
+struct Case {
+    kind: Kind,
+    effect: Effect,
+    values: Vec<f64>,
+    truths: Vec<(&'static str, f64)>,
+}
+
+impl Case {
+    fn fit(&self, seed: u64) -> ModelFile {
+        let effects = [self.effect];
+        match self.kind {
+            Kind::Pump => fit_pump_profiled(&pump_config(seed, self.effect, &self.values), &effects),
+            Kind::Actuator => {
+                let cfg = actuator_config(seed, None).with_effect(self.effect, &self.values);
+                fit_actuator_profiled(&cfg, &effects)
+            }
+            Kind::Transient => {
+                let cfg = transient_config(seed, Some((self.effect, &self.values)));
+                fit_transient_profiled(&cfg, &effects)
+            }
+        }
+    }
+}
+
+/// The pump cases: each effect alone, at about its nominal magnitude (PHYSICS.md 6).
+fn pump_cases() -> Vec<Case> {
+    let t = SynthConfig::default().truth;
+    let base = [
+        ("V_t", t.tank_volume_ml),
+        ("bore1", t.pump_bore1_mm),
+        ("bore2", t.pump_bore2_mm),
+        ("l2", t.pump_l2_mm),
+        ("l1", t.pump_l1_mm),
+    ];
+    let case = |effect: Effect, values: Vec<f64>| {
+        let mut truths = base.to_vec();
+        truths.extend(
+            effect
+                .params(Kind::Pump)
+                .iter()
+                .zip(&values)
+                .map(|(s, v)| (s.name, *v)),
+        );
+        Case {
+            kind: Kind::Pump,
+            effect,
+            values,
+            truths,
+        }
+    };
+    vec![
+        case(Effect::SealFriction, vec![1.5]),
+        case(Effect::ViscousFriction, vec![0.05]),
+        case(Effect::DeadVolume, vec![1.5]),
+        case(Effect::ValveCracking, vec![12.0]),
+        case(Effect::Polytropic, vec![1.2]),
+        case(Effect::Leak, vec![300.0]),
+        case(Effect::LoadCellOffset, vec![0.5, 1.0]),
+    ]
+}
+
+/// Line resonance and the load-cell offsets of the actuator and the transient.
+fn other_cases() -> Vec<Case> {
+    let t = SynthConfig::default().truth;
+    let (w, z) = (
+        2.0 * std::f64::consts::PI * t.transient_f_n_hz,
+        t.transient_zeta,
+    );
+    let transient = |effect: Effect, values: Vec<f64>, extra: Vec<(&'static str, f64)>| {
+        let mut truths = vec![("k1", 1.0 / (w * w)), ("k2", 2.0 * z / w), ("k3", 1.0)];
+        truths.extend(extra);
+        Case {
+            kind: Kind::Transient,
+            effect,
+            values,
+            truths,
+        }
+    };
+    vec![
+        transient(
+            Effect::LineResonance,
+            vec![40.0, 0.06],
+            vec![("f_r", 40.0), ("zeta_r", 0.06)],
+        ),
+        transient(Effect::LoadCellOffset, vec![0.5], vec![("F_off", 0.5)]),
+        Case {
+            kind: Kind::Actuator,
+            effect: Effect::LoadCellOffset,
+            values: vec![0.5, 1.0],
+            truths: vec![
+                ("V_t", t.tank_volume_ml),
+                ("bore", t.actuator_bore_mm),
+                ("F_off", 0.5),
+                ("P_off", 1.0),
+            ],
+        },
+    ]
+}
+
+/// Seeds per case: `SYSID_COVERAGE_SEEDS` for a longer Monte Carlo run by hand.
+fn seeds(default: u64) -> u64 {
+    std::env::var("SYSID_COVERAGE_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Per case, per scored parameter: (covered, error in standard errors) over `seeds`
+/// seeds, the fits shared out over the cores. Each case has seeds of its own, so that the
+/// cases' noise draws are independent and the pooled count is binomial.
+fn run(cases: &[Case], seeds: u64) -> Vec<Vec<(&'static str, (bool, f64))>> {
+    let jobs: Vec<(usize, u64)> = (0..cases.len())
+        .flat_map(|c| (0..seeds).map(move |s| (c, 1000 * c as u64 + 300 + s)))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let out = Mutex::new(vec![Vec::new(); cases.len()]);
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| loop {
+                let Some(&(c, seed)) = jobs.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                    break;
+                };
+                let m = cases[c].fit(seed);
+                let scored: Vec<_> = cases[c]
+                    .truths
+                    .iter()
+                    .map(|(name, truth)| (*name, covers(&m, name, *truth)))
+                    .collect();
+                out.lock().unwrap()[c].extend(scored);
+            });
+        }
+    });
+    out.into_inner().unwrap()
+}
+
+/// Coverage per effect (its own parameters) and pooled: the report lines, the effects
+/// covered below `gross`, and (covered, scored) of the effects' parameters and of the
+/// base parameters.
+struct Tally {
+    report: Vec<String>,
+    gross: Vec<String>,
+    effects: (usize, usize),
+    base: (usize, usize),
+}
+
+fn tally(cases: &[Case], results: &[Vec<(&'static str, (bool, f64))>], gross: f64) -> Tally {
+    let mut t = Tally {
+        report: vec![],
+        gross: vec![],
+        effects: (0, 0),
+        base: (0, 0),
+    };
+    for (case, r) in cases.iter().zip(results) {
+        let own: Vec<&str> = case.effect.params(case.kind).iter().map(|s| s.name).collect();
+        let mut line = format!("{} {}:", case.kind.name(), case.effect);
+        let (mut hit, mut n) = (0, 0);
+        for (name, _) in &case.truths {
+            let mine: Vec<(bool, f64)> = r.iter().filter(|(p, _)| p == name).map(|x| x.1).collect();
+            let c = mine.iter().filter(|b| b.0).count();
+            let bias = mine.iter().map(|b| b.1).sum::<f64>() / mine.len() as f64;
+            line += &format!(" {name} {c}/{} ({bias:+.2} se)", mine.len());
+            let slot = if own.contains(name) {
+                (hit, n) = (hit + c, n + mine.len());
+                &mut t.effects
+            } else {
+                &mut t.base
+            };
+            slot.0 += c;
+            slot.1 += mine.len();
+        }
+        if (hit as f64) < gross * n as f64 {
+            t.gross.push(line.clone());
+        }
+        t.report.push(line);
+    }
+    t
+}
+
+fn ratio((hit, n): (usize, usize)) -> f64 {
+    hit as f64 / n.max(1) as f64
+}
+
+/// Every pump effect of the Boyle model, alone, over `SEEDS` seeds a case: 7 cases, 8
+/// effect parameters (the offset has two), 8 x 24 = 192 effect intervals, and the base
+/// geometry (5 parameters x 7 x 24 = 840). The cases' seeds are disjoint, so the counts
+/// are binomial (the parameters of one fit are correlated, which inflates the spread a
+/// little): for a true 95 %, the standard error is sqrt(0.95 0.05 / 1032) = 0.7 % pooled
+/// (-+ 3 % is 4.4 standard errors) and 1.6 % for the effects alone. One effect's own
+/// parameters (24 or 48 intervals) are only checked against gross failure: below 75 %
+/// is 4.5 standard errors (4.4 %) under 95 % for 24.
+///
+/// The polytropic index is the tightest: with the default extension noise (0.002 mm)
+/// its scatter is 1.27 of its standard error over 64 seeds (coverage 86 %), 1.08 without
+/// it. The model takes the measured `d` as exact; near `d_min` that noise moves the
+/// chamber volume by 5e-4 and the force about as much as the load cell's own noise, where
+/// most of the information on `n` is (errors in variables, not modelled by the fit).
+#[test]
+fn pump_profile_intervals_cover_the_truth_95_percent_of_the_time() {
+    const SEEDS: u64 = 24;
+    let cases = pump_cases();
+    let results = run(&cases, seeds(SEEDS));
+    let t = tally(&cases, &results, 0.75);
+    let all = (t.effects.0 + t.base.0, t.effects.1 + t.base.1);
+    let summary = format!(
+        "effects {:.3} over {}, base {:.3} over {}, pooled {:.3} over {}: {:#?}",
+        ratio(t.effects),
+        t.effects.1,
+        ratio(t.base),
+        t.base.1,
+        ratio(all),
+        all.1,
+        t.report
+    );
+    eprintln!("pump coverage: {summary}");
+    assert!(t.gross.is_empty(), "covered below 75 %: {:?}; {summary}", t.gross);
+    assert!((ratio(all) - 0.95).abs() <= 0.03, "{summary}");
+}
+
+/// Line resonance (`f_r`, `zeta_r`) and the load-cell offsets of the transient (`F_off`)
+/// and the actuator (`F_off`, `P_off`), each alone with its kind's base parameters, over
+/// `SEEDS` seeds a case (disjoint): 13 parameters (5 of them the effects'), 13 x 32 =
+/// 416 intervals; the binomial standard error of a true 95 % is
+/// sqrt(0.95 0.05 / 416) = 1.1 %, so -+ 3 % is 2.8 standard errors. Each effect's own
+/// parameters (32 or 64 intervals) only against gross failure: below 75 % is 5.2
+/// standard errors (3.9 %) under 95 % for 32.
+#[test]
+fn line_resonance_and_offset_intervals_cover_the_truth_95_percent_of_the_time() {
+    const SEEDS: u64 = 32;
+    let cases = other_cases();
+    let results = run(&cases, seeds(SEEDS));
+    let t = tally(&cases, &results, 0.75);
+    let all = (t.effects.0 + t.base.0, t.effects.1 + t.base.1);
+    let summary = format!(
+        "effects {:.3} over {}, base {:.3} over {}, pooled {:.3} over {}: {:#?}",
+        ratio(t.effects),
+        t.effects.1,
+        ratio(t.base),
+        t.base.1,
+        ratio(all),
+        all.1,
+        t.report
+    );
+    eprintln!("line-resonance and offset coverage: {summary}");
+    assert!(t.gross.is_empty(), "covered below 75 %: {:?}; {summary}", t.gross);
+    assert!((ratio(all) - 0.95).abs() <= 0.03, "{summary}");
+}
+
