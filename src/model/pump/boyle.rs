@@ -285,10 +285,14 @@ mod tests {
     }
 
     fn strokes_log(k: usize) -> (Vec<f64>, Vec<f64>) {
+        strokes_log_at(k, 0.04)
+    }
+
+    fn strokes_log_at(k: usize, dt: f64) -> (Vec<f64>, Vec<f64>) {
         let (mut t, mut d) = (vec![], vec![]);
         let mut i = 0;
         loop {
-            let tt = i as f64 * 0.04;
+            let tt = i as f64 * dt;
             let ph = tt % 20.0;
             if tt > 20.0 * k as f64 {
                 break;
@@ -335,5 +339,29 @@ mod tests {
         let sim = p.simulate(&t, &d, &m, 100e3);
         let want = 100e3 * (-1.0f64).exp();
         assert!((sim.p_tank[100] - want).abs() < 1e-6 * want);
+    }
+
+    /// The sample where the valve opens leaks the tank once: over strokes sampled at
+    /// 0.25 s (a knee inside every fifth of a second of stroke) the tank ends where it
+    /// does at 1 ms. Counting that sample's open part twice leaked about 0.1 s more per
+    /// stroke, 1e-3 of the gauge pressure at tau = 100 s; what is left is the splitting
+    /// of the open-valve leak, second order in the step.
+    #[test]
+    fn the_leak_is_counted_once_over_the_sample_where_the_valve_opens() {
+        let mut p = params();
+        p.leak_rate = 1.0 / 100.0;
+        let end = |dt: f64| {
+            let (t, d) = strokes_log_at(3, dt);
+            let m = strokes::motion(&t, &d);
+            let sim = p.simulate(&t, &d, &m, 150e3);
+            let i = t.iter().rposition(|x| *x <= 60.0 + 1e-9).unwrap();
+            assert!((t[i] - 60.0).abs() < 1e-9 && sim.knees.len() == 3);
+            sim.p_tank[i]
+        };
+        let (coarse, fine) = (end(0.25), end(0.001));
+        assert!(
+            (coarse - fine).abs() < 1e-4 * fine,
+            "{coarse} Pa at 0.25 s, {fine} Pa at 1 ms"
+        );
     }
 }
