@@ -76,7 +76,9 @@ impl Case {
     fn fit(&self, seed: u64) -> ModelFile {
         let effects = [self.effect];
         match self.kind {
-            Kind::Pump => fit_pump_profiled(&pump_config(seed, self.effect, &self.values), &effects),
+            Kind::Pump => {
+                fit_pump_profiled(&pump_config(seed, self.effect, &self.values), &effects)
+            }
             Kind::Actuator => {
                 let cfg = actuator_config(seed, None).with_effect(self.effect, &self.values);
                 fit_actuator_profiled(&cfg, &effects)
@@ -219,7 +221,12 @@ fn tally(cases: &[Case], results: &[Vec<(&'static str, (bool, f64))>], gross: f6
         base: (0, 0),
     };
     for (case, r) in cases.iter().zip(results) {
-        let own: Vec<&str> = case.effect.params(case.kind).iter().map(|s| s.name).collect();
+        let own: Vec<&str> = case
+            .effect
+            .params(case.kind)
+            .iter()
+            .map(|s| s.name)
+            .collect();
         let mut line = format!("{} {}:", case.kind.name(), case.effect);
         let (mut hit, mut n) = (0, 0);
         for (name, _) in &case.truths {
@@ -280,7 +287,11 @@ fn pump_profile_intervals_cover_the_truth_95_percent_of_the_time() {
         t.report
     );
     eprintln!("pump coverage: {summary}");
-    assert!(t.gross.is_empty(), "covered below 75 %: {:?}; {summary}", t.gross);
+    assert!(
+        t.gross.is_empty(),
+        "covered below 75 %: {:?}; {summary}",
+        t.gross
+    );
     assert!((ratio(all) - 0.95).abs() <= 0.03, "{summary}");
 }
 
@@ -309,7 +320,10 @@ fn line_resonance_and_offset_intervals_cover_the_truth_95_percent_of_the_time() 
         t.report
     );
     eprintln!("line-resonance and offset coverage: {summary}");
-    assert!(t.gross.is_empty(), "covered below 75 %: {:?}; {summary}", t.gross);
+    assert!(
+        t.gross.is_empty(),
+        "covered below 75 %: {:?}; {summary}",
+        t.gross
+    );
     assert!((ratio(all) - 0.95).abs() <= 0.03, "{summary}");
 }
-
