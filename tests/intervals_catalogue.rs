@@ -264,11 +264,13 @@ fn ratio((hit, n): (usize, usize)) -> f64 {
 /// parameters (24 or 48 intervals) are only checked against gross failure: below 75 %
 /// is 4.5 standard errors (4.4 %) under 95 % for 24.
 ///
-/// The polytropic index is the tightest: with the default extension noise (0.002 mm)
-/// its scatter is 1.27 of its standard error over 64 seeds (coverage 86 %), 1.08 without
-/// it. The model takes the measured `d` as exact; near `d_min` that noise moves the
-/// chamber volume by 5e-4 and the force about as much as the load cell's own noise, where
-/// most of the information on `n` is (errors in variables, not modelled by the fit).
+/// The polytropic index and the dead volume fall short of 95 % on their own (84 % and
+/// 85 % over 128 seeds): with the default extension noise (0.002 mm) their scatter is
+/// 1.27 and 1.22 of their standard errors over 64 seeds, 1.08 and 0.91 without it, and
+/// neither is biased. The model takes the measured `d` as exact; near `d_min` that noise
+/// moves the chamber volume by 5e-4 and the force about as much as the load cell's own
+/// noise, where most of the information on `n` and `V_c` is (errors in variables, which
+/// the fit does not model).
 #[test]
 fn pump_profile_intervals_cover_the_truth_95_percent_of_the_time() {
     const SEEDS: u64 = 24;
