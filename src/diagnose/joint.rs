@@ -8,8 +8,10 @@
 //! takes a Gauss-Newton step on `u` with the model's parameters free in the
 //! linearisation, minimising over `(du, dtheta)`
 //!
-//!     sum_i ((r_f,i - term_i(u) - J_u,i du + dR_f,i/dtheta dtheta) / sigma_f)^2
-//!       + sum_i ((r_p,i + dR_p,i/dtheta dtheta) / sigma_p)^2,
+//! ```text
+//! sum_i ((r_f,i - term_i(u) - J_u,i du + dR_f,i/dtheta dtheta) / sigma_f)^2
+//!   + sum_i ((r_p,i + dR_p,i/dtheta dtheta) / sigma_p)^2,
+//! ```
 //!
 //! with `dR/dtheta` by forward differences of the model's residuals, and then refits the
 //! model exactly on the force with the term taken off. The standard errors of `u` come
