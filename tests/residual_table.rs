@@ -276,7 +276,7 @@ fn parquet_reads_back_as_the_csv() {
     assert_eq!(df.height(), csv.rows.len());
     for name in ["file", "regime"] {
         let col = df.column(name).unwrap().str().unwrap();
-        let got: Vec<&str> = col.into_iter().map(|s| s.unwrap()).collect();
+        let got: Vec<&str> = col.iter().map(|s| s.unwrap()).collect();
         assert_eq!(got, csv.text(name), "{name}");
     }
     let line: Vec<Option<i64>> = df
@@ -284,7 +284,7 @@ fn parquet_reads_back_as_the_csv() {
         .unwrap()
         .i64()
         .unwrap()
-        .into_iter()
+        .iter()
         .collect();
     let want: Vec<Option<i64>> = csv
         .numbers("line")
@@ -297,7 +297,7 @@ fn parquet_reads_back_as_the_csv() {
             continue;
         }
         let col = df.column(name).unwrap().f64().unwrap();
-        let got: Vec<f64> = col.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect();
+        let got: Vec<f64> = col.iter().map(|x| x.unwrap_or(f64::NAN)).collect();
         let want = csv.numbers(name);
         // both carry the same f64s: the CSV in round-trip form, Parquet as bits
         let same = got
