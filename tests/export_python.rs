@@ -373,7 +373,10 @@ fn check(dir: &Path, sources: &[Source]) -> Vec<(String, f64, usize)> {
             assert!(text.contains(e.name()), "the module does not name {e}");
         }
         if s.file.effects.contains(&Effect::LoadCellOffset) {
-            assert!(text.contains("load-cell-offset (F_off, P_off) is left out"), "{text}");
+            assert!(
+                text.contains("load-cell-offset (F_off, P_off) is left out"),
+                "{text}"
+            );
         }
     }
     let grids_path = dir.join("grids.json");

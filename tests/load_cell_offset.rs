@@ -77,9 +77,7 @@ fn a_pressure_offset_beside_the_force_offset_is_named_and_recovered() {
             d.verdict
         );
         // refit as `--add load-cell-offset` does: from the baseline, with the effect
-        let m = s
-            .fit(&[Effect::LoadCellOffset], &base, Part::All)
-            .unwrap();
+        let m = s.fit(&[Effect::LoadCellOffset], &base, Part::All).unwrap();
         let e = s.evaluate(&m, Part::All).unwrap();
         let rmse = |r: &[f64]| (r.iter().map(|x| x * x).sum::<f64>() / r.len() as f64).sqrt();
         let (rf, rp) = (rmse(&e.force_residual), rmse(&e.pressure_residual));
@@ -109,7 +107,13 @@ fn clean_data_never_earns_an_offset() {
     ] {
         let s = subject(kind, seed, None);
         let d = diagnose(s.as_ref(), &baseline(s.as_ref(), kind)).unwrap();
-        assert_eq!(d.recommended, None, "{} seed {seed}: {}", kind.name(), d.verdict);
+        assert_eq!(
+            d.recommended,
+            None,
+            "{} seed {seed}: {}",
+            kind.name(),
+            d.verdict
+        );
         let c = d
             .candidates
             .iter()
@@ -120,7 +124,12 @@ fn clean_data_never_earns_an_offset() {
 }
 
 fn json(args: &[&str], dir: &std::path::Path) -> Value {
-    let out = sysid().args(args).arg("--json").current_dir(dir).output().unwrap();
+    let out = sysid()
+        .args(args)
+        .arg("--json")
+        .current_dir(dir)
+        .output()
+        .unwrap();
     assert_ok(&out);
     serde_json::from_slice(&out.stdout).unwrap()
 }
@@ -173,5 +182,8 @@ fn synth_offset_is_the_effect_and_adding_it_reaches_the_floor() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("--offset") && err.contains("load-cell-offset"), "{err}");
+    assert!(
+        err.contains("--offset") && err.contains("load-cell-offset"),
+        "{err}"
+    );
 }

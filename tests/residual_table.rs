@@ -279,13 +279,7 @@ fn parquet_reads_back_as_the_csv() {
         let got: Vec<&str> = col.iter().map(|s| s.unwrap()).collect();
         assert_eq!(got, csv.text(name), "{name}");
     }
-    let line: Vec<Option<i64>> = df
-        .column("line")
-        .unwrap()
-        .i64()
-        .unwrap()
-        .iter()
-        .collect();
+    let line: Vec<Option<i64>> = df.column("line").unwrap().i64().unwrap().iter().collect();
     let want: Vec<Option<i64>> = csv
         .numbers("line")
         .iter()

@@ -53,7 +53,11 @@ fn add_force(data: &mut SimData, extra: impl Fn(f64, f64, f64) -> f64) {
             let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
             // the noise-free extension: moving when it changes by more than 1 um a sample
             let dd = log.clean.extension[b] - log.clean.extension[a];
-            let sgn = if dd.abs() > 1e-6 * (b - a) as f64 { dd.signum() } else { 0.0 };
+            let sgn = if dd.abs() > 1e-6 * (b - a) as f64 {
+                dd.signum()
+            } else {
+                0.0
+            };
             log.measured.load[i] -= extra(p_c, sgn, log.t[i]);
         }
     }
@@ -61,7 +65,10 @@ fn add_force(data: &mut SimData, extra: impl Fn(f64, f64, f64) -> f64) {
 
 fn subject(data: &SimData) -> PumpSubject {
     let rig = Rig::default();
-    let logs = data.of(Kind::Pump).map(|l: &SimLog| l.to_pump_log(&rig)).collect();
+    let logs = data
+        .of(Kind::Pump)
+        .map(|l: &SimLog| l.to_pump_log(&rig))
+        .collect();
     PumpSubject::new(logs, rig)
 }
 
@@ -86,7 +93,11 @@ fn clean_data_claims_no_term() {
         let data = sim(seed);
         let s = subject(&data);
         let d = diagnose(&s, &fit(&s, &[])).unwrap();
-        assert!(d.signature.terms.is_empty(), "seed {seed}: {:?}", d.signature.terms);
+        assert!(
+            d.signature.terms.is_empty(),
+            "seed {seed}: {:?}",
+            d.signature.terms
+        );
         assert!(d.recommended.is_none(), "seed {seed}: {}", d.verdict);
     }
 }
@@ -104,12 +115,20 @@ fn pressure_dependent_friction_is_named_after_seal_friction() {
         let d = diagnose(&s, &model).unwrap();
         let ctx = format!("seed {seed}: {:?}; {}", d.signature.terms, d.verdict);
         assert_eq!(top(&d, "force"), "P_c*sgn(v)", "{ctx}");
-        let t = d.signature.terms.iter().find(|t| t.term == "P_c*sgn(v)").unwrap();
+        let t = d
+            .signature
+            .terms
+            .iter()
+            .find(|t| t.term == "P_c*sgn(v)")
+            .unwrap();
         assert_eq!(t.unit, "N/kPa");
         // The residual of a fitted model: F_c and the gas parameters have taken up part of
         // the term, so its coefficient is k less what they absorbed; 25 % allows that.
         assert!((-t.coefficient - k).abs() < 0.25 * k, "{ctx}");
-        assert!(t.meaning.contains("friction that grows with pressure"), "{ctx}");
+        assert!(
+            t.meaning.contains("friction that grows with pressure"),
+            "{ctx}"
+        );
     }
 }
 

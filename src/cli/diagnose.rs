@@ -253,7 +253,11 @@ fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
 fn signature_block(s: &mut String, sig: &diagnose::Signature) {
     use std::fmt::Write;
     let _ = writeln!(s);
-    let _ = write!(s, "  signature: excess over the noise floor {:.4} N", sig.channel_excess.force_n);
+    let _ = write!(
+        s,
+        "  signature: excess over the noise floor {:.4} N",
+        sig.channel_excess.force_n
+    );
     if let Some(p) = sig.channel_excess.pressure_kpa {
         let _ = write!(s, ", {p:.4} kPa");
     }

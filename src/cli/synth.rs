@@ -361,7 +361,8 @@ fn offset(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
     if set {
         return Err(bad("--offset and --effects load-cell-offset both set the load-cell offset; give one (--effects load-cell-offset=F_off:P_off also sets the pressure offset)".into()));
     }
-    cfg.effects.insert(Effect::LoadCellOffset, vec![args.offset]);
+    cfg.effects
+        .insert(Effect::LoadCellOffset, vec![args.offset]);
     Ok(())
 }
 

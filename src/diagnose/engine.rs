@@ -441,8 +441,14 @@ pub fn diagnose_with<S: Subject + ?Sized>(
             .then(b.delta_bic.total_cmp(&a.delta_bic))
     });
     let signature = super::signature::signature(&base_eval);
-    let (recommended, verdict) =
-        super::verdict::verdict(&analysis, &candidates, &base_eval, &signature, &base, &floor);
+    let (recommended, verdict) = super::verdict::verdict(
+        &analysis,
+        &candidates,
+        &base_eval,
+        &signature,
+        &base,
+        &floor,
+    );
     let outliers = super::outliers::find(&base_eval);
     let verdict = outliers.amend(verdict, recommended.is_some());
     Ok(Diagnosis {

@@ -8,9 +8,9 @@ use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::pump::{fit_pump, predict, PumpFitOptions, PumpModelKind, Start};
 use crate::fit::stats;
-use crate::model::Effect;
 use crate::model::pump::evaluate::{boyle_params, stagewise_params};
 use crate::model::pump::{BoyleParams, Geometry, Regime};
+use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::segment::strokes;
@@ -214,7 +214,11 @@ impl Chamber {
             }
             Chamber::Stagewise(g) => {
                 let a = g.area(d);
-                let p = if regime == Regime::Extension { 0.0 } else { force / a };
+                let p = if regime == Regime::Extension {
+                    0.0
+                } else {
+                    force / a
+                };
                 (p, a)
             }
         }

@@ -171,7 +171,11 @@ fn heldout_rss(y: &[f64], lib: &[Term], cols: &[usize], train: &[usize], test: &
         Ok(fit) => test
             .iter()
             .map(|&i| {
-                let m: f64 = cols.iter().zip(&fit.coef).map(|(&j, c)| c * lib[j].values[i]).sum();
+                let m: f64 = cols
+                    .iter()
+                    .zip(&fit.coef)
+                    .map(|(&j, c)| c * lib[j].values[i])
+                    .sum();
                 (y[i] - m).powi(2)
             })
             .sum(),
@@ -273,7 +277,10 @@ fn shares(y: &[f64], sigma: f64, lib: &[Term], cols: &[usize], rows: &[usize]) -
     // energy explained by every subset of the terms (bit j: cols[j] in it)
     let explained: Vec<f64> = (0..1usize << k)
         .map(|mask| {
-            let sub: Vec<usize> = (0..k).filter(|j| mask >> j & 1 == 1).map(|j| cols[j]).collect();
+            let sub: Vec<usize> = (0..k)
+                .filter(|j| mask >> j & 1 == 1)
+                .map(|j| cols[j])
+                .collect();
             total - rss(y, lib, &sub, rows)
         })
         .collect();
@@ -318,13 +325,26 @@ pub fn sig3(x: f64) -> String {
 
 fn meaning(channel: &str, t: &Term, coef: f64, unit: &str) -> String {
     let amount = format!("{} {unit}", sig3(coef));
-    let channel = if channel == "pressure" { "tank pressure" } else { channel };
-    if t.words.is_empty() {
-        format!("the {channel} lacks about {amount} everywhere: {}", t.physics)
-    } else if t.name.starts_with("1[") {
-        format!("the {channel} lacks about {amount} {}: {}", t.words, t.physics)
+    let channel = if channel == "pressure" {
+        "tank pressure"
     } else {
-        format!("the {channel} lacks about {amount} x {}: {}", t.words, t.physics)
+        channel
+    };
+    if t.words.is_empty() {
+        format!(
+            "the {channel} lacks about {amount} everywhere: {}",
+            t.physics
+        )
+    } else if t.name.starts_with("1[") {
+        format!(
+            "the {channel} lacks about {amount} {}: {}",
+            t.words, t.physics
+        )
+    } else {
+        format!(
+            "the {channel} lacks about {amount} x {}: {}",
+            t.words, t.physics
+        )
     }
 }
 

@@ -50,7 +50,10 @@ pub fn share_signed(sig: &Signature, base: &Channels, floor: &Channels) -> f64 {
 
 /// The signature's strongest term in words, with its share.
 fn top_words(sig: &Signature) -> Option<String> {
-    let t = sig.terms.iter().max_by(|a, b| a.share.total_cmp(&b.share))?;
+    let t = sig
+        .terms
+        .iter()
+        .max_by(|a, b| a.share.total_cmp(&b.share))?;
     Some(format!(
         "{} ({} = {:.0} % of the {} excess)",
         t.meaning,
@@ -71,7 +74,9 @@ pub fn peak_words(freq_hz: f64, stroke_hz: Option<f64>, res_hz: f64) -> String {
             } else {
                 format!("{k:.0}x the stroke rate")
             };
-            return format!("it is periodic with the stroke (its spectrum peaks at {at}, {fs:.2} strokes/s)");
+            return format!(
+                "it is periodic with the stroke (its spectrum peaks at {at}, {fs:.2} strokes/s)"
+            );
         }
     }
     format!("its spectrum peaks near {freq_hz:.1} Hz")
@@ -166,7 +171,8 @@ fn unexplained(a: &Analysis, e: &Evaluation, sig: &Signature) -> String {
         parts.push(format!("its signature: {w}"));
     }
     if parts.is_empty() {
-        "none: no effect of the catalogue earns its parameter and the residual shows no structure".into()
+        "none: no effect of the catalogue earns its parameter and the residual shows no structure"
+            .into()
     } else {
         format!(
             "none of the catalogue explains the residual: {}",
@@ -182,7 +188,10 @@ mod tests {
     #[test]
     fn a_peak_on_a_harmonic_of_the_stroke_is_named_so() {
         let w = peak_words(1.9, Some(1.92), 0.1);
-        assert!(w.contains("periodic with the stroke") && w.contains("the stroke rate"), "{w}");
+        assert!(
+            w.contains("periodic with the stroke") && w.contains("the stroke rate"),
+            "{w}"
+        );
         let w = peak_words(3.85, Some(1.92), 0.05);
         assert!(w.contains("2x the stroke rate"), "{w}");
         let w = peak_words(40.0, Some(1.92), 0.05);
@@ -192,9 +201,18 @@ mod tests {
 
     #[test]
     fn share_removed_counts_excess_over_the_floor() {
-        let floor = Channels { force_n: 1.0, pressure_kpa: None };
-        let base = Channels { force_n: 3.0, pressure_kpa: None }; // excess 8
-        let half = Channels { force_n: 5f64.sqrt(), pressure_kpa: None }; // excess 4
+        let floor = Channels {
+            force_n: 1.0,
+            pressure_kpa: None,
+        };
+        let base = Channels {
+            force_n: 3.0,
+            pressure_kpa: None,
+        }; // excess 8
+        let half = Channels {
+            force_n: 5f64.sqrt(),
+            pressure_kpa: None,
+        }; // excess 4
         assert!((share_removed(&base, &half, &floor) - 0.5).abs() < 1e-12);
         assert_eq!(share_removed(&base, &floor, &floor), 1.0);
     }

@@ -165,7 +165,8 @@ mod tests {
         if s.is_empty() || s.len() > 64 {
             return None;
         }
-        let allowed = |c: u8| c.is_ascii_digit() || b"+-.eE".contains(&c) || (c == b',' && decimal == b',');
+        let allowed =
+            |c: u8| c.is_ascii_digit() || b"+-.eE".contains(&c) || (c == b',' && decimal == b',');
         if !s.iter().all(|&c| allowed(c)) || !s.iter().any(u8::is_ascii_digit) {
             return None;
         }

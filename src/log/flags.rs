@@ -74,8 +74,7 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
             Quantity::Displacement | Quantity::Force | Quantity::Pressure
         )
     });
-    let (time, channels): (Result<Vec<Flag>>, Vec<Vec<Flag>>) = if shared.rows > PARALLEL_MIN_ROWS
-    {
+    let (time, channels): (Result<Vec<Flag>>, Vec<Vec<Flag>>) = if shared.rows > PARALLEL_MIN_ROWS {
         std::thread::scope(|scope| {
             let workers: Vec<_> = checked
                 .map(|c| scope.spawn(move || channel_flags(shared, c)))
@@ -188,8 +187,7 @@ fn channel_flags(log: &Log, c: &super::Channel) -> Vec<Flag> {
             let (small, big) = if up { (p, x) } else { (x, p) };
             let ratio = big / small;
             let fits = (big / 10.0 - small).abs() <= 3.0 * step;
-            ((x - p).abs() > 8.0 * step && (8.0..=12.5).contains(&ratio) && fits)
-                .then_some((i, up))
+            ((x - p).abs() > 8.0 * step && (8.0..=12.5).contains(&ratio) && fits).then_some((i, up))
         })
         .collect();
     let mut k = 0;

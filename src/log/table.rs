@@ -58,7 +58,14 @@ pub(crate) fn read_rows(
     path: &Path,
     parsed: &dyn Fn(usize),
 ) -> Result<Table> {
-    read_pieces(&cut(text, threads_for(text.len())), first_line, layout, cols, path, parsed)
+    read_pieces(
+        &cut(text, threads_for(text.len())),
+        first_line,
+        layout,
+        cols,
+        path,
+        parsed,
+    )
 }
 
 /// [`read_rows`] over `pieces` of one text, read at once.
@@ -87,7 +94,11 @@ fn read_pieces(
             parsed(done.fetch_add(n, Ordering::Relaxed) + n);
         });
         std::iter::once(first)
-            .chain(workers.into_iter().map(|w| w.join().expect("a reader thread panicked")))
+            .chain(
+                workers
+                    .into_iter()
+                    .map(|w| w.join().expect("a reader thread panicked")),
+            )
             .collect()
     });
     parsed(pieces.iter().map(|p| p.len()).sum());
@@ -301,7 +312,9 @@ mod tests {
             assert_eq!(t.values, one.values);
         }
         // two bad rows: the first in the file is the one named, whichever piece holds it
-        let bad = text.replacen("4000,", "4000x,", 1).replacen("100,", "1y0,", 1);
+        let bad = text
+            .replacen("4000,", "4000x,", 1)
+            .replacen("100,", "1y0,", 1);
         let want = read_pieces(&[&bad], 3, &l, &cols(), Path::new("x"), &|_| {})
             .unwrap_err()
             .to_string();

@@ -178,7 +178,12 @@ pub(crate) fn models() -> Vec<Source> {
     let tr_all = file(
         Kind::Transient,
         "ode2",
-        vec![ValveDelay, PressureDependence, LineResonance, LoadCellOffset],
+        vec![
+            ValveDelay,
+            PressureDependence,
+            LineResonance,
+            LoadCellOffset,
+        ],
         &all,
     );
     let mut whole = k.to_vec();

@@ -132,7 +132,13 @@ mod tests {
                 .push(levels[g] + 0.01 * ((i % 7) as f64 - 3.0));
             e.force_model.push(if g == 0 { 0.0 } else { 80.0 });
             e.push_regime(if g == 0 { "a" } else { "b" });
-            dir.push(if g == 0 && rest { 0.0 } else if g == 0 { -1.0 } else { 1.0 });
+            dir.push(if g == 0 && rest {
+                0.0
+            } else if g == 0 {
+                -1.0
+            } else {
+                1.0
+            });
         }
         e.variables = vec![Variable::new(var::DIRECTION, dir)];
         e
@@ -147,7 +153,11 @@ mod tests {
                 let s = offset(kind, &eval(levels, true));
                 let n = numbers(&s);
                 assert!(s.starts_with("at rest"), "{s}");
-                assert_eq!(s.contains("a load-cell offset"), n[0].abs() > 3.0 * n[1], "{s}");
+                assert_eq!(
+                    s.contains("a load-cell offset"),
+                    n[0].abs() > 3.0 * n[1],
+                    "{s}"
+                );
                 assert_eq!(s.contains("reads zero"), n[0].abs() <= 3.0 * n[1], "{s}");
                 // never at rest: the levels by regime and direction
                 let s = offset(kind, &eval(levels, false));

@@ -180,41 +180,123 @@ pub fn library(e: &Evaluation) -> Vec<Term> {
             "friction of constant size that flips with the motion: seal friction",
             sgn.clone(),
         ));
-        out.push(Term::new("v", "mm/s", "velocity dd/dt", "damping: viscous friction", v.clone()));
+        out.push(Term::new(
+            "v",
+            "mm/s",
+            "velocity dd/dt",
+            "damping: viscous friction",
+            v.clone(),
+        ));
         if let Some(d) = get(var::D) {
-            out.push(Term::new("d", "mm", "position d", "a force that grows with position: a spring, or a gain error of the displacement", d.to_vec()));
+            out.push(Term::new(
+                "d",
+                "mm",
+                "position d",
+                "a force that grows with position: a spring, or a gain error of the displacement",
+                d.to_vec(),
+            ));
         }
         if let Some(a) = get(extra::AREA) {
             out.push(Term::new("A(d)", "mm^2", "piston area A(d)", "a pressure acting on the piston that the model lacks: an offset of the chamber pressure or of the ambient", a.to_vec()));
         }
         if let Some(pc) = get(extra::P_C) {
-            out.push(Term::new("P_c", "kPa", "chamber gauge pressure", "a gain error of the modelled chamber force: area, dead volume or gas law", pc.to_vec()));
-            out.push(Term::new("P_c*sgn(v)", "kPa", "chamber gauge pressure x direction of motion", "friction that grows with pressure", product(pc, &sgn)));
-            out.push(Term::new("P_c*v", "kPa*mm/s", "chamber gauge pressure x velocity", "damping that grows with pressure", product(pc, &v)));
+            out.push(Term::new(
+                "P_c",
+                "kPa",
+                "chamber gauge pressure",
+                "a gain error of the modelled chamber force: area, dead volume or gas law",
+                pc.to_vec(),
+            ));
+            out.push(Term::new(
+                "P_c*sgn(v)",
+                "kPa",
+                "chamber gauge pressure x direction of motion",
+                "friction that grows with pressure",
+                product(pc, &sgn),
+            ));
+            out.push(Term::new(
+                "P_c*v",
+                "kPa*mm/s",
+                "chamber gauge pressure x velocity",
+                "damping that grows with pressure",
+                product(pc, &v),
+            ));
         }
         if let Some(pt) = get(var::PRESSURE) {
-            out.push(Term::new("P_t", "kPa", "tank gauge pressure", "a dependence on tank pressure: a gain error of a sensor or of the tank's gas", pt.to_vec()));
-            out.push(Term::new("P_t*sgn(v)", "kPa", "tank gauge pressure x direction of motion", "friction that grows with tank pressure", product(pt, &sgn)));
+            out.push(Term::new(
+                "P_t",
+                "kPa",
+                "tank gauge pressure",
+                "a dependence on tank pressure: a gain error of a sensor or of the tank's gas",
+                pt.to_vec(),
+            ));
+            out.push(Term::new(
+                "P_t*sgn(v)",
+                "kPa",
+                "tank gauge pressure x direction of motion",
+                "friction that grows with tank pressure",
+                product(pt, &sgn),
+            ));
         }
-        out.push(Term::new("t", "s", "time within the log", "a drift within each log: a sensor warming up, or a slow leak", e.time.clone()));
-        out.push(Term::new("stroke", "stroke", "stroke number", "a drift from stroke to stroke: heating, wear, or a state the model resets", stroke_index(e)));
+        out.push(Term::new(
+            "t",
+            "s",
+            "time within the log",
+            "a drift within each log: a sensor warming up, or a slow leak",
+            e.time.clone(),
+        ));
+        out.push(Term::new(
+            "stroke",
+            "stroke",
+            "stroke number",
+            "a drift from stroke to stroke: heating, wear, or a state the model resets",
+            stroke_index(e),
+        ));
         if let Some(pt) = get(var::PRESSURE) {
             out.push(Term::new("dP_t/dt", "kPa/s", "rate of change of the tank pressure", "a lagging pressure sensor (its reading trails the tank by the coefficient, in s, on the pressure channel)", rate(e, pt, 5)));
         }
     } else {
-        out.push(Term::new("t", "s", "time within the log", "a drift within each log", e.time.clone()));
+        out.push(Term::new(
+            "t",
+            "s",
+            "time within the log",
+            "a drift within each log",
+            e.time.clone(),
+        ));
         if let Some(x) = get(var::SINCE_EDGE) {
-            out.push(Term::new("t-t_e", "s", "time since the valve edge", "a slow process after the valve opens: a leak, heat exchange or valve timing", x.to_vec()));
+            out.push(Term::new(
+                "t-t_e",
+                "s",
+                "time since the valve edge",
+                "a slow process after the valve opens: a leak, heat exchange or valve timing",
+                x.to_vec(),
+            ));
         }
         if let Some(x) = get(var::P0_LOG) {
-            out.push(Term::new("P_t0", "kPa", "the log's initial tank pressure", "a force that grows with the supply pressure: a gain error or an area", x.to_vec()));
+            out.push(Term::new(
+                "P_t0",
+                "kPa",
+                "the log's initial tank pressure",
+                "a force that grows with the supply pressure: a gain error or an area",
+                x.to_vec(),
+            ));
         }
         if let Some(x) = get(var::DFDT) {
-            out.push(Term::new("dF/dt", "N/s", "rate of change of the modelled force", "a lagging load cell or valve (its delay, in s)", x.to_vec()));
+            out.push(Term::new(
+                "dF/dt",
+                "N/s",
+                "rate of change of the modelled force",
+                "a lagging load cell or valve (its delay, in s)",
+                x.to_vec(),
+            ));
         }
     }
     for (k, name) in e.regime_names.iter().enumerate() {
-        let col = e.regime.iter().map(|&r| f64::from(u8::from(r as usize == k))).collect();
+        let col = e
+            .regime
+            .iter()
+            .map(|&r| f64::from(u8::from(r as usize == k)))
+            .collect();
         out.push(Term::new(
             &format!("1[{name}]"),
             "",
@@ -238,7 +320,11 @@ mod tests {
         for f in 0..2 {
             for i in 0..400 {
                 let ph = i % 100;
-                let (x, s) = if ph < 50 { (50.0 - ph as f64, 1.0) } else { (ph as f64 - 50.0, -1.0) };
+                let (x, s) = if ph < 50 {
+                    (50.0 - ph as f64, 1.0)
+                } else {
+                    (ph as f64 - 50.0, -1.0)
+                };
                 d.push(x);
                 dir.push(s);
                 speed.push(s * 100.0);

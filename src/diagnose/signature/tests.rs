@@ -20,12 +20,20 @@ fn eval(seed: u64, effect: impl Fn(&Evaluation, usize) -> f64) -> Evaluation {
     for f in 0..8 {
         for i in 0..600 {
             let ph = i % 100;
-            let (x, s) = if ph < 50 { (60.0 - ph as f64, 1.0) } else { (ph as f64 + 10.0 - 50.0, -1.0) };
+            let (x, s) = if ph < 50 {
+                (60.0 - ph as f64, 1.0)
+            } else {
+                (ph as f64 + 10.0 - 50.0, -1.0)
+            };
             d.push(x);
             dir.push(s);
             // strokes at two speeds, so that v and sgn(v) differ
             speed.push(s * if (i / 100) % 2 == 0 { 100.0 } else { 60.0 });
-            pc.push(if s > 0.0 { 4.0 * ph as f64 } else { 200.0 - 4.0 * (ph - 50) as f64 });
+            pc.push(if s > 0.0 {
+                4.0 * ph as f64
+            } else {
+                200.0 - 4.0 * (ph - 50) as f64
+            });
             e.time.push(i as f64 * 0.01);
             e.file.push(f);
             e.push_regime(if s > 0.0 { "stage 1" } else { "extension" });
@@ -39,7 +47,9 @@ fn eval(seed: u64, effect: impl Fn(&Evaluation, usize) -> f64) -> Evaluation {
     ];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let noise = Normal::new(0.0, 0.1).unwrap();
-    e.force_residual = (0..e.time.len()).map(|i| effect(&e, i) + noise.sample(&mut rng)).collect();
+    e.force_residual = (0..e.time.len())
+        .map(|i| effect(&e, i) + noise.sample(&mut rng))
+        .collect();
     e
 }
 
@@ -55,10 +65,23 @@ fn white_noise_claims_no_term() {
 fn an_offset_is_named_with_its_size_and_unit() {
     let s = signature(&eval(5, |_, _| 0.7));
     let t = &s.terms[0];
-    assert_eq!((t.term.as_str(), t.unit.as_str()), ("1", "N"), "{:?}", s.terms);
+    assert_eq!(
+        (t.term.as_str(), t.unit.as_str()),
+        ("1", "N"),
+        "{:?}",
+        s.terms
+    );
     // 4800 samples of sigma 0.1: the mean is known to 0.1/sqrt(4800) ~ 0.0015 N
-    assert!((t.coefficient - 0.7).abs() < 5.0 * t.stderr.max(0.0015), "{t:?}");
-    assert!(t.share > 0.95 && t.meaning.contains(&format!("lacks about {} N everywhere", sig3(t.coefficient))), "{t:?}");
+    assert!(
+        (t.coefficient - 0.7).abs() < 5.0 * t.stderr.max(0.0015),
+        "{t:?}"
+    );
+    assert!(
+        t.share > 0.95
+            && t.meaning
+                .contains(&format!("lacks about {} N everywhere", sig3(t.coefficient))),
+        "{t:?}"
+    );
     assert_eq!(s.terms.len(), 1, "{:?}", s.terms);
 }
 
@@ -70,13 +93,21 @@ fn pressure_times_direction_is_told_from_its_parts() {
         let pc = e.variable(extra::P_C).unwrap()[i];
         0.2 + 0.004 * pc * dir
     }));
-    let top = s.terms.iter().max_by(|a, b| a.share.total_cmp(&b.share)).unwrap();
+    let top = s
+        .terms
+        .iter()
+        .max_by(|a, b| a.share.total_cmp(&b.share))
+        .unwrap();
     assert_eq!(top.term, "P_c*sgn(v)", "{:?}", s.terms);
     assert_eq!(top.unit, "N/kPa");
     assert!((top.coefficient + 0.004).abs() < 1e-4, "{top:?}");
     assert!(s.terms.iter().any(|t| t.term == "1"), "{:?}", s.terms);
     assert!(s.explained("force") > 0.95);
-    assert!(top.meaning.contains("friction that grows with pressure"), "{}", top.meaning);
+    assert!(
+        top.meaning.contains("friction that grows with pressure"),
+        "{}",
+        top.meaning
+    );
 }
 
 #[test]
@@ -84,7 +115,11 @@ fn a_drift_in_time_is_named_t() {
     let s = signature(&eval(9, |e, i| 0.05 * e.time[i]));
     assert_eq!(s.terms[0].term, "t", "{:?}", s.terms);
     assert_eq!(s.terms[0].unit, "N/s");
-    assert!((s.terms[0].coefficient - 0.05).abs() < 0.005, "{:?}", s.terms[0]);
+    assert!(
+        (s.terms[0].coefficient - 0.05).abs() < 0.005,
+        "{:?}",
+        s.terms[0]
+    );
 }
 
 #[test]

@@ -538,8 +538,12 @@ fn predictions(
         .map(|(p, &pt0)| {
             let mut sim = crate::model::pump::Simulation::default();
             params.simulate_into(&p.t, &p.d, &p.motion, pt0, p.p_ch0, &mut sim);
-            sim.force.iter_mut().for_each(|f| *f = offset.force_reading(*f));
-            sim.p_tank.iter_mut().for_each(|q| *q = offset.pressure_reading(*q));
+            sim.force
+                .iter_mut()
+                .for_each(|f| *f = offset.force_reading(*f));
+            sim.p_tank
+                .iter_mut()
+                .for_each(|q| *q = offset.pressure_reading(*q));
             // the predicted knee of each stroke: the first valve opening inside it
             let knees: Vec<Option<f64>> = p
                 .strokes
