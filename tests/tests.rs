@@ -19,6 +19,7 @@ mod load_cell_offset;
 mod onset;
 mod outliers;
 mod plan;
+mod pressure_term;
 mod progress;
 mod pump;
 mod reader_props;

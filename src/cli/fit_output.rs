@@ -39,6 +39,16 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
     })
 }
 
+/// A value with four decimals, or five significant digits below 1 (0.0029625).
+fn digits(v: f64) -> String {
+    let places = if v != 0.0 && v.abs() < 1.0 {
+        (4 - v.abs().log10().floor() as i32).clamp(4, 12) as usize
+    } else {
+        4
+    };
+    format!("{v:.places$}")
+}
+
 /// A 95 % interval for people: `[lo, hi]`, an open end said as `unbounded`.
 fn interval_text(m: &ModelFile, name: &str) -> String {
     let Some(iv) = m.uncertainty.as_ref().and_then(|u| u.intervals.get(name)) else {
@@ -48,8 +58,8 @@ fn interval_text(m: &ModelFile, name: &str) -> String {
     // an end on the physical bound says so: the data alone would go further
     let end = |e: Option<f64>, b: f64| match e {
         None => "unbounded".to_string(),
-        Some(v) if v == b => format!("{v:.4} (bound)"),
-        Some(v) => format!("{v:.4}"),
+        Some(v) if v == b => format!("{} (bound)", digits(v)),
+        Some(v) => digits(v),
     };
     let at = if iv.at_bound { "  at bound" } else { "" };
     format!("[{}, {}]{at}", end(iv.lo, lo), end(iv.hi, hi))

@@ -78,6 +78,11 @@ pub struct Args {
     /// max, sgn, e.g. "-(0.8 + 0.01*P_c)*sgn(v)"; repeatable or `;`-separated
     #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
     pub force_term: Vec<String>,
+    /// a term hidden in the measured tank pressure of pump and actuator logs, kPa (a
+    /// sensor's gain error "0.04*P_t", a drift "0.05*t"): the variables of --force-term;
+    /// repeatable or `;`-separated
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub pressure_term: Vec<String>,
     /// write into a non-empty folder, replacing its data set
     #[arg(long)]
     pub force: bool,
@@ -317,15 +322,18 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
         }
     }
     defects(args, &mut cfg)?;
-    cfg.force_terms = args
-        .force_term
-        .iter()
-        .flat_map(|t| t.split(';'))
-        .map(str::trim)
-        .filter(|t| !t.is_empty())
-        .map(String::from)
-        .collect();
+    let split = |v: &[String]| -> Vec<String> {
+        v.iter()
+            .flat_map(|t| t.split(';'))
+            .map(str::trim)
+            .filter(|t| !t.is_empty())
+            .map(String::from)
+            .collect()
+    };
+    cfg.force_terms = split(&args.force_term);
+    cfg.pressure_terms = split(&args.pressure_term);
     sysid::synth::force_terms::ForceTerms::compile(&cfg.force_terms)?;
+    sysid::synth::force_terms::ForceTerms::compile_as("--pressure-term", &cfg.pressure_terms)?;
     if let Some(p0) = args.ambient {
         if !(p0.is_finite() && p0 > 0.0) {
             return Err(bad(format!(
@@ -502,6 +510,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             s,
             "  hidden force terms (pump, actuator): {}",
             truth.force_terms.join("; ")
+        );
+    }
+    if !truth.pressure_terms.is_empty() {
+        let _ = writeln!(
+            s,
+            "  hidden tank-pressure terms (pump, actuator): {}",
+            truth.pressure_terms.join("; ")
         );
     }
     let _ = writeln!(

@@ -121,8 +121,11 @@ impl Subject for ActuatorSubject {
         self.logs.len() >= 4
     }
 
-    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
-        let logs = subtract(self.logs(part), offsets, |l: &mut ActuatorLog| &mut l.force);
+    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_> {
+        let logs = subtract(self.logs(part), offsets, 1.0, |l: &mut ActuatorLog| {
+            &mut l.force
+        });
+        let logs = subtract(logs, pressure_kpa, KPA, |l: &mut ActuatorLog| &mut l.p_tank);
         Box::new(ActuatorSubject {
             rig: self.rig.clone(),
             logs,

@@ -1,5 +1,6 @@
 //! Effects that are not in the catalogue, added by a library user: a [`CustomEffect`] is
-//! an additive term on the measured force with its own parameters. Registered in a
+//! an additive term on the measured force, and optionally one on the measured tank
+//! pressure, with its own parameters. Registered in a
 //! [`Registry`], it is fitted and diagnosed beside the catalogue's effects without
 //! touching any fitting code: Gauss-Newton steps on the term's parameters, with the
 //! model's parameters free in the linearisation, alternate with exact refits of the model
@@ -25,7 +26,8 @@ pub struct CustomParam {
     pub start: f64,
 }
 
-/// A physical effect outside the catalogue: `measured force = model + term(sample, params)`.
+/// A physical effect outside the catalogue: `measured force = model + term(sample, params)`
+/// and `measured tank pressure = model + pressure_term(sample, params)`.
 pub trait CustomEffect: Send + Sync {
     /// Its stable name, as `diagnose` prints it.
     fn name(&self) -> &str;
@@ -38,6 +40,19 @@ pub trait CustomEffect: Send + Sync {
     fn term(&self, e: &Evaluation, i: usize, params: &[f64]) -> f64;
     /// `d term / d params` at sample `i`; `None` (the default) uses central differences.
     fn jacobian(&self, _e: &Evaluation, _i: usize, _params: &[f64]) -> Option<Vec<f64>> {
+        None
+    }
+    /// Whether it adds a term to the tank-pressure channel (the default: no).
+    fn acts_on_pressure(&self) -> bool {
+        false
+    }
+    /// The term it adds to the measured tank pressure at sample `i`, kPa (default 0).
+    fn pressure_term(&self, _e: &Evaluation, _i: usize, _params: &[f64]) -> f64 {
+        0.0
+    }
+    /// `d pressure_term / d params` at sample `i`; `None` (the default) uses central
+    /// differences.
+    fn pressure_jacobian(&self, _e: &Evaluation, _i: usize, _params: &[f64]) -> Option<Vec<f64>> {
         None
     }
     /// One line of evidence for it in the residual of a model without it.
@@ -77,6 +92,36 @@ pub fn terms(effect: &dyn CustomEffect, e: &Evaluation, params: &[f64]) -> Vec<f
     (0..e.force_residual.len())
         .map(|i| effect.term(e, i, params))
         .collect()
+}
+
+/// The pressure terms of `effect` at `params` over the pressure samples of `e`, kPa
+/// (empty when it acts on the force only or `e` scores no pressure).
+pub fn pressure_terms(effect: &dyn CustomEffect, e: &Evaluation, params: &[f64]) -> Vec<f64> {
+    if !effect.acts_on_pressure() {
+        return vec![];
+    }
+    (0..e.pressure_residual.len())
+        .map(|i| effect.pressure_term(e, i, params))
+        .collect()
+}
+
+/// Take `effect`'s terms at `params` off `e`'s residuals (and put the force term on its
+/// modelled force): the evaluation of model + term.
+pub fn apply(effect: &dyn CustomEffect, e: &mut Evaluation, params: &[f64]) {
+    let t = terms(effect, e, params);
+    for ((r, m), t) in e
+        .force_residual
+        .iter_mut()
+        .zip(e.force_model.iter_mut())
+        .zip(&t)
+    {
+        *r -= t;
+        *m += t;
+    }
+    let p = pressure_terms(effect, e, params);
+    for (r, t) in e.pressure_residual.iter_mut().zip(&p) {
+        *r -= t;
+    }
 }
 
 /// A custom effect fitted together with the model.

@@ -2,7 +2,7 @@
 //! catalogue as the model plus that effect, score each by the drop in BIC and by the error
 //! on held-out data, rank them and recommend one or none (PHYSICS.md section 7).
 
-use super::custom::{fit_custom, param_table, terms, CustomEffect, Registry};
+use super::custom::{apply, fit_custom, param_table, CustomEffect, Registry};
 use super::evidence::evidence;
 use super::residuals::{self, Peak, Whiteness};
 use super::subject::{Evaluation, Part, Subject};
@@ -380,10 +380,7 @@ pub fn diagnose_with<S: Subject + ?Sized>(
                 .ok()
                 .and_then(|tr| {
                     let mut test = subject.evaluate(&tr.model, Part::Test).ok()?;
-                    let t = terms(effect, &test, &tr.params);
-                    for (r, t) in test.force_residual.iter_mut().zip(&t) {
-                        *r -= t;
-                    }
+                    apply(effect, &mut test, &tr.params);
                     Some(normalised_rms(&test))
                 })
         } else {

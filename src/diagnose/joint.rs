@@ -10,14 +10,15 @@
 //!
 //! ```text
 //! sum_i ((r_f,i - term_i(u) - J_u,i du + dR_f,i/dtheta dtheta) / sigma_f)^2
-//!   + sum_i ((r_p,i + dR_p,i/dtheta dtheta) / sigma_p)^2,
+//!   + sum_i ((r_p,i - pterm_i(u) - K_u,i du + dR_p,i/dtheta dtheta) / sigma_p)^2,
 //! ```
 //!
-//! with `dR/dtheta` by forward differences of the model's residuals, and then refits the
-//! model exactly on the force with the term taken off. The standard errors of `u` come
+//! with `dR/dtheta` by forward differences of the model's residuals (`pterm` and its
+//! gradient `K` are zero for an effect on the force alone), and then refits the model
+//! exactly on the force and pressure with the terms taken off. The standard errors of `u` come
 //! from the same normal matrix, so they carry the correlation with the model.
 
-use super::custom::{terms, CustomEffect};
+use super::custom::{apply, pressure_terms, terms, CustomEffect};
 use super::{Evaluation, Part, Subject};
 use crate::modelfile::ModelFile;
 use crate::{Error, Result};
@@ -36,21 +37,21 @@ pub struct Joint {
     pub evaluation: Evaluation,
 }
 
-/// The term's Jacobian at sample `i`: the effect's own, else central differences.
+/// A term's Jacobian at sample `i`: the effect's own (`analytic`), else central
+/// differences of `term` with steps `h`.
 fn term_gradient(
-    effect: &dyn CustomEffect,
-    e: &Evaluation,
-    i: usize,
+    analytic: Option<Vec<f64>>,
+    term: impl Fn(&[f64]) -> f64,
     u: &[f64],
     h: &[f64],
 ) -> Vec<f64> {
-    effect.jacobian(e, i, u).unwrap_or_else(|| {
+    analytic.unwrap_or_else(|| {
         (0..u.len())
             .map(|k| {
                 let (mut a, mut b) = (u.to_vec(), u.to_vec());
                 a[k] += h[k];
                 b[k] -= h[k];
-                (effect.term(e, i, &a) - effect.term(e, i, &b)) / (2.0 * h[k])
+                (term(&a) - term(&b)) / (2.0 * h[k])
             })
             .collect()
     })
@@ -67,10 +68,22 @@ fn step<S: Subject + ?Sized>(
     u: &[f64],
     h: &[f64],
 ) -> Result<(Vec<f64>, Vec<f64>)> {
-    let names: Vec<String> = model.parameters.keys().cloned().collect();
+    // the model's parameters and its per-log nuisance values (a log's start pressure, ...)
+    // are all free in the linearisation: a term that a nuisance value partly absorbs
+    // (a pressure drift and the logs' start pressures) otherwise converges only linearly
+    let names: Vec<(bool, String)> = (model.parameters.keys().map(|k| (false, k.clone())))
+        .chain(model.nuisance.keys().map(|k| (true, k.clone())))
+        .collect();
     let nf = e.force_residual.len();
     let use_p =
         e.pressure_noise.is_finite() && e.pressure_noise > 0.0 && !e.pressure_residual.is_empty();
+    if effect.acts_on_pressure() && !use_p {
+        return Err(Error::Data(format!(
+            "user effect `{}` adds a pressure term, but these {} logs score no tank pressure (no pressure channel or no noise on it): give it a force term only",
+            effect.name(),
+            subject.kind().name()
+        )));
+    }
     let np = if use_p { e.pressure_residual.len() } else { 0 };
     let (sf, sp) = (e.force_noise.max(1e-12), e.pressure_noise.max(1e-12));
     let k = u.len() + names.len();
@@ -79,16 +92,35 @@ fn step<S: Subject + ?Sized>(
     let t = terms(effect, e, u);
     for i in 0..nf {
         r[i] = (e.force_residual[i] - t[i]) / sf;
-        for (c, g) in term_gradient(effect, e, i, u, h).into_iter().enumerate() {
+        let g = term_gradient(effect.jacobian(e, i, u), |x| effect.term(e, i, x), u, h);
+        for (c, g) in g.into_iter().enumerate() {
             d[(i, c)] = -g / sf;
         }
     }
+    let tp = pressure_terms(effect, e, u);
     for i in 0..np {
-        r[nf + i] = e.pressure_residual[i] / sp;
+        r[nf + i] = (e.pressure_residual[i] - tp.get(i).copied().unwrap_or(0.0)) / sp;
+        if tp.is_empty() {
+            continue;
+        }
+        let g = term_gradient(
+            effect.pressure_jacobian(e, i, u),
+            |x| effect.pressure_term(e, i, x),
+            u,
+            h,
+        );
+        for (c, g) in g.into_iter().enumerate() {
+            d[(nf + i, c)] = -g / sp;
+        }
     }
-    for (j, name) in names.iter().enumerate() {
+    for (j, (nuisance, name)) in names.iter().enumerate() {
         let mut m = model.clone();
-        let p = m.parameters.get_mut(name).expect("a model parameter");
+        let p = if *nuisance {
+            &mut m.nuisance
+        } else {
+            &mut m.parameters
+        };
+        let p = p.get_mut(name).expect("a model parameter");
         let dv = (p.value.abs() * 1e-5).max(1e-9);
         p.value += dv;
         let ep = subject.evaluate(&m, part)?;
@@ -112,8 +144,8 @@ fn step<S: Subject + ?Sized>(
                 "user effect `{}`: its parameter `{}` changes the residuals exactly as the model's `{}` does, so the two cannot be fitted together: add it to a model without the effect that owns `{}` (e.g. the model's parent)",
                 effect.name(),
                 effect.params()[a].name,
-                names[b - u.len()],
-                names[b - u.len()]
+                names[b - u.len()].1,
+                names[b - u.len()].1
             )));
         }
     }
@@ -160,10 +192,11 @@ pub fn fit_joint<S: Subject + ?Sized>(
             .map(|((v, d), p)| (v + d).clamp(p.lower, p.upper))
             .collect();
         stderr = se;
-        let offsets = terms(effect, &e, &u);
-        model = subject
-            .adjusted(part, &offsets)
-            .fit(&start.effects, &model, Part::All)?;
+        let (offsets, pressure) = (terms(effect, &e, &u), pressure_terms(effect, &e, &u));
+        model =
+            subject
+                .adjusted(part, &offsets, &pressure)
+                .fit(&start.effects, &model, Part::All)?;
         e = subject.evaluate(&model, part)?;
         if settled {
             break;
@@ -175,16 +208,7 @@ pub fn fit_joint<S: Subject + ?Sized>(
             effect.name()
         )));
     }
-    let t = terms(effect, &e, &u);
-    for ((r, m), t) in e
-        .force_residual
-        .iter_mut()
-        .zip(e.force_model.iter_mut())
-        .zip(&t)
-    {
-        *r -= t;
-        *m += t;
-    }
+    apply(effect, &mut e, &u);
     Ok(Joint {
         model,
         params: u,

@@ -173,10 +173,11 @@ impl Subject for PumpSubject {
         self.train.len() >= 2 && self.test.len() >= 2
     }
 
-    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
-        let logs = subtract(self.logs(part).to_vec(), offsets, |l: &mut PumpLog| {
+    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_> {
+        let logs = subtract(self.logs(part).to_vec(), offsets, 1.0, |l: &mut PumpLog| {
             &mut l.force
         });
+        let logs = subtract(logs, pressure_kpa, KPA, |l: &mut PumpLog| &mut l.p_tank);
         Box::new(PumpSubject {
             rig: self.rig.clone(),
             logs,

@@ -140,22 +140,26 @@ pub trait Subject: Sync {
     /// Whether the data can be split into halves for a held-out check.
     fn can_hold_out(&self) -> bool;
     /// `part` of the data as a subject of its own, with `offsets` (one per sample, in the
-    /// order [`Subject::evaluate`] gives them, N) taken off the measured force: how a term
-    /// that is not in the catalogue is fitted without touching the fitting code.
-    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_>;
+    /// order [`Subject::evaluate`] gives them, N) taken off the measured force and
+    /// `pressure_kpa` (the same order; empty for none) off the measured tank pressure:
+    /// how a term that is not in the catalogue is fitted without touching the fitting
+    /// code.
+    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_>;
 }
 
-/// Take `offsets` off each log's force, in order; returns the logs.
+/// Take `offsets` off one channel of each log (`channel` picks it), in order, each times
+/// `scale` (e.g. Pa per kPa); returns the logs.
 pub fn subtract<T>(
     mut logs: Vec<T>,
     offsets: &[f64],
-    force: impl Fn(&mut T) -> &mut Vec<f64>,
+    scale: f64,
+    channel: impl Fn(&mut T) -> &mut Vec<f64>,
 ) -> Vec<T> {
     let mut k = 0;
     for log in &mut logs {
-        for f in force(log).iter_mut() {
+        for f in channel(log).iter_mut() {
             if let Some(o) = offsets.get(k) {
-                *f -= o;
+                *f -= o * scale;
             }
             k += 1;
         }

@@ -87,10 +87,19 @@ impl Subject for TransientSubject {
         self.logs.len() >= 4
     }
 
-    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
-        let logs = subtract(split(&self.logs, part), offsets, |l: &mut TransientLog| {
-            &mut l.force
-        });
+    fn adjusted(
+        &self,
+        part: Part,
+        offsets: &[f64],
+        _pressure_kpa: &[f64],
+    ) -> Box<dyn Subject + '_> {
+        // the transient scores no tank pressure: a pressure term has nothing to act on
+        let logs = subtract(
+            split(&self.logs, part),
+            offsets,
+            1.0,
+            |l: &mut TransientLog| &mut l.force,
+        );
         Box::new(TransientSubject {
             rig: self.rig.clone(),
             logs,

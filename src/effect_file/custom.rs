@@ -1,6 +1,7 @@
 //! A user effect as a [`CustomEffect`]: fitted and diagnosed beside the catalogue by the
 //! joint fit of [`crate::diagnose::custom::fit_custom`].
 
+use super::formula::Formula;
 use super::UserEffect;
 use crate::dataset::Kind;
 use crate::diagnose::custom::{CustomEffect, CustomParam};
@@ -16,21 +17,57 @@ impl CustomEffect for UserEffect {
     fn params(&self) -> Vec<CustomParam> {
         self.params.clone()
     }
-    /// `force(vars_i, params)`, NaN-free: 0 where the subject gives no variables.
+    /// `force(vars_i, params)`: 0 without a force term or where the subject gives no
+    /// variables.
     fn term(&self, e: &Evaluation, i: usize, params: &[f64]) -> f64 {
-        e.physical
-            .get(i)
-            .map_or(0.0, |x| self.force.eval(x, params))
+        at(self.force.as_ref(), e, i, params)
     }
     fn jacobian(&self, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
-        self.force.gradient(e.physical.get(i)?, params)
+        gradient(self.force.as_ref(), e, i, params)
+    }
+    fn acts_on_pressure(&self) -> bool {
+        self.pressure.is_some()
+    }
+    /// `pressure(vars_i, params)`, kPa: 0 without a pressure term.
+    fn pressure_term(&self, e: &Evaluation, i: usize, params: &[f64]) -> f64 {
+        at(self.pressure.as_ref(), e, i, params)
+    }
+    fn pressure_jacobian(&self, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
+        gradient(self.pressure.as_ref(), e, i, params)
     }
     fn evidence(&self, e: &Evaluation) -> String {
         let _ = e;
         format!(
-            "the user effect force = \"{}\" (from the effect file)",
-            self.force.text()
+            "the user effect {} (from the effect file)",
+            self.terms_text()
         )
+    }
+}
+
+/// A term at sample `i`: 0 without the term or without variables there.
+fn at(f: Option<&Formula>, e: &Evaluation, i: usize, params: &[f64]) -> f64 {
+    match (f, e.physical.get(i)) {
+        (Some(f), Some(x)) => f.eval(x, params),
+        _ => 0.0,
+    }
+}
+
+/// A term's gradient in the parameters at sample `i`: zeros without the term.
+fn gradient(f: Option<&Formula>, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
+    match f {
+        Some(f) => f.gradient(e.physical.get(i)?, params),
+        None => Some(vec![0.0; params.len()]),
+    }
+}
+
+impl UserEffect {
+    /// `force = "..."` and/or `pressure = "..."`, as the effect file spells them.
+    pub fn terms_text(&self) -> String {
+        [("force", &self.force), ("pressure", &self.pressure)]
+            .iter()
+            .filter_map(|(k, f)| f.as_ref().map(|f| format!("{k} = \"{}\"", f.text())))
+            .collect::<Vec<_>>()
+            .join(" and ")
     }
 }
 
@@ -85,6 +122,23 @@ impl CustomEffect for Sum<'_> {
         let mut out = vec![];
         for (p, x) in self.parts.iter().zip(self.split(params)) {
             out.extend(p.jacobian(e, i, x)?);
+        }
+        Some(out)
+    }
+    fn acts_on_pressure(&self) -> bool {
+        self.parts.iter().any(|p| p.acts_on_pressure())
+    }
+    fn pressure_term(&self, e: &Evaluation, i: usize, params: &[f64]) -> f64 {
+        self.parts
+            .iter()
+            .zip(self.split(params))
+            .map(|(p, x)| p.pressure_term(e, i, x))
+            .sum()
+    }
+    fn pressure_jacobian(&self, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
+        let mut out = vec![];
+        for (p, x) in self.parts.iter().zip(self.split(params)) {
+            out.extend(p.pressure_jacobian(e, i, x)?);
         }
         Some(out)
     }

@@ -65,6 +65,11 @@ pub fn fit_user_effects<S: Subject + ?Sized>(
         out.covariance.matrix.push(row);
     }
     out.parameters.extend(table);
+    // the parent's intervals no longer hold: the model was refitted beside the terms
+    crate::fit::uncertainty::attach_covariance(
+        &mut out,
+        "user effects are fitted jointly by Gauss-Newton: covariance intervals, not profiles",
+    );
     record::store(&mut out, effects, file, label);
     let k = out.parameters.len() + out.nuisance.len();
     out.metrics = metrics(&cf.evaluation, k, &base.metrics.solver);

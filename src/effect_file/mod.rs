@@ -3,7 +3,9 @@
 //! ([`crate::model::Effect`]) does not hold, each an expression of the physical variables
 //! of PHYSICS.md ([`formula::VARIABLES`]) and of its own parameters, compiled once by
 //! `exmex` (no Rust to write). An effect adds its `force` term to the measured force, in
-//! the kind's own convention (pump: compressive positive; actuator: pushing positive), N:
+//! the kind's own convention (pump: compressive positive; actuator: pushing positive), N,
+//! and its optional `pressure` term to the measured tank pressure, kPa:
+//! `F_meas = F_model + force(x, u)`, `P_t,meas = P_t,model + pressure(x, u)`.
 //!
 //! ```toml
 //! [effects.pressure-friction]
@@ -44,8 +46,11 @@ pub struct UserEffect {
     pub name: String,
     /// the kinds of test it applies to
     pub kinds: Vec<Kind>,
-    /// the extra force, N, in the kind's convention
-    pub force: Formula,
+    /// the extra force, N, in the kind's convention (none: the effect acts on the
+    /// pressure only)
+    pub force: Option<Formula>,
+    /// the extra tank pressure, kPa gauge, added to the measured pressure channel
+    pub pressure: Option<Formula>,
     /// its parameters, in file order of names (alphabetical)
     pub params: Vec<CustomParam>,
 }
@@ -72,7 +77,8 @@ struct RawFile {
 #[serde(deny_unknown_fields)]
 struct RawEffect {
     kinds: Vec<Spanned<String>>,
-    force: Spanned<String>,
+    #[serde(default)]
+    force: Option<Spanned<String>>,
     #[serde(default)]
     pressure: Option<Spanned<String>>,
     #[serde(default)]
@@ -124,8 +130,8 @@ impl Checker<'_> {
         let here = self.effect_at(name);
         if let Some(e) = Effect::from_name(name) {
             return Err(self.at(here, format!(
-                "effect `{name}`, force = \"{}\": the name clashes with the catalogue's effect `{e}`; give the user effect a name of its own (the catalogue: {})",
-                raw.force.get_ref(),
+                "effect `{name}`, {}: the name clashes with the catalogue's effect `{e}`; give the user effect a name of its own (the catalogue: {})",
+                terms_text(&raw),
                 Effect::ALL.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ")
             )));
         }
@@ -182,36 +188,64 @@ impl Checker<'_> {
                 start: s.start,
             });
         }
-        if let Some(p) = &raw.pressure {
-            return Err(self.at(p.span().start, format!(
-                "effect `{name}`: `pressure = \"{}\"`: pressure terms are not fitted by this sysid yet; give the effect a `force` term only",
-                p.get_ref()
-            )));
-        }
         let names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
-        let expr = raw.force.get_ref();
-        // the expression's first character: one past the opening quote
-        let start = raw.force.span().start + 1;
-        let force = Formula::compile(expr, &names).map_err(|e| {
-            self.at(
-                start + e.offset,
-                format!("effect `{name}`, force = \"{expr}\": {}", e.message),
-            )
-        })?;
-        if let Some(k) = (0..names.len()).find(|k| !force.uses_param(*k)) {
+        if raw.force.is_none() && raw.pressure.is_none() {
+            return Err(self.at(here, format!("effect `{name}` has neither a `force` nor a `pressure` term; give it at least one, e.g. force = \"-F0 * sgn(v)\"")));
+        }
+        let force = self.formula(name, "force", raw.force.as_ref(), &names)?;
+        let pressure = self.formula(name, "pressure", raw.pressure.as_ref(), &names)?;
+        let uses = |k: usize| {
+            force.as_ref().is_some_and(|f| f.uses_param(k))
+                || pressure.as_ref().is_some_and(|f| f.uses_param(k))
+        };
+        if let Some(k) = (0..names.len()).find(|&k| !uses(k)) {
             let at = raw.params[&names[k]].span().start;
             return Err(self.at(at, format!(
-                "effect `{name}`: parameter `{}` is declared but force = \"{expr}\" does not use it; a parameter the term ignores cannot be fitted: remove it or use it",
-                names[k]
+                "effect `{name}`: parameter `{}` is declared but {} does not use it; a parameter the terms ignore cannot be fitted: remove it or use it",
+                names[k],
+                terms_text(&raw)
             )));
         }
         Ok(UserEffect {
             name: name.to_string(),
             kinds,
             force,
+            pressure,
             params,
         })
     }
+
+    /// Compile the term `key = "..."` of effect `name`, if given; errors point at the
+    /// character of the expression where it fails.
+    fn formula(
+        &self,
+        name: &str,
+        key: &str,
+        raw: Option<&Spanned<String>>,
+        names: &[String],
+    ) -> Result<Option<Formula>> {
+        let Some(raw) = raw else {
+            return Ok(None);
+        };
+        let expr = raw.get_ref();
+        // the expression's first character: one past the opening quote
+        let start = raw.span().start + 1;
+        Formula::compile(expr, names).map(Some).map_err(|e| {
+            self.at(
+                start + e.offset,
+                format!("effect `{name}`, {key} = \"{expr}\": {}", e.message),
+            )
+        })
+    }
+}
+
+/// `force = "..."` and/or `pressure = "..."` of a raw effect, for messages.
+fn terms_text(raw: &RawEffect) -> String {
+    [("force", &raw.force), ("pressure", &raw.pressure)]
+        .iter()
+        .filter_map(|(k, v)| v.as_ref().map(|v| format!("{k} = \"{}\"", v.get_ref())))
+        .collect::<Vec<_>>()
+        .join(" and ")
 }
 
 impl EffectFile {

@@ -39,8 +39,12 @@ pub struct Record {
     pub name: String,
     /// the kinds it applies to
     pub kinds: Vec<Kind>,
-    /// the force term, N
-    pub force: String,
+    /// the force term, N (none: the effect acts on the pressure only)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force: Option<String>,
+    /// the tank-pressure term, kPa
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure: Option<String>,
     /// its parameters' declarations
     pub params: BTreeMap<String, ParamDecl>,
     /// the effect file, as found (relative to the data set when it is the data set's own)
@@ -55,7 +59,8 @@ impl Record {
         Record {
             name: effect.name.clone(),
             kinds: effect.kinds.clone(),
-            force: effect.force.text().to_string(),
+            force: effect.force.as_ref().map(|f| f.text().to_string()),
+            pressure: effect.pressure.as_ref().map(|f| f.text().to_string()),
             params: effect
                 .params
                 .iter()
@@ -77,16 +82,22 @@ impl Record {
     /// The effect compiled again from the record (`path`, the model file, for messages).
     pub fn compile(&self, path: &Path) -> Result<UserEffect> {
         let names: Vec<String> = self.params.keys().cloned().collect();
-        let force = Formula::compile(&self.force, &names).map_err(|e| Error::ModelFile {
-            path: path.to_path_buf(),
-            message: format!(
-                "user effect `{}`, force = \"{}\", at character {}: {}",
-                self.name,
-                self.force,
-                e.offset + 1,
-                e.message
-            ),
-        })?;
+        let compile = |key: &str, text: &Option<String>| -> Result<Option<Formula>> {
+            let Some(text) = text else { return Ok(None) };
+            Formula::compile(text, &names)
+                .map(Some)
+                .map_err(|e| Error::ModelFile {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "user effect `{}`, {key} = \"{text}\", at character {}: {}",
+                        self.name,
+                        e.offset + 1,
+                        e.message
+                    ),
+                })
+        };
+        let force = compile("force", &self.force)?;
+        let pressure = compile("pressure", &self.pressure)?;
         let params = self
             .params
             .iter()
@@ -102,6 +113,7 @@ impl Record {
             name: self.name.clone(),
             kinds: self.kinds.clone(),
             force,
+            pressure,
             params,
         })
     }
@@ -162,11 +174,24 @@ pub fn fitted(m: &ModelFile) -> Result<Vec<(UserEffect, Vec<f64>)>> {
         .collect()
 }
 
-/// Add the terms of the user effects `m` records to a predicted force, sample by sample.
-pub fn add_terms(m: &ModelFile, physical: &[Vars], force: &mut [f64]) -> Result<()> {
+/// Add the terms of the user effects `m` records to a predicted force (N) and tank
+/// pressure (Pa), sample by sample: `F += force(x_i, u)`, `P_t += 1000 pressure(x_i, u)`.
+pub fn add_terms(
+    m: &ModelFile,
+    physical: &[Vars],
+    force: &mut [f64],
+    pressure_pa: &mut [f64],
+) -> Result<()> {
     for (e, p) in fitted(m)? {
-        for (f, x) in force.iter_mut().zip(physical) {
-            *f += e.force.eval(x, &p);
+        if let Some(t) = &e.force {
+            for (f, x) in force.iter_mut().zip(physical) {
+                *f += t.eval(x, &p);
+            }
+        }
+        if let Some(t) = &e.pressure {
+            for (q, x) in pressure_pa.iter_mut().zip(physical) {
+                *q += t.eval(x, &p) * crate::units::KPA;
+            }
         }
     }
     Ok(())

@@ -23,7 +23,8 @@ fn the_issue_s_example_reads_and_evaluates() {
     assert_eq!(e.params.len(), 2);
     // compressing (v < 0) at 100 kPa: friction 0.8 + 1.0 N pushes back, compressive +
     let x = [50.0, -10.0, 100.0, 90.0, 1.0, 0.0, 227.0];
-    assert!((e.force.eval(&x, &[0.8, 0.01]) - 1.8).abs() < 1e-12);
+    assert!((e.force.as_ref().unwrap().eval(&x, &[0.8, 0.01]) - 1.8).abs() < 1e-12);
+    assert!(e.pressure.is_none());
 }
 
 #[test]
@@ -69,4 +70,27 @@ fn the_column_points_at_the_name() {
     // force = "-(F0 + k_p * P_c) * sgn(w)": the `w` is character 34 of the line
     let col = "force = \"-(F0 + k_p * P_c) * sgn(".len() + 1;
     assert!(e.contains(&format!("effects.toml:4:{col}:")), "{e}");
+}
+
+#[test]
+fn a_pressure_term_alone_reads_and_its_parameter_counts_as_used() {
+    let text = r#"
+[effects.sensor-drift]
+kinds = ["pump", "actuator"]
+pressure = "c_t * t"
+[effects.sensor-drift.params]
+c_t = { unit = "kPa/s", start = 0.0, min = -1.0, max = 1.0 }
+"#;
+    let f = EffectFile::parse(text, Path::new("effects.toml")).unwrap();
+    let e = f.get("sensor-drift").unwrap();
+    assert!(e.force.is_none());
+    let x = [50.0, -10.0, 100.0, 90.0, 20.0, 0.0, 227.0];
+    assert!((e.pressure.as_ref().unwrap().eval(&x, &[0.003]) - 0.06).abs() < 1e-12);
+    assert_eq!(e.terms_text(), "pressure = \"c_t * t\"");
+    // a syntax error in the pressure term points into it: line 4, the `(` at column 18
+    let e = err(&text.replace("c_t * t", "c_t * (t"));
+    assert!(
+        e.contains("effects.toml:4:") && e.contains("pressure = \"c_t * (t\""),
+        "{e}"
+    );
 }

@@ -91,8 +91,14 @@ impl Source {
     pub fn new(path: String, file: ModelFile) -> Result<Source> {
         if let Some(r) = crate::effect_file::record::records(&file)?.first() {
             return Err(Error::Data(format!(
-                "{path}: the model has the user effect `{}` (force = \"{}\", from {}), which export does not write into C, MATLAB or Python; export its parent without it, or add the term to the exported code by hand",
-                r.name, r.force, r.file
+                "{path}: the model has the user effect `{}` ({}, from {}), which export does not write into C, MATLAB or Python; export its parent without it, or add the term to the exported code by hand",
+                r.name,
+                [("force", &r.force), ("pressure", &r.pressure)]
+                    .iter()
+                    .filter_map(|(k, v)| v.as_ref().map(|v| format!("{k} = \"{v}\"")))
+                    .collect::<Vec<_>>()
+                    .join(" and "),
+                r.file
             )));
         }
         let model = match file.kind {

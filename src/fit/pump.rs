@@ -276,7 +276,7 @@ pub fn predict_prepared(
         ))),
     }?;
     for pr in &mut preds {
-        crate::effect_file::record::add_terms(model, &pr.physical, &mut pr.force)?;
+        crate::effect_file::record::add_terms(model, &pr.physical, &mut pr.force, &mut pr.p_tank)?;
     }
     Ok(preds)
 }

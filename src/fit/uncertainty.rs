@@ -184,6 +184,16 @@ pub fn attach_linear(mf: &mut ModelFile, method: IntervalMethod) {
     mf.uncertainty = Some(u);
 }
 
+/// Covariance intervals, `value -+ 1.96 stderr` within the bounds, for a fit that has no
+/// profile to offer, with `note` saying why.
+pub fn attach_covariance(mf: &mut ModelFile, note: &str) {
+    let mut u = summarise(mf);
+    u.intervals = covariance_intervals(mf);
+    u.method = "covariance".into();
+    u.note = Some(note.to_string());
+    mf.uncertainty = Some(u);
+}
+
 /// The confounding a model file records; for a file written before intervals were, the
 /// pairs its covariance names (the flat directions need the fit's Jacobian).
 pub fn confounded(mf: &ModelFile) -> Vec<Confounding> {

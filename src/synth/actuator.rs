@@ -43,25 +43,19 @@ pub(crate) fn simulate_stepped(
     };
     let h = step * (1e-3f64).min(1e-5 / speed);
     let mut rec = Recorder::new(plan.sample_hz, 4);
-    // the hidden force terms, from the true state; the actuator's chamber and tank are one
-    // volume once the valve is open (P_c = P_t), the chamber at P0 before
+    // the hidden force and pressure terms, from the true state; the actuator's chamber and
+    // tank are one volume once the valve is open (P_c = P_t), the chamber at P0 before
     let terms = super::force_terms::ForceTerms::compile(&cfg.force_terms).unwrap_or_default();
+    let p_terms = super::force_terms::ForceTerms::compile(&cfg.pressure_terms).unwrap_or_default();
     let row = |ts: f64, d: f64, dd: f64, f: f64, p: f64, valve: f64| {
-        let f = if terms.is_empty() {
-            f
+        let (f, p_meas) = if terms.is_empty() && p_terms.is_empty() {
+            (f, p)
         } else {
             let p_c = if valve > 0.0 { p } else { p0 };
-            f + terms.at(&crate::effect_file::vars::sample(
-                d,
-                dd,
-                p_c - p0,
-                p - p0,
-                ts,
-                0.0,
-                a_pa,
-            ))
+            let x = crate::effect_file::vars::sample(d, dd, p_c - p0, p - p0, ts, 0.0, a_pa);
+            (f + terms.at(&x), p + p_terms.at(&x) * KPA)
         };
-        vec![d - d0, -f, p - p0, valve]
+        vec![d - d0, -f, p_meas - p0, valve]
     };
 
     // valve shut: the tank alone

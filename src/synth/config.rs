@@ -47,6 +47,10 @@ pub struct SynthConfig {
     /// [`super::force_terms`]); none by default
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub force_terms: Vec<String>,
+    /// tank-pressure terms hidden in pump and actuator logs, kPa, added to the measured
+    /// pressure (`synth --pressure-term`); none by default
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pressure_terms: Vec<String>,
 }
 
 impl Default for SynthConfig {
@@ -66,6 +70,7 @@ impl Default for SynthConfig {
             nominal: RawRig::default(),
             defects: Default::default(),
             force_terms: vec![],
+            pressure_terms: vec![],
         }
     }
 }
@@ -176,6 +181,7 @@ impl SynthConfig {
     pub fn check(&self) -> Result<()> {
         let err = |m: String| Err(Error::Data(format!("synth: {m}")));
         super::force_terms::ForceTerms::compile(&self.force_terms)?;
+        super::force_terms::ForceTerms::compile_as("--pressure-term", &self.pressure_terms)?;
         if self.kinds.is_empty() {
             return err("no kinds to simulate; pick some of pump, actuator, transient".into());
         }

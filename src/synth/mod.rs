@@ -274,6 +274,7 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
         noise: cfg.noise.clone(),
         defects: cfg.defects.any().then(|| cfg.defects.clone()),
         force_terms: cfg.force_terms.clone(),
+        pressure_terms: cfg.pressure_terms.clone(),
         logs: logs.iter().map(|l| l.truth.clone()).collect(),
     };
     Ok(SimData { logs, truth })

@@ -141,17 +141,20 @@ pub(crate) fn simulate_stepped(
     let mut t = 0.0;
     let mut p_t = p0 + run.p_start_kpa * KPA;
     let mut strokes = Vec::new();
-    let push = |d: f64, f: f64, pt: f64| vec![d - d_max, -f, pt - p0];
-    // the hidden force terms, from the true state: time, stroke, d, chamber P (absolute),
-    // compression speed v and tank P_t (absolute)
+    // a sample: extension, load (the tester's sign: tension +) and the measured tank
+    // pressure, from `with_terms`'s (force, measured tank pressure)
+    let push = |d: f64, (f, pt): (f64, f64)| vec![d - d_max, -f, pt - p0];
+    // the hidden force and pressure terms, from the true state: time, stroke, d, chamber P
+    // (absolute), v and tank P_t (absolute); returns (force N, measured tank P Pa)
     let terms = super::force_terms::ForceTerms::compile(&cfg.force_terms).unwrap_or_default();
+    let p_terms = super::force_terms::ForceTerms::compile(&cfg.pressure_terms).unwrap_or_default();
     let with_terms = |f: f64, ts: f64, s: usize, d: f64, p: f64, v: f64, pt: f64| {
-        if terms.is_empty() {
-            return f;
+        if terms.is_empty() && p_terms.is_empty() {
+            return (f, pt);
         }
         let x =
             crate::effect_file::vars::sample(d, -v, p - p0, pt - p0, ts, s as f64, pump.g.area(d));
-        f + terms.at(&x)
+        (f + terms.at(&x), pt + p_terms.at(&x) * KPA)
     };
     let mut reached = false;
     for s in 0..plan.max_strokes {
@@ -166,7 +169,7 @@ pub(crate) fn simulate_stepped(
         let before = s.saturating_sub(1);
         rec.fill_until(t0 + dwell, |ts| {
             let pt = decay(pt0, p0, ts - t0, tau);
-            push(d_max, with_terms(0.0, ts, before, d_max, p0, 0.0, pt), pt)
+            push(d_max, with_terms(0.0, ts, before, d_max, p0, 0.0, pt))
         });
         t += dwell;
         p_t = decay(p_t, p0, dwell, tau);
@@ -204,7 +207,7 @@ pub(crate) fn simulate_stepped(
             let d = d_of(ts);
             let v = v_c(rec_at(ts, tc));
             let (p, pt) = (pump.closed_compression(d), decay(ptc, p0, ts - tc, tau));
-            push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, pt), pt)
+            push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, pt))
         });
         let kinks = [
             tc + (d_max - pump.g.l1) / speed,
@@ -219,11 +222,7 @@ pub(crate) fn simulate_stepped(
                 let d = d_of(ts);
                 let v = v_c(rec_at(ts, tc));
                 let p = cur.1[0] + pump.ph.dp_c;
-                push(
-                    d,
-                    with_terms(pump.force(p, d, v), ts, s, d, p, v, cur.1[0]),
-                    cur.1[0],
-                )
+                push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, cur.1[0]))
             });
             p_t = rk4(&rate, cur.0, cur.1, t_bottom, h, &kinks)[0];
             p_chamber_bottom = p_t + pump.ph.dp_c;
@@ -243,7 +242,7 @@ pub(crate) fn simulate_stepped(
                 cur = (ts, rk4(&rate, cur.0, cur.1, ts, h, &[]));
                 let p = cur.1[0] + pump.ph.dp_c;
                 let f = with_terms(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, cur.1[0]);
-                push(d_min, f, cur.1[0])
+                push(d_min, f)
             });
             p_t = rk4(&rate, cur.0, cur.1, tb + plan.dwell_bottom_s, h, &[])[0];
             p_ch_end = p_t + pump.ph.dp_c;
@@ -253,7 +252,6 @@ pub(crate) fn simulate_stepped(
                 push(
                     d_min,
                     with_terms(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, pt),
-                    pt,
                 )
             });
             p_t = decay(ptb, p0, plan.dwell_bottom_s, tau);
@@ -269,7 +267,7 @@ pub(crate) fn simulate_stepped(
             let d = d_min + speed * (ts - te);
             let v = if rec_at(ts, te) { 0.0 } else { -speed };
             let (p, pt) = (expand(d), decay(pte, p0, ts - te, tau));
-            push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, pt), pt)
+            push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, pt))
         });
         t += stroke_time;
         p_t = decay(pte, p0, stroke_time, tau);
@@ -293,7 +291,7 @@ pub(crate) fn simulate_stepped(
     let last = strokes.len().saturating_sub(1);
     rec.fill_until(t_end + 0.5 / plan.sample_hz, |ts| {
         let pt = decay(ptl, p0, ts - tl, tau);
-        push(d_max, with_terms(0.0, ts, last, d_max, p0, 0.0, pt), pt)
+        push(d_max, with_terms(0.0, ts, last, d_max, p0, 0.0, pt))
     });
     let p_end = decay(ptl, p0, rec.t.last().copied().unwrap_or(tl) - tl, tau);
     let mut ch = rec.ch.into_iter();

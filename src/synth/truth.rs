@@ -29,6 +29,9 @@ pub struct Truth {
     /// the force terms hidden in pump and actuator logs (`synth --force-term`), as written
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub force_terms: Vec<String>,
+    /// the tank-pressure terms hidden in them (`synth --pressure-term`), kPa, as written
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pressure_terms: Vec<String>,
     /// one entry per log, in the order written
     pub logs: Vec<LogTruth>,
 }

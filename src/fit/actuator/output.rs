@@ -173,7 +173,7 @@ pub fn predict_actuator(
             );
             let mut pr = prediction(p.log, p.edge.index, g, force, pressure);
             pr.physical = physical(p, &pr.pressure, a.area);
-            record::add_terms(model, &pr.physical, &mut pr.force)?;
+            record::add_terms(model, &pr.physical, &mut pr.force, &mut pr.pressure)?;
             Ok(pr)
         })
         .collect()
