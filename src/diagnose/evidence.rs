@@ -155,114 +155,142 @@ pub fn evidence(effect: Effect, kind: Kind, base: &Evaluation) -> String {
             Some(v) => viscous(kind, r, v),
             None => "no speed in these logs".into(),
         },
-        Effect::DeadVolume => match (kind, base.variable(var::D), base.variable(var::PRESSURE)) {
-            (Kind::Pump, Some(d), _) => {
-                let small = shown(mean_where(r, d, |x| x < 20.0).unwrap_or(f64::NAN), 2);
-                let large = shown(mean_where(r, d, |x| x > 60.0).unwrap_or(f64::NAN), 2);
-                if small.abs() > large.abs() {
-                    format!("error grows toward small d: {small:+.2} N below 20 mm against {large:+.2} N above 60 mm: a dead volume moves the knee")
-                } else {
-                    format!("error does not grow toward small d: {small:+.2} N below 20 mm against {large:+.2} N above 60 mm")
-                }
-            }
-            (_, Some(d), Some(p)) => {
-                let near: Vec<(f64, f64)> = r
-                    .iter()
-                    .zip(d)
-                    .zip(p)
-                    .filter(|((_, d), _)| **d < 5.0)
-                    .map(|((r, _), p)| (*r, *p))
-                    .collect();
-                let (rr, pp): (Vec<f64>, Vec<f64>) = near.into_iter().unzip();
-                let k = shown(slope(&rr, &pp), 3);
-                if k < 0.0 {
-                    format!("force near d = 0 is off by {k:+.3} N per kPa of tank pressure, lower at higher pressure: a dead volume lowers the equalised pressure")
-                } else {
-                    format!("force near d = 0 is off by {k:+.3} N per kPa of tank pressure, not lower at higher pressure as a dead volume would leave it")
-                }
-            }
-            _ => "no displacement in these logs".into(),
-        },
+        Effect::DeadVolume => dead_volume(kind, r, base),
         Effect::ValveCracking | Effect::Leak if !base.pressure_residual.is_empty() => {
-            let pr = &base.pressure_residual;
-            let t = base.variable(var::TIME).unwrap_or(&[]);
-            let s = shown(slope(pr, t) * 100.0, 2);
-            let end = shown(
-                pr.iter().rev().take(pr.len() / 10 + 1).sum::<f64>() / (pr.len() / 10 + 1) as f64,
-                2,
-            );
-            if effect == Effect::Leak {
-                let (way, verdict) = if s < 0.0 {
-                    ("falls behind", ": a leak")
-                } else {
-                    ("runs ahead of", ", not the fall a leak leaves")
-                };
-                format!("logged tank pressure {way} the model by {s:+.2} kPa per 100 s (last tenth {end:+.2} kPa){verdict}")
-            } else {
-                let open =
-                    mean_where(r, base.variable(var::D).unwrap_or(&[]), |_| true).unwrap_or(0.0);
-                let (way, verdict) = if end < 0.0 {
-                    ("less", ": check-valve cracking pressure")
-                } else {
-                    ("more", ", not the shortfall cracking leaves")
-                };
-                format!("tank gains {way} per stroke than Boyle predicts ({end:+.2} kPa by the end, force {open:+.2} N){verdict}")
-            }
+            tank(effect, r, base)
         }
         Effect::ValveCracking | Effect::Leak => "no tank pressure in these logs".into(),
-        Effect::Polytropic => match base.variable(var::D) {
-            Some(d) => {
-                // the coordinate the gas is worked along: compression (-d) for the pump,
-                // extension (d) for the actuator
-                let (along, x): (&str, Vec<f64>) = match kind {
-                    Kind::Pump => ("compression", d.iter().map(|x| -x).collect()),
-                    _ => ("extension", d.to_vec()),
-                };
-                let (low, high) = thirds(r, &x);
-                let (low, high) = (shown(low, 2), shown(high, 2));
-                if high > low {
-                    format!("error grows with {along}: {high:.2} N mean |residual| over the most worked third against {low:.2} N over the least: a polytropic index above 1")
-                } else {
-                    format!("error does not grow with {along}: {high:.2} N mean |residual| over the most worked third against {low:.2} N over the least")
-                }
-            }
-            None => "no displacement in these logs".into(),
-        },
-        Effect::ValveDelay => match base.variable(var::DFDT) {
-            Some(fd) => {
-                // r ~ -tau * dF/dt  =>  tau = -sum(r f') / sum(f'^2)
-                let num: f64 = r.iter().zip(fd).map(|(a, b)| a * b).sum();
-                let den: f64 = fd.iter().map(|b| b * b).sum();
-                let tau = shown(if den > 0.0 { -num / den } else { 0.0 }, 4);
-                if tau > 0.0 {
-                    format!("residual follows -{:.1} ms x dF/dt around the edge: the model leads the data, a valve delay", tau * 1e3)
-                } else {
-                    format!("residual follows +{:.1} ms x dF/dt around the edge: the model lags the data, the opposite of a valve delay", -tau * 1e3)
-                }
-            }
-            None => "no valve edge in these logs".into(),
-        },
-        Effect::PressureDependence => match base.variable(var::P0_LOG) {
-            Some(p) => {
-                let a = r.iter().map(|x| x.abs()).collect::<Vec<_>>();
-                let c = shown(residuals::correlation(&a, p), 2);
-                let rr = shown(residuals::correlation(r, p), 2);
-                if rr.abs().max(c.abs()) >= WEAK {
-                    format!("rise residuals are ordered by tank pressure (r = {rr:.2}; |residual| r = {c:.2}): one ODE does not fit every pressure")
-                } else {
-                    format!("rise residuals are hardly ordered by tank pressure (r = {rr:.2}; |residual| r = {c:.2})")
-                }
-            }
-            None => "no tank pressure in these logs".into(),
-        },
+        Effect::Polytropic => polytropic(kind, r, base),
+        Effect::ValveDelay => valve_delay(r, base),
+        Effect::PressureDependence => pressure_dependence(r, base),
         Effect::LoadCellOffset => offset::offset(kind, base),
-        Effect::LineResonance => {
-            let spec = residuals::periodogram(r, base.dt, 2.0, 400);
-            match residuals::peaks(&spec, 8.0).first() {
-                Some(p) => format!("a damped oscillation near {:.1} Hz rides on the rise (spectral peak {:.0} x the median): line resonance", p.freq_hz, p.prominence),
-                None => "no spectral peak stands out of the residual".into(),
+        Effect::LineResonance => line_resonance(r, base),
+    }
+}
+
+/// Dead volume: the pump's error toward small d; the actuator's force near d = 0 against
+/// tank pressure.
+fn dead_volume(kind: Kind, r: &[f64], base: &Evaluation) -> String {
+    match (kind, base.variable(var::D), base.variable(var::PRESSURE)) {
+        (Kind::Pump, Some(d), _) => {
+            let small = shown(mean_where(r, d, |x| x < 20.0).unwrap_or(f64::NAN), 2);
+            let large = shown(mean_where(r, d, |x| x > 60.0).unwrap_or(f64::NAN), 2);
+            if small.abs() > large.abs() {
+                format!("error grows toward small d: {small:+.2} N below 20 mm against {large:+.2} N above 60 mm: a dead volume moves the knee")
+            } else {
+                format!("error does not grow toward small d: {small:+.2} N below 20 mm against {large:+.2} N above 60 mm")
             }
         }
+        (_, Some(d), Some(p)) => {
+            let near: Vec<(f64, f64)> = r
+                .iter()
+                .zip(d)
+                .zip(p)
+                .filter(|((_, d), _)| **d < 5.0)
+                .map(|((r, _), p)| (*r, *p))
+                .collect();
+            let (rr, pp): (Vec<f64>, Vec<f64>) = near.into_iter().unzip();
+            let k = shown(slope(&rr, &pp), 3);
+            if k < 0.0 {
+                format!("force near d = 0 is off by {k:+.3} N per kPa of tank pressure, lower at higher pressure: a dead volume lowers the equalised pressure")
+            } else {
+                format!("force near d = 0 is off by {k:+.3} N per kPa of tank pressure, not lower at higher pressure as a dead volume would leave it")
+            }
+        }
+        _ => "no displacement in these logs".into(),
+    }
+}
+
+/// Cracking and leak: the tank-pressure residual's trend and its last tenth.
+fn tank(effect: Effect, r: &[f64], base: &Evaluation) -> String {
+    let pr = &base.pressure_residual;
+    let t = base.variable(var::TIME).unwrap_or(&[]);
+    let s = shown(slope(pr, t) * 100.0, 2);
+    let end = shown(
+        pr.iter().rev().take(pr.len() / 10 + 1).sum::<f64>() / (pr.len() / 10 + 1) as f64,
+        2,
+    );
+    if effect == Effect::Leak {
+        let (way, verdict) = if s < 0.0 {
+            ("falls behind", ": a leak")
+        } else {
+            ("runs ahead of", ", not the fall a leak leaves")
+        };
+        format!("logged tank pressure {way} the model by {s:+.2} kPa per 100 s (last tenth {end:+.2} kPa){verdict}")
+    } else {
+        let open = mean_where(r, base.variable(var::D).unwrap_or(&[]), |_| true).unwrap_or(0.0);
+        let (way, verdict) = if end < 0.0 {
+            ("less", ": check-valve cracking pressure")
+        } else {
+            ("more", ", not the shortfall cracking leaves")
+        };
+        format!("tank gains {way} per stroke than Boyle predicts ({end:+.2} kPa by the end, force {open:+.2} N){verdict}")
+    }
+}
+
+/// Polytropic index: the error over the most and least worked thirds of the stroke.
+fn polytropic(kind: Kind, r: &[f64], base: &Evaluation) -> String {
+    match base.variable(var::D) {
+        Some(d) => {
+            // the coordinate the gas is worked along: compression (-d) for the pump,
+            // extension (d) for the actuator
+            let (along, x): (&str, Vec<f64>) = match kind {
+                Kind::Pump => ("compression", d.iter().map(|x| -x).collect()),
+                _ => ("extension", d.to_vec()),
+            };
+            let (low, high) = thirds(r, &x);
+            let (low, high) = (shown(low, 2), shown(high, 2));
+            if high > low {
+                format!("error grows with {along}: {high:.2} N mean |residual| over the most worked third against {low:.2} N over the least: a polytropic index above 1")
+            } else {
+                format!("error does not grow with {along}: {high:.2} N mean |residual| over the most worked third against {low:.2} N over the least")
+            }
+        }
+        None => "no displacement in these logs".into(),
+    }
+}
+
+/// Valve delay: the residual regressed on the modelled force's rate, `r ~ -tau dF/dt`.
+fn valve_delay(r: &[f64], base: &Evaluation) -> String {
+    match base.variable(var::DFDT) {
+        Some(fd) => {
+            // r ~ -tau * dF/dt  =>  tau = -sum(r f') / sum(f'^2)
+            let num: f64 = r.iter().zip(fd).map(|(a, b)| a * b).sum();
+            let den: f64 = fd.iter().map(|b| b * b).sum();
+            let tau = shown(if den > 0.0 { -num / den } else { 0.0 }, 4);
+            if tau > 0.0 {
+                format!("residual follows -{:.1} ms x dF/dt around the edge: the model leads the data, a valve delay", tau * 1e3)
+            } else {
+                format!("residual follows +{:.1} ms x dF/dt around the edge: the model lags the data, the opposite of a valve delay", -tau * 1e3)
+            }
+        }
+        None => "no valve edge in these logs".into(),
+    }
+}
+
+/// Pressure dependence: the rise residuals' order by tank pressure.
+fn pressure_dependence(r: &[f64], base: &Evaluation) -> String {
+    match base.variable(var::P0_LOG) {
+        Some(p) => {
+            let a = r.iter().map(|x| x.abs()).collect::<Vec<_>>();
+            let c = shown(residuals::correlation(&a, p), 2);
+            let rr = shown(residuals::correlation(r, p), 2);
+            if rr.abs().max(c.abs()) >= WEAK {
+                format!("rise residuals are ordered by tank pressure (r = {rr:.2}; |residual| r = {c:.2}): one ODE does not fit every pressure")
+            } else {
+                format!("rise residuals are hardly ordered by tank pressure (r = {rr:.2}; |residual| r = {c:.2})")
+            }
+        }
+        None => "no tank pressure in these logs".into(),
+    }
+}
+
+/// Line resonance: the strongest peak of the residual's spectrum.
+fn line_resonance(r: &[f64], base: &Evaluation) -> String {
+    let spec = residuals::periodogram(r, base.dt, 2.0, 400);
+    match residuals::peaks(&spec, 8.0).first() {
+        Some(p) => format!("a damped oscillation near {:.1} Hz rides on the rise (spectral peak {:.0} x the median): line resonance", p.freq_hz, p.prominence),
+        None => "no spectral peak stands out of the residual".into(),
     }
 }
 

@@ -57,6 +57,78 @@ fn term_gradient(
     })
 }
 
+/// The weighted residuals of model + term (force rows, then pressure rows) and their
+/// derivatives in the term's parameters `u` (the first `u.len()` columns of `d`).
+struct Design {
+    d: DMatrix<f64>,
+    r: DVector<f64>,
+    nf: usize,
+    np: usize,
+    sf: f64,
+    sp: f64,
+}
+
+impl Design {
+    /// Rows for the term at `u`; `k_model` further columns are left for the model.
+    fn new(
+        effect: &dyn CustomEffect,
+        e: &Evaluation,
+        u: &[f64],
+        h: &[f64],
+        np: usize,
+        k_model: usize,
+    ) -> Design {
+        let nf = e.force_residual.len();
+        let (sf, sp) = (e.force_noise.max(1e-12), e.pressure_noise.max(1e-12));
+        let mut d = DMatrix::<f64>::zeros(nf + np, u.len() + k_model);
+        let mut r = DVector::<f64>::zeros(nf + np);
+        let t = terms(effect, e, u);
+        for i in 0..nf {
+            r[i] = (e.force_residual[i] - t[i]) / sf;
+            let g = term_gradient(effect.jacobian(e, i, u), |x| effect.term(e, i, x), u, h);
+            for (c, g) in g.into_iter().enumerate() {
+                d[(i, c)] = -g / sf;
+            }
+        }
+        let tp = pressure_terms(effect, e, u);
+        for i in 0..np {
+            r[nf + i] = (e.pressure_residual[i] - tp.get(i).copied().unwrap_or(0.0)) / sp;
+            if tp.is_empty() {
+                continue;
+            }
+            let g = term_gradient(
+                effect.pressure_jacobian(e, i, u),
+                |x| effect.pressure_term(e, i, x),
+                u,
+                h,
+            );
+            for (c, g) in g.into_iter().enumerate() {
+                d[(nf + i, c)] = -g / sp;
+            }
+        }
+        Design {
+            d,
+            r,
+            nf,
+            np,
+            sf,
+            sp,
+        }
+    }
+
+    /// Column `c`: the model's residuals' forward difference in one of its values, `ep`
+    /// the evaluation with that value moved by `dv`.
+    fn model_column(&mut self, c: usize, e: &Evaluation, ep: &Evaluation, dv: f64) {
+        for i in 0..self.nf {
+            self.d[(i, c)] = (ep.force_residual[i] - e.force_residual[i]) / (dv * self.sf);
+        }
+        for i in 0..self.np {
+            self.d[(self.nf + i, c)] =
+                (ep.pressure_residual[i] - e.pressure_residual[i]) / (dv * self.sp);
+        }
+    }
+}
+
 /// One Gauss-Newton step on `u` with the model's parameters free: `(du, stderr of u)`,
 /// on `part` of the data (`e` is the model's evaluation there).
 fn step<S: Subject + ?Sized>(
@@ -74,7 +146,6 @@ fn step<S: Subject + ?Sized>(
     let names: Vec<(bool, String)> = (model.parameters.keys().map(|k| (false, k.clone())))
         .chain(model.nuisance.keys().map(|k| (true, k.clone())))
         .collect();
-    let nf = e.force_residual.len();
     let use_p =
         e.pressure_noise.is_finite() && e.pressure_noise > 0.0 && !e.pressure_residual.is_empty();
     if effect.acts_on_pressure() && !use_p {
@@ -85,34 +156,7 @@ fn step<S: Subject + ?Sized>(
         )));
     }
     let np = if use_p { e.pressure_residual.len() } else { 0 };
-    let (sf, sp) = (e.force_noise.max(1e-12), e.pressure_noise.max(1e-12));
-    let k = u.len() + names.len();
-    let mut d = DMatrix::<f64>::zeros(nf + np, k);
-    let mut r = DVector::<f64>::zeros(nf + np);
-    let t = terms(effect, e, u);
-    for i in 0..nf {
-        r[i] = (e.force_residual[i] - t[i]) / sf;
-        let g = term_gradient(effect.jacobian(e, i, u), |x| effect.term(e, i, x), u, h);
-        for (c, g) in g.into_iter().enumerate() {
-            d[(i, c)] = -g / sf;
-        }
-    }
-    let tp = pressure_terms(effect, e, u);
-    for i in 0..np {
-        r[nf + i] = (e.pressure_residual[i] - tp.get(i).copied().unwrap_or(0.0)) / sp;
-        if tp.is_empty() {
-            continue;
-        }
-        let g = term_gradient(
-            effect.pressure_jacobian(e, i, u),
-            |x| effect.pressure_term(e, i, x),
-            u,
-            h,
-        );
-        for (c, g) in g.into_iter().enumerate() {
-            d[(nf + i, c)] = -g / sp;
-        }
-    }
+    let mut design = Design::new(effect, e, u, h, np, names.len());
     for (j, (nuisance, name)) in names.iter().enumerate() {
         let mut m = model.clone();
         let p = if *nuisance {
@@ -121,31 +165,41 @@ fn step<S: Subject + ?Sized>(
             &mut m.parameters
         };
         let p = p.get_mut(name).expect("a model parameter");
-        let dv = (p.value.abs() * 1e-5).max(1e-9);
+        // a thousandth of its standard error at least: nuisance values sit near 0
+        let se = if p.stderr.is_finite() { p.stderr } else { 0.0 };
+        let dv = (p.value.abs() * 1e-5).max(se * 1e-3).max(1e-9);
         p.value += dv;
         let ep = subject.evaluate(&m, part)?;
-        for i in 0..nf {
-            d[(i, u.len() + j)] = (ep.force_residual[i] - e.force_residual[i]) / (dv * sf);
-        }
-        for i in 0..np {
-            d[(nf + i, u.len() + j)] =
-                (ep.pressure_residual[i] - e.pressure_residual[i]) / (dv * sp);
-        }
+        design.model_column(u.len() + j, e, &ep, dv);
     }
-    let n = d.transpose() * &d;
-    let g = d.transpose() * &r;
+    solve(&design, effect, u.len(), &names)
+}
+
+/// The Gauss-Newton step of a design and the standard errors of the term's parameters,
+/// from the column-scaled normal matrix `N = D^T D`: `delta = -N^-1 D^T r`,
+/// `se_a = sqrt((N^-1)_aa s^2)` with `s^2 = max(1, r^T r / (n - k))`.
+fn solve(
+    design: &Design,
+    effect: &dyn CustomEffect,
+    n_u: usize,
+    names: &[(bool, String)],
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (d, r) = (&design.d, &design.r);
+    let k = d.ncols();
+    let n = d.transpose() * d;
+    let g = d.transpose() * r;
     // scale columns so that the normal matrix is well conditioned before inverting
     let s = DVector::from_iterator(k, (0..k).map(|c| n[(c, c)].sqrt().max(1e-300)));
     let ns = DMatrix::from_fn(k, k, |a, b| n[(a, b)] / (s[a] * s[b]));
     // a user parameter that moves the residuals as one of the model's does cannot be fitted
-    for a in 0..u.len() {
-        if let Some(b) = (u.len()..k).find(|&b| ns[(a, b)].abs() > 0.9999) {
+    for a in 0..n_u {
+        if let Some(b) = (n_u..k).find(|&b| ns[(a, b)].abs() > 0.9999) {
             return Err(Error::Data(format!(
                 "user effect `{}`: its parameter `{}` changes the residuals exactly as the model's `{}` does, so the two cannot be fitted together: add it to a model without the effect that owns `{}` (e.g. the model's parent)",
                 effect.name(),
                 effect.params()[a].name,
-                names[b - u.len()].1,
-                names[b - u.len()].1
+                names[b - n_u].1,
+                names[b - n_u].1
             )));
         }
     }
@@ -158,12 +212,12 @@ fn step<S: Subject + ?Sized>(
     let delta: Vec<f64> = (0..k)
         .map(|a| -(0..k).map(|b| inv[(a, b)] * g[b] / s[b]).sum::<f64>() / s[a])
         .collect();
-    let dof = (nf + np).saturating_sub(k).max(1) as f64;
+    let dof = d.nrows().saturating_sub(k).max(1) as f64;
     let var = (r.norm_squared() / dof).max(1.0);
-    let se = (0..u.len())
+    let se = (0..n_u)
         .map(|a| (inv[(a, a)] * var).sqrt() / s[a])
         .collect();
-    Ok((delta[..u.len()].to_vec(), se))
+    Ok((delta[..n_u].to_vec(), se))
 }
 
 /// Fit `effect` jointly with `start`'s model on `part` of the subject's data.

@@ -57,96 +57,30 @@ fn load(path: &Path, size: u64, meter: &ReadMeter<'_>) -> std::io::Result<Vec<u8
     Ok(bytes)
 }
 
+/// An error at a line and column of `path`.
+fn at(path: &Path, line: usize, column: usize, message: String) -> Error {
+    Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        column,
+        message,
+    }
+}
+
 /// [`read_bytes`], reporting the parsing to `meter` when there is one.
 fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter>) -> Result<Log> {
     let decoded = encoding::decode(bytes);
     let text: &str = &decoded.text;
     let lines = header::window(text);
-    let parse_err = |line: usize, column: usize, message: String| Error::Parse {
-        path: path.to_path_buf(),
-        line,
-        column,
-        message,
-    };
-    let (delim, decimal, mut head) = if lvm::is_lvm(&lines) {
-        lvm::header(&lines).ok_or_else(|| {
-            parse_err(
-                lines.len().max(1),
-                0,
-                "a LabVIEW file without a names row after its `***End_of_Header***`".into(),
-            )
-        })?
-    } else {
-        let sample: Vec<&str> = text
-            .rsplit('\n')
-            .map(|l| l.trim_end_matches('\r'))
-            .filter(|l| !l.trim().is_empty())
-            .take(SAMPLE_LINES)
-            .collect();
-        let delim = dialect::sniff_delimiter(&sample);
-        let decimal = dialect::sniff_decimal(&sample, delim);
-        let head = header::find(&lines, delim, decimal).map_err(|e| match e {
-            NoHeader::Empty => parse_err(1, 0, "the file is empty; expected a names row (e.g. Time,Extension,Load), an optional units row and rows of numbers".into()),
-            NoHeader::NoData(line) => parse_err(line, 0, "no data rows: expected rows of numbers below a names row (e.g. Time,Extension,Load)".into()),
-        })?;
-        (delim, decimal, head)
-    };
-    if head.names.is_empty() || head.names.iter().all(|n| n.is_empty()) {
-        return Err(parse_err(
-            head.names_line,
-            0,
-            "expected a names row (e.g. Time,Extension,Load) above the data, found an empty one"
-                .into(),
-        ));
-    }
+    let is_lvm = lvm::is_lvm(&lines);
+    let (delim, decimal, mut head) = dialect_and_header(text, &lines, is_lvm, path)?;
     let columns = specimen_columns(&mut head, opts, path)?;
-    let name_refs: Vec<&str> = columns.clone().map(|j| head.names[j].as_str()).collect();
-    let mut quantities = names::assign(&name_refs, &opts.columns);
-    // An LVM file without X values: its time is the header's X0 + i Delta_X.
-    let axis = if lvm::is_lvm(&lines) {
-        lvm::time_axis(&head, decimal)
-    } else {
-        None
-    };
-    let time_elsewhere = quantities.iter().skip(1).any(|q| *q == Quantity::Time);
-    if axis.is_some() || (lvm::is_lvm(&lines) && lvm::x_is_time(&head)) {
-        if let (Some(q), Some(unit)) = (quantities.first_mut(), head.units.first_mut()) {
-            *q = if time_elsewhere {
-                Quantity::Other
-            } else {
-                Quantity::Time
-            };
-            if unit.is_empty() {
-                *unit = "s".into();
-            }
-        }
-    }
+    let (quantities, axis) = quantities(&mut head, columns.clone(), opts, is_lvm, decimal);
     let first_data = lines.get(head.data_index).map_or(text.len(), |l| l.offset);
     if !quantities.contains(&Quantity::Time) {
         refuse_results_table(&head, text.get(first_data..).unwrap_or(""), delim, path)?;
     }
-    let mut cols = Vec::with_capacity(name_refs.len());
-    for (j, q) in columns.clone().zip(quantities.iter().copied()) {
-        let unit = head.units[j].as_str();
-        let factor = to_si(flags::dimension(q), unit).ok_or_else(|| {
-            parse_err(
-                head.units_line,
-                j + 1,
-                format!(
-                    "unknown unit \"{unit}\" for the {} channel \"{}\"; expected {}",
-                    q.name(),
-                    head.names[j],
-                    expected_units(q)
-                ),
-            )
-        })?;
-        cols.push(Column {
-            index: j,
-            quantity: q,
-            factor,
-            name: head.names[j].as_str(),
-        });
-    }
+    let mut cols = unit_columns(&head, columns, &quantities, path)?;
     let layout = Layout {
         delim,
         decimal,
@@ -175,7 +109,8 @@ fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter
         &parsed,
     )?;
     if t.row_lines.is_empty() {
-        return Err(parse_err(
+        return Err(at(
+            path,
             first_line,
             0,
             format!(
@@ -184,7 +119,7 @@ fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter
             ),
         ));
     }
-    let channels = cols
+    let mut channels: Vec<Channel> = cols
         .iter()
         .zip(t.values)
         .map(|(c, values)| Channel {
@@ -196,7 +131,6 @@ fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter
             values,
         })
         .collect();
-    let mut channels: Vec<Channel> = channels;
     let first_is_time = quantities.first() == Some(&Quantity::Time);
     if let (Some((x0, dx)), Some(c), true) = (axis, channels.first_mut(), first_is_time) {
         c.quantity = Quantity::Time;
@@ -222,6 +156,119 @@ fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter
     };
     flags::check(&mut log)?;
     Ok(log)
+}
+
+/// The delimiter, the decimal mark and the header: a LabVIEW file's from its own header,
+/// any other's sniffed from its last [`SAMPLE_LINES`] lines and found above the data. A
+/// header without names is refused.
+fn dialect_and_header(
+    text: &str,
+    lines: &[header::Line<'_>],
+    is_lvm: bool,
+    path: &Path,
+) -> Result<(u8, u8, Header)> {
+    let (delim, decimal, head) = if is_lvm {
+        lvm::header(lines).ok_or_else(|| {
+            at(
+                path,
+                lines.len().max(1),
+                0,
+                "a LabVIEW file without a names row after its `***End_of_Header***`".into(),
+            )
+        })?
+    } else {
+        let sample: Vec<&str> = text
+            .rsplit('\n')
+            .map(|l| l.trim_end_matches('\r'))
+            .filter(|l| !l.trim().is_empty())
+            .take(SAMPLE_LINES)
+            .collect();
+        let delim = dialect::sniff_delimiter(&sample);
+        let decimal = dialect::sniff_decimal(&sample, delim);
+        let head = header::find(lines, delim, decimal).map_err(|e| match e {
+            NoHeader::Empty => at(path, 1, 0, "the file is empty; expected a names row (e.g. Time,Extension,Load), an optional units row and rows of numbers".into()),
+            NoHeader::NoData(line) => at(path, line, 0, "no data rows: expected rows of numbers below a names row (e.g. Time,Extension,Load)".into()),
+        })?;
+        (delim, decimal, head)
+    };
+    if head.names.is_empty() || head.names.iter().all(|n| n.is_empty()) {
+        return Err(at(
+            path,
+            head.names_line,
+            0,
+            "expected a names row (e.g. Time,Extension,Load) above the data, found an empty one"
+                .into(),
+        ));
+    }
+    Ok((delim, decimal, head))
+}
+
+/// What each of `columns` measures, by its name (and `opts.columns`), and a LabVIEW
+/// file's time axis `(X0, Delta_X)` when it has no X values: its first column is then
+/// the time, in s (`head`'s unit filled in when empty).
+fn quantities(
+    head: &mut Header,
+    columns: std::ops::Range<usize>,
+    opts: &ReadOptions,
+    is_lvm: bool,
+    decimal: u8,
+) -> (Vec<Quantity>, Option<(f64, f64)>) {
+    let name_refs: Vec<&str> = columns.map(|j| head.names[j].as_str()).collect();
+    let mut quantities = names::assign(&name_refs, &opts.columns);
+    // An LVM file without X values: its time is the header's X0 + i Delta_X.
+    let axis = if is_lvm {
+        lvm::time_axis(head, decimal)
+    } else {
+        None
+    };
+    let time_elsewhere = quantities.iter().skip(1).any(|q| *q == Quantity::Time);
+    if axis.is_some() || (is_lvm && lvm::x_is_time(head)) {
+        if let (Some(q), Some(unit)) = (quantities.first_mut(), head.units.first_mut()) {
+            *q = if time_elsewhere {
+                Quantity::Other
+            } else {
+                Quantity::Time
+            };
+            if unit.is_empty() {
+                *unit = "s".into();
+            }
+        }
+    }
+    (quantities, axis)
+}
+
+/// The columns to read, each with its quantity and its unit's factor to SI; an unknown
+/// unit is refused at the units row, in the column's field.
+fn unit_columns<'h>(
+    head: &'h Header,
+    columns: std::ops::Range<usize>,
+    quantities: &[Quantity],
+    path: &Path,
+) -> Result<Vec<Column<'h>>> {
+    let mut cols = Vec::with_capacity(quantities.len());
+    for (j, q) in columns.zip(quantities.iter().copied()) {
+        let unit = head.units[j].as_str();
+        let factor = to_si(flags::dimension(q), unit).ok_or_else(|| {
+            at(
+                path,
+                head.units_line,
+                j + 1,
+                format!(
+                    "unknown unit \"{unit}\" for the {} channel \"{}\"; expected {}",
+                    q.name(),
+                    head.names[j],
+                    expected_units(q)
+                ),
+            )
+        })?;
+        cols.push(Column {
+            index: j,
+            quantity: q,
+            factor,
+            name: head.names[j].as_str(),
+        });
+    }
+    Ok(cols)
 }
 
 fn expected_units(q: Quantity) -> &'static str {

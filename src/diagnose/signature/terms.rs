@@ -170,127 +170,153 @@ pub fn library(e: &Evaluation) -> Vec<Term> {
     )];
     let get = |name: &str| e.variable(name).filter(|v| v.len() == n);
     if let (Some(dir), Some(speed)) = (get(var::DIRECTION), get(var::SPEED)) {
-        let s = speed_sign(e);
-        let v: Vec<f64> = speed.iter().map(|x| s * x).collect();
-        let sgn: Vec<f64> = dir.iter().map(|x| s * x).collect();
-        out.push(Term::new(
-            "sgn(v)",
-            "",
-            "direction of motion sgn(dd/dt)",
-            "friction of constant size that flips with the motion: seal friction",
-            sgn.clone(),
-        ));
-        out.push(Term::new(
-            "v",
-            "mm/s",
-            "velocity dd/dt",
-            "damping: viscous friction",
-            v.clone(),
-        ));
-        if let Some(d) = get(var::D) {
-            out.push(Term::new(
-                "d",
-                "mm",
-                "position d",
-                "a force that grows with position: a spring, or a gain error of the displacement",
-                d.to_vec(),
-            ));
-        }
-        if let Some(a) = get(extra::AREA) {
-            out.push(Term::new("A(d)", "mm^2", "piston area A(d)", "a pressure acting on the piston that the model lacks: an offset of the chamber pressure or of the ambient", a.to_vec()));
-        }
-        if let Some(pc) = get(extra::P_C) {
-            out.push(Term::new(
-                "P_c",
-                "kPa",
-                "chamber gauge pressure",
-                "a gain error of the modelled chamber force: area, dead volume or gas law",
-                pc.to_vec(),
-            ));
-            out.push(Term::new(
-                "P_c*sgn(v)",
-                "kPa",
-                "chamber gauge pressure x direction of motion",
-                "friction that grows with pressure",
-                product(pc, &sgn),
-            ));
-            out.push(Term::new(
-                "P_c*v",
-                "kPa*mm/s",
-                "chamber gauge pressure x velocity",
-                "damping that grows with pressure",
-                product(pc, &v),
-            ));
-        }
-        if let Some(pt) = get(var::PRESSURE) {
-            out.push(Term::new(
-                "P_t",
-                "kPa",
-                "tank gauge pressure",
-                "a dependence on tank pressure: a gain error of a sensor or of the tank's gas",
-                pt.to_vec(),
-            ));
-            out.push(Term::new(
-                "P_t*sgn(v)",
-                "kPa",
-                "tank gauge pressure x direction of motion",
-                "friction that grows with tank pressure",
-                product(pt, &sgn),
-            ));
-        }
-        out.push(Term::new(
-            "t",
-            "s",
-            "time within the log",
-            "a drift within each log: a sensor warming up, or a slow leak",
-            e.time.clone(),
-        ));
-        out.push(Term::new(
-            "stroke",
-            "stroke",
-            "stroke number",
-            "a drift from stroke to stroke: heating, wear, or a state the model resets",
-            stroke_index(e),
-        ));
-        if let Some(pt) = get(var::PRESSURE) {
-            out.push(Term::new("dP_t/dt", "kPa/s", "rate of change of the tank pressure", "a lagging pressure sensor (its reading trails the tank by the coefficient, in s, on the pressure channel)", rate(e, pt, 5)));
-        }
+        motion_terms(e, dir, speed, &mut out);
     } else {
-        out.push(Term::new(
-            "t",
-            "s",
-            "time within the log",
-            "a drift within each log",
-            e.time.clone(),
-        ));
-        if let Some(x) = get(var::SINCE_EDGE) {
-            out.push(Term::new(
-                "t-t_e",
-                "s",
-                "time since the valve edge",
-                "a slow process after the valve opens: a leak, heat exchange or valve timing",
-                x.to_vec(),
-            ));
-        }
-        if let Some(x) = get(var::P0_LOG) {
-            out.push(Term::new(
-                "P_t0",
-                "kPa",
-                "the log's initial tank pressure",
-                "a force that grows with the supply pressure: a gain error or an area",
-                x.to_vec(),
-            ));
-        }
-        if let Some(x) = get(var::DFDT) {
-            out.push(Term::new(
-                "dF/dt",
-                "N/s",
-                "rate of change of the modelled force",
-                "a lagging load cell or valve (its delay, in s)",
-                x.to_vec(),
-            ));
-        }
+        transient_terms(e, &mut out);
     }
+    regime_terms(e, &mut out);
+    out
+}
+
+/// The variable `name` of `e`, when it has one value per force residual.
+fn column<'a>(e: &'a Evaluation, name: &str) -> Option<&'a [f64]> {
+    e.variable(name)
+        .filter(|v| v.len() == e.force_residual.len())
+}
+
+/// The terms of a moving piston (pump, actuator): `sgn(v)`, `v`, `d`, `A(d)`, `P_c`,
+/// `P_c*sgn(v)`, `P_c*v`, `P_t`, `P_t*sgn(v)`, `t`, `stroke`, `dP_t/dt`, with `v` =
+/// dd/dt whatever the subject's own sign of speed.
+fn motion_terms(e: &Evaluation, dir: &[f64], speed: &[f64], out: &mut Vec<Term>) {
+    let get = |name: &str| column(e, name);
+    let s = speed_sign(e);
+    let v: Vec<f64> = speed.iter().map(|x| s * x).collect();
+    let sgn: Vec<f64> = dir.iter().map(|x| s * x).collect();
+    out.push(Term::new(
+        "sgn(v)",
+        "",
+        "direction of motion sgn(dd/dt)",
+        "friction of constant size that flips with the motion: seal friction",
+        sgn.clone(),
+    ));
+    out.push(Term::new(
+        "v",
+        "mm/s",
+        "velocity dd/dt",
+        "damping: viscous friction",
+        v.clone(),
+    ));
+    if let Some(d) = get(var::D) {
+        out.push(Term::new(
+            "d",
+            "mm",
+            "position d",
+            "a force that grows with position: a spring, or a gain error of the displacement",
+            d.to_vec(),
+        ));
+    }
+    if let Some(a) = get(extra::AREA) {
+        out.push(Term::new("A(d)", "mm^2", "piston area A(d)", "a pressure acting on the piston that the model lacks: an offset of the chamber pressure or of the ambient", a.to_vec()));
+    }
+    if let Some(pc) = get(extra::P_C) {
+        out.push(Term::new(
+            "P_c",
+            "kPa",
+            "chamber gauge pressure",
+            "a gain error of the modelled chamber force: area, dead volume or gas law",
+            pc.to_vec(),
+        ));
+        out.push(Term::new(
+            "P_c*sgn(v)",
+            "kPa",
+            "chamber gauge pressure x direction of motion",
+            "friction that grows with pressure",
+            product(pc, &sgn),
+        ));
+        out.push(Term::new(
+            "P_c*v",
+            "kPa*mm/s",
+            "chamber gauge pressure x velocity",
+            "damping that grows with pressure",
+            product(pc, &v),
+        ));
+    }
+    if let Some(pt) = get(var::PRESSURE) {
+        out.push(Term::new(
+            "P_t",
+            "kPa",
+            "tank gauge pressure",
+            "a dependence on tank pressure: a gain error of a sensor or of the tank's gas",
+            pt.to_vec(),
+        ));
+        out.push(Term::new(
+            "P_t*sgn(v)",
+            "kPa",
+            "tank gauge pressure x direction of motion",
+            "friction that grows with tank pressure",
+            product(pt, &sgn),
+        ));
+    }
+    out.push(Term::new(
+        "t",
+        "s",
+        "time within the log",
+        "a drift within each log: a sensor warming up, or a slow leak",
+        e.time.clone(),
+    ));
+    out.push(Term::new(
+        "stroke",
+        "stroke",
+        "stroke number",
+        "a drift from stroke to stroke: heating, wear, or a state the model resets",
+        stroke_index(e),
+    ));
+    if let Some(pt) = get(var::PRESSURE) {
+        out.push(Term::new("dP_t/dt", "kPa/s", "rate of change of the tank pressure", "a lagging pressure sensor (its reading trails the tank by the coefficient, in s, on the pressure channel)", rate(e, pt, 5)));
+    }
+}
+
+/// The terms of a valve transient: `t`, `t-t_e`, `P_t0`, `dF/dt`.
+fn transient_terms(e: &Evaluation, out: &mut Vec<Term>) {
+    let get = |name: &str| column(e, name);
+    out.push(Term::new(
+        "t",
+        "s",
+        "time within the log",
+        "a drift within each log",
+        e.time.clone(),
+    ));
+    if let Some(x) = get(var::SINCE_EDGE) {
+        out.push(Term::new(
+            "t-t_e",
+            "s",
+            "time since the valve edge",
+            "a slow process after the valve opens: a leak, heat exchange or valve timing",
+            x.to_vec(),
+        ));
+    }
+    if let Some(x) = get(var::P0_LOG) {
+        out.push(Term::new(
+            "P_t0",
+            "kPa",
+            "the log's initial tank pressure",
+            "a force that grows with the supply pressure: a gain error or an area",
+            x.to_vec(),
+        ));
+    }
+    if let Some(x) = get(var::DFDT) {
+        out.push(Term::new(
+            "dF/dt",
+            "N/s",
+            "rate of change of the modelled force",
+            "a lagging load cell or valve (its delay, in s)",
+            x.to_vec(),
+        ));
+    }
+}
+
+/// `1[regime]`: an offset per regime.
+fn regime_terms(e: &Evaluation, out: &mut Vec<Term>) {
     for (k, name) in e.regime_names.iter().enumerate() {
         let col = e
             .regime
@@ -305,7 +331,6 @@ pub fn library(e: &Evaluation) -> Vec<Term> {
             col,
         ));
     }
-    out
 }
 
 #[cfg(test)]

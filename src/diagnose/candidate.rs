@@ -1,0 +1,413 @@
+//! One candidate effect of a diagnosis: the model refitted with it (a catalogue effect by
+//! the kind's own fitter, a custom one by the joint fit), on all data and on the training
+//! half, and scored against the model without it (PHYSICS.md section 7): the drop in
+//! `BIC = chi^2 + k ln N`, the cut in RMSE and the error on held-out data.
+
+use super::custom::{apply, fit_custom, param_table, CustomEffect, Registry};
+use super::engine::{analyse, bic_of, Analysis, AT_FLOOR, BIC_THRESHOLD, MIN_RMSE_CUT};
+use super::evidence::evidence;
+use super::subject::{Evaluation, Part, Subject};
+use crate::fit::stats;
+use crate::model::Effect;
+use crate::modelfile::{Channels, ModelFile, ParamOwned};
+use crate::progress;
+use crate::Result;
+use std::collections::BTreeMap;
+
+/// One candidate effect, fitted.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Candidate {
+    /// the effect's name (a catalogue name, or a registered custom effect's)
+    pub effect: String,
+    /// the catalogue effect, when it is one
+    #[serde(skip)]
+    pub builtin: Option<Effect>,
+    /// RMSE the model with it reaches
+    pub rmse: Channels,
+    /// BIC of the model minus BIC with the effect (positive: the effect helps)
+    pub delta_bic: f64,
+    /// normalised RMS residual on held-out data, with the effect (`sqrt(chi^2/N)`)
+    pub heldout: Option<f64>,
+    /// the effect's parameters, fitted
+    pub parameters: BTreeMap<String, ParamOwned>,
+    /// one line of evidence in plain words
+    pub evidence: String,
+    /// whether it beats the BIC threshold, the RMSE margin and the held-out check
+    pub earns: bool,
+    /// when it does not, why
+    pub why_not: Option<String>,
+    /// the fitted model (not serialised)
+    #[serde(skip)]
+    pub model: Option<ModelFile>,
+}
+
+/// The model without any new effect, as every candidate is scored against it.
+pub(crate) struct Baseline {
+    /// its evaluation on all data
+    pub eval: Evaluation,
+    /// its RMSE per channel
+    pub rmse: Channels,
+    /// the noise floors of the data
+    pub floor: Channels,
+    /// its BIC
+    pub bic: f64,
+    /// the residual analysis
+    pub analysis: Analysis,
+    /// whether the data split into halves for a held-out check
+    pub hold: bool,
+    /// its normalised RMS residual on the held-out half, fitted on the other
+    pub held: Option<f64>,
+}
+
+impl Baseline {
+    /// Evaluate `model` and, where the data split, refit it on the training half and
+    /// evaluate that on the held-out half (left out, not fatal, when the half does not fit).
+    pub fn of<S: Subject + ?Sized>(subject: &S, model: &ModelFile) -> Result<Baseline> {
+        let eval = subject.evaluate(model, Part::All)?;
+        let hold = subject.can_hold_out();
+        let held = hold
+            .then(|| {
+                progress::Context::current()
+                    .with_task(super::engine::HELD_OUT_TASK)
+                    .enter(|| {
+                        sound_fit(subject, &model.effects, model, Part::Train)
+                            .and_then(|m| subject.evaluate(&m, Part::Test))
+                            .ok()
+                            .map(|e| normalised_rms(&e))
+                    })
+            })
+            .flatten();
+        Ok(Baseline {
+            rmse: channels(&eval),
+            floor: floors(&eval),
+            bic: bic_of(model, &eval),
+            analysis: analyse(&eval),
+            eval,
+            hold,
+            held,
+        })
+    }
+}
+
+pub(crate) fn channels(e: &Evaluation) -> Channels {
+    Channels {
+        force_n: stats::rmse(&e.force_residual),
+        pressure_kpa: (!e.pressure_residual.is_empty()).then(|| stats::rmse(&e.pressure_residual)),
+    }
+}
+
+pub(crate) fn floors(e: &Evaluation) -> Channels {
+    Channels {
+        force_n: e.force_noise,
+        pressure_kpa: e.pressure_noise.is_finite().then_some(e.pressure_noise),
+    }
+}
+
+fn normalised_rms(e: &Evaluation) -> f64 {
+    (e.chi2() / e.n().max(1) as f64).sqrt()
+}
+
+fn relative_cut(base: &Channels, cand: &Channels, floor: &Channels) -> f64 {
+    // Only channels above their noise floor can show a real cut.
+    let mut best = 0.0f64;
+    if base.force_n > AT_FLOOR * floor.force_n {
+        best = best.max((base.force_n - cand.force_n) / base.force_n);
+    }
+    if let (Some(b), Some(c), Some(n)) = (base.pressure_kpa, cand.pressure_kpa, floor.pressure_kpa)
+    {
+        if b > AT_FLOOR * n {
+            best = best.max((b - c) / b);
+        }
+    }
+    best
+}
+
+/// What a candidate fit produced, before it is scored.
+struct Fitted {
+    model: ModelFile,
+    eval: Evaluation,
+    extra_params: usize,
+    parameters: BTreeMap<String, ParamOwned>,
+    heldout: Option<f64>,
+}
+
+/// A fit whose parameters are all finite and inside their physical bounds, or an error
+/// that says which are not (a solver can stop in a degenerate corner and call it converged).
+fn sound_fit<S: Subject + ?Sized>(
+    subject: &S,
+    effects: &[Effect],
+    start: &ModelFile,
+    part: Part,
+) -> Result<ModelFile> {
+    let m = subject.fit(effects, start, part)?;
+    let bad: Vec<String> = crate::validate::check_parameters(std::path::Path::new("candidate"), &m)
+        .into_iter()
+        .map(|f| f.what)
+        .collect();
+    if bad.is_empty() {
+        Ok(m)
+    } else {
+        Err(crate::Error::NoConvergence(format!(
+            "the fit ended outside the physical range: {}",
+            bad.join("; ")
+        )))
+    }
+}
+
+/// [`sound_fit`] from the model's own parameters; when that does not reach the noise
+/// floor and the parent sits against a bound of its parameters (a zero standard error: the
+/// missing effect pushed it into a corner), also from the rig's nominal values, keeping
+/// the fit with the lower chi^2.
+fn best_fit<S: Subject + ?Sized>(
+    subject: &S,
+    effects: &[Effect],
+    start: &ModelFile,
+    part: Part,
+) -> Result<ModelFile> {
+    let first = sound_fit(subject, effects, start, part);
+    let at_floor = |m: &ModelFile| {
+        let (r, f) = (&m.metrics.rmse, &m.metrics.noise_floor);
+        r.force_n <= 1.2 * f.force_n
+            && r.pressure_kpa
+                .zip(f.pressure_kpa)
+                .is_none_or(|(r, f)| r <= 1.2 * f)
+    };
+    let cornered = start
+        .parameters
+        .values()
+        .any(|p| !(p.stderr > 1e-9 * p.value.abs()));
+    if !cornered || first.as_ref().is_ok_and(at_floor) {
+        return first;
+    }
+    let nominal = ModelFile::new(start.kind, &start.model, vec![], start.rig.clone());
+    match (first, sound_fit(subject, effects, &nominal, part)) {
+        (Ok(a), Ok(b)) => Ok(if b.metrics.chi2 < a.metrics.chi2 {
+            b
+        } else {
+            a
+        }),
+        (Ok(a), Err(_)) => Ok(a),
+        (Err(_), Ok(b)) => Ok(b),
+        (Err(e), Err(_)) => Err(e),
+    }
+}
+
+/// Why a fitted candidate does not earn its parameters, or `None` when it does: it must
+/// beat [`BIC_THRESHOLD`], cut a channel's RMSE by [`MIN_RMSE_CUT`] and not do worse on
+/// held-out data, unless the model is at the noise floor already.
+fn why_not(base: &Baseline, f: &Fitted, rmse: &Channels, delta_bic: f64) -> Option<String> {
+    let cut = relative_cut(&base.rmse, rmse, &base.floor);
+    if base.analysis.at_noise_floor {
+        Some("the residual is already at the noise floor".to_string())
+    } else if delta_bic <= BIC_THRESHOLD {
+        Some(format!(
+            "BIC drops by only {delta_bic:.1} (threshold {BIC_THRESHOLD})"
+        ))
+    } else if cut < MIN_RMSE_CUT {
+        Some(format!(
+            "cuts the RMSE by only {:.1} % (needs {:.0} %)",
+            100.0 * cut,
+            100.0 * MIN_RMSE_CUT
+        ))
+    } else if let (Some(h), Some(b)) = (f.heldout, base.held) {
+        (h > b * 0.97).then(|| format!("does not help on held-out data ({h:.3} against {b:.3})"))
+    } else {
+        None
+    }
+}
+
+/// Score a candidate's fit (or its failure) against the baseline.
+fn score(
+    base: &Baseline,
+    name: String,
+    builtin: Option<Effect>,
+    ev: String,
+    fitted: Result<Fitted>,
+) -> Candidate {
+    let f = match fitted {
+        Ok(f) => f,
+        Err(e) => {
+            return Candidate {
+                effect: name,
+                builtin,
+                rmse: base.rmse.clone(),
+                delta_bic: f64::NEG_INFINITY,
+                heldout: None,
+                parameters: BTreeMap::new(),
+                evidence: ev,
+                earns: false,
+                why_not: Some(format!("the fit with it failed: {e}")),
+                model: None,
+            }
+        }
+    };
+    let rmse = channels(&f.eval);
+    let k = f.model.parameters.len() + f.model.nuisance.len() + f.extra_params;
+    let delta_bic = base.bic - stats::bic(f.eval.chi2(), k, f.eval.n());
+    let why_not = why_not(base, &f, &rmse, delta_bic);
+    let fitted: Vec<String> = f
+        .parameters
+        .iter()
+        .map(|(k, p)| {
+            format!("{k} = {:.4} {}", p.value, p.unit)
+                .trim_end()
+                .to_string()
+        })
+        .collect();
+    let ev = if fitted.is_empty() {
+        ev
+    } else {
+        format!("{ev} (fitted {})", fitted.join(", "))
+    };
+    Candidate {
+        effect: name,
+        builtin,
+        rmse,
+        delta_bic,
+        heldout: f.heldout,
+        parameters: f.parameters,
+        evidence: ev,
+        earns: why_not.is_none(),
+        why_not,
+        model: Some(f.model),
+    }
+}
+
+/// The model plus the catalogue effect `effect`, fitted on all data and on the training half.
+fn fit_builtin<S: Subject + ?Sized>(
+    subject: &S,
+    model: &ModelFile,
+    hold: bool,
+    effect: Effect,
+) -> Result<Fitted> {
+    let mut effects = model.effects.clone();
+    effects.push(effect);
+    effects.sort();
+    let m = best_fit(subject, &effects, model, Part::All)?;
+    let eval = subject.evaluate(&m, Part::All)?;
+    let heldout = if hold {
+        best_fit(subject, &effects, model, Part::Train)
+            .and_then(|mt| subject.evaluate(&mt, Part::Test))
+            .ok()
+            .map(|e| normalised_rms(&e))
+    } else {
+        None
+    };
+    let parameters = effect
+        .params(subject.kind())
+        .iter()
+        .filter_map(|s| {
+            m.parameters
+                .get(s.name)
+                .map(|p| (s.name.to_string(), p.clone()))
+        })
+        .collect();
+    Ok(Fitted {
+        model: m,
+        eval,
+        extra_params: 0,
+        parameters,
+        heldout,
+    })
+}
+
+/// The model plus the custom effect `effect`, fitted jointly on all data and on the
+/// training half.
+fn fit_user<S: Subject + ?Sized>(
+    subject: &S,
+    model: &ModelFile,
+    hold: bool,
+    effect: &dyn CustomEffect,
+) -> Result<Fitted> {
+    let all = fit_custom(subject, effect, model, Part::All)?;
+    let heldout = if hold {
+        fit_custom(subject, effect, model, Part::Train)
+            .ok()
+            .and_then(|tr| {
+                let mut test = subject.evaluate(&tr.model, Part::Test).ok()?;
+                apply(effect, &mut test, &tr.params);
+                Some(normalised_rms(&test))
+            })
+    } else {
+        None
+    };
+    let parameters = param_table(effect, &all.params, &all.stderr);
+    Ok(Fitted {
+        extra_params: all.params.len(),
+        model: all.model,
+        eval: all.evaluation,
+        parameters,
+        heldout,
+    })
+}
+
+/// Every catalogue effect the model lacks and every registered custom effect of its kind,
+/// fitted and scored, concurrently (one thread per candidate), in catalogue order.
+pub(crate) fn candidates<S: Subject + ?Sized>(
+    subject: &S,
+    model: &ModelFile,
+    registry: &Registry,
+    base: &Baseline,
+) -> Vec<Candidate> {
+    let kind = subject.kind();
+    let ctx = progress::Context::current();
+    let missing: Vec<Effect> = Effect::ALL
+        .into_iter()
+        .filter(|e| e.applies_to(kind) && !model.effects.contains(e))
+        .collect();
+    let custom: Vec<&dyn CustomEffect> = registry.for_kind(kind).collect();
+    std::thread::scope(|s| {
+        let mut hs = vec![];
+        for &e in &missing {
+            let ctx = &ctx;
+            hs.push(s.spawn(move || {
+                reported(ctx, e.name(), || {
+                    let ev = evidence(e, kind, &base.eval);
+                    let fitted = fit_builtin(subject, model, base.hold, e);
+                    score(base, e.name().to_string(), Some(e), ev, fitted)
+                })
+            }));
+        }
+        for &c in &custom {
+            let ctx = &ctx;
+            hs.push(s.spawn(move || {
+                reported(ctx, c.name(), || {
+                    let fitted = fit_user(subject, model, base.hold, c);
+                    score(
+                        base,
+                        c.name().to_string(),
+                        None,
+                        c.evidence(&base.eval),
+                        fitted,
+                    )
+                })
+            }));
+        }
+        hs.into_iter()
+            .map(|h| h.join().expect("candidate fit thread"))
+            .collect()
+    })
+}
+
+/// Fit and score one candidate under the caller's progress context, as task `effect`,
+/// reporting its start and its result.
+fn reported(
+    ctx: &progress::Context,
+    effect: &str,
+    fit_and_score: impl FnOnce() -> Candidate,
+) -> Candidate {
+    ctx.with_task(effect).enter(|| {
+        progress::emit(&progress::Event::CandidateStarted { effect });
+        let started = std::time::Instant::now();
+        let c = fit_and_score();
+        progress::emit(&progress::Event::CandidateFinished {
+            effect,
+            elapsed: started.elapsed(),
+            earns: c.earns,
+            delta_bic: c.delta_bic,
+            rmse_force_n: c.rmse.force_n,
+            why_not: c.why_not.as_deref(),
+        });
+        c
+    })
+}
