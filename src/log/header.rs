@@ -152,134 +152,210 @@ fn bare_unit(u: &str) -> String {
 }
 
 /// Find the header in the first lines of a file.
-pub(crate) fn find<'a>(lines: &[Line<'a>], delim: u8, decimal: u8) -> Result<Header, NoHeader> {
+pub(crate) fn find(lines: &[Line<'_>], delim: u8, decimal: u8) -> Result<Header, NoHeader> {
     let Some(last_nonblank) = lines.iter().rposition(|l| !is_blank(l.text)) else {
         return Err(NoHeader::Empty);
     };
-    let data_like = |i: usize| {
-        lines
-            .get(i)
-            .is_some_and(|l| is_data_like(l.text, delim, decimal))
+    let mut scan = Scan {
+        lines,
+        delim,
+        decimal,
+        start: 0,
+        last_nonblank,
     };
-    let first_data = (0..lines.len()).find(|&i| data_like(i));
+    let first_data = (0..lines.len()).find(|&i| scan.data_like(i));
     // The metadata block ends at the first blank line, if that comes before any data.
-    let start = match lines.iter().position(|l| is_blank(l.text)) {
+    scan.start = match lines.iter().position(|l| is_blank(l.text)) {
         Some(b) if first_data.is_none_or(|d| b < d) => b + 1,
         _ => 0,
     };
-    let next_nonblank = |from: usize| (from..lines.len()).find(|&i| !is_blank(lines[i].text));
-    let mut buf: Vec<&'a str> = Vec::new();
-    let count = |i: usize, buf: &mut Vec<&'a str>| cells(lines[i].text, delim, buf);
-
-    // Primary: from `start`, titles, [specimen row], names row, [units row], data.
-    let mut names_at = None;
-    let mut i = next_nonblank(start);
-    while let Some(k) = i {
-        split_into(lines[k].text, delim, &mut buf);
-        if buf.len() >= 2 || data_like(k) {
-            break;
-        }
-        i = next_nonblank(k + 1);
-    }
-    if let Some(k) = i {
-        if !data_like(k) {
-            split_into(lines[k].text, delim, &mut buf);
-            let width = buf.len();
-            let has_gap = buf.iter().any(|c| c.is_empty());
-            let nonempty = buf.iter().filter(|c| !c.is_empty()).count();
-            let below = k + 1;
-            let specimen_row = has_gap
-                && nonempty * 2 <= width
-                && below < lines.len()
-                && !data_like(below)
-                && !is_units_row(lines[below].text, delim, decimal)
-                && {
-                    split_into(lines[below].text, delim, &mut buf);
-                    buf.len() == width && buf.iter().all(|c| !c.is_empty())
-                };
-            names_at = Some(if specimen_row {
-                (Some(k), below)
-            } else {
-                (None, k)
-            });
-        }
-    }
-    let raw_count = |i: usize, buf: &mut Vec<&'a str>| {
-        split_into(lines[i].text, delim, buf);
-        buf.len()
+    let at = match scan.primary() {
+        Some(found) => found?,
+        None => scan.fallback()?,
     };
-    // The primary reading holds when the row below the header is a row of numbers or at
-    // least as wide as the names row (a broken first row is then reported, not skipped).
-    let primary = names_at.and_then(|(sp, n)| {
+    Ok(scan.header(at))
+}
+
+/// Where the header's rows are (indices into the window): the specimen row, the names
+/// row, the units row and the first line below the header.
+struct Rows {
+    specimen: Option<usize>,
+    names: usize,
+    units: Option<usize>,
+    data: usize,
+}
+
+/// The lines of a file read for its header, in one dialect.
+struct Scan<'l, 'a> {
+    lines: &'l [Line<'a>],
+    delim: u8,
+    decimal: u8,
+    /// the first line after the metadata block
+    start: usize,
+    last_nonblank: usize,
+}
+
+impl<'a> Scan<'_, 'a> {
+    fn data_like(&self, i: usize) -> bool {
+        self.lines
+            .get(i)
+            .is_some_and(|l| is_data_like(l.text, self.delim, self.decimal))
+    }
+
+    fn next_nonblank(&self, from: usize) -> Option<usize> {
+        (from..self.lines.len()).find(|&i| !is_blank(self.lines[i].text))
+    }
+
+    fn is_units(&self, i: usize) -> bool {
+        is_units_row(self.lines[i].text, self.delim, self.decimal)
+    }
+
+    /// Split line `i` into `buf`, every cell kept: the count.
+    fn split(&self, i: usize, buf: &mut Vec<&'a str>) -> usize {
+        split_into(self.lines[i].text, self.delim, buf);
+        buf.len()
+    }
+
+    /// The primary reading: from `start`, titles, [specimen row], names row: the first
+    /// row of two or more cells that is not data, with the specimen row when it is a
+    /// sparse row above a full one. `(specimen, names)`.
+    fn names_row(&self) -> Option<(Option<usize>, usize)> {
+        let mut buf = Vec::new();
+        let mut i = self.next_nonblank(self.start);
+        while let Some(k) = i {
+            if self.split(k, &mut buf) >= 2 || self.data_like(k) {
+                break;
+            }
+            i = self.next_nonblank(k + 1);
+        }
+        let k = i.filter(|&k| !self.data_like(k))?;
+        let width = self.split(k, &mut buf);
+        let has_gap = buf.iter().any(|c| c.is_empty());
+        let nonempty = buf.iter().filter(|c| !c.is_empty()).count();
+        let below = k + 1;
+        let specimen_row = has_gap
+            && nonempty * 2 <= width
+            && below < self.lines.len()
+            && !self.data_like(below)
+            && !self.is_units(below)
+            && self.split(below, &mut buf) == width
+            && buf.iter().all(|c| !c.is_empty());
+        Some(if specimen_row {
+            (Some(k), below)
+        } else {
+            (None, k)
+        })
+    }
+
+    /// The primary reading holds when the row below the header is a row of numbers or
+    /// at least as wide as the names row (a broken first row is then reported, not
+    /// skipped).
+    fn primary(&self) -> Option<Result<Rows, NoHeader>> {
+        let (specimen, n) = self.names_row()?;
+        let mut buf = Vec::new();
         let u = n + 1;
-        let has_units = u < lines.len() && is_units_row(lines[u].text, delim, decimal);
+        let has_units = u < self.lines.len() && self.is_units(u);
         let d = if has_units { u + 1 } else { u };
-        match next_nonblank(d) {
-            Some(d) if data_like(d) || raw_count(d, &mut buf) == raw_count(n, &mut buf) => {
-                Some(Ok((sp, n, has_units.then_some(u), d)))
+        match self.next_nonblank(d) {
+            Some(d) if self.data_like(d) || self.split(d, &mut buf) == self.split(n, &mut buf) => {
+                Some(Ok(Rows {
+                    specimen,
+                    names: n,
+                    units: has_units.then_some(u),
+                    data: d,
+                }))
             }
             Some(_) => None,
-            None => Some(Err(NoHeader::NoData(last_nonblank + 1))),
+            None => Some(Err(NoHeader::NoData(self.last_nonblank + 1))),
         }
-    });
-    let (specimen_at, names, units_at, data_index) = match primary {
-        Some(found) => found?,
-        None => {
-            // Fallback: the first row of numbers followed by another; the rows above it are the header.
-            let Some(d) = (start..lines.len())
-                .find(|&i| data_like(i) && next_nonblank(i + 1).is_none_or(data_like))
-            else {
-                return Err(NoHeader::NoData(last_nonblank + 1));
-            };
-            let Some(above) = d
-                .checked_sub(1)
-                .filter(|&a| a >= start && !is_blank(lines[a].text))
-            else {
-                return Err(NoHeader::NoData(d + 1));
-            };
-            let two_up = above
-                .checked_sub(1)
-                .filter(|&a| a >= start && !is_blank(lines[a].text));
-            match two_up {
-                Some(n) if is_units_row(lines[above].text, delim, decimal) => {
-                    (None, n, Some(above), d)
-                }
-                _ => (None, above, None, d),
-            }
-        }
-    };
+    }
 
-    let mut metadata = Vec::new();
-    let first_header = specimen_at.unwrap_or(names);
-    for l in &lines[..first_header] {
-        if !is_blank(l.text) {
-            metadata.push(meta_of(l.text, delim));
+    /// The fallback: the first row of numbers followed by another; the rows above it are
+    /// the header (names, or names and units).
+    fn fallback(&self) -> Result<Rows, NoHeader> {
+        let lines = self.lines;
+        let Some(d) = (self.start..lines.len()).find(|&i| {
+            self.data_like(i) && self.next_nonblank(i + 1).is_none_or(|j| self.data_like(j))
+        }) else {
+            return Err(NoHeader::NoData(self.last_nonblank + 1));
+        };
+        let row = |a: usize| a >= self.start && !is_blank(lines[a].text);
+        let Some(above) = d.checked_sub(1).filter(|&a| row(a)) else {
+            return Err(NoHeader::NoData(d + 1));
+        };
+        let two_up = above.checked_sub(1).filter(|&a| row(a));
+        Ok(match two_up {
+            Some(n) if self.is_units(above) => Rows {
+                specimen: None,
+                names: n,
+                units: Some(above),
+                data: d,
+            },
+            _ => Rows {
+                specimen: None,
+                names: above,
+                units: None,
+                data: d,
+            },
+        })
+    }
+
+    /// The header at `rows`: the metadata above it, the names, each column's unit (the
+    /// units row's, else a trailing bracket of the name) and the specimens.
+    fn header(&self, rows: Rows) -> Header {
+        let lines = self.lines;
+        let mut buf: Vec<&'a str> = Vec::new();
+        let first_header = rows.specimen.unwrap_or(rows.names);
+        let metadata = lines[..first_header]
+            .iter()
+            .filter(|l| !is_blank(l.text))
+            .map(|l| meta_of(l.text, self.delim))
+            .collect();
+        cells(lines[rows.names].text, self.delim, &mut buf);
+        let mut names: Vec<String> = buf.iter().map(|s| s.replace("\"\"", "\"")).collect();
+        if names.len() == 1 && names[0].is_empty() {
+            names.clear();
         }
-    }
-    count(names, &mut buf);
-    let mut names_v: Vec<String> = buf.iter().map(|s| s.replace("\"\"", "\"")).collect();
-    if names_v.len() == 1 && names_v[0].is_empty() {
-        names_v.clear();
-    }
-    let mut units = vec![String::new(); names_v.len()];
-    match units_at {
-        Some(u) => {
-            split_into(lines[u].text, delim, &mut buf);
-            for (unit, cell) in units.iter_mut().zip(buf.iter()) {
-                *unit = bare_unit(cell);
+        let units = self.units(rows.units, &names);
+        let mut specimens = Vec::new();
+        if let Some(s) = rows.specimen {
+            self.split(s, &mut buf);
+            for (col, c) in buf.iter().enumerate() {
+                if !c.is_empty() && col < names.len() {
+                    specimens.push((c.to_string(), col));
+                }
             }
         }
-        None => {
-            for (unit, name) in units.iter_mut().zip(names_v.iter()) {
+        Header {
+            metadata,
+            names,
+            units,
+            names_line: rows.names + 1,
+            units_line: rows.units.unwrap_or(rows.names) + 1,
+            specimens,
+            specimen_line: rows.specimen.map_or(0, |s| s + 1),
+            data_index: rows.data,
+        }
+    }
+
+    /// Each column's unit: the units row's cells when there is one (a name's inline unit
+    /// fills an empty cell: the row wins), else the names' trailing brackets.
+    fn units(&self, units_at: Option<usize>, names: &[String]) -> Vec<String> {
+        let mut units = vec![String::new(); names.len()];
+        let Some(u) = units_at else {
+            for (unit, name) in units.iter_mut().zip(names) {
                 if let Some(g) = trailing_group(name).filter(|g| looks_like_unit(g)) {
                     *unit = g.trim().to_string();
                 }
             }
+            return units;
+        };
+        let mut buf = Vec::new();
+        self.split(u, &mut buf);
+        for (unit, cell) in units.iter_mut().zip(buf.iter()) {
+            *unit = bare_unit(cell);
         }
-    }
-    // Units written both ways: the row wins, the inline one fills its empty cells.
-    if units_at.is_some() {
-        for (unit, name) in units.iter_mut().zip(names_v.iter()) {
+        for (unit, name) in units.iter_mut().zip(names) {
             if unit.is_empty() && strip_trailing_group(name).is_some() {
                 if let Some(g) =
                     trailing_group(name).filter(|g| !g.trim().is_empty() && looks_like_unit(g))
@@ -288,26 +364,8 @@ pub(crate) fn find<'a>(lines: &[Line<'a>], delim: u8, decimal: u8) -> Result<Hea
                 }
             }
         }
+        units
     }
-    let mut specimens = Vec::new();
-    if let Some(s) = specimen_at {
-        split_into(lines[s].text, delim, &mut buf);
-        for (col, c) in buf.iter().enumerate() {
-            if !c.is_empty() && col < names_v.len() {
-                specimens.push((c.to_string(), col));
-            }
-        }
-    }
-    Ok(Header {
-        metadata,
-        names: names_v,
-        units,
-        names_line: names + 1,
-        units_line: units_at.unwrap_or(names) + 1,
-        specimens,
-        specimen_line: specimen_at.map_or(0, |s| s + 1),
-        data_index,
-    })
 }
 
 #[cfg(test)]

@@ -6,7 +6,8 @@ use super::band;
 use super::figure::thin;
 use super::{Figure, Series};
 use crate::dataset::Dataset;
-use crate::fit::pump::predict;
+use crate::dataset::PumpLog;
+use crate::fit::pump::{predict, PumpPrediction};
 use crate::model::pump::Regime;
 use crate::modelfile::ModelFile;
 use crate::units::{KPA, MM};
@@ -28,8 +29,49 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     }
     let preds = predict(model, &logs)?;
     let title = |what: &str| format!("pump {} v{:04}: {what}", model.model, model.version);
-    let regime_color = |g: Regime| Regime::ALL.iter().position(|x| *x == g).unwrap_or(0) + 1;
+    let (force, res_d) = force_and_residual(model, &logs, &preds, &title);
+    let (res_t, tank) = over_time(&logs, &preds, &title, res_d.hlines.clone());
+    let knees = knees(&preds, &title);
+    let mut out = Vec::new();
+    for (name, fig) in [
+        ("force-vs-d", &force),
+        ("residual-vs-d", &res_d),
+        ("residual-vs-time", &res_t),
+        ("tank-pressure", &tank),
+        ("knees", &knees),
+    ] {
+        let path = out_dir.join(format!("{name}.svg"));
+        fig.write(&path)?;
+        out.push(path);
+    }
+    Ok(out)
+}
 
+/// The band of the predicted force over every sample, from the parameters' covariance;
+/// none when the model cannot be re-run with its parameters moved (the figures do not
+/// depend on it).
+fn force_band(model: &ModelFile, logs: &[PumpLog]) -> Option<Vec<crate::model::band::Band>> {
+    let flat = |ps: Vec<PumpPrediction>| ps.into_iter().flat_map(|p| p.force).collect();
+    let rig = model
+        .rig
+        .check(Path::new("rig.toml (in the model file)"))
+        .ok()?;
+    let prepared = crate::fit::pump::prepare_logs(logs, &rig).ok()?;
+    band::bands(model, |m| {
+        crate::fit::pump::predict_prepared(m, &prepared, &rig).map(flat)
+    })
+    .ok()
+}
+
+/// Force against d (measured; the model by regime over its band) and the residual
+/// against d by regime, with the noise floor.
+fn force_and_residual(
+    model: &ModelFile,
+    logs: &[PumpLog],
+    preds: &[PumpPrediction],
+    title: &dyn Fn(&str) -> String,
+) -> (Figure, Figure) {
+    let regime_color = |g: Regime| Regime::ALL.iter().position(|x| *x == g).unwrap_or(0) + 1;
     let mut force = Figure::new(
         title("force against length"),
         "pump length d (mm)",
@@ -42,18 +84,7 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     force
         .series
         .push(Series::dots("measured", thin(measured, MAX_POINTS), 0));
-    // the band of the predicted force (left off when the model cannot be re-run with
-    // its parameters moved: the figures do not depend on it)
-    let flat =
-        |ps: Vec<crate::fit::pump::PumpPrediction>| ps.into_iter().flat_map(|p| p.force).collect();
-    let banded = |rig: &crate::rig::Rig| {
-        let prepared = crate::fit::pump::prepare_logs(&logs, rig)?;
-        band::bands(model, |m| {
-            crate::fit::pump::predict_prepared(m, &prepared, rig).map(flat)
-        })
-    };
-    let rig = model.rig.check(Path::new("rig.toml (in the model file)"));
-    if let Ok(bands) = rig.and_then(|r| banded(&r)) {
+    if let Some(bands) = force_band(model, logs) {
         let d = logs.iter().flat_map(|l| l.d.iter().map(|d| d / MM));
         force.shades.push(band::shade(
             band::legend(&bands, "N"),
@@ -70,7 +101,7 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     for g in Regime::ALL {
         let mut pts = vec![];
         let mut res = vec![];
-        for (l, p) in logs.iter().zip(&preds) {
+        for (l, p) in logs.iter().zip(preds) {
             for i in 0..l.t.len() {
                 if p.regime[i] == g {
                     pts.push((l.d[i] / MM, p.force[i]));
@@ -98,7 +129,17 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
             (-nf, format!("-noise floor {nf:.3} N")),
         ];
     }
+    (force, res_d)
+}
 
+/// Per log, the residual against time (with `hlines`) and the tank pressure logged
+/// against predicted.
+fn over_time(
+    logs: &[PumpLog],
+    preds: &[PumpPrediction],
+    title: &dyn Fn(&str) -> String,
+    hlines: Vec<(f64, String)>,
+) -> (Figure, Figure) {
     let mut res_t = Figure::new(
         title("residual against time"),
         "time (s)",
@@ -109,7 +150,8 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
         "time (s)",
         "tank pressure, gauge (kPa)",
     );
-    for (k, (l, p)) in logs.iter().zip(&preds).enumerate() {
+    let per_log = MAX_POINTS / logs.len().max(1);
+    for (k, (l, p)) in logs.iter().zip(preds).enumerate() {
         let name = l
             .path
             .file_name()
@@ -120,34 +162,30 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
                 .zip(l.force.iter().zip(&p.force))
                 .map(|(t, (measured, model))| (*t, measured - model))
                 .collect();
-        res_t.series.push(Series::dots(
-            name.clone(),
-            thin(r, MAX_POINTS / logs.len().max(1)),
-            k % 7 + 1,
-        ));
-        let logged: Vec<(f64, f64)> =
-            l.t.iter()
-                .zip(&l.p_tank)
-                .map(|(t, p)| (*t, p / KPA))
-                .collect();
+        res_t
+            .series
+            .push(Series::dots(name.clone(), thin(r, per_log), k % 7 + 1));
+        let kpa = |p: &[f64]| -> Vec<(f64, f64)> {
+            l.t.iter().zip(p).map(|(t, p)| (*t, p / KPA)).collect()
+        };
         tank.series.push(Series::dots(
             format!("{name} logged"),
-            thin(logged, MAX_POINTS / logs.len().max(1)),
+            thin(kpa(&l.p_tank), per_log),
             0,
         ));
-        let pr: Vec<(f64, f64)> =
-            l.t.iter()
-                .zip(&p.p_tank)
-                .map(|(t, p)| (*t, p / KPA))
-                .collect();
         tank.series.push(Series::line(
             format!("{name} predicted"),
-            thin(pr, MAX_POINTS),
+            thin(kpa(&p.p_tank), MAX_POINTS),
             k % 7 + 1,
         ));
     }
-    res_t.hlines = res_d.hlines.clone();
+    res_t.hlines = hlines;
+    (res_t, tank)
+}
 
+/// The knee d_C of each stroke against the tank pressure at its start, measured and
+/// predicted.
+fn knees(preds: &[PumpPrediction], title: &dyn Fn(&str) -> String) -> Figure {
     let mut knees = Figure::new(
         title("knee d_C per stroke"),
         "tank pressure at the stroke's start, gauge (kPa)",
@@ -170,18 +208,5 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
             .collect(),
         2,
     ));
-
-    let mut out = Vec::new();
-    for (name, fig) in [
-        ("force-vs-d", &force),
-        ("residual-vs-d", &res_d),
-        ("residual-vs-time", &res_t),
-        ("tank-pressure", &tank),
-        ("knees", &knees),
-    ] {
-        let path = out_dir.join(format!("{name}.svg"));
-        fig.write(&path)?;
-        out.push(path);
-    }
-    Ok(out)
+    knees
 }

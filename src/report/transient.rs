@@ -3,7 +3,8 @@
 //! (a plain periodogram, where a line resonance shows as a peak).
 
 use crate::dataset::Dataset;
-use crate::fit::transient::{predict_transient, spectrum};
+use crate::fit::transient::{predict_transient, spectrum, TransientPrediction};
+use crate::model::band::Band;
 use crate::modelfile::ModelFile;
 use crate::report::actuator::index_html;
 use crate::report::band;
@@ -15,6 +16,14 @@ use std::path::{Path, PathBuf};
 
 const MAX_POINTS: usize = 1500;
 
+/// The four figures of the report.
+struct Figures {
+    raw: Figure,
+    norm: Figure,
+    resid: Figure,
+    spec: Figure,
+}
+
 /// Draw the transient figures for `model` against `data` into `out_dir`; returns the
 /// files written (`raw.svg`, `normalised.svg`, `residual.svg`, `spectrum.svg`, `index.html`).
 pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>> {
@@ -22,125 +31,61 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     let preds = predict_transient(model, &logs)?;
     let effects = model.effects_label();
     let title = |what: &str| format!("transient v{:04} ({effects}): {what}", model.version);
-    let mut raw = Figure::new(
-        title("step responses"),
-        "t - t_c (ms)",
-        "force, pushing (N)",
-    );
-    let mut norm = Figure::new(
-        title("normalised step responses"),
-        "t - t_c (ms)",
-        "delta = F / F_ref",
-    );
-    let mut resid = Figure::new(
-        title("residual (measured - model)"),
-        "t - t_c (ms)",
-        "residual (N)",
-    );
-    let mut spec = Figure::new(
-        title("residual spectrum after the edge"),
-        "frequency (Hz)",
-        "periodogram (N^2)",
-    );
+    let mut f = Figures {
+        raw: Figure::new(
+            title("step responses"),
+            "t - t_c (ms)",
+            "force, pushing (N)",
+        ),
+        norm: Figure::new(
+            title("normalised step responses"),
+            "t - t_c (ms)",
+            "delta = F / F_ref",
+        ),
+        resid: Figure::new(
+            title("residual (measured - model)"),
+            "t - t_c (ms)",
+            "residual (N)",
+        ),
+        spec: Figure::new(
+            title("residual spectrum after the edge"),
+            "frequency (Hz)",
+            "periodogram (N^2)",
+        ),
+    };
     // the band of each predicted response, log after log (left off when the model
     // cannot be re-run with its parameters moved: the figures do not depend on it)
-    let flat = |ps: Vec<crate::fit::transient::TransientPrediction>| {
-        ps.into_iter().flat_map(|p| p.force).collect()
-    };
+    let flat = |ps: Vec<TransientPrediction>| ps.into_iter().flat_map(|p| p.force).collect();
     let bands = band::bands(model, |m| predict_transient(m, &logs).map(flat)).ok();
     let (mut at, mut norm_all) = (0, vec![]);
     for (i, p) in preds.iter().enumerate() {
-        let c = i + 1;
         if let Some(b) = &bands {
             let mine = &b[at..at + p.t.len()];
-            let x = |j: usize| (p.t[j] - p.t_c) / MS;
             // one legend entry stands for the band of every log
             let name = if i == 0 {
                 band::legend(b, "N")
             } else {
                 String::new()
             };
-            let raw_pts = (0..p.t.len()).map(|j| (x(j), mine[j])).collect();
-            raw.shades.push(band::shade(name, raw_pts, MAX_POINTS, c));
-            let scaled = |v: &crate::model::band::Band| crate::model::band::Band {
-                nominal: v.nominal / p.f_ref,
-                lo: v.lo / p.f_ref,
-                hi: v.hi / p.f_ref,
-                sigma: v.sigma / p.f_ref.abs(),
-            };
-            norm_all.extend(mine.iter().map(scaled));
-            let norm_pts = (0..p.t.len()).map(|j| (x(j), scaled(&mine[j]))).collect();
-            norm.shades
-                .push(band::shade(String::new(), norm_pts, MAX_POINTS, c));
+            norm_all.extend(shade(&mut f, p, mine, name, i + 1));
             at += p.t.len();
         }
-        let name = if p.p_t0_gauge.is_finite() {
-            format!("{:.0} kPa", p.p_t0_gauge / KPA)
-        } else {
-            p.path.display().to_string()
-        };
-        let pts = |y: &[f64], scale: f64| {
-            thin(
-                p.t.iter()
-                    .zip(y)
-                    .map(|(t, y)| ((t - p.t_c) / MS, y / scale))
-                    .collect(),
-                MAX_POINTS,
-            )
-        };
-        raw.series.push(Series::dots(
-            format!("{name} measured"),
-            pts(&p.force_measured, 1.0),
-            c,
-        ));
-        raw.series
-            .push(Series::line(format!("{name} model"), pts(&p.force, 1.0), c));
-        norm.series.push(Series::dots(
-            format!("{name} measured"),
-            pts(&p.force_measured, p.f_ref),
-            c,
-        ));
-        norm.series.push(Series::line(
-            format!("{name} model"),
-            pts(&p.force, p.f_ref),
-            c,
-        ));
-        let r: Vec<f64> = p
-            .force_measured
-            .iter()
-            .zip(&p.force)
-            .map(|(y, m)| y - m)
-            .collect();
-        resid
-            .series
-            .push(Series::line(name.clone(), pts(&r, 1.0), c));
-        let from = p.t.iter().position(|&t| t >= p.t_c).unwrap_or(0);
-        let n = p.t.len() - from;
-        if n > 16 {
-            let dt = (p.t[p.t.len() - 1] - p.t[from]) / (n - 1) as f64;
-            let f_max = (0.5 / dt).min(500.0);
-            let df = (1.0 / (n as f64 * dt)).max(0.25) / 2.0;
-            let freqs: Vec<f64> = (1..)
-                .map(|k| k as f64 * df)
-                .take_while(|f| *f <= f_max)
-                .collect();
-            let s = spectrum(&p.t[from..], &r[from..], &freqs);
-            spec.series
-                .push(Series::line(name, freqs.into_iter().zip(s).collect(), c));
-        }
+        draw(&mut f, p, i + 1);
     }
-    if let Some(first) = norm.shades.first_mut() {
+    if let Some(first) = f.norm.shades.first_mut() {
         first.name = band::legend(&norm_all, "");
     }
     let nf = model.metrics.noise_floor.force_n;
-    resid.hlines.push((nf, format!("+ noise floor {nf:.3} N")));
-    resid.hlines.push((-nf, "- noise floor".into()));
+    f.resid
+        .hlines
+        .push((nf, format!("+ noise floor {nf:.3} N")));
+    f.resid.hlines.push((-nf, "- noise floor".into()));
     let mut out = Vec::new();
     for (fig, name) in [
-        (raw, "raw.svg"),
-        (norm, "normalised.svg"),
-        (resid, "residual.svg"),
-        (spec, "spectrum.svg"),
+        (f.raw, "raw.svg"),
+        (f.norm, "normalised.svg"),
+        (f.resid, "residual.svg"),
+        (f.spec, "spectrum.svg"),
     ] {
         let path = out_dir.join(name);
         fig.write(&path)?;
@@ -150,4 +95,93 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     write_atomic(&index, index_html(&title("report"), &out, model).as_bytes())?;
     out.push(index);
     Ok(out)
+}
+
+/// Shade one log's band (`mine`, its samples') on the raw and the normalised figures, in
+/// colour `c`; returns the normalised band (`delta = F / F_ref`).
+fn shade(
+    f: &mut Figures,
+    p: &TransientPrediction,
+    mine: &[Band],
+    name: String,
+    c: usize,
+) -> Vec<Band> {
+    let x = |j: usize| (p.t[j] - p.t_c) / MS;
+    let raw_pts = (0..p.t.len()).map(|j| (x(j), mine[j])).collect();
+    f.raw.shades.push(band::shade(name, raw_pts, MAX_POINTS, c));
+    let scaled = |v: &Band| Band {
+        nominal: v.nominal / p.f_ref,
+        lo: v.lo / p.f_ref,
+        hi: v.hi / p.f_ref,
+        sigma: v.sigma / p.f_ref.abs(),
+    };
+    let norm: Vec<Band> = mine.iter().map(scaled).collect();
+    let norm_pts = (0..p.t.len()).map(|j| (x(j), norm[j])).collect();
+    f.norm
+        .shades
+        .push(band::shade(String::new(), norm_pts, MAX_POINTS, c));
+    norm
+}
+
+/// One log's measured and modelled responses (raw, normalised), its residual and the
+/// residual's spectrum after the edge, in colour `c`.
+fn draw(f: &mut Figures, p: &TransientPrediction, c: usize) {
+    let name = if p.p_t0_gauge.is_finite() {
+        format!("{:.0} kPa", p.p_t0_gauge / KPA)
+    } else {
+        p.path.display().to_string()
+    };
+    let pts = |y: &[f64], scale: f64| {
+        thin(
+            p.t.iter()
+                .zip(y)
+                .map(|(t, y)| ((t - p.t_c) / MS, y / scale))
+                .collect(),
+            MAX_POINTS,
+        )
+    };
+    for (fig, scale) in [(&mut f.raw, 1.0), (&mut f.norm, p.f_ref)] {
+        fig.series.push(Series::dots(
+            format!("{name} measured"),
+            pts(&p.force_measured, scale),
+            c,
+        ));
+        fig.series.push(Series::line(
+            format!("{name} model"),
+            pts(&p.force, scale),
+            c,
+        ));
+    }
+    let r: Vec<f64> = p
+        .force_measured
+        .iter()
+        .zip(&p.force)
+        .map(|(y, m)| y - m)
+        .collect();
+    f.resid
+        .series
+        .push(Series::line(name.clone(), pts(&r, 1.0), c));
+    if let Some(s) = residual_spectrum(p, &r) {
+        f.spec.series.push(Series::line(name, s, c));
+    }
+}
+
+/// The periodogram of the residual `r` after the valve edge, up to 500 Hz or Nyquist, at
+/// half the frequency resolution `1 / T` (0.125 Hz at the finest); none for 16 samples
+/// or fewer.
+fn residual_spectrum(p: &TransientPrediction, r: &[f64]) -> Option<Vec<(f64, f64)>> {
+    let from = p.t.iter().position(|&t| t >= p.t_c).unwrap_or(0);
+    let n = p.t.len() - from;
+    if n <= 16 {
+        return None;
+    }
+    let dt = (p.t[p.t.len() - 1] - p.t[from]) / (n - 1) as f64;
+    let f_max = (0.5 / dt).min(500.0);
+    let df = (1.0 / (n as f64 * dt)).max(0.25) / 2.0;
+    let freqs: Vec<f64> = (1..)
+        .map(|k| k as f64 * df)
+        .take_while(|f| *f <= f_max)
+        .collect();
+    let s = spectrum(&p.t[from..], &r[from..], &freqs);
+    Some(freqs.into_iter().zip(s).collect())
 }

@@ -218,11 +218,23 @@ impl Track<'_> {
     /// level, the median of n samples: 1.25 sigma_d / sqrt(n); a moving line at its end:
     /// 2 sigma_d / sqrt(n)) over the difference of their slopes. A sample within 3.5 of
     /// that is on the corner.
-    fn corner(&self, (ra, rb): (&Run, &Run), (la, lb): ((f64, f64), (f64, f64))) -> (f64, f64, f64) {
+    fn corner(
+        &self,
+        (ra, rb): (&Run, &Run),
+        (la, lb): ((f64, f64), (f64, f64)),
+    ) -> (f64, f64, f64) {
         let t = self.t;
         let ((s0, b0), (s1, b1)) = (la, lb);
-        let lo = if ra.0 == 0 { t[ra.1] } else { t[self.inner(ra).1 - 1] };
-        let hi = if rb.0 == 0 { t[rb.2 - 1] } else { t[self.inner(rb).0] };
+        let lo = if ra.0 == 0 {
+            t[ra.1]
+        } else {
+            t[self.inner(ra).1 - 1]
+        };
+        let hi = if rb.0 == 0 {
+            t[rb.2 - 1]
+        } else {
+            t[self.inner(rb).0]
+        };
         let tc = if (s0 - s1).abs() > 0.0 {
             (b1 - b0) / (s0 - s1)
         } else {

@@ -4,8 +4,8 @@
 //!
 //! The motion they are cut from ([`motion`]) is [`super::motion`]'s.
 
-use crate::fit::stats;
 pub use super::motion::{motion, Motion};
+use crate::fit::stats;
 
 /// One pump stroke: a compression phase and the extension after it.
 #[derive(Debug, Clone, PartialEq)]
