@@ -20,104 +20,7 @@ use crate::Result;
 pub fn render(s: &Source) -> Result<(String, String)> {
     let stem = s.stem();
     let f = &s.file;
-    let (params, handles, body, usage): (Vec<(&str, f64)>, &str, &str, &str) = match &s.model {
-        Evaluator::Pump(PumpModel::Boyle { params: p, d_max }) => {
-            let g = &p.geometry;
-            (
-                vec![
-                    ("p0", p.p0),
-                    ("a1", g.a1),
-                    ("a2", g.a2),
-                    ("l2", g.l2),
-                    ("l1", g.l1),
-                    ("v_c", g.v_c),
-                    ("f_c", p.f_c),
-                    ("c_v", p.c_v),
-                    ("dp_c", p.dp_c),
-                    ("n", p.n),
-                    ("d_max", *d_max),
-                    ("v_max", g.volume(*d_max)),
-                ],
-                "m.force = @(d, d_dot, p) each_(@(a, b, c) boyle_force_(P, a, b, c), d, d_dot, p);\n\
-                 m.dforce_dd = @(d, d_dot, p) each_(@(a, b, c) boyle_dforce_(P, a, b, c), d, d_dot, p);\n",
-                BOYLE_M,
-                "F = m.force(d, d_dot, p_tank_gauge)   pump force, compressive positive, N\n\
-                 g = m.dforce_dd(d, d_dot, p_tank_gauge)   dF/dd, N/m",
-            )
-        }
-        Evaluator::Pump(PumpModel::Stagewise(w)) => {
-            let mut v = vec![("l2", w.l2), ("l1", w.l1)];
-            for (name, x) in ["m1", "b1", "m2", "b2", "c1", "c2", "c3"]
-                .into_iter()
-                .zip(w.closed)
-            {
-                v.push((name, x));
-            }
-            for (name, x) in ["c4", "c5", "c6"].into_iter().zip(w.open) {
-                v.push((name, x));
-            }
-            v.extend([
-                ("f_ext", w.f_ext),
-                ("a1", w.geometry.a1),
-                ("a2", w.geometry.a2),
-                ("d_max", w.d_max),
-                ("d_min", w.d_min),
-            ]);
-            (
-                v,
-                "m.force = @(d, d_dot, p) each_(@(a, b, c) sw_force_(P, a, b, c), d, d_dot, p);\n\
-                 m.dforce_dd = @(d, d_dot, p) each_(@(a, b, c) sw_dforce_(P, a, b, c), d, d_dot, p);\n\
-                 m.knee = @(p) each_(@(a) sw_knee_(P, a), p);\n",
-                STAGEWISE_M,
-                "F = m.force(d, d_dot, p_tank_gauge)   pump force, compressive positive, N\n\
-                 g = m.dforce_dd(d, d_dot, p_tank_gauge)   dF/dd, N/m\n\
-                 d_c = m.knee(p_tank_gauge)   where the valve opens, m (NaN: never)",
-            )
-        }
-        Evaluator::Actuator(a) => (
-            vec![
-                ("v_t", a.v_t),
-                ("v_d", a.v_d),
-                ("area", a.area),
-                ("n", a.n),
-                ("p0", a.p0),
-                ("f_c", a.f_c),
-                ("c_v", a.c_v),
-                ("p_t0_gauge", a.p_t0_gauge),
-            ],
-            "m.force_static = @(d, p) each_(@(a, b) act_force_(P, a, b), d, p);\n\
-             m.dforce_dd = @(d, p) each_(@(a, b) act_dforce_(P, a, b), d, p);\n",
-            ACTUATOR_M,
-            "F = m.force_static(d, p_t0_gauge)   quasi-static actuator force, N\n\
-             g = m.dforce_dd(d, p_t0_gauge)   dF_static/dd, N/m",
-        ),
-        Evaluator::Transient(t) => {
-            let (f_r, zeta_r) = t.line.unwrap_or((0.0, 0.0));
-            (
-                vec![
-                    ("omega_n", t.omega_n),
-                    ("zeta", t.zeta),
-                    ("k3", t.k3),
-                    ("tau_d", t.tau_d),
-                    ("beta", t.beta),
-                    ("p_ref", crate::model::transient::P_REF),
-                    ("line", f64::from(u8::from(t.line.is_some()))),
-                    ("f_r", f_r),
-                    ("zeta_r", zeta_r),
-                ],
-                "m.state_space = @(p) tr_ss_(P, p);\n\
-                 m.discretise = @(p, dt) tr_disc_(P, p, dt);\n\
-                 m.response = @(t, t_c, p) tr_response_(P, t, t_c, p);\n\
-                 m.init = @(p, dt) tr_init_(P, p, dt);\n\
-                 m.step = @(s, u) tr_step_(s, u);\n",
-                TRANSIENT_M,
-                "[A, B, C] = m.state_space(p_t0_gauge)   x' = A x + B u, delta = C x\n\
-                 [Phi, Gamma] = m.discretise(p_t0_gauge, dt)   exact zero-order hold (no delay)\n\
-                 delta = m.response(t, t_c, p_t0_gauge)   valve step at t_c, delay included\n\
-                 s = m.init(p_t0_gauge, dt); [delta, s] = m.step(s, u)   u held one sample, delay included",
-            )
-        }
-    };
+    let (params, handles, body, usage) = parts(&s.model);
     let mut out = format!(
         "function m = {stem}()\n%{} {} model exported by sysid.\n",
         stem.to_ascii_uppercase(),
@@ -150,6 +53,117 @@ pub fn render(s: &Source) -> Result<(String, String)> {
     out += EACH_M;
     out += body;
     Ok((format!("{stem}.m"), out))
+}
+
+/// The parts of a model's MATLAB file: its parameters, the handles `m` holds, the local
+/// functions they call, and the usage lines of the help text.
+type Parts = (
+    Vec<(&'static str, f64)>,
+    &'static str,
+    &'static str,
+    &'static str,
+);
+
+/// [`Parts`] of each kind of model.
+fn parts(model: &Evaluator) -> Parts {
+    match model {
+        Evaluator::Pump(PumpModel::Boyle { params: p, d_max }) => {
+            let g = &p.geometry;
+            (
+            vec![
+                ("p0", p.p0),
+                ("a1", g.a1),
+                ("a2", g.a2),
+                ("l2", g.l2),
+                ("l1", g.l1),
+                ("v_c", g.v_c),
+                ("f_c", p.f_c),
+                ("c_v", p.c_v),
+                ("dp_c", p.dp_c),
+                ("n", p.n),
+                ("d_max", *d_max),
+                ("v_max", g.volume(*d_max)),
+            ],
+            "m.force = @(d, d_dot, p) each_(@(a, b, c) boyle_force_(P, a, b, c), d, d_dot, p);\n\
+             m.dforce_dd = @(d, d_dot, p) each_(@(a, b, c) boyle_dforce_(P, a, b, c), d, d_dot, p);\n",
+            BOYLE_M,
+            "F = m.force(d, d_dot, p_tank_gauge)   pump force, compressive positive, N\n\
+             g = m.dforce_dd(d, d_dot, p_tank_gauge)   dF/dd, N/m",
+        )
+        }
+        Evaluator::Pump(PumpModel::Stagewise(w)) => {
+            let mut v = vec![("l2", w.l2), ("l1", w.l1)];
+            for (name, x) in ["m1", "b1", "m2", "b2", "c1", "c2", "c3"]
+                .into_iter()
+                .zip(w.closed)
+            {
+                v.push((name, x));
+            }
+            for (name, x) in ["c4", "c5", "c6"].into_iter().zip(w.open) {
+                v.push((name, x));
+            }
+            v.extend([
+                ("f_ext", w.f_ext),
+                ("a1", w.geometry.a1),
+                ("a2", w.geometry.a2),
+                ("d_max", w.d_max),
+                ("d_min", w.d_min),
+            ]);
+            (
+                v,
+                "m.force = @(d, d_dot, p) each_(@(a, b, c) sw_force_(P, a, b, c), d, d_dot, p);\n\
+             m.dforce_dd = @(d, d_dot, p) each_(@(a, b, c) sw_dforce_(P, a, b, c), d, d_dot, p);\n\
+             m.knee = @(p) each_(@(a) sw_knee_(P, a), p);\n",
+                STAGEWISE_M,
+                "F = m.force(d, d_dot, p_tank_gauge)   pump force, compressive positive, N\n\
+             g = m.dforce_dd(d, d_dot, p_tank_gauge)   dF/dd, N/m\n\
+             d_c = m.knee(p_tank_gauge)   where the valve opens, m (NaN: never)",
+            )
+        }
+        Evaluator::Actuator(a) => (
+            vec![
+                ("v_t", a.v_t),
+                ("v_d", a.v_d),
+                ("area", a.area),
+                ("n", a.n),
+                ("p0", a.p0),
+                ("f_c", a.f_c),
+                ("c_v", a.c_v),
+                ("p_t0_gauge", a.p_t0_gauge),
+            ],
+            "m.force_static = @(d, p) each_(@(a, b) act_force_(P, a, b), d, p);\n\
+         m.dforce_dd = @(d, p) each_(@(a, b) act_dforce_(P, a, b), d, p);\n",
+            ACTUATOR_M,
+            "F = m.force_static(d, p_t0_gauge)   quasi-static actuator force, N\n\
+         g = m.dforce_dd(d, p_t0_gauge)   dF_static/dd, N/m",
+        ),
+        Evaluator::Transient(t) => {
+            let (f_r, zeta_r) = t.line.unwrap_or((0.0, 0.0));
+            (
+            vec![
+                ("omega_n", t.omega_n),
+                ("zeta", t.zeta),
+                ("k3", t.k3),
+                ("tau_d", t.tau_d),
+                ("beta", t.beta),
+                ("p_ref", crate::model::transient::P_REF),
+                ("line", f64::from(u8::from(t.line.is_some()))),
+                ("f_r", f_r),
+                ("zeta_r", zeta_r),
+            ],
+            "m.state_space = @(p) tr_ss_(P, p);\n\
+             m.discretise = @(p, dt) tr_disc_(P, p, dt);\n\
+             m.response = @(t, t_c, p) tr_response_(P, t, t_c, p);\n\
+             m.init = @(p, dt) tr_init_(P, p, dt);\n\
+             m.step = @(s, u) tr_step_(s, u);\n",
+            TRANSIENT_M,
+            "[A, B, C] = m.state_space(p_t0_gauge)   x' = A x + B u, delta = C x\n\
+             [Phi, Gamma] = m.discretise(p_t0_gauge, dt)   exact zero-order hold (no delay)\n\
+             delta = m.response(t, t_c, p_t0_gauge)   valve step at t_c, delay included\n\
+             s = m.init(p_t0_gauge, dt); [delta, s] = m.step(s, u)   u held one sample, delay included",
+        )
+        }
+    }
 }
 
 const EACH_M: &str = "\
