@@ -179,9 +179,17 @@ impl SynthConfig {
     /// Check the whole config: every effect applies to a simulated kind, has the right
     /// number of values within its bounds; the rig and plans are physical.
     pub fn check(&self) -> Result<()> {
-        let err = |m: String| Err(Error::Data(format!("synth: {m}")));
         super::force_terms::ForceTerms::compile(&self.force_terms)?;
         super::force_terms::ForceTerms::compile_as("--pressure-term", &self.pressure_terms)?;
+        self.check_effects()?;
+        self.truth.check()?;
+        self.check_plans()
+    }
+
+    /// Every effect applies to a simulated kind and has its number of values, each
+    /// within its physical bounds.
+    fn check_effects(&self) -> Result<()> {
+        let err = |m: String| Err(Error::Data(format!("synth: {m}")));
         if self.kinds.is_empty() {
             return err("no kinds to simulate; pick some of pump, actuator, transient".into());
         }
@@ -229,7 +237,12 @@ impl SynthConfig {
                 check_values(*e, *kind, v)?;
             }
         }
-        self.truth.check()?;
+        Ok(())
+    }
+
+    /// The plans of the simulated kinds and the noise levels are physical.
+    fn check_plans(&self) -> Result<()> {
+        let err = |m: String| Err(Error::Data(format!("synth: {m}")));
         let pos = |v: f64| v.is_finite() && v > 0.0;
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         let p = &self.pump;

@@ -169,54 +169,11 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     cfg.check()?;
     cfg.style.check()?;
     let mut logs = Vec::new();
-    let make = |kind: Kind,
-                i: usize,
-                t: Vec<f64>,
-                clean: Channels,
-                p_t0_kpa: f64,
-                speed: f64,
-                rate: f64| {
-        let name = format!("{}_{:02}", kind.name(), i + 1);
-        let path = format!("{}/{name}.csv", kind.subdir());
-        let clean = read_off(&cfg.physics(kind), clean);
-        let mut measured = add_noise(cfg, kind, i, &clean);
-        let first_data_line = files::header_lines(&cfg.style) + 1;
-        cfg.defects
-            .apply((cfg.seed, kind, i), &name, first_data_line, &mut measured);
-        let truth = LogTruth {
-            kind,
-            path: path.clone(),
-            rows: t.len(),
-            sample_hz: rate,
-            p_t0_kpa,
-            speed_mm_s: speed,
-            pump: None,
-            actuator: None,
-            transient: None,
-        };
-        SimLog {
-            kind,
-            name,
-            path,
-            t,
-            measured,
-            clean,
-            first_data_line,
-            truth,
-        }
-    };
     if cfg.kinds.contains(&Kind::Pump) {
         for (i, run) in cfg.pump.runs.iter().enumerate() {
             let (t, ch, tr) = pump::simulate(cfg, run);
-            let mut log = make(
-                Kind::Pump,
-                i,
-                t,
-                ch,
-                run.p_start_kpa,
-                run.speed_mm_s,
-                cfg.pump.sample_hz,
-            );
+            let what = (run.p_start_kpa, run.speed_mm_s, cfg.pump.sample_hz);
+            let mut log = sim_log(cfg, (Kind::Pump, i), t, ch, what);
             log.truth.pump = Some(tr);
             logs.push(log);
         }
@@ -224,15 +181,8 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     if cfg.kinds.contains(&Kind::Actuator) {
         for (i, p) in cfg.actuator.p_t0_kpa.iter().enumerate() {
             let (t, ch, tr) = actuator::simulate(cfg, *p);
-            let mut log = make(
-                Kind::Actuator,
-                i,
-                t,
-                ch,
-                *p,
-                cfg.actuator.speed_mm_s,
-                cfg.actuator.sample_hz,
-            );
+            let what = (*p, cfg.actuator.speed_mm_s, cfg.actuator.sample_hz);
+            let mut log = sim_log(cfg, (Kind::Actuator, i), t, ch, what);
             log.truth.actuator = Some(tr);
             logs.push(log);
         }
@@ -240,11 +190,59 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     if cfg.kinds.contains(&Kind::Transient) {
         for (i, p) in cfg.transient.p_t0_kpa.iter().enumerate() {
             let (t, ch, tr) = transient::simulate(cfg, *p);
-            let mut log = make(Kind::Transient, i, t, ch, *p, 0.0, cfg.transient.sample_hz);
+            let what = (*p, 0.0, cfg.transient.sample_hz);
+            let mut log = sim_log(cfg, (Kind::Transient, i), t, ch, what);
             log.truth.transient = Some(tr);
             logs.push(log);
         }
     }
+    let truth = truth(cfg, &logs);
+    Ok(SimData { logs, truth })
+}
+
+/// Log `i` of `kind` from its clean channels: read by the sensors (their offsets),
+/// noise added, the configured defects hidden, and its truth begun. `(p_t0_kpa,
+/// speed_mm_s, sample_hz)` describe its test.
+fn sim_log(
+    cfg: &SynthConfig,
+    (kind, i): (Kind, usize),
+    t: Vec<f64>,
+    clean: Channels,
+    (p_t0_kpa, speed, rate): (f64, f64, f64),
+) -> SimLog {
+    let name = format!("{}_{:02}", kind.name(), i + 1);
+    let path = format!("{}/{name}.csv", kind.subdir());
+    let clean = read_off(&cfg.physics(kind), clean);
+    let mut measured = add_noise(cfg, kind, i, &clean);
+    let first_data_line = files::header_lines(&cfg.style) + 1;
+    cfg.defects
+        .apply((cfg.seed, kind, i), &name, first_data_line, &mut measured);
+    let truth = LogTruth {
+        kind,
+        path: path.clone(),
+        rows: t.len(),
+        sample_hz: rate,
+        p_t0_kpa,
+        speed_mm_s: speed,
+        pump: None,
+        actuator: None,
+        transient: None,
+    };
+    SimLog {
+        kind,
+        name,
+        path,
+        t,
+        measured,
+        clean,
+        first_data_line,
+        truth,
+    }
+}
+
+/// What `truth.json` records of a simulation: the seed, each kind's effects with their
+/// values, the true and nominal rigs, the noise, the defects and hidden terms, the logs.
+fn truth(cfg: &SynthConfig, logs: &[SimLog]) -> Truth {
     let mut effects = BTreeMap::new();
     for kind in Kind::ALL.into_iter().filter(|k| cfg.kinds.contains(k)) {
         let on = cfg
@@ -266,7 +264,7 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
             .collect();
         effects.insert(kind, on);
     }
-    let truth = Truth {
+    Truth {
         seed: cfg.seed,
         effects,
         rig: cfg.truth.clone(),
@@ -276,8 +274,7 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
         force_terms: cfg.force_terms.clone(),
         pressure_terms: cfg.pressure_terms.clone(),
         logs: logs.iter().map(|l| l.truth.clone()).collect(),
-    };
-    Ok(SimData { logs, truth })
+    }
 }
 
 /// The sensors' readings of the rig's true channels: `load-cell-offset` adds `F_off` to

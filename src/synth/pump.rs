@@ -113,70 +113,73 @@ pub(crate) fn simulate(cfg: &SynthConfig, run: &PumpRun) -> (Vec<f64>, Channels,
     simulate_stepped(cfg, run, 1.0)
 }
 
-/// [`simulate`] with the integration step multiplied by `step` (the step-halving check).
-pub(crate) fn simulate_stepped(
-    cfg: &SynthConfig,
-    run: &PumpRun,
-    step: f64,
-) -> (Vec<f64>, Channels, PumpTruth) {
-    let r = &cfg.truth;
-    let pump = Pump {
-        g: geometry(cfg),
-        p0: r.p0_kpa * KPA,
-        v_t: r.tank_volume_ml * ML,
-        d_max: r.pump_d_max_mm * MM,
-        d_min: r.pump_d_min_mm * MM,
-        ph: cfg.physics(Kind::Pump),
-    };
-    let plan = &cfg.pump;
-    let (p0, d_max, d_min) = (pump.p0, pump.d_max, pump.d_min);
-    let speed = run.speed_mm_s * MM;
-    let stroke_time = (d_max - d_min) / speed;
-    // Steps of at most 1 ms and 0.01 mm of travel: far finer than the dynamics (see the
-    // step-halving test).
-    let h = step * (1e-3f64).min(1e-5 / speed);
-    let tau = pump.ph.tau;
-    let mut rec = Recorder::new(plan.sample_hz, 3);
-    let rec_at = |ts: f64, start: f64| on_corner(ts, start, plan.sample_hz);
-    let mut t = 0.0;
-    let mut p_t = p0 + run.p_start_kpa * KPA;
-    let mut strokes = Vec::new();
-    // a sample: extension, load (the tester's sign: tension +) and the measured tank
-    // pressure, from `with_terms`'s (force, measured tank pressure)
-    let push = |d: f64, (f, pt): (f64, f64)| vec![d - d_max, -f, pt - p0];
-    // the hidden force and pressure terms, from the true state: time, stroke, d, chamber P
-    // (absolute), v and tank P_t (absolute); returns (force N, measured tank P Pa)
-    let terms = super::force_terms::ForceTerms::compile(&cfg.force_terms).unwrap_or_default();
-    let p_terms = super::force_terms::ForceTerms::compile(&cfg.pressure_terms).unwrap_or_default();
-    let with_terms = |f: f64, ts: f64, s: usize, d: f64, p: f64, v: f64, pt: f64| {
-        if terms.is_empty() && p_terms.is_empty() {
-            return (f, pt);
-        }
-        let x =
-            crate::effect_file::vars::sample(d, -v, p - p0, pt - p0, ts, s as f64, pump.g.area(d));
-        (f + terms.at(&x), pt + p_terms.at(&x) * KPA)
-    };
-    let mut reached = false;
-    for s in 0..plan.max_strokes {
-        // rest at the top, chamber at P0, tank leaking
-        let dwell = if s == 0 {
-            plan.lead_s
-        } else {
-            plan.dwell_top_s
-        };
-        let (t0, pt0) = (t, p_t);
-        // the fitters count a stroke from its compression: the rest before it is the last one's
-        let before = s.saturating_sub(1);
-        rec.fill_until(t0 + dwell, |ts| {
-            let pt = decay(pt0, p0, ts - t0, tau);
-            push(d_max, with_terms(0.0, ts, before, d_max, p0, 0.0, pt))
-        });
-        t += dwell;
-        p_t = decay(p_t, p0, dwell, tau);
+/// One run of the pump: what every phase of a stroke needs beside the recorder.
+struct Stroker<'a> {
+    pump: Pump,
+    plan: &'a super::plan::PumpPlan,
+    /// compression speed, m/s
+    speed: f64,
+    /// time of one compression or extension, s
+    stroke_time: f64,
+    /// RK4 step, s
+    h: f64,
+    /// the hidden force terms, N
+    terms: super::force_terms::ForceTerms,
+    /// the hidden tank-pressure terms, kPa
+    p_terms: super::force_terms::ForceTerms,
+}
 
-        // compression: closed until the check valve opens at t_k
-        let (tc, ptc) = (t, p_t);
-        let t_bottom = tc + stroke_time;
+/// What a compression leaves: the knee (when the valve opened), the tank and the chamber
+/// pressures at the bottom, Pa absolute.
+struct Bottom {
+    knee: Option<f64>,
+    p_t: f64,
+    p_chamber: f64,
+}
+
+impl Stroker<'_> {
+    /// One sample at time `ts` of stroke `s`: extension, load (the tester's sign: tension
+    /// +) and the measured tank pressure, from the pump's force at chamber pressure `p`,
+    /// length `d`, compression speed `v` and tank pressure `pt` (Pa absolute), with the
+    /// hidden terms evaluated on that true state.
+    #[allow(clippy::too_many_arguments)]
+    fn sample(&self, f: f64, ts: f64, s: usize, d: f64, p: f64, v: f64, pt: f64) -> Vec<f64> {
+        let (p0, d_max) = (self.pump.p0, self.pump.d_max);
+        let (f, pt) = if self.terms.is_empty() && self.p_terms.is_empty() {
+            (f, pt)
+        } else {
+            let x = crate::effect_file::vars::sample(
+                d,
+                -v,
+                p - p0,
+                pt - p0,
+                ts,
+                s as f64,
+                self.pump.g.area(d),
+            );
+            (f + self.terms.at(&x), pt + self.p_terms.at(&x) * KPA)
+        };
+        vec![d - d_max, -f, pt - p0]
+    }
+
+    /// At rest at `d` from `t0` to `t_end`, the chamber at P0 (no force), the tank leaking
+    /// from `pt0`; samples are labelled stroke `s`.
+    fn rest(&self, rec: &mut Recorder, (t0, t_end): (f64, f64), pt0: f64, d: f64, s: usize) {
+        let (p0, tau) = (self.pump.p0, self.pump.ph.tau);
+        rec.fill_until(t_end, |ts| {
+            let pt = decay(pt0, p0, ts - t0, tau);
+            self.sample(0.0, ts, s, d, p0, 0.0, pt)
+        });
+    }
+
+    /// The compression of stroke `s` from `tc`, the tank at `ptc`: closed until the check
+    /// valve opens at the knee (the closed chamber reaches the leaking tank plus the
+    /// cracking pressure), then chamber and tank together by RK4, stepping onto the area
+    /// kinks.
+    fn compress(&self, rec: &mut Recorder, s: usize, tc: f64, ptc: f64) -> Bottom {
+        let pump = &self.pump;
+        let (p0, d_max, speed, tau) = (pump.p0, pump.d_max, self.speed, pump.ph.tau);
+        let t_bottom = tc + self.stroke_time;
         let d_of = |ts: f64| d_max - speed * (ts - tc);
         let gap = |ts: f64| {
             pump.closed_compression(d_of(ts)) - decay(ptc, p0, ts - tc, tau) - pump.ph.dp_c
@@ -200,85 +203,157 @@ pub(crate) fn simulate_stepped(
             }
             Some(hi)
         };
-        let t_open = knee.unwrap_or(t_bottom);
         // the speed a sample sees: none on the corner where the compression starts
-        let v_c = |at_corner: bool| if at_corner { 0.0 } else { speed };
-        rec.fill_until(t_open, |ts| {
-            let d = d_of(ts);
-            let v = v_c(rec_at(ts, tc));
+        let v_at = |ts: f64| {
+            if on_corner(ts, tc, self.plan.sample_hz) {
+                0.0
+            } else {
+                speed
+            }
+        };
+        rec.fill_until(knee.unwrap_or(t_bottom), |ts| {
+            let (d, v) = (d_of(ts), v_at(ts));
             let (p, pt) = (pump.closed_compression(d), decay(ptc, p0, ts - tc, tau));
-            push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, pt))
+            self.sample(pump.force(p, d, v), ts, s, d, p, v, pt)
         });
+        let Some(tk) = knee else {
+            return Bottom {
+                knee,
+                p_t: decay(ptc, p0, self.stroke_time, tau),
+                p_chamber: pump.closed_compression(pump.d_min),
+            };
+        };
         let kinks = [
             tc + (d_max - pump.g.l1) / speed,
             tc + (d_max - pump.g.l2) / speed,
         ];
-        let p_chamber_bottom;
-        if let Some(tk) = knee {
-            let rate = |ts: f64, y: &[f64; 1]| [pump.open_rate(y[0], d_of(ts), -speed)];
-            let mut cur = (tk, [decay(ptc, p0, tk - tc, tau)]);
-            rec.fill_until(t_bottom, |ts| {
-                cur = (ts, rk4(&rate, cur.0, cur.1, ts, h, &kinks));
-                let d = d_of(ts);
-                let v = v_c(rec_at(ts, tc));
-                let p = cur.1[0] + pump.ph.dp_c;
-                push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, cur.1[0]))
-            });
-            p_t = rk4(&rate, cur.0, cur.1, t_bottom, h, &kinks)[0];
-            p_chamber_bottom = p_t + pump.ph.dp_c;
-        } else {
-            p_t = decay(ptc, p0, stroke_time, tau);
-            p_chamber_bottom = pump.closed_compression(d_min);
+        let rate = |ts: f64, y: &[f64; 1]| [pump.open_rate(y[0], d_of(ts), -speed)];
+        let mut cur = (tk, [decay(ptc, p0, tk - tc, tau)]);
+        rec.fill_until(t_bottom, |ts| {
+            cur = (ts, rk4(&rate, cur.0, cur.1, ts, self.h, &kinks));
+            let (d, v) = (d_of(ts), v_at(ts));
+            let p = cur.1[0] + pump.ph.dp_c;
+            self.sample(pump.force(p, d, v), ts, s, d, p, v, cur.1[0])
+        });
+        let p_t = rk4(&rate, cur.0, cur.1, t_bottom, self.h, &kinks)[0];
+        Bottom {
+            knee,
+            p_t,
+            p_chamber: p_t + pump.ph.dp_c,
         }
-        t = t_bottom;
+    }
 
-        // rest at the bottom: with the valve open the chamber follows the leaking tank
-        let (tb, ptb) = (t, p_t);
-        let p_ch_end;
-        if knee.is_some() {
+    /// The rest at the bottom from `tb`: with the valve open the chamber follows the
+    /// leaking tank (RK4), else it holds its pressure while the tank leaks. Returns the
+    /// tank and the chamber pressures at its end.
+    fn rest_bottom(&self, rec: &mut Recorder, s: usize, tb: f64, bottom: &Bottom) -> (f64, f64) {
+        let pump = &self.pump;
+        let (p0, d_min, tau) = (pump.p0, pump.d_min, pump.ph.tau);
+        let t_end = tb + self.plan.dwell_bottom_s;
+        if bottom.knee.is_some() {
             let rate = |_ts: f64, y: &[f64; 1]| [pump.open_rate(y[0], d_min, 0.0)];
-            let mut cur = (tb, [ptb]);
-            rec.fill_until(tb + plan.dwell_bottom_s, |ts| {
-                cur = (ts, rk4(&rate, cur.0, cur.1, ts, h, &[]));
+            let mut cur = (tb, [bottom.p_t]);
+            rec.fill_until(t_end, |ts| {
+                cur = (ts, rk4(&rate, cur.0, cur.1, ts, self.h, &[]));
                 let p = cur.1[0] + pump.ph.dp_c;
-                let f = with_terms(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, cur.1[0]);
-                push(d_min, f)
+                self.sample(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, cur.1[0])
             });
-            p_t = rk4(&rate, cur.0, cur.1, tb + plan.dwell_bottom_s, h, &[])[0];
-            p_ch_end = p_t + pump.ph.dp_c;
+            let p_t = rk4(&rate, cur.0, cur.1, t_end, self.h, &[])[0];
+            (p_t, p_t + pump.ph.dp_c)
         } else {
-            rec.fill_until(tb + plan.dwell_bottom_s, |ts| {
-                let (p, pt) = (p_chamber_bottom, decay(ptb, p0, ts - tb, tau));
-                push(
-                    d_min,
-                    with_terms(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, pt),
-                )
+            let p = bottom.p_chamber;
+            rec.fill_until(t_end, |ts| {
+                let pt = decay(bottom.p_t, p0, ts - tb, tau);
+                self.sample(pump.force(p, d_min, 0.0), ts, s, d_min, p, 0.0, pt)
             });
-            p_t = decay(ptb, p0, plan.dwell_bottom_s, tau);
-            p_ch_end = p_chamber_bottom;
+            (decay(bottom.p_t, p0, self.plan.dwell_bottom_s, tau), p)
         }
-        t += plan.dwell_bottom_s;
+    }
 
-        // extension: the check valve closes, the chamber gas re-expands down to P0
-        let (te, pte) = (t, p_t);
+    /// The extension from `te`: the check valve closes, the chamber gas re-expands from
+    /// `p_ch_end` down to P0 while the tank leaks from `pte`. Returns the tank pressure at
+    /// its end.
+    fn extend(&self, rec: &mut Recorder, s: usize, te: f64, pte: f64, p_ch_end: f64) -> f64 {
+        let pump = &self.pump;
+        let (p0, d_min, tau) = (pump.p0, pump.d_min, pump.ph.tau);
         let v_bottom = pump.g.volume(d_min);
         let expand = |d: f64| (p_ch_end * (v_bottom / pump.g.volume(d)).powf(pump.ph.n)).max(p0);
-        rec.fill_until(te + stroke_time, |ts| {
-            let d = d_min + speed * (ts - te);
-            let v = if rec_at(ts, te) { 0.0 } else { -speed };
+        rec.fill_until(te + self.stroke_time, |ts| {
+            let d = d_min + self.speed * (ts - te);
+            let v = if on_corner(ts, te, self.plan.sample_hz) {
+                0.0
+            } else {
+                -self.speed
+            };
             let (p, pt) = (expand(d), decay(pte, p0, ts - te, tau));
-            push(d, with_terms(pump.force(p, d, v), ts, s, d, p, v, pt))
+            self.sample(pump.force(p, d, v), ts, s, d, p, v, pt)
         });
-        t += stroke_time;
-        p_t = decay(pte, p0, stroke_time, tau);
+        decay(pte, p0, self.stroke_time, tau)
+    }
+}
+
+/// [`simulate`] with the integration step multiplied by `step` (the step-halving check).
+pub(crate) fn simulate_stepped(
+    cfg: &SynthConfig,
+    run: &PumpRun,
+    step: f64,
+) -> (Vec<f64>, Channels, PumpTruth) {
+    let r = &cfg.truth;
+    let pump = Pump {
+        g: geometry(cfg),
+        p0: r.p0_kpa * KPA,
+        v_t: r.tank_volume_ml * ML,
+        d_max: r.pump_d_max_mm * MM,
+        d_min: r.pump_d_min_mm * MM,
+        ph: cfg.physics(Kind::Pump),
+    };
+    let plan = &cfg.pump;
+    let (p0, d_max, d_min, tau) = (pump.p0, pump.d_max, pump.d_min, pump.ph.tau);
+    let speed = run.speed_mm_s * MM;
+    let compile = super::force_terms::ForceTerms::compile;
+    let sim = Stroker {
+        stroke_time: (d_max - d_min) / speed,
+        // Steps of at most 1 ms and 0.01 mm of travel: far finer than the dynamics (see
+        // the step-halving test).
+        h: step * (1e-3f64).min(1e-5 / speed),
+        speed,
+        plan,
+        terms: compile(&cfg.force_terms).unwrap_or_default(),
+        p_terms: compile(&cfg.pressure_terms).unwrap_or_default(),
+        pump,
+    };
+    let mut rec = Recorder::new(plan.sample_hz, 3);
+    let mut t = 0.0;
+    let mut p_t = p0 + run.p_start_kpa * KPA;
+    let mut strokes = Vec::new();
+    let mut reached = false;
+    for s in 0..plan.max_strokes {
+        // rest at the top, chamber at P0, tank leaking
+        let dwell = if s == 0 {
+            plan.lead_s
+        } else {
+            plan.dwell_top_s
+        };
+        // the fitters count a stroke from its compression: the rest before it is the last one's
+        sim.rest(&mut rec, (t, t + dwell), p_t, d_max, s.saturating_sub(1));
+        t += dwell;
+        p_t = decay(p_t, p0, dwell, tau);
+        let (tc, ptc) = (t, p_t);
+        let bottom = sim.compress(&mut rec, s, tc, ptc);
+        t = tc + sim.stroke_time;
+        let (pte, p_ch_end) = sim.rest_bottom(&mut rec, s, t, &bottom);
+        t += plan.dwell_bottom_s;
+        p_t = sim.extend(&mut rec, s, t, pte, p_ch_end);
+        t += sim.stroke_time;
+        let d_of = |ts: f64| d_max - speed * (ts - tc);
         strokes.push(StrokeTruth {
             t_start_s: tc,
-            t_bottom_s: t_bottom,
+            t_bottom_s: tc + sim.stroke_time,
             t_end_s: t,
             p_tank_start_kpa: (ptc - p0) / KPA,
             p_tank_end_kpa: (p_t - p0) / KPA,
-            knee_d_mm: knee.map(|tk| d_of(tk) / MM),
-            knee_t_s: knee,
+            knee_d_mm: bottom.knee.map(|tk| d_of(tk) / MM),
+            knee_t_s: bottom.knee,
         });
         if p_t - p0 >= plan.target_kpa * KPA {
             reached = true;
@@ -286,14 +361,16 @@ pub(crate) fn simulate_stepped(
         }
     }
     // a last rest at the top, its final sample included
-    let (tl, ptl) = (t, p_t);
     let t_end = t + plan.dwell_top_s.max(1.0 / plan.sample_hz);
     let last = strokes.len().saturating_sub(1);
-    rec.fill_until(t_end + 0.5 / plan.sample_hz, |ts| {
-        let pt = decay(ptl, p0, ts - tl, tau);
-        push(d_max, with_terms(0.0, ts, last, d_max, p0, 0.0, pt))
-    });
-    let p_end = decay(ptl, p0, rec.t.last().copied().unwrap_or(tl) - tl, tau);
+    sim.rest(
+        &mut rec,
+        (t, t_end + 0.5 / plan.sample_hz),
+        p_t,
+        d_max,
+        last,
+    );
+    let p_end = decay(p_t, p0, rec.t.last().copied().unwrap_or(t) - t, tau);
     let mut ch = rec.ch.into_iter();
     let channels = Channels {
         extension: ch.next().unwrap_or_default(),
