@@ -93,6 +93,14 @@ fn base_bounds(kind: Kind, name: &str, m: &ModelFile) -> Option<(f64, f64)> {
 /// ([`check_parameters`]) and its metrics.
 pub fn check_model(path: &Path, m: &ModelFile) -> Vec<Failure> {
     let mut out = check_parameters(path, m);
+    if out.is_empty() {
+        if let Err(what) = build(m) {
+            out.push(Failure {
+                file: path.to_path_buf(),
+                what,
+            });
+        }
+    }
     // fits/<kind>/vNNNN.json: a file in another kind's folder is found by the wrong consumer
     let folder = path
         .parent()
@@ -121,6 +129,35 @@ pub fn check_model(path: &Path, m: &ModelFile) -> Vec<Failure> {
         }
     }
     out
+}
+
+/// Build the model of `m`'s kind from its parameters (as `compare`, `report` and `export`
+/// do): the reason it cannot be built (a parameter its model or effects need is missing, a
+/// model name this sysid does not evaluate), in a sentence.
+fn build(m: &ModelFile) -> std::result::Result<(), String> {
+    let built = match m.kind {
+        Kind::Pump => crate::model::pump::PumpModel::from_model_file(m).map(drop),
+        Kind::Actuator => crate::model::actuator::ActuatorModel::from_model_file(m).map(drop),
+        Kind::Transient => crate::model::transient::TransientModel::from_model_file(m).map(drop),
+    };
+    built.map_err(|e| match e {
+        // the model's own errors name a made-up path (`pump/v0001.json`): the file is the caller's
+        Error::ModelFile { message, .. } => message,
+        e => e.to_string(),
+    })
+}
+
+/// A model file that loads but whose model cannot be built (see [`check_model`]) is bad
+/// input: the error names `path`, what is wrong, and what to do.
+pub fn buildable(path: &Path, m: &ModelFile) -> Result<()> {
+    build(m).map_err(|what| Error::ModelFile {
+        path: path.to_path_buf(),
+        message: format!(
+            "{what}: the file is damaged or edited by hand; restore it, or fit the {} model again (sysid fit-{})",
+            m.kind.name(),
+            m.kind.name()
+        ),
+    })
 }
 
 /// Every parameter finite and inside its physical bounds, `l2 < l1`, a stable transient.

@@ -2,25 +2,16 @@
 //! exits 2 with a message that says what is wrong, a check that failed exits 1, and a
 //! reader that closes stdout early ends the command quietly with 0.
 
-use crate::common::sysid;
+use crate::common::{assert_ok, exited, run_in, sysid};
 use std::io::Read;
 use std::path::Path;
 use std::process::Stdio;
 
-/// Exit code, stdout and stderr of `sysid ARGS` run in `cwd`.
-fn run(args: &[&str], cwd: &Path) -> (i32, String, String) {
-    let out = sysid().args(args).current_dir(cwd).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
+/// `sysid ARGS` in `cwd`, which must exit 0: its stdout.
 fn ok(args: &[&str], cwd: &Path) -> String {
-    let (c, out, err) = run(args, cwd);
-    assert_eq!(c, 0, "{args:?}:\n{out}{err}");
-    out
+    let out = run_in(cwd, args);
+    assert_ok(&out);
+    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 fn edit(path: &Path, to: &Path, f: impl FnOnce(&mut serde_json::Value)) {
@@ -100,6 +91,30 @@ fn setup(dir: &Path) {
     );
     // A kind's folder whose only version is corrupt.
     w("broken/pump/v0001.json", "{ not json");
+    // Model files that load but cannot be evaluated: a parameter gone, a kind changed by hand.
+    edit(
+        &dir.join("fits/pump/v0001.json"),
+        &dir.join("noparam.json"),
+        |v| {
+            v["parameters"].as_object_mut().unwrap().remove("V_t");
+        },
+    );
+    edit(
+        &dir.join("fits/pump/v0001.json"),
+        &dir.join("wrongkind.json"),
+        |v| v["kind"] = "transient".into(),
+    );
+    std::fs::create_dir_all(dir.join("holey/pump")).unwrap();
+    std::fs::copy(dir.join("noparam.json"), dir.join("holey/pump/v0001.json")).unwrap();
+    // A transient model normalised by an actuator model file that is gone: its refit
+    // cannot read what it needs.
+    std::fs::create_dir_all(dir.join("nostatic/transient")).unwrap();
+    edit(
+        &dir.join("fits/transient/v0001.json"),
+        &dir.join("nostatic/transient/v0001.json"),
+        |v| v["extra"]["normalisation"] = "static:gone/v0001.json".into(),
+    );
+    w("afile.txt", "not a folder\n");
 }
 
 /// One bad input: the arguments, the exit code, a fragment the message must hold.
@@ -186,6 +201,12 @@ const ROWS: &[Row] = &[
     ),
     row("fit-pump data --from missing.json", 2, "missing.json"),
     row(
+        "fit-pump data --from noparam.json",
+        2,
+        "noparam.json: a boyle pump model needs parameter `V_t`",
+    ),
+    row("fit-pump data --loss cubic", 2, "unknown loss `cubic`"),
+    row(
         "fit-pump data --exclude-flags nonsense",
         2,
         "unknown flag kind `nonsense`",
@@ -228,11 +249,25 @@ const ROWS: &[Row] = &[
         2,
         "missing.json",
     ),
+    row(
+        "fit-transient data --static corrupt.json",
+        2,
+        "corrupt.json",
+    ),
+    row(
+        "fit-transient data --from wrongkind.json",
+        2,
+        "wrongkind.json",
+    ),
+    row("fit-transient data --loss bogus", 2, "unknown loss `bogus`"),
+    row("fit-transient data --intervals bogus", 2, "--intervals"),
+    row("fit-transient data --out afile.txt", 2, "afile.txt"),
     // report
     row("report missing.json", 2, "missing.json"),
     row("report corrupt.json", 2, "corrupt.json"),
     row("report notamodel.json", 2, "not a sysid model file"),
     row("report orphan.json --out rep", 2, "pass --data DATASET"),
+    row("report wrongkind.json --out rep", 2, "wrongkind.json"),
     row(
         "report fits/pump/v0001.json --data missing --out rep",
         2,
@@ -241,6 +276,7 @@ const ROWS: &[Row] = &[
     // compare
     row("compare fits/pump/v0001.json missing", 2, "missing"),
     row("compare corrupt.json data", 2, "corrupt.json"),
+    row("compare noparam.json data", 2, "noparam.json"),
     row(
         "compare fits/actuator/v0001.json pumponly",
         2,
@@ -259,6 +295,7 @@ const ROWS: &[Row] = &[
     // diagnose
     row("diagnose missing.json data", 2, "missing.json"),
     row("diagnose notamodel.json data", 2, "not a sysid model file"),
+    row("diagnose noparam.json data", 2, "noparam.json"),
     row(
         "diagnose fits/transient/v0001.json pumponly",
         2,
@@ -274,10 +311,16 @@ const ROWS: &[Row] = &[
         "history takes one kind's folder",
     ),
     row("history broken/pump --out rep", 2, "v0001.json"),
+    row(
+        "history holey/pump --out rep",
+        2,
+        "holey/pump/v0001.json: a boyle pump model needs parameter `V_t`",
+    ),
     row("history fits/pump --data missing --out rep", 2, "missing"),
     // plan
     row("plan missing.json", 2, "missing.json"),
     row("plan corrupt.json", 2, "corrupt.json"),
+    row("plan wrongkind.json", 2, "wrongkind.json"),
     row("plan fits/actuator/v0001.json missing", 2, "missing"),
     row(
         "plan fits/actuator/v0001.json pumponly",
@@ -311,6 +354,11 @@ const ROWS: &[Row] = &[
         "limits-bad.toml",
     ),
     row("validate fits --data missing", 2, "missing"),
+    row(
+        "validate nostatic --data data",
+        2,
+        "gone/v0001.json: No such file",
+    ),
     // export
     row(
         "export fits/pump/v0001.json --format fortran --out ex",
@@ -319,6 +367,13 @@ const ROWS: &[Row] = &[
     ),
     row("export missing.json --out ex", 2, "missing.json"),
     row("export corrupt.json --out ex", 2, "corrupt.json"),
+    row("export noparam.json --out ex", 2, "noparam.json"),
+    row("export wrongkind.json --out ex", 2, "wrongkind.json"),
+    row(
+        "export fits/pump/v0001.json --out afile.txt",
+        2,
+        "afile.txt",
+    ),
     row(
         "export notamodel.json --out ex",
         2,
@@ -347,6 +402,7 @@ const ROWS: &[Row] = &[
     // checks that fail, not bad input
     row("validate broken", 1, "FAIL"),
     row("validate unphysical", 1, "outside its physical bounds"),
+    row("validate holey", 1, "needs parameter `V_t`"),
 ];
 
 #[test]
@@ -356,13 +412,8 @@ fn every_bad_input_exits_2_with_a_message_that_says_what() {
     let mut wrong = vec![];
     for r in ROWS {
         let args: Vec<&str> = r.args.split_whitespace().collect();
-        let (code, out, err) = run(&args, dir.path());
-        let text = format!("{out}{err}");
-        if code != r.code || !text.contains(r.says) || text.contains("panicked") {
-            wrong.push(format!(
-                "sysid {}: exit {code} (want {}), want `{}` in:\n{text}",
-                r.args, r.code, r.says
-            ));
+        if let Err(e) = exited(&run_in(dir.path(), &args), r.code, &[r.says]) {
+            wrong.push(format!("sysid {}: {e}", r.args));
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
@@ -370,8 +421,7 @@ fn every_bad_input_exits_2_with_a_message_that_says_what() {
 
 #[test]
 fn every_subcommand_of_the_help_has_a_row() {
-    let (c, help, _) = run(&["--help"], Path::new("."));
-    assert_eq!(c, 0);
+    let help = ok(&["--help"], Path::new("."));
     let commands: Vec<&str> = help
         .lines()
         .skip_while(|l| !l.starts_with("Commands:"))
@@ -462,6 +512,9 @@ fn a_reader_that_closes_stdout_ends_the_command_quietly_with_0() {
         vec!["history", "fits/pump", "--out", "rep"],
         vec!["report", "fits/pump/v0001.json", "--out", "rep"],
         vec!["validate", "fits"],
+        vec!["diagnose", "fits/pump/v0001.json", "data"],
+        vec!["plan", "fits/actuator/v0001.json", "data"],
+        vec!["export", "fits/pump/v0001.json", "--out", "ex"],
     ] {
         let (c, err) = closed_early(&args, d, 0);
         assert_eq!(c, 0, "{args:?}: {err}");

@@ -2,7 +2,7 @@
 //! term the catalogue does not hold (`synth --force-term`), found again through an
 //! `effects.toml`, and the bad inputs of such a file.
 
-use crate::common::{assert_ok, sysid};
+use crate::common::{assert_exit, assert_ok, run_in};
 use std::path::Path;
 
 /// The issue's pressure-dependent seal friction, as an effect file declares it.
@@ -19,7 +19,7 @@ k_p = { unit = "N/kPa", start = 0.0, min = -1.0, max = 1.0 }
 const HIDDEN: &str = "-(0.8 + 0.01*P_c)*sgn(v)";
 
 fn run(args: &[&str], cwd: &Path) -> std::process::Output {
-    sysid().args(args).current_dir(cwd).output().unwrap()
+    run_in(cwd, args)
 }
 
 fn json(args: &[&str], cwd: &Path) -> serde_json::Value {
@@ -130,20 +130,22 @@ fn model_file_with_a_user_effect(dir: &Path, model: &str) {
     assert!(cmp.is_object());
     assert_ok(&run(&["report", model, "--out", "rep"], dir));
     assert_ok(&run(&["history", "f/pump", "--out", "rep"], dir));
-    let ex = run(&["export", model, "--out", "ex"], dir);
-    let err = String::from_utf8_lossy(&ex.stderr);
-    assert_eq!(ex.status.code(), Some(2), "{err}");
-    assert!(err.contains("pressure-friction"), "{err}");
+    assert_exit(
+        &run(&["export", model, "--out", "ex"], dir),
+        2,
+        &["pressure-friction"],
+    );
     // an effect file edited since the fit is not silently refitted with
     std::fs::write(
         dir.join("d/effects.toml"),
         EFFECTS.replace("start = 0.5", "start = 0.6"),
     )
     .unwrap();
-    let out = run(&["validate", "v", "--data", "d"], dir);
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(1), "{text}");
-    assert!(text.contains("effect file has changed"), "{text}");
+    assert_exit(
+        &run(&["validate", "v", "--data", "d"], dir),
+        1,
+        &["effect file has changed"],
+    );
 }
 
 /// The `diagnose --json` candidate called `name`.
@@ -244,12 +246,7 @@ fn diagnose_scores_a_user_effect_as_fit_pump_then_fits_it() {
         ],
         dir,
     );
-    assert_eq!(
-        refused.status.code(),
-        Some(2),
-        "{}",
-        String::from_utf8_lossy(&refused.stderr)
-    );
+    assert_exit(&refused, 2, &[]);
 }
 
 /// The same friction hidden in actuator logs (pushing positive; the actuator extends, so
@@ -389,13 +386,6 @@ fn each_bad_effect_file_exits_2_naming_file_effect_expression_and_position() {
             ],
             dir,
         );
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
-        assert!(
-            err.contains(&format!("{file}{line}"))
-                && err.contains(effect)
-                && err.contains("force = \""),
-            "{name}: {err}"
-        );
+        assert_exit(&out, 2, &[&format!("{file}{line}"), effect, "force = \""]);
     }
 }

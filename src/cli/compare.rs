@@ -42,7 +42,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         TableFormat::of(path)?;
     }
     let _progress = super::progress::show(args.json);
-    let model = ModelFile::load(&args.model_file)?;
+    let model = super::load_model(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
     let (subject, excluded) = super::diagnose::subject_and_excluded(model.kind, &ds)?;
     let e = subject.evaluate(&model, Part::All)?;

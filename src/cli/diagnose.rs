@@ -60,7 +60,7 @@ pub fn subject_and_excluded(
 /// Run `sysid diagnose`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
-    let model = ModelFile::load(&args.model_file)?;
+    let model = super::load_model(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
     let registry = user_registry(&model, &args, &ds)?;
     eprintln!(

@@ -45,8 +45,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let sources = args
         .model_files
         .iter()
-        .map(|p| Source::load(p))
-        .collect::<Result<Vec<_>, _>>()?;
+        .map(|p| {
+            super::load_model(p)?;
+            Ok(Source::load(p)?)
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
     for f in export::export_with(
         &sources,
         &args.out,

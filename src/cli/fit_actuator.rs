@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::Kind;
 use sysid::fit::actuator::{fit_actuator, start_values, ActuatorOptions};
-use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-actuator`.
 #[derive(clap::Args)]
@@ -43,7 +42,11 @@ pub struct Args {
 /// Run `sysid fit-actuator`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
-    let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let parent = args
+        .from
+        .as_ref()
+        .map(|p| super::load_model(p))
+        .transpose()?;
     let user_lineage = parent
         .as_ref()
         .is_some_and(|m| !sysid::effect_file::record::names(m).is_empty());

@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::Kind;
 use sysid::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind, Start};
-use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-pump`.
 #[derive(clap::Args)]
@@ -53,7 +52,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.model
         ))
     })?;
-    let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let parent = args
+        .from
+        .as_ref()
+        .map(|p| super::load_model(p))
+        .transpose()?;
     let user_lineage = parent
         .as_ref()
         .is_some_and(|m| !sysid::effect_file::record::names(m).is_empty());

@@ -8,7 +8,6 @@ use std::process::ExitCode;
 use sysid::dataset::Kind;
 use sysid::fit::actuator::start_values;
 use sysid::fit::transient::{fit_transient, TransientOptions};
-use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-transient`.
 #[derive(clap::Args)]
@@ -45,7 +44,11 @@ pub struct Args {
 /// Run `sysid fit-transient`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
-    let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let parent = args
+        .from
+        .as_ref()
+        .map(|p| super::load_model(p))
+        .transpose()?;
     let effects = super::fit_output::lineage_effects(
         Kind::Transient,
         &args.effects,
@@ -57,7 +60,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let static_model = args
         .static_model
         .as_ref()
-        .map(|p| ModelFile::load(p))
+        .map(|p| super::load_model(p))
         .transpose()?;
     if let Some(m) = &static_model {
         if m.kind != Kind::Actuator {

@@ -36,7 +36,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     let models: Vec<(PathBuf, ModelFile)> = vs
         .into_iter()
-        .map(|(_, p)| ModelFile::load(&p).map(|m| (p, m)))
+        .map(|(_, p)| super::load_model(&p).map(|m| (p, m)))
         .collect::<Result<_, _>>()?;
     let kind = models[0].1.kind;
     if let Some((p, m)) = models.iter().find(|(_, m)| m.kind != kind) {

@@ -57,20 +57,30 @@ pub fn report_error(e: &anyhow::Error) -> ExitCode {
         return ExitCode::SUCCESS;
     }
     eprintln!("error: {e}");
-    for cause in e.chain().skip(1) {
-        eprintln!("  caused by: {cause}");
+    let mut said = e.to_string();
+    for cause in e.chain().skip(1).map(|c| c.to_string()) {
+        // `Error::Io` shows its source already: `x.json: No such file or directory`
+        if !said.ends_with(&cause) {
+            eprintln!("  caused by: {cause}");
+        }
+        said = cause;
     }
-    let bad_input = e.chain().any(|c| {
-        c.downcast_ref::<sysid::Error>()
-            .is_some_and(|s| s.is_bad_input())
-    }) || e
-        .chain()
-        .any(|c| c.downcast_ref::<std::io::Error>().is_some());
-    if bad_input {
+    if is_bad_input(e) {
         ExitCode::from(2)
     } else {
         ExitCode::from(1)
     }
+}
+
+/// Whether `e` is the user's input (exit code 2): a library error that says so, or an I/O
+/// error (a missing file, a folder that cannot be written).
+pub fn is_bad_input(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<sysid::Error>()
+            .is_some_and(|s| s.is_bad_input())
+    }) || e
+        .chain()
+        .any(|c| c.downcast_ref::<std::io::Error>().is_some())
 }
 
 /// Open the data set at `path` and check it holds logs of `kind`; a data set without them
@@ -94,6 +104,14 @@ pub fn open_with(
         .into());
     }
     Ok(ds)
+}
+
+/// Load the model file at `path` and check its model can be built from it: a file that
+/// does not load, or lacks a parameter its model needs, is bad input naming `path`.
+pub fn load_model(path: &std::path::Path) -> anyhow::Result<sysid::modelfile::ModelFile> {
+    let m = sysid::modelfile::ModelFile::load(path)?;
+    sysid::validate::buildable(path, &m)?;
+    Ok(m)
 }
 
 /// Print `value` as pretty JSON on stdout, through [`print`].

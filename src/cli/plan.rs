@@ -66,7 +66,7 @@ fn options(args: &Args, model: &ModelFile) -> anyhow::Result<PlanOptions> {
 
 /// Run `sysid plan`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let model = ModelFile::load(&args.model_file)?;
+    let model = super::load_model(&args.model_file)?;
     let opts = options(&args, &model)?;
     if let Some(p) = &args.plan_out {
         if p.exists() {

@@ -59,7 +59,7 @@ pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
                 .and_then(|v| v.as_str())
                 .and_then(|s| s.strip_prefix("static:"))
             {
-                opts.static_model = Some(ModelFile::load(Path::new(p))?);
+                opts.static_model = Some(super::load_model(Path::new(p))?);
                 opts.static_path = Some(p.into());
             }
             fit_transient(&ds.transient_logs()?, &ds.rig, &opts)?.model_file
@@ -70,6 +70,27 @@ pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
     }
     let subject = super::diagnose::subject(m.kind, &ds)?;
     super::effect_file::fit(subject.as_ref(), base, &user, found.as_ref())
+}
+
+/// Whether the refit stopped on a file it could not read (a log, `rig.toml`, an effect
+/// file or a model file the recorded one names: missing, garbled, or not what it should
+/// be): bad input (exit 2), where data that no longer support the fit are a failed check.
+fn unreadable(e: &anyhow::Error) -> bool {
+    use sysid::Error as E;
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>().is_some()
+            || matches!(
+                c.downcast_ref::<E>(),
+                Some(
+                    E::Io { .. }
+                        | E::Parse { .. }
+                        | E::Row { .. }
+                        | E::File { .. }
+                        | E::Rig { .. }
+                        | E::ModelFile { .. }
+                )
+            )
+    })
 }
 
 fn base(p: &str) -> &str {
@@ -103,6 +124,13 @@ pub fn check_refit(path: &Path, m: &ModelFile, data: &Path) -> anyhow::Result<Ve
     }
     let new = match refit(m, data) {
         Ok(n) => n,
+        Err(e) if unreadable(&e) => {
+            return Err(e.context(format!(
+                "{}: refitting on {}",
+                path.display(),
+                data.display()
+            )))
+        }
         Err(e) => return Ok(vec![fail(format!("the refit failed: {e}"))]),
     };
     let mut out = vec![];

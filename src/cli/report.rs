@@ -21,7 +21,7 @@ pub struct Args {
 
 /// Run `sysid report`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let model = ModelFile::load(&args.model_file)?;
+    let model = super::load_model(&args.model_file)?;
     let data = match &args.data {
         Some(d) => d.clone(),
         None => recorded_dataset(&model).ok_or_else(|| {
@@ -47,7 +47,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .map(PathBuf::from)
         .filter(|p| p.is_file())
     {
-        let parent = ModelFile::load(&parent_path)?;
+        let parent = super::load_model(&parent_path)?;
         let subject = super::diagnose::subject(model.kind, &ds)?;
         let (me, them) = (
             subject.evaluate(&model, Part::All)?,
