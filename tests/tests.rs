@@ -4,6 +4,7 @@ mod absolute;
 mod actuator;
 mod band;
 mod bounds;
+mod catalogue;
 mod cli_exit;
 mod common;
 mod custom_effect;

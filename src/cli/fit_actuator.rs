@@ -12,16 +12,17 @@ use sysid::fit::actuator::{fit_actuator, start_values, ActuatorOptions};
 pub struct Args {
     /// the data set (a folder with rig.toml), or its instron/actuator folder
     pub path: PathBuf,
-    /// effects to add, NAME,... (seal-friction, viscous-friction, dead-volume, polytropic, leak,
-    /// load-cell-offset)
-    #[arg(long, value_name = "LIST", default_value = "")]
+    /// effects to add, NAME,... (--help lists the catalogue's)
+    #[arg(long, value_name = "LIST", default_value = "",
+          long_help = super::catalogue::effects_help("effects to add, NAME,...", Kind::Actuator))]
     pub effects: String,
     /// start from this model file's parameters, keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
     /// add this effect to the parent's (`--from`) or to `--effects` (repeatable): a
     /// catalogue effect or a user effect of the effect file
-    #[arg(long, value_name = "NAME")]
+    #[arg(long, value_name = "NAME",
+          long_help = super::catalogue::effects_help(super::fit_pump::ADD_LEAD, Kind::Actuator))]
     pub add: Vec<String>,
     #[command(flatten)]
     pub effect_file: super::effect_file::EffectFileArg,

@@ -7,6 +7,9 @@ use std::process::ExitCode;
 use sysid::dataset::Kind;
 use sysid::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind, Start};
 
+/// The long help's lead of `--add` on the fit commands that take user effects.
+pub const ADD_LEAD: &str = "add this effect to the parent's (`--from`) or to `--effects` (repeatable): a catalogue effect, or a user effect of the effect file (--effect-file)";
+
 /// Arguments of `sysid fit-pump`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -15,16 +18,17 @@ pub struct Args {
     /// which model: `boyle` (PHYSICS.md section 3) or `stagewise` (the paper's eq. 4)
     #[arg(long, default_value = "boyle")]
     pub model: String,
-    /// effects to add to the boyle model, NAME,... (seal-friction, viscous-friction,
-    /// dead-volume, valve-cracking, polytropic, leak, load-cell-offset)
-    #[arg(long, value_name = "LIST", default_value = "")]
+    /// effects to add to the boyle model, NAME,... (--help lists the catalogue's)
+    #[arg(long, value_name = "LIST", default_value = "",
+          long_help = super::catalogue::effects_help("effects to add to the boyle model, NAME,...", Kind::Pump))]
     pub effects: String,
     /// start from this model file's parameters, keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
     /// add this effect to the parent's (`--from`) or to `--effects` (repeatable): a
     /// catalogue effect or a user effect of the effect file
-    #[arg(long, value_name = "NAME")]
+    #[arg(long, value_name = "NAME",
+          long_help = super::catalogue::effects_help(ADD_LEAD, Kind::Pump))]
     pub add: Vec<String>,
     #[command(flatten)]
     pub effect_file: super::effect_file::EffectFileArg,

@@ -14,9 +14,9 @@ use sysid::fit::transient::{fit_transient, TransientOptions};
 pub struct Args {
     /// the data set (a folder with rig.toml), or its transient folder
     pub path: PathBuf,
-    /// effects to add, NAME,... (valve-delay, pressure-dependence, line-resonance,
-    /// load-cell-offset)
-    #[arg(long, value_name = "LIST", default_value = "")]
+    /// effects to add, NAME,... (--help lists the catalogue's)
+    #[arg(long, value_name = "LIST", default_value = "",
+          long_help = super::catalogue::effects_help("effects to add, NAME,...", Kind::Transient))]
     pub effects: String,
     /// normalise each log by F_static(d_hold) of this actuator model file instead of its plateau
     #[arg(long = "static", value_name = "MODEL_FILE")]
@@ -25,7 +25,8 @@ pub struct Args {
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
     /// add this effect to the parent's (`--from`) or to `--effects` (repeatable)
-    #[arg(long, value_name = "NAME")]
+    #[arg(long, value_name = "NAME",
+          long_help = super::catalogue::effects_help("add this effect to the parent's (`--from`) or to `--effects` (repeatable)", Kind::Transient))]
     pub add: Vec<String>,
     /// where model files go (`OUT/transient/vNNNN.json`)
     #[arg(long, default_value = "fits")]

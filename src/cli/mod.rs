@@ -1,5 +1,6 @@
 //! The subcommands, one file each. Each has `Args` (clap) and `run`.
 
+pub mod catalogue;
 pub mod compare;
 pub mod diagnose;
 pub mod effect_file;

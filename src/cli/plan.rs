@@ -28,7 +28,9 @@ pub struct Args {
     #[arg(long, value_name = "C", default_value = "d-optimal")]
     pub criterion: String,
     /// effects still in question, NAME,... : simulated at the catalogue's nominal magnitude
-    #[arg(long, value_name = "LIST")]
+    /// (--help lists the catalogue)
+    #[arg(long, value_name = "LIST",
+          long_help = super::catalogue::all_effects_help("effects still in question, NAME,... of the model file's kind: simulated at the catalogue's nominal magnitude"))]
     pub effects: Option<String>,
     /// write the best test as a test plan `sysid synth --plan` reads (a new file)
     #[arg(long, value_name = "FILE")]

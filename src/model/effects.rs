@@ -102,6 +102,23 @@ impl Effect {
         }
     }
 
+    /// What the effect is, in one line (PHYSICS.md section 6): what `--help` lists beside
+    /// the name.
+    pub fn meaning(self) -> &'static str {
+        match self {
+            Effect::SealFriction => "Coulomb seal friction, F_c sgn(v)",
+            Effect::ViscousFriction => "viscous friction, c_v v",
+            Effect::DeadVolume => "gas volume the piston never sweeps",
+            Effect::ValveCracking => "check valve opens at P_t + dP_c, not at P_t",
+            Effect::Polytropic => "polytropic gas, P V^n = const (n = 1 is Boyle's law)",
+            Effect::Leak => "tank leak to ambient, time constant tau",
+            Effect::ValveDelay => "delay tau_d from the valve command to the force",
+            Effect::PressureDependence => "natural frequency ~ (P_t0,gauge / 200 kPa)^beta",
+            Effect::LineResonance => "pneumatic line resonance, 2nd-order at f_r, zeta_r",
+            Effect::LoadCellOffset => "sensor offsets, a tare error of the readings",
+        }
+    }
+
     /// Look an effect up by its stable name.
     pub fn from_name(name: &str) -> Option<Effect> {
         Effect::ALL.into_iter().find(|e| e.name() == name.trim())

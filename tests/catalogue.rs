@@ -1,0 +1,82 @@
+//! The effect catalogue is one list (issue 11): the model-file schema's effect names and
+//! every `--help` that takes effect names come from `Effect::ALL`, so a new row cannot be
+//! forgotten in either.
+
+use crate::common::{assert_ok, run_in};
+use std::path::Path;
+use sysid::dataset::Kind;
+use sysid::model::Effect;
+
+fn schema() -> serde_json::Value {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("schema/model-file.v1.schema.json");
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// The strings of the schema's `enum` at `pointer`.
+fn names(schema: &serde_json::Value, pointer: &str) -> Vec<String> {
+    schema
+        .pointer(pointer)
+        .and_then(|v| v.as_array())
+        .unwrap_or_else(|| panic!("the schema has no enum at {pointer}"))
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn the_schemas_effects_and_kinds_are_the_catalogues_in_its_order() {
+    let s = schema();
+    let effects: Vec<&str> = Effect::ALL.iter().map(|e| e.name()).collect();
+    assert_eq!(names(&s, "/properties/effects/items/enum"), effects);
+    let kinds: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
+    assert_eq!(names(&s, "/properties/kind/enum"), kinds);
+}
+
+/// `sysid ARGS --help`.
+fn help(args: &[&str]) -> String {
+    let mut args = args.to_vec();
+    args.push("--help");
+    let out = run_in(Path::new("."), &args);
+    assert_ok(&out);
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Whether `help` has the effect's name followed by its one-line meaning (clap wraps
+/// long lines, so runs of white space count as one space).
+fn lists(help: &str, e: Effect) -> bool {
+    let flat = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
+    flat(help).contains(&flat(&format!("{} {}", e.name(), e.meaning())))
+}
+
+#[test]
+fn the_help_of_every_flag_that_takes_effects_lists_the_catalogue() {
+    for (command, kind) in [
+        ("fit-pump", Kind::Pump),
+        ("fit-actuator", Kind::Actuator),
+        ("fit-transient", Kind::Transient),
+    ] {
+        let h = help(&[command]);
+        for e in Effect::ALL {
+            if e.applies_to(kind) {
+                assert!(lists(&h, e), "`sysid {command} --help` lacks {e:?}:\n{h}");
+                for p in e.params(kind) {
+                    assert!(h.contains(p.name), "{command}: {e:?} without {}", p.name);
+                }
+            } else {
+                // another kind's effect is not offered
+                assert!(
+                    !h.contains(e.name()),
+                    "`sysid {command} --help` offers {e:?}"
+                );
+            }
+        }
+    }
+    let plan = help(&["plan"]);
+    for e in Effect::ALL {
+        assert!(lists(&plan, e), "`sysid plan --help` lacks {e:?}:\n{plan}");
+    }
+    let synth = help(&["synth"]);
+    for e in Effect::ALL {
+        assert!(synth.contains(e.name()), "`sysid synth --help` lacks {e:?}");
+    }
+}
