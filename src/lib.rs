@@ -12,7 +12,8 @@
 //! (a folder of logs, typed per test, flagged rows left out) -> [`segment`] (motion
 //! between samples, strokes, valve edges) ->
 //! [`model`] (the paper's and PHYSICS.md's models and their effects) -> [`fit`]
-//! (least squares and statistics) -> [`modelfile`] (versioned JSON) -> [`report`] (SVG).
+//! (least squares) -> [`modelfile`] (versioned JSON) -> [`report`] (SVG).
+//! [`stats`] (medians, noise floors, RMSE, BIC, covariance) sits below them all.
 //! [`synth`] simulates the rig, with every effect of PHYSICS.md section 6.
 //! [`progress`] lets the caller watch long work (fits, diagnoses, large reads); the
 //! library itself never prints.
@@ -40,6 +41,7 @@ pub mod progress;
 pub mod report;
 pub mod rig;
 pub mod segment;
+pub mod stats;
 pub mod synth;
 pub mod units;
 pub mod validate;

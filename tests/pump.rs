@@ -304,7 +304,7 @@ fn the_evaluator_reproduces_the_fit_for_both_models() {
             .zip(&logs)
             .flat_map(|(p, l)| p.force.iter().zip(&l.force).map(|(a, b)| a - b))
             .collect();
-        let rmse = sysid::fit::stats::rmse(&r);
+        let rmse = sysid::stats::rmse(&r);
         assert!(
             (rmse - fit.metrics.rmse.force_n).abs() < 1e-6 * (1.0 + rmse),
             "{model:?}: {rmse} vs {:?}",

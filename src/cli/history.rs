@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::Dataset;
 use sysid::diagnose::Part;
-use sysid::fit::stats;
 use sysid::modelfile::{versions, ModelFile};
 use sysid::report::history::{write_waterfall, Rung};
+use sysid::stats;
 
 /// Arguments of `sysid history`.
 #[derive(clap::Args)]

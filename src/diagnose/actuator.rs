@@ -5,10 +5,10 @@ use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::actuator::{fit_actuator, predict_actuator, start_values, ActuatorOptions};
-use crate::fit::stats;
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
+use crate::stats;
 use crate::units::{KPA, MM};
 use crate::Result;
 

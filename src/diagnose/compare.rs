@@ -3,7 +3,7 @@
 //! against the noise floor.
 
 use super::subject::Evaluation;
-use crate::fit::stats;
+use crate::stats;
 
 /// Figures of one group of samples (a file, or a regime within all files).
 #[derive(Debug, Clone, serde::Serialize)]

@@ -6,10 +6,10 @@ use super::custom::{fit_custom, param_table, terms, CustomEffect, Registry};
 use super::evidence::evidence;
 use super::residuals::{self, Peak, Whiteness};
 use super::subject::{Evaluation, Part, Subject};
-use crate::fit::stats;
 use crate::model::Effect;
 use crate::modelfile::{Channels, ModelFile, ParamOwned};
 use crate::progress;
+use crate::stats;
 use crate::Result;
 use std::collections::BTreeMap;
 

@@ -10,7 +10,7 @@
 //! one sample in a thousand data sets).
 
 use super::subject::Evaluation;
-use crate::fit::stats;
+use crate::stats;
 
 /// Samples on each side whose median a sample is compared with.
 const HALF: usize = 3;

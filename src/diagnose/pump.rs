@@ -7,13 +7,13 @@ use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::pump::{fit_pump, predict, PumpFitOptions, PumpModelKind, Start};
-use crate::fit::stats;
 use crate::model::pump::evaluate::{boyle_params, stagewise_params};
 use crate::model::pump::{BoyleParams, Geometry, Regime};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::segment::strokes;
+use crate::stats;
 use crate::units::{KPA, MM};
 use crate::{Error, Result};
 

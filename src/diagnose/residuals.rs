@@ -139,7 +139,7 @@ pub fn periodogram(r: &[f64], dt: f64, f_min: f64, n_freq: usize) -> Vec<(f64, f
 /// strongest first.
 pub fn peaks(spectrum: &[(f64, f64)], min_prominence: f64) -> Vec<Peak> {
     let powers: Vec<f64> = spectrum.iter().map(|p| p.1).collect();
-    let med = crate::fit::stats::median(&powers);
+    let med = crate::stats::median(&powers);
     if !(med > 0.0) {
         return vec![];
     }

@@ -21,7 +21,8 @@ pub mod terms;
 
 use super::engine::AT_FLOOR;
 use super::subject::Evaluation;
-use crate::fit::{linear, stats};
+use crate::fit::linear;
+use crate::stats;
 use terms::Term;
 
 /// A term must explain this share of its channel's excess error to be claimed.

@@ -4,11 +4,11 @@ use super::actuator::split;
 use super::evidence::var;
 use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{Kind, TransientLog};
-use crate::fit::stats;
 use crate::fit::transient::{fit_transient, predict_transient, TransientOptions};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
+use crate::stats;
 use crate::units::KPA;
 use crate::Result;
 

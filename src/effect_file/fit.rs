@@ -5,8 +5,8 @@ use super::custom::Sum;
 use super::{record, EffectFile, UserEffect};
 use crate::diagnose::custom::{fit_custom, param_table, CustomEffect};
 use crate::diagnose::{Evaluation, Part, Subject};
-use crate::fit::stats;
 use crate::modelfile::{Channels, Metrics, ModelFile, RegimeSummary};
+use crate::stats;
 use crate::{Error, Result};
 
 /// Fit `effects` (from `file`, recorded as `label`) beside `base`, a model fitted with

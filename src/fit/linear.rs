@@ -38,7 +38,7 @@ pub fn lstsq(rows: &[Vec<f64>], b: &[f64]) -> Result<LinearFit> {
         .collect();
     let chi2: f64 = residuals.iter().map(|r| r * r).sum();
     let jac = nalgebra::DMatrix::from_fn(n, k, |i, j| rows[i][j]);
-    let covariance = super::stats::covariance_from_jacobian(&jac, chi2);
+    let covariance = crate::stats::covariance_from_jacobian(&jac, chi2);
     Ok(LinearFit {
         coef,
         covariance,

@@ -1,13 +1,12 @@
 //! Fitting: linear least squares through faer, nonlinear least squares through a
-//! Levenberg-Marquardt solver, and the statistics every fit reports (covariance,
-//! standard errors, BIC, noise floors).
+//! Levenberg-Marquardt solver; the statistics every fit reports (covariance, standard
+//! errors, BIC, noise floors) are [`crate::stats`].
 
 pub mod linear;
 pub mod nonlinear;
 pub mod profile;
 pub mod pump;
 pub mod robust;
-pub mod stats;
 pub mod uncertainty;
 
 pub use nonlinear::{solve, Problem, SolveOptions};
@@ -36,7 +35,7 @@ pub struct FitResult {
 impl FitResult {
     /// The correlation matrix `C_ij / sqrt(C_ii C_jj)`.
     pub fn correlation(&self) -> Vec<Vec<f64>> {
-        stats::correlation(&self.covariance)
+        crate::stats::correlation(&self.covariance)
     }
 }
 pub mod actuator;

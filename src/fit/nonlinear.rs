@@ -301,7 +301,7 @@ fn solve_squares<P: Problem + ?Sized>(
         .jacobian(&x)
         .or_else(|| numeric_jacobian(problem, &x, opts.fd_step));
     let covariance = match &jac {
-        Some(j) => super::stats::covariance_from_jacobian(j, chi2),
+        Some(j) => crate::stats::covariance_from_jacobian(j, chi2),
         None => vec![vec![f64::NAN; k]; k],
     };
     let stderr = (0..k).map(|i| covariance[i][i].max(0.0).sqrt()).collect();

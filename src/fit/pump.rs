@@ -195,7 +195,7 @@ impl PumpFit {
         let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
         m.extra = serde_json::json!({
             "strokes": self.strokes,
-            "correlation": crate::fit::stats::correlation(&self.covariance),
+            "correlation": crate::stats::correlation(&self.covariance),
             "correlation_names": names,
             "d_min_mm": self.d_min / crate::units::MM,
         });

@@ -196,7 +196,7 @@ pub fn confounded(mf: &ModelFile) -> Vec<Confounding> {
 /// The correlation matrix and the confounded pairs of `mf.covariance`.
 fn summarise(mf: &ModelFile) -> Uncertainty {
     let names = mf.covariance.names.clone();
-    let matrix = super::stats::correlation(&mf.covariance.matrix);
+    let matrix = crate::stats::correlation(&mf.covariance.matrix);
     let mut confounded = Vec::new();
     for i in 0..names.len() {
         for j in i + 1..names.len() {

@@ -7,7 +7,7 @@
 
 use super::test::TestPlan;
 use crate::dataset::{Dataset, Kind};
-use crate::fit::stats;
+use crate::stats;
 use crate::synth::{ActuatorPlan, PumpPlan, PumpRun, TransientPlan};
 use crate::units::{KPA, MM};
 use crate::Result;

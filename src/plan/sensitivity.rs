@@ -18,10 +18,10 @@
 use super::test::TestPlan;
 use crate::dataset::{ActuatorLog, Kind, PumpLog, TransientLog};
 use crate::fit::actuator::predict_actuator;
-use crate::fit::stats;
 use crate::fit::transient::predict_transient;
 use crate::model::Effect;
 use crate::modelfile::{ModelFile, ParamOwned};
+use crate::stats;
 use crate::synth::{simulate, SynthConfig};
 use crate::units::KPA;
 use crate::{Error, Result};

@@ -3,7 +3,7 @@
 
 use super::figure::{thin, Figure, Series};
 use crate::diagnose::Evaluation;
-use crate::fit::stats;
+use crate::stats;
 use crate::Result;
 use std::path::{Path, PathBuf};
 

@@ -8,7 +8,7 @@
 //! samples either side are intersected, so each sample falls on the right side of it and
 //! the turning length is known even when it lies between samples.
 
-use crate::fit::stats;
+use crate::stats;
 
 /// Half-width of the local slope window, samples.
 const HALF_WINDOW: usize = 3;

@@ -13,7 +13,6 @@ pub(crate) use output::{data_refs, summary};
 pub use output::{force_noise_floor, predict_actuator, start_values};
 use output::{metrics, prediction};
 
-use super::stats;
 use super::{FitResult, Problem, SolveOptions};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::model::actuator::{ActuatorModel, Motion};
@@ -22,6 +21,7 @@ use crate::model::Effect;
 use crate::modelfile::{Covariance, ModelFile, ParamOwned};
 use crate::rig::Rig;
 use crate::segment::valve::{valve_edge, ValveEdge};
+use crate::stats;
 use crate::units::{KPA, ML, MM, NS_PER_MM};
 use crate::{Error, Result};
 use std::collections::BTreeMap;

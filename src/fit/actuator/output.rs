@@ -4,10 +4,11 @@
 use super::{prepare, pressure_regime, ActuatorPrediction, Prepared};
 use crate::dataset::ActuatorLog;
 use crate::effect_file::{record, vars};
-use crate::fit::{stats, FitResult};
+use crate::fit::FitResult;
 use crate::model::actuator::ActuatorModel;
 use crate::model::offset::SensorOffset;
 use crate::modelfile::{Channels, DataRef, Metrics, ModelFile, RegimeSummary};
+use crate::stats;
 use crate::units::KPA;
 use crate::Result;
 use std::collections::BTreeMap;

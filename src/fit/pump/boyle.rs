@@ -14,12 +14,13 @@
 use super::prepare::{noise_floors, stroke_infos, Prepared};
 use super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind, PumpPrediction};
 use crate::dataset::Kind;
-use crate::fit::{self, stats, Problem, SolveOptions};
+use crate::fit::{self, Problem, SolveOptions};
 use crate::model::offset::SensorOffset;
 use crate::model::pump::{BoyleParams, Geometry};
 use crate::model::Effect;
 use crate::modelfile::{Metrics, ModelFile};
 use crate::rig::Rig;
+use crate::stats;
 use crate::units::{KPA, ML, MM, NS_PER_MM};
 use crate::{Error, Result};
 

@@ -1,10 +1,10 @@
 //! Logs made ready for the pump fits: motion, strokes, starting pressures, checks.
 
 use crate::dataset::PumpLog;
-use crate::fit::stats;
 use crate::model::pump::Geometry;
 use crate::rig::Rig;
 use crate::segment::strokes::{self, Motion, Stroke};
+use crate::stats;
 use crate::units::{KPA, MM};
 use crate::{Error, Result};
 use std::path::PathBuf;

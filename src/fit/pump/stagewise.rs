@@ -14,11 +14,12 @@
 
 use super::prepare::{noise_floors, stroke_infos, Prepared};
 use super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind, PumpPrediction};
-use crate::fit::{linear, stats};
+use crate::fit::linear;
 use crate::model::pump::{Geometry, Regime, Stagewise};
 use crate::modelfile::{Channels, Metrics, ModelFile};
 use crate::rig::Rig;
 use crate::segment::strokes;
+use crate::stats;
 use crate::units::{KPA, MM};
 use crate::{Error, Result};
 

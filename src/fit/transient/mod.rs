@@ -21,7 +21,6 @@ use output::model_file;
 pub use output::predict_transient;
 pub use start::spectrum;
 
-use super::stats;
 use super::{FitResult, Problem, SolveOptions};
 use crate::dataset::{Kind, TransientLog};
 use crate::model::actuator::ActuatorModel;
@@ -30,6 +29,7 @@ use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::segment::valve::{valve_edge, ValveEdge};
+use crate::stats;
 use crate::units::MS;
 use crate::{Error, Result};
 use std::collections::BTreeMap;

@@ -5,12 +5,13 @@
 use super::{prediction, prepare, Layout, Prepared, TransientOptions, TransientPrediction};
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::actuator::{data_refs, summary};
-use crate::fit::{stats, FitResult};
+use crate::fit::FitResult;
 use crate::model::transient::TransientModel;
 use crate::model::Effect;
 use crate::modelfile::{Channels, Covariance, Metrics, ModelFile, ParamOwned};
 use crate::rig::Rig;
 use crate::segment::valve::valve_edge;
+use crate::stats;
 use crate::units::KPA;
 use crate::Result;
 use std::collections::BTreeMap;

@@ -92,7 +92,7 @@ fn shape(p: &Prepared<'_>) -> Option<Shape> {
 }
 
 fn median(v: &mut [f64]) -> f64 {
-    crate::fit::stats::median(v)
+    crate::stats::median(v)
 }
 
 /// The start vector in the fit's internal layout.
