@@ -187,6 +187,11 @@ const ROWS: &[Row] = &[
         "expected `boyle` or `stagewise`",
     ),
     row("fit-pump data --effects bogus", 2, "bogus"),
+    row(
+        "fit-pump data --model stagewise --effects seal-friction",
+        2,
+        "--model stagewise takes no catalogue effects",
+    ),
     row("fit-pump data --add valve-delay", 2, "--add"),
     row(
         "fit-pump data --from fits/actuator/v0001.json",

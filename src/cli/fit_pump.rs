@@ -77,6 +77,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (add, user_add) = super::effect_file::split_add(Kind::Pump, &args.add, found.as_ref())?;
     let effects =
         super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &add)?;
+    if model == PumpModelKind::Stagewise && !effects.is_empty() {
+        let names: Vec<&str> = effects.iter().map(|e| e.name()).collect();
+        return Err(super::bad(format!(
+            "--model stagewise takes no catalogue effects (it is the paper's polynomials), and --effects, --add or --from's model ask for {}; use --model boyle, or leave the effects out",
+            names.join(", ")
+        )));
+    }
     let user = super::effect_file::lineage(parent.as_ref(), &user_add, found.as_ref())?;
     let ds = match ds {
         Some(ds) => ds,
