@@ -154,6 +154,21 @@ const ROWS: &[Row] = &[
         "use gauge or absolute",
     ),
     row("synth out-a --ambient=-3", 2, "--ambient"),
+    row(
+        "synth out-hz --instron-hz 0",
+        2,
+        "--instron-hz: expected a rate",
+    ),
+    row(
+        "synth out-v --pump-speeds 0,5",
+        2,
+        "--pump-speeds: expected speeds",
+    ),
+    row(
+        "synth out-tp --transient-pressures 0",
+        2,
+        "--transient-pressures: expected gauge pressures above 0 kPa",
+    ),
     row("synth out-ft --force-term 2*q", 2, "--force-term"),
     row("synth out-fs --force-term (d", 2, "syntax error"),
     row(

@@ -5,13 +5,11 @@ use anyhow::Context;
 use std::process::ExitCode;
 use sysid::dataset::Kind;
 use sysid::model::effects::Effect;
-use sysid::synth::{
-    self, Delimiter, SynthConfig, TextEncoding, WriteOptions, WriterStyle, RIG_KEYS,
-};
+use sysid::synth::{self, Delimiter, SynthConfig, TextEncoding, WriteOptions, WriterStyle};
 
 /// Arguments of `sysid synth`.
 #[derive(clap::Args)]
-#[command(after_long_help = help_tail(), after_help = "Run with --help for the effect names, their units and the rig keys.")]
+#[command(after_long_help = super::catalogue::synth_help_tail(), after_help = "Run with --help for the effect names, their units and the rig keys.")]
 pub struct Args {
     /// the data-set folder to write (rig.toml, instron/pump, instron/actuator, transient, truth.json)
     pub out: std::path::PathBuf,
@@ -165,62 +163,6 @@ fn style(args: &Args) -> anyhow::Result<WriterStyle> {
     Ok(style)
 }
 
-fn help_tail() -> String {
-    let mut s =
-        String::from("Effects (PHYSICS.md section 6): NAME=VALUE, units and nominal magnitudes:\n");
-    for e in Effect::ALL {
-        let kinds: Vec<Kind> = Kind::ALL.into_iter().filter(|k| e.applies_to(*k)).collect();
-        let specs = e.params(kinds[0]);
-        let params: Vec<String> = (0..specs.len())
-            .map(|i| {
-                // a kind may take fewer values (load-cell-offset: no P_off on transients)
-                let mut names: Vec<&str> = kinds
-                    .iter()
-                    .filter_map(|k| e.params(*k).get(i))
-                    .map(|p| p.name)
-                    .collect();
-                names.dedup();
-                let unit = if specs[i].unit.is_empty() {
-                    String::new()
-                } else {
-                    format!(" [{}]", specs[i].unit)
-                };
-                format!("{}{unit}", names.join("|"))
-            })
-            .collect();
-        let mut nominal: Vec<String> = kinds
-            .iter()
-            .map(|k| {
-                e.params(*k)
-                    .iter()
-                    .map(|p| p.nominal.to_string())
-                    .collect::<Vec<_>>()
-                    .join(":")
-            })
-            .collect();
-        nominal.dedup();
-        let kinds: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
-        s += &format!(
-            "  {:<20} {:<22} {:<16} {}\n",
-            e.name(),
-            params.join(", "),
-            kinds.join(","),
-            nominal.join(" | ")
-        );
-    }
-    s += "  Values are separated by ':' (line-resonance=40:0.06; line-resonance=40 takes\n  zeta_r = 0.06). A bare name takes the nominal magnitude; KIND.NAME=VALUE\n  (pump.seal-friction=1.2) sets an effect for one kind only. load-cell-offset takes\n  P_off only where a kind scores tank pressure (pump, actuator); --offset N is\n  load-cell-offset=N.\n\nRig keys (--rig KEY=VALUE,...):\n";
-    for (k, what, unit) in RIG_KEYS {
-        let unit = if unit.is_empty() {
-            String::new()
-        } else {
-            format!(" [{unit}]")
-        };
-        s += &format!("  {k:<9} {what}{unit}\n");
-    }
-    s += "\nExample: sysid synth data --seed 7 --effects pump.seal-friction=1.2,valve-delay=9\n";
-    s
-}
-
 fn numbers(list: &str, what: &str) -> anyhow::Result<Vec<f64>> {
     list.split(',')
         .map(str::trim)
@@ -307,6 +249,27 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
     cfg.actuator.sample_hz = args.instron_hz;
     cfg.actuator.p_t0_kpa = numbers(&args.actuator_pressures, "--actuator-pressures")?;
     cfg.transient.p_t0_kpa = numbers(&args.transient_pressures, "--transient-pressures")?;
+    // the simulator checks its plan too, but cannot name the flag
+    let check = |v: &[f64], what: &str, ok: fn(f64) -> bool, want: &str| match v
+        .iter()
+        .find(|x| !ok(**x))
+    {
+        Some(x) => Err(bad(format!("{what}: expected {want}, found {x}"))),
+        None => Ok(()),
+    };
+    check(&speeds, "--pump-speeds", |x| x > 0.0, "speeds above 0 mm/s")?;
+    check(
+        &[args.instron_hz],
+        "--instron-hz",
+        |x| x > 0.0,
+        "a rate above 0 Hz",
+    )?;
+    let (at_least_0, above_0) = ("gauge pressures >= 0 kPa", "gauge pressures above 0 kPa");
+    check(&starts, "--pump-start", |x| x >= 0.0, at_least_0)?;
+    let actuator = &cfg.actuator.p_t0_kpa;
+    check(actuator, "--actuator-pressures", |x| x >= 0.0, at_least_0)?;
+    let transient = &cfg.transient.p_t0_kpa;
+    check(transient, "--transient-pressures", |x| x > 0.0, above_0)?;
     cfg.style = style(args)?;
     match args.pressure_reference.as_str() {
         "gauge" | "absolute" => cfg.nominal.pressure.reference = args.pressure_reference.clone(),
