@@ -546,3 +546,14 @@ fn a_reader_that_closes_stdout_ends_the_command_quietly_with_0() {
     assert_eq!(c, 1, "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn an_io_error_is_said_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_in(dir.path(), &["report", "missing.json"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("missing.json"), "{err}");
+    // the library's `path: No such file or directory (os error 2)`, not a `caused by:` again
+    assert_eq!(err.matches("(os error 2)").count(), 1, "{err}");
+}
