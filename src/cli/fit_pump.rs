@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::Kind;
 use sysid::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind, Start};
-use sysid::modelfile::ModelFile;
+
+/// The long help's lead of `--add` on the fit commands that take user effects.
+pub const ADD_LEAD: &str = "add this effect to the parent's (`--from`) or to `--effects` (repeatable): a catalogue effect, or a user effect of the effect file (--effect-file)";
 
 /// Arguments of `sysid fit-pump`.
 #[derive(clap::Args)]
@@ -16,16 +18,17 @@ pub struct Args {
     /// which model: `boyle` (PHYSICS.md section 3) or `stagewise` (the paper's eq. 4)
     #[arg(long, default_value = "boyle")]
     pub model: String,
-    /// effects to add to the boyle model, NAME,... (seal-friction, viscous-friction,
-    /// dead-volume, valve-cracking, polytropic, leak, load-cell-offset)
-    #[arg(long, value_name = "LIST", default_value = "")]
+    /// effects to add to the boyle model, NAME,... (--help lists the catalogue's)
+    #[arg(long, value_name = "LIST", default_value = "",
+          long_help = super::catalogue::effects_help("effects to add to the boyle model, NAME,...", Kind::Pump))]
     pub effects: String,
     /// start from this model file's parameters, keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
     /// add this effect to the parent's (`--from`) or to `--effects` (repeatable): a
     /// catalogue effect or a user effect of the effect file
-    #[arg(long, value_name = "NAME")]
+    #[arg(long, value_name = "NAME",
+          long_help = super::catalogue::effects_help(ADD_LEAD, Kind::Pump))]
     pub add: Vec<String>,
     #[command(flatten)]
     pub effect_file: super::effect_file::EffectFileArg,
@@ -53,7 +56,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.model
         ))
     })?;
-    let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let parent = args
+        .from
+        .as_ref()
+        .map(|p| super::load_model(p))
+        .transpose()?;
     let user_lineage = parent
         .as_ref()
         .is_some_and(|m| !sysid::effect_file::record::names(m).is_empty());
@@ -70,6 +77,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (add, user_add) = super::effect_file::split_add(Kind::Pump, &args.add, found.as_ref())?;
     let effects =
         super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &add)?;
+    if model == PumpModelKind::Stagewise && !effects.is_empty() {
+        let names: Vec<&str> = effects.iter().map(|e| e.name()).collect();
+        return Err(super::bad(format!(
+            "--model stagewise takes no catalogue effects (it is the paper's polynomials), and --effects, --add or --from's model ask for {}; use --model boyle, or leave the effects out",
+            names.join(", ")
+        )));
+    }
     let user = super::effect_file::lineage(parent.as_ref(), &user_add, found.as_ref())?;
     let ds = match ds {
         Some(ds) => ds,

@@ -8,16 +8,15 @@ use std::process::ExitCode;
 use sysid::dataset::Kind;
 use sysid::fit::actuator::start_values;
 use sysid::fit::transient::{fit_transient, TransientOptions};
-use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid fit-transient`.
 #[derive(clap::Args)]
 pub struct Args {
     /// the data set (a folder with rig.toml), or its transient folder
     pub path: PathBuf,
-    /// effects to add, NAME,... (valve-delay, pressure-dependence, line-resonance,
-    /// load-cell-offset)
-    #[arg(long, value_name = "LIST", default_value = "")]
+    /// effects to add, NAME,... (--help lists the catalogue's)
+    #[arg(long, value_name = "LIST", default_value = "",
+          long_help = super::catalogue::effects_help("effects to add, NAME,...", Kind::Transient))]
     pub effects: String,
     /// normalise each log by F_static(d_hold) of this actuator model file instead of its plateau
     #[arg(long = "static", value_name = "MODEL_FILE")]
@@ -26,7 +25,8 @@ pub struct Args {
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
     /// add this effect to the parent's (`--from`) or to `--effects` (repeatable)
-    #[arg(long, value_name = "NAME")]
+    #[arg(long, value_name = "NAME",
+          long_help = super::catalogue::effects_help("add this effect to the parent's (`--from`) or to `--effects` (repeatable)", Kind::Transient))]
     pub add: Vec<String>,
     /// where model files go (`OUT/transient/vNNNN.json`)
     #[arg(long, default_value = "fits")]
@@ -45,7 +45,11 @@ pub struct Args {
 /// Run `sysid fit-transient`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
-    let parent = args.from.as_ref().map(|p| ModelFile::load(p)).transpose()?;
+    let parent = args
+        .from
+        .as_ref()
+        .map(|p| super::load_model(p))
+        .transpose()?;
     let effects = super::fit_output::lineage_effects(
         Kind::Transient,
         &args.effects,
@@ -57,7 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let static_model = args
         .static_model
         .as_ref()
-        .map(|p| ModelFile::load(p))
+        .map(|p| super::load_model(p))
         .transpose()?;
     if let Some(m) = &static_model {
         if m.kind != Kind::Actuator {

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::Dataset;
 use sysid::diagnose::Part;
-use sysid::fit::stats;
 use sysid::modelfile::{versions, ModelFile};
 use sysid::report::history::{write_waterfall, Rung};
+use sysid::stats;
 
 /// Arguments of `sysid history`.
 #[derive(clap::Args)]
@@ -36,7 +36,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     let models: Vec<(PathBuf, ModelFile)> = vs
         .into_iter()
-        .map(|(_, p)| ModelFile::load(&p).map(|m| (p, m)))
+        .map(|(_, p)| super::load_model(&p).map(|m| (p, m)))
         .collect::<Result<_, _>>()?;
     let kind = models[0].1.kind;
     if let Some((p, m)) = models.iter().find(|(_, m)| m.kind != kind) {

@@ -6,7 +6,7 @@
 //! falls on the right side of the turn and the turning length is known even when it lies
 //! between samples.
 
-use crate::fit::stats;
+use crate::stats;
 
 /// Half-width of the local slope window, samples.
 const HALF_WINDOW: usize = 3;

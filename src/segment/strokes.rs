@@ -5,7 +5,7 @@
 //! The motion they are cut from ([`motion`]) is [`super::motion`]'s.
 
 pub use super::motion::{motion, Motion};
-use crate::fit::stats;
+use crate::stats;
 
 /// One pump stroke: a compression phase and the extension after it.
 #[derive(Debug, Clone, PartialEq)]
