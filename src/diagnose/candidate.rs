@@ -7,10 +7,10 @@ use super::custom::{apply, fit_custom, param_table, CustomEffect, Registry};
 use super::engine::{analyse, bic_of, Analysis, AT_FLOOR, BIC_THRESHOLD, MIN_RMSE_CUT};
 use super::evidence::evidence;
 use super::subject::{Evaluation, Part, Subject};
-use crate::fit::stats;
 use crate::model::Effect;
 use crate::modelfile::{Channels, ModelFile, ParamOwned};
 use crate::progress;
+use crate::stats;
 use crate::Result;
 use std::collections::BTreeMap;
 

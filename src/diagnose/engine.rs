@@ -7,8 +7,8 @@ use super::candidate::{candidates, channels, floors, Baseline};
 use super::custom::Registry;
 use super::residuals::{self, Peak, Whiteness};
 use super::subject::{Evaluation, Subject};
-use crate::fit::stats;
 use crate::modelfile::{Channels, ModelFile};
+use crate::stats;
 use crate::Result;
 
 /// An effect earns its parameter only when it beats the model by this many BIC points...
