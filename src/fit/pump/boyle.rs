@@ -1,5 +1,6 @@
 //! The Boyle-law pump fit: every log simulated from its first tank-pressure reading,
-//! force and tank pressure scored together, each divided by its noise floor.
+//! force and tank pressure scored together, each divided by its noise floor (widened
+//! where the noise in the measured `d` moves the prediction: [`weights`]).
 //!
 //! Solver parameterisation: the rig's five geometric parameters each mapped through a
 //! sigmoid into a physical range around the rig's nominal value, so that a model that
@@ -262,8 +263,8 @@ impl BoyleLayout {
 struct BoyleProblem<'a> {
     logs: &'a [Prepared],
     layout: BoyleLayout,
-    sigma_f: f64,
-    sigma_p: f64,
+    /// every reading's inverse noise floor ([`weights`])
+    inv_sigma: weights::InvSigma,
 }
 
 impl BoyleProblem<'_> {
@@ -272,7 +273,7 @@ impl BoyleProblem<'_> {
         let p = &self.logs[j];
         let n = p.t.len();
         let (rf, rp) = out.split_at_mut(n);
-        let (sf, sp) = (1.0 / self.sigma_f, 1.0 / self.sigma_p);
+        let (sf, sp) = self.inv_sigma[j].split_at(n);
         let off = self.layout.offset(x);
         params.run_from(
             &p.t,
@@ -281,8 +282,8 @@ impl BoyleProblem<'_> {
             x[self.layout.n_model() + j] * KPA,
             p.p_ch0,
             |i, f, pt, _, _, _| {
-                rf[i] = (off.force_reading(f) - p.force[i]) * sf;
-                rp[i] = (off.pressure_reading(pt) - p.p_tank[i]) * sp;
+                rf[i] = (off.force_reading(f) - p.force[i]) * sf[i];
+                rp[i] = (off.pressure_reading(pt) - p.p_tank[i]) * sp[i];
             },
         );
     }
@@ -402,6 +403,50 @@ impl Problem for BoyleProblem<'_> {
 /// Relative forward-difference step: about the square root of the machine epsilon.
 const FD_STEP: f64 = 1.5e-8;
 
+/// At most this many solves after the first, each with the weights of the last optimum.
+const REWEIGHTS: usize = 2;
+
+/// Solve with every reading over its channel's noise floor, then refresh the
+/// effective-variance weights ([`weights`]; `floors` = force N, pressure Pa, extension m)
+/// from the optimum and solve again from it, until the weights move by less than 1 %
+/// (where the noise in `d` is negligible, at once) or after [`REWEIGHTS`] more solves.
+/// Returns the last problem (its weights fixed, for the intervals) and its fit, with the
+/// evaluations of every solve.
+fn solve_reweighted<'a>(
+    prepared: &'a [Prepared],
+    layout: &BoyleLayout,
+    x0: Vec<f64>,
+    floors: (f64, f64, f64),
+    opts: &PumpFitOptions,
+) -> Result<(BoyleProblem<'a>, fit::FitResult)> {
+    let solve_opts = SolveOptions {
+        tol: 1e-8,
+        patience: 100,
+        fd_step: 1e-6,
+        loss: opts.loss,
+    };
+    let mut problem = BoyleProblem {
+        logs: prepared,
+        layout: layout.clone(),
+        inv_sigma: weights::uniform(prepared, floors.0, floors.1),
+    };
+    let mut res = fit::solve(&problem, &x0, &solve_opts)?;
+    let mut evaluations = res.evaluations;
+    for _ in 0..REWEIGHTS {
+        let Some(w) = weights::effective(prepared, layout, &res.params, floors) else {
+            break;
+        };
+        if weights::change(&problem.inv_sigma, &w) < 0.01 {
+            break;
+        }
+        problem.inv_sigma = w;
+        res = fit::solve(&problem, &res.params, &solve_opts)?;
+        evaluations += res.evaluations;
+    }
+    res.evaluations = evaluations;
+    Ok((problem, res))
+}
+
 /// Fit the Boyle model.
 pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
     let (sigma_f, sigma_p) = noise_floors(prepared);
@@ -411,22 +456,9 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
     let layout = BoyleLayout::new(effects.clone(), prepared.len(), rig);
     let p_t0: Vec<f64> = prepared.iter().map(|p| p.p_t0).collect();
     let x0 = layout.start(rig, opts.start.as_ref().map(|s| &s.parameters), &p_t0);
-    let problem = BoyleProblem {
-        logs: prepared,
-        layout: layout.clone(),
-        sigma_f,
-        sigma_p,
-    };
-    let res = fit::solve(
-        &problem,
-        &x0,
-        &SolveOptions {
-            tol: 1e-8,
-            patience: 100,
-            fd_step: 1e-6,
-            loss: opts.loss,
-        },
-    )?;
+    let sigma_d = weights::extension_noise_floor(prepared);
+    let (problem, res) =
+        solve_reweighted(prepared, &layout, x0, (sigma_f, sigma_p, sigma_d), opts)?;
     let x = &res.params;
     let params = layout.params(x).ok_or_else(|| {
         Error::NoConvergence("the solver ended outside the model's domain".into())
@@ -600,6 +632,8 @@ pub fn predict(
         .collect();
     Ok(predictions(&params, offset, prepared, &p_t0))
 }
+
+mod weights;
 
 #[cfg(test)]
 mod tests;

@@ -220,7 +220,9 @@ impl BoyleParams {
             return;
         }
         let g = &self.geometry;
-        let mut v_prev = g.volume(d[0]);
+        let rest = rest_levels(motion, n);
+        let d_at = |i: usize| rest[i].unwrap_or(d[i]);
+        let mut v_prev = g.volume(d_at(0));
         let pt = self.p0 + p_t0_gauge;
         let p_ch = (self.p0 + p_ch0_gauge.max(0.0))
             .min(pt + self.dp_c)
@@ -234,7 +236,7 @@ impl BoyleParams {
         };
         for i in 0..n {
             let dir = motion.dir.get(i).copied().unwrap_or(0);
-            let v = g.volume(d[i]);
+            let v = g.volume(d_at(i));
             let vn = self.vn(v);
             let mut knee = None;
             if i > 0 {
@@ -259,11 +261,63 @@ impl BoyleParams {
             }
             let p = st.k / vn;
             let speed = motion.speed.get(i).copied().unwrap_or(0.0);
-            let f = (p - self.p0) * g.area(d[i]) + self.f_c * f64::from(dir) + self.c_v * speed;
+            let f = (p - self.p0) * g.area(d_at(i)) + self.f_c * f64::from(dir) + self.c_v * speed;
             out(i, f, st.pt - self.p0, st.open, st.last_dir, knee);
             v_prev = v;
         }
     }
+
+    /// How the predicted readings at one sample move with that sample's pump length `d`
+    /// (at a sample where [`rest_levels`] holds the rest level, they do not: 0)
+    /// (m), the gas state held: `(dF/dd N/m, dP_t/dd Pa/m)`, for chamber gauge pressure
+    /// `p_gauge` (Pa), direction `dir` and valve state `open` as [`BoyleParams::run_from`]
+    /// reports them. What an error in the measured `d` does to the prediction:
+    /// - valve closed, `P V(d)^n = K`: `dP/dd = -n P A / V`, the tank unmoved;
+    /// - valve open while compressing, `P (n V_t + V)^n` constant along the stroke:
+    ///   `dP/dd = dP_t/dd = -n P A / (n V_t + V)` (the next sample starts from the same
+    ///   invariant, so the error does not carry on);
+    /// - valve open at rest (the chamber follows the tank), or the intake holding `P0`
+    ///   while extending: `dP/dd = 0`;
+    ///
+    /// and `dF/dd = A dP/dd + (P - P0) dA/dd` (friction does not depend on `d`).
+    pub fn readings_dd(&self, d: f64, p_gauge: f64, dir: i8, open: bool) -> (f64, f64) {
+        let g = &self.geometry;
+        let (a, p) = (g.area(d), self.p0 + p_gauge);
+        let intake = dir == -1 && p_gauge.abs() <= 1e-9 * self.p0;
+        let (dp, dpt) = if open && dir == 1 {
+            let s = -self.n * p * a / (self.n * self.v_t + g.volume(d));
+            (s, s)
+        } else if open || intake {
+            (0.0, 0.0)
+        } else {
+            (-self.n * p * a / g.volume(d), 0.0)
+        };
+        (a * dp + p_gauge * g.darea_dd(d), dpt)
+    }
+}
+
+/// The pump length the model uses at each of the first `n` samples where it is not the
+/// sample's own: at rest after a reversal the piston stands at the reversal's length
+/// ([`Motion::turn`], the rest run's level fitted over its samples), so every sample of a
+/// dwell has one chamber volume. Otherwise the chamber state that a dwell with the valve
+/// open leaves, `K = P V(d)^n`, would carry the noise of its last sample's `d` into the
+/// whole re-expansion that follows, where the chamber is smallest. None: the sample's own
+/// length (moving, or at rest before the first reversal).
+pub fn rest_levels(motion: &Motion, n: usize) -> Vec<Option<f64>> {
+    let mut held = None;
+    (0..n)
+        .map(|i| {
+            if let Some(dr) = motion.turn.get(i).copied().flatten() {
+                held = Some(dr);
+            }
+            if motion.dir.get(i).copied().unwrap_or(0) == 0 {
+                held
+            } else {
+                held = None;
+                None
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -327,6 +381,53 @@ mod tests {
         assert!((pt_end - want).abs() < 1e-6 * want, "{pt_end} {want}");
         // the gas pushed equals the tank's gain (n = 1, no leak): mass is conserved
         assert!(sim.force.iter().all(|f| f.is_finite() && *f >= -1e-9));
+    }
+
+    /// `readings_dd` is the change of the sample's own force and tank pressure when that
+    /// sample's `d` alone moves (central differences, the motion held), in every regime:
+    /// closed and open compression, re-expansion, intake, rest.
+    #[test]
+    fn readings_dd_is_the_response_to_one_samples_length() {
+        let mut p = params();
+        (p.n, p.geometry.v_c) = (1.2, 1.5e-6);
+        let (t, d) = strokes_log(1);
+        let m = strokes::motion(&t, &d);
+        let sim = p.simulate(&t, &d, &m, 150e3);
+        let rest = rest_levels(&m, t.len());
+        let h = 1e-8;
+        let (mut checked, mut moving) = (0, 0);
+        for i in 1..t.len() - 1 {
+            let near_turn = (i..=i + 1).any(|j| m.turn[j].is_some());
+            let near_knee = sim.knees.iter().any(|k| k.0 == i || k.0 == i + 1);
+            if near_turn || near_knee {
+                continue;
+            }
+            let at = |dd: f64| {
+                let mut dp = d.clone();
+                dp[i] += dd;
+                let s = p.simulate(&t, &dp, &m, 150e3);
+                (s.force[i], s.p_tank[i])
+            };
+            let ((f1, p1), (f0, p0)) = (at(h), at(-h));
+            let (fd_f, fd_p) = ((f1 - f0) / (2.0 * h), (p1 - p0) / (2.0 * h));
+            let open = sim.regime[i] == Regime::ValveOpen;
+            let gauge = sim.force[i] / p.geometry.area(d[i]);
+            let (df, dpt) = match rest[i] {
+                Some(_) => (0.0, 0.0),
+                None => p.readings_dd(d[i], gauge, m.dir[i], open),
+            };
+            assert!(
+                (df - fd_f).abs() <= 1e-5 * fd_f.abs() + 1e-3,
+                "{i}: {df} {fd_f}"
+            );
+            assert!(
+                (dpt - fd_p).abs() <= 1e-5 * fd_p.abs() + 1e-1,
+                "{i}: {dpt} {fd_p}"
+            );
+            checked += 1;
+            moving += usize::from(df.abs() > 1.0);
+        }
+        assert!(checked > 400 && moving > 200, "{checked} {moving}");
     }
 
     #[test]

@@ -96,8 +96,7 @@ fn the_forward_difference_jacobian_matches_central_differences() {
     let problem = BoyleProblem {
         logs: &prepared,
         layout: layout.clone(),
-        sigma_f: 0.05,
-        sigma_p: 150.0,
+        inv_sigma: weights::uniform(&prepared, 0.05, 150.0),
     };
     let x = layout.start(&rig, None, &[1e3, 79e3]);
     let ours = problem.jacobian(&x).unwrap();

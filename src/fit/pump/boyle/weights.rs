@@ -1,0 +1,113 @@
+//! Errors in variables: the measured pump length `d` is noisy too (0.002 mm in the
+//! simulator), and the fit takes it as the model's input. Near `d_min` the chamber is
+//! small, so the noise in `d` moves the chamber volume by about 5e-4 and the predicted
+//! force about as much as the load cell's own noise, just where the data say most about
+//! `n` and `V_c`. Two parts, each by the physics:
+//! - the state a dwell leaves: the model holds a dwell's length at its fitted level
+//!   ([`crate::model::pump::boyle::rest_levels`]), so one sample's noise no longer sets
+//!   the gas invariant of the whole re-expansion after it (the larger part);
+//! - each sample's own `d`: effective-variance weighting (Orear 1982; the linearisation
+//!   orthogonal distance regression makes). Each reading's residual is divided by
+//!
+//!   `s_i = sqrt(sigma_y^2 + (dy_i/dd)^2 sigma_d^2)`,
+//!
+//!   with `y` the force or the tank pressure, `sigma_y` its channel's noise floor,
+//!   `dy_i/dd` the model's response to sample `i`'s length at the current parameters
+//!   ([`crate::model::pump::BoyleParams::readings_dd`]; the sensor offsets shift the
+//!   readings, not their response) and `sigma_d` the extension channel's noise floor,
+//!   estimated from the data like the others (PHYSICS.md section 7).
+//!
+//! The force and pressure floors come from each channel's own second differences, which
+//! the noise in `d` does not reach, so nothing is counted twice. The weights are held
+//! fixed within a solve, so chi^2 stays a sum of squares in noise floors and the
+//! profile's threshold `3.84 s^2` keeps its meaning; the fit refreshes them from its
+//! optimum and solves again (iteratively reweighted). What is left is the error of a
+//! dwell's fitted level, shared by the samples of one re-expansion (about
+//! `1.25 sigma_d / sqrt(n)` for `n` dwell samples), which diagonal weights cannot carry.
+
+use super::{BoyleLayout, Prepared};
+use crate::fit::stats;
+use crate::model::pump::boyle::rest_levels;
+
+/// Every reading's inverse noise floor, per log: the forces first, then the tank
+/// pressures (the order of the residuals).
+pub(super) type InvSigma = Vec<Vec<f64>>;
+
+/// The same floor for every reading of a channel: force `sigma_f` (N), tank pressure
+/// `sigma_p` (Pa).
+pub(super) fn uniform(logs: &[Prepared], sigma_f: f64, sigma_p: f64) -> InvSigma {
+    logs.iter()
+        .map(|p| {
+            let n = p.t.len();
+            let mut w = vec![1.0 / sigma_f; 2 * n];
+            w[n..].fill(1.0 / sigma_p);
+            w
+        })
+        .collect()
+}
+
+/// The extension channel's noise floor over the logs (m), from the data alone: the
+/// pooled robust spread of the second differences of `d` ([`stats::pooled_noise_floor`];
+/// a constant-speed stroke has none, the few samples at a reversal are outliers to it).
+/// 0 where it cannot be told (a quantised channel that never changes by a step).
+pub(super) fn extension_noise_floor(logs: &[Prepared]) -> f64 {
+    let s = stats::pooled_noise_floor(logs.iter().map(|p| p.d.as_slice()));
+    if s.is_finite() {
+        s
+    } else {
+        0.0
+    }
+}
+
+/// The effective-variance weights at solver vector `x` (module docs), or None where
+/// `x` is outside the model's domain.
+pub(super) fn effective(
+    logs: &[Prepared],
+    layout: &BoyleLayout,
+    x: &[f64],
+    floors: (f64, f64, f64),
+) -> Option<InvSigma> {
+    let params = layout.params(x)?;
+    let (sigma_f, sigma_p, sigma_d) = floors;
+    let p_t0 = |j: usize| x[layout.n_model() + j] * crate::units::KPA;
+    let out = logs
+        .iter()
+        .enumerate()
+        .map(|(j, p)| {
+            let n = p.t.len();
+            let mut w = vec![0.0; 2 * n];
+            let g = params.geometry;
+            let rest = rest_levels(&p.motion, n);
+            params.run_from(
+                &p.t,
+                &p.d,
+                &p.motion,
+                p_t0(j),
+                p.p_ch0,
+                |i, f, _, open, _, _| {
+                    let dir = p.motion.dir.get(i).copied().unwrap_or(0);
+                    let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
+                    let gauge =
+                        (f - params.f_c * f64::from(dir) - params.c_v * speed) / g.area(p.d[i]);
+                    let (df, dpt) = match rest[i] {
+                        Some(_) => (0.0, 0.0),
+                        None => params.readings_dd(p.d[i], gauge, dir, open),
+                    };
+                    w[i] = 1.0 / sigma_f.hypot(df * sigma_d);
+                    w[n + i] = 1.0 / sigma_p.hypot(dpt * sigma_d);
+                },
+            );
+            w
+        })
+        .collect();
+    Some(out)
+}
+
+/// The largest relative change between two sets of weights.
+pub(super) fn change(a: &InvSigma, b: &InvSigma) -> f64 {
+    a.iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .map(|(x, y)| ((x - y) / x.abs().max(1e-300)).abs())
+        .fold(0.0, f64::max)
+}
