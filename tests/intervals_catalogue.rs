@@ -209,6 +209,8 @@ fn run(cases: &[Case], seeds: u64) -> Vec<Vec<(&'static str, (bool, f64))>> {
 struct Tally {
     report: Vec<String>,
     gross: Vec<String>,
+    /// per case: its report line and (covered, scored) of the effect's own parameters
+    own: Vec<(String, (usize, usize))>,
     effects: (usize, usize),
     base: (usize, usize),
 }
@@ -217,6 +219,7 @@ fn tally(cases: &[Case], results: &[Vec<(&'static str, (bool, f64))>], gross: f6
     let mut t = Tally {
         report: vec![],
         gross: vec![],
+        own: vec![],
         effects: (0, 0),
         base: (0, 0),
     };
@@ -246,6 +249,7 @@ fn tally(cases: &[Case], results: &[Vec<(&'static str, (bool, f64))>], gross: f6
         if (hit as f64) < gross * n as f64 {
             t.gross.push(line.clone());
         }
+        t.own.push((line.clone(), (hit, n)));
         t.report.push(line);
     }
     t
@@ -260,17 +264,28 @@ fn ratio((hit, n): (usize, usize)) -> f64 {
 /// geometry (5 parameters x 7 x 24 = 840). The cases' seeds are disjoint, so the counts
 /// are binomial (the parameters of one fit are correlated, which inflates the spread a
 /// little): for a true 95 %, the standard error is sqrt(0.95 0.05 / 1032) = 0.7 % pooled
-/// (-+ 3 % is 4.4 standard errors) and 1.6 % for the effects alone. One effect's own
-/// parameters (24 or 48 intervals) are only checked against gross failure: below 75 %
-/// is 4.5 standard errors (4.4 %) under 95 % for 24.
+/// (-+ 3 % is 4.4 standard errors) and 1.6 % for the effects alone.
 ///
-/// The polytropic index and the dead volume fall short of 95 % on their own (84 % and
-/// 85 % over 128 seeds): with the default extension noise (0.002 mm) their scatter is
-/// 1.27 and 1.22 of their standard errors over 64 seeds, 1.08 and 0.91 without it, and
-/// neither is biased. The model takes the measured `d` as exact; near `d_min` that noise
-/// moves the chamber volume by 5e-4 and the force about as much as the load cell's own
-/// noise, where most of the information on `n` and `V_c` is (errors in variables, which
-/// the fit does not model).
+/// Each effect's own parameters are held to 95 % -+ 3 % where the seed count makes that
+/// a fair test, and to -+ 4 binomial standard errors where it does not:
+/// sqrt(0.95 0.05 / seeds), counting one draw a fit (an offset's two parameters come from
+/// one fit). At the default 24 seeds that is -+ 17.8 % (19/24 passes, 18/24 fails: a
+/// true 95 % misses 6 of 24 with probability 0.1 %, so one of the 7 effects fails by
+/// chance under 1 % of the time); at 128 seeds -+ 7.7 % (a true 95 % misses 17 with
+/// probability 2e-4, and the old 84 % fails); -+ 3 % itself from 845 seeds.
+///
+/// The polytropic index and the dead volume used to fall short (84 % and 85 % over 128
+/// seeds): the model took the measured `d` as exact, and near `d_min` its noise (0.002
+/// mm) moves the chamber volume by 5e-4 and the force about as much as the load cell's
+/// own noise (errors in variables). Most of it came from a dwell: the chamber state
+/// `P V(d)^n` was re-anchored at each rest sample's noisy `d`, so the last one's noise
+/// carried through the whole re-expansion. The model now holds a dwell at its fitted
+/// level, and the fit weights each reading by its effective variance (the response of
+/// the model to `d` times the extension's noise floor, added to the channel's own;
+/// `src/fit/pump/boyle/weights.rs`). Over 128 seeds (`SYSID_COVERAGE_SEEDS=128`) `n`
+/// covers 118/128 = 92.2 % and `V_c` 121/128 = 94.5 %; the effects pool to 95.7 % over
+/// 1024, everything to 95.4 % over 5504 (the weights alone, without the held dwell,
+/// moved neither at 24 seeds).
 #[test]
 fn pump_profile_intervals_cover_the_truth_95_percent_of_the_time() {
     const SEEDS: u64 = 24;
@@ -289,10 +304,18 @@ fn pump_profile_intervals_cover_the_truth_95_percent_of_the_time() {
         t.report
     );
     eprintln!("pump coverage: {summary}");
+    let fits = seeds(SEEDS) as f64;
+    let tol = (4.0 * (0.95 * 0.05 / fits).sqrt()).max(0.03);
+    let off: Vec<&String> = t
+        .own
+        .iter()
+        .filter(|(_, own)| (ratio(*own) - 0.95).abs() > tol)
+        .map(|(line, _)| line)
+        .collect();
     assert!(
-        t.gross.is_empty(),
-        "covered below 75 %: {:?}; {summary}",
-        t.gross
+        off.is_empty(),
+        "an effect's own coverage is outside 95 % -+ {:.1} %: {off:?}; {summary}",
+        100.0 * tol
     );
     assert!((ratio(all) - 0.95).abs() <= 0.03, "{summary}");
 }

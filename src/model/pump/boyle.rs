@@ -399,7 +399,10 @@ mod tests {
         for i in 1..t.len() - 1 {
             let near_turn = (i..=i + 1).any(|j| m.turn[j].is_some());
             let near_knee = sim.knees.iter().any(|k| k.0 == i || k.0 == i + 1);
-            if near_turn || near_knee {
+            // dA/dd jumps at l1 and l2: a central difference across either has no meaning
+            let g = &p.geometry;
+            let on_kink = (d[i] - g.l1).abs() < 2.0 * h || (d[i] - g.l2).abs() < 2.0 * h;
+            if near_turn || near_knee || on_kink {
                 continue;
             }
             let at = |dd: f64| {
