@@ -15,7 +15,7 @@
 use super::prepare::{noise_floors, stroke_infos, Prepared};
 use super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind, PumpPrediction};
 use crate::dataset::Kind;
-use crate::fit::{self, stats, Problem, SolveOptions};
+use crate::fit::{self, stats, Problem};
 use crate::model::offset::SensorOffset;
 use crate::model::pump::{BoyleParams, Geometry};
 use crate::model::Effect;
@@ -403,50 +403,6 @@ impl Problem for BoyleProblem<'_> {
 /// Relative forward-difference step: about the square root of the machine epsilon.
 const FD_STEP: f64 = 1.5e-8;
 
-/// At most this many solves after the first, each with the weights of the last optimum.
-const REWEIGHTS: usize = 2;
-
-/// Solve with every reading over its channel's noise floor, then refresh the
-/// effective-variance weights ([`weights`]; `floors` = force N, pressure Pa, extension m)
-/// from the optimum and solve again from it, until the weights move by less than 1 %
-/// (where the noise in `d` is negligible, at once) or after [`REWEIGHTS`] more solves.
-/// Returns the last problem (its weights fixed, for the intervals) and its fit, with the
-/// evaluations of every solve.
-fn solve_reweighted<'a>(
-    prepared: &'a [Prepared],
-    layout: &BoyleLayout,
-    x0: Vec<f64>,
-    floors: (f64, f64, f64),
-    opts: &PumpFitOptions,
-) -> Result<(BoyleProblem<'a>, fit::FitResult)> {
-    let solve_opts = SolveOptions {
-        tol: 1e-8,
-        patience: 100,
-        fd_step: 1e-6,
-        loss: opts.loss,
-    };
-    let mut problem = BoyleProblem {
-        logs: prepared,
-        layout: layout.clone(),
-        inv_sigma: weights::uniform(prepared, floors.0, floors.1),
-    };
-    let mut res = fit::solve(&problem, &x0, &solve_opts)?;
-    let mut evaluations = res.evaluations;
-    for _ in 0..REWEIGHTS {
-        let Some(w) = weights::effective(prepared, layout, &res.params, floors) else {
-            break;
-        };
-        if weights::change(&problem.inv_sigma, &w) < 0.01 {
-            break;
-        }
-        problem.inv_sigma = w;
-        res = fit::solve(&problem, &res.params, &solve_opts)?;
-        evaluations += res.evaluations;
-    }
-    res.evaluations = evaluations;
-    Ok((problem, res))
-}
-
 /// Fit the Boyle model.
 pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
     let (sigma_f, sigma_p) = noise_floors(prepared);
@@ -458,7 +414,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
     let x0 = layout.start(rig, opts.start.as_ref().map(|s| &s.parameters), &p_t0);
     let sigma_d = weights::extension_noise_floor(prepared);
     let (problem, res) =
-        solve_reweighted(prepared, &layout, x0, (sigma_f, sigma_p, sigma_d), opts)?;
+        weights::solve_reweighted(prepared, &layout, x0, (sigma_f, sigma_p, sigma_d), opts)?;
     let x = &res.params;
     let params = layout.params(x).ok_or_else(|| {
         Error::NoConvergence("the solver ended outside the model's domain".into())

@@ -25,9 +25,11 @@
 //! dwell's fitted level, shared by the samples of one re-expansion (about
 //! `1.25 sigma_d / sqrt(n)` for `n` dwell samples), which diagonal weights cannot carry.
 
-use super::{BoyleLayout, Prepared};
+use super::{BoyleLayout, BoyleProblem, Prepared, PumpFitOptions};
 use crate::fit::stats;
+use crate::fit::{self, SolveOptions};
 use crate::model::pump::boyle::rest_levels;
+use crate::Result;
 
 /// Every reading's inverse noise floor, per log: the forces first, then the tank
 /// pressures (the order of the residuals).
@@ -110,4 +112,48 @@ pub(super) fn change(a: &InvSigma, b: &InvSigma) -> f64 {
         .zip(b.iter().flatten())
         .map(|(x, y)| ((x - y) / x.abs().max(1e-300)).abs())
         .fold(0.0, f64::max)
+}
+
+/// At most this many solves after the first, each with the weights of the last optimum.
+const REWEIGHTS: usize = 2;
+
+/// Solve with every reading over its channel's noise floor, then refresh the
+/// effective-variance weights (module docs; `floors` = force N, pressure Pa, extension m)
+/// from the optimum and solve again from it, until the weights move by less than 1 %
+/// (where the noise in `d` is negligible, at once) or after [`REWEIGHTS`] more solves.
+/// Returns the last problem (its weights fixed, for the intervals) and its fit, with the
+/// evaluations of every solve.
+pub(super) fn solve_reweighted<'a>(
+    prepared: &'a [Prepared],
+    layout: &BoyleLayout,
+    x0: Vec<f64>,
+    floors: (f64, f64, f64),
+    opts: &PumpFitOptions,
+) -> Result<(BoyleProblem<'a>, fit::FitResult)> {
+    let solve_opts = SolveOptions {
+        tol: 1e-8,
+        patience: 100,
+        fd_step: 1e-6,
+        loss: opts.loss,
+    };
+    let mut problem = BoyleProblem {
+        logs: prepared,
+        layout: layout.clone(),
+        inv_sigma: uniform(prepared, floors.0, floors.1),
+    };
+    let mut res = fit::solve(&problem, &x0, &solve_opts)?;
+    let mut evaluations = res.evaluations;
+    for _ in 0..REWEIGHTS {
+        let Some(w) = effective(prepared, layout, &res.params, floors) else {
+            break;
+        };
+        if change(&problem.inv_sigma, &w) < 0.01 {
+            break;
+        }
+        problem.inv_sigma = w;
+        res = fit::solve(&problem, &res.params, &solve_opts)?;
+        evaluations += res.evaluations;
+    }
+    res.evaluations = evaluations;
+    Ok((problem, res))
 }
