@@ -236,7 +236,11 @@ fn tally(cases: &[Case], results: &[Vec<(&'static str, (bool, f64))>], gross: f6
             let mine: Vec<(bool, f64)> = r.iter().filter(|(p, _)| p == name).map(|x| x.1).collect();
             let c = mine.iter().filter(|b| b.0).count();
             let bias = mine.iter().map(|b| b.1).sum::<f64>() / mine.len() as f64;
-            line += &format!(" {name} {c}/{} ({bias:+.2} se)", mine.len());
+            let spread = (mine.iter().map(|b| b.1 * b.1).sum::<f64>() / mine.len() as f64).sqrt();
+            line += &format!(
+                " {name} {c}/{} ({bias:+.2} se, rms {spread:.2} se)",
+                mine.len()
+            );
             let slot = if own.contains(name) {
                 (hit, n) = (hit + c, n + mine.len());
                 &mut t.effects
@@ -283,9 +287,11 @@ fn ratio((hit, n): (usize, usize)) -> f64 {
 /// level, and the fit weights each reading by its effective variance (the response of
 /// the model to `d` times the extension's noise floor, added to the channel's own;
 /// `src/fit/pump/boyle/weights.rs`). Over 128 seeds (`SYSID_COVERAGE_SEEDS=128`) `n`
-/// covers 118/128 = 92.2 % and `V_c` 121/128 = 94.5 %; the effects pool to 95.7 % over
-/// 1024, everything to 95.4 % over 5504 (the weights alone, without the held dwell,
-/// moved neither at 24 seeds).
+/// covers 118/128 = 92.2 % and `V_c` 121/128 = 94.5 % (their errors' RMS 1.18 and 1.00
+/// standard errors, `n` +0.26 on average); the effects pool to 95.7 % over 1024,
+/// everything to 95.4 % over 5504 (the weights alone, without the held dwell, moved
+/// neither at 24 seeds). What is left on `n` is the error of each dwell's fitted level,
+/// which the samples of one re-expansion share.
 #[test]
 fn pump_profile_intervals_cover_the_truth_95_percent_of_the_time() {
     const SEEDS: u64 = 24;
