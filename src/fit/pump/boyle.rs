@@ -1,5 +1,6 @@
 //! The Boyle-law pump fit: every log simulated from its first tank-pressure reading,
-//! force and tank pressure scored together, each divided by its noise floor.
+//! force and tank pressure scored together, each divided by its noise floor (widened
+//! where the noise in the measured `d` moves the prediction: [`weights`]).
 //!
 //! Solver parameterisation: the rig's five geometric parameters each mapped through a
 //! sigmoid into a physical range around the rig's nominal value, so that a model that
@@ -14,7 +15,7 @@
 use super::prepare::{noise_floors, stroke_infos, Prepared};
 use super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind, PumpPrediction};
 use crate::dataset::Kind;
-use crate::fit::{self, Problem, SolveOptions};
+use crate::fit::{self, Problem};
 use crate::model::offset::SensorOffset;
 use crate::model::pump::{BoyleParams, Geometry};
 use crate::model::Effect;
@@ -263,8 +264,8 @@ impl BoyleLayout {
 struct BoyleProblem<'a> {
     logs: &'a [Prepared],
     layout: BoyleLayout,
-    sigma_f: f64,
-    sigma_p: f64,
+    /// every reading's inverse noise floor ([`weights`])
+    inv_sigma: weights::InvSigma,
 }
 
 impl BoyleProblem<'_> {
@@ -273,7 +274,7 @@ impl BoyleProblem<'_> {
         let p = &self.logs[j];
         let n = p.t.len();
         let (rf, rp) = out.split_at_mut(n);
-        let (sf, sp) = (1.0 / self.sigma_f, 1.0 / self.sigma_p);
+        let (sf, sp) = self.inv_sigma[j].split_at(n);
         let off = self.layout.offset(x);
         params.run_from(
             &p.t,
@@ -282,8 +283,8 @@ impl BoyleProblem<'_> {
             x[self.layout.n_model() + j] * KPA,
             p.p_ch0,
             |i, f, pt, _, _, _| {
-                rf[i] = (off.force_reading(f) - p.force[i]) * sf;
-                rp[i] = (off.pressure_reading(pt) - p.p_tank[i]) * sp;
+                rf[i] = (off.force_reading(f) - p.force[i]) * sf[i];
+                rp[i] = (off.pressure_reading(pt) - p.p_tank[i]) * sp[i];
             },
         );
     }
@@ -412,22 +413,9 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
     let layout = BoyleLayout::new(effects.clone(), prepared.len(), rig);
     let p_t0: Vec<f64> = prepared.iter().map(|p| p.p_t0).collect();
     let x0 = layout.start(rig, opts.start.as_ref().map(|s| &s.parameters), &p_t0);
-    let problem = BoyleProblem {
-        logs: prepared,
-        layout: layout.clone(),
-        sigma_f,
-        sigma_p,
-    };
-    let res = fit::solve(
-        &problem,
-        &x0,
-        &SolveOptions {
-            tol: 1e-8,
-            patience: 100,
-            fd_step: 1e-6,
-            loss: opts.loss,
-        },
-    )?;
+    let sigma_d = weights::extension_noise_floor(prepared);
+    let (problem, res) =
+        weights::solve_reweighted(prepared, &layout, x0, (sigma_f, sigma_p, sigma_d), opts)?;
     let x = &res.params;
     let params = layout.params(x).ok_or_else(|| {
         Error::NoConvergence("the solver ended outside the model's domain".into())
@@ -601,6 +589,8 @@ pub fn predict(
         .collect();
     Ok(predictions(&params, offset, prepared, &p_t0))
 }
+
+mod weights;
 
 #[cfg(test)]
 mod tests;
