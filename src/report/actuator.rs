@@ -68,14 +68,7 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
                 MAX_POINTS,
             )
         };
-        force.series.push(Series::dots(
-            format!("{name} measured"),
-            pts(&p.force_measured, 1.0),
-            c,
-        ));
-        force
-            .series
-            .push(Series::line(format!("{name} model"), pts(&p.force, 1.0), c));
+        force.measured_and_model(&name, pts(&p.force_measured, 1.0), pts(&p.force, 1.0), c);
         let r: Vec<f64> = p
             .force_measured
             .iter()
@@ -85,16 +78,12 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
         resid
             .series
             .push(Series::dots(name.clone(), pts(&r, 1.0), c));
-        press.series.push(Series::dots(
-            format!("{name} measured"),
+        press.measured_and_model(
+            &name,
             pts(&p.pressure_measured, KPA),
-            c,
-        ));
-        press.series.push(Series::line(
-            format!("{name} model"),
             pts(&p.pressure, KPA),
             c,
-        ));
+        );
     }
     let nf = model.metrics.noise_floor.force_n;
     resid.hlines.push((nf, format!("+ noise floor {nf:.3} N")));

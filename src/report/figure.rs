@@ -155,6 +155,21 @@ impl Figure {
         }
     }
 
+    /// Add the measured points (dots) and the model's curve (a line) of one log,
+    /// `"{name} measured"` and `"{name} model"`, in colour `color`.
+    pub fn measured_and_model(
+        &mut self,
+        name: &str,
+        measured: Vec<(f64, f64)>,
+        model: Vec<(f64, f64)>,
+        color: usize,
+    ) {
+        self.series
+            .push(Series::dots(format!("{name} measured"), measured, color));
+        self.series
+            .push(Series::line(format!("{name} model"), model, color));
+    }
+
     /// Add a series.
     pub fn with(mut self, s: Series) -> Figure {
         self.series.push(s);

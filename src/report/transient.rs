@@ -141,16 +141,12 @@ fn draw(f: &mut Figures, p: &TransientPrediction, c: usize) {
         )
     };
     for (fig, scale) in [(&mut f.raw, 1.0), (&mut f.norm, p.f_ref)] {
-        fig.series.push(Series::dots(
-            format!("{name} measured"),
+        fig.measured_and_model(
+            &name,
             pts(&p.force_measured, scale),
-            c,
-        ));
-        fig.series.push(Series::line(
-            format!("{name} model"),
             pts(&p.force, scale),
             c,
-        ));
+        );
     }
     let r: Vec<f64> = p
         .force_measured
