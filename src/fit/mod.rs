@@ -3,14 +3,17 @@
 //! standard errors, BIC, noise floors).
 
 pub mod linear;
+pub mod lm;
 pub mod nonlinear;
+pub mod normal;
 pub mod profile;
 pub mod pump;
 pub mod robust;
 pub mod stats;
 pub mod uncertainty;
 
-pub use nonlinear::{solve, Problem, SolveOptions};
+pub use nonlinear::{solve, Problem, SolveOptions, Solver};
+pub use normal::NormalEquations;
 pub use robust::Loss;
 pub use uncertainty::{IntervalMethod, Uncertainty};
 

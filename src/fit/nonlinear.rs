@@ -1,6 +1,8 @@
-//! Nonlinear least squares: `min sum_i r_i(x)^2` by Levenberg-Marquardt (the MINPACK
-//! algorithm of the `levenberg-marquardt` crate, on nalgebra), with a central-difference
-//! Jacobian computed on every core unless the problem supplies an analytic one.
+//! Nonlinear least squares: `min sum_i r_i(x)^2` by Levenberg-Marquardt: by default our
+//! own on streamed normal equations ([`super::lm`], [`Solver::Lm`]), or the MINPACK
+//! algorithm of the `levenberg-marquardt` crate on nalgebra ([`Solver::Minpack`], kept
+//! for one release), with a central-difference Jacobian computed on every core unless
+//! the problem supplies an analytic one.
 //!
 //! argmin 0.11 offers Gauss-Newton with a line search but no trust-region
 //! Levenberg-Marquardt for residual vectors; the stiff, badly scaled pump and transient
@@ -11,6 +13,33 @@ use crate::progress::FitMeter;
 use crate::{Error, Result};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
+
+pub use super::normal::NormalEquations;
+
+/// The least-squares solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// our Levenberg-Marquardt on streamed normal equations ([`super::lm`])
+    #[default]
+    Lm,
+    /// the MINPACK port of the `levenberg-marquardt` crate on the dense m x k Jacobian
+    /// (kept for one release)
+    Minpack,
+}
+
+impl Solver {
+    /// `lm` or `minpack`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Lm => "lm",
+            Solver::Minpack => "minpack",
+        }
+    }
+    /// From [`Solver::name`].
+    pub fn from_name(s: &str) -> Option<Solver> {
+        [Solver::Lm, Solver::Minpack].into_iter().find(|v| v.name() == s)
+    }
+}
 
 /// A least-squares problem: weighted residuals of a parameter vector.
 ///
@@ -26,6 +55,24 @@ pub trait Problem: Sync {
     /// The Jacobian `d r_i / d x_j` at `x`, when the problem has an analytic one.
     fn jacobian(&self, _x: &[f64]) -> Option<DMatrix<f64>> {
         None
+    }
+    /// The normal equations `J^T J`, `J^T r`, `r^T r` at `x` ([`NormalEquations`]), for
+    /// [`Solver::Lm`]. The default builds them from [`Problem::residuals`] and
+    /// [`Problem::jacobian`] (central differences of relative step `fd_step` when there
+    /// is none); a problem that can stream its Jacobian rows overrides it and never
+    /// stores the m x k matrix. None where the model is undefined.
+    fn normal_equations(&self, x: &[f64], fd_step: f64) -> Option<NormalEquations> {
+        let mut r = Vec::new();
+        if !self.residuals(x, &mut r) {
+            return None;
+        }
+        let (jac, evaluations) = match self.jacobian(x) {
+            Some(j) => (j, 1),
+            None => (numeric_jacobian(self, x, fd_step)?, 1 + 2 * x.len()),
+        };
+        let mut ne = NormalEquations::from_jacobian(&r, &jac);
+        ne.evaluations = evaluations;
+        Some(ne)
     }
     /// Typical magnitude of each parameter, for finite-difference steps (default: 1).
     fn scales(&self) -> Vec<f64> {
@@ -44,6 +91,8 @@ pub struct SolveOptions {
     pub fd_step: f64,
     /// the loss: squares, or a robust one solved by reweighting ([`super::robust`])
     pub loss: super::Loss,
+    /// which solver minimises the sum of squares
+    pub solver: Solver,
 }
 
 impl Default for SolveOptions {
@@ -53,6 +102,7 @@ impl Default for SolveOptions {
             patience: 200,
             fd_step: 1e-6,
             loss: super::Loss::Squares,
+            solver: Solver::Lm,
         }
     }
 }
@@ -234,12 +284,13 @@ pub fn solve<P: Problem + ?Sized>(
     Ok(fit)
 }
 
-/// [`solve`] for the sum of squares.
-fn solve_squares<P: Problem + ?Sized>(
+/// Check the start `x0` of `problem`: its length, residuals defined there and more of
+/// them than parameters. Returns the residual count and `r^T r`; `r` holds the residuals.
+pub(crate) fn check_start<P: Problem + ?Sized>(
     problem: &P,
     x0: &[f64],
-    opts: &SolveOptions,
-) -> Result<FitResult> {
+    r: &mut Vec<f64>,
+) -> Result<(usize, f64)> {
     let k = problem.n_params();
     if x0.len() != k {
         return Err(Error::Data(format!(
@@ -247,18 +298,32 @@ fn solve_squares<P: Problem + ?Sized>(
             x0.len()
         )));
     }
-    let mut r0 = Vec::new();
-    if !problem.residuals(x0, &mut r0) || r0.iter().any(|v| !v.is_finite()) {
+    if !problem.residuals(x0, r) || r.iter().any(|v| !v.is_finite()) {
         return Err(Error::NoConvergence(
             "the model is undefined at the starting point".into(),
         ));
     }
-    if r0.len() <= k {
+    if r.len() <= k {
         return Err(Error::Data(format!(
             "{} residuals cannot determine {k} parameters",
-            r0.len()
+            r.len()
         )));
     }
+    Ok((r.len(), r.iter().map(|v| v * v).sum()))
+}
+
+/// [`solve`] for the sum of squares.
+fn solve_squares<P: Problem + ?Sized>(
+    problem: &P,
+    x0: &[f64],
+    opts: &SolveOptions,
+) -> Result<FitResult> {
+    if opts.solver == Solver::Lm {
+        return super::lm::solve_lm(problem, x0, opts);
+    }
+    let k = problem.n_params();
+    let mut r0 = Vec::new();
+    check_start(problem, x0, &mut r0)?;
     let adapter = Adapter {
         problem,
         m: r0.len(),

@@ -83,6 +83,8 @@ pub struct PumpFitOptions {
     pub start: Option<Start>,
     /// the loss minimised (`--loss`; the stage-wise fit is linear and always squares)
     pub loss: crate::fit::Loss,
+    /// the least-squares solver (`--solver`)
+    pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
 }

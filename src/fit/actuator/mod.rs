@@ -37,6 +37,8 @@ pub struct ActuatorOptions {
     pub start: Option<BTreeMap<String, f64>>,
     /// the loss minimised (`--loss`)
     pub loss: crate::fit::Loss,
+    /// the least-squares solver (`--solver`)
+    pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
 }
@@ -382,6 +384,7 @@ pub fn fit_actuator(
     };
     let solve_opts = SolveOptions {
         loss: opts.loss,
+        solver: opts.solver,
         ..SolveOptions::default()
     };
     let result = super::solve(&problem, &x0, &solve_opts)?;

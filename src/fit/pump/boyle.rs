@@ -425,6 +425,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
             patience: 100,
             fd_step: 1e-6,
             loss: opts.loss,
+            solver: opts.solver,
         },
     )?;
     let x = &res.params;

@@ -49,6 +49,8 @@ pub struct TransientOptions {
     pub start: Option<BTreeMap<String, f64>>,
     /// the loss minimised (`--loss`)
     pub loss: crate::fit::Loss,
+    /// the least-squares solver (`--solver`)
+    pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
 }
@@ -362,6 +364,7 @@ pub fn fit_transient(
     };
     let solve_opts = SolveOptions {
         loss: opts.loss,
+        solver: opts.solver,
         ..SolveOptions::default()
     };
     let mut result = super::solve(&problem, &x0, &solve_opts)?;

@@ -1,0 +1,228 @@
+//! Levenberg-Marquardt on streamed normal equations: `min c(x) = r(x)^T r(x)`.
+//!
+//! Each iteration asks the problem for `A = J^T J`, `g = J^T r` and `c` at `x`
+//! ([`Problem::normal_equations`], one pass over the data, never an m x k matrix) and
+//! solves the damped k x k system
+//!
+//! `(A + mu D) delta = -g`,  `D = diag(max over iterations of A_jj)`
+//!
+//! (MINPACK's scaling; a parameter with no sensitivity yet gets `D_jj = 1`). The step is
+//! taken when the gain ratio `rho = (c - c(x + delta)) / (delta^T (mu D delta - g))`
+//! (actual over predicted reduction) is positive; then Nielsen's rule
+//! `mu <- mu max(1/3, 1 - (2 rho - 1)^3)`, `nu <- 2`, else `mu <- mu nu`, `nu <- 2 nu`
+//! (Nielsen 1999; Madsen, Nielsen and Tingleff, *Methods for non-linear least squares
+//! problems*, 2004, section 3.2). Bounds stay with the problems, which map an unbounded
+//! `x` into their domain (`|x|`, `sin`); a step outside the domain is rejected.
+//!
+//! Stopping rules are MINPACK's (`lmder`):
+//! - ftol: `|actred| <= ftol`, `prered <= ftol` and `rho <= 2`, reductions relative to `c`;
+//! - xtol: `|D^1/2 delta| <= xtol |D^1/2 x|`;
+//! - gtol: `max_j |g_j| / sqrt(A_jj c) <= gtol` (0 here, as `levenberg-marquardt`'s
+//!   `with_tol`: only an exactly orthogonal residual stops it);
+//! - at most `patience (k + 1)` residual evaluations.
+
+use super::nonlinear::{Problem, SolveOptions};
+use super::normal::NormalEquations;
+use super::FitResult;
+use crate::progress::FitMeter;
+use crate::{Error, Result};
+
+/// Why the loop stopped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stop {
+    Converged { ftol: bool, xtol: bool },
+    Orthogonal,
+    LostPatience,
+    Stalled,
+}
+
+/// The loop's state at the current `x`.
+struct State {
+    x: Vec<f64>,
+    ne: NormalEquations,
+    /// MINPACK's scaling, `D_jj`
+    d2: Vec<f64>,
+    mu: f64,
+    nu: f64,
+}
+
+impl State {
+    fn rescale(&mut self) {
+        for (a, d) in self.d2.iter_mut().enumerate() {
+            let v = self.ne.at(a, a);
+            *d = d.max(v);
+        }
+    }
+}
+
+/// The cost `r^T r` at `x`, None outside the model's domain or off the residual count.
+fn cost<P: Problem + ?Sized>(p: &P, x: &[f64], m: usize, buf: &mut Vec<f64>) -> Option<f64> {
+    (p.residuals(x, buf) && buf.len() == m && buf.iter().all(|v| v.is_finite()))
+        .then(|| buf.iter().map(|v| v * v).sum())
+}
+
+fn finite(ne: &NormalEquations) -> bool {
+    ne.rtr.is_finite() && ne.jtj.iter().chain(&ne.jtr).all(|v| v.is_finite())
+}
+
+/// Minimise `sum r_i(x)^2` from `x0` by Levenberg-Marquardt on the normal equations.
+/// Fails with [`Error::NoConvergence`] when the model is undefined at the start or the
+/// optimum, or the normal equations cannot be built.
+pub fn solve_lm<P: Problem + ?Sized>(
+    problem: &P,
+    x0: &[f64],
+    opts: &SolveOptions,
+) -> Result<FitResult> {
+    let k = problem.n_params();
+    let mut buf = Vec::new();
+    let (m, c0) = super::nonlinear::check_start(problem, x0, &mut buf)?;
+    let meter = FitMeter::start(k, m, c0);
+    let ne = problem
+        .normal_equations(x0, opts.fd_step)
+        .filter(finite)
+        .ok_or_else(|| {
+            Error::NoConvergence("no Jacobian at the starting point".into())
+        })?;
+    let mut evaluations = ne.evaluations;
+    let d2: Vec<f64> = (0..k)
+        .map(|a| if ne.at(a, a) > 0.0 { ne.at(a, a) } else { 1.0 })
+        .collect();
+    let mu = 1e-3 * (0..k).map(|a| ne.at(a, a) / d2[a]).fold(0.0, f64::max).max(1e-300);
+    let mut s = State {
+        x: x0.to_vec(),
+        ne,
+        d2,
+        mu,
+        nu: 2.0,
+    };
+    let max_fev = opts.patience * (k + 1);
+    let (ftol, xtol, gtol) = (opts.tol, opts.tol, 0.0);
+    let mut fev = 1;
+    let stop = loop {
+        let c = s.ne.rtr;
+        if c == 0.0 {
+            break Stop::Converged { ftol: true, xtol: false };
+        }
+        let gnorm = (0..k)
+            .filter(|&a| s.ne.at(a, a) > 0.0)
+            .map(|a| s.ne.jtr[a].abs() / (s.ne.at(a, a) * c).sqrt())
+            .fold(0.0, f64::max);
+        if gnorm <= gtol {
+            break Stop::Orthogonal;
+        }
+        if fev >= max_fev {
+            break Stop::LostPatience;
+        }
+        let delta = s.ne.damped_step(s.mu, &s.d2);
+        let trial: Vec<f64> = s.x.iter().zip(&delta).map(|(a, b)| a + b).collect();
+        let c_new = cost(problem, &trial, m, &mut buf).unwrap_or(f64::INFINITY);
+        fev += 1;
+        evaluations += 1;
+        if let Some(mt) = &meter {
+            mt.tick(evaluations, c_new.min(c));
+        }
+        let pred: f64 = (0..k)
+            .map(|a| delta[a] * (s.mu * s.d2[a] * delta[a] - s.ne.jtr[a]))
+            .sum();
+        let rho = (c - c_new) / pred;
+        let (actred, prered) = ((c - c_new) / c, pred / c);
+        let ftol_met = actred.abs() <= ftol && prered <= ftol && rho <= 2.0;
+        let dnorm = norm_scaled(&delta, &s.d2);
+        let xtol_met = dnorm <= xtol * norm_scaled(&s.x, &s.d2);
+        if rho > 0.0 && c_new.is_finite() {
+            let Some(ne) = problem.normal_equations(&trial, opts.fd_step).filter(finite) else {
+                break Stop::Stalled;
+            };
+            evaluations += ne.evaluations;
+            if let Some(mt) = &meter {
+                mt.iteration();
+            }
+            s.x = trial;
+            s.ne = ne;
+            s.rescale();
+            s.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+            s.nu = 2.0;
+        } else {
+            s.mu *= s.nu;
+            s.nu *= 2.0;
+        }
+        if ftol_met || xtol_met {
+            break Stop::Converged { ftol: ftol_met, xtol: xtol_met };
+        }
+        if !s.mu.is_finite() || s.mu > 1e300 {
+            break Stop::Stalled;
+        }
+    };
+    finish(problem, s, stop, evaluations, c0, meter, &mut buf)
+}
+
+/// `|D^1/2 v|`.
+fn norm_scaled(v: &[f64], d2: &[f64]) -> f64 {
+    v.iter().zip(d2).map(|(a, d)| a * a * d).sum::<f64>().sqrt()
+}
+
+/// The result at the loop's last point: residuals, and the covariance from its `J^T J`.
+fn finish<P: Problem + ?Sized>(
+    problem: &P,
+    s: State,
+    stop: Stop,
+    evaluations: usize,
+    c0: f64,
+    meter: Option<FitMeter>,
+    r: &mut Vec<f64>,
+) -> Result<FitResult> {
+    let k = s.x.len();
+    if !problem.residuals(&s.x, r) || r.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NoConvergence(format!(
+            "the solver ended where the model is undefined ({stop:?})"
+        )));
+    }
+    let chi2: f64 = r.iter().map(|v| v * v).sum();
+    if stop == Stop::Stalled && chi2 > c0 {
+        return Err(Error::NoConvergence(format!("{stop:?}")));
+    }
+    let covariance = s.ne.covariance(chi2);
+    let stderr = (0..k).map(|i| covariance[i][i].max(0.0).sqrt()).collect();
+    if let Some(m) = &meter {
+        m.finish(evaluations, chi2, true);
+    }
+    Ok(FitResult {
+        params: s.x,
+        covariance,
+        stderr,
+        residuals: std::mem::take(r),
+        chi2,
+        evaluations,
+        termination: format!("{stop:?}"),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rosenbrock as residuals `(10 (x1 - x0^2), 1 - x0)` plus a flat third parameter the
+    /// residuals ignore: the optimum (1, 1) and a third that never moves.
+    struct Rosenbrock;
+    impl Problem for Rosenbrock {
+        fn n_params(&self) -> usize {
+            3
+        }
+        fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
+            out.clear();
+            out.extend([10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0], 0.0, 0.0]);
+            true
+        }
+    }
+
+    #[test]
+    fn finds_the_rosenbrock_valley_floor_and_leaves_a_flat_parameter_alone() {
+        let f = solve_lm(&Rosenbrock, &[-1.2, 1.0, 0.3], &SolveOptions::default()).unwrap();
+        assert!(
+            (f.params[0] - 1.0).abs() < 1e-8 && (f.params[1] - 1.0).abs() < 1e-8,
+            "{f:?}"
+        );
+        assert_eq!(f.params[2], 0.3);
+        assert!(f.covariance[2][2].is_infinite());
+    }
+}
