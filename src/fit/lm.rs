@@ -98,8 +98,9 @@ pub fn solve_lm<P: Problem + ?Sized>(
     let max_fev = opts.patience * (k + 1);
     let (ftol, xtol, gtol) = (opts.tol, opts.tol, 0.0);
     let mut fev = 1;
+    // the cost as the residuals give it (the normal equations' r^T r agrees to rounding)
+    let mut c = c0;
     let stop = loop {
-        let c = s.ne.rtr;
         if c == 0.0 {
             break Stop::Converged { ftol: true, xtol: false };
         }
@@ -139,6 +140,7 @@ pub fn solve_lm<P: Problem + ?Sized>(
             }
             s.x = trial;
             s.ne = ne;
+            c = c_new;
             s.rescale();
             s.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
             s.nu = 2.0;

@@ -16,6 +16,7 @@
 
 mod held;
 mod output;
+mod sensitivity;
 mod start;
 use output::model_file;
 pub use output::predict_transient;
@@ -223,7 +224,7 @@ impl Layout {
         0.0
     }
     /// d(magnitude)/d(x) of each model parameter: the sign of those that enter as `|x|`.
-    fn signs(&self, x: &[f64]) -> Vec<f64> {
+    pub(crate) fn signs(&self, x: &[f64]) -> Vec<f64> {
         let mut s: Vec<f64> = x[..3].iter().map(|v| v.signum()).collect();
         let mut j = 3;
         for e in &self.effects {
@@ -319,6 +320,12 @@ impl Problem for TransientProblem<'_> {
             );
         }
         true
+    }
+    fn jacobian(&self, x: &[f64]) -> Option<nalgebra::DMatrix<f64>> {
+        sensitivity::jacobian(self, x)
+    }
+    fn normal_equations(&self, x: &[f64], _fd_step: f64) -> Option<super::NormalEquations> {
+        sensitivity::normal_equations(self, x)
     }
     fn scales(&self) -> Vec<f64> {
         self.layout.scales(self.logs.len())
@@ -437,10 +444,10 @@ fn conditional_covariance(
     prepared: &[Prepared<'_>],
 ) {
     let k = problem.layout.n_model();
-    let Some(j) = super::nonlinear::numeric_jacobian(problem, &r.params, 1e-6) else {
+    let Some(ne) = problem.normal_equations(&r.params, 1e-6) else {
         return;
     };
-    let cm = stats::covariance_from_jacobian(&j.columns(0, k).into_owned(), r.chi2);
+    let cm = ne.leading(k).covariance(r.chi2);
     for a in 0..k {
         r.covariance[a][..k].copy_from_slice(&cm[a]);
     }
