@@ -20,6 +20,8 @@ pub struct Args {
     /// print one JSON object instead of the readable report
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub solver: super::solver::SolverArg,
 }
 
 /// The diagnosis subject for a model's kind, over a data set.
@@ -32,6 +34,15 @@ pub fn subject_and_excluded(
     kind: Kind,
     ds: &Dataset,
 ) -> anyhow::Result<(Box<dyn Subject>, Vec<Excluded>)> {
+    subject_with(kind, ds, sysid::fit::Solver::default())
+}
+
+/// [`subject_and_excluded`], its candidates fitted with `solver`.
+pub fn subject_with(
+    kind: Kind,
+    ds: &Dataset,
+    solver: sysid::fit::Solver,
+) -> anyhow::Result<(Box<dyn Subject>, Vec<Excluded>)> {
     fn left_out<'a, T: 'a>(logs: &'a [T], f: impl Fn(&T) -> &[Excluded]) -> Vec<Excluded> {
         logs.iter().flat_map(|l| f(l).to_vec()).collect()
     }
@@ -39,19 +50,22 @@ pub fn subject_and_excluded(
         Kind::Pump => {
             let logs = ds.pump_logs()?;
             let ex = left_out(&logs, |l| &l.excluded);
-            let s = sysid::diagnose::pump::PumpSubject::new(logs, ds.rig.clone());
+            let s = sysid::diagnose::pump::PumpSubject::new(logs, ds.rig.clone())
+                .with_solver(solver);
             (Box::new(s), ex)
         }
         Kind::Actuator => {
             let logs = ds.actuator_logs()?;
             let ex = left_out(&logs, |l| &l.excluded);
-            let s = sysid::diagnose::actuator::ActuatorSubject::new(logs, ds.rig.clone());
+            let s = sysid::diagnose::actuator::ActuatorSubject::new(logs, ds.rig.clone())
+                .with_solver(solver);
             (Box::new(s), ex)
         }
         Kind::Transient => {
             let logs = ds.transient_logs()?;
             let ex = left_out(&logs, |l| &l.excluded);
-            let s = sysid::diagnose::transient::TransientSubject::new(logs, ds.rig.clone());
+            let s = sysid::diagnose::transient::TransientSubject::new(logs, ds.rig.clone())
+                .with_solver(solver);
             (Box::new(s), ex)
         }
     })
@@ -70,7 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         model.kind.name()
     );
     let started = std::time::Instant::now();
-    let (subj, excluded) = subject_and_excluded(model.kind, &ds)?;
+    let (subj, excluded) = subject_with(model.kind, &ds, args.solver.solver()?)?;
     let d = diagnose::engine::diagnose_with(subj.as_ref(), &model, &registry)?;
     eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
     if args.json {

@@ -37,6 +37,8 @@ pub struct Args {
     #[command(flatten)]
     pub loss: super::loss::LossArg,
     #[command(flatten)]
+    pub solver: super::solver::SolverArg,
+    #[command(flatten)]
     pub intervals: super::intervals::IntervalsArg,
 }
 
@@ -76,6 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             effects,
             start,
             loss: args.loss.loss()?,
+            solver: args.solver.solver()?,
             intervals: args.intervals.method()?,
             ..Default::default()
         },

@@ -39,6 +39,8 @@ pub struct Args {
     #[command(flatten)]
     pub loss: super::loss::LossArg,
     #[command(flatten)]
+    pub solver: super::solver::SolverArg,
+    #[command(flatten)]
     pub intervals: super::intervals::IntervalsArg,
 }
 
@@ -75,6 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         static_path: args.static_model.clone(),
         start,
         loss: args.loss.loss()?,
+            solver: args.solver.solver()?,
         intervals: args.intervals.method()?,
         ..Default::default()
     };

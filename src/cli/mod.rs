@@ -13,6 +13,7 @@ pub mod history;
 pub mod inspect;
 pub mod intervals;
 pub mod loss;
+pub mod solver;
 pub mod plan;
 pub mod progress;
 pub mod refit;

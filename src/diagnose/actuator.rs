@@ -16,12 +16,23 @@ use crate::Result;
 pub struct ActuatorSubject {
     rig: Rig,
     logs: Vec<ActuatorLog>,
+    solver: crate::fit::Solver,
 }
 
 impl ActuatorSubject {
     /// The subject over these logs.
     pub fn new(logs: Vec<ActuatorLog>, rig: Rig) -> ActuatorSubject {
-        ActuatorSubject { rig, logs }
+        ActuatorSubject {
+            rig,
+            logs,
+            solver: crate::fit::Solver::default(),
+        }
+    }
+
+    /// Fit the candidates with this least-squares solver (default [`crate::fit::Solver::Lm`]).
+    pub fn with_solver(mut self, solver: crate::fit::Solver) -> Self {
+        self.solver = solver;
+        self
     }
 
     fn logs(&self, part: Part) -> Vec<ActuatorLog> {
@@ -47,6 +58,7 @@ impl Subject for ActuatorSubject {
         let opts = ActuatorOptions {
             effects: effects.to_vec(),
             start: Some(start_values(start)),
+            solver: self.solver,
             ..Default::default()
         };
         Ok(fit_actuator(&self.logs(part), &self.rig, &opts)?.model_file)
@@ -126,6 +138,7 @@ impl Subject for ActuatorSubject {
         Box::new(ActuatorSubject {
             rig: self.rig.clone(),
             logs,
+            solver: self.solver,
         })
     }
 }

@@ -23,6 +23,7 @@ pub struct PumpSubject {
     logs: Vec<PumpLog>,
     train: Vec<PumpLog>,
     test: Vec<PumpLog>,
+    solver: crate::fit::Solver,
 }
 
 fn slice(log: &PumpLog, a: usize, b: usize, tag: &str) -> PumpLog {
@@ -80,7 +81,14 @@ impl PumpSubject {
             logs,
             train,
             test,
+            solver: crate::fit::Solver::default(),
         }
+    }
+
+    /// Fit the candidates with this least-squares solver (default [`crate::fit::Solver::Lm`]).
+    pub fn with_solver(mut self, solver: crate::fit::Solver) -> Self {
+        self.solver = solver;
+        self
     }
 
     fn logs(&self, part: Part) -> &[PumpLog] {
@@ -108,6 +116,7 @@ impl Subject for PumpSubject {
             model,
             effects: effects.to_vec(),
             start: Some(Start::from_model_file(start, None)),
+            solver: self.solver,
             ..Default::default()
         };
         Ok(fit_pump(self.logs(part), &self.rig, &opts)?.to_model_file_unhashed())
@@ -182,6 +191,7 @@ impl Subject for PumpSubject {
             logs,
             train: vec![],
             test: vec![],
+            solver: self.solver,
         })
     }
 }

@@ -16,12 +16,23 @@ use crate::Result;
 pub struct TransientSubject {
     rig: Rig,
     logs: Vec<TransientLog>,
+    solver: crate::fit::Solver,
 }
 
 impl TransientSubject {
     /// The subject over these logs.
     pub fn new(logs: Vec<TransientLog>, rig: Rig) -> TransientSubject {
-        TransientSubject { rig, logs }
+        TransientSubject {
+            rig,
+            logs,
+            solver: crate::fit::Solver::default(),
+        }
+    }
+
+    /// Fit the candidates with this least-squares solver (default [`crate::fit::Solver::Lm`]).
+    pub fn with_solver(mut self, solver: crate::fit::Solver) -> Self {
+        self.solver = solver;
+        self
     }
 }
 
@@ -34,6 +45,7 @@ impl Subject for TransientSubject {
         let opts = TransientOptions {
             effects: effects.to_vec(),
             start: Some(crate::fit::actuator::start_values(start)),
+            solver: self.solver,
             ..Default::default()
         };
         Ok(fit_transient(&split(&self.logs, part), &self.rig, &opts)?.model_file)
@@ -94,6 +106,7 @@ impl Subject for TransientSubject {
         Box::new(TransientSubject {
             rig: self.rig.clone(),
             logs,
+            solver: self.solver,
         })
     }
 }
