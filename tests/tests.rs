@@ -28,6 +28,7 @@ mod roundtrip;
 mod schema;
 mod signature_terms;
 mod signatures;
+mod solvers;
 mod transient;
 mod validate;
 mod walkthrough;

@@ -1,0 +1,156 @@
+//! Our Levenberg-Marquardt on streamed normal equations (`--solver lm`) and the MINPACK
+//! port (`--solver minpack`) reach the same optimum (issue 10): for each kind, the
+//! baseline and every catalogue effect of that kind, simulated alone on a small data set
+//! and fitted with that effect, give parameters within 1e-6 relative and force RMSE
+//! within 1e-9 relative.
+//!
+//! Why these tolerances hold: both solvers stop on MINPACK's rules at `tol = 1e-10`
+//! (1e-8 for the pump) on the relative cost reduction and step. At an optimum the cost
+//! is flat to second order, so a step of relative size `e` changes the RMSE by `~e^2`:
+//! a parameter difference of 1e-6 leaves the RMSE equal to ~1e-12.
+
+use sysid::dataset::Kind;
+use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
+use sysid::fit::pump::{fit_pump, PumpFitOptions};
+use sysid::fit::transient::{fit_transient, TransientOptions};
+use sysid::fit::{IntervalMethod, Solver};
+use sysid::model::Effect;
+use sysid::modelfile::ModelFile;
+use sysid::rig::Rig;
+use sysid::synth::{simulate, PumpPlan, PumpRun, SynthConfig};
+
+/// Small pump sets: two speeds, three strokes a log, 20 Hz (tests/intervals_catalogue.rs).
+fn pump_config(seed: u64) -> SynthConfig {
+    let mut cfg = SynthConfig {
+        seed,
+        kinds: vec![Kind::Pump],
+        ..SynthConfig::default()
+    };
+    cfg.pump = PumpPlan {
+        runs: vec![
+            PumpRun {
+                speed_mm_s: 10.0,
+                p_start_kpa: 0.0,
+            },
+            PumpRun {
+                speed_mm_s: 5.0,
+                p_start_kpa: 100.0,
+            },
+        ],
+        max_strokes: 3,
+        sample_hz: 20.0,
+        ..PumpPlan::default()
+    };
+    cfg
+}
+
+/// The model file of `kind` fitted with `effects` by `solver` on `cfg`'s data.
+fn fit(kind: Kind, cfg: &SynthConfig, effects: &[Effect], solver: Solver) -> ModelFile {
+    let rig = Rig::default();
+    let set = simulate(cfg).unwrap();
+    let intervals = IntervalMethod::None;
+    let effects = effects.to_vec();
+    match kind {
+        Kind::Pump => {
+            let logs: Vec<_> = set.of(kind).map(|l| l.to_pump_log(&rig)).collect();
+            let opts = PumpFitOptions {
+                effects,
+                intervals,
+                solver,
+                ..Default::default()
+            };
+            fit_pump(&logs, &rig, &opts).unwrap().to_model_file_unhashed()
+        }
+        Kind::Actuator => {
+            let logs: Vec<_> = set.of(kind).map(|l| l.to_actuator_log(&rig)).collect();
+            let opts = ActuatorOptions {
+                effects,
+                intervals,
+                solver,
+                ..Default::default()
+            };
+            fit_actuator(&logs, &rig, &opts).unwrap().model_file
+        }
+        Kind::Transient => {
+            let logs: Vec<_> = set.of(kind).map(|l| l.to_transient_log(&rig)).collect();
+            let opts = TransientOptions {
+                effects,
+                intervals,
+                solver,
+                ..Default::default()
+            };
+            fit_transient(&logs, &rig, &opts).unwrap().model_file
+        }
+    }
+}
+
+/// The small data set of `kind` with `effect` (None: the baseline) at its nominal value.
+fn config(kind: Kind, effect: Option<Effect>, seed: u64) -> SynthConfig {
+    let cfg = match kind {
+        Kind::Pump => pump_config(seed),
+        Kind::Actuator => crate::intervals::actuator_config(seed, None),
+        Kind::Transient => crate::intervals::transient_config(seed, None),
+    };
+    match effect {
+        Some(e) => {
+            let nominal: Vec<f64> = e.params(kind).iter().map(|p| p.nominal).collect();
+            cfg.with_effect(e, &nominal)
+        }
+        None => cfg,
+    }
+}
+
+/// The largest relative parameter difference (and its name) and the RMSE's.
+fn differences(a: &ModelFile, b: &ModelFile) -> (String, f64, f64) {
+    let mut worst = (String::new(), 0.0);
+    for (name, p) in &a.parameters {
+        let q = b.parameters[name].value;
+        let rel = (p.value - q).abs() / p.value.abs().max(q.abs()).max(1e-300);
+        if rel > worst.1 {
+            worst = (name.clone(), rel);
+        }
+    }
+    let (ra, rb) = (a.metrics.rmse.force_n, b.metrics.rmse.force_n);
+    (worst.0, worst.1, (ra - rb).abs() / rb)
+}
+
+fn check_kind(kind: Kind) {
+    let cases: Vec<Option<Effect>> = std::iter::once(None)
+        .chain(Effect::ALL.into_iter().filter(|e| e.applies_to(kind)).map(Some))
+        .collect();
+    let mut failures = vec![];
+    for (i, effect) in cases.iter().enumerate() {
+        let cfg = config(kind, *effect, 40 + i as u64);
+        let effects: Vec<Effect> = effect.iter().copied().collect();
+        let lm = fit(kind, &cfg, &effects, Solver::Lm);
+        let mp = fit(kind, &cfg, &effects, Solver::Minpack);
+        let (name, dp, dr) = differences(&lm, &mp);
+        let line = format!(
+            "{} {:?}: parameters {dp:.1e} ({name}), RMSE {dr:.1e}; {} / {}",
+            kind.name(),
+            effect,
+            lm.metrics.solver,
+            mp.metrics.solver
+        );
+        eprintln!("{line}");
+        if dp > 1e-6 || dr > 1e-9 {
+            failures.push(line);
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn both_solvers_reach_the_same_transient_optimum_for_every_effect() {
+    check_kind(Kind::Transient);
+}
+
+#[test]
+fn both_solvers_reach_the_same_actuator_optimum_for_every_effect() {
+    check_kind(Kind::Actuator);
+}
+
+#[test]
+fn both_solvers_reach_the_same_pump_optimum_for_every_effect() {
+    check_kind(Kind::Pump);
+}
