@@ -2,7 +2,8 @@
 //! (`sysid synth` defaults: 4 actuator logs of 1176 rows at 50 Hz, 4 transient logs of
 //! 2001 rows at 5 kHz) and on 10x as many rows (10x the sampling rate).
 //!
-//! Run: `cargo bench --bench fit_actuator`
+//! Run: `cargo bench --bench fit_actuator` (`transient_line_resonance_by_solver` compares
+//! `--solver lm` with `--solver minpack`)
 
 use sysid::dataset::{ActuatorLog, Kind, TransientLog};
 use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
@@ -73,6 +74,18 @@ fn transient_line_resonance(bencher: divan::Bencher, rows_x: f64) {
     let logs = transient_logs(rows_x);
     let opts = TransientOptions {
         effects: vec![Effect::LineResonance],
+        ..Default::default()
+    };
+    bencher.bench(|| fit_transient(&logs, &Rig::default(), &opts).unwrap());
+}
+
+/// The line-resonance transient fit at the demo size by each solver (`--solver`).
+#[divan::bench(args = ["lm", "minpack"], sample_count = 5)]
+fn transient_line_resonance_by_solver(bencher: divan::Bencher, solver: &str) {
+    let logs = transient_logs(1.0);
+    let opts = TransientOptions {
+        effects: vec![Effect::LineResonance],
+        solver: sysid::fit::Solver::from_name(solver).unwrap(),
         ..Default::default()
     };
     bencher.bench(|| fit_transient(&logs, &Rig::default(), &opts).unwrap());

@@ -34,7 +34,7 @@ pub fn subject_and_excluded(
     kind: Kind,
     ds: &Dataset,
 ) -> anyhow::Result<(Box<dyn Subject>, Vec<Excluded>)> {
-    subject_with(kind, ds, sysid::fit::Solver::default())
+    subject_with(kind, ds, sysid::fit::Solver::default_for(kind))
 }
 
 /// [`subject_and_excluded`], its candidates fitted with `solver`.
@@ -84,7 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         model.kind.name()
     );
     let started = std::time::Instant::now();
-    let (subj, excluded) = subject_with(model.kind, &ds, args.solver.solver()?)?;
+    let (subj, excluded) = subject_with(model.kind, &ds, args.solver.solver(model.kind)?)?;
     let d = diagnose::engine::diagnose_with(subj.as_ref(), &model, &registry)?;
     eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
     if args.json {

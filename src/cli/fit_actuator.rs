@@ -78,7 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             effects,
             start,
             loss: args.loss.loss()?,
-            solver: args.solver.solver()?,
+            solver: args.solver.solver(Kind::Actuator)?,
             intervals: args.intervals.method()?,
             ..Default::default()
         },

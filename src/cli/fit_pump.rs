@@ -90,7 +90,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             effects,
             start,
             loss: args.loss.loss()?,
-            solver: args.solver.solver()?,
+            solver: args.solver.solver(Kind::Pump)?,
             intervals: args.intervals.method()?,
             ..Default::default()
         },

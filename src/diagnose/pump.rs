@@ -81,7 +81,7 @@ impl PumpSubject {
             logs,
             train,
             test,
-            solver: crate::fit::Solver::default(),
+            solver: crate::fit::Solver::default_for(Kind::Pump),
         }
     }
 

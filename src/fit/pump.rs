@@ -73,7 +73,7 @@ impl Start {
 }
 
 /// What to fit.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct PumpFitOptions {
     /// boyle or stagewise
     pub model: PumpModelKind,
@@ -83,10 +83,23 @@ pub struct PumpFitOptions {
     pub start: Option<Start>,
     /// the loss minimised (`--loss`; the stage-wise fit is linear and always squares)
     pub loss: crate::fit::Loss,
-    /// the least-squares solver (`--solver`)
+    /// the least-squares solver (`--solver`; default [`crate::fit::Solver::default_for`])
     pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
+}
+
+impl Default for PumpFitOptions {
+    fn default() -> Self {
+        PumpFitOptions {
+            model: PumpModelKind::default(),
+            effects: vec![],
+            start: None,
+            loss: crate::fit::Loss::default(),
+            solver: crate::fit::Solver::default_for(crate::dataset::Kind::Pump),
+            intervals: crate::fit::IntervalMethod::default(),
+        }
+    }
 }
 
 /// One fitted parameter, file units.
