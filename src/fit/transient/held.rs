@@ -5,6 +5,7 @@ use super::Prepared;
 use crate::dataset::Kind;
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
+use crate::fit::Problem;
 use crate::units::MS;
 
 /// With a valve delay the command instants are held (the mid-points of their sample
@@ -61,4 +62,45 @@ pub(super) fn widen_for_the_plateau(mf: &mut ModelFile, prepared: &[Prepared<'_>
     let v = p.value;
     iv.lo = iv.lo.map(|lo| (v - (v - lo).hypot(q)).max(0.0));
     iv.hi = iv.hi.map(|hi| v + (hi - v).hypot(q));
+}
+
+/// The model parameters' covariance given the fitted command instants, plus, for the
+/// valve delay, the variance `dt^2 / 12` of where in its sample interval a command fell:
+/// the delay and the instants are identifiable only as sums, and the instants' bounds
+/// (their sample intervals) are what separates them, so the full covariance is singular
+/// where an instant sits on a bound.
+pub(super) fn conditional_covariance(
+    problem: &super::TransientProblem<'_>,
+    r: &mut crate::fit::FitResult,
+    prepared: &[Prepared<'_>],
+) {
+    let k = problem.layout.n_model();
+    let Some(ne) = problem.normal_equations(&r.params, 1e-6) else {
+        return;
+    };
+    let cm = ne.leading(k).covariance(r.chi2);
+    for a in 0..k {
+        r.covariance[a][..k].copy_from_slice(&cm[a]);
+    }
+    if let Some(jd) = problem
+        .layout
+        .effects
+        .iter()
+        .position(|e| *e == Effect::ValveDelay)
+    {
+        // tau_d is the first effect parameter when present (effects are sorted)
+        let jd = 3 + problem.layout.effects[..jd]
+            .iter()
+            .map(|e| e.params(Kind::Transient).len())
+            .sum::<usize>();
+        let dt_ms = prepared
+            .iter()
+            .map(|p| (p.edge.t_after - p.edge.t_before) / MS)
+            .sum::<f64>()
+            / prepared.len() as f64;
+        r.covariance[jd][jd] += dt_ms * dt_ms / 12.0;
+    }
+    for a in 0..k {
+        r.stderr[a] = r.covariance[a][a].max(0.0).sqrt();
+    }
 }

@@ -375,7 +375,25 @@ pub fn fit_transient(
         ..SolveOptions::default()
     };
     let mut result = super::solve(&problem, &x0, &solve_opts)?;
-    conditional_covariance(&problem, &mut result, &prepared);
+    // With line resonance the cost has local minima a period of the ringing apart, and a
+    // parent's omega_n and zeta (fitted without the ringing) may start in the wrong one:
+    // also start from the data's own guesses and keep the lower cost.
+    if opts.start.is_some() && effects.contains(&Effect::LineResonance) {
+        let fresh = TransientOptions {
+            start: None,
+            ..opts.clone()
+        };
+        let mut x1 = start::start(&prepared, &effects, &fresh, sigma)?;
+        if hold_edges {
+            x1[problem.layout.n_model()..].iter_mut().for_each(|s| *s = 0.0);
+        }
+        if let Ok(r) = super::solve(&problem, &x1, &solve_opts) {
+            if r.chi2 < result.chi2 {
+                result = r;
+            }
+        }
+    }
+    held::conditional_covariance(&problem, &mut result, &prepared);
     let x = result.params.clone();
     let model = problem
         .layout
@@ -431,47 +449,6 @@ pub fn fit_transient(
         predictions,
         model_file,
     })
-}
-
-/// The model parameters' covariance given the fitted command instants, plus, for the
-/// valve delay, the variance `dt^2 / 12` of where in its sample interval a command fell:
-/// the delay and the instants are identifiable only as sums, and the instants' bounds
-/// (their sample intervals) are what separates them, so the full covariance is singular
-/// where an instant sits on a bound.
-fn conditional_covariance(
-    problem: &TransientProblem<'_>,
-    r: &mut FitResult,
-    prepared: &[Prepared<'_>],
-) {
-    let k = problem.layout.n_model();
-    let Some(ne) = problem.normal_equations(&r.params, 1e-6) else {
-        return;
-    };
-    let cm = ne.leading(k).covariance(r.chi2);
-    for a in 0..k {
-        r.covariance[a][..k].copy_from_slice(&cm[a]);
-    }
-    if let Some(jd) = problem
-        .layout
-        .effects
-        .iter()
-        .position(|e| *e == Effect::ValveDelay)
-    {
-        // tau_d is the first effect parameter when present (effects are sorted)
-        let jd = 3 + problem.layout.effects[..jd]
-            .iter()
-            .map(|e| e.params(Kind::Transient).len())
-            .sum::<usize>();
-        let dt_ms = prepared
-            .iter()
-            .map(|p| (p.edge.t_after - p.edge.t_before) / MS)
-            .sum::<f64>()
-            / prepared.len() as f64;
-        r.covariance[jd][jd] += dt_ms * dt_ms / 12.0;
-    }
-    for a in 0..k {
-        r.stderr[a] = r.covariance[a][a].max(0.0).sqrt();
-    }
 }
 
 fn prediction(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64) -> TransientPrediction {
