@@ -94,10 +94,15 @@ pub(crate) fn response_with_sensitivities(
         p,
     };
     let mut x: Option<Vec<f64>> = None;
-    // the last interval's (h, Phi row-major, Gamma)
-    let mut cache: Option<(f64, Vec<f64>, Vec<f64>)> = None;
-    let flat = |phi: &Mat| -> Vec<f64> {
-        (0..big * big).map(|e| phi.at(e / big, e % big)).collect()
+    // the last interval's (h, Phi's nonzero entries (row, column, value), Gamma): Phi is
+    // block lower-triangular, exact zeros above, so this skips more than half of it
+    type Sparse = Vec<(usize, usize, f64)>;
+    let mut cache: Option<(f64, Sparse, Vec<f64>)> = None;
+    let sparse = |phi: &Mat| -> Sparse {
+        (0..big * big)
+            .map(|e| (e / big, e % big, phi.at(e / big, e % big)))
+            .filter(|e| e.2 != 0.0)
+            .collect()
     };
     let mut t_prev = t_s;
     for &tk in t {
@@ -117,15 +122,12 @@ pub(crate) fn response_with_sensitivities(
                     .is_none_or(|(hc, _, _)| (hc - h).abs() > 1e-6 * h.abs().max(1e-12));
                 if fresh {
                     let (phi, gam) = discretise(&a, &b, h);
-                    cache = Some((h, flat(&phi), gam));
+                    cache = Some((h, sparse(&phi), gam));
                 }
                 let (_, phi, gam) = cache.as_ref().expect("set above");
-                (0..big)
-                    .map(|i| {
-                        let row = &phi[i * big..(i + 1) * big];
-                        gam[i] + row.iter().zip(x0).map(|(p, v)| p * v).sum::<f64>()
-                    })
-                    .collect()
+                let mut next = gam.clone();
+                phi.iter().for_each(|&(i, j, v)| next[i] += v * x0[j]);
+                next
             }
         };
         s.y.push(next[out]);
