@@ -59,7 +59,9 @@ fn fit(kind: Kind, cfg: &SynthConfig, effects: &[Effect], solver: Solver) -> Mod
                 solver,
                 ..Default::default()
             };
-            fit_pump(&logs, &rig, &opts).unwrap().to_model_file_unhashed()
+            fit_pump(&logs, &rig, &opts)
+                .unwrap()
+                .to_model_file_unhashed()
         }
         Kind::Actuator => {
             let logs: Vec<_> = set.of(kind).map(|l| l.to_actuator_log(&rig)).collect();
@@ -125,7 +127,12 @@ fn differences(a: &ModelFile, b: &ModelFile) -> (String, f64, f64) {
 /// relative, RMSE within `rmse_tol`.
 fn check_kind(kind: Kind, param_tol: f64, rmse_tol: f64) {
     let cases: Vec<Option<Effect>> = std::iter::once(None)
-        .chain(Effect::ALL.into_iter().filter(|e| e.applies_to(kind)).map(Some))
+        .chain(
+            Effect::ALL
+                .into_iter()
+                .filter(|e| e.applies_to(kind))
+                .map(Some),
+        )
         .collect();
     let mut failures = vec![];
     for (i, effect) in cases.iter().enumerate() {

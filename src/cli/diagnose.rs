@@ -50,8 +50,8 @@ pub fn subject_with(
         Kind::Pump => {
             let logs = ds.pump_logs()?;
             let ex = left_out(&logs, |l| &l.excluded);
-            let s = sysid::diagnose::pump::PumpSubject::new(logs, ds.rig.clone())
-                .with_solver(solver);
+            let s =
+                sysid::diagnose::pump::PumpSubject::new(logs, ds.rig.clone()).with_solver(solver);
             (Box::new(s), ex)
         }
         Kind::Actuator => {

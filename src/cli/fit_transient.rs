@@ -77,7 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         static_path: args.static_model.clone(),
         start,
         loss: args.loss.loss()?,
-            solver: args.solver.solver(Kind::Transient)?,
+        solver: args.solver.solver(Kind::Transient)?,
         intervals: args.intervals.method()?,
         ..Default::default()
     };

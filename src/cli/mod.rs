@@ -13,11 +13,11 @@ pub mod history;
 pub mod inspect;
 pub mod intervals;
 pub mod loss;
-pub mod solver;
 pub mod plan;
 pub mod progress;
 pub mod refit;
 pub mod report;
+pub mod solver;
 pub mod synth;
 pub mod validate;
 

@@ -80,14 +80,16 @@ pub fn solve_lm<P: Problem + ?Sized>(
     let ne = problem
         .normal_equations(x0, opts.fd_step)
         .filter(finite)
-        .ok_or_else(|| {
-            Error::NoConvergence("no Jacobian at the starting point".into())
-        })?;
+        .ok_or_else(|| Error::NoConvergence("no Jacobian at the starting point".into()))?;
     let mut evaluations = ne.evaluations;
     let d2: Vec<f64> = (0..k)
         .map(|a| if ne.at(a, a) > 0.0 { ne.at(a, a) } else { 1.0 })
         .collect();
-    let mu = 1e-3 * (0..k).map(|a| ne.at(a, a) / d2[a]).fold(0.0, f64::max).max(1e-300);
+    let mu = 1e-3
+        * (0..k)
+            .map(|a| ne.at(a, a) / d2[a])
+            .fold(0.0, f64::max)
+            .max(1e-300);
     let mut s = State {
         x: x0.to_vec(),
         ne,
@@ -102,7 +104,10 @@ pub fn solve_lm<P: Problem + ?Sized>(
     let mut c = c0;
     let stop = loop {
         if c == 0.0 {
-            break Stop::Converged { ftol: true, xtol: false };
+            break Stop::Converged {
+                ftol: true,
+                xtol: false,
+            };
         }
         let gnorm = (0..k)
             .filter(|&a| s.ne.at(a, a) > 0.0)
@@ -131,7 +136,10 @@ pub fn solve_lm<P: Problem + ?Sized>(
         let dnorm = norm_scaled(&delta, &s.d2);
         let xtol_met = dnorm <= xtol * norm_scaled(&s.x, &s.d2);
         if rho > 0.0 && c_new.is_finite() {
-            let Some(ne) = problem.normal_equations(&trial, opts.fd_step).filter(finite) else {
+            let Some(ne) = problem
+                .normal_equations(&trial, opts.fd_step)
+                .filter(finite)
+            else {
                 break Stop::Stalled;
             };
             evaluations += ne.evaluations;
@@ -149,7 +157,10 @@ pub fn solve_lm<P: Problem + ?Sized>(
             s.nu *= 2.0;
         }
         if ftol_met || xtol_met {
-            break Stop::Converged { ftol: ftol_met, xtol: xtol_met };
+            break Stop::Converged {
+                ftol: ftol_met,
+                xtol: xtol_met,
+            };
         }
         if !s.mu.is_finite() || s.mu > 1e300 {
             break Stop::Stalled;

@@ -46,7 +46,9 @@ impl Solver {
     }
     /// From [`Solver::name`].
     pub fn from_name(s: &str) -> Option<Solver> {
-        [Solver::Lm, Solver::Minpack].into_iter().find(|v| v.name() == s)
+        [Solver::Lm, Solver::Minpack]
+            .into_iter()
+            .find(|v| v.name() == s)
     }
 }
 

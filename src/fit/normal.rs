@@ -79,7 +79,9 @@ impl NormalEquations {
         let mut ne = NormalEquations::new(k);
         let mut row = vec![0.0; k];
         for (i, &ri) in r.iter().enumerate() {
-            row.iter_mut().enumerate().for_each(|(j, v)| *v = jac[(i, j)]);
+            row.iter_mut()
+                .enumerate()
+                .for_each(|(j, v)| *v = jac[(i, j)]);
             ne.add_row(ri, &row);
         }
         ne.symmetrise();
@@ -264,6 +266,9 @@ mod tests {
         let j = nalgebra::DMatrix::from_row_slice(3, 2, &[1.0, 1.0, 2.0, 2.0, 1.0, 1.0]);
         let ne = NormalEquations::from_jacobian(&[1.0, 2.0, 1.0], &j);
         let d = ne.damped_step(0.0, &[1.0, 1.0]);
-        assert!((d[0] + d[1] + 1.0).abs() < 1e-10 && (d[0] - d[1]).abs() < 1e-10, "{d:?}");
+        assert!(
+            (d[0] + d[1] + 1.0).abs() < 1e-10 && (d[0] - d[1]).abs() < 1e-10,
+            "{d:?}"
+        );
     }
 }

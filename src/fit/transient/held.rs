@@ -3,9 +3,9 @@
 
 use super::Prepared;
 use crate::dataset::Kind;
+use crate::fit::Problem;
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
-use crate::fit::Problem;
 use crate::units::MS;
 
 /// With a valve delay the command instants are held (the mid-points of their sample

@@ -404,7 +404,9 @@ pub fn fit_transient(
         };
         let mut x1 = start::start(&prepared, &effects, &fresh, sigma)?;
         if hold_edges {
-            x1[problem.layout.n_model()..].iter_mut().for_each(|s| *s = 0.0);
+            x1[problem.layout.n_model()..]
+                .iter_mut()
+                .for_each(|s| *s = 0.0);
         }
         if let Ok(r) = super::solve(&problem, &x1, &solve_opts) {
             if r.chi2 < result.chi2 {

@@ -48,7 +48,11 @@ fn augmented(m: &TransientModel, p_t0_gauge: f64) -> (Mat, Vec<f64>, usize, usiz
     let mut db: Vec<Option<(usize, f64)>> = vec![Some((1, 2.0 * w / m.k3)), None];
     if let Some((f_r, zeta_r)) = m.line {
         let wr = 2.0 * std::f64::consts::PI * f_r;
-        da.push(vec![(3, 0, 2.0 * wr), (3, 2, -2.0 * wr), (3, 3, -2.0 * zeta_r)]);
+        da.push(vec![
+            (3, 0, 2.0 * wr),
+            (3, 2, -2.0 * wr),
+            (3, 3, -2.0 * zeta_r),
+        ]);
         da.push(vec![(3, 3, -2.0 * wr)]);
         db.extend([None, None]);
     }
@@ -158,7 +162,11 @@ fn log_rows(
     let fs = scale(p, f_off);
     let sens = response_with_sensitivities(model, &p.log.t, t_c(&p.edge, s_i), p_t0);
     let w = model.omega_at(p_t0);
-    let dw_domega = if model.beta == 0.0 { 1.0 } else { w / model.omega_n };
+    let dw_domega = if model.beta == 0.0 {
+        1.0
+    } else {
+        w / model.omega_n
+    };
     let dtc_ds = (p.edge.t_after - p.edge.t_before) * 0.5 * s_i.cos();
     let mut row = vec![0.0; n_par];
     for (n, (&y, &data)) in sens.y.iter().zip(&p.log.force).enumerate() {
@@ -197,12 +205,17 @@ fn log_rows(
 }
 
 /// The normal equations of the transient problem at `x`, one log per thread.
-pub(super) fn normal_equations(problem: &TransientProblem<'_>, x: &[f64]) -> Option<NormalEquations> {
+pub(super) fn normal_equations(
+    problem: &TransientProblem<'_>,
+    x: &[f64],
+) -> Option<NormalEquations> {
     let model = problem.layout.model(x)?;
     let n_par = problem.layout.n_model() + problem.logs.len();
     let one = |i: usize| {
         let mut ne = NormalEquations::new(n_par);
-        log_rows(problem, x, &model, i, &problem.logs[i], |r, row| ne.add_row(r, row));
+        log_rows(problem, x, &model, i, &problem.logs[i], |r, row| {
+            ne.add_row(r, row)
+        });
         ne
     };
     let parts: Vec<NormalEquations> = std::thread::scope(|sc| {
@@ -212,7 +225,10 @@ pub(super) fn normal_equations(problem: &TransientProblem<'_>, x: &[f64]) -> Opt
                 sc.spawn(move || one(i))
             })
             .collect();
-        handles.into_iter().map(|h| h.join().expect("log thread")).collect()
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("log thread"))
+            .collect()
     });
     let mut ne = NormalEquations::new(n_par);
     parts.iter().for_each(|p| ne.merge(p));
@@ -222,7 +238,10 @@ pub(super) fn normal_equations(problem: &TransientProblem<'_>, x: &[f64]) -> Opt
 }
 
 /// The dense Jacobian of the transient problem at `x` (for the intervals and tests).
-pub(super) fn jacobian(problem: &TransientProblem<'_>, x: &[f64]) -> Option<nalgebra::DMatrix<f64>> {
+pub(super) fn jacobian(
+    problem: &TransientProblem<'_>,
+    x: &[f64],
+) -> Option<nalgebra::DMatrix<f64>> {
     let model = problem.layout.model(x)?;
     let m: usize = problem.logs.iter().map(|p| p.log.t.len()).sum();
     let n_par = problem.layout.n_model() + problem.logs.len();
@@ -292,7 +311,10 @@ mod tests {
         for j in 0..x.len() {
             let col = fd.column(j).amax().max(1e-300);
             let err = (ours.column(j) - fd.column(j)).amax();
-            assert!(err <= 1e-5 * col, "{effects:?} column {j}: {err:e} of {col:e}");
+            assert!(
+                err <= 1e-5 * col,
+                "{effects:?} column {j}: {err:e} of {col:e}"
+            );
             if j < x.len() - 2 || !hold_edges {
                 assert!(col > 1e-6, "{effects:?} column {j} is empty");
             }
