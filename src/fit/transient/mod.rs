@@ -265,18 +265,6 @@ impl Layout {
     }
 }
 
-/// Where `f_r` sits in `layout`'s parameters (0 without line resonance).
-fn line_index(layout: &Layout) -> usize {
-    let mut j = 3;
-    for e in &layout.effects {
-        if *e == Effect::LineResonance {
-            return j;
-        }
-        j += e.params(Kind::Transient).len();
-    }
-    0
-}
-
 /// The command instant of a log for the nuisance value `s`.
 pub(crate) fn t_c(edge: &ValveEdge, s: f64) -> f64 {
     edge.t_before + (edge.t_after - edge.t_before) * 0.5 * (1.0 + s.sin())
@@ -387,27 +375,7 @@ pub fn fit_transient(
         ..SolveOptions::default()
     };
     let mut result = super::solve(&problem, &x0, &solve_opts)?;
-    // With line resonance the cost has local minima a period of the ringing apart, and a
-    // parent's omega_n and zeta (fitted without the ringing) may start in the wrong one:
-    // also start from the data's own guesses and keep the lower cost.
-    if opts.start.is_some() && effects.contains(&Effect::LineResonance) {
-        // the data's omega_n, zeta, k3 and mid-interval commands, the parent's other effects,
-        // the ringing where x0 has it (no second search of the residual spectrum)
-        let mut from: BTreeMap<String, f64> = opts.start.clone().unwrap_or_default();
-        from.retain(|k, _| ["tau_d", "beta", "F_off"].contains(&k.as_str()));
-        let j = line_index(&problem.layout);
-        from.insert("f_r".into(), x0[j]);
-        from.insert("zeta_r".into(), x0[j + 1]);
-        let fresh = TransientOptions {
-            start: Some(from),
-            ..opts.clone()
-        };
-        let mut x1 = start::start(&prepared, &effects, &fresh, sigma)?;
-        if hold_edges {
-            x1[problem.layout.n_model()..]
-                .iter_mut()
-                .for_each(|s| *s = 0.0);
-        }
+    if let Some(x1) = start::second_start(&prepared, &effects, opts, sigma, &x0, hold_edges)? {
         if let Ok(r) = super::solve(&problem, &x1, &solve_opts) {
             if r.chi2 < result.chi2 {
                 result = r;

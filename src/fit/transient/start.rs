@@ -208,6 +208,51 @@ pub(super) fn start(
     Ok(x)
 }
 
+/// A second start for a fit with line resonance from a parent (None otherwise). The cost
+/// has local minima a period of the ringing apart, and a parent's omega_n and zeta
+/// (fitted without the ringing) may start in the wrong one: this start takes the data's
+/// own omega_n, zeta, k3 and mid-interval commands, the parent's other effects, and the
+/// ringing `x0` has (no second search of the residual spectrum). The fit keeps the lower
+/// cost of the two.
+pub(super) fn second_start(
+    prepared: &[Prepared<'_>],
+    effects: &[Effect],
+    opts: &TransientOptions,
+    sigma: f64,
+    x0: &[f64],
+    hold_edges: bool,
+) -> Result<Option<Vec<f64>>> {
+    let Some(parent) = opts.start.as_ref() else {
+        return Ok(None);
+    };
+    let layout = Layout {
+        effects: effects.to_vec(),
+    };
+    let mut j = 3;
+    for e in effects {
+        if *e == Effect::LineResonance {
+            break;
+        }
+        j += e.params(crate::dataset::Kind::Transient).len();
+    }
+    if !effects.contains(&Effect::LineResonance) {
+        return Ok(None);
+    }
+    let mut from = parent.clone();
+    from.retain(|k, _| ["tau_d", "beta", "F_off"].contains(&k.as_str()));
+    from.insert("f_r".into(), x0[j]);
+    from.insert("zeta_r".into(), x0[j + 1]);
+    let fresh = TransientOptions {
+        start: Some(from),
+        ..opts.clone()
+    };
+    let mut x1 = start(prepared, effects, &fresh, sigma)?;
+    if hold_edges {
+        x1[layout.n_model()..].iter_mut().for_each(|s| *s = 0.0);
+    }
+    Ok(Some(x1))
+}
+
 /// The frequency of the largest peak in the residual spectrum of a fit without line
 /// resonance, over the rise and after it, searched from 2 omega_n up to a quarter of the
 /// sampling rate.
