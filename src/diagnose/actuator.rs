@@ -5,10 +5,10 @@ use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::actuator::{fit_actuator, predict_actuator, start_values, ActuatorOptions};
-use crate::fit::stats;
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
+use crate::stats;
 use crate::units::{KPA, MM};
 use crate::Result;
 
@@ -133,8 +133,11 @@ impl Subject for ActuatorSubject {
         self.logs.len() >= 4
     }
 
-    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
-        let logs = subtract(self.logs(part), offsets, |l: &mut ActuatorLog| &mut l.force);
+    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_> {
+        let logs = subtract(self.logs(part), offsets, 1.0, |l: &mut ActuatorLog| {
+            &mut l.force
+        });
+        let logs = subtract(logs, pressure_kpa, KPA, |l: &mut ActuatorLog| &mut l.p_tank);
         Box::new(ActuatorSubject {
             rig: self.rig.clone(),
             logs,

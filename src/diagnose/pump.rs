@@ -7,13 +7,13 @@ use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::pump::{fit_pump, predict, PumpFitOptions, PumpModelKind, Start};
-use crate::fit::stats;
 use crate::model::pump::evaluate::{boyle_params, stagewise_params};
 use crate::model::pump::{BoyleParams, Geometry, Regime};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::segment::strokes;
+use crate::stats;
 use crate::units::{KPA, MM};
 use crate::{Error, Result};
 
@@ -182,10 +182,11 @@ impl Subject for PumpSubject {
         self.train.len() >= 2 && self.test.len() >= 2
     }
 
-    fn adjusted(&self, part: Part, offsets: &[f64]) -> Box<dyn Subject + '_> {
-        let logs = subtract(self.logs(part).to_vec(), offsets, |l: &mut PumpLog| {
+    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_> {
+        let logs = subtract(self.logs(part).to_vec(), offsets, 1.0, |l: &mut PumpLog| {
             &mut l.force
         });
+        let logs = subtract(logs, pressure_kpa, KPA, |l: &mut PumpLog| &mut l.p_tank);
         Box::new(PumpSubject {
             rig: self.rig.clone(),
             logs,

@@ -5,8 +5,8 @@ use super::custom::Sum;
 use super::{record, EffectFile, UserEffect};
 use crate::diagnose::custom::{fit_custom, param_table, CustomEffect};
 use crate::diagnose::{Evaluation, Part, Subject};
-use crate::fit::stats;
 use crate::modelfile::{Channels, Metrics, ModelFile, RegimeSummary};
+use crate::stats;
 use crate::{Error, Result};
 
 /// Fit `effects` (from `file`, recorded as `label`) beside `base`, a model fitted with
@@ -65,6 +65,11 @@ pub fn fit_user_effects<S: Subject + ?Sized>(
         out.covariance.matrix.push(row);
     }
     out.parameters.extend(table);
+    // the parent's intervals no longer hold: the model was refitted beside the terms
+    crate::fit::uncertainty::attach_covariance(
+        &mut out,
+        "user effects are fitted jointly by Gauss-Newton: covariance intervals, not profiles",
+    );
     record::store(&mut out, effects, file, label);
     let k = out.parameters.len() + out.nuisance.len();
     out.metrics = metrics(&cf.evaluation, k, &base.metrics.solver);

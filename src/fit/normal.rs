@@ -135,7 +135,7 @@ impl NormalEquations {
     }
 
     /// Covariance `s^2 A^-1`, `s^2 = chi2 / (m - k)`, inverted at a unit diagonal as
-    /// [`super::stats::covariance_from_jacobian`] does (Cholesky, else a pseudo-inverse
+    /// [`crate::stats::covariance_from_jacobian`] does (Cholesky, else a pseudo-inverse
     /// dropping eigenvalues below 1e-12). A parameter the residuals do not depend on
     /// (zero diagonal) gets infinite variance.
     pub fn covariance(&self, chi2: f64) -> Vec<Vec<f64>> {
@@ -251,7 +251,7 @@ mod tests {
             let lhs: f64 = (0..2).map(|b| ne.at(a, b) * d[b]).sum();
             assert!((lhs + ne.jtr[a]).abs() < 1e-12);
         }
-        let dense = crate::fit::stats::covariance_from_jacobian(&j, 1.5);
+        let dense = crate::stats::covariance_from_jacobian(&j, 1.5);
         let ours = ne.covariance(1.5);
         for a in 0..2 {
             for b in 0..2 {

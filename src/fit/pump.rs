@@ -210,7 +210,7 @@ impl PumpFit {
         let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
         m.extra = serde_json::json!({
             "strokes": self.strokes,
-            "correlation": crate::fit::stats::correlation(&self.covariance),
+            "correlation": crate::stats::correlation(&self.covariance),
             "correlation_names": names,
             "d_min_mm": self.d_min / crate::units::MM,
         });
@@ -291,7 +291,7 @@ pub fn predict_prepared(
         ))),
     }?;
     for pr in &mut preds {
-        crate::effect_file::record::add_terms(model, &pr.physical, &mut pr.force)?;
+        crate::effect_file::record::add_terms(model, &pr.physical, &mut pr.force, &mut pr.p_tank)?;
     }
     Ok(preds)
 }
