@@ -30,6 +30,7 @@ mod roundtrip;
 mod schema;
 mod signature_terms;
 mod signatures;
+mod solvers;
 mod transient;
 mod validate;
 mod walkthrough;

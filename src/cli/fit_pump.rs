@@ -43,6 +43,8 @@ pub struct Args {
     #[command(flatten)]
     pub loss: super::loss::LossArg,
     #[command(flatten)]
+    pub solver: super::solver::SolverArg,
+    #[command(flatten)]
     pub intervals: super::intervals::IntervalsArg,
 }
 
@@ -102,6 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             effects,
             start,
             loss: args.loss.loss()?,
+            solver: args.solver.solver(Kind::Pump)?,
             intervals: args.intervals.method()?,
             ..Default::default()
         },

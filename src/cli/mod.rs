@@ -18,6 +18,7 @@ pub mod plan;
 pub mod progress;
 pub mod refit;
 pub mod report;
+pub mod solver;
 pub mod synth;
 pub mod validate;
 

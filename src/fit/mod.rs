@@ -3,13 +3,16 @@
 //! errors, BIC, noise floors) are [`crate::stats`].
 
 pub mod linear;
+pub mod lm;
 pub mod nonlinear;
+pub mod normal;
 pub mod profile;
 pub mod pump;
 pub mod robust;
 pub mod uncertainty;
 
-pub use nonlinear::{solve, Problem, SolveOptions};
+pub use nonlinear::{solve, Problem, SolveOptions, Solver};
+pub use normal::NormalEquations;
 pub use robust::Loss;
 pub use uncertainty::{IntervalMethod, Uncertainty};
 

@@ -16,6 +16,7 @@
 
 mod held;
 mod output;
+mod sensitivity;
 mod start;
 use output::model_file;
 pub use output::predict_transient;
@@ -49,6 +50,8 @@ pub struct TransientOptions {
     pub start: Option<BTreeMap<String, f64>>,
     /// the loss minimised (`--loss`)
     pub loss: crate::fit::Loss,
+    /// the least-squares solver (`--solver`)
+    pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
 }
@@ -221,7 +224,7 @@ impl Layout {
         0.0
     }
     /// d(magnitude)/d(x) of each model parameter: the sign of those that enter as `|x|`.
-    fn signs(&self, x: &[f64]) -> Vec<f64> {
+    pub(crate) fn signs(&self, x: &[f64]) -> Vec<f64> {
         let mut s: Vec<f64> = x[..3].iter().map(|v| v.signum()).collect();
         let mut j = 3;
         for e in &self.effects {
@@ -318,6 +321,12 @@ impl Problem for TransientProblem<'_> {
         }
         true
     }
+    fn jacobian(&self, x: &[f64]) -> Option<nalgebra::DMatrix<f64>> {
+        sensitivity::jacobian(self, x)
+    }
+    fn normal_equations(&self, x: &[f64], _fd_step: f64) -> Option<super::NormalEquations> {
+        sensitivity::normal_equations(self, x)
+    }
     fn scales(&self) -> Vec<f64> {
         self.layout.scales(self.logs.len())
     }
@@ -362,10 +371,18 @@ pub fn fit_transient(
     };
     let solve_opts = SolveOptions {
         loss: opts.loss,
+        solver: opts.solver,
         ..SolveOptions::default()
     };
     let mut result = super::solve(&problem, &x0, &solve_opts)?;
-    conditional_covariance(&problem, &mut result, &prepared);
+    if let Some(x1) = start::second_start(&prepared, &effects, opts, sigma, &x0, hold_edges)? {
+        if let Ok(r) = super::solve(&problem, &x1, &solve_opts) {
+            if r.chi2 < result.chi2 {
+                result = r;
+            }
+        }
+    }
+    held::conditional_covariance(&problem, &mut result, &prepared);
     let x = result.params.clone();
     let model = problem
         .layout
@@ -421,47 +438,6 @@ pub fn fit_transient(
         predictions,
         model_file,
     })
-}
-
-/// The model parameters' covariance given the fitted command instants, plus, for the
-/// valve delay, the variance `dt^2 / 12` of where in its sample interval a command fell:
-/// the delay and the instants are identifiable only as sums, and the instants' bounds
-/// (their sample intervals) are what separates them, so the full covariance is singular
-/// where an instant sits on a bound.
-fn conditional_covariance(
-    problem: &TransientProblem<'_>,
-    r: &mut FitResult,
-    prepared: &[Prepared<'_>],
-) {
-    let k = problem.layout.n_model();
-    let Some(j) = super::nonlinear::numeric_jacobian(problem, &r.params, 1e-6) else {
-        return;
-    };
-    let cm = stats::covariance_from_jacobian(&j.columns(0, k).into_owned(), r.chi2);
-    for a in 0..k {
-        r.covariance[a][..k].copy_from_slice(&cm[a]);
-    }
-    if let Some(jd) = problem
-        .layout
-        .effects
-        .iter()
-        .position(|e| *e == Effect::ValveDelay)
-    {
-        // tau_d is the first effect parameter when present (effects are sorted)
-        let jd = 3 + problem.layout.effects[..jd]
-            .iter()
-            .map(|e| e.params(Kind::Transient).len())
-            .sum::<usize>();
-        let dt_ms = prepared
-            .iter()
-            .map(|p| (p.edge.t_after - p.edge.t_before) / MS)
-            .sum::<f64>()
-            / prepared.len() as f64;
-        r.covariance[jd][jd] += dt_ms * dt_ms / 12.0;
-    }
-    for a in 0..k {
-        r.stderr[a] = r.covariance[a][a].max(0.0).sqrt();
-    }
 }
 
 fn prediction(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64) -> TransientPrediction {

@@ -135,6 +135,7 @@ pub(super) fn solve_reweighted<'a>(
         patience: 100,
         fd_step: 1e-6,
         loss: opts.loss,
+        solver: opts.solver,
     };
     let mut problem = BoyleProblem {
         logs: prepared,
