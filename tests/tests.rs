@@ -19,6 +19,7 @@ mod intervals_catalogue;
 mod load_cell_offset;
 mod onset;
 mod outliers;
+mod path_spelling;
 mod plan;
 mod pressure_term;
 mod progress;

@@ -364,10 +364,9 @@ pub fn fit_actuator(
         }
     }
     x0.extend(prepared.iter().map(|p| {
-        let key = format!("{}:P_t0", p.log.path.display());
         opts.start
             .as_ref()
-            .and_then(|s| s.get(&key).copied())
+            .and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "P_t0").copied())
             .unwrap_or(p.p_start / KPA)
     }));
     let sigma_f = stats::pooled_noise_floor(prepared.iter().map(|p| &p.log.force[p.edge.index..]));

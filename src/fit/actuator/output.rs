@@ -161,10 +161,7 @@ pub fn predict_actuator(
     prepared
         .iter()
         .map(|p| {
-            let key = format!("{}:P_t0", p.log.path.display());
-            let g = model
-                .nuisance
-                .get(&key)
+            let g = crate::modelfile::per_log::per_log(&model.nuisance, &p.log.path, "P_t0")
                 .map(|v| v.value * KPA)
                 // the readings hold the pressure sensor's offset, the tank does not
                 .unwrap_or(p.p_start - offset.pressure);

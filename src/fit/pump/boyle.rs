@@ -579,9 +579,7 @@ pub fn predict(
     let p_t0: Vec<f64> = prepared
         .iter()
         .map(|p| {
-            model
-                .nuisance
-                .get(&format!("{}:P_t0", p.path.display()))
+            crate::modelfile::per_log::per_log(&model.nuisance, &p.path, "P_t0")
                 .map(|v| v.value * KPA)
                 // the readings hold the pressure sensor's offset, the tank does not
                 .unwrap_or(p.p_t0 - offset.pressure)

@@ -206,7 +206,8 @@ pub fn predict_transient(
         model
             .extra
             .get("f_ref_n")
-            .and_then(|f| f.get(key))
+            .and_then(|f| f.as_object())
+            .and_then(|f| crate::modelfile::per_log::by_log(f, std::path::Path::new(key)))
             .and_then(|v| v.as_f64())
             .unwrap_or(p.f_ref)
     };
@@ -216,7 +217,8 @@ pub fn predict_transient(
         let listed = model
             .extra
             .get("f_ref_n")
-            .and_then(|f| f.get(&key))
+            .and_then(|f| f.as_object())
+            .and_then(|f| crate::modelfile::per_log::by_log(f, &log.path))
             .is_some();
         let one = std::slice::from_ref(log);
         let mut prepared = if listed && opts.static_model.is_none() {
@@ -247,7 +249,7 @@ pub fn predict_transient(
         };
         let p = &mut prepared[0];
         p.f_ref = known(&key, p);
-        let s = match model.nuisance.get(&format!("{key}:t_c")) {
+        let s = match crate::modelfile::per_log::per_log(&model.nuisance, &log.path, "t_c") {
             Some(v) => {
                 let frac = ((v.value * 1e-3 - p.edge.t_before)
                     / (p.edge.t_after - p.edge.t_before))

@@ -191,8 +191,9 @@ pub(super) fn start(
     }
     // each command instant from the parent's when it lists the log, else mid-interval
     x.extend(prepared.iter().map(|p| {
-        let key = format!("{}:t_c", p.log.path.display());
-        from_parent(&key).map_or(0.0, |ms| {
+        let parent = opts.start.as_ref();
+        let t_c = parent.and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "t_c"));
+        t_c.copied().map_or(0.0, |ms| {
             let frac = (ms * 1e-3 - p.edge.t_before) / (p.edge.t_after - p.edge.t_before);
             (2.0 * frac.clamp(0.0, 1.0) - 1.0).asin()
         })

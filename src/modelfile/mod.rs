@@ -9,6 +9,8 @@ use crate::log::FlagKind;
 use crate::model::Effect;
 use crate::rig::RawRig;
 use crate::{Error, Result};
+
+pub mod per_log;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
