@@ -46,6 +46,83 @@ impl EffectFileArg {
     }
 }
 
+/// What a `fit-*` command that takes user effects asks for, as its flags give it.
+pub struct Request<'a> {
+    /// the data set
+    pub path: &'a Path,
+    /// `--effects`
+    pub effects: &'a str,
+    /// `--from`
+    pub from: Option<&'a Path>,
+    /// `--add`
+    pub add: &'a [String],
+    /// `--effect-file`
+    pub effect_file: &'a EffectFileArg,
+    /// the flagged-rows policy
+    pub flags: &'a super::flagged::FlagArgs,
+}
+
+/// A fit's lineage, resolved: the parent, the data set, the effect file found, the
+/// catalogue effects to fit and the user effects (the parent's, then the `--add`ed ones).
+pub struct Lineage {
+    /// the `--from` model file
+    pub parent: Option<ModelFile>,
+    /// the data set, opened
+    pub ds: Dataset,
+    /// the effect file, when one is needed and found
+    pub found: Option<Found>,
+    /// the catalogue effects of the new model
+    pub effects: Vec<Effect>,
+    /// the user effects' names, each in `found`
+    user: Vec<String>,
+}
+
+impl Lineage {
+    /// Resolve `r` for `kind`. The data set is opened first only when an effect file may
+    /// be needed, so that a bad `--effects` or `--add` name is refused before the logs are
+    /// read; every user effect named is found in the effect file or refused.
+    pub fn resolve(kind: Kind, r: &Request<'_>) -> anyhow::Result<Lineage> {
+        let parent = r.from.map(super::load_model).transpose()?;
+        let user_lineage = parent
+            .as_ref()
+            .is_some_and(|m| !record::names(m).is_empty());
+        let (ds, found) =
+            if wants_user(r.add) || user_lineage || r.effect_file.effect_file.is_some() {
+                let ds = super::open_with(r.path, kind, r.flags)?;
+                let found = r.effect_file.find(&ds)?;
+                (Some(ds), found)
+            } else {
+                (None, None)
+            };
+        let (add, user_add) = split_add(kind, r.add, found.as_ref())?;
+        let effects = super::fit_output::lineage_effects(kind, r.effects, parent.as_ref(), &add)?;
+        let user = lineage(parent.as_ref(), &user_add, found.as_ref())?
+            .into_iter()
+            .map(|e| e.name.clone())
+            .collect();
+        let ds = match ds {
+            Some(ds) => ds,
+            None => super::open_with(r.path, kind, r.flags)?,
+        };
+        Ok(Lineage {
+            parent,
+            ds,
+            found,
+            effects,
+            user,
+        })
+    }
+
+    /// The user effects, from the effect file.
+    pub fn user(&self) -> Vec<&UserEffect> {
+        let file = self.found.as_ref().map(|f| &f.file);
+        self.user
+            .iter()
+            .filter_map(|n| file.and_then(|f| f.get(n)))
+            .collect()
+    }
+}
+
 /// Split `--add` names into the catalogue's and the user effects' (those `found` declares);
 /// a name in neither is an error that lists both.
 pub fn split_add(

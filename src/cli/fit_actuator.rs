@@ -45,34 +45,16 @@ pub struct Args {
 /// Run `sysid fit-actuator`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
-    let parent = args
-        .from
-        .as_ref()
-        .map(|p| super::load_model(p))
-        .transpose()?;
-    let user_lineage = parent
-        .as_ref()
-        .is_some_and(|m| !sysid::effect_file::record::names(m).is_empty());
-    // the data set is opened first only when an effect file may be needed, so that a bad
-    // --effects or --add name is refused before the logs are read
-    let (ds, found) = if super::effect_file::wants_user(&args.add)
-        || user_lineage
-        || args.effect_file.effect_file.is_some()
-    {
-        let ds = super::open_with(&args.path, Kind::Actuator, &args.flags)?;
-        let found = args.effect_file.find(&ds)?;
-        (Some(ds), found)
-    } else {
-        (None, None)
+    let request = super::effect_file::Request {
+        path: &args.path,
+        effects: &args.effects,
+        from: args.from.as_deref(),
+        add: &args.add,
+        effect_file: &args.effect_file,
+        flags: &args.flags,
     };
-    let (add, user_add) = super::effect_file::split_add(Kind::Actuator, &args.add, found.as_ref())?;
-    let effects =
-        super::fit_output::lineage_effects(Kind::Actuator, &args.effects, parent.as_ref(), &add)?;
-    let user = super::effect_file::lineage(parent.as_ref(), &user_add, found.as_ref())?;
-    let ds = match ds {
-        Some(ds) => ds,
-        None => super::open_with(&args.path, Kind::Actuator, &args.flags)?,
-    };
+    let lineage = super::effect_file::Lineage::resolve(Kind::Actuator, &request)?;
+    let (parent, ds, effects) = (&lineage.parent, &lineage.ds, lineage.effects.clone());
     let logs = ds.actuator_logs()?;
     let start = parent.as_ref().map(start_values);
     let fit = fit_actuator(
@@ -94,11 +76,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
         super::flagged::fit_context(&ds, Kind::Actuator, what)
     })?;
+    let user = lineage.user();
     let file = if user.is_empty() {
         fit.model_file
     } else {
         let subject = sysid::diagnose::actuator::ActuatorSubject::new(logs, ds.rig.clone());
-        super::effect_file::fit(&subject, fit.model_file, &user, found.as_ref())?
+        super::effect_file::fit(&subject, fit.model_file, &user, lineage.found.as_ref())?
     };
     let from = args.from.as_deref();
     super::fit_output::finish(file, from, &ds, &args.loss, &args.out, args.json)

@@ -58,27 +58,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.model
         ))
     })?;
-    let parent = args
-        .from
-        .as_ref()
-        .map(|p| super::load_model(p))
-        .transpose()?;
-    let user_lineage = parent
-        .as_ref()
-        .is_some_and(|m| !sysid::effect_file::record::names(m).is_empty());
-    let (ds, found) = if super::effect_file::wants_user(&args.add)
-        || user_lineage
-        || args.effect_file.effect_file.is_some()
-    {
-        let ds = super::open_with(&args.path, Kind::Pump, &args.flags)?;
-        let found = args.effect_file.find(&ds)?;
-        (Some(ds), found)
-    } else {
-        (None, None)
+    let request = super::effect_file::Request {
+        path: &args.path,
+        effects: &args.effects,
+        from: args.from.as_deref(),
+        add: &args.add,
+        effect_file: &args.effect_file,
+        flags: &args.flags,
     };
-    let (add, user_add) = super::effect_file::split_add(Kind::Pump, &args.add, found.as_ref())?;
-    let effects =
-        super::fit_output::lineage_effects(Kind::Pump, &args.effects, parent.as_ref(), &add)?;
+    let lineage = super::effect_file::Lineage::resolve(Kind::Pump, &request)?;
+    let (parent, ds, effects) = (&lineage.parent, &lineage.ds, lineage.effects.clone());
     if model == PumpModelKind::Stagewise && !effects.is_empty() {
         let names: Vec<&str> = effects.iter().map(|e| e.name()).collect();
         return Err(super::bad(format!(
@@ -86,11 +75,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             names.join(", ")
         )));
     }
-    let user = super::effect_file::lineage(parent.as_ref(), &user_add, found.as_ref())?;
-    let ds = match ds {
-        Some(ds) => ds,
-        None => super::open_with(&args.path, Kind::Pump, &args.flags)?,
-    };
     let logs = ds.pump_logs()?;
     let start = match (&args.from, &parent) {
         (Some(p), Some(m)) => Some(Start::from_model_file(m, Some(p))),
@@ -119,11 +103,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     })?;
     // the pump's parent travels through the library (its `Start`)
     let file = fit.to_model_file()?;
+    let user = lineage.user();
     let file = if user.is_empty() {
         file
     } else {
         let subject = sysid::diagnose::pump::PumpSubject::new(logs, ds.rig.clone());
-        super::effect_file::fit(&subject, file, &user, found.as_ref())?
+        super::effect_file::fit(&subject, file, &user, lineage.found.as_ref())?
     };
     super::fit_output::finish(file, None, &ds, &args.loss, &args.out, args.json)
 }
