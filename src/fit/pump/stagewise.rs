@@ -84,6 +84,63 @@ impl Sums {
 /// Fit the stage-wise model.
 pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
     let (sigma_f, sigma_p) = noise_floors(prepared);
+    let closed = closed_samples(prepared, rig)?;
+    let (l2, l1) = breakpoints(&closed)?;
+    let fc = fit_closed(&closed, l2, l1)?;
+    let d_min = prepared
+        .iter()
+        .flat_map(|p| p.d.iter().copied())
+        .fold(f64::INFINITY, f64::min);
+    let mut model = Stagewise {
+        l2: l2 * MM,
+        l1: l1 * MM,
+        closed: [
+            fc.coef[0] / MM,
+            fc.coef[1],
+            fc.coef[2] / MM,
+            fc.coef[3],
+            fc.coef[4] / (MM * MM),
+            fc.coef[5] / MM,
+            fc.coef[6],
+        ],
+        open: [0.0, 0.0, 1.0],
+        f_ext: 0.0,
+        geometry: Geometry::new(rig.pump_bore1, rig.pump_bore2, l2 * MM, l1 * MM, 0.0),
+        d_max: rig.pump_initial_length,
+        d_min,
+    };
+    let (fo, var_ext) = fit_open(prepared, &mut model)?;
+    let (parameters, cov) = parameter_table(&fc, &fo, (model.f_ext, var_ext), (l1, l2));
+    let preds = predictions(&model, prepared);
+    let metrics = metrics(prepared, &preds, (sigma_f, sigma_p), cov.len());
+    let mut fit = PumpFit {
+        model: PumpModelKind::Stagewise,
+        effects: vec![],
+        parameters,
+        nuisance: vec![],
+        covariance: cov,
+        metrics,
+        strokes: preds.into_iter().flat_map(|p| p.strokes).collect(),
+        solver: None,
+        files: prepared
+            .iter()
+            .map(|p| (p.path.clone(), p.t.len()))
+            .collect(),
+        rig: rig.clone(),
+        parent: opts.start.as_ref().and_then(|s| s.parent.clone()),
+        d_min,
+        excluded: vec![],
+        uncertainty: None,
+    };
+    let mut mf = fit.to_model_file_unhashed();
+    crate::fit::uncertainty::attach_linear(&mut mf, opts.intervals);
+    fit.uncertainty = mf.uncertainty;
+    Ok(fit)
+}
+
+/// Steps 1-2's data: `(d mm, F N)` of every compressing sample above its stroke's knee
+/// by [`MARGIN_MM`] (the knee found with the rig's nominal geometry): the valve closed.
+fn closed_samples(prepared: &[Prepared], rig: &Rig) -> Result<Vec<(f64, f64)>> {
     let nominal = Geometry::new(
         rig.pump_bore1,
         rig.pump_bore2,
@@ -91,7 +148,6 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
         rig.pump_l1,
         0.0,
     );
-    // 1-2: closed samples and breakpoints
     let mut closed: Vec<(f64, f64)> = Vec::new();
     for p in prepared {
         let sigma = stats::noise_floor(&p.force);
@@ -109,7 +165,14 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
     if closed.len() < 20 {
         return Err(Error::Data(format!("stagewise: only {} closed-valve samples (compressing before the check valve opens); the fit needs strokes that start below the tank pressure", closed.len())));
     }
-    let sums = Sums::new(closed.clone());
+    Ok(closed)
+}
+
+/// Step 2: the breakpoints `(l2, l1)`, mm, that minimise the squared error of the three
+/// stages' polynomials (quadratic below l2, linear between, linear above l1): a coarse
+/// grid of [`COARSE_MM`] over 30 mm wide pairs, then [`FINE_MM`] around the best.
+fn breakpoints(closed: &[(f64, f64)]) -> Result<(f64, f64)> {
+    let sums = Sums::new(closed.to_vec());
     let total = |l2: f64, l1: f64| -> Option<f64> {
         let (i2, i1) = (sums.above(l2), sums.above(l1));
         Some(sums.sse(0, i2, 2)? + sums.sse(i2, i1, 1)? + sums.sse(i1, sums.d.len(), 1)?)
@@ -152,7 +215,12 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
         }
     }
     let (_, l2, l1) = fine_best.unwrap_or((0.0, l2c, l1c));
-    // one linear least-squares fit of the seven closed coefficients
+    Ok((l2, l1))
+}
+
+/// One linear least-squares fit of the seven closed coefficients (file units, d in mm):
+/// `F = m1 d + b1` above l1, `m2 d + b2` between, `c1 d^2 + c2 d + c3` below l2.
+fn fit_closed(closed: &[(f64, f64)], l2: f64, l1: f64) -> Result<linear::LinearFit> {
     let rows: Vec<Vec<f64>> = closed
         .iter()
         .map(|&(d, _)| {
@@ -165,30 +233,14 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
             }
         })
         .collect();
-    let fc = linear::lstsq(&rows, &closed.iter().map(|p| p.1).collect::<Vec<_>>())?;
-    let d_min = prepared
-        .iter()
-        .flat_map(|p| p.d.iter().copied())
-        .fold(f64::INFINITY, f64::min);
-    let mut model = Stagewise {
-        l2: l2 * MM,
-        l1: l1 * MM,
-        closed: [
-            fc.coef[0] / MM,
-            fc.coef[1],
-            fc.coef[2] / MM,
-            fc.coef[3],
-            fc.coef[4] / (MM * MM),
-            fc.coef[5] / MM,
-            fc.coef[6],
-        ],
-        open: [0.0, 0.0, 1.0],
-        f_ext: 0.0,
-        geometry: Geometry::new(rig.pump_bore1, rig.pump_bore2, l2 * MM, l1 * MM, 0.0),
-        d_max: rig.pump_initial_length,
-        d_min,
-    };
-    // 3: open samples with the predicted knees
+    linear::lstsq(&rows, &closed.iter().map(|p| p.1).collect::<Vec<_>>())
+}
+
+/// Step 3: with the valve open (below each stroke's predicted knee d_C, by
+/// [`MARGIN_MM`]), `F = F_closed(d_C) (c4 d^2 + c5 d + c6)` by linear least squares, and
+/// the force while extending as its mean. Sets `model.open` and `model.f_ext`; returns
+/// the open fit and the variance of the mean.
+fn fit_open(prepared: &[Prepared], model: &mut Stagewise) -> Result<(linear::LinearFit, f64)> {
     let (mut orows, mut ob, mut ext) = (Vec::new(), Vec::new(), Vec::new());
     for p in prepared {
         for s in &p.strokes {
@@ -218,8 +270,18 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
     model.f_ext = ext.iter().sum::<f64>() / n_ext;
     let var_ext =
         ext.iter().map(|f| (f - model.f_ext).powi(2)).sum::<f64>() / (n_ext - 1.0).max(1.0) / n_ext;
+    Ok((fo, var_ext))
+}
 
-    // parameters, covariance (file units: d in mm)
+/// The parameters in file units (d in mm) with their covariance: the closed and the open
+/// fits' blocks, the extension force's variance, and the breakpoints known to the grid's
+/// resolution ([`FINE_MM`]).
+fn parameter_table(
+    fc: &linear::LinearFit,
+    fo: &linear::LinearFit,
+    (f_ext, var_ext): (f64, f64),
+    (l1, l2): (f64, f64),
+) -> (Vec<FittedParam>, Vec<Vec<f64>>) {
     let names = [
         ("m1", "N/mm"),
         ("b1", "N"),
@@ -240,7 +302,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
         .iter()
         .chain(&fo.coef)
         .copied()
-        .chain([model.f_ext, l1, l2])
+        .chain([f_ext, l1, l2])
         .collect();
     let k = names.len();
     let mut cov = vec![vec![0.0; k]; k];
@@ -255,7 +317,6 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
         }
     }
     cov[10][10] = var_ext;
-    // the breakpoints are known to the grid's resolution
     cov[11][11] = FINE_MM * FINE_MM;
     cov[12][12] = FINE_MM * FINE_MM;
     let parameters = names
@@ -269,12 +330,22 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
             stderr: cov[i][i].max(0.0).sqrt(),
         })
         .collect();
-    let preds = predictions(&model, prepared);
-    let (regimes, files, rmse_f, _) = summarise(prepared, &preds);
+    (parameters, cov)
+}
+
+/// The fit's metrics with `k` parameters: chi^2 of the force over its noise floor, BIC,
+/// RMSE and the summaries per regime and per file (PHYSICS.md section 7).
+fn metrics(
+    prepared: &[Prepared],
+    preds: &[PumpPrediction],
+    (sigma_f, sigma_p): (f64, f64),
+    k: usize,
+) -> Metrics {
+    let (regimes, files, rmse_f, _) = summarise(prepared, preds);
     let n_samples: usize = prepared.iter().map(|p| p.t.len()).sum();
     let chi2: f64 = prepared
         .iter()
-        .zip(&preds)
+        .zip(preds)
         .map(|(p, pr)| {
             p.force
                 .iter()
@@ -283,7 +354,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
                 .sum::<f64>()
         })
         .sum();
-    let metrics = Metrics {
+    Metrics {
         rmse: Channels {
             force_n: rmse_f,
             pressure_kpa: None,
@@ -301,33 +372,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
         solver: format!(
             "linear least squares (faer QR); breakpoints by grid search to {FINE_MM} mm"
         ),
-    };
-    let mut fit = PumpFit {
-        model: PumpModelKind::Stagewise,
-        effects: vec![],
-        parameters,
-        nuisance: vec![],
-        covariance: cov,
-        metrics,
-        strokes: preds.into_iter().flat_map(|p| p.strokes).collect(),
-        solver: None,
-        files: prepared
-            .iter()
-            .map(|p| (p.path.clone(), p.t.len()))
-            .collect(),
-        rig: rig.clone(),
-        parent: opts.start.as_ref().and_then(|s| s.parent.clone()),
-        d_min: prepared
-            .iter()
-            .flat_map(|p| p.d.iter().copied())
-            .fold(f64::INFINITY, f64::min),
-        excluded: vec![],
-        uncertainty: None,
-    };
-    let mut mf = fit.to_model_file_unhashed();
-    crate::fit::uncertainty::attach_linear(&mut mf, opts.intervals);
-    fit.uncertainty = mf.uncertainty;
-    Ok(fit)
+    }
 }
 
 /// Evaluate the stage-wise model over prepared logs. The predicted tank pressure is each
