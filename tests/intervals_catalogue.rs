@@ -19,7 +19,7 @@ use sysid::synth::{simulate, PumpPlan, PumpRun, SynthConfig};
 
 /// Small pump sets: two speeds (so friction's two parts and the valve's timing are
 /// seen at two rates), three strokes a log, 20 Hz (a stroke lasts 10-20 s each way).
-fn pump_config(seed: u64, effect: Effect, values: &[f64]) -> SynthConfig {
+pub(crate) fn small_pump_set(seed: u64) -> SynthConfig {
     let mut cfg = SynthConfig {
         seed,
         kinds: vec![Kind::Pump],
@@ -40,7 +40,12 @@ fn pump_config(seed: u64, effect: Effect, values: &[f64]) -> SynthConfig {
         sample_hz: 20.0,
         ..PumpPlan::default()
     };
-    cfg.with_effect(effect, values)
+    cfg
+}
+
+/// [`small_pump_set`] with `effect` at `values`.
+fn pump_config(seed: u64, effect: Effect, values: &[f64]) -> SynthConfig {
+    small_pump_set(seed).with_effect(effect, values)
 }
 
 fn fit_pump_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {

@@ -17,32 +17,7 @@ use sysid::fit::{IntervalMethod, Solver};
 use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
 use sysid::rig::Rig;
-use sysid::synth::{simulate, PumpPlan, PumpRun, SynthConfig};
-
-/// Small pump sets: two speeds, three strokes a log, 20 Hz (tests/intervals_catalogue.rs).
-fn pump_config(seed: u64) -> SynthConfig {
-    let mut cfg = SynthConfig {
-        seed,
-        kinds: vec![Kind::Pump],
-        ..SynthConfig::default()
-    };
-    cfg.pump = PumpPlan {
-        runs: vec![
-            PumpRun {
-                speed_mm_s: 10.0,
-                p_start_kpa: 0.0,
-            },
-            PumpRun {
-                speed_mm_s: 5.0,
-                p_start_kpa: 100.0,
-            },
-        ],
-        max_strokes: 3,
-        sample_hz: 20.0,
-        ..PumpPlan::default()
-    };
-    cfg
-}
+use sysid::synth::{simulate, SynthConfig};
 
 /// The model file of `kind` fitted with `effects` by `solver` on `cfg`'s data.
 fn fit(kind: Kind, cfg: &SynthConfig, effects: &[Effect], solver: Solver) -> ModelFile {
@@ -89,7 +64,7 @@ fn fit(kind: Kind, cfg: &SynthConfig, effects: &[Effect], solver: Solver) -> Mod
 /// The small data set of `kind` with `effect` (None: the baseline) at its nominal value.
 fn config(kind: Kind, effect: Option<Effect>, seed: u64) -> SynthConfig {
     let cfg = match kind {
-        Kind::Pump => pump_config(seed),
+        Kind::Pump => crate::intervals_catalogue::small_pump_set(seed),
         Kind::Actuator => crate::intervals::actuator_config(seed, None),
         Kind::Transient => crate::intervals::transient_config(seed, None),
     };
