@@ -220,6 +220,28 @@ struct Tally {
     base: (usize, usize),
 }
 
+impl Tally {
+    /// (covered, scored) of every interval, effects' and base parameters'
+    fn all(&self) -> (usize, usize) {
+        (self.effects.0 + self.base.0, self.effects.1 + self.base.1)
+    }
+
+    /// The coverages in words, with each case's report line.
+    fn summary(&self) -> String {
+        let all = self.all();
+        format!(
+            "effects {:.3} over {}, base {:.3} over {}, pooled {:.3} over {}: {:#?}",
+            ratio(self.effects),
+            self.effects.1,
+            ratio(self.base),
+            self.base.1,
+            ratio(all),
+            all.1,
+            self.report
+        )
+    }
+}
+
 fn tally(cases: &[Case], results: &[Vec<(&'static str, (bool, f64))>], gross: f64) -> Tally {
     let mut t = Tally {
         report: vec![],
@@ -303,17 +325,7 @@ fn pump_profile_intervals_cover_the_truth_95_percent_of_the_time() {
     let cases = pump_cases();
     let results = run(&cases, seeds(SEEDS));
     let t = tally(&cases, &results, 0.75);
-    let all = (t.effects.0 + t.base.0, t.effects.1 + t.base.1);
-    let summary = format!(
-        "effects {:.3} over {}, base {:.3} over {}, pooled {:.3} over {}: {:#?}",
-        ratio(t.effects),
-        t.effects.1,
-        ratio(t.base),
-        t.base.1,
-        ratio(all),
-        all.1,
-        t.report
-    );
+    let (all, summary) = (t.all(), t.summary());
     eprintln!("pump coverage: {summary}");
     let fits = seeds(SEEDS) as f64;
     let tol = (4.0 * (0.95 * 0.05 / fits).sqrt()).max(0.03);
@@ -344,17 +356,7 @@ fn line_resonance_and_offset_intervals_cover_the_truth_95_percent_of_the_time() 
     let cases = other_cases();
     let results = run(&cases, seeds(SEEDS));
     let t = tally(&cases, &results, 0.75);
-    let all = (t.effects.0 + t.base.0, t.effects.1 + t.base.1);
-    let summary = format!(
-        "effects {:.3} over {}, base {:.3} over {}, pooled {:.3} over {}: {:#?}",
-        ratio(t.effects),
-        t.effects.1,
-        ratio(t.base),
-        t.base.1,
-        ratio(all),
-        all.1,
-        t.report
-    );
+    let (all, summary) = (t.all(), t.summary());
     eprintln!("line-resonance and offset coverage: {summary}");
     assert!(
         t.gross.is_empty(),
