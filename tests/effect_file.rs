@@ -47,6 +47,33 @@ fn synth(dir: &Path, seed: &str) {
     assert_ok(&out);
 }
 
+/// `FIT d --from V1 --add pressure-friction`: the model then holds the physics that made
+/// the logs (white noise is left: within 1.2x the floor) and k_p is within 10 % of the
+/// hidden 0.01 N/kPa; returns the fit's JSON. `what` names the case in messages.
+fn add_pressure_friction(fit: &str, v1: &str, dir: &Path, what: &str) -> serde_json::Value {
+    let args = [
+        fit,
+        "d",
+        "--from",
+        v1,
+        "--add",
+        "pressure-friction",
+        "--out",
+        "f",
+        "--json",
+    ];
+    let user = json(&args, dir);
+    assert_eq!(user["effects"], serde_json::json!(["pressure-friction"]));
+    assert!(
+        rmse_over_floor(&user) <= 1.2,
+        "{what}: {:.2}x the floor",
+        rmse_over_floor(&user)
+    );
+    let k_p = user["parameters"]["k_p"]["value"].as_f64().unwrap();
+    assert!((k_p - 0.01).abs() <= 0.1 * 0.01, "{what}: k_p = {k_p}");
+    user
+}
+
 fn rmse_over_floor(v: &serde_json::Value) -> f64 {
     v["rmse"]["force_n"].as_f64().unwrap() / v["noise_floor"]["force_n"].as_f64().unwrap()
 }
@@ -85,29 +112,7 @@ fn a_user_effect_in_effects_toml_brings_the_error_to_the_floor_and_recovers_k_p(
             rmse_over_floor(&seal)
         );
         std::fs::write(dir.join("d/effects.toml"), EFFECTS).unwrap();
-        let user = json(
-            &[
-                "fit-pump",
-                "d",
-                "--from",
-                &v1,
-                "--add",
-                "pressure-friction",
-                "--out",
-                "f",
-                "--json",
-            ],
-            dir,
-        );
-        assert_eq!(user["effects"], serde_json::json!(["pressure-friction"]));
-        // the model then holds the physics that made the logs: white noise is left
-        assert!(
-            rmse_over_floor(&user) <= 1.2,
-            "seed {seed}: {:.2}x the floor",
-            rmse_over_floor(&user)
-        );
-        let k_p = user["parameters"]["k_p"]["value"].as_f64().unwrap();
-        assert!((k_p - 0.01).abs() <= 0.1 * 0.01, "seed {seed}: k_p = {k_p}");
+        let user = add_pressure_friction("fit-pump", &v1, dir, &format!("seed {seed}"));
         assert_eq!(user["parameters"]["k_p"]["unit"], "N/kPa");
         if seed == "3" {
             model_file_with_a_user_effect(dir, user["model_file"].as_str().unwrap());
@@ -279,28 +284,7 @@ fn fit_actuator_adds_a_user_effect_and_diagnose_agrees() {
         "the baseline is already at {:.2}x the floor",
         rmse_over_floor(&base)
     );
-    let user = json(
-        &[
-            "fit-actuator",
-            "d",
-            "--from",
-            &v1,
-            "--add",
-            "pressure-friction",
-            "--out",
-            "f",
-            "--json",
-        ],
-        dir,
-    );
-    assert_eq!(user["effects"], serde_json::json!(["pressure-friction"]));
-    assert!(
-        rmse_over_floor(&user) <= 1.2,
-        "{:.2}x the floor",
-        rmse_over_floor(&user)
-    );
-    let k_p = user["parameters"]["k_p"]["value"].as_f64().unwrap();
-    assert!((k_p - 0.01).abs() <= 0.1 * 0.01, "k_p = {k_p}");
+    let user = add_pressure_friction("fit-actuator", &v1, dir, "actuator");
     let diag = json(&["diagnose", &v1, "d", "--json"], dir);
     assert_eq!(diag["recommended"], "pressure-friction", "{diag}");
     let c = candidate(&diag, "pressure-friction");
