@@ -33,6 +33,7 @@ pub mod effect_file;
 pub mod error;
 pub mod export;
 pub mod fit;
+pub mod identify;
 pub mod log;
 pub mod model;
 pub mod modelfile;

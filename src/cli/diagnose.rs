@@ -43,32 +43,7 @@ pub fn subject_with(
     ds: &Dataset,
     solver: sysid::fit::Solver,
 ) -> anyhow::Result<(Box<dyn Subject>, Vec<Excluded>)> {
-    fn left_out<'a, T: 'a>(logs: &'a [T], f: impl Fn(&T) -> &[Excluded]) -> Vec<Excluded> {
-        logs.iter().flat_map(|l| f(l).to_vec()).collect()
-    }
-    Ok(match kind {
-        Kind::Pump => {
-            let logs = ds.pump_logs()?;
-            let ex = left_out(&logs, |l| &l.excluded);
-            let s =
-                sysid::diagnose::pump::PumpSubject::new(logs, ds.rig.clone()).with_solver(solver);
-            (Box::new(s), ex)
-        }
-        Kind::Actuator => {
-            let logs = ds.actuator_logs()?;
-            let ex = left_out(&logs, |l| &l.excluded);
-            let s = sysid::diagnose::actuator::ActuatorSubject::new(logs, ds.rig.clone())
-                .with_solver(solver);
-            (Box::new(s), ex)
-        }
-        Kind::Transient => {
-            let logs = ds.transient_logs()?;
-            let ex = left_out(&logs, |l| &l.excluded);
-            let s = sysid::diagnose::transient::TransientSubject::new(logs, ds.rig.clone())
-                .with_solver(solver);
-            (Box::new(s), ex)
-        }
-    })
+    Ok(sysid::identify::subject(kind, ds, solver)?)
 }
 
 /// Run `sysid diagnose`.

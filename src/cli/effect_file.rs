@@ -3,7 +3,6 @@
 
 use std::path::{Path, PathBuf};
 use sysid::dataset::{Dataset, Kind};
-use sysid::diagnose::Subject;
 use sysid::effect_file::{self, record, EffectFile, UserEffect};
 use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
@@ -46,22 +45,6 @@ impl EffectFileArg {
     }
 }
 
-/// What a `fit-*` command that takes user effects asks for, as its flags give it.
-pub struct Request<'a> {
-    /// the data set
-    pub path: &'a Path,
-    /// `--effects`
-    pub effects: &'a str,
-    /// `--from`
-    pub from: Option<&'a Path>,
-    /// `--add`
-    pub add: &'a [String],
-    /// `--effect-file`
-    pub effect_file: &'a EffectFileArg,
-    /// the flagged-rows policy
-    pub flags: &'a super::flagged::FlagArgs,
-}
-
 /// A fit's lineage, resolved: the parent, the data set, the effect file found, the
 /// catalogue effects to fit and the user effects (the parent's, then the `--add`ed ones).
 pub struct Lineage {
@@ -78,31 +61,34 @@ pub struct Lineage {
 }
 
 impl Lineage {
-    /// Resolve `r` for `kind`. The data set is opened first only when an effect file may
+    /// Resolve `r` for its kind. The data set is opened first only when an effect file may
     /// be needed, so that a bad `--effects` or `--add` name is refused before the logs are
     /// read; every user effect named is found in the effect file or refused.
-    pub fn resolve(kind: Kind, r: &Request<'_>) -> anyhow::Result<Lineage> {
-        let parent = r.from.map(super::load_model).transpose()?;
+    pub fn resolve<K: super::fit_args::FitKind>(
+        r: &super::fit_args::FitArgs<K>,
+    ) -> anyhow::Result<Lineage> {
+        let kind = K::KIND;
+        let parent = r.from.as_deref().map(super::load_model).transpose()?;
         let user_lineage = parent
             .as_ref()
             .is_some_and(|m| !record::names(m).is_empty());
         let (ds, found) =
-            if wants_user(r.add) || user_lineage || r.effect_file.effect_file.is_some() {
-                let ds = super::open_with(r.path, kind, r.flags)?;
+            if wants_user(&r.add) || user_lineage || r.effect_file.effect_file.is_some() {
+                let ds = super::open_with(&r.path, kind, &r.flags)?;
                 let found = r.effect_file.find(&ds)?;
                 (Some(ds), found)
             } else {
                 (None, None)
             };
-        let (add, user_add) = split_add(kind, r.add, found.as_ref())?;
-        let effects = super::fit_output::lineage_effects(kind, r.effects, parent.as_ref(), &add)?;
+        let (add, user_add) = split_add(kind, &r.add, found.as_ref())?;
+        let effects = sysid::identify::catalogue_effects(kind, &r.effects, parent.as_ref(), &add)?;
         let user = lineage(parent.as_ref(), &user_add, found.as_ref())?
             .into_iter()
             .map(|e| e.name.clone())
             .collect();
         let ds = match ds {
             Some(ds) => ds,
-            None => super::open_with(r.path, kind, r.flags)?,
+            None => super::open_with(&r.path, kind, &r.flags)?,
         };
         Ok(Lineage {
             parent,
@@ -206,21 +192,6 @@ pub fn lineage<'f>(
             })
         })
         .collect()
-}
-
-/// Fit `user` effects beside `base` on `subject`, recording the effect file as `found` says.
-pub fn fit(
-    subject: &dyn Subject,
-    base: ModelFile,
-    user: &[&UserEffect],
-    found: Option<&Found>,
-) -> anyhow::Result<ModelFile> {
-    let Some(f) = found.filter(|_| !user.is_empty()) else {
-        return Ok(base);
-    };
-    Ok(effect_file::fit::fit_user_effects(
-        subject, &base, user, &f.file, &f.label,
-    )?)
 }
 
 /// The effect file a model file's user effects came from, found again for a refit on `data`.

@@ -198,21 +198,14 @@ pub fn write_model(
     Ok(file.write_new(out)?)
 }
 
-/// The end of every `fit-*` command: record the parent (`from`, when the library did not),
-/// the flag policy and the loss in the model file, write it as the next version in `out`
-/// (refused outside the physical range), and print it.
+/// The end of every `fit-*` command: record the loss in the model file, write it as the
+/// next version in `out` (refused outside the physical range), and print it.
 pub fn finish(
     mut file: ModelFile,
-    from: Option<&std::path::Path>,
-    ds: &sysid::dataset::Dataset,
     loss: &super::loss::LossArg,
     out: &std::path::Path,
     json: bool,
 ) -> anyhow::Result<std::process::ExitCode> {
-    if let Some(p) = from {
-        file.parent = Some(p.display().to_string());
-    }
-    file.exclude_flags = Some(ds.flagged.exclude.clone());
     loss.record(&mut file)?;
     let path = write_model(&mut file, out)?;
     print_fit(&path, &file, json)?;
@@ -226,51 +219,4 @@ pub fn print_fit(path: &std::path::Path, m: &ModelFile, json: bool) -> anyhow::R
     } else {
         super::print(&fit_table(path, m))
     }
-}
-
-/// The effects of a refit: `--effects` when given, else the parent's (`--from`), plus
-/// every `--add`. An `--add` that is already there, or of another kind, is an error that says so.
-pub fn lineage_effects(
-    kind: sysid::dataset::Kind,
-    effects: &str,
-    parent: Option<&ModelFile>,
-    add: &[String],
-) -> anyhow::Result<Vec<sysid::model::Effect>> {
-    use sysid::model::Effect;
-    let bad = sysid::Error::Data;
-    let mut out = if !effects.trim().is_empty() {
-        Effect::parse_list(effects, kind).map_err(|e| bad(format!("--effects: {e}")))?
-    } else {
-        parent.map(|m| m.effects.clone()).unwrap_or_default()
-    };
-    if let Some(p) = parent {
-        if p.kind != kind {
-            return Err(bad(format!(
-                "--from: a {} model file cannot be the parent of a {} fit",
-                p.kind.name(),
-                kind.name()
-            ))
-            .into());
-        }
-    }
-    for a in add
-        .iter()
-        .flat_map(|a| a.split(','))
-        .map(str::trim)
-        .filter(|a| !a.is_empty())
-    {
-        let e = Effect::parse_list(a, kind).map_err(|e| bad(format!("--add: {e}")))?;
-        for e in e {
-            if out.contains(&e) {
-                let has = out.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ");
-                return Err(bad(format!(
-                    "--add {e}: the model already has it (effects: {has})"
-                ))
-                .into());
-            }
-            out.push(e);
-        }
-    }
-    out.sort();
-    Ok(out)
 }

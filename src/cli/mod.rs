@@ -6,6 +6,7 @@ pub mod diagnose;
 pub mod effect_file;
 pub mod export;
 pub mod fit_actuator;
+pub mod fit_args;
 pub mod fit_output;
 pub mod fit_pump;
 pub mod fit_transient;

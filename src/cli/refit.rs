@@ -1,75 +1,55 @@
 //! Refit a model file from a data set with its recorded model and effects, from the
 //! rig's nominal start as `fit-*` would, and compare (for `validate --data`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use sysid::dataset::{Dataset, Kind};
-use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
-use sysid::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind};
-use sysid::fit::transient::{fit_transient, TransientOptions};
+use sysid::fit::pump::PumpModelKind;
+use sysid::identify::{FitRequest, KindOptions, UserEffects};
 use sysid::modelfile::ModelFile;
 use sysid::validate::Failure;
 
-/// Refit `m` from scratch on `data` (the same kind's logs) with the model and effects it
-/// records.
+/// Refit `m` from scratch on `data` (the same kind's logs) with the model, effects, user
+/// effects, loss and flag policy it records.
 pub fn refit(m: &ModelFile, data: &Path) -> anyhow::Result<ModelFile> {
     let mut ds = Dataset::open(data)?;
     ds.flagged = m.flag_policy();
     let found = super::effect_file::for_refit(m, data)?;
     let user = super::effect_file::lineage(Some(m), &[], found.as_ref())?;
-    let base = match m.kind {
-        Kind::Pump => {
-            let model = PumpModelKind::from_name(&m.model)
-                .ok_or_else(|| {
-                    sysid::Error::Data(format!(
-                        "the model file's pump model `{}` is unknown; the pump models are boyle and stagewise",
-                        m.model
-                    ))
-                })?;
-            let opts = PumpFitOptions {
-                model,
-                effects: m.effects.clone(),
-                start: None,
-                loss: m.fit_loss(),
-                ..Default::default()
-            };
-            fit_pump(&ds.pump_logs()?, &ds.rig, &opts)?.to_model_file_unhashed()
-        }
-        Kind::Actuator => {
-            fit_actuator(
-                &ds.actuator_logs()?,
-                &ds.rig,
-                &ActuatorOptions {
-                    effects: m.effects.clone(),
-                    start: None,
-                    loss: m.fit_loss(),
-                    ..Default::default()
-                },
-            )?
-            .model_file
-        }
+    let request = FitRequest {
+        effects: m.effects.clone(),
+        user: found.as_ref().map(|f| UserEffects {
+            effects: &user,
+            file: &f.file,
+            label: &f.label,
+        }),
+        loss: m.fit_loss(),
+        options: recorded_options(m)?,
+        ..Default::default()
+    };
+    Ok(sysid::identify::fit(m.kind, &ds, &request)?)
+}
+
+/// What the kind's fitter took, as the model file records it: the pump's model, the
+/// transient's static normalisation.
+fn recorded_options(m: &ModelFile) -> anyhow::Result<KindOptions> {
+    Ok(match m.kind {
+        Kind::Pump => KindOptions::Pump(PumpModelKind::from_name(&m.model).ok_or_else(|| {
+            sysid::Error::Data(format!(
+                "the model file's pump model `{}` is unknown; the pump models are boyle and stagewise",
+                m.model
+            ))
+        })?),
+        Kind::Actuator => KindOptions::Actuator,
         Kind::Transient => {
-            let mut opts = TransientOptions {
-                effects: m.effects.clone(),
-                loss: m.fit_loss(),
-                ..Default::default()
-            };
-            if let Some(p) = m
+            let p = m
                 .extra
                 .get("normalisation")
                 .and_then(|v| v.as_str())
-                .and_then(|s| s.strip_prefix("static:"))
-            {
-                opts.static_model = Some(super::load_model(Path::new(p))?);
-                opts.static_path = Some(p.into());
-            }
-            fit_transient(&ds.transient_logs()?, &ds.rig, &opts)?.model_file
+                .and_then(|s| s.strip_prefix("static:"));
+            let stat = p.map(|p| super::load_model(Path::new(p))).transpose()?;
+            KindOptions::Transient(p.map(PathBuf::from).zip(stat))
         }
-    };
-    if user.is_empty() {
-        return Ok(base);
-    }
-    let subject = super::diagnose::subject(m.kind, &ds)?;
-    super::effect_file::fit(subject.as_ref(), base, &user, found.as_ref())
+    })
 }
 
 /// Whether the refit stopped on a file it could not read (a log, `rig.toml`, an effect

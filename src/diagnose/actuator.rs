@@ -4,7 +4,7 @@ use super::evidence::var;
 use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, Subject, Variable};
 use crate::dataset::{ActuatorLog, Kind};
-use crate::fit::actuator::{fit_actuator, predict_actuator, start_values, ActuatorOptions};
+use crate::fit::actuator::{fit_actuator, predict_actuator, ActuatorOptions};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
@@ -57,7 +57,7 @@ impl Subject for ActuatorSubject {
     fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
         let opts = ActuatorOptions {
             effects: effects.to_vec(),
-            start: Some(start_values(start)),
+            start: Some(crate::fit::Start::with_nuisance(start, None)),
             solver: self.solver,
             ..Default::default()
         };

@@ -44,7 +44,7 @@ impl Subject for TransientSubject {
     fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
         let opts = TransientOptions {
             effects: effects.to_vec(),
-            start: Some(crate::fit::actuator::start_values(start)),
+            start: Some(crate::fit::Start::with_nuisance(start, None)),
             solver: self.solver,
             ..Default::default()
         };

@@ -9,11 +9,13 @@ pub mod normal;
 pub mod profile;
 pub mod pump;
 pub mod robust;
+pub mod start;
 pub mod uncertainty;
 
 pub use nonlinear::{solve, Problem, SolveOptions, Solver};
 pub use normal::NormalEquations;
 pub use robust::Loss;
+pub use start::{start_values, Start};
 pub use uncertainty::{IntervalMethod, Uncertainty};
 
 /// The result of a least-squares fit, in the problem's own parameterisation.

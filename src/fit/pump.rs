@@ -7,6 +7,7 @@ mod boyle;
 mod prepare;
 mod stagewise;
 
+pub use crate::fit::start::Start;
 pub use boyle::BoyleLayout;
 pub use prepare::{Prepared, StrokeInfo};
 
@@ -43,31 +44,6 @@ impl PumpModelKind {
             "boyle" => Some(PumpModelKind::Boyle),
             "stagewise" => Some(PumpModelKind::Stagewise),
             _ => None,
-        }
-    }
-}
-
-/// Start values taken from a parent model file (file units, by PHYSICS.md name).
-#[derive(Debug, Clone, Default)]
-pub struct Start {
-    /// model parameters, file units (`V_t` mL, `l1` mm, `F_c` N, ...)
-    pub parameters: BTreeMap<String, f64>,
-    /// the parent model file's path, recorded as the new file's parent
-    pub parent: Option<String>,
-}
-
-impl Start {
-    /// The parameters of a parent model file, to start a refit (with more effects) from.
-    pub fn from_model_file(m: &ModelFile, path: Option<&std::path::Path>) -> Start {
-        Start {
-            parameters: m
-                .parameters
-                .iter()
-                .map(|(k, p)| (k.clone(), p.value))
-                .collect(),
-            parent: path
-                .map(|p| p.display().to_string())
-                .or_else(|| (m.version > 0).then(|| format!("pump/v{:04}.json", m.version))),
         }
     }
 }

@@ -15,6 +15,7 @@
 use crate::dataset::Kind;
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
+use crate::segment::motion::Motion;
 use crate::units::{KPA, ML, MM};
 use crate::{Error, Result};
 
@@ -170,7 +171,8 @@ impl ActuatorModel {
     /// Simulate one actuator log: the force (pushing positive, N) and the tank pressure
     /// (gauge, Pa) at each sample. `edge` is the index of the first sample with the valve
     /// open, `p_t0_gauge` the tank pressure at that instant before equalising (Pa gauge),
-    /// `motion` the speed and direction of `d` (see [`Motion::of`]).
+    /// `motion` the speed and direction of `d` in the segmentation's one sign convention ([`Motion`]; the force takes
+    /// [`Motion::extension_dir`] and [`Motion::extension_speed`]).
     pub fn simulate(
         &self,
         t: &[f64],
@@ -185,7 +187,8 @@ impl ActuatorModel {
         let p_t0 = self.p0 + p_t0_gauge;
         let t_open = t.get(edge).copied().unwrap_or(f64::INFINITY);
         let leak = self.tau.is_finite();
-        let friction = |i: usize| self.f_c * motion.direction[i] + self.c_v * motion.speed[i];
+        let friction =
+            |i: usize| self.f_c * motion.extension_dir(i) + self.c_v * motion.extension_speed(i);
         for i in 0..edge.min(n) {
             let g = if leak {
                 p_t0_gauge * ((t_open - t[i]) / self.tau).exp()
@@ -238,34 +241,6 @@ impl ActuatorModel {
             q += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
         }
         q / vol(h_all).powf(self.n)
-    }
-}
-
-/// The speed and direction of motion of a displacement log, from its trend over several
-/// samples (PHYSICS.md section 3: never from one noisy difference; `sgn(0) = 0`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Motion {
-    /// dd/dt, m/s: the fitted speed of the phase each sample lies in (0 at rest)
-    pub speed: Vec<f64>,
-    /// sgn(dd/dt): +1, -1, or 0 at rest and on a corner of the motion
-    pub direction: Vec<f64>,
-}
-
-impl Motion {
-    /// Speed and direction of `d(t)`; the noise of `d` is estimated from `d` itself.
-    ///
-    /// The phases and their corners are the pump's ([`crate::segment::strokes::motion`]),
-    /// in this model's sign convention (`dd/dt`, extension positive): lines fitted to the
-    /// samples either side of each corner meet at the instant the motion changes, so a
-    /// sample still at its rest displacement is at rest and the sample after an onset
-    /// that falls between two samples moves (PHYSICS.md section 3, "Motion between
-    /// samples").
-    pub fn of(t: &[f64], d: &[f64]) -> Motion {
-        let m = crate::segment::strokes::motion(t, d);
-        Motion {
-            speed: m.speed.iter().map(|v| -v).collect(),
-            direction: m.dir.iter().map(|&s| -f64::from(s)).collect(),
-        }
     }
 }
 
@@ -330,9 +305,9 @@ mod tests {
             .iter()
             .map(|&t| if t < 0.5 { 0.0 } else { 0.01 * (t - 0.5) })
             .collect();
-        let m = Motion::of(&t, &d);
-        assert_eq!(m.direction[10], 0.0);
-        assert_eq!(m.direction[90], 1.0);
-        assert!((m.speed[90] - 0.01).abs() < 1e-9);
+        let m = crate::segment::motion::motion(&t, &d);
+        assert_eq!(m.extension_dir(10), 0.0);
+        assert_eq!(m.extension_dir(90), 1.0);
+        assert!((m.extension_speed(90) - 0.01).abs() < 1e-9);
     }
 }

@@ -23,6 +23,32 @@ pub struct Motion {
     pub turn: Vec<Option<f64>>,
 }
 
+impl Motion {
+    /// `sgn(dd/dt)` at sample `i`: +1 extending, -1 compressing, 0 at rest (the
+    /// actuator's view of the same motion, PHYSICS.md section 3: `-dir`).
+    pub fn extension_dir(&self, i: usize) -> f64 {
+        -f64::from(self.dir[i])
+    }
+
+    /// `dd/dt` at sample `i`, m/s: extension positive (the actuator's view, `-speed`).
+    pub fn extension_speed(&self, i: usize) -> f64 {
+        -self.speed[i]
+    }
+
+    /// A motion given by its extension speeds `dd/dt` (m/s) per sample, 0 at rest: for
+    /// simulations whose motion is known, with no reversal between samples.
+    pub fn from_extension_speeds(dd_dt: &[f64]) -> Motion {
+        Motion {
+            dir: dd_dt
+                .iter()
+                .map(|&v| -(v.signum() as i8) * (v != 0.0) as i8)
+                .collect(),
+            speed: dd_dt.iter().map(|v| -v).collect(),
+            turn: vec![None; dd_dt.len()],
+        }
+    }
+}
+
 /// A run of one direction: (direction, first sample, one past the last).
 type Run = (i8, usize, usize);
 

@@ -9,22 +9,23 @@
 //! estimated from the data (section 7).
 
 mod output;
+pub use crate::fit::start::start_values;
 pub(crate) use output::{data_refs, summary};
-pub use output::{force_noise_floor, predict_actuator, start_values};
+pub use output::{force_noise_floor, predict_actuator};
 use output::{metrics, prediction};
 
 use super::{FitResult, Problem, SolveOptions};
 use crate::dataset::{ActuatorLog, Kind};
-use crate::model::actuator::{ActuatorModel, Motion};
+use crate::model::actuator::ActuatorModel;
 use crate::model::offset::SensorOffset;
 use crate::model::Effect;
 use crate::modelfile::{Covariance, ModelFile, ParamOwned};
 use crate::rig::Rig;
+use crate::segment::motion::{self, Motion};
 use crate::segment::valve::{valve_edge, ValveEdge};
 use crate::stats;
 use crate::units::{KPA, ML, MM, NS_PER_MM};
 use crate::{Error, Result};
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// What to fit.
@@ -34,7 +35,7 @@ pub struct ActuatorOptions {
     pub effects: Vec<Effect>,
     /// start from these parameter values (file units, by name; a parent model's), else
     /// from the rig's nominal values and the baseline (no effect)
-    pub start: Option<BTreeMap<String, f64>>,
+    pub start: Option<crate::fit::Start>,
     /// the loss minimised (`--loss`)
     pub loss: crate::fit::Loss,
     /// the least-squares solver (`--solver`)
@@ -118,7 +119,7 @@ fn prepare(logs: &[ActuatorLog]) -> Result<Vec<Prepared<'_>>> {
             Ok(Prepared {
                 log,
                 edge,
-                motion: Motion::of(&log.t, &log.d),
+                motion: motion::motion(&log.t, &log.d),
                 p_start,
             })
         })
@@ -336,6 +337,7 @@ pub fn fit_actuator(
     let start = |name: &str, default: f64| {
         opts.start
             .as_ref()
+            .map(|s| &s.parameters)
             .and_then(|s| s.get(name).copied())
             .unwrap_or(default)
     };
@@ -352,6 +354,7 @@ pub fn fit_actuator(
             Effect::Leak => x0.push(
                 opts.start
                     .as_ref()
+                    .map(|s| &s.parameters)
                     .and_then(|s| s.get("tau"))
                     .map(|t| 1.0 / t)
                     .unwrap_or(0.0),
@@ -366,6 +369,7 @@ pub fn fit_actuator(
     x0.extend(prepared.iter().map(|p| {
         opts.start
             .as_ref()
+            .map(|s| &s.parameters)
             .and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "P_t0").copied())
             .unwrap_or(p.p_start / KPA)
     }));
@@ -412,6 +416,7 @@ pub fn fit_actuator(
         effects.clone(),
         rig.raw.clone(),
     );
+    mf.parent = opts.start.as_ref().and_then(|s| s.parent.clone());
     mf.excluded = prepared
         .iter()
         .flat_map(|p| p.log.excluded.clone())
@@ -501,13 +506,7 @@ mod tests {
                 let speed: Vec<f64> = (0..t.len())
                     .map(|i| if (76..575).contains(&i) { 0.01 } else { 0.0 })
                     .collect();
-                let motion = Motion {
-                    direction: speed
-                        .iter()
-                        .map(|v: &f64| v.signum() * (v.abs() > 0.0) as i32 as f64)
-                        .collect(),
-                    speed,
-                };
+                let motion = Motion::from_extension_speeds(&speed);
                 let edge = 50;
                 let (f, p) = truth.simulate(&t, &d_true, edge, g * KPA, &motion);
                 ActuatorLog {

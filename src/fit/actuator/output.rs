@@ -55,10 +55,10 @@ fn physical(p: &Prepared, pressure: &[f64], area: f64) -> Vec<[f64; 7]> {
     (0..log.t.len())
         .map(|i| {
             let chamber = if i < p.edge.index { 0.0 } else { pressure[i] };
-            let v = if p.motion.direction[i] == 0.0 {
+            let v = if p.motion.dir[i] == 0 {
                 0.0
             } else {
-                p.motion.speed[i]
+                p.motion.extension_speed(i)
             };
             vars::sample(log.d[i], v, chamber, log.p_tank[i], log.t[i], 0.0, area)
         })
@@ -174,16 +174,6 @@ pub fn predict_actuator(
             record::add_terms(model, &pr.physical, &mut pr.force, &mut pr.pressure)?;
             Ok(pr)
         })
-        .collect()
-}
-
-/// A model file's parameter values and per-log nuisance values (file units, by name and
-/// by `file:name`): the start of a refit from a parent.
-pub fn start_values(m: &ModelFile) -> BTreeMap<String, f64> {
-    m.parameters
-        .iter()
-        .chain(&m.nuisance)
-        .map(|(k, p)| (k.clone(), p.value))
         .collect()
 }
 

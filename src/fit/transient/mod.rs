@@ -33,7 +33,6 @@ use crate::segment::valve::{valve_edge, ValveEdge};
 use crate::stats;
 use crate::units::MS;
 use crate::{Error, Result};
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// What to fit.
@@ -47,7 +46,7 @@ pub struct TransientOptions {
     pub static_path: Option<PathBuf>,
     /// start from these parameter values (file units, by name: `k1`, `k2`, `k3`, `tau_d`,
     /// ...; a parent model's), else from data-derived guesses
-    pub start: Option<BTreeMap<String, f64>>,
+    pub start: Option<crate::fit::Start>,
     /// the loss minimised (`--loss`)
     pub loss: crate::fit::Loss,
     /// the least-squares solver (`--solver`)

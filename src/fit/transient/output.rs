@@ -28,6 +28,7 @@ pub(super) fn model_file(
     n_params: usize,
 ) -> Result<ModelFile> {
     let mut mf = ModelFile::new(Kind::Transient, "ode2", m.effects.clone(), rig.raw.clone());
+    mf.parent = opts.start.as_ref().and_then(|s| s.parent.clone());
     mf.excluded = prepared
         .iter()
         .flat_map(|p| p.log.excluded.clone())

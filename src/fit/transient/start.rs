@@ -109,7 +109,12 @@ pub(super) fn start(
                 .into(),
         ));
     }
-    let from_parent = |name: &str| opts.start.as_ref().and_then(|s| s.get(name).copied());
+    let from_parent = |name: &str| {
+        opts.start
+            .as_ref()
+            .map(|s| &s.parameters)
+            .and_then(|s| s.get(name).copied())
+    };
     let zeta = median(&mut shapes.iter().map(|s| s.zeta).collect::<Vec<_>>());
     let mut omega = median(&mut shapes.iter().map(|s| s.omega).collect::<Vec<_>>());
     let mut k3 = median(
@@ -191,7 +196,7 @@ pub(super) fn start(
     }
     // each command instant from the parent's when it lists the log, else mid-interval
     x.extend(prepared.iter().map(|p| {
-        let parent = opts.start.as_ref();
+        let parent = opts.start.as_ref().map(|s| &s.parameters);
         let t_c = parent.and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "t_c"));
         t_c.copied().map_or(0.0, |ms| {
             let frac = (ms * 1e-3 - p.edge.t_before) / (p.edge.t_after - p.edge.t_before);
@@ -223,7 +228,7 @@ pub(super) fn second_start(
     x0: &[f64],
     hold_edges: bool,
 ) -> Result<Option<Vec<f64>>> {
-    let Some(parent) = opts.start.as_ref() else {
+    let Some(parent) = opts.start.as_ref().map(|s| &s.parameters) else {
         return Ok(None);
     };
     let layout = Layout {
@@ -244,7 +249,10 @@ pub(super) fn second_start(
     from.insert("f_r".into(), x0[j]);
     from.insert("zeta_r".into(), x0[j + 1]);
     let fresh = TransientOptions {
-        start: Some(from),
+        start: Some(crate::fit::Start {
+            parameters: from,
+            parent: None,
+        }),
         ..opts.clone()
     };
     let mut x1 = start(prepared, effects, &fresh, sigma)?;

@@ -1,0 +1,194 @@
+//! One entry for every kind's fit: [`fit`] the logs of one kind in a data set as a
+//! [`FitRequest`] says (the catalogue effects, the parent, the user effects, the loss,
+//! the solver and the intervals), to a model file ready to write; and [`subject`], the
+//! same kind's diagnosis subject. The three fitters (`fit::pump`, `fit::actuator`,
+//! `fit::transient`) keep their own options; this is where the parent link, the start
+//! from it and the user effects are the same for all three.
+
+use crate::dataset::{Dataset, Excluded, Kind};
+use crate::diagnose::Subject;
+use crate::effect_file::{fit::fit_user_effects, EffectFile, UserEffect};
+use crate::fit::actuator::{fit_actuator, ActuatorOptions};
+use crate::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind};
+use crate::fit::transient::{fit_transient, TransientOptions};
+use crate::fit::{IntervalMethod, Loss, Solver, Start};
+use crate::model::Effect;
+use crate::modelfile::ModelFile;
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// What one kind's fit takes beyond what every kind's does.
+#[derive(Debug, Clone, Default)]
+pub enum KindOptions {
+    /// the pump: which model (Boyle's law or the paper's stage-wise polynomials)
+    Pump(PumpModelKind),
+    /// the actuator: nothing more
+    #[default]
+    Actuator,
+    /// the transient: normalise each log by `F_static(d_hold)` of this actuator model
+    /// file (its path, as the model file records it) instead of its plateau
+    Transient(Option<(PathBuf, ModelFile)>),
+}
+
+/// The user effects of a fit and the effect file they come from.
+#[derive(Debug, Clone, Copy)]
+pub struct UserEffects<'a> {
+    /// the effects, the parent's first and then the added ones
+    pub effects: &'a [&'a UserEffect],
+    /// the checked file that declares them
+    pub file: &'a EffectFile,
+    /// the file's path as model files record it
+    pub label: &'a str,
+}
+
+/// A fit of one kind, as the `fit-*` commands and the refits of `validate` ask for it.
+#[derive(Debug, Clone, Default)]
+pub struct FitRequest<'a> {
+    /// the catalogue effects of the new model ([`catalogue_effects`])
+    pub effects: Vec<Effect>,
+    /// the parent: its path and its model file; the fit starts from its values and
+    /// records it
+    pub parent: Option<(&'a Path, &'a ModelFile)>,
+    /// user effects fitted beside the model, if any
+    pub user: Option<UserEffects<'a>>,
+    /// the loss minimised
+    pub loss: Loss,
+    /// the least-squares solver; None is the kind's default ([`Solver::default_for`])
+    pub solver: Option<Solver>,
+    /// how the 95 % intervals are computed
+    pub intervals: IntervalMethod,
+    /// what the kind's fitter takes beyond these
+    pub options: KindOptions,
+}
+
+/// Fit the data set's logs of `kind` as `req` asks: the kind's fitter started from the
+/// parent's values (the rig's nominal ones without a parent), then the user effects by
+/// the joint fit of `diagnose` (`effect_file::fit`). The model file records the parent,
+/// the data it was fitted from and the flagged-rows policy; it is not yet written.
+pub fn fit(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
+    let solver = req.solver.unwrap_or(Solver::default_for(kind));
+    let parent = req.parent;
+    let mut file = match (kind, &req.options) {
+        (Kind::Pump, KindOptions::Pump(model)) => {
+            let opts = PumpFitOptions {
+                model: *model,
+                effects: req.effects.clone(),
+                start: parent.map(|(p, m)| Start::from_model_file(m, Some(p))),
+                loss: req.loss,
+                solver,
+                intervals: req.intervals,
+            };
+            fit_pump(&ds.pump_logs()?, &ds.rig, &opts)?.to_model_file()?
+        }
+        (Kind::Actuator, KindOptions::Actuator) => {
+            let opts = ActuatorOptions {
+                effects: req.effects.clone(),
+                start: parent.map(|(p, m)| Start::with_nuisance(m, Some(p))),
+                loss: req.loss,
+                solver,
+                intervals: req.intervals,
+                ..Default::default()
+            };
+            fit_actuator(&ds.actuator_logs()?, &ds.rig, &opts)?.model_file
+        }
+        (Kind::Transient, KindOptions::Transient(static_model)) => {
+            let opts = TransientOptions {
+                effects: req.effects.clone(),
+                static_model: static_model.as_ref().map(|(_, m)| m.clone()),
+                static_path: static_model.as_ref().map(|(p, _)| p.clone()),
+                start: parent.map(|(p, m)| Start::with_nuisance(m, Some(p))),
+                loss: req.loss,
+                solver,
+                intervals: req.intervals,
+                ..Default::default()
+            };
+            fit_transient(&ds.transient_logs()?, &ds.rig, &opts)?.model_file
+        }
+        (kind, options) => {
+            return Err(Error::Data(format!(
+                "a {} fit cannot take the options of another kind ({options:?})",
+                kind.name()
+            )))
+        }
+    };
+    file.exclude_flags = Some(ds.flagged.exclude.clone());
+    let Some(user) = req.user.filter(|u| !u.effects.is_empty()) else {
+        return Ok(file);
+    };
+    let (subject, _) = subject(kind, ds, solver)?;
+    fit_user_effects(subject.as_ref(), &file, user.effects, user.file, user.label)
+}
+
+/// The diagnosis subject of `kind` over the data set's logs, its candidates fitted with
+/// `solver`, and the flagged rows its logs left out.
+pub fn subject(
+    kind: Kind,
+    ds: &Dataset,
+    solver: Solver,
+) -> Result<(Box<dyn Subject>, Vec<Excluded>)> {
+    fn left_out<T>(logs: &[T], f: impl Fn(&T) -> &[Excluded]) -> Vec<Excluded> {
+        logs.iter().flat_map(|l| f(l).to_vec()).collect()
+    }
+    Ok(match kind {
+        Kind::Pump => {
+            let logs = ds.pump_logs()?;
+            let ex = left_out(&logs, |l| &l.excluded);
+            let s = crate::diagnose::pump::PumpSubject::new(logs, ds.rig.clone());
+            (Box::new(s.with_solver(solver)), ex)
+        }
+        Kind::Actuator => {
+            let logs = ds.actuator_logs()?;
+            let ex = left_out(&logs, |l| &l.excluded);
+            let s = crate::diagnose::actuator::ActuatorSubject::new(logs, ds.rig.clone());
+            (Box::new(s.with_solver(solver)), ex)
+        }
+        Kind::Transient => {
+            let logs = ds.transient_logs()?;
+            let ex = left_out(&logs, |l| &l.excluded);
+            let s = crate::diagnose::transient::TransientSubject::new(logs, ds.rig.clone());
+            (Box::new(s.with_solver(solver)), ex)
+        }
+    })
+}
+
+/// The catalogue effects of a refit: `effects` (a list of names) when given, else the
+/// parent's, plus every name in `add`. A parent of another kind, an unknown name, an
+/// effect of another kind, or an `add` the model already has is an error that says so.
+pub fn catalogue_effects(
+    kind: Kind,
+    effects: &str,
+    parent: Option<&ModelFile>,
+    add: &[String],
+) -> Result<Vec<Effect>> {
+    let bad = Error::Data;
+    let mut out = if !effects.trim().is_empty() {
+        Effect::parse_list(effects, kind).map_err(|e| bad(format!("--effects: {e}")))?
+    } else {
+        parent.map(|m| m.effects.clone()).unwrap_or_default()
+    };
+    if let Some(p) = parent.filter(|p| p.kind != kind) {
+        return Err(bad(format!(
+            "--from: a {} model file cannot be the parent of a {} fit",
+            p.kind.name(),
+            kind.name()
+        )));
+    }
+    for a in add
+        .iter()
+        .flat_map(|a| a.split(','))
+        .map(str::trim)
+        .filter(|a| !a.is_empty())
+    {
+        for e in Effect::parse_list(a, kind).map_err(|e| bad(format!("--add: {e}")))? {
+            if out.contains(&e) {
+                let has = out.iter().map(|e| e.name()).collect::<Vec<_>>().join(", ");
+                return Err(bad(format!(
+                    "--add {e}: the model already has it (effects: {has})"
+                )));
+            }
+            out.push(e);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
