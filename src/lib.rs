@@ -12,7 +12,8 @@
 //! (a folder of logs, typed per test, flagged rows left out) -> [`segment`] (motion
 //! between samples, strokes, valve edges) ->
 //! [`model`] (the paper's and PHYSICS.md's models and their effects) -> [`fit`]
-//! (least squares) -> [`modelfile`] (versioned JSON) -> [`report`] (SVG).
+//! (least squares) -> [`modelfile`] (versioned JSON) -> [`identify`] (one fit entry for
+//! every kind: the parent, the start, the user effects) -> [`report`] (SVG).
 //! [`stats`] (medians, noise floors, RMSE, BIC, covariance) sits below them all.
 //! [`synth`] simulates the rig, with every effect of PHYSICS.md section 6.
 //! [`progress`] lets the caller watch long work (fits, diagnoses, large reads); the

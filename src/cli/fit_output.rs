@@ -28,7 +28,7 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
         "n_samples": m.metrics.n_samples,
         "n_params": m.metrics.n_params,
         "parameters": params,
-        "derived": m.extra.get("derived").cloned().unwrap_or(serde_json::Value::Null),
+        "derived": derived_json(m),
         "parent": m.parent,
         "version": m.version,
         "excluded": m.excluded,
@@ -37,6 +37,23 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
         "interval_method": u.map(|u| u.method.as_str()),
         "interval_note": u.and_then(|u| u.note.as_deref()),
     })
+}
+
+/// The parameters derived from the fitted ones (a transient's omega_n and zeta), by name.
+pub fn derived(
+    m: &ModelFile,
+) -> std::collections::BTreeMap<String, sysid::modelfile::extra::Derived> {
+    m.transient_extra().map(|e| e.derived).unwrap_or_default()
+}
+
+/// [`derived`] as `--json` gives it: null when there are none.
+fn derived_json(m: &ModelFile) -> serde_json::Value {
+    let d = derived(m);
+    if d.is_empty() {
+        serde_json::Value::Null
+    } else {
+        serde_json::to_value(d).expect("derived serialises")
+    }
 }
 
 /// A value with four decimals, or five significant digits below 1 (0.0029625).
@@ -130,14 +147,9 @@ pub fn fit_table(path: &std::path::Path, m: &ModelFile) -> String {
             interval_text(m, k)
         );
     }
-    if let Some(d) = m.extra.get("derived").and_then(|d| d.as_object()) {
-        for (k, v) in d {
-            if let Some(x) = v.get("value").and_then(|x| x.as_f64()) {
-                let se = v.get("stderr").and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
-                let u = v.get("unit").and_then(|x| x.as_str()).unwrap_or("");
-                let _ = writeln!(s, "  {:<10} {:>14.6} {:>12.3e}  {} (derived)", k, x, se, u);
-            }
-        }
+    for (k, d) in derived(m) {
+        let (x, se, u) = (d.value, d.stderr, &d.unit);
+        let _ = writeln!(s, "  {:<10} {:>14.6} {:>12.3e}  {} (derived)", k, x, se, u);
     }
     let _ = writeln!(s);
     let r = &m.metrics;

@@ -104,13 +104,8 @@ impl Sink for Bars {
                 if let Some((pb, _)) = st.candidates.remove(effect) {
                     pb.set_style(done());
                     pb.set_prefix(format!("{} {effect}", if earns { "+" } else { " " }));
-                    pb.finish_with_message(outcome(
-                        elapsed,
-                        earns,
-                        delta_bic,
-                        rmse_force_n,
-                        why_not,
-                    ));
+                    let what = outcome(elapsed, earns, delta_bic, rmse_force_n, why_not);
+                    pb.finish_with_message(what);
                 }
             }
             Event::FitStarted {
@@ -121,16 +116,7 @@ impl Sink for Bars {
             } => {
                 let what =
                     format!("{parameters} parameters, {residuals} residuals, cost {cost:.6e}");
-                match task.and_then(|t| st.candidates.get_mut(t)) {
-                    Some((pb, n)) => {
-                        *n += 1;
-                        pb.set_message(format!("fit {n}: {what}"));
-                    }
-                    None => {
-                        let pb = self.spinner(task.unwrap_or("fit").to_string(), what);
-                        st.fits.insert(fit, pb);
-                    }
-                }
+                self.fit_started(st, task, fit, what);
             }
             Event::FitProgress {
                 fit,
@@ -156,18 +142,7 @@ impl Sink for Bars {
                 ok,
             } => {
                 if let Some(pb) = st.fits.remove(&fit) {
-                    let secs = pb.elapsed().as_secs_f64();
-                    pb.set_style(done());
-                    let name = task.unwrap_or("fit");
-                    pb.set_prefix(if ok {
-                        name.to_string()
-                    } else {
-                        format!("{name} (failed)")
-                    });
-                    let s = if iterations == 1 { "" } else { "s" };
-                    pb.finish_with_message(format!(
-                        "{secs:>6.1} s  {iterations} iteration{s}, {evaluations} evaluations, cost {c:.6e}"
-                    ));
+                    fit_finished(&pb, task, ok, iterations, evaluations, c);
                 }
             }
             Event::Read {
@@ -175,34 +150,83 @@ impl Sink for Bars {
                 stage,
                 done,
                 total,
-            } => {
-                let pb = st.reads.entry(path.to_path_buf()).or_insert_with(|| {
-                    let pb = self.multi.add(ProgressBar::new(total));
-                    pb.set_style(style(
-                        "{prefix} {msg:<8} [{bar:30}] {bytes}/{total_bytes} ({binary_bytes_per_sec})",
-                    ));
-                    pb.set_prefix(path.display().to_string());
-                    pb
-                });
-                let label = match stage {
-                    ReadStage::Loading => "loading",
-                    ReadStage::Parsing => "parsing",
-                };
-                if pb.message() != label {
-                    pb.set_message(label);
-                    pb.set_length(total);
-                    pb.reset();
-                }
-                pb.set_position(done);
-                if stage == ReadStage::Parsing && done >= total {
-                    if let Some(pb) = st.reads.remove(path) {
-                        pb.finish_and_clear();
-                    }
-                }
-            }
+            } => self.read(st, path, stage, done, total),
             _ => {}
         }
     }
+}
+
+impl Bars {
+    /// A fit began: a line of its own, or the next fit of the candidate it belongs to.
+    fn fit_started(&self, st: &mut State, task: Option<&str>, fit: u64, what: String) {
+        match task.and_then(|t| st.candidates.get_mut(t)) {
+            Some((pb, n)) => {
+                *n += 1;
+                pb.set_message(format!("fit {n}: {what}"));
+            }
+            None => {
+                let pb = self.spinner(task.unwrap_or("fit").to_string(), what);
+                st.fits.insert(fit, pb);
+            }
+        }
+    }
+
+    /// A file is being read: its bar, by bytes, loading then parsing; cleared when done.
+    fn read(
+        &self,
+        st: &mut State,
+        path: &std::path::Path,
+        stage: ReadStage,
+        done: u64,
+        total: u64,
+    ) {
+        let pb = st.reads.entry(path.to_path_buf()).or_insert_with(|| {
+            let pb = self.multi.add(ProgressBar::new(total));
+            pb.set_style(style(
+                "{prefix} {msg:<8} [{bar:30}] {bytes}/{total_bytes} ({binary_bytes_per_sec})",
+            ));
+            pb.set_prefix(path.display().to_string());
+            pb
+        });
+        let label = match stage {
+            ReadStage::Loading => "loading",
+            ReadStage::Parsing => "parsing",
+        };
+        if pb.message() != label {
+            pb.set_message(label);
+            pb.set_length(total);
+            pb.reset();
+        }
+        pb.set_position(done);
+        if stage == ReadStage::Parsing && done >= total {
+            if let Some(pb) = st.reads.remove(path) {
+                pb.finish_and_clear();
+            }
+        }
+    }
+}
+
+/// A fit's line when it ends: its time, iterations, evaluations and cost.
+fn fit_finished(
+    pb: &ProgressBar,
+    task: Option<&str>,
+    ok: bool,
+    iterations: usize,
+    evaluations: usize,
+    c: f64,
+) {
+    let secs = pb.elapsed().as_secs_f64();
+    pb.set_style(done());
+    let name = task.unwrap_or("fit");
+    pb.set_prefix(if ok {
+        name.to_string()
+    } else {
+        format!("{name} (failed)")
+    });
+    let s = if iterations == 1 { "" } else { "s" };
+    pb.finish_with_message(format!(
+        "{secs:>6.1} s  {iterations} iteration{s}, {evaluations} evaluations, cost {c:.6e}"
+    ));
 }
 
 impl Drop for Bars {

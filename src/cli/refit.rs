@@ -41,11 +41,8 @@ fn recorded_options(m: &ModelFile) -> anyhow::Result<KindOptions> {
         })?),
         Kind::Actuator => KindOptions::Actuator,
         Kind::Transient => {
-            let p = m
-                .extra
-                .get("normalisation")
-                .and_then(|v| v.as_str())
-                .and_then(|s| s.strip_prefix("static:"));
+            let extra = m.transient_extra()?;
+            let p = extra.static_path();
             let stat = p.map(|p| super::load_model(Path::new(p))).transpose()?;
             KindOptions::Transient(p.map(PathBuf::from).zip(stat))
         }

@@ -183,48 +183,12 @@ fn numbers(list: &str, what: &str) -> anyhow::Result<Vec<f64>> {
 fn config(args: &Args) -> anyhow::Result<SynthConfig> {
     let mut cfg = SynthConfig {
         seed: args.seed,
+        kinds: kinds(&args.kinds)?,
         ..SynthConfig::default()
     };
-    cfg.kinds = Vec::new();
-    for k in args
-        .kinds
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-    {
-        let kind = Kind::ALL
-            .into_iter()
-            .find(|x| x.name() == k)
-            .ok_or_else(|| {
-                bad(format!(
-                    "--kinds: unknown kind `{k}`; the kinds are pump, actuator, transient"
-                ))
-            })?;
-        if !cfg.kinds.contains(&kind) {
-            cfg.kinds.push(kind);
-        }
-    }
     synth::parse_effects(args.effects.as_deref().unwrap_or(""), &mut cfg)
         .map_err(|e| bad(format!("--effects: {e}")))?;
-    for item in args
-        .rig
-        .as_deref()
-        .unwrap_or("")
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-    {
-        let (k, v) = item
-            .split_once('=')
-            .ok_or_else(|| bad(format!("--rig: expected KEY=VALUE, found `{item}`")))?;
-        let v: f64 = v
-            .trim()
-            .parse()
-            .map_err(|_| bad(format!("--rig: `{item}`: not a number")))?;
-        cfg.truth
-            .set(k, v)
-            .map_err(|e| bad(format!("--rig: {e}")))?;
-    }
+    rig(args.rig.as_deref().unwrap_or(""), &mut cfg)?;
     if !(args.noise_scale.is_finite() && args.noise_scale >= 0.0) {
         return Err(bad(format!(
             "--noise-scale must be >= 0, found {}",
@@ -232,49 +196,7 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
         )));
     }
     cfg.noise = cfg.noise.scaled(args.noise_scale);
-    let speeds = numbers(&args.pump_speeds, "--pump-speeds")?;
-    let starts = numbers(&args.pump_start, "--pump-start")?;
-    if starts.len() != 1 && starts.len() != speeds.len() {
-        return Err(bad(format!(
-            "--pump-start: give one pressure or one per speed ({} speeds, {} pressures)",
-            speeds.len(),
-            starts.len()
-        )));
-    }
-    cfg.pump.runs = speeds
-        .iter()
-        .enumerate()
-        .map(|(i, s)| synth::PumpRun {
-            speed_mm_s: *s,
-            p_start_kpa: starts[i.min(starts.len() - 1)],
-        })
-        .collect();
-    cfg.pump.target_kpa = args.pump_target;
-    cfg.pump.sample_hz = args.instron_hz;
-    cfg.actuator.sample_hz = args.instron_hz;
-    cfg.actuator.p_t0_kpa = numbers(&args.actuator_pressures, "--actuator-pressures")?;
-    cfg.transient.p_t0_kpa = numbers(&args.transient_pressures, "--transient-pressures")?;
-    // the simulator checks its plan too, but cannot name the flag
-    let check = |v: &[f64], what: &str, ok: fn(f64) -> bool, want: &str| match v
-        .iter()
-        .find(|x| !ok(**x))
-    {
-        Some(x) => Err(bad(format!("{what}: expected {want}, found {x}"))),
-        None => Ok(()),
-    };
-    check(&speeds, "--pump-speeds", |x| x > 0.0, "speeds above 0 mm/s")?;
-    check(
-        &[args.instron_hz],
-        "--instron-hz",
-        |x| x > 0.0,
-        "a rate above 0 Hz",
-    )?;
-    let (at_least_0, above_0) = ("gauge pressures >= 0 kPa", "gauge pressures above 0 kPa");
-    check(&starts, "--pump-start", |x| x >= 0.0, at_least_0)?;
-    let actuator = &cfg.actuator.p_t0_kpa;
-    check(actuator, "--actuator-pressures", |x| x >= 0.0, at_least_0)?;
-    let transient = &cfg.transient.p_t0_kpa;
-    check(transient, "--transient-pressures", |x| x > 0.0, above_0)?;
+    runs(args, &mut cfg)?;
     cfg.style = style(args)?;
     match args.pressure_reference.as_str() {
         "gauge" | "absolute" => cfg.nominal.pressure.reference = args.pressure_reference.clone(),
@@ -310,6 +232,90 @@ fn config(args: &Args) -> anyhow::Result<SynthConfig> {
         sysid::plan::TestPlan::load(path)?.apply(&mut cfg);
     }
     Ok(cfg)
+}
+
+/// `--kinds pump,actuator,...`: each kind once, in the order given.
+fn kinds(list: &str) -> anyhow::Result<Vec<Kind>> {
+    let mut out = Vec::new();
+    for k in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let kind = Kind::ALL
+            .into_iter()
+            .find(|x| x.name() == k)
+            .ok_or_else(|| {
+                bad(format!(
+                    "--kinds: unknown kind `{k}`; the kinds are pump, actuator, transient"
+                ))
+            })?;
+        if !out.contains(&kind) {
+            out.push(kind);
+        }
+    }
+    Ok(out)
+}
+
+/// `--rig KEY=VALUE,...`: the true rig's values.
+fn rig(list: &str, cfg: &mut SynthConfig) -> anyhow::Result<()> {
+    for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (k, v) = item
+            .split_once('=')
+            .ok_or_else(|| bad(format!("--rig: expected KEY=VALUE, found `{item}`")))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| bad(format!("--rig: `{item}`: not a number")))?;
+        cfg.truth
+            .set(k, v)
+            .map_err(|e| bad(format!("--rig: {e}")))?;
+    }
+    Ok(())
+}
+
+/// The test plan of the flags: the pump's runs (speeds and start pressures), its target,
+/// the sampling rate, and the actuator's and transient's pressures, each checked with
+/// the flag named (the simulator checks its plan too, but cannot name the flag).
+fn runs(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
+    let speeds = numbers(&args.pump_speeds, "--pump-speeds")?;
+    let starts = numbers(&args.pump_start, "--pump-start")?;
+    if starts.len() != 1 && starts.len() != speeds.len() {
+        return Err(bad(format!(
+            "--pump-start: give one pressure or one per speed ({} speeds, {} pressures)",
+            speeds.len(),
+            starts.len()
+        )));
+    }
+    cfg.pump.runs = speeds
+        .iter()
+        .enumerate()
+        .map(|(i, s)| synth::PumpRun {
+            speed_mm_s: *s,
+            p_start_kpa: starts[i.min(starts.len() - 1)],
+        })
+        .collect();
+    cfg.pump.target_kpa = args.pump_target;
+    cfg.pump.sample_hz = args.instron_hz;
+    cfg.actuator.sample_hz = args.instron_hz;
+    cfg.actuator.p_t0_kpa = numbers(&args.actuator_pressures, "--actuator-pressures")?;
+    cfg.transient.p_t0_kpa = numbers(&args.transient_pressures, "--transient-pressures")?;
+    let check = |v: &[f64], what: &str, ok: fn(f64) -> bool, want: &str| match v
+        .iter()
+        .find(|x| !ok(**x))
+    {
+        Some(x) => Err(bad(format!("{what}: expected {want}, found {x}"))),
+        None => Ok(()),
+    };
+    check(&speeds, "--pump-speeds", |x| x > 0.0, "speeds above 0 mm/s")?;
+    check(
+        &[args.instron_hz],
+        "--instron-hz",
+        |x| x > 0.0,
+        "a rate above 0 Hz",
+    )?;
+    let (at_least_0, above_0) = ("gauge pressures >= 0 kPa", "gauge pressures above 0 kPa");
+    check(&starts, "--pump-start", |x| x >= 0.0, at_least_0)?;
+    let actuator = &cfg.actuator.p_t0_kpa;
+    check(actuator, "--actuator-pressures", |x| x >= 0.0, at_least_0)?;
+    let transient = &cfg.transient.p_t0_kpa;
+    check(transient, "--transient-pressures", |x| x > 0.0, above_0)
 }
 
 /// `--offset N`: the catalogue's `load-cell-offset` on the force of every kind, as

@@ -15,6 +15,7 @@ use crate::dataset::{Kind, PumpLog};
 use crate::fit::FitResult;
 use crate::model::pump::Regime;
 use crate::model::Effect;
+use crate::modelfile::extra::{Extra, PumpExtra};
 use crate::modelfile::{Covariance, DataRef, Metrics, ModelFile, ParamOwned, RegimeSummary};
 use crate::rig::Rig;
 use crate::{Error, Result};
@@ -184,12 +185,17 @@ impl PumpFit {
         m.parent = self.parent.clone();
         m.uncertainty = self.uncertainty.clone();
         let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
-        m.extra = serde_json::json!({
-            "strokes": self.strokes,
-            "correlation": crate::stats::correlation(&self.covariance),
-            "correlation_names": names,
-            "d_min_mm": self.d_min / crate::units::MM,
-        });
+        let finite = |v: f64| v.is_finite().then_some(v);
+        let correlation = crate::stats::correlation(&self.covariance)
+            .into_iter()
+            .map(|row| row.into_iter().map(finite).collect())
+            .collect();
+        m.set_extra(&Extra::Pump(PumpExtra {
+            strokes: Some(serde_json::to_value(&self.strokes).expect("strokes serialise")),
+            correlation: Some(correlation),
+            correlation_names: Some(names.iter().map(|n| n.to_string()).collect()),
+            d_min_mm: finite(self.d_min / crate::units::MM),
+        }));
         m
     }
 }

@@ -10,6 +10,7 @@ use crate::model::Effect;
 use crate::rig::RawRig;
 use crate::{Error, Result};
 
+pub mod extra;
 pub mod per_log;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -36,12 +36,9 @@ pub fn per_log<'a, V>(
         .map(|(_, v)| v)
 }
 
-/// The value for `log` in a JSON object keyed by path: the exact key, else the key that
-/// names the same file ([`same_log`]).
-pub fn by_log<'a>(
-    map: &'a serde_json::Map<String, serde_json::Value>,
-    log: &Path,
-) -> Option<&'a serde_json::Value> {
+/// The value for `log` in a map keyed by path: the exact key, else the key that names
+/// the same file ([`same_log`]).
+pub fn by_log<'a, V>(map: &'a std::collections::BTreeMap<String, V>, log: &Path) -> Option<&'a V> {
     map.get(&log.display().to_string())
         .or_else(|| map.iter().find(|(k, _)| same_log(k, log)).map(|(_, v)| v))
 }

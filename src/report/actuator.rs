@@ -114,12 +114,9 @@ pub(crate) fn index_html(title: &str, figures: &[PathBuf], m: &ModelFile) -> Str
             p.value, p.stderr, p.unit
         );
     }
-    if let Some(d) = m.extra.get("derived").and_then(|d| d.as_object()) {
-        for (k, v) in d {
-            let g = |f: &str| v.get(f).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
-            let u = v.get("unit").and_then(|x| x.as_str()).unwrap_or("");
-            s += &format!("<tr><td>{k} (derived)</td><td>{:.6}</td><td>&plusmn; {:.2e}</td><td>{u}</td></tr>\n", g("value"), g("stderr"));
-        }
+    for (k, d) in m.transient_extra().map(|e| e.derived).unwrap_or_default() {
+        let (value, stderr, u) = (d.value, d.stderr, d.unit);
+        s += &format!("<tr><td>{k} (derived)</td><td>{value:.6}</td><td>&plusmn; {stderr:.2e}</td><td>{u}</td></tr>\n");
     }
     s += &format!(
         "</table>\n<p>RMSE force {:.4} N, noise floor {:.4} N; BIC {:.1} over {} samples, {} parameters.</p>\n",

@@ -103,14 +103,6 @@ pub(crate) fn simulate_stepped(
         row(ts, d_max, 0.0, force(cur.1[0], 0.0), cur.1[0], 1.0)
     });
 
-    let mut ch = rec.ch.into_iter();
-    let mut next = || ch.next().unwrap_or_default();
-    let channels = Channels {
-        extension: next(),
-        load: next(),
-        p_tank: next(),
-        valve: next(),
-    };
     let truth = ActuatorTruth {
         t_open_s: t_open,
         p_open_kpa: (p_open - p0) / KPA,
@@ -118,7 +110,20 @@ pub(crate) fn simulate_stepped(
         t_extend_s: t_extend,
         t_stop_s: t_stop,
     };
-    (rec.t, channels, truth)
+    (rec.t, channels(rec.ch), truth)
+}
+
+/// The recorded columns as the actuator log's channels: extension, load, tank pressure,
+/// valve.
+fn channels(columns: Vec<Vec<f64>>) -> Channels {
+    let mut ch = columns.into_iter();
+    let mut next = || ch.next().unwrap_or_default();
+    Channels {
+        extension: next(),
+        load: next(),
+        p_tank: next(),
+        valve: next(),
+    }
 }
 
 /// sgn with sgn(0) = 0 (friction is zero at rest).

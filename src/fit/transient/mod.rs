@@ -403,23 +403,7 @@ pub fn fit_transient(
         sigma,
         problem.n_params(),
     )?;
-    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
-        let m = problem.layout.model(x)?;
-        let mut v = vec![m.k1(), m.k2(), m.k3];
-        let mut j = 3;
-        for e in &problem.layout.effects {
-            for _ in e.params(Kind::Transient) {
-                // line-resonance enters through |f_r|, |zeta_r| (Layout::model)
-                v.push(if *e == Effect::LineResonance {
-                    x[j].abs()
-                } else {
-                    x[j]
-                });
-                j += 1;
-            }
-        }
-        Some(v)
-    };
+    let file_values = |x: &[f64]| output::file_values(&problem.layout, x);
     let robust = opts.loss != crate::fit::Loss::Squares;
     super::uncertainty::attach(
         &mut model_file,

@@ -8,6 +8,7 @@ use crate::fit::actuator::{data_refs, summary};
 use crate::fit::FitResult;
 use crate::model::transient::TransientModel;
 use crate::model::Effect;
+use crate::modelfile::extra::{Derived, Extra, Normalisation, TransientExtra};
 use crate::modelfile::{Channels, Covariance, Metrics, ModelFile, ParamOwned};
 use crate::rig::Rig;
 use crate::segment::valve::valve_edge;
@@ -33,12 +34,38 @@ pub(super) fn model_file(
         .iter()
         .flat_map(|p| p.log.excluded.clone())
         .collect();
+    let cov = file_covariance(m, r);
+    let names = file_parameters(m, r);
+    for (i, (name, unit, v)) in names.iter().enumerate() {
+        mf.parameters.insert(
+            name.clone(),
+            ParamOwned {
+                value: *v,
+                stderr: cov[i][i].max(0.0).sqrt(),
+                unit: unit.to_string(),
+            },
+        );
+    }
+    mf.covariance = Covariance {
+        names: names.iter().map(|n| n.0.clone()).collect(),
+        matrix: cov,
+    };
+    let extra = per_log(&mut mf, m, r, prepared, preds, opts, names.len());
+    mf.set_extra(&Extra::Transient(extra));
+    mf.metrics = metrics(preds, sigma, n_params, r);
+    mf.data = data_refs(prepared.iter().map(|p| (p.log.path.clone(), p.log.t.len())))?;
+    Ok(mf)
+}
+
+/// The covariance of the file's parameters `[k1, k2, k3, effects...]`, `J C J^T`, from
+/// that of the solver's `[w, z, k3, effects...]` (`k1 = k3 / w^2`, `k2 = 2 z k3 / w`;
+/// the effects' signs as [`Layout::signs`] gives them).
+fn file_covariance(m: &TransientModel, r: &FitResult) -> Vec<Vec<f64>> {
     let k = 3 + m
         .effects
         .iter()
         .map(|e| e.params(Kind::Transient).len())
         .sum::<usize>();
-    // file parameters [k1, k2, k3, effects...] from internal [w, z, k3, effects...]
     let (w, z, k3) = (m.omega_n, m.zeta, m.k3);
     let mut jac = vec![vec![0.0; k]; k];
     jac[0][0] = -2.0 * k3 / (w * w * w);
@@ -55,7 +82,7 @@ pub(super) fn model_file(
     jac.iter_mut()
         .for_each(|row| row.iter_mut().zip(&signs).for_each(|(v, s)| *v *= s));
     let c = &r.covariance;
-    let cov: Vec<Vec<f64>> = (0..k)
+    (0..k)
         .map(|i| {
             (0..k)
                 .map(|j| {
@@ -65,41 +92,66 @@ pub(super) fn model_file(
                 })
                 .collect()
         })
-        .collect();
-    let mut names: Vec<(String, &str, f64)> = vec![
-        ("k1".into(), "s^2", m.k1()),
-        ("k2".into(), "s", m.k2()),
-        ("k3".into(), "", m.k3),
-    ];
+        .collect()
+}
+
+/// The file's parameters: name, unit and value, `k1`, `k2`, `k3` and then each effect's.
+fn file_parameters(m: &TransientModel, r: &FitResult) -> Vec<(String, &'static str, f64)> {
+    let layout = Layout {
+        effects: m.effects.clone(),
+    };
+    let values = file_values(&layout, &r.params).unwrap_or_default();
+    let units = ["s^2", "s", ""].into_iter().chain(
+        m.effects
+            .iter()
+            .flat_map(|e| e.params(Kind::Transient).iter().map(|p| p.unit)),
+    );
+    let names = ["k1", "k2", "k3"].into_iter().chain(
+        m.effects
+            .iter()
+            .flat_map(|e| e.params(Kind::Transient).iter().map(|p| p.name)),
+    );
+    names
+        .zip(units)
+        .zip(values)
+        .map(|((n, u), v)| (n.to_string(), u, v))
+        .collect()
+}
+
+/// The file's values `[k1, k2, k3, effects...]` at solver vector `x` (line resonance
+/// enters through `|f_r|`, `|zeta_r|`, [`Layout::model`]), or None outside the domain.
+pub(super) fn file_values(layout: &Layout, x: &[f64]) -> Option<Vec<f64>> {
+    let m = layout.model(x)?;
+    let mut v = vec![m.k1(), m.k2(), m.k3];
     let mut j = 3;
-    for e in &m.effects {
-        for spec in e.params(Kind::Transient) {
-            // line-resonance enters through |f_r|, |zeta_r| (Layout::model)
-            let v = if *e == Effect::LineResonance {
-                r.params[j].abs()
+    for e in &layout.effects {
+        for _ in e.params(Kind::Transient) {
+            v.push(if *e == Effect::LineResonance {
+                x[j].abs()
             } else {
-                r.params[j]
-            };
-            names.push((spec.name.into(), spec.unit, v));
+                x[j]
+            });
             j += 1;
         }
     }
-    for (i, (name, unit, v)) in names.iter().enumerate() {
-        mf.parameters.insert(
-            name.clone(),
-            ParamOwned {
-                value: *v,
-                stderr: cov[i][i].max(0.0).sqrt(),
-                unit: unit.to_string(),
-            },
-        );
-    }
-    mf.covariance = Covariance {
-        names: names.iter().map(|n| n.0.clone()).collect(),
-        matrix: cov,
-    };
-    let mut f_ref = serde_json::Map::new();
-    let mut p_t0 = serde_json::Map::new();
+    Some(v)
+}
+
+/// Each log's command instant `t_c` (a nuisance value; the solver's `s` sits at `k + i`,
+/// `t_c` in the middle of the edge interval plus `dt/2 sin s`), and the figures the
+/// file keeps per log and derived: `F_ref`, `P_t0`, the plateau, `omega_n`, `zeta`, the
+/// normalisation.
+fn per_log(
+    mf: &mut ModelFile,
+    m: &TransientModel,
+    r: &FitResult,
+    prepared: &[Prepared<'_>],
+    preds: &[TransientPrediction],
+    opts: &TransientOptions,
+    k: usize,
+) -> TransientExtra {
+    let finite = |v: f64| v.is_finite().then_some(v);
+    let mut extra = TransientExtra::default();
     for (i, p) in prepared.iter().enumerate() {
         let key = p.log.path.display().to_string();
         let tc = preds[i].t_c;
@@ -114,35 +166,28 @@ pub(super) fn model_file(
                 unit: "ms".into(),
             },
         );
-        f_ref.insert(key.clone(), serde_json::json!(p.f_ref));
-        p_t0.insert(
-            key,
-            if p.p_t0.is_finite() {
-                serde_json::json!(p.p_t0 / KPA)
-            } else {
-                serde_json::Value::Null
-            },
-        );
+        extra.f_ref_n.insert(key.clone(), finite(p.f_ref));
+        extra.p_t0_kpa.insert(key.clone(), finite(p.p_t0 / KPA));
+        extra.plateau_n.insert(key, finite(p.plateau));
     }
-    let derived = serde_json::json!({
-        "omega_n": {"value": w, "stderr": r.stderr[0], "unit": "rad/s"},
-        "zeta": {"value": z, "stderr": r.stderr[1], "unit": ""},
-    });
-    let normalisation = match &opts.static_path {
-        Some(p) => format!("static:{}", p.display()),
-        None if opts.static_model.is_some() => "static".to_string(),
-        None => "plateau".to_string(),
+    let derived = |value: f64, stderr: f64, unit: &str| Derived {
+        value,
+        stderr,
+        unit: unit.into(),
     };
-    mf.extra = serde_json::json!({
-        "derived": derived,
-        "normalisation": normalisation,
-        "f_ref_n": f_ref,
-        "p_t0_kpa": p_t0,
-        "plateau_n": prepared.iter().map(|p| (p.log.path.display().to_string(), serde_json::json!(p.plateau))).collect::<serde_json::Map<_, _>>(),
+    extra.derived = BTreeMap::from([
+        (
+            "omega_n".to_string(),
+            derived(m.omega_n, r.stderr[0], "rad/s"),
+        ),
+        ("zeta".to_string(), derived(m.zeta, r.stderr[1], "")),
+    ]);
+    extra.normalisation = Some(match &opts.static_path {
+        Some(p) => Normalisation::Static(Some(p.display().to_string())),
+        None if opts.static_model.is_some() => Normalisation::Static(None),
+        None => Normalisation::Plateau,
     });
-    mf.metrics = metrics(preds, sigma, n_params, r);
-    mf.data = data_refs(prepared.iter().map(|p| (p.log.path.clone(), p.log.t.len())))?;
-    Ok(mf)
+    extra
 }
 
 fn metrics(preds: &[TransientPrediction], sigma: f64, k: usize, r: &FitResult) -> Metrics {
@@ -195,32 +240,21 @@ pub fn predict_transient(
 ) -> Result<Vec<TransientPrediction>> {
     let m = TransientModel::from_model_file(model)?;
     let mut opts = TransientOptions::default();
-    if let Some(path) = model
-        .extra
-        .get("normalisation")
-        .and_then(|v| v.as_str())
-        .and_then(|s| s.strip_prefix("static:"))
-    {
+    let extra = model.transient_extra()?;
+    if let Some(path) = extra.static_path() {
         opts.static_model = Some(ModelFile::load(std::path::Path::new(path))?);
     }
+    let f_ref = |log: &std::path::Path| crate::modelfile::per_log::by_log(&extra.f_ref_n, log);
     let known = |key: &str, p: &Prepared<'_>| {
-        model
-            .extra
-            .get("f_ref_n")
-            .and_then(|f| f.as_object())
-            .and_then(|f| crate::modelfile::per_log::by_log(f, std::path::Path::new(key)))
-            .and_then(|v| v.as_f64())
+        f_ref(std::path::Path::new(key))
+            .copied()
+            .flatten()
             .unwrap_or(p.f_ref)
     };
     let mut out = Vec::new();
     for log in logs {
         let key = log.path.display().to_string();
-        let listed = model
-            .extra
-            .get("f_ref_n")
-            .and_then(|f| f.as_object())
-            .and_then(|f| crate::modelfile::per_log::by_log(f, &log.path))
-            .is_some();
+        let listed = f_ref(&log.path).is_some();
         let one = std::slice::from_ref(log);
         let mut prepared = if listed && opts.static_model.is_none() {
             // its plateau is on file: do not demand that it settles again

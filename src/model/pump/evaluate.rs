@@ -101,12 +101,7 @@ pub fn stagewise_params(m: &ModelFile) -> Result<Stagewise> {
         need("c3")?,
     ];
     let open = [need("c4")? / (MM * MM), need("c5")? / MM, need("c6")?];
-    let d_min = m
-        .extra
-        .get("d_min_mm")
-        .and_then(|v| v.as_f64())
-        .map(|v| v * MM)
-        .unwrap_or(0.0);
+    let d_min = m.pump_extra()?.d_min_mm.map(|v| v * MM).unwrap_or(0.0);
     Ok(Stagewise {
         l2,
         l1,
