@@ -157,7 +157,7 @@ fn refuses_logs_without_an_edge_or_already_open() {
 fn a_refit_from_a_parent_lands_on_the_same_optimum() {
     let cfg = config(5, 214.0, 32.9).with_effect(Effect::DeadVolume, &[7.0]);
     let first = fit(&cfg, &[Effect::DeadVolume]);
-    let start = sysid::fit::actuator::start_values(&first.model_file);
+    let start = sysid::fit::Start::with_nuisance(&first.model_file, None);
     let again = fit_actuator(
         &logs(&cfg),
         &Rig::default(),

@@ -56,3 +56,10 @@ pub fn assert_exit(out: &Output, code: i32, says: &[&str]) {
         panic!("{e}");
     }
 }
+
+/// `sysid ARGS` in `cwd`, which must exit 0: its stdout.
+pub fn ok_in(args: &[&str], cwd: &Path) -> String {
+    let out = run_in(cwd, args);
+    assert_ok(&out);
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}

@@ -25,7 +25,7 @@ fn source(m: ModelFile) -> Source {
 /// Model files with every effect (plausible magnitudes, PHYSICS.md), and baselines: the
 /// same as the C export's test. `[all effects, baseline]` per kind, then the transient
 /// with a whole-sample delay and a negative beta.
-fn model_files() -> (Vec<ModelFile>, Vec<ModelFile>, ModelFile) {
+pub(crate) fn model_files() -> (Vec<ModelFile>, Vec<ModelFile>, ModelFile) {
     use Effect::*;
     let pump_all = file(
         Kind::Pump,
@@ -474,70 +474,4 @@ fn the_python_export_evaluates_what_the_library_does_on_every_backend() {
     }
     println!("python export, worst relative error per backend: {overall:?} (tolerance {TOL:e})");
     assert!(overall.contains_key("math"));
-}
-
-#[test]
-fn the_cli_writes_the_module_with_the_files_sha256_and_refuses_the_stagewise_pump() {
-    let dir = tempfile::tempdir().unwrap();
-    let fits = dir.path().join("fits");
-    let (mut all, _, _) = model_files();
-    let paths: Vec<_> = all
-        .iter_mut()
-        .map(|m| m.write_new(&fits).unwrap())
-        .collect();
-    let out = dir.path().join("py");
-    let o = super::common::sysid()
-        .arg("export")
-        .args(&paths)
-        .args(["--format", "python", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let text = std::fs::read_to_string(out.join("sysid_model.py")).unwrap();
-    for p in &paths {
-        let sha = sysid::modelfile::sha256_hex(&std::fs::read(p).unwrap());
-        assert!(
-            text.contains(&sha) && text.contains(&p.display().to_string()),
-            "{}",
-            p.display()
-        );
-    }
-    assert!(String::from_utf8_lossy(&o.stdout).contains("sysid_model.py"));
-
-    // the stage-wise knee is a scan: refused, naming the file, and nothing written
-    let mut sw = file(
-        Kind::Pump,
-        "stagewise",
-        vec![],
-        &[("l2", 50.0, "mm"), ("l1", 56.0, "mm")],
-    );
-    for n in ["m1", "b1", "m2", "b2", "c1", "c2", "c3", "c4", "c5", "c6"] {
-        sw.parameters.insert(
-            n.into(),
-            Param {
-                value: 1.0,
-                stderr: 0.0,
-                unit: "",
-            }
-            .into(),
-        );
-    }
-    let sw_path = sw.write_new(&dir.path().join("sw")).unwrap();
-    let refused = dir.path().join("refused");
-    let o = super::common::sysid()
-        .arg("export")
-        .arg(&sw_path)
-        .arg(&paths[1])
-        .args(["--format", "python", "--out"])
-        .arg(&refused)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains(&sw_path.display().to_string()) && err.contains("stage-wise"),
-        "{err}"
-    );
-    assert!(!refused.join("sysid_model.py").exists());
 }

@@ -242,7 +242,7 @@ fn the_cli_fits_writes_a_model_file_and_reports_both_kinds() {
 fn a_refit_from_a_parent_lands_on_the_same_optimum() {
     let cfg = config(9, 10.5, 0.68).with_effect(Effect::ValveDelay, &[6.0]);
     let first = fit(&cfg, &[Effect::ValveDelay]);
-    let start = Some(sysid::fit::actuator::start_values(&first.model_file));
+    let start = Some(sysid::fit::Start::with_nuisance(&first.model_file, None));
     let again = fit_transient(
         &logs(&cfg),
         &Rig::default(),

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use sysid::dataset::{Dataset, Kind};
+use sysid::dataset::Dataset;
 use sysid::diagnose::Part;
 use sysid::modelfile::ModelFile;
 
@@ -35,12 +35,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     ds.flagged = model.flag_policy();
     let stem = format!("{}-v{:04}", model.kind.name(), model.version);
     let out = args.out.join(&stem);
-    let files = match model.kind {
-        Kind::Pump => sysid::report::pump::write(&model, &ds, &out)?,
-        Kind::Actuator => sysid::report::actuator::write(&model, &ds, &out)?,
-        Kind::Transient => sysid::report::transient::write(&model, &ds, &out)?,
-    };
-    let mut files = files;
+    let mut files = sysid::report::write(&model, &ds, &out)?;
     if let Some(parent_path) = model
         .parent
         .as_deref()

@@ -12,3 +12,18 @@ pub use figure::{Figure, Series, Style};
 pub mod actuator;
 pub mod pump;
 pub mod transient;
+
+/// Draw the figures of `model`'s kind against `data` into `out_dir` ([`pump::write`],
+/// [`actuator::write`], [`transient::write`]); returns the files written.
+pub fn write(
+    model: &crate::modelfile::ModelFile,
+    data: &crate::dataset::Dataset,
+    out_dir: &std::path::Path,
+) -> crate::Result<Vec<std::path::PathBuf>> {
+    use crate::dataset::Kind;
+    match model.kind {
+        Kind::Pump => pump::write(model, data, out_dir),
+        Kind::Actuator => actuator::write(model, data, out_dir),
+        Kind::Transient => transient::write(model, data, out_dir),
+    }
+}
