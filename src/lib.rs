@@ -13,7 +13,8 @@
 //! between samples, strokes, valve edges) ->
 //! [`model`] (the paper's and PHYSICS.md's models and their effects) -> [`fit`]
 //! (least squares) -> [`modelfile`] (versioned JSON) -> [`report`] (SVG).
-//! [`stats`] (medians, noise floors, RMSE, BIC, covariance) sits below them all.
+//! [`stats`] (medians, noise floors, RMSE, BIC, covariance) and [`effect`] (the kinds of
+//! test and the catalogue of effects with their parameters as data) sit below them all.
 //! [`synth`] simulates the rig, with every effect of PHYSICS.md section 6.
 //! [`progress`] lets the caller watch long work (fits, diagnoses, large reads); the
 //! library itself never prints.
@@ -29,6 +30,7 @@
 
 pub mod dataset;
 pub mod diagnose;
+pub mod effect;
 pub mod effect_file;
 pub mod error;
 pub mod export;

@@ -79,6 +79,9 @@ fn baseline(s: &dyn Subject, kind: Kind, effects: &[Effect]) -> ModelFile {
     s.fit(effects, &start, Part::All).unwrap()
 }
 
+/// A hidden effect: its values (file units), the seed, and the rig's departures.
+type Case = (Effect, &'static [f64], u64, &'static [(&'static str, f64)]);
+
 fn tolerance(e: Effect, name: &str, truth: f64) -> f64 {
     // The issue's tolerances (pump and actuator issues).
     match (e, name) {
@@ -136,66 +139,21 @@ fn check_found(kind: Kind, effect: Effect, values: &[f64], seed: u64, rig: &[(&s
 
 #[test]
 fn every_pump_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 14] = [
-        (Effect::SealFriction, &[1.0], 21, &[("V_t", 185.0)]),
-        (
-            Effect::SealFriction,
-            &[2.1],
-            121,
-            &[("l2", 48.0), ("l1", 55.0)],
-        ),
-        (Effect::ViscousFriction, &[0.08], 22, &[("l1", 57.0)]),
-        (Effect::ViscousFriction, &[0.03], 122, &[("V_t", 230.0)]),
-        (Effect::DeadVolume, &[2.0], 23, &[("V_t", 215.0)]),
-        (Effect::DeadVolume, &[1.2], 123, &[("bore2", 16.8)]),
-        (Effect::ValveCracking, &[15.0], 24, &[]),
-        (Effect::ValveCracking, &[8.0], 124, &[("V_t", 170.0)]),
-        (Effect::Polytropic, &[1.2], 25, &[("bore1", 14.2)]),
-        (Effect::Polytropic, &[1.1], 125, &[("V_t", 240.0)]),
-        (Effect::Leak, &[300.0], 26, &[]),
-        (Effect::Leak, &[700.0], 126, &[("l1", 57.0)]),
-        (Effect::LoadCellOffset, &[0.7], 27, &[("V_t", 205.0)]),
-        (Effect::LoadCellOffset, &[-0.5], 127, &[("bore2", 17.2)]),
-    ];
-    for (e, v, seed, rig) in cases {
+    for (e, v, seed, rig) in pump_cases() {
         check_found(Kind::Pump, e, v, seed, rig);
     }
 }
 
 #[test]
 fn every_actuator_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 12] = [
-        (Effect::SealFriction, &[2.5], 31, &[("V_t", 190.0)]),
-        (Effect::SealFriction, &[1.4], 131, &[("bore_pa", 32.0)]),
-        (Effect::ViscousFriction, &[0.06], 32, &[]),
-        (Effect::ViscousFriction, &[0.1], 132, &[("V_t", 225.0)]),
-        (Effect::DeadVolume, &[10.0], 33, &[("bore_pa", 33.0)]),
-        (Effect::DeadVolume, &[6.0], 133, &[("V_t", 180.0)]),
-        (Effect::Polytropic, &[1.25], 34, &[]),
-        (Effect::Polytropic, &[1.1], 134, &[("bore_pa", 33.5)]),
-        (Effect::Leak, &[90.0], 35, &[("V_t", 210.0)]),
-        (Effect::Leak, &[200.0], 135, &[]),
-        (Effect::LoadCellOffset, &[0.7], 36, &[("V_t", 195.0)]),
-        (Effect::LoadCellOffset, &[-0.6], 136, &[("bore_pa", 32.8)]),
-    ];
-    for (e, v, seed, rig) in cases {
+    for (e, v, seed, rig) in actuator_cases() {
         check_found(Kind::Actuator, e, v, seed, rig);
     }
 }
 
 #[test]
 fn every_transient_effect_is_found_alone() {
-    let cases: [(Effect, &[f64], u64, &[(&str, f64)]); 8] = [
-        (Effect::ValveDelay, &[15.0], 41, &[("f_n", 9.0)]),
-        (Effect::ValveDelay, &[6.0], 141, &[("zeta", 0.75)]),
-        (Effect::PressureDependence, &[0.3], 42, &[]),
-        (Effect::PressureDependence, &[0.5], 142, &[("f_n", 11.0)]),
-        (Effect::LineResonance, &[45.0, 0.08], 43, &[("zeta", 0.65)]),
-        (Effect::LineResonance, &[35.0, 0.05], 143, &[("f_n", 10.5)]),
-        (Effect::LoadCellOffset, &[0.7], 44, &[("zeta", 0.72)]),
-        (Effect::LoadCellOffset, &[-0.8], 144, &[("f_n", 9.5)]),
-    ];
-    for (e, v, seed, rig) in cases {
+    for (e, v, seed, rig) in transient_cases() {
         check_found(Kind::Transient, e, v, seed, rig);
     }
 }
@@ -281,4 +239,78 @@ fn two_pump_effects_are_found_in_two_rounds_and_a_third_says_none() {
     assert_eq!(found, vec![Effect::SealFriction, Effect::ValveCracking]);
     let d = diagnose(s.as_ref(), &model).unwrap();
     assert_eq!(d.recommended, None, "third round: {}", d.verdict);
+}
+
+/// The hidden-effect cases of pump logs: each effect twice, in different rigs.
+fn pump_cases() -> [Case; 14] {
+    [
+        (Effect::SealFriction, &[1.0], 21, &[("V_t", 185.0)]),
+        (
+            Effect::SealFriction,
+            &[2.1],
+            121,
+            &[("l2", 48.0), ("l1", 55.0)],
+        ),
+        (Effect::ViscousFriction, &[0.08], 22, &[("l1", 57.0)]),
+        (Effect::ViscousFriction, &[0.03], 122, &[("V_t", 230.0)]),
+        (Effect::DeadVolume, &[2.0], 23, &[("V_t", 215.0)]),
+        (Effect::DeadVolume, &[1.2], 123, &[("bore2", 16.8)]),
+        (Effect::ValveCracking, &[15.0], 24, &[]),
+        (Effect::ValveCracking, &[8.0], 124, &[("V_t", 170.0)]),
+        (Effect::Polytropic, &[1.2], 25, &[("bore1", 14.2)]),
+        (Effect::Polytropic, &[1.1], 125, &[("V_t", 240.0)]),
+        (Effect::Leak, &[300.0], 26, &[]),
+        (Effect::Leak, &[700.0], 126, &[("l1", 57.0)]),
+        (Effect::LoadCellOffset, &[0.7], 27, &[("V_t", 205.0)]),
+        (Effect::LoadCellOffset, &[-0.5], 127, &[("bore2", 17.2)]),
+    ]
+}
+
+/// The hidden-effect cases of actuator logs: each effect twice, in different rigs.
+fn actuator_cases() -> [Case; 12] {
+    [
+        (Effect::SealFriction, &[2.5], 31, &[("V_t", 190.0)]),
+        (Effect::SealFriction, &[1.4], 131, &[("bore_pa", 32.0)]),
+        (Effect::ViscousFriction, &[0.06], 32, &[]),
+        (Effect::ViscousFriction, &[0.1], 132, &[("V_t", 225.0)]),
+        (Effect::DeadVolume, &[10.0], 33, &[("bore_pa", 33.0)]),
+        (Effect::DeadVolume, &[6.0], 133, &[("V_t", 180.0)]),
+        (Effect::Polytropic, &[1.25], 34, &[]),
+        (Effect::Polytropic, &[1.1], 134, &[("bore_pa", 33.5)]),
+        (Effect::Leak, &[90.0], 35, &[("V_t", 210.0)]),
+        (Effect::Leak, &[200.0], 135, &[]),
+        (Effect::LoadCellOffset, &[0.7], 36, &[("V_t", 195.0)]),
+        (Effect::LoadCellOffset, &[-0.6], 136, &[("bore_pa", 32.8)]),
+    ]
+}
+
+/// The hidden-effect cases of transient logs: each effect twice, in different rigs.
+fn transient_cases() -> [Case; 8] {
+    [
+        (Effect::ValveDelay, &[15.0], 41, &[("f_n", 9.0)]),
+        (Effect::ValveDelay, &[6.0], 141, &[("zeta", 0.75)]),
+        (Effect::PressureDependence, &[0.3], 42, &[]),
+        (Effect::PressureDependence, &[0.5], 142, &[("f_n", 11.0)]),
+        (Effect::LineResonance, &[45.0, 0.08], 43, &[("zeta", 0.65)]),
+        (Effect::LineResonance, &[35.0, 0.05], 143, &[("f_n", 10.5)]),
+        (Effect::LoadCellOffset, &[0.7], 44, &[("zeta", 0.72)]),
+        (Effect::LoadCellOffset, &[-0.8], 144, &[("f_n", 9.5)]),
+    ]
+}
+
+/// Every effect of the catalogue has a hidden-effect case for every kind it applies to,
+/// and no case is of an effect the kind does not take: a new row of the catalogue fails
+/// here until its cases are written.
+#[test]
+fn the_hidden_effect_cases_cover_the_catalogue() {
+    for (kind, cases) in [
+        (Kind::Pump, pump_cases().to_vec()),
+        (Kind::Actuator, actuator_cases().to_vec()),
+        (Kind::Transient, transient_cases().to_vec()),
+    ] {
+        for e in Effect::ALL {
+            let n = cases.iter().filter(|c| c.0 == e).count();
+            assert_eq!(n > 0, e.applies_to(kind), "{} {e}: {n} cases", kind.name());
+        }
+    }
 }

@@ -16,40 +16,7 @@ use flagged::kept;
 pub use flagged::{Excluded, FlagPolicy};
 use std::path::{Path, PathBuf};
 
-/// Which test a log belongs to.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum Kind {
-    /// pump on the tensile tester, `instron/pump/`
-    Pump,
-    /// actuator, quasi-static, `instron/actuator/`
-    Actuator,
-    /// valve-step force transients, `transient/`
-    Transient,
-}
-
-impl Kind {
-    /// "pump", "actuator" or "transient".
-    pub fn name(self) -> &'static str {
-        match self {
-            Kind::Pump => "pump",
-            Kind::Actuator => "actuator",
-            Kind::Transient => "transient",
-        }
-    }
-    /// Where this kind's logs sit inside a data set.
-    pub fn subdir(self) -> &'static str {
-        match self {
-            Kind::Pump => "instron/pump",
-            Kind::Actuator => "instron/actuator",
-            Kind::Transient => "transient",
-        }
-    }
-    /// Every kind, in data-flow order.
-    pub const ALL: [Kind; 3] = [Kind::Pump, Kind::Actuator, Kind::Transient];
-}
+pub use crate::effect::Kind;
 
 /// A data set: its rig and its log files by kind, each list in name order.
 #[derive(Debug, Clone)]

@@ -144,7 +144,7 @@ pub fn evidence(effect: Effect, kind: Kind, base: &Evaluation) -> String {
     let r = &base.force_residual;
     let (fwd, back) = match kind {
         Kind::Pump => ("compressing", "extending"),
-        _ => ("extending", "retracting"),
+        Kind::Actuator | Kind::Transient => ("extending", "retracting"),
     };
     match effect {
         Effect::SealFriction => match base.variable(var::DIRECTION) {
@@ -236,7 +236,7 @@ fn polytropic(kind: Kind, r: &[f64], base: &Evaluation) -> String {
             // extension (d) for the actuator
             let (along, x): (&str, Vec<f64>) = match kind {
                 Kind::Pump => ("compression", d.iter().map(|x| -x).collect()),
-                _ => ("extension", d.to_vec()),
+                Kind::Actuator | Kind::Transient => ("extension", d.to_vec()),
             };
             let (low, high) = thirds(r, &x);
             let (low, high) = (shown(low, 2), shown(high, 2));

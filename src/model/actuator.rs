@@ -13,6 +13,7 @@
 //! SI throughout: m, m^2, m^3, Pa (absolute unless called gauge), N, s.
 
 use crate::dataset::Kind;
+use crate::effect::param::{Param, C_V, DEAD_VOLUME, F_C, N, TAU};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::units::{KPA, ML, MM};
@@ -100,19 +101,28 @@ impl ActuatorModel {
         };
         let mut a = ActuatorModel::baseline(v_t, bore, p0, p_t0_gauge);
         a.effects = m.effects.clone();
+        // an effect's parameter in SI, read by its catalogue name
+        let si = |p: Param| match p.spec(Kind::Actuator) {
+            Some(s) => Ok(get(s.name)? * s.to_si),
+            None => Err(bad(format!(
+                "effect `{}` does not apply to the actuator",
+                p.0
+            ))),
+        };
         for e in &m.effects {
             match e {
-                Effect::SealFriction => a.f_c = get("F_c")?,
-                Effect::ViscousFriction => a.c_v = get("c_v")? * crate::units::NS_PER_MM,
-                Effect::DeadVolume => a.v_d = get("V_d")? * ML,
-                Effect::Polytropic => a.n = get("n")?,
-                Effect::Leak => a.tau = get("tau")?,
+                Effect::SealFriction => a.f_c = si(F_C)?,
+                Effect::ViscousFriction => a.c_v = si(C_V)?,
+                Effect::DeadVolume => a.v_d = si(DEAD_VOLUME)?,
+                Effect::Polytropic => a.n = si(N)?,
+                Effect::Leak => a.tau = si(TAU)?,
                 // the readings' offsets (`model::offset`), not the actuator's force
                 Effect::LoadCellOffset => {}
-                other => {
-                    return Err(bad(format!(
-                        "effect `{other}` does not apply to the actuator"
-                    )))
+                Effect::ValveCracking
+                | Effect::ValveDelay
+                | Effect::PressureDependence
+                | Effect::LineResonance => {
+                    return Err(bad(format!("effect `{e}` does not apply to the actuator")))
                 }
             }
         }

@@ -8,9 +8,9 @@
 //! which give the controller the robot's force, leave it out.
 
 use crate::dataset::Kind;
+use crate::effect::param::{Param, F_OFF, P_OFF};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
-use crate::units::KPA;
 
 /// The offsets of the force and tank-pressure readings, SI.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -34,21 +34,18 @@ impl SensorOffset {
         if !m.effects.contains(&Effect::LoadCellOffset) {
             return SensorOffset::NONE;
         }
-        let get = |name: &str| m.value(name).filter(|v| v.is_finite()).unwrap_or(0.0);
+        let get =
+            |p: Param| p.si_or_baseline(m.kind, |name| m.value(name).filter(|v| v.is_finite()));
         SensorOffset {
-            force: get("F_off"),
-            pressure: if Effect::LoadCellOffset.params(m.kind).len() > 1 {
-                get("P_off") * KPA
-            } else {
-                0.0
-            },
+            force: get(F_OFF),
+            pressure: get(P_OFF),
         }
     }
 
     /// Whether `kind` has a pressure offset parameter (`P_off`): the kinds that score
     /// tank pressure.
     pub fn has_pressure(kind: Kind) -> bool {
-        Effect::LoadCellOffset.params(kind).len() > 1
+        P_OFF.spec(kind).is_some()
     }
 
     /// The force reading of a model force `f`, N: `f + F_off`.

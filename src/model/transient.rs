@@ -17,9 +17,10 @@
 //! between samples.
 
 use crate::dataset::Kind;
+use crate::effect::param::{Param, BETA, F_R, TAU_D, ZETA_R};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
-use crate::units::{KPA, MS};
+use crate::units::KPA;
 use crate::{Error, Result};
 
 /// The reference gauge pressure of `pressure-dependence`, Pa.
@@ -98,17 +99,28 @@ impl TransientModel {
         }
         let mut t = TransientModel::from_k(k1, k2, k3);
         t.effects = m.effects.clone();
+        // an effect's parameter in SI, read by its catalogue name
+        let si = |p: Param| match p.spec(Kind::Transient) {
+            Some(s) => Ok(get(s.name)? * s.to_si),
+            None => Err(bad(format!(
+                "effect `{}` does not apply to the transient",
+                p.0
+            ))),
+        };
         for e in &m.effects {
             match e {
-                Effect::ValveDelay => t.tau_d = get("tau_d")? * MS,
-                Effect::PressureDependence => t.beta = get("beta")?,
-                Effect::LineResonance => t.line = Some((get("f_r")?, get("zeta_r")?)),
+                Effect::ValveDelay => t.tau_d = si(TAU_D)?,
+                Effect::PressureDependence => t.beta = si(BETA)?,
+                Effect::LineResonance => t.line = Some((si(F_R)?, si(ZETA_R)?)),
                 // the reading's offset (`model::offset`), not the transient's dynamics
                 Effect::LoadCellOffset => {}
-                other => {
-                    return Err(bad(format!(
-                        "effect `{other}` does not apply to the transient"
-                    )))
+                Effect::SealFriction
+                | Effect::ViscousFriction
+                | Effect::DeadVolume
+                | Effect::ValveCracking
+                | Effect::Polytropic
+                | Effect::Leak => {
+                    return Err(bad(format!("effect `{e}` does not apply to the transient")))
                 }
             }
         }

@@ -5,8 +5,8 @@
 //! overwritten: two fits at once get two versions.
 
 use crate::dataset::{Excluded, FlagPolicy, Kind};
+use crate::effect::Effect;
 use crate::log::FlagKind;
-use crate::model::Effect;
 use crate::rig::RawRig;
 use crate::{Error, Result};
 

@@ -7,6 +7,7 @@
 use super::plan::{ActuatorPlan, Noise, PumpPlan, RigTruth, TransientPlan};
 use super::writer::WriterStyle;
 use crate::dataset::Kind;
+use crate::effect::param::P_OFF;
 use crate::model::effects::Effect;
 use crate::rig::RawRig;
 use crate::{Error, Result};
@@ -104,6 +105,23 @@ pub struct Physics {
     pub p_off: f64,
 }
 
+impl Physics {
+    /// Every effect off.
+    pub const BASELINE: Physics = Physics {
+        f_c: 0.0,
+        c_v: 0.0,
+        dead_volume: 0.0,
+        dp_c: 0.0,
+        n: 1.0,
+        tau: f64::INFINITY,
+        tau_d: 0.0,
+        beta: 0.0,
+        line: None,
+        f_off: 0.0,
+        p_off: 0.0,
+    };
+}
+
 impl SynthConfig {
     /// The config with `effect` set for every kind it applies to (file units).
     pub fn with_effect(mut self, effect: Effect, values: &[f64]) -> Self {
@@ -149,31 +167,32 @@ impl SynthConfig {
             .collect()
     }
 
-    /// The resolved physics of `kind`, SI.
+    /// The resolved physics of `kind`, SI: the baseline, then each effect switched on
+    /// for `kind` (every variant named, so a new effect is named here by the compiler).
     pub fn physics(&self, kind: Kind) -> Physics {
-        let si = |e: Effect, i: usize| {
-            self.effect_values(kind, e)
-                .map(|v| v[i] * e.params(kind)[i].to_si)
-        };
-        Physics {
-            f_c: si(Effect::SealFriction, 0).unwrap_or(0.0),
-            c_v: si(Effect::ViscousFriction, 0).unwrap_or(0.0),
-            dead_volume: si(Effect::DeadVolume, 0).unwrap_or(0.0),
-            dp_c: si(Effect::ValveCracking, 0).unwrap_or(0.0),
-            n: si(Effect::Polytropic, 0).unwrap_or(1.0),
-            tau: si(Effect::Leak, 0).unwrap_or(f64::INFINITY),
-            tau_d: si(Effect::ValveDelay, 0).unwrap_or(0.0),
-            beta: si(Effect::PressureDependence, 0).unwrap_or(0.0),
-            line: self
-                .effect_values(kind, Effect::LineResonance)
-                .map(|v| (v[0], v[1])),
-            f_off: si(Effect::LoadCellOffset, 0).unwrap_or(0.0),
-            p_off: if Effect::LoadCellOffset.params(kind).len() > 1 {
-                si(Effect::LoadCellOffset, 1).unwrap_or(0.0)
-            } else {
-                0.0
-            },
+        let mut p = Physics::BASELINE;
+        for (e, v) in self.effects_for(kind) {
+            let si = |i: usize| v[i] * e.params(kind)[i].to_si;
+            match e {
+                Effect::SealFriction => p.f_c = si(0),
+                Effect::ViscousFriction => p.c_v = si(0),
+                Effect::DeadVolume => p.dead_volume = si(0),
+                Effect::ValveCracking => p.dp_c = si(0),
+                Effect::Polytropic => p.n = si(0),
+                Effect::Leak => p.tau = si(0),
+                Effect::ValveDelay => p.tau_d = si(0),
+                Effect::PressureDependence => p.beta = si(0),
+                Effect::LineResonance => p.line = Some((v[0], v[1])),
+                Effect::LoadCellOffset => {
+                    p.f_off = si(0);
+                    // the pressure sensor's offset where the kind scores tank pressure
+                    if P_OFF.spec(kind).is_some() {
+                        p.p_off = si(1);
+                    }
+                }
+            }
         }
+        p
     }
 
     /// Check the whole config: every effect applies to a simulated kind, has the right

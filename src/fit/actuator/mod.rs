@@ -17,12 +17,12 @@ use super::{FitResult, Problem, SolveOptions};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::model::actuator::{ActuatorModel, Motion};
 use crate::model::offset::SensorOffset;
-use crate::model::Effect;
+use crate::model::{Effect, ParamSpec};
 use crate::modelfile::{Covariance, ModelFile, ParamOwned};
 use crate::rig::Rig;
 use crate::segment::valve::{valve_edge, ValveEdge};
 use crate::stats;
-use crate::units::{KPA, ML, MM, NS_PER_MM};
+use crate::units::{KPA, ML, MM};
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -165,13 +165,14 @@ impl Layout {
         let mut a = ActuatorModel::baseline(x[0].abs() * ML, x[1] * MM, p0, 0.0);
         a.effects = self.effects.clone();
         for (e, k) in self.slots() {
-            let v = x[k];
+            // SI through the row's transform (`n` by its magnitude, the leak `tau = 1 / x`)
+            let si = |i: usize| e.params(Kind::Actuator)[i].si(x[k + i]);
             match e {
-                Effect::SealFriction => a.f_c = v,
-                Effect::ViscousFriction => a.c_v = v * NS_PER_MM,
-                Effect::DeadVolume => a.v_d = v * ML,
-                Effect::Polytropic => a.n = v.abs(),
-                Effect::Leak => a.tau = if v != 0.0 { 1.0 / v } else { f64::INFINITY },
+                Effect::SealFriction => a.f_c = si(0),
+                Effect::ViscousFriction => a.c_v = si(0),
+                Effect::DeadVolume => a.v_d = si(0),
+                Effect::Polytropic => a.n = si(0),
+                Effect::Leak => a.tau = si(0),
                 // the readings' offsets, not the actuator's physics: see `offset`
                 Effect::LoadCellOffset => {}
                 Effect::ValveCracking
@@ -187,56 +188,30 @@ impl Layout {
             && a.n > 0.0;
         ok.then_some(a)
     }
+    /// The model's parameters in solver order: each effect's rows ([`ParamSpec`]).
+    fn specs(&self) -> impl Iterator<Item = &'static ParamSpec> + '_ {
+        self.effects
+            .iter()
+            .flat_map(|e| e.params(Kind::Actuator).iter())
+    }
     fn scales(&self) -> Vec<f64> {
         let mut s = vec![200.0, 30.0];
-        for e in &self.effects {
-            match e {
-                Effect::SealFriction => s.push(1.0),
-                Effect::ViscousFriction => s.push(0.01),
-                Effect::DeadVolume => s.push(10.0),
-                Effect::Polytropic => s.push(0.1),
-                Effect::Leak => s.push(0.01),
-                Effect::LoadCellOffset => s.extend([1.0, 1.0]),
-                Effect::ValveCracking
-                | Effect::ValveDelay
-                | Effect::PressureDependence
-                | Effect::LineResonance => s.push(0.01),
-            }
-        }
+        s.extend(self.specs().map(|p| p.scale));
         s.extend(std::iter::repeat_n(100.0, self.n_logs));
         s
     }
     /// names and units (file units) of the model parameters, and the value in file units
     /// and d(file value)/d(internal value) of each
     fn to_file(&self, x: &[f64]) -> Vec<(&'static str, &'static str, f64, f64)> {
-        // V_t, bore and n enter through their magnitude (see `model`)
+        // V_t and bore enter through their magnitude (see `model`)
         let mut out = vec![
             ("V_t", "mL", x[0].abs(), x[0].signum()),
             ("bore", "mm", x[1].abs(), x[1].signum()),
         ];
-        for (e, k) in self.slots() {
-            let v = x[k];
-            let spec = e.params(Kind::Actuator)[0];
-            match e {
-                Effect::Leak => {
-                    let r = v.max(1.0 / spec.upper);
-                    out.push((spec.name, spec.unit, 1.0 / r, -1.0 / (r * r)));
-                }
-                Effect::Polytropic => out.push((spec.name, spec.unit, v.abs(), v.signum())),
-                Effect::LoadCellOffset => {
-                    for (j, s) in e.params(Kind::Actuator).iter().enumerate() {
-                        out.push((s.name, s.unit, x[k + j], 1.0));
-                    }
-                }
-                Effect::SealFriction
-                | Effect::ViscousFriction
-                | Effect::DeadVolume
-                | Effect::ValveCracking
-                | Effect::ValveDelay
-                | Effect::PressureDependence
-                | Effect::LineResonance => out.push((spec.name, spec.unit, v, 1.0)),
-            }
-        }
+        out.extend(self.specs().zip(&x[2..]).map(|(s, &v)| {
+            let (value, dv) = s.file_value(v);
+            (s.name, s.unit, value, dv)
+        }));
         out
     }
 }
@@ -333,42 +308,7 @@ pub fn fit_actuator(
         effects: effects.clone(),
         n_logs: prepared.len(),
     };
-    let start = |name: &str, default: f64| {
-        opts.start
-            .as_ref()
-            .and_then(|s| s.get(name).copied())
-            .unwrap_or(default)
-    };
-    let mut x0 = vec![
-        start("V_t", rig.tank_volume / ML),
-        start("bore", rig.actuator_bore / MM),
-    ];
-    for e in &effects {
-        match e {
-            Effect::SealFriction => x0.push(start("F_c", 0.0)),
-            Effect::ViscousFriction => x0.push(start("c_v", 0.0)),
-            Effect::DeadVolume => x0.push(start("V_d", 0.0)),
-            Effect::Polytropic => x0.push(start("n", 1.0)),
-            Effect::Leak => x0.push(
-                opts.start
-                    .as_ref()
-                    .and_then(|s| s.get("tau"))
-                    .map(|t| 1.0 / t)
-                    .unwrap_or(0.0),
-            ),
-            Effect::LoadCellOffset => x0.extend([start("F_off", 0.0), start("P_off", 0.0)]),
-            Effect::ValveCracking
-            | Effect::ValveDelay
-            | Effect::PressureDependence
-            | Effect::LineResonance => x0.push(0.0),
-        }
-    }
-    x0.extend(prepared.iter().map(|p| {
-        opts.start
-            .as_ref()
-            .and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "P_t0").copied())
-            .unwrap_or(p.p_start / KPA)
-    }));
+    let x0 = start_vector(&layout, &prepared, rig, opts);
     let sigma_f = stats::pooled_noise_floor(prepared.iter().map(|p| &p.log.force[p.edge.index..]));
     let sigma_p = stats::pooled_noise_floor(prepared.iter().map(|p| p.log.p_tank.as_slice()));
     if !(sigma_f > 0.0 && sigma_p > 0.0) {
@@ -416,7 +356,69 @@ pub fn fit_actuator(
         .iter()
         .flat_map(|p| p.log.excluded.clone())
         .collect();
-    let file = problem.layout.to_file(x);
+    record_parameters(&mut mf, &problem.layout, &result, &prepared);
+    mf.metrics = metrics(&predictions, sigma_f, sigma_p, problem.n_params(), &result);
+    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
+        problem.layout.model(x, rig.p0)?;
+        Some(problem.layout.to_file(x).iter().map(|f| f.2).collect())
+    };
+    let robust = opts.loss != crate::fit::Loss::Squares;
+    super::uncertainty::attach(
+        &mut mf,
+        &problem,
+        &result,
+        &file_values,
+        opts.intervals,
+        robust,
+    );
+    mf.data = data_refs(logs.iter().map(|l| (l.path.clone(), l.t.len())))?;
+    Ok(ActuatorFit {
+        model,
+        result,
+        p_t0_gauge,
+        predictions,
+        model_file: mf,
+    })
+}
+
+/// The solver start: `V_t` and `bore` from the parent or the rig, each effect's parameters
+/// from the parent or at their rows' start (the baseline), each log's `P_t0` from the
+/// parent or its readings before the edge.
+fn start_vector(
+    layout: &Layout,
+    prepared: &[Prepared<'_>],
+    rig: &Rig,
+    opts: &ActuatorOptions,
+) -> Vec<f64> {
+    let start = |name: &str| opts.start.as_ref().and_then(|s| s.get(name).copied());
+    let mut x0 = vec![
+        start("V_t").unwrap_or(rig.tank_volume / ML),
+        start("bore").unwrap_or(rig.actuator_bore / MM),
+    ];
+    x0.extend(layout.specs().map(|s| {
+        s.solver_start(start(s.name))
+            .expect("actuator parameters start at their baseline")
+    }));
+    x0.extend(prepared.iter().map(|p| {
+        opts.start
+            .as_ref()
+            .and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "P_t0").copied())
+            .unwrap_or(p.p_start / KPA)
+    }));
+    x0
+}
+
+/// The model file's parameters (file units, with their standard errors), their
+/// covariance, and each log's `P_t0` (kPa gauge), from the solver's `result`.
+fn record_parameters(
+    mf: &mut ModelFile,
+    layout: &Layout,
+    result: &FitResult,
+    prepared: &[Prepared<'_>],
+) {
+    let x = &result.params;
+    let k = layout.n_model();
+    let file = layout.to_file(x);
     for (j, (name, unit, v, dv)) in file.iter().enumerate() {
         let se = result.stderr[j] * dv.abs();
         mf.parameters.insert(
@@ -448,155 +450,7 @@ pub fn fit_actuator(
             },
         );
     }
-    mf.metrics = metrics(&predictions, sigma_f, sigma_p, problem.n_params(), &result);
-    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
-        problem.layout.model(x, rig.p0)?;
-        Some(problem.layout.to_file(x).iter().map(|f| f.2).collect())
-    };
-    let robust = opts.loss != crate::fit::Loss::Squares;
-    super::uncertainty::attach(
-        &mut mf,
-        &problem,
-        &result,
-        &file_values,
-        opts.intervals,
-        robust,
-    );
-    mf.data = data_refs(logs.iter().map(|l| (l.path.clone(), l.t.len())))?;
-    Ok(ActuatorFit {
-        model,
-        result,
-        p_t0_gauge,
-        predictions,
-        model_file: mf,
-    })
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::SeedableRng;
-    use rand_distr::{Distribution, Normal};
-
-    /// Logs from this crate's own forward model (mechanics only): hold 1 s shut, open,
-    /// hold 0.5 s, extend 100 mm at 10 mm/s, at 50 Hz.
-    fn synth(truth: &ActuatorModel, pressures_kpa: &[f64], seed: u64) -> Vec<ActuatorLog> {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let (nf, np, nd) = (
-            Normal::new(0.0, 0.05).unwrap(),
-            Normal::new(0.0, 150.0).unwrap(),
-            Normal::new(0.0, 2e-6).unwrap(),
-        );
-        pressures_kpa
-            .iter()
-            .enumerate()
-            .map(|(k, &g)| {
-                let t: Vec<f64> = (0..625).map(|i| i as f64 * 0.02).collect();
-                let d_true: Vec<f64> = t
-                    .iter()
-                    .map(|&t| (0.01 * (t - 1.5)).clamp(0.0, 0.1))
-                    .collect();
-                // PHYSICS.md "Motion between samples": the samples on the corners (75, at
-                // the onset, and 575, at the stop) have not left their rest values
-                let speed: Vec<f64> = (0..t.len())
-                    .map(|i| if (76..575).contains(&i) { 0.01 } else { 0.0 })
-                    .collect();
-                let motion = Motion {
-                    direction: speed
-                        .iter()
-                        .map(|v: &f64| v.signum() * (v.abs() > 0.0) as i32 as f64)
-                        .collect(),
-                    speed,
-                };
-                let edge = 50;
-                let (f, p) = truth.simulate(&t, &d_true, edge, g * KPA, &motion);
-                ActuatorLog {
-                    path: PathBuf::from(format!("mem/act{k}.csv")),
-                    force: f.iter().map(|v| v + nf.sample(&mut rng)).collect(),
-                    p_tank: p.iter().map(|v| v + np.sample(&mut rng)).collect(),
-                    d: d_true.iter().map(|v| v + nd.sample(&mut rng)).collect(),
-                    valve: (0..t.len()).map(|i| (i >= edge) as i32 as f64).collect(),
-                    lines: (0..t.len()).map(|i| i + 2).collect(),
-                    excluded: vec![],
-                    t,
-                }
-            })
-            .collect()
-    }
-
-    fn truth() -> ActuatorModel {
-        ActuatorModel::baseline(214.0 * ML, 33.1 * MM, 101_325.0, 0.0)
-    }
-
-    #[test]
-    fn recovers_tank_volume_and_bore_from_clean_logs() {
-        let logs = synth(&truth(), &[120.0, 200.0, 290.0], 1);
-        let f = fit_actuator(&logs, &Rig::default(), &ActuatorOptions::default()).unwrap();
-        let m = &f.model_file;
-        let vt = m.value("V_t").unwrap();
-        let bore = m.value("bore").unwrap();
-        assert!((vt / 214.0 - 1.0).abs() < 0.02, "V_t {vt}");
-        assert!((bore / 33.1 - 1.0).abs() < 0.01, "bore {bore}");
-        assert!(
-            m.metrics.rmse.force_n <= 1.2 * m.metrics.noise_floor.force_n,
-            "{:?}",
-            m.metrics
-        );
-        assert_eq!(m.metrics.regimes.len(), 3);
-    }
-
-    #[test]
-    fn each_effect_alone_is_recovered() {
-        let cases: [(Effect, f64, f64); 4] = [
-            (Effect::SealFriction, 2.3, 0.1),
-            (Effect::DeadVolume, 9.0, 0.15),
-            (Effect::Polytropic, 1.17, 0.03),
-            (Effect::Leak, 100.0, 0.2),
-        ];
-        for (e, value, tol) in cases {
-            let mut a = truth();
-            match e {
-                Effect::SealFriction => a.f_c = value,
-                Effect::DeadVolume => a.v_d = value * ML,
-                Effect::Polytropic => a.n = value,
-                Effect::Leak => a.tau = value,
-                other => unreachable!("no case for {other}"),
-            }
-            let logs = synth(&a, &[120.0, 200.0, 290.0], 2);
-            let f = fit_actuator(
-                &logs,
-                &Rig::default(),
-                &ActuatorOptions {
-                    effects: vec![e],
-                    start: None,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
-            let name = e.params(Kind::Actuator)[0].name;
-            let got = f.model_file.value(name).unwrap();
-            let err = if e == Effect::Polytropic {
-                (got - value).abs()
-            } else {
-                (got / value - 1.0).abs()
-            };
-            assert!(err < tol, "{e}: {got} vs {value}");
-            let m = &f.model_file.metrics;
-            assert!(
-                m.rmse.force_n <= 1.2 * m.noise_floor.force_n,
-                "{e}: {:?}",
-                m.rmse
-            );
-        }
-    }
-
-    #[test]
-    fn a_log_without_an_edge_is_refused() {
-        let mut logs = synth(&truth(), &[200.0], 3);
-        logs[0].valve.iter_mut().for_each(|v| *v = 0.0);
-        let e = fit_actuator(&logs, &Rig::default(), &ActuatorOptions::default())
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("no valve edge"), "{e}");
-    }
-}
+mod tests;

@@ -3,6 +3,7 @@
 
 use super::Prepared;
 use crate::dataset::Kind;
+use crate::effect::param::TAU_D;
 use crate::fit::Problem;
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
@@ -13,6 +14,9 @@ use crate::units::MS;
 /// where in its interval each command fell (as in `conditional_covariance`) is added
 /// to each half-width in quadrature: `h' = sqrt(h^2 + 1.96^2 dt^2 / 12)`.
 pub(super) fn widen_for_held_instants(mf: &mut ModelFile, prepared: &[Prepared<'_>], held: bool) {
+    let spec = TAU_D
+        .spec(Kind::Transient)
+        .expect("valve-delay applies to transients");
     let Some(u) = mf
         .uncertainty
         .as_mut()
@@ -21,8 +25,8 @@ pub(super) fn widen_for_held_instants(mf: &mut ModelFile, prepared: &[Prepared<'
         return;
     };
     let (Some(iv), Some(v)) = (
-        u.intervals.get_mut("tau_d"),
-        mf.parameters.get("tau_d").map(|p| p.value),
+        u.intervals.get_mut(spec.name),
+        mf.parameters.get(spec.name).map(|p| p.value),
     ) else {
         return;
     };
@@ -32,7 +36,6 @@ pub(super) fn widen_for_held_instants(mf: &mut ModelFile, prepared: &[Prepared<'
         .sum::<f64>()
         / prepared.len() as f64;
     let q = crate::fit::profile::Z95 * dt_ms / 12f64.sqrt();
-    let spec = Effect::ValveDelay.params(Kind::Transient)[0];
     iv.lo = iv.lo.map(|lo| (v - (v - lo).hypot(q)).max(spec.lower));
     iv.hi = iv.hi.map(|hi| (v + (hi - v).hypot(q)).min(spec.upper));
 }

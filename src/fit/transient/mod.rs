@@ -26,12 +26,11 @@ use super::{FitResult, Problem, SolveOptions};
 use crate::dataset::{Kind, TransientLog};
 use crate::model::actuator::ActuatorModel;
 use crate::model::transient::{TransientModel, P_REF};
-use crate::model::Effect;
+use crate::model::{Effect, ParamSpec};
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::segment::valve::{valve_edge, ValveEdge};
 use crate::stats;
-use crate::units::MS;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -193,10 +192,12 @@ impl Layout {
         m.effects = self.effects.clone();
         let mut j = 3;
         for e in &self.effects {
+            // SI through the row's transform (`f_r`, `zeta_r` by their magnitudes)
+            let si = |i: usize| e.params(Kind::Transient)[i].si(x[j + i]);
             match e {
-                Effect::ValveDelay => m.tau_d = x[j] * MS,
-                Effect::PressureDependence => m.beta = x[j],
-                Effect::LineResonance => m.line = Some((x[j].abs(), x[j + 1].abs())),
+                Effect::ValveDelay => m.tau_d = si(0),
+                Effect::PressureDependence => m.beta = si(0),
+                Effect::LineResonance => m.line = Some((si(0), si(1))),
                 // the reading's offset, not the transient's dynamics: see `offset`
                 Effect::LoadCellOffset => {}
                 Effect::SealFriction
@@ -212,6 +213,12 @@ impl Layout {
         let line_ok = m.line.is_none_or(|(f, z)| f > 0.0 && z > 0.0);
         (ok && line_ok).then_some(m)
     }
+    /// The effects' parameters in solver order: each effect's rows ([`ParamSpec`]).
+    pub(crate) fn specs(&self) -> impl Iterator<Item = &'static ParamSpec> + '_ {
+        self.effects
+            .iter()
+            .flat_map(|e| e.params(Kind::Transient).iter())
+    }
     /// The force offset `F_off` at `x`, N (0 without `load-cell-offset`).
     pub(crate) fn offset(&self, x: &[f64]) -> f64 {
         let mut j = 3;
@@ -226,40 +233,20 @@ impl Layout {
     /// d(magnitude)/d(x) of each model parameter: the sign of those that enter as `|x|`.
     pub(crate) fn signs(&self, x: &[f64]) -> Vec<f64> {
         let mut s: Vec<f64> = x[..3].iter().map(|v| v.signum()).collect();
-        let mut j = 3;
-        for e in &self.effects {
-            match e {
-                Effect::LineResonance => s.extend([x[j].signum(), x[j + 1].signum()]),
-                Effect::ValveDelay | Effect::PressureDependence | Effect::LoadCellOffset => {
-                    s.push(1.0)
-                }
-                Effect::SealFriction
-                | Effect::ViscousFriction
-                | Effect::DeadVolume
-                | Effect::ValveCracking
-                | Effect::Polytropic
-                | Effect::Leak => s.push(1.0),
-            }
-            j += e.params(Kind::Transient).len();
-        }
+        s.extend(self.specs().zip(&x[3..]).map(|(p, &v)| p.file_value(v).1));
         s
+    }
+    /// The model parameters' values as the model file records them: `k1`, `k2`, `k3`,
+    /// then the effects' by their rows' transforms; None outside the model's domain.
+    pub(crate) fn file_values(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let m = self.model(x)?;
+        let mut v = vec![m.k1(), m.k2(), m.k3];
+        v.extend(self.specs().zip(&x[3..]).map(|(p, &x)| p.file_value(x).0));
+        Some(v)
     }
     fn scales(&self, n_logs: usize) -> Vec<f64> {
         let mut s = vec![50.0, 0.5, 1.0];
-        for e in &self.effects {
-            match e {
-                Effect::ValveDelay => s.push(10.0),
-                Effect::PressureDependence => s.push(0.3),
-                Effect::LineResonance => s.extend([40.0, 0.1]),
-                Effect::LoadCellOffset => s.push(1.0),
-                Effect::SealFriction
-                | Effect::ViscousFriction
-                | Effect::DeadVolume
-                | Effect::ValveCracking
-                | Effect::Polytropic
-                | Effect::Leak => s.push(1.0),
-            }
-        }
+        s.extend(self.specs().map(|p| p.scale));
         s.extend(std::iter::repeat_n(1.0, n_logs));
         s
     }
@@ -404,23 +391,7 @@ pub fn fit_transient(
         sigma,
         problem.n_params(),
     )?;
-    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
-        let m = problem.layout.model(x)?;
-        let mut v = vec![m.k1(), m.k2(), m.k3];
-        let mut j = 3;
-        for e in &problem.layout.effects {
-            for _ in e.params(Kind::Transient) {
-                // line-resonance enters through |f_r|, |zeta_r| (Layout::model)
-                v.push(if *e == Effect::LineResonance {
-                    x[j].abs()
-                } else {
-                    x[j]
-                });
-                j += 1;
-            }
-        }
-        Some(v)
-    };
+    let file_values = |x: &[f64]| problem.layout.file_values(x);
     let robust = opts.loss != crate::fit::Loss::Squares;
     super::uncertainty::attach(
         &mut model_file,

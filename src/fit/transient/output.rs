@@ -7,7 +7,6 @@ use crate::dataset::{Kind, TransientLog};
 use crate::fit::actuator::{data_refs, summary};
 use crate::fit::FitResult;
 use crate::model::transient::TransientModel;
-use crate::model::Effect;
 use crate::modelfile::{Channels, Covariance, Metrics, ModelFile, ParamOwned};
 use crate::rig::Rig;
 use crate::segment::valve::valve_edge;
@@ -32,71 +31,8 @@ pub(super) fn model_file(
         .iter()
         .flat_map(|p| p.log.excluded.clone())
         .collect();
-    let k = 3 + m
-        .effects
-        .iter()
-        .map(|e| e.params(Kind::Transient).len())
-        .sum::<usize>();
-    // file parameters [k1, k2, k3, effects...] from internal [w, z, k3, effects...]
-    let (w, z, k3) = (m.omega_n, m.zeta, m.k3);
-    let mut jac = vec![vec![0.0; k]; k];
-    jac[0][0] = -2.0 * k3 / (w * w * w);
-    jac[0][2] = 1.0 / (w * w);
-    jac[1][0] = -2.0 * z * k3 / (w * w);
-    jac[1][1] = 2.0 * k3 / w;
-    jac[1][2] = 2.0 * z / w;
-    jac[2][2] = 1.0;
-    (3..k).for_each(|i| jac[i][i] = 1.0);
-    let signs = Layout {
-        effects: m.effects.clone(),
-    }
-    .signs(&r.params);
-    jac.iter_mut()
-        .for_each(|row| row.iter_mut().zip(&signs).for_each(|(v, s)| *v *= s));
-    let c = &r.covariance;
-    let cov: Vec<Vec<f64>> = (0..k)
-        .map(|i| {
-            (0..k)
-                .map(|j| {
-                    (0..k)
-                        .map(|a| (0..k).map(|b| jac[i][a] * c[a][b] * jac[j][b]).sum::<f64>())
-                        .sum()
-                })
-                .collect()
-        })
-        .collect();
-    let mut names: Vec<(String, &str, f64)> = vec![
-        ("k1".into(), "s^2", m.k1()),
-        ("k2".into(), "s", m.k2()),
-        ("k3".into(), "", m.k3),
-    ];
-    let mut j = 3;
-    for e in &m.effects {
-        for spec in e.params(Kind::Transient) {
-            // line-resonance enters through |f_r|, |zeta_r| (Layout::model)
-            let v = if *e == Effect::LineResonance {
-                r.params[j].abs()
-            } else {
-                r.params[j]
-            };
-            names.push((spec.name.into(), spec.unit, v));
-            j += 1;
-        }
-    }
-    for (i, (name, unit, v)) in names.iter().enumerate() {
-        mf.parameters.insert(
-            name.clone(),
-            ParamOwned {
-                value: *v,
-                stderr: cov[i][i].max(0.0).sqrt(),
-                unit: unit.to_string(),
-            },
-        );
-    }
-    mf.covariance = Covariance {
-        names: names.iter().map(|n| n.0.clone()).collect(),
-        matrix: cov,
-    };
+    let k = record_parameters(&mut mf, m, r);
+    let (w, z) = (m.omega_n, m.zeta);
     let mut f_ref = serde_json::Map::new();
     let mut p_t0 = serde_json::Map::new();
     for (i, p) in prepared.iter().enumerate() {
@@ -142,6 +78,68 @@ pub(super) fn model_file(
     mf.metrics = metrics(preds, sigma, n_params, r);
     mf.data = data_refs(prepared.iter().map(|p| (p.log.path.clone(), p.log.t.len())))?;
     Ok(mf)
+}
+
+/// The model file's parameters `k1`, `k2`, `k3` and the effects' (file units), with the
+/// covariance propagated from the fit's `omega_n`, `zeta`, `k3` and the effects' solver
+/// variables; the number of model parameters.
+fn record_parameters(mf: &mut ModelFile, m: &TransientModel, r: &FitResult) -> usize {
+    let layout = Layout {
+        effects: m.effects.clone(),
+    };
+    let k = layout.n_model();
+    // file parameters [k1, k2, k3, effects...] from internal [w, z, k3, effects...]
+    let (w, z, k3) = (m.omega_n, m.zeta, m.k3);
+    let mut jac = vec![vec![0.0; k]; k];
+    jac[0][0] = -2.0 * k3 / (w * w * w);
+    jac[0][2] = 1.0 / (w * w);
+    jac[1][0] = -2.0 * z * k3 / (w * w);
+    jac[1][1] = 2.0 * k3 / w;
+    jac[1][2] = 2.0 * z / w;
+    jac[2][2] = 1.0;
+    (3..k).for_each(|i| jac[i][i] = 1.0);
+    let signs = layout.signs(&r.params);
+    jac.iter_mut()
+        .for_each(|row| row.iter_mut().zip(&signs).for_each(|(v, s)| *v *= s));
+    let c = &r.covariance;
+    let cov: Vec<Vec<f64>> = (0..k)
+        .map(|i| {
+            (0..k)
+                .map(|j| {
+                    (0..k)
+                        .map(|a| (0..k).map(|b| jac[i][a] * c[a][b] * jac[j][b]).sum::<f64>())
+                        .sum()
+                })
+                .collect()
+        })
+        .collect();
+    let mut names: Vec<(String, &str, f64)> = vec![
+        ("k1".into(), "s^2", m.k1()),
+        ("k2".into(), "s", m.k2()),
+        ("k3".into(), "", m.k3),
+    ];
+    // the effects' values by their rows' transforms (`f_r`, `zeta_r` by their magnitudes)
+    names.extend(
+        layout
+            .specs()
+            .zip(&r.params[3..])
+            .map(|(s, &x)| (s.name.into(), s.unit, s.file_value(x).0)),
+    );
+    for (i, (name, unit, v)) in names.iter().enumerate() {
+        mf.parameters.insert(
+            name.clone(),
+            ParamOwned {
+                value: *v,
+                stderr: cov[i][i].max(0.0).sqrt(),
+                unit: unit.to_string(),
+            },
+        );
+    }
+    mf.covariance = Covariance {
+        names: names.iter().map(|n| n.0.clone()).collect(),
+        matrix: cov,
+    };
+    k
 }
 
 fn metrics(preds: &[TransientPrediction], sigma: f64, k: usize, r: &FitResult) -> Metrics {

@@ -10,8 +10,10 @@
 use super::boyle::BoyleParams;
 use super::geometry::Geometry;
 use super::stagewise::Stagewise;
+use crate::dataset::Kind;
+use crate::effect::param::{Param, C_V, DEAD_VOLUME, DP_C, F_C, N, TAU};
 use crate::modelfile::ModelFile;
-use crate::units::{KPA, ML, MM, NS_PER_MM};
+use crate::units::{ML, MM};
 use crate::{Error, Result};
 
 /// A loaded pump model.
@@ -45,8 +47,10 @@ pub fn boyle_params(m: &ModelFile) -> Result<BoyleParams> {
             .filter(|v| v.is_finite())
             .ok_or_else(|| file_err(m, format!("a boyle pump model needs parameter `{name}`")))
     };
-    let opt = |name: &str, default: f64| m.value(name).filter(|v| v.is_finite()).unwrap_or(default);
-    let tau = opt("tau", f64::INFINITY);
+    // an effect's parameter in SI, read by its catalogue name; absent, its baseline
+    let opt =
+        |p: Param| p.si_or_baseline(Kind::Pump, |name| m.value(name).filter(|v| v.is_finite()));
+    let tau = opt(TAU);
     let (l2, l1) = (need("l2")? * MM, need("l1")? * MM);
     if !(l2 < l1) {
         return Err(file_err(
@@ -62,12 +66,12 @@ pub fn boyle_params(m: &ModelFile) -> Result<BoyleParams> {
             need("bore2")? * MM,
             l2,
             l1,
-            opt("V_c", 0.0) * ML,
+            opt(DEAD_VOLUME),
         ),
-        f_c: opt("F_c", 0.0),
-        c_v: opt("c_v", 0.0) * NS_PER_MM,
-        dp_c: opt("dP_c", 0.0) * KPA,
-        n: opt("n", 1.0),
+        f_c: opt(F_C),
+        c_v: opt(C_V),
+        dp_c: opt(DP_C),
+        n: opt(N),
         leak_rate: if tau.is_finite() && tau != 0.0 {
             1.0 / tau
         } else {
