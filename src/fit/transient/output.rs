@@ -7,7 +7,6 @@ use crate::dataset::{Kind, TransientLog};
 use crate::fit::actuator::{data_refs, summary};
 use crate::fit::FitResult;
 use crate::model::transient::TransientModel;
-use crate::model::Effect;
 use crate::modelfile::extra::{Derived, Extra, Normalisation, TransientExtra};
 use crate::modelfile::{Channels, Covariance, Metrics, ModelFile, ParamOwned};
 use crate::rig::Rig;
@@ -95,46 +94,19 @@ fn file_covariance(m: &TransientModel, r: &FitResult) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The file's parameters: name, unit and value, `k1`, `k2`, `k3` and then each effect's.
+/// The file's parameters: name, unit and value, `k1`, `k2`, `k3` and then each effect's
+/// by its row's transform ([`Layout::file_values`]).
 fn file_parameters(m: &TransientModel, r: &FitResult) -> Vec<(String, &'static str, f64)> {
     let layout = Layout {
         effects: m.effects.clone(),
     };
-    let values = file_values(&layout, &r.params).unwrap_or_default();
-    let units = ["s^2", "s", ""].into_iter().chain(
-        m.effects
-            .iter()
-            .flat_map(|e| e.params(Kind::Transient).iter().map(|p| p.unit)),
-    );
-    let names = ["k1", "k2", "k3"].into_iter().chain(
-        m.effects
-            .iter()
-            .flat_map(|e| e.params(Kind::Transient).iter().map(|p| p.name)),
-    );
-    names
-        .zip(units)
+    let values = layout.file_values(&r.params).unwrap_or_default();
+    let heads = [("k1", "s^2"), ("k2", "s"), ("k3", "")].into_iter();
+    heads
+        .chain(layout.specs().map(|s| (s.name, s.unit)))
         .zip(values)
         .map(|((n, u), v)| (n.to_string(), u, v))
         .collect()
-}
-
-/// The file's values `[k1, k2, k3, effects...]` at solver vector `x` (line resonance
-/// enters through `|f_r|`, `|zeta_r|`, [`Layout::model`]), or None outside the domain.
-pub(super) fn file_values(layout: &Layout, x: &[f64]) -> Option<Vec<f64>> {
-    let m = layout.model(x)?;
-    let mut v = vec![m.k1(), m.k2(), m.k3];
-    let mut j = 3;
-    for e in &layout.effects {
-        for _ in e.params(Kind::Transient) {
-            v.push(if *e == Effect::LineResonance {
-                x[j].abs()
-            } else {
-                x[j]
-            });
-            j += 1;
-        }
-    }
-    Some(v)
 }
 
 /// Each log's command instant `t_c` (a nuisance value; the solver's `s` sits at `k + i`,
