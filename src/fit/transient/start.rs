@@ -125,21 +125,8 @@ pub(super) fn start(
     );
     let mut beta = 0.0;
     if effects.contains(&Effect::PressureDependence) {
-        // least squares of ln omega_i on ln(P_i / P_ref)
-        let pts: Vec<(f64, f64)> = shapes
-            .iter()
-            .filter(|s| s.p > 0.0)
-            .map(|s| ((s.p / P_REF).ln(), s.omega.ln()))
-            .collect();
-        let n = pts.len() as f64;
-        let (mx, my) = (
-            pts.iter().map(|p| p.0).sum::<f64>() / n,
-            pts.iter().map(|p| p.1).sum::<f64>() / n,
-        );
-        let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-        if sxx > 1e-6 {
-            beta = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
-            omega = (my - beta * mx).exp();
+        if let Some((b, w)) = pressure_exponent(&shapes) {
+            (beta, omega) = (b, w);
         }
     }
     let mut zeta = zeta;
@@ -152,19 +139,9 @@ pub(super) fn start(
     let mut x = vec![omega, zeta, k3];
     for e in effects {
         match e {
-            Effect::ValveDelay => {
-                // onset of the data against the onset of a delay-free model
-                let m = TransientModel::baseline(omega, zeta, 1.0);
-                let tt: Vec<f64> = (0..4000).map(|i| i as f64 * 2.5e-3 / omega).collect();
-                let y = m.response(&tt, 0.0, P_REF);
-                let t10m = crossing(&tt, &y, 0, 0.1).unwrap_or(0.0);
-                let mut lags: Vec<f64> = prepared
-                    .iter()
-                    .zip(&shapes)
-                    .map(|(p, s)| s.t10 - p.edge.t_mid() - t10m)
-                    .collect();
-                x.push(from_parent("tau_d").unwrap_or(median(&mut lags).max(0.0) * 1e3));
-            }
+            Effect::ValveDelay => x.push(
+                from_parent("tau_d").unwrap_or_else(|| delay(prepared, &shapes, omega, zeta)),
+            ),
             Effect::PressureDependence => x.push(from_parent("beta").unwrap_or(beta)),
             // before the valve edge the log reads the offset alone
             Effect::LoadCellOffset => x.push(from_parent("F_off").unwrap_or_else(|| {
@@ -212,6 +189,42 @@ pub(super) fn start(
             + prepared.len()
     );
     Ok(x)
+}
+
+/// `omega_n,ref (P / P_ref)^beta` by least squares of `ln omega_i` on `ln(P_i / P_ref)`
+/// over the logs' shapes: `(beta, omega_n,ref)`, or None without a spread of pressures.
+fn pressure_exponent(shapes: &[Shape]) -> Option<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = shapes
+        .iter()
+        .filter(|s| s.p > 0.0)
+        .map(|s| ((s.p / P_REF).ln(), s.omega.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    if sxx.is_nan() || sxx <= 1e-6 {
+        return None;
+    }
+    let beta = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
+    Some((beta, (my - beta * mx).exp()))
+}
+
+/// The valve delay `tau_d` (ms): the median lag of the data's 10 % crossing behind that of
+/// a delay-free model with `omega`, `zeta` (never below 0).
+fn delay(prepared: &[Prepared<'_>], shapes: &[Shape], omega: f64, zeta: f64) -> f64 {
+    let m = TransientModel::baseline(omega, zeta, 1.0);
+    let tt: Vec<f64> = (0..4000).map(|i| i as f64 * 2.5e-3 / omega).collect();
+    let y = m.response(&tt, 0.0, P_REF);
+    let t10m = crossing(&tt, &y, 0, 0.1).unwrap_or(0.0);
+    let mut lags: Vec<f64> = prepared
+        .iter()
+        .zip(shapes)
+        .map(|(p, s)| s.t10 - p.edge.t_mid() - t10m)
+        .collect();
+    median(&mut lags).max(0.0) * 1e3
 }
 
 /// A second start for a fit with line resonance from a parent (None otherwise). The cost
