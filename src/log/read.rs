@@ -21,11 +21,46 @@ pub fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
     let size = std::fs::metadata(path).map_or(0, |m| m.len());
     let meter = ReadMeter::start(path, size);
     let bytes = match &meter {
-        Some(m) => load(path, size, m),
-        None => std::fs::read(path),
+        Some(m) => load(path, size, m).map(Bytes::Read),
+        None => map(path, size),
     }
     .map_err(|e| crate::Error::io(path, e))?;
     parse(&bytes, path, opts, meter.as_ref())
+}
+
+/// A file's bytes: mapped into memory, or read.
+enum Bytes {
+    Mapped(memmap2::Mmap),
+    Read(Vec<u8>),
+}
+
+impl std::ops::Deref for Bytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            Bytes::Mapped(m) => m,
+            Bytes::Read(v) => v,
+        }
+    }
+}
+
+/// Files at least this large are mapped rather than read: the kernel hands over the
+/// pages it holds instead of copying them into freshly faulted memory.
+const MAP_MIN_BYTES: u64 = 1 << 20;
+
+/// The bytes of `path`, of about `size` bytes: a large file mapped (its pages faulted in
+/// at once), a small one read.
+fn map(path: &Path, size: u64) -> std::io::Result<Bytes> {
+    if size < MAP_MIN_BYTES {
+        return std::fs::read(path).map(Bytes::Read);
+    }
+    let file = std::fs::File::open(path)?;
+    // SAFETY: the map is only read, and dropped before `read_log` returns. A log is an
+    // export that no one writes while it is read; if another program did truncate it
+    // meanwhile, reading the lost pages would stop the process (SIGBUS), which is why
+    // the mapped bytes never outlive this call.
+    let mapped = unsafe { memmap2::MmapOptions::new().populate().map(&file)? };
+    Ok(Bytes::Mapped(mapped))
 }
 
 /// Read a log from bytes; `path` is used in messages and kept in the [`Log`].
