@@ -223,6 +223,7 @@ pub struct ReadOptions {
 
 mod dialect;
 mod encoding;
+mod fastrow;
 mod flags;
 mod header;
 mod lvm;

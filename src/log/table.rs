@@ -1,7 +1,8 @@
-//! The data rows, streamed: one reused field buffer, numbers parsed straight from the
-//! line's slices into each channel's values, nothing allocated per cell.
+//! The data rows, read at once in pieces: one reused field buffer per piece, numbers
+//! parsed straight from the line's slices into each channel's values, in place.
 
 use super::dialect::{parse_number, split_into};
+use super::fastrow::{read_row, RowPlan};
 use super::Quantity;
 use crate::{Error, Result};
 use std::path::Path;
@@ -47,9 +48,9 @@ const PARALLEL_MIN_BYTES: usize = 1 << 20;
 /// `parsed` hears every few thousand lines how many bytes of `text` are done, and at the
 /// end `text.len()`.
 ///
-/// A long text is cut at line ends into one piece per core; the pieces are read at once
-/// and stitched in order, each piece's lines numbered from the line counts of those before
-/// it. The error reported is the first in the file, as a single pass would report it.
+/// A long text is cut at line ends into one piece per core; the pieces are read at once,
+/// each into its own part of the columns, its lines numbered from the line counts of those
+/// before it. The error reported is the first in the file, as a single pass would report it.
 pub(crate) fn read_rows(
     text: &str,
     first_line: usize,
@@ -69,6 +70,10 @@ pub(crate) fn read_rows(
 }
 
 /// [`read_rows`] over `pieces` of one text, read at once.
+///
+/// The pieces' lines are counted first (at once), so that every column can be allocated
+/// whole and each piece write its rows in place, at the slot its first line gives it:
+/// nothing is copied afterwards unless blank lines left gaps between the pieces.
 fn read_pieces(
     pieces: &[&str],
     first_line: usize,
@@ -77,23 +82,33 @@ fn read_pieces(
     path: &Path,
     parsed: &dyn Fn(usize),
 ) -> Result<Table> {
+    let lines: Vec<usize> = on_each(pieces, |p| lines_in(p));
+    let total: usize = lines.iter().sum();
+    let mut values: Vec<Vec<f64>> = cols.iter().map(|_| vec![0.0; total]).collect();
+    let mut row_lines = vec![0usize; total];
+    let line0: Vec<usize> = lines
+        .iter()
+        .scan(first_line, |at, n| Some(std::mem::replace(at, *at + n)))
+        .collect();
     let done = AtomicUsize::new(0);
-    let results: Vec<std::result::Result<Piece, BadRow>> = std::thread::scope(|scope| {
-        let workers: Vec<_> = pieces[1..]
-            .iter()
-            .map(|&piece| {
+    let slots = slots(&mut values, &mut row_lines, &lines);
+    let results: Vec<std::result::Result<usize, BadRow>> = std::thread::scope(|scope| {
+        let mut work = pieces.iter().zip(&line0).zip(slots);
+        let first = work.next().expect("at least one piece");
+        let workers: Vec<_> = work
+            .map(|((&piece, &l0), mut slot)| {
                 let done = &done;
                 scope.spawn(move || {
-                    read_piece(piece, layout, cols, &|n| {
+                    let tick = |n| {
                         done.fetch_add(n, Ordering::Relaxed);
-                    })
+                    };
+                    read_piece(piece, l0, layout, cols, &mut slot, &tick)
                 })
             })
             .collect();
-        let first = read_piece(pieces[0], layout, cols, &|n| {
-            parsed(done.fetch_add(n, Ordering::Relaxed) + n);
-        });
-        std::iter::once(first)
+        let ((&piece, &l0), mut slot) = first;
+        let tick = |n| parsed(done.fetch_add(n, Ordering::Relaxed) + n);
+        std::iter::once(read_piece(piece, l0, layout, cols, &mut slot, &tick))
             .chain(
                 workers
                     .into_iter()
@@ -102,7 +117,18 @@ fn read_pieces(
             .collect()
     });
     parsed(pieces.iter().map(|p| p.len()).sum());
-    stitch(results, first_line, cols.len(), path)
+    let mut rows = Vec::with_capacity(results.len());
+    for (result, l0) in results.into_iter().zip(&line0) {
+        rows.push(result.map_err(|bad| Error::Parse {
+            path: path.to_path_buf(),
+            line: l0 + bad.line,
+            column: bad.column,
+            message: bad.message,
+        })?);
+    }
+    close_gaps(&mut values, &lines, &rows);
+    close_gaps(std::slice::from_mut(&mut row_lines), &lines, &rows);
+    Ok(Table { values, row_lines })
 }
 
 /// How many threads read a text of `len` bytes.
@@ -133,12 +159,83 @@ fn cut(text: &str, n: usize) -> Vec<&str> {
     pieces
 }
 
-/// One piece read: its values, the 0-based line (within the piece) of each row, and how
-/// many lines the piece holds.
-struct Piece {
-    values: Vec<Vec<f64>>,
-    rows: Vec<usize>,
-    lines: usize,
+/// `f` of every item, at once, one thread each (the first on this thread).
+fn on_each<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    std::thread::scope(|scope| {
+        let f = &f;
+        let workers: Vec<_> = items[1..]
+            .iter()
+            .map(|item| scope.spawn(move || f(item)))
+            .collect();
+        std::iter::once(f(&items[0]))
+            .chain(
+                workers
+                    .into_iter()
+                    .map(|w| w.join().expect("a thread panicked")),
+            )
+            .collect()
+    })
+}
+
+/// The lines of a piece, as [`read_piece`] numbers them: a piece ends just after a `\n`
+/// (the empty string after it is no line of its own), or at the end of the text.
+fn lines_in(piece: &str) -> usize {
+    let body = piece.strip_suffix('\n').unwrap_or(piece);
+    // in runs of 255 bytes, whose count fits a byte: the compiler counts 16 or 32 at once
+    body.as_bytes()
+        .chunks(255)
+        .map(|c| usize::from(c.iter().map(|&b| u8::from(b == b'\n')).sum::<u8>()))
+        .sum::<usize>()
+        + 1
+}
+
+/// Where one piece writes: a slice of every column and of the row lines, one place per
+/// line of the piece.
+struct Slot<'a> {
+    values: Vec<&'a mut [f64]>,
+    row_lines: &'a mut [usize],
+}
+
+/// `values` and `row_lines` cut into one [`Slot`] per piece of `lines` lines each.
+fn slots<'a>(
+    values: &'a mut [Vec<f64>],
+    row_lines: &'a mut [usize],
+    lines: &[usize],
+) -> Vec<Slot<'a>> {
+    let mut columns: Vec<&'a mut [f64]> = values.iter_mut().map(|v| v.as_mut_slice()).collect();
+    let mut rest_lines = row_lines;
+    let mut out = Vec::with_capacity(lines.len());
+    for &n in lines {
+        let mut slot_values = Vec::with_capacity(columns.len());
+        for column in &mut columns {
+            let (head, tail) = std::mem::take(column).split_at_mut(n);
+            slot_values.push(head);
+            *column = tail;
+        }
+        let (head, tail) = std::mem::take(&mut rest_lines).split_at_mut(n);
+        rest_lines = tail;
+        out.push(Slot {
+            values: slot_values,
+            row_lines: head,
+        });
+    }
+    out
+}
+
+/// Each vector of `all` holds one place per line of every piece (`lines`), of which the
+/// piece filled the first `rows`: the filled places are moved together, the rest cut off.
+fn close_gaps<T: Copy>(all: &mut [Vec<T>], lines: &[usize], rows: &[usize]) {
+    for v in all {
+        let (mut from, mut to) = (0, 0);
+        for (&n, &r) in lines.iter().zip(rows) {
+            if from != to {
+                v.copy_within(from..from + r, to);
+            }
+            from += n;
+            to += r;
+        }
+        v.truncate(to);
+    }
 }
 
 /// A row that cannot be read: its 0-based line within the piece, column and message.
@@ -148,107 +245,141 @@ struct BadRow {
     message: String,
 }
 
-/// The pieces joined in order, line numbers made whole; the first bad row is the error.
-fn stitch(
-    results: Vec<std::result::Result<Piece, BadRow>>,
-    first_line: usize,
-    n_cols: usize,
-    path: &Path,
-) -> Result<Table> {
-    let total: usize = results.iter().flatten().map(|p| p.rows.len()).sum();
-    let mut values: Vec<Vec<f64>> = (0..n_cols).map(|_| Vec::with_capacity(total)).collect();
-    let mut row_lines = Vec::with_capacity(total);
-    let mut line0 = first_line;
-    for result in results {
-        let piece = result.map_err(|bad| Error::Parse {
-            path: path.to_path_buf(),
-            line: line0 + bad.line,
-            column: bad.column,
-            message: bad.message,
-        })?;
-        for (all, part) in values.iter_mut().zip(&piece.values) {
-            all.extend_from_slice(part);
-        }
-        row_lines.extend(piece.rows.iter().map(|r| line0 + r));
-        line0 += piece.lines;
-    }
-    Ok(Table { values, row_lines })
-}
-
-/// Read the rows of one piece; `tick` hears every few thousand lines how many more bytes
-/// are done.
+/// Read the rows of one piece whose first line is `line0` into `slot`, and say how many
+/// there were; `tick` hears every few thousand lines how many more bytes are done. A plain
+/// row is read by [`read_row`] in one pass; any other line by [`general_row`].
 fn read_piece(
     text: &str,
+    line0: usize,
     layout: &Layout,
     cols: &[Column<'_>],
+    slot: &mut Slot<'_>,
     tick: &dyn Fn(usize),
-) -> std::result::Result<Piece, BadRow> {
-    let guess = text.find('\n').map_or(1, |n| text.len() / (n + 1) + 1);
-    let mut values: Vec<Vec<f64>> = cols.iter().map(|_| Vec::with_capacity(guess)).collect();
-    let mut rows = Vec::with_capacity(guess);
+) -> std::result::Result<usize, BadRow> {
+    let plan = row_plan(layout, cols);
+    let mut row = vec![0.0; cols.len()];
     let mut buf: Vec<&str> = Vec::with_capacity(layout.width + 2);
-    let mut reported = 0;
-    let mut lines = 0;
+    let (mut reported, mut rows, mut at) = (0, 0, 0);
     // a piece ends just after a `\n`; the empty string after it is no line of its own
     let body = text.strip_suffix('\n').unwrap_or(text);
-    for (k, raw) in body.split('\n').enumerate() {
-        lines = k + 1;
+    let bytes = body.as_bytes();
+    for k in 0.. {
         if k % 4096 == 0 {
-            let at = raw.as_ptr() as usize - text.as_ptr() as usize;
             tick(at - reported);
             reported = at;
         }
-        let line = raw.strip_suffix('\r').unwrap_or(raw);
-        if line.trim().is_empty() {
-            continue;
-        }
-        split_into(line, layout.delim, &mut buf);
-        let mut n = buf.len();
-        while n > layout.width && buf[n - 1].is_empty() {
-            n -= 1;
-        }
-        if n != layout.width {
-            return Err(BadRow {
-                line: k,
-                column: 0,
-                message: format!(
-                    "expected {} fields, as the names row on line {} has, found {n}",
-                    layout.width, layout.names_line
-                ),
-            });
-        }
-        for (col, out) in cols.iter().zip(values.iter_mut()) {
-            let cell = buf.get(col.index).copied().unwrap_or("");
-            match parse_number(cell, layout.decimal) {
-                Some(v) if col.quantity == Quantity::Other => out.push(v),
-                Some(v) => out.push(v * col.factor),
-                None if col.quantity == Quantity::Other => out.push(f64::NAN),
-                None => {
-                    let found = if cell.is_empty() {
-                        "an empty cell".to_string()
+        let rest = &bytes[at..];
+        let end = match plan.as_ref().and_then(|p| read_row(rest, p, &mut row)) {
+            Some(end) => {
+                for ((col, out), v) in cols.iter().zip(slot.values.iter_mut()).zip(&row) {
+                    out[rows] = if col.quantity == Quantity::Other {
+                        *v
                     } else {
-                        format!("\"{cell}\"")
+                        v * col.factor
                     };
-                    return Err(BadRow {
-                        line: k,
-                        column: col.index + 1,
-                        message: format!(
-                            "expected a number for the {} channel \"{}\", found {found}",
-                            col.quantity.name(),
-                            col.name
-                        ),
-                    });
                 }
+                slot.row_lines[rows] = line0 + k;
+                rows += 1;
+                end
             }
+            None => {
+                let end = memchr::memchr(b'\n', rest).unwrap_or(rest.len());
+                let raw = &body[at..at + end];
+                if general_row(raw, k, layout, cols, &mut buf, &mut row)? {
+                    for (out, v) in slot.values.iter_mut().zip(&row) {
+                        out[rows] = *v;
+                    }
+                    slot.row_lines[rows] = line0 + k;
+                    rows += 1;
+                }
+                end
+            }
+        };
+        at += end + 1;
+        if at > bytes.len() {
+            break;
         }
-        rows.push(k);
     }
     tick(text.len() - reported);
-    Ok(Piece {
-        values,
-        rows,
-        lines,
+    Ok(rows)
+}
+
+/// The fields of a row as [`read_row`] fills them, or None when the columns read are not
+/// distinct fields of the row (then every row takes [`general_row`]).
+fn row_plan(layout: &Layout, cols: &[Column<'_>]) -> Option<RowPlan> {
+    let mut slot_of = vec![usize::MAX; layout.width];
+    for (slot, col) in cols.iter().enumerate() {
+        let field = slot_of.get_mut(col.index)?;
+        if *field != usize::MAX {
+            return None;
+        }
+        *field = slot;
+    }
+    Some(RowPlan {
+        delim: layout.delim,
+        decimal: layout.decimal,
+        slot_of,
     })
+}
+
+/// Any line `k` of a piece (`\r\n` or `\n` removed) read into `row`, in SI: false for a
+/// blank line, an error for a row with the wrong number of fields or a canonical
+/// channel's cell that is not a number.
+fn general_row<'a>(
+    raw: &'a str,
+    k: usize,
+    layout: &Layout,
+    cols: &[Column<'_>],
+    buf: &mut Vec<&'a str>,
+    row: &mut [f64],
+) -> std::result::Result<bool, BadRow> {
+    let line = raw.strip_suffix('\r').unwrap_or(raw);
+    if line.trim().is_empty() {
+        return Ok(false);
+    }
+    split_into(line, layout.delim, buf);
+    let mut n = buf.len();
+    while n > layout.width && buf[n - 1].is_empty() {
+        n -= 1;
+    }
+    if n != layout.width {
+        return Err(BadRow {
+            line: k,
+            column: 0,
+            message: format!(
+                "expected {} fields, as the names row on line {} has, found {n}",
+                layout.width, layout.names_line
+            ),
+        });
+    }
+    for (col, out) in cols.iter().zip(row.iter_mut()) {
+        let cell = buf.get(col.index).copied().unwrap_or("");
+        *out = match parse_number(cell, layout.decimal) {
+            Some(v) if col.quantity == Quantity::Other => v,
+            Some(v) => v * col.factor,
+            None if col.quantity == Quantity::Other => f64::NAN,
+            None => return Err(not_a_number(k, col, cell)),
+        };
+    }
+    Ok(true)
+}
+
+/// The error for a cell of a canonical channel that is not a number.
+fn not_a_number(line: usize, col: &Column<'_>, cell: &str) -> BadRow {
+    let found = if cell.is_empty() {
+        "an empty cell".to_string()
+    } else {
+        format!("\"{cell}\"")
+    };
+    BadRow {
+        line,
+        column: col.index + 1,
+        message: format!(
+            "expected a number for the {} channel \"{}\", found {found}",
+            col.quantity.name(),
+            col.name
+        ),
+    }
 }
 
 #[cfg(test)]
