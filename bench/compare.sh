@@ -1,44 +1,84 @@
 #!/usr/bin/env bash
 # Speed and memory of sysid beside its yardsticks, in one run on this machine
-# (docs/PERFORMANCE.md quotes it; CI does not run it).
+# (docs/PERFORMANCE.md quotes it; CI does not run it). Takes a few minutes.
 #
 #   bench/compare.sh [ROWS]      # ROWS of the reading log, default 1000000
+#   SYSID=path/to/sysid bench/compare.sh   # measure that binary instead of building one
 #
-# Reading: `sysid inspect --json` on a ROWS-row Bluehill pump log, as a whole process
-# (start-up, reading, flags, JSON out), against polars.read_csv and pandas.read_csv
-# in-process on the same file (the interpreter's start-up not counted: the yardstick's
-# best case). Each figure is the best of 5 runs. The row count and first values sysid
-# reports are checked against polars' before any time is printed.
-# Memory: peak RSS of the same `inspect`, from /usr/bin/time -v, beside the size of the
-# parsed columns (rows x channels x 8 bytes).
-# python3 with polars and pandas comes from pip; the script installs them when missing.
+# Every sysid figure is a whole process (start-up, reading, work, output); every python
+# yardstick is timed in-process (the interpreter's start-up and imports not counted: the
+# yardstick's best case). Each figure is the best of several runs. Each line prints the
+# figure, its yardstick and their ratio (above 1 means sysid is faster or smaller).
+#
+# read    `sysid inspect --json` on a ROWS-row Bluehill pump log (bench/make_log.py)
+#         against polars.read_csv and pandas.read_csv on the same file; the row count and
+#         first values sysid reports are checked against polars' first.
+# fit     `sysid fit-pump DIR --model boyle` on a synthesised 2-log pump set of about 150k
+#         rows (`sysid synth --kinds pump --instron-hz $PUMP_HZ`), against
+#         bench/pump_scipy.py, the same Boyle-law model fitted with scipy's least_squares
+#         on the same CSVs; then sysid alone at 4x and 16x the rows (linear: the time per
+#         row stays that of 1x).
+# diagnose  whole `sysid diagnose` of the pump fit on the same set, and of a transient
+#         fit over 5 logs with line resonance, beside the issue's targets (2 s and 1 s).
+# memory  peak RSS of `fit-pump` on a set of about 1.5M rows (/usr/bin/time -v) beside the
+#         size of the parsed columns, rows x 4 channels x 8 bytes (target: at most 4x).
+#
+# python3 with scipy, pandas and polars comes from pip, GNU time from apt; the script
+# installs them when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROWS="${1:-1000000}"
+PUMP_HZ="${PUMP_HZ:-133}" # the default pump logs (10 and 5 mm/s) hold ~1130 rows per Hz
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 
-python3 -c 'import polars, pandas' 2>/dev/null \
-    || python3 -m pip install --quiet --disable-pip-version-check polars pandas
-cargo build --release --locked --quiet
-SYSID=target/release/sysid
-LOG="$WORK/pump_big.csv"
-python3 bench/make_log.py "$LOG" "$ROWS"
-MB=$(python3 -c "import os,sys; print(f'{os.path.getsize(sys.argv[1])/1e6:.1f}')" "$LOG")
-echo "machine: $(nproc) cores, $(uname -m); log: $ROWS rows, $MB MB"
+python3 -c 'import polars, pandas, scipy' 2>/dev/null ||
+    python3 -m pip install --quiet --disable-pip-version-check polars pandas scipy
+[ -x /usr/bin/time ] || { apt-get update -qq && apt-get install -y -qq time; }
+if [ -z "${SYSID:-}" ]; then
+    cargo build --release --locked --quiet
+    SYSID=target/release/sysid
+fi
+echo "machine: $(nproc) cores, $(uname -m), load average $(cut -d' ' -f1-3 /proc/loadavg); sysid: $SYSID"
 
-best_of() { # best wall time in seconds of 5 runs of "$@", output discarded
+best_of() { # N CMD...: the best wall time in seconds of N runs of CMD, output discarded
     python3 - "$@" <<'EOF'
 import subprocess, sys, time
-best = min(
-    (lambda t: (subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, check=True), time.perf_counter() - t)[1])(time.perf_counter())
-    for _ in range(5)
-)
-print(f"{best:.4f}")
+def once(cmd):
+    t = time.perf_counter()
+    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+    return time.perf_counter() - t
+print(f"{min(once(sys.argv[2:]) for _ in range(int(sys.argv[1]))):.4f}")
 EOF
 }
 
-"$SYSID" inspect "$LOG" --json > "$WORK/inspect.json"
+line() { # WHAT FIGURE UNIT YARDSTICK-NAME YARDSTICK: one line, ratio = yardstick / figure
+    python3 -c 'import sys
+what, x, unit, name, y = sys.argv[1:]
+x, y = float(x), float(y)
+print(f"{what:<44} {x:8.3f} {unit:<3} | {name:<34} {y:8.3f} {unit:<3} | {y / x:6.2f}x")' "$@"
+}
+
+peak_rss_mb() { # CMD...: peak resident memory of CMD in MB, from GNU time
+    /usr/bin/time -v "$@" 2>&1 >/dev/null | awk -F: '/Maximum resident/ {print $2 / 1000}'
+}
+
+rows_of() { # DIR: data rows of every log below DIR
+    "$SYSID" inspect "$1" --json | python3 -c 'import json,sys; print(sum(f["rows"] for f in json.load(sys.stdin)["files"] if "rows" in f))'
+}
+
+pump_set() { # DIR HZ: a synthesised 2-log baseline pump set; its true rig is not the
+    # nominal one that both fits start from, so that both have to move
+    "$SYSID" synth "$1" --kinds pump --instron-hz "$2" --seed 7 \
+        --rig V_t=215,bore1=14.2,bore2=16.8 >/dev/null
+}
+
+# --- reading ---------------------------------------------------------------------------
+LOG="$WORK/pump_big.csv"
+python3 bench/make_log.py "$LOG" "$ROWS"
+MB=$(python3 -c "import os,sys; print(f'{os.path.getsize(sys.argv[1])/1e6:.1f}')" "$LOG")
+echo "read: $ROWS rows, $MB MB"
+"$SYSID" inspect "$LOG" --json >"$WORK/inspect.json"
 python3 - "$LOG" "$WORK/inspect.json" <<'EOF'
 import json, sys, polars as pl
 df = pl.read_csv(sys.argv[1], skip_rows=3, skip_rows_after_header=1)
@@ -47,29 +87,72 @@ assert f["rows"] == df.height, (f["rows"], df.height)
 firsts = [c["first"] for c in f["channels"]]
 want = [float(df[c][0]) for c in df.columns]
 assert all(abs(a - b) <= 1e-12 * max(1.0, abs(b)) for a, b in zip(firsts, want)), (firsts, want)
-print(f"check: {f['rows']} rows and first values {firsts} agree with polars; flags: {len(f.get('flags', []))}")
+print(f"  check: {f['rows']} rows and first values {firsts} agree with polars; flags: {len(f.get('flags', []))}")
 EOF
-
-T_SYSID=$(best_of "$SYSID" inspect "$LOG" --json)
+T_READ=$(best_of 7 "$SYSID" inspect "$LOG" --json)
 read -r T_POLARS T_PANDAS < <(python3 - "$LOG" <<'EOF'
 import sys, time, polars as pl, pandas as pd
-def best(f):
+def best(f, n=7):
     b = 1e9
-    for _ in range(5):
+    for _ in range(n):
         t = time.perf_counter(); f(); b = min(b, time.perf_counter() - t)
     return b
 p = best(lambda: pl.read_csv(sys.argv[1], skip_rows=3, skip_rows_after_header=1))
-q = best(lambda: pd.read_csv(sys.argv[1], skiprows=[0, 1, 2, 4]))
+q = best(lambda: pd.read_csv(sys.argv[1], skiprows=[0, 1, 2, 4]), 3)
 print(f"{p:.4f} {q:.4f}")
 EOF
 )
-RSS_KB=$(/usr/bin/time -v "$SYSID" inspect "$LOG" --json 2>&1 >/dev/null | awk -F: '/Maximum resident/ {gsub(/ /,"",$2); print $2}')
-python3 - "$T_SYSID" "$T_POLARS" "$T_PANDAS" "$MB" "$RSS_KB" "$ROWS" <<'EOF'
-import sys
-s, p, q, mb, rss, rows = map(float, sys.argv[1:])
-print(f"read  sysid inspect (whole process) {s:.3f} s  {mb/s:6.0f} MB/s")
-print(f"read  polars.read_csv (in-process)  {p:.3f} s  {mb/p:6.0f} MB/s   sysid = {p/s:.2f}x polars")
-print(f"read  pandas.read_csv (in-process)  {q:.3f} s  {mb/q:6.0f} MB/s   sysid = {q/s:.2f}x pandas")
-cols = rows * 4 * 8 / 1e6
-print(f"mem   sysid inspect peak RSS {rss/1e3:.0f} MB; parsed columns {cols:.0f} MB; file {mb:.0f} MB")
-EOF
+line "read: sysid inspect --json ($MB MB)" "$T_READ" s "polars.read_csv (in-process)" "$T_POLARS"
+line "read: sysid inspect --json ($MB MB)" "$T_READ" s "pandas.read_csv (in-process)" "$T_PANDAS"
+python3 -c "import sys; print(f'  sysid reads {float(sys.argv[1]) / float(sys.argv[2]):.0f} MB/s')" "$MB" "$T_READ"
+RSS_READ=$(peak_rss_mb "$SYSID" inspect "$LOG" --json)
+line "read: sysid inspect peak RSS" "$RSS_READ" MB "parsed columns ($ROWS x 4 x 8 B)" "$(python3 -c "print($ROWS * 32 / 1e6)")"
+rm -f "$LOG"
+
+# --- the pump fit ----------------------------------------------------------------------
+PUMP="$WORK/pump1"
+pump_set "$PUMP" "$PUMP_HZ"
+N1=$(rows_of "$PUMP")
+echo "fit: $N1 rows in 2 pump logs at $PUMP_HZ Hz"
+T_FIT=$(best_of 3 "$SYSID" fit-pump "$PUMP" --model boyle --out "$WORK/fits")
+read -r T_SCIPY SCIPY_ROWS SCIPY_REST < <(python3 bench/pump_scipy.py "$PUMP" 3)
+[ "$SCIPY_ROWS" = "$N1" ] || { echo "pump_scipy.py read $SCIPY_ROWS rows, sysid $N1" >&2; exit 1; }
+echo "  scipy: $SCIPY_REST"
+"$SYSID" fit-pump "$PUMP" --model boyle --out "$WORK/fits" --json |
+    python3 -c 'import json,sys; m=json.load(sys.stdin)["parameters"]; print("  sysid:", " ".join("%s=%.4g" % (k, v["value"]) for k, v in m.items()))'
+line "fit: sysid fit-pump --model boyle" "$T_FIT" s "scipy least_squares (in-process)" "$T_SCIPY"
+line "fit: sysid fit-pump --model boyle" "$T_FIT" s "target" 0.10
+for X in 4 16; do
+    DIR="$WORK/pump$X"
+    pump_set "$DIR" "$((PUMP_HZ * X))"
+    NX=$(rows_of "$DIR")
+    TX=$(best_of $((X == 4 ? 3 : 1)) "$SYSID" fit-pump "$DIR" --model boyle --out "$WORK/fits")
+    python3 -c 'import sys
+x, n, t, n1, t1 = sys.argv[1:]
+per, per1 = float(t) / int(n), float(t1) / int(n1)
+print(f"fit: sysid fit-pump at {x}x rows ({n} rows)".ljust(45), f"{float(t):8.3f} s   | {per * 1e6:.2f} us/row, {per / per1:.2f}x the time per row at 1x")' \
+        "$X" "$NX" "$TX" "$N1" "$T_FIT"
+    rm -rf "$DIR"
+done
+
+# --- diagnose --------------------------------------------------------------------------
+PUMP_MODEL=$(ls "$WORK"/fits/pump/v*.json | head -1)
+T_DIAG_PUMP=$(best_of 3 "$SYSID" diagnose "$PUMP_MODEL" "$PUMP")
+line "diagnose: pump ($N1 rows, 2 logs)" "$T_DIAG_PUMP" s "target" 2.0
+TRANS="$WORK/t5"
+"$SYSID" synth "$TRANS" --kinds transient --transient-pressures 100,150,200,250,300 \
+    --effects line-resonance --seed 3 >/dev/null
+"$SYSID" fit-transient "$TRANS" --out "$WORK/fits" >/dev/null
+TRANS_MODEL=$(ls "$WORK"/fits/transient/v*.json | head -1)
+T_DIAG_TRANS=$(best_of 3 "$SYSID" diagnose "$TRANS_MODEL" "$TRANS")
+line "diagnose: transient (5 logs, line resonance)" "$T_DIAG_TRANS" s "target" 1.0
+
+# --- memory ----------------------------------------------------------------------------
+BIG="$WORK/pump_mem"
+pump_set "$BIG" "$((PUMP_HZ * 10))"
+NB=$(rows_of "$BIG")
+RSS_FIT=$(peak_rss_mb "$SYSID" fit-pump "$BIG" --model boyle --out "$WORK/fits")
+COLS=$(python3 -c "print($NB * 4 * 8 / 1e6)")
+line "memory: fit-pump peak RSS ($NB rows)" "$RSS_FIT" MB "parsed columns ($NB x 4 x 8 B)" "$COLS"
+line "memory: fit-pump peak RSS ($NB rows)" "$RSS_FIT" MB "target: 4x the parsed columns" "$(python3 -c "print(4 * $COLS)")"
+echo "load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)"
