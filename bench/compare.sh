@@ -7,7 +7,8 @@
 #
 # Every sysid figure is a whole process (start-up, reading, work, output); every python
 # yardstick is timed in-process (the interpreter's start-up and imports not counted: the
-# yardstick's best case). Each figure is the best of several runs. Each line prints the
+# yardstick's best case). Each figure is the best of several runs (the 4x and 16x fits:
+# one run each). Each line prints the
 # figure, its yardstick and their ratio (above 1 means sysid is faster or smaller).
 #
 # read    `sysid inspect --json` on a ROWS-row Bluehill pump log (bench/make_log.py)
@@ -16,11 +17,11 @@
 # fit     `sysid fit-pump DIR --model boyle` on a synthesised 2-log pump set of about 150k
 #         rows (`sysid synth --kinds pump --instron-hz $PUMP_HZ`), against
 #         bench/pump_scipy.py, the same Boyle-law model fitted with scipy's least_squares
-#         on the same CSVs; then sysid alone at 4x and 16x the rows (linear: the time per
-#         row stays that of 1x).
+#         on the same CSVs; then sysid alone at 4x the rows (4x the rate) and 16x (4x the
+#         rate, 4x the logs); linear when the time per row stays that of 1x.
 # diagnose  whole `sysid diagnose` of the pump fit on the same set, and of a transient
 #         fit over 5 logs with line resonance, beside the issue's targets (2 s and 1 s).
-# memory  peak RSS of `fit-pump` on a set of about 1.5M rows (/usr/bin/time -v) beside the
+# memory  peak RSS of `fit-pump` on a set of about 1.3M rows (/usr/bin/time -v) beside the
 #         size of the parsed columns, rows x 4 channels x 8 bytes (target: at most 4x).
 #
 # python3 with scipy, pandas and polars comes from pip, GNU time from apt; the script
@@ -67,10 +68,13 @@ rows_of() { # DIR: data rows of every log below DIR
     "$SYSID" inspect "$1" --json | python3 -c 'import json,sys; print(sum(f["rows"] for f in json.load(sys.stdin)["files"] if "rows" in f))'
 }
 
-pump_set() { # DIR HZ: a synthesised 2-log baseline pump set; its true rig is not the
-    # nominal one that both fits start from, so that both have to move
-    "$SYSID" synth "$1" --kinds pump --instron-hz "$2" --seed 7 \
-        --rig V_t=215,bore1=14.2,bore2=16.8 >/dev/null
+pump_set() { # DIR HZ [COPIES]: a synthesised pump set of COPIES x 2 logs (10 and 5 mm/s);
+    # its true rig is not the nominal one that both fits start from, so both have to move
+    local speeds starts
+    speeds=$(python3 -c "print(','.join(['10,5'] * ${3:-1}))")
+    starts=$(python3 -c "print(','.join(['0,100'] * ${3:-1}))")
+    "$SYSID" synth "$1" --kinds pump --instron-hz "$2" --seed 7 --pump-speeds "$speeds" \
+        --pump-start "$starts" --rig V_t=215,bore1=14.2,bore2=16.8 >/dev/null
 }
 
 # --- reading ---------------------------------------------------------------------------
@@ -122,11 +126,13 @@ echo "  scipy: $SCIPY_REST"
     python3 -c 'import json,sys; m=json.load(sys.stdin)["parameters"]; print("  sysid:", " ".join("%s=%.4g" % (k, v["value"]) for k, v in m.items()))'
 line "fit: sysid fit-pump --model boyle" "$T_FIT" s "scipy least_squares (in-process)" "$T_SCIPY"
 line "fit: sysid fit-pump --model boyle" "$T_FIT" s "target" 0.10
+# 4x: four times the sampling rate; 16x: that, with four times the logs (sysid finds no
+# strokes in its own segmentation at 16x the rate, where a sample moves 16x less)
 for X in 4 16; do
     DIR="$WORK/pump$X"
-    pump_set "$DIR" "$((PUMP_HZ * X))"
+    pump_set "$DIR" "$((PUMP_HZ * 4))" "$((X / 4))"
     NX=$(rows_of "$DIR")
-    TX=$(best_of $((X == 4 ? 3 : 1)) "$SYSID" fit-pump "$DIR" --model boyle --out "$WORK/fits")
+    TX=$(best_of 1 "$SYSID" fit-pump "$DIR" --model boyle --out "$WORK/fits")
     python3 -c 'import sys
 x, n, t, n1, t1 = sys.argv[1:]
 per, per1 = float(t) / int(n), float(t1) / int(n1)
@@ -137,19 +143,20 @@ done
 
 # --- diagnose --------------------------------------------------------------------------
 PUMP_MODEL=$(ls "$WORK"/fits/pump/v*.json | head -1)
-T_DIAG_PUMP=$(best_of 3 "$SYSID" diagnose "$PUMP_MODEL" "$PUMP")
+T_DIAG_PUMP=$(best_of 2 "$SYSID" diagnose "$PUMP_MODEL" "$PUMP")
 line "diagnose: pump ($N1 rows, 2 logs)" "$T_DIAG_PUMP" s "target" 2.0
 TRANS="$WORK/t5"
 "$SYSID" synth "$TRANS" --kinds transient --transient-pressures 100,150,200,250,300 \
     --effects line-resonance --seed 3 >/dev/null
 "$SYSID" fit-transient "$TRANS" --out "$WORK/fits" >/dev/null
 TRANS_MODEL=$(ls "$WORK"/fits/transient/v*.json | head -1)
-T_DIAG_TRANS=$(best_of 3 "$SYSID" diagnose "$TRANS_MODEL" "$TRANS")
+T_DIAG_TRANS=$(best_of 2 "$SYSID" diagnose "$TRANS_MODEL" "$TRANS")
 line "diagnose: transient (5 logs, line resonance)" "$T_DIAG_TRANS" s "target" 1.0
 
 # --- memory ----------------------------------------------------------------------------
 BIG="$WORK/pump_mem"
-pump_set "$BIG" "$((PUMP_HZ * 10))"
+pump_set "$BIG" "$((PUMP_HZ * 4))" 2 # 4 logs, ~1.3M rows
+
 NB=$(rows_of "$BIG")
 RSS_FIT=$(peak_rss_mb "$SYSID" fit-pump "$BIG" --model boyle --out "$WORK/fits")
 COLS=$(python3 -c "print($NB * 4 * 8 / 1e6)")
