@@ -73,22 +73,38 @@ pub trait Problem: Sync {
     /// is none); a problem that can stream its Jacobian rows overrides it and never
     /// stores the m x k matrix. None where the model is undefined.
     fn normal_equations(&self, x: &[f64], fd_step: f64) -> Option<NormalEquations> {
-        let mut r = Vec::new();
-        if !self.residuals(x, &mut r) {
-            return None;
-        }
-        let (jac, evaluations) = match self.jacobian(x) {
-            Some(j) => (j, 1),
-            None => (numeric_jacobian(self, x, fd_step)?, 1 + 2 * x.len()),
-        };
-        let mut ne = NormalEquations::from_jacobian(&r, &jac);
-        ne.evaluations = evaluations;
-        Some(ne)
+        dense_normal_equations(self, x, fd_step)
+    }
+    /// Whether [`Problem::normal_equations`] streams analytic derivatives (no m x k
+    /// matrix, one pass over the data): wrappers that add residuals then build on it
+    /// rather than on [`Problem::jacobian`].
+    fn streams_normal_equations(&self) -> bool {
+        false
     }
     /// Typical magnitude of each parameter, for finite-difference steps (default: 1).
     fn scales(&self) -> Vec<f64> {
         vec![1.0; self.n_params()]
     }
+}
+
+/// The default [`Problem::normal_equations`]: from the residuals and the dense Jacobian
+/// ([`Problem::jacobian`], else central differences of relative step `fd_step`).
+pub fn dense_normal_equations<P: Problem + ?Sized>(
+    p: &P,
+    x: &[f64],
+    fd_step: f64,
+) -> Option<NormalEquations> {
+    let mut r = Vec::new();
+    if !p.residuals(x, &mut r) {
+        return None;
+    }
+    let (jac, evaluations) = match p.jacobian(x) {
+        Some(j) => (j, 1),
+        None => (numeric_jacobian(p, x, fd_step)?, 1 + 2 * x.len()),
+    };
+    let mut ne = NormalEquations::from_jacobian(&r, &jac);
+    ne.evaluations = evaluations;
+    Some(ne)
 }
 
 /// Solver settings.

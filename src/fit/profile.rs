@@ -18,8 +18,8 @@
 //! solved point moved along the covariance's conditional direction, so it costs a few
 //! iterations.
 
-use super::nonlinear::numeric_jacobian;
-use super::{FitResult, Problem, SolveOptions};
+use super::nonlinear::{dense_normal_equations, numeric_jacobian};
+use super::{FitResult, NormalEquations, Problem, SolveOptions};
 use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -114,6 +114,34 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
                 self.weight * grad[c]
             }
         }))
+    }
+    /// The problem's own streamed equations plus the pin's row, where it streams them;
+    /// else from [`Pinned::jacobian`]. Counted as that would be: one residual
+    /// evaluation and `2 k` for the Jacobian.
+    fn normal_equations(&self, x: &[f64], fd_step: f64) -> Option<NormalEquations> {
+        if !self.problem.streams_normal_equations() {
+            return dense_normal_equations(self, x, fd_step);
+        }
+        let g = (self.g)(x).filter(|g| g.is_finite())?;
+        let grad = gradient(self.g, x, &self.problem.scales())?;
+        let mut ne = self.problem.normal_equations(x, fd_step)?;
+        self.evaluations
+            .fetch_add(1 + 2 * x.len(), Ordering::Relaxed);
+        let r = self.weight * (g - self.target);
+        let k = ne.k;
+        for a in 0..k {
+            let ja = self.weight * grad[a];
+            for b in 0..k {
+                ne.jtj[a * k + b] += ja * self.weight * grad[b];
+            }
+            ne.jtr[a] += r * ja;
+        }
+        ne.rtr += r * r;
+        ne.m += 1;
+        Some(ne)
+    }
+    fn streams_normal_equations(&self) -> bool {
+        self.problem.streams_normal_equations()
     }
     fn scales(&self) -> Vec<f64> {
         self.problem.scales()

@@ -348,29 +348,38 @@ fn scale_of(mf: &ModelFile, name: &str, value: f64) -> f64 {
 /// projected out, `D` their scales and `s^2 = chi2 / (N - k)`. Moving the parameters by
 /// the relative amounts `eps v` raises chi^2 by `(sigma eps)^2 s^2`, so a singular value
 /// `sigma < 4` means the data pin that combination no better than 25 % (one standard
-/// error). Listed when two or more parameters share the direction.
+/// error). Listed when two or more parameters share the direction. Computed from the
+/// normal equations ([`Problem::normal_equations`], streamed where the problem streams
+/// them): the singular pairs of `J` are the eigenpairs of `J^T J`.
 fn flat_directions<P: Problem + ?Sized>(
     mf: &ModelFile,
     problem: &P,
     fit: &FitResult,
     file_values: FileValues<'_>,
 ) -> Vec<Confounding> {
-    scaled_jacobian(mf, problem, fit, file_values)
-        .map(|j| directions(&mf.covariance.names, &j))
+    scaled_gram(mf, problem, fit, file_values)
+        .map(|m| gram_directions(&mf.covariance.names, &m))
         .unwrap_or_default()
 }
 
+/// The flat directions of a dense `J` ([`flat_directions`]).
+#[cfg(test)]
 fn directions(names: &[String], j: &DMatrix<f64>) -> Vec<Confounding> {
-    let svd = j.clone().svd(false, true);
-    let Some(vt) = svd.v_t else {
-        return vec![];
-    };
+    gram_directions(names, &(j.transpose() * j))
+}
+
+/// The flat directions of `M = J^T J`: `sigma = sqrt(eigenvalue)`, largest first.
+fn gram_directions(names: &[String], gram: &DMatrix<f64>) -> Vec<Confounding> {
+    let eig = gram.clone().symmetric_eigen();
+    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    order.sort_by(|a, b| eig.eigenvalues[*b].total_cmp(&eig.eigenvalues[*a]));
     let mut out = Vec::new();
-    for (r, &sigma) in svd.singular_values.iter().enumerate() {
+    for r in order {
+        let sigma = eig.eigenvalues[r].max(0.0).sqrt();
         if sigma >= 4.0 || !sigma.is_finite() {
             continue;
         }
-        let v: Vec<f64> = vt.row(r).iter().copied().collect();
+        let v: Vec<f64> = eig.eigenvectors.column(r).iter().copied().collect();
         let mut members: Vec<usize> = (0..v.len()).filter(|&c| v[c].abs() > 0.3).collect();
         if members.len() < 2 {
             continue;
@@ -396,8 +405,11 @@ fn directions(names: &[String], j: &DMatrix<f64>) -> Vec<Confounding> {
     out
 }
 
-/// `J_m D / s` of [`flat_directions`], rows the residuals, columns the named parameters.
-fn scaled_jacobian<P: Problem + ?Sized>(
+/// `(J_m D / s)^T (J_m D / s)` of [`flat_directions`], over the named parameters: the
+/// nuisance parameters projected out by the Schur complement `A_mm - A_mn A_nn^+ A_nm`
+/// of `A = J^T J` (the eigenvalues of `A_nn` below `1e-20` of the largest dropped, the
+/// singular values below `1e-10`), then mapped to file units.
+fn scaled_gram<P: Problem + ?Sized>(
     mf: &ModelFile,
     problem: &P,
     fit: &FitResult,
@@ -405,22 +417,22 @@ fn scaled_jacobian<P: Problem + ?Sized>(
 ) -> Option<DMatrix<f64>> {
     let k = mf.covariance.names.len();
     let x = &fit.params;
-    let jac = super::profile::jacobian_at(problem, x)?;
-    let (m, big_k) = jac.shape();
+    let ne = problem.normal_equations(x, 1e-6)?;
+    let (m, big_k) = (ne.m, ne.k);
     if k == 0 || k > big_k || m <= big_k {
         return None;
     }
-    let mut jm = jac.columns(0, k).into_owned();
+    let a = DMatrix::from_fn(big_k, big_k, |r, c| ne.at(r, c));
+    let mut sm = a.view((0, 0), (k, k)).into_owned();
     if big_k > k {
-        // project out what the nuisance parameters can absorb
-        let svd = jac.columns(k, big_k - k).into_owned().svd(true, false);
-        let u = svd.u?;
-        let smax = svd.singular_values.max();
-        for (c, s) in svd.singular_values.iter().enumerate() {
-            if *s > 1e-10 * smax {
-                let uc = u.column(c);
-                let proj = uc.transpose() * &jm;
-                jm -= uc * proj;
+        let n = big_k - k;
+        let eig = a.view((k, k), (n, n)).into_owned().symmetric_eigen();
+        let top = eig.eigenvalues.max();
+        let amn = a.view((0, k), (k, n)).into_owned();
+        for (c, l) in eig.eigenvalues.iter().enumerate() {
+            if *l > 1e-20 * top {
+                let w = &amn * eig.eigenvectors.column(c);
+                sm -= &w * w.transpose() / *l;
             }
         }
     }
@@ -437,12 +449,14 @@ fn scaled_jacobian<P: Problem + ?Sized>(
             g[(r, c)] = (fp[r] - fm[r]) / (2.0 * h);
         }
     }
-    let jf = jm * g.try_inverse()?;
+    let gi = g.try_inverse()?;
+    let gf = gi.transpose() * sm * &gi;
     let s = (fit.chi2 / (m - big_k) as f64).sqrt().max(1e-300);
     let file = file_values(x)?;
-    Some(DMatrix::from_fn(m, k, |r, c| {
-        jf[(r, c)] * scale_of(mf, &mf.covariance.names[c], file[c]) / s
-    }))
+    let d: Vec<f64> = (0..k)
+        .map(|c| scale_of(mf, &mf.covariance.names[c], file[c]) / s)
+        .collect();
+    Some(DMatrix::from_fn(k, k, |r, c| gf[(r, c)] * d[r] * d[c]))
 }
 
 #[cfg(test)]

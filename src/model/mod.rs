@@ -9,6 +9,7 @@ pub mod pump;
 pub use effects::{Effect, ParamSpec};
 pub mod actuator;
 pub mod band;
+pub mod dual;
 pub mod lumped;
 pub mod offset;
 pub mod transient;

@@ -14,252 +14,16 @@
 
 use super::prepare::{noise_floors, stroke_infos, Prepared};
 use super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind, PumpPrediction};
-use crate::dataset::Kind;
 use crate::fit::{self, Problem};
 use crate::model::offset::SensorOffset;
-use crate::model::pump::{BoyleParams, Geometry};
-use crate::model::Effect;
+use crate::model::pump::BoyleParams;
 use crate::modelfile::{Metrics, ModelFile};
 use crate::rig::Rig;
 use crate::stats;
-use crate::units::{KPA, ML, MM, NS_PER_MM};
+use crate::units::KPA;
 use crate::{Error, Result};
 
-/// Where each parameter sits in the solver's vector for a set of effects.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BoyleLayout {
-    /// effects, in catalogue order
-    pub effects: Vec<Effect>,
-    /// number of logs (one initial tank pressure each)
-    pub logs: usize,
-    /// ambient pressure, Pa
-    pub p0: f64,
-    /// the ranges of `V_t`, `bore1`, `bore2`, `l2` (file units), and whether each is
-    /// mapped on a log scale; `l1` lies between `l2 + 0.05 mm` and `d_max`
-    pub bounds: [(f64, f64, bool); BASE - 1],
-    /// pump length at the top of a stroke, mm
-    pub d_max: f64,
-}
-
-const BASE: usize = 5;
-
-fn sigmoid(x: f64) -> f64 {
-    1.0 / (1.0 + (-x).exp())
-}
-
-impl BoyleLayout {
-    /// The layout for these effects and logs, with ranges around the rig's nominal values.
-    pub fn new(effects: Vec<Effect>, logs: usize, rig: &Rig) -> BoyleLayout {
-        let (v, b1, b2) = (
-            rig.tank_volume / ML,
-            rig.pump_bore1 / MM,
-            rig.pump_bore2 / MM,
-        );
-        let (l2, dmax) = (rig.pump_l2 / MM, rig.pump_initial_length / MM);
-        BoyleLayout {
-            effects,
-            logs,
-            p0: rig.p0,
-            bounds: [
-                (0.2 * v, 5.0 * v, true),
-                (0.75 * b1, 1.33 * b1, true),
-                (0.75 * b2, 1.33 * b2, true),
-                (0.3 * l2, (dmax - 2.0).max(0.3 * l2 + 1.0), false),
-            ],
-            d_max: dmax,
-        }
-    }
-
-    /// `l1` (mm) from `l2` (mm) and its solver value, and `d l1 / d x4`.
-    fn l1_of(&self, l2: f64, x: f64) -> (f64, f64) {
-        let lo = l2 + 0.05;
-        let s = sigmoid(x);
-        (
-            lo + (self.d_max - lo) * s,
-            (self.d_max - lo) * s * (1.0 - s),
-        )
-    }
-
-    /// Geometric parameter `i` (file units) at solver value `x`, and its derivative.
-    fn geo(&self, i: usize, x: f64) -> (f64, f64) {
-        let (lo, hi, log) = self.bounds[i];
-        let s = sigmoid(x);
-        if log {
-            let (a, b) = (lo.ln(), hi.ln());
-            let v = (a + (b - a) * s).exp();
-            (v, v * (b - a) * s * (1.0 - s))
-        } else {
-            (lo + (hi - lo) * s, (hi - lo) * s * (1.0 - s))
-        }
-    }
-
-    /// The solver value of geometric parameter `i` at file value `v` (clamped inside its range).
-    fn geo_inv(&self, i: usize, v: f64) -> f64 {
-        let (lo, hi, log) = self.bounds[i];
-        let u = if log {
-            (v.max(1e-300).ln() - lo.ln()) / (hi.ln() - lo.ln())
-        } else {
-            (v - lo) / (hi - lo)
-        };
-        Self::logit(u)
-    }
-
-    /// A start inside the sigmoid's live range: a parent at a bound must still be able to move.
-    fn logit(u: f64) -> f64 {
-        let u = u.clamp(0.02, 0.98);
-        (u / (1.0 - u)).ln()
-    }
-
-    /// Model parameters (without nuisance).
-    pub fn n_model(&self) -> usize {
-        BASE + self
-            .effects
-            .iter()
-            .map(|e| e.params(Kind::Pump).len())
-            .sum::<usize>()
-    }
-    /// All parameters.
-    pub fn n_params(&self) -> usize {
-        self.n_model() + self.logs
-    }
-    /// Where the first parameter of `e` sits in the solver vector.
-    fn slot(&self, e: Effect) -> Option<usize> {
-        let k = self.effects.iter().position(|x| *x == e)?;
-        Some(
-            BASE + self.effects[..k]
-                .iter()
-                .map(|x| x.params(Kind::Pump).len())
-                .sum::<usize>(),
-        )
-    }
-    /// The sensor offsets at solver vector `x` (`load-cell-offset`: `F_off` N, `P_off` kPa).
-    pub fn offset(&self, x: &[f64]) -> SensorOffset {
-        self.slot(Effect::LoadCellOffset)
-            .map(|k| SensorOffset {
-                force: x[k],
-                pressure: x[k + 1] * KPA,
-            })
-            .unwrap_or(SensorOffset::NONE)
-    }
-    /// The physical parameters at solver vector `x`, or None outside the domain.
-    pub fn params(&self, x: &[f64]) -> Option<BoyleParams> {
-        let v_t = self.geo(0, x[0]).0 * ML;
-        let (b1, b2) = (self.geo(1, x[1]).0 * MM, self.geo(2, x[2]).0 * MM);
-        let l2 = self.geo(3, x[3]).0;
-        let l1 = self.l1_of(l2, x[4]).0 * MM;
-        let l2 = l2 * MM;
-        let get = |e: Effect, default: f64| self.slot(e).map(|k| x[k]).unwrap_or(default);
-        let v_c = get(Effect::DeadVolume, 0.0) * ML;
-        let n = get(Effect::Polytropic, 1.0);
-        if !(l2 > 0.0) || !(0.5..=2.0).contains(&n) || !v_t.is_finite() {
-            return None;
-        }
-        Some(BoyleParams {
-            p0: self.p0,
-            v_t,
-            geometry: Geometry::new(b1, b2, l2, l1, v_c),
-            f_c: get(Effect::SealFriction, 0.0),
-            c_v: get(Effect::ViscousFriction, 0.0) * NS_PER_MM,
-            dp_c: get(Effect::ValveCracking, 0.0) * KPA,
-            n,
-            leak_rate: get(Effect::Leak, 0.0),
-        })
-    }
-    /// File-unit values and names of the model parameters, and the Jacobian of the map
-    /// from solver vector to them (for the covariance).
-    fn file_values(&self, x: &[f64]) -> (Vec<(&'static str, &'static str, f64)>, Vec<Vec<f64>>) {
-        let k = self.n_model();
-        let mut g = vec![vec![0.0; k]; k];
-        let gv: Vec<(f64, f64)> = (0..BASE - 1).map(|i| self.geo(i, x[i])).collect();
-        let (l1, dl1) = self.l1_of(gv[3].0, x[4]);
-        let s4 = sigmoid(x[4]);
-        let mut v = vec![
-            ("V_t", "mL", gv[0].0),
-            ("bore1", "mm", gv[1].0),
-            ("bore2", "mm", gv[2].0),
-            ("l2", "mm", gv[3].0),
-            ("l1", "mm", l1),
-        ];
-        g[0][0] = gv[0].1;
-        g[1][1] = gv[1].1;
-        g[2][2] = gv[2].1;
-        g[3][3] = gv[3].1;
-        g[4][3] = gv[3].1 * (1.0 - s4);
-        g[4][4] = dl1;
-        let mut i = BASE;
-        for e in &self.effects {
-            for spec in e.params(Kind::Pump) {
-                if *e == Effect::Leak {
-                    v.push((spec.name, spec.unit, 1.0 / x[i]));
-                    g[i][i] = -1.0 / (x[i] * x[i]);
-                } else {
-                    v.push((spec.name, spec.unit, x[i]));
-                    g[i][i] = 1.0;
-                }
-                i += 1;
-            }
-        }
-        (v, g)
-    }
-    /// The solver start: from `start` (file units by name) where given, else the rig's
-    /// nominal values and the effects' nominal magnitudes; tank pressures from the readings.
-    pub fn start(
-        &self,
-        rig: &Rig,
-        start: Option<&std::collections::BTreeMap<String, f64>>,
-        p_t0: &[f64],
-    ) -> Vec<f64> {
-        let get = |name: &str, nominal: f64| {
-            start
-                .and_then(|s| s.get(name).copied())
-                .filter(|v| v.is_finite())
-                .unwrap_or(nominal)
-        };
-        let l2 = get("l2", rig.pump_l2 / MM);
-        let l1 = get("l1", rig.pump_l1 / MM).max(l2 + 0.1);
-        let mut x = vec![
-            self.geo_inv(0, get("V_t", rig.tank_volume / ML)),
-            self.geo_inv(1, get("bore1", rig.pump_bore1 / MM)),
-            self.geo_inv(2, get("bore2", rig.pump_bore2 / MM)),
-            self.geo_inv(3, l2),
-            {
-                let lo = self.geo(3, self.geo_inv(3, l2)).0 + 0.05;
-                Self::logit((l1 - lo) / (self.d_max - lo))
-            },
-        ];
-        for e in &self.effects {
-            for spec in e.params(Kind::Pump) {
-                x.push(match e {
-                    Effect::Leak => 1.0 / get(spec.name, spec.nominal).max(1.0),
-                    // offsets start at the baseline's zero: they enter linearly
-                    Effect::LoadCellOffset => get(spec.name, 0.0),
-                    _ => get(spec.name, spec.nominal),
-                });
-            }
-        }
-        x.extend(p_t0.iter().map(|p| p / KPA));
-        x
-    }
-    fn scales(&self) -> Vec<f64> {
-        let mut s = vec![1.0; BASE];
-        for e in &self.effects {
-            match e {
-                Effect::SealFriction => s.push(1.0),
-                Effect::ViscousFriction => s.push(0.05),
-                Effect::DeadVolume => s.push(1.0),
-                Effect::ValveCracking => s.push(10.0),
-                Effect::Polytropic => s.push(1.0),
-                Effect::Leak => s.push(1e-3),
-                Effect::LoadCellOffset => s.extend([1.0, 1.0]),
-                Effect::ValveDelay | Effect::PressureDependence | Effect::LineResonance => {
-                    s.push(1.0)
-                }
-            }
-        }
-        s.extend(std::iter::repeat_n(100.0, self.logs));
-        s
-    }
-}
+pub use layout::BoyleLayout;
 
 struct BoyleProblem<'a> {
     logs: &'a [Prepared],
@@ -290,119 +54,83 @@ impl BoyleProblem<'_> {
     }
 }
 
+impl BoyleProblem<'_> {
+    /// The physical parameters at `x`, None outside the model's domain (a chamber with
+    /// no volume at some log's shortest length).
+    fn params_in_domain(&self, x: &[f64]) -> Option<BoyleParams> {
+        let params = self.layout.params(x)?;
+        let g = &params.geometry;
+        let ok = self.logs.iter().all(|p| {
+            let d_min = p.d.iter().copied().fold(f64::INFINITY, f64::min);
+            g.volume(d_min) > 0.0
+        });
+        ok.then_some(params)
+    }
+}
+
+/// `f(j)` for `j < n`, one thread per log (the logs are simulated independently).
+fn per_log<R: Send>(n: usize, f: impl Fn(usize) -> R + Sync) -> Vec<R> {
+    if n <= 1 {
+        return (0..n).map(f).collect();
+    }
+    std::thread::scope(|sc| {
+        let handles: Vec<_> = (0..n)
+            .map(|j| {
+                let f = &f;
+                sc.spawn(move || f(j))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("log thread"))
+            .collect()
+    })
+}
+
 impl Problem for BoyleProblem<'_> {
     fn n_params(&self) -> usize {
         self.layout.n_params()
     }
     fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
         out.clear();
-        let Some(params) = self.layout.params(x) else {
+        let Some(params) = self.params_in_domain(x) else {
             return false;
         };
-        let g = &params.geometry;
         let total: usize = self.logs.iter().map(|p| 2 * p.t.len()).sum();
         out.resize(total, 0.0);
-        let mut at = 0;
-        for j in 0..self.logs.len() {
-            let p = &self.logs[j];
-            let d_min = p.d.iter().copied().fold(f64::INFINITY, f64::min);
-            if g.volume(d_min) <= 0.0 {
-                return false;
-            }
-            let m = 2 * p.t.len();
-            self.log_residuals(&params, x, j, &mut out[at..at + m]);
-            at += m;
+        let mut parts: Vec<&mut [f64]> = vec![];
+        let mut rest = out.as_mut_slice();
+        for p in self.logs {
+            let (a, b) = rest.split_at_mut(2 * p.t.len());
+            parts.push(a);
+            rest = b;
         }
+        let parts: Vec<std::sync::Mutex<&mut [f64]>> =
+            parts.into_iter().map(std::sync::Mutex::new).collect();
+        per_log(self.logs.len(), |j| {
+            let mut part = parts[j].lock().expect("one thread per log");
+            self.log_residuals(&params, x, j, &mut **part);
+        });
         out.iter().all(|r| r.is_finite())
     }
     fn scales(&self) -> Vec<f64> {
         self.layout.scales()
     }
-    /// Forward differences, columns spread over the cores; a log's initial tank pressure
-    /// moves only that log's rows, so its column simulates that log alone. Checked
-    /// against central differences in the tests.
+    /// Analytic, along the simulation ([`sensitivity`]); checked against central
+    /// differences in its tests.
     fn jacobian(&self, x: &[f64]) -> Option<nalgebra::DMatrix<f64>> {
-        let mut r0 = Vec::new();
-        if !self.residuals(x, &mut r0) {
-            return None;
-        }
-        let m = r0.len();
-        let k = x.len();
-        let km = self.layout.n_model();
-        let scales = self.scales();
-        let offsets: Vec<usize> = self
-            .logs
-            .iter()
-            .scan(0, |at, p| {
-                let o = *at;
-                *at += 2 * p.t.len();
-                Some(o)
-            })
-            .collect();
-        let column = |j: usize| -> Option<Vec<f64>> {
-            let h = FD_STEP * x[j].abs().max(scales[j]);
-            let mut xp = x.to_vec();
-            xp[j] += h;
-            let h = xp[j] - x[j];
-            let mut col = vec![0.0; m];
-            if j < km {
-                let mut r = Vec::new();
-                if !self.residuals(&xp, &mut r) {
-                    return None;
-                }
-                for i in 0..m {
-                    col[i] = (r[i] - r0[i]) / h;
-                }
-            } else {
-                let log = j - km;
-                let params = self.layout.params(&xp)?;
-                let (o, n) = (offsets[log], 2 * self.logs[log].t.len());
-                self.log_residuals(&params, &xp, log, &mut col[o..o + n]);
-                for i in o..o + n {
-                    col[i] = (col[i] - r0[i]) / h;
-                }
-            }
-            Some(col)
-        };
-        let threads = std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-            .min(k.max(1));
-        let cols: Vec<Option<Vec<f64>>> = if threads <= 1 {
-            (0..k).map(column).collect()
-        } else {
-            let mut out = vec![None; k];
-            std::thread::scope(|sc| {
-                let hs: Vec<_> = (0..threads)
-                    .map(|t| {
-                        let column = &column;
-                        sc.spawn(move || {
-                            (t..k)
-                                .step_by(threads)
-                                .map(|j| (j, column(j)))
-                                .collect::<Vec<_>>()
-                        })
-                    })
-                    .collect();
-                for h in hs {
-                    for (j, c) in h.join().ok()? {
-                        out[j] = c;
-                    }
-                }
-                Some(())
-            })?;
-            out
-        };
-        let mut jac = nalgebra::DMatrix::zeros(m, k);
-        for (j, c) in cols.into_iter().enumerate() {
-            jac.set_column(j, &nalgebra::DVector::from_vec(c?));
-        }
-        Some(jac)
+        let params = self.params_in_domain(x)?;
+        Some(sensitivity::jacobian(self, &params, x))
+    }
+    /// Streamed from the analytic sensitivities, one log per thread ([`sensitivity`]).
+    fn normal_equations(&self, x: &[f64], _fd_step: f64) -> Option<fit::NormalEquations> {
+        let params = self.params_in_domain(x)?;
+        Some(sensitivity::normal_equations(self, &params, x))
+    }
+    fn streams_normal_equations(&self) -> bool {
+        true
     }
 }
-
-/// Relative forward-difference step: about the square root of the machine epsilon.
-const FD_STEP: f64 = 1.5e-8;
 
 /// Fit the Boyle model.
 pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
@@ -588,6 +316,8 @@ pub fn predict(
     Ok(predictions(&params, offset, prepared, &p_t0))
 }
 
+mod layout;
+mod sensitivity;
 mod weights;
 
 #[cfg(test)]

@@ -15,27 +15,29 @@
 
 use super::geometry::Geometry;
 use super::Regime;
+use crate::model::dual::Real;
 use crate::segment::strokes::Motion;
 
-/// The physical parameters of the Boyle-law pump, SI.
+/// The physical parameters of the Boyle-law pump, SI, over any [`Real`]: `f64`, or dual
+/// numbers whose simulation carries its sensitivities to the parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BoyleParams {
+pub struct BoyleParams<T = f64> {
     /// ambient absolute pressure P0, Pa
-    pub p0: f64,
+    pub p0: T,
     /// tank volume V_t, m^3
-    pub v_t: f64,
+    pub v_t: T,
     /// geometry (bores, l1, l2, V_c)
-    pub geometry: Geometry,
+    pub geometry: Geometry<T>,
     /// seal friction F_c, N
-    pub f_c: f64,
+    pub f_c: T,
     /// viscous friction c_v, N*s/m
-    pub c_v: f64,
+    pub c_v: T,
     /// check-valve cracking pressure dP_c, Pa
-    pub dp_c: f64,
+    pub dp_c: T,
     /// polytropic index n of the chamber gas
-    pub n: f64,
+    pub n: T,
     /// tank leak rate 1/tau, 1/s (0: no leak)
-    pub leak_rate: f64,
+    pub leak_rate: T,
 }
 
 /// A simulated log.
@@ -52,55 +54,51 @@ pub struct Simulation {
 }
 
 #[derive(Debug, Clone, Copy)]
-struct State {
-    k: f64,
-    pt: f64,
+struct State<T> {
+    k: T,
+    pt: T,
     open: bool,
     last_dir: i8,
 }
 
-impl BoyleParams {
-    fn vn(&self, v: f64) -> f64 {
-        if self.n == 1.0 {
-            v
-        } else {
-            v.powf(self.n)
-        }
+impl<T: Real> BoyleParams<T> {
+    fn vn(&self, v: T) -> T {
+        v.pow_n(self.n)
     }
 
-    fn leak(&self, st: &mut State, dt: f64, weight: f64) {
-        if self.leak_rate != 0.0 && dt > 0.0 {
-            st.pt = self.p0 + (st.pt - self.p0) * (-weight * self.leak_rate * dt).exp();
+    fn leak(&self, st: &mut State<T>, dt: T, weight: T) {
+        if !self.leak_rate.is_zero() && dt.re() > 0.0 {
+            st.pt = self.p0 + (st.pt - self.p0) * (-(weight * self.leak_rate) * dt).exp();
         }
     }
 
     /// Move the piston from chamber volume `v0` to `v1` (`vn1 = v1^n`) in `dt`, in
-    /// direction `dir`; returns the chamber volume at which the valve opened.
-    fn advance(&self, st: &mut State, v0: f64, v1: f64, vn1: f64, dt: f64, dir: i8) -> Option<f64> {
+    /// direction `dir`; returns the chamber volume at which the valve opened. Where it
+    /// opens, `P = K / V^n` meets `P_t + dP_c`: `V* = (K / (P_t + dP_c))^(1/n)`, located
+    /// in closed form, so over dual numbers the event's own dependence on the parameters
+    /// (the jump condition) comes with it.
+    fn advance(&self, st: &mut State<T>, v0: T, v1: T, vn1: T, dt: f64, dir: i8) -> Option<T> {
+        let one = T::cst(1.0);
         let mut knee = None;
-        if dir == 1 && v1 < v0 {
+        if dir == 1 && v1.re() < v0.re() {
             let mut v_from = v0;
-            let mut dt_open = dt;
+            let mut dt_open = T::cst(dt);
             if !st.open {
                 let pt_before = st.pt;
-                self.leak(st, dt, 1.0);
+                self.leak(st, T::cst(dt), one);
                 let thr = st.pt + self.dp_c;
-                if st.k / vn1 >= thr {
-                    let v_star = if self.n == 1.0 {
-                        st.k / thr
-                    } else {
-                        (st.k / thr).powf(1.0 / self.n)
-                    };
-                    let v_star = v_star.clamp(v1, v0);
+                if (st.k / vn1).re() >= thr.re() {
+                    let v_star = (st.k / thr).pow_n(one / self.n);
+                    let v_star = v_star.clamp_r(v1, v0);
                     st.open = true;
                     knee = Some(v_star);
                     v_from = v_star;
-                    dt_open = dt * (v_star - v1) / (v0 - v1).max(1e-300);
+                    dt_open = (v_star - v1) * dt / (v0 - v1).max_r(T::cst(1e-300));
                     // the tank leaks alone only until the valve opens; from there on the
                     // open-valve leak below takes over (leaking the whole step here as
                     // well counted dt_open twice: tau came out 5e-4 long at 20 Hz)
                     st.pt = pt_before;
-                    self.leak(st, dt - dt_open, 1.0);
+                    self.leak(st, -(dt_open - dt), one);
                 } else {
                     return None;
                 }
@@ -109,25 +107,21 @@ impl BoyleParams {
             let p = st.pt + self.dp_c;
             let nvt = self.n * self.v_t;
             let ratio = (nvt + v_from) / (nvt + v1);
-            let p_new = if self.n == 1.0 {
-                p * ratio
-            } else {
-                p * ratio.powf(self.n)
-            };
+            let p_new = p * ratio.pow_n(self.n);
             st.pt = p_new - self.dp_c;
-            let w = nvt / (nvt + 0.5 * (v_from + v1));
+            let w = nvt / (nvt + (v_from + v1) * 0.5);
             self.leak(st, dt_open, w);
             st.k = (st.pt + self.dp_c) * vn1;
         } else if st.open && dir != -1 {
             // at rest with the valve open the chamber follows the leaking tank
             let nvt = self.n * self.v_t;
-            self.leak(st, dt, nvt / (nvt + v1));
+            self.leak(st, T::cst(dt), nvt / (nvt + v1));
             st.k = (st.pt + self.dp_c) * vn1;
         } else {
-            self.leak(st, dt, 1.0);
+            self.leak(st, T::cst(dt), one);
             if dir == -1 {
                 st.open = false;
-                if st.k / vn1 < self.p0 {
+                if (st.k / vn1).re() < self.p0.re() {
                     st.k = self.p0 * vn1;
                 }
             }
@@ -135,6 +129,75 @@ impl BoyleParams {
         knee
     }
 
+    /// [`BoyleParams::run`] for a log that may start inside a stroke: the chamber starts
+    /// at gauge pressure `p_ch0_gauge` (Pa; 0 at the top of a stroke), capped at the tank
+    /// pressure plus cracking, where the valve is open. Over dual numbers the force and
+    /// tank pressure it reports carry their derivatives with respect to the parameters
+    /// and the initial tank pressure (`p_t0_gauge`).
+    pub fn run_from(
+        &self,
+        t: &[f64],
+        d: &[f64],
+        motion: &Motion,
+        p_t0_gauge: T,
+        p_ch0_gauge: f64,
+        mut out: impl FnMut(usize, T, T, bool, i8, Option<f64>),
+    ) {
+        let n = t.len().min(d.len());
+        if n == 0 {
+            return;
+        }
+        let g = &self.geometry;
+        let g_re = g.re();
+        let rest = rest_levels(motion, n);
+        let d_at = |i: usize| rest[i].unwrap_or(d[i]);
+        let mut v_prev = g.volume(d_at(0));
+        let pt = self.p0 + p_t0_gauge;
+        let p_ch = (self.p0 + p_ch0_gauge.max(0.0))
+            .min_r(pt + self.dp_c)
+            .max_r(self.p0);
+        let open = p_ch0_gauge > 0.0 && p_ch.re() >= (pt + self.dp_c).re();
+        let mut st = State {
+            k: p_ch * self.vn(v_prev),
+            pt,
+            open,
+            last_dir: 0,
+        };
+        for i in 0..n {
+            let dir = motion.dir.get(i).copied().unwrap_or(0);
+            let v = g.volume(d_at(i));
+            let vn = self.vn(v);
+            let mut knee = None;
+            if i > 0 {
+                let dt = t[i] - t[i - 1];
+                let turn = motion.turn.get(i).copied().flatten();
+                let prev = motion.dir.get(i - 1).copied().unwrap_or(0);
+                let kv = match turn {
+                    Some(dr) => {
+                        let (l0, l1) = ((d[i - 1] - dr).abs(), (d[i] - dr).abs());
+                        let f = if l0 + l1 > 0.0 { l0 / (l0 + l1) } else { 0.5 };
+                        let vr = g.volume(dr);
+                        let k = self.advance(&mut st, v_prev, vr, self.vn(vr), dt * f, prev);
+                        self.advance(&mut st, vr, v, vn, dt * (1.0 - f), dir);
+                        k
+                    }
+                    None => self.advance(&mut st, v_prev, v, vn, dt, dir),
+                };
+                knee = kv.map(|vk| g_re.d_of_volume(vk.re()));
+            }
+            if dir != 0 {
+                st.last_dir = dir;
+            }
+            let p = st.k / vn;
+            let speed = motion.speed.get(i).copied().unwrap_or(0.0);
+            let f = (p - self.p0) * g.area(d_at(i)) + self.f_c * f64::from(dir) + self.c_v * speed;
+            out(i, f, st.pt - self.p0, st.open, st.last_dir, knee);
+            v_prev = v;
+        }
+    }
+}
+
+impl BoyleParams {
     /// Simulate a log from its start: chamber at `P0` (the top of a stroke), tank at
     /// `p_t0_gauge` (Pa). `motion` gives direction, speed and reversals per sample.
     pub fn simulate(&self, t: &[f64], d: &[f64], motion: &Motion, p_t0_gauge: f64) -> Simulation {
@@ -201,70 +264,6 @@ impl BoyleParams {
         out: impl FnMut(usize, f64, f64, bool, i8, Option<f64>),
     ) {
         self.run_from(t, d, motion, p_t0_gauge, 0.0, out)
-    }
-
-    /// [`BoyleParams::run`] for a log that may start inside a stroke: the chamber starts
-    /// at gauge pressure `p_ch0_gauge` (Pa; 0 at the top of a stroke), capped at the tank
-    /// pressure plus cracking, where the valve is open.
-    pub fn run_from(
-        &self,
-        t: &[f64],
-        d: &[f64],
-        motion: &Motion,
-        p_t0_gauge: f64,
-        p_ch0_gauge: f64,
-        mut out: impl FnMut(usize, f64, f64, bool, i8, Option<f64>),
-    ) {
-        let n = t.len().min(d.len());
-        if n == 0 {
-            return;
-        }
-        let g = &self.geometry;
-        let rest = rest_levels(motion, n);
-        let d_at = |i: usize| rest[i].unwrap_or(d[i]);
-        let mut v_prev = g.volume(d_at(0));
-        let pt = self.p0 + p_t0_gauge;
-        let p_ch = (self.p0 + p_ch0_gauge.max(0.0))
-            .min(pt + self.dp_c)
-            .max(self.p0);
-        let open = p_ch0_gauge > 0.0 && p_ch >= pt + self.dp_c;
-        let mut st = State {
-            k: p_ch * self.vn(v_prev),
-            pt,
-            open,
-            last_dir: 0,
-        };
-        for i in 0..n {
-            let dir = motion.dir.get(i).copied().unwrap_or(0);
-            let v = g.volume(d_at(i));
-            let vn = self.vn(v);
-            let mut knee = None;
-            if i > 0 {
-                let dt = t[i] - t[i - 1];
-                let turn = motion.turn.get(i).copied().flatten();
-                let prev = motion.dir.get(i - 1).copied().unwrap_or(0);
-                let kv = match turn {
-                    Some(dr) => {
-                        let (l0, l1) = ((d[i - 1] - dr).abs(), (d[i] - dr).abs());
-                        let f = if l0 + l1 > 0.0 { l0 / (l0 + l1) } else { 0.5 };
-                        let vr = g.volume(dr);
-                        let k = self.advance(&mut st, v_prev, vr, self.vn(vr), dt * f, prev);
-                        self.advance(&mut st, vr, v, vn, dt * (1.0 - f), dir);
-                        k
-                    }
-                    None => self.advance(&mut st, v_prev, v, vn, dt, dir),
-                };
-                knee = kv.map(|vk| g.d_of_volume(vk));
-            }
-            if dir != 0 {
-                st.last_dir = dir;
-            }
-            let p = st.k / vn;
-            let speed = motion.speed.get(i).copied().unwrap_or(0.0);
-            let f = (p - self.p0) * g.area(d_at(i)) + self.f_c * f64::from(dir) + self.c_v * speed;
-            out(i, f, st.pt - self.p0, st.open, st.last_dir, knee);
-            v_prev = v;
-        }
     }
 
     /// How the predicted readings at one sample move with that sample's pump length `d`

@@ -1,22 +1,24 @@
 //! The pump's geometry (PHYSICS.md section 3): active area `A(d)` and chamber volume
-//! `V(d) = V_c + integral_0^d A(s) ds`, SI units (m, m^2, m^3).
+//! `V(d) = V_c + integral_0^d A(s) ds`, SI units (m, m^2, m^3), over any [`Real`]
+//! (`f64`, or dual numbers carrying the derivatives with respect to the parameters).
 
+use crate::model::dual::Real;
 use std::f64::consts::PI;
 
 /// Two-stage telescoping piston: stage-2 bore for `d <= l2`, stage-1 bore for `d > l1`,
 /// area linear in `d` between them.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Geometry {
+pub struct Geometry<T = f64> {
     /// stage-1 area A1 (d > l1), m^2
-    pub a1: f64,
+    pub a1: T,
     /// stage-2 area A2 (d <= l2), m^2
-    pub a2: f64,
+    pub a2: T,
     /// end of stage 2, m
-    pub l2: f64,
+    pub l2: T,
     /// start of stage 1, m
-    pub l1: f64,
+    pub l1: T,
     /// dead volume V_c, m^3
-    pub v_c: f64,
+    pub v_c: T,
 }
 
 impl Geometry {
@@ -31,17 +33,6 @@ impl Geometry {
         }
     }
 
-    /// Active area `A(d)`, m^2.
-    pub fn area(&self, d: f64) -> f64 {
-        if d <= self.l2 {
-            self.a2
-        } else if d > self.l1 {
-            self.a1
-        } else {
-            self.a2 + (self.a1 - self.a2) * (d - self.l2) / (self.l1 - self.l2)
-        }
-    }
-
     /// `dA/dd`, m (zero outside the transition).
     pub fn darea_dd(&self, d: f64) -> f64 {
         if d <= self.l2 || d > self.l1 {
@@ -51,21 +42,8 @@ impl Geometry {
         }
     }
 
-    /// Chamber volume `V(d) = V_c + integral_0^d A`, m^3. Below `d = 0` the stage-2 area continues.
-    pub fn volume(&self, d: f64) -> f64 {
-        self.v_c + self.swept(d)
-    }
-
     fn swept(&self, d: f64) -> f64 {
-        if d <= self.l2 {
-            self.a2 * d
-        } else if d <= self.l1 {
-            let x = d - self.l2;
-            self.a2 * d + 0.5 * (self.a1 - self.a2) * x * x / (self.l1 - self.l2)
-        } else {
-            let v1 = self.a2 * self.l1 + 0.5 * (self.a1 - self.a2) * (self.l1 - self.l2);
-            v1 + self.a1 * (d - self.l1)
-        }
+        self.swept_r(d)
     }
 
     /// The length `d` at which the chamber volume is `v` (inverse of [`Geometry::volume`]).
@@ -88,6 +66,47 @@ impl Geometry {
             self.l2 + x
         } else {
             self.l1 + (s - s1) / self.a1
+        }
+    }
+}
+
+impl<T: Real> Geometry<T> {
+    /// Active area `A(d)`, m^2.
+    pub fn area(&self, d: f64) -> T {
+        if d <= self.l2.re() {
+            self.a2
+        } else if d > self.l1.re() {
+            self.a1
+        } else {
+            self.a2 + (self.a1 - self.a2) * -(self.l2 - d) / (self.l1 - self.l2)
+        }
+    }
+
+    /// Chamber volume `V(d) = V_c + integral_0^d A`, m^3. Below `d = 0` the stage-2 area continues.
+    pub fn volume(&self, d: f64) -> T {
+        self.v_c + self.swept_r(d)
+    }
+
+    fn swept_r(&self, d: f64) -> T {
+        if d <= self.l2.re() {
+            self.a2 * d
+        } else if d <= self.l1.re() {
+            let x = -(self.l2 - d);
+            self.a2 * d + (self.a1 - self.a2) * 0.5 * x * x / (self.l1 - self.l2)
+        } else {
+            let v1 = self.a2 * self.l1 + (self.a1 - self.a2) * 0.5 * (self.l1 - self.l2);
+            v1 + self.a1 * -(self.l1 - d)
+        }
+    }
+
+    /// The value of every field (the derivatives dropped).
+    pub fn re(&self) -> Geometry {
+        Geometry {
+            a1: self.a1.re(),
+            a2: self.a2.re(),
+            l2: self.l2.re(),
+            l1: self.l1.re(),
+            v_c: self.v_c.re(),
         }
     }
 }

@@ -4,6 +4,8 @@
 use super::*;
 use crate::dataset::PumpLog;
 use crate::fit::pump::{fit_pump, PumpFitOptions};
+use crate::model::pump::Geometry;
+use crate::model::Effect;
 use crate::segment::strokes;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};

@@ -1,0 +1,237 @@
+//! Analytic sensitivities of the Boyle-law fit's residuals, computed along the
+//! simulation and streamed into the normal equations (src/fit/normal.rs) one log per
+//! thread, never storing the m x k Jacobian.
+//!
+//! The simulation ([`BoyleParams::run_from`]) runs once over dual numbers
+//! ([`crate::model::dual`]) whose lanes are the physical parameters `theta`: `V_t`, `A1`,
+//! `A2`, `l2`, `l1`, `V_c`, `F_c`, `c_v`, `dP_c`, `n`, `1/tau` and the log's initial tank
+//! pressure `P_t0`. Each step propagates `dK/dtheta` (`K = P V^n`, the chamber's
+//! invariant) and `dP_t/dtheta` with the state, so each sample's `dF/dtheta` and
+//! `dP_t/dtheta` come out of the same pass. The check valve opens at `V* = (K / (P_t +
+//! dP_c))^(1/n)`, located in closed form inside the step, so the event's dependence on
+//! `theta` (the jump condition: the step's open part `dt (V* - V1) / (V0 - V1)` and the
+//! stroke integral from `V*`) is differentiated with it. The sensor offsets enter the
+//! readings linearly: `dF_meas/dF_off = 1`, `dP_meas/dP_off = 1`.
+//!
+//! Each log's equations are summed over the lanes its residuals depend on, `A_theta =
+//! sum (s_i dy_i/dtheta)(s_i dy_i/dtheta)^T`, then mapped to the solver vector by the
+//! chain rule `J_x = J_theta G`, `G = dtheta/dx` ([`chain`]: the sigmoids of the
+//! geometric parameters, `A = pi b^2 / 4`, the file units of the effects):
+//! `J_x^T J_x = G^T A_theta G`, `J_x^T r = G^T J_theta^T r`.
+
+use super::layout::BoyleLayout;
+use super::BoyleProblem;
+use crate::fit::NormalEquations;
+use crate::model::dual::Dual;
+use crate::model::pump::{BoyleParams, Geometry};
+use crate::model::Effect;
+use crate::units::{KPA, ML, MM, NS_PER_MM};
+
+/// Dual lanes: the physical parameters the simulation depends on.
+const LANES: usize = 12;
+const V_T: usize = 0;
+const A1: usize = 1;
+const A2: usize = 2;
+const L2: usize = 3;
+const L1: usize = 4;
+/// the lanes after the geometric ones, in order: `V_c`, `F_c`, `c_v`, `dP_c`, `n`, `1/tau`
+const EFFECT_LANES: [(Effect, usize, f64); 6] = [
+    (Effect::DeadVolume, 5, ML),
+    (Effect::SealFriction, 6, 1.0),
+    (Effect::ViscousFriction, 7, NS_PER_MM),
+    (Effect::ValveCracking, 8, KPA),
+    (Effect::Polytropic, 9, 1.0),
+    (Effect::Leak, 10, 1.0),
+];
+const PT0: usize = 11;
+/// the readings' offsets, outside the simulation
+const F_OFF: usize = 12;
+const P_OFF: usize = 13;
+
+type D = Dual<LANES>;
+
+/// `p` over dual numbers, each parameter its own lane.
+fn seeded(p: &BoyleParams) -> BoyleParams<D> {
+    let g = &p.geometry;
+    let var = D::var;
+    BoyleParams {
+        p0: Dual {
+            re: p.p0,
+            du: [0.0; LANES],
+        },
+        v_t: var(p.v_t, V_T),
+        geometry: Geometry {
+            a1: var(g.a1, A1),
+            a2: var(g.a2, A2),
+            l2: var(g.l2, L2),
+            l1: var(g.l1, L1),
+            v_c: var(g.v_c, 5),
+        },
+        f_c: var(p.f_c, 6),
+        c_v: var(p.c_v, 7),
+        dp_c: var(p.dp_c, 8),
+        n: var(p.n, 9),
+        leak_rate: var(p.leak_rate, 10),
+    }
+}
+
+/// The chain rule `G = dtheta/dx` for log `log` at solver vector `x`: the lanes the
+/// residuals depend on, in order, and `G` as one row of solver-space derivatives each.
+fn chain(layout: &BoyleLayout, x: &[f64], log: usize) -> (Vec<usize>, Vec<Vec<f64>>) {
+    let k = layout.n_params();
+    let mut rows: Vec<(usize, Vec<f64>)> = vec![];
+    let mut put = |lane: usize, col: usize, v: f64| match rows.iter_mut().find(|r| r.0 == lane) {
+        Some(r) => r.1[col] += v,
+        None => {
+            let mut r = vec![0.0; k];
+            r[col] = v;
+            rows.push((lane, r));
+        }
+    };
+    put(V_T, 0, layout.geo(0, x[0]).1 * ML);
+    for (i, lane) in [(1, A1), (2, A2)] {
+        let (b, db) = layout.geo(i, x[i]);
+        // A = pi b^2 / 4, b in m
+        put(lane, i, std::f64::consts::PI * 0.5 * b * MM * db * MM);
+    }
+    let (l2, dl2) = layout.geo(3, x[3]);
+    let (_, dl1) = layout.l1_of(l2, x[4]);
+    put(L2, 3, dl2 * MM);
+    // l1 = lo + (d_max - lo) s4 with lo = l2 + 0.05 mm: dl1/dl2 = 1 - s4
+    put(L1, 3, dl2 * (1.0 - super::layout::sigmoid(x[4])) * MM);
+    put(L1, 4, dl1 * MM);
+    for (e, lane, unit) in EFFECT_LANES {
+        if let Some(s) = layout.slot(e) {
+            put(lane, s, unit);
+        }
+    }
+    if let Some(s) = layout.slot(Effect::LoadCellOffset) {
+        put(F_OFF, s, 1.0);
+        put(P_OFF, s + 1, KPA);
+    }
+    put(PT0, layout.n_model() + log, KPA);
+    rows.sort_by_key(|r| r.0);
+    rows.into_iter().unzip()
+}
+
+/// The derivative of a reading on `lane` (`v`: the simulated value, `own`: the lane of
+/// the reading's own offset).
+fn lane_value(v: &D, lane: usize, own: usize) -> f64 {
+    if lane < LANES {
+        v.du[lane]
+    } else if lane == own {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// Each residual of log `j` at `x`, its index in the log's residuals and its row over
+/// the lanes `live`: the forces first, then the tank pressures, as
+/// [`BoyleProblem::residuals`] orders and computes them.
+fn log_rows(
+    problem: &BoyleProblem<'_>,
+    params: &BoyleParams,
+    x: &[f64],
+    j: usize,
+    live: &[usize],
+    mut visit: impl FnMut(usize, f64, &[f64]),
+) {
+    let p = &problem.logs[j];
+    let n = p.t.len();
+    let (sf, sp) = problem.inv_sigma[j].split_at(n);
+    let off = problem.layout.offset(x);
+    let pt0 = D::var(x[problem.layout.n_model() + j] * KPA, PT0);
+    let mut row = vec![0.0; live.len()];
+    seeded(params).run_from(&p.t, &p.d, &p.motion, pt0, p.p_ch0, |i, f, pt, _, _, _| {
+        for (v, &l) in row.iter_mut().zip(live) {
+            *v = lane_value(&f, l, F_OFF) * sf[i];
+        }
+        visit(i, (off.force_reading(f.re) - p.force[i]) * sf[i], &row);
+        for (v, &l) in row.iter_mut().zip(live) {
+            *v = lane_value(&pt, l, P_OFF) * sp[i];
+        }
+        visit(
+            n + i,
+            (off.pressure_reading(pt.re) - p.p_tank[i]) * sp[i],
+            &row,
+        );
+    });
+}
+
+/// Log `j`'s normal equations over the solver vector: summed over its lanes, then
+/// `G^T A G`, `G^T g`.
+fn log_equations(
+    problem: &BoyleProblem<'_>,
+    params: &BoyleParams,
+    x: &[f64],
+    j: usize,
+) -> NormalEquations {
+    let (live, g) = chain(&problem.layout, x, j);
+    let l = live.len();
+    let mut ne = NormalEquations::new(l);
+    log_rows(problem, params, x, j, &live, |_, r, row| ne.add_row(r, row));
+    ne.symmetrise();
+    let k = problem.layout.n_params();
+    let mut out = NormalEquations::new(k);
+    // G^T A: k x l
+    let mut ga = vec![0.0; k * l];
+    for a in 0..k {
+        for q in 0..l {
+            ga[a * l + q] = (0..l).map(|p| g[p][a] * ne.at(p, q)).sum();
+        }
+    }
+    for a in 0..k {
+        for b in 0..k {
+            out.jtj[a * k + b] = (0..l).map(|q| ga[a * l + q] * g[q][b]).sum();
+        }
+        out.jtr[a] = (0..l).map(|p| g[p][a] * ne.jtr[p]).sum();
+    }
+    out.rtr = ne.rtr;
+    out.m = ne.m;
+    out
+}
+
+/// The normal equations of the Boyle problem at `x` (`params` its physical parameters),
+/// one log per thread.
+pub(super) fn normal_equations(
+    problem: &BoyleProblem<'_>,
+    params: &BoyleParams,
+    x: &[f64],
+) -> NormalEquations {
+    let parts = super::per_log(problem.logs.len(), |j| log_equations(problem, params, x, j));
+    let mut ne = NormalEquations::new(problem.layout.n_params());
+    parts.iter().for_each(|p| ne.merge(p));
+    ne.evaluations = 1;
+    ne
+}
+
+/// The dense Jacobian of the Boyle problem at `x` (for the MINPACK solver and the
+/// intervals), rows in the order of the residuals.
+pub(super) fn jacobian(
+    problem: &BoyleProblem<'_>,
+    params: &BoyleParams,
+    x: &[f64],
+) -> nalgebra::DMatrix<f64> {
+    let m: usize = problem.logs.iter().map(|p| 2 * p.t.len()).sum();
+    let k = problem.layout.n_params();
+    let mut jac = nalgebra::DMatrix::zeros(m, k);
+    let mut at = 0;
+    for j in 0..problem.logs.len() {
+        let (live, g) = chain(&problem.layout, x, j);
+        log_rows(problem, params, x, j, &live, |i, _, row| {
+            for (p, v) in row.iter().enumerate() {
+                if *v != 0.0 {
+                    for (b, gv) in g[p].iter().enumerate() {
+                        jac[(at + i, b)] += v * gv;
+                    }
+                }
+            }
+        });
+        at += 2 * problem.logs[j].t.len();
+    }
+    jac
+}
+
+#[cfg(test)]
+mod tests;
