@@ -3,9 +3,9 @@
 /// `--solver`: the least-squares solver.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct SolverArg {
-    /// the least-squares solver: `lm` (Levenberg-Marquardt on streamed normal equations;
-    /// the default, but for the pump) or `minpack` (the MINPACK port on the dense
-    /// Jacobian, kept for one release; the pump's default)
+    /// the least-squares solver: `lm` (Levenberg-Marquardt on streamed normal equations,
+    /// the default) or `minpack` (the MINPACK port on the dense Jacobian, kept for one
+    /// release)
     #[arg(long, value_name = "SOLVER")]
     pub solver: Option<String>,
 }

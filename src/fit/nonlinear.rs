@@ -35,14 +35,10 @@ impl Solver {
             Solver::Minpack => "minpack",
         }
     }
-    /// The default for a kind's fit: [`Solver::Lm`], but [`Solver::Minpack`] for the pump,
-    /// whose diagnosis of a leak (tests/diagnose.rs, seed 26) does not yet come out the
-    /// same on `lm`.
-    pub fn default_for(kind: crate::dataset::Kind) -> Solver {
-        match kind {
-            crate::dataset::Kind::Pump => Solver::Minpack,
-            crate::dataset::Kind::Actuator | crate::dataset::Kind::Transient => Solver::Lm,
-        }
+    /// The default for a kind's fit: [`Solver::Lm`] for every kind (the pump's on its
+    /// analytic sensitivities, src/fit/pump/boyle/sensitivity.rs).
+    pub fn default_for(_kind: crate::dataset::Kind) -> Solver {
+        Solver::Lm
     }
     /// From [`Solver::name`].
     pub fn from_name(s: &str) -> Option<Solver> {
