@@ -22,7 +22,7 @@
 use super::layout::BoyleLayout;
 use super::BoyleProblem;
 use crate::fit::NormalEquations;
-use crate::model::dual::Dual;
+use crate::model::dual::{Dual, Real};
 use crate::model::pump::{BoyleParams, Geometry};
 use crate::model::Effect;
 use crate::units::{KPA, ML, MM, NS_PER_MM};
@@ -48,17 +48,16 @@ const PT0: usize = 11;
 const F_OFF: usize = 12;
 const P_OFF: usize = 13;
 
-type D = Dual<LANES>;
-
-/// `p` over dual numbers, each parameter its own lane.
-fn seeded(p: &BoyleParams) -> BoyleParams<D> {
+/// `p` over dual numbers of `N` lanes: physical lane `l` on dual lane `at[l]` (none:
+/// a constant, a parameter this fit does not move).
+fn seeded<const N: usize>(p: &BoyleParams, at: &[Option<usize>; LANES]) -> BoyleParams<Dual<N>> {
     let g = &p.geometry;
-    let var = D::var;
+    let var = |v: f64, lane: usize| match at[lane] {
+        Some(i) => Dual::var(v, i),
+        None => Dual::cst(v),
+    };
     BoyleParams {
-        p0: Dual {
-            re: p.p0,
-            du: [0.0; LANES],
-        },
+        p0: Dual::cst(p.p0),
         v_t: var(p.v_t, V_T),
         geometry: Geometry {
             a1: var(g.a1, A1),
@@ -114,22 +113,28 @@ fn chain(layout: &BoyleLayout, x: &[f64], log: usize) -> (Vec<usize>, Vec<Vec<f6
     rows.into_iter().unzip()
 }
 
-/// The derivative of a reading on `lane` (`v`: the simulated value, `own`: the lane of
-/// the reading's own offset).
-fn lane_value(v: &D, lane: usize, own: usize) -> f64 {
-    if lane < LANES {
-        v.du[lane]
-    } else if lane == own {
-        1.0
-    } else {
-        0.0
+/// Each residual of log `j` at `x`, its index in the log's residuals and its row over
+/// the lanes `live` (sorted: the simulation's first, then the offsets'): the forces
+/// first, then the tank pressures, as [`BoyleProblem::residuals`] orders and computes
+/// them. The simulation carries as few dual lanes as the fit moves.
+fn log_rows(
+    problem: &BoyleProblem<'_>,
+    params: &BoyleParams,
+    x: &[f64],
+    j: usize,
+    live: &[usize],
+    visit: impl FnMut(usize, f64, &[f64]),
+) {
+    let sim = live.iter().filter(|l| **l < LANES).count();
+    match sim {
+        0..=6 => log_rows_n::<6>(problem, params, x, j, live, visit),
+        7..=8 => log_rows_n::<8>(problem, params, x, j, live, visit),
+        _ => log_rows_n::<LANES>(problem, params, x, j, live, visit),
     }
 }
 
-/// Each residual of log `j` at `x`, its index in the log's residuals and its row over
-/// the lanes `live`: the forces first, then the tank pressures, as
-/// [`BoyleProblem::residuals`] orders and computes them.
-fn log_rows(
+/// [`log_rows`] on `N >= ` the simulation's live lanes.
+fn log_rows_n<const N: usize>(
     problem: &BoyleProblem<'_>,
     params: &BoyleParams,
     x: &[f64],
@@ -137,25 +142,37 @@ fn log_rows(
     live: &[usize],
     mut visit: impl FnMut(usize, f64, &[f64]),
 ) {
+    let mut at = [None; LANES];
+    let sim = live.iter().filter(|l| **l < LANES).count();
+    for (i, &l) in live[..sim].iter().enumerate() {
+        at[l] = Some(i);
+    }
     let p = &problem.logs[j];
     let n = p.t.len();
     let (sf, sp) = problem.inv_sigma[j].split_at(n);
     let off = problem.layout.offset(x);
-    let pt0 = D::var(x[problem.layout.n_model() + j] * KPA, PT0);
+    let pt0 = x[problem.layout.n_model() + j] * KPA;
+    let pt0 = at[PT0].map_or(Dual::cst(pt0), |i| Dual::<N>::var(pt0, i));
+    // the offsets' columns: 1 on their own reading, 0 on the other
+    let own = |lane: usize| {
+        live[sim..]
+            .iter()
+            .map(move |l| f64::from(u8::from(*l == lane)))
+    };
+    let (f_off, p_off): (Vec<f64>, Vec<f64>) = (own(F_OFF).collect(), own(P_OFF).collect());
     let mut row = vec![0.0; live.len()];
-    seeded(params).run_from(&p.t, &p.d, &p.motion, pt0, p.p_ch0, |i, f, pt, _, _, _| {
-        for (v, &l) in row.iter_mut().zip(live) {
-            *v = lane_value(&f, l, F_OFF) * sf[i];
-        }
+    let fill = |row: &mut [f64], v: &Dual<N>, offs: &[f64], s: f64| {
+        let (a, b) = row.split_at_mut(sim);
+        a.iter_mut().zip(&v.du).for_each(|(r, d)| *r = d * s);
+        b.iter_mut().zip(offs).for_each(|(r, o)| *r = o * s);
+    };
+    let dual = seeded::<N>(params, &at);
+    dual.run_from(&p.t, &p.d, &p.motion, pt0, p.p_ch0, |i, f, pt, _, _, _| {
+        fill(&mut row, &f, &f_off, sf[i]);
         visit(i, (off.force_reading(f.re) - p.force[i]) * sf[i], &row);
-        for (v, &l) in row.iter_mut().zip(live) {
-            *v = lane_value(&pt, l, P_OFF) * sp[i];
-        }
-        visit(
-            n + i,
-            (off.pressure_reading(pt.re) - p.p_tank[i]) * sp[i],
-            &row,
-        );
+        fill(&mut row, &pt, &p_off, sp[i]);
+        let r = (off.pressure_reading(pt.re) - p.p_tank[i]) * sp[i];
+        visit(n + i, r, &row);
     });
 }
 
