@@ -141,16 +141,16 @@ fn both_solvers_reach_the_same_actuator_optimum_for_every_effect() {
     check_kind(Kind::Actuator, 1e-6, 1e-9);
 }
 
-/// The pump fit stops at `tol = 1e-8` (src/fit/pump/boyle.rs), not 1e-10: a last step
-/// may lower the cost by up to 1e-8 relative, and where the valley is long (dead-volume
-/// against V_t, polytropic n against l2) several such steps remain, so the two solvers'
-/// RMSEs agree to a few 1e-7 there (measured: 1.8e-7 to 3.9e-7 dead-volume, where V_c or
-/// V_t then differs by up to 2.3e-6; 3.1e-8 polytropic), not 1e-9, and the flat P_off
-/// (truth 0, its value inside its standard error) to 3e-5 of its standard error, not
-/// 1e-6. The 1e-6 / 1e-9
-/// target of issue 10 is not met for the pump at its tolerance; the pump stays on
-/// minpack by default (`Solver::default_for`).
+/// The pump fit stops at `tol = 1e-8` (src/fit/pump/boyle/weights.rs), not 1e-10: a last
+/// step may lower the cost by up to 1e-8 relative, and where the valley is long
+/// (dead-volume against V_t) several such steps remain, so the two solvers' RMSEs agree
+/// to a few 1e-7 there, not 1e-9, and the flat P_off (truth 0, its value inside its
+/// standard error) to a few 1e-6 relative. Measured with the analytic sensitivities
+/// (both solvers on them): parameters within 3.6e-6 (P_off; V_c 2.3e-6, l1 5.7e-7 with
+/// the leak, the rest below 1e-8), RMSE within 3.9e-7 (dead-volume; leak 3.7e-8, the
+/// rest below 3e-9). The 1e-6 / 1e-9 target of issue 10 is not met for the pump at its
+/// tolerance.
 #[test]
 fn both_solvers_reach_the_same_pump_optimum_for_every_effect() {
-    check_kind(Kind::Pump, 1e-4, 5e-7);
+    check_kind(Kind::Pump, 1e-5, 5e-7);
 }
