@@ -54,6 +54,19 @@ impl NormalEquations {
         self.m += 1;
     }
 
+    /// [`NormalEquations::add_row`] to equations already symmetrised: both triangles.
+    pub fn add_symmetric_row(&mut self, r: f64, row: &[f64]) {
+        let k = self.k;
+        for (a, &ja) in row.iter().enumerate() {
+            for (b, &jb) in row.iter().enumerate() {
+                self.jtj[a * k + b] += ja * jb;
+            }
+            self.jtr[a] += r * ja;
+        }
+        self.rtr += r * r;
+        self.m += 1;
+    }
+
     /// Copy the upper triangle of `A` into the lower one.
     pub fn symmetrise(&mut self) {
         let k = self.k;

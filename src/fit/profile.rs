@@ -127,21 +127,9 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
         let mut ne = self.problem.normal_equations(x, fd_step)?;
         self.evaluations
             .fetch_add(1 + 2 * x.len(), Ordering::Relaxed);
-        let r = self.weight * (g - self.target);
-        let k = ne.k;
-        for a in 0..k {
-            let ja = self.weight * grad[a];
-            for b in 0..k {
-                ne.jtj[a * k + b] += ja * self.weight * grad[b];
-            }
-            ne.jtr[a] += r * ja;
-        }
-        ne.rtr += r * r;
-        ne.m += 1;
+        let row: Vec<f64> = grad.iter().map(|v| self.weight * v).collect();
+        ne.add_symmetric_row(self.weight * (g - self.target), &row);
         Some(ne)
-    }
-    fn streams_normal_equations(&self) -> bool {
-        self.problem.streams_normal_equations()
     }
     fn scales(&self) -> Vec<f64> {
         self.problem.scales()
