@@ -15,18 +15,18 @@ use crate::rig::Rig;
 /// Three logs of `tr`: a whole one from 0 kPa, one from 80 kPa, and one cut in the
 /// middle of a compression with the valve open.
 fn logs(tr: &BoyleParams) -> Vec<PumpLog> {
-    let whole = own_log(tr, 20.0, 0.01, 4, 60e3, 9);
+    let mut inside = own_log(tr, 20.0, 0.01, 4, 60e3, 9);
     let a = (1.0 + 2.0 * 20.7 + 8.4) as usize * 20;
-    let cut = |v: &Vec<f64>| v[a..].to_vec();
-    let inside = PumpLog {
-        path: "cut.csv".into(),
-        t: cut(&whole.t),
-        d: cut(&whole.d),
-        force: cut(&whole.force),
-        p_tank: cut(&whole.p_tank),
-        lines: whole.lines[a..].to_vec(),
-        excluded: vec![],
-    };
+    for v in [
+        &mut inside.t,
+        &mut inside.d,
+        &mut inside.force,
+        &mut inside.p_tank,
+    ] {
+        v.drain(..a);
+    }
+    inside.lines.drain(..a);
+    inside.path = "cut.csv".into();
     vec![
         own_log(tr, 20.0, 0.01, 3, 0.0, 5),
         own_log(tr, 20.0, 0.007, 2, 80e3, 6),
