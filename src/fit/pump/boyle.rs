@@ -152,21 +152,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
     // parameters and covariance in file units
     let k = layout.n_model();
     let (values, g) = layout.file_values(x);
-    let cov_x: Vec<Vec<f64>> = (0..k).map(|i| res.covariance[i][..k].to_vec()).collect();
-    let mut cov = vec![vec![0.0; k]; k];
-    for a in 0..k {
-        for b in 0..k {
-            let mut s = 0.0;
-            for i in 0..k {
-                for j in 0..k {
-                    if g[a][i] != 0.0 && g[b][j] != 0.0 {
-                        s += g[a][i] * cov_x[i][j] * g[b][j];
-                    }
-                }
-            }
-            cov[a][b] = s;
-        }
-    }
+    let cov = file_covariance(&res.covariance, &g, k);
     let parameters: Vec<FittedParam> = values
         .iter()
         .enumerate()
@@ -240,6 +226,26 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
     fit::uncertainty::attach(&mut mf, &problem, res, &file_values, opts.intervals, robust);
     fit.uncertainty = mf.uncertainty;
     Ok(fit)
+}
+
+/// The covariance of the file values, `G C G^T` over the first `k` (model) solver
+/// variables, `G = d file / d x` ([`BoyleLayout::file_values`]).
+fn file_covariance(covariance: &[Vec<f64>], g: &[Vec<f64>], k: usize) -> Vec<Vec<f64>> {
+    let mut cov = vec![vec![0.0; k]; k];
+    for a in 0..k {
+        for b in 0..k {
+            let mut s = 0.0;
+            for i in 0..k {
+                for j in 0..k {
+                    if g[a][i] != 0.0 && g[b][j] != 0.0 {
+                        s += g[a][i] * covariance[i][j] * g[b][j];
+                    }
+                }
+            }
+            cov[a][b] = s;
+        }
+    }
+    cov
 }
 
 /// The readings the model predicts: the simulation plus the sensor offsets.
