@@ -173,18 +173,11 @@ impl BoyleLayout {
         g[3][3] = gv[3].1;
         g[4][3] = gv[3].1 * (1.0 - s4);
         g[4][4] = dl1;
-        let mut i = BASE;
-        for e in &self.effects {
-            for spec in e.params(Kind::Pump) {
-                if *e == Effect::Leak {
-                    v.push((spec.name, spec.unit, 1.0 / x[i]));
-                    g[i][i] = -1.0 / (x[i] * x[i]);
-                } else {
-                    v.push((spec.name, spec.unit, x[i]));
-                    g[i][i] = 1.0;
-                }
-                i += 1;
-            }
+        // each effect's parameter through its row's transform (the leak: tau = 1 / x)
+        for (i, spec) in (BASE..).zip(self.specs()) {
+            let (value, dv) = spec.file_value(x[i]);
+            v.push((spec.name, spec.unit, value));
+            g[i][i] = dv;
         }
         (v, g)
     }
@@ -214,36 +207,34 @@ impl BoyleLayout {
                 Self::logit((l1 - lo) / (self.d_max - lo))
             },
         ];
-        for e in &self.effects {
-            for spec in e.params(Kind::Pump) {
-                x.push(match e {
-                    Effect::Leak => 1.0 / get(spec.name, spec.nominal).max(1.0),
-                    // offsets start at the baseline's zero: they enter linearly
-                    Effect::LoadCellOffset => get(spec.name, 0.0),
-                    _ => get(spec.name, spec.nominal),
-                });
-            }
+        // each effect's parameter by its row: the parent's value, else its start rule
+        // (the nominal magnitude; the offsets' baseline of zero, as they enter linearly),
+        // through its transform (the leak as the rate 1 / max(tau, 1 s))
+        for spec in self.specs() {
+            let given = start
+                .and_then(|s| s.get(spec.name).copied())
+                .filter(|v| v.is_finite());
+            x.push(
+                spec.solver_start(given)
+                    .expect("pump parameters start at a rule of their row"),
+            );
         }
         x.extend(p_t0.iter().map(|p| p / KPA));
         x
     }
+    /// The solver's scale of each variable: 1 for the geometry, each effect's row's
+    /// scale, 100 kPa for the tank pressures.
     pub(super) fn scales(&self) -> Vec<f64> {
         let mut s = vec![1.0; BASE];
-        for e in &self.effects {
-            match e {
-                Effect::SealFriction => s.push(1.0),
-                Effect::ViscousFriction => s.push(0.05),
-                Effect::DeadVolume => s.push(1.0),
-                Effect::ValveCracking => s.push(10.0),
-                Effect::Polytropic => s.push(1.0),
-                Effect::Leak => s.push(1e-3),
-                Effect::LoadCellOffset => s.extend([1.0, 1.0]),
-                Effect::ValveDelay | Effect::PressureDependence | Effect::LineResonance => {
-                    s.push(1.0)
-                }
-            }
-        }
+        s.extend(self.specs().map(|p| p.scale));
         s.extend(std::iter::repeat_n(100.0, self.logs));
         s
+    }
+
+    /// The effects' parameters of the pump's rows, in solver order.
+    fn specs(&self) -> impl Iterator<Item = &'static crate::model::ParamSpec> + '_ {
+        self.effects
+            .iter()
+            .flat_map(|e| e.params(Kind::Pump).iter())
     }
 }
