@@ -7,7 +7,8 @@
 
 use crate::dataset::{Dataset, Excluded, Kind};
 use crate::diagnose::Subject;
-use crate::effect_file::{fit::fit_user_effects, EffectFile, UserEffect};
+use crate::diagnose::user_fit::fit_user_effects;
+use crate::effect_file::{EffectFile, UserEffect};
 use crate::fit::actuator::{fit_actuator, ActuatorOptions};
 use crate::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind};
 use crate::fit::transient::{fit_transient, TransientOptions};
@@ -63,7 +64,7 @@ pub struct FitRequest<'a> {
 
 /// Fit the data set's logs of `kind` as `req` asks: the kind's fitter started from the
 /// parent's values (the rig's nominal ones without a parent), then the user effects by
-/// the joint fit of `diagnose` (`effect_file::fit`). The model file records the parent,
+/// the joint fit of `diagnose` (`diagnose::user_fit`). The model file records the parent,
 /// the data it was fitted from and the flagged-rows policy; it is not yet written.
 pub fn fit(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
     let solver = req.solver.unwrap_or(Solver::default_for(kind));

@@ -7,15 +7,17 @@
 //! force-displacement logs and valve-step logs, writes them as versioned model files,
 //! draws SVG fit reports, and tells the user which physical effect a model is missing.
 //!
-//! The data flows through the modules in this order:
-//! [`log`] (reading exports) -> [`rig`] (the checked rig description) -> [`dataset`]
-//! (a folder of logs, typed per test, flagged rows left out) -> [`segment`] (motion
-//! between samples, strokes, valve edges) ->
-//! [`model`] (the paper's and PHYSICS.md's models and their effects) -> [`fit`]
-//! (least squares) -> [`modelfile`] (versioned JSON) -> [`identify`] (one fit entry for
-//! every kind: the parent, the start, the user effects) -> [`report`] (SVG).
-//! [`stats`] (medians, noise floors, RMSE, BIC, covariance) and [`effect`] (the kinds of
-//! test and the catalogue of effects with their parameters as data) sit below them all.
+//! The modules stand on floors (docs/ARCHITECTURE.md; `tests/floors.rs` keeps them): a
+//! module uses its own floor and those below. From the ground up: [`stats`], [`effect`]
+//! (the kinds of test and the catalogue of effects with their parameters as data),
+//! [`units`], [`files`], [`progress`]; then [`log`] (reading exports), [`rig`] (the checked
+//! rig description) and [`dataset`] (a folder of logs, typed per test, flagged rows left
+//! out); then [`segment`] (motion between samples, strokes, valve edges) and
+//! [`modelfile`] (versioned JSON); then [`model`] (the paper's and PHYSICS.md's models and
+//! their effects), [`effect_file`] (user effects) and [`synth`]; then [`fit`] (least
+//! squares); then [`diagnose`], [`plan`] and [`validate`]; and on top [`identify`] (one
+//! fit entry for every kind: the parent, the start, the user effects), [`report`] (SVG)
+//! and [`export`].
 //! [`synth`] simulates the rig, with every effect of PHYSICS.md section 6.
 //! [`progress`] lets the caller watch long work (fits, diagnoses, large reads); the
 //! library itself never prints.
@@ -35,6 +37,7 @@ pub mod effect;
 pub mod effect_file;
 pub mod error;
 pub mod export;
+pub mod files;
 pub mod fit;
 pub mod identify;
 pub mod log;

@@ -1,5 +1,8 @@
 //! Statistics of residuals and fits (PHYSICS.md section 7).
 
+mod loss;
+pub use loss::Loss;
+
 /// Root mean square of `r`: `sqrt(sum r_i^2 / N)`; 0 for an empty slice.
 pub fn rmse(r: &[f64]) -> f64 {
     if r.is_empty() {

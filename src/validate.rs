@@ -2,7 +2,6 @@
 //! physical bounds, the data it names unchanged since the fit, and the lab's limits.
 
 use crate::dataset::Kind;
-use crate::model::Effect;
 use crate::modelfile::{sha256_hex, ModelFile};
 use crate::{Error, Result};
 use serde::Deserialize;
@@ -62,30 +61,6 @@ impl Limits {
             Kind::Actuator => self.actuator.as_ref(),
             Kind::Transient => self.transient.as_ref(),
         }
-    }
-}
-
-/// Physical bounds of a model's own parameters (file units), beyond its effects' bounds.
-/// The physical bounds of parameter `name` of `m`: its effect's `ParamSpec`
-/// (`lower`, `upper`), else the base model's.
-pub fn physical_bounds(m: &ModelFile, name: &str) -> Option<(f64, f64)> {
-    m.effects
-        .iter()
-        .flat_map(|e: &Effect| e.params(m.kind).iter())
-        .find(|s| s.name == name)
-        .map(|s| (s.lower, s.upper))
-        .or_else(|| base_bounds(m.kind, name, m))
-}
-
-fn base_bounds(kind: Kind, name: &str, m: &ModelFile) -> Option<(f64, f64)> {
-    let stroke = m.rig.pump.initial_length_mm;
-    match (kind, name) {
-        (_, "V_t") => Some((1e-3, 1e5)),
-        (Kind::Pump, "bore1" | "bore2") => Some((1e-3, 500.0)),
-        (Kind::Pump, "l1" | "l2") => Some((0.0, stroke)),
-        (Kind::Actuator, "bore") => Some((1e-3, 500.0)),
-        (Kind::Transient, "k1" | "k2" | "k3") => Some((0.0, f64::INFINITY)),
-        _ => None,
     }
 }
 
@@ -184,14 +159,7 @@ pub fn check_parameters(path: &Path, m: &ModelFile) -> Vec<Failure> {
                 p.stderr
             )));
         }
-        let spec = m
-            .effects
-            .iter()
-            .flat_map(|e: &Effect| e.params(m.kind).iter())
-            .find(|s| s.name == name);
-        let bounds = spec
-            .map(|s| (s.lower, s.upper))
-            .or_else(|| base_bounds(m.kind, name, m));
+        let bounds = m.physical_bounds(name);
         if let Some((lo, hi)) = bounds {
             if p.value < lo || p.value > hi {
                 out.push(fail(format!(
@@ -298,6 +266,7 @@ mod tests {
     use super::*;
     use crate::modelfile::{Param, ParamOwned};
     use crate::rig::RawRig;
+    use crate::effect::Effect;
 
     fn pump() -> ModelFile {
         let mut m = ModelFile::new(

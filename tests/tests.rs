@@ -15,6 +15,7 @@ mod export;
 mod export_python;
 mod export_python_cli;
 mod flagged;
+mod floors;
 mod fuzz_regressions;
 mod intervals;
 mod intervals_catalogue;

@@ -71,7 +71,7 @@ fn interval_text(m: &ModelFile, name: &str) -> String {
     let Some(iv) = m.uncertainty.as_ref().and_then(|u| u.intervals.get(name)) else {
         return String::new();
     };
-    let (lo, hi) = sysid::validate::physical_bounds(m, name).unwrap_or((f64::NAN, f64::NAN));
+    let (lo, hi) = m.physical_bounds(name).unwrap_or((f64::NAN, f64::NAN));
     // an end on the physical bound says so: the data alone would go further
     let end = |e: Option<f64>, b: f64| match e {
         None => "unbounded".to_string(),

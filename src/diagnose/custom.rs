@@ -11,20 +11,7 @@ use crate::dataset::Kind;
 use crate::modelfile::{ModelFile, ParamOwned};
 use crate::Result;
 
-/// One parameter of a custom effect, in the units it is reported in.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CustomParam {
-    /// name (`F_off`)
-    pub name: String,
-    /// unit (`N`)
-    pub unit: String,
-    /// smallest physical value
-    pub lower: f64,
-    /// largest physical value
-    pub upper: f64,
-    /// where the fit starts
-    pub start: f64,
-}
+pub use crate::effect_file::CustomParam;
 
 /// A physical effect outside the catalogue: `measured force = model + term(sample, params)`
 /// and `measured tank pressure = model + pressure_term(sample, params)`.

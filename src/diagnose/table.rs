@@ -254,7 +254,7 @@ impl ResidualTable {
             TableFormat::Csv => self.to_csv(),
             TableFormat::Parquet => self.to_parquet(path)?,
         };
-        crate::report::figure::write_atomic(path, &bytes)
+        crate::files::write_atomic(path, &bytes)
     }
 
     #[cfg(feature = "polars")]

@@ -1,6 +1,6 @@
 //! User-defined effects in a file (issue 9, part 4): `effects.toml` in a data set, or a
 //! file given with `--effect-file`, declares effects that the catalogue
-//! ([`crate::model::Effect`]) does not hold, each an expression of the physical variables
+//! ([`crate::effect::Effect`]) does not hold, each an expression of the physical variables
 //! of PHYSICS.md ([`formula::VARIABLES`]) and of its own parameters, compiled once by
 //! `exmex` (no Rust to write). An effect adds its `force` term to the measured force, in
 //! the kind's own convention (pump: compressive positive; actuator: pushing positive), N,
@@ -16,21 +16,33 @@
 //! k_p = { unit = "N/kPa", start = 0.0, min = -1.0, max = 1.0 }
 //! ```
 
-pub mod custom;
-pub mod fit;
 pub mod formula;
 pub mod record;
 pub mod vars;
 
 use crate::dataset::Kind;
-use crate::diagnose::custom::CustomParam;
-use crate::model::Effect;
+use crate::effect::Effect;
 use crate::{Error, Result};
 use formula::{Formula, FUNCTIONS, VARIABLES};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
+
+/// One parameter of a custom effect, in the units it is reported in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CustomParam {
+    /// name (`F_off`)
+    pub name: String,
+    /// unit (`N`)
+    pub unit: String,
+    /// smallest physical value
+    pub lower: f64,
+    /// largest physical value
+    pub upper: f64,
+    /// where the fit starts
+    pub start: f64,
+}
 
 /// The name of the effect file a data set may hold in its root folder.
 pub const FILE_NAME: &str = "effects.toml";

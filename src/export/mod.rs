@@ -202,7 +202,7 @@ pub fn export_with(
     let mut written = vec![];
     for (name, text) in rendered {
         let path = out_dir.join(name);
-        crate::report::figure::write_atomic(&path, text.as_bytes())?;
+        crate::files::write_atomic(&path, text.as_bytes())?;
         written.push(path);
     }
     Ok(written)

@@ -6,7 +6,6 @@ use super::profile::{Budget, End, Profile, Z95};
 use super::{FitResult, Problem};
 use crate::modelfile::{Covariance, ModelFile};
 use nalgebra::DMatrix;
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// How a fit finds its intervals (`--intervals`).
@@ -42,49 +41,7 @@ impl IntervalMethod {
     }
 }
 
-/// A 95 % interval in file units; an end is `None` where the data do not bound it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Interval {
-    /// lower end
-    pub lo: Option<f64>,
-    /// upper end
-    pub hi: Option<f64>,
-    /// the optimum sits at a physical bound of the parameter
-    pub at_bound: bool,
-}
-
-/// Parameters the data pin only in combination.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Confounding {
-    /// the parameters, by PHYSICS.md name
-    pub parameters: Vec<String>,
-    /// their correlation, for a pair with |rho| > [`RHO_CONFOUNDED`]
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rho: Option<f64>,
-    /// the singular value of the scaled Jacobian along a flat direction
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub singular_value: Option<f64>,
-    /// the finding in words
-    pub meaning: String,
-}
-
-/// The uncertainty section of a model file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-pub struct Uncertainty {
-    /// how the intervals were found: `profile`, `covariance` or `none`
-    pub method: String,
-    /// why the method differs from the one asked for, when it does
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub note: Option<String>,
-    /// 95 % interval of each parameter, by name
-    #[serde(default)]
-    pub intervals: BTreeMap<String, Interval>,
-    /// the correlation matrix of the parameters (the covariance's order)
-    pub correlation: Covariance,
-    /// confounded pairs and flat directions
-    #[serde(default)]
-    pub confounded: Vec<Confounding>,
-}
+pub use crate::modelfile::uncertainty::{Confounding, Interval, Uncertainty};
 
 /// A parameter in words, for findings people read (one table for the whole tool).
 pub fn words(name: &str) -> &str {
@@ -248,7 +205,7 @@ pub fn pair_meaning(a: &str, b: &str, rho: f64) -> String {
 /// Physical bounds of a parameter (its effect's, else the base model's) and whether the
 /// value sits on one.
 fn bounds_of(mf: &ModelFile, name: &str) -> (f64, f64) {
-    crate::validate::physical_bounds(mf, name).unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
+    mf.physical_bounds(name).unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
 }
 
 fn at_bound(v: f64, se: f64, (lo, hi): (f64, f64)) -> bool {

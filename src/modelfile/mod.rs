@@ -10,8 +10,11 @@ use crate::log::FlagKind;
 use crate::rig::RawRig;
 use crate::{Error, Result};
 
+mod bounds;
 pub mod extra;
 pub mod per_log;
+pub mod uncertainty;
+pub mod user_effects;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -186,7 +189,7 @@ pub struct ModelFile {
     pub loss: Option<String>,
     /// how sure each parameter is: 95 % intervals, the correlation matrix, confounding
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub uncertainty: Option<crate::fit::Uncertainty>,
+    pub uncertainty: Option<uncertainty::Uncertainty>,
 }
 
 /// [`Param`] with an owned unit, as read back from a file. JSON has no NaN: a value or
@@ -241,10 +244,10 @@ impl ModelFile {
     }
 
     /// The loss the fit minimised (squares for files that name none).
-    pub fn fit_loss(&self) -> crate::fit::Loss {
+    pub fn fit_loss(&self) -> crate::stats::Loss {
         self.loss
             .as_deref()
-            .and_then(crate::fit::Loss::from_name)
+            .and_then(crate::stats::Loss::from_name)
             .unwrap_or_default()
     }
 
@@ -261,7 +264,7 @@ impl ModelFile {
     /// The effects for people: `"seal-friction, leak"`, or `"baseline"` when there are none.
     pub fn effects_label(&self) -> String {
         let mut names: Vec<String> = self.effects.iter().map(|e| e.name().to_string()).collect();
-        names.extend(crate::effect_file::record::names(self));
+        names.extend(user_effects::names(self));
         if names.is_empty() {
             "baseline".to_string()
         } else {

@@ -314,20 +314,8 @@ impl Figure {
     /// Render and write to `path` (whole or not at all).
     pub fn write(&self, path: &Path) -> Result<()> {
         let svg = self.to_svg(900, 560)?;
-        write_atomic(path, svg.as_bytes())
+        crate::files::write_atomic(path, svg.as_bytes())
     }
-}
-
-/// Write `bytes` to `path` through a temporary file and a rename, so a reader never sees half a file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        }
-    }
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
 #[cfg(test)]

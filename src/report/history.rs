@@ -1,7 +1,8 @@
 //! The error waterfall of `sysid history`: one bar per model version, its RMSE, with the
 //! noise floor as a line, so a user sees the error fall as effects are added.
 
-use super::figure::{color, write_atomic};
+use super::figure::color;
+use crate::files::write_atomic;
 use crate::{Error, Result};
 use plotters::prelude::*;
 use std::path::Path;

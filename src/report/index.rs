@@ -7,7 +7,7 @@
 
 use crate::dataset::Kind;
 use crate::modelfile::{versions, ModelFile};
-use crate::report::figure::write_atomic;
+use crate::files::write_atomic;
 use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -1,8 +1,8 @@
 //! A user effect as a [`CustomEffect`]: fitted and diagnosed beside the catalogue by the
 //! joint fit of [`crate::diagnose::custom::fit_custom`].
 
-use super::formula::Formula;
-use super::UserEffect;
+use crate::effect_file::formula::Formula;
+use crate::effect_file::UserEffect;
 use crate::dataset::Kind;
 use crate::diagnose::custom::{CustomEffect, CustomParam};
 use crate::diagnose::Evaluation;

@@ -1,8 +1,8 @@
 //! Fit user effects beside a model ([`crate::diagnose::joint`]) on the model's own data, and the
-//! model file that records them ([`super::record`]) with metrics of model + terms.
+//! model file that records them ([`crate::effect_file::record`]) with metrics of model + terms.
 
-use super::custom::Sum;
-use super::{record, EffectFile, UserEffect};
+use super::user_effect::Sum;
+use crate::effect_file::{record, EffectFile, UserEffect};
 use crate::diagnose::custom::{fit_custom, param_table, CustomEffect};
 use crate::diagnose::{Evaluation, Part, Subject};
 use crate::modelfile::{Channels, Metrics, ModelFile, RegimeSummary};
