@@ -6,8 +6,8 @@
 //! from it and the user effects are the same for all three.
 
 use crate::dataset::{Dataset, Excluded, Kind};
-use crate::diagnose::Subject;
 use crate::diagnose::user_fit::fit_user_effects;
+use crate::diagnose::Subject;
 use crate::effect_file::{EffectFile, UserEffect};
 use crate::fit::actuator::{fit_actuator, ActuatorOptions};
 use crate::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind};

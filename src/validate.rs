@@ -264,9 +264,9 @@ pub fn model_files(fits_dir: &Path) -> Result<Vec<PathBuf>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::effect::Effect;
     use crate::modelfile::{Param, ParamOwned};
     use crate::rig::RawRig;
-    use crate::effect::Effect;
 
     fn pump() -> ModelFile {
         let mut m = ModelFile::new(

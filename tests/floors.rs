@@ -77,7 +77,11 @@ fn upward(path: &Path, top: &str) -> Vec<String> {
                 continue;
             }
             if let Some(f) = floor(m).filter(|f| *f > own) {
-                out.push(format!("{}:{}: {top} (floor {own}) -> {m} (floor {f})", path.display(), n + 1));
+                out.push(format!(
+                    "{}:{}: {top} (floor {own}) -> {m} (floor {f})",
+                    path.display(),
+                    n + 1
+                ));
             }
         }
     }
@@ -92,17 +96,27 @@ fn no_import_runs_up_a_floor() {
     let mut bad = vec![];
     for p in &all {
         let rel = p.strip_prefix(&src).unwrap();
-        let first = rel.components().next().unwrap().as_os_str().to_string_lossy();
+        let first = rel
+            .components()
+            .next()
+            .unwrap()
+            .as_os_str()
+            .to_string_lossy();
         let top = first.trim_end_matches(".rs");
         bad.extend(upward(p, top));
     }
     assert!(all.len() > 100, "the walk found only {} files", all.len());
-    assert!(bad.is_empty(), "imports that run up a floor:\n{}", bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "imports that run up a floor:\n{}",
+        bad.join("\n")
+    );
 }
 
 #[test]
 fn every_library_module_has_a_floor() {
-    let lib = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).unwrap();
+    let lib =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).unwrap();
     let modules: Vec<&str> = lib
         .lines()
         .filter_map(|l| l.strip_prefix("pub mod "))
@@ -110,7 +124,10 @@ fn every_library_module_has_a_floor() {
         .collect();
     assert!(modules.len() > 10);
     for m in modules {
-        assert!(floor(m).is_some(), "module `{m}` has no floor in this test or in docs/ARCHITECTURE.md");
+        assert!(
+            floor(m).is_some(),
+            "module `{m}` has no floor in this test or in docs/ARCHITECTURE.md"
+        );
     }
 }
 
@@ -120,9 +137,16 @@ fn the_scanner_sees_an_upward_use() {
     let dir = std::env::temp_dir().join(format!("sysid-floors-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("x.rs");
-    std::fs::write(&p, "// crate::fit in a comment\nuse crate::fit::Start;\nuse crate::stats::rmse;\n").unwrap();
+    std::fs::write(
+        &p,
+        "// crate::fit in a comment\nuse crate::fit::Start;\nuse crate::stats::rmse;\n",
+    )
+    .unwrap();
     let found = upward(&p, "segment");
     std::fs::remove_dir_all(&dir).ok();
     assert_eq!(found.len(), 1, "{found:?}");
-    assert!(found[0].ends_with(":2: segment (floor 2) -> fit (floor 4)"), "{found:?}");
+    assert!(
+        found[0].ends_with(":2: segment (floor 2) -> fit (floor 4)"),
+        "{found:?}"
+    );
 }

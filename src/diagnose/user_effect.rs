@@ -1,11 +1,11 @@
 //! A user effect as a [`CustomEffect`]: fitted and diagnosed beside the catalogue by the
 //! joint fit of [`crate::diagnose::custom::fit_custom`].
 
-use crate::effect_file::formula::Formula;
-use crate::effect_file::UserEffect;
 use crate::dataset::Kind;
 use crate::diagnose::custom::{CustomEffect, CustomParam};
 use crate::diagnose::Evaluation;
+use crate::effect_file::formula::Formula;
+use crate::effect_file::UserEffect;
 
 impl CustomEffect for UserEffect {
     fn name(&self) -> &str {

@@ -2,9 +2,9 @@
 //! model file that records them ([`crate::effect_file::record`]) with metrics of model + terms.
 
 use super::user_effect::Sum;
-use crate::effect_file::{record, EffectFile, UserEffect};
 use crate::diagnose::custom::{fit_custom, param_table, CustomEffect};
 use crate::diagnose::{Evaluation, Part, Subject};
+use crate::effect_file::{record, EffectFile, UserEffect};
 use crate::modelfile::{Channels, Metrics, ModelFile, RegimeSummary};
 use crate::stats;
 use crate::{Error, Result};

@@ -88,20 +88,33 @@ impl Effect {
                     Effect::names_for(kind).join(", ")
                 )
             })?;
-            if !e.applies_to(kind) {
-                return Err(format!(
-                    "effect `{name}` does not apply to {} logs; {} effects are: {}",
-                    kind.name(),
-                    kind.name(),
-                    Effect::names_for(kind).join(", ")
-                ));
-            }
             if !out.contains(&e) {
                 out.push(e);
             }
         }
+        Effect::for_fit(kind, &out)
+    }
+
+    /// The effects of a fit of `kind`: sorted, each once. An effect whose row does not
+    /// list `kind` is an error that names it and lists the kind's effects.
+    pub fn for_fit(kind: Kind, effects: &[Effect]) -> Result<Vec<Effect>, String> {
+        if let Some(e) = effects.iter().find(|e| !e.applies_to(kind)) {
+            return Err(e.not_for(kind));
+        }
+        let mut out = effects.to_vec();
         out.sort();
+        out.dedup();
         Ok(out)
+    }
+
+    /// "effect `leak` does not apply to transient logs; transient effects are: ...".
+    pub fn not_for(self, kind: Kind) -> String {
+        format!(
+            "effect `{self}` does not apply to {} logs; {} effects are: {}",
+            kind.name(),
+            kind.name(),
+            Effect::names_for(kind).join(", ")
+        )
     }
 
     /// The names of the effects that apply to `kind`.

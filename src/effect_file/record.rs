@@ -5,8 +5,8 @@
 //! without user effects load as before.
 
 use super::formula::{Formula, Vars};
-use super::{EffectFile, UserEffect};
 use super::CustomParam;
+use super::{EffectFile, UserEffect};
 use crate::modelfile::ModelFile;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};

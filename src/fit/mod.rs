@@ -2,6 +2,7 @@
 //! Levenberg-Marquardt solver; the statistics every fit reports (covariance, standard
 //! errors, BIC, noise floors) are [`crate::stats`].
 
+pub mod fitter;
 pub mod linear;
 pub mod lm;
 pub mod nonlinear;

@@ -223,18 +223,10 @@ pub struct PumpPrediction {
 /// Errors: [`Error::Data`] when the logs hold no strokes, no tank pressure, or a pressure
 /// that never rises; [`Error::NoConvergence`] when the solver fails.
 pub fn fit_pump(logs: &[PumpLog], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
-    for e in &opts.effects {
-        if !e.applies_to(Kind::Pump) {
-            return Err(Error::Data(format!(
-                "effect `{e}` does not apply to pump logs; pump effects are: {}",
-                Effect::names_for(Kind::Pump).join(", ")
-            )));
-        }
-    }
-    let prepared = prepare::prepare(logs, rig)?;
+    Effect::for_fit(Kind::Pump, &opts.effects).map_err(Error::Data)?;
     let mut fit = match opts.model {
-        PumpModelKind::Boyle => boyle::fit(&prepared, rig, opts),
-        PumpModelKind::Stagewise => stagewise::fit(&prepared, rig, opts),
+        PumpModelKind::Boyle => super::fitter::run::<boyle::Boyle>(logs, rig, opts),
+        PumpModelKind::Stagewise => stagewise::fit(&prepare::prepare(logs, rig)?, rig, opts),
     }?;
     fit.excluded = logs.iter().flat_map(|l| l.excluded.clone()).collect();
     Ok(fit)

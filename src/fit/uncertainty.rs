@@ -205,7 +205,8 @@ pub fn pair_meaning(a: &str, b: &str, rho: f64) -> String {
 /// Physical bounds of a parameter (its effect's, else the base model's) and whether the
 /// value sits on one.
 fn bounds_of(mf: &ModelFile, name: &str) -> (f64, f64) {
-    mf.physical_bounds(name).unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
+    mf.physical_bounds(name)
+        .unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
 }
 
 fn at_bound(v: f64, se: f64, (lo, hi): (f64, f64)) -> bool {

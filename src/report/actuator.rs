@@ -3,10 +3,10 @@
 //! each log's `P_t0` and shows the equalisation drop a dead volume causes).
 
 use crate::dataset::Dataset;
+use crate::files::write_atomic;
 use crate::fit::actuator::predict_actuator;
 use crate::modelfile::ModelFile;
 use crate::report::band;
-use crate::files::write_atomic;
 use crate::report::figure::thin;
 use crate::report::{Figure, Series};
 use crate::units::{KPA, MM};

@@ -6,8 +6,8 @@
 //! can be moved or zipped whole.
 
 use crate::dataset::Kind;
-use crate::modelfile::{versions, ModelFile};
 use crate::files::write_atomic;
+use crate::modelfile::{versions, ModelFile};
 use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

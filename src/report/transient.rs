@@ -3,12 +3,12 @@
 //! (a plain periodogram, where a line resonance shows as a peak).
 
 use crate::dataset::Dataset;
+use crate::files::write_atomic;
 use crate::fit::transient::{predict_transient, spectrum, TransientPrediction};
 use crate::model::band::Band;
 use crate::modelfile::ModelFile;
 use crate::report::actuator::index_html;
 use crate::report::band;
-use crate::files::write_atomic;
 use crate::report::figure::thin;
 use crate::report::{Figure, Series};
 use crate::units::{KPA, MS};

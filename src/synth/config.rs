@@ -246,12 +246,7 @@ impl SynthConfig {
         for (kind, m) in &self.kind_effects {
             for (e, v) in m {
                 if !e.applies_to(*kind) {
-                    return err(format!(
-                        "effect `{e}` does not apply to {} logs; {} effects are: {}",
-                        kind.name(),
-                        kind.name(),
-                        Effect::names_for(*kind).join(", ")
-                    ));
+                    return err(e.not_for(*kind));
                 }
                 check_values(*e, *kind, v)?;
             }

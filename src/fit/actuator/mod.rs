@@ -8,18 +8,19 @@
 //! edge on and the tank pressure over the whole log, each divided by its noise floor
 //! estimated from the data (section 7).
 
+mod fitter;
 mod output;
 pub use crate::fit::start::start_values;
+pub use fitter::Actuator;
 pub(crate) use output::{data_refs, summary};
 pub use output::{force_noise_floor, predict_actuator};
-use output::{metrics, prediction};
 
-use super::{FitResult, Problem, SolveOptions};
+use super::{FitResult, Problem};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::model::actuator::ActuatorModel;
 use crate::model::offset::SensorOffset;
 use crate::model::{Effect, ParamSpec};
-use crate::modelfile::{Covariance, ModelFile, ParamOwned};
+use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::segment::motion::{self, Motion};
 use crate::segment::valve::{valve_edge, ValveEdge};
@@ -217,7 +218,9 @@ impl Layout {
     }
 }
 
-struct ActuatorProblem<'a> {
+/// The actuator's least-squares problem: the force from each valve edge on and the
+/// tank pressure, each over its noise floor, against the model of the solver's `x`.
+pub struct ActuatorProblem<'a> {
     logs: &'a [Prepared<'a>],
     layout: Layout,
     p0: f64,
@@ -289,169 +292,13 @@ pub fn pressure_regime(p_t0_gauge: f64) -> String {
     format!("P_t0 {:.0} kPa", (p_t0_gauge / KPA / 10.0).round() * 10.0)
 }
 
-/// Fit the quasi-static actuator to `logs` on `rig`.
+/// Fit the quasi-static actuator to `logs` on `rig` ([`fitter::run`] with [`Actuator`]).
 pub fn fit_actuator(
     logs: &[ActuatorLog],
     rig: &Rig,
     opts: &ActuatorOptions,
 ) -> Result<ActuatorFit> {
-    let mut effects = opts.effects.clone();
-    effects.sort();
-    effects.dedup();
-    if let Some(e) = effects.iter().find(|e| !e.applies_to(Kind::Actuator)) {
-        return Err(Error::Data(format!(
-            "effect `{e}` does not apply to actuator logs; they take: {}",
-            Effect::names_for(Kind::Actuator).join(", ")
-        )));
-    }
-    let prepared = prepare(logs)?;
-    let layout = Layout {
-        effects: effects.clone(),
-        n_logs: prepared.len(),
-    };
-    let x0 = start_vector(&layout, &prepared, rig, opts);
-    let sigma_f = stats::pooled_noise_floor(prepared.iter().map(|p| &p.log.force[p.edge.index..]));
-    let sigma_p = stats::pooled_noise_floor(prepared.iter().map(|p| p.log.p_tank.as_slice()));
-    if !(sigma_f > 0.0 && sigma_p > 0.0) {
-        return Err(Error::Data("cannot estimate the noise floors of force and tank pressure (constant or too short logs)".into()));
-    }
-    let problem = ActuatorProblem {
-        logs: &prepared,
-        layout,
-        p0: rig.p0,
-        sigma_f,
-        sigma_p,
-    };
-    let solve_opts = SolveOptions {
-        loss: opts.loss,
-        solver: opts.solver,
-        ..SolveOptions::default()
-    };
-    let result = super::solve(&problem, &x0, &solve_opts)?;
-    let x = &result.params;
-    let k = problem.layout.n_model();
-    let sims = problem
-        .simulate(x)
-        .ok_or_else(|| Error::NoConvergence("the optimum is outside the model's domain".into()))?;
-    let p_t0_gauge: Vec<f64> = x[k..].iter().map(|g| g * KPA).collect();
-    let model = problem
-        .layout
-        .model(x, rig.p0)
-        .expect("checked above")
-        .at_pressure(p_t0_gauge.iter().sum::<f64>() / p_t0_gauge.len() as f64);
-    let predictions: Vec<ActuatorPrediction> = prepared
-        .iter()
-        .zip(sims)
-        .zip(&p_t0_gauge)
-        .map(|((p, (force, pressure)), &g)| prediction(p.log, p.edge.index, g, force, pressure))
-        .collect();
-
-    // the model file
-    let mut mf = ModelFile::new(
-        Kind::Actuator,
-        "quasi-static",
-        effects.clone(),
-        rig.raw.clone(),
-    );
-    mf.parent = opts.start.as_ref().and_then(|s| s.parent.clone());
-    mf.excluded = prepared
-        .iter()
-        .flat_map(|p| p.log.excluded.clone())
-        .collect();
-    record_parameters(&mut mf, &problem.layout, &result, &prepared);
-    mf.metrics = metrics(&predictions, sigma_f, sigma_p, problem.n_params(), &result);
-    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
-        problem.layout.model(x, rig.p0)?;
-        Some(problem.layout.to_file(x).iter().map(|f| f.2).collect())
-    };
-    let robust = opts.loss != crate::fit::Loss::Squares;
-    super::uncertainty::attach(
-        &mut mf,
-        &problem,
-        &result,
-        &file_values,
-        opts.intervals,
-        robust,
-    );
-    mf.data = data_refs(logs.iter().map(|l| (l.path.clone(), l.t.len())))?;
-    Ok(ActuatorFit {
-        model,
-        result,
-        p_t0_gauge,
-        predictions,
-        model_file: mf,
-    })
-}
-
-/// The solver start: `V_t` and `bore` from the parent or the rig, each effect's parameters
-/// from the parent or at their rows' start (the baseline), each log's `P_t0` from the
-/// parent or its readings before the edge.
-fn start_vector(
-    layout: &Layout,
-    prepared: &[Prepared<'_>],
-    rig: &Rig,
-    opts: &ActuatorOptions,
-) -> Vec<f64> {
-    let parent = opts.start.as_ref().map(|s| &s.parameters);
-    let start = |name: &str| parent.and_then(|s| s.get(name).copied());
-    let mut x0 = vec![
-        start("V_t").unwrap_or(rig.tank_volume / ML),
-        start("bore").unwrap_or(rig.actuator_bore / MM),
-    ];
-    x0.extend(layout.specs().map(|s| {
-        s.solver_start(start(s.name))
-            .expect("actuator parameters start at their baseline")
-    }));
-    x0.extend(prepared.iter().map(|p| {
-        parent
-            .and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "P_t0").copied())
-            .unwrap_or(p.p_start / KPA)
-    }));
-    x0
-}
-
-/// The model file's parameters (file units, with their standard errors), their
-/// covariance, and each log's `P_t0` (kPa gauge), from the solver's `result`.
-fn record_parameters(
-    mf: &mut ModelFile,
-    layout: &Layout,
-    result: &FitResult,
-    prepared: &[Prepared<'_>],
-) {
-    let x = &result.params;
-    let k = layout.n_model();
-    let file = layout.to_file(x);
-    for (j, (name, unit, v, dv)) in file.iter().enumerate() {
-        let se = result.stderr[j] * dv.abs();
-        mf.parameters.insert(
-            name.to_string(),
-            ParamOwned {
-                value: *v,
-                stderr: se,
-                unit: unit.to_string(),
-            },
-        );
-    }
-    mf.covariance = Covariance {
-        names: file.iter().map(|f| f.0.to_string()).collect(),
-        matrix: (0..k)
-            .map(|i| {
-                (0..k)
-                    .map(|j| result.covariance[i][j] * file[i].3 * file[j].3)
-                    .collect()
-            })
-            .collect(),
-    };
-    for (i, p) in prepared.iter().enumerate() {
-        mf.nuisance.insert(
-            format!("{}:P_t0", p.log.path.display()),
-            ParamOwned {
-                value: x[k + i],
-                stderr: result.stderr[k + i],
-                unit: "kPa".into(),
-            },
-        );
-    }
+    super::fitter::run::<Actuator>(logs, rig, opts)
 }
 
 #[cfg(test)]

@@ -12,20 +12,22 @@
 //! as the rate `1/tau` in 1/s, the sensor offsets `F_off` N and `P_off` kPa), then one
 //! initial tank pressure (kPa gauge) per log.
 
-use super::prepare::{noise_floors, stroke_infos, Prepared};
-use super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind, PumpPrediction};
+use super::prepare::{stroke_infos, Prepared};
+use super::{PumpFitOptions, PumpPrediction};
 use crate::fit::{self, Problem};
 use crate::model::offset::SensorOffset;
 use crate::model::pump::BoyleParams;
-use crate::modelfile::{Metrics, ModelFile};
+use crate::modelfile::ModelFile;
 use crate::rig::Rig;
-use crate::stats;
 use crate::units::KPA;
-use crate::{Error, Result};
+use crate::Result;
 
+pub use fitter::Boyle;
 pub use layout::BoyleLayout;
 
-struct BoyleProblem<'a> {
+/// The Boyle-law pump's least-squares problem: every log simulated from its first tank
+/// pressure, force and tank pressure over their effective noise floors ([`weights`]).
+pub struct BoyleProblem<'a> {
     logs: &'a [Prepared],
     layout: BoyleLayout,
     /// every reading's inverse noise floor ([`weights`])
@@ -132,102 +134,6 @@ impl Problem for BoyleProblem<'_> {
     }
 }
 
-/// Fit the Boyle model.
-pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
-    let (sigma_f, sigma_p) = noise_floors(prepared);
-    let mut effects = opts.effects.clone();
-    effects.sort();
-    effects.dedup();
-    let layout = BoyleLayout::new(effects.clone(), prepared.len(), rig);
-    let p_t0: Vec<f64> = prepared.iter().map(|p| p.p_t0).collect();
-    let x0 = layout.start(rig, opts.start.as_ref().map(|s| &s.parameters), &p_t0);
-    let sigma_d = weights::extension_noise_floor(prepared);
-    let (problem, res) =
-        weights::solve_reweighted(prepared, &layout, x0, (sigma_f, sigma_p, sigma_d), opts)?;
-    let x = &res.params;
-    let params = layout.params(x).ok_or_else(|| {
-        Error::NoConvergence("the solver ended outside the model's domain".into())
-    })?;
-
-    // parameters and covariance in file units
-    let k = layout.n_model();
-    let (values, g) = layout.file_values(x);
-    let cov = file_covariance(&res.covariance, &g, k);
-    let parameters: Vec<FittedParam> = values
-        .iter()
-        .enumerate()
-        .map(|(i, (name, unit, v))| FittedParam {
-            name: (*name).into(),
-            unit: (*unit).into(),
-            value: *v,
-            stderr: cov[i][i].max(0.0).sqrt(),
-        })
-        .collect();
-    let nuisance: Vec<FittedParam> = prepared
-        .iter()
-        .enumerate()
-        .map(|(j, p)| FittedParam {
-            name: format!("{}:P_t0", p.path.display()),
-            unit: "kPa".into(),
-            value: x[k + j],
-            stderr: res.stderr[k + j],
-        })
-        .collect();
-    let p_t0_fit: Vec<f64> = (0..prepared.len()).map(|j| x[k + j] * KPA).collect();
-    let preds = predictions(&params, layout.offset(x), prepared, &p_t0_fit);
-    let (regimes, files, rmse_f, rmse_p) = summarise(prepared, &preds);
-    let n_samples = res.residuals.len();
-    let metrics = Metrics {
-        rmse: crate::modelfile::Channels {
-            force_n: rmse_f,
-            pressure_kpa: Some(rmse_p / KPA),
-        },
-        noise_floor: crate::modelfile::Channels {
-            force_n: sigma_f,
-            pressure_kpa: Some(sigma_p / KPA),
-        },
-        bic: stats::bic(res.chi2, layout.n_params(), n_samples),
-        chi2: res.chi2,
-        n_samples,
-        n_params: layout.n_params(),
-        regimes,
-        files,
-        solver: format!("{} after {} evaluations", res.termination, res.evaluations),
-    };
-    let mut fit = PumpFit {
-        model: PumpModelKind::Boyle,
-        effects,
-        parameters,
-        nuisance,
-        covariance: cov,
-        metrics,
-        strokes: preds.into_iter().flat_map(|p| p.strokes).collect(),
-        solver: Some(res),
-        files: prepared
-            .iter()
-            .map(|p| (p.path.clone(), p.t.len()))
-            .collect(),
-        rig: rig.clone(),
-        parent: opts.start.as_ref().and_then(|s| s.parent.clone()),
-        d_min: prepared
-            .iter()
-            .flat_map(|p| p.d.iter().copied())
-            .fold(f64::INFINITY, f64::min),
-        excluded: vec![],
-        uncertainty: None,
-    };
-    let mut mf = fit.to_model_file_unhashed();
-    let file_values = |x: &[f64]| -> Option<Vec<f64>> {
-        layout.params(x)?;
-        Some(layout.file_values(x).0.iter().map(|v| v.2).collect())
-    };
-    let robust = opts.loss != fit::Loss::Squares;
-    let res = fit.solver.as_ref().expect("set above");
-    fit::uncertainty::attach(&mut mf, &problem, res, &file_values, opts.intervals, robust);
-    fit.uncertainty = mf.uncertainty;
-    Ok(fit)
-}
-
 /// The covariance of the file values, `G C G^T` over the first `k` (model) solver
 /// variables, `G = d file / d x` ([`BoyleLayout::file_values`]).
 fn file_covariance(covariance: &[Vec<f64>], g: &[Vec<f64>], k: usize) -> Vec<Vec<f64>> {
@@ -322,6 +228,7 @@ pub fn predict(
     Ok(predictions(&params, offset, prepared, &p_t0))
 }
 
+mod fitter;
 mod layout;
 mod sensitivity;
 mod weights;

@@ -14,15 +14,17 @@
 //! less the offset (`F_ref - F_off`) for a plateau one, so that `y` still settles to
 //! `1 / k3 ~ 1` (PHYSICS.md section 6).
 
+mod fitter;
 mod held;
 mod output;
 mod sensitivity;
 mod start;
+pub use fitter::Transient;
 use output::model_file;
 pub use output::predict_transient;
 pub use start::spectrum;
 
-use super::{FitResult, Problem, SolveOptions};
+use super::{FitResult, Problem};
 use crate::dataset::{Kind, TransientLog};
 use crate::model::actuator::ActuatorModel;
 use crate::model::transient::{TransientModel, P_REF};
@@ -276,7 +278,9 @@ pub(crate) fn simulate(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64)
         .collect()
 }
 
-struct TransientProblem<'a> {
+/// The transient's least-squares problem: every force sample over the force noise
+/// floor, against the ODE's response of the solver's `x`.
+pub struct TransientProblem<'a> {
     logs: &'a [Prepared<'a>],
     layout: Layout,
     sigma: f64,
@@ -318,96 +322,13 @@ impl Problem for TransientProblem<'_> {
     }
 }
 
-/// Fit the transient ODE to `logs` on `rig`.
+/// Fit the transient ODE to `logs` on `rig` ([`fitter::run`] with [`Transient`]).
 pub fn fit_transient(
     logs: &[TransientLog],
     rig: &Rig,
     opts: &TransientOptions,
 ) -> Result<TransientFit> {
-    let mut effects = opts.effects.clone();
-    effects.sort();
-    effects.dedup();
-    if let Some(e) = effects.iter().find(|e| !e.applies_to(Kind::Transient)) {
-        return Err(Error::Data(format!(
-            "effect `{e}` does not apply to transient logs; they take: {}",
-            Effect::names_for(Kind::Transient).join(", ")
-        )));
-    }
-    let prepared = prepare(logs, opts, effects.contains(&Effect::PressureDependence))?;
-    let sigma = stats::pooled_noise_floor(prepared.iter().map(|p| p.log.force.as_slice()));
-    if sigma.is_nan() || sigma <= 0.0 {
-        return Err(Error::Data(
-            "cannot estimate the force noise floor of the transient logs".into(),
-        ));
-    }
-    let mut x0 = start::start(&prepared, &effects, opts, sigma)?;
-    let layout = Layout {
-        effects: effects.clone(),
-    };
-    let hold_edges = effects.contains(&Effect::ValveDelay);
-    if hold_edges {
-        let k = layout.n_model();
-        x0[k..].iter_mut().for_each(|s| *s = 0.0);
-    }
-    let problem = TransientProblem {
-        logs: &prepared,
-        layout,
-        sigma,
-        hold_edges,
-    };
-    let solve_opts = SolveOptions {
-        loss: opts.loss,
-        solver: opts.solver,
-        ..SolveOptions::default()
-    };
-    let mut result = super::solve(&problem, &x0, &solve_opts)?;
-    if let Some(x1) = start::second_start(&prepared, &effects, opts, sigma, &x0, hold_edges)? {
-        if let Ok(r) = super::solve(&problem, &x1, &solve_opts) {
-            if r.chi2 < result.chi2 {
-                result = r;
-            }
-        }
-    }
-    held::conditional_covariance(&problem, &mut result, &prepared);
-    let x = result.params.clone();
-    let model = problem
-        .layout
-        .model(&x)
-        .ok_or_else(|| Error::NoConvergence("the optimum is outside the model's domain".into()))?;
-    let k = problem.layout.n_model();
-    let predictions: Vec<TransientPrediction> = prepared
-        .iter()
-        .enumerate()
-        .map(|(i, p)| prediction(&model, p, x[k + i], problem.layout.offset(&x)))
-        .collect();
-    let mut model_file = model_file(
-        &model,
-        &result,
-        &prepared,
-        &predictions,
-        rig,
-        opts,
-        sigma,
-        problem.n_params(),
-    )?;
-    let file_values = |x: &[f64]| problem.layout.file_values(x);
-    let robust = opts.loss != crate::fit::Loss::Squares;
-    super::uncertainty::attach(
-        &mut model_file,
-        &problem,
-        &result,
-        &file_values,
-        opts.intervals,
-        robust,
-    );
-    held::widen_for_held_instants(&mut model_file, &prepared, hold_edges);
-    held::widen_for_the_plateau(&mut model_file, &prepared, sigma);
-    Ok(TransientFit {
-        model,
-        result,
-        predictions,
-        model_file,
-    })
+    super::fitter::run::<Transient>(logs, rig, opts)
 }
 
 fn prediction(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64) -> TransientPrediction {

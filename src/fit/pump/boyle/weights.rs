@@ -121,15 +121,14 @@ const REWEIGHTS: usize = 2;
 /// effective-variance weights (module docs; `floors` = force N, pressure Pa, extension m)
 /// from the optimum and solve again from it, until the weights move by less than 1 %
 /// (where the noise in `d` is negligible, at once) or after [`REWEIGHTS`] more solves.
-/// Returns the last problem (its weights fixed, for the intervals) and its fit, with the
-/// evaluations of every solve.
-pub(super) fn solve_reweighted<'a>(
-    prepared: &'a [Prepared],
-    layout: &BoyleLayout,
+/// `problem` is left with the last weights (fixed, for the intervals); the fit counts
+/// the evaluations of every solve.
+pub(super) fn solve_reweighted(
+    problem: &mut BoyleProblem<'_>,
     x0: Vec<f64>,
     floors: (f64, f64, f64),
     opts: &PumpFitOptions,
-) -> Result<(BoyleProblem<'a>, fit::FitResult)> {
+) -> Result<fit::FitResult> {
     let solve_opts = SolveOptions {
         tol: 1e-8,
         patience: 100,
@@ -137,24 +136,21 @@ pub(super) fn solve_reweighted<'a>(
         loss: opts.loss,
         solver: opts.solver,
     };
-    let mut problem = BoyleProblem {
-        logs: prepared,
-        layout: layout.clone(),
-        inv_sigma: uniform(prepared, floors.0, floors.1),
-    };
-    let mut res = fit::solve(&problem, &x0, &solve_opts)?;
+    let (prepared, layout) = (problem.logs, problem.layout.clone());
+    problem.inv_sigma = uniform(prepared, floors.0, floors.1);
+    let mut res = fit::solve(&*problem, &x0, &solve_opts)?;
     let mut evaluations = res.evaluations;
     for _ in 0..REWEIGHTS {
-        let Some(w) = effective(prepared, layout, &res.params, floors) else {
+        let Some(w) = effective(prepared, &layout, &res.params, floors) else {
             break;
         };
         if change(&problem.inv_sigma, &w) < 0.01 {
             break;
         }
         problem.inv_sigma = w;
-        res = fit::solve(&problem, &res.params, &solve_opts)?;
+        res = fit::solve(&*problem, &res.params, &solve_opts)?;
         evaluations += res.evaluations;
     }
     res.evaluations = evaluations;
-    Ok((problem, res))
+    Ok(res)
 }

@@ -1,0 +1,232 @@
+//! The actuator's phases of the one fitter shape ([`crate::fit::fitter`]): the logs
+//! prepared at their valve edges with the noise floors of force and tank pressure, the
+//! layout `[V_t, bore, effects.., P_t0 per log]`, the start from the parent or the rig,
+//! and the model file with each log's `P_t0` as a nuisance parameter.
+
+use super::output::{data_refs, metrics, prediction};
+use super::{
+    prepare, ActuatorFit, ActuatorOptions, ActuatorPrediction, ActuatorProblem, Layout, Prepared,
+};
+use crate::dataset::{ActuatorLog, Kind};
+use crate::fit::fitter::{FitOptions, Fitter};
+use crate::fit::{FitResult, IntervalMethod, Loss, Problem, Solver, Start};
+use crate::model::Effect;
+use crate::modelfile::{Covariance, ModelFile, ParamOwned};
+use crate::rig::Rig;
+use crate::stats;
+use crate::units::{KPA, ML, MM};
+use crate::{Error, Result};
+
+/// The quasi-static actuator (PHYSICS.md section 4) as a [`Fitter`].
+pub struct Actuator;
+
+/// The actuator logs prepared, with the pooled noise floors `sigma_F` (N, from the edge
+/// on) and `sigma_P` (Pa).
+pub struct PreparedLogs<'l> {
+    logs: Vec<Prepared<'l>>,
+    sigma_f: f64,
+    sigma_p: f64,
+}
+
+impl FitOptions for ActuatorOptions {
+    fn effects(&self) -> &[Effect] {
+        &self.effects
+    }
+    fn start(&self) -> Option<&Start> {
+        self.start.as_ref()
+    }
+    fn loss(&self) -> Loss {
+        self.loss
+    }
+    fn solver(&self) -> Solver {
+        self.solver
+    }
+    fn intervals(&self) -> IntervalMethod {
+        self.intervals
+    }
+}
+
+impl Fitter for Actuator {
+    const KIND: Kind = Kind::Actuator;
+    type Log = ActuatorLog;
+    type Options = ActuatorOptions;
+    type Prepared<'l> = PreparedLogs<'l>;
+    type Problem<'p> = ActuatorProblem<'p>;
+    type Fit = ActuatorFit;
+
+    fn prepare<'l>(
+        logs: &'l [ActuatorLog],
+        _rig: &Rig,
+        _opts: &ActuatorOptions,
+        _effects: &[Effect],
+    ) -> Result<PreparedLogs<'l>> {
+        let logs = prepare(logs)?;
+        let sigma_f = stats::pooled_noise_floor(logs.iter().map(|p| &p.log.force[p.edge.index..]));
+        let sigma_p = stats::pooled_noise_floor(logs.iter().map(|p| p.log.p_tank.as_slice()));
+        if !(sigma_f > 0.0 && sigma_p > 0.0) {
+            return Err(Error::Data("cannot estimate the noise floors of force and tank pressure (constant or too short logs)".into()));
+        }
+        Ok(PreparedLogs {
+            logs,
+            sigma_f,
+            sigma_p,
+        })
+    }
+
+    fn problem<'p>(
+        prepared: &'p PreparedLogs<'_>,
+        rig: &Rig,
+        effects: &[Effect],
+    ) -> ActuatorProblem<'p> {
+        ActuatorProblem {
+            logs: &prepared.logs,
+            layout: Layout {
+                effects: effects.to_vec(),
+                n_logs: prepared.logs.len(),
+            },
+            p0: rig.p0,
+            sigma_f: prepared.sigma_f,
+            sigma_p: prepared.sigma_p,
+        }
+    }
+
+    /// `V_t` and `bore` from the parent or the rig, each effect's parameters from the
+    /// parent or at their rows' start (the baseline), each log's `P_t0` from the parent
+    /// or its readings before the edge.
+    fn start(
+        prepared: &PreparedLogs<'_>,
+        problem: &ActuatorProblem<'_>,
+        rig: &Rig,
+        opts: &ActuatorOptions,
+    ) -> Result<Vec<f64>> {
+        let parent = opts.start.as_ref().map(|s| &s.parameters);
+        let start = |name: &str| parent.and_then(|s| s.get(name).copied());
+        let mut x0 = vec![
+            start("V_t").unwrap_or(rig.tank_volume / ML),
+            start("bore").unwrap_or(rig.actuator_bore / MM),
+        ];
+        x0.extend(problem.layout.specs().map(|s| {
+            s.solver_start(start(s.name))
+                .expect("actuator parameters start at their baseline")
+        }));
+        x0.extend(prepared.logs.iter().map(|p| {
+            parent
+                .and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "P_t0").copied())
+                .unwrap_or(p.p_start / KPA)
+        }));
+        Ok(x0)
+    }
+
+    fn file_values(problem: &ActuatorProblem<'_>, rig: &Rig, x: &[f64]) -> Option<Vec<f64>> {
+        problem.layout.model(x, rig.p0)?;
+        Some(problem.layout.to_file(x).iter().map(|f| f.2).collect())
+    }
+
+    fn to_fit(
+        prepared: &PreparedLogs<'_>,
+        problem: &ActuatorProblem<'_>,
+        result: FitResult,
+        rig: &Rig,
+        opts: &ActuatorOptions,
+    ) -> Result<ActuatorFit> {
+        let x = &result.params;
+        let k = problem.layout.n_model();
+        let sims = problem.simulate(x).ok_or_else(|| {
+            Error::NoConvergence("the optimum is outside the model's domain".into())
+        })?;
+        let p_t0_gauge: Vec<f64> = x[k..].iter().map(|g| g * KPA).collect();
+        let model = problem
+            .layout
+            .model(x, rig.p0)
+            .expect("checked above")
+            .at_pressure(p_t0_gauge.iter().sum::<f64>() / p_t0_gauge.len() as f64);
+        let predictions: Vec<ActuatorPrediction> = prepared
+            .logs
+            .iter()
+            .zip(sims)
+            .zip(&p_t0_gauge)
+            .map(|((p, (force, pressure)), &g)| prediction(p.log, p.edge.index, g, force, pressure))
+            .collect();
+        let mut mf = ModelFile::new(
+            Kind::Actuator,
+            "quasi-static",
+            problem.layout.effects.clone(),
+            rig.raw.clone(),
+        );
+        mf.parent = opts.start.as_ref().and_then(|s| s.parent.clone());
+        mf.excluded = prepared
+            .logs
+            .iter()
+            .flat_map(|p| p.log.excluded.clone())
+            .collect();
+        record_parameters(&mut mf, &problem.layout, &result, &prepared.logs);
+        mf.metrics = metrics(
+            &predictions,
+            prepared.sigma_f,
+            prepared.sigma_p,
+            problem.n_params(),
+            &result,
+        );
+        mf.data = data_refs(
+            prepared
+                .logs
+                .iter()
+                .map(|p| (p.log.path.clone(), p.log.t.len())),
+        )?;
+        Ok(ActuatorFit {
+            model,
+            result,
+            p_t0_gauge,
+            predictions,
+            model_file: mf,
+        })
+    }
+
+    fn with_model_file(fit: &mut ActuatorFit, attach: &mut dyn FnMut(&mut ModelFile)) {
+        attach(&mut fit.model_file)
+    }
+}
+
+/// The model file's parameters (file units, with their standard errors), their
+/// covariance, and each log's `P_t0` (kPa gauge), from the solver's `result`.
+fn record_parameters(
+    mf: &mut ModelFile,
+    layout: &Layout,
+    result: &FitResult,
+    prepared: &[Prepared<'_>],
+) {
+    let x = &result.params;
+    let k = layout.n_model();
+    let file = layout.to_file(x);
+    for (j, (name, unit, v, dv)) in file.iter().enumerate() {
+        let se = result.stderr[j] * dv.abs();
+        mf.parameters.insert(
+            name.to_string(),
+            ParamOwned {
+                value: *v,
+                stderr: se,
+                unit: unit.to_string(),
+            },
+        );
+    }
+    mf.covariance = Covariance {
+        names: file.iter().map(|f| f.0.to_string()).collect(),
+        matrix: (0..k)
+            .map(|i| {
+                (0..k)
+                    .map(|j| result.covariance[i][j] * file[i].3 * file[j].3)
+                    .collect()
+            })
+            .collect(),
+    };
+    for (i, p) in prepared.iter().enumerate() {
+        mf.nuisance.insert(
+            format!("{}:P_t0", p.log.path.display()),
+            ParamOwned {
+                value: x[k + i],
+                stderr: result.stderr[k + i],
+                unit: "kPa".into(),
+            },
+        );
+    }
+}

@@ -1,0 +1,159 @@
+//! The one shape of every kind's nonlinear fit. Each fit minimises the weighted sum of
+//! squares of PHYSICS.md section 7, `chi^2(x) = sum_i ((y_i - f_i(x)) / sigma_i)^2`
+//! (or a robust loss of the same residuals), over the model's parameters, its effects'
+//! and one nuisance parameter per log, in the same phases:
+//!
+//! 1. [`Fitter::prepare`] the logs once: valve edges, motion, strokes, the noise floors
+//!    `sigma` of each channel, the normalisation;
+//! 2. [`Fitter::problem`]: lay out the parameters of the model and its effects (each
+//!    effect's rows: units, bounds, scales, transforms) over the prepared logs, as a
+//!    [`Problem`] with its residuals `r_i(x) = (f_i(x) - y_i) / sigma_i` and
+//!    sensitivities `dr_i/dx`;
+//! 3. [`Fitter::start`] from the parent's values ([`super::Start`]), else the rig's
+//!    nominal values and the effects' baselines;
+//! 4. [`Fitter::solve`] (Levenberg-Marquardt, [`super::solve`], unless the kind reweighs
+//!    or restarts);
+//! 5. [`Fitter::to_fit`]: the parameters in file units, the metrics and the model file,
+//!    the parent recorded; then [`run`] attaches the 95 % intervals
+//!    ([`super::uncertainty::attach`]) through [`Fitter::file_values`].
+//!
+//! The pump (Boyle's law), the actuator and the transient implement it
+//! (`fit::pump::boyle::Boyle`, `fit::actuator::Actuator`, `fit::transient::Transient`);
+//! the paper's stage-wise pump polynomials are linear and solved in closed form.
+
+use super::{FitResult, IntervalMethod, Loss, Problem, SolveOptions, Solver, Start};
+use crate::dataset::Kind;
+use crate::effect::Effect;
+use crate::modelfile::ModelFile;
+use crate::rig::Rig;
+use crate::{Error, Result};
+
+/// What every kind's options hold: the effects, the start, the loss, the solver and the
+/// intervals.
+pub trait FitOptions {
+    /// the catalogue effects beyond the baseline
+    fn effects(&self) -> &[Effect];
+    /// the parent's values to start from, and its path
+    fn start(&self) -> Option<&Start>;
+    /// the loss minimised
+    fn loss(&self) -> Loss;
+    /// the least-squares solver
+    fn solver(&self) -> Solver;
+    /// how the 95 % intervals are found
+    fn intervals(&self) -> IntervalMethod;
+    /// The solver's options: the defaults with this loss and solver.
+    fn solve_options(&self) -> SolveOptions {
+        SolveOptions {
+            loss: self.loss(),
+            solver: self.solver(),
+            ..SolveOptions::default()
+        }
+    }
+}
+
+/// One kind's fitter, in the phases of the module documentation.
+pub trait Fitter {
+    /// the kind of test it fits
+    const KIND: Kind;
+    /// the kind's logs, in SI units
+    type Log;
+    /// what it takes: the common [`FitOptions`] and the kind's own
+    type Options: FitOptions;
+    /// the logs made ready once
+    type Prepared<'l>
+    where
+        Self::Log: 'l;
+    /// the solver's problem over the prepared logs
+    type Problem<'p>: Problem
+    where
+        Self: 'p;
+    /// what the fit returns, its model file among it
+    type Fit;
+
+    /// Prepare `logs` on `rig` for a fit with `effects` (checked, sorted, each once).
+    fn prepare<'l>(
+        logs: &'l [Self::Log],
+        rig: &Rig,
+        opts: &Self::Options,
+        effects: &[Effect],
+    ) -> Result<Self::Prepared<'l>>;
+
+    /// The parameter layout of `effects` over the prepared logs, as the solver's problem.
+    fn problem<'p>(
+        prepared: &'p Self::Prepared<'_>,
+        rig: &Rig,
+        effects: &[Effect],
+    ) -> Self::Problem<'p>;
+
+    /// The solver's start: the parent's values where `opts` has a start, else nominal.
+    fn start(
+        prepared: &Self::Prepared<'_>,
+        problem: &Self::Problem<'_>,
+        rig: &Rig,
+        opts: &Self::Options,
+    ) -> Result<Vec<f64>>;
+
+    /// Solve from `x0`; `problem` may change on the way (the pump's weights), and is
+    /// the one the intervals are computed on.
+    fn solve(
+        _prepared: &Self::Prepared<'_>,
+        problem: &mut Self::Problem<'_>,
+        x0: Vec<f64>,
+        opts: &Self::Options,
+    ) -> Result<FitResult> {
+        super::solve(&*problem, &x0, &opts.solve_options())
+    }
+
+    /// The parameters as the model file records them (the covariance's order) at the
+    /// solver's `x`; None outside the model's domain.
+    fn file_values(problem: &Self::Problem<'_>, rig: &Rig, x: &[f64]) -> Option<Vec<f64>>;
+
+    /// The fit at the optimum `result`: its parameters in file units, metrics and model
+    /// file (the parent recorded), without intervals yet.
+    fn to_fit(
+        prepared: &Self::Prepared<'_>,
+        problem: &Self::Problem<'_>,
+        result: FitResult,
+        rig: &Rig,
+        opts: &Self::Options,
+    ) -> Result<Self::Fit>;
+
+    /// Give the fit's model file to `attach`, which fills its uncertainty section.
+    fn with_model_file(fit: &mut Self::Fit, attach: &mut dyn FnMut(&mut ModelFile));
+
+    /// What the kind does after the intervals (the transient widens some); nothing by
+    /// default.
+    fn after_intervals(
+        _fit: &mut Self::Fit,
+        _prepared: &Self::Prepared<'_>,
+        _problem: &Self::Problem<'_>,
+    ) {
+    }
+}
+
+/// Fit `logs` on `rig` with `F`, phase by phase (module documentation).
+///
+/// Errors: [`Error::Data`] for an effect of another kind or logs the kind cannot use;
+/// [`Error::NoConvergence`] when the solver fails.
+pub fn run<F: Fitter>(logs: &[F::Log], rig: &Rig, opts: &F::Options) -> Result<F::Fit> {
+    let effects = Effect::for_fit(F::KIND, opts.effects()).map_err(Error::Data)?;
+    let prepared = F::prepare(logs, rig, opts, &effects)?;
+    let mut problem = F::problem(&prepared, rig, &effects);
+    let x0 = F::start(&prepared, &problem, rig, opts)?;
+    let result = F::solve(&prepared, &mut problem, x0, opts)?;
+    let mut fit = F::to_fit(&prepared, &problem, result.clone(), rig, opts)?;
+    let file_values = |x: &[f64]| F::file_values(&problem, rig, x);
+    let robust = opts.loss() != Loss::Squares;
+    F::with_model_file(&mut fit, &mut |mf| {
+        super::uncertainty::attach(
+            mf,
+            &problem,
+            &result,
+            &file_values,
+            opts.intervals(),
+            robust,
+        )
+    });
+    F::after_intervals(&mut fit, &prepared, &problem);
+    Ok(fit)
+}

@@ -1,0 +1,205 @@
+//! The Boyle-law pump's phases of the one fitter shape ([`crate::fit::fitter`]): the logs
+//! segmented into strokes with the noise floors of force, tank pressure and extension,
+//! the layout of [`BoyleLayout`], the start from the parent or the rig, the solve
+//! reweighted for the noise in `d` ([`weights`]), and the pump fit with its model file.
+
+use super::super::prepare::{noise_floors, prepare, Prepared};
+use super::super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind};
+use super::{file_covariance, predictions, weights, BoyleLayout, BoyleProblem};
+use crate::dataset::{Kind, PumpLog};
+use crate::fit::fitter::{FitOptions, Fitter};
+use crate::fit::{FitResult, IntervalMethod, Loss, Solver, Start};
+use crate::model::Effect;
+use crate::modelfile::{Channels, Metrics, ModelFile};
+use crate::rig::Rig;
+use crate::stats;
+use crate::units::KPA;
+use crate::{Error, Result};
+
+/// The Boyle-law pump (PHYSICS.md section 3) as a [`Fitter`].
+pub struct Boyle;
+
+/// The pump logs segmented into strokes, with the noise floors of force (N), tank
+/// pressure (Pa) and extension (m).
+pub struct PreparedLogs {
+    logs: Vec<Prepared>,
+    floors: (f64, f64, f64),
+}
+
+impl FitOptions for PumpFitOptions {
+    fn effects(&self) -> &[Effect] {
+        &self.effects
+    }
+    fn start(&self) -> Option<&Start> {
+        self.start.as_ref()
+    }
+    fn loss(&self) -> Loss {
+        self.loss
+    }
+    fn solver(&self) -> Solver {
+        self.solver
+    }
+    fn intervals(&self) -> IntervalMethod {
+        self.intervals
+    }
+}
+
+impl Fitter for Boyle {
+    const KIND: Kind = Kind::Pump;
+    type Log = PumpLog;
+    type Options = PumpFitOptions;
+    type Prepared<'l> = PreparedLogs;
+    type Problem<'p> = BoyleProblem<'p>;
+    type Fit = PumpFit;
+
+    fn prepare(
+        logs: &[PumpLog],
+        rig: &Rig,
+        _opts: &PumpFitOptions,
+        _effects: &[Effect],
+    ) -> Result<PreparedLogs> {
+        let logs = prepare(logs, rig)?;
+        let (sigma_f, sigma_p) = noise_floors(&logs);
+        let sigma_d = weights::extension_noise_floor(&logs);
+        Ok(PreparedLogs {
+            logs,
+            floors: (sigma_f, sigma_p, sigma_d),
+        })
+    }
+
+    fn problem<'p>(prepared: &'p PreparedLogs, rig: &Rig, effects: &[Effect]) -> BoyleProblem<'p> {
+        let (sigma_f, sigma_p, _) = prepared.floors;
+        BoyleProblem {
+            logs: &prepared.logs,
+            layout: BoyleLayout::new(effects.to_vec(), prepared.logs.len(), rig),
+            inv_sigma: weights::uniform(&prepared.logs, sigma_f, sigma_p),
+        }
+    }
+
+    fn start(
+        prepared: &PreparedLogs,
+        problem: &BoyleProblem<'_>,
+        rig: &Rig,
+        opts: &PumpFitOptions,
+    ) -> Result<Vec<f64>> {
+        let p_t0: Vec<f64> = prepared.logs.iter().map(|p| p.p_t0).collect();
+        Ok(problem
+            .layout
+            .start(rig, opts.start.as_ref().map(|s| &s.parameters), &p_t0))
+    }
+
+    /// Reweighted for the noise in `d` until the weights settle ([`weights`]).
+    fn solve(
+        prepared: &PreparedLogs,
+        problem: &mut BoyleProblem<'_>,
+        x0: Vec<f64>,
+        opts: &PumpFitOptions,
+    ) -> Result<FitResult> {
+        weights::solve_reweighted(problem, x0, prepared.floors, opts)
+    }
+
+    fn file_values(problem: &BoyleProblem<'_>, _rig: &Rig, x: &[f64]) -> Option<Vec<f64>> {
+        problem.layout.params(x)?;
+        Some(
+            problem
+                .layout
+                .file_values(x)
+                .0
+                .iter()
+                .map(|v| v.2)
+                .collect(),
+        )
+    }
+
+    fn to_fit(
+        prepared: &PreparedLogs,
+        problem: &BoyleProblem<'_>,
+        res: FitResult,
+        rig: &Rig,
+        opts: &PumpFitOptions,
+    ) -> Result<PumpFit> {
+        let (layout, logs) = (&problem.layout, &prepared.logs);
+        let x = &res.params;
+        let params = layout.params(x).ok_or_else(|| {
+            Error::NoConvergence("the solver ended outside the model's domain".into())
+        })?;
+        let (parameters, covariance) = file_parameters(layout, &res);
+        let k = layout.n_model();
+        let nuisance: Vec<FittedParam> = logs
+            .iter()
+            .enumerate()
+            .map(|(j, p)| FittedParam {
+                name: format!("{}:P_t0", p.path.display()),
+                unit: "kPa".into(),
+                value: x[k + j],
+                stderr: res.stderr[k + j],
+            })
+            .collect();
+        let p_t0_fit: Vec<f64> = (0..logs.len()).map(|j| x[k + j] * KPA).collect();
+        let preds = predictions(&params, layout.offset(x), logs, &p_t0_fit);
+        let (regimes, files, rmse_f, rmse_p) = summarise(logs, &preds);
+        let (sigma_f, sigma_p, _) = prepared.floors;
+        let n_samples = res.residuals.len();
+        let metrics = Metrics {
+            rmse: Channels {
+                force_n: rmse_f,
+                pressure_kpa: Some(rmse_p / KPA),
+            },
+            noise_floor: Channels {
+                force_n: sigma_f,
+                pressure_kpa: Some(sigma_p / KPA),
+            },
+            bic: stats::bic(res.chi2, layout.n_params(), n_samples),
+            chi2: res.chi2,
+            n_samples,
+            n_params: layout.n_params(),
+            regimes,
+            files,
+            solver: format!("{} after {} evaluations", res.termination, res.evaluations),
+        };
+        Ok(PumpFit {
+            model: PumpModelKind::Boyle,
+            effects: layout.effects.clone(),
+            parameters,
+            nuisance,
+            covariance,
+            metrics,
+            strokes: preds.into_iter().flat_map(|p| p.strokes).collect(),
+            solver: Some(res),
+            files: logs.iter().map(|p| (p.path.clone(), p.t.len())).collect(),
+            rig: rig.clone(),
+            parent: opts.start.as_ref().and_then(|s| s.parent.clone()),
+            d_min: logs
+                .iter()
+                .flat_map(|p| p.d.iter().copied())
+                .fold(f64::INFINITY, f64::min),
+            excluded: vec![],
+            uncertainty: None,
+        })
+    }
+
+    /// The pump fit builds its model file when asked; the intervals are kept on the fit.
+    fn with_model_file(fit: &mut PumpFit, attach: &mut dyn FnMut(&mut ModelFile)) {
+        let mut mf = fit.to_model_file_unhashed();
+        attach(&mut mf);
+        fit.uncertainty = mf.uncertainty;
+    }
+}
+
+/// The model's parameters in file units with their standard errors, and their
+/// covariance `G C G^T` ([`file_covariance`]).
+fn file_parameters(layout: &BoyleLayout, res: &FitResult) -> (Vec<FittedParam>, Vec<Vec<f64>>) {
+    let (values, g) = layout.file_values(&res.params);
+    let cov = file_covariance(&res.covariance, &g, layout.n_model());
+    let parameters = values
+        .iter()
+        .enumerate()
+        .map(|(i, (name, unit, v))| FittedParam {
+            name: (*name).into(),
+            unit: (*unit).into(),
+            value: *v,
+            stderr: cov[i][i].max(0.0).sqrt(),
+        })
+        .collect();
+    (parameters, cov)
+}

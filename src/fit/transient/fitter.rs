@@ -1,0 +1,185 @@
+//! The transient's phases of the one fitter shape ([`crate::fit::fitter`]): the logs
+//! prepared at their valve edges and normalised (plateau or `F_static`), the layout
+//! `[omega_n, zeta, k3, effects.., s per log]`, the start from the step responses' shape
+//! (or the parent, with a second start from the data when it has one), and the model
+//! file whose intervals the held command instants and the plateau widen.
+
+use super::{
+    held, model_file, prediction, prepare, start, Layout, Prepared, TransientFit, TransientOptions,
+    TransientPrediction, TransientProblem,
+};
+use crate::dataset::{Kind, TransientLog};
+use crate::fit::fitter::{FitOptions, Fitter};
+use crate::fit::{FitResult, IntervalMethod, Loss, Problem, Solver, Start};
+use crate::model::Effect;
+use crate::modelfile::ModelFile;
+use crate::rig::Rig;
+use crate::stats;
+use crate::{Error, Result};
+
+/// The valve-step transient ODE (PHYSICS.md section 5) as a [`Fitter`].
+pub struct Transient;
+
+/// The transient logs prepared, with the pooled force noise floor `sigma_F` (N).
+pub struct PreparedLogs<'l> {
+    logs: Vec<Prepared<'l>>,
+    sigma: f64,
+}
+
+impl FitOptions for TransientOptions {
+    fn effects(&self) -> &[Effect] {
+        &self.effects
+    }
+    fn start(&self) -> Option<&Start> {
+        self.start.as_ref()
+    }
+    fn loss(&self) -> Loss {
+        self.loss
+    }
+    fn solver(&self) -> Solver {
+        self.solver
+    }
+    fn intervals(&self) -> IntervalMethod {
+        self.intervals
+    }
+}
+
+impl Fitter for Transient {
+    const KIND: Kind = Kind::Transient;
+    type Log = TransientLog;
+    type Options = TransientOptions;
+    type Prepared<'l> = PreparedLogs<'l>;
+    type Problem<'p> = TransientProblem<'p>;
+    type Fit = TransientFit;
+
+    fn prepare<'l>(
+        logs: &'l [TransientLog],
+        _rig: &Rig,
+        opts: &TransientOptions,
+        effects: &[Effect],
+    ) -> Result<PreparedLogs<'l>> {
+        let logs = prepare(logs, opts, effects.contains(&Effect::PressureDependence))?;
+        let sigma = stats::pooled_noise_floor(logs.iter().map(|p| p.log.force.as_slice()));
+        if sigma.is_nan() || sigma <= 0.0 {
+            return Err(Error::Data(
+                "cannot estimate the force noise floor of the transient logs".into(),
+            ));
+        }
+        Ok(PreparedLogs { logs, sigma })
+    }
+
+    /// With a valve delay free, every command instant is held at the middle of its edge
+    /// interval (the two are one direction the data cannot split).
+    fn problem<'p>(
+        prepared: &'p PreparedLogs<'_>,
+        _rig: &Rig,
+        effects: &[Effect],
+    ) -> TransientProblem<'p> {
+        TransientProblem {
+            logs: &prepared.logs,
+            layout: Layout {
+                effects: effects.to_vec(),
+            },
+            sigma: prepared.sigma,
+            hold_edges: effects.contains(&Effect::ValveDelay),
+        }
+    }
+
+    fn start(
+        prepared: &PreparedLogs<'_>,
+        problem: &TransientProblem<'_>,
+        _rig: &Rig,
+        opts: &TransientOptions,
+    ) -> Result<Vec<f64>> {
+        let mut x0 = start::start(
+            &prepared.logs,
+            &problem.layout.effects,
+            opts,
+            prepared.sigma,
+        )?;
+        if problem.hold_edges {
+            let k = problem.layout.n_model();
+            x0[k..].iter_mut().for_each(|s| *s = 0.0);
+        }
+        Ok(x0)
+    }
+
+    /// From `x0`, and from a second start when the parent gives one (the better of the
+    /// two); then the covariance conditional on the held command instants.
+    fn solve(
+        prepared: &PreparedLogs<'_>,
+        problem: &mut TransientProblem<'_>,
+        x0: Vec<f64>,
+        opts: &TransientOptions,
+    ) -> Result<FitResult> {
+        let solve_opts = opts.solve_options();
+        let mut result = crate::fit::solve(&*problem, &x0, &solve_opts)?;
+        let (effects, hold) = (&problem.layout.effects, problem.hold_edges);
+        if let Some(x1) =
+            start::second_start(&prepared.logs, effects, opts, prepared.sigma, &x0, hold)?
+        {
+            if let Ok(r) = crate::fit::solve(&*problem, &x1, &solve_opts) {
+                if r.chi2 < result.chi2 {
+                    result = r;
+                }
+            }
+        }
+        held::conditional_covariance(problem, &mut result, &prepared.logs);
+        Ok(result)
+    }
+
+    fn file_values(problem: &TransientProblem<'_>, _rig: &Rig, x: &[f64]) -> Option<Vec<f64>> {
+        problem.layout.file_values(x)
+    }
+
+    fn to_fit(
+        prepared: &PreparedLogs<'_>,
+        problem: &TransientProblem<'_>,
+        result: FitResult,
+        rig: &Rig,
+        opts: &TransientOptions,
+    ) -> Result<TransientFit> {
+        let x = &result.params;
+        let model = problem.layout.model(x).ok_or_else(|| {
+            Error::NoConvergence("the optimum is outside the model's domain".into())
+        })?;
+        let k = problem.layout.n_model();
+        let predictions: Vec<TransientPrediction> = prepared
+            .logs
+            .iter()
+            .enumerate()
+            .map(|(i, p)| prediction(&model, p, x[k + i], problem.layout.offset(x)))
+            .collect();
+        let model_file = model_file(
+            &model,
+            &result,
+            &prepared.logs,
+            &predictions,
+            rig,
+            opts,
+            prepared.sigma,
+            problem.n_params(),
+        )?;
+        Ok(TransientFit {
+            model,
+            result,
+            predictions,
+            model_file,
+        })
+    }
+
+    fn with_model_file(fit: &mut TransientFit, attach: &mut dyn FnMut(&mut ModelFile)) {
+        attach(&mut fit.model_file)
+    }
+
+    /// The delay's interval widened for the held command instants, `k3`'s for the
+    /// plateau's own noise.
+    fn after_intervals(
+        fit: &mut TransientFit,
+        prepared: &PreparedLogs<'_>,
+        problem: &TransientProblem<'_>,
+    ) {
+        held::widen_for_held_instants(&mut fit.model_file, &prepared.logs, problem.hold_edges);
+        held::widen_for_the_plateau(&mut fit.model_file, &prepared.logs, prepared.sigma);
+    }
+}
