@@ -80,3 +80,53 @@ fn the_help_of_every_flag_that_takes_effects_lists_the_catalogue() {
         assert!(synth.contains(e.name()), "`sysid synth --help` lacks {e:?}");
     }
 }
+
+/// PHYSICS.md section 6's table: its rows as (name, applies-to, parameter) cells.
+fn physics_table() -> Vec<(String, String, String)> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/PHYSICS.md");
+    let text = std::fs::read_to_string(p).unwrap();
+    let start = text.find("## 6.").expect("PHYSICS.md has a section 6");
+    let end = text[start..]
+        .find("## 7.")
+        .map_or(text.len(), |e| start + e);
+    text[start..end]
+        .lines()
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            let name = cells.get(1)?.strip_prefix('`')?.strip_suffix('`')?;
+            Some((name.to_string(), cells[2].to_string(), cells[3].to_string()))
+        })
+        .collect()
+}
+
+#[test]
+fn physics_md_section_6_has_a_row_for_every_effect_and_no_other() {
+    let table = physics_table();
+    let names: Vec<&str> = table.iter().map(|r| r.0.as_str()).collect();
+    let all: Vec<&str> = Effect::ALL.iter().map(|e| e.name()).collect();
+    assert_eq!(
+        names, all,
+        "PHYSICS.md section 6 and Effect::ALL list other effects"
+    );
+    for (e, (_, kinds, params)) in Effect::ALL.iter().zip(&table) {
+        for k in [Kind::Pump, Kind::Actuator, Kind::Transient] {
+            assert_eq!(
+                kinds.contains(k.name()),
+                e.applies_to(k),
+                "{e}: PHYSICS.md says it applies to `{kinds}`, the catalogue disagrees for {}",
+                k.name()
+            );
+            for s in e.params(k) {
+                // the table names the parameter, or (dead volume) gives the unit beside
+                // the kind's own name in the applies-to cell
+                let named = params.contains(s.name) || kinds.contains(s.name);
+                assert!(
+                    named,
+                    "{e}: PHYSICS.md does not name its {} parameter {}",
+                    k.name(),
+                    s.name
+                );
+            }
+        }
+    }
+}

@@ -133,6 +133,17 @@ fn pump_cases() -> Vec<Case> {
     ]
 }
 
+#[test]
+fn the_pump_cases_cover_every_pump_effect() {
+    let cases: Vec<Effect> = pump_cases().iter().map(|c| c.effect).collect();
+    for e in Effect::ALL.into_iter().filter(|e| e.applies_to(Kind::Pump)) {
+        assert!(
+            cases.contains(&e),
+            "no interval case for the pump effect {e}"
+        );
+    }
+}
+
 /// Line resonance and the load-cell offsets of the actuator and the transient.
 fn other_cases() -> Vec<Case> {
     let t = SynthConfig::default().truth;

@@ -16,12 +16,27 @@ pub use kind::Kind;
 pub use param::{Param, ParamSpec, Start, Transform};
 pub use rows::Row;
 
-/// A physical effect of PHYSICS.md section 6.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
-pub enum Effect {
+/// The catalogue's variants, each with its doc, and [`Effect::ALL`] made from the same
+/// list, so that a new variant is in `ALL` as soon as it is written.
+macro_rules! catalogue {
+    ($($(#[doc = $doc:literal])* $variant:ident,)*) => {
+        /// A physical effect of PHYSICS.md section 6.
+        #[derive(
+            Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+        )]
+        #[serde(rename_all = "kebab-case")]
+        pub enum Effect {
+            $($(#[doc = $doc])* $variant,)*
+        }
+
+        impl Effect {
+            /// Every effect, in catalogue order.
+            pub const ALL: [Effect; [$(Effect::$variant),*].len()] = [$(Effect::$variant),*];
+        }
+    };
+}
+
+catalogue! {
     /// Coulomb seal friction `F_c * sgn(v)` (pump, actuator)
     SealFriction,
     /// viscous friction `c_v * v` (pump, actuator)
@@ -47,20 +62,6 @@ pub enum Effect {
 }
 
 impl Effect {
-    /// Every effect, in catalogue order.
-    pub const ALL: [Effect; 10] = [
-        Effect::SealFriction,
-        Effect::ViscousFriction,
-        Effect::DeadVolume,
-        Effect::ValveCracking,
-        Effect::Polytropic,
-        Effect::Leak,
-        Effect::ValveDelay,
-        Effect::PressureDependence,
-        Effect::LineResonance,
-        Effect::LoadCellOffset,
-    ];
-
     /// The stable name (`seal-friction`, ...).
     pub fn name(self) -> &'static str {
         self.row().name

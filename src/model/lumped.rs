@@ -223,7 +223,7 @@ impl<P: PumpForce> PneumaticModel<P> {
     /// by central differences in the parameters of the three model files (file units),
     /// `C` their covariance (block diagonal: the fits are independent), and the band
     /// `F +- z sigma` holding probability `level` two-sided (0.95: `z` = 1.96; see
-    /// [`band`](crate::model::band)). It describes the parameters as the files
+    /// [`band`]). It describes the parameters as the files
     /// hold them: a model changed after loading keeps the files' band.
     ///
     /// Fails for a `level` outside (0, 1), or a model assembled with [`Self::new`]

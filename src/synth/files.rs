@@ -109,7 +109,7 @@ pub fn write(cfg: &SynthConfig, out: &Path) -> Result<Truth> {
     write_with(cfg, out, WriteOptions::default())
 }
 
-/// [`write`] with options (`force` to write into a non-empty folder).
+/// [`write()`] with options (`force` to write into a non-empty folder).
 pub fn write_with(cfg: &SynthConfig, out: &Path, opts: WriteOptions) -> Result<Truth> {
     let data = simulate(cfg)?;
     if out.exists() {

@@ -2,7 +2,7 @@
 //! writer of Bluehill-style logs.
 //!
 //! [`simulate`] runs the pump, actuator and transient tests of a [`SynthConfig`] in memory
-//! and returns noisy and noise-free channels with their [`Truth`]; [`write`] puts the same
+//! and returns noisy and noise-free channels with their [`Truth`]; [`write()`] puts the same
 //! logs into a data-set folder (`rig.toml`, `instron/pump/`, `instron/actuator/`,
 //! `transient/`, `truth.json`). The true rig ([`RigTruth`]) may differ from the nominal
 //! `rig.toml` ([`SynthConfig::nominal`]): fitters start from `rig.toml`, never from truth.

@@ -5,7 +5,7 @@ use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 
 /// The rig as it really is (file units). It may differ from the nominal `rig.toml`
-/// ([`SynthConfig::nominal`]): the fitters start from `rig.toml` and must find this.
+/// ([`crate::synth::SynthConfig::nominal`]): the fitters start from `rig.toml` and must find this.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RigTruth {

@@ -292,7 +292,7 @@ pub fn pressure_regime(p_t0_gauge: f64) -> String {
     format!("P_t0 {:.0} kPa", (p_t0_gauge / KPA / 10.0).round() * 10.0)
 }
 
-/// Fit the quasi-static actuator to `logs` on `rig` ([`fitter::run`] with [`Actuator`]).
+/// Fit the quasi-static actuator to `logs` on `rig` ([`crate::fit::fitter::run`] with [`Actuator`]).
 pub fn fit_actuator(
     logs: &[ActuatorLog],
     rig: &Rig,

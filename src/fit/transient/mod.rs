@@ -322,7 +322,7 @@ impl Problem for TransientProblem<'_> {
     }
 }
 
-/// Fit the transient ODE to `logs` on `rig` ([`fitter::run`] with [`Transient`]).
+/// Fit the transient ODE to `logs` on `rig` ([`crate::fit::fitter::run`] with [`Transient`]).
 pub fn fit_transient(
     logs: &[TransientLog],
     rig: &Rig,

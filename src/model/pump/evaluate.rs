@@ -12,6 +12,7 @@ use super::geometry::Geometry;
 use super::stagewise::Stagewise;
 use crate::dataset::Kind;
 use crate::effect::param::{Param, C_V, DEAD_VOLUME, DP_C, F_C, N, TAU};
+use crate::effect::Effect;
 use crate::modelfile::ModelFile;
 use crate::units::{ML, MM};
 use crate::{Error, Result};
@@ -50,7 +51,31 @@ pub fn boyle_params(m: &ModelFile) -> Result<BoyleParams> {
     // an effect's parameter in SI, read by its catalogue name; absent, its baseline
     let opt =
         |p: Param| p.si_or_baseline(Kind::Pump, |name| m.value(name).filter(|v| v.is_finite()));
-    let tau = opt(TAU);
+    let base = |p: Param| p.si_or_baseline(Kind::Pump, |_| None);
+    let (mut v_c, mut f_c, mut c_v, mut dp_c, mut n, mut tau) = (
+        base(DEAD_VOLUME),
+        base(F_C),
+        base(C_V),
+        base(DP_C),
+        base(N),
+        base(TAU),
+    );
+    // the baseline, then each effect the file lists (the offsets and the transient's
+    // effects are not the pump's physics)
+    for e in &m.effects {
+        match e {
+            Effect::DeadVolume => v_c = opt(DEAD_VOLUME),
+            Effect::SealFriction => f_c = opt(F_C),
+            Effect::ViscousFriction => c_v = opt(C_V),
+            Effect::ValveCracking => dp_c = opt(DP_C),
+            Effect::Polytropic => n = opt(N),
+            Effect::Leak => tau = opt(TAU),
+            Effect::LoadCellOffset
+            | Effect::ValveDelay
+            | Effect::PressureDependence
+            | Effect::LineResonance => {}
+        }
+    }
     let (l2, l1) = (need("l2")? * MM, need("l1")? * MM);
     if !(l2 < l1) {
         return Err(file_err(
@@ -61,17 +86,11 @@ pub fn boyle_params(m: &ModelFile) -> Result<BoyleParams> {
     Ok(BoyleParams {
         p0: rig.p0,
         v_t: need("V_t")? * ML,
-        geometry: Geometry::new(
-            need("bore1")? * MM,
-            need("bore2")? * MM,
-            l2,
-            l1,
-            opt(DEAD_VOLUME),
-        ),
-        f_c: opt(F_C),
-        c_v: opt(C_V),
-        dp_c: opt(DP_C),
-        n: opt(N),
+        geometry: Geometry::new(need("bore1")? * MM, need("bore2")? * MM, l2, l1, v_c),
+        f_c,
+        c_v,
+        dp_c,
+        n,
         leak_rate: if tau.is_finite() && tau != 0.0 {
             1.0 / tau
         } else {

@@ -132,9 +132,25 @@ impl BoyleLayout {
         let l2 = self.geo(3, x[3]).0;
         let l1 = self.l1_of(l2, x[4]).0 * MM;
         let l2 = l2 * MM;
-        let get = |e: Effect, default: f64| self.slot(e).map(|k| x[k]).unwrap_or(default);
-        let v_c = get(Effect::DeadVolume, 0.0) * ML;
-        let n = get(Effect::Polytropic, 1.0);
+        // the baseline (no effect), then each effect's parameter in SI
+        let (mut v_c, mut f_c, mut c_v, mut dp_c, mut n, mut leak_rate) =
+            (0.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        for &e in &self.effects {
+            let v = self.slot(e).map(|k| x[k])?;
+            match e {
+                Effect::DeadVolume => v_c = v * ML,
+                Effect::SealFriction => f_c = v,
+                Effect::ViscousFriction => c_v = v * NS_PER_MM,
+                Effect::ValveCracking => dp_c = v * KPA,
+                Effect::Polytropic => n = v,
+                Effect::Leak => leak_rate = v,
+                // the readings' offsets, not the pump's physics: see `offset`
+                Effect::LoadCellOffset => {}
+                Effect::ValveDelay | Effect::PressureDependence | Effect::LineResonance => {
+                    return None
+                }
+            }
+        }
         if !(l2 > 0.0) || !(0.5..=2.0).contains(&n) || !v_t.is_finite() {
             return None;
         }
@@ -142,11 +158,11 @@ impl BoyleLayout {
             p0: self.p0,
             v_t,
             geometry: Geometry::new(b1, b2, l2, l1, v_c),
-            f_c: get(Effect::SealFriction, 0.0),
-            c_v: get(Effect::ViscousFriction, 0.0) * NS_PER_MM,
-            dp_c: get(Effect::ValveCracking, 0.0) * KPA,
+            f_c,
+            c_v,
+            dp_c,
             n,
-            leak_rate: get(Effect::Leak, 0.0),
+            leak_rate,
         })
     }
     /// File-unit values and names of the model parameters, and the Jacobian of the map

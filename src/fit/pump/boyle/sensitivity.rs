@@ -34,15 +34,23 @@ const A1: usize = 1;
 const A2: usize = 2;
 const L2: usize = 3;
 const L1: usize = 4;
-/// the lanes after the geometric ones, in order: `V_c`, `F_c`, `c_v`, `dP_c`, `n`, `1/tau`
-const EFFECT_LANES: [(Effect, usize, f64); 6] = [
-    (Effect::DeadVolume, 5, ML),
-    (Effect::SealFriction, 6, 1.0),
-    (Effect::ViscousFriction, 7, NS_PER_MM),
-    (Effect::ValveCracking, 8, KPA),
-    (Effect::Polytropic, 9, 1.0),
-    (Effect::Leak, 10, 1.0),
-];
+/// The dual lane of a pump effect's parameter after the geometric ones (`V_c`, `F_c`,
+/// `c_v`, `dP_c`, `n`, `1/tau`, in order) and its SI unit per solver unit; None for the
+/// readings' offsets (outside the simulation) and the effects of other kinds.
+fn effect_lane(e: Effect) -> Option<(usize, f64)> {
+    match e {
+        Effect::DeadVolume => Some((5, ML)),
+        Effect::SealFriction => Some((6, 1.0)),
+        Effect::ViscousFriction => Some((7, NS_PER_MM)),
+        Effect::ValveCracking => Some((8, KPA)),
+        Effect::Polytropic => Some((9, 1.0)),
+        Effect::Leak => Some((10, 1.0)),
+        Effect::LoadCellOffset
+        | Effect::ValveDelay
+        | Effect::PressureDependence
+        | Effect::LineResonance => None,
+    }
+}
 const PT0: usize = 11;
 /// the readings' offsets, outside the simulation
 const F_OFF: usize = 12;
@@ -99,8 +107,8 @@ fn chain(layout: &BoyleLayout, x: &[f64], log: usize) -> (Vec<usize>, Vec<Vec<f6
     // l1 = lo + (d_max - lo) s4 with lo = l2 + 0.05 mm: dl1/dl2 = 1 - s4
     put(L1, 3, dl2 * (1.0 - super::layout::sigmoid(x[4])) * MM);
     put(L1, 4, dl1 * MM);
-    for (e, lane, unit) in EFFECT_LANES {
-        if let Some(s) = layout.slot(e) {
+    for &e in &layout.effects {
+        if let (Some((lane, unit)), Some(s)) = (effect_lane(e), layout.slot(e)) {
             put(lane, s, unit);
         }
     }
