@@ -51,6 +51,36 @@ pub trait FitOptions {
     }
 }
 
+/// [`FitOptions`] for option structs with the fields `effects`, `start`, `loss`,
+/// `solver` and `intervals`.
+macro_rules! fit_options {
+    ($($options:ty),*) => {$(
+        impl FitOptions for $options {
+            fn effects(&self) -> &[Effect] {
+                &self.effects
+            }
+            fn start(&self) -> Option<&Start> {
+                self.start.as_ref()
+            }
+            fn loss(&self) -> Loss {
+                self.loss
+            }
+            fn solver(&self) -> Solver {
+                self.solver
+            }
+            fn intervals(&self) -> IntervalMethod {
+                self.intervals
+            }
+        }
+    )*};
+}
+
+fit_options!(
+    super::actuator::ActuatorOptions,
+    super::transient::TransientOptions,
+    super::pump::PumpFitOptions
+);
+
 /// One kind's fitter, in the phases of the module documentation.
 pub trait Fitter {
     /// the kind of test it fits

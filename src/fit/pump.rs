@@ -147,26 +147,20 @@ impl PumpFit {
             self.effects.clone(),
             self.rig.raw.clone(),
         );
-        for p in &self.parameters {
-            m.parameters.insert(
-                p.name.clone(),
-                ParamOwned {
-                    value: p.value,
-                    stderr: p.stderr,
-                    unit: p.unit.clone(),
-                },
-            );
-        }
-        for p in &self.nuisance {
-            m.nuisance.insert(
-                p.name.clone(),
-                ParamOwned {
-                    value: p.value,
-                    stderr: p.stderr,
-                    unit: p.unit.clone(),
-                },
-            );
-        }
+        let owned = |ps: &[FittedParam]| -> BTreeMap<String, ParamOwned> {
+            ps.iter()
+                .map(|p| {
+                    let v = ParamOwned {
+                        value: p.value,
+                        stderr: p.stderr,
+                        unit: p.unit.clone(),
+                    };
+                    (p.name.clone(), v)
+                })
+                .collect()
+        };
+        m.parameters.extend(owned(&self.parameters));
+        m.nuisance.extend(owned(&self.nuisance));
         m.covariance = Covariance {
             names: self.parameters.iter().map(|p| p.name.clone()).collect(),
             matrix: self.covariance.clone(),

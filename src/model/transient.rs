@@ -185,9 +185,7 @@ impl TransientModel {
                 Some(x0) => {
                     // a step that differs by rounding from the cached one (1 ppm of the
                     // interval, far below any clock's jitter) reuses its discretisation
-                    let fresh = cache
-                        .as_ref()
-                        .is_none_or(|(hc, _, _)| (hc - h).abs() > 1e-6 * h.abs().max(1e-12));
+                    let fresh = cache.as_ref().is_none_or(|(hc, _, _)| !same_step(*hc, h));
                     if fresh {
                         let (phi, gam) = discretise(&a, &b, h);
                         cache = Some((h, phi, gam));
@@ -333,6 +331,12 @@ impl Mat {
         }
         sum
     }
+}
+
+/// Whether step `h` reuses the discretisation of step `cached`: unless `|cached - h| >
+/// 1e-6 |h|` (1 ppm of the interval, far below any clock's jitter).
+pub fn same_step(cached: f64, h: f64) -> bool {
+    !((cached - h).abs() > 1e-6 * h.abs().max(1e-12))
 }
 
 /// `Phi = e^{A h}` and `Gamma = int_0^h e^{A s} ds B`, from the exponential of the

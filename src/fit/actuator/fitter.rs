@@ -8,8 +8,8 @@ use super::{
     prepare, ActuatorFit, ActuatorOptions, ActuatorPrediction, ActuatorProblem, Layout, Prepared,
 };
 use crate::dataset::{ActuatorLog, Kind};
-use crate::fit::fitter::{FitOptions, Fitter};
-use crate::fit::{FitResult, IntervalMethod, Loss, Problem, Solver, Start};
+use crate::fit::fitter::Fitter;
+use crate::fit::{FitResult, Problem};
 use crate::model::Effect;
 use crate::modelfile::{Covariance, ModelFile, ParamOwned};
 use crate::rig::Rig;
@@ -26,24 +26,6 @@ pub struct PreparedLogs<'l> {
     logs: Vec<Prepared<'l>>,
     sigma_f: f64,
     sigma_p: f64,
-}
-
-impl FitOptions for ActuatorOptions {
-    fn effects(&self) -> &[Effect] {
-        &self.effects
-    }
-    fn start(&self) -> Option<&Start> {
-        self.start.as_ref()
-    }
-    fn loss(&self) -> Loss {
-        self.loss
-    }
-    fn solver(&self) -> Solver {
-        self.solver
-    }
-    fn intervals(&self) -> IntervalMethod {
-        self.intervals
-    }
 }
 
 impl Fitter for Actuator {

@@ -141,13 +141,7 @@ pub fn prepare(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
         // A log cut from inside a stroke starts with gas above ambient in the chamber.
         let f0 = stats::median(&log.force[..3]);
         let sigma_f = stats::noise_floor(&log.force);
-        let nominal = Geometry::new(
-            rig.pump_bore1,
-            rig.pump_bore2,
-            rig.pump_l2,
-            rig.pump_l1,
-            0.0,
-        );
+        let nominal = Geometry::nominal(rig);
         let p_ch0 = if motion.dir[0] != 0 && f0 > 5.0 * sigma_f {
             f0 / nominal.area(log.d[0])
         } else {

@@ -141,13 +141,7 @@ pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
 /// Steps 1-2's data: `(d mm, F N)` of every compressing sample above its stroke's knee
 /// by [`MARGIN_MM`] (the knee found with the rig's nominal geometry): the valve closed.
 fn closed_samples(prepared: &[Prepared], rig: &Rig) -> Result<Vec<(f64, f64)>> {
-    let nominal = Geometry::new(
-        rig.pump_bore1,
-        rig.pump_bore2,
-        rig.pump_l2,
-        rig.pump_l1,
-        0.0,
-    );
+    let nominal = Geometry::nominal(rig);
     let mut closed: Vec<(f64, f64)> = Vec::new();
     for p in prepared {
         let sigma = stats::noise_floor(&p.force);

@@ -10,7 +10,7 @@ use super::{
 };
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::fitter::{FitOptions, Fitter};
-use crate::fit::{FitResult, IntervalMethod, Loss, Problem, Solver, Start};
+use crate::fit::{FitResult, Problem};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
@@ -24,24 +24,6 @@ pub struct Transient;
 pub struct PreparedLogs<'l> {
     logs: Vec<Prepared<'l>>,
     sigma: f64,
-}
-
-impl FitOptions for TransientOptions {
-    fn effects(&self) -> &[Effect] {
-        &self.effects
-    }
-    fn start(&self) -> Option<&Start> {
-        self.start.as_ref()
-    }
-    fn loss(&self) -> Loss {
-        self.loss
-    }
-    fn solver(&self) -> Solver {
-        self.solver
-    }
-    fn intervals(&self) -> IntervalMethod {
-        self.intervals
-    }
 }
 
 impl Fitter for Transient {

@@ -18,7 +18,7 @@
 
 use super::{scale, t_c, Prepared, TransientProblem};
 use crate::fit::NormalEquations;
-use crate::model::transient::{discretise, Mat, TransientModel, P_REF};
+use crate::model::transient::{discretise, same_step, Mat, TransientModel, P_REF};
 use crate::model::Effect;
 use crate::units::MS;
 
@@ -121,9 +121,7 @@ pub(crate) fn response_with_sensitivities(
             None => discretise(&a, &b, h).1,
             Some(x0) => {
                 // the same reuse rule as the response's: 1 ppm of the interval
-                let fresh = cache
-                    .as_ref()
-                    .is_none_or(|(hc, _, _)| (hc - h).abs() > 1e-6 * h.abs().max(1e-12));
+                let fresh = cache.as_ref().is_none_or(|(hc, _, _)| !same_step(*hc, h));
                 if fresh {
                     let (phi, gam) = discretise(&a, &b, h);
                     cache = Some((h, sparse(&phi), gam));

@@ -22,6 +22,17 @@ pub struct Geometry<T = f64> {
 }
 
 impl Geometry {
+    /// The rig's nominal geometry (`rig.toml`), with no dead volume.
+    pub fn nominal(rig: &crate::rig::Rig) -> Geometry {
+        Geometry::new(
+            rig.pump_bore1,
+            rig.pump_bore2,
+            rig.pump_l2,
+            rig.pump_l1,
+            0.0,
+        )
+    }
+
     /// From bores (m), transition points (m, `l2 < l1`) and dead volume (m^3).
     pub fn new(bore1: f64, bore2: f64, l2: f64, l1: f64, v_c: f64) -> Geometry {
         Geometry {

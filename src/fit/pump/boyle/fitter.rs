@@ -7,8 +7,8 @@ use super::super::prepare::{noise_floors, prepare, Prepared};
 use super::super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind};
 use super::{file_covariance, predictions, weights, BoyleLayout, BoyleProblem};
 use crate::dataset::{Kind, PumpLog};
-use crate::fit::fitter::{FitOptions, Fitter};
-use crate::fit::{FitResult, IntervalMethod, Loss, Solver, Start};
+use crate::fit::fitter::Fitter;
+use crate::fit::FitResult;
 use crate::model::Effect;
 use crate::modelfile::{Channels, Metrics, ModelFile};
 use crate::rig::Rig;
@@ -24,24 +24,6 @@ pub struct Boyle;
 pub struct PreparedLogs {
     logs: Vec<Prepared>,
     floors: (f64, f64, f64),
-}
-
-impl FitOptions for PumpFitOptions {
-    fn effects(&self) -> &[Effect] {
-        &self.effects
-    }
-    fn start(&self) -> Option<&Start> {
-        self.start.as_ref()
-    }
-    fn loss(&self) -> Loss {
-        self.loss
-    }
-    fn solver(&self) -> Solver {
-        self.solver
-    }
-    fn intervals(&self) -> IntervalMethod {
-        self.intervals
-    }
 }
 
 impl Fitter for Boyle {
