@@ -122,8 +122,13 @@ fn timing(log: &Log) -> Option<(f64, f64, f64)> {
         .map(|w| w[1] - w[0])
         .filter(|d| *d > 0.0)
         .collect();
-    dt.sort_unstable_by(|a, b| a.total_cmp(b));
-    let rate = dt.get(dt.len() / 2).map_or(f64::NAN, |d| 1.0 / d);
+    // the upper median interval, found in linear time (no sort of a million intervals)
+    let mid = dt.len() / 2;
+    let rate = if dt.is_empty() {
+        f64::NAN
+    } else {
+        1.0 / *dt.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
+    };
     Some((first, last, rate))
 }
 
