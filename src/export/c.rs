@@ -29,7 +29,9 @@
 //! [`TransientModel::response`]: crate::model::transient::TransientModel::response
 
 use super::{num, provenance, Evaluator, Source};
-use crate::model::pump::PumpModel;
+use crate::model::actuator::ActuatorModel;
+use crate::model::pump::{BoyleParams, PumpModel};
+use crate::model::transient::TransientModel;
 use crate::Result;
 
 mod templates;
@@ -130,18 +132,29 @@ type Constant = (&'static str, f64, &'static str);
 fn constants(model: &Evaluator) -> (Vec<Constant>, &'static str, &'static str, &'static str) {
     match model {
         Evaluator::Pump(PumpModel::Boyle { params: p, d_max }) => {
-            let g = &p.geometry;
+            // every field named: a new parameter of the model is exported here or left out
+            // on purpose (the tank pressure is the code's input: its volume and leak are not)
+            let BoyleParams {
+                p0,
+                v_t: _,
+                geometry: g,
+                f_c,
+                c_v,
+                dp_c,
+                n,
+                leak_rate: _,
+            } = p;
             let c = vec![
-                ("P0", p.p0, "ambient pressure, Pa absolute"),
+                ("P0", *p0, "ambient pressure, Pa absolute"),
                 ("A1", g.a1, "stage-1 area (d > l1), m^2"),
                 ("A2", g.a2, "stage-2 area (d <= l2), m^2"),
                 ("L2", g.l2, "end of stage 2, m"),
                 ("L1", g.l1, "start of stage 1, m"),
                 ("V_C", g.v_c, "dead volume V_c, m^3"),
-                ("F_C", p.f_c, "seal friction F_c, N"),
-                ("C_V", p.c_v, "viscous friction c_v, N s/m"),
-                ("DP_C", p.dp_c, "check-valve cracking pressure, Pa"),
-                ("N_POLY", p.n, "polytropic index n"),
+                ("F_C", *f_c, "seal friction F_c, N"),
+                ("C_V", *c_v, "viscous friction c_v, N s/m"),
+                ("DP_C", *dp_c, "check-valve cracking pressure, Pa"),
+                ("N_POLY", *n, "polytropic index n"),
                 (
                     "V_MAX",
                     g.volume(*d_max),
@@ -183,12 +196,27 @@ fn constants(model: &Evaluator) -> (Vec<Constant>, &'static str, &'static str, &
             )
         }
         Evaluator::Actuator(a) => {
+            // every field named: a new parameter is exported here or left out on purpose
+            // (the static force: friction acts in motion and the leak over time; the file's
+            // starting pressure is its own constant)
+            let ActuatorModel {
+                v_t,
+                area,
+                v_d,
+                n,
+                p0,
+                f_c: _,
+                c_v: _,
+                tau: _,
+                p_t0_gauge: _,
+                effects: _,
+            } = a;
             let c = vec![
-                ("V_T", a.v_t, "tank volume V_t, m^3"),
-                ("V_D", a.v_d, "dead volume V_d, m^3"),
-                ("AREA", a.area, "piston area A_pa, m^2"),
-                ("N_POLY", a.n, "polytropic index n"),
-                ("P0", a.p0, "ambient pressure, Pa absolute"),
+                ("V_T", *v_t, "tank volume V_t, m^3"),
+                ("V_D", *v_d, "dead volume V_d, m^3"),
+                ("AREA", *area, "piston area A_pa, m^2"),
+                ("N_POLY", *n, "polytropic index n"),
+                ("P0", *p0, "ambient pressure, Pa absolute"),
             ];
             (
                 c,
@@ -198,19 +226,29 @@ fn constants(model: &Evaluator) -> (Vec<Constant>, &'static str, &'static str, &
             )
         }
         Evaluator::Transient(t) => {
+            // every field named: a new parameter is exported here or left out on purpose
+            let TransientModel {
+                omega_n,
+                zeta,
+                k3,
+                tau_d,
+                beta,
+                line,
+                effects: _,
+            } = t;
             let mut c = vec![
-                ("OMEGA_N", t.omega_n, "natural frequency at P_REF, rad/s"),
-                ("ZETA", t.zeta, "damping ratio"),
-                ("K3", t.k3, "k3 (steady state delta = 1 / k3)"),
-                ("TAU_D", t.tau_d, "valve delay, s"),
-                ("BETA", t.beta, "pressure exponent of omega_n"),
+                ("OMEGA_N", *omega_n, "natural frequency at P_REF, rad/s"),
+                ("ZETA", *zeta, "damping ratio"),
+                ("K3", *k3, "k3 (steady state delta = 1 / k3)"),
+                ("TAU_D", *tau_d, "valve delay, s"),
+                ("BETA", *beta, "pressure exponent of omega_n"),
                 (
                     "P_REF",
                     crate::model::transient::P_REF,
                     "reference gauge pressure of beta, Pa",
                 ),
             ];
-            if let Some((f_r, zeta_r)) = t.line {
+            if let Some((f_r, zeta_r)) = *line {
                 c.push(("F_R", f_r, "line resonance frequency, Hz"));
                 c.push(("ZETA_R", zeta_r, "line resonance damping ratio"));
             }

@@ -13,7 +13,9 @@
 //! [`TransientModel::response`]: crate::model::transient::TransientModel::response
 
 use super::{num, provenance, Evaluator, Source};
-use crate::model::pump::PumpModel;
+use crate::model::actuator::ActuatorModel;
+use crate::model::pump::{BoyleParams, PumpModel};
+use crate::model::transient::TransientModel;
 use crate::Result;
 
 /// Render one model's function file: `(file name, text)`.
@@ -68,19 +70,30 @@ type Parts = (
 fn parts(model: &Evaluator) -> Parts {
     match model {
         Evaluator::Pump(PumpModel::Boyle { params: p, d_max }) => {
-            let g = &p.geometry;
+            // every field named: a new parameter of the model is exported here or left out
+            // on purpose (the tank pressure is the code's input: its volume and leak are not)
+            let BoyleParams {
+                p0,
+                v_t: _,
+                geometry: g,
+                f_c,
+                c_v,
+                dp_c,
+                n,
+                leak_rate: _,
+            } = p;
             (
             vec![
-                ("p0", p.p0),
+                ("p0", *p0),
                 ("a1", g.a1),
                 ("a2", g.a2),
                 ("l2", g.l2),
                 ("l1", g.l1),
                 ("v_c", g.v_c),
-                ("f_c", p.f_c),
-                ("c_v", p.c_v),
-                ("dp_c", p.dp_c),
-                ("n", p.n),
+                ("f_c", *f_c),
+                ("c_v", *c_v),
+                ("dp_c", *dp_c),
+                ("n", *n),
                 ("d_max", *d_max),
                 ("v_max", g.volume(*d_max)),
             ],
@@ -120,34 +133,60 @@ fn parts(model: &Evaluator) -> Parts {
              d_c = m.knee(p_tank_gauge)   where the valve opens, m (NaN: never)",
             )
         }
-        Evaluator::Actuator(a) => (
-            vec![
-                ("v_t", a.v_t),
-                ("v_d", a.v_d),
-                ("area", a.area),
-                ("n", a.n),
-                ("p0", a.p0),
-                ("f_c", a.f_c),
-                ("c_v", a.c_v),
-                ("p_t0_gauge", a.p_t0_gauge),
-            ],
-            "m.force_static = @(d, p) each_(@(a, b) act_force_(P, a, b), d, p);\n\
+        Evaluator::Actuator(a) => {
+            // every field named: a new parameter is exported here or left out on purpose
+            // (the leak acts over time, which the static force leaves out)
+            let ActuatorModel {
+                v_t,
+                area,
+                v_d,
+                n,
+                p0,
+                f_c,
+                c_v,
+                tau: _,
+                p_t0_gauge,
+                effects: _,
+            } = a;
+            (
+                vec![
+                    ("v_t", *v_t),
+                    ("v_d", *v_d),
+                    ("area", *area),
+                    ("n", *n),
+                    ("p0", *p0),
+                    ("f_c", *f_c),
+                    ("c_v", *c_v),
+                    ("p_t0_gauge", *p_t0_gauge),
+                ],
+                "m.force_static = @(d, p) each_(@(a, b) act_force_(P, a, b), d, p);\n\
          m.dforce_dd = @(d, p) each_(@(a, b) act_dforce_(P, a, b), d, p);\n",
-            ACTUATOR_M,
-            "F = m.force_static(d, p_t0_gauge)   quasi-static actuator force, N\n\
+                ACTUATOR_M,
+                "F = m.force_static(d, p_t0_gauge)   quasi-static actuator force, N\n\
          g = m.dforce_dd(d, p_t0_gauge)   dF_static/dd, N/m",
-        ),
+            )
+        }
         Evaluator::Transient(t) => {
-            let (f_r, zeta_r) = t.line.unwrap_or((0.0, 0.0));
+            // every field named: a new parameter is exported here or left out on purpose
+            let TransientModel {
+                omega_n,
+                zeta,
+                k3,
+                tau_d,
+                beta,
+                line,
+                effects: _,
+            } = t;
+            let (f_r, zeta_r) = line.unwrap_or((0.0, 0.0));
             (
             vec![
-                ("omega_n", t.omega_n),
-                ("zeta", t.zeta),
-                ("k3", t.k3),
-                ("tau_d", t.tau_d),
-                ("beta", t.beta),
+                ("omega_n", *omega_n),
+                ("zeta", *zeta),
+                ("k3", *k3),
+                ("tau_d", *tau_d),
+                ("beta", *beta),
                 ("p_ref", crate::model::transient::P_REF),
-                ("line", f64::from(u8::from(t.line.is_some()))),
+                ("line", f64::from(u8::from(line.is_some()))),
                 ("f_r", f_r),
                 ("zeta_r", zeta_r),
             ],
