@@ -4,6 +4,9 @@
 //! ([`NormalEquations::merge`]); the Levenberg-Marquardt step and the covariance come
 //! from `A` alone.
 
+mod block;
+pub use block::RowBlock;
+
 /// `A = J^T J`, `g = J^T r`, `c = r^T r` over `m` residuals.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NormalEquations {

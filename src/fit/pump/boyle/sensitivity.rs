@@ -21,6 +21,7 @@
 
 use super::layout::BoyleLayout;
 use super::BoyleProblem;
+use crate::fit::normal::RowBlock;
 use crate::fit::NormalEquations;
 use crate::model::dual::{Dual, Real};
 use crate::model::pump::{BoyleParams, Geometry};
@@ -195,7 +196,11 @@ fn log_equations(
     let (live, g) = chain(&problem.layout, x, j);
     let l = live.len();
     let mut ne = NormalEquations::new(l);
-    log_rows(problem, params, x, j, &live, |_, r, row| ne.add_row(r, row));
+    let mut block = RowBlock::new(l);
+    log_rows(problem, params, x, j, &live, |_, r, row| {
+        block.push(&mut ne, r, row)
+    });
+    block.flush(&mut ne);
     ne.symmetrise();
     let k = problem.layout.n_params();
     let mut out = NormalEquations::new(k);
