@@ -148,8 +148,9 @@ pub trait Fitter {
         opts: &Self::Options,
     ) -> Result<Self::Fit>;
 
-    /// Give the fit's model file to `attach`, which fills its uncertainty section.
-    fn with_model_file(fit: &mut Self::Fit, attach: &mut dyn FnMut(&mut ModelFile));
+    /// Give the fit's model file and the solver's result to `attach`, which fills the
+    /// file's uncertainty section.
+    fn with_model_file(fit: &mut Self::Fit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult));
 
     /// What the kind does after the intervals (the transient widens some); nothing by
     /// default.
@@ -171,18 +172,11 @@ pub fn run<F: Fitter>(logs: &[F::Log], rig: &Rig, opts: &F::Options) -> Result<F
     let mut problem = F::problem(&prepared, rig, &effects);
     let x0 = F::start(&prepared, &problem, rig, opts)?;
     let result = F::solve(&prepared, &mut problem, x0, opts)?;
-    let mut fit = F::to_fit(&prepared, &problem, result.clone(), rig, opts)?;
+    let mut fit = F::to_fit(&prepared, &problem, result, rig, opts)?;
     let file_values = |x: &[f64]| F::file_values(&problem, rig, x);
     let robust = opts.loss() != Loss::Squares;
-    F::with_model_file(&mut fit, &mut |mf| {
-        super::uncertainty::attach(
-            mf,
-            &problem,
-            &result,
-            &file_values,
-            opts.intervals(),
-            robust,
-        )
+    F::with_model_file(&mut fit, &mut |mf, result| {
+        super::uncertainty::attach(mf, &problem, result, &file_values, opts.intervals(), robust)
     });
     F::after_intervals(&mut fit, &prepared, &problem);
     Ok(fit)

@@ -164,8 +164,8 @@ impl Fitter for Actuator {
         })
     }
 
-    fn with_model_file(fit: &mut ActuatorFit, attach: &mut dyn FnMut(&mut ModelFile)) {
-        attach(&mut fit.model_file)
+    fn with_model_file(fit: &mut ActuatorFit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult)) {
+        attach(&mut fit.model_file, &fit.result)
     }
 }
 

@@ -154,12 +154,14 @@ fn file_covariance(covariance: &[Vec<f64>], g: &[Vec<f64>], k: usize) -> Vec<Vec
     cov
 }
 
-/// The readings the model predicts: the simulation plus the sensor offsets.
+/// The readings the model predicts: the simulation plus the sensor offsets (with
+/// `with_physical`, also each sample's variables that user effects act through).
 fn predictions(
     params: &BoyleParams,
     offset: SensorOffset,
     prepared: &[Prepared],
     p_t0: &[f64],
+    with_physical: bool,
 ) -> Vec<PumpPrediction> {
     prepared
         .iter()
@@ -187,15 +189,19 @@ fn predictions(
             let strokes = stroke_infos(p, &sim.force, &knees, |d| params.geometry.area(d));
             // the chamber gauge pressure is the force less friction, over the area
             let g = params.geometry;
-            let physical = super::physical(
-                p,
-                |i| {
-                    let dir = f64::from(p.motion.dir.get(i).copied().unwrap_or(0));
-                    let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
-                    (sim.force[i] - params.f_c * dir - params.c_v * speed) / g.area(p.d[i])
-                },
-                |d| g.area(d),
-            );
+            let physical = if !with_physical {
+                vec![]
+            } else {
+                super::physical(
+                    p,
+                    |i| {
+                        let dir = f64::from(p.motion.dir.get(i).copied().unwrap_or(0));
+                        let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
+                        (sim.force[i] - params.f_c * dir - params.c_v * speed) / g.area(p.d[i])
+                    },
+                    |d| g.area(d),
+                )
+            };
             PumpPrediction {
                 physical,
                 path: p.path.clone(),
@@ -225,7 +231,7 @@ pub fn predict(
                 .unwrap_or(p.p_t0 - offset.pressure)
         })
         .collect();
-    Ok(predictions(&params, offset, prepared, &p_t0))
+    Ok(predictions(&params, offset, prepared, &p_t0, true))
 }
 
 mod fitter;

@@ -150,8 +150,8 @@ impl Fitter for Transient {
         })
     }
 
-    fn with_model_file(fit: &mut TransientFit, attach: &mut dyn FnMut(&mut ModelFile)) {
-        attach(&mut fit.model_file)
+    fn with_model_file(fit: &mut TransientFit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult)) {
+        attach(&mut fit.model_file, &fit.result)
     }
 
     /// The delay's interval widened for the held command instants, `k3`'s for the

@@ -118,7 +118,8 @@ impl Fitter for Boyle {
             })
             .collect();
         let p_t0_fit: Vec<f64> = (0..logs.len()).map(|j| x[k + j] * KPA).collect();
-        let preds = predictions(&params, layout.offset(x), logs, &p_t0_fit);
+        // the variables of user effects are for diagnosis, not for the fit's summary
+        let preds = predictions(&params, layout.offset(x), logs, &p_t0_fit, false);
         let (regimes, files, rmse_f, rmse_p) = summarise(logs, &preds);
         let (sigma_f, sigma_p, _) = prepared.floors;
         let n_samples = res.residuals.len();
@@ -161,9 +162,14 @@ impl Fitter for Boyle {
     }
 
     /// The pump fit builds its model file when asked; the intervals are kept on the fit.
-    fn with_model_file(fit: &mut PumpFit, attach: &mut dyn FnMut(&mut ModelFile)) {
+    fn with_model_file(fit: &mut PumpFit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult)) {
         let mut mf = fit.to_model_file_unhashed();
-        attach(&mut mf);
+        attach(
+            &mut mf,
+            fit.solver
+                .as_ref()
+                .expect("a Boyle fit keeps its solver's result"),
+        );
         fit.uncertainty = mf.uncertainty;
     }
 }
