@@ -117,18 +117,8 @@ const FLAGS_SHOWN: usize = 20;
 fn timing(log: &Log) -> Option<(f64, f64, f64)> {
     let t = &log.channel(Quantity::Time)?.values;
     let (first, last) = (*t.first()?, *t.last()?);
-    let mut dt: Vec<f64> = t
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d > 0.0)
-        .collect();
-    // the upper median interval, found in linear time (no sort of a million intervals)
-    let mid = dt.len() / 2;
-    let rate = if dt.is_empty() {
-        f64::NAN
-    } else {
-        1.0 / *dt.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
-    };
+    // the reader's usual interval (the upper median step), found once with the flags
+    let rate = log.sample_interval.map_or(f64::NAN, |d| 1.0 / d);
     Some((first, last, rate))
 }
 

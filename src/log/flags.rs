@@ -74,7 +74,7 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
             Quantity::Displacement | Quantity::Force | Quantity::Pressure
         )
     });
-    let (time, channels): (Result<Vec<Flag>>, Vec<Vec<Flag>>) = if shared.rows > PARALLEL_MIN_ROWS {
+    let (time, channels): (Result<(Vec<Flag>, Option<f64>)>, Vec<Vec<Flag>>) = if shared.rows > PARALLEL_MIN_ROWS {
         std::thread::scope(|scope| {
             let workers: Vec<_> = checked
                 .map(|c| scope.spawn(move || channel_flags(shared, c)))
@@ -92,28 +92,29 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
             checked.map(|c| channel_flags(shared, c)).collect(),
         )
     };
-    let mut flags = time?;
+    let (mut flags, dt) = time?;
     flags.extend(channels.into_iter().flatten());
     flags.sort_by_key(|f| f.line);
     log.flags = flags;
+    log.sample_interval = dt;
     Ok(())
 }
 
-/// The time channel's flags: steps back within half a sample interval, repeats, gaps;
-/// an error when time goes further back.
-fn time_flags(log: &Log) -> Result<Vec<Flag>> {
+/// The time channel's flags (steps back within half a sample interval, repeats, gaps)
+/// and the usual sample interval; an error when time goes further back.
+fn time_flags(log: &Log) -> Result<(Vec<Flag>, Option<f64>)> {
     let mut flags = Vec::new();
     let Some(tc) = log.channel(Quantity::Time) else {
-        return Ok(flags);
+        return Ok((flags, None));
     };
     let t = &tc.values;
-    let dt = median(
+    let interval = median(
         t.windows(2)
             .map(|w| w[1] - w[0])
             .filter(|d| *d > 0.0)
             .collect(),
-    )
-    .unwrap_or(0.0);
+    );
+    let dt = interval.unwrap_or(0.0);
     for i in 1..t.len() {
         let d = t[i] - t[i - 1];
         let line = log.row_lines.get(i).copied().unwrap_or(0);
@@ -159,7 +160,7 @@ fn time_flags(log: &Log) -> Result<Vec<Flag>> {
             flags.push(flag(log, FlagKind::TimeGap, &tc.name, (i, i), message));
         }
     }
-    Ok(flags)
+    Ok((flags, interval))
 }
 
 /// One displacement, force or pressure channel's flags: runs of x10 decimal jumps and
@@ -278,6 +279,7 @@ mod tests {
             first_data_line: 3,
             row_lines: (3..3 + rows).collect(),
             flags: vec![],
+            sample_interval: None,
         }
     }
 

@@ -200,6 +200,9 @@ pub struct Log {
     pub row_lines: Vec<usize>,
     /// what looks wrong
     pub flags: Vec<Flag>,
+    /// the usual sample interval, s: the upper median of the positive time steps
+    /// (`dt_(ceil(n/2))` of the sorted steps); None without a time channel or steps
+    pub sample_interval: Option<f64>,
 }
 
 impl Log {

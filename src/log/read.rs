@@ -188,6 +188,7 @@ fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter
         first_data_line: t.row_lines[0],
         row_lines: t.row_lines,
         flags: Vec::new(),
+        sample_interval: None,
     };
     flags::check(&mut log)?;
     Ok(log)
