@@ -92,6 +92,8 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
         };
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         let ok = self.problem.residuals(x, out);
+        // room for the pin alone: a full vector would otherwise double its capacity
+        out.reserve_exact(1);
         out.push(self.weight * (g - self.target));
         ok && g.is_finite()
     }

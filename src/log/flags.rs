@@ -74,24 +74,25 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
             Quantity::Displacement | Quantity::Force | Quantity::Pressure
         )
     });
-    let (time, channels): (Result<(Vec<Flag>, Option<f64>)>, Vec<Vec<Flag>>) = if shared.rows > PARALLEL_MIN_ROWS {
-        std::thread::scope(|scope| {
-            let workers: Vec<_> = checked
-                .map(|c| scope.spawn(move || channel_flags(shared, c)))
-                .collect();
-            let time = time_flags(shared);
-            let channels = workers
-                .into_iter()
-                .map(|w| w.join().expect("a flag-check thread panicked"))
-                .collect();
-            (time, channels)
-        })
-    } else {
-        (
-            time_flags(shared),
-            checked.map(|c| channel_flags(shared, c)).collect(),
-        )
-    };
+    let (time, channels): (Result<(Vec<Flag>, Option<f64>)>, Vec<Vec<Flag>>) =
+        if shared.rows > PARALLEL_MIN_ROWS {
+            std::thread::scope(|scope| {
+                let workers: Vec<_> = checked
+                    .map(|c| scope.spawn(move || channel_flags(shared, c)))
+                    .collect();
+                let time = time_flags(shared);
+                let channels = workers
+                    .into_iter()
+                    .map(|w| w.join().expect("a flag-check thread panicked"))
+                    .collect();
+                (time, channels)
+            })
+        } else {
+            (
+                time_flags(shared),
+                checked.map(|c| channel_flags(shared, c)).collect(),
+            )
+        };
     let (mut flags, dt) = time?;
     flags.extend(channels.into_iter().flatten());
     flags.sort_by_key(|f| f.line);
