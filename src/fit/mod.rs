@@ -11,6 +11,8 @@ pub mod profile;
 pub mod pump;
 pub mod robust;
 pub mod start;
+#[cfg(test)]
+mod test_problems;
 pub mod uncertainty;
 
 pub use nonlinear::{solve, Problem, SolveOptions, Solver};

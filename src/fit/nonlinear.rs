@@ -411,27 +411,8 @@ fn solve_squares<P: Problem + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// y = a exp(-b t) with noise-free data: the optimum is exact.
-    struct Decay {
-        t: Vec<f64>,
-        y: Vec<f64>,
-    }
-    impl Problem for Decay {
-        fn n_params(&self) -> usize {
-            2
-        }
-        fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
-            out.clear();
-            out.extend(
-                self.t
-                    .iter()
-                    .zip(&self.y)
-                    .map(|(t, y)| x[0] * (-x[1] * t).exp() - y),
-            );
-            true
-        }
-    }
+    // y = a exp(-b t), here with noise-free data: the optimum is exact.
+    use crate::fit::test_problems::Decay;
 
     #[test]
     fn finds_an_exponential_decay() {

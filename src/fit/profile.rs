@@ -405,26 +405,8 @@ mod tests {
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
 
-    /// y = a exp(-b t) + noise of unit variance (residuals already in noise floors).
-    struct Decay {
-        t: Vec<f64>,
-        y: Vec<f64>,
-    }
-    impl Problem for Decay {
-        fn n_params(&self) -> usize {
-            2
-        }
-        fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
-            out.clear();
-            out.extend(
-                self.t
-                    .iter()
-                    .zip(&self.y)
-                    .map(|(t, y)| x[0] * (-x[1] * t).exp() - y),
-            );
-            true
-        }
-    }
+    // y = a exp(-b t), here + noise of unit variance (residuals already in noise floors).
+    use crate::fit::test_problems::Decay;
 
     fn decay(seed: u64) -> (Decay, FitResult) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -439,17 +421,26 @@ mod tests {
         (p, f)
     }
 
+    /// The decay rate `b`, the quantity the tests profile.
+    fn b_of(x: &[f64]) -> Option<f64> {
+        Some(x[1])
+    }
+
+    /// The profile of `b` at the fit `f` of `p`, within `bounds`.
+    fn profile_of_b<'a>(p: &'a Decay, f: &'a FitResult, bounds: (f64, f64)) -> Profile<'a, Decay> {
+        Profile {
+            problem: p,
+            fit: f,
+            g: &b_of,
+            stderr: f.stderr[1],
+            bounds,
+        }
+    }
+
     #[test]
     fn each_end_lies_on_the_95_percent_level() {
         let (p, f) = decay(3);
-        let g = |x: &[f64]| Some(x[1]);
-        let prof = Profile {
-            problem: &p,
-            fit: &f,
-            g: &g,
-            stderr: f.stderr[1],
-            bounds: (0.0, f64::INFINITY),
-        };
+        let prof = profile_of_b(&p, &f, (0.0, f64::INFINITY));
         let (lo, hi) = prof.ends(&mut Budget::default()).unwrap();
         let (lo, hi) = (lo.value().unwrap(), hi.value().unwrap());
         assert!(lo < f.params[1] && f.params[1] < hi, "{lo} {hi}");
@@ -484,14 +475,7 @@ mod tests {
     #[test]
     fn a_bound_inside_the_level_ends_the_interval() {
         let (p, f) = decay(4);
-        let g = |x: &[f64]| Some(x[1]);
-        let prof = Profile {
-            problem: &p,
-            fit: &f,
-            g: &g,
-            stderr: f.stderr[1],
-            bounds: (f.params[1] - 0.5 * f.stderr[1], f64::INFINITY),
-        };
+        let prof = profile_of_b(&p, &f, (f.params[1] - 0.5 * f.stderr[1], f64::INFINITY));
         let (lo, _) = prof.ends(&mut Budget::default()).unwrap();
         assert_eq!(lo, End::Bound(f.params[1] - 0.5 * f.stderr[1]));
     }
