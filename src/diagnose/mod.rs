@@ -5,6 +5,7 @@
 //! of model provides for that.
 
 pub mod actuator;
+pub mod by_file;
 pub mod candidate;
 pub mod compare;
 pub mod custom;

@@ -2,9 +2,8 @@
 //! halves made of whole blocks of strokes (each block its own log, its tank pressure
 //! started from its first readings).
 
-use super::evidence::var;
 use super::signature::terms::extra;
-use super::subject::{subtract, Evaluation, Part, Subject, Variable};
+use super::subject::{subtract, Evaluation, Part, QuasiStatic, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::pump::{fit_pump, predict, PumpFitOptions, PumpModelKind, Start};
 use crate::model::pump::evaluate::{boyle_params, stagewise_params};
@@ -130,7 +129,7 @@ impl Subject for PumpSubject {
             pressure_noise: f64::NAN,
             ..Default::default()
         };
-        let (mut dir, mut speed, mut d, mut p, mut time) = (vec![], vec![], vec![], vec![], vec![]);
+        let mut q = QuasiStatic::default();
         let mut dts = vec![];
         let chamber = Chamber::of(model)?;
         let (mut p_c, mut area) = (vec![], vec![]);
@@ -143,20 +142,18 @@ impl Subject for PumpSubject {
                 area.push(a / (MM * MM));
             }
             for i in 0..log.t.len() {
-                e.force.push(log.force[i]);
-                e.force_model.push(pr.force[i]);
-                e.force_residual.push(log.force[i] - pr.force[i]);
+                e.push_force(log.force[i], pr.force[i]);
                 e.pressure_residual
                     .push((log.p_tank[i] - pr.p_tank[i]) / KPA);
-                e.time.push(log.t[i]);
-                e.file.push(fi);
-                e.line.push(log.lines.get(i).copied().unwrap_or(0));
-                e.push_regime(pr.regime[i].name());
-                dir.push(f64::from(m.dir[i]));
-                speed.push(m.speed[i] / MM);
-                d.push(log.d[i] / MM);
-                p.push(log.p_tank[i] / KPA);
-                time.push(log.t[i]);
+                let line = log.lines.get(i).copied().unwrap_or(0);
+                e.push_place(log.t[i], fi, line, pr.regime[i].name());
+                q.push(
+                    f64::from(m.dir[i]),
+                    m.speed[i] / MM,
+                    log.d[i] / MM,
+                    log.p_tank[i] / KPA,
+                    log.t[i],
+                );
             }
             e.physical.extend_from_slice(&pr.physical);
             dts.extend(log.t.windows(2).map(|w| w[1] - w[0]));
@@ -166,15 +163,10 @@ impl Subject for PumpSubject {
             stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice())) / KPA;
         e.dt = stats::median(&dts);
         e.single_speed = single_speed(logs);
-        e.variables = vec![
-            Variable::new(var::DIRECTION, dir),
-            Variable::new(var::SPEED, speed),
-            Variable::new(var::D, d),
-            Variable::new(var::PRESSURE, p),
-            Variable::new(var::TIME, time),
+        e.variables = q.variables([
             Variable::new(extra::P_C, p_c),
             Variable::new(extra::AREA, area),
-        ];
+        ]);
         Ok(e)
     }
 

@@ -1,6 +1,7 @@
 //! What diagnosis needs from a kind of model: fit it with a set of effects (from a parent's
 //! parameters, on all data or on one half), and evaluate it sample by sample.
 
+use super::evidence::var;
 use crate::dataset::Kind;
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
@@ -74,6 +75,22 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
+    /// Append a sample's measured and modelled force, N, and their difference, the residual.
+    pub fn push_force(&mut self, measured: f64, modelled: f64) {
+        self.force.push(measured);
+        self.force_model.push(modelled);
+        self.force_residual.push(measured - modelled);
+    }
+
+    /// Append where a sample stands: its time within its file (s), the file's index, the
+    /// file line (1-based; 0 where not known) and its regime.
+    pub fn push_place(&mut self, time: f64, file: usize, line: usize, regime: &str) {
+        self.time.push(time);
+        self.file.push(file);
+        self.line.push(line);
+        self.push_regime(regime);
+    }
+
     /// Append the regime `name` for the next sample.
     pub fn push_regime(&mut self, name: &str) {
         let i = match self.regime_names.iter().position(|n| n == name) {
@@ -125,6 +142,42 @@ impl Evaluation {
             } else {
                 0
             }
+    }
+}
+
+/// The physical variables of quasi-static logs (pump and actuator), sample by sample: the
+/// direction of motion (-1, 0, 1), the speed (mm/s), the length (mm), the tank pressure
+/// (kPa gauge) and the time (s).
+#[derive(Debug, Clone, Default)]
+pub struct QuasiStatic {
+    dir: Vec<f64>,
+    speed: Vec<f64>,
+    d: Vec<f64>,
+    p: Vec<f64>,
+    time: Vec<f64>,
+}
+
+impl QuasiStatic {
+    /// Append one sample: direction, speed mm/s, length mm, tank pressure kPa, time s.
+    pub fn push(&mut self, dir: f64, speed: f64, d: f64, p: f64, time: f64) {
+        self.dir.push(dir);
+        self.speed.push(speed);
+        self.d.push(d);
+        self.p.push(p);
+        self.time.push(time);
+    }
+
+    /// The variables: these five, in that order, then `more`.
+    pub fn variables(self, more: impl IntoIterator<Item = Variable>) -> Vec<Variable> {
+        let mut v = vec![
+            Variable::new(var::DIRECTION, self.dir),
+            Variable::new(var::SPEED, self.speed),
+            Variable::new(var::D, self.d),
+            Variable::new(var::PRESSURE, self.p),
+            Variable::new(var::TIME, self.time),
+        ];
+        v.extend(more);
+        v
     }
 }
 

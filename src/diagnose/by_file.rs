@@ -1,0 +1,130 @@
+//! The subjects whose held-out halves are whole files, alternating (actuator and transient
+//! logs): one [`FileSubject`] over any such kind's logs, the kind ([`FileLogs`]) giving
+//! its fit, its evaluation and its adjusted logs.
+
+use super::subject::{Evaluation, Part, Subject};
+use crate::dataset::Kind;
+use crate::fit::{Solver, Start};
+use crate::model::Effect;
+use crate::modelfile::ModelFile;
+use crate::rig::Rig;
+use crate::Result;
+
+/// A kind of log whose held-out halves are whole files: what [`FileSubject`] asks of it.
+pub trait FileLogs: Clone + Sync {
+    /// the kind of model these logs identify
+    const KIND: Kind;
+
+    /// Fit the model with exactly `refit.effects` on `logs`, started from `refit.start`,
+    /// by `refit.solver`; returns the model file (not written). [`fit_by`] writes it for a
+    /// kind whose fitter takes options with those three fields.
+    fn fit(logs: &[Self], rig: &Rig, refit: Refit) -> Result<ModelFile>;
+
+    /// Evaluate `model` on `logs`, sample by sample.
+    fn evaluate(model: &ModelFile, logs: &[Self]) -> Result<Evaluation>;
+
+    /// `logs` with `offsets` (N, one per sample in the order of [`FileLogs::evaluate`])
+    /// taken off the measured force and `pressure_kpa` (kPa, the same order; empty for
+    /// none) off the measured tank pressure where the kind scores one.
+    fn adjusted(logs: Vec<Self>, offsets: &[f64], pressure_kpa: &[f64]) -> Vec<Self>;
+}
+
+/// What a refit of a [`FileSubject`] sets: the effects, the start and the solver.
+pub struct Refit {
+    /// exactly the effects fitted
+    pub effects: Vec<Effect>,
+    /// the parent's parameters and per-log nuisance values
+    pub start: Start,
+    /// the least-squares solver
+    pub solver: Solver,
+}
+
+/// [`FileLogs::fit`] for a kind whose fitter `$fit(logs, rig, &$options)` takes options
+/// with the fields `effects`, `start` (an `Option`) and `solver`, the rest default, and
+/// returns a fit with its `model_file`.
+macro_rules! fit_by {
+    ($options:ident, $fit:path) => {
+        fn fit(
+            logs: &[Self],
+            rig: &$crate::rig::Rig,
+            refit: $crate::diagnose::by_file::Refit,
+        ) -> $crate::Result<$crate::modelfile::ModelFile> {
+            let opts = $options {
+                effects: refit.effects,
+                start: Some(refit.start),
+                solver: refit.solver,
+                ..Default::default()
+            };
+            Ok($fit(logs, rig, &opts)?.model_file)
+        }
+    };
+}
+pub(super) use fit_by;
+
+/// A kind's logs, whole and split by file into two halves.
+pub struct FileSubject<L> {
+    rig: Rig,
+    logs: Vec<L>,
+    solver: Solver,
+}
+
+impl<L: FileLogs> FileSubject<L> {
+    /// The subject over these logs.
+    pub fn new(logs: Vec<L>, rig: Rig) -> FileSubject<L> {
+        FileSubject {
+            rig,
+            logs,
+            solver: Solver::default(),
+        }
+    }
+
+    /// Fit the candidates with this least-squares solver (default [`Solver::Lm`]).
+    pub fn with_solver(mut self, solver: Solver) -> Self {
+        self.solver = solver;
+        self
+    }
+
+    fn logs(&self, part: Part) -> Vec<L> {
+        split(&self.logs, part)
+    }
+}
+
+/// Whole files, alternating: even-numbered ones train, odd-numbered ones are held out.
+fn split<T: Clone>(logs: &[T], part: Part) -> Vec<T> {
+    match part {
+        Part::All => logs.to_vec(),
+        Part::Train => logs.iter().step_by(2).cloned().collect(),
+        Part::Test => logs.iter().skip(1).step_by(2).cloned().collect(),
+    }
+}
+
+impl<L: FileLogs> Subject for FileSubject<L> {
+    fn kind(&self) -> Kind {
+        L::KIND
+    }
+
+    fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
+        let refit = Refit {
+            effects: effects.to_vec(),
+            start: Start::with_nuisance(start, None),
+            solver: self.solver,
+        };
+        L::fit(&self.logs(part), &self.rig, refit)
+    }
+
+    fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
+        L::evaluate(model, &self.logs(part))
+    }
+
+    fn can_hold_out(&self) -> bool {
+        self.logs.len() >= 4
+    }
+
+    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_> {
+        Box::new(FileSubject {
+            rig: self.rig.clone(),
+            logs: L::adjusted(self.logs(part), offsets, pressure_kpa),
+            solver: self.solver,
+        })
+    }
+}
