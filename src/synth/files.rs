@@ -58,31 +58,11 @@ pub(crate) fn header_lines(style: &WriterStyle) -> usize {
 /// The bytes of one simulated log in `style` (the measured, noisy channels).
 pub fn log_bytes(style: &WriterStyle, log: &SimLog) -> Vec<u8> {
     let m = &log.measured;
-    let time = Column {
-        quantity: Quantity::Time,
-        values: &log.t,
-        quantum: time_quantum(log.truth.sample_hz),
-    };
-    let ext = Column {
-        quantity: Quantity::Displacement,
-        values: &m.extension,
-        quantum: EXTENSION_QUANTUM,
-    };
-    let load = Column {
-        quantity: Quantity::Force,
-        values: &m.load,
-        quantum: LOAD_QUANTUM,
-    };
-    let p = Column {
-        quantity: Quantity::Pressure,
-        values: &m.p_tank,
-        quantum: PRESSURE_QUANTUM,
-    };
-    let valve = Column {
-        quantity: Quantity::Valve,
-        values: &m.valve,
-        quantum: 1.0,
-    };
+    let time = Column::new(Quantity::Time, &log.t, time_quantum(log.truth.sample_hz));
+    let ext = Column::new(Quantity::Displacement, &m.extension, EXTENSION_QUANTUM);
+    let load = Column::new(Quantity::Force, &m.load, LOAD_QUANTUM);
+    let p = Column::new(Quantity::Pressure, &m.p_tank, PRESSURE_QUANTUM);
+    let valve = Column::new(Quantity::Valve, &m.valve, 1.0);
     let cols = match log.kind {
         Kind::Pump => vec![time, ext, load, p],
         Kind::Actuator => vec![time, ext, load, p, valve],

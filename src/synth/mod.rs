@@ -104,20 +104,35 @@ impl SimLog {
             .collect()
     }
 
+    /// The length channel, d = `initial` length + Extension, m (dataset.rs conventions).
+    fn length(&self, initial: f64) -> Vec<f64> {
+        self.measured
+            .extension
+            .iter()
+            .map(|e| initial + e)
+            .collect()
+    }
+
+    /// The force channel, -Load (compression-positive on the pump, pushing-positive on the
+    /// actuator), N (dataset.rs conventions).
+    fn force(&self) -> Vec<f64> {
+        self.measured.load.iter().map(|l| -l).collect()
+    }
+
     /// The typed pump log the data set would give (dataset.rs conventions: d = initial
     /// length + Extension, force compression-positive = -Load, gauge Pa). `rig` is the rig
     /// the reader would use (normally the nominal `rig.toml`).
     pub fn to_pump_log(&self, rig: &Rig) -> PumpLog {
+        self.log_from(rig.pump_initial_length)
+    }
+
+    /// The pump log's channels with the length measured from `initial`, m.
+    fn log_from(&self, initial: f64) -> PumpLog {
         PumpLog {
             path: PathBuf::from(&self.path),
             t: self.t.clone(),
-            d: self
-                .measured
-                .extension
-                .iter()
-                .map(|e| rig.pump_initial_length + e)
-                .collect(),
-            force: self.measured.load.iter().map(|l| -l).collect(),
+            d: self.length(initial),
+            force: self.force(),
             p_tank: self.measured.p_tank.clone(),
             lines: self.lines(),
             excluded: vec![],
@@ -125,41 +140,35 @@ impl SimLog {
     }
 
     /// The typed actuator log (dataset.rs conventions: d = initial length + Extension,
-    /// force pushing-positive = -Load, gauge Pa).
+    /// force pushing-positive = -Load, gauge Pa): the pump log's channels, the actuator's
+    /// initial length, and the valve.
     pub fn to_actuator_log(&self, rig: &Rig) -> ActuatorLog {
+        let p = self.log_from(rig.actuator_initial_length);
         ActuatorLog {
-            path: PathBuf::from(&self.path),
-            t: self.t.clone(),
-            d: self
-                .measured
-                .extension
-                .iter()
-                .map(|e| rig.actuator_initial_length + e)
-                .collect(),
-            force: self.measured.load.iter().map(|l| -l).collect(),
-            p_tank: self.measured.p_tank.clone(),
             valve: self.measured.valve.clone(),
-            lines: self.lines(),
-            excluded: vec![],
+            path: p.path,
+            t: p.t,
+            d: p.d,
+            force: p.force,
+            p_tank: p.p_tank,
+            lines: p.lines,
+            excluded: p.excluded,
         }
     }
 
-    /// The typed transient log (dataset.rs conventions: force pushing-positive = -Load).
+    /// The typed transient log (dataset.rs conventions: force pushing-positive = -Load):
+    /// the actuator log's channels.
     pub fn to_transient_log(&self, rig: &Rig) -> TransientLog {
+        let a = self.to_actuator_log(rig);
         TransientLog {
-            path: PathBuf::from(&self.path),
-            t: self.t.clone(),
-            force: self.measured.load.iter().map(|l| -l).collect(),
-            valve: self.measured.valve.clone(),
-            p_tank: self.measured.p_tank.clone(),
-            d: self
-                .measured
-                .extension
-                .iter()
-                .map(|e| rig.actuator_initial_length + e)
-                .collect(),
-            lines: self.lines(),
-            excluded: vec![],
+            path: a.path,
+            t: a.t,
+            force: a.force,
+            valve: a.valve,
+            p_tank: a.p_tank,
+            d: a.d,
+            lines: a.lines,
+            excluded: a.excluded,
         }
     }
 }

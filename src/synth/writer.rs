@@ -176,6 +176,17 @@ pub struct Column<'a> {
     pub quantum: f64,
 }
 
+impl<'a> Column<'a> {
+    /// The channel `quantity` with these SI values, written to `quantum`.
+    pub fn new(quantity: Quantity, values: &'a [f64], quantum: f64) -> Column<'a> {
+        Column {
+            quantity,
+            values,
+            quantum,
+        }
+    }
+}
+
 /// Write a table: `meta` is the metadata block (`Group : Name`, value), then names, units and
 /// rows. Columns shorter than the first are padded with empty cells.
 pub fn write_table(style: &WriterStyle, meta: &[(String, String)], columns: &[Column]) -> Vec<u8> {
