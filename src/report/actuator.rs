@@ -7,7 +7,7 @@ use crate::files::write_atomic;
 use crate::fit::actuator::predict_actuator;
 use crate::modelfile::ModelFile;
 use crate::report::band;
-use crate::report::figure::thin;
+use crate::report::figure::{thin, write_all};
 use crate::report::{Figure, Series};
 use crate::units::{KPA, MM};
 use crate::Result;
@@ -44,22 +44,14 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
         ps.into_iter().flat_map(|p| p.force).collect()
     };
     let bands = band::bands(model, |m| predict_actuator(m, &logs).map(flat)).ok();
-    let mut at = 0;
+    let mut per_log = bands.as_deref().map(|b| band::PerLog::new(b, "N"));
     for (i, p) in preds.iter().enumerate() {
         let c = i + 1;
-        if let Some(b) = &bands {
-            let mine = &b[at..at + p.t.len()];
-            // one legend entry stands for the band of every log
-            let name = if i == 0 {
-                band::legend(b, "N")
-            } else {
-                String::new()
-            };
+        if let Some((mine, name)) = per_log.as_mut().map(|b| b.next(p.t.len())) {
             let pts = (p.edge..p.t.len())
                 .map(|j| (p.d[j] / MM, mine[j]))
                 .collect();
             force.shades.push(band::shade(name, pts, MAX_POINTS, c));
-            at += p.t.len();
         }
         let name = p.regime[p.edge].clone();
         let open = p.edge..p.t.len();
@@ -89,21 +81,32 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     let nf = model.metrics.noise_floor.force_n;
     resid.hlines.push((nf, format!("+ noise floor {nf:.3} N")));
     resid.hlines.push((-nf, "- noise floor".into()));
-    let mut out = Vec::new();
-    for (fig, name) in [
-        (force, "force.svg"),
-        (resid, "residual.svg"),
-        (press, "pressure.svg"),
-    ] {
-        let path = out_dir.join(name);
-        fig.write(&path)?;
-        out.push(path);
-    }
-    let html = index_html(&title("report"), &out, model);
+    let figures = [
+        (&force, "force.svg"),
+        (&resid, "residual.svg"),
+        (&press, "pressure.svg"),
+    ];
+    with_index(
+        out_dir,
+        &title("report"),
+        model,
+        write_all(out_dir, figures)?,
+    )
+}
+
+/// `figures` (the files written) and after them `index.html` in `out_dir`, the page
+/// that shows them ([`index_html`]); returns all the files written.
+pub(crate) fn with_index(
+    out_dir: &Path,
+    title: &str,
+    m: &ModelFile,
+    mut figures: Vec<PathBuf>,
+) -> Result<Vec<PathBuf>> {
+    let html = index_html(title, &figures, m);
     let index = out_dir.join("index.html");
     write_atomic(&index, html.as_bytes())?;
-    out.push(index);
-    Ok(out)
+    figures.push(index);
+    Ok(figures)
 }
 
 /// A page that shows the figures with the fit's headline figures.

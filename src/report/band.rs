@@ -41,6 +41,41 @@ pub fn legend(bands: &[Band], unit: &str) -> String {
     }
 }
 
+/// The bands of several logs' samples end to end (as [`bands`] gives them for the logs'
+/// predictions, log after log), taken one log at a time.
+pub struct PerLog<'b> {
+    bands: &'b [Band],
+    unit: &'b str,
+    at: usize,
+    logs: usize,
+}
+
+impl<'b> PerLog<'b> {
+    /// Start at the first log; `unit` is the bands' unit for the legend.
+    pub fn new(bands: &'b [Band], unit: &'b str) -> PerLog<'b> {
+        PerLog {
+            bands,
+            unit,
+            at: 0,
+            logs: 0,
+        }
+    }
+
+    /// The next log's `n` bands and their legend entry: the first log's stands for the
+    /// band of every log ([`legend`] of them all), the others' are empty.
+    pub fn next(&mut self, n: usize) -> (&'b [Band], String) {
+        let mine = &self.bands[self.at..self.at + n];
+        let name = if self.logs == 0 {
+            legend(self.bands, self.unit)
+        } else {
+            String::new()
+        };
+        self.at += n;
+        self.logs += 1;
+        (mine, name)
+    }
+}
+
 /// A shade of `(x, band)` pairs, thinned to at most `max` points.
 pub fn shade(name: String, points: Vec<(f64, Band)>, max: usize, color: usize) -> Shade {
     Shade {

@@ -2,8 +2,10 @@
 //! beneath them (a model's uncertainty band).
 
 use crate::{Error, Result};
+use plotters::coord::CoordTranslate;
+use plotters::drawing::DrawingAreaErrorKind;
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -298,13 +300,7 @@ impl Figure {
                     });
             }
             if !self.series.is_empty() || !self.shades.is_empty() {
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(RGBColor(180, 180, 180))
-                    .position(SeriesLabelPosition::UpperRight)
-                    .draw()
-                    .map_err(|x| e(&x))?;
+                draw_legend(&mut chart).map_err(|x| e(&x))?;
             }
             root.present().map_err(|x| e(&x))?;
         }
@@ -316,6 +312,34 @@ impl Figure {
         let svg = self.to_svg(900, 560)?;
         crate::files::write_atomic(path, svg.as_bytes())
     }
+}
+
+/// Write each figure into `out_dir` under its file name, in order; returns the files
+/// written.
+pub fn write_all<'f>(
+    out_dir: &Path,
+    figures: impl IntoIterator<Item = (&'f Figure, &'f str)>,
+) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for (fig, name) in figures {
+        let path = out_dir.join(name);
+        fig.write(&path)?;
+        out.push(path);
+    }
+    Ok(out)
+}
+
+/// Draw the legend of `chart`'s labelled series: a box in the upper right, white at 85 %
+/// over the plot, with a light grey border.
+pub(super) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! The error waterfall of `sysid history`: one bar per model version, its RMSE, with the
 //! noise floor as a line, so a user sees the error fall as effects are added.
 
-use super::figure::color;
+use super::figure::{color, draw_legend};
 use crate::files::write_atomic;
 use crate::{Error, Result};
 use plotters::prelude::*;
@@ -91,13 +91,7 @@ pub fn waterfall_svg(title: &str, rungs: &[Rung], noise_floor: f64) -> Result<St
             .map_err(|x| e(&x))?
             .label(format!("noise floor {noise_floor:.3} N"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], nf.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|x| e(&x))?;
+        draw_legend(&mut chart).map_err(|x| e(&x))?;
         root.present().map_err(|x| e(&x))?;
     }
     Ok(out)

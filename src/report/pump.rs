@@ -3,7 +3,7 @@
 //! predicted, and the knee d_C per stroke against the tank pressure.
 
 use super::band;
-use super::figure::thin;
+use super::figure::{thin, write_all};
 use super::{Figure, Series};
 use crate::dataset::Dataset;
 use crate::dataset::PumpLog;
@@ -32,19 +32,14 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     let (force, res_d) = force_and_residual(model, &logs, &preds, &title);
     let (res_t, tank) = over_time(&logs, &preds, &title, res_d.hlines.clone());
     let knees = knees(&preds, &title);
-    let mut out = Vec::new();
-    for (name, fig) in [
-        ("force-vs-d", &force),
-        ("residual-vs-d", &res_d),
-        ("residual-vs-time", &res_t),
-        ("tank-pressure", &tank),
-        ("knees", &knees),
-    ] {
-        let path = out_dir.join(format!("{name}.svg"));
-        fig.write(&path)?;
-        out.push(path);
-    }
-    Ok(out)
+    let figures = [
+        (&force, "force-vs-d.svg"),
+        (&res_d, "residual-vs-d.svg"),
+        (&res_t, "residual-vs-time.svg"),
+        (&tank, "tank-pressure.svg"),
+        (&knees, "knees.svg"),
+    ];
+    write_all(out_dir, figures)
 }
 
 /// The band of the predicted force over every sample, from the parameters' covariance;

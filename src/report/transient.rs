@@ -3,13 +3,12 @@
 //! (a plain periodogram, where a line resonance shows as a peak).
 
 use crate::dataset::Dataset;
-use crate::files::write_atomic;
 use crate::fit::transient::{predict_transient, spectrum, TransientPrediction};
 use crate::model::band::Band;
 use crate::modelfile::ModelFile;
-use crate::report::actuator::index_html;
+use crate::report::actuator::with_index;
 use crate::report::band;
-use crate::report::figure::thin;
+use crate::report::figure::{thin, write_all};
 use crate::report::{Figure, Series};
 use crate::units::{KPA, MS};
 use crate::Result;
@@ -58,18 +57,11 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
     // cannot be re-run with its parameters moved: the figures do not depend on it)
     let flat = |ps: Vec<TransientPrediction>| ps.into_iter().flat_map(|p| p.force).collect();
     let bands = band::bands(model, |m| predict_transient(m, &logs).map(flat)).ok();
-    let (mut at, mut norm_all) = (0, vec![]);
+    let mut per_log = bands.as_deref().map(|b| band::PerLog::new(b, "N"));
+    let mut norm_all = vec![];
     for (i, p) in preds.iter().enumerate() {
-        if let Some(b) = &bands {
-            let mine = &b[at..at + p.t.len()];
-            // one legend entry stands for the band of every log
-            let name = if i == 0 {
-                band::legend(b, "N")
-            } else {
-                String::new()
-            };
+        if let Some((mine, name)) = per_log.as_mut().map(|b| b.next(p.t.len())) {
             norm_all.extend(shade(&mut f, p, mine, name, i + 1));
-            at += p.t.len();
         }
         draw(&mut f, p, i + 1);
     }
@@ -81,21 +73,18 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
         .hlines
         .push((nf, format!("+ noise floor {nf:.3} N")));
     f.resid.hlines.push((-nf, "- noise floor".into()));
-    let mut out = Vec::new();
-    for (fig, name) in [
-        (f.raw, "raw.svg"),
-        (f.norm, "normalised.svg"),
-        (f.resid, "residual.svg"),
-        (f.spec, "spectrum.svg"),
-    ] {
-        let path = out_dir.join(name);
-        fig.write(&path)?;
-        out.push(path);
-    }
-    let index = out_dir.join("index.html");
-    write_atomic(&index, index_html(&title("report"), &out, model).as_bytes())?;
-    out.push(index);
-    Ok(out)
+    let figures = [
+        (&f.raw, "raw.svg"),
+        (&f.norm, "normalised.svg"),
+        (&f.resid, "residual.svg"),
+        (&f.spec, "spectrum.svg"),
+    ];
+    with_index(
+        out_dir,
+        &title("report"),
+        model,
+        write_all(out_dir, figures)?,
+    )
 }
 
 /// Shade one log's band (`mine`, its samples') on the raw and the normalised figures, in
