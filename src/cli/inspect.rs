@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use sysid::dataset::{self, Dataset};
 use sysid::log::{self, Log, Quantity, ReadOptions, Sign};
-use sysid::units::{display_unit, Dimension};
+use sysid::units::display_unit;
 
 /// Arguments of `sysid inspect`.
 #[derive(clap::Args)]
@@ -86,16 +86,6 @@ fn items(path: &Path) -> anyhow::Result<(Vec<Item>, ReadOptions)> {
     Ok((out, ds.read_options()))
 }
 
-fn dimension(q: Quantity) -> Dimension {
-    match q {
-        Quantity::Time => Dimension::Time,
-        Quantity::Displacement => Dimension::Length,
-        Quantity::Force => Dimension::Force,
-        Quantity::Pressure => Dimension::Pressure,
-        Quantity::Valve | Quantity::Other => Dimension::None,
-    }
-}
-
 fn sign_name(s: Sign) -> &'static str {
     match s {
         Sign::TensionPositive => "tension-positive",
@@ -134,7 +124,7 @@ fn timing(log: &Log) -> Option<(f64, f64, f64)> {
 
 /// The first row's value in the unit reports use (s, mm, N, kPa); `Other` as written.
 fn first_value(c: &log::Channel) -> (f64, &'static str) {
-    let (unit, per) = display_unit(dimension(c.quantity));
+    let (unit, per) = display_unit(c.quantity.dimension());
     (c.values.first().map_or(f64::NAN, |v| v / per), unit)
 }
 

@@ -3,7 +3,7 @@
 //! jumps and coarse quantisation. Values are flagged, never repaired.
 
 use super::{Flag, FlagKind, Log, Quantity};
-use crate::units::{display_unit, Dimension};
+use crate::units::display_unit;
 use crate::{Error, Result};
 
 /// The longest run of rows a misplaced decimal mark is looked for in.
@@ -20,17 +20,6 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     let mid = v.len() / 2;
     let (_, m, _) = v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
     Some(*m)
-}
-
-/// The dimension of a canonical quantity.
-pub(crate) fn dimension(q: Quantity) -> Dimension {
-    match q {
-        Quantity::Time => Dimension::Time,
-        Quantity::Displacement => Dimension::Length,
-        Quantity::Force => Dimension::Force,
-        Quantity::Pressure => Dimension::Pressure,
-        Quantity::Valve | Quantity::Other => Dimension::None,
-    }
 }
 
 /// `x` with four significant digits, for messages.
@@ -166,7 +155,7 @@ fn time_flags(log: &Log) -> Result<Vec<Flag>> {
 /// coarse quantisation.
 fn channel_flags(log: &Log, c: &super::Channel) -> Vec<Flag> {
     let mut flags = Vec::new();
-    let (unit, per) = display_unit(dimension(c.quantity));
+    let (unit, per) = display_unit(c.quantity.dimension());
     let v = &c.values;
     let Some(step) = median(
         v.windows(2)

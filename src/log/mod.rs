@@ -39,6 +39,18 @@ pub enum Quantity {
 }
 
 impl Quantity {
+    /// The physical dimension of the quantity (valve commands and other columns have none).
+    pub fn dimension(self) -> crate::units::Dimension {
+        use crate::units::Dimension;
+        match self {
+            Quantity::Time => Dimension::Time,
+            Quantity::Displacement => Dimension::Length,
+            Quantity::Force => Dimension::Force,
+            Quantity::Pressure => Dimension::Pressure,
+            Quantity::Valve | Quantity::Other => Dimension::None,
+        }
+    }
+
     /// The lowercase name used in `--json` output and `[columns]` keys.
     pub fn name(self) -> &'static str {
         match self {

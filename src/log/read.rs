@@ -136,7 +136,7 @@ fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter
         }
     };
     let t = table::read_rows(
-        text.get(first_data..).unwrap_or(""),
+        &table::pieces(text.get(first_data..).unwrap_or("")),
         first_line,
         &layout,
         &cols,
@@ -283,7 +283,7 @@ fn unit_columns<'h>(
     let mut cols = Vec::with_capacity(quantities.len());
     for (j, q) in columns.zip(quantities.iter().copied()) {
         let unit = head.units[j].as_str();
-        let factor = to_si(flags::dimension(q), unit).ok_or_else(|| {
+        let factor = to_si(q.dimension(), unit).ok_or_else(|| {
             at(
                 path,
                 head.units_line,

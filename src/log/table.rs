@@ -43,38 +43,24 @@ pub(crate) struct Table {
 /// than it saves.
 const PARALLEL_MIN_BYTES: usize = 1 << 20;
 
-/// Read every row of `text` (which starts at 1-based line `first_line`). Blank lines are
-/// skipped; any other line must be a full row, or reading stops with an error naming it.
-/// `parsed` hears every few thousand lines how many bytes of `text` are done, and at the
-/// end `text.len()`.
-///
-/// A long text is cut at line ends into one piece per core; the pieces are read at once,
-/// each into its own part of the columns, its lines numbered from the line counts of those
-/// before it. The error reported is the first in the file, as a single pass would report it.
-pub(crate) fn read_rows(
-    text: &str,
-    first_line: usize,
-    layout: &Layout,
-    cols: &[Column<'_>],
-    path: &Path,
-    parsed: &dyn Fn(usize),
-) -> Result<Table> {
-    read_pieces(
-        &cut(text, threads_for(text.len())),
-        first_line,
-        layout,
-        cols,
-        path,
-        parsed,
-    )
+/// `text` (a log's rows) cut at line ends into one piece per core, for [`read_rows`].
+pub(crate) fn pieces(text: &str) -> Vec<&str> {
+    cut(text, threads_for(text.len()))
 }
 
-/// [`read_rows`] over `pieces` of one text, read at once.
+/// Read every row of `pieces`, the pieces of one text in order (which starts at 1-based
+/// line `first_line`; [`pieces`] cuts a long text into one piece per core). Blank lines
+/// are skipped; any other line must be a full row, or reading stops with an error naming
+/// it. `parsed` hears every few thousand lines how many bytes of the text are done, and
+/// at the end the text's length.
 ///
-/// The pieces' lines are counted first (at once), so that every column can be allocated
-/// whole and each piece write its rows in place, at the slot its first line gives it:
-/// nothing is copied afterwards unless blank lines left gaps between the pieces.
-fn read_pieces(
+/// The pieces are read at once, each into its own part of the columns, its lines numbered
+/// from the line counts of those before it. The error reported is the first in the file,
+/// as a single pass would report it. The pieces' lines are counted first (at once), so
+/// that every column can be allocated whole and each piece write its rows in place, at
+/// the slot its first line gives it: nothing is copied afterwards unless blank lines left
+/// gaps between the pieces.
+pub(crate) fn read_rows(
     pieces: &[&str],
     first_line: usize,
     layout: &Layout,
@@ -411,7 +397,15 @@ mod tests {
             width: 2,
             names_line: 1,
         };
-        let t = read_rows("0,a\r\n\n1,2,\n", 2, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
+        let t = read_rows(
+            &pieces("0,a\r\n\n1,2,\n"),
+            2,
+            &l,
+            &cols(),
+            Path::new("x"),
+            &|_| {},
+        )
+        .unwrap();
         assert_eq!(t.row_lines, vec![2, 4]);
         assert_eq!(t.values[0], vec![0.0, 1.0]);
         assert!(t.values[1][0].is_nan());
@@ -433,12 +427,12 @@ mod tests {
                 text.push('\n');
             }
         }
-        let one = read_pieces(&[&text], 3, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
+        let one = read_rows(&[&text], 3, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
         for n in 2..6 {
             let pieces = cut(&text, n);
             assert_eq!(pieces.len(), n);
             assert_eq!(pieces.concat(), text);
-            let t = read_pieces(&pieces, 3, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
+            let t = read_rows(&pieces, 3, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
             assert_eq!(t.row_lines, one.row_lines);
             assert_eq!(t.values, one.values);
         }
@@ -446,21 +440,21 @@ mod tests {
         let bad = text
             .replacen("4000,", "4000x,", 1)
             .replacen("100,", "1y0,", 1);
-        let want = read_pieces(&[&bad], 3, &l, &cols(), Path::new("x"), &|_| {})
+        let want = read_rows(&[&bad], 3, &l, &cols(), Path::new("x"), &|_| {})
             .unwrap_err()
             .to_string();
         assert!(want.contains("1y0"), "{want}");
         for n in 2..6 {
-            let e = read_pieces(&cut(&bad, n), 3, &l, &cols(), Path::new("x"), &|_| {})
+            let e = read_rows(&cut(&bad, n), 3, &l, &cols(), Path::new("x"), &|_| {})
                 .unwrap_err()
                 .to_string();
             assert_eq!(e, want);
         }
         let late = text.replacen("4000,", "4000x,", 1);
-        let want = read_pieces(&[&late], 3, &l, &cols(), Path::new("x"), &|_| {})
+        let want = read_rows(&[&late], 3, &l, &cols(), Path::new("x"), &|_| {})
             .unwrap_err()
             .to_string();
-        let got = read_pieces(&cut(&late, 4), 3, &l, &cols(), Path::new("x"), &|_| {})
+        let got = read_rows(&cut(&late, 4), 3, &l, &cols(), Path::new("x"), &|_| {})
             .unwrap_err()
             .to_string();
         assert_eq!(got, want);
@@ -474,11 +468,18 @@ mod tests {
             width: 2,
             names_line: 1,
         };
-        let e = read_rows("0,1\nx,1\n", 2, &l, &cols(), Path::new("x"), &|_| {})
-            .unwrap_err()
-            .to_string();
+        let e = read_rows(
+            &pieces("0,1\nx,1\n"),
+            2,
+            &l,
+            &cols(),
+            Path::new("x"),
+            &|_| {},
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("x:3:1:"), "{e}");
-        let e = read_rows("0,1,2\n", 2, &l, &cols(), Path::new("x"), &|_| {})
+        let e = read_rows(&pieces("0,1,2\n"), 2, &l, &cols(), Path::new("x"), &|_| {})
             .unwrap_err()
             .to_string();
         assert!(e.contains("x:2:0") && e.contains("found 3"), "{e}");
