@@ -130,6 +130,15 @@ impl Default for SolveOptions {
     }
 }
 
+/// The finite-difference step of parameter `j` at `x`: `step` relative to the larger of
+/// `|x_j|` and its scale (1 where `scales` has none), at least `step * 1e-12`.
+pub(crate) fn relative_step(step: f64, x: &[f64], scales: &[f64], j: usize) -> f64 {
+    step * x[j]
+        .abs()
+        .max(scales.get(j).copied().unwrap_or(1.0).abs())
+        .max(1e-12)
+}
+
 /// Central-difference Jacobian of `p` at `x`, columns spread over the available cores.
 pub fn numeric_jacobian<P: Problem + ?Sized>(p: &P, x: &[f64], step: f64) -> Option<DMatrix<f64>> {
     let k = x.len();
@@ -139,16 +148,8 @@ pub fn numeric_jacobian<P: Problem + ?Sized>(p: &P, x: &[f64], step: f64) -> Opt
         return None;
     }
     let m = r0.len();
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        .min(k.max(1));
     let column = |j: usize| -> Option<Vec<f64>> {
-        let h = step
-            * x[j]
-                .abs()
-                .max(scales.get(j).copied().unwrap_or(1.0).abs())
-                .max(1e-12);
+        let h = relative_step(step, x, &scales, j);
         let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
         xp[j] += h;
         xm[j] -= h;
@@ -172,6 +173,21 @@ pub fn numeric_jacobian<P: Problem + ?Sized>(p: &P, x: &[f64], step: f64) -> Opt
             }
         }
     };
+    jacobian_by_columns(m, k, column)
+}
+
+/// The `m` x `k` Jacobian whose column `j` is `column(j)` (of `m` values; `None` where it
+/// cannot be computed, and then no Jacobian), the columns computed on the available cores
+/// at once: thread `t` of `threads` takes the columns `t`, `t + threads`, ...
+pub(crate) fn jacobian_by_columns(
+    m: usize,
+    k: usize,
+    column: impl Fn(usize) -> Option<Vec<f64>> + Sync,
+) -> Option<DMatrix<f64>> {
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(k.max(1));
     let cols: Vec<Option<Vec<f64>>> = if threads <= 1 {
         (0..k).map(column).collect()
     } else {

@@ -18,7 +18,9 @@
 //! solved point moved along the covariance's conditional direction, so it costs a few
 //! iterations.
 
-use super::nonlinear::{dense_normal_equations, numeric_jacobian};
+use super::nonlinear::{
+    dense_normal_equations, jacobian_by_columns, numeric_jacobian, relative_step,
+};
 use super::{FitResult, NormalEquations, Problem, SolveOptions};
 use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -148,46 +150,14 @@ impl<P: Problem + ?Sized> Pinned<'_, P> {
         let k = x.len();
         self.evaluations.fetch_add(k + 1, Ordering::Relaxed);
         let column = |c: usize| -> Option<Vec<f64>> {
-            let h = 1e-6
-                * x[c]
-                    .abs()
-                    .max(scales.get(c).copied().unwrap_or(1.0).abs())
-                    .max(1e-12);
+            let h = relative_step(1e-6, x, &scales, c);
             let mut xp = x.to_vec();
             xp[c] += h;
             let mut rp = Vec::with_capacity(m);
             (self.problem.residuals(&xp, &mut rp) && rp.len() == m)
                 .then(|| rp.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect())
         };
-        let threads = std::thread::available_parallelism()
-            .map_or(1, |n| n.get())
-            .min(k.max(1));
-        let mut cols: Vec<Option<Vec<f64>>> = vec![None; k];
-        std::thread::scope(|s| {
-            let handles: Vec<_> = (0..threads)
-                .map(|t| {
-                    let column = &column;
-                    s.spawn(move || {
-                        (t..k)
-                            .step_by(threads)
-                            .map(|c| (c, column(c)))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            for h in handles {
-                for (c, col) in h.join().expect("jacobian thread") {
-                    cols[c] = col;
-                }
-            }
-        });
-        let mut jac = DMatrix::zeros(m, k);
-        for (c, col) in cols.into_iter().enumerate() {
-            for (i, v) in col?.into_iter().enumerate() {
-                jac[(i, c)] = v;
-            }
-        }
-        Some(jac)
+        jacobian_by_columns(m, k, column)
     }
 }
 
@@ -199,11 +169,7 @@ fn gradient(
 ) -> Option<Vec<f64>> {
     let mut out = Vec::with_capacity(x.len());
     for j in 0..x.len() {
-        let h = 1e-6
-            * x[j]
-                .abs()
-                .max(scales.get(j).copied().unwrap_or(1.0).abs())
-                .max(1e-12);
+        let h = relative_step(1e-6, x, &scales, j);
         let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
         xp[j] += h;
         xm[j] -= h;
