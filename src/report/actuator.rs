@@ -7,7 +7,7 @@ use crate::files::write_atomic;
 use crate::fit::actuator::predict_actuator;
 use crate::modelfile::ModelFile;
 use crate::report::band;
-use crate::report::figure::{thin, write_all};
+use crate::report::figure::{residual, thin, write_all};
 use crate::report::{Figure, Series};
 use crate::units::{KPA, MM};
 use crate::Result;
@@ -62,12 +62,7 @@ pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<Pa
             )
         };
         force.measured_and_model(&name, pts(&p.force_measured, 1.0), pts(&p.force, 1.0), c);
-        let r: Vec<f64> = p
-            .force_measured
-            .iter()
-            .zip(&p.force)
-            .map(|(y, m)| y - m)
-            .collect();
+        let r = residual(&p.force_measured, &p.force);
         resid
             .series
             .push(Series::dots(name.clone(), pts(&r, 1.0), c));

@@ -314,6 +314,11 @@ impl Figure {
     }
 }
 
+/// The residual, measured minus modelled, sample by sample.
+pub fn residual(measured: &[f64], modelled: &[f64]) -> Vec<f64> {
+    measured.iter().zip(modelled).map(|(y, m)| y - m).collect()
+}
+
 /// Write each figure into `out_dir` under its file name, in order; returns the files
 /// written.
 pub fn write_all<'f>(

@@ -8,7 +8,7 @@ use crate::model::band::Band;
 use crate::modelfile::ModelFile;
 use crate::report::actuator::with_index;
 use crate::report::band;
-use crate::report::figure::{thin, write_all};
+use crate::report::figure::{residual, thin, write_all};
 use crate::report::{Figure, Series};
 use crate::units::{KPA, MS};
 use crate::Result;
@@ -138,12 +138,7 @@ fn draw(f: &mut Figures, p: &TransientPrediction, c: usize) {
             c,
         );
     }
-    let r: Vec<f64> = p
-        .force_measured
-        .iter()
-        .zip(&p.force)
-        .map(|(y, m)| y - m)
-        .collect();
+    let r = residual(&p.force_measured, &p.force);
     f.resid
         .series
         .push(Series::line(name.clone(), pts(&r, 1.0), c));
