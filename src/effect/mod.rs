@@ -61,6 +61,18 @@ catalogue! {
     LoadCellOffset,
 }
 
+/// `sgn(x)` of PHYSICS.md's friction terms (`F_c sgn(v)`): -1, 0 or +1, with `sgn(0) = 0`
+/// (friction is zero at rest; `f64::signum` gives +1 at 0) and 0 for NaN.
+pub fn sgn(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
 impl Effect {
     /// The stable name (`seal-friction`, ...).
     pub fn name(self) -> &'static str {

@@ -27,44 +27,26 @@ fn lists_refuse_effects_of_other_kinds() {
 
 #[test]
 fn applicability_is_the_rows_kinds() {
-    use Effect::*;
-    let of = |kind| -> Vec<Effect> {
-        Effect::ALL
+    // the effects of each kind in catalogue order, by their stable names
+    let of = |kind| -> String {
+        let names: Vec<&str> = Effect::ALL
             .into_iter()
             .filter(|e| e.applies_to(kind))
-            .collect()
+            .map(Effect::name)
+            .collect();
+        names.join(" ")
     };
     assert_eq!(
         of(Kind::Pump),
-        [
-            SealFriction,
-            ViscousFriction,
-            DeadVolume,
-            ValveCracking,
-            Polytropic,
-            Leak,
-            LoadCellOffset
-        ]
+        "seal-friction viscous-friction dead-volume valve-cracking polytropic leak load-cell-offset"
     );
     assert_eq!(
         of(Kind::Actuator),
-        [
-            SealFriction,
-            ViscousFriction,
-            DeadVolume,
-            Polytropic,
-            Leak,
-            LoadCellOffset
-        ]
+        "seal-friction viscous-friction dead-volume polytropic leak load-cell-offset"
     );
     assert_eq!(
         of(Kind::Transient),
-        [
-            ValveDelay,
-            PressureDependence,
-            LineResonance,
-            LoadCellOffset
-        ]
+        "valve-delay pressure-dependence line-resonance load-cell-offset"
     );
     for e in Effect::ALL {
         for k in Kind::ALL {

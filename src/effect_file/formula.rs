@@ -2,6 +2,7 @@
 //! evaluated per sample from the physical variables of PHYSICS.md and the effect's
 //! parameters.
 
+use crate::effect::sgn;
 use exmex::prelude::*;
 use exmex::{FloatOpsFactory, MakeOperators, Operator};
 
@@ -19,18 +20,6 @@ pub const FUNCTIONS: [&str; 9] = [
 
 /// Values of [`VARIABLES`] at one sample, in that order.
 pub type Vars = [f64; 7];
-
-/// `sgn(x)`: -1, 0 or +1, with `sgn(0) = 0` as PHYSICS.md's friction has it (exmex's own
-/// `signum` gives +1 at 0).
-fn sgn(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
-}
 
 /// exmex's float operators, `signum` with PHYSICS.md's `sgn(0) = 0`, and `sgn` for it.
 #[derive(Clone, Debug)]

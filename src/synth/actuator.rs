@@ -9,6 +9,7 @@ use super::integrate::{decay, on_corner, rk4, Recorder};
 use super::truth::ActuatorTruth;
 use super::Channels;
 use crate::dataset::Kind;
+use crate::effect::sgn;
 use crate::units::{KPA, ML, MM};
 
 /// One actuator log, noise-free, starting from tank gauge pressure `p_t0_kpa`: sample
@@ -123,16 +124,5 @@ fn channels(columns: Vec<Vec<f64>>) -> Channels {
         load: next(),
         p_tank: next(),
         valve: next(),
-    }
-}
-
-/// sgn with sgn(0) = 0 (friction is zero at rest).
-pub(crate) fn sgn(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
     }
 }

@@ -10,6 +10,7 @@ use super::plan::PumpRun;
 use super::truth::{PumpTruth, StrokeTruth};
 use super::Channels;
 use crate::dataset::Kind;
+use crate::effect::sgn;
 use crate::units::{KPA, ML, MM};
 
 /// The two-stage pump's geometry in SI: area A(d) and chamber volume V(d).
@@ -67,13 +68,7 @@ struct Pump {
 impl Pump {
     /// F = (P - P0) A(d) + F_c sgn(v) + c_v v, v = -dd/dt (compression positive).
     fn force(&self, p: f64, d: f64, v: f64) -> f64 {
-        let sgn = if v > 0.0 {
-            1.0
-        } else if v < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
+        let sgn = sgn(v);
         (p - self.p0) * self.g.area(d) + self.ph.f_c * sgn + self.ph.c_v * v
     }
 

@@ -12,7 +12,7 @@ use super::geometry::Geometry;
 use super::stagewise::Stagewise;
 use crate::dataset::Kind;
 use crate::effect::param::{Param, C_V, DEAD_VOLUME, DP_C, F_C, N, TAU};
-use crate::effect::Effect;
+use crate::effect::{sgn, Effect};
 use crate::modelfile::ModelFile;
 use crate::units::{ML, MM};
 use crate::{Error, Result};
@@ -180,13 +180,7 @@ impl PumpModel {
     /// `d_dot` (m/s; negative while compressing) and tank gauge pressure (Pa).
     pub fn force(&self, d: f64, d_dot: f64, p_tank_gauge: f64) -> f64 {
         let v = -d_dot;
-        let sgn = if v > 0.0 {
-            1.0
-        } else if v < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
+        let sgn = sgn(v);
         match self {
             PumpModel::Boyle { params: p, d_max } => {
                 let friction = p.f_c * sgn + p.c_v * v;
