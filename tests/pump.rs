@@ -346,6 +346,22 @@ fn thin_or_wrong_input_is_an_error_that_says_so() {
 fn cli_fit_pump_prints_the_issue_fields_and_writes_a_new_version_each_run() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
+    synth_pump_data(&data);
+    let fits = dir.path().join("fits");
+    let files: Vec<String> = (0..2).map(|_| fit_pump_json(&data, &fits)).collect();
+    assert!(
+        files[0].ends_with("pump/v0001.json") && files[1].ends_with("pump/v0002.json"),
+        "{files:?}"
+    );
+    let m = sysid::modelfile::ModelFile::load(std::path::Path::new(&files[1])).unwrap();
+    assert_eq!(m.data.len(), 2);
+    assert!(m.data.iter().all(|d| d.sha256.len() == 64 && d.rows > 100));
+    report_from_the_model_file_alone(&files[1], &dir.path().join("reports"));
+    stagewise_fits_and_wrong_flags_exit_2(&data, &fits);
+}
+
+/// `sysid synth` of pump logs only into `data`.
+fn synth_pump_data(data: &std::path::Path) {
     let out = sysid()
         .args([
             "synth",
@@ -364,71 +380,68 @@ fn cli_fit_pump_prints_the_issue_fields_and_writes_a_new_version_each_run() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let fits = dir.path().join("fits");
-    let mut files = vec![];
-    for _ in 0..2 {
-        let out = sysid()
-            .args([
-                "fit-pump",
-                data.to_str().unwrap(),
-                "--json",
-                "--out",
-                fits.to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        for k in [
-            "model_file",
-            "kind",
-            "model",
-            "effects",
-            "rmse",
-            "noise_floor",
-            "parameters",
-        ] {
-            assert!(v.get(k).is_some(), "missing {k} in {v}");
-        }
-        assert_eq!(v["kind"], "pump");
-        assert_eq!(v["model"], "boyle");
-        for k in ["force_n", "pressure_kpa"] {
-            assert!(
-                v["rmse"][k].as_f64().is_some() && v["noise_floor"][k].as_f64().is_some(),
-                "{k}: {v}"
-            );
-        }
-        for (name, unit) in [
-            ("V_t", "mL"),
-            ("l1", "mm"),
-            ("l2", "mm"),
-            ("bore1", "mm"),
-            ("bore2", "mm"),
-        ] {
-            let p = &v["parameters"][name];
-            assert_eq!(p["unit"], unit, "{name}");
-            assert!(
-                p["value"].as_f64().is_some() && p["stderr"].as_f64().is_some(),
-                "{name}: {p}"
-            );
-        }
-        files.push(v["model_file"].as_str().unwrap().to_string());
-    }
-    assert!(
-        files[0].ends_with("pump/v0001.json") && files[1].ends_with("pump/v0002.json"),
-        "{files:?}"
-    );
-    let m = sysid::modelfile::ModelFile::load(std::path::Path::new(&files[1])).unwrap();
-    assert_eq!(m.data.len(), 2);
-    assert!(m.data.iter().all(|d| d.sha256.len() == 64 && d.rows > 100));
-    // the report draws its figures from the model file alone
-    let reports = dir.path().join("reports");
+}
+
+/// One `sysid fit-pump --json` of `data` into `fits`: it prints the issue's fields (kind,
+/// model, effects, RMSE and noise floor per channel, each parameter with its unit and
+/// standard error); returns the model file it wrote.
+fn fit_pump_json(data: &std::path::Path, fits: &std::path::Path) -> String {
     let out = sysid()
-        .args(["report", &files[1], "--out", reports.to_str().unwrap()])
+        .args([
+            "fit-pump",
+            data.to_str().unwrap(),
+            "--json",
+            "--out",
+            fits.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "model_file",
+        "kind",
+        "model",
+        "effects",
+        "rmse",
+        "noise_floor",
+        "parameters",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k} in {v}");
+    }
+    assert_eq!(v["kind"], "pump");
+    assert_eq!(v["model"], "boyle");
+    for k in ["force_n", "pressure_kpa"] {
+        assert!(
+            v["rmse"][k].as_f64().is_some() && v["noise_floor"][k].as_f64().is_some(),
+            "{k}: {v}"
+        );
+    }
+    for (name, unit) in [
+        ("V_t", "mL"),
+        ("l1", "mm"),
+        ("l2", "mm"),
+        ("bore1", "mm"),
+        ("bore2", "mm"),
+    ] {
+        let p = &v["parameters"][name];
+        assert_eq!(p["unit"], unit, "{name}");
+        assert!(
+            p["value"].as_f64().is_some() && p["stderr"].as_f64().is_some(),
+            "{name}: {p}"
+        );
+    }
+    v["model_file"].as_str().unwrap().to_string()
+}
+
+/// `sysid report` draws its figures from the model file alone, into `reports`.
+fn report_from_the_model_file_alone(file: &str, reports: &std::path::Path) {
+    let out = sysid()
+        .args(["report", file, "--out", reports.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(
@@ -450,7 +463,10 @@ fn cli_fit_pump_prints_the_issue_fields_and_writes_a_new_version_each_run() {
             "{s}"
         );
     }
-    // a stagewise fit and wrong flags
+}
+
+/// A stagewise fit succeeds; an effect of another kind exits 2 naming it.
+fn stagewise_fits_and_wrong_flags_exit_2(data: &std::path::Path, fits: &std::path::Path) {
     let out = sysid()
         .args([
             "fit-pump",
