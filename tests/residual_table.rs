@@ -83,6 +83,9 @@ fn pump_set(dir: &Path) -> String {
     fit["model_file"].as_str().unwrap().to_string()
 }
 
+/// The rows compare left out (the slipped decimal mark): file stem, first and last line.
+type Excluded = Vec<(String, u64, u64)>;
+
 #[test]
 fn pump_rows_name_their_log_lines_and_agree_with_compare() {
     let tmp = tempfile::tempdir().unwrap();
@@ -97,6 +100,21 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
     let t = Table::read(&dir.join("r.csv"));
 
     // one row per compared sample: every data row of the logs less the ones left out
+    let (logs, data_rows) = pump_log_lines(dir);
+    let excluded = excluded(&c);
+    let left_out: u64 = excluded.iter().map(|(_, a, b)| b - a + 1).sum();
+    assert!(left_out >= 3, "{}", c["excluded"]);
+    assert_eq!(t.rows.len() as u64, data_rows as u64 - left_out);
+    assert_eq!(t.rows.len() as u64, c["overall"]["n"].as_u64().unwrap());
+
+    rows_hold_their_line_times(&t, &logs, &excluded);
+    residuals_are_measured_less_modelled_with_the_rmse_of_compare(&t, &c);
+    v_is_dd_dt(&t);
+    assert!(t.text("regime").iter().all(|r| !r.is_empty()));
+}
+
+/// The lines of each pump log of `dir/set` by file stem, and how many data rows they hold.
+fn pump_log_lines(dir: &Path) -> (HashMap<String, Vec<String>>, usize) {
     let mut logs: HashMap<String, Vec<String>> = HashMap::new();
     let mut data_rows = 0;
     for name in ["pump_01", "pump_02"] {
@@ -107,8 +125,12 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
         data_rows += lines[6..].iter().filter(|l| !l.trim().is_empty()).count();
         logs.insert(name.to_string(), lines);
     }
-    // the rows compare leaves out (the slipped decimal mark), by file stem and line
-    let excluded: Vec<(String, u64, u64)> = c["excluded"]
+    (logs, data_rows)
+}
+
+/// The rows `compare` (its `--json` output `c`) leaves out, by file stem and line.
+fn excluded(c: &Value) -> Excluded {
+    c["excluded"]
         .as_array()
         .unwrap()
         .iter()
@@ -121,13 +143,12 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
                 x["lines"][1].as_u64().unwrap(),
             )
         })
-        .collect();
-    let left_out: u64 = excluded.iter().map(|(_, a, b)| b - a + 1).sum();
-    assert!(left_out >= 3, "{}", c["excluded"]);
-    assert_eq!(t.rows.len() as u64, data_rows as u64 - left_out);
-    assert_eq!(t.rows.len() as u64, c["overall"]["n"].as_u64().unwrap());
+        .collect()
+}
 
-    // each row's line holds its time (the log writes time as text, read back exactly)
+/// Each row's line holds its time (the log writes time as text, read back exactly), and
+/// no row is one compare left out.
+fn rows_hold_their_line_times(t: &Table, logs: &HashMap<String, Vec<String>>, excluded: &Excluded) {
     let (files, lines, time) = (t.text("file"), t.numbers("line"), t.numbers("t_s"));
     for i in 0..t.rows.len() {
         let name = Path::new(files[i]).file_stem().unwrap().to_str().unwrap();
@@ -144,7 +165,11 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
             .unwrap();
         assert_eq!(cell, time[i], "{name}:{line}");
     }
+}
 
+/// The residual columns are measured - modelled, and their RMS values are the RMSE
+/// `compare` (its `--json` output `c`) reports.
+fn residuals_are_measured_less_modelled_with_the_rmse_of_compare(t: &Table, c: &Value) {
     // residual = measured - modelled. The force columns are the evaluation's own, so the
     // difference is exact; the modelled pressure is derived from the measured one, so
     // only rounding of numbers near 100 kPa (an ulp ~1e-14) separates them.
@@ -177,8 +202,12 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
         "{} vs {rmse_p}",
         rms(&pr)
     );
+}
 
-    // v = dd/dt: the pump shortens while it compresses; the d column agrees
+/// v = dd/dt: its sign is the `sgn_v` column, and the pump shortens while it compresses
+/// (the d column agrees).
+fn v_is_dd_dt(t: &Table) {
+    let files = t.text("file");
     let (d, v, s) = (t.numbers("d_mm"), t.numbers("v_mm_s"), t.numbers("sgn_v"));
     for i in 1..t.rows.len() {
         assert!(
@@ -200,7 +229,6 @@ fn pump_rows_name_their_log_lines_and_agree_with_compare() {
         falling as f64 >= 0.95 * moving_in as f64,
         "{falling} of {moving_in}"
     );
-    assert!(t.text("regime").iter().all(|r| !r.is_empty()));
 }
 
 #[test]
