@@ -4,6 +4,7 @@ use super::{case, case_as, models, which, worst};
 use std::path::Path;
 use std::process::Command;
 use sysid::export::{self, variants, Format, Options, Source, Variants};
+use sysid::model::band::{Axis, Uncertain};
 
 fn run_c(dir: &Path, s: &Source, float: bool) -> (f64, usize, usize) {
     let out = dir.join(format!(
@@ -135,19 +136,7 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
         let files =
             export::export_with(std::slice::from_ref(&s), &out, opts, Variants::Sigma).unwrap();
         let (u, axes) = variants::axes(&s).unwrap();
-        // the shifts reproduce the covariance: sum_k shift_k shift_k^T = C
-        let n = u.params.len();
-        for i in 0..n {
-            for j in 0..n {
-                let sum: f64 = axes.iter().map(|a| a.shift[i] * a.shift[j]).sum();
-                let scale = (u.covariance[i][i] * u.covariance[j][j]).sqrt();
-                assert!(
-                    (sum - u.covariance[i][j]).abs() <= 1e-9 * scale,
-                    "{}: C[{i}][{j}]",
-                    s.path
-                );
-            }
-        }
+        shifts_reproduce_the_covariance(&u, &axes, &s);
         assert_eq!(files.len(), 2 + 4 * axes.len() + 1, "{}", s.path);
         let header = std::fs::read_to_string(out.join(format!("{}_variants.h", s.stem()))).unwrap();
         assert!(
@@ -157,64 +146,9 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
         assert!(header.contains("principal axis"), "{header}");
 
         // one driver runs every variant: one kind's variants link into one program
-        let nominal = case(&s).reference;
-        let mut includes = format!("#include <stdio.h>\n#include \"{}_variants.h\"\n", s.stem());
-        let (mut body, mut reference, mut smooth) = (String::new(), vec![], vec![]);
-        let mut sources = vec![];
-        for (a, axis) in axes.iter().enumerate() {
-            for (plus, sign) in [(true, 1.0), (false, -1.0)] {
-                // the library's evaluation of the file with each parameter moved, here
-                let mut f = s.file.clone();
-                for (p, d) in u.params.iter().zip(&axis.shift) {
-                    f.parameters.get_mut(&p.name).unwrap().value = p.value + sign * d;
-                }
-                let shifted = Source::new(s.path.clone(), f).unwrap();
-                let stem = variants::stem(&s, a, plus);
-                let cs = case_as(&shifted, &stem);
-                assert!(
-                    cs.reference
-                        .iter()
-                        .zip(&nominal)
-                        .any(|(v, w)| (v - w).abs() > 1e-9 * w.abs()),
-                    "{stem} evaluates as the nominal"
-                );
-                body += &cs.block;
-                reference.extend(cs.reference);
-                smooth.extend(cs.smooth);
-                sources.push(format!("{stem}.c"));
-            }
-        }
-        includes += &format!("int main(void)\n{{\n{body}    return 0;\n}}\n");
-        std::fs::write(out.join("driver.c"), includes).unwrap();
-        let o = Command::new("cc")
-            .current_dir(&out)
-            // -O0: a few dozen files compile fast; the nominal test compiles with -O2
-            .args([
-                "-std=c99",
-                "-pedantic",
-                "-Wall",
-                "-Wextra",
-                "-Werror",
-                "-O0",
-            ])
-            .args(["-o", "driver", "driver.c"])
-            .args(&sources)
-            .arg("-lm")
-            .output()
-            .unwrap();
-        assert!(
-            o.status.success(),
-            "cc failed on {}:\n{}",
-            out.display(),
-            String::from_utf8_lossy(&o.stderr)
-        );
-        let run = Command::new(out.join("driver")).output().unwrap();
-        assert!(run.status.success(), "driver exit {:?}", run.status);
-        let got: Vec<f64> = String::from_utf8(run.stdout)
-            .unwrap()
-            .lines()
-            .map(|l| l.trim().parse().unwrap())
-            .collect();
+        let (driver, reference, smooth, sources) = driver_of_every_variant(&s, &u, &axes);
+        std::fs::write(out.join("driver.c"), driver).unwrap();
+        let got = compile_and_run(&out, &sources);
         let (e, values, _) = worst(&got, &reference, &smooth, false);
         println!(
             "{} {} {:?}: {} variants, {values} values, max relative error {e:.2e}",
@@ -226,4 +160,93 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
         // as the nominal export in double
         assert!(e < 1e-5, "{}: {e}", s.path);
     }
+}
+
+/// The shifts reproduce the covariance: `sum_k shift_k shift_k^T = C`.
+fn shifts_reproduce_the_covariance(u: &Uncertain, axes: &[Axis], s: &Source) {
+    let n = u.params.len();
+    for i in 0..n {
+        for j in 0..n {
+            let sum: f64 = axes.iter().map(|a| a.shift[i] * a.shift[j]).sum();
+            let scale = (u.covariance[i][i] * u.covariance[j][j]).sqrt();
+            assert!(
+                (sum - u.covariance[i][j]).abs() <= 1e-9 * scale,
+                "{}: C[{i}][{j}]",
+                s.path
+            );
+        }
+    }
+}
+
+/// The C driver that evaluates every variant of `s` in one `main`, the library's values
+/// of each variant's file with its parameters moved (each unlike the nominal's), which of
+/// them are smooth, and the variants' sources to compile with it.
+fn driver_of_every_variant(
+    s: &Source,
+    u: &Uncertain,
+    axes: &[Axis],
+) -> (String, Vec<f64>, Vec<bool>, Vec<String>) {
+    let nominal = case(s).reference;
+    let mut includes = format!("#include <stdio.h>\n#include \"{}_variants.h\"\n", s.stem());
+    let (mut body, mut reference, mut smooth) = (String::new(), vec![], vec![]);
+    let mut sources = vec![];
+    for (a, axis) in axes.iter().enumerate() {
+        for (plus, sign) in [(true, 1.0), (false, -1.0)] {
+            // the library's evaluation of the file with each parameter moved, here
+            let mut f = s.file.clone();
+            for (p, d) in u.params.iter().zip(&axis.shift) {
+                f.parameters.get_mut(&p.name).unwrap().value = p.value + sign * d;
+            }
+            let shifted = Source::new(s.path.clone(), f).unwrap();
+            let stem = variants::stem(s, a, plus);
+            let cs = case_as(&shifted, &stem);
+            assert!(
+                cs.reference
+                    .iter()
+                    .zip(&nominal)
+                    .any(|(v, w)| (v - w).abs() > 1e-9 * w.abs()),
+                "{stem} evaluates as the nominal"
+            );
+            body += &cs.block;
+            reference.extend(cs.reference);
+            smooth.extend(cs.smooth);
+            sources.push(format!("{stem}.c"));
+        }
+    }
+    includes += &format!("int main(void)\n{{\n{body}    return 0;\n}}\n");
+    (includes, reference, smooth, sources)
+}
+
+/// Compile `driver.c` with `sources` in `out` (C99, pedantic, warnings as errors), run
+/// it and read the values it prints.
+fn compile_and_run(out: &Path, sources: &[String]) -> Vec<f64> {
+    let o = Command::new("cc")
+        .current_dir(out)
+        // -O0: a few dozen files compile fast; the nominal test compiles with -O2
+        .args([
+            "-std=c99",
+            "-pedantic",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-O0",
+        ])
+        .args(["-o", "driver", "driver.c"])
+        .args(sources)
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "cc failed on {}:\n{}",
+        out.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let run = Command::new(out.join("driver")).output().unwrap();
+    assert!(run.status.success(), "driver exit {:?}", run.status);
+    String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.trim().parse().unwrap())
+        .collect()
 }
