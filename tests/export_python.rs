@@ -9,7 +9,10 @@ use std::path::Path;
 use std::process::Command;
 use sysid::dataset::Kind;
 use sysid::export::{self, Evaluator, Format, Options, Source};
+use sysid::model::actuator::ActuatorModel;
 use sysid::model::lumped::{PneuState, PneumaticModel};
+use sysid::model::pump::PumpModel;
+use sysid::model::transient::TransientModel;
 use sysid::model::Effect;
 use sysid::modelfile::{ModelFile, Param};
 
@@ -26,48 +29,26 @@ fn source(m: ModelFile) -> Source {
 /// same as the C export's test. `[all effects, baseline]` per kind, then the transient
 /// with a whole-sample delay and a negative beta.
 pub(crate) fn model_files() -> (Vec<ModelFile>, Vec<ModelFile>, ModelFile) {
+    let (pump_all, pump_base) = pump_files();
+    let (act_all, act_base) = actuator_files();
+    let (tr_all, tr_base, tr_whole) = transient_files();
+    (
+        vec![pump_all, act_all, tr_all],
+        vec![pump_base, act_base, tr_base],
+        tr_whole,
+    )
+}
+
+/// The Boyle pump with every pump effect, and its baseline: the C export test's.
+fn pump_files() -> (ModelFile, ModelFile) {
+    let [all, base, _] = crate::export::pump_models();
+    (all.file, base.file)
+}
+
+/// The actuator with every actuator effect but the sensor offset (and a log's tank
+/// pressure), and its baseline.
+fn actuator_files() -> (ModelFile, ModelFile) {
     use Effect::*;
-    let pump_all = file(
-        Kind::Pump,
-        "boyle",
-        vec![
-            SealFriction,
-            ViscousFriction,
-            DeadVolume,
-            ValveCracking,
-            Polytropic,
-            Leak,
-            LoadCellOffset,
-        ],
-        &[
-            ("V_t", 200.0, "mL"),
-            ("bore1", 14.0, "mm"),
-            ("bore2", 17.0, "mm"),
-            ("l2", 50.0, "mm"),
-            ("l1", 56.0, "mm"),
-            ("V_c", 1.5, "mL"),
-            ("F_c", 1.5, "N"),
-            ("c_v", 0.05, "N*s/mm"),
-            ("dP_c", 12.0, "kPa"),
-            ("n", 1.15, ""),
-            ("tau", 400.0, "s"),
-            // a sensor offset: the export leaves it out, as the library's evaluator does
-            ("F_off", 0.7, "N"),
-            ("P_off", 1.5, "kPa"),
-        ],
-    );
-    let pump_base = file(
-        Kind::Pump,
-        "boyle",
-        vec![],
-        &[
-            ("V_t", 210.0, "mL"),
-            ("bore1", 14.2, "mm"),
-            ("bore2", 16.8, "mm"),
-            ("l2", 49.0, "mm"),
-            ("l1", 57.0, "mm"),
-        ],
-    );
     let mut act_all = file(
         Kind::Actuator,
         "quasi-static",
@@ -97,6 +78,13 @@ pub(crate) fn model_files() -> (Vec<ModelFile>, Vec<ModelFile>, ModelFile) {
         vec![],
         &[("V_t", 190.0, "mL"), ("bore", 32.0, "mm")],
     );
+    (act_all, act_base)
+}
+
+/// The transient with every transient effect but the sensor offset, its baseline, and
+/// one with a whole-sample delay and a negative beta.
+fn transient_files() -> (ModelFile, ModelFile, ModelFile) {
+    use Effect::*;
     let (w, z, k3) = (2.0 * std::f64::consts::PI * 12.0, 0.6, 1.05);
     let k = [
         ("k1", k3 / (w * w), "s^2"),
@@ -125,11 +113,7 @@ pub(crate) fn model_files() -> (Vec<ModelFile>, Vec<ModelFile>, ModelFile) {
         vec![ValveDelay, PressureDependence],
         &whole,
     );
-    (
-        vec![pump_all, act_all, tr_all],
-        vec![pump_base, act_base, tr_base],
-        tr_whole,
-    )
+    (tr_all, tr_base, tr_whole)
 }
 
 fn pump_grid() -> Vec<[f64; 3]> {
@@ -217,8 +201,11 @@ fn sign(v: f64) -> f64 {
     }
 }
 
+/// The library's values, by the names the driver prints.
+type Values = BTreeMap<String, Vec<f64>>;
+
 /// What the library evaluates, under the names the driver prints (numeric backends).
-fn reference(sources: &[Source]) -> BTreeMap<String, Vec<f64>> {
+fn reference(sources: &[Source]) -> Values {
     let mut r = BTreeMap::new();
     let (mut pump, mut act, mut tr) = (None, None, None);
     for s in sources {
@@ -228,107 +215,135 @@ fn reference(sources: &[Source]) -> BTreeMap<String, Vec<f64>> {
             Evaluator::Transient(t) => tr = Some(t.clone()),
         }
     }
+    if let Some(m) = &pump {
+        pump_values(m, &mut r);
+    }
+    if let Some(a) = &act {
+        actuator_values(a, &mut r);
+    }
+    if let Some(t) = &tr {
+        transient_values(t, &mut r);
+    }
+    if let (Some(p), Some(a), Some(t)) = (pump, act, tr) {
+        pneumatic_values(PneumaticModel::new(p, a, t), &mut r);
+    }
+    r
+}
+
+/// The pump's force (also under the default width) and its slope in d on the pump grid.
+fn pump_values(m: &PumpModel, r: &mut Values) {
     let mut put = |name: &str, v: Vec<f64>| {
         r.insert(name.to_string(), v);
     };
-    if let Some(m) = &pump {
-        let f: Vec<f64> = pump_grid()
+    let f: Vec<f64> = pump_grid()
+        .iter()
+        .map(|&[d, v, p]| m.force(d, v, p))
+        .collect();
+    put("pump_force", f.clone());
+    put("pump_force_default_width", f);
+    put(
+        "pump_dforce_dd",
+        pump_grid()
             .iter()
-            .map(|&[d, v, p]| m.force(d, v, p))
-            .collect();
-        put("pump_force", f.clone());
-        put("pump_force_default_width", f);
-        put(
-            "pump_dforce_dd",
-            pump_grid()
-                .iter()
-                .map(|&[d, v, p]| m.dforce_dd(d, v, p))
-                .collect(),
-        );
-    }
-    if let Some(a) = &act {
-        put(
-            "actuator_force_static",
-            actuator_grid()
-                .iter()
-                .map(|&[d, p]| a.force_static_at(d, p))
-                .collect(),
-        );
-        put(
-            "actuator_dforce_dd",
-            actuator_grid()
-                .iter()
-                .map(|&[d, p]| a.dforce_dd_at(d, p))
-                .collect(),
-        );
-        let moving =
-            |&[d, v, p]: &[f64; 3]| a.force_static_at(d, p) - (a.f_c * sign(v) + a.c_v * v);
-        put(
-            "actuator_force",
-            actuator_moving().iter().map(moving).collect(),
-        );
-    }
-    if let Some(t) = &tr {
-        let nx = if t.line.is_some() { 4 } else { 2 };
-        let rows = rhs_grid(nx);
-        for k in 0..nx {
-            let xdot = |row: &Vec<f64>| {
-                let (a, b, _) = t.state_space(row[nx + 1]);
-                (0..nx).map(|j| a.at(k, j) * row[j]).sum::<f64>() + b[k] * row[nx]
-            };
-            put(
-                &format!("transient_rhs_{k}"),
-                rows.iter().map(xdot).collect(),
-            );
-        }
-        put(
-            "transient_delta",
-            delta_grid()
-                .iter()
-                .map(|&[s, p]| t.response(&[s], 0.0, p)[0])
-                .collect(),
-        );
-        let a = PRESSURES
+            .map(|&[d, v, p]| m.dforce_dd(d, v, p))
+            .collect(),
+    );
+}
+
+/// The actuator's static force and its slope in d, and the force while moving.
+fn actuator_values(a: &ActuatorModel, r: &mut Values) {
+    let mut put = |name: &str, v: Vec<f64>| {
+        r.insert(name.to_string(), v);
+    };
+    put(
+        "actuator_force_static",
+        actuator_grid()
             .iter()
-            .flat_map(|&p| {
-                let (m, _, _) = t.state_space(p);
-                (0..nx * nx).map(move |k| m.at(k / nx, k % nx))
-            })
-            .collect();
-        put("transient_a", a);
-        put(
-            "transient_valve",
-            delta_grid()
-                .iter()
-                .map(|&[s, _]| f64::from(u8::from(s >= 0.004 + t.tau_d)))
-                .collect(),
-        );
-    }
-    if let (Some(p), Some(a), Some(t)) = (pump, act, tr) {
-        let lumped = PneumaticModel::new(p, a, t);
-        let state = |&[d, d_dot, p, valve, t]: &[f64; 5]| PneuState {
-            d,
-            d_dot,
-            p_tank_gauge: p,
-            valve_open: valve != 0.0,
-            t_since_open: t,
+            .map(|&[d, p]| a.force_static_at(d, p))
+            .collect(),
+    );
+    put(
+        "actuator_dforce_dd",
+        actuator_grid()
+            .iter()
+            .map(|&[d, p]| a.dforce_dd_at(d, p))
+            .collect(),
+    );
+    let moving = |&[d, v, p]: &[f64; 3]| a.force_static_at(d, p) - (a.f_c * sign(v) + a.c_v * v);
+    put(
+        "actuator_force",
+        actuator_moving().iter().map(moving).collect(),
+    );
+}
+
+/// The transient's state derivatives, its response delta, its A matrices at the
+/// pressures and the valve command.
+fn transient_values(t: &TransientModel, r: &mut Values) {
+    let mut put = |name: &str, v: Vec<f64>| {
+        r.insert(name.to_string(), v);
+    };
+    let nx = if t.line.is_some() { 4 } else { 2 };
+    let rows = rhs_grid(nx);
+    for k in 0..nx {
+        let xdot = |row: &Vec<f64>| {
+            let (a, b, _) = t.state_space(row[nx + 1]);
+            (0..nx).map(|j| a.at(k, j) * row[j]).sum::<f64>() + b[k] * row[nx]
         };
         put(
-            "pneumatic_force",
-            lumped_grid()
-                .iter()
-                .map(|x| lumped.force(&state(x)))
-                .collect(),
-        );
-        put(
-            "pneumatic_dforce_dd",
-            lumped_grid()
-                .iter()
-                .map(|x| lumped.dforce_dd(&state(x)))
-                .collect(),
+            &format!("transient_rhs_{k}"),
+            rows.iter().map(xdot).collect(),
         );
     }
-    r
+    put(
+        "transient_delta",
+        delta_grid()
+            .iter()
+            .map(|&[s, p]| t.response(&[s], 0.0, p)[0])
+            .collect(),
+    );
+    let a = PRESSURES
+        .iter()
+        .flat_map(|&p| {
+            let (m, _, _) = t.state_space(p);
+            (0..nx * nx).map(move |k| m.at(k / nx, k % nx))
+        })
+        .collect();
+    put("transient_a", a);
+    put(
+        "transient_valve",
+        delta_grid()
+            .iter()
+            .map(|&[s, _]| f64::from(u8::from(s >= 0.004 + t.tau_d)))
+            .collect(),
+    );
+}
+
+/// The lumped pneumatic model's force and its slope in d on the lumped grid.
+fn pneumatic_values(lumped: PneumaticModel, r: &mut Values) {
+    let mut put = |name: &str, v: Vec<f64>| {
+        r.insert(name.to_string(), v);
+    };
+    let state = |&[d, d_dot, p, valve, t]: &[f64; 5]| PneuState {
+        d,
+        d_dot,
+        p_tank_gauge: p,
+        valve_open: valve != 0.0,
+        t_since_open: t,
+    };
+    put(
+        "pneumatic_force",
+        lumped_grid()
+            .iter()
+            .map(|x| lumped.force(&state(x)))
+            .collect(),
+    );
+    put(
+        "pneumatic_dforce_dd",
+        lumped_grid()
+            .iter()
+            .map(|x| lumped.dforce_dd(&state(x)))
+            .collect(),
+    );
 }
 
 /// Largest relative error of one series (absolute floor: 1e-3 of its largest value).

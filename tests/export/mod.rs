@@ -60,6 +60,14 @@ fn file(
 
 /// Every model the export handles, every effect at least once; plausible magnitudes (PHYSICS.md).
 pub(crate) fn models() -> Vec<Source> {
+    let mut all = Vec::from(pump_models());
+    all.extend(actuator_models());
+    all.extend(transient_models());
+    all
+}
+
+/// The pump models: Boyle with every pump effect, the Boyle baseline, the stagewise fit.
+pub(crate) fn pump_models() -> [Source; 3] {
     use Effect::*;
     let pump_all = file(
         Kind::Pump,
@@ -121,6 +129,12 @@ pub(crate) fn models() -> Vec<Source> {
         ("c6", 1.1, ""),
     ]);
     let pump_sw = file(Kind::Pump, "stagewise", vec![], &sw);
+    [pump_all, pump_base, pump_sw]
+}
+
+/// The actuator models: every actuator effect (and a log's tank pressure), the baseline.
+fn actuator_models() -> [Source; 2] {
+    use Effect::*;
     let mut act_all = file(
         Kind::Actuator,
         "quasi-static",
@@ -160,6 +174,13 @@ pub(crate) fn models() -> Vec<Source> {
         vec![],
         &[("V_t", 190.0, "mL"), ("bore", 32.0, "mm")],
     );
+    [act_all, act_base]
+}
+
+/// The transient models: the baseline, every transient effect, a valve delay with a
+/// negative pressure exponent.
+fn transient_models() -> [Source; 3] {
+    use Effect::*;
     let (w, z, k3) = (2.0 * std::f64::consts::PI * 12.0, 0.6, 1.05);
     let k = [
         ("k1", k3 / (w * w), "s^2"),
@@ -194,9 +215,7 @@ pub(crate) fn models() -> Vec<Source> {
         vec![ValveDelay, PressureDependence],
         &whole,
     );
-    vec![
-        pump_all, pump_base, pump_sw, act_all, act_base, tr_base, tr_all, tr_whole,
-    ]
+    [tr_base, tr_all, tr_whole]
 }
 
 pub(crate) fn which(tool: &str) -> bool {
