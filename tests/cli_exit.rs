@@ -12,9 +12,23 @@ fn edit(path: &Path, to: &Path, f: impl FnOnce(&mut serde_json::Value)) {
     std::fs::write(to, serde_json::to_string_pretty(&v).unwrap()).unwrap();
 }
 
+/// A model file cut off in its middle.
+const TRUNCATED_MODEL: &str = "{\"schema\": \"sysid-model\", \"kind\": ";
+
+/// Not JSON at all, where a model file should be.
+const NOT_JSON: &str = "{ not json";
+
 /// Inside `dir`: `data/` (every kind), `pumponly/` (pump logs only), a model file of each
 /// kind in `fits/`, and the broken inputs the table below names.
 fn setup(dir: &Path) {
+    synth_and_fit(dir);
+    write_broken_inputs(dir);
+    edit_model_files(dir);
+}
+
+/// `data/` (every kind), `pumponly/` (pump logs only), and a model file of each kind in
+/// `fits/`.
+fn synth_and_fit(dir: &Path) {
     ok(&["synth", "data", "--seed", "5", "--instron-hz", "20"], dir);
     ok(
         &[
@@ -32,17 +46,30 @@ fn setup(dir: &Path) {
     for fit in ["fit-pump", "fit-actuator", "fit-transient"] {
         ok(&[fit, "data", "--out", "fits"], dir);
     }
+}
+
+/// The inputs broken as written: a truncated model, an effect file naming an unknown
+/// variable, JSON that is no model, a log of garbage, limits that do not parse, an empty
+/// folder, a kind's folder whose only version is corrupt, a file where a folder belongs.
+fn write_broken_inputs(dir: &Path) {
     let w = |rel: &str, text: &str| {
         let p = dir.join(rel);
         std::fs::create_dir_all(p.parent().unwrap()).unwrap();
         std::fs::write(p, text).unwrap();
     };
-    w("corrupt.json", "{\"schema\": \"sysid-model\", \"kind\": ");
+    w("corrupt.json", TRUNCATED_MODEL);
     w("bad_effects.toml", "[effects.x]\nkinds = [\"pump\"]\nforce = \"F0 * sgn(q)\"\n[effects.x.params]\nF0 = { unit = \"N\", start = 0.5, min = 0.0, max = 5.0 }\n");
     w("notamodel.json", "{\"name\": \"a package.json\"}\n");
     w("garbage.csv", "\u{0}\u{1}\u{2} not a log\n");
     w("limits-bad.toml", "[pump\nV_t = ");
     std::fs::create_dir_all(dir.join("empty")).unwrap();
+    // A kind's folder whose only version is corrupt.
+    w("broken/pump/v0001.json", NOT_JSON);
+    w("afile.txt", "not a folder\n");
+}
+
+/// The model files of `fits/` edited or copied into the broken inputs the table names.
+fn edit_model_files(dir: &Path) {
     // A model whose recorded logs are nowhere: `report` cannot find its data set.
     edit(
         &dir.join("fits/pump/v0001.json"),
@@ -80,8 +107,6 @@ fn setup(dir: &Path) {
             v["covariance"] = serde_json::json!({"names": [], "matrix": []});
         },
     );
-    // A kind's folder whose only version is corrupt.
-    w("broken/pump/v0001.json", "{ not json");
     // Model files that load but cannot be evaluated: a parameter gone, a kind changed by hand.
     edit(
         &dir.join("fits/pump/v0001.json"),
@@ -105,7 +130,6 @@ fn setup(dir: &Path) {
         &dir.join("nostatic/transient/v0001.json"),
         |v| v["extra"]["normalisation"] = "static:gone/v0001.json".into(),
     );
-    w("afile.txt", "not a folder\n");
 }
 
 /// One bad input: the arguments, the exit code, a fragment the message must hold.
