@@ -389,23 +389,24 @@ mod tests {
         ]
     }
 
-    #[test]
-    fn reads_rows_and_their_lines() {
-        let l = Layout {
+    /// Two comma-separated fields, a decimal point, the names on line 1.
+    fn layout() -> Layout {
+        Layout {
             delim: b',',
             decimal: b'.',
             width: 2,
             names_line: 1,
-        };
-        let t = read_rows(
-            &pieces("0,a\r\n\n1,2,\n"),
-            2,
-            &l,
-            &cols(),
-            Path::new("x"),
-            &|_| {},
-        )
-        .unwrap();
+        }
+    }
+
+    /// [`read_rows`] of `pieces` from line `first` in [`layout`] with [`cols`], as file `x`.
+    fn read(pieces: &[&str], first: usize) -> Result<Table> {
+        read_rows(pieces, first, &layout(), &cols(), Path::new("x"), &|_| {})
+    }
+
+    #[test]
+    fn reads_rows_and_their_lines() {
+        let t = read(&pieces("0,a\r\n\n1,2,\n"), 2).unwrap();
         assert_eq!(t.row_lines, vec![2, 4]);
         assert_eq!(t.values[0], vec![0.0, 1.0]);
         assert!(t.values[1][0].is_nan());
@@ -414,12 +415,6 @@ mod tests {
     /// A text cut into pieces reads exactly as in one pass: values, lines and the first error.
     #[test]
     fn pieces_read_as_one_pass() {
-        let l = Layout {
-            delim: b',',
-            decimal: b'.',
-            width: 2,
-            names_line: 1,
-        };
         let mut text = String::new();
         for i in 0..5000 {
             text.push_str(&format!("{i},{}\r\n", i % 7));
@@ -427,12 +422,12 @@ mod tests {
                 text.push('\n');
             }
         }
-        let one = read_rows(&[&text], 3, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
+        let one = read(&[&text], 3).unwrap();
         for n in 2..6 {
             let pieces = cut(&text, n);
             assert_eq!(pieces.len(), n);
             assert_eq!(pieces.concat(), text);
-            let t = read_rows(&pieces, 3, &l, &cols(), Path::new("x"), &|_| {}).unwrap();
+            let t = read(&pieces, 3).unwrap();
             assert_eq!(t.row_lines, one.row_lines);
             assert_eq!(t.values, one.values);
         }
@@ -440,48 +435,23 @@ mod tests {
         let bad = text
             .replacen("4000,", "4000x,", 1)
             .replacen("100,", "1y0,", 1);
-        let want = read_rows(&[&bad], 3, &l, &cols(), Path::new("x"), &|_| {})
-            .unwrap_err()
-            .to_string();
+        let want = read(&[&bad], 3).unwrap_err().to_string();
         assert!(want.contains("1y0"), "{want}");
         for n in 2..6 {
-            let e = read_rows(&cut(&bad, n), 3, &l, &cols(), Path::new("x"), &|_| {})
-                .unwrap_err()
-                .to_string();
+            let e = read(&cut(&bad, n), 3).unwrap_err().to_string();
             assert_eq!(e, want);
         }
         let late = text.replacen("4000,", "4000x,", 1);
-        let want = read_rows(&[&late], 3, &l, &cols(), Path::new("x"), &|_| {})
-            .unwrap_err()
-            .to_string();
-        let got = read_rows(&cut(&late, 4), 3, &l, &cols(), Path::new("x"), &|_| {})
-            .unwrap_err()
-            .to_string();
+        let want = read(&[&late], 3).unwrap_err().to_string();
+        let got = read(&cut(&late, 4), 3).unwrap_err().to_string();
         assert_eq!(got, want);
     }
 
     #[test]
     fn errors_name_line_and_column() {
-        let l = Layout {
-            delim: b',',
-            decimal: b'.',
-            width: 2,
-            names_line: 1,
-        };
-        let e = read_rows(
-            &pieces("0,1\nx,1\n"),
-            2,
-            &l,
-            &cols(),
-            Path::new("x"),
-            &|_| {},
-        )
-        .unwrap_err()
-        .to_string();
+        let e = read(&pieces("0,1\nx,1\n"), 2).unwrap_err().to_string();
         assert!(e.starts_with("x:3:1:"), "{e}");
-        let e = read_rows(&pieces("0,1,2\n"), 2, &l, &cols(), Path::new("x"), &|_| {})
-            .unwrap_err()
-            .to_string();
+        let e = read(&pieces("0,1,2\n"), 2).unwrap_err().to_string();
         assert!(e.contains("x:2:0") && e.contains("found 3"), "{e}");
     }
 }
