@@ -15,9 +15,7 @@ use crate::Result;
 pub type ActuatorSubject = FileSubject<ActuatorLog>;
 
 impl FileLogs for ActuatorLog {
-    const KIND: Kind = Kind::Actuator;
-
-    fit_by!(ActuatorOptions, fit_actuator);
+    fit_by!(Kind::Actuator, ActuatorOptions, fit_actuator);
 
     fn evaluate(model: &ModelFile, logs: &[Self]) -> Result<Evaluation> {
         let preds = predict_actuator(model, logs)?;

@@ -16,7 +16,7 @@ pub trait FileLogs: Clone + Sync {
     const KIND: Kind;
 
     /// Fit the model with exactly `refit.effects` on `logs`, started from `refit.start`,
-    /// by `refit.solver`; returns the model file (not written). [`fit_by`] writes it for a
+    /// by `refit.solver`; returns the model file (not written). `fit_by!` writes it for a
     /// kind whose fitter takes options with those three fields.
     fn fit(logs: &[Self], rig: &Rig, refit: Refit) -> Result<ModelFile>;
 
@@ -39,11 +39,13 @@ pub struct Refit {
     pub solver: Solver,
 }
 
-/// [`FileLogs::fit`] for a kind whose fitter `$fit(logs, rig, &$options)` takes options
-/// with the fields `effects`, `start` (an `Option`) and `solver`, the rest default, and
-/// returns a fit with its `model_file`.
+/// [`FileLogs::KIND`] `$kind` and [`FileLogs::fit`] for a kind whose fitter
+/// `$fit(logs, rig, &$options)` takes options with the fields `effects`, `start` (an
+/// `Option`) and `solver`, the rest default, and returns a fit with its `model_file`.
 macro_rules! fit_by {
-    ($options:ident, $fit:path) => {
+    ($kind:expr, $options:ident, $fit:path) => {
+        const KIND: $crate::dataset::Kind = $kind;
+
         fn fit(
             logs: &[Self],
             rig: &$crate::rig::Rig,

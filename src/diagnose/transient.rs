@@ -14,9 +14,7 @@ use crate::Result;
 pub type TransientSubject = FileSubject<TransientLog>;
 
 impl FileLogs for TransientLog {
-    const KIND: Kind = Kind::Transient;
-
-    fit_by!(TransientOptions, fit_transient);
+    fit_by!(Kind::Transient, TransientOptions, fit_transient);
 
     fn evaluate(model: &ModelFile, logs: &[Self]) -> Result<Evaluation> {
         let preds = predict_transient(model, logs)?;
