@@ -18,7 +18,9 @@
 //! solved point moved along the covariance's conditional direction, so it costs a few
 //! iterations.
 
-use super::nonlinear::{dense_normal_equations, numeric_jacobian};
+use super::nonlinear::{
+    dense_normal_equations, jacobian_by_columns, numeric_jacobian, relative_step,
+};
 use super::{FitResult, NormalEquations, Problem, SolveOptions};
 use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -150,46 +152,14 @@ impl<P: Problem + ?Sized> Pinned<'_, P> {
         let k = x.len();
         self.evaluations.fetch_add(k + 1, Ordering::Relaxed);
         let column = |c: usize| -> Option<Vec<f64>> {
-            let h = 1e-6
-                * x[c]
-                    .abs()
-                    .max(scales.get(c).copied().unwrap_or(1.0).abs())
-                    .max(1e-12);
+            let h = relative_step(1e-6, x, &scales, c);
             let mut xp = x.to_vec();
             xp[c] += h;
             let mut rp = Vec::with_capacity(m);
             (self.problem.residuals(&xp, &mut rp) && rp.len() == m)
                 .then(|| rp.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect())
         };
-        let threads = std::thread::available_parallelism()
-            .map_or(1, |n| n.get())
-            .min(k.max(1));
-        let mut cols: Vec<Option<Vec<f64>>> = vec![None; k];
-        std::thread::scope(|s| {
-            let handles: Vec<_> = (0..threads)
-                .map(|t| {
-                    let column = &column;
-                    s.spawn(move || {
-                        (t..k)
-                            .step_by(threads)
-                            .map(|c| (c, column(c)))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            for h in handles {
-                for (c, col) in h.join().expect("jacobian thread") {
-                    cols[c] = col;
-                }
-            }
-        });
-        let mut jac = DMatrix::zeros(m, k);
-        for (c, col) in cols.into_iter().enumerate() {
-            for (i, v) in col?.into_iter().enumerate() {
-                jac[(i, c)] = v;
-            }
-        }
-        Some(jac)
+        jacobian_by_columns(m, k, column)
     }
 }
 
@@ -201,11 +171,7 @@ fn gradient(
 ) -> Option<Vec<f64>> {
     let mut out = Vec::with_capacity(x.len());
     for j in 0..x.len() {
-        let h = 1e-6
-            * x[j]
-                .abs()
-                .max(scales.get(j).copied().unwrap_or(1.0).abs())
-                .max(1e-12);
+        let h = relative_step(1e-6, x, &scales, j);
         let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
         xp[j] += h;
         xm[j] -= h;
@@ -407,26 +373,8 @@ mod tests {
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
 
-    /// y = a exp(-b t) + noise of unit variance (residuals already in noise floors).
-    struct Decay {
-        t: Vec<f64>,
-        y: Vec<f64>,
-    }
-    impl Problem for Decay {
-        fn n_params(&self) -> usize {
-            2
-        }
-        fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
-            out.clear();
-            out.extend(
-                self.t
-                    .iter()
-                    .zip(&self.y)
-                    .map(|(t, y)| x[0] * (-x[1] * t).exp() - y),
-            );
-            true
-        }
-    }
+    // y = a exp(-b t), here + noise of unit variance (residuals already in noise floors).
+    use crate::fit::test_problems::Decay;
 
     fn decay(seed: u64) -> (Decay, FitResult) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -441,17 +389,26 @@ mod tests {
         (p, f)
     }
 
+    /// The decay rate `b`, the quantity the tests profile.
+    fn b_of(x: &[f64]) -> Option<f64> {
+        Some(x[1])
+    }
+
+    /// The profile of `b` at the fit `f` of `p`, within `bounds`.
+    fn profile_of_b<'a>(p: &'a Decay, f: &'a FitResult, bounds: (f64, f64)) -> Profile<'a, Decay> {
+        Profile {
+            problem: p,
+            fit: f,
+            g: &b_of,
+            stderr: f.stderr[1],
+            bounds,
+        }
+    }
+
     #[test]
     fn each_end_lies_on_the_95_percent_level() {
         let (p, f) = decay(3);
-        let g = |x: &[f64]| Some(x[1]);
-        let prof = Profile {
-            problem: &p,
-            fit: &f,
-            g: &g,
-            stderr: f.stderr[1],
-            bounds: (0.0, f64::INFINITY),
-        };
+        let prof = profile_of_b(&p, &f, (0.0, f64::INFINITY));
         let (lo, hi) = prof.ends(&mut Budget::default()).unwrap();
         let (lo, hi) = (lo.value().unwrap(), hi.value().unwrap());
         assert!(lo < f.params[1] && f.params[1] < hi, "{lo} {hi}");
@@ -486,14 +443,7 @@ mod tests {
     #[test]
     fn a_bound_inside_the_level_ends_the_interval() {
         let (p, f) = decay(4);
-        let g = |x: &[f64]| Some(x[1]);
-        let prof = Profile {
-            problem: &p,
-            fit: &f,
-            g: &g,
-            stderr: f.stderr[1],
-            bounds: (f.params[1] - 0.5 * f.stderr[1], f64::INFINITY),
-        };
+        let prof = profile_of_b(&p, &f, (f.params[1] - 0.5 * f.stderr[1], f64::INFINITY));
         let (lo, _) = prof.ends(&mut Budget::default()).unwrap();
         assert_eq!(lo, End::Bound(f.params[1] - 0.5 * f.stderr[1]));
     }
