@@ -29,7 +29,9 @@
 
 use super::{num, provenance, Evaluator, Source};
 use crate::dataset::Kind;
-use crate::model::pump::PumpModel;
+use crate::model::actuator::ActuatorModel;
+use crate::model::pump::{BoyleParams, PumpModel};
+use crate::model::transient::TransientModel;
 use crate::units::MM;
 use crate::{Error, Result};
 
@@ -109,18 +111,20 @@ pub fn render(sources: &[Source]) -> Result<(String, String)> {
 fn constants(s: &Source) -> Result<(Vec<Const>, &'static str)> {
     Ok(match &s.model {
         Evaluator::Pump(PumpModel::Boyle { params: p, d_max }) => {
-            let g = &p.geometry;
+            // every field named: a new parameter of the model is exported here or left out
+            // on purpose (the tank pressure is the code's input: its volume and leak are not)
+            let BoyleParams { p0, v_t: _, geometry: g, f_c, c_v, dp_c, n, leak_rate: _ } = p;
             let c = vec![
-                ("PUMP_P0", p.p0, "ambient pressure, Pa absolute"),
+                ("PUMP_P0", *p0, "ambient pressure, Pa absolute"),
                 ("PUMP_A1", g.a1, "stage-1 area (d > l1), m^2"),
                 ("PUMP_A2", g.a2, "stage-2 area (d <= l2), m^2"),
                 ("PUMP_L2", g.l2, "end of stage 2, m"),
                 ("PUMP_L1", g.l1, "start of stage 1, m"),
                 ("PUMP_V_C", g.v_c, "dead volume V_c, m^3"),
-                ("PUMP_F_C", p.f_c, "seal friction F_c, N"),
-                ("PUMP_C_V", p.c_v, "viscous friction c_v, N s/m"),
-                ("PUMP_DP_C", p.dp_c, "check-valve cracking pressure dP_c, Pa"),
-                ("PUMP_N", p.n, "polytropic index n"),
+                ("PUMP_F_C", *f_c, "seal friction F_c, N"),
+                ("PUMP_C_V", *c_v, "viscous friction c_v, N s/m"),
+                ("PUMP_DP_C", *dp_c, "check-valve cracking pressure dP_c, Pa"),
+                ("PUMP_N", *n, "polytropic index n"),
                 (
                     "PUMP_V_MAX",
                     g.volume(*d_max),
@@ -136,42 +140,47 @@ fn constants(s: &Source) -> Result<(Vec<Const>, &'static str)> {
             })
         }
         Evaluator::Actuator(a) => {
+            // every field named: a new parameter is exported here or left out on purpose
+            // (the leak acts over time, which the static force leaves out)
+            let ActuatorModel { v_t, area, v_d, n, p0, f_c, c_v, tau: _, p_t0_gauge, effects: _ } = a;
             let c = vec![
-                ("ACTUATOR_V_T", a.v_t, "tank volume V_t, m^3"),
-                ("ACTUATOR_V_D", a.v_d, "dead volume V_d, m^3"),
-                ("ACTUATOR_AREA", a.area, "piston area A_pa, m^2"),
-                ("ACTUATOR_N", a.n, "polytropic index n"),
-                ("ACTUATOR_P0", a.p0, "ambient pressure, Pa absolute"),
-                ("ACTUATOR_F_C", a.f_c, "seal friction F_c, N"),
-                ("ACTUATOR_C_V", a.c_v, "viscous friction c_v, N s/m"),
+                ("ACTUATOR_V_T", *v_t, "tank volume V_t, m^3"),
+                ("ACTUATOR_V_D", *v_d, "dead volume V_d, m^3"),
+                ("ACTUATOR_AREA", *area, "piston area A_pa, m^2"),
+                ("ACTUATOR_N", *n, "polytropic index n"),
+                ("ACTUATOR_P0", *p0, "ambient pressure, Pa absolute"),
+                ("ACTUATOR_F_C", *f_c, "seal friction F_c, N"),
+                ("ACTUATOR_C_V", *c_v, "viscous friction c_v, N s/m"),
                 (
                     "ACTUATOR_P_T0_GAUGE",
-                    a.p_t0_gauge,
+                    *p_t0_gauge,
                     "the tank pressure the model file's logs started at (mean), Pa gauge",
                 ),
             ];
             (c, ACTUATOR)
         }
         Evaluator::Transient(t) => {
+            // every field named: a new parameter is exported here or left out on purpose
+            let TransientModel { omega_n, zeta, k3, tau_d, beta, line, effects: _ } = t;
             let mut c = vec![
                 (
                     "TRANSIENT_OMEGA_N",
-                    t.omega_n,
+                    *omega_n,
                     "natural frequency omega_n at P_REF, rad/s",
                 ),
-                ("TRANSIENT_ZETA", t.zeta, "damping ratio zeta"),
-                ("TRANSIENT_K3", t.k3, "k3 (steady state delta = 1 / k3)"),
+                ("TRANSIENT_ZETA", *zeta, "damping ratio zeta"),
+                ("TRANSIENT_K3", *k3, "k3 (steady state delta = 1 / k3)"),
                 ("TRANSIENT_K1", t.k1(), "k1 = k3 / omega_n^2 at P_REF, s^2"),
                 ("TRANSIENT_K2", t.k2(), "k2 = 2 zeta k3 / omega_n at P_REF, s"),
-                ("TRANSIENT_TAU_D", t.tau_d, "valve delay tau_d, s"),
-                ("TRANSIENT_BETA", t.beta, "pressure exponent beta of omega_n"),
+                ("TRANSIENT_TAU_D", *tau_d, "valve delay tau_d, s"),
+                ("TRANSIENT_BETA", *beta, "pressure exponent beta of omega_n"),
                 (
                     "TRANSIENT_P_REF",
                     crate::model::transient::P_REF,
                     "reference gauge pressure of beta, Pa",
                 ),
             ];
-            if let Some((f_r, zeta_r)) = t.line {
+            if let Some((f_r, zeta_r)) = *line {
                 c.push(("TRANSIENT_F_R", f_r, "line resonance frequency f_r, Hz"));
                 c.push((
                     "TRANSIENT_ZETA_R",
