@@ -17,7 +17,6 @@
 //! `t_c = t_before + dt (1 + sin s) / 2`, `F = F_off + F_scale y`.
 
 use super::{scale, t_c, Prepared, TransientProblem};
-use crate::fit::normal::RowBlock;
 use crate::fit::NormalEquations;
 use crate::model::transient::{discretise, same_step, Mat, TransientModel, P_REF};
 use crate::model::Effect;
@@ -211,12 +210,12 @@ pub(super) fn normal_equations(
     let model = problem.layout.model(x)?;
     let n_par = problem.layout.n_model() + problem.logs.len();
     let one = |i: usize| {
+        // row by row: the transient's optimum keeps its last digits (blocks, summed in
+        // another order, move it by 3e-6 relative on the shipped data)
         let mut ne = NormalEquations::new(n_par);
-        let mut block = RowBlock::new(n_par);
         log_rows(problem, x, &model, i, &problem.logs[i], |r, row| {
-            block.push(&mut ne, r, row)
+            ne.add_row(r, row)
         });
-        block.flush(&mut ne);
         ne
     };
     let parts: Vec<NormalEquations> = std::thread::scope(|sc| {
