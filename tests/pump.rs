@@ -2,7 +2,7 @@
 //! rigs that differ from the nominal one, each pump effect alone, the stage-wise knees,
 //! the error cases, the evaluator, and the command line.
 
-use crate::common::sysid;
+use crate::common::{assert_ok, sysid};
 use std::collections::BTreeMap;
 use sysid::dataset::{Kind, PumpLog};
 use sysid::fit::pump::{fit_pump, predict, PumpFit, PumpFitOptions, PumpModelKind, Start};
@@ -375,11 +375,7 @@ fn synth_pump_data(data: &std::path::Path) {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
 }
 
 /// One `sysid fit-pump --json` of `data` into `fits`: it prints the fields (kind,
@@ -396,11 +392,7 @@ fn fit_pump_json(data: &std::path::Path, fits: &std::path::Path) -> String {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for k in [
         "model_file",
@@ -444,11 +436,7 @@ fn report_from_the_model_file_alone(file: &str, reports: &std::path::Path) {
         .args(["report", file, "--out", reports.to_str().unwrap()])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let svgs: Vec<_> = String::from_utf8_lossy(&out.stdout)
         .lines()
         .map(String::from)
@@ -479,11 +467,7 @@ fn stagewise_fits_and_wrong_flags_exit_2(data: &std::path::Path, fits: &std::pat
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let out = sysid()
         .args([
             "fit-pump",

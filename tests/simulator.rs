@@ -2,6 +2,7 @@
 //! the same bytes, a written data set reads back as simulated, and the shipped demo data
 //! is what `data/README.md`'s command makes.
 
+use crate::common::assert_ok;
 use crate::signatures::{first, run};
 use sysid::dataset::{Dataset, Kind};
 use sysid::model::effects::Effect;
@@ -105,11 +106,7 @@ fn demo_data_is_reproducible() {
         })
         .collect();
     let out = crate::common::sysid().args(&args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let mut files = vec![];
     let mut stack = vec![dir.path().to_path_buf()];
     while let Some(d) = stack.pop() {

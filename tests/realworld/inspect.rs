@@ -1,6 +1,6 @@
 //! `sysid inspect` on real exports and on a data set.
 
-use crate::common::{fixture, sysid};
+use crate::common::{assert_ok, fixture, sysid};
 
 #[test]
 fn inspect_json_names_channels_and_flags() {
@@ -9,11 +9,7 @@ fn inspect_json_names_channels_and_flags() {
         .arg(fixture("realworld/24Zack__Tensile_test_PE__first60.csv"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let f = &v["files"][0];
     assert_eq!(f["rows"], 60);
@@ -78,11 +74,7 @@ fn inspect_dataset_reads_every_kind_with_the_rigs_columns() {
         .arg(root)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let files = v["files"].as_array().unwrap();
     assert_eq!(files.len(), 2);
