@@ -32,38 +32,13 @@ fn run_c(dir: &Path, s: &Source, float: bool) -> (f64, usize, usize) {
     }
     let cs = case(s);
     std::fs::write(out.join("driver.c"), &cs.driver).unwrap();
-    let mut cmd = Command::new("cc");
-    cmd.current_dir(&out).args([
-        "-std=c99",
-        "-pedantic",
-        "-Wall",
-        "-Wextra",
-        "-Werror",
-        "-O2",
-    ]);
-    if float {
-        // every operation in float: a stray double literal or function would promote
-        cmd.arg("-Wdouble-promotion");
-    }
-    let o = cmd
-        .args(["-o", "driver", "driver.c"])
-        .arg(format!("{}.c", s.stem()))
-        .arg("-lm")
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "cc failed on {}:\n{}",
-        out.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let run = Command::new(out.join("driver")).output().unwrap();
-    assert!(run.status.success(), "driver exit {:?}", run.status);
-    let got: Vec<f64> = String::from_utf8(run.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| l.trim().parse().unwrap())
-        .collect();
+    // every operation in float: a stray double literal or function would promote
+    let flags: &[&str] = if float {
+        &["-O2", "-Wdouble-promotion"]
+    } else {
+        &["-O2"]
+    };
+    let got = compile_and_run(&out, &[format!("{}.c", s.stem())], flags);
     worst(&got, &cs.reference, &cs.smooth, float)
 }
 
@@ -148,7 +123,8 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
         // one driver runs every variant: one kind's variants link into one program
         let (driver, reference, smooth, sources) = driver_of_every_variant(&s, &u, &axes);
         std::fs::write(out.join("driver.c"), driver).unwrap();
-        let got = compile_and_run(&out, &sources);
+        // -O0: a few dozen files compile fast; the nominal test compiles with -O2
+        let got = compile_and_run(&out, &sources, &["-O0"]);
         let (e, values, _) = worst(&got, &reference, &smooth, false);
         println!(
             "{} {} {:?}: {} variants, {values} values, max relative error {e:.2e}",
@@ -217,20 +193,13 @@ fn driver_of_every_variant(
     (includes, reference, smooth, sources)
 }
 
-/// Compile `driver.c` with `sources` in `out` (C99, pedantic, warnings as errors), run
-/// it and read the values it prints.
-fn compile_and_run(out: &Path, sources: &[String]) -> Vec<f64> {
+/// Compile `driver.c` with `sources` in `out` (C99, pedantic, warnings as errors, and
+/// `flags`), run it and read the values it prints.
+fn compile_and_run(out: &Path, sources: &[String], flags: &[&str]) -> Vec<f64> {
     let o = Command::new("cc")
         .current_dir(out)
-        // -O0: a few dozen files compile fast; the nominal test compiles with -O2
-        .args([
-            "-std=c99",
-            "-pedantic",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-O0",
-        ])
+        .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"])
+        .args(flags)
         .args(["-o", "driver", "driver.c"])
         .args(sources)
         .arg("-lm")
