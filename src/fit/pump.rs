@@ -239,7 +239,7 @@ pub fn predict(model: &ModelFile, logs: &[PumpLog]) -> Result<Vec<PumpPrediction
 
 /// Segment pump logs into strokes once, for [`predict_prepared`] (what [`predict`] does
 /// on each call).
-pub fn prepare_logs(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
+pub fn prepare_logs<'l>(logs: &'l [PumpLog], rig: &Rig) -> Result<Vec<Prepared<'l>>> {
     prepare::prepare(logs, rig)
 }
 

@@ -19,11 +19,27 @@ pub struct Motion {
     /// per sample: compression speed `v = -dd/dt`, m/s (the phase's fitted speed; 0 at rest)
     pub speed: Vec<f64>,
     /// per sample i > 0: the turning length `d` when the motion reverses between samples
-    /// i-1 and i, m
-    pub turn: Vec<Option<f64>>,
+    /// i-1 and i, m; NaN where it does not ([`Motion::turn`]: 8 bytes a sample, not the
+    /// 16 of an `Option<f64>`)
+    turn: Vec<f64>,
 }
 
 impl Motion {
+    /// The turning length `d` (m) when the motion reverses between samples `i - 1` and
+    /// `i`, None where it does not (or past the log).
+    pub fn turn(&self, i: usize) -> Option<f64> {
+        self.turn.get(i).copied().filter(|d| !d.is_nan())
+    }
+
+    /// The samples a reversal comes before, in order.
+    pub fn turns(&self) -> impl Iterator<Item = usize> + '_ {
+        self.turn
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| !d.is_nan())
+            .map(|(i, _)| i)
+    }
+
     /// `sgn(dd/dt)` at sample `i`: +1 extending, -1 compressing, 0 at rest (the
     /// actuator's view of the same motion, PHYSICS.md section 3: `-dir`).
     pub fn extension_dir(&self, i: usize) -> f64 {
@@ -44,7 +60,7 @@ impl Motion {
                 .map(|&v| -(v.signum() as i8) * (v != 0.0) as i8)
                 .collect(),
             speed: dd_dt.iter().map(|v| -v).collect(),
-            turn: vec![None; dd_dt.len()],
+            turn: vec![f64::NAN; dd_dt.len()],
         }
     }
 }
@@ -324,7 +340,7 @@ pub fn motion(t: &[f64], d: &[f64]) -> Motion {
     let mut m = Motion {
         dir: vec![0; n],
         speed: vec![0.0; n],
-        turn: vec![None; n],
+        turn: vec![f64::NAN; n],
     };
     if n < 2 * HALF_WINDOW + 2 {
         return m;
@@ -351,7 +367,7 @@ pub fn motion(t: &[f64], d: &[f64]) -> Motion {
         // the first sample at or after the corner (time is sorted: a binary search)
         let i = t.partition_point(|&x| x < tc - snap);
         if i > 0 && i < n {
-            m.turn[i] = Some(dc);
+            m.turn[i] = dc;
         }
     }
     let mut w = 0;

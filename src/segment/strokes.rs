@@ -47,7 +47,7 @@ pub fn strokes(d: &[f64], m: &Motion, min_travel: f64) -> Vec<Stroke> {
             i += 1;
         }
         let end = i;
-        let d_bottom = m.turn.get(turn).copied().flatten().unwrap_or(d[turn - 1]);
+        let d_bottom = m.turn(turn).unwrap_or(d[turn - 1]);
         let d_top = d[start];
         if d_top - d_bottom >= min_travel {
             out.push(Stroke {

@@ -28,7 +28,7 @@ pub use layout::BoyleLayout;
 /// The Boyle-law pump's least-squares problem: every log simulated from its first tank
 /// pressure, force and tank pressure over their effective noise floors ([`weights`]).
 pub struct BoyleProblem<'a> {
-    logs: &'a [Prepared],
+    logs: &'a [Prepared<'a>],
     layout: BoyleLayout,
     /// every reading's inverse noise floor ([`weights`])
     inv_sigma: weights::InvSigma,

@@ -9,19 +9,20 @@ use crate::units::{KPA, MM};
 use crate::{Error, Result};
 use std::path::PathBuf;
 
-/// A pump log with its motion and strokes.
+/// A pump log with its motion and strokes. The columns are the log's own, borrowed: a
+/// fit holds no second copy of them.
 #[derive(Debug, Clone)]
-pub struct Prepared {
+pub struct Prepared<'l> {
     /// the file
     pub path: PathBuf,
     /// time, s
-    pub t: Vec<f64>,
+    pub t: &'l [f64],
     /// pump length, m
-    pub d: Vec<f64>,
+    pub d: &'l [f64],
     /// force, compressive positive, N
-    pub force: Vec<f64>,
+    pub force: &'l [f64],
     /// tank pressure, gauge, Pa
-    pub p_tank: Vec<f64>,
+    pub p_tank: &'l [f64],
     /// direction, speed, reversals
     pub motion: Motion,
     /// the strokes
@@ -91,7 +92,7 @@ fn check_rows(log: &PumpLog) -> Result<()> {
 }
 
 /// Check the logs and find their strokes. Errors name the file and what is missing.
-pub fn prepare(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
+pub fn prepare<'l>(logs: &'l [PumpLog], rig: &Rig) -> Result<Vec<Prepared<'l>>> {
     if logs.is_empty() {
         return Err(Error::Data(
             "no pump logs to fit: the data set's instron/pump/ folder is empty or missing".into(),
@@ -149,10 +150,10 @@ pub fn prepare(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
         };
         out.push(Prepared {
             path: log.path.clone(),
-            t: log.t.clone(),
-            d: log.d.clone(),
-            force: log.force.clone(),
-            p_tank: log.p_tank.clone(),
+            t: &log.t,
+            d: &log.d,
+            force: &log.force,
+            p_tank: &log.p_tank,
             motion,
             strokes: st,
             p_t0,
@@ -164,8 +165,8 @@ pub fn prepare(logs: &[PumpLog], rig: &Rig) -> Result<Vec<Prepared>> {
 
 /// Noise floors of force (N) and tank pressure (Pa), from the data alone.
 pub fn noise_floors(p: &[Prepared]) -> (f64, f64) {
-    let f = stats::pooled_noise_floor(p.iter().map(|x| x.force.as_slice()));
-    let pp = stats::pooled_noise_floor(p.iter().map(|x| x.p_tank.as_slice()));
+    let f = stats::pooled_noise_floor(p.iter().map(|x| x.force));
+    let pp = stats::pooled_noise_floor(p.iter().map(|x| x.p_tank));
     let f = if f.is_finite() && f > 0.0 { f } else { 1e-4 };
     let pp = if pp.is_finite() && pp > 0.0 { pp } else { 1.0 };
     (f, pp)

@@ -149,8 +149,8 @@ impl<T: Real> BoyleParams<T> {
         }
         let g = &self.geometry;
         let g_re = g.re();
-        let rest = rest_levels(motion, n);
-        let d_at = |i: usize| rest[i].unwrap_or(d[i]);
+        let mut rest = RestLevel::default();
+        let mut d_at = |i: usize| rest.at(motion, i).unwrap_or(d[i]);
         let mut v_prev = g.volume(d_at(0));
         let pt = self.p0 + p_t0_gauge;
         let p_ch = (self.p0 + p_ch0_gauge.max(0.0))
@@ -165,12 +165,13 @@ impl<T: Real> BoyleParams<T> {
         };
         for i in 0..n {
             let dir = motion.dir.get(i).copied().unwrap_or(0);
-            let v = g.volume(d_at(i));
+            let di = d_at(i);
+            let v = g.volume(di);
             let vn = self.vn(v);
             let mut knee = None;
             if i > 0 {
                 let dt = t[i] - t[i - 1];
-                let turn = motion.turn.get(i).copied().flatten();
+                let turn = motion.turn(i);
                 let prev = motion.dir.get(i - 1).copied().unwrap_or(0);
                 let kv = match turn {
                     Some(dr) => {
@@ -190,7 +191,7 @@ impl<T: Real> BoyleParams<T> {
             }
             let p = st.k / vn;
             let speed = motion.speed.get(i).copied().unwrap_or(0.0);
-            let f = (p - self.p0) * g.area(d_at(i)) + self.f_c * f64::from(dir) + self.c_v * speed;
+            let f = (p - self.p0) * g.area(di) + self.f_c * f64::from(dir) + self.c_v * speed;
             out(i, f, st.pt - self.p0, st.open, st.last_dir, knee);
             v_prev = v;
         }
@@ -227,6 +228,11 @@ impl BoyleParams {
         sim.p_tank.clear();
         sim.regime.clear();
         sim.knees.clear();
+        // one sample each: no doubling of a long log's columns as they fill
+        let n = t.len();
+        sim.force.reserve_exact(n);
+        sim.p_tank.reserve_exact(n);
+        sim.regime.reserve_exact(n);
         let g = self.geometry;
         let knees = &mut sim.knees;
         let (force, p_tank, regime) = (&mut sim.force, &mut sim.p_tank, &mut sim.regime);
@@ -303,20 +309,32 @@ impl BoyleParams {
 /// whole re-expansion that follows, where the chamber is smallest. None: the sample's own
 /// length (moving, or at rest before the first reversal).
 pub fn rest_levels(motion: &Motion, n: usize) -> Vec<Option<f64>> {
-    let mut held = None;
-    (0..n)
-        .map(|i| {
-            if let Some(dr) = motion.turn.get(i).copied().flatten() {
-                held = Some(dr);
-            }
-            if motion.dir.get(i).copied().unwrap_or(0) == 0 {
-                held
-            } else {
-                held = None;
-                None
-            }
-        })
-        .collect()
+    let mut rest = RestLevel::default();
+    (0..n).map(|i| rest.at(motion, i)).collect()
+}
+
+/// [`rest_levels`] one sample at a time, the samples in order: its state is the level a
+/// reversal set, held while the piston rests. A pass over a long log needs no vector of
+/// levels beside it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RestLevel {
+    held: Option<f64>,
+}
+
+impl RestLevel {
+    /// The level at sample `i` ([`rest_levels`]), called for `i = 0, 1, 2, ...` in turn
+    /// (the same `i` twice in a row gives the same answer).
+    pub fn at(&mut self, motion: &Motion, i: usize) -> Option<f64> {
+        if let Some(dr) = motion.turn(i) {
+            self.held = Some(dr);
+        }
+        if motion.dir.get(i).copied().unwrap_or(0) == 0 {
+            self.held
+        } else {
+            self.held = None;
+            None
+        }
+    }
 }
 
 #[cfg(test)]
@@ -374,7 +392,7 @@ mod tests {
         let v_c = p.p0 * g.volume(0.104) / (p.p0 + pt0);
         assert!((g.volume(dk) - v_c).abs() < 1e-12, "{dk}");
         // end of compression: (P_t + P0)(V_t + V(d_min)) = (P0 + pt0)(V_t + V(d_C))
-        let bottom = m.turn.iter().position(|x| x.is_some()).unwrap();
+        let bottom = m.turns().next().unwrap();
         let pt_end = sim.p_tank[bottom] + p.p0;
         let want = (p.p0 + pt0) * (p.v_t + v_c) / (p.v_t + g.volume(0.004));
         assert!((pt_end - want).abs() < 1e-6 * want, "{pt_end} {want}");
@@ -396,7 +414,7 @@ mod tests {
         let h = 1e-8;
         let (mut checked, mut moving) = (0, 0);
         for i in 1..t.len() - 1 {
-            let near_turn = (i..=i + 1).any(|j| m.turn[j].is_some());
+            let near_turn = (i..=i + 1).any(|j| m.turn(j).is_some());
             let near_knee = sim.knees.iter().any(|k| k.0 == i || k.0 == i + 1);
             // dA/dd jumps at l1 and l2: a central difference across either has no meaning
             let g = &p.geometry;

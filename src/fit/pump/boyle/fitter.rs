@@ -21,8 +21,8 @@ pub struct Boyle;
 
 /// The pump logs segmented into strokes, with the noise floors of force (N), tank
 /// pressure (Pa) and extension (m).
-pub struct PreparedLogs {
-    logs: Vec<Prepared>,
+pub struct PreparedLogs<'l> {
+    logs: Vec<Prepared<'l>>,
     floors: (f64, f64, f64),
 }
 
@@ -30,16 +30,16 @@ impl Fitter for Boyle {
     const KIND: Kind = Kind::Pump;
     type Log = PumpLog;
     type Options = PumpFitOptions;
-    type Prepared<'l> = PreparedLogs;
+    type Prepared<'l> = PreparedLogs<'l>;
     type Problem<'p> = BoyleProblem<'p>;
     type Fit = PumpFit;
 
-    fn prepare(
-        logs: &[PumpLog],
+    fn prepare<'l>(
+        logs: &'l [PumpLog],
         rig: &Rig,
         _opts: &PumpFitOptions,
         _effects: &[Effect],
-    ) -> Result<PreparedLogs> {
+    ) -> Result<PreparedLogs<'l>> {
         let logs = prepare(logs, rig)?;
         let (sigma_f, sigma_p) = noise_floors(&logs);
         let sigma_d = weights::extension_noise_floor(&logs);

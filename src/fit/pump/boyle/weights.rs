@@ -27,7 +27,7 @@
 
 use super::{BoyleLayout, BoyleProblem, Prepared, PumpFitOptions};
 use crate::fit::{self, SolveOptions};
-use crate::model::pump::boyle::rest_levels;
+use crate::model::pump::boyle::RestLevel;
 use crate::stats;
 use crate::Result;
 
@@ -53,7 +53,7 @@ pub(super) fn uniform(logs: &[Prepared], sigma_f: f64, sigma_p: f64) -> InvSigma
 /// a constant-speed stroke has none, the few samples at a reversal are outliers to it).
 /// 0 where it cannot be told (a quantised channel that never changes by a step).
 pub(super) fn extension_noise_floor(logs: &[Prepared]) -> f64 {
-    let s = stats::pooled_noise_floor(logs.iter().map(|p| p.d.as_slice()));
+    let s = stats::pooled_noise_floor(logs.iter().map(|p| p.d));
     if s.is_finite() {
         s
     } else {
@@ -79,7 +79,7 @@ pub(super) fn effective(
             let n = p.t.len();
             let mut w = vec![0.0; 2 * n];
             let g = params.geometry;
-            let rest = rest_levels(&p.motion, n);
+            let mut rest = RestLevel::default();
             params.run_from(
                 &p.t,
                 &p.d,
@@ -91,7 +91,7 @@ pub(super) fn effective(
                     let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
                     let gauge =
                         (f - params.f_c * f64::from(dir) - params.c_v * speed) / g.area(p.d[i]);
-                    let (df, dpt) = match rest[i] {
+                    let (df, dpt) = match rest.at(&p.motion, i) {
                         Some(_) => (0.0, 0.0),
                         None => params.readings_dd(p.d[i], gauge, dir, open),
                     };
@@ -148,6 +148,8 @@ pub(super) fn solve_reweighted(
             break;
         }
         problem.inv_sigma = w;
+        // the last solve's residuals go before the next solve makes its own
+        res.residuals = Vec::new();
         res = fit::solve(&*problem, &res.params, &solve_opts)?;
         evaluations += res.evaluations;
     }

@@ -39,7 +39,8 @@ fn logs(tr: &BoyleParams) -> Vec<PumpLog> {
 /// column within 1e-6 of its largest entry, the rows where a valve opens included.
 fn check(tr: &BoyleParams, effects: &[Effect], shift: &[f64]) {
     let rig = Rig::default();
-    let prepared = prepare(&logs(tr), &rig).unwrap();
+    let logs = logs(tr);
+    let prepared = prepare(&logs, &rig).unwrap();
     let layout = BoyleLayout::new(effects.to_vec(), prepared.len(), &rig);
     let mut problem = BoyleProblem {
         logs: &prepared,
