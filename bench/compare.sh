@@ -14,11 +14,14 @@
 # read    `sysid inspect --json` on a ROWS-row Bluehill pump log (bench/make_log.py)
 #         against polars.read_csv and pandas.read_csv on the same file; the row count and
 #         first values sysid reports are checked against polars' first.
-# fit     `sysid fit-pump DIR --model boyle` on a synthesised 2-log pump set of about 150k
-#         rows (`sysid synth --kinds pump --instron-hz $PUMP_HZ`), against
-#         bench/pump_scipy.py, the same Boyle-law model fitted with scipy's least_squares
-#         on the same CSVs; then sysid alone at 4x the rows (4x the rate) and 16x (4x the
-#         rate, 4x the logs); linear when the time per row stays that of 1x.
+# fit     `sysid fit-pump DIR --model boyle --intervals covariance` on a synthesised 2-log
+#         pump set of about 150k rows (`sysid synth --kinds pump --instron-hz $PUMP_HZ`),
+#         against bench/pump_scipy.py, the same Boyle-law model fitted with scipy's
+#         least_squares on the same CSVs: both find the optimum and the Jacobian there
+#         (the covariance), nothing more. The default `--intervals auto` adds profile
+#         intervals when they cost less than 5x the fit; that is timed on its own line.
+#         Then sysid alone at 4x the rows (4x the rate) and 16x (4x the rate, 4x the
+#         logs); linear when the time per row stays that of 1x.
 # diagnose  whole `sysid diagnose` of the pump fit on the same set, and of a transient
 #         fit over 5 logs with line resonance, beside the issue's targets (2 s and 1 s).
 # memory  peak RSS of `fit-pump` on a set of about 1.3M rows (/usr/bin/time -v) beside the
@@ -118,7 +121,8 @@ PUMP="$WORK/pump1"
 pump_set "$PUMP" "$PUMP_HZ"
 N1=$(rows_of "$PUMP")
 echo "fit: $N1 rows in 2 pump logs at $PUMP_HZ Hz"
-T_FIT=$(best_of 3 "$SYSID" fit-pump "$PUMP" --model boyle --out "$WORK/fits")
+T_FIT=$(best_of 3 "$SYSID" fit-pump "$PUMP" --model boyle --intervals covariance --out "$WORK/fits")
+T_AUTO=$(best_of 3 "$SYSID" fit-pump "$PUMP" --model boyle --out "$WORK/fits")
 read -r T_SCIPY SCIPY_ROWS SCIPY_REST < <(python3 bench/pump_scipy.py "$PUMP" 3)
 [ "$SCIPY_ROWS" = "$N1" ] || { echo "pump_scipy.py read $SCIPY_ROWS rows, sysid $N1" >&2; exit 1; }
 echo "  scipy: $SCIPY_REST"
@@ -126,13 +130,16 @@ echo "  scipy: $SCIPY_REST"
     python3 -c 'import json,sys; m=json.load(sys.stdin)["parameters"]; print("  sysid:", " ".join("%s=%.4g" % (k, v["value"]) for k, v in m.items()))'
 line "fit: sysid fit-pump --model boyle" "$T_FIT" s "scipy least_squares (in-process)" "$T_SCIPY"
 line "fit: sysid fit-pump --model boyle" "$T_FIT" s "target" 0.10
+"$SYSID" fit-pump "$PUMP" --model boyle --out "$WORK/fits" --json |
+    python3 -c 'import json,sys; print("  by default the intervals are:", json.load(sys.stdin)["uncertainty"]["method"])'
+line "fit: the same with the default --intervals" "$T_AUTO" s "the fit alone" "$T_FIT"
 # 4x: four times the sampling rate; 16x: that, with four times the logs (sysid finds no
 # strokes in its own segmentation at 16x the rate, where a sample moves 16x less)
 for X in 4 16; do
     DIR="$WORK/pump$X"
     pump_set "$DIR" "$((PUMP_HZ * 4))" "$((X / 4))"
     NX=$(rows_of "$DIR")
-    TX=$(best_of 1 "$SYSID" fit-pump "$DIR" --model boyle --out "$WORK/fits")
+    TX=$(best_of 1 "$SYSID" fit-pump "$DIR" --model boyle --intervals covariance --out "$WORK/fits")
     python3 -c 'import sys
 x, n, t, n1, t1 = sys.argv[1:]
 per, per1 = float(t) / int(n), float(t1) / int(n1)
@@ -158,8 +165,10 @@ BIG="$WORK/pump_mem"
 pump_set "$BIG" "$((PUMP_HZ * 4))" 2 # 4 logs, ~1.3M rows
 
 NB=$(rows_of "$BIG")
-RSS_FIT=$(peak_rss_mb "$SYSID" fit-pump "$BIG" --model boyle --out "$WORK/fits")
+RSS_FIT=$(peak_rss_mb "$SYSID" fit-pump "$BIG" --model boyle --intervals covariance --out "$WORK/fits")
+RSS_AUTO=$(peak_rss_mb "$SYSID" fit-pump "$BIG" --model boyle --out "$WORK/fits")
 COLS=$(python3 -c "print($NB * 4 * 8 / 1e6)")
 line "memory: fit-pump peak RSS ($NB rows)" "$RSS_FIT" MB "parsed columns ($NB x 4 x 8 B)" "$COLS"
 line "memory: fit-pump peak RSS ($NB rows)" "$RSS_FIT" MB "target: 4x the parsed columns" "$(python3 -c "print(4 * $COLS)")"
+line "memory: the same, default --intervals" "$RSS_AUTO" MB "target: 4x the parsed columns" "$(python3 -c "print(4 * $COLS)")"
 echo "load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)"

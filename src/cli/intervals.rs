@@ -8,7 +8,8 @@ use sysid::fit::IntervalMethod;
 pub struct IntervalsArg {
     /// 95 % intervals of the parameters: `profile` (likelihood profile, every other
     /// parameter re-optimised), `covariance` (value -+ 1.96 stderr) or `none`; by default
-    /// the profile when it costs less than 5x the fit, else the covariance (with a note)
+    /// the profile when the first parameter's profile projects the whole to cost less than
+    /// 5x the fit's evaluations, else the covariance (with a note)
     #[arg(long, value_name = "METHOD")]
     pub intervals: Option<String>,
 }

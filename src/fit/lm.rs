@@ -102,6 +102,9 @@ pub fn solve_lm<P: Problem + ?Sized>(
     let mut fev = 1;
     // the cost as the residuals give it (the normal equations' r^T r agrees to rounding)
     let mut c = c0;
+    // whether `buf` holds the residuals at `s.x` (the last trial was taken), so the
+    // result need not evaluate them again
+    let mut buf_at_x = true;
     let stop = loop {
         if c == 0.0 {
             break Stop::Converged {
@@ -122,6 +125,7 @@ pub fn solve_lm<P: Problem + ?Sized>(
         let delta = s.ne.damped_step(s.mu, &s.d2);
         let trial: Vec<f64> = s.x.iter().zip(&delta).map(|(a, b)| a + b).collect();
         let c_new = cost(problem, &trial, m, &mut buf).unwrap_or(f64::INFINITY);
+        buf_at_x = false;
         fev += 1;
         evaluations += 1;
         if let Some(mt) = &meter {
@@ -149,6 +153,7 @@ pub fn solve_lm<P: Problem + ?Sized>(
             s.x = trial;
             s.ne = ne;
             c = c_new;
+            buf_at_x = true;
             s.rescale();
             s.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
             s.nu = 2.0;
@@ -166,6 +171,9 @@ pub fn solve_lm<P: Problem + ?Sized>(
             break Stop::Stalled;
         }
     };
+    if !buf_at_x {
+        buf.clear();
+    }
     finish(problem, s, stop, evaluations, c0, meter, &mut buf)
 }
 
@@ -174,7 +182,8 @@ fn norm_scaled(v: &[f64], d2: &[f64]) -> f64 {
     v.iter().zip(d2).map(|(a, d)| a * a * d).sum::<f64>().sqrt()
 }
 
-/// The result at the loop's last point: residuals, and the covariance from its `J^T J`.
+/// The result at the loop's last point: residuals (`r` when it holds them, the loop's
+/// last trial taken; else evaluated again), and the covariance from its `J^T J`.
 fn finish<P: Problem + ?Sized>(
     problem: &P,
     s: State,
@@ -185,7 +194,8 @@ fn finish<P: Problem + ?Sized>(
     r: &mut Vec<f64>,
 ) -> Result<FitResult> {
     let k = s.x.len();
-    if !problem.residuals(&s.x, r) || r.iter().any(|v| !v.is_finite()) {
+    let fresh = !r.is_empty() || problem.residuals(&s.x, r);
+    if !fresh || r.iter().any(|v| !v.is_finite()) {
         return Err(Error::NoConvergence(format!(
             "the solver ended where the model is undefined ({stop:?})"
         )));

@@ -50,12 +50,57 @@ impl End {
 }
 
 /// Evaluations spent on profiles, against an optional budget.
+///
+/// The budget is decided once: the first quantity's two sides are walked, the cost of
+/// all is projected from them (`spent sides / 2`), and the profiles go on only if that
+/// is within the limit. From then on they are finished, unless they cost twice the
+/// limit (a later quantity far dearer than the first): work done is not thrown away
+/// over a projection's error, and a budget that cannot hold is known after one
+/// quantity, not after most of them.
 #[derive(Debug, Clone, Default)]
 pub struct Budget {
     /// residual evaluations spent so far
     pub spent: usize,
     /// stop when more than this would be spent (`None`: no limit)
     pub limit: Option<usize>,
+    /// the sides the budget is to pay for, two per profiled quantity (0: no projection)
+    pub sides: usize,
+    /// the sides walked so far
+    pub sides_done: usize,
+    /// the projection held: finish, up to twice the limit
+    committed: bool,
+}
+
+/// The sides walked before the cost of all is projected: one quantity's two.
+const PROJECT_AFTER: usize = 2;
+
+impl Budget {
+    /// A budget of `limit` evaluations for `sides` profile sides.
+    pub fn new(limit: Option<usize>, sides: usize) -> Budget {
+        Budget {
+            limit,
+            sides,
+            ..Budget::default()
+        }
+    }
+
+    /// Whether the profiles must stop for the budget (the type's docs): before the
+    /// projection, when more than the limit is spent; at it, when the projected cost of
+    /// every side is over the limit; after it, past twice the limit.
+    pub fn exceeded(&mut self) -> bool {
+        let Some(l) = self.limit else {
+            return false;
+        };
+        if self.committed {
+            return self.spent > 2 * l;
+        }
+        if self.sides_done >= PROJECT_AFTER {
+            let projected = self.spent * self.sides.max(self.sides_done) / self.sides_done;
+            self.committed = projected <= l;
+            return !self.committed;
+        }
+        self.spent > l
+    }
 }
 
 /// What a profile needs of the fit: the problem, its optimum, and the quantity profiled.
@@ -79,8 +124,10 @@ struct Pinned<'a, P: Problem + ?Sized> {
     g: &'a (dyn Fn(&[f64]) -> Option<f64> + Sync),
     target: f64,
     weight: f64,
-    /// residual evaluations of `problem` (an analytic Jacobian counts as `2 k`, as the
-    /// solver counts one)
+    /// evaluations of `problem`, counted as the fit counts its own: a residual vector is
+    /// one, a dense Jacobian `2 k` (what central differences cost), streamed normal
+    /// equations what the problem says they cost (one pass over the data for the pump
+    /// and the transient)
     evaluations: AtomicUsize,
 }
 
@@ -120,8 +167,9 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
         }))
     }
     /// The problem's own streamed equations plus the pin's row, where it streams them;
-    /// else from [`Pinned::jacobian`]. Counted as that would be: one residual
-    /// evaluation and `2 k` for the Jacobian.
+    /// else from [`Pinned::jacobian`]. Counted as the problem counts them
+    /// ([`NormalEquations::evaluations`]), as the fit's solver did: the budget of
+    /// `--intervals auto` compares the two counts.
     fn normal_equations(&self, x: &[f64], fd_step: f64) -> Option<NormalEquations> {
         if !self.problem.streams_normal_equations() {
             return dense_normal_equations(self, x, fd_step);
@@ -130,7 +178,7 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
         let grad = gradient(self.g, x, &self.problem.scales())?;
         let mut ne = self.problem.normal_equations(x, fd_step)?;
         self.evaluations
-            .fetch_add(1 + 2 * x.len(), Ordering::Relaxed);
+            .fetch_add(ne.evaluations.max(1), Ordering::Relaxed);
         let row: Vec<f64> = grad.iter().map(|v| self.weight * v).collect();
         ne.add_symmetric_row(self.weight * (g - self.target), &row);
         Some(ne)
@@ -247,13 +295,14 @@ impl<P: Problem + ?Sized> Profile<'_, P> {
         };
         let fit = super::nonlinear::solve(&pinned, &start, &opts).ok()?;
         budget.spent += pinned.evaluations.load(Ordering::Relaxed);
-        let x = fit.params;
-        let g = (self.g)(&x)?;
-        let mut r = Vec::new();
-        if !self.problem.residuals(&x, &mut r) {
-            return None;
-        }
+        let g = (self.g)(&fit.params)?;
+        // the solver's residuals at its optimum are the problem's, then the pin's
+        let r = match fit.residuals.split_last() {
+            Some((_, r)) if r.len() == self.fit.residuals.len() => r,
+            _ => return None,
+        };
         let chi2: f64 = r.iter().map(|v| v * v).sum();
+        let x = fit.params;
         let dz = ((chi2 - self.fit.chi2).max(0.0) / self.s2()).sqrt();
         Some(Point {
             g,
@@ -266,7 +315,9 @@ impl<P: Problem + ?Sized> Profile<'_, P> {
     pub fn ends(&self, budget: &mut Budget) -> Option<(End, End)> {
         let dir = self.conditional_direction();
         let lo = self.side(-1.0, &dir, budget)?;
+        budget.sides_done += 1;
         let hi = self.side(1.0, &dir, budget)?;
+        budget.sides_done += 1;
         Some((lo, hi))
     }
 
@@ -299,7 +350,7 @@ impl<P: Problem + ?Sized> Profile<'_, P> {
         // consecutive steps that moved the same end of a bracket: past two, bisect
         let mut same_end: i32 = 0;
         for _ in 0..16 {
-            if budget.limit.is_some_and(|l| budget.spent > l) {
+            if budget.exceeded() {
                 return None;
             }
             if (c - inner.g).abs() <= 1e-3 * se {

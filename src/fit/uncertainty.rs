@@ -11,7 +11,8 @@ use std::collections::BTreeMap;
 /// How a fit finds its intervals (`--intervals`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum IntervalMethod {
-    /// the profile when it costs less than [`AUTO_BUDGET`] times the fit, else the covariance
+    /// the profile when it costs less than [`AUTO_BUDGET`] times the fit's evaluations
+    /// (projected from the first parameter's profile, [`Budget`]), else the covariance
     Auto,
     /// profile likelihood, whatever it costs
     Profile,
@@ -241,7 +242,8 @@ fn profile_intervals<P: Problem + ?Sized>(
     limit: Option<usize>,
 ) -> Result<BTreeMap<String, Interval>, String> {
     let names = &mf.covariance.names;
-    let mut budget = Budget { spent: 0, limit };
+    let profiled = names.iter().filter(|n| mf.parameters.contains_key(*n)).count();
+    let mut budget = Budget::new(limit, 2 * profiled);
     let mut out = BTreeMap::new();
     for (i, name) in names.iter().enumerate() {
         let Some(p) = mf.parameters.get(name) else {
@@ -256,17 +258,15 @@ fn profile_intervals<P: Problem + ?Sized>(
             stderr: p.stderr,
             bounds,
         };
-        // the projected cost of all profiles, from those done so far
-        if let (Some(l), true) = (limit, i > 0) {
-            if budget.spent * names.len() / i > l {
-                return Err(format!(
-                    "profiles would cost more than {AUTO_BUDGET}x the fit ({} evaluations)",
-                    fit.evaluations
-                ));
-            }
+        // the projected cost of all profiles, from the sides walked so far
+        if budget.exceeded() {
+            return Err(format!(
+                "profiles would cost more than {AUTO_BUDGET}x the fit ({} evaluations)",
+                fit.evaluations
+            ));
         }
         let Some((lo, hi)) = prof.ends(&mut budget) else {
-            if limit.is_some_and(|l| budget.spent > l) {
+            if budget.exceeded() {
                 return Err(format!(
                     "profiles would cost more than {AUTO_BUDGET}x the fit ({} evaluations)",
                     fit.evaluations
