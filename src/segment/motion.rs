@@ -139,8 +139,9 @@ impl Track<'_> {
         let sum_j2: f64 = (1..=HALF_WINDOW).map(|j| 2.0 * (j * j) as f64).sum();
         let sigma_slope = self.sigma_d / (self.dt * sum_j2.sqrt());
         let mut abs: Vec<f64> = self.slopes.iter().map(|s| s.abs()).collect();
-        abs.sort_by(f64::total_cmp);
-        let typical = abs[(abs.len() * 95 / 100).min(abs.len() - 1)];
+        // the 95th percentile's order statistic, without sorting the rest
+        let at = (abs.len() * 95 / 100).min(abs.len() - 1);
+        let typical = *abs.select_nth_unstable_by(at, f64::total_cmp).1;
         let thr = (8.0 * sigma_slope).max(0.05 * typical).max(1e-12);
         self.slopes
             .iter()
