@@ -131,7 +131,7 @@ echo "  scipy: $SCIPY_REST"
 line "fit: sysid fit-pump --model boyle" "$T_FIT" s "scipy least_squares (in-process)" "$T_SCIPY"
 line "fit: sysid fit-pump --model boyle" "$T_FIT" s "target" 0.10
 "$SYSID" fit-pump "$PUMP" --model boyle --out "$WORK/fits" --json |
-    python3 -c 'import json,sys; print("  by default the intervals are:", json.load(sys.stdin)["uncertainty"]["method"])'
+    python3 -c 'import json,sys; print("  by default the intervals are:", json.load(sys.stdin)["interval_method"])'
 line "fit: the same with the default --intervals" "$T_AUTO" s "the fit alone" "$T_FIT"
 # 4x: four times the sampling rate; 16x: that, with four times the logs (sysid finds no
 # strokes in its own segmentation at 16x the rate, where a sample moves 16x less)
