@@ -14,6 +14,13 @@ pub fn rmse(r: &[f64]) -> f64 {
 /// Median of a slice (NaNs ignored); NaN when empty.
 pub fn median(v: &[f64]) -> f64 {
     let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    median_in_place(&mut s)
+}
+
+/// [`median`] of `s`, which it reorders and clears of non-finite values: for a caller
+/// that owns the values and needs no copy of them.
+fn median_in_place(s: &mut Vec<f64>) -> f64 {
+    s.retain(|x| x.is_finite());
     if s.is_empty() {
         return f64::NAN;
     }
@@ -30,9 +37,16 @@ pub fn median(v: &[f64]) -> f64 {
 
 /// Robust standard deviation: `1.4826 * median(|x - median(x)|)`.
 pub fn robust_sigma(v: &[f64]) -> f64 {
-    let m = median(v);
-    let dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
-    1.4826 * median(&dev)
+    robust_sigma_owned(v.to_vec())
+}
+
+/// [`robust_sigma`] of values the caller gives away: the deviations overwrite them, so
+/// one buffer serves both medians. A non-finite value has a non-finite deviation, which
+/// the median leaves out as it leaves out the value, so the result is the same.
+fn robust_sigma_owned(mut s: Vec<f64>) -> f64 {
+    let m = median_in_place(&mut s);
+    s.iter_mut().for_each(|x| *x = (*x - m).abs());
+    1.4826 * median_in_place(&mut s)
 }
 
 /// Noise floor of a sampled signal, estimated from the data alone: the robust spread of
@@ -43,7 +57,7 @@ pub fn noise_floor(x: &[f64]) -> f64 {
         return f64::NAN;
     }
     let d2: Vec<f64> = x.windows(3).map(|w| w[2] - 2.0 * w[1] + w[0]).collect();
-    robust_sigma(&d2) / 6f64.sqrt()
+    robust_sigma_owned(d2) / 6f64.sqrt()
 }
 
 /// The noise floor over several logs: the sample-weighted RMS of each log's [`noise_floor`].

@@ -5,7 +5,7 @@
 use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, QuasiStatic, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
-use crate::fit::pump::{fit_pump, predict, PumpFitOptions, PumpModelKind, Start};
+use crate::fit::pump::{fit_pump, predict_segmented, PumpFitOptions, PumpModelKind, Start};
 use crate::model::pump::evaluate::{boyle_params, stagewise_params};
 use crate::model::pump::{BoyleParams, Geometry, Regime};
 use crate::model::Effect;
@@ -123,7 +123,7 @@ impl Subject for PumpSubject {
 
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
         let logs = self.logs(part);
-        let preds = predict(model, logs)?;
+        let (segmented, preds) = predict_segmented(model, logs)?;
         let mut e = Evaluation {
             dt: f64::NAN,
             pressure_noise: f64::NAN,
@@ -133,8 +133,8 @@ impl Subject for PumpSubject {
         let mut dts = vec![];
         let chamber = Chamber::of(model)?;
         let (mut p_c, mut area) = (vec![], vec![]);
-        for (fi, (log, pr)) in logs.iter().zip(&preds).enumerate() {
-            let m = strokes::motion(&log.t, &log.d);
+        for (fi, ((log, pr), seg)) in logs.iter().zip(&preds).zip(&segmented).enumerate() {
+            let m = &seg.motion;
             e.files.push(log.path.display().to_string());
             for i in 0..log.t.len() {
                 let (pc, a) = chamber.at(log.d[i], pr.force[i], m.dir[i], m.speed[i], pr.regime[i]);

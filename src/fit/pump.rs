@@ -230,11 +230,21 @@ pub fn fit_pump(logs: &[PumpLog], rig: &Rig, opts: &PumpFitOptions) -> Result<Pu
 /// and regime per sample. A boyle model takes each log's initial tank pressure from the
 /// model file when it was fitted to that file, else from the log's first readings.
 pub fn predict(model: &ModelFile, logs: &[PumpLog]) -> Result<Vec<PumpPrediction>> {
+    Ok(predict_segmented(model, logs)?.1)
+}
+
+/// [`predict`], and the logs as it segmented them (motion, strokes), for a caller that
+/// needs those too: a diagnosis evaluates dozens of models, each over the same logs.
+pub fn predict_segmented<'l>(
+    model: &ModelFile,
+    logs: &'l [PumpLog],
+) -> Result<(Vec<Prepared<'l>>, Vec<PumpPrediction>)> {
     let rig = model
         .rig
         .check(std::path::Path::new("rig.toml (in the model file)"))?;
     let prepared = prepare::prepare(logs, &rig)?;
-    predict_prepared(model, &prepared, &rig)
+    let preds = predict_prepared(model, &prepared, &rig)?;
+    Ok((prepared, preds))
 }
 
 /// Segment pump logs into strokes once, for [`predict_prepared`] (what [`predict`] does
