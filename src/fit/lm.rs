@@ -248,4 +248,48 @@ mod tests {
         assert_eq!(f.params[2], 0.3);
         assert!(f.covariance[2][2].is_infinite());
     }
+
+    /// `sqrt(x0)` to 0.01 beside `x1` to `x0`: undefined below `x0 = 0`, where the first
+    /// Gauss-Newton steps from `x0 = 1` land, so the loop rejects steps.
+    struct Root;
+    impl Problem for Root {
+        fn n_params(&self) -> usize {
+            2
+        }
+        fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
+            out.clear();
+            out.extend([x[0].sqrt() - 0.01, 0.1 * (x[1] - x[0]), 0.0]);
+            x[0] >= 0.0
+        }
+    }
+
+    /// The result's residuals are those at its parameters, whether the loop ended on a
+    /// step it took (the trial's residuals kept) or after one it rejected (evaluated
+    /// again): bit for bit, with chi^2 their sum of squares. Short patience ends the loop
+    /// at many different points; the loop ends after a rejected step in some of them.
+    #[test]
+    fn the_residuals_returned_are_those_at_the_optimum_returned() {
+        let problems: [(&dyn Problem, Vec<f64>); 3] = [
+            (&Rosenbrock, vec![-1.2, 1.0, 0.3]),
+            (&Rosenbrock, vec![2.0, -1.0, 0.0]),
+            (&Root, vec![1.0, 0.0]),
+        ];
+        let mut stopped_early = 0;
+        for (problem, start) in problems {
+            for patience in 1..12 {
+                let opts = SolveOptions {
+                    patience,
+                    ..SolveOptions::default()
+                };
+                let f = solve_lm(problem, &start, &opts).unwrap();
+                let mut fresh = Vec::new();
+                assert!(problem.residuals(&f.params, &mut fresh));
+                assert_eq!(f.residuals, fresh, "start {start:?}, patience {patience}");
+                let chi2: f64 = fresh.iter().map(|v| v * v).sum();
+                assert_eq!(f.chi2, chi2);
+                stopped_early += usize::from(f.termination.contains("LostPatience"));
+            }
+        }
+        assert!(stopped_early > 0);
+    }
 }

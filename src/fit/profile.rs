@@ -456,6 +456,35 @@ mod tests {
         }
     }
 
+    /// The budget's one decision (the type's docs): the absolute limit before the first
+    /// quantity's two sides, the projection at them, twice the limit once it held; no
+    /// limit, no stop.
+    #[test]
+    fn the_budget_decides_once_from_the_first_quantity() {
+        let spend = |b: &mut Budget, n: usize, side_done: bool| {
+            b.spent += n;
+            b.sides_done += usize::from(side_done);
+            b.exceeded()
+        };
+        // 10 sides, 100 evaluations: the first quantity's 2 sides cost 18, projected 90
+        let mut b = Budget::new(Some(100), 10);
+        assert!(!spend(&mut b, 9, true));
+        assert!(!spend(&mut b, 9, true));
+        // committed: on past the limit, not past twice it
+        assert!(!spend(&mut b, 150, false));
+        assert!(spend(&mut b, 40, false), "{b:?}");
+        // projected 110 > 100 at the first quantity: stop there, 22 spent, not 100
+        let mut b = Budget::new(Some(100), 10);
+        assert!(!spend(&mut b, 11, true));
+        assert!(spend(&mut b, 11, true));
+        // before the projection only the limit itself stops a walk
+        let mut b = Budget::new(Some(100), 10);
+        assert!(!spend(&mut b, 100, false));
+        assert!(spend(&mut b, 1, false));
+        let mut b = Budget::new(None, 10);
+        assert!(!spend(&mut b, usize::MAX / 2, true));
+    }
+
     #[test]
     fn each_end_lies_on_the_95_percent_level() {
         let (p, f) = decay(3);
