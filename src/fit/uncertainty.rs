@@ -242,7 +242,10 @@ fn profile_intervals<P: Problem + ?Sized>(
     limit: Option<usize>,
 ) -> Result<BTreeMap<String, Interval>, String> {
     let names = &mf.covariance.names;
-    let profiled = names.iter().filter(|n| mf.parameters.contains_key(*n)).count();
+    let profiled = names
+        .iter()
+        .filter(|n| mf.parameters.contains_key(*n))
+        .count();
     let mut budget = Budget::new(limit, 2 * profiled);
     let mut out = BTreeMap::new();
     for (i, name) in names.iter().enumerate() {
