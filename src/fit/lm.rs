@@ -194,8 +194,8 @@ fn finish<P: Problem + ?Sized>(
     r: &mut Vec<f64>,
 ) -> Result<FitResult> {
     let k = s.x.len();
-    let fresh = !r.is_empty() || problem.residuals(&s.x, r);
-    if !fresh || r.iter().any(|v| !v.is_finite()) {
+    let have = !r.is_empty() || problem.residuals(&s.x, r);
+    if !have || r.iter().any(|v| !v.is_finite()) {
         return Err(Error::NoConvergence(format!(
             "the solver ended where the model is undefined ({stop:?})"
         )));

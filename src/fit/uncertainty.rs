@@ -247,6 +247,12 @@ fn profile_intervals<P: Problem + ?Sized>(
         .filter(|n| mf.parameters.contains_key(*n))
         .count();
     let mut budget = Budget::new(limit, 2 * profiled);
+    let too_dear = || {
+        format!(
+            "profiles would cost more than {AUTO_BUDGET}x the fit ({} evaluations)",
+            fit.evaluations
+        )
+    };
     let mut out = BTreeMap::new();
     for (i, name) in names.iter().enumerate() {
         let Some(p) = mf.parameters.get(name) else {
@@ -263,17 +269,11 @@ fn profile_intervals<P: Problem + ?Sized>(
         };
         // the projected cost of all profiles, from the sides walked so far
         if budget.exceeded() {
-            return Err(format!(
-                "profiles would cost more than {AUTO_BUDGET}x the fit ({} evaluations)",
-                fit.evaluations
-            ));
+            return Err(too_dear());
         }
         let Some((lo, hi)) = prof.ends(&mut budget) else {
             if budget.exceeded() {
-                return Err(format!(
-                    "profiles would cost more than {AUTO_BUDGET}x the fit ({} evaluations)",
-                    fit.evaluations
-                ));
+                return Err(too_dear());
             }
             return Err(format!("the profile of {name} could not be followed"));
         };

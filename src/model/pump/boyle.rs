@@ -273,7 +273,7 @@ impl BoyleParams {
     }
 
     /// How the predicted readings at one sample move with that sample's pump length `d`
-    /// (at a sample where [`rest_levels`] holds the rest level, they do not: 0)
+    /// (at a sample where [`RestLevel`] holds the rest level, they do not: 0)
     /// (m), the gas state held: `(dF/dd N/m, dP_t/dd Pa/m)`, for chamber gauge pressure
     /// `p_gauge` (Pa), direction `dir` and valve state `open` as [`BoyleParams::run_from`]
     /// reports them. What an error in the measured `d` does to the prediction:
@@ -301,29 +301,25 @@ impl BoyleParams {
     }
 }
 
-/// The pump length the model uses at each of the first `n` samples where it is not the
-/// sample's own: at rest after a reversal the piston stands at the reversal's length
-/// ([`Motion::turn`], the rest run's level fitted over its samples), so every sample of a
-/// dwell has one chamber volume. Otherwise the chamber state that a dwell with the valve
-/// open leaves, `K = P V(d)^n`, would carry the noise of its last sample's `d` into the
-/// whole re-expansion that follows, where the chamber is smallest. None: the sample's own
-/// length (moving, or at rest before the first reversal).
-pub fn rest_levels(motion: &Motion, n: usize) -> Vec<Option<f64>> {
-    let mut rest = RestLevel::default();
-    (0..n).map(|i| rest.at(motion, i)).collect()
-}
-
-/// [`rest_levels`] one sample at a time, the samples in order: its state is the level a
-/// reversal set, held while the piston rests. A pass over a long log needs no vector of
-/// levels beside it.
+/// The pump length the model uses at a sample where it is not the sample's own: at rest
+/// after a reversal the piston stands at the reversal's length ([`Motion::turn`], the
+/// rest run's level fitted over its samples), so every sample of a dwell has one chamber
+/// volume. Otherwise the chamber state that a dwell with the valve open leaves,
+/// `K = P V(d)^n`, would carry the noise of its last sample's `d` into the whole
+/// re-expansion that follows, where the chamber is smallest.
+///
+/// Found one sample at a time, the samples in order: the state is the level a reversal
+/// set, held while the piston rests, so a pass over a long log needs no vector of levels
+/// beside it.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct RestLevel {
     held: Option<f64>,
 }
 
 impl RestLevel {
-    /// The level at sample `i` ([`rest_levels`]), called for `i = 0, 1, 2, ...` in turn
-    /// (the same `i` twice in a row gives the same answer).
+    /// The level at sample `i`, called for `i = 0, 1, 2, ...` in turn (the same `i` twice
+    /// in a row gives the same answer). None: the sample's own length (moving, or at rest
+    /// before the first reversal).
     pub fn at(&mut self, motion: &Motion, i: usize) -> Option<f64> {
         if let Some(dr) = motion.turn(i) {
             self.held = Some(dr);
@@ -410,7 +406,8 @@ mod tests {
         let (t, d) = strokes_log(1);
         let m = strokes::motion(&t, &d);
         let sim = p.simulate(&t, &d, &m, 150e3);
-        let rest = rest_levels(&m, t.len());
+        let mut level = RestLevel::default();
+        let rest: Vec<Option<f64>> = (0..t.len()).map(|i| level.at(&m, i)).collect();
         let h = 1e-8;
         let (mut checked, mut moving) = (0, 0);
         for i in 1..t.len() - 1 {

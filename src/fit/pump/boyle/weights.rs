@@ -4,7 +4,7 @@
 //! force about as much as the load cell's own noise, just where the data say most about
 //! `n` and `V_c`. Two parts, each by the physics:
 //! - the state a dwell leaves: the model holds a dwell's length at its fitted level
-//!   ([`crate::model::pump::boyle::rest_levels`]), so one sample's noise no longer sets
+//!   ([`crate::model::pump::boyle::RestLevel`]), so one sample's noise no longer sets
 //!   the gas invariant of the whole re-expansion after it (the larger part);
 //! - each sample's own `d`: effective-variance weighting (Orear 1982; the linearisation
 //!   orthogonal distance regression makes). Each reading's residual is divided by
