@@ -25,8 +25,8 @@ fn median(v: &[f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    let mid = v.len() / 2;
+    *v.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
 /// What one log says about its pressure reference: its first logged value and the gauge
@@ -141,17 +141,21 @@ pub(crate) fn check_pump(rig_path: &Path, rig: &Rig, log: &PumpLog) -> Result<()
         return Ok(());
     }
     let top = log.p_tank.len().saturating_sub(5);
-    let mut sorted: Vec<f64> = log
+    let mut finite: Vec<f64> = log
         .p_tank
         .iter()
         .copied()
         .filter(|p| p.is_finite())
         .collect();
-    sorted.sort_by(f64::total_cmp);
-    let logged = sorted
-        .get(top.min(sorted.len().saturating_sub(1)))
-        .copied()
-        .unwrap_or(f64::NAN);
+    // that order statistic alone: no sort of the whole channel
+    let logged = match finite.len() {
+        0 => f64::NAN,
+        n => {
+            *finite
+                .select_nth_unstable_by(top.min(n - 1), f64::total_cmp)
+                .1
+        }
+    };
     let implied = f_max / area2;
     let first = log.p_tank[0];
     let slack = 0.4 * rig.p0;
