@@ -13,8 +13,7 @@ pub fn rmse(r: &[f64]) -> f64 {
 
 /// Median of a slice (NaNs ignored); NaN when empty.
 pub fn median(v: &[f64]) -> f64 {
-    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    median_in_place(&mut s)
+    median_in_place(&mut v.to_vec())
 }
 
 /// [`median`] of `s`, which it reorders and clears of non-finite values: for a caller

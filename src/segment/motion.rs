@@ -31,15 +31,6 @@ impl Motion {
         self.turn.get(i).copied().filter(|d| !d.is_nan())
     }
 
-    /// The samples a reversal comes before, in order.
-    pub fn turns(&self) -> impl Iterator<Item = usize> + '_ {
-        self.turn
-            .iter()
-            .enumerate()
-            .filter(|(_, d)| !d.is_nan())
-            .map(|(i, _)| i)
-    }
-
     /// `sgn(dd/dt)` at sample `i`: +1 extending, -1 compressing, 0 at rest (the
     /// actuator's view of the same motion, PHYSICS.md section 3: `-dir`).
     pub fn extension_dir(&self, i: usize) -> f64 {

@@ -388,7 +388,7 @@ mod tests {
         let v_c = p.p0 * g.volume(0.104) / (p.p0 + pt0);
         assert!((g.volume(dk) - v_c).abs() < 1e-12, "{dk}");
         // end of compression: (P_t + P0)(V_t + V(d_min)) = (P0 + pt0)(V_t + V(d_C))
-        let bottom = m.turns().next().unwrap();
+        let bottom = (0..t.len()).find(|&i| m.turn(i).is_some()).unwrap();
         let pt_end = sim.p_tank[bottom] + p.p0;
         let want = (p.p0 + pt0) * (p.v_t + v_c) / (p.v_t + g.volume(0.004));
         assert!((pt_end - want).abs() < 1e-6 * want, "{pt_end} {want}");
