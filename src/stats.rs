@@ -1,7 +1,9 @@
 //! Statistics of residuals and fits (PHYSICS.md section 7).
 
 mod loss;
+mod select;
 pub use loss::Loss;
+pub use select::upper_median;
 
 /// Root mean square of `r`: `sqrt(sum r_i^2 / N)`; 0 for an empty slice.
 pub fn rmse(r: &[f64]) -> f64 {

@@ -19,14 +19,10 @@ use crate::{Error, Result};
 use std::f64::consts::PI;
 use std::path::Path;
 
-/// The median of a slice (NaN for an empty one).
+/// The upper median of a slice's finite values (NaN for none), as
+/// [`crate::stats::upper_median`] takes it.
 fn median(v: &[f64]) -> f64 {
-    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mid = v.len() / 2;
-    *v.select_nth_unstable_by(mid, f64::total_cmp).1
+    crate::stats::upper_median(v.len(), |i| v[i]).unwrap_or(f64::NAN)
 }
 
 /// What one log says about its pressure reference: its first logged value and the gauge

@@ -3,6 +3,7 @@
 //! jumps and coarse quantisation. Values are flagged, never repaired.
 
 use super::{Flag, FlagKind, Log, Quantity};
+use crate::stats::upper_median;
 use crate::units::display_unit;
 use crate::{Error, Result};
 
@@ -11,16 +12,6 @@ const JUMP_RUN_MAX: usize = 100;
 
 /// A gap is this many usual sample intervals.
 const GAP_FACTOR: f64 = 10.0;
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return None;
-    }
-    let mid = v.len() / 2;
-    let (_, m, _) = v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
-    Some(*m)
-}
 
 /// `x` with four significant digits, for messages.
 fn significant(x: f64) -> String {
@@ -48,6 +39,23 @@ fn flag(
         rows: (first, last),
         message,
     }
+}
+
+/// Rows looked at a chunk at a time by [`unflagged_runs_skipped`].
+const CHUNK: usize = 64;
+
+/// The rows `1..len` that may flag something: those for which `quiet` (which must be
+/// false wherever something could be flagged) is false, found a chunk at a time. A chunk
+/// where `quiet` holds for every row (the common case) is tested without a branch per
+/// row and passed over; a chunk with any other row yields every row of it.
+fn unflagged_runs_skipped(
+    len: usize,
+    quiet: impl Fn(usize) -> bool,
+) -> impl Iterator<Item = usize> {
+    (1..len)
+        .step_by(CHUNK)
+        .filter(move |&a| !(a..(a + CHUNK).min(len)).fold(true, |all, i| all & quiet(i)))
+        .flat_map(move |a| a..(a + CHUNK).min(len))
 }
 
 /// Logs with more rows than this are checked a channel per thread.
@@ -98,14 +106,29 @@ fn time_flags(log: &Log) -> Result<(Vec<Flag>, Option<f64>)> {
         return Ok((flags, None));
     };
     let t = &tc.values;
-    let interval = median(
-        t.windows(2)
-            .map(|w| w[1] - w[0])
-            .filter(|d| *d > 0.0)
-            .collect(),
-    );
+    // the upper median of the positive steps
+    let steps = t.len().saturating_sub(1);
+    let interval = upper_median(steps, |i| {
+        let d = t[i + 1] - t[i];
+        if d > 0.0 {
+            d
+        } else {
+            f64::NAN
+        }
+    });
     let dt = interval.unwrap_or(0.0);
-    for i in 1..t.len() {
+    let gap = if dt > 0.0 {
+        GAP_FACTOR * dt
+    } else {
+        f64::INFINITY
+    };
+    // a step forward of at most a gap flags nothing: such runs are passed over a chunk
+    // at a time, the others looked at row by row
+    let flagless = |i: usize| {
+        let d = t[i] - t[i - 1];
+        d > 0.0 && d <= gap
+    };
+    for i in unflagged_runs_skipped(t.len(), flagless) {
         let d = t[i] - t[i - 1];
         let line = log.row_lines.get(i).copied().unwrap_or(0);
         let prev_line = log.row_lines.get(i - 1).copied().unwrap_or(0);
@@ -139,7 +162,7 @@ fn time_flags(log: &Log) -> Result<(Vec<Flag>, Option<f64>)> {
                 t[i]
             );
             flags.push(flag(log, FlagKind::TimeRepeat, &tc.name, (i, i), message));
-        } else if dt > 0.0 && d > GAP_FACTOR * dt {
+        } else if d > gap {
             let message = format!(
                 "time jumps from {} s to {} s, {:.0} times the usual interval of {} s: rows are missing here",
                 t[i - 1],
@@ -159,26 +182,31 @@ fn channel_flags(log: &Log, c: &super::Channel) -> Vec<Flag> {
     let mut flags = Vec::new();
     let (unit, per) = display_unit(c.quantity.dimension());
     let v = &c.values;
-    let Some(step) = median(
-        v.windows(2)
-            .map(|w| (w[1] - w[0]).abs())
-            .filter(|d| *d > 0.0)
-            .collect(),
-    ) else {
+    let Some(step) = upper_median(v.len().saturating_sub(1), |i| {
+        let d = (v[i + 1] - v[i]).abs();
+        if d > 0.0 {
+            d
+        } else {
+            f64::NAN
+        }
+    }) else {
         return flags;
     };
     // Candidate jumps: a step of many usual steps to a value that is x10 or /10 of one
     // that continues the previous value. A decimal mark misplaced in a run of rows
     // starts and ends with such jumps in opposite directions; a real fast change
     // (a stroke reversing) rarely comes back by exactly x10 too, so only pairs count.
-    let candidates: Vec<(usize, bool)> = (1..v.len())
+    let steep = 8.0 * step;
+    // no step of more than `steep`: no candidate
+    let flat = |i: usize| !((v[i] - v[i - 1]).abs() > steep);
+    let candidates: Vec<(usize, bool)> = unflagged_runs_skipped(v.len(), flat)
         .filter_map(|i| {
             let (p, x) = (v[i - 1], v[i]);
             let up = x.abs() > p.abs();
             let (small, big) = if up { (p, x) } else { (x, p) };
             let ratio = big / small;
             let fits = (big / 10.0 - small).abs() <= 3.0 * step;
-            ((x - p).abs() > 8.0 * step && (8.0..=12.5).contains(&ratio) && fits).then_some((i, up))
+            ((x - p).abs() > steep && (8.0..=12.5).contains(&ratio) && fits).then_some((i, up))
         })
         .collect();
     let mut k = 0;

@@ -243,6 +243,7 @@ mod flags;
 mod header;
 mod lvm;
 mod names;
+mod pages;
 mod read;
 mod table;
 pub use read::{read_bytes, read_log};

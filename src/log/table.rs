@@ -70,8 +70,8 @@ pub(crate) fn read_rows(
 ) -> Result<Table> {
     let lines: Vec<usize> = on_each(pieces, |p| lines_in(p));
     let total: usize = lines.iter().sum();
-    let mut values: Vec<Vec<f64>> = cols.iter().map(|_| vec![0.0; total]).collect();
-    let mut row_lines = vec![0usize; total];
+    let mut values: Vec<Vec<f64>> = cols.iter().map(|_| super::pages::zeroed(total)).collect();
+    let mut row_lines = super::pages::zeroed(total);
     let line0: Vec<usize> = lines
         .iter()
         .scan(first_line, |at, n| Some(std::mem::replace(at, *at + n)))
