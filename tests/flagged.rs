@@ -303,7 +303,7 @@ fn the_real_24zack_slip_is_the_stretch_a_fit_leaves_out() {
     // exactly the flagged rows go, and the record names them
     let dropped: Vec<usize> = (0..log.rows)
         .filter(|&i| !keep[i])
-        .map(|i| log.row_lines[i])
+        .filter_map(|i| log.row_lines.get(i))
         .collect();
     assert_eq!(dropped.first(), Some(&flag.line), "{dropped:?}");
     assert_eq!(dropped.last(), Some(&flag.last_line), "{dropped:?}");
@@ -315,7 +315,7 @@ fn the_real_24zack_slip_is_the_stretch_a_fit_leaves_out() {
         .channel(sysid::log::Quantity::Displacement)
         .unwrap()
         .values;
-    let i = log.row_lines.iter().position(|&l| l == 57).unwrap();
+    let i = log.row_lines.iter().position(|l| l == 57).unwrap();
     assert!(!keep[i] && keep[i - 1], "line 57 out, line 56 in");
     assert!(d[i] > 5.0 * d[i - 1], "the slip is the x10 row");
     // --keep-flagged keeps every row

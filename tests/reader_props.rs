@@ -33,7 +33,8 @@ fn outcome(bytes: &[u8]) -> Result<(), TestCaseError> {
             for c in &log.channels {
                 prop_assert_eq!(c.values.len(), log.rows);
             }
-            prop_assert!(log.row_lines.windows(2).all(|w| w[0] < w[1]));
+            let lines: Vec<usize> = log.row_lines.iter().collect();
+            prop_assert!(lines.windows(2).all(|w| w[0] < w[1]));
         }
         Err(sysid::Error::Parse {
             line, ref message, ..

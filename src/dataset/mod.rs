@@ -253,7 +253,7 @@ impl PumpLog {
             d: kept(d, &keep),
             force: kept(force, &keep),
             p_tank: kept(p_tank, &keep),
-            lines: kept(log.row_lines.clone(), &keep),
+            lines: kept(log.row_lines.iter().collect(), &keep),
             excluded,
         })
     }
@@ -311,7 +311,7 @@ impl ActuatorLog {
             force: kept(force, &keep),
             p_tank: kept(p_tank, &keep),
             valve: kept(valve, &keep),
-            lines: kept(log.row_lines.clone(), &keep),
+            lines: kept(log.row_lines.iter().collect(), &keep),
             excluded,
         })
     }
@@ -372,7 +372,7 @@ impl TransientLog {
             valve: kept(valve, &keep),
             p_tank: kept(p_tank, &keep),
             d: kept(d, &keep),
-            lines: kept(log.row_lines.clone(), &keep),
+            lines: kept(log.row_lines.iter().collect(), &keep),
             excluded,
         })
     }

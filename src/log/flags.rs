@@ -30,7 +30,7 @@ fn flag(
     (first, last): (usize, usize),
     message: String,
 ) -> Flag {
-    let line_of = |i: usize| log.row_lines.get(i).copied().unwrap_or(0);
+    let line_of = |i: usize| log.row_lines.get(i).unwrap_or(0);
     Flag {
         kind,
         channel: Some(channel.to_string()),
@@ -130,8 +130,8 @@ fn time_flags(log: &Log) -> Result<(Vec<Flag>, Option<f64>)> {
     };
     for i in unflagged_runs_skipped(t.len(), flagless) {
         let d = t[i] - t[i - 1];
-        let line = log.row_lines.get(i).copied().unwrap_or(0);
-        let prev_line = log.row_lines.get(i - 1).copied().unwrap_or(0);
+        let line = log.row_lines.get(i).unwrap_or(0);
+        let prev_line = log.row_lines.get(i - 1).unwrap_or(0);
         if d < 0.0 {
             if -d > 0.5 * dt {
                 return Err(Error::Parse {
@@ -220,8 +220,8 @@ fn channel_flags(log: &Log, c: &super::Channel) -> Vec<Flag> {
             continue;
         };
         let j = candidates[k + 1 + b].0;
-        let line = log.row_lines.get(i).copied().unwrap_or(0);
-        let last = log.row_lines.get(j - 1).copied().unwrap_or(line);
+        let line = log.row_lines.get(i).unwrap_or(0);
+        let last = log.row_lines.get(j - 1).unwrap_or(line);
         let (p, x) = (v[i - 1], v[i]);
         let message = format!(
             "\"{}\" jumps from {} to {} {unit} (x{}) and back on line {}: a misplaced decimal mark on lines {line} to {last}? Kept as written",
@@ -229,7 +229,7 @@ fn channel_flags(log: &Log, c: &super::Channel) -> Vec<Flag> {
             p / per,
             x / per,
             if up { "10" } else { "0.1" },
-            log.row_lines.get(j).copied().unwrap_or(0),
+            log.row_lines.get(j).unwrap_or(0),
         );
         flags.push(flag(
             log,

@@ -209,7 +209,7 @@ pub struct Log {
     /// when the file has no blank lines inside its data)
     pub first_data_line: usize,
     /// line number of each data row (1-based), same length as `rows`
-    pub row_lines: Vec<usize>,
+    pub row_lines: RowLines,
     /// what looks wrong
     pub flags: Vec<Flag>,
     /// the usual sample interval, s: the upper median of the positive time steps
@@ -241,9 +241,11 @@ mod encoding;
 mod fastrow;
 mod flags;
 mod header;
+mod lines;
 mod lvm;
 mod names;
 mod pages;
 mod read;
 mod table;
+pub use lines::RowLines;
 pub use read::{read_bytes, read_log};

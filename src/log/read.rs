@@ -185,7 +185,7 @@ fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter
         metadata: head.metadata,
         channels,
         rows: t.row_lines.len(),
-        first_data_line: t.row_lines[0],
+        first_data_line: t.row_lines.get(0).unwrap_or(first_line),
         row_lines: t.row_lines,
         flags: Vec::new(),
         sample_interval: None,

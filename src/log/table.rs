@@ -3,6 +3,7 @@
 
 use super::dialect::{parse_number, split_into};
 use super::fastrow::{read_row, RowPlan};
+use super::lines::RowLines;
 use super::Quantity;
 use crate::{Error, Result};
 use std::path::Path;
@@ -36,7 +37,7 @@ pub(crate) struct Layout {
 #[derive(Debug)]
 pub(crate) struct Table {
     pub values: Vec<Vec<f64>>,
-    pub row_lines: Vec<usize>,
+    pub row_lines: RowLines,
 }
 
 /// Texts shorter than this are read on one thread: below it, starting threads costs more
@@ -71,14 +72,13 @@ pub(crate) fn read_rows(
     let lines: Vec<usize> = on_each(pieces, |p| lines_in(p));
     let total: usize = lines.iter().sum();
     let mut values: Vec<Vec<f64>> = cols.iter().map(|_| super::pages::zeroed(total)).collect();
-    let mut row_lines = super::pages::zeroed(total);
     let line0: Vec<usize> = lines
         .iter()
         .scan(first_line, |at, n| Some(std::mem::replace(at, *at + n)))
         .collect();
     let done = AtomicUsize::new(0);
-    let slots = slots(&mut values, &mut row_lines, &lines);
-    let results: Vec<std::result::Result<usize, BadRow>> = std::thread::scope(|scope| {
+    let slots = slots(&mut values, &lines);
+    let results: Vec<std::result::Result<RowLines, BadRow>> = std::thread::scope(|scope| {
         let mut work = pieces.iter().zip(&line0).zip(slots);
         let first = work.next().expect("at least one piece");
         let workers: Vec<_> = work
@@ -104,16 +104,18 @@ pub(crate) fn read_rows(
     });
     parsed(pieces.iter().map(|p| p.len()).sum());
     let mut rows = Vec::with_capacity(results.len());
+    let mut row_lines = RowLines::new();
     for (result, l0) in results.into_iter().zip(&line0) {
-        rows.push(result.map_err(|bad| Error::Parse {
+        let piece = result.map_err(|bad| Error::Parse {
             path: path.to_path_buf(),
             line: l0 + bad.line,
             column: bad.column,
             message: bad.message,
-        })?);
+        })?;
+        rows.push(piece.len());
+        row_lines.extend(&piece);
     }
     close_gaps(&mut values, &lines, &rows);
-    close_gaps(std::slice::from_mut(&mut row_lines), &lines, &rows);
     Ok(Table { values, row_lines })
 }
 
@@ -175,21 +177,14 @@ fn lines_in(piece: &str) -> usize {
         + 1
 }
 
-/// Where one piece writes: a slice of every column and of the row lines, one place per
-/// line of the piece.
+/// Where one piece writes: a slice of every column, one place per line of the piece.
 struct Slot<'a> {
     values: Vec<&'a mut [f64]>,
-    row_lines: &'a mut [usize],
 }
 
-/// `values` and `row_lines` cut into one [`Slot`] per piece of `lines` lines each.
-fn slots<'a>(
-    values: &'a mut [Vec<f64>],
-    row_lines: &'a mut [usize],
-    lines: &[usize],
-) -> Vec<Slot<'a>> {
+/// `values` cut into one [`Slot`] per piece of `lines` lines each.
+fn slots<'a>(values: &'a mut [Vec<f64>], lines: &[usize]) -> Vec<Slot<'a>> {
     let mut columns: Vec<&'a mut [f64]> = values.iter_mut().map(|v| v.as_mut_slice()).collect();
-    let mut rest_lines = row_lines;
     let mut out = Vec::with_capacity(lines.len());
     for &n in lines {
         let mut slot_values = Vec::with_capacity(columns.len());
@@ -198,11 +193,8 @@ fn slots<'a>(
             slot_values.push(head);
             *column = tail;
         }
-        let (head, tail) = std::mem::take(&mut rest_lines).split_at_mut(n);
-        rest_lines = tail;
         out.push(Slot {
             values: slot_values,
-            row_lines: head,
         });
     }
     out
@@ -231,8 +223,8 @@ struct BadRow {
     message: String,
 }
 
-/// Read the rows of one piece whose first line is `line0` into `slot`, and say how many
-/// there were; `tick` hears every few thousand lines how many more bytes are done. A plain
+/// Read the rows of one piece whose first line is `line0` into `slot`, and give their
+/// lines; `tick` hears every few thousand lines how many more bytes are done. A plain
 /// row is read by [`read_row`] in one pass; any other line by [`general_row`].
 fn read_piece(
     text: &str,
@@ -241,8 +233,9 @@ fn read_piece(
     cols: &[Column<'_>],
     slot: &mut Slot<'_>,
     tick: &dyn Fn(usize),
-) -> std::result::Result<usize, BadRow> {
+) -> std::result::Result<RowLines, BadRow> {
     let plan = row_plan(layout, cols);
+    let mut lines = RowLines::new();
     let mut row = vec![0.0; cols.len()];
     let mut buf: Vec<&str> = Vec::with_capacity(layout.width + 2);
     let (mut reported, mut rows, mut at) = (0, 0, 0);
@@ -264,7 +257,7 @@ fn read_piece(
                         v * col.factor
                     };
                 }
-                slot.row_lines[rows] = line0 + k;
+                lines.push(line0 + k);
                 rows += 1;
                 end
             }
@@ -275,7 +268,7 @@ fn read_piece(
                     for (out, v) in slot.values.iter_mut().zip(&row) {
                         out[rows] = *v;
                     }
-                    slot.row_lines[rows] = line0 + k;
+                    lines.push(line0 + k);
                     rows += 1;
                 }
                 end
@@ -287,7 +280,7 @@ fn read_piece(
         }
     }
     tick(text.len() - reported);
-    Ok(rows)
+    Ok(lines)
 }
 
 /// The fields of a row as [`read_row`] fills them, or None when the columns read are not
@@ -407,7 +400,7 @@ mod tests {
     #[test]
     fn reads_rows_and_their_lines() {
         let t = read(&pieces("0,a\r\n\n1,2,\n"), 2).unwrap();
-        assert_eq!(t.row_lines, vec![2, 4]);
+        assert_eq!(t.row_lines.iter().collect::<Vec<_>>(), vec![2, 4]);
         assert_eq!(t.values[0], vec![0.0, 1.0]);
         assert!(t.values[1][0].is_nan());
     }

@@ -153,7 +153,7 @@ fn polish_cp1250_with_a_time_gap() {
     assert!(
         log.flags
             .iter()
-            .any(|f| f.kind == FlagKind::TimeGap && f.line == log.row_lines[i]),
+            .any(|f| f.kind == FlagKind::TimeGap && Some(f.line) == log.row_lines.get(i)),
         "{:?}",
         log.flags
     );
@@ -219,7 +219,7 @@ fn corrupted_decimal_point_is_flagged_not_repaired() {
     assert_eq!(first.line, 57);
     assert_eq!(first.channel.as_deref(), Some("Displacement"));
     let d = &log.channel(Quantity::Displacement).unwrap().values;
-    let i = log.row_lines.iter().position(|&l| l == 57).unwrap();
+    let i = log.row_lines.iter().position(|l| l == 57).unwrap();
     assert!(close(d[i], 10.114e-3), "kept as written: {}", d[i]);
     assert!(
         log.flags
