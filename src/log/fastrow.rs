@@ -36,18 +36,23 @@ pub(crate) fn read_row(b: &[u8], plan: &RowPlan, out: &mut [f64]) -> Option<usiz
         i += usize::from(quoted);
         let negative = b.get(i) == Some(&b'-');
         i += usize::from(negative);
+        let is_mark = |c: u8| c == b'.' || (c == plan.decimal && (quoted || c != plan.delim));
         let (mut m, mut digits, mut frac, mut mark) = (0u64, 0u32, 0u32, false);
-        while let Some(&c) = b.get(i) {
-            if c.is_ascii_digit() {
-                m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
-                digits += 1;
-                frac += u32::from(mark);
-            } else if !mark && (c == b'.' || (c == plan.decimal && (quoted || c != plan.delim))) {
-                mark = true;
-            } else {
-                break;
+        if let Some((v, n, f, at)) = short_number(b, i, is_mark) {
+            (m, digits, frac, mark, i) = (v, n, f, at.1, at.0);
+        } else {
+            while let Some(&c) = b.get(i) {
+                if c.is_ascii_digit() {
+                    m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+                    digits += 1;
+                    frac += u32::from(mark);
+                } else if !mark && is_mark(c) {
+                    mark = true;
+                } else {
+                    break;
+                }
+                i += 1;
             }
-            i += 1;
         }
         // digits on both sides of a mark, few enough to be exact
         let bare_mark = mark && (frac == 0 || frac == digits);
@@ -76,6 +81,63 @@ pub(crate) fn read_row(b: &[u8], plan: &RowPlan, out: &mut [f64]) -> Option<usiz
         }
     }
     None
+}
+
+/// `10^i` for the fraction digits [`short_number`] reads.
+const POW10_U64: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000];
+
+/// The number at `b[i..]` when both its parts are short, read 8 bytes at a time (SWAR):
+/// at most 7 digits, then a decimal mark (`is_mark`) and at most 7 more. Gives the
+/// digits' value, their count, the fraction's count and where the number ends with
+/// whether it had a mark, exactly as the byte-at-a-time loop of [`read_row`] would;
+/// None (that loop reads it) for a longer part or fewer than 8 bytes left.
+#[inline]
+fn short_number(
+    b: &[u8],
+    i: usize,
+    is_mark: impl Fn(u8) -> bool,
+) -> Option<(u64, u32, u32, (usize, bool))> {
+    let (n1, v1) = digits8(b, i)?;
+    let j = i + n1 as usize;
+    if n1 == 8 {
+        return None;
+    }
+    if !is_mark(b[j]) {
+        return Some((v1, n1, 0, (j, false)));
+    }
+    let (n2, v2) = digits8(b, j + 1)?;
+    if n2 == 8 {
+        return None;
+    }
+    let m = v1 * POW10_U64[n2 as usize] + v2;
+    Some((m, n1 + n2, n2, (j + 1 + n2 as usize, true)))
+}
+
+/// How many of the 8 bytes at `b[i..]` are ASCII digits before the first that is not
+/// (8 when all are), and their value; None when fewer than 8 bytes are left. Each byte
+/// is tested without a carry into its neighbours: `t = byte ^ 0x30` is a digit's value
+/// exactly when its high nibble is 0 and its low nibble at most 9 (`+ 6` carries out of
+/// the nibble otherwise). The digits, moved to the top of the word with zeros below, are
+/// summed in three multiplications (the 8-digit step of fast_float, Lemire 2021).
+#[inline]
+fn digits8(b: &[u8], i: usize) -> Option<(u32, u64)> {
+    let bytes: [u8; 8] = b.get(i..i + 8)?.try_into().ok()?;
+    let t = u64::from_le_bytes(bytes) ^ 0x3030_3030_3030_3030;
+    let high = t & 0xF0F0_F0F0_F0F0_F0F0;
+    let low = ((t & 0x0F0F_0F0F_0F0F_0F0F) + 0x0606_0606_0606_0606) & 0x1010_1010_1010_1010;
+    let n = (high | low).trailing_zeros() / 8;
+    if n == 0 {
+        return Some((0, 0));
+    }
+    // the n digits last of 8, zeros (leading) before them
+    let v = t << (8 * (8 - n));
+    let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+    const MASK: u64 = 0x0000_00FF_0000_00FF;
+    const MUL1: u64 = 0x000F_4240_0000_0064;
+    const MUL2: u64 = 0x0000_2710_0000_0001;
+    let v =
+        ((v & MASK).wrapping_mul(MUL1)).wrapping_add(((v >> 16) & MASK).wrapping_mul(MUL2)) >> 32;
+    Some((n, v))
 }
 
 #[cfg(test)]
@@ -124,6 +186,28 @@ mod tests {
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 prop_assert_eq!(bits(&out), bits(&want.unwrap()), "{:?}", text);
             }
+        }
+    }
+
+    #[test]
+    fn eight_bytes_give_their_leading_digits() {
+        let cases: [(&[u8], u32, u64); 6] = [
+            (b"12345678", 8, 12_345_678),
+            (b"0042.5,x", 4, 42),
+            (b"7\",1,2,3", 1, 7),
+            (b".1234567", 0, 0),
+            (b"9876543:", 7, 9_876_543),
+            (b"00000001", 8, 1),
+        ];
+        for (b, n, v) in cases {
+            assert_eq!(digits8(b, 0), Some((n, v)), "{:?}", std::str::from_utf8(b));
+        }
+        assert_eq!(digits8(b"1234567", 0), None);
+        // every byte that is not a digit stops the count, whatever its bits
+        for c in (0..=255u8).filter(|c| !c.is_ascii_digit()) {
+            let mut b = *b"11111111";
+            b[3] = c;
+            assert_eq!(digits8(&b, 0), Some((3, 111)), "byte {c}");
         }
     }
 
