@@ -8,8 +8,9 @@
 # Every sysid figure is a whole process (start-up, reading, work, output); every python
 # yardstick is timed in-process (the interpreter's start-up and imports not counted: the
 # yardstick's best case). Each figure is the best of several runs (the 4x and 16x fits:
-# one run each). Each line prints the
-# figure, its yardstick and their ratio (above 1 means sysid is faster or smaller).
+# one run each); the reading and the fit take turns with their yardsticks, a run of each
+# per round, so that both meet the same load. Each line prints the figure, its
+# yardstick and their ratio (above 1 means sysid is faster or smaller).
 #
 # read    `sysid inspect --json` on a ROWS-row Bluehill pump log (bench/make_log.py)
 #         against polars.read_csv and pandas.read_csv on the same file; the row count and
@@ -96,17 +97,20 @@ want = [float(df[c][0]) for c in df.columns]
 assert all(abs(a - b) <= 1e-12 * max(1.0, abs(b)) for a, b in zip(firsts, want)), (firsts, want)
 print(f"  check: {f['rows']} rows and first values {firsts} agree with polars; flags: {len(f.get('flags', []))}")
 EOF
-T_READ=$(best_of 7 "$SYSID" inspect "$LOG" --json)
-read -r T_POLARS T_PANDAS < <(python3 - "$LOG" <<'EOF'
-import sys, time, polars as pl, pandas as pd
-def best(f, n=7):
-    b = 1e9
-    for _ in range(n):
-        t = time.perf_counter(); f(); b = min(b, time.perf_counter() - t)
-    return b
-p = best(lambda: pl.read_csv(sys.argv[1], skip_rows=3, skip_rows_after_header=1))
-q = best(lambda: pd.read_csv(sys.argv[1], skiprows=[0, 1, 2, 4]), 3)
-print(f"{p:.4f} {q:.4f}")
+# sysid and polars take turns, 9 rounds, so that both meet the same load on a shared
+# machine (the load of other tenants moves either by half from one minute to the next)
+read -r T_READ T_POLARS T_PANDAS < <(python3 - "$LOG" "$SYSID" <<'EOF'
+import subprocess, sys, time, polars as pl, pandas as pd
+def timed(f):
+    t = time.perf_counter(); f(); return time.perf_counter() - t
+cmd = [sys.argv[2], "inspect", sys.argv[1], "--json"]
+run = lambda: subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+s, p = 1e9, 1e9
+for _ in range(9):
+    s = min(s, timed(run))
+    p = min(p, timed(lambda: pl.read_csv(sys.argv[1], skip_rows=3, skip_rows_after_header=1)))
+q = min(timed(lambda: pd.read_csv(sys.argv[1], skiprows=[0, 1, 2, 4])) for _ in range(3))
+print(f"{s:.4f} {p:.4f} {q:.4f}")
 EOF
 )
 line "read: sysid inspect --json ($MB MB)" "$T_READ" s "polars.read_csv (in-process)" "$T_POLARS"
@@ -121,9 +125,10 @@ PUMP="$WORK/pump1"
 pump_set "$PUMP" "$PUMP_HZ"
 N1=$(rows_of "$PUMP")
 echo "fit: $N1 rows in 2 pump logs at $PUMP_HZ Hz"
-T_FIT=$(best_of 3 "$SYSID" fit-pump "$PUMP" --model boyle --intervals covariance --out "$WORK/fits")
 T_AUTO=$(best_of 3 "$SYSID" fit-pump "$PUMP" --model boyle --out "$WORK/fits")
-read -r T_SCIPY SCIPY_ROWS SCIPY_REST < <(python3 bench/pump_scipy.py "$PUMP" 3)
+# sysid's fit and scipy's take turns, 5 rounds (as the reading above)
+read -r T_FIT T_SCIPY SCIPY_ROWS SCIPY_REST < <(python3 bench/pump_scipy.py "$PUMP" 5 -- \
+    "$SYSID" fit-pump "$PUMP" --model boyle --intervals covariance --out "$WORK/fits")
 [ "$SCIPY_ROWS" = "$N1" ] || { echo "pump_scipy.py read $SCIPY_ROWS rows, sysid $N1" >&2; exit 1; }
 echo "  scipy: $SCIPY_REST"
 "$SYSID" fit-pump "$PUMP" --model boyle --out "$WORK/fits" --json |

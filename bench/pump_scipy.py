@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The scipy yardstick for `sysid fit-pump DIR --model boyle` (bench/compare.sh).
 
-usage: pump_scipy.py DIR [REPEATS]
+usage: pump_scipy.py DIR [REPEATS] [-- CMD...]
 
 Fits the baseline Boyle-law pump model of docs/PHYSICS.md section 3 to the pump logs of a
 data set written by `sysid synth DIR --kinds pump`, with scipy.optimize.least_squares
@@ -18,10 +18,13 @@ Each stroke segment is closed-form and vectorised with numpy; only the segments 
 looped over. Parameters: V_t, bore1, bore2, l2, l1 and one initial tank pressure per log,
 bounded as sysid bounds them. Residuals: force and tank pressure, each over its noise floor.
 Prints the best in-process time of REPEATS fits (default 3; reading the CSVs not counted),
-the rows, and the fitted values.
+the rows, and the fitted values. With `-- CMD...`, CMD (the sysid fit) runs as a whole
+process after each fit here, and its best wall time is printed first: the two take turns,
+so that both meet the same load on a shared machine.
 """
 import glob
 import os
+import subprocess
 import sys
 import time
 import tomllib
@@ -125,8 +128,11 @@ def fit(logs, rig):
 
 
 def main():
-    folder = sys.argv[1]
-    repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 3
+    args = sys.argv[1:]
+    cmd = args[args.index("--") + 1:] if "--" in args else None
+    args = args[:args.index("--")] if "--" in args else args
+    folder = args[0]
+    repeats = int(args[1]) if len(args) > 1 else 3
     with open(os.path.join(folder, "rig.toml"), "rb") as f:
         toml = tomllib.load(f)
     rig = {
@@ -140,15 +146,20 @@ def main():
     }
     paths = sorted(glob.glob(os.path.join(folder, "instron", "pump", "*.csv")))
     logs = [Log(p, rig["d_max"], rig["p0"]) for p in paths]
-    best = float("inf")
+    best, best_cmd = float("inf"), float("inf")
     for _ in range(repeats):
         t = time.perf_counter()
         res = fit(logs, rig)
         best = min(best, time.perf_counter() - t)
+        if cmd:
+            t = time.perf_counter()
+            subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+            best_cmd = min(best_cmd, time.perf_counter() - t)
     rows = sum(len(log.d) for log in logs)
     names = ["V_t", "bore1", "bore2", "l2", "l1"] + [f"P_t0[{j}]" for j in range(len(logs))]
     values = " ".join(f"{n}={v:.4g}" for n, v in zip(names, res.x))
-    print(f"{best:.4f} {rows} {res.nfev} chi2={2 * res.cost:.6g} {values}")
+    first = f"{best_cmd:.4f} " if cmd else ""
+    print(f"{first}{best:.4f} {rows} {res.nfev} chi2={2 * res.cost:.6g} {values}")
 
 
 if __name__ == "__main__":
