@@ -38,8 +38,8 @@ pub(crate) fn read_row(b: &[u8], plan: &RowPlan, out: &mut [f64]) -> Option<usiz
         i += usize::from(negative);
         let is_mark = |c: u8| c == b'.' || (c == plan.decimal && (quoted || c != plan.delim));
         let (mut m, mut digits, mut frac, mut mark) = (0u64, 0u32, 0u32, false);
-        if let Some((v, n, f, at)) = short_number(b, i, is_mark) {
-            (m, digits, frac, mark, i) = (v, n, f, at.1, at.0);
+        if let Some(short) = short_number(b, i, is_mark) {
+            (m, digits, frac, mark, i) = short;
         } else {
             while let Some(&c) = b.get(i) {
                 if c.is_ascii_digit() {
@@ -88,29 +88,29 @@ const POW10_U64: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_0
 
 /// The number at `b[i..]` when both its parts are short, read 8 bytes at a time (SWAR):
 /// at most 7 digits, then a decimal mark (`is_mark`) and at most 7 more. Gives the
-/// digits' value, their count, the fraction's count and where the number ends with
-/// whether it had a mark, exactly as the byte-at-a-time loop of [`read_row`] would;
-/// None (that loop reads it) for a longer part or fewer than 8 bytes left.
+/// digits' value, their count, the fraction's count, whether it had a mark and where it
+/// ends, exactly as the byte-at-a-time loop of [`read_row`] would; None (that loop reads
+/// it) for a longer part or fewer than 8 bytes left.
 #[inline]
 fn short_number(
     b: &[u8],
     i: usize,
     is_mark: impl Fn(u8) -> bool,
-) -> Option<(u64, u32, u32, (usize, bool))> {
+) -> Option<(u64, u32, u32, bool, usize)> {
     let (n1, v1) = digits8(b, i)?;
     let j = i + n1 as usize;
     if n1 == 8 {
         return None;
     }
     if !is_mark(b[j]) {
-        return Some((v1, n1, 0, (j, false)));
+        return Some((v1, n1, 0, false, j));
     }
     let (n2, v2) = digits8(b, j + 1)?;
     if n2 == 8 {
         return None;
     }
     let m = v1 * POW10_U64[n2 as usize] + v2;
-    Some((m, n1 + n2, n2, (j + 1 + n2 as usize, true)))
+    Some((m, n1 + n2, n2, true, j + 1 + n2 as usize))
 }
 
 /// How many of the 8 bytes at `b[i..]` are ASCII digits before the first that is not

@@ -20,29 +20,23 @@ impl RowLines {
 
     /// Append a row on `line` (after the line of the last row appended).
     pub fn push(&mut self, line: usize) {
-        if self
-            .runs
-            .last()
-            .is_none_or(|&(r, l)| l + (self.len - r) != line)
-        {
-            self.runs.push((self.len, line));
-        }
+        self.run_from(self.len, line);
         self.len += 1;
     }
 
     /// Append `other`'s rows after these.
     pub fn extend(&mut self, other: &RowLines) {
         for &(r, l) in &other.runs {
-            let row = self.len + r;
-            if self
-                .runs
-                .last()
-                .is_none_or(|&(r0, l0)| l0 + (row - r0) != l)
-            {
-                self.runs.push((row, l));
-            }
+            self.run_from(self.len + r, l);
         }
         self.len += other.len;
+    }
+
+    /// Row `row` (the next) on `line`: a new run unless it continues the last one.
+    fn run_from(&mut self, row: usize, line: usize) {
+        if self.runs.last().is_none_or(|&(r, l)| l + (row - r) != line) {
+            self.runs.push((row, line));
+        }
     }
 
     /// How many rows.

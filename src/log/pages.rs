@@ -10,9 +10,9 @@
 /// mapping, so a buffer of a few MiB gains little.
 const ADVISE_MIN_BYTES: usize = 4 << 20;
 
-/// `n` zeroed values, backed by huge pages where the kernel offers them.
-pub(crate) fn zeroed<T: Copy + Default>(n: usize) -> Vec<T> {
-    let mut v = vec![T::default(); n];
+/// `n` zeros, backed by huge pages where the kernel offers them.
+pub(crate) fn zeroed(n: usize) -> Vec<f64> {
+    let mut v = vec![0.0; n];
     advise_huge(&mut v);
     v
 }
@@ -43,11 +43,9 @@ mod tests {
     #[test]
     fn buffers_are_zeroed_whatever_their_size() {
         for n in [0, 1, 1000, (super::ADVISE_MIN_BYTES / 8) + 3] {
-            let v: Vec<f64> = super::zeroed(n);
+            let v = super::zeroed(n);
             assert_eq!(v.len(), n);
             assert!(v.iter().all(|x| *x == 0.0));
-            let u: Vec<usize> = super::zeroed(n);
-            assert!(u.iter().all(|x| *x == 0));
         }
     }
 }
