@@ -1,7 +1,6 @@
 //! Large buffers backed by huge pages where the kernel offers them. A fresh buffer of
 //! `b` bytes is faulted in on first write one 4 KiB page at a time: on a million-row log,
-//! its columns and row lines (40 MB) cost about 10 000 faults, a quarter of the reader's
-//! time. Advised `MADV_HUGEPAGE` (Linux, transparent huge pages in `madvise` mode), the
+//! its four columns (32 MB) cost about 8 000 faults, a fifth of the reader's time. Advised `MADV_HUGEPAGE` (Linux, transparent huge pages in `madvise` mode), the
 //! same memory comes in 2 MiB pages, 512 times fewer faults. The advice changes how the
 //! kernel backs the pages, never their contents: elsewhere, or where the kernel declines,
 //! the buffer is the same plain zeroed `Vec`.
@@ -18,7 +17,7 @@ pub(crate) fn zeroed(n: usize) -> Vec<f64> {
 }
 
 #[cfg(target_os = "linux")]
-fn advise_huge<T>(v: &mut [T]) {
+fn advise_huge(v: &mut [f64]) {
     const PAGE: usize = 4096;
     let bytes = std::mem::size_of_val(v);
     if bytes < ADVISE_MIN_BYTES {
@@ -36,7 +35,7 @@ fn advise_huge<T>(v: &mut [T]) {
 }
 
 #[cfg(not(target_os = "linux"))]
-fn advise_huge<T>(_: &mut [T]) {}
+fn advise_huge(_: &mut [f64]) {}
 
 #[cfg(test)]
 mod tests {
