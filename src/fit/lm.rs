@@ -14,6 +14,11 @@
 //! problems*, 2004, section 3.2). Bounds stay with the problems, which map an unbounded
 //! `x` into their domain (`|x|`, `sin`); a step outside the domain is rejected.
 //!
+//! A problem that yields its residuals and its equations in one pass
+//! ([`Problem::fuses_residuals`]) has each trial after a step taken evaluated so: the
+//! cost is the same sum of the same residuals, and a step taken (most are) needs no
+//! second pass. After a step rejected the trial is the residuals alone.
+//!
 //! Stopping rules are MINPACK's (`lmder`):
 //! - ftol: `|actred| <= ftol`, `prered <= ftol` and `rho <= 2`, reductions relative to `c`;
 //! - xtol: `|D^1/2 delta| <= xtol |D^1/2 x|`;
@@ -75,10 +80,19 @@ pub fn solve_lm<P: Problem + ?Sized>(
 ) -> Result<FitResult> {
     let k = problem.n_params();
     let mut buf = Vec::new();
-    let (m, c0) = super::nonlinear::check_start(problem, x0, &mut buf)?;
+    let fused = problem.fuses_residuals();
+    let mut start_ne = None;
+    let (m, c0) = if fused {
+        super::nonlinear::check_start_by(k, x0, &mut buf, |r| {
+            start_ne = problem.residuals_and_normal_equations(x0, opts.fd_step, r);
+            start_ne.is_some()
+        })?
+    } else {
+        super::nonlinear::check_start(problem, x0, &mut buf)?
+    };
     let meter = FitMeter::start(k, m, c0);
-    let ne = problem
-        .normal_equations(x0, opts.fd_step)
+    let ne = start_ne
+        .or_else(|| problem.normal_equations(x0, opts.fd_step))
         .filter(finite)
         .ok_or_else(|| Error::NoConvergence("no Jacobian at the starting point".into()))?;
     let mut evaluations = ne.evaluations;
@@ -105,6 +119,10 @@ pub fn solve_lm<P: Problem + ?Sized>(
     // whether `buf` holds the residuals at `s.x` (the last trial was taken), so the
     // result need not evaluate them again
     let mut buf_at_x = true;
+    // whether the next trial is evaluated with its equations in one pass: after a step
+    // taken, as most are (the equations are then ready); after one rejected, the
+    // residuals alone, since the damping grows until a step is taken
+    let mut fuse_next = fused;
     let stop = loop {
         if c == 0.0 {
             break Stop::Converged {
@@ -124,7 +142,20 @@ pub fn solve_lm<P: Problem + ?Sized>(
         }
         let delta = s.ne.damped_step(s.mu, &s.d2);
         let trial: Vec<f64> = s.x.iter().zip(&delta).map(|(a, b)| a + b).collect();
-        let c_new = cost(problem, &trial, m, &mut buf).unwrap_or(f64::INFINITY);
+        let (c_new, trial_ne) = if fuse_next {
+            let ne = problem.residuals_and_normal_equations(&trial, opts.fd_step, &mut buf);
+            let defined = buf.len() == m && buf.iter().all(|v| v.is_finite());
+            match ne {
+                Some(ne) if defined => {
+                    evaluations += ne.evaluations;
+                    (buf.iter().map(|v| v * v).sum(), Some(ne))
+                }
+                _ => (f64::INFINITY, None),
+            }
+        } else {
+            let c = cost(problem, &trial, m, &mut buf).unwrap_or(f64::INFINITY);
+            (c, None)
+        };
         buf_at_x = false;
         fev += 1;
         evaluations += 1;
@@ -139,14 +170,17 @@ pub fn solve_lm<P: Problem + ?Sized>(
         let ftol_met = actred.abs() <= ftol && prered <= ftol && rho <= 2.0;
         let dnorm = norm_scaled(&delta, &s.d2);
         let xtol_met = dnorm <= xtol * norm_scaled(&s.x, &s.d2);
+        fuse_next = false;
         if rho > 0.0 && c_new.is_finite() {
-            let Some(ne) = problem
-                .normal_equations(&trial, opts.fd_step)
-                .filter(finite)
-            else {
+            let ne = trial_ne.or_else(|| {
+                let ne = problem.normal_equations(&trial, opts.fd_step);
+                evaluations += ne.as_ref().map_or(0, |ne| ne.evaluations);
+                ne
+            });
+            let Some(ne) = ne.filter(finite) else {
                 break Stop::Stalled;
             };
-            evaluations += ne.evaluations;
+            fuse_next = fused;
             if let Some(mt) = &meter {
                 mt.iteration();
             }
@@ -217,6 +251,7 @@ fn finish<P: Problem + ?Sized>(
         chi2,
         evaluations,
         termination: format!("{stop:?}"),
+        normal_equations: Some(s.ne),
     })
 }
 

@@ -38,6 +38,11 @@ pub struct FitResult {
     pub evaluations: usize,
     /// why the solver stopped
     pub termination: String,
+    /// `J^T J`, `J^T r`, `r^T r` at the optimum of the problem solved, where the solver
+    /// built them there ([`Solver::Lm`]): what the intervals' scaled Gram matrix starts
+    /// from, without another pass. None from MINPACK and after IRLS (whose equations are
+    /// the weighted problem's).
+    pub normal_equations: Option<NormalEquations>,
 }
 
 impl FitResult {

@@ -77,6 +77,28 @@ pub trait Problem: Sync {
     fn streams_normal_equations(&self) -> bool {
         false
     }
+    /// [`Problem::residuals`] and [`Problem::normal_equations`] at `x` in one call: the
+    /// residuals into `out` (cleared first), the values `residuals` writes, and the
+    /// equations (None where the residuals are undefined; `out` is then unspecified).
+    /// The default makes the two calls; a problem whose streamed pass yields the
+    /// residuals as well overrides it and [`Problem::fuses_residuals`], and
+    /// [`Solver::Lm`] then evaluates a trial step and its equations in one pass.
+    fn residuals_and_normal_equations(
+        &self,
+        x: &[f64],
+        fd_step: f64,
+        out: &mut Vec<f64>,
+    ) -> Option<NormalEquations> {
+        if !self.residuals(x, out) {
+            return None;
+        }
+        self.normal_equations(x, fd_step)
+    }
+    /// Whether [`Problem::residuals_and_normal_equations`] costs one pass over the data
+    /// (little more than [`Problem::normal_equations`]).
+    fn fuses_residuals(&self) -> bool {
+        false
+    }
     /// Typical magnitude of each parameter, for finite-difference steps (default: 1).
     fn scales(&self) -> Vec<f64> {
         vec![1.0; self.n_params()]
@@ -320,6 +342,7 @@ pub fn solve<P: Problem + ?Sized>(
     fit.chi2 = r.iter().map(|v| v * v).sum();
     fit.residuals = r;
     fit.termination = format!("{} (IRLS, {} loss)", fit.termination, opts.loss.name());
+    fit.normal_equations = None;
     Ok(fit)
 }
 
@@ -330,14 +353,25 @@ pub(crate) fn check_start<P: Problem + ?Sized>(
     x0: &[f64],
     r: &mut Vec<f64>,
 ) -> Result<(usize, f64)> {
-    let k = problem.n_params();
+    check_start_by(problem.n_params(), x0, r, |r| problem.residuals(x0, r))
+}
+
+/// [`check_start`] of a problem of `k` parameters whose residuals at `x0` `evaluate`
+/// writes into `r`, saying whether they are defined (evaluated only when `x0` has `k`
+/// entries).
+pub(crate) fn check_start_by(
+    k: usize,
+    x0: &[f64],
+    r: &mut Vec<f64>,
+    evaluate: impl FnOnce(&mut Vec<f64>) -> bool,
+) -> Result<(usize, f64)> {
     if x0.len() != k {
         return Err(Error::Data(format!(
             "start vector has {} entries, the problem {k} parameters",
             x0.len()
         )));
     }
-    if !problem.residuals(x0, r) || r.iter().any(|v| !v.is_finite()) {
+    if !evaluate(r) || r.iter().any(|v| !v.is_finite()) {
         return Err(Error::NoConvergence(
             "the model is undefined at the starting point".into(),
         ));
@@ -421,6 +455,7 @@ fn solve_squares<P: Problem + ?Sized>(
         chi2,
         evaluations,
         termination: format!("{:?}", report.termination),
+        normal_equations: None,
     })
 }
 

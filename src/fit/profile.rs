@@ -183,6 +183,35 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
         ne.add_symmetric_row(self.weight * (g - self.target), &row);
         Some(ne)
     }
+    /// The problem's own fused pass plus the pin's residual and row, counted as a
+    /// residual vector and the equations.
+    fn residuals_and_normal_equations(
+        &self,
+        x: &[f64],
+        fd_step: f64,
+        out: &mut Vec<f64>,
+    ) -> Option<NormalEquations> {
+        if !self.problem.fuses_residuals() {
+            if !self.residuals(x, out) {
+                return None;
+            }
+            return self.normal_equations(x, fd_step);
+        }
+        let g = (self.g)(x).filter(|g| g.is_finite())?;
+        let grad = gradient(self.g, x, &self.problem.scales())?;
+        let mut ne = self.problem.residuals_and_normal_equations(x, fd_step, out)?;
+        self.evaluations
+            .fetch_add(1 + ne.evaluations.max(1), Ordering::Relaxed);
+        let pin = self.weight * (g - self.target);
+        out.reserve_exact(1);
+        out.push(pin);
+        let row: Vec<f64> = grad.iter().map(|v| self.weight * v).collect();
+        ne.add_symmetric_row(pin, &row);
+        Some(ne)
+    }
+    fn fuses_residuals(&self) -> bool {
+        self.problem.fuses_residuals()
+    }
     fn scales(&self) -> Vec<f64> {
         self.problem.scales()
     }

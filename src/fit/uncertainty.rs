@@ -378,7 +378,11 @@ fn scaled_gram<P: Problem + ?Sized>(
 ) -> Option<DMatrix<f64>> {
     let k = mf.covariance.names.len();
     let x = &fit.params;
-    let ne = problem.normal_equations(x, 1e-6)?;
+    // the solver's own at the optimum where it kept them (the same pass, made once)
+    let ne = match &fit.normal_equations {
+        Some(ne) => ne.clone(),
+        None => problem.normal_equations(x, 1e-6)?,
+    };
     let (m, big_k) = (ne.m, ne.k);
     if k == 0 || k > big_k || m <= big_k {
         return None;

@@ -98,17 +98,7 @@ impl Problem for BoyleProblem<'_> {
         let Some(params) = self.params_in_domain(x) else {
             return false;
         };
-        let total: usize = self.logs.iter().map(|p| 2 * p.t.len()).sum();
-        out.resize(total, 0.0);
-        let mut parts: Vec<&mut [f64]> = vec![];
-        let mut rest = out.as_mut_slice();
-        for p in self.logs {
-            let (a, b) = rest.split_at_mut(2 * p.t.len());
-            parts.push(a);
-            rest = b;
-        }
-        let parts: Vec<std::sync::Mutex<&mut [f64]>> =
-            parts.into_iter().map(std::sync::Mutex::new).collect();
+        let parts = log_parts(self.logs, out);
         per_log(self.logs.len(), |j| {
             let mut part = parts[j].lock().expect("one thread per log");
             self.log_residuals(&params, x, j, &mut **part);
@@ -127,11 +117,44 @@ impl Problem for BoyleProblem<'_> {
     /// Streamed from the analytic sensitivities, one log per thread ([`sensitivity`]).
     fn normal_equations(&self, x: &[f64], _fd_step: f64) -> Option<fit::NormalEquations> {
         let params = self.params_in_domain(x)?;
-        Some(sensitivity::normal_equations(self, &params, x))
+        Some(sensitivity::normal_equations(self, &params, x, None))
     }
     fn streams_normal_equations(&self) -> bool {
         true
     }
+    /// The residuals are the real parts of the same pass ([`sensitivity`]).
+    fn residuals_and_normal_equations(
+        &self,
+        x: &[f64],
+        _fd_step: f64,
+        out: &mut Vec<f64>,
+    ) -> Option<fit::NormalEquations> {
+        out.clear();
+        let params = self.params_in_domain(x)?;
+        let ne = sensitivity::normal_equations(self, &params, x, Some(out));
+        out.iter().all(|r| r.is_finite()).then_some(ne)
+    }
+    fn fuses_residuals(&self) -> bool {
+        true
+    }
+}
+
+/// `out` sized for every log's residuals (its forces, then its tank pressures, log after
+/// log), cut into one part per log, each behind a lock for the log's thread.
+fn log_parts<'o>(
+    logs: &[Prepared],
+    out: &'o mut Vec<f64>,
+) -> Vec<std::sync::Mutex<&'o mut [f64]>> {
+    let total: usize = logs.iter().map(|p| 2 * p.t.len()).sum();
+    out.resize(total, 0.0);
+    let mut parts = vec![];
+    let mut rest = out.as_mut_slice();
+    for p in logs {
+        let (a, b) = rest.split_at_mut(2 * p.t.len());
+        parts.push(std::sync::Mutex::new(a));
+        rest = b;
+    }
+    parts
 }
 
 /// The covariance of the file values, `G C G^T` over the first `k` (model) solver

@@ -186,18 +186,22 @@ fn log_rows_n<const N: usize>(
 }
 
 /// Log `j`'s normal equations over the solver vector: summed over its lanes, then
-/// `G^T A G`, `G^T g`.
+/// `G^T A G`, `G^T g`; its residuals into `residuals` where given.
 fn log_equations(
     problem: &BoyleProblem<'_>,
     params: &BoyleParams,
     x: &[f64],
     j: usize,
+    mut residuals: Option<&mut [f64]>,
 ) -> NormalEquations {
     let (live, g) = chain(&problem.layout, x, j);
     let l = live.len();
     let mut ne = NormalEquations::new(l);
     let mut block = RowBlock::new(l);
-    log_rows(problem, params, x, j, &live, |_, r, row| {
+    log_rows(problem, params, x, j, &live, |i, r, row| {
+        if let Some(out) = residuals.as_deref_mut() {
+            out[i] = r;
+        }
         block.push(&mut ne, r, row)
     });
     block.flush(&mut ne);
@@ -223,13 +227,20 @@ fn log_equations(
 }
 
 /// The normal equations of the Boyle problem at `x` (`params` its physical parameters),
-/// one log per thread.
+/// one log per thread; with `residuals`, the residuals of the same pass into it, as
+/// [`BoyleProblem::residuals`](crate::fit::Problem::residuals) orders them (the real
+/// parts of the dual numbers are the real simulation's values).
 pub(super) fn normal_equations(
     problem: &BoyleProblem<'_>,
     params: &BoyleParams,
     x: &[f64],
+    residuals: Option<&mut Vec<f64>>,
 ) -> NormalEquations {
-    let parts = super::per_log(problem.logs.len(), |j| log_equations(problem, params, x, j));
+    let out = residuals.map(|r| super::log_parts(problem.logs, r));
+    let parts = super::per_log(problem.logs.len(), |j| {
+        let mut part = out.as_ref().map(|o| o[j].lock().expect("one thread per log"));
+        log_equations(problem, params, x, j, part.as_deref_mut().map(|p| &mut **p))
+    });
     let mut ne = NormalEquations::new(problem.layout.n_params());
     parts.iter().for_each(|p| ne.merge(p));
     ne.evaluations = 1;
