@@ -72,36 +72,39 @@ pub(super) fn effective(
     let params = layout.params(x)?;
     let (sigma_f, sigma_p, sigma_d) = floors;
     let p_t0 = |j: usize| x[layout.n_model() + j] * crate::units::KPA;
-    let out = logs
-        .iter()
-        .enumerate()
-        .map(|(j, p)| {
-            let n = p.t.len();
-            let mut w = vec![0.0; 2 * n];
-            let g = params.geometry;
-            let mut rest = RestLevel::default();
-            params.run_from(
-                &p.t,
-                &p.d,
-                &p.motion,
-                p_t0(j),
-                p.p_ch0,
-                |i, f, _, open, _, _| {
-                    let dir = p.motion.dir.get(i).copied().unwrap_or(0);
-                    let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
-                    let gauge =
-                        (f - params.f_c * f64::from(dir) - params.c_v * speed) / g.area(p.d[i]);
-                    let (df, dpt) = match rest.at(&p.motion, i) {
-                        Some(_) => (0.0, 0.0),
-                        None => params.readings_dd(p.d[i], gauge, dir, open),
-                    };
-                    w[i] = 1.0 / sigma_f.hypot(df * sigma_d);
-                    w[n + i] = 1.0 / sigma_p.hypot(dpt * sigma_d);
-                },
-            );
-            w
-        })
-        .collect();
+    // one log per thread, into buffers allocated here: a thread's own allocations come
+    // from its own arena, which memory freed on this thread cannot serve (on threads
+    // that allocated them, the memory set's peak RSS rose from 155 to 167 MB)
+    let mut out: InvSigma = logs.iter().map(|p| vec![0.0; 2 * p.t.len()]).collect();
+    let parts: Vec<std::sync::Mutex<&mut Vec<f64>>> =
+        out.iter_mut().map(std::sync::Mutex::new).collect();
+    super::per_log(logs.len(), |j| {
+        let p = &logs[j];
+        let n = p.t.len();
+        let mut w = parts[j].lock().expect("one thread per log");
+        let g = params.geometry;
+        let mut rest = RestLevel::default();
+        params.run_from(
+            &p.t,
+            &p.d,
+            &p.motion,
+            p_t0(j),
+            p.p_ch0,
+            |i, f, _, open, _, _| {
+                let dir = p.motion.dir.get(i).copied().unwrap_or(0);
+                let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
+                let gauge =
+                    (f - params.f_c * f64::from(dir) - params.c_v * speed) / g.area(p.d[i]);
+                let (df, dpt) = match rest.at(&p.motion, i) {
+                    Some(_) => (0.0, 0.0),
+                    None => params.readings_dd(p.d[i], gauge, dir, open),
+                };
+                w[i] = 1.0 / sigma_f.hypot(df * sigma_d);
+                w[n + i] = 1.0 / sigma_p.hypot(dpt * sigma_d);
+            },
+        );
+    });
+    drop(parts);
     Some(out)
 }
 
