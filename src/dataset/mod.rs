@@ -165,23 +165,47 @@ impl Dataset {
         )
     }
 
-    /// Read `files`, type each under this data set's flag policy, and check it.
-    fn typed<T>(
+    /// Read `files`, type each under this data set's flag policy, and check it: as many
+    /// files at once as there are cores, each on its own thread (with the caller's
+    /// progress context). The error reported is the first file's, in `files` order.
+    fn typed<T: Send>(
         &self,
         files: &[PathBuf],
-        from: impl Fn(&Log, &Rig, &FlagPolicy) -> Result<T>,
-        check: impl Fn(&Path, &Rig, &T) -> Result<()>,
+        from: impl Fn(&Log, &Rig, &FlagPolicy) -> Result<T> + Sync,
+        check: impl Fn(&Path, &Rig, &T) -> Result<()> + Sync,
     ) -> Result<Vec<T>> {
         let o = self.read_options();
         let rig_path = self.root.join("rig.toml");
-        files
-            .iter()
-            .map(|p| {
-                let typed = from(&log::read_log(p, &o)?, &self.rig, &self.flagged)?;
-                check(&rig_path, &self.rig, &typed)?;
-                Ok(typed)
-            })
-            .collect()
+        let one = |p: &PathBuf| -> Result<T> {
+            let typed = from(&log::read_log(p, &o)?, &self.rig, &self.flagged)?;
+            check(&rig_path, &self.rig, &typed)?;
+            Ok(typed)
+        };
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if files.len() <= 1 || cores <= 1 {
+            return files.iter().map(one).collect();
+        }
+        let ctx = crate::progress::Context::current();
+        let mut out = Vec::with_capacity(files.len());
+        for wave in files.chunks(cores) {
+            let done: Vec<Result<T>> = std::thread::scope(|sc| {
+                let handles: Vec<_> = wave
+                    .iter()
+                    .map(|p| {
+                        let (one, ctx) = (&one, &ctx);
+                        sc.spawn(move || ctx.enter(|| one(p)))
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().expect("log reading thread"))
+                    .collect()
+            });
+            for r in done {
+                out.push(r?);
+            }
+        }
+        Ok(out)
     }
 }
 

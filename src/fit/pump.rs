@@ -130,11 +130,7 @@ impl PumpFit {
     /// Hashes the data files it was fitted from.
     pub fn to_model_file(&self) -> Result<ModelFile> {
         let mut m = self.to_model_file_unhashed();
-        m.data = self
-            .files
-            .iter()
-            .map(|(p, rows)| DataRef::of(p, *rows))
-            .collect::<Result<_>>()?;
+        m.data = DataRef::of_all(&self.files, false)?;
         Ok(m)
     }
 

@@ -122,20 +122,73 @@ pub struct DataRef {
 impl DataRef {
     /// Hash a file and record it.
     pub fn of(path: &Path, rows: usize) -> Result<DataRef> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         Ok(DataRef {
             path: path.display().to_string(),
-            sha256: sha256_hex(&bytes),
+            sha256: sha256_file(path)?,
             rows,
         })
     }
+
+    /// [`DataRef::of`] each `(path, rows)`, as many files at once as there are cores;
+    /// with `missing_ok`, a path that is not a file (a log built in memory) gets an empty
+    /// hash rather than an error. The error reported is the first file's, in order.
+    pub fn of_all(files: &[(PathBuf, usize)], missing_ok: bool) -> Result<Vec<DataRef>> {
+        let one = |(p, rows): &(PathBuf, usize)| {
+            if missing_ok && !p.is_file() {
+                return Ok(DataRef {
+                    path: p.display().to_string(),
+                    sha256: String::new(),
+                    rows: *rows,
+                });
+            }
+            DataRef::of(p, *rows)
+        };
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let mut out = Vec::with_capacity(files.len());
+        for wave in files.chunks(cores.max(1)) {
+            let done: Vec<Result<DataRef>> = std::thread::scope(|sc| {
+                let handles: Vec<_> = wave.iter().map(|f| sc.spawn(move || one(f))).collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().expect("hashing thread"))
+                    .collect()
+            });
+            for r in done {
+                out.push(r?);
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Hex sha256 of a file's bytes, read a piece at a time (no copy of the whole file).
+pub fn sha256_file(path: &Path) -> Result<String> {
+    use sha2::Digest;
+    use std::io::Read;
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut hasher = sha2::Sha256::new();
+    let mut buf = vec![0u8; 1 << 18];
+    loop {
+        let n = match file.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(Error::io(path, e)),
+        };
+        hasher.update(&buf[..n]);
+    }
+    Ok(hex(&hasher.finalize()))
+}
+
+/// Lower-case hex of bytes.
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Hex sha256 of bytes.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;
-    let d = sha2::Sha256::digest(bytes);
-    d.iter().map(|b| format!("{b:02x}")).collect()
+    hex(&sha2::Sha256::digest(bytes))
 }
 
 /// A model file.

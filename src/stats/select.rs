@@ -35,11 +35,13 @@ pub fn upper_median(len: usize, value: impl Fn(usize) -> f64) -> Option<f64> {
         // too few finite values for the sample to find any: no bracket to place
         return select_upper(finite().collect());
     }
-    sample.sort_unstable_by(f64::total_cmp);
     let s = sample.len();
     let margin = 3 * (s as f64).sqrt() as usize + 2;
-    let lo = sample[(s / 2).saturating_sub(margin)];
-    let hi = sample[(s / 2 + margin).min(s - 1)];
+    // the sample's order statistics at both ends of the bracket, by two selections
+    // (the second among the values the first left at or below `hi`), not a sort
+    let (i_lo, i_hi) = ((s / 2).saturating_sub(margin), (s / 2 + margin).min(s - 1));
+    let hi = *sample.select_nth_unstable_by(i_hi, f64::total_cmp).1;
+    let lo = *sample[..=i_hi].select_nth_unstable_by(i_lo, f64::total_cmp).1;
     let (mut n, mut below, mut at_lo, mut at_hi) = (0usize, 0usize, 0usize, 0usize);
     let mut between = Vec::with_capacity(4 * margin * stride);
     let (klo, khi) = (key(lo), key(hi));

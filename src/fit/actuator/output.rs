@@ -67,19 +67,7 @@ fn physical(p: &Prepared, pressure: &[f64], area: f64) -> Vec<[f64; 7]> {
 
 /// Data references of logs: sha256 of each file that exists (empty for logs built in memory).
 pub(crate) fn data_refs(logs: impl IntoIterator<Item = (PathBuf, usize)>) -> Result<Vec<DataRef>> {
-    logs.into_iter()
-        .map(|(p, rows)| {
-            if p.is_file() {
-                DataRef::of(&p, rows)
-            } else {
-                Ok(DataRef {
-                    path: p.display().to_string(),
-                    sha256: String::new(),
-                    rows,
-                })
-            }
-        })
-        .collect()
+    DataRef::of_all(&logs.into_iter().collect::<Vec<_>>(), true)
 }
 
 pub(super) fn metrics(
