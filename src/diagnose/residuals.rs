@@ -115,24 +115,38 @@ pub fn periodogram(r: &[f64], dt: f64, f_min: f64, n_freq: usize) -> Vec<(f64, f
     }
     let nyq = 0.5 / dt;
     let mean = r.iter().sum::<f64>() / n as f64;
-    (0..n_freq)
-        .map(|j| {
-            let f = f_min + (nyq - f_min) * j as f64 / (n_freq.max(2) - 1) as f64;
+    let freqs: Vec<f64> = (0..n_freq)
+        .map(|j| f_min + (nyq - f_min) * j as f64 / (n_freq.max(2) - 1) as f64)
+        .collect();
+    let mut out = Vec::with_capacity(n_freq);
+    // Goertzel-like recurrences of the DFT, `LANES` frequencies side by side over one
+    // walk of `r`: each frequency's sums are the same operations in the same order as
+    // alone, so its power is the same to the last bit, while the independent chains
+    // overlap instead of each waiting on its own rotation
+    const LANES: usize = 8;
+    for fs in freqs.chunks(LANES) {
+        let (mut c, mut s) = ([0.0; LANES], [0.0; LANES]);
+        for (l, f) in fs.iter().enumerate() {
             let w = 2.0 * std::f64::consts::PI * f * dt;
-            // Goertzel-like recurrence of the DFT at one frequency.
-            let (c, s) = (w.cos(), w.sin());
-            let (mut re, mut im) = (0.0, 0.0);
-            let (mut cr, mut ci) = (1.0f64, 0.0f64);
-            for x in r {
-                re += (x - mean) * cr;
-                im -= (x - mean) * ci;
-                let nr = cr * c - ci * s;
-                ci = cr * s + ci * c;
-                cr = nr;
+            (c[l], s[l]) = (w.cos(), w.sin());
+        }
+        let (mut re, mut im) = ([0.0f64; LANES], [0.0f64; LANES]);
+        let (mut cr, mut ci) = ([1.0f64; LANES], [0.0f64; LANES]);
+        for x in r {
+            let v = x - mean;
+            for l in 0..LANES {
+                re[l] += v * cr[l];
+                im[l] -= v * ci[l];
+                let nr = cr[l] * c[l] - ci[l] * s[l];
+                ci[l] = cr[l] * s[l] + ci[l] * c[l];
+                cr[l] = nr;
             }
-            (f, (re * re + im * im) / n as f64)
-        })
-        .collect()
+        }
+        for (l, f) in fs.iter().enumerate() {
+            out.push((*f, (re[l] * re[l] + im[l] * im[l]) / n as f64));
+        }
+    }
+    out
 }
 
 /// Local maxima of a spectrum that stand `min_prominence` times above its median power,
@@ -175,6 +189,35 @@ mod tests {
             .map(|i| (i as f64 * 0.05).sin() + 0.1 * w[i])
             .collect();
         assert!(!whiteness(&s, 50).white);
+    }
+
+    /// The frequencies computed side by side give each frequency's power bit for bit as
+    /// its recurrence alone does (frequency counts that fill the lanes and that do not).
+    #[test]
+    fn side_by_side_frequencies_keep_each_ones_power_to_the_bit() {
+        let r = white(3001, 3);
+        let dt = 2e-3;
+        for n_freq in [1, 7, 8, 9, 400, 403] {
+            let spec = periodogram(&r, dt, 1.0, n_freq);
+            assert_eq!(spec.len(), n_freq);
+            let nyq = 0.5 / dt;
+            let mean = r.iter().sum::<f64>() / r.len() as f64;
+            for (j, (f, p)) in spec.iter().enumerate() {
+                let want_f = 1.0 + (nyq - 1.0) * j as f64 / (n_freq.max(2) - 1) as f64;
+                let w = 2.0 * std::f64::consts::PI * want_f * dt;
+                let (c, s) = (w.cos(), w.sin());
+                let (mut re, mut im, mut cr, mut ci) = (0.0, 0.0, 1.0f64, 0.0f64);
+                for x in &r {
+                    re += (x - mean) * cr;
+                    im -= (x - mean) * ci;
+                    let nr = cr * c - ci * s;
+                    ci = cr * s + ci * c;
+                    cr = nr;
+                }
+                let want = (re * re + im * im) / r.len() as f64;
+                assert_eq!((f.to_bits(), p.to_bits()), (want_f.to_bits(), want.to_bits()));
+            }
+        }
     }
 
     #[test]
