@@ -43,6 +43,7 @@ pub mod identify;
 pub mod log;
 pub mod model;
 pub mod modelfile;
+pub mod par;
 pub mod plan;
 pub mod progress;
 pub mod report;

@@ -43,7 +43,21 @@ enum Command {
     Plan(cli::plan::Args),
 }
 
+/// One malloc arena for every thread (glibc). The threads that read, segment and fit
+/// allocate buffers that outlive them, and memory freed in one arena cannot serve
+/// another: with an arena per thread, the peak RSS of `fit-pump` on a 1.29M-row set rose
+/// from 146 to 164-173 MB (past 4x the parsed columns), with one it stays at 146 MB and
+/// no slower (the hot loops do not allocate).
+fn one_malloc_arena() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; called first, before any thread.
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+    }
+}
+
 fn main() -> ExitCode {
+    one_malloc_arena();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect(a) => cli::inspect::run(a),

@@ -13,6 +13,7 @@ const FLOORS: &[(&str, u8)] = &[
     ("stats", 0),
     ("effect", 0),
     ("files", 0),
+    ("par", 0),
     ("log", 1),
     ("rig", 1),
     ("dataset", 1),

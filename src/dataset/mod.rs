@@ -166,8 +166,8 @@ impl Dataset {
     }
 
     /// Read `files`, type each under this data set's flag policy, and check it: as many
-    /// files at once as there are cores, each on its own thread (with the caller's
-    /// progress context). The error reported is the first file's, in `files` order.
+    /// files at once as there are cores ([`crate::par::map`], with the caller's progress
+    /// context). The error reported is the first file's, in `files` order.
     fn typed<T: Send>(
         &self,
         files: &[PathBuf],
@@ -181,31 +181,10 @@ impl Dataset {
             check(&rig_path, &self.rig, &typed)?;
             Ok(typed)
         };
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        if files.len() <= 1 || cores <= 1 {
-            return files.iter().map(one).collect();
-        }
         let ctx = crate::progress::Context::current();
-        let mut out = Vec::with_capacity(files.len());
-        for wave in files.chunks(cores) {
-            let done: Vec<Result<T>> = std::thread::scope(|sc| {
-                let handles: Vec<_> = wave
-                    .iter()
-                    .map(|p| {
-                        let (one, ctx) = (&one, &ctx);
-                        sc.spawn(move || ctx.enter(|| one(p)))
-                    })
-                    .collect();
-                handles
-                    .into_iter()
-                    .map(|h| h.join().expect("log reading thread"))
-                    .collect()
-            });
-            for r in done {
-                out.push(r?);
-            }
-        }
-        Ok(out)
+        crate::par::map(files, |p| ctx.enter(|| one(p)))
+            .into_iter()
+            .collect()
     }
 }
 

@@ -129,7 +129,8 @@ impl DataRef {
         })
     }
 
-    /// [`DataRef::of`] each `(path, rows)`, as many files at once as there are cores;
+    /// [`DataRef::of`] each `(path, rows)`, as many files at once as there are cores
+    /// ([`crate::par::map`]);
     /// with `missing_ok`, a path that is not a file (a log built in memory) gets an empty
     /// hash rather than an error. The error reported is the first file's, in order.
     pub fn of_all(files: &[(PathBuf, usize)], missing_ok: bool) -> Result<Vec<DataRef>> {
@@ -143,21 +144,7 @@ impl DataRef {
             }
             DataRef::of(p, *rows)
         };
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let mut out = Vec::with_capacity(files.len());
-        for wave in files.chunks(cores.max(1)) {
-            let done: Vec<Result<DataRef>> = std::thread::scope(|sc| {
-                let handles: Vec<_> = wave.iter().map(|f| sc.spawn(move || one(f))).collect();
-                handles
-                    .into_iter()
-                    .map(|h| h.join().expect("hashing thread"))
-                    .collect()
-            });
-            for r in done {
-                out.push(r?);
-            }
-        }
-        Ok(out)
+        crate::par::map(files, one).into_iter().collect()
     }
 }
 

@@ -98,69 +98,73 @@ pub fn prepare<'l>(logs: &'l [PumpLog], rig: &Rig) -> Result<Vec<Prepared<'l>>> 
             "no pump logs to fit: the data set's instron/pump/ folder is empty or missing".into(),
         ));
     }
-    let mut out = Vec::with_capacity(logs.len());
-    for log in logs {
-        let name = log.path.display();
-        let n = log.t.len();
-        if log.p_tank.len() != n || log.d.len() != n || log.force.len() != n {
-            return Err(Error::Data(format!(
-                "{name}: a pump log needs time, displacement, force and tank pressure on every row"
-            )));
-        }
-        if n < 20 {
-            return Err(Error::Data(format!(
-                "{name}: only {n} rows; a pump log needs whole strokes"
-            )));
-        }
-        check_rows(log)?;
-        let motion = strokes::motion(&log.t, &log.d);
-        let travel = 0.2 * (rig.pump_initial_length - rig.pump_l2).max(5.0 * MM);
-        let st = strokes::strokes(&log.d, &motion, travel);
-        if st.is_empty() {
-            return Err(Error::Data(format!(
-                "{name}: no pump strokes found (no compression of at least {:.1} mm followed by an extension)",
-                travel / MM
-            )));
-        }
-        let p_t0 = first_readings(&log.p_tank);
-        let sigma_p = stats::noise_floor(&log.p_tank).max(0.01 * KPA);
-        // The pump charges the tank during each compression: the largest gain from a
-        // stroke's start to its bottom (a leaky tank may still lose pressure overall).
-        let around = |i: usize| stats::median(&log.p_tank[i.saturating_sub(2)..(i + 3).min(n)]);
-        let gain = st
-            .iter()
-            .map(|s| around(s.turn.saturating_sub(1)) - strokes::start_pressure(&log.p_tank, s))
-            .fold(f64::NEG_INFINITY, f64::max);
-        if !(gain > (5.0 * sigma_p).max(0.5 * KPA)) {
-            return Err(Error::Data(format!(
-                "{name}: the tank pressure never rises during a compression (at most {:.2} kPa over {} strokes, from {:.2} kPa): the pump is not charging the tank, or the pressure channel is not the tank's",
-                gain / KPA,
-                st.len(),
-                p_t0 / KPA
-            )));
-        }
-        // A log cut from inside a stroke starts with gas above ambient in the chamber.
-        let f0 = stats::median(&log.force[..3]);
-        let sigma_f = stats::noise_floor(&log.force);
-        let nominal = Geometry::nominal(rig);
-        let p_ch0 = if motion.dir[0] != 0 && f0 > 5.0 * sigma_f {
-            f0 / nominal.area(log.d[0])
-        } else {
-            0.0
-        };
-        out.push(Prepared {
-            path: log.path.clone(),
-            t: &log.t,
-            d: &log.d,
-            force: &log.force,
-            p_tank: &log.p_tank,
-            motion,
-            strokes: st,
-            p_t0,
-            p_ch0,
-        });
+    // one log per thread: each log's checks, motion and strokes are its own
+    crate::par::map(logs, |log| prepare_one(log, rig))
+        .into_iter()
+        .collect()
+}
+
+/// [`prepare`] of one log.
+fn prepare_one<'l>(log: &'l PumpLog, rig: &Rig) -> Result<Prepared<'l>> {
+    let name = log.path.display();
+    let n = log.t.len();
+    if log.p_tank.len() != n || log.d.len() != n || log.force.len() != n {
+        return Err(Error::Data(format!(
+            "{name}: a pump log needs time, displacement, force and tank pressure on every row"
+        )));
     }
-    Ok(out)
+    if n < 20 {
+        return Err(Error::Data(format!(
+            "{name}: only {n} rows; a pump log needs whole strokes"
+        )));
+    }
+    check_rows(log)?;
+    let motion = strokes::motion(&log.t, &log.d);
+    let travel = 0.2 * (rig.pump_initial_length - rig.pump_l2).max(5.0 * MM);
+    let st = strokes::strokes(&log.d, &motion, travel);
+    if st.is_empty() {
+        return Err(Error::Data(format!(
+            "{name}: no pump strokes found (no compression of at least {:.1} mm followed by an extension)",
+            travel / MM
+        )));
+    }
+    let p_t0 = first_readings(&log.p_tank);
+    let sigma_p = stats::noise_floor(&log.p_tank).max(0.01 * KPA);
+    // The pump charges the tank during each compression: the largest gain from a
+    // stroke's start to its bottom (a leaky tank may still lose pressure overall).
+    let around = |i: usize| stats::median(&log.p_tank[i.saturating_sub(2)..(i + 3).min(n)]);
+    let gain = st
+        .iter()
+        .map(|s| around(s.turn.saturating_sub(1)) - strokes::start_pressure(&log.p_tank, s))
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !(gain > (5.0 * sigma_p).max(0.5 * KPA)) {
+        return Err(Error::Data(format!(
+            "{name}: the tank pressure never rises during a compression (at most {:.2} kPa over {} strokes, from {:.2} kPa): the pump is not charging the tank, or the pressure channel is not the tank's",
+            gain / KPA,
+            st.len(),
+            p_t0 / KPA
+        )));
+    }
+    // A log cut from inside a stroke starts with gas above ambient in the chamber.
+    let f0 = stats::median(&log.force[..3]);
+    let sigma_f = stats::noise_floor(&log.force);
+    let nominal = Geometry::nominal(rig);
+    let p_ch0 = if motion.dir[0] != 0 && f0 > 5.0 * sigma_f {
+        f0 / nominal.area(log.d[0])
+    } else {
+        0.0
+    };
+    Ok(Prepared {
+        path: log.path.clone(),
+        t: &log.t,
+        d: &log.d,
+        force: &log.force,
+        p_tank: &log.p_tank,
+        motion,
+        strokes: st,
+        p_t0,
+        p_ch0,
+    })
 }
 
 /// Noise floors of force (N) and tank pressure (Pa), from the data alone.
