@@ -14,7 +14,11 @@ pub fn map<'a, T: Sync, R: Send>(items: &'a [T], f: impl Fn(&'a T) -> R + Sync) 
     for wave in items.chunks(cores) {
         std::thread::scope(|sc| {
             let handles: Vec<_> = wave.iter().map(|x| sc.spawn(move || f(x))).collect();
-            out.extend(handles.into_iter().map(|h| h.join().expect("worker thread")));
+            out.extend(
+                handles
+                    .into_iter()
+                    .map(|h| h.join().expect("worker thread")),
+            );
         });
     }
     out

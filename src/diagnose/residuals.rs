@@ -215,7 +215,10 @@ mod tests {
                     cr = nr;
                 }
                 let want = (re * re + im * im) / r.len() as f64;
-                assert_eq!((f.to_bits(), p.to_bits()), (want_f.to_bits(), want.to_bits()));
+                assert_eq!(
+                    (f.to_bits(), p.to_bits()),
+                    (want_f.to_bits(), want.to_bits())
+                );
             }
         }
     }

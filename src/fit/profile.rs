@@ -199,7 +199,9 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
         }
         let g = (self.g)(x).filter(|g| g.is_finite())?;
         let grad = gradient(self.g, x, &self.problem.scales())?;
-        let mut ne = self.problem.residuals_and_normal_equations(x, fd_step, out)?;
+        let mut ne = self
+            .problem
+            .residuals_and_normal_equations(x, fd_step, out)?;
         self.evaluations
             .fetch_add(1 + ne.evaluations.max(1), Ordering::Relaxed);
         let pin = self.weight * (g - self.target);

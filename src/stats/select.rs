@@ -41,7 +41,9 @@ pub fn upper_median(len: usize, value: impl Fn(usize) -> f64) -> Option<f64> {
     // (the second among the values the first left at or below `hi`), not a sort
     let (i_lo, i_hi) = ((s / 2).saturating_sub(margin), (s / 2 + margin).min(s - 1));
     let hi = *sample.select_nth_unstable_by(i_hi, f64::total_cmp).1;
-    let lo = *sample[..=i_hi].select_nth_unstable_by(i_lo, f64::total_cmp).1;
+    let lo = *sample[..=i_hi]
+        .select_nth_unstable_by(i_lo, f64::total_cmp)
+        .1;
     let (mut n, mut below, mut at_lo, mut at_hi) = (0usize, 0usize, 0usize, 0usize);
     let mut between = Vec::with_capacity(4 * margin * stride);
     let (klo, khi) = (key(lo), key(hi));

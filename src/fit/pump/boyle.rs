@@ -141,10 +141,7 @@ impl Problem for BoyleProblem<'_> {
 
 /// `out` sized for every log's residuals (its forces, then its tank pressures, log after
 /// log), cut into one part per log, each behind a lock for the log's thread.
-fn log_parts<'o>(
-    logs: &[Prepared],
-    out: &'o mut Vec<f64>,
-) -> Vec<std::sync::Mutex<&'o mut [f64]>> {
+fn log_parts<'o>(logs: &[Prepared], out: &'o mut Vec<f64>) -> Vec<std::sync::Mutex<&'o mut [f64]>> {
     let total: usize = logs.iter().map(|p| 2 * p.t.len()).sum();
     out.resize(total, 0.0);
     let mut parts = vec![];

@@ -238,7 +238,9 @@ pub(super) fn normal_equations(
 ) -> NormalEquations {
     let out = residuals.map(|r| super::log_parts(problem.logs, r));
     let parts = super::per_log(problem.logs.len(), |j| {
-        let mut part = out.as_ref().map(|o| o[j].lock().expect("one thread per log"));
+        let mut part = out
+            .as_ref()
+            .map(|o| o[j].lock().expect("one thread per log"));
         log_equations(problem, params, x, j, part.as_deref_mut().map(|p| &mut **p))
     });
     let mut ne = NormalEquations::new(problem.layout.n_params());

@@ -93,8 +93,7 @@ pub(super) fn effective(
             |i, f, _, open, _, _| {
                 let dir = p.motion.dir.get(i).copied().unwrap_or(0);
                 let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
-                let gauge =
-                    (f - params.f_c * f64::from(dir) - params.c_v * speed) / g.area(p.d[i]);
+                let gauge = (f - params.f_c * f64::from(dir) - params.c_v * speed) / g.area(p.d[i]);
                 let (df, dpt) = match rest.at(&p.motion, i) {
                     Some(_) => (0.0, 0.0),
                     None => params.readings_dd(p.d[i], gauge, dir, open),
