@@ -41,6 +41,9 @@ fn flag(
     }
 }
 
+/// At most this many distinct values over a channel flag it as coarsely quantised.
+const COARSE_LEVELS: usize = 32;
+
 /// Rows looked at a chunk at a time by [`unflagged_runs_skipped`].
 const CHUNK: usize = 64;
 
@@ -242,15 +245,19 @@ fn channel_flags(log: &Log, c: &super::Channel) -> Vec<Flag> {
     }
     if v.len() >= 200 {
         let stride = (v.len() / 20_000).max(1);
-        let mut levels: Vec<f64> = v
-            .iter()
-            .step_by(stride)
-            .copied()
-            .filter(|x| x.is_finite())
-            .collect();
-        levels.sort_unstable_by(|a, b| a.total_cmp(b));
-        levels.dedup();
-        if levels.len() >= 2 && levels.len() <= 32 {
+        // the distinct values among every `stride`-th (equal as `==` says), counted until
+        // there are more than a coarse export holds: most channels stop within a few
+        // dozen samples
+        let mut levels: Vec<f64> = Vec::with_capacity(COARSE_LEVELS + 1);
+        for x in v.iter().step_by(stride).copied().filter(|x| x.is_finite()) {
+            if !levels.contains(&x) {
+                levels.push(x);
+                if levels.len() > COARSE_LEVELS {
+                    break;
+                }
+            }
+        }
+        if levels.len() >= 2 && levels.len() <= COARSE_LEVELS {
             let message = format!(
                 "\"{}\" takes only {} distinct values over {} rows: a rounded export?",
                 c.name,
@@ -305,6 +312,42 @@ mod tests {
         let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
         let d = t.iter().map(|t| 1e-3 * (0.5 + 0.02 * t * 10.0)).collect();
         (t, d)
+    }
+
+    /// A channel of at most 32 distinct values (among the sampled rows, `==` equal,
+    /// `-0` and `0` one value) is flagged with its count; one of 33 or more is not. The
+    /// count is the one sorting and deduplicating the samples gives.
+    #[test]
+    fn a_channel_of_few_values_is_flagged_with_their_count() {
+        let n = 45_000;
+        let stride = (n / 20_000).max(1);
+        for levels in [1usize, 4, 31, 32, 400] {
+            let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+            let mut d: Vec<f64> = (0..n)
+                .map(|i| 1e-3 * (1.0 + ((i / stride * 7) % levels) as f64))
+                .collect();
+            // a zero and a negative zero among the samples: one level more, not two
+            (d[0], d[stride]) = (0.0, -0.0);
+            let mut sorted: Vec<f64> = d.iter().step_by(stride).copied().collect();
+            sorted.sort_unstable_by(|a, b| a.total_cmp(b));
+            sorted.dedup();
+            let count = sorted.len();
+            assert_eq!(count, levels + 1);
+            let mut l = log(t, d);
+            check(&mut l).unwrap();
+            let coarse: Vec<_> = l
+                .flags
+                .iter()
+                .filter(|f| f.kind == FlagKind::CoarseQuantisation)
+                .collect();
+            if count <= 32 {
+                assert_eq!(coarse.len(), 1, "{levels} levels: {:?}", l.flags);
+                let says = format!("takes only {count} distinct values");
+                assert!(coarse[0].message.contains(&says), "{}", coarse[0].message);
+            } else {
+                assert!(coarse.is_empty(), "{levels} levels: {coarse:?}");
+            }
+        }
     }
 
     #[test]
