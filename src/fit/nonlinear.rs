@@ -89,10 +89,7 @@ pub trait Problem: Sync {
         fd_step: f64,
         out: &mut Vec<f64>,
     ) -> Option<NormalEquations> {
-        if !self.residuals(x, out) {
-            return None;
-        }
-        self.normal_equations(x, fd_step)
+        residuals_then_normal_equations(self, x, fd_step, out)
     }
     /// Whether [`Problem::residuals_and_normal_equations`] costs one pass over the data
     /// (little more than [`Problem::normal_equations`]).
@@ -103,6 +100,20 @@ pub trait Problem: Sync {
     fn scales(&self) -> Vec<f64> {
         vec![1.0; self.n_params()]
     }
+}
+
+/// The default [`Problem::residuals_and_normal_equations`]: the two calls, one after the
+/// other.
+pub fn residuals_then_normal_equations<P: Problem + ?Sized>(
+    p: &P,
+    x: &[f64],
+    fd_step: f64,
+    out: &mut Vec<f64>,
+) -> Option<NormalEquations> {
+    if !p.residuals(x, out) {
+        return None;
+    }
+    p.normal_equations(x, fd_step)
 }
 
 /// The default [`Problem::normal_equations`]: from the residuals and the dense Jacobian

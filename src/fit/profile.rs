@@ -174,13 +174,11 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
         if !self.problem.streams_normal_equations() {
             return dense_normal_equations(self, x, fd_step);
         }
-        let g = (self.g)(x).filter(|g| g.is_finite())?;
-        let grad = gradient(self.g, x, &self.problem.scales())?;
+        let (pin, row) = self.pin_row(x)?;
         let mut ne = self.problem.normal_equations(x, fd_step)?;
         self.evaluations
             .fetch_add(ne.evaluations.max(1), Ordering::Relaxed);
-        let row: Vec<f64> = grad.iter().map(|v| self.weight * v).collect();
-        ne.add_symmetric_row(self.weight * (g - self.target), &row);
+        ne.add_symmetric_row(pin, &row);
         Some(ne)
     }
     /// The problem's own fused pass plus the pin's residual and row, counted as a
@@ -192,22 +190,16 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
         out: &mut Vec<f64>,
     ) -> Option<NormalEquations> {
         if !self.problem.fuses_residuals() {
-            if !self.residuals(x, out) {
-                return None;
-            }
-            return self.normal_equations(x, fd_step);
+            return super::nonlinear::residuals_then_normal_equations(self, x, fd_step, out);
         }
-        let g = (self.g)(x).filter(|g| g.is_finite())?;
-        let grad = gradient(self.g, x, &self.problem.scales())?;
+        let (pin, row) = self.pin_row(x)?;
         let mut ne = self
             .problem
             .residuals_and_normal_equations(x, fd_step, out)?;
         self.evaluations
             .fetch_add(1 + ne.evaluations.max(1), Ordering::Relaxed);
-        let pin = self.weight * (g - self.target);
         out.reserve_exact(1);
         out.push(pin);
-        let row: Vec<f64> = grad.iter().map(|v| self.weight * v).collect();
         ne.add_symmetric_row(pin, &row);
         Some(ne)
     }
@@ -220,6 +212,15 @@ impl<P: Problem + ?Sized> Problem for Pinned<'_, P> {
 }
 
 impl<P: Problem + ?Sized> Pinned<'_, P> {
+    /// The pin's residual `weight (g(x) - target)` and its row `weight dg/dx` (central
+    /// differences), None where `g` is undefined or not finite.
+    fn pin_row(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let g = (self.g)(x).filter(|g| g.is_finite())?;
+        let grad = gradient(self.g, x, &self.problem.scales())?;
+        let row = grad.iter().map(|v| self.weight * v).collect();
+        Some((self.weight * (g - self.target), row))
+    }
+
     /// Forward-difference Jacobian of the problem's residuals, columns over the cores.
     fn forward_jacobian(&self, x: &[f64]) -> Option<DMatrix<f64>> {
         let scales = self.problem.scales();

@@ -72,9 +72,10 @@ pub(super) fn effective(
     let params = layout.params(x)?;
     let (sigma_f, sigma_p, sigma_d) = floors;
     let p_t0 = |j: usize| x[layout.n_model() + j] * crate::units::KPA;
-    // one log per thread, into buffers allocated here: a thread's own allocations come
-    // from its own arena, which memory freed on this thread cannot serve (on threads
-    // that allocated them, the memory set's peak RSS rose from 155 to 167 MB)
+    // one log per thread, into buffers allocated here: with glibc's arena per thread, a
+    // thread's allocations cannot reuse memory freed on this one (on threads that
+    // allocated them, the memory set's peak RSS rose from 155 to 167 MB; the CLI keeps
+    // one arena besides, src/main.rs)
     let mut out: InvSigma = logs.iter().map(|p| vec![0.0; 2 * p.t.len()]).collect();
     let parts: Vec<std::sync::Mutex<&mut Vec<f64>>> =
         out.iter_mut().map(std::sync::Mutex::new).collect();
