@@ -151,19 +151,13 @@ impl DataRef {
 /// Hex sha256 of a file's bytes, read a piece at a time (no copy of the whole file).
 pub fn sha256_file(path: &Path) -> Result<String> {
     use sha2::Digest;
-    use std::io::Read;
-    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut hasher = sha2::Sha256::new();
-    let mut buf = vec![0u8; 1 << 18];
-    loop {
-        let n = match file.read(&mut buf) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(Error::io(path, e)),
-        };
-        hasher.update(&buf[..n]);
-    }
+    std::io::copy(
+        &mut std::io::BufReader::with_capacity(1 << 18, file),
+        &mut hasher,
+    )
+    .map_err(|e| Error::io(path, e))?;
     Ok(hex(&hasher.finalize()))
 }
 
