@@ -62,10 +62,12 @@ struct State<T> {
 }
 
 impl<T: Real> BoyleParams<T> {
+    #[inline(always)]
     fn vn(&self, v: T) -> T {
         v.pow_n(self.n)
     }
 
+    #[inline(always)]
     fn leak(&self, st: &mut State<T>, dt: T, weight: T) {
         if !self.leak_rate.is_zero() && dt.re() > 0.0 {
             st.pt = self.p0 + (st.pt - self.p0) * (-(weight * self.leak_rate) * dt).exp();
@@ -77,6 +79,7 @@ impl<T: Real> BoyleParams<T> {
     /// opens, `P = K / V^n` meets `P_t + dP_c`: `V* = (K / (P_t + dP_c))^(1/n)`, located
     /// in closed form, so over dual numbers the event's own dependence on the parameters
     /// (the jump condition) comes with it.
+    #[inline(always)]
     fn advance(&self, st: &mut State<T>, v0: T, v1: T, vn1: T, dt: f64, dir: i8) -> Option<T> {
         let one = T::cst(1.0);
         let mut knee = None;

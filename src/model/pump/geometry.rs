@@ -83,6 +83,7 @@ impl Geometry {
 
 impl<T: Real> Geometry<T> {
     /// Active area `A(d)`, m^2.
+    #[inline(always)]
     pub fn area(&self, d: f64) -> T {
         if d <= self.l2.re() {
             self.a2
@@ -94,10 +95,12 @@ impl<T: Real> Geometry<T> {
     }
 
     /// Chamber volume `V(d) = V_c + integral_0^d A`, m^3. Below `d = 0` the stage-2 area continues.
+    #[inline(always)]
     pub fn volume(&self, d: f64) -> T {
         self.v_c + self.swept_r(d)
     }
 
+    #[inline(always)]
     fn swept_r(&self, d: f64) -> T {
         if d <= self.l2.re() {
             self.a2 * d
