@@ -63,12 +63,17 @@ pub fn noise_floor(x: &[f64]) -> f64 {
 
 /// The noise floor over several logs: the sample-weighted RMS of each log's [`noise_floor`].
 pub fn pooled_noise_floor<'a>(signals: impl IntoIterator<Item = &'a [f64]>) -> f64 {
+    pooled_floors(signals.into_iter().map(|x| (noise_floor(x), x.len())))
+}
+
+/// [`pooled_noise_floor`] of floors already found: `(floor, samples)` per log,
+/// `sqrt(sum f_j^2 n_j / sum n_j)` over the finite ones (NaN where none is).
+pub fn pooled_floors(floors: impl IntoIterator<Item = (f64, usize)>) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
-    for x in signals {
-        let f = noise_floor(x);
+    for (f, len) in floors {
         if f.is_finite() {
-            s += f * f * x.len() as f64;
-            n += x.len();
+            s += f * f * len as f64;
+            n += len;
         }
     }
     if n == 0 {

@@ -329,6 +329,13 @@ fn runs_of(raw: &[i8]) -> Vec<Run> {
 /// The motion of a log: direction per sample, phase speeds, reversals between samples.
 pub fn motion(t: &[f64], d: &[f64]) -> Motion {
     let n = t.len().min(d.len());
+    motion_with_floor(t, d, stats::noise_floor(&d[..n]))
+}
+
+/// [`motion`] for a caller that has found the noise floor of `d` already
+/// (`sigma_d = `[`stats::noise_floor`] of its first `min(len t, len d)` samples, m).
+pub fn motion_with_floor(t: &[f64], d: &[f64], sigma_d: f64) -> Motion {
+    let n = t.len().min(d.len());
     let mut m = Motion {
         dir: vec![0; n],
         speed: vec![0.0; n],
@@ -338,7 +345,6 @@ pub fn motion(t: &[f64], d: &[f64]) -> Motion {
         return m;
     }
     let (t, d) = (&t[..n], &d[..n]);
-    let sigma_d = stats::noise_floor(d);
     let track = Track {
         t,
         d,

@@ -4,7 +4,7 @@
 //!
 //! The motion they are cut from ([`motion`]) is [`super::motion`]'s.
 
-pub use super::motion::{motion, Motion};
+pub use super::motion::{motion, motion_with_floor, Motion};
 use crate::stats;
 
 /// One pump stroke: a compression phase and the extension after it.

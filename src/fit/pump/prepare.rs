@@ -32,6 +32,21 @@ pub struct Prepared<'l> {
     /// initial chamber gauge pressure, Pa: 0 for a log that starts at rest at the top;
     /// for one cut from inside a stroke, the first forces over the area (friction ignored)
     pub p_ch0: f64,
+    /// the log's own noise floors ([`stats::noise_floor`], found once): force N, tank
+    /// pressure Pa, pump length m
+    pub floors: LogFloors,
+}
+
+/// One log's noise floors, [`stats::noise_floor`] of each channel (NaN where a channel
+/// is too short to tell).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogFloors {
+    /// force, N
+    pub force: f64,
+    /// tank pressure, Pa
+    pub p_tank: f64,
+    /// pump length, m
+    pub d: f64,
 }
 
 /// One stroke's figures, as model files and reports show them.
@@ -119,7 +134,14 @@ fn prepare_one<'l>(log: &'l PumpLog, rig: &Rig) -> Result<Prepared<'l>> {
         )));
     }
     check_rows(log)?;
-    let motion = strokes::motion(&log.t, &log.d);
+    let floors = LogFloors {
+        force: stats::noise_floor(&log.force),
+        p_tank: stats::noise_floor(&log.p_tank),
+        d: stats::noise_floor(&log.d),
+    };
+    // every column has the log's n rows (checked above): the motion's floor of `d` is
+    // this one
+    let motion = strokes::motion_with_floor(&log.t, &log.d, floors.d);
     let travel = 0.2 * (rig.pump_initial_length - rig.pump_l2).max(5.0 * MM);
     let st = strokes::strokes(&log.d, &motion, travel);
     if st.is_empty() {
@@ -129,7 +151,7 @@ fn prepare_one<'l>(log: &'l PumpLog, rig: &Rig) -> Result<Prepared<'l>> {
         )));
     }
     let p_t0 = first_readings(&log.p_tank);
-    let sigma_p = stats::noise_floor(&log.p_tank).max(0.01 * KPA);
+    let sigma_p = floors.p_tank.max(0.01 * KPA);
     // The pump charges the tank during each compression: the largest gain from a
     // stroke's start to its bottom (a leaky tank may still lose pressure overall).
     let around = |i: usize| stats::median(&log.p_tank[i.saturating_sub(2)..(i + 3).min(n)]);
@@ -147,7 +169,7 @@ fn prepare_one<'l>(log: &'l PumpLog, rig: &Rig) -> Result<Prepared<'l>> {
     }
     // A log cut from inside a stroke starts with gas above ambient in the chamber.
     let f0 = stats::median(&log.force[..3]);
-    let sigma_f = stats::noise_floor(&log.force);
+    let sigma_f = floors.force;
     let nominal = Geometry::nominal(rig);
     let p_ch0 = if motion.dir[0] != 0 && f0 > 5.0 * sigma_f {
         f0 / nominal.area(log.d[0])
@@ -164,13 +186,14 @@ fn prepare_one<'l>(log: &'l PumpLog, rig: &Rig) -> Result<Prepared<'l>> {
         strokes: st,
         p_t0,
         p_ch0,
+        floors,
     })
 }
 
 /// Noise floors of force (N) and tank pressure (Pa), from the data alone.
 pub fn noise_floors(p: &[Prepared]) -> (f64, f64) {
-    let f = stats::pooled_noise_floor(p.iter().map(|x| x.force));
-    let pp = stats::pooled_noise_floor(p.iter().map(|x| x.p_tank));
+    let f = stats::pooled_floors(p.iter().map(|x| (x.floors.force, x.force.len())));
+    let pp = stats::pooled_floors(p.iter().map(|x| (x.floors.p_tank, x.p_tank.len())));
     let f = if f.is_finite() && f > 0.0 { f } else { 1e-4 };
     let pp = if pp.is_finite() && pp > 0.0 { pp } else { 1.0 };
     (f, pp)
@@ -183,7 +206,7 @@ pub fn stroke_infos(
     knees_pred: &[Option<f64>],
     area: impl Fn(f64) -> f64,
 ) -> Vec<StrokeInfo> {
-    let sigma = stats::noise_floor(&p.force);
+    let sigma = p.floors.force;
     p.strokes
         .iter()
         .enumerate()

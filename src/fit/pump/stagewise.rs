@@ -144,7 +144,7 @@ fn closed_samples(prepared: &[Prepared], rig: &Rig) -> Result<Vec<(f64, f64)>> {
     let nominal = Geometry::nominal(rig);
     let mut closed: Vec<(f64, f64)> = Vec::new();
     for p in prepared {
-        let sigma = stats::noise_floor(&p.force);
+        let sigma = p.floors.force;
         for s in &p.strokes {
             let ps = strokes::start_pressure(&p.p_tank, s);
             let knee = strokes::knee(&p.d, &p.force, s, ps, sigma, |d| nominal.area(d))

@@ -53,7 +53,7 @@ pub(super) fn uniform(logs: &[Prepared], sigma_f: f64, sigma_p: f64) -> InvSigma
 /// a constant-speed stroke has none, the few samples at a reversal are outliers to it).
 /// 0 where it cannot be told (a quantised channel that never changes by a step).
 pub(super) fn extension_noise_floor(logs: &[Prepared]) -> f64 {
-    let s = stats::pooled_noise_floor(logs.iter().map(|p| p.d));
+    let s = stats::pooled_floors(logs.iter().map(|p| (p.floors.d, p.d.len())));
     if s.is_finite() {
         s
     } else {
