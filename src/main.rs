@@ -43,21 +43,31 @@ enum Command {
     Plan(cli::plan::Args),
 }
 
-/// One malloc arena for every thread (glibc). The threads that read, segment and fit
-/// allocate buffers that outlive them, and memory freed in one arena cannot serve
-/// another: with an arena per thread, the peak RSS of `fit-pump` on a 1.29M-row set rose
-/// from 146 to 164-173 MB (past 4x the parsed columns), with one it stays at 146 MB and
-/// no slower (the hot loops do not allocate).
-fn one_malloc_arena() {
+/// The allocator's settings (glibc), set before any thread starts:
+/// - **one malloc arena for every thread.** The threads that read, segment and fit
+///   allocate buffers that outlive them, and memory freed in one arena cannot serve
+///   another: with an arena per thread, the peak RSS of `fit-pump` on a 1.29M-row set
+///   rose from 146 to 164-173 MB (past 4x the parsed columns); with one it stays at
+///   146 MB and no slower (the hot loops do not allocate);
+/// - **buffers below 64 MiB from the heap, and the heap never trimmed during a run.**
+///   A fit allocates and frees column-sized buffers (residuals, weights, predictions:
+///   0.6 MB for an 80k-row log) again and again. By default each one above 128 KiB is
+///   its own `mmap`, faulted in page by page and zeroed by the kernel each time; from the
+///   heap, a freed buffer serves the next. `fit-pump` on a 161k-row set went from 0.106
+///   to 0.097 s and on the 1.29M-row set from 0.87 to 0.69 s, at the same peak RSS
+///   (147-148 MB: what is freed is reused, not added).
+fn tune_malloc() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only sets an allocator parameter; called first, before any thread.
+    // SAFETY: mallopt only sets allocator parameters; called first, before any thread.
     unsafe {
         libc::mallopt(libc::M_ARENA_MAX, 1);
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
     }
 }
 
 fn main() -> ExitCode {
-    one_malloc_arena();
+    tune_malloc();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect(a) => cli::inspect::run(a),
