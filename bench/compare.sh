@@ -33,6 +33,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROWS="${1:-1000000}"
+# scipy's BLAS (OpenBLAS) on one thread. With a thread per core, its idle workers spin
+# for about 0.1 s after each call, and the sysid run that takes its turn right after the
+# scipy fit ran on one core instead of two (fit-pump 0.129 s against 0.087 s alone).
+# One thread is also the yardstick's faster setting here: the scipy fit took 0.49 s on
+# one against 0.76 s on two.
+export OPENBLAS_NUM_THREADS=1
 PUMP_HZ="${PUMP_HZ:-133}" # the default pump logs (10 and 5 mm/s) hold ~1130 rows per Hz
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT

@@ -32,7 +32,7 @@ pub(crate) fn decode(bytes: &[u8]) -> Decoded<'_> {
             encoding: enc.name().to_string(),
         };
     }
-    if let Ok(s) = std::str::from_utf8(bytes) {
+    if let Some(s) = utf8(bytes) {
         return Decoded {
             text: Cow::Borrowed(s),
             encoding: "UTF-8".into(),
@@ -58,6 +58,35 @@ pub(crate) fn decode(bytes: &[u8]) -> Decoded<'_> {
         text: Cow::Owned(text.into_owned()),
         encoding: best.0.name().to_string(),
     }
+}
+
+/// Texts at least this long are checked for UTF-8 a half per thread.
+const PARALLEL_MIN_BYTES: usize = 4 << 20;
+
+/// `bytes` as text when they are UTF-8 (as [`std::str::from_utf8`]). A long text is
+/// checked in two halves at once, cut before a byte that starts a character (not
+/// `0b10xx_xxxx`): the whole is UTF-8 exactly when both halves are, since such a cut
+/// falls between characters of a valid text and two valid texts joined are one.
+fn utf8(bytes: &[u8]) -> Option<&str> {
+    let whole = || std::str::from_utf8(bytes).ok();
+    if bytes.len() < PARALLEL_MIN_BYTES {
+        return whole();
+    }
+    let half = bytes.len() / 2;
+    // a character is at most 4 bytes: a start within 4 bytes, or the text is not UTF-8
+    // there (the whole check then says where)
+    let Some(cut) = (half..half + 4).find(|&i| bytes[i] & 0xC0 != 0x80) else {
+        return whole();
+    };
+    let (a, b) = bytes.split_at(cut);
+    let both = std::thread::scope(|scope| {
+        let second = scope.spawn(|| std::str::from_utf8(b).is_ok());
+        let first = std::str::from_utf8(a).is_ok();
+        first && second.join().expect("a UTF-8 check thread panicked")
+    });
+    // SAFETY: both halves are UTF-8 and the cut is between characters (doc comment), so
+    // the whole is UTF-8
+    both.then(|| unsafe { std::str::from_utf8_unchecked(bytes) })
 }
 
 fn is_cyrillic(c: char) -> bool {
@@ -104,6 +133,36 @@ fn plausibility(text: &str) -> i64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A long text checked in halves says what one check of the whole says: a character
+    /// of 1 to 4 bytes at every offset around the middle, valid and broken (a missing
+    /// byte, a stray continuation byte, a bad byte far from the middle).
+    #[test]
+    fn long_texts_are_utf8_exactly_when_the_whole_check_says_so() {
+        let half = PARALLEL_MIN_BYTES / 2;
+        for ch in ["a", "é", "€", "𝄞"] {
+            for shift in 0..6 {
+                let mut v = vec![b'x'; PARALLEL_MIN_BYTES + 16];
+                let at = half - shift;
+                v[at..at + ch.len()].copy_from_slice(ch.as_bytes());
+                let mut cases: Vec<Vec<u8>> = vec![v.clone()];
+                if ch.len() > 1 {
+                    let mut cut = v.clone();
+                    cut[at + ch.len() - 1] = b'x';
+                    cases.push(cut);
+                }
+                let mut stray = v.clone();
+                stray[half + 1] = 0x80;
+                cases.push(stray);
+                let mut far = v.clone();
+                far[v.len() - 3] = 0xFF;
+                cases.push(far);
+                for b in &cases {
+                    assert_eq!(utf8(b), std::str::from_utf8(b).ok(), "{ch} at -{shift}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn utf8_with_and_without_bom() {
