@@ -15,7 +15,7 @@ pub(crate) struct RowPlan {
 }
 
 /// `10^i`, exact in an `f64` for every `i` here.
-const POW10: [f64; 23] = [
+pub(crate) const POW10: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
@@ -83,8 +83,19 @@ pub(crate) fn read_row(b: &[u8], plan: &RowPlan, out: &mut [f64]) -> Option<usiz
     None
 }
 
-/// `10^i` for the fraction digits [`short_number`] reads.
-const POW10_U64: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000];
+/// `10^i` for the fraction digits [`short_number`] (up to 7) and
+/// [`super::rowmask`] (up to 8) read.
+pub(crate) const POW10_U64: [u64; 9] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+];
 
 /// The number at `b[i..]` when both its parts are short, read 8 bytes at a time (SWAR):
 /// at most 7 digits, then a decimal mark (`is_mark`) and at most 7 more. Gives the
@@ -130,14 +141,20 @@ fn digits8(b: &[u8], i: usize) -> Option<(u32, u64)> {
         return Some((0, 0));
     }
     // the n digits last of 8, zeros (leading) before them
-    let v = t << (8 * (8 - n));
+    Some((n, digits_value(t << (8 * (8 - n)))))
+}
+
+/// The value of 8 digits given as their values a byte each (`byte - b'0'`), the most
+/// significant in the lowest byte (as they are read from text, little-endian); leading
+/// zeros for fewer. Pairs, then fours, then all eight are summed in three
+/// multiplications.
+#[inline(always)]
+pub(crate) fn digits_value(v: u64) -> u64 {
     let v = v.wrapping_mul(10).wrapping_add(v >> 8);
     const MASK: u64 = 0x0000_00FF_0000_00FF;
     const MUL1: u64 = 0x000F_4240_0000_0064;
     const MUL2: u64 = 0x0000_2710_0000_0001;
-    let v =
-        ((v & MASK).wrapping_mul(MUL1)).wrapping_add(((v >> 16) & MASK).wrapping_mul(MUL2)) >> 32;
-    Some((n, v))
+    ((v & MASK).wrapping_mul(MUL1)).wrapping_add(((v >> 16) & MASK).wrapping_mul(MUL2)) >> 32
 }
 
 #[cfg(test)]

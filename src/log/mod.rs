@@ -246,6 +246,7 @@ mod lvm;
 mod names;
 mod pages;
 mod read;
+mod rowmask;
 mod table;
 pub use lines::RowLines;
 pub use read::{read_bytes, read_log};

@@ -4,6 +4,7 @@
 use super::dialect::{parse_number, split_into};
 use super::fastrow::{read_row, RowPlan};
 use super::lines::RowLines;
+use super::rowmask::{self, read_row_masked};
 use super::Quantity;
 use crate::{Error, Result};
 use std::path::Path;
@@ -225,7 +226,8 @@ struct BadRow {
 
 /// Read the rows of one piece whose first line is `line0` into `slot`, and give their
 /// lines; `tick` hears every few thousand lines how many more bytes are done. A plain
-/// row is read by [`read_row`] in one pass; any other line by [`general_row`].
+/// row is read by [`read_row_masked`] or [`read_row`] in one pass; any other line by
+/// [`general_row`].
 fn read_piece(
     text: &str,
     line0: usize,
@@ -235,6 +237,15 @@ fn read_piece(
     tick: &dyn Fn(usize),
 ) -> std::result::Result<RowLines, BadRow> {
     let plan = row_plan(layout, cols);
+    let masked = plan.as_ref().is_some_and(rowmask::suits);
+    // a plain row read from its masks where that can be done, else field by field
+    let plain = |rest: &[u8], row: &mut [f64]| {
+        let plan = plan.as_ref()?;
+        masked
+            .then(|| read_row_masked(rest, plan, row))
+            .flatten()
+            .or_else(|| read_row(rest, plan, row))
+    };
     let mut lines = RowLines::new();
     let mut row = vec![0.0; cols.len()];
     let mut buf: Vec<&str> = Vec::with_capacity(layout.width + 2);
@@ -248,7 +259,7 @@ fn read_piece(
             reported = at;
         }
         let rest = &bytes[at..];
-        let end = match plan.as_ref().and_then(|p| read_row(rest, p, &mut row)) {
+        let end = match plain(rest, &mut row) {
             Some(end) => {
                 for ((col, out), v) in cols.iter().zip(slot.values.iter_mut()).zip(&row) {
                     out[rows] = if col.quantity == Quantity::Other {
