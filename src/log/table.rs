@@ -224,6 +224,10 @@ struct BadRow {
     message: String,
 }
 
+/// How many rows one after another [`read_row_masked`] may decline before a piece stops
+/// asking it.
+const MASKS_DECLINED_MAX: u32 = 64;
+
 /// Read the rows of one piece whose first line is `line0` into `slot`, and give their
 /// lines; `tick` hears every few thousand lines how many more bytes are done. A plain
 /// row is read by [`read_row_masked`] or [`read_row`] in one pass; any other line by
@@ -237,14 +241,26 @@ fn read_piece(
     tick: &dyn Fn(usize),
 ) -> std::result::Result<RowLines, BadRow> {
     let plan = row_plan(layout, cols);
-    let masked = plan.as_ref().is_some_and(rowmask::suits);
-    // a plain row read from its masks where that can be done, else field by field
-    let plain = |rest: &[u8], row: &mut [f64]| {
+    // a plain row read from its masks where that can be done, else field by field; a
+    // piece whose rows the masks keep declining (lines longer than they look at) stops
+    // asking them
+    let mut declined = if plan.as_ref().is_some_and(rowmask::suits) {
+        0
+    } else {
+        MASKS_DECLINED_MAX
+    };
+    let mut plain = |rest: &[u8], row: &mut [f64]| {
         let plan = plan.as_ref()?;
-        masked
-            .then(|| read_row_masked(rest, plan, row))
-            .flatten()
-            .or_else(|| read_row(rest, plan, row))
+        if declined < MASKS_DECLINED_MAX {
+            match read_row_masked(rest, plan, row) {
+                Some(end) => {
+                    declined = 0;
+                    return Some(end);
+                }
+                None => declined += 1,
+            }
+        }
+        read_row(rest, plan, row)
     };
     let mut lines = RowLines::new();
     let mut row = vec![0.0; cols.len()];
