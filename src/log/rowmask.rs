@@ -26,6 +26,7 @@ const NEEDED: usize = WIDE + 8;
 const PART_MAX: usize = 8;
 
 /// Bit `k` set where byte `k` of the 64 is of each kind.
+#[derive(Debug, PartialEq)]
 struct Masks {
     delim: u64,
     newline: u64,
@@ -187,6 +188,14 @@ fn masks(w: &[u8; NEEDED], delim: u8, decimal: u8) -> Masks {
 #[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
 fn masks(w: &[u8; NEEDED], delim: u8, decimal: u8) -> Masks {
+    masks_bytewise(w, delim, decimal)
+}
+
+/// [`masks`] a byte at a time: elsewhere than x86_64, and the SSE2 version's reference
+/// in the tests.
+#[cfg(any(test, not(target_arch = "x86_64")))]
+#[inline(always)]
+fn masks_bytewise(w: &[u8; NEEDED], delim: u8, decimal: u8) -> Masks {
     let mut m = Masks {
         delim: 0,
         newline: 0,
@@ -285,6 +294,20 @@ mod tests {
             for &slot in plan.slot_of.iter().filter(|&&s| s != usize::MAX) {
                 prop_assert_eq!(here[slot].to_bits(), there[slot].to_bits(), "{:?}", line);
             }
+        }
+    }
+
+    proptest! {
+        /// The SSE2 masks are the byte-at-a-time ones, whatever the bytes (signed
+        /// compares and all).
+        #[test]
+        fn masks_of_any_bytes_are_those_taken_a_byte_at_a_time(
+            bytes in proptest::collection::vec(any::<u8>(), NEEDED),
+            delim in any::<u8>(),
+            decimal in any::<u8>(),
+        ) {
+            let w: &[u8; NEEDED] = bytes.as_slice().try_into().unwrap();
+            prop_assert_eq!(masks(w, delim, decimal), masks_bytewise(w, delim, decimal));
         }
     }
 
