@@ -26,7 +26,7 @@ const NEEDED: usize = WIDE + 8;
 const PART_MAX: usize = 8;
 
 /// Bit `k` set where byte `k` of the 64 is of each kind.
-#[derive(Debug, PartialEq)]
+#[derive(Debug, Default, PartialEq)]
 struct Masks {
     delim: u64,
     newline: u64,
@@ -145,14 +145,7 @@ fn digits_at(w: &[u8; NEEDED], i: usize, n: usize) -> u64 {
 #[inline(always)]
 fn masks(w: &[u8; NEEDED], delim: u8, decimal: u8) -> Masks {
     use std::arch::x86_64::*;
-    let mut m = Masks {
-        delim: 0,
-        newline: 0,
-        quote: 0,
-        minus: 0,
-        mark: 0,
-        digit: 0,
-    };
+    let mut m = Masks::default();
     // SAFETY: SSE2 is part of every x86_64 CPU (the target's baseline), so its
     // instructions run wherever this code does; each load reads bytes 16k .. 16k + 16 of
     // `w`, which holds NEEDED >= WIDE bytes, and needs no alignment.
@@ -196,14 +189,7 @@ fn masks(w: &[u8; NEEDED], delim: u8, decimal: u8) -> Masks {
 #[cfg(any(test, not(target_arch = "x86_64")))]
 #[inline(always)]
 fn masks_bytewise(w: &[u8; NEEDED], delim: u8, decimal: u8) -> Masks {
-    let mut m = Masks {
-        delim: 0,
-        newline: 0,
-        quote: 0,
-        minus: 0,
-        mark: 0,
-        digit: 0,
-    };
+    let mut m = Masks::default();
     for (k, &c) in w[..WIDE].iter().enumerate() {
         m.delim |= u64::from(c == delim) << k;
         m.newline |= u64::from(c == b'\n') << k;
