@@ -301,7 +301,8 @@ pub(crate) fn summarise(
     prepared: &[Prepared],
     preds: &[PumpPrediction],
 ) -> (Vec<RegimeSummary>, Vec<RegimeSummary>, f64, f64) {
-    let mut by: BTreeMap<Regime, (usize, f64, f64)> = BTreeMap::new();
+    // per regime, by its place in Regime::ALL: count, sum r^2, sum r
+    let mut by = [(0usize, 0.0, 0.0); Regime::ALL.len()];
     let mut files = Vec::new();
     let (mut sf, mut sp, mut nn) = (0.0, 0.0, 0usize);
     for (p, pr) in prepared.iter().zip(preds) {
@@ -309,7 +310,7 @@ pub(crate) fn summarise(
         for i in 0..p.t.len() {
             // measured minus model, as every residual in sysid
             let r = p.force[i] - pr.force[i];
-            let e = by.entry(pr.regime[i]).or_insert((0, 0.0, 0.0));
+            let e = &mut by[pr.regime[i].index()];
             e.0 += 1;
             e.1 += r * r;
             e.2 += r;
@@ -330,13 +331,13 @@ pub(crate) fn summarise(
     }
     let regimes = Regime::ALL
         .iter()
-        .filter_map(|g| {
-            by.get(g).map(|&(n, s, m)| RegimeSummary {
-                name: g.name().into(),
-                n,
-                rmse_force_n: (s / n as f64).sqrt(),
-                mean_force_n: m / n as f64,
-            })
+        .zip(by)
+        .filter(|(_, (n, _, _))| *n > 0)
+        .map(|(g, (n, s, m))| RegimeSummary {
+            name: g.name().into(),
+            n,
+            rmse_force_n: (s / n as f64).sqrt(),
+            mean_force_n: m / n as f64,
         })
         .collect();
     let nn = nn.max(1) as f64;

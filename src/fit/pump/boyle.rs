@@ -32,6 +32,24 @@ pub struct BoyleProblem<'a> {
     layout: BoyleLayout,
     /// every reading's inverse noise floor ([`weights`])
     inv_sigma: weights::InvSigma,
+    /// each log's shortest pump length, m (the model's domain: [`Self::params_in_domain`])
+    d_min: Vec<f64>,
+}
+
+impl<'a> BoyleProblem<'a> {
+    /// The problem over `logs` in `layout`, each reading over its `inv_sigma`.
+    fn new(logs: &'a [Prepared<'a>], layout: BoyleLayout, inv_sigma: weights::InvSigma) -> Self {
+        let d_min = logs
+            .iter()
+            .map(|p| p.d.iter().copied().fold(f64::INFINITY, f64::min))
+            .collect();
+        BoyleProblem {
+            logs,
+            layout,
+            inv_sigma,
+            d_min,
+        }
+    }
 }
 
 impl BoyleProblem<'_> {
@@ -62,10 +80,7 @@ impl BoyleProblem<'_> {
     fn params_in_domain(&self, x: &[f64]) -> Option<BoyleParams> {
         let params = self.layout.params(x)?;
         let g = &params.geometry;
-        let ok = self.logs.iter().all(|p| {
-            let d_min = p.d.iter().copied().fold(f64::INFINITY, f64::min);
-            g.volume(d_min) > 0.0
-        });
+        let ok = self.d_min.iter().all(|&d| g.volume(d) > 0.0);
         ok.then_some(params)
     }
 }
@@ -175,7 +190,8 @@ fn file_covariance(covariance: &[Vec<f64>], g: &[Vec<f64>], k: usize) -> Vec<Vec
 }
 
 /// The readings the model predicts: the simulation plus the sensor offsets (with
-/// `with_physical`, also each sample's variables that user effects act through).
+/// `with_physical`, also each sample's variables that user effects act through), one
+/// log per thread.
 fn predictions(
     params: &BoyleParams,
     offset: SensorOffset,
@@ -183,55 +199,52 @@ fn predictions(
     p_t0: &[f64],
     with_physical: bool,
 ) -> Vec<PumpPrediction> {
-    prepared
-        .iter()
-        .zip(p_t0)
-        .map(|(p, &pt0)| {
-            let mut sim = crate::model::pump::Simulation::default();
-            params.simulate_into(&p.t, &p.d, &p.motion, pt0, p.p_ch0, &mut sim);
-            sim.force
-                .iter_mut()
-                .for_each(|f| *f = offset.force_reading(*f));
-            sim.p_tank
-                .iter_mut()
-                .for_each(|q| *q = offset.pressure_reading(*q));
-            // the predicted knee of each stroke: the first valve opening inside it
-            let knees: Vec<Option<f64>> = p
-                .strokes
-                .iter()
-                .map(|s| {
-                    sim.knees
-                        .iter()
-                        .find(|k| k.0 > s.start && k.0 <= s.turn)
-                        .map(|k| k.1)
-                })
-                .collect();
-            let strokes = stroke_infos(p, &sim.force, &knees, |d| params.geometry.area(d));
-            // the chamber gauge pressure is the force less friction, over the area
-            let g = params.geometry;
-            let physical = if !with_physical {
-                vec![]
-            } else {
-                super::physical(
-                    p,
-                    |i| {
-                        let dir = f64::from(p.motion.dir.get(i).copied().unwrap_or(0));
-                        let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
-                        (sim.force[i] - params.f_c * dir - params.c_v * speed) / g.area(p.d[i])
-                    },
-                    |d| g.area(d),
-                )
-            };
-            PumpPrediction {
-                physical,
-                path: p.path.clone(),
-                force: sim.force,
-                p_tank: sim.p_tank,
-                regime: sim.regime,
-                strokes,
-            }
-        })
-        .collect()
+    per_log(prepared.len(), |j| {
+        let (p, pt0) = (&prepared[j], p_t0[j]);
+        let mut sim = crate::model::pump::Simulation::default();
+        params.simulate_into(&p.t, &p.d, &p.motion, pt0, p.p_ch0, &mut sim);
+        sim.force
+            .iter_mut()
+            .for_each(|f| *f = offset.force_reading(*f));
+        sim.p_tank
+            .iter_mut()
+            .for_each(|q| *q = offset.pressure_reading(*q));
+        // the predicted knee of each stroke: the first valve opening inside it
+        let knees: Vec<Option<f64>> = p
+            .strokes
+            .iter()
+            .map(|s| {
+                sim.knees
+                    .iter()
+                    .find(|k| k.0 > s.start && k.0 <= s.turn)
+                    .map(|k| k.1)
+            })
+            .collect();
+        let strokes = stroke_infos(p, &sim.force, &knees, |d| params.geometry.area(d));
+        // the chamber gauge pressure is the force less friction, over the area
+        let g = params.geometry;
+        let physical = if !with_physical {
+            vec![]
+        } else {
+            super::physical(
+                p,
+                |i| {
+                    let dir = f64::from(p.motion.dir.get(i).copied().unwrap_or(0));
+                    let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
+                    (sim.force[i] - params.f_c * dir - params.c_v * speed) / g.area(p.d[i])
+                },
+                |d| g.area(d),
+            )
+        };
+        PumpPrediction {
+            physical,
+            path: p.path.clone(),
+            force: sim.force,
+            p_tank: sim.p_tank,
+            regime: sim.regime,
+            strokes,
+        }
+    })
 }
 
 /// Evaluate a boyle model file over prepared logs.

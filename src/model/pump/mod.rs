@@ -51,6 +51,11 @@ impl Regime {
         }
     }
 
+    /// Its place in [`Regime::ALL`] (the declaration order), for tables by regime.
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
     /// The name reports and model files use.
     pub fn name(self) -> &'static str {
         match self {
@@ -59,6 +64,18 @@ impl Regime {
             Regime::Stage2 => "stage 2",
             Regime::ValveOpen => "valve open",
             Regime::Extension => "extension",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Regime;
+
+    #[test]
+    fn each_regime_indexes_its_place_in_all() {
+        for (i, r) in Regime::ALL.iter().enumerate() {
+            assert_eq!(r.index(), i, "{r:?}");
         }
     }
 }

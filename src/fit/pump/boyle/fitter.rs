@@ -51,11 +51,11 @@ impl Fitter for Boyle {
 
     fn problem<'p>(prepared: &'p PreparedLogs, rig: &Rig, effects: &[Effect]) -> BoyleProblem<'p> {
         let (sigma_f, sigma_p, _) = prepared.floors;
-        BoyleProblem {
-            logs: &prepared.logs,
-            layout: BoyleLayout::new(effects.to_vec(), prepared.logs.len(), rig),
-            inv_sigma: weights::uniform(&prepared.logs, sigma_f, sigma_p),
-        }
+        BoyleProblem::new(
+            &prepared.logs,
+            BoyleLayout::new(effects.to_vec(), prepared.logs.len(), rig),
+            weights::uniform(&prepared.logs, sigma_f, sigma_p),
+        )
     }
 
     fn start(

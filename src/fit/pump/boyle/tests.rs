@@ -95,11 +95,11 @@ fn the_forward_difference_jacobian_matches_central_differences() {
         2,
         &rig,
     );
-    let problem = BoyleProblem {
-        logs: &prepared,
-        layout: layout.clone(),
-        inv_sigma: weights::uniform(&prepared, 0.05, 150.0),
-    };
+    let problem = BoyleProblem::new(
+        &prepared,
+        layout.clone(),
+        weights::uniform(&prepared, 0.05, 150.0),
+    );
     let x = layout.start(&rig, None, &[1e3, 79e3]);
     let ours = problem.jacobian(&x).unwrap();
     let central = crate::fit::nonlinear::numeric_jacobian(&problem, &x, 1e-6).unwrap();

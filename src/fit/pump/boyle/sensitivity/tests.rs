@@ -42,11 +42,11 @@ fn check(tr: &BoyleParams, effects: &[Effect], shift: &[f64]) {
     let logs = logs(tr);
     let prepared = prepare(&logs, &rig).unwrap();
     let layout = BoyleLayout::new(effects.to_vec(), prepared.len(), &rig);
-    let mut problem = BoyleProblem {
-        logs: &prepared,
-        layout: layout.clone(),
-        inv_sigma: weights::uniform(&prepared, 0.05, 150.0),
-    };
+    let mut problem = BoyleProblem::new(
+        &prepared,
+        layout.clone(),
+        weights::uniform(&prepared, 0.05, 150.0),
+    );
     let p_t0: Vec<f64> = prepared.iter().map(|p| p.p_t0).collect();
     let mut x = layout.start(&rig, None, &p_t0);
     for (v, s) in x.iter_mut().zip(shift) {
