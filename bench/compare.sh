@@ -25,7 +25,7 @@
 #         logs); linear when the time per row stays that of 1x.
 # diagnose  whole `sysid diagnose` of the pump fit on the same set, and of a transient
 #         fit over 5 logs with line resonance, beside the issue's targets (2 s and 1 s).
-# memory  peak RSS of `fit-pump` on a set of about 1.3M rows (/usr/bin/time -v) beside the
+# memory  peak RSS of `fit-pump` on a set of about 1.6M rows (/usr/bin/time -v) beside the
 #         size of the parsed columns, rows x 4 channels x 8 bytes (target: at most 4x).
 #
 # python3 with scipy, pandas and polars comes from pip, GNU time from apt; the script
@@ -173,7 +173,7 @@ line "diagnose: transient (5 logs, line resonance)" "$T_DIAG_TRANS" s "target" 1
 
 # --- memory ----------------------------------------------------------------------------
 BIG="$WORK/pump_mem"
-pump_set "$BIG" "$((PUMP_HZ * 4))" 2 # 4 logs, ~1.3M rows
+pump_set "$BIG" "$((PUMP_HZ * 5))" 2 # 4 logs at 5x the rate, ~1.6M rows (the issue asks for 1.5M)
 
 NB=$(rows_of "$BIG")
 RSS_FIT=$(peak_rss_mb "$SYSID" fit-pump "$BIG" --model boyle --intervals covariance --out "$WORK/fits")
