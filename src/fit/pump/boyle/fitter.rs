@@ -152,10 +152,7 @@ impl Fitter for Boyle {
             files: logs.iter().map(|p| (p.path.clone(), p.t.len())).collect(),
             rig: rig.clone(),
             parent: opts.start.as_ref().and_then(|s| s.parent.clone()),
-            d_min: logs
-                .iter()
-                .flat_map(|p| p.d.iter().copied())
-                .fold(f64::INFINITY, f64::min),
+            d_min: problem.d_min.iter().copied().fold(f64::INFINITY, f64::min),
             excluded: vec![],
             uncertainty: None,
         })
