@@ -41,8 +41,7 @@ impl FileLogs for ActuatorLog {
                 e.pressure_residual
                     .push((pr.pressure_measured[i] - pr.pressure[i]) / KPA);
                 let line = log.lines.get(i).copied().unwrap_or(0);
-                let regime = if i < pr.edge { "closed" } else { &pr.regime[i] };
-                e.push_place(log.t[i], fi, line, regime);
+                e.push_place(log.t[i], fi, line, &pr.regime[i]);
                 q.push(
                     if moving { v.signum() } else { 0.0 },
                     if moving { v / MM } else { 0.0 },

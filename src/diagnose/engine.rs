@@ -95,8 +95,7 @@ pub fn analyse(e: &Evaluation) -> Analysis {
             band,
         })
         .collect();
-    let spec = residuals::periodogram(r, e.dt, 1.0, 400);
-    let peaks = residuals::peaks(&spec, 8.0).into_iter().take(3).collect();
+    let peaks = residuals::refined_peaks(r, e.dt, (1.0, 400), 8.0, 3);
     let ch = channels(e);
     let f = floors(e);
     let at_force = ch.force_n <= AT_FLOOR * f.force_n;

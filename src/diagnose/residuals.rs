@@ -114,11 +114,17 @@ pub fn periodogram(r: &[f64], dt: f64, f_min: f64, n_freq: usize) -> Vec<(f64, f
         return vec![];
     }
     let nyq = 0.5 / dt;
-    let mean = r.iter().sum::<f64>() / n as f64;
     let freqs: Vec<f64> = (0..n_freq)
         .map(|j| f_min + (nyq - f_min) * j as f64 / (n_freq.max(2) - 1) as f64)
         .collect();
-    let mut out = Vec::with_capacity(n_freq);
+    powers(r, dt, &freqs)
+}
+
+/// The periodogram of [`periodogram`] at the frequencies `freqs` (Hz).
+fn powers(r: &[f64], dt: f64, freqs: &[f64]) -> Vec<(f64, f64)> {
+    let n = r.len();
+    let mean = r.iter().sum::<f64>() / n as f64;
+    let mut out = Vec::with_capacity(freqs.len());
     // Goertzel-like recurrences of the DFT, `LANES` frequencies side by side over one
     // walk of `r`: each frequency's sums are the same operations in the same order as
     // alone, so its power is the same to the last bit, while the independent chains
@@ -147,6 +153,66 @@ pub fn periodogram(r: &[f64], dt: f64, f_min: f64, n_freq: usize) -> Vec<(f64, f
         }
     }
     out
+}
+
+/// Frequencies a refined peak is looked for at, each side of the coarse one.
+const REFINE_SIDE: usize = 16;
+
+/// `peak`, found on a periodogram grid of spacing `step` Hz, moved to the strongest of
+/// `2 REFINE_SIDE + 1` frequencies evenly over one step either side (the coarse grid
+/// samples a damped oscillation's lobe, so its top can sit up to half a step off; here
+/// it is found to `step / REFINE_SIDE`), its prominence scaled by the power there over
+/// the power at the coarse frequency. Frequencies stay within `(0, 1 / (2 dt)]`.
+pub fn refined(r: &[f64], dt: f64, peak: Peak, step: f64) -> Peak {
+    if r.len() < 4 || dt <= 0.0 || !(step > 0.0) {
+        return peak;
+    }
+    let nyq = 0.5 / dt;
+    let side = REFINE_SIDE as f64;
+    let freqs: Vec<f64> = (0..=2 * REFINE_SIDE)
+        .map(|j| peak.freq_hz + step * (j as f64 - side) / side)
+        .filter(|f| *f > 0.0 && *f <= nyq)
+        .collect();
+    let spec = powers(r, dt, &freqs);
+    let at = spec.iter().find(|(f, _)| *f == peak.freq_hz).map(|p| p.1);
+    let top = spec.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1));
+    match (at, top) {
+        (Some(p0), Some((f, p))) if p0 > 0.0 => Peak {
+            freq_hz: f,
+            prominence: peak.prominence * p / p0,
+        },
+        _ => peak,
+    }
+}
+
+/// The strongest `count` peaks of the periodogram of `r` on the grid of [`periodogram`]
+/// (`f_min` to Nyquist, `n_freq` frequencies) that stand `min_prominence` times above
+/// its median power, each [`refined`] between its grid neighbours, strongest first. A
+/// refined peak within one grid step of a stronger one is the same lobe (a lesser grid
+/// maximum on its flank, refined up it) and is left out; twice `count` grid maxima are
+/// refined so that `count` remain after.
+pub fn refined_peaks(
+    r: &[f64],
+    dt: f64,
+    (f_min, n_freq): (f64, usize),
+    min_prominence: f64,
+    count: usize,
+) -> Vec<Peak> {
+    let spec = periodogram(r, dt, f_min, n_freq);
+    let step = (0.5 / dt - f_min) / (n_freq.max(2) - 1) as f64;
+    let mut out: Vec<Peak> = peaks(&spec, min_prominence)
+        .into_iter()
+        .take(2 * count)
+        .map(|p| refined(r, dt, p, step))
+        .collect();
+    out.sort_by(|a, b| b.prominence.total_cmp(&a.prominence));
+    let mut kept: Vec<Peak> = Vec::with_capacity(count);
+    for p in out {
+        if kept.len() < count && kept.iter().all(|k| (k.freq_hz - p.freq_hz).abs() > step) {
+            kept.push(p);
+        }
+    }
+    kept
 }
 
 /// Local maxima of a spectrum that stand `min_prominence` times above its median power,
@@ -234,6 +300,37 @@ mod tests {
         let p = peaks(&spec, 5.0);
         assert!(!p.is_empty());
         assert!((p[0].freq_hz - 40.0).abs() < 2.0, "{:?}", p[0]);
+    }
+
+    /// On a grid 12.5 Hz apart (a 10 kHz log's 400 frequencies to Nyquist) a damped
+    /// oscillation's coarse peak can sit up to 6 Hz off; refined, it is within the fine
+    /// grid's spacing (12.5 / 16 Hz) of the damped frequency `f0 sqrt(1 - zeta^2)`, and
+    /// never weaker than the coarse one.
+    #[test]
+    fn a_refined_peak_finds_the_oscillation_between_grid_frequencies() {
+        let (dt, n, zeta) = (1e-4, 20_000, 0.08);
+        let w = white(n, 5);
+        let step = (0.5 / dt - 2.0) / 399.0;
+        for f0 in [41.7, 48.6, 56.3] {
+            let r: Vec<f64> = (0..n)
+                .map(|i| {
+                    let t = (i as f64 * dt - 0.1).max(0.0);
+                    let wn = 2.0 * std::f64::consts::PI * f0;
+                    (-zeta * wn * t).exp() * (wn * t).sin() + 0.01 * w[i]
+                })
+                .collect();
+            let coarse = peaks(&periodogram(&r, dt, 2.0, 400), 8.0)[0];
+            let fine = refined_peaks(&r, dt, (2.0, 400), 8.0, 3)[0];
+            let fd = f0 * (1.0 - zeta * zeta).sqrt();
+            assert!(
+                (fine.freq_hz - fd).abs() <= step / 16.0,
+                "{f0}: {coarse:?} -> {fine:?}"
+            );
+            assert!(
+                fine.prominence >= coarse.prominence,
+                "{coarse:?} -> {fine:?}"
+            );
+        }
     }
 
     #[test]

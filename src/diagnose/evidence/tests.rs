@@ -206,3 +206,63 @@ fn the_other_builders_claim_what_their_figures_show() {
         assert_eq!(s.contains("are ordered"), strong, "{s}");
     }
 }
+
+/// Actuator logs at `gauges` (kPa) with 20 samples before the valve opens and 80 after;
+/// the tank-pressure residual `before(g)` closed and `after(g)` open.
+fn opening(gauges: &[f64], before: impl Fn(f64) -> f64, after: impl Fn(f64) -> f64) -> Evaluation {
+    let mut e = Evaluation::default();
+    let mut p0 = Vec::new();
+    for (f, &g) in gauges.iter().enumerate() {
+        e.files.push(format!("actuator_{f}.csv"));
+        for i in 0..100 {
+            let closed = i < 20;
+            let ripple = 0.01 * ((i % 5) as f64 - 2.0);
+            e.push_force(0.0, 0.0);
+            e.pressure_residual
+                .push(if closed { before(g) } else { after(g) } + ripple);
+            e.push_place(
+                i as f64 * 0.05,
+                f,
+                i + 7,
+                if closed { CLOSED } else { "open" },
+            );
+            p0.push(g);
+        }
+    }
+    e.variables = vec![Variable::new(var::P0_LOG, p0)];
+    e
+}
+
+/// The actuator's dead volume is told by the tank pressure's drop at the valve opening,
+/// in proportion to the gauge pressure (PHYSICS.md section 4, `P_eq`): the share and the
+/// drops printed are the constructed ones, and the claim follows the share's sign.
+#[test]
+fn actuator_dead_volume_reads_the_drop_as_the_valve_opens() {
+    let gauges = [100.0, 150.0, 240.0];
+    for (a, b) in [(0.02, 0.005), (-0.01, 0.002), (0.0, 0.0), (0.004, 0.004)] {
+        // closed residual +a g, open -b g: the logged tank falls (a + b) g further
+        let e = opening(&gauges, |g| a * g, |g| -b * g);
+        let s = evidence(Effect::DeadVolume, Kind::Actuator, &e);
+        let n = numbers(&s);
+        let share = 100.0 * (a + b);
+        assert!((n[0] - share).abs() < 0.051, "{a} {b}: {s}");
+        assert!(
+            (n[1] - (a + b) * 100.0).abs() < 0.006 && n[2] == 100.0,
+            "{s}"
+        );
+        assert!(
+            (n[3] - (a + b) * 240.0).abs() < 0.006 && n[4] == 240.0,
+            "{s}"
+        );
+        assert_eq!(s.contains("fills a dead volume"), n[0] > 0.0, "{s}");
+        assert_eq!(s.contains("not the drop"), n[0] <= 0.0, "{s}");
+    }
+    // no log with samples before the opening: the force near d = 0 speaks instead
+    let mut e = opening(&gauges, |_| 0.0, |g| -0.02 * g);
+    e.regime.iter_mut().for_each(|r| *r = 1);
+    e.variables.push(Variable::new(var::D, vec![0.0; 300]));
+    e.variables
+        .push(Variable::new(var::PRESSURE, vec![100.0; 300]));
+    let s = evidence(Effect::DeadVolume, Kind::Actuator, &e);
+    assert!(s.starts_with("force near d = 0"), "{s}");
+}

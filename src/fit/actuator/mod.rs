@@ -287,6 +287,10 @@ fn readings((mut f, mut p): (Vec<f64>, Vec<f64>), off: SensorOffset) -> (Vec<f64
     (f, p)
 }
 
+/// The regime of the samples before the valve opens: the tank holds `P_t0`, the
+/// actuator `P0` (PHYSICS.md section 4).
+pub const CLOSED: &str = "closed";
+
 /// The regime name of a tank pressure (Pa gauge): `P_t0 NNN kPa`, to 10 kPa.
 pub fn pressure_regime(p_t0_gauge: f64) -> String {
     format!("P_t0 {:.0} kPa", (p_t0_gauge / KPA / 10.0).round() * 10.0)

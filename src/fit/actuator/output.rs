@@ -25,7 +25,7 @@ pub(super) fn prediction(
     let regime = (0..log.t.len())
         .map(|i| {
             if i < edge {
-                "closed".to_string()
+                super::CLOSED.to_string()
             } else {
                 name.clone()
             }
