@@ -6,8 +6,11 @@
 //! its 3 after in the same file, and the closer of the two counts (a step matches one
 //! side and slow structure both, a glitch neither). The spread of the one-sided
 //! difference is estimated robustly, `1.4826 MAD`, and a sample is an outlier when it
-//! lies more than `sqrt(2 ln N) + 1` of those from both sides (with Gaussian noise, under
-//! one sample in a thousand data sets).
+//! lies more than `sqrt(2 ln N) + 1` of those from both sides, on the same side of both
+//! (with Gaussian noise, under one sample in a thousand data sets). A glitch stands above
+//! (or below) both of its neighbourhoods; a steep stretch of residual (the pump's force
+//! near `d_min` at a low sample rate, a friction reversal spread over a few samples)
+//! lies above one and below the other, and is structure, not a glitch.
 
 use super::subject::Evaluation;
 use crate::stats;
@@ -45,7 +48,8 @@ pub struct Outliers {
 /// Each sample against the median of the `HALF` samples before it and of the `HALF`
 /// after it (within one file): the one-sided difference (before, or after at a file's
 /// start), whose spread is the noise's, and the closer of the two, which a sample on a
-/// step (a friction reversal, a valve edge) keeps small on one side and a glitch does not.
+/// step (a friction reversal, a valve edge) keeps small on one side and a glitch does not;
+/// 0 where the two differ in sign (a sample between its neighbourhoods, on a ramp).
 fn differences(r: &[f64], file: &[usize]) -> (Vec<f64>, Vec<f64>) {
     let n = r.len();
     let side = |a: usize, b: usize, i: usize| -> Option<f64> {
@@ -60,6 +64,7 @@ fn differences(r: &[f64], file: &[usize]) -> (Vec<f64>, Vec<f64>) {
             let left = side(i.saturating_sub(HALF), i, i);
             let right = side(i + 1, (i + HALF + 1).min(n), i);
             match (left, right) {
+                (Some(l), Some(r)) if l * r <= 0.0 => (l, 0.0),
                 (Some(l), Some(r)) => (l, if l.abs() < r.abs() { l } else { r }),
                 (Some(x), None) | (None, Some(x)) => (x, x),
                 (None, None) => (0.0, 0.0),
@@ -237,6 +242,23 @@ mod tests {
         let lines: Vec<usize> = o.samples.iter().map(|s| s.line).collect();
         assert_eq!(lines, vec![202, 702, 1502], "{o:?}");
         assert!(o.share_of_excess > 0.0 && o.share_of_excess < 1.0);
+    }
+
+    /// A residual that climbs steeply (8 noise spreads a sample, as the pump's force near
+    /// `d_min` at 20 Hz), holds, and falls again has no outliers; a glitch on the climb,
+    /// above both of its neighbourhoods, is one.
+    #[test]
+    fn a_steep_climb_is_not_a_run_of_outliers_but_a_glitch_on_it_is() {
+        let mut r = noise(2000);
+        for (i, x) in r.iter_mut().enumerate() {
+            let ramp = |a: usize| 0.4 * (i as f64 - a as f64).clamp(0.0, 40.0);
+            *x += ramp(500) - ramp(1200);
+        }
+        assert!(find(&eval(r.clone())).samples.is_empty());
+        r[520] += 4.0;
+        let o = find(&eval(r));
+        let lines: Vec<usize> = o.samples.iter().map(|s| s.line).collect();
+        assert_eq!(lines, vec![522], "{o:?}");
     }
 
     #[test]
