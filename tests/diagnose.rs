@@ -314,3 +314,47 @@ fn the_hidden_effect_cases_cover_the_catalogue() {
         }
     }
 }
+
+/// The complete model, fitted on the training files, scores at the noise floor on the
+/// held-out ones: its normalised RMS `sqrt(chi^2 / n)` is 1 up to the noise's own spread
+/// (`1/sqrt(2n)`, about 1 % here) and the parameters' error from half the files (a few
+/// per cent), so 1.10 bounds it. Each case hides one effect (and one the clean rig); the
+/// model holds exactly the hidden ones. Held-out logs' nuisance values taken from their
+/// readings instead of fitted scored the true models up to 16x the floor (an actuator's
+/// `P_t0` from the readings before the valve opens sits above the pressure at the opening
+/// by the leak over the closed phase) and 1.17-1.25x (a transient's command instant at
+/// the middle of its sample interval).
+#[test]
+fn the_true_model_scores_at_the_noise_floor_on_held_out_files() {
+    let mut cases: Vec<(Kind, Vec<Effect>, Case)> = vec![];
+    for c in actuator_cases().into_iter().step_by(2) {
+        cases.push((Kind::Actuator, vec![c.0], c));
+    }
+    for c in transient_cases().into_iter().step_by(2) {
+        cases.push((Kind::Transient, vec![c.0], c));
+    }
+    cases.push((
+        Kind::Actuator,
+        vec![],
+        (Effect::Leak, &[], 37, &[("V_t", 190.0)]),
+    ));
+    for (kind, effects, (e, v, seed, rig)) in cases {
+        let hidden: Vec<(Effect, &[f64])> = if effects.is_empty() {
+            vec![]
+        } else {
+            vec![(e, v)]
+        };
+        let cfg = config(kind, seed, &hidden, rig);
+        let s = subject(&cfg, kind);
+        let model = s
+            .fit(&effects, &baseline(s.as_ref(), kind, &effects), Part::Train)
+            .unwrap();
+        let held = s.evaluate(&model, Part::Test).unwrap();
+        let score = (held.chi2() / held.n() as f64).sqrt();
+        assert!(
+            score <= 1.10,
+            "{} {effects:?} seed {seed}: held-out {score:.3} x the floor",
+            kind.name()
+        );
+    }
+}

@@ -6,7 +6,8 @@ use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, QuasiStatic, Variable};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::actuator::{fit_actuator, predict_actuator, ActuatorOptions};
-use crate::modelfile::ModelFile;
+use crate::modelfile::per_log::per_log;
+use crate::modelfile::{ModelFile, ParamOwned};
 use crate::stats;
 use crate::units::{KPA, MM};
 use crate::Result;
@@ -74,8 +75,85 @@ impl FileLogs for ActuatorLog {
         Ok(e)
     }
 
+    /// Each held-out log's initial tank pressure fitted ([`p_t0_fitted`]).
+    fn held_out_model(model: &ModelFile, logs: &[Self]) -> Result<ModelFile> {
+        p_t0_fitted(model, logs)
+    }
+
     fn adjusted(logs: Vec<Self>, offsets: &[f64], pressure_kpa: &[f64]) -> Vec<Self> {
         let logs = subtract(logs, offsets, 1.0, |l: &mut ActuatorLog| &mut l.force);
         subtract(logs, pressure_kpa, KPA, |l: &mut ActuatorLog| &mut l.p_tank)
     }
+}
+
+/// Gauss-Newton steps at most per log in [`p_t0_fitted`] (the readings are affine in
+/// `P_t0` for the catalogue's effects, so one step lands; user terms may bend them).
+const P_T0_STEPS: usize = 8;
+
+/// `model` with the initial tank pressure `P_t0` (kPa gauge) of each log of `logs` it does
+/// not list fitted to that log, every other value held: Gauss-Newton on
+/// `chi^2(P_t0) = sum (r_F / sigma_F)^2 + sum (r_P / sigma_P)^2` with the noise floors of
+/// the whole of `logs` ([`FileLogs::evaluate`]) and a forward-difference derivative,
+/// started from the model's own default for an unlisted log (the median of the readings
+/// before the valve opens, [`predict_actuator`]). With a leak that median sits above the
+/// pressure at the opening; without the effects a fit would need, the fit's own `P_t0`
+/// is a compromise between the readings before and after; either way the readings'
+/// value is not what the fit finds.
+fn p_t0_fitted(model: &ModelFile, logs: &[ActuatorLog]) -> Result<ModelFile> {
+    let set = ActuatorLog::evaluate(model, logs)?;
+    let (sf, sp) = (set.force_noise, set.pressure_noise);
+    let scored_p = sp.is_finite() && sp > 0.0;
+    let mut out = model.clone();
+    for log in logs {
+        if per_log(&model.nuisance, &log.path, "P_t0").is_some() {
+            continue;
+        }
+        let one = std::slice::from_ref(log);
+        let key = format!("{}:P_t0", log.path.display());
+        let mut m = model.clone();
+        let mut weighted = |g: f64| -> Result<Vec<f64>> {
+            m.nuisance.insert(
+                key.clone(),
+                ParamOwned {
+                    value: g,
+                    stderr: f64::NAN,
+                    unit: "kPa".into(),
+                },
+            );
+            let e = ActuatorLog::evaluate(&m, one)?;
+            let mut r: Vec<f64> = e.force_residual.iter().map(|x| x / sf).collect();
+            if scored_p {
+                r.extend(e.pressure_residual.iter().map(|x| x / sp));
+            }
+            Ok(r)
+        };
+        let mut g = predict_actuator(model, one)?[0].p_t0_gauge / KPA;
+        let mut stderr = f64::NAN;
+        for _ in 0..P_T0_STEPS {
+            let h = 1e-3 * g.abs().max(1.0);
+            let (r0, r1) = (weighted(g)?, weighted(g + h)?);
+            let (jr, jj) = r0.iter().zip(&r1).fold((0.0, 0.0), |(jr, jj), (a, b)| {
+                let j = (b - a) / h;
+                (jr + j * a, jj + j * j)
+            });
+            if !(jj > 0.0) {
+                break;
+            }
+            stderr = 1.0 / jj.sqrt();
+            let step = -jr / jj;
+            g += step;
+            if step.abs() <= 1e-9 * g.abs().max(1.0) {
+                break;
+            }
+        }
+        out.nuisance.insert(
+            key,
+            ParamOwned {
+                value: g,
+                stderr,
+                unit: "kPa".into(),
+            },
+        );
+    }
+    Ok(out)
 }

@@ -27,6 +27,15 @@ pub trait FileLogs: Clone + Sync {
     /// taken off the measured force and `pressure_kpa` (kPa, the same order; empty for
     /// none) off the measured tank pressure where the kind scores one.
     fn adjusted(logs: Vec<Self>, offsets: &[f64], pressure_kpa: &[f64]) -> Vec<Self>;
+
+    /// `model` as a held-out evaluation of `logs` scores it: the per-log nuisance values of
+    /// the logs it was not fitted to fitted to them with the model's parameters held, as
+    /// the fit itself fits them for its own logs (a nuisance value taken from the readings
+    /// instead, where the fit would have fitted it, charges the held-out score with the
+    /// difference). By default the model as it is.
+    fn held_out_model(model: &ModelFile, _logs: &[Self]) -> Result<ModelFile> {
+        Ok(model.clone())
+    }
 }
 
 /// What a refit of a [`FileSubject`] sets: the effects, the start and the solver.
@@ -115,7 +124,11 @@ impl<L: FileLogs> Subject for FileSubject<L> {
     }
 
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
-        L::evaluate(model, &self.logs(part))
+        let logs = self.logs(part);
+        match part {
+            Part::Test => L::evaluate(&L::held_out_model(model, &logs)?, &logs),
+            Part::All | Part::Train => L::evaluate(model, &logs),
+        }
     }
 
     fn can_hold_out(&self) -> bool {

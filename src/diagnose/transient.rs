@@ -5,9 +5,11 @@ use super::evidence::var;
 use super::subject::{subtract, Evaluation, Variable};
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::transient::{fit_transient, predict_transient, TransientOptions};
-use crate::modelfile::ModelFile;
+use crate::modelfile::per_log::per_log;
+use crate::modelfile::{ModelFile, ParamOwned};
+use crate::segment::valve::valve_edge;
 use crate::stats;
-use crate::units::KPA;
+use crate::units::{KPA, MS};
 use crate::Result;
 
 /// Transient logs, whole and split by file into two halves.
@@ -55,8 +57,73 @@ impl FileLogs for TransientLog {
         Ok(e)
     }
 
+    /// Each held-out log's command instant fitted ([`t_c_fitted`]).
+    fn held_out_model(model: &ModelFile, logs: &[Self]) -> Result<ModelFile> {
+        t_c_fitted(model, logs)
+    }
+
     fn adjusted(logs: Vec<Self>, offsets: &[f64], _pressure_kpa: &[f64]) -> Vec<Self> {
         // the transient scores no tank pressure: a pressure term has nothing to act on
         subtract(logs, offsets, 1.0, |l: &mut TransientLog| &mut l.force)
     }
+}
+
+/// Golden-section steps per log in [`t_c_fitted`]: the bracket shrinks by 0.618 a step,
+/// to `5e-7` of the sample interval after 30.
+const T_C_STEPS: usize = 30;
+
+/// `model` with the command instant `t_c` of each log of `logs` it does not list fitted to
+/// that log, every other value held, as the fit fits it: within the sample interval in
+/// which `Valve` steps ([`valve_edge`]), minimising the log's `sum r_F^2` by golden
+/// section. The model's own default for an unlisted log is the middle of the interval;
+/// on a 10 kHz log that is up to 0.05 ms from the instant, which on a rise of a few
+/// thousand N/s is a few noise floors.
+fn t_c_fitted(model: &ModelFile, logs: &[TransientLog]) -> Result<ModelFile> {
+    let mut out = model.clone();
+    for log in logs {
+        if per_log(&model.nuisance, &log.path, "t_c").is_some() {
+            continue;
+        }
+        let edge = valve_edge(&log.t, &log.valve, &log.lines, &log.path)?;
+        let one = std::slice::from_ref(log);
+        let key = format!("{}:t_c", log.path.display());
+        let mut m = model.clone();
+        let mut cost = |t: f64| -> Result<f64> {
+            m.nuisance.insert(
+                key.clone(),
+                ParamOwned {
+                    value: t / MS,
+                    stderr: f64::NAN,
+                    unit: "ms".into(),
+                },
+            );
+            let e = TransientLog::evaluate(&m, one)?;
+            Ok(e.force_residual.iter().map(|r| r * r).sum())
+        };
+        let golden = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut a, mut b) = (edge.t_before, edge.t_after);
+        let (mut x1, mut x2) = (b - golden * (b - a), a + golden * (b - a));
+        let (mut c1, mut c2) = (cost(x1)?, cost(x2)?);
+        for _ in 0..T_C_STEPS {
+            if c1 <= c2 {
+                (b, x2, c2) = (x2, x1, c1);
+                x1 = b - golden * (b - a);
+                c1 = cost(x1)?;
+            } else {
+                (a, x1, c1) = (x1, x2, c2);
+                x2 = a + golden * (b - a);
+                c2 = cost(x2)?;
+            }
+        }
+        let t = if c1 <= c2 { x1 } else { x2 };
+        out.nuisance.insert(
+            key,
+            ParamOwned {
+                value: t / MS,
+                stderr: f64::NAN,
+                unit: "ms".into(),
+            },
+        );
+    }
+    Ok(out)
 }
