@@ -358,3 +358,53 @@ fn the_true_model_scores_at_the_noise_floor_on_held_out_files() {
         );
     }
 }
+
+/// A check valve's cracking pressure and a tank-pressure sensor that reads low leave
+/// nearly the same pump logs (the valve opens `dP_c` above the logged pressure either
+/// way; PHYSICS.md section 6): with cracking hidden the verdict recommends it and names
+/// the look-alike, and the look-alike fitted instead finds `P_off = -dP_c` within 5 %
+/// with each channel's RMSE within 10 % of the true model's. Each of the catalogue's
+/// cracking cases.
+#[test]
+fn cracking_and_a_low_reading_tank_sensor_are_named_as_look_alikes() {
+    for (e, v, seed, rig) in pump_cases() {
+        if e != Effect::ValveCracking {
+            continue;
+        }
+        let cfg = config(Kind::Pump, seed, &[(e, v)], rig);
+        let s = subject(&cfg, Kind::Pump);
+        let d = diagnose(s.as_ref(), &baseline(s.as_ref(), Kind::Pump, &[])).unwrap();
+        assert_eq!(
+            d.recommended.as_deref(),
+            Some("valve-cracking"),
+            "{}",
+            d.verdict
+        );
+        assert!(
+            d.verdict.contains("load-cell-offset")
+                && d.verdict.contains("tare the pressure sensor"),
+            "{}",
+            d.verdict
+        );
+        let fitted = |effects: &[Effect]| {
+            let m = s
+                .fit(effects, &baseline(s.as_ref(), Kind::Pump, &[]), Part::All)
+                .unwrap();
+            let e = s.evaluate(&m, Part::All).unwrap();
+            let rms = |r: &[f64]| (r.iter().map(|x| x * x).sum::<f64>() / r.len() as f64).sqrt();
+            (m, rms(&e.force_residual), rms(&e.pressure_residual))
+        };
+        let (truth, f_true, p_true) = fitted(&[Effect::ValveCracking]);
+        let (alike, f_alike, p_alike) = fitted(&[Effect::LoadCellOffset]);
+        let dp_c = truth.parameters["dP_c"].value;
+        let p_off = alike.parameters["P_off"].value;
+        assert!(
+            (p_off + dp_c).abs() <= 0.05 * dp_c,
+            "seed {seed}: P_off {p_off} against dP_c {dp_c}"
+        );
+        assert!(
+            f_alike <= 1.1 * f_true && p_alike <= 1.1 * p_true,
+            "seed {seed}: RMSE {f_alike} N, {p_alike} kPa against {f_true}, {p_true}"
+        );
+    }
+}

@@ -131,6 +131,7 @@ pub fn diagnose_with<S: Subject + ?Sized>(
     });
     let signature = super::signature::signature(&base.eval);
     let (recommended, verdict) = super::verdict::verdict(
+        subject.kind(),
         &base.analysis,
         &candidates,
         &base.eval,

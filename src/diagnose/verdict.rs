@@ -4,6 +4,7 @@
 use super::engine::{Analysis, Candidate};
 use super::signature::Signature;
 use super::subject::Evaluation;
+use crate::dataset::Kind;
 use crate::model::Effect;
 use crate::modelfile::Channels;
 
@@ -85,6 +86,7 @@ pub fn peak_words(freq_hz: f64, stroke_hz: Option<f64>, res_hz: f64) -> String {
 /// The recommendation and the verdict: the catalogue's best earning effect, unless it
 /// would leave most of the excess unexplained while the signature explains much more.
 pub fn verdict(
+    kind: Kind,
     a: &Analysis,
     cands: &[Candidate],
     e: &Evaluation,
@@ -134,12 +136,48 @@ pub fn verdict(
                 ),
             );
         }
-        return (
-            Some(best.effect.clone()),
-            format!("add {}: {}", best.effect, best.evidence),
-        );
+        let verdict = match look_alike(kind, best, floor) {
+            Some(alike) => format!("add {}: {}; {alike}", best.effect, best.evidence),
+            None => format!("add {}: {}", best.effect, best.evidence),
+        };
+        return (Some(best.effect.clone()), verdict);
     }
     (None, unexplained(a, e, sig))
+}
+
+/// The catalogue effect that leaves nearly the same logs as `best`, in words, where no
+/// log of the kind can tell them apart. Pump logs (each log's `P_t0` free): the check
+/// valve opens `dP_c` above the logged tank pressure with a cracking pressure, and
+/// `-P_off` above it when the tank-pressure sensor reads `P_off` off (PHYSICS.md section
+/// 6: the physics runs on the true pressure, the reading holds the offset), so a
+/// negative `P_off` is a cracking pressure of `-P_off`; they differ only by the
+/// chamber's share of the delivered volume, `V_ch / (V_t + V_ch)`, and a leak's rate.
+/// An offset within 3 standard errors or the tank-pressure noise floor is not named.
+fn look_alike(kind: Kind, best: &Candidate, floor: &Channels) -> Option<String> {
+    if kind != Kind::Pump {
+        return None;
+    }
+    let tare = "tare the pressure sensor with the tank vented to tell them apart";
+    match best.builtin? {
+        Effect::ValveCracking => {
+            let v = best.parameters.get("dP_c")?.value;
+            Some(format!(
+                "a tank-pressure sensor reading {v:.1} kPa low (load-cell-offset, P_off = {:.1} kPa) leaves nearly the same pump logs: the check valve opens {v:.1} kPa above the logged pressure either way; {tare}",
+                -v
+            ))
+        }
+        Effect::LoadCellOffset => {
+            let p = best.parameters.get("P_off")?;
+            let least = (3.0 * p.stderr).max(floor.pressure_kpa.unwrap_or(0.0));
+            (p.value < 0.0 && -p.value > least).then(|| {
+                format!(
+                    "its P_off of {:.1} kPa leaves nearly the same pump logs as a check-valve cracking pressure of {:.1} kPa (valve-cracking): the valve opens {:.1} kPa above the logged pressure either way; {tare}",
+                    p.value, -p.value, -p.value
+                )
+            })
+        }
+        _ => None,
+    }
 }
 
 /// Why no effect of the catalogue earns: the residual's structure in words.
