@@ -5,7 +5,7 @@
 //! `fit::transient`) keep their own options; this is where the parent link, the start
 //! from it and the user effects are the same for all three.
 
-use crate::dataset::{Dataset, Excluded, Kind};
+use crate::dataset::{ActuatorLog, Dataset, Excluded, Kind, PumpLog, TransientLog};
 use crate::diagnose::user_fit::fit_user_effects;
 use crate::diagnose::Subject;
 use crate::effect_file::{EffectFile, UserEffect};
@@ -66,58 +66,141 @@ pub struct FitRequest<'a> {
 /// parent's values (the rig's nominal ones without a parent), then the user effects by
 /// the joint fit of `diagnose` (`diagnose::user_fit`). The model file records the parent,
 /// the data it was fitted from and the flagged-rows policy; it is not yet written.
+///
+/// With a parent the fit also starts from the rig's nominal values and keeps that
+/// optimum when its `chi^2` ends lower by more than [`CLEARLY_LOWER`] (its model file's
+/// `solver` line says so). A parent fitted without an effect the data hold has bent its
+/// other parameters to stand in for it (a tank volume at its bound for a leak): from
+/// there the solver can settle in another basin than the one the model with the effect
+/// has its optimum in (a pump's geometry at its bounds, 11x the noise floor, where the
+/// rig's start reaches the floor).
 pub fn fit(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
     let solver = req.solver.unwrap_or(Solver::default_for(kind));
-    let parent = req.parent;
-    let mut file = match (kind, &req.options) {
-        (Kind::Pump, KindOptions::Pump(model)) => {
-            let opts = PumpFitOptions {
-                model: *model,
-                effects: req.effects.clone(),
-                start: parent.map(|(p, m)| Start::from_model_file(m, Some(p))),
-                loss: req.loss,
-                solver,
-                intervals: req.intervals,
-            };
-            fit_pump(&ds.pump_logs()?, &ds.rig, &opts)?.to_model_file()?
+    let logs = Logs::read(kind, ds)?;
+    let mut file = fit_kind(&logs, ds, req, solver, true, req.intervals)?;
+    if req.parent.is_some() {
+        // the alternative without intervals; refitted with them only when it wins
+        if let Ok(alt) = fit_kind(&logs, ds, req, solver, false, IntervalMethod::None) {
+            let (from_parent, from_rig) = (file.metrics.chi2, alt.metrics.chi2);
+            if from_rig < from_parent * (1.0 - CLEARLY_LOWER) {
+                file = match req.intervals {
+                    IntervalMethod::None => alt,
+                    i => fit_kind(&logs, ds, req, solver, false, i)?,
+                };
+                file.metrics.solver = format!(
+                    "{}; started from the rig's nominal values, which ended lower than the parent's (chi^2 {from_rig:.6e} against {from_parent:.6e})",
+                    file.metrics.solver
+                );
+            }
         }
-        (Kind::Actuator, KindOptions::Actuator) => {
-            let opts = ActuatorOptions {
-                effects: req.effects.clone(),
-                start: parent.map(|(p, m)| Start::with_nuisance(m, Some(p))),
-                loss: req.loss,
-                solver,
-                intervals: req.intervals,
-                ..Default::default()
-            };
-            fit_actuator(&ds.actuator_logs()?, &ds.rig, &opts)?.model_file
-        }
-        (Kind::Transient, KindOptions::Transient(static_model)) => {
-            let opts = TransientOptions {
-                effects: req.effects.clone(),
-                static_model: static_model.as_ref().map(|(_, m)| m.clone()),
-                static_path: static_model.as_ref().map(|(p, _)| p.clone()),
-                start: parent.map(|(p, m)| Start::with_nuisance(m, Some(p))),
-                loss: req.loss,
-                solver,
-                intervals: req.intervals,
-                ..Default::default()
-            };
-            fit_transient(&ds.transient_logs()?, &ds.rig, &opts)?.model_file
-        }
-        (kind, options) => {
-            return Err(Error::Data(format!(
-                "a {} fit cannot take the options of another kind ({options:?})",
-                kind.name()
-            )))
-        }
-    };
+    }
     file.exclude_flags = Some(ds.flagged.exclude.clone());
     let Some(user) = req.user.filter(|u| !u.effects.is_empty()) else {
         return Ok(file);
     };
     let (subject, _) = subject(kind, ds, solver)?;
     fit_user_effects(subject.as_ref(), &file, user.effects, user.file, user.label)
+}
+
+/// The relative margin by which the rig's start must end below the parent's for [`fit`]
+/// to keep it: two starts in one basin end within the solver's tolerance of each other
+/// (1e-8 relative in the cost), so a margin far above it never trades one for the other.
+pub const CLEARLY_LOWER: f64 = 1e-3;
+
+/// One kind's logs of a data set, read once for both starts of [`fit`].
+enum Logs {
+    Pump(Vec<PumpLog>),
+    Actuator(Vec<ActuatorLog>),
+    Transient(Vec<TransientLog>),
+}
+
+impl Logs {
+    fn read(kind: Kind, ds: &Dataset) -> Result<Logs> {
+        Ok(match kind {
+            Kind::Pump => Logs::Pump(ds.pump_logs()?),
+            Kind::Actuator => Logs::Actuator(ds.actuator_logs()?),
+            Kind::Transient => Logs::Transient(ds.transient_logs()?),
+        })
+    }
+
+    fn kind(&self) -> Kind {
+        match self {
+            Logs::Pump(_) => Kind::Pump,
+            Logs::Actuator(_) => Kind::Actuator,
+            Logs::Transient(_) => Kind::Transient,
+        }
+    }
+}
+
+/// The kind's fitter on its logs, started from the parent's values (`from_parent`, when
+/// `req` has one) or from the rig's nominal ones, the parent recorded either way;
+/// `intervals` as given.
+fn fit_kind(
+    logs: &Logs,
+    ds: &Dataset,
+    req: &FitRequest<'_>,
+    solver: Solver,
+    from_parent: bool,
+    intervals: IntervalMethod,
+) -> Result<ModelFile> {
+    let parent = req.parent;
+    // the parent recorded, its values only when started from them
+    let start = |values: fn(&ModelFile, Option<&Path>) -> Start| {
+        parent.map(|(p, m)| {
+            let s = values(m, Some(p));
+            if from_parent {
+                s
+            } else {
+                Start {
+                    parameters: Default::default(),
+                    parent: s.parent,
+                }
+            }
+        })
+    };
+    Ok(match (logs, &req.options) {
+        (Logs::Pump(logs), KindOptions::Pump(model)) => {
+            let opts = PumpFitOptions {
+                model: *model,
+                effects: req.effects.clone(),
+                start: start(Start::from_model_file),
+                loss: req.loss,
+                solver,
+                intervals,
+            };
+            fit_pump(logs, &ds.rig, &opts)?.to_model_file()?
+        }
+        (Logs::Actuator(logs), KindOptions::Actuator) => {
+            let opts = ActuatorOptions {
+                effects: req.effects.clone(),
+                start: start(Start::with_nuisance),
+                loss: req.loss,
+                solver,
+                intervals,
+                ..Default::default()
+            };
+            fit_actuator(logs, &ds.rig, &opts)?.model_file
+        }
+        (Logs::Transient(logs), KindOptions::Transient(static_model)) => {
+            let opts = TransientOptions {
+                effects: req.effects.clone(),
+                static_model: static_model.as_ref().map(|(_, m)| m.clone()),
+                static_path: static_model.as_ref().map(|(p, _)| p.clone()),
+                start: start(Start::with_nuisance),
+                loss: req.loss,
+                solver,
+                intervals,
+                ..Default::default()
+            };
+            fit_transient(logs, &ds.rig, &opts)?.model_file
+        }
+        (logs, options) => {
+            return Err(Error::Data(format!(
+                "a {} fit cannot take the options of another kind ({options:?})",
+                logs.kind().name()
+            )))
+        }
+    })
 }
 
 /// The diagnosis subject of `kind` over the data set's logs, its candidates fitted with

@@ -482,3 +482,57 @@ fn stagewise_fits_and_wrong_flags_exit_2(data: &std::path::Path, fits: &std::pat
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("valve-delay"));
 }
+
+/// A fit `--from` a parent that lacks the data's effects, with them `--add`ed one round
+/// at a time, ends where a fit of the same effects from the rig's nominal values ends:
+/// within 2 % of its force RMSE, at the noise floor. The parent here (no leak, no
+/// polytropic index, a pump that barely gains against its leak) bends the tank volume to
+/// its 1000 mL bound; started from its values alone, the leak model and then the
+/// leak-and-polytropic one settled with the stage geometry at its bounds, 11x the noise
+/// floor, where the rig's start reaches the floor (`identify::fit` tries both).
+#[test]
+fn a_fit_from_a_misfitted_parent_ends_where_the_rigs_start_ends() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| -> serde_json::Value {
+        let out = sysid().args(args).current_dir(tmp.path()).output().unwrap();
+        assert_ok(&out);
+        serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null)
+    };
+    run(&[
+        "synth",
+        "set",
+        "--kinds",
+        "pump",
+        "--seed",
+        "3144",
+        "--instron-hz",
+        "20",
+        "--effects",
+        "pump.polytropic=1.1616,pump.leak=442.5365",
+    ]);
+    let fit = |extra: &[&str]| {
+        let mut args = vec![
+            "fit-pump",
+            "set",
+            "--intervals",
+            "none",
+            "--out",
+            "f",
+            "--json",
+        ];
+        args.extend(extra);
+        run(&args)
+    };
+    fit(&[]);
+    fit(&["--from", "f/pump/v0001.json", "--add", "leak"]);
+    let rounds = fit(&["--from", "f/pump/v0002.json", "--add", "polytropic"]);
+    let fresh = fit(&["--effects", "leak,polytropic"]);
+    let rmse = |v: &serde_json::Value| v["rmse"]["force_n"].as_f64().unwrap();
+    let floor = fresh["noise_floor"]["force_n"].as_f64().unwrap();
+    assert!(
+        rmse(&rounds) <= 1.02 * rmse(&fresh) && rmse(&rounds) <= 1.1 * floor,
+        "by rounds {} N, fresh {} N, floor {floor} N",
+        rmse(&rounds),
+        rmse(&fresh)
+    );
+}

@@ -61,7 +61,7 @@ pub struct FitArgs<K: FitKind> {
     #[arg(long, value_name = "LIST", default_value = "", help = K::EFFECTS_HELP,
           long_help = super::catalogue::effects_help(K::EFFECTS_HELP, K::KIND))]
     pub effects: String,
-    /// start from this model file's parameters, keep its effects, and record it as the parent
+    /// start from this model file's parameters (and from the rig's nominal ones, keeping the clearly lower optimum), keep its effects, and record it as the parent
     #[arg(long, value_name = "MODEL_FILE")]
     pub from: Option<PathBuf>,
     /// add this effect to the parent's (`--from`) or to `--effects` (repeatable): a
