@@ -408,3 +408,41 @@ fn cracking_and_a_low_reading_tank_sensor_are_named_as_look_alikes() {
         );
     }
 }
+
+/// A model file that is not at the optimum of its own effects is told to refit before
+/// anything is added. The file: the true effects (polytropic, leak) with the stage
+/// geometry where a round-by-round fit from a parent without the leak once settled
+/// (bore1 11.25 mm, l1 at d_max, l2 42.6 mm: 11x the noise floor); a candidate fitted from
+/// it reaches the floor with its effect fitted to nothing. The same effects fitted from
+/// the rig's values are at the floor, and their diagnosis says so, not "refit".
+#[test]
+fn a_model_stuck_off_its_optimum_is_told_to_refit_first() {
+    let cfg = config(
+        Kind::Pump,
+        3144,
+        &[(Effect::Polytropic, &[1.1616]), (Effect::Leak, &[442.5365])],
+        &[],
+    );
+    let s = subject(&cfg, Kind::Pump);
+    let fresh = baseline(s.as_ref(), Kind::Pump, &[Effect::Polytropic, Effect::Leak]);
+    let d = diagnose(s.as_ref(), &fresh).unwrap();
+    assert!(!d.verdict.contains("refit first"), "{}", d.verdict);
+    assert_eq!(d.recommended, None, "{}", d.verdict);
+    let mut stuck = fresh.clone();
+    for (name, v) in [
+        ("bore1", 11.2463),
+        ("l1", 103.9994),
+        ("l2", 42.6329),
+        ("V_t", 198.1377),
+    ] {
+        stuck.parameters.get_mut(name).unwrap().value = v;
+    }
+    let d = diagnose(s.as_ref(), &stuck).unwrap();
+    assert_eq!(d.recommended, None, "{}", d.verdict);
+    assert!(d.verdict.starts_with("refit first"), "{}", d.verdict);
+    assert!(
+        d.verdict.contains("--effects polytropic,leak"),
+        "{}",
+        d.verdict
+    );
+}

@@ -139,6 +139,11 @@ pub fn diagnose_with<S: Subject + ?Sized>(
         &base.rmse,
         &base.floor,
     );
+    let (recommended, verdict) = match not_at_its_optimum(subject.kind(), &base, model, &candidates)
+    {
+        Some(refit) => (None, refit),
+        None => (recommended, verdict),
+    };
     let outliers = super::outliers::find(&base.eval);
     let verdict = outliers.amend(verdict, recommended.is_some());
     Ok(Diagnosis {
@@ -153,4 +158,57 @@ pub fn diagnose_with<S: Subject + ?Sized>(
         outliers,
         signature,
     })
+}
+
+/// A candidate that reaches below this share of the model's own force RMSE with its
+/// effect switched off marks the model as not at its optimum ([`not_at_its_optimum`]).
+const STUCK_SHARE: f64 = 0.5;
+
+/// "refit first", when the model file is not at the optimum of its own effects: a
+/// candidate fitted from the file's values ends with its effect's every parameter at the
+/// value that switches it off (within 3 standard errors, or 1e-3 of its nominal
+/// magnitude), so the model plus an effect that does nothing, yet its force RMSE is
+/// below [`STUCK_SHARE`] of the file's: the extra dimension led the solver out of the
+/// file's basin. Candidates fitted from such a file measure its basin, not their effect,
+/// so a refit comes before any effect is added.
+fn not_at_its_optimum(
+    kind: crate::dataset::Kind,
+    base: &Baseline,
+    model: &ModelFile,
+    cands: &[Candidate],
+) -> Option<String> {
+    let off = |c: &Candidate| {
+        let specs = c.builtin.map_or(&[][..], |e| e.params(kind));
+        !specs.is_empty()
+            && specs.iter().all(|sp| {
+                c.parameters.get(sp.name).is_some_and(|p| {
+                    (p.value - sp.baseline).abs() <= (3.0 * p.stderr).max(1e-3 * sp.nominal.abs())
+                })
+            })
+    };
+    let c = cands.iter().find(|c| {
+        c.model.is_some() && c.rmse.force_n < STUCK_SHARE * base.rmse.force_n && off(c)
+    })?;
+    let shown: Vec<String> = c
+        .parameters
+        .iter()
+        .map(|(n, p)| format!("{n} = {:.4} ± {:.1e}", p.value, p.stderr))
+        .collect();
+    let effects: Vec<&str> = model.effects.iter().map(|e| e.name()).collect();
+    let mut with = if effects.is_empty() {
+        String::new()
+    } else {
+        format!(" --effects {}", effects.join(","))
+    };
+    if kind == crate::dataset::Kind::Pump && model.model != "boyle" {
+        with = format!(" --model {}{with}", model.model);
+    }
+    Some(format!(
+        "refit first: this model file is not at the optimum of its own effects; with {} added and fitted to nothing ({}) it reaches a force RMSE of {:.4} N against the file's {:.4} N; refit from the rig's values (`sysid fit-{} DATASET{with}`), then diagnose that",
+        c.effect,
+        shown.join(", "),
+        c.rmse.force_n,
+        base.rmse.force_n,
+        kind.name()
+    ))
 }
