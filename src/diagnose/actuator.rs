@@ -1,13 +1,13 @@
 //! Diagnosis of quasi-static actuator models; held-out halves are whole files.
 
-use super::by_file::{fit_by, FileLogs, FileSubject};
+use super::by_file::{fit_by, set_nuisance, FileLogs, FileSubject};
 use super::evidence::var;
 use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, QuasiStatic, Variable};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::actuator::{fit_actuator, predict_actuator, ActuatorOptions};
 use crate::modelfile::per_log::per_log;
-use crate::modelfile::{ModelFile, ParamOwned};
+use crate::modelfile::ModelFile;
 use crate::stats;
 use crate::units::{KPA, MM};
 use crate::Result;
@@ -109,17 +109,9 @@ fn p_t0_fitted(model: &ModelFile, logs: &[ActuatorLog]) -> Result<ModelFile> {
             continue;
         }
         let one = std::slice::from_ref(log);
-        let key = format!("{}:P_t0", log.path.display());
         let mut m = model.clone();
         let mut weighted = |g: f64| -> Result<Vec<f64>> {
-            m.nuisance.insert(
-                key.clone(),
-                ParamOwned {
-                    value: g,
-                    stderr: f64::NAN,
-                    unit: "kPa".into(),
-                },
-            );
+            set_nuisance(&mut m, &log.path, "P_t0", g, "kPa");
             let e = ActuatorLog::evaluate(&m, one)?;
             let mut r: Vec<f64> = e.force_residual.iter().map(|x| x / sf).collect();
             if scored_p {
@@ -128,7 +120,6 @@ fn p_t0_fitted(model: &ModelFile, logs: &[ActuatorLog]) -> Result<ModelFile> {
             Ok(r)
         };
         let mut g = predict_actuator(model, one)?[0].p_t0_gauge / KPA;
-        let mut stderr = f64::NAN;
         for _ in 0..P_T0_STEPS {
             let h = 1e-3 * g.abs().max(1.0);
             let (r0, r1) = (weighted(g)?, weighted(g + h)?);
@@ -139,21 +130,13 @@ fn p_t0_fitted(model: &ModelFile, logs: &[ActuatorLog]) -> Result<ModelFile> {
             if !(jj > 0.0) {
                 break;
             }
-            stderr = 1.0 / jj.sqrt();
             let step = -jr / jj;
             g += step;
             if step.abs() <= 1e-9 * g.abs().max(1.0) {
                 break;
             }
         }
-        out.nuisance.insert(
-            key,
-            ParamOwned {
-                value: g,
-                stderr,
-                unit: "kPa".into(),
-            },
-        );
+        set_nuisance(&mut out, &log.path, "P_t0", g, "kPa");
     }
     Ok(out)
 }

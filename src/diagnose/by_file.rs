@@ -6,9 +6,10 @@ use super::subject::{Evaluation, Part, Subject};
 use crate::dataset::Kind;
 use crate::fit::{Solver, Start};
 use crate::model::Effect;
-use crate::modelfile::ModelFile;
+use crate::modelfile::{ModelFile, ParamOwned};
 use crate::rig::Rig;
 use crate::Result;
+use std::path::Path;
 
 /// A kind of log whose held-out halves are whole files: what [`FileSubject`] asks of it.
 pub trait FileLogs: Clone + Sync {
@@ -36,6 +37,20 @@ pub trait FileLogs: Clone + Sync {
     fn held_out_model(model: &ModelFile, _logs: &[Self]) -> Result<ModelFile> {
         Ok(model.clone())
     }
+}
+
+/// Set `log`'s per-log nuisance value `name` in `model` to `value` (`unit`), keyed
+/// `path:name` as fits key them; no standard error (a held-out value is scored, not
+/// reported). What [`FileLogs::held_out_model`] writes.
+pub(super) fn set_nuisance(model: &mut ModelFile, log: &Path, name: &str, value: f64, unit: &str) {
+    model.nuisance.insert(
+        format!("{}:{name}", log.display()),
+        ParamOwned {
+            value,
+            stderr: f64::NAN,
+            unit: unit.into(),
+        },
+    );
 }
 
 /// What a refit of a [`FileSubject`] sets: the effects, the start and the solver.

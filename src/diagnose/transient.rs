@@ -1,12 +1,12 @@
 //! Diagnosis of valve-step transient models; held-out halves are whole files.
 
-use super::by_file::{fit_by, FileLogs, FileSubject};
+use super::by_file::{fit_by, set_nuisance, FileLogs, FileSubject};
 use super::evidence::var;
 use super::subject::{subtract, Evaluation, Variable};
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::transient::{fit_transient, predict_transient, TransientOptions};
 use crate::modelfile::per_log::per_log;
-use crate::modelfile::{ModelFile, ParamOwned};
+use crate::modelfile::ModelFile;
 use crate::segment::valve::valve_edge;
 use crate::stats;
 use crate::units::{KPA, MS};
@@ -86,17 +86,9 @@ fn t_c_fitted(model: &ModelFile, logs: &[TransientLog]) -> Result<ModelFile> {
         }
         let edge = valve_edge(&log.t, &log.valve, &log.lines, &log.path)?;
         let one = std::slice::from_ref(log);
-        let key = format!("{}:t_c", log.path.display());
         let mut m = model.clone();
         let mut cost = |t: f64| -> Result<f64> {
-            m.nuisance.insert(
-                key.clone(),
-                ParamOwned {
-                    value: t / MS,
-                    stderr: f64::NAN,
-                    unit: "ms".into(),
-                },
-            );
+            set_nuisance(&mut m, &log.path, "t_c", t / MS, "ms");
             let e = TransientLog::evaluate(&m, one)?;
             Ok(e.force_residual.iter().map(|r| r * r).sum())
         };
@@ -116,14 +108,7 @@ fn t_c_fitted(model: &ModelFile, logs: &[TransientLog]) -> Result<ModelFile> {
             }
         }
         let t = if c1 <= c2 { x1 } else { x2 };
-        out.nuisance.insert(
-            key,
-            ParamOwned {
-                value: t / MS,
-                stderr: f64::NAN,
-                unit: "ms".into(),
-            },
-        );
+        set_nuisance(&mut out, &log.path, "t_c", t / MS, "ms");
     }
     Ok(out)
 }
