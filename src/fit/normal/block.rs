@@ -33,7 +33,7 @@ impl RowBlock {
     /// Add residual `r` with its Jacobian row `row` (length k); a full block goes into
     /// `ne` (its upper triangle, as [`NormalEquations::add_row`] writes it).
     pub fn push(&mut self, ne: &mut NormalEquations, r: f64, row: &[f64]) {
-        debug_assert_eq!(row.len(), self.k);
+        assert_eq!(row.len(), self.k, "a Jacobian row of the wrong length");
         for (c, &v) in self.cols.iter_mut().zip(row) {
             c[self.n] = v;
         }

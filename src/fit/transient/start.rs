@@ -180,7 +180,7 @@ pub(super) fn start(
             (2.0 * frac.clamp(0.0, 1.0) - 1.0).asin()
         })
     }));
-    debug_assert_eq!(
+    assert_eq!(
         x.len(),
         Layout {
             effects: effects.to_vec()
