@@ -72,15 +72,16 @@ impl Dataset {
                 message: "no such folder".into(),
             });
         }
-        let mut root = None;
-        let mut cur = Some(path);
-        while let Some(dir) = cur {
-            if dir.join("rig.toml").is_file() {
-                root = Some(dir.to_path_buf());
-                break;
-            }
-            cur = dir.parent();
-        }
+        // by the path's spelling first, so the logs keep it (`data/instron/...`); then
+        // resolved, for a relative path that stops below the root (`instron/pump`
+        // from inside the data set)
+        let above = |start: &Path| {
+            start
+                .ancestors()
+                .find(|dir| dir.join("rig.toml").is_file())
+                .map(Path::to_path_buf)
+        };
+        let root = above(path).or_else(|| path.canonicalize().ok().and_then(|p| above(&p)));
         let root = root.ok_or_else(|| Error::File {
             path: path.to_path_buf(),
             message: "no rig.toml here or in a parent folder; a data set needs one (see FORMATS.md, or make one with `sysid synth`)".into(),
