@@ -74,7 +74,26 @@ pub struct FitRequest<'a> {
 /// there the solver can settle in another basin than the one the model with the effect
 /// has its optimum in (a pump's geometry at its bounds, 11x the noise floor, where the
 /// rig's start reaches the floor).
+///
+/// The parent's per-log values are matched to the data set's logs first
+/// ([`crate::modelfile::per_log::for_dataset`]), and the new file records every path
+/// under the data set's root ([`crate::modelfile::per_log::record_under_root`]).
 pub fn fit(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
+    let keyed = match req.parent {
+        Some((_, m)) => Some(crate::modelfile::per_log::for_dataset(m, ds)?.0),
+        None => None,
+    };
+    let req = &FitRequest {
+        parent: req.parent.zip(keyed.as_ref()).map(|((p, _), m)| (p, m)),
+        ..req.clone()
+    };
+    let mut file = fit_logs(kind, ds, req)?;
+    crate::modelfile::per_log::record_under_root(&mut file, &ds.root)?;
+    Ok(file)
+}
+
+/// [`fit`] with the parent's values keyed by the logs' paths as given.
+fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
     let solver = req.solver.unwrap_or(Solver::default_for(kind));
     let logs = Logs::read(kind, ds)?;
     let mut file = fit_kind(&logs, ds, req, solver, true, req.intervals)?;

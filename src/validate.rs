@@ -2,6 +2,7 @@
 //! physical bounds, the data it names unchanged since the fit, and the lab's limits.
 
 use crate::dataset::Kind;
+use crate::modelfile::matching::{Matching, Side};
 use crate::modelfile::{sha256_hex, ModelFile};
 use crate::{Error, Result};
 use serde::Deserialize;
@@ -188,14 +189,24 @@ pub fn check_parameters(path: &Path, m: &ModelFile) -> Vec<Failure> {
     out
 }
 
-/// Whether each data file the model names still has its recorded sha256. Paths are tried
-/// as recorded, then relative to `base` (the folder validation runs from).
+/// Whether each data file the model names still has its recorded sha256, without a data
+/// set to look in: a path is tried under the data set's root the file records
+/// ([`ModelFile::data_root`]), then as recorded, then relative to `base` (the folder
+/// validation runs from).
 pub fn check_data(path: &Path, m: &ModelFile, base: &Path) -> Vec<Failure> {
     let mut out = vec![];
     for d in &m.data {
-        let p = PathBuf::from(&d.path);
-        let p = if p.exists() { p } else { base.join(&d.path) };
-        match std::fs::read(&p) {
+        let tries: Vec<PathBuf> = m
+            .data_root
+            .iter()
+            .map(|r| Path::new(r).join(&d.path))
+            .chain([PathBuf::from(&d.path), base.join(&d.path)])
+            .collect();
+        let p = tries
+            .iter()
+            .find(|p| p.exists())
+            .unwrap_or(&tries[tries.len() - 1]);
+        match std::fs::read(p) {
             Ok(bytes) => {
                 if sha256_hex(&bytes) != d.sha256 {
                     out.push(Failure {
@@ -211,6 +222,34 @@ pub fn check_data(path: &Path, m: &ModelFile, base: &Path) -> Vec<Failure> {
         }
     }
     out
+}
+
+/// Whether each data file the model names is a log of the data set `dataset` (as given)
+/// with its recorded sha256, as `found` matched them ([`crate::modelfile::matching`]: by its path
+/// under the data set, or by its bytes): the check of `validate --data`, which does not
+/// depend on the folder it runs from.
+pub fn check_data_in(path: &Path, m: &ModelFile, found: &Matching, dataset: &Path) -> Vec<Failure> {
+    let fail = |what: String| Failure {
+        file: path.to_path_buf(),
+        what,
+    };
+    let recorded = |p: &str| m.data.iter().any(|d| d.path == p);
+    found
+        .unmatched
+        .iter()
+        .filter(|u| u.side == Side::Record && recorded(&u.path))
+        .map(|u| match &u.changed {
+            Some(log) => fail(format!(
+                "stale: data file {} has changed since the fit (sha256 differs: {log}); refit on purpose",
+                u.path
+            )),
+            None => fail(format!(
+                "data file {} is not in the data set {}: no log there has its path under it or its sha256",
+                u.path,
+                dataset.display()
+            )),
+        })
+        .collect()
 }
 
 /// The lab's limits for this model's kind.

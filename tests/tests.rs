@@ -2,6 +2,7 @@
 
 mod absolute;
 mod actuator;
+mod anywhere;
 mod band;
 mod bounds;
 mod catalogue;

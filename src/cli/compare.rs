@@ -44,6 +44,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
     let model = super::load_model(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
+    let (model, unmatched) = super::matched(&args.model_file, &model, &ds)?;
     let (subject, excluded) = super::diagnose::subject_and_excluded(model.kind, &ds)?;
     let e = subject.evaluate(&model, Part::All)?;
     let window = ((args.window / e.dt).round() as usize).max(2);
@@ -69,6 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         v["model_file"] = serde_json::json!(args.model_file.display().to_string());
         v["kind"] = serde_json::json!(model.kind.name());
         v["excluded"] = serde_json::to_value(&excluded)?;
+        v["unmatched"] = serde_json::to_value(&unmatched)?;
         v["outliers"] = serde_json::to_value(&outliers.samples)?;
         v["outliers_share_of_excess"] = serde_json::json!(outliers.share_of_excess);
         v["confounded"] = serde_json::to_value(sysid::fit::uncertainty::confounded(&model))?;

@@ -51,6 +51,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _progress = super::progress::show(args.json);
     let model = super::load_model(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
+    let (model, unmatched) = super::matched(&args.model_file, &model, &ds)?;
     let registry = user_registry(&model, &args, &ds)?;
     eprintln!(
         "diagnosing {} on {} {} log(s): fitting every candidate effect ...",
@@ -65,6 +66,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.json {
         let mut v = to_json(&args.model_file, &model, &d);
         v["excluded"] = serde_json::to_value(&excluded)?;
+        v["unmatched"] = serde_json::to_value(&unmatched)?;
         v["confounded"] = serde_json::to_value(sysid::fit::uncertainty::confounded(&model))?;
         super::print_json(&v)?;
     } else {

@@ -14,7 +14,9 @@ use sysid::stats;
 pub struct Args {
     /// the folder of one kind's model files (fits/pump, fits/actuator, fits/transient)
     pub dir: PathBuf,
-    /// also evaluate every version on this data set (held-out RMSE: data a version was not fitted to)
+    /// also evaluate every version on this data set (held-out RMSE: data a version was not
+    /// fitted to); each version's per-log values are matched to its logs (`"unmatched"`
+    /// in --json lists what matched nothing)
     #[arg(long)]
     pub data: Option<PathBuf>,
     /// where the waterfall SVG goes
@@ -48,19 +50,23 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             kind.name()
         )));
     }
-    let subject = match &args.data {
-        Some(d) => Some(super::diagnose::subject(kind, &Dataset::open(d)?)?),
+    let data = match &args.data {
+        Some(d) => {
+            let ds = Dataset::open(d)?;
+            Some((super::diagnose::subject(kind, &ds)?, ds))
+        }
         None => None,
     };
     let mut rows = vec![];
     let mut rungs = vec![];
     for (p, m) in &models {
-        let heldout = match &subject {
-            Some(s) => {
-                let e = s.evaluate(m, Part::All)?;
-                Some(stats::rmse(&e.force_residual))
+        let (heldout, unmatched) = match &data {
+            Some((s, ds)) => {
+                let (m, unmatched) = super::matched(p, m, ds)?;
+                let e = s.evaluate(&m, Part::All)?;
+                (Some(stats::rmse(&e.force_residual)), Some(unmatched))
             }
-            None => None,
+            None => (None, None),
         };
         let effects = m.effects_label();
         rungs.push(Rung {
@@ -81,6 +87,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "heldout_rmse_force_n": heldout,
             "created": m.created,
         }));
+        if let Some(u) = unmatched {
+            rows.last_mut().expect("a row was pushed")["unmatched"] = serde_json::to_value(u)?;
+        }
     }
     let noise = models
         .last()

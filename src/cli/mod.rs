@@ -117,6 +117,35 @@ pub fn load_model(path: &std::path::Path) -> anyhow::Result<sysid::modelfile::Mo
     Ok(m)
 }
 
+/// `model` (read from `path`) ready for lookups by the logs of its kind in `ds`: its
+/// per-log values keyed by them (`sysid::modelfile::per_log::for_dataset`). What matched
+/// nothing is returned for `--json` (`"unmatched"`) and warned about on stderr, a line
+/// each, naming the model file.
+pub fn matched(
+    path: &std::path::Path,
+    model: &sysid::modelfile::ModelFile,
+    ds: &sysid::dataset::Dataset,
+) -> anyhow::Result<(
+    sysid::modelfile::ModelFile,
+    Vec<sysid::modelfile::matching::Unmatched>,
+)> {
+    use sysid::modelfile::matching::Side;
+    let (keyed, unmatched) = sysid::modelfile::per_log::for_dataset(model, ds)?;
+    for u in &unmatched {
+        let side = match u.side {
+            Side::Record => "record",
+            Side::Log => "log",
+        };
+        eprintln!(
+            "warning: {}: {side} {}: {}",
+            path.display(),
+            u.path,
+            u.meaning
+        );
+    }
+    Ok((keyed, unmatched))
+}
+
 /// Print `value` as pretty JSON on stdout, through [`print`].
 pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
     print(&(serde_json::to_string_pretty(value).expect("json serialises") + "\n"))

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use sysid::dataset::{Dataset, Kind};
 use sysid::fit::pump::PumpModelKind;
 use sysid::identify::{FitRequest, KindOptions, UserEffects};
+use sysid::modelfile::matching::{Matching, Side};
 use sysid::modelfile::ModelFile;
 use sysid::validate::Failure;
 
@@ -70,33 +71,43 @@ fn unreadable(e: &anyhow::Error) -> bool {
     })
 }
 
-fn base(p: &str) -> &str {
-    p.rsplit(['/', '\\']).next().unwrap_or(p)
-}
-
 /// Refit `m` on `data` and compare: one failure per parameter that moved by more than its
-/// standard error, and one if the RMSE grew by more than 2 %.
-pub fn check_refit(path: &Path, m: &ModelFile, data: &Path) -> anyhow::Result<Vec<Failure>> {
+/// standard error, and one if the RMSE grew by more than 2 %. `found` is `m`'s records
+/// matched to the data set's logs: a log the model was not fitted to, or one it was fitted
+/// to that is not there, fails without a refit (a log that changed since the fit is
+/// `stale`, a failure of its own, and still refitted).
+pub fn check_refit(
+    path: &Path,
+    m: &ModelFile,
+    data: &Path,
+    found: &Matching,
+) -> anyhow::Result<Vec<Failure>> {
     let fail = |what: String| Failure {
         file: path.to_path_buf(),
         what,
     };
-    let ds = Dataset::open(data)?;
-    let mut want: Vec<&str> = m.data.iter().map(|d| base(&d.path)).collect();
-    let have_paths: Vec<String> = ds
-        .files(m.kind)
+    let changed: Vec<&str> = found
+        .unmatched
         .iter()
-        .map(|p| p.display().to_string())
+        .filter_map(|u| u.changed.as_deref())
         .collect();
-    let mut have: Vec<&str> = have_paths.iter().map(|p| base(p)).collect();
-    want.sort();
-    have.sort();
-    if want != have {
+    let apart: Vec<String> = found
+        .unmatched
+        .iter()
+        .filter(|u| match u.side {
+            Side::Record => u.changed.is_none(),
+            Side::Log => !changed.contains(&u.path.as_str()),
+        })
+        .map(|u| match u.side {
+            Side::Record => format!("{} (fitted to, not in the data set)", u.path),
+            Side::Log => format!("{} (in the data set, not fitted to)", u.path),
+        })
+        .collect();
+    if !apart.is_empty() {
         return Ok(vec![fail(format!(
-            "the data set's {} logs ({}) are not the ones the model was fitted to ({})",
+            "the data set's {} logs are not the ones the model was fitted to (by path under the data set or by sha256): {}",
             m.kind.name(),
-            have.join(", "),
-            want.join(", ")
+            apart.join(", ")
         ))]);
     }
     let new = match refit(m, data) {

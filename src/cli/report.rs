@@ -11,7 +11,8 @@ use sysid::modelfile::ModelFile;
 pub struct Args {
     /// the model file to report on (fits/<kind>/vNNNN.json)
     pub model_file: PathBuf,
-    /// the data set to draw against (default: the data the model was fitted from)
+    /// the data set to draw against (default: the data the model was fitted from, where
+    /// the fit found it)
     #[arg(long)]
     pub data: Option<PathBuf>,
     /// where the figures go
@@ -33,6 +34,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     };
     let mut ds = Dataset::open(&data)?;
     ds.flagged = model.flag_policy();
+    let (model, _) = super::matched(&args.model_file, &model, &ds)?;
     let stem = format!("{}-v{:04}", model.kind.name(), model.version);
     let out = args.out.join(&stem);
     let mut files = sysid::report::write(&model, &ds, &out)?;
@@ -43,6 +45,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .filter(|p| p.is_file())
     {
         let parent = super::load_model(&parent_path)?;
+        let (parent, _) = super::matched(&parent_path, &parent, &ds)?;
         let subject = super::diagnose::subject(model.kind, &ds)?;
         let (me, them) = (
             subject.evaluate(&model, Part::All)?,
@@ -71,9 +74,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The data set the model was fitted from: the folder holding `rig.toml` above its first file.
+/// The data set the model was fitted from: the root the file records when its first log
+/// is there, else the folder holding `rig.toml` above its first file as recorded.
 fn recorded_dataset(m: &ModelFile) -> Option<PathBuf> {
-    let first = PathBuf::from(&m.data.first()?.path);
+    let first = &m.data.first()?.path;
+    if let Some(root) = m.data_root.as_deref().map(PathBuf::from) {
+        if root.join(first).is_file() && root.join("rig.toml").is_file() {
+            return Some(root);
+        }
+    }
+    let first = PathBuf::from(first);
     let mut cur = first.parent();
     while let Some(d) = cur {
         if d.join("rig.toml").is_file() {

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use sysid::modelfile::matching::match_logs;
 use sysid::modelfile::ModelFile;
 use sysid::validate::{self, Failure, Limits};
 
@@ -11,7 +12,9 @@ pub struct Args {
     /// the folder of model files (`<kind>/vNNNN.json` below it)
     #[arg(default_value = "fits")]
     pub fits_dir: PathBuf,
-    /// refit from this data set with each file's recorded effects and check the parameters and RMSE hold
+    /// refit from this data set with each file's recorded effects and check the parameters
+    /// and RMSE hold; the data each file records are looked for in it (by path under it, or
+    /// by sha256), not in the folder validate runs from
     #[arg(long)]
     pub data: Option<PathBuf>,
     /// the lab's limits (default: FITS_DIR/limits.toml when it exists); they apply to the
@@ -48,6 +51,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => None,
     };
     let base = std::env::current_dir()?;
+    let data = match &args.data {
+        Some(d) => Some((d, sysid::dataset::Dataset::open(d)?)),
+        None => None,
+    };
     let newest: std::collections::BTreeMap<_, _> = files
         .iter()
         .map(|f| (f.parent().map(|p| p.to_path_buf()), f.clone()))
@@ -65,12 +72,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             }
         };
         failures.extend(validate::check_model(f, &m));
-        failures.extend(validate::check_data(f, &m, &base));
+        let found = match &data {
+            Some((_, ds)) => Some(match_logs(&m, &ds.root, ds.files(m.kind))?),
+            None => None,
+        };
+        match (&data, &found) {
+            (Some((d, _)), Some(found)) => {
+                failures.extend(validate::check_data_in(f, &m, found, d));
+            }
+            _ => failures.extend(validate::check_data(f, &m, &base)),
+        }
         if let Some(l) = limits.as_ref().filter(|_| newest.values().any(|n| n == f)) {
             failures.extend(validate::check_limits(f, &m, l));
         }
-        if let Some(data) = &args.data {
-            failures.extend(super::refit::check_refit(f, &m, data)?);
+        if let (Some((d, _)), Some(found)) = (&data, &found) {
+            failures.extend(super::refit::check_refit(f, &m, d, found)?);
         }
     }
     use std::fmt::Write as _;

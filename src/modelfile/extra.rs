@@ -162,8 +162,8 @@ impl ModelFile {
         })
     }
 
-    /// Set the kind's `extra` figures, keeping what else the object holds (the user
-    /// effects' records).
+    /// Set the kind's `extra` figures in place of the ones it held (a figure left empty is
+    /// gone), keeping what else the object holds (the user effects' records).
     pub fn set_extra(&mut self, extra: &Extra) {
         let value = match extra {
             Extra::Pump(e) => serde_json::to_value(e),
@@ -171,8 +171,20 @@ impl ModelFile {
             Extra::Actuator => return,
         }
         .expect("extra serialises");
+        let held = match self.typed_extra() {
+            Ok(Extra::Pump(e)) => serde_json::to_value(e).ok(),
+            Ok(Extra::Transient(e)) => serde_json::to_value(e).ok(),
+            _ => None,
+        };
         if !self.extra.is_object() {
             self.extra = serde_json::json!({});
+        }
+        if let (Some(out), Some(serde_json::Value::Object(held))) =
+            (self.extra.as_object_mut(), held)
+        {
+            for k in held.keys() {
+                out.remove(k);
+            }
         }
         if let (Some(out), serde_json::Value::Object(new)) = (self.extra.as_object_mut(), value) {
             out.extend(new);

@@ -12,6 +12,7 @@ use crate::{Error, Result};
 
 mod bounds;
 pub mod extra;
+pub mod matching;
 pub mod per_log;
 pub mod uncertainty;
 pub mod user_effects;
@@ -111,7 +112,9 @@ pub struct Metrics {
 /// One data file a model was fitted from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DataRef {
-    /// path as given on the command line
+    /// its path under the data set's root (`instron/pump/pump_01.csv`,
+    /// [`per_log::record_under_root`]); files written before keep the path as the fit was
+    /// given it, relative to the folder it ran in
     pub path: String,
     /// sha256 of the bytes, hex
     pub sha256: String,
@@ -196,6 +199,10 @@ pub struct ModelFile {
     pub metrics: Metrics,
     /// the data it was fitted from
     pub data: Vec<DataRef>,
+    /// the data set's root when the fit ran, resolved: where `validate` and `report` look
+    /// for the data without `--data` (absent in files written before)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub data_root: Option<String>,
     /// the rig, as its `rig.toml` says
     pub rig: RawRig,
     /// `sysid` version that wrote it
@@ -264,6 +271,7 @@ impl ModelFile {
             covariance: Covariance::default(),
             metrics: Metrics::default(),
             data: vec![],
+            data_root: None,
             rig,
             tool_version: crate::TOOL_VERSION.into(),
             created: now_rfc3339(),
