@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 
-ALL_TARGETS=(read_log rig_toml model_file)
+ALL_TARGETS=(read_log rig_toml model_file effects_toml)
 SECONDS_PER=60
 TARGETS=()
 for a in "$@"; do
@@ -101,7 +101,15 @@ seed_model_file() {
         cp "$f" "$out/synth-$(basename "$(dirname "$f")")-$(basename "$f")"
     done
 }
-# effects_toml: the user effects.toml does not exist yet (another issue); its seeds go here.
+seed_effects_toml() {
+    # the committed seeds (fuzz/seeds/effects_toml) are copied above; and every effect-file
+    # block of the README, one file each
+    local out=$CORPUS/effects_toml
+    awk -v out="$out" '
+        /^    \[effects\.[^.\]]*\]$/ { n++; f = out "/readme-" n ".toml" }
+        /^    / && f { sub(/^    /, ""); print > f; next }
+        { f = "" }' "$ROOT/README.md"
+}
 
 echo "== seed corpora in fuzz/corpus/"
 for t in "${TARGETS[@]}"; do
