@@ -28,6 +28,17 @@ pub enum Error {
         /// what is wrong and what to do
         message: String,
     },
+    /// A formula (a user effect's term) that is NaN or infinite at a sample of a log:
+    /// names the log and the sample's line, the effect, the values there and a guard.
+    #[error("{path}:{line}: {message}")]
+    Undefined {
+        /// the log
+        path: PathBuf,
+        /// 1-based line number of the sample in the log
+        line: usize,
+        /// the effect, its term, the values at the sample and a guard for the term
+        message: String,
+    },
     /// A file that is not what was asked of it (a results table, a log without a needed channel).
     #[error("{path}: {message}")]
     File {

@@ -16,6 +16,7 @@ mod export_python;
 mod export_python_cli;
 mod flagged;
 mod floors;
+mod formula;
 mod fuzz_regressions;
 mod intervals;
 mod intervals_catalogue;

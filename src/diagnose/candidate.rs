@@ -342,13 +342,16 @@ fn fit_user<S: Subject + ?Sized>(
 }
 
 /// Every catalogue effect the model lacks and every registered custom effect of its kind,
-/// fitted and scored, concurrently (one thread per candidate), in catalogue order.
+/// fitted and scored, concurrently (one thread per candidate), in catalogue order. A
+/// custom effect whose term is undefined at a sample ([`crate::Error::Undefined`]) is the
+/// user's input to mend, not a candidate that failed: that error is returned.
 pub(crate) fn candidates<S: Subject + ?Sized>(
     subject: &S,
     model: &ModelFile,
     registry: &Registry,
     base: &Baseline,
-) -> Vec<Candidate> {
+) -> Result<Vec<Candidate>> {
+    let undefined = std::sync::Mutex::new(None);
     let kind = subject.kind();
     let ctx = progress::Context::current();
     let missing: Vec<Effect> = Effect::ALL
@@ -356,7 +359,7 @@ pub(crate) fn candidates<S: Subject + ?Sized>(
         .filter(|e| e.applies_to(kind) && !model.effects.contains(e))
         .collect();
     let custom: Vec<&dyn CustomEffect> = registry.for_kind(kind).collect();
-    std::thread::scope(|s| {
+    let all = std::thread::scope(|s| {
         let mut hs = vec![];
         for &e in &missing {
             let ctx = &ctx;
@@ -369,10 +372,18 @@ pub(crate) fn candidates<S: Subject + ?Sized>(
             }));
         }
         for &c in &custom {
-            let ctx = &ctx;
+            let (ctx, undefined) = (&ctx, &undefined);
             hs.push(s.spawn(move || {
                 reported(ctx, c.name(), || {
-                    let fitted = fit_user(subject, model, base.hold, c);
+                    let fitted = match fit_user(subject, model, base.hold, c) {
+                        Err(e @ crate::Error::Undefined { .. }) => {
+                            let said = crate::Error::Data(e.to_string());
+                            let mut first = undefined.lock().expect("no thread panicked");
+                            first.get_or_insert(e);
+                            Err(said)
+                        }
+                        other => other,
+                    };
                     score(
                         base,
                         c.name().to_string(),
@@ -385,8 +396,12 @@ pub(crate) fn candidates<S: Subject + ?Sized>(
         }
         hs.into_iter()
             .map(|h| h.join().expect("candidate fit thread"))
-            .collect()
-    })
+            .collect::<Vec<_>>()
+    });
+    match undefined.into_inner().expect("no thread panicked") {
+        Some(e) => Err(e),
+        None => Ok(all),
+    }
 }
 
 /// Fit and score one candidate under the caller's progress context, as task `effect`,

@@ -42,6 +42,18 @@ pub trait CustomEffect: Send + Sync {
     fn pressure_jacobian(&self, _e: &Evaluation, _i: usize, _params: &[f64]) -> Option<Vec<f64>> {
         None
     }
+    /// Why its term (`pressure`: its pressure term) is NaN or infinite at sample `i` of
+    /// `e`: the values it fails on and a guard that keeps it defined; `None` (the
+    /// default) has nothing to add to the sample's variables.
+    fn why_undefined(
+        &self,
+        _e: &Evaluation,
+        _i: usize,
+        _params: &[f64],
+        _pressure: bool,
+    ) -> Option<String> {
+        None
+    }
     /// One line of evidence for it in the residual of a model without it.
     fn evidence(&self, e: &Evaluation) -> String {
         let _ = e;

@@ -123,7 +123,7 @@ pub fn diagnose_with<S: Subject + ?Sized>(
     registry: &Registry,
 ) -> Result<Diagnosis> {
     let base = Baseline::of(subject, model)?;
-    let mut candidates = candidates(subject, model, registry, &base);
+    let mut candidates = candidates(subject, model, registry, &base)?;
     candidates.sort_by(|a, b| {
         b.earns
             .cmp(&a.earns)

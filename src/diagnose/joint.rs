@@ -19,6 +19,7 @@
 //! from the same normal matrix, so they carry the correlation with the model.
 
 use super::custom::{apply, pressure_terms, terms, CustomEffect};
+use super::defined::check_terms;
 use super::{Evaluation, Part, Subject};
 use crate::modelfile::ModelFile;
 use crate::{Error, Result};
@@ -235,6 +236,8 @@ pub fn fit_joint<S: Subject + ?Sized>(
         .collect();
     let mut model = start.clone();
     let mut e = subject.evaluate(&model, part)?;
+    let (force, pressure) = (terms(effect, &e, &u), pressure_terms(effect, &e, &u));
+    check_terms(effect, &e, &u, &force, &pressure)?;
     let mut stderr = vec![f64::NAN; u.len()];
     for _round in 0..8 {
         let (du, se) = step(subject, part, effect, &model, &e, &u, &h)?;
@@ -246,7 +249,11 @@ pub fn fit_joint<S: Subject + ?Sized>(
             .map(|((v, d), p)| (v + d).clamp(p.lower, p.upper))
             .collect();
         stderr = se;
+        if u.iter().any(|v| !v.is_finite()) {
+            break;
+        }
         let (offsets, pressure) = (terms(effect, &e, &u), pressure_terms(effect, &e, &u));
+        check_terms(effect, &e, &u, &offsets, &pressure)?;
         model =
             subject
                 .adjusted(part, &offsets, &pressure)

@@ -9,6 +9,7 @@ pub mod by_file;
 pub mod candidate;
 pub mod compare;
 pub mod custom;
+pub mod defined;
 pub mod engine;
 pub mod evidence;
 pub mod joint;

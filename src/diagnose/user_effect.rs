@@ -35,6 +35,26 @@ impl CustomEffect for UserEffect {
     fn pressure_jacobian(&self, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
         gradient(self.pressure.as_ref(), e, i, params)
     }
+    /// The term as written, and [`Formula::explain`] at the sample.
+    fn why_undefined(
+        &self,
+        e: &Evaluation,
+        i: usize,
+        params: &[f64],
+        pressure: bool,
+    ) -> Option<String> {
+        let (key, f) = match pressure {
+            false => ("force", self.force.as_ref()?),
+            true => ("pressure", self.pressure.as_ref()?),
+        };
+        let x = e.physical.get(i)?;
+        Some(format!(
+            "user effect `{}`, {key} = \"{}\" {}",
+            self.name,
+            f.text(),
+            f.explain(x, params)
+        ))
+    }
     fn evidence(&self, e: &Evaluation) -> String {
         let _ = e;
         format!(
@@ -134,6 +154,27 @@ impl CustomEffect for Sum<'_> {
             .zip(self.split(params))
             .map(|(p, x)| p.pressure_term(e, i, x))
             .sum()
+    }
+    /// The first part whose term is not finite at the sample explains it.
+    fn why_undefined(
+        &self,
+        e: &Evaluation,
+        i: usize,
+        params: &[f64],
+        pressure: bool,
+    ) -> Option<String> {
+        self.parts
+            .iter()
+            .zip(self.split(params))
+            .find_map(|(p, x)| {
+                let v = match pressure {
+                    false => p.term(e, i, x),
+                    true => p.pressure_term(e, i, x),
+                };
+                (!v.is_finite())
+                    .then(|| p.why_undefined(e, i, x, pressure))
+                    .flatten()
+            })
     }
     fn pressure_jacobian(&self, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
         let mut out = vec![];

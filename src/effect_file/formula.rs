@@ -2,6 +2,9 @@
 //! evaluated per sample from the physical variables of PHYSICS.md and the effect's
 //! parameters.
 
+mod explain;
+
+use super::syntax::{self, Node};
 use crate::effect::sgn;
 use exmex::prelude::*;
 use exmex::{FloatOpsFactory, MakeOperators, Operator};
@@ -50,6 +53,10 @@ enum Slot {
 #[derive(Debug, Clone)]
 pub struct Formula {
     text: String,
+    /// the expression as parsed, for messages about a sample where it is not finite
+    tree: Node,
+    /// the parameters' names, in the order of `params`
+    params: Vec<String>,
     expr: FlatEx<f64, Ops>,
     slots: Vec<Slot>,
     /// `d formula / d parameter k`, where exmex can differentiate every operator used
@@ -65,46 +72,63 @@ pub struct FormulaError {
     pub message: String,
 }
 
-/// The byte offset of the first whole-word occurrence of `name` in `text`.
-fn find_word(text: &str, name: &str) -> usize {
-    let word = |c: char| c.is_alphanumeric() || c == '_';
-    let mut from = 0;
-    while let Some(k) = text[from..].find(name) {
-        let at = from + k;
-        let before = text[..at].chars().next_back().is_none_or(|c| !word(c));
-        let after = text[at + name.len()..]
-            .chars()
-            .next()
-            .is_none_or(|c| !word(c));
-        if before && after {
-            return at;
-        }
-        from = at + name.len();
+impl FormulaError {
+    /// The 1-based character position of the trouble in the expression `text`.
+    pub fn column(&self, text: &str) -> usize {
+        syntax::column(text, self.offset)
     }
-    0
 }
 
-/// Where a syntax error most likely sits: an unbalanced parenthesis, a character no
-/// expression holds, or else the start.
-fn syntax_offset(text: &str) -> usize {
-    let mut open = vec![];
-    for (i, c) in text.char_indices() {
-        match c {
-            '(' => open.push(i),
-            ')' if open.pop().is_none() => return i,
-            c if !(c.is_alphanumeric() || "_+-*/^()., \t{}".contains(c)) => return i,
-            _ => {}
+/// The functions exmex evaluates with [`Ops`], each with its number of arguments
+/// (`min(a, b)` 2, `sqrt(x)` 1), and its named constants (`PI`, `E`, ...).
+fn vocabulary() -> (Vec<(String, usize)>, Vec<(String, f64)>) {
+    let (mut functions, mut constants) = (vec![], vec![]);
+    for op in Ops::make() {
+        let name = op.repr();
+        if !name.chars().all(|c| c.is_alphanumeric() || c == '_') {
+            continue;
+        }
+        match op.constant() {
+            Some(x) => constants.push((name.to_string(), x)),
+            None if op.has_bin() => functions.push((name.to_string(), 2)),
+            None => functions.push((name.to_string(), 1)),
         }
     }
-    open.last().copied().unwrap_or(0)
+    (functions, constants)
 }
 
 impl Formula {
-    /// Compile `text`; its names must be [`VARIABLES`] or `params`.
+    /// Compile `text`; its names must be [`VARIABLES`] or `params` (or a constant such as
+    /// `PI`). The text is read by [`syntax`]'s grammar (`-x^2 = -(x^2)`, `2^3^2 = 2^9`,
+    /// `1e-9`) and handed to exmex fully parenthesised.
     pub fn compile(text: &str, params: &[String]) -> Result<Formula, FormulaError> {
-        let expr = FlatEx::<f64, Ops>::parse(text).map_err(|e| FormulaError {
-            offset: syntax_offset(text),
-            message: format!("syntax error: {}", e.msg()),
+        let (functions, constants) = vocabulary();
+        let tree = syntax::parse(text, &functions).map_err(|e| FormulaError {
+            offset: e.offset,
+            message: format!("syntax error: {}", e.message),
+        })?;
+        let known = |n: &str| VARIABLES.contains(&n) || params.iter().any(|p| p == n);
+        let constant = |n: &str| {
+            (!known(n))
+                .then(|| constants.iter().find(|(c, _)| c == n).map(|c| c.1))
+                .flatten()
+        };
+        for (name, offset) in tree.names() {
+            if !known(&name) && constant(&name).is_none() {
+                return Err(FormulaError {
+                    offset,
+                    message: format!(
+                        "unknown name `{name}` at character {}: neither a variable ({}) nor a declared parameter ({}); declare it under [effects.<name>.params] or use a variable",
+                        syntax::column(text, offset),
+                        VARIABLES.join(", "),
+                        if params.is_empty() { "none".to_string() } else { params.join(", ") }
+                    ),
+                });
+            }
+        }
+        let expr = FlatEx::<f64, Ops>::parse(&tree.exmex(&constant)).map_err(|e| FormulaError {
+            offset: 0,
+            message: format!("exmex does not take the formula as read: {}", e.msg()),
         })?;
         if expr.var_names().len() > 32 {
             return Err(FormulaError {
@@ -112,24 +136,14 @@ impl Formula {
                 message: "more than 32 names in one expression".into(),
             });
         }
-        let mut slots = vec![];
-        for name in expr.var_names() {
-            let slot = if let Some(i) = VARIABLES.iter().position(|v| v == name) {
-                Slot::Var(i)
-            } else if let Some(i) = params.iter().position(|p| p == name) {
-                Slot::Param(i)
-            } else {
-                return Err(FormulaError {
-                    offset: find_word(text, name),
-                    message: format!(
-                        "unknown name `{name}`: neither a variable ({}) nor a declared parameter ({}); declare it under [effects.<name>.params] or use a variable",
-                        VARIABLES.join(", "),
-                        if params.is_empty() { "none".to_string() } else { params.join(", ") }
-                    ),
-                });
-            };
-            slots.push(slot);
-        }
+        let slots = expr
+            .var_names()
+            .iter()
+            .map(|name| match VARIABLES.iter().position(|v| v == name) {
+                Some(i) => Slot::Var(i),
+                None => Slot::Param(params.iter().position(|p| p == name).expect("checked")),
+            })
+            .collect::<Vec<_>>();
         let partials = (0..params.len())
             .map(|k| match slots.iter().position(|s| *s == Slot::Param(k)) {
                 Some(j) => expr.clone().partial(j).ok(),
@@ -138,6 +152,8 @@ impl Formula {
             .collect();
         Ok(Formula {
             text: text.to_string(),
+            tree,
+            params: params.to_vec(),
             expr,
             slots,
             partials,
@@ -179,18 +195,22 @@ impl Formula {
         self.expr.eval(&buf[..n]).unwrap_or(f64::NAN)
     }
 
-    /// `d value / d params` at one sample, when exmex differentiates every operator used.
+    /// `d value / d params` at one sample, when exmex differentiates every operator used
+    /// and its derivative is finite there (exmex's `d(a^b) = b a^(b-1) da + a^b ln(a) db`
+    /// is NaN at `a = 0` even for a constant `b`: `exp(-(v/v_s)^2)` at rest); `None`
+    /// leaves that sample to central differences.
     pub fn gradient(&self, vars: &Vars, params: &[f64]) -> Option<Vec<f64>> {
         let partials = self.partials.as_ref()?;
         let mut buf = [0.0; 32];
         let n = self.bind(vars, params, &mut buf);
-        partials
+        let g: Vec<f64> = partials
             .iter()
             .map(|p| match p.var_names().len() {
                 0 => p.eval(&[]).ok(),
                 _ => p.eval(&buf[..n]).ok(),
             })
-            .collect()
+            .collect::<Option<_>>()?;
+        g.iter().all(|x| x.is_finite()).then_some(g)
     }
 }
 
@@ -236,5 +256,154 @@ mod tests {
         assert!(e.message.contains("k_q"), "{e:?}");
         let e = Formula::compile("F0 * (sgn(v)", &p).unwrap_err();
         assert_eq!(e.offset, 5, "{e:?}");
+    }
+
+    /// `d = 2, v = -3, P_c = 0.25, P_t = 4, t = 0.5, stroke = 1, A = 100`, parameters
+    /// `a = 2, b = 0.5`.
+    const X: Vars = [2.0, -3.0, 0.25, 4.0, 0.5, 1.0, 100.0];
+
+    fn at(text: &str) -> f64 {
+        let p = vec!["a".to_string(), "b".to_string()];
+        Formula::compile(text, &p)
+            .unwrap_or_else(|e| panic!("{text}: {e:?}"))
+            .eval(&X, &[2.0, 0.5])
+    }
+
+    #[test]
+    fn a_table_of_expressions_evaluates_as_written_mathematics_does() {
+        // each value worked by hand from the rules of MATLAB, Python and Julia
+        let table: &[(&str, f64)] = &[
+            // unary minus below ^, above * and /
+            ("-2^2", -4.0),
+            ("-d^2", -4.0),
+            ("(-d)^2", 4.0),
+            ("-(v / 3)^2", -1.0),
+            ("2 * -d", -4.0),
+            ("-d * 3", -6.0),
+            ("- -d", 2.0),
+            ("+d", 2.0),
+            ("exp(-(v / a)^2)", (-2.25f64).exp()),
+            // ^ is right-associative and takes a signed exponent
+            ("2^3^2", 512.0),
+            ("(2^3)^2", 64.0),
+            ("2^-1", 0.5),
+            ("d^-b", 2f64.powf(-0.5)),
+            ("2^-1^2", 0.5),
+            // * / and + - left-associative, * above +
+            ("8 / 4 / 2", 1.0),
+            ("8 - 4 - 2", 2.0),
+            ("1 + 2 * 3", 7.0),
+            ("(1 + 2) * 3", 9.0),
+            ("a * d^2 + b", 8.5),
+            ("2 * 3 ^ 2", 18.0),
+            // literals
+            ("1e-9", 1e-9),
+            ("1.0e-9", 1e-9),
+            ("1E3", 1000.0),
+            ("2.5E3", 2500.0),
+            ("2.5e+3", 2500.0),
+            (".5", 0.5),
+            ("5.", 5.0),
+            ("1e-3 * t", 5e-4),
+            ("-1e2", -100.0),
+            ("0.000001", 1e-6),
+            // functions, with a sign or a power on their result
+            ("sqrt(A)", 10.0),
+            ("-sqrt(A)^2", -100.0),
+            ("abs(v)", 3.0),
+            ("sgn(v)", -1.0),
+            ("signum(0 * v)", 0.0),
+            ("min(d, v)", -3.0),
+            ("max(P_c, 0)", 0.25),
+            ("max(-v, min(d, 1))", 3.0),
+            ("min(max(v, -1), 2)^2", 1.0),
+            ("ln(exp(2))", 2.0),
+            ("tanh(0)", 0.0),
+            ("exp(0) + stroke", 2.0),
+            // names: variables, parameters, constants, braces
+            ("P_t * P_c", 1.0),
+            ("{P_c} * 4", 1.0),
+            ("2 * PI", std::f64::consts::TAU),
+        ];
+        for &(text, want) in table {
+            let got = at(text);
+            assert!(
+                (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "{text}: {got}, by hand {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_gradient_follows_the_rewritten_precedence() {
+        // d/da of -(d/a)^2 = 2 d^2 / a^3, d/db of b^-1 = -1/b^2
+        let p = vec!["a".to_string(), "b".to_string()];
+        let f = Formula::compile("-(d / a)^2 + b^-1", &p).unwrap();
+        let g = f.gradient(&X, &[2.0, 0.5]).unwrap();
+        assert!((g[0] - 2.0 * 4.0 / 8.0).abs() < 1e-12, "{g:?}");
+        assert!((g[1] + 4.0).abs() < 1e-12, "{g:?}");
+        // at d = 0 exmex's power rule takes ln(0): no gradient rather than a NaN one
+        let mut x = X;
+        x[0] = 0.0;
+        assert_eq!(f.eval(&x, &[2.0, 0.5]), 2.0);
+        if let Some(g) = f.gradient(&x, &[2.0, 0.5]) {
+            assert!(g.iter().all(|v| v.is_finite()), "{g:?}");
+        }
+    }
+
+    #[test]
+    fn a_parse_error_names_the_token_and_its_column_in_plain_words() {
+        let p = vec!["a".to_string()];
+        let cases: &[(&str, usize, &str)] = &[
+            ("a * ", 4, "found the end of the formula"),
+            ("a * * d", 4, "`*` at character 5"),
+            ("a d", 2, "`d` at character 3 follows a complete expression"),
+            ("a * (d + 1))", 11, "`)` at character 12 closes no `(`"),
+            ("a * (d + 1", 4, "`(` at character 5 is never closed"),
+            ("2x", 0, "`2x` at character 1 is not a number"),
+            (
+                "1e-",
+                0,
+                "`1e-` at character 1 has an exponent without digits",
+            ),
+            ("1.2.3", 0, "`1.2.3` at character 1 is not a number"),
+            ("a # d", 2, "`#` at character 3"),
+            ("foo(d)", 0, "unknown function `foo` at character 1"),
+            (
+                "min(d)",
+                0,
+                "`min` at character 1 takes 2 arguments, given 1",
+            ),
+            ("sqrt * d", 0, "`sqrt` at character 1 is a function"),
+            ("", 0, "the formula is empty"),
+            ("a * w", 4, "unknown name `w` at character 5"),
+        ];
+        for &(text, offset, says) in cases {
+            let e = Formula::compile(text, &p).unwrap_err();
+            assert_eq!(e.offset, offset, "{text}: {e:?}");
+            assert!(e.message.contains(says), "{text}: {e:?}");
+            assert!(!e.message.contains("node"), "{text}: exmex's words: {e:?}");
+        }
+    }
+
+    #[test]
+    fn a_term_undefined_at_a_sample_names_the_part_and_a_guard() {
+        let p = vec!["d0".to_string()];
+        let f = Formula::compile("3 * sqrt(d - d0) + P_t", &p).unwrap();
+        let why = f.explain(&X, &[2.5]);
+        assert!(
+            why.contains("d = 2 mm") && why.contains("d0 = 2.5"),
+            "{why}"
+        );
+        assert!(why.contains("P_t = 4 kPa") && !why.contains("P_c"), "{why}");
+        assert!(why.contains("`sqrt(d - d0)` is NaN"), "{why}");
+        assert!(why.contains("`d - d0` = -0.5"), "{why}");
+        assert!(why.contains("sqrt(max(d - d0, 0))"), "{why}");
+        let f = Formula::compile("ln(P_c - 1)", &[]).unwrap();
+        assert!(f.explain(&X, &[]).contains("ln(max(P_c - 1, 1e-9))"));
+        let f = Formula::compile("d / (stroke - 1)", &[]).unwrap();
+        let why = f.explain(&X, &[]);
+        assert!(why.contains("divides by `(stroke - 1)` = 0"), "{why}");
+        assert!(why.contains("max("), "{why}");
     }
 }

@@ -18,6 +18,7 @@
 
 pub mod formula;
 pub mod record;
+pub mod syntax;
 pub mod vars;
 
 use crate::dataset::Kind;

@@ -49,10 +49,8 @@ impl Record {
                 .map_err(|e| Error::ModelFile {
                     path: path.to_path_buf(),
                     message: format!(
-                        "user effect `{}`, {key} = \"{text}\", at character {}: {}",
-                        self.name,
-                        e.offset + 1,
-                        e.message
+                        "user effect `{}`, {key} = \"{text}\": {}",
+                        self.name, e.message
                     ),
                 })
         };

@@ -5,6 +5,7 @@
 //! extension to d_max with tank and actuator as one volume of index n, and a rest.
 
 use super::config::SynthConfig;
+use super::force_terms::Simulated;
 use super::integrate::{decay, on_corner, rk4, Recorder};
 use super::truth::ActuatorTruth;
 use super::Channels;
@@ -14,7 +15,7 @@ use crate::units::{KPA, ML, MM};
 
 /// One actuator log, noise-free, starting from tank gauge pressure `p_t0_kpa`: sample
 /// times, channels (Extension, Load, Tank pressure, Valve) and its events.
-pub(crate) fn simulate(cfg: &SynthConfig, p_t0_kpa: f64) -> (Vec<f64>, Channels, ActuatorTruth) {
+pub(crate) fn simulate(cfg: &SynthConfig, p_t0_kpa: f64) -> Simulated<ActuatorTruth> {
     simulate_stepped(cfg, p_t0_kpa, 1.0)
 }
 
@@ -23,7 +24,7 @@ pub(crate) fn simulate_stepped(
     cfg: &SynthConfig,
     p_t0_kpa: f64,
     step: f64,
-) -> (Vec<f64>, Channels, ActuatorTruth) {
+) -> Simulated<ActuatorTruth> {
     let r = &cfg.truth;
     let plan = &cfg.actuator;
     let ph = cfg.physics(Kind::Actuator);
@@ -46,8 +47,9 @@ pub(crate) fn simulate_stepped(
     let mut rec = Recorder::new(plan.sample_hz, 4);
     // the hidden force and pressure terms, from the true state; the actuator's chamber and
     // tank are one volume once the valve is open (P_c = P_t), the chamber at P0 before
-    let terms = super::force_terms::ForceTerms::compile(&cfg.force_terms).unwrap_or_default();
-    let p_terms = super::force_terms::ForceTerms::compile(&cfg.pressure_terms).unwrap_or_default();
+    let compile = super::force_terms::ForceTerms::compile_as;
+    let terms = compile("--force-term", &cfg.force_terms).unwrap_or_default();
+    let p_terms = compile("--pressure-term", &cfg.pressure_terms).unwrap_or_default();
     let row = |ts: f64, d: f64, dd: f64, f: f64, p: f64, valve: f64| {
         let (f, p_meas) = if terms.is_empty() && p_terms.is_empty() {
             (f, p)
@@ -104,6 +106,8 @@ pub(crate) fn simulate_stepped(
         row(ts, d_max, 0.0, force(cur.1[0], 0.0), cur.1[0], 1.0)
     });
 
+    terms.defined()?;
+    p_terms.defined()?;
     let truth = ActuatorTruth {
         t_open_s: t_open,
         p_open_kpa: (p_open - p0) / KPA,
@@ -111,7 +115,7 @@ pub(crate) fn simulate_stepped(
         t_extend_s: t_extend,
         t_stop_s: t_stop,
     };
-    (rec.t, channels(rec.ch), truth)
+    Ok((rec.t, channels(rec.ch), truth))
 }
 
 /// The recorded columns as the actuator log's channels: extension, load, tank pressure,

@@ -4,18 +4,54 @@
 //! [`crate::effect_file::formula::VARIABLES`] (the true `d`, `v` = dd/dt, chamber and
 //! tank gauge pressures, time, stroke and area), added to the simulated force of pump
 //! and actuator logs in each kind's convention. The simulator evaluates it from its own
-//! physics, never through a model's code.
+//! physics, never through a model's code. The terms are read in the language of effect
+//! files ([`crate::effect_file::syntax`]); a term that is NaN or infinite at a sample is
+//! refused ([`Undefined`]), never written.
 
 use crate::effect_file::formula::{Formula, Vars};
 use crate::{Error, Result};
+use std::sync::OnceLock;
 
 /// The kinds a force term is added to.
 pub const KINDS: [crate::dataset::Kind; 2] =
     [crate::dataset::Kind::Pump, crate::dataset::Kind::Actuator];
 
+/// What a simulation of one log gives: sample times, noise-free channels and the log's
+/// truth, or the first sample where a hidden term was not finite.
+pub(crate) type Simulated<T> = std::result::Result<(Vec<f64>, super::Channels, T), Box<Undefined>>;
+
 /// Compiled force terms, summed.
 #[derive(Debug, Clone, Default)]
-pub struct ForceTerms(Vec<Formula>);
+pub struct ForceTerms {
+    terms: Vec<Formula>,
+    /// the option that gave them, for messages
+    flag: String,
+    /// the first sample where a term was not finite
+    undefined: OnceLock<Undefined>,
+}
+
+/// A term that was NaN or infinite at a sample of the simulation.
+#[derive(Debug, Clone)]
+pub struct Undefined {
+    /// the option that gave it (`--force-term`)
+    pub flag: String,
+    /// the term as written
+    pub term: String,
+    /// the simulation's state there
+    pub x: Vars,
+    /// the values there, the part that fails and a guard ([`Formula::explain`])
+    pub why: String,
+}
+
+impl Undefined {
+    /// The refusal, naming the log `log` (`instron/pump/pump_01.csv`) and the sample's time.
+    pub fn error(&self, log: &str) -> Error {
+        Error::Data(format!(
+            "synth: {} \"{}\" is not finite in {log} at t = {:.4} s, {}; nothing was written",
+            self.flag, self.term, self.x[4], self.why
+        ))
+    }
+}
 
 impl ForceTerms {
     /// Compile each expression (no parameters: numbers only beside the variables); the
@@ -26,33 +62,49 @@ impl ForceTerms {
 
     /// [`ForceTerms::compile`], the errors naming the option `flag` that gave the terms.
     pub fn compile_as(flag: &str, exprs: &[String]) -> Result<ForceTerms> {
-        exprs
+        let terms = exprs
             .iter()
             .map(|x| {
-                Formula::compile(x, &[]).map_err(|e| {
-                    Error::Data(format!(
-                        "synth: {flag} \"{x}\", at character {}: {}",
-                        e.offset + 1,
-                        e.message
-                    ))
-                })
+                Formula::compile(x, &[])
+                    .map_err(|e| Error::Data(format!("synth: {flag} \"{x}\": {}", e.message)))
             })
-            .collect::<Result<Vec<_>>>()
-            .map(ForceTerms)
+            .collect::<Result<Vec<_>>>()?;
+        Ok(ForceTerms {
+            terms,
+            flag: flag.to_string(),
+            undefined: OnceLock::new(),
+        })
     }
 
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
+        self.terms.is_empty()
     }
 
-    /// The sum of the terms at one sample, N (kPa for pressure terms; a term undefined
-    /// there counts 0).
+    /// The sum of the terms at one sample, N (kPa for pressure terms); not finite where a
+    /// term is undefined there, the first such sample kept for [`ForceTerms::defined`].
     pub fn at(&self, x: &Vars) -> f64 {
-        self.0
-            .iter()
-            .map(|f| f.eval(x, &[]))
-            .filter(|v| v.is_finite())
-            .sum()
+        let mut sum = 0.0;
+        for f in &self.terms {
+            let v = f.eval(x, &[]);
+            if !v.is_finite() {
+                self.undefined.get_or_init(|| Undefined {
+                    flag: self.flag.clone(),
+                    term: f.text().to_string(),
+                    x: *x,
+                    why: f.explain(x, &[]),
+                });
+            }
+            sum += v;
+        }
+        sum
+    }
+
+    /// `Err` with the first sample where a term was not finite, if any.
+    pub fn defined(&self) -> std::result::Result<(), Box<Undefined>> {
+        match self.undefined.get() {
+            Some(u) => Err(Box::new(u.clone())),
+            None => Ok(()),
+        }
     }
 }

@@ -180,7 +180,8 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     let mut logs = Vec::new();
     if cfg.kinds.contains(&Kind::Pump) {
         for (i, run) in cfg.pump.runs.iter().enumerate() {
-            let (t, ch, tr) = pump::simulate(cfg, run);
+            let (t, ch, tr) =
+                pump::simulate(cfg, run).map_err(|u| u.error(&log_path(Kind::Pump, i)))?;
             let what = (run.p_start_kpa, run.speed_mm_s, cfg.pump.sample_hz);
             let mut log = sim_log(cfg, (Kind::Pump, i), t, ch, what);
             log.truth.pump = Some(tr);
@@ -189,7 +190,8 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     }
     if cfg.kinds.contains(&Kind::Actuator) {
         for (i, p) in cfg.actuator.p_t0_kpa.iter().enumerate() {
-            let (t, ch, tr) = actuator::simulate(cfg, *p);
+            let (t, ch, tr) =
+                actuator::simulate(cfg, *p).map_err(|u| u.error(&log_path(Kind::Actuator, i)))?;
             let what = (*p, cfg.actuator.speed_mm_s, cfg.actuator.sample_hz);
             let mut log = sim_log(cfg, (Kind::Actuator, i), t, ch, what);
             log.truth.actuator = Some(tr);
@@ -209,6 +211,16 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     Ok(SimData { logs, truth })
 }
 
+/// The file stem of log `i` of `kind` (`pump_01`).
+fn log_name(kind: Kind, i: usize) -> String {
+    format!("{}_{:02}", kind.name(), i + 1)
+}
+
+/// The path of log `i` of `kind` inside the data set (`instron/pump/pump_01.csv`).
+fn log_path(kind: Kind, i: usize) -> String {
+    format!("{}/{}.csv", kind.subdir(), log_name(kind, i))
+}
+
 /// Log `i` of `kind` from its clean channels: read by the sensors (their offsets),
 /// noise added, the configured defects hidden, and its truth begun. `(p_t0_kpa,
 /// speed_mm_s, sample_hz)` describe its test.
@@ -219,8 +231,8 @@ fn sim_log(
     clean: Channels,
     (p_t0_kpa, speed, rate): (f64, f64, f64),
 ) -> SimLog {
-    let name = format!("{}_{:02}", kind.name(), i + 1);
-    let path = format!("{}/{name}.csv", kind.subdir());
+    let name = log_name(kind, i);
+    let path = log_path(kind, i);
     let clean = read_off(&cfg.physics(kind), clean);
     let mut measured = add_noise(cfg, kind, i, &clean);
     let first_data_line = files::header_lines(&cfg.style) + 1;
@@ -350,8 +362,8 @@ mod tests {
             .with_effect(Effect::LineResonance, &[40.0, 0.06])
             .with_effect(Effect::PressureDependence, &[0.4]);
         for run in &cfg.pump.runs {
-            let (_, a, _) = pump::simulate_stepped(&cfg, run, 1.0);
-            let (_, b, _) = pump::simulate_stepped(&cfg, run, 0.5);
+            let (_, a, _) = pump::simulate_stepped(&cfg, run, 1.0).unwrap();
+            let (_, b, _) = pump::simulate_stepped(&cfg, run, 0.5).unwrap();
             assert!(
                 max_diff(&a.load, &b.load) < 5e-5,
                 "pump load {}",
@@ -363,8 +375,8 @@ mod tests {
                 max_diff(&a.p_tank, &b.p_tank)
             );
         }
-        let (_, a, _) = actuator::simulate_stepped(&cfg, 250.0, 1.0);
-        let (_, b, _) = actuator::simulate_stepped(&cfg, 250.0, 0.5);
+        let (_, a, _) = actuator::simulate_stepped(&cfg, 250.0, 1.0).unwrap();
+        let (_, b, _) = actuator::simulate_stepped(&cfg, 250.0, 0.5).unwrap();
         assert!(max_diff(&a.load, &b.load) < 5e-5 && max_diff(&a.p_tank, &b.p_tank) < 0.15);
         let (_, a, _) = transient::simulate_stepped(&cfg, 250.0, 1.0);
         let (_, b, _) = transient::simulate_stepped(&cfg, 250.0, 0.5);

@@ -5,6 +5,7 @@
 //! tank equations with RK4, stepping onto the area kinks at l1 and l2.
 
 use super::config::{Physics, SynthConfig};
+use super::force_terms::Simulated;
 use super::integrate::{decay, on_corner, rk4, Recorder};
 use super::plan::PumpRun;
 use super::truth::{PumpTruth, StrokeTruth};
@@ -104,7 +105,7 @@ pub(crate) fn geometry(cfg: &SynthConfig) -> PumpGeometry {
 
 /// One pump log, noise-free: sample times, channels (Extension, Load, Tank pressure) and
 /// the stroke truth.
-pub(crate) fn simulate(cfg: &SynthConfig, run: &PumpRun) -> (Vec<f64>, Channels, PumpTruth) {
+pub(crate) fn simulate(cfg: &SynthConfig, run: &PumpRun) -> Simulated<PumpTruth> {
     simulate_stepped(cfg, run, 1.0)
 }
 
@@ -292,7 +293,7 @@ pub(crate) fn simulate_stepped(
     cfg: &SynthConfig,
     run: &PumpRun,
     step: f64,
-) -> (Vec<f64>, Channels, PumpTruth) {
+) -> Simulated<PumpTruth> {
     let r = &cfg.truth;
     let pump = Pump {
         g: geometry(cfg),
@@ -305,7 +306,7 @@ pub(crate) fn simulate_stepped(
     let plan = &cfg.pump;
     let (p0, d_max, d_min, tau) = (pump.p0, pump.d_max, pump.d_min, pump.ph.tau);
     let speed = run.speed_mm_s * MM;
-    let compile = super::force_terms::ForceTerms::compile;
+    let compile = super::force_terms::ForceTerms::compile_as;
     let sim = Stroker {
         stroke_time: (d_max - d_min) / speed,
         // Steps of at most 1 ms and 0.01 mm of travel: far finer than the dynamics (see
@@ -313,8 +314,8 @@ pub(crate) fn simulate_stepped(
         h: step * (1e-3f64).min(1e-5 / speed),
         speed,
         plan,
-        terms: compile(&cfg.force_terms).unwrap_or_default(),
-        p_terms: compile(&cfg.pressure_terms).unwrap_or_default(),
+        terms: compile("--force-term", &cfg.force_terms).unwrap_or_default(),
+        p_terms: compile("--pressure-term", &cfg.pressure_terms).unwrap_or_default(),
         pump,
     };
     let mut rec = Recorder::new(plan.sample_hz, 3);
@@ -366,6 +367,8 @@ pub(crate) fn simulate_stepped(
         last,
     );
     let p_end = decay(p_t, p0, rec.t.last().copied().unwrap_or(t) - t, tau);
+    sim.terms.defined()?;
+    sim.p_terms.defined()?;
     let mut ch = rec.ch.into_iter();
     let channels = Channels {
         extension: ch.next().unwrap_or_default(),
@@ -373,7 +376,7 @@ pub(crate) fn simulate_stepped(
         p_tank: ch.next().unwrap_or_default(),
         valve: Vec::new(),
     };
-    (
+    Ok((
         rec.t,
         channels,
         PumpTruth {
@@ -381,7 +384,7 @@ pub(crate) fn simulate_stepped(
             p_end_kpa: (p_end - p0) / KPA,
             reached_target: reached,
         },
-    )
+    ))
 }
 
 #[cfg(test)]
@@ -444,7 +447,7 @@ mod tests {
             speed_mm_s: 10.0,
             p_start_kpa: 0.0,
         };
-        let (t, ch, tr) = simulate(&cfg, &run);
+        let (t, ch, tr) = simulate(&cfg, &run).unwrap();
         let g = geometry(&cfg);
         let (p0, v_t, d_max, d_min) = (101_325.0, 200e-6, 0.104, 0.004);
         // about 25 strokes to 225 kPa, as in the paper
