@@ -73,7 +73,9 @@ pub struct Args {
     /// a force term hidden in the pump and actuator logs, N, in each kind's convention (pump
     /// compressive, actuator pushing positive): an expression of d (mm), v = dd/dt (mm/s),
     /// P_c and P_t (kPa gauge), t (s), stroke and A (mm^2), with abs, sqrt, exp, tanh, min,
-    /// max, sgn, e.g. "-(0.8 + 0.01*P_c)*sgn(v)"; repeatable or `;`-separated
+    /// max, sgn, e.g. "-(0.8 + 0.01*P_c)*sgn(v)" (read as an effect file's: -x^2 is
+    /// -(x^2), 1e-3 a number; a term NaN or infinite at a sample is refused); repeatable or
+    /// `;`-separated
     #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
     pub force_term: Vec<String>,
     /// a term hidden in the measured tank pressure of pump and actuator logs, kPa (a
