@@ -35,6 +35,10 @@ pub struct Args {
     /// tank gauge pressure at the start of each pump log, kPa (one value, or one per speed)
     #[arg(long, value_name = "LIST", default_value = "0,100")]
     pub pump_start: String,
+    /// pump logs that begin in motion, MM mm into the first compression (no MM: at its first
+    /// moving sample), as a tester logging from when its crosshead moves; in truth.json
+    #[arg(long, value_name = "MM", num_args = 0..=1, default_missing_value = "0")]
+    pub pump_start_in_motion: Option<f64>,
     /// pump logs stop after the stroke that reaches this tank gauge pressure, kPa
     #[arg(long, value_name = "KPA", default_value_t = 225.0)]
     pub pump_target: f64,
@@ -293,6 +297,7 @@ fn runs(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
         .collect();
     cfg.pump.target_kpa = args.pump_target;
     cfg.pump.sample_hz = args.instron_hz;
+    cfg.pump.start_in_motion_mm = args.pump_start_in_motion;
     cfg.actuator.sample_hz = args.instron_hz;
     cfg.actuator.p_t0_kpa = numbers(&args.actuator_pressures, "--actuator-pressures")?;
     cfg.transient.p_t0_kpa = numbers(&args.transient_pressures, "--transient-pressures")?;
@@ -445,11 +450,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .get(&kind)
             .map(|m| m.keys().map(|e| e.name()).collect::<Vec<_>>().join(", "))
             .unwrap_or_default();
-        let on = if on.is_empty() {
-            "none (baseline)".to_string()
-        } else {
-            on
-        };
+        let on = Some(on).filter(|on| !on.is_empty());
+        let on = on.unwrap_or_else(|| "none (baseline)".into());
         let _ = writeln!(
             s,
             "  {:<9} {} logs, {rows} rows, in {}/; effects: {on}",

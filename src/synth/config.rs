@@ -277,6 +277,13 @@ impl SynthConfig {
             {
                 return err("the pump plan needs a positive sampling rate, dwell times >= 0 and max_strokes > 0".into());
             }
+            let stroke = self.truth.pump_d_max_mm - self.truth.pump_d_min_mm;
+            if let Some(x) = p
+                .start_in_motion_mm
+                .filter(|x| !(nonneg(*x) && *x < stroke))
+            {
+                return err(format!("--pump-start-in-motion: the logs' start ({x} mm into the first compression) must be 0 or more and shorter than the stroke ({stroke} mm)"));
+            }
         }
         let a = &self.actuator;
         if self.kinds.contains(&Kind::Actuator)

@@ -180,8 +180,14 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     let mut logs = Vec::new();
     if cfg.kinds.contains(&Kind::Pump) {
         for (i, run) in cfg.pump.runs.iter().enumerate() {
-            let (t, ch, tr) = pump::simulate(cfg, run);
-            let what = (run.p_start_kpa, run.speed_mm_s, cfg.pump.sample_hz);
+            let (mut t, mut ch, mut tr) = pump::simulate(cfg, run);
+            let mut p_t0_kpa = run.p_start_kpa;
+            if let Some(x) = cfg.pump.start_in_motion_mm {
+                let t_log = x / run.speed_mm_s;
+                p_t0_kpa = begin_in_motion(&mut t, &mut ch, &mut tr, t_log, cfg.pump.sample_hz);
+                tr.start_in_motion_mm = Some(x);
+            }
+            let what = (p_t0_kpa, run.speed_mm_s, cfg.pump.sample_hz);
             let mut log = sim_log(cfg, (Kind::Pump, i), t, ch, what);
             log.truth.pump = Some(tr);
             logs.push(log);
@@ -207,6 +213,44 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     }
     let truth = truth(cfg, &logs);
     Ok(SimData { logs, truth })
+}
+
+/// A pump log as a tensile tester that logs from when its crosshead moves writes it: it
+/// begins `t_log` s into the first compression (0: at the first sample that moves; the
+/// sample on the corner where the compression starts is at rest and left out too), the
+/// rest before and the compression up to there dropped, its clock from 0 at the first
+/// sample kept and the strokes' times with it. Returns the tank gauge pressure there,
+/// kPa (as the clean channel holds it: the log's `P_t0`).
+fn begin_in_motion(
+    t: &mut Vec<f64>,
+    ch: &mut Channels,
+    truth: &mut PumpTruth,
+    t_log: f64,
+    rate: f64,
+) -> f64 {
+    let Some(first) = truth.strokes.first() else {
+        return ch.p_tank.first().map_or(0.0, |p| p / KPA);
+    };
+    let (tc, eps) = (first.t_start_s, 1e-9 / rate);
+    let k = t
+        .iter()
+        .position(|&ts| ts > tc + eps && ts >= tc + t_log - eps)
+        .unwrap_or(t.len().saturating_sub(1));
+    let t0 = t[k];
+    t.drain(..k);
+    // on the recorder's grid, from 0
+    t.iter_mut()
+        .enumerate()
+        .for_each(|(i, ts)| *ts = i as f64 / rate);
+    for c in [&mut ch.extension, &mut ch.load, &mut ch.p_tank] {
+        c.drain(..k.min(c.len()));
+    }
+    for s in &mut truth.strokes {
+        (s.t_start_s, s.t_bottom_s, s.t_end_s) =
+            (s.t_start_s - t0, s.t_bottom_s - t0, s.t_end_s - t0);
+        s.knee_t_s = s.knee_t_s.map(|x| x - t0);
+    }
+    ch.p_tank.first().map_or(0.0, |p| p / KPA)
 }
 
 /// Log `i` of `kind` from its clean channels: read by the sensors (their offsets),

@@ -160,6 +160,12 @@ pub struct PumpPlan {
     pub dwell_top_s: f64,
     /// rest at the bottom of each stroke, s
     pub dwell_bottom_s: f64,
+    /// each log begins in motion, this far into its first compression, mm (`synth
+    /// --pump-start-in-motion`): the rest before it and the compression up to there are
+    /// not logged, as a tensile tester that logs from when its crosshead moves leaves
+    /// them out (0: from the first sample that moves); None: a rest first
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_in_motion_mm: Option<f64>,
 }
 
 impl Default for PumpPlan {
@@ -181,6 +187,7 @@ impl Default for PumpPlan {
             lead_s: 1.0,
             dwell_top_s: 0.5,
             dwell_bottom_s: 0.2,
+            start_in_motion_mm: None,
         }
     }
 }

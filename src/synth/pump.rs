@@ -380,6 +380,7 @@ pub(crate) fn simulate_stepped(
             strokes,
             p_end_kpa: (p_end - p0) / KPA,
             reached_target: reached,
+            start_in_motion_mm: None,
         },
     )
 }

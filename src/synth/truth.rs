@@ -85,6 +85,11 @@ pub struct PumpTruth {
     pub p_end_kpa: f64,
     /// whether the tank reached the plan's target pressure
     pub reached_target: bool,
+    /// how far into its first compression the log begins, mm, when it begins in motion
+    /// (`synth --pump-start-in-motion`; the first stroke's `t_start_s` is then before the
+    /// log's first sample, negative); None: it begins at rest at the top
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_in_motion_mm: Option<f64>,
 }
 
 /// One compression-extension stroke of the pump.
