@@ -70,6 +70,12 @@ pub struct RawPump {
     pub stage2_bore_mm: f64,
     /// [l2, l1], mm
     pub transition_mm: [f64; 2],
+    /// chamber gauge pressure at the first sample of a pump log that begins in motion,
+    /// kPa, where the rig says otherwise than the physics (absent: the gas an intake
+    /// stroke drew in at ambient, compressed to the log's first length; PHYSICS.md
+    /// section 3, "A log that starts in motion")
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_chamber_kpa: Option<f64>,
 }
 impl Default for RawPump {
     fn default() -> Self {
@@ -78,6 +84,7 @@ impl Default for RawPump {
             stage1_bore_mm: 14.0,
             stage2_bore_mm: 17.0,
             transition_mm: [50.0, 56.0],
+            start_chamber_kpa: None,
         }
     }
 }
@@ -140,6 +147,11 @@ pub struct Rig {
     pub pump_l2: f64,
     /// nominal l1 (start of stage 1), m
     pub pump_l1: f64,
+    /// chamber gauge pressure at the first sample of a pump log that begins in motion,
+    /// Pa, when `rig.toml` gives it (`[pump] start_chamber_kpa`); None: the physics
+    /// gives it ([`crate::model::pump::chamber::ChamberStart::Intake`])
+    #[serde(default)]
+    pub pump_start_chamber: Option<f64>,
     /// nominal tank volume V_t, m^3
     pub tank_volume: f64,
     /// nominal actuator bore, m
@@ -200,6 +212,15 @@ impl RawRig {
                 &format!("expected [l2, l1] with l2 < l1, found [{l2}, {l1}]"),
             ));
         }
+        let pump_start_chamber = match self.pump.start_chamber_kpa {
+            Some(p) if !(p.is_finite() && p >= 0.0) => {
+                return Err(err(
+                    "pump.start_chamber_kpa",
+                    &format!("must be a gauge pressure of 0 or more, kPa, found {p}"),
+                ))
+            }
+            p => p.map(|p| p * KPA),
+        };
         let tank_volume = positive("tank.volume_ml", self.tank.volume_ml)? * ML;
         let actuator_bore = positive("actuator.bore_mm", self.actuator.bore_mm)? * MM;
         if !self.actuator.initial_length_mm.is_finite() {
@@ -228,6 +249,7 @@ impl RawRig {
             pump_bore2,
             pump_l2,
             pump_l1,
+            pump_start_chamber,
             tank_volume,
             actuator_bore,
             actuator_initial_length: self.actuator.initial_length_mm * MM,
@@ -315,6 +337,22 @@ mod tests {
             Some("Response (Trigger)")
         );
         assert!(Rig::parse("[columns]\nfroce = \"x\"\n", Path::new("rig.toml")).is_err());
+    }
+
+    #[test]
+    fn the_start_chamber_pressure_is_optional_checked_and_written_only_when_given() {
+        let rig = Rig::parse("[pump]\nstart_chamber_kpa = 12.5\n", Path::new("rig.toml")).unwrap();
+        assert_eq!(rig.pump_start_chamber, Some(12.5 * KPA));
+        assert!(rig.to_toml().contains("start_chamber_kpa = 12.5"));
+        assert_eq!(Rig::default().pump_start_chamber, None);
+        assert!(!Rig::default().to_toml().contains("start_chamber"));
+        let e = Rig::parse("[pump]\nstart_chamber_kpa = -3\n", Path::new("r/rig.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("pump.start_chamber_kpa") && e.contains("r/rig.toml"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Diagnosis of pump models: refit with candidate effects and evaluate, the held-out
-//! halves made of whole blocks of strokes (each block its own log, its tank pressure
-//! started from its first readings).
+//! halves made of whole blocks of strokes (each block its own log: its chamber started
+//! from the physics as a log's is, its initial tank pressure fitted with the model held).
 
 use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, Part, QuasiStatic, Subject, Variable};
@@ -15,6 +15,12 @@ use crate::segment::strokes;
 use crate::stats;
 use crate::units::{KPA, MM};
 use crate::{Error, Result};
+
+/// The fewest samples of rest between two strokes that a held-out block is cut in: its
+/// middle then stands clear of both corners by more than the motion's slope window
+/// (three samples either side), so the block's own motion reads its first samples at
+/// rest.
+const BLOCK_REST: usize = 8;
 
 /// Pump logs, whole and cut into alternating blocks of strokes.
 pub struct PumpSubject {
@@ -54,12 +60,21 @@ impl PumpSubject {
             if st.len() < 4 {
                 continue;
             }
-            // Blocks of whole strokes, cut in the rest between strokes, at least four per log.
+            // Blocks of whole strokes, at least four per log, cut in the rest between
+            // strokes, or where the tester reverses without one, halfway up the extension
+            // before (a cut at the reversal put the sample on its corner, at rest, first
+            // in its block, where the block alone reads it as moving: -F_c on that
+            // sample, 1.15x the floor with seal friction of 1.5 N).
             let per = (st.len() / 6).max(1);
             let mut cuts = vec![0usize];
             for (k, s) in st.iter().enumerate().skip(per).step_by(per) {
-                let prev_end = st[k - 1].end.min(s.start);
-                cuts.push((prev_end + s.start) / 2);
+                let prev = &st[k - 1];
+                let prev_end = prev.end.min(s.start);
+                cuts.push(if s.start >= prev_end + BLOCK_REST {
+                    (prev_end + s.start) / 2
+                } else {
+                    (prev.turn + prev_end) / 2
+                });
             }
             cuts.push(log.t.len());
             cuts.dedup();
@@ -123,6 +138,14 @@ impl Subject for PumpSubject {
 
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {
         let logs = self.logs(part);
+        let held;
+        let model = match part {
+            Part::Test => {
+                held = p_t0_fitted(model, logs)?;
+                &held
+            }
+            Part::All | Part::Train => model,
+        };
         let (segmented, preds) = predict_segmented(model, logs)?;
         let mut e = Evaluation {
             dt: f64::NAN,
@@ -189,6 +212,71 @@ impl Subject for PumpSubject {
     }
 }
 
+/// Gauss-Newton steps at most per block in [`p_t0_fitted`] (the readings are nearly
+/// affine in `P_t0`: one step lands, the next confirms it).
+const P_T0_STEPS: usize = 8;
+
+/// A boyle `model` with the initial tank pressure `P_t0` (kPa gauge) of each of `logs` it
+/// does not list fitted to that log, every other value held, as the fit fits its own
+/// logs' (PHYSICS.md section 3: the pump only adds gas, so a start that is off persists
+/// through the whole log): Gauss-Newton on `chi^2(P_t0) = sum (r_F / sigma_F)^2 + sum
+/// (r_P / sigma_P)^2` with the noise floors of the whole of `logs` and a forward
+/// difference, from the first readings less the model's pressure offset (what
+/// [`predict_segmented`] takes for an unlisted log). Each block is segmented once. A
+/// held-out block starts mid-log; its first readings' median is off by about half the
+/// pressure's noise, held through the block.
+fn p_t0_fitted(model: &ModelFile, logs: &[PumpLog]) -> Result<ModelFile> {
+    use super::by_file::set_nuisance;
+    use crate::fit::pump::{predict_prepared, prepare_logs};
+    use crate::modelfile::per_log::per_log;
+    if PumpModelKind::from_name(&model.model) != Some(PumpModelKind::Boyle) {
+        return Ok(model.clone());
+    }
+    let rig = model
+        .rig
+        .check(std::path::Path::new("rig.toml (in the model file)"))?;
+    let sf = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
+    let sp = stats::pooled_noise_floor(logs.iter().map(|l| l.p_tank.as_slice()));
+    if !(sf > 0.0 && sp > 0.0) {
+        return Ok(model.clone());
+    }
+    let p_off = crate::model::offset::SensorOffset::of_model_file(model).pressure;
+    let mut out = model.clone();
+    for log in logs {
+        if per_log(&model.nuisance, &log.path, "P_t0").is_some() {
+            continue;
+        }
+        let prepared = prepare_logs(std::slice::from_ref(log), &rig)?;
+        let mut m = model.clone();
+        let mut weighted = |g: f64| -> Result<Vec<f64>> {
+            set_nuisance(&mut m, &log.path, "P_t0", g, "kPa");
+            let pr = predict_prepared(&m, &prepared, &rig)?.swap_remove(0);
+            let rf = pr.force.iter().zip(&log.force).map(|(a, b)| (a - b) / sf);
+            let rp = pr.p_tank.iter().zip(&log.p_tank).map(|(a, b)| (a - b) / sp);
+            Ok(rf.chain(rp).collect())
+        };
+        let mut g = (prepared[0].p_t0 - p_off) / KPA;
+        for _ in 0..P_T0_STEPS {
+            let h = 1e-3 * g.abs().max(1.0);
+            let (r0, r1) = (weighted(g)?, weighted(g + h)?);
+            let (jr, jj) = r0.iter().zip(&r1).fold((0.0, 0.0), |(jr, jj), (a, b)| {
+                let j = (b - a) / h;
+                (jr + j * a, jj + j * j)
+            });
+            if !(jj > 0.0) {
+                break;
+            }
+            let step = -jr / jj;
+            g += step;
+            if step.abs() <= 1e-9 * g.abs().max(1.0) {
+                break;
+            }
+        }
+        set_nuisance(&mut out, &log.path, "P_t0", g, "kPa");
+    }
+    Ok(out)
+}
+
 /// How the modelled chamber gauge pressure is read back from a pump model's force.
 enum Chamber {
     /// PHYSICS.md section 3: `F = (P - P0) A(d) + F_c sgn + c_v v`, solved for `P - P0`
@@ -240,4 +328,56 @@ fn single_speed(logs: &[PumpLog]) -> bool {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
     v.is_empty() || hi <= 1.15 * lo
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{simulate, PumpPlan, SynthConfig};
+
+    /// A held-out block reads its first and last samples as the whole log reads them:
+    /// where the tester rests at the top between strokes the block is cut in the rest,
+    /// where it reverses at once halfway up the extension before, never on the corner
+    /// (a sample there is at rest, yet first in its block it reads as moving, and the
+    /// model charges it the seal friction).
+    #[test]
+    fn blocks_begin_and_end_where_their_motion_reads_as_the_logs() {
+        for dwell_top_s in [0.0, 0.5] {
+            let mut cfg = SynthConfig {
+                seed: 3,
+                kinds: vec![Kind::Pump],
+                ..SynthConfig::default()
+            };
+            cfg.pump = PumpPlan {
+                sample_hz: 20.0,
+                dwell_top_s,
+                ..cfg.pump
+            };
+            let rig = Rig::default();
+            let sim = simulate(&cfg).unwrap();
+            let logs: Vec<PumpLog> = sim.of(Kind::Pump).map(|l| l.to_pump_log(&rig)).collect();
+            let s = PumpSubject::new(logs.clone(), rig);
+            let whole: Vec<_> = logs.iter().map(|l| strokes::motion(&l.t, &l.d)).collect();
+            let mut blocks = 0;
+            for b in s.train.iter().chain(&s.test) {
+                let name = b.path.to_string_lossy();
+                let j = logs
+                    .iter()
+                    .position(|l| name.starts_with(&*l.path.to_string_lossy()))
+                    .unwrap();
+                let at = logs[j].t.iter().position(|&t| t == b.t[0]).unwrap();
+                let own = strokes::motion(&b.t, &b.d);
+                let n = b.t.len();
+                for i in [0, 1, 2, n - 3, n - 2, n - 1] {
+                    assert_eq!(
+                        own.dir[i],
+                        whole[j].dir[at + i],
+                        "top dwell {dwell_top_s} s, {name}: sample {i} of {n}"
+                    );
+                }
+                blocks += 1;
+            }
+            assert!(blocks >= 8, "{blocks} blocks");
+        }
+    }
 }

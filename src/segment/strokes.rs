@@ -63,6 +63,33 @@ pub fn strokes(d: &[f64], m: &Motion, min_travel: f64) -> Vec<Stroke> {
     out
 }
 
+/// The length at the top of a log's strokes, m: over every stroke that another comes
+/// before, the turning length where its compression begins (the level of the rest at
+/// the top, or the reversal between samples), or where no turn is found the longest
+/// length between the extension and the compression; their median. None for a log of
+/// fewer than two strokes. A log that begins inside a compression had its intake stroke
+/// end there (PHYSICS.md section 3, "A log that starts in motion").
+pub fn top(d: &[f64], m: &Motion, strokes: &[Stroke]) -> Option<f64> {
+    let levels: Vec<f64> = strokes
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (w[0].end.saturating_sub(1), w[1].start.min(d.len() - 1));
+            let highest = |xs: &mut dyn Iterator<Item = f64>| xs.reduce(f64::max);
+            highest(&mut (a..=b).filter_map(|i| m.turn(i)))
+                .or_else(|| highest(&mut d[a..=b].iter().copied()))
+                .unwrap_or(w[1].d_top)
+        })
+        .collect();
+    (!levels.is_empty()).then(|| stats::median(&levels))
+}
+
+/// The length at the bottom of a log's strokes, m: the median of their turning lengths
+/// ([`Stroke::d_bottom`]); None for a log without strokes.
+pub fn bottom(strokes: &[Stroke]) -> Option<f64> {
+    let levels: Vec<f64> = strokes.iter().map(|s| s.d_bottom).collect();
+    (!levels.is_empty()).then(|| stats::median(&levels))
+}
+
 /// A stroke's starting tank pressure: the median of the readings around its start.
 pub fn start_pressure(p: &[f64], s: &Stroke) -> f64 {
     let a = s.start.saturating_sub(3);
@@ -165,6 +192,27 @@ mod tests {
                 wrong.iter().all(|&i| i == 0),
                 "dwell {dwell}: wrong at {wrong:?}"
             );
+        }
+    }
+
+    /// The top of the strokes is the length where each compression after the first
+    /// begins, with or without a rest there, and the bottom where each turns; a log that
+    /// begins inside its first compression has the same top.
+    #[test]
+    fn the_top_and_bottom_of_the_strokes_are_their_turning_lengths() {
+        for dwell in [0.0, 0.2, 0.5] {
+            let (t, d) = triangle(3, dwell);
+            // from 1.5 s into the first compression, as a tester that logs late would
+            let k = t.partition_point(|&x| x < 1.5);
+            let (t, d) = (&t[k..], &d[k..]);
+            let m = motion(t, d);
+            let s = strokes(d, &m, 0.01);
+            assert_eq!(s.len(), 3, "dwell {dwell}: {s:?}");
+            let top = top(d, &m, &s).unwrap();
+            assert!((top - 0.104).abs() < 2e-5, "dwell {dwell}: top {top}");
+            let bottom = bottom(&s).unwrap();
+            assert!((bottom - 0.004).abs() < 2e-5, "dwell {dwell}: {bottom}");
+            assert_eq!(super::top(d, &m, &s[..1]), None);
         }
     }
 }

@@ -65,7 +65,7 @@ impl BoyleProblem<'_> {
             &p.d,
             &p.motion,
             x[self.layout.n_model() + j] * KPA,
-            p.p_ch0,
+            p.chamber,
             |i, f, pt, _, _, _| {
                 rf[i] = (off.force_reading(f) - p.force[i]) * sf[i];
                 rp[i] = (off.pressure_reading(pt) - p.p_tank[i]) * sp[i];
@@ -202,7 +202,7 @@ fn predictions(
     per_log(prepared.len(), |j| {
         let (p, pt0) = (&prepared[j], p_t0[j]);
         let mut sim = crate::model::pump::Simulation::default();
-        params.simulate_into(&p.t, &p.d, &p.motion, pt0, p.p_ch0, &mut sim);
+        params.simulate_into(&p.t, &p.d, &p.motion, pt0, p.chamber, &mut sim);
         sim.force
             .iter_mut()
             .for_each(|f| *f = offset.force_reading(*f));

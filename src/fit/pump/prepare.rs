@@ -1,7 +1,7 @@
 //! Logs made ready for the pump fits: motion, strokes, starting pressures, checks.
 
 use crate::dataset::PumpLog;
-use crate::model::pump::Geometry;
+use crate::model::pump::chamber::ChamberStart;
 use crate::rig::Rig;
 use crate::segment::strokes::{self, Motion, Stroke};
 use crate::stats;
@@ -29,9 +29,8 @@ pub struct Prepared<'l> {
     pub strokes: Vec<Stroke>,
     /// initial tank pressure from the first readings, gauge, Pa
     pub p_t0: f64,
-    /// initial chamber gauge pressure, Pa: 0 for a log that starts at rest at the top;
-    /// for one cut from inside a stroke, the first forces over the area (friction ignored)
-    pub p_ch0: f64,
+    /// where the chamber's gas starts ([`chamber_start`]): never the force reading
+    pub chamber: ChamberStart,
     /// the log's own noise floors ([`stats::noise_floor`], found once): force N, tank
     /// pressure Pa, pump length m
     pub floors: LogFloors,
@@ -167,15 +166,7 @@ fn prepare_one<'l>(log: &'l PumpLog, rig: &Rig) -> Result<Prepared<'l>> {
             p_t0 / KPA
         )));
     }
-    // A log cut from inside a stroke starts with gas above ambient in the chamber.
-    let f0 = stats::median(&log.force[..3]);
-    let sigma_f = floors.force;
-    let nominal = Geometry::nominal(rig);
-    let p_ch0 = if motion.dir[0] != 0 && f0 > 5.0 * sigma_f {
-        f0 / nominal.area(log.d[0])
-    } else {
-        0.0
-    };
+    let chamber = chamber_start(&log.d, &motion, &st, rig);
     Ok(Prepared {
         path: log.path.clone(),
         t: &log.t,
@@ -185,9 +176,38 @@ fn prepare_one<'l>(log: &'l PumpLog, rig: &Rig) -> Result<Prepared<'l>> {
         motion,
         strokes: st,
         p_t0,
-        p_ch0,
+        chamber,
         floors,
     })
+}
+
+/// Where a log's chamber gas starts (PHYSICS.md section 3, "A log that starts in
+/// motion"), from the motion of its first sample, its strokes `st` and the rig:
+/// - at rest: at `P0` ([`ChamberStart::AT_REST`]; a log starts at the top of a stroke);
+/// - moving, where `rig.toml` gives `[pump] start_chamber_kpa`: that;
+/// - compressing: the intake stroke before the log drew in `P0` at the top of the
+///   stroke ([`strokes::top`]: the log's later strokes begin there; with one stroke, the
+///   rig's initial length), compressed closed to the first sample
+///   ([`ChamberStart::Intake`]);
+/// - extending: the gas the compression before left at the bottom
+///   ([`strokes::bottom`], or the log's shortest length), re-expanding
+///   ([`ChamberStart::Reexpansion`]).
+///
+/// Never the force reading: the first forces over the area counted the seal friction as
+/// gas (7.5 kPa at 1.2 N), which a cracking valve then kept through the first stroke.
+pub fn chamber_start(d: &[f64], motion: &Motion, st: &[Stroke], rig: &Rig) -> ChamberStart {
+    let dir = motion.dir.first().copied().unwrap_or(0);
+    let top = || strokes::top(d, motion, st).unwrap_or(rig.pump_initial_length);
+    match (dir, rig.pump_start_chamber) {
+        (0, _) => ChamberStart::AT_REST,
+        (_, Some(p)) => ChamberStart::Gauge(p),
+        (1, None) => ChamberStart::Intake { d_top: top() },
+        (_, None) => ChamberStart::Reexpansion {
+            d_top: top(),
+            d_bottom: strokes::bottom(st)
+                .unwrap_or_else(|| d.iter().copied().fold(f64::INFINITY, f64::min)),
+        },
+    }
 }
 
 /// Noise floors of force (N) and tank pressure (Pa), from the data alone.
@@ -225,4 +245,60 @@ pub fn stroke_infos(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Strokes 104 -> 4 -> 104 mm at 10 mm/s with rests of 0.5 s at the top, sampled at
+    /// 20 Hz, logged from `t0` s on (the first compression starts at 1 s).
+    fn log(t0: f64) -> (Vec<f64>, Vec<f64>) {
+        (0..1000)
+            .map(|i| t0 + i as f64 * 0.05)
+            .map(|t| {
+                let ph = (t - 1.0).rem_euclid(20.5);
+                let d = if t < 1.0 || ph >= 20.0 {
+                    0.104
+                } else if ph < 10.0 {
+                    0.104 - 0.01 * ph
+                } else {
+                    0.004 + 0.01 * (ph - 10.0)
+                };
+                (t, d)
+            })
+            .unzip()
+    }
+
+    /// At rest, the chamber at ambient; compressing, from the intake at the top of the
+    /// log's later strokes; extending, from the bottom; moving, the rig's value where it
+    /// gives one.
+    #[test]
+    fn a_log_that_begins_in_motion_starts_its_chamber_from_the_physics_or_the_rig() {
+        let rig = Rig::default();
+        let set = Rig::parse(
+            "[pump]\nstart_chamber_kpa = 7\n",
+            std::path::Path::new("rig.toml"),
+        )
+        .unwrap();
+        for (t0, moving) in [(0.0, 0), (2.5, 1), (12.5, -1)] {
+            let (t, d) = log(t0);
+            let m = strokes::motion(&t, &d);
+            assert_eq!(m.dir[0], moving, "from {t0} s");
+            let st = strokes::strokes(&d, &m, 0.02);
+            let start = chamber_start(&d, &m, &st, &rig);
+            let near = |x: f64, want: f64| (x - want).abs() < 1e-5;
+            match (moving, start) {
+                (0, ChamberStart::Gauge(p)) => assert_eq!(p, 0.0),
+                (1, ChamberStart::Intake { d_top }) => assert!(near(d_top, 0.104), "{d_top}"),
+                (-1, ChamberStart::Reexpansion { d_top, d_bottom }) => {
+                    assert!(near(d_top, 0.104) && near(d_bottom, 0.004), "{start:?}")
+                }
+                _ => panic!("from {t0} s: {start:?}"),
+            }
+            let given = chamber_start(&d, &m, &st, &set);
+            let want = if moving == 0 { 0.0 } else { 7.0 * KPA };
+            assert_eq!(given, ChamberStart::Gauge(want), "from {t0} s");
+        }
+    }
 }

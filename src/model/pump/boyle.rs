@@ -13,6 +13,7 @@
 //!   holds `P = P0`; tank leak `dP_t/dt = -(P_t - P0)/tau` whenever it is not pumped into;
 //! - force, compressive positive: `F = (P - P0) A(d) + F_c sgn(v) + c_v v`, `v = -dd/dt`.
 
+use super::chamber::ChamberStart;
 use super::geometry::Geometry;
 use super::Regime;
 use crate::model::dual::Real;
@@ -132,18 +133,18 @@ impl<T: Real> BoyleParams<T> {
         knee
     }
 
-    /// [`BoyleParams::run`] for a log that may start inside a stroke: the chamber starts
-    /// at gauge pressure `p_ch0_gauge` (Pa; 0 at the top of a stroke), capped at the tank
-    /// pressure plus cracking, where the valve is open. Over dual numbers the force and
-    /// tank pressure it reports carry their derivatives with respect to the parameters
-    /// and the initial tank pressure (`p_t0_gauge`).
+    /// [`BoyleParams::run`] for a log that may start inside a stroke, its chamber started
+    /// as `chamber` says ([`ChamberStart`]). Over dual numbers the force and tank pressure
+    /// it reports carry their derivatives with respect to the parameters and the initial
+    /// tank pressure (`p_t0_gauge`), the start's own included (an intake state
+    /// `P0 V(d_top)^n` moves with `n` and the geometry).
     pub fn run_from(
         &self,
         t: &[f64],
         d: &[f64],
         motion: &Motion,
         p_t0_gauge: T,
-        p_ch0_gauge: f64,
+        chamber: ChamberStart,
         mut out: impl FnMut(usize, T, T, bool, i8, Option<f64>),
     ) {
         let n = t.len().min(d.len());
@@ -156,12 +157,9 @@ impl<T: Real> BoyleParams<T> {
         let mut d_at = |i: usize| rest.at(motion, i).unwrap_or(d[i]);
         let mut v_prev = g.volume(d_at(0));
         let pt = self.p0 + p_t0_gauge;
-        let p_ch = (self.p0 + p_ch0_gauge.max(0.0))
-            .min_r(pt + self.dp_c)
-            .max_r(self.p0);
-        let open = p_ch0_gauge > 0.0 && p_ch.re() >= (pt + self.dp_c).re();
+        let (k, open) = self.start_chamber(chamber, d_at(0), v_prev, pt);
         let mut st = State {
-            k: p_ch * self.vn(v_prev),
+            k,
             pt,
             open,
             last_dir: 0,
@@ -212,19 +210,19 @@ impl BoyleParams {
             regime: Vec::with_capacity(n),
             knees: vec![],
         };
-        self.simulate_into(t, d, motion, p_t0_gauge, 0.0, &mut sim);
+        self.simulate_into(t, d, motion, p_t0_gauge, ChamberStart::AT_REST, &mut sim);
         sim
     }
 
-    /// [`BoyleParams::simulate`] into a reused buffer, the chamber starting at gauge
-    /// pressure `p_ch0_gauge` (see [`BoyleParams::run_from`]).
+    /// [`BoyleParams::simulate`] into a reused buffer, the chamber started as `chamber`
+    /// says (see [`BoyleParams::run_from`]).
     pub fn simulate_into(
         &self,
         t: &[f64],
         d: &[f64],
         motion: &Motion,
         p_t0_gauge: f64,
-        p_ch0_gauge: f64,
+        chamber: ChamberStart,
         sim: &mut Simulation,
     ) {
         sim.force.clear();
@@ -244,7 +242,7 @@ impl BoyleParams {
             d,
             motion,
             p_t0_gauge,
-            p_ch0_gauge,
+            chamber,
             |i, f, pt, open, last_dir, knee| {
                 force.push(f);
                 p_tank.push(pt);
@@ -272,7 +270,7 @@ impl BoyleParams {
         p_t0_gauge: f64,
         out: impl FnMut(usize, f64, f64, bool, i8, Option<f64>),
     ) {
-        self.run_from(t, d, motion, p_t0_gauge, 0.0, out)
+        self.run_from(t, d, motion, p_t0_gauge, ChamberStart::AT_REST, out)
     }
 
     /// How the predicted readings at one sample move with that sample's pump length `d`

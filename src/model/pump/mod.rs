@@ -3,11 +3,13 @@
 //! evaluator of a loaded model file for the controller and optimiser.
 
 pub mod boyle;
+pub mod chamber;
 pub mod evaluate;
 pub mod geometry;
 pub mod stagewise;
 
 pub use boyle::{BoyleParams, Simulation};
+pub use chamber::ChamberStart;
 pub use evaluate::PumpModel;
 pub use geometry::Geometry;
 pub use stagewise::Stagewise;

@@ -176,13 +176,20 @@ fn log_rows_n<const N: usize>(
         b.iter_mut().zip(offs).for_each(|(r, o)| *r = o * s);
     };
     let dual = seeded::<N>(params, &at);
-    dual.run_from(&p.t, &p.d, &p.motion, pt0, p.p_ch0, |i, f, pt, _, _, _| {
-        fill(&mut row, &f, &f_off, sf[i]);
-        visit(i, (off.force_reading(f.re) - p.force[i]) * sf[i], &row);
-        fill(&mut row, &pt, &p_off, sp[i]);
-        let r = (off.pressure_reading(pt.re) - p.p_tank[i]) * sp[i];
-        visit(n + i, r, &row);
-    });
+    dual.run_from(
+        &p.t,
+        &p.d,
+        &p.motion,
+        pt0,
+        p.chamber,
+        |i, f, pt, _, _, _| {
+            fill(&mut row, &f, &f_off, sf[i]);
+            visit(i, (off.force_reading(f.re) - p.force[i]) * sf[i], &row);
+            fill(&mut row, &pt, &p_off, sp[i]);
+            let r = (off.pressure_reading(pt.re) - p.p_tank[i]) * sp[i];
+            visit(n + i, r, &row);
+        },
+    );
 }
 
 /// Log `j`'s normal equations over the solver vector: summed over its lanes, then

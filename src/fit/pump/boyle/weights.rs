@@ -90,7 +90,7 @@ pub(super) fn effective(
             &p.d,
             &p.motion,
             p_t0(j),
-            p.p_ch0,
+            p.chamber,
             |i, f, _, open, _, _| {
                 let dir = p.motion.dir.get(i).copied().unwrap_or(0);
                 let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);

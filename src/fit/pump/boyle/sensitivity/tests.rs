@@ -38,9 +38,13 @@ fn logs(tr: &BoyleParams) -> Vec<PumpLog> {
 /// nominal start moved by `shift` (solver units), against central differences: every
 /// column within 1e-6 of its largest entry, the rows where a valve opens included.
 fn check(tr: &BoyleParams, effects: &[Effect], shift: &[f64]) {
+    check_on(&logs(tr), effects, shift)
+}
+
+/// [`check`] on `logs`.
+fn check_on(logs: &[PumpLog], effects: &[Effect], shift: &[f64]) {
     let rig = Rig::default();
-    let logs = logs(tr);
-    let prepared = prepare(&logs, &rig).unwrap();
+    let prepared = prepare(logs, &rig).unwrap();
     let layout = BoyleLayout::new(effects.to_vec(), prepared.len(), &rig);
     let mut problem = BoyleProblem::new(
         &prepared,
@@ -68,7 +72,7 @@ fn check(tr: &BoyleParams, effects: &[Effect], shift: &[f64]) {
             &p.d,
             &p.motion,
             pt0 * crate::units::KPA,
-            p.p_ch0,
+            p.chamber,
             &mut sim,
         );
         for k in &sim.knees {
@@ -168,4 +172,46 @@ fn sensitivities_match_central_differences_for_every_pump_effect() {
         ],
         &moved,
     );
+}
+
+/// A log that begins inside a compression with the valve still shut: its chamber starts
+/// from the intake at the top (`P0 V(d_top)^n`, which moves with `n` and the geometry),
+/// and the sensitivities carry that start. Beside it the whole log, for the knee rows.
+#[test]
+fn sensitivities_carry_the_start_of_a_log_that_begins_in_motion() {
+    let mut tr = truth();
+    (tr.f_c, tr.geometry.v_c, tr.dp_c, tr.n) = (1.2, 1.5e-6, 9e3, 1.15);
+    let whole = own_log(&tr, 20.0, 0.01, 4, 60e3, 9);
+    // 15 mm into the second compression: the closed chamber at about 15 kPa gauge, the
+    // tank near 65 kPa
+    let a = (1.0 + 20.7 + 1.5) as usize * 20;
+    let mut inside = whole.clone();
+    for v in [
+        &mut inside.t,
+        &mut inside.d,
+        &mut inside.force,
+        &mut inside.p_tank,
+    ] {
+        v.drain(..a);
+    }
+    inside.lines.drain(..a);
+    inside.path = "in-motion.csv".into();
+    let prepared = prepare(std::slice::from_ref(&inside), &Rig::default()).unwrap();
+    assert!(
+        matches!(
+            prepared[0].chamber,
+            crate::model::pump::chamber::ChamberStart::Intake { .. }
+        ),
+        "{:?}",
+        prepared[0].chamber
+    );
+    let mut shift = vec![0.1, -0.05, 0.08, 0.2, -0.3];
+    shift.extend([0.2, 0.3, 2.0, 0.05]);
+    let effects = [
+        Effect::SealFriction,
+        Effect::DeadVolume,
+        Effect::ValveCracking,
+        Effect::Polytropic,
+    ];
+    check_on(&[whole, inside], &effects, &shift);
 }
