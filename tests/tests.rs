@@ -10,6 +10,7 @@ mod closed_pipe;
 mod common;
 mod custom_effect;
 mod diagnose;
+mod dropouts;
 mod effect_file;
 mod export;
 mod export_python;

@@ -8,7 +8,8 @@ use sysid::log::FlagKind;
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct FlagArgs {
     /// fit every row as written, flagged ones included (by default the rows of a
-    /// `decimal-jump` or `time-backwards` flag are left out)
+    /// `decimal-jump`, `time-backwards` or `missing` flag are left out; a missing
+    /// sample kept is refused)
     #[arg(long)]
     pub keep_flagged: bool,
     /// leave out the rows of these flag kinds too, KIND,... (time-repeat)
@@ -92,7 +93,7 @@ pub fn fit_context(ds: &Dataset, kind: sysid::dataset::Kind, what: String) -> St
         let log = sysid::log::read_log(p, &opts).ok()?;
         log.flags
             .into_iter()
-            .find(|f| f.kind.marks_rows() && !ds.flagged.exclude.contains(&f.kind))
+            .find(|f| f.kind.marks_rows() && !ds.flagged.leaves_out(f.kind))
             .map(|f| (p.clone(), f))
     });
     match first {

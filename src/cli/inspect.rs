@@ -106,7 +106,9 @@ const FLAGS_SHOWN: usize = 20;
 
 fn timing(log: &Log) -> Option<(f64, f64, f64)> {
     let t = &log.channel(Quantity::Time)?.values;
-    let (first, last) = (*t.first()?, *t.last()?);
+    // a missing time stamp (a dropout, NaN) is no end of the span
+    let first = t.iter().copied().find(|x| !x.is_nan())?;
+    let last = t.iter().copied().rfind(|x| !x.is_nan())?;
     // the reader's usual interval (the upper median step), found once with the flags
     let rate = log.sample_interval.map_or(f64::NAN, |d| 1.0 / d);
     Some((first, last, rate))

@@ -2,10 +2,13 @@
 //! (FORMATS.md "Flags and the rows fits leave out").
 
 use crate::log::{FlagKind, Log};
+use crate::{Error, Result};
 
 /// Which flagged rows the typed logs leave out (FORMATS.md "Flags"): the rows of every
-/// flag of these kinds. A value the reader flags is never repaired; a fit either leaves
-/// the row out or, with [`FlagPolicy::keep_all`], uses it as written.
+/// flag of these kinds, and those of every `missing` flag (a DAQ's dropout cells) unless
+/// the list is empty. A value the reader flags is never repaired; a fit either leaves
+/// the row out or, with [`FlagPolicy::keep_all`], uses it as written (and a row whose
+/// sample is missing is then refused, [`FlagPolicy::refuse_kept_missing`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FlagPolicy {
     /// the kinds whose rows are left out (only kinds that mark rows have any)
@@ -13,7 +16,8 @@ pub struct FlagPolicy {
 }
 
 impl Default for FlagPolicy {
-    /// `decimal-jump` and `time-backwards`: the rows whose values or time stamps are wrong.
+    /// `decimal-jump` and `time-backwards`: the rows whose values or time stamps are wrong
+    /// (and, as under every policy but [`FlagPolicy::keep_all`], `missing`).
     fn default() -> Self {
         FlagPolicy {
             exclude: vec![FlagKind::DecimalJump, FlagKind::TimeBackwards],
@@ -25,6 +29,41 @@ impl FlagPolicy {
     /// Keep every row as written (`--keep-flagged`).
     pub fn keep_all() -> FlagPolicy {
         FlagPolicy { exclude: vec![] }
+    }
+
+    /// Whether the rows of a flag of `kind` are left out: the kinds listed, and `missing`
+    /// under any policy but [`FlagPolicy::keep_all`] (a row without its sample has
+    /// nothing to fit; the list records only the kinds chosen, as model files keep it).
+    pub fn leaves_out(&self, kind: FlagKind) -> bool {
+        self.exclude.contains(&kind) || (kind == FlagKind::Missing && !self.exclude.is_empty())
+    }
+
+    /// The error for the first `missing` flag of `log` this policy keeps, as the reader
+    /// gave it before dropouts were read (`--keep-flagged`: "expected a number for the
+    /// force channel "Load", found an empty cell"), naming the file, line and column.
+    pub fn refuse_kept_missing(&self, log: &Log) -> Result<()> {
+        let Some(f) = log
+            .flags
+            .iter()
+            .find(|f| f.kind == FlagKind::Missing && !self.leaves_out(f.kind))
+        else {
+            return Ok(());
+        };
+        let channel = f.channel.as_deref().unwrap_or("");
+        let c = log.channels.iter().find(|c| c.name == channel);
+        let found = match f.cell.as_deref() {
+            None | Some("") => "an empty cell".to_string(),
+            Some(cell) => format!("\"{cell}\""),
+        };
+        Err(Error::Parse {
+            path: log.path.clone(),
+            line: f.line,
+            column: c.map_or(0, |c| c.column + 1),
+            message: format!(
+                "expected a number for the {} channel \"{channel}\", found {found} (a dropout: without --keep-flagged such rows are left out)",
+                c.map_or("", |c| c.quantity.name())
+            ),
+        })
     }
 
     /// The default kinds plus `more` (`--exclude-flags`).
@@ -50,7 +89,7 @@ impl FlagPolicy {
         let mut keep = vec![true; log.rows];
         let mut out = Vec::new();
         for f in &log.flags {
-            if !f.kind.marks_rows() || !self.exclude.contains(&f.kind) {
+            if !f.kind.marks_rows() || !self.leaves_out(f.kind) {
                 continue;
             }
             let (a, b) = (f.rows.0.min(log.rows), (f.rows.1 + 1).min(log.rows));

@@ -244,6 +244,7 @@ impl PumpLog {
     /// Type a parsed log as a pump log: needs time, displacement, force and pressure.
     pub fn from_log_with(log: &Log, rig: &Rig, policy: &FlagPolicy) -> Result<PumpLog> {
         let what = "a pump log";
+        policy.refuse_kept_missing(log)?;
         let t = need(log, Quantity::Time, what)?.values.clone();
         let ext = extension_positive(need(log, Quantity::Displacement, what)?);
         let force = compression_positive(need(log, Quantity::Force, what)?);
@@ -297,6 +298,7 @@ impl ActuatorLog {
     /// Type a parsed log as an actuator log: needs time, displacement, force, pressure, valve.
     pub fn from_log_with(log: &Log, rig: &Rig, policy: &FlagPolicy) -> Result<ActuatorLog> {
         let what = "an actuator log";
+        policy.refuse_kept_missing(log)?;
         let t = need(log, Quantity::Time, what)?.values.clone();
         let ext = extension_positive(need(log, Quantity::Displacement, what)?);
         let force = compression_positive(need(log, Quantity::Force, what)?);
@@ -351,6 +353,7 @@ impl TransientLog {
     /// displacement are optional.
     pub fn from_log_with(log: &Log, rig: &Rig, policy: &FlagPolicy) -> Result<TransientLog> {
         let what = "a transient log";
+        policy.refuse_kept_missing(log)?;
         let t = need(log, Quantity::Time, what)?.values.clone();
         let force = compression_positive(need(log, Quantity::Force, what)?);
         let valve = need(log, Quantity::Valve, what)?.values.clone();

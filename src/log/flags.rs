@@ -1,7 +1,9 @@
 //! What looks wrong in a log that was read: time gaps, time going backwards (an error
 //! beyond half a sample interval, a flag within it), repeated time stamps, x10 decimal
-//! jumps and coarse quantisation. Values are flagged, never repaired.
+//! jumps, coarse quantisation and missing samples (dropout cells). Values are flagged,
+//! never repaired.
 
+use super::table::Dropout;
 use super::{Flag, FlagKind, Log, Quantity};
 use crate::stats::upper_median;
 use crate::units::display_unit;
@@ -38,6 +40,7 @@ fn flag(
         last_line: line_of(last),
         rows: (first, last),
         message,
+        cell: None,
     }
 }
 
@@ -64,9 +67,10 @@ fn unflagged_runs_skipped(
 /// Logs with more rows than this are checked a channel per thread.
 const PARALLEL_MIN_ROWS: usize = 100_000;
 
-/// Check time and flag every canonical channel. Errors when time goes backwards by more
-/// than half the usual sample interval. A long log is checked one channel per thread.
-pub(crate) fn check(log: &mut Log) -> Result<()> {
+/// Check time and flag every canonical channel, and the `dropouts` the reader found.
+/// Errors when time goes backwards by more than half the usual sample interval. A long
+/// log is checked one channel per thread.
+pub(crate) fn check(log: &mut Log, dropouts: &[Dropout]) -> Result<()> {
     let shared: &Log = log;
     let checked = shared.channels.iter().filter(|c| {
         matches!(
@@ -95,6 +99,7 @@ pub(crate) fn check(log: &mut Log) -> Result<()> {
         };
     let (mut flags, dt) = time?;
     flags.extend(channels.into_iter().flatten());
+    flags.extend(missing_flags(log, dropouts));
     flags.sort_by_key(|f| f.line);
     log.flags = flags;
     log.sample_interval = dt;
@@ -132,25 +137,32 @@ fn time_flags(log: &Log) -> Result<(Vec<Flag>, Option<f64>)> {
         d > 0.0 && d <= gap
     };
     for i in unflagged_runs_skipped(t.len(), flagless) {
-        let d = t[i] - t[i - 1];
+        // a missing time stamp (NaN) is stepped over: the step is from the last one read
+        if t[i].is_nan() {
+            continue;
+        }
+        let Some(p) = (0..i).rev().find(|&j| !t[j].is_nan()) else {
+            continue;
+        };
+        let d = t[i] - t[p];
         let line = log.row_lines.get(i).unwrap_or(0);
-        let prev_line = log.row_lines.get(i - 1).unwrap_or(0);
+        let prev_line = log.row_lines.get(p).unwrap_or(0);
         if d < 0.0 {
             if -d > 0.5 * dt {
+                let split = second_run(log, p, i).unwrap_or_default();
                 return Err(Error::Parse {
                     path: log.path.clone(),
                     line,
                     column: tc.column + 1,
                     message: format!(
-                        "time goes backwards from {} s (line {prev_line}) to {} s; expected time that does not decrease",
-                        t[i - 1], t[i]
+                        "time goes backwards from {} s (line {prev_line}) to {} s; expected time that does not decrease{split}",
+                        t[p], t[i]
                     ),
                 });
             }
             let message = format!(
                 "time steps back from {} s to {} s (within half a sample interval)",
-                t[i - 1],
-                t[i]
+                t[p], t[i]
             );
             flags.push(flag(
                 log,
@@ -168,7 +180,7 @@ fn time_flags(log: &Log) -> Result<(Vec<Flag>, Option<f64>)> {
         } else if d > gap {
             let message = format!(
                 "time jumps from {} s to {} s, {:.0} times the usual interval of {} s: rows are missing here",
-                t[i - 1],
+                t[p],
                 t[i],
                 d / dt,
                 significant(dt)
@@ -177,6 +189,118 @@ fn time_flags(log: &Log) -> Result<(Vec<Flag>, Option<f64>)> {
         }
     }
     Ok((flags, interval))
+}
+
+/// How near the first run's start a time that restarts must come, as a share of the
+/// first run's span ([`second_run`]), or [`RESTART_INTERVALS`] sample intervals.
+const RESTART_SHARE: f64 = 0.01;
+
+/// See [`RESTART_SHARE`].
+const RESTART_INTERVALS: f64 = 3.0;
+
+/// How near its first value the tank pressure must return, as a share of its range over
+/// the first run ([`second_run`]).
+const RETURN_SHARE: f64 = 0.1;
+
+/// When time going back from row `p` to row `i` looks like a second run pasted below the
+/// first (time restarts within [`RESTART_SHARE`] of the first run's span, or
+/// [`RESTART_INTERVALS`] sample intervals, of its first time stamp, and the tank
+/// pressure returns to within [`RETURN_SHARE`] of its range of its first value, the
+/// median of five readings each), the sentence that says so and how to split the file.
+/// None without a pressure channel: time alone could be a clock reset.
+fn second_run(log: &Log, p: usize, i: usize) -> Option<String> {
+    let t = &log.channel(Quantity::Time)?.values;
+    let pc = log.channel(Quantity::Pressure)?;
+    let t0 = t.iter().copied().find(|x| !x.is_nan())?;
+    let dt = log_interval(t);
+    let near = (RESTART_SHARE * (t[p] - t0)).max(RESTART_INTERVALS * dt);
+    if !((t[i] - t0).abs() <= near) {
+        return None;
+    }
+    let pv = &pc.values;
+    let first = crate::stats::median(&pv[..(p + 1).min(5)]);
+    let again = crate::stats::median(&pv[i..(i + 5).min(pv.len())]);
+    let (lo, hi) = pv[..=p]
+        .iter()
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    if !((again - first).abs() <= RETURN_SHARE * (hi - lo)) {
+        return None;
+    }
+    let (unit, per) = display_unit(pc.quantity.dimension());
+    let line = log.row_lines.get(i)?;
+    let head = log.first_data_line.saturating_sub(1);
+    let file = log.path.display();
+    Some(format!(
+        "; a second run seems to start at line {line}: time restarts near the first run's start ({t0} s) and \"{}\" returns to {} {unit}, near its first {} {unit}. Split the file there, its header (lines 1 to {head}) kept for both: `head -n {} {file} > run1.csv` and `(head -n {head} {file}; tail -n +{line} {file}) > run2.csv`",
+        pc.name,
+        significant(again / per),
+        significant(first / per),
+        line - 1,
+    ))
+}
+
+/// The upper median of a time channel's positive steps (0 when there are none).
+fn log_interval(t: &[f64]) -> f64 {
+    upper_median(t.len().saturating_sub(1), |i| {
+        let d = t[i + 1] - t[i];
+        if d > 0.0 {
+            d
+        } else {
+            f64::NAN
+        }
+    })
+    .unwrap_or(0.0)
+}
+
+/// The `missing` flags of a log's dropout cells: one per run of consecutive rows of one
+/// channel, naming the channel, its lines and the first cell as written.
+fn missing_flags(log: &Log, dropouts: &[Dropout]) -> Vec<Flag> {
+    let mut cells: Vec<&Dropout> = dropouts.iter().collect();
+    cells.sort_by_key(|d| (d.slot, d.row));
+    let mut flags = Vec::new();
+    let mut k = 0;
+    while k < cells.len() {
+        let first = cells[k];
+        let mut last = k;
+        while cells
+            .get(last + 1)
+            .is_some_and(|d| d.slot == first.slot && d.row == cells[last].row + 1)
+        {
+            last += 1;
+        }
+        let n = last - k + 1;
+        let Some(c) = log.channels.get(first.slot) else {
+            k = last + 1;
+            continue;
+        };
+        let spelled = if first.cell.is_empty() {
+            "an empty cell".to_string()
+        } else {
+            format!("\"{}\"", first.cell)
+        };
+        let rows = (first.row, cells[last].row);
+        let message = if n == 1 {
+            format!(
+                "\"{}\" has no {} value on this line ({spelled}): a dropout, left missing",
+                c.name,
+                c.quantity.name()
+            )
+        } else {
+            format!(
+                "\"{}\" has no {} values on {n} lines in a row (the first {spelled}): dropouts, left missing",
+                c.name,
+                c.quantity.name()
+            )
+        };
+        let mut f = flag(log, FlagKind::Missing, &c.name, rows, message);
+        f.cell = Some(first.cell.clone());
+        flags.push(f);
+        k = last + 1;
+    }
+    flags
 }
 
 /// One displacement, force or pressure channel's flags: runs of x10 decimal jumps and
@@ -334,7 +458,7 @@ mod tests {
             let count = sorted.len();
             assert_eq!(count, levels + 1);
             let mut l = log(t, d);
-            check(&mut l).unwrap();
+            check(&mut l, &[]).unwrap();
             let coarse: Vec<_> = l
                 .flags
                 .iter()
@@ -357,7 +481,7 @@ mod tests {
             *v *= 10.0;
         }
         let mut l = log(t, d);
-        check(&mut l).unwrap();
+        check(&mut l, &[]).unwrap();
         let f: Vec<_> = l
             .flags
             .iter()
@@ -374,27 +498,46 @@ mod tests {
             *v /= 10.0;
         }
         let mut l = log(t, d);
-        check(&mut l).unwrap();
+        check(&mut l, &[]).unwrap();
         assert!(l.flags.is_empty(), "{:?}", l.flags);
     }
 
     #[test]
     fn gaps_repeats_and_backwards_time() {
         let mut l = log(vec![0.0, 0.1, 0.1, 0.2, 5.0, 5.1], vec![0.0; 6]);
-        check(&mut l).unwrap();
+        check(&mut l, &[]).unwrap();
         let kinds: Vec<_> = l.flags.iter().map(|f| (f.kind, f.line)).collect();
         assert_eq!(
             kinds,
             vec![(FlagKind::TimeRepeat, 5), (FlagKind::TimeGap, 7)]
         );
         let mut l = log(vec![0.0, 0.1, 0.2, 0.19, 0.3], vec![0.0; 5]);
-        check(&mut l).unwrap();
+        check(&mut l, &[]).unwrap();
         assert_eq!(l.flags[0].kind, FlagKind::TimeBackwards);
         let mut l = log(vec![0.0, 0.1, 0.2, 0.05, 0.3], vec![0.0; 5]);
-        let e = check(&mut l).unwrap_err().to_string();
+        let e = check(&mut l, &[]).unwrap_err().to_string();
         assert!(
             e.starts_with("x.csv:6:1:") && e.contains("backwards"),
             "{e}"
         );
+    }
+
+    /// A missing time stamp (NaN) is stepped over: the next one is checked against the
+    /// last one read, so time that goes back across it is still seen.
+    #[test]
+    fn time_is_checked_across_a_missing_stamp() {
+        let mut l = log(vec![0.0, 0.1, 0.2, f64::NAN, 0.3, 0.4], vec![0.0; 6]);
+        check(&mut l, &[]).unwrap();
+        assert!(l.flags.is_empty(), "{:?}", l.flags);
+        let mut l = log(vec![0.0, 0.1, 0.2, f64::NAN, 0.05, 0.4], vec![0.0; 6]);
+        let e = check(&mut l, &[]).unwrap_err().to_string();
+        assert!(
+            e.starts_with("x.csv:7:1:") && e.contains("from 0.2 s (line 5)"),
+            "{e}"
+        );
+        let mut l = log(vec![0.0, 0.1, 0.2, f64::NAN, 0.18, 0.4], vec![0.0; 6]);
+        check(&mut l, &[]).unwrap();
+        assert_eq!(l.flags[0].kind, FlagKind::TimeBackwards);
+        assert_eq!(l.flags[0].line, 7);
     }
 }

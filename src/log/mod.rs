@@ -4,7 +4,8 @@
 //! [`read_log`] turns a file into a [`Log`]: every channel's values in SI units
 //! (s, m, N, Pa; unitless channels as written), each with its canonical [`Quantity`],
 //! its original name and unit, and its sign convention, plus [`Flag`]s for time gaps,
-//! time going backwards, x10 decimal jumps and coarse quantisation.
+//! time going backwards, x10 decimal jumps, coarse quantisation and missing samples (a
+//! DAQ's dropout cells: empty, `NaN`, `-`, `NA`, `#N/A`, read as NaN).
 //!
 //! What it reads: delimiter `,` `;` or tab (sniffed from the data rows); decimal point, or
 //! decimal comma with `;`/tab, or with `,` when every cell is quoted; bare or quoted cells,
@@ -88,7 +89,8 @@ pub struct Channel {
     /// 0-based column index in the file
     pub column: usize,
     /// values in SI (s, m, N, Pa), with the file's own sign; `Other` channels as written
-    /// (NaN where a cell was not a number)
+    /// (NaN where a cell was not a number); NaN for a dropout cell of any channel (a
+    /// [`FlagKind::Missing`] flag names it)
     pub values: Vec<f64>,
 }
 
@@ -119,6 +121,8 @@ pub enum FlagKind {
     CoarseQuantisation,
     /// the same time stamp on consecutive rows
     TimeRepeat,
+    /// cells a DAQ left without a sample (an empty cell, `NaN`, `-`, `NA`, `#N/A`)
+    Missing,
 }
 
 /// A warning about a log; reading went on.
@@ -137,16 +141,21 @@ pub struct Flag {
     pub rows: (usize, usize),
     /// a sentence for people
     pub message: String,
+    /// a `missing` flag's first cell as written ("" for an empty cell), for the error
+    /// that refuses the row when it is kept
+    #[serde(skip)]
+    pub cell: Option<String>,
 }
 
 impl FlagKind {
     /// Every kind, in declaration order.
-    pub const ALL: [FlagKind; 5] = [
+    pub const ALL: [FlagKind; 6] = [
         FlagKind::DecimalJump,
         FlagKind::TimeGap,
         FlagKind::TimeBackwards,
         FlagKind::CoarseQuantisation,
         FlagKind::TimeRepeat,
+        FlagKind::Missing,
     ];
 
     /// The stable name (`decimal-jump`, ...), as `inspect --json` writes it.
@@ -157,6 +166,7 @@ impl FlagKind {
             FlagKind::TimeBackwards => "time-backwards",
             FlagKind::CoarseQuantisation => "coarse-quantisation",
             FlagKind::TimeRepeat => "time-repeat",
+            FlagKind::Missing => "missing",
         }
     }
 
@@ -169,7 +179,10 @@ impl FlagKind {
     /// out), rather than a property of the whole channel or of the rows between.
     pub fn marks_rows(self) -> bool {
         match self {
-            FlagKind::DecimalJump | FlagKind::TimeBackwards | FlagKind::TimeRepeat => true,
+            FlagKind::DecimalJump
+            | FlagKind::TimeBackwards
+            | FlagKind::TimeRepeat
+            | FlagKind::Missing => true,
             FlagKind::TimeGap | FlagKind::CoarseQuantisation => false,
         }
     }

@@ -190,7 +190,7 @@ fn parse(bytes: &[u8], path: &Path, opts: &ReadOptions, meter: Option<&ReadMeter
         flags: Vec::new(),
         sample_interval: None,
     };
-    flags::check(&mut log)?;
+    flags::check(&mut log, &t.dropouts)?;
     Ok(log)
 }
 

@@ -1,7 +1,7 @@
 //! The data rows, read at once in pieces: one reused field buffer per piece, numbers
 //! parsed straight from the line's slices into each channel's values, in place.
 
-use super::dialect::{parse_number, split_into};
+use super::dialect::{is_dropout, parse_number, split_into};
 use super::fastrow::{read_row, RowPlan};
 use super::lines::RowLines;
 use super::rowmask::{self, read_row_masked};
@@ -34,11 +34,25 @@ pub(crate) struct Layout {
     pub names_line: usize,
 }
 
-/// The rows read: one value vector per column, and each row's 1-based line.
+/// The rows read: one value vector per column, each row's 1-based line, and the cells
+/// of canonical channels that held a dropout (NaN in `values`).
 #[derive(Debug)]
 pub(crate) struct Table {
     pub values: Vec<Vec<f64>>,
     pub row_lines: RowLines,
+    pub dropouts: Vec<Dropout>,
+}
+
+/// A canonical channel's cell written as one of the dropout spellings
+/// ([`super::dialect::DROPOUT_SPELLINGS`]); its value reads as NaN.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Dropout {
+    /// the data row, 0-based
+    pub row: usize,
+    /// the column's place among the columns read
+    pub slot: usize,
+    /// the cell as written (unquoted, trimmed)
+    pub cell: String,
 }
 
 /// Texts shorter than this are read on one thread: below it, starting threads costs more
@@ -79,45 +93,56 @@ pub(crate) fn read_rows(
         .collect();
     let done = AtomicUsize::new(0);
     let slots = slots(&mut values, &lines);
-    let results: Vec<std::result::Result<RowLines, BadRow>> = std::thread::scope(|scope| {
-        let mut work = pieces.iter().zip(&line0).zip(slots);
-        let first = work.next().expect("at least one piece");
-        let workers: Vec<_> = work
-            .map(|((&piece, &l0), mut slot)| {
-                let done = &done;
-                scope.spawn(move || {
-                    let tick = |n| {
-                        done.fetch_add(n, Ordering::Relaxed);
-                    };
-                    read_piece(piece, l0, layout, cols, &mut slot, &tick)
+    let results: Vec<std::result::Result<(RowLines, Vec<Dropout>), BadRow>> =
+        std::thread::scope(|scope| {
+            let mut work = pieces.iter().zip(&line0).zip(slots);
+            let first = work.next().expect("at least one piece");
+            let workers: Vec<_> = work
+                .map(|((&piece, &l0), mut slot)| {
+                    let done = &done;
+                    scope.spawn(move || {
+                        let tick = |n| {
+                            done.fetch_add(n, Ordering::Relaxed);
+                        };
+                        read_piece(piece, l0, layout, cols, &mut slot, &tick)
+                    })
                 })
-            })
-            .collect();
-        let ((&piece, &l0), mut slot) = first;
-        let tick = |n| parsed(done.fetch_add(n, Ordering::Relaxed) + n);
-        std::iter::once(read_piece(piece, l0, layout, cols, &mut slot, &tick))
-            .chain(
-                workers
-                    .into_iter()
-                    .map(|w| w.join().expect("a reader thread panicked")),
-            )
-            .collect()
-    });
+                .collect();
+            let ((&piece, &l0), mut slot) = first;
+            let tick = |n| parsed(done.fetch_add(n, Ordering::Relaxed) + n);
+            std::iter::once(read_piece(piece, l0, layout, cols, &mut slot, &tick))
+                .chain(
+                    workers
+                        .into_iter()
+                        .map(|w| w.join().expect("a reader thread panicked")),
+                )
+                .collect()
+        });
     parsed(pieces.iter().map(|p| p.len()).sum());
     let mut rows = Vec::with_capacity(results.len());
     let mut row_lines = RowLines::new();
+    let mut dropouts = Vec::new();
     for (result, l0) in results.into_iter().zip(&line0) {
-        let piece = result.map_err(|bad| Error::Parse {
+        let (piece, missing) = result.map_err(|bad| Error::Parse {
             path: path.to_path_buf(),
             line: l0 + bad.line,
             column: bad.column,
             message: bad.message,
         })?;
+        let before = row_lines.len();
+        dropouts.extend(missing.into_iter().map(|d| Dropout {
+            row: before + d.row,
+            ..d
+        }));
         rows.push(piece.len());
         row_lines.extend(&piece);
     }
     close_gaps(&mut values, &lines, &rows);
-    Ok(Table { values, row_lines })
+    Ok(Table {
+        values,
+        row_lines,
+        dropouts,
+    })
 }
 
 /// How many threads read a text of `len` bytes.
@@ -229,9 +254,10 @@ struct BadRow {
 const MASKS_DECLINED_MAX: u32 = 64;
 
 /// Read the rows of one piece whose first line is `line0` into `slot`, and give their
-/// lines; `tick` hears every few thousand lines how many more bytes are done. A plain
-/// row is read by [`read_row_masked`] or [`read_row`] in one pass; any other line by
-/// [`general_row`].
+/// lines and the piece's dropout cells (rows counted within the piece); `tick` hears
+/// every few thousand lines how many more bytes are done. A plain row is read by
+/// [`read_row_masked`] or [`read_row`] in one pass; any other line (a dropout among
+/// them) by [`general_row`].
 fn read_piece(
     text: &str,
     line0: usize,
@@ -239,7 +265,7 @@ fn read_piece(
     cols: &[Column<'_>],
     slot: &mut Slot<'_>,
     tick: &dyn Fn(usize),
-) -> std::result::Result<RowLines, BadRow> {
+) -> std::result::Result<(RowLines, Vec<Dropout>), BadRow> {
     let plan = row_plan(layout, cols);
     // a plain row read from its masks where that can be done, else field by field; a
     // piece whose rows the masks keep declining (lines longer than they look at) stops
@@ -263,6 +289,7 @@ fn read_piece(
         read_row(rest, plan, row)
     };
     let mut lines = RowLines::new();
+    let mut dropouts = Vec::new();
     let mut row = vec![0.0; cols.len()];
     let mut buf: Vec<&str> = Vec::with_capacity(layout.width + 2);
     let (mut reported, mut rows, mut at) = (0, 0, 0);
@@ -291,7 +318,11 @@ fn read_piece(
             None => {
                 let end = memchr::memchr(b'\n', rest).unwrap_or(rest.len());
                 let raw = &body[at..at + end];
-                if general_row(raw, k, layout, cols, &mut buf, &mut row)? {
+                let mut missing = Missing {
+                    row: rows,
+                    cells: &mut dropouts,
+                };
+                if general_row(raw, k, layout, cols, &mut buf, &mut row, &mut missing)? {
                     for (out, v) in slot.values.iter_mut().zip(&row) {
                         out[rows] = *v;
                     }
@@ -307,7 +338,14 @@ fn read_piece(
         }
     }
     tick(text.len() - reported);
-    Ok(lines)
+    Ok((lines, dropouts))
+}
+
+/// Where [`general_row`] notes the dropout cells of the row it reads.
+struct Missing<'a> {
+    /// the row's index within the piece
+    row: usize,
+    cells: &'a mut Vec<Dropout>,
 }
 
 /// The fields of a row as [`read_row`] fills them, or None when the columns read are not
@@ -330,7 +368,8 @@ fn row_plan(layout: &Layout, cols: &[Column<'_>]) -> Option<RowPlan> {
 
 /// Any line `k` of a piece (`\r\n` or `\n` removed) read into `row`, in SI: false for a
 /// blank line, an error for a row with the wrong number of fields or a canonical
-/// channel's cell that is not a number.
+/// channel's cell that is neither a number nor a dropout. A dropout (an empty cell,
+/// `NaN`, `-`, `NA`, `#N/A`, ...) reads as NaN and is noted in `missing`.
 fn general_row<'a>(
     raw: &'a str,
     k: usize,
@@ -338,6 +377,7 @@ fn general_row<'a>(
     cols: &[Column<'_>],
     buf: &mut Vec<&'a str>,
     row: &mut [f64],
+    missing: &mut Missing<'_>,
 ) -> std::result::Result<bool, BadRow> {
     let line = raw.strip_suffix('\r').unwrap_or(raw);
     if line.trim().is_empty() {
@@ -358,13 +398,25 @@ fn general_row<'a>(
             ),
         });
     }
-    for (col, out) in cols.iter().zip(row.iter_mut()) {
+    let noted = missing.cells.len();
+    for (slot, (col, out)) in cols.iter().zip(row.iter_mut()).enumerate() {
         let cell = buf.get(col.index).copied().unwrap_or("");
         *out = match parse_number(cell, layout.decimal) {
             Some(v) if col.quantity == Quantity::Other => v,
             Some(v) => v * col.factor,
             None if col.quantity == Quantity::Other => f64::NAN,
-            None => return Err(not_a_number(k, col, cell)),
+            None if is_dropout(cell) => {
+                missing.cells.push(Dropout {
+                    row: missing.row,
+                    slot,
+                    cell: cell.to_string(),
+                });
+                f64::NAN
+            }
+            None => {
+                missing.cells.truncate(noted);
+                return Err(not_a_number(k, col, cell));
+            }
         };
     }
     Ok(true)
