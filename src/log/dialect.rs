@@ -90,20 +90,6 @@ pub(crate) fn parse_number(cell: &str, decimal: u8) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
-/// The spellings DAQ software writes for a sample it did not record (a dropout): an
-/// empty cell, `NaN` (any case), `-`, `NA`, `N/A` or `#N/A` (FORMATS.md "Dropouts").
-pub(crate) const DROPOUT_SPELLINGS: [&str; 6] = ["", "NaN", "-", "NA", "N/A", "#N/A"];
-
-/// Whether a cell (as [`split_into`] gives it: unquoted, trimmed) is one of
-/// [`DROPOUT_SPELLINGS`]: a missing sample, not a malformed one. `nan` and `NAN` count
-/// as `NaN`; `na` and `#n/a` as `NA` and `#N/A`.
-pub(crate) fn is_dropout(cell: &str) -> bool {
-    cell.len() <= 4
-        && DROPOUT_SPELLINGS
-            .iter()
-            .any(|s| s.eq_ignore_ascii_case(cell))
-}
-
 /// `s` read as one floating-point number, or None when anything is left over.
 fn whole_number(s: &[u8]) -> Option<f64> {
     match fast_float2::parse_partial::<f64, _>(s) {

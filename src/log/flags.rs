@@ -3,7 +3,7 @@
 //! jumps, coarse quantisation and missing samples (dropout cells). Values are flagged,
 //! never repaired.
 
-use super::table::Dropout;
+use super::missing::{missing_flags, Dropout};
 use super::{Flag, FlagKind, Log, Quantity};
 use crate::stats::upper_median;
 use crate::units::display_unit;
@@ -25,7 +25,7 @@ fn significant(x: f64) -> String {
 }
 
 /// A flag on data rows `first..=last`, with their file lines.
-fn flag(
+pub(super) fn flag(
     log: &Log,
     kind: FlagKind,
     channel: &str,
@@ -149,7 +149,7 @@ fn time_flags(log: &Log) -> Result<(Vec<Flag>, Option<f64>)> {
         let prev_line = log.row_lines.get(p).unwrap_or(0);
         if d < 0.0 {
             if -d > 0.5 * dt {
-                let split = second_run(log, p, i).unwrap_or_default();
+                let split = second_run(log, p, i, dt).unwrap_or_default();
                 return Err(Error::Parse {
                     path: log.path.clone(),
                     line,
@@ -207,12 +207,12 @@ const RETURN_SHARE: f64 = 0.1;
 /// [`RESTART_INTERVALS`] sample intervals, of its first time stamp, and the tank
 /// pressure returns to within [`RETURN_SHARE`] of its range of its first value, the
 /// median of five readings each), the sentence that says so and how to split the file.
-/// None without a pressure channel: time alone could be a clock reset.
-fn second_run(log: &Log, p: usize, i: usize) -> Option<String> {
+/// `dt` is the usual sample interval. None without a pressure channel: time alone could
+/// be a clock reset.
+fn second_run(log: &Log, p: usize, i: usize, dt: f64) -> Option<String> {
     let t = &log.channel(Quantity::Time)?.values;
     let pc = log.channel(Quantity::Pressure)?;
     let t0 = t.iter().copied().find(|x| !x.is_nan())?;
-    let dt = log_interval(t);
     let near = (RESTART_SHARE * (t[p] - t0)).max(RESTART_INTERVALS * dt);
     if !((t[i] - t0).abs() <= near) {
         return None;
@@ -240,67 +240,6 @@ fn second_run(log: &Log, p: usize, i: usize) -> Option<String> {
         significant(first / per),
         line - 1,
     ))
-}
-
-/// The upper median of a time channel's positive steps (0 when there are none).
-fn log_interval(t: &[f64]) -> f64 {
-    upper_median(t.len().saturating_sub(1), |i| {
-        let d = t[i + 1] - t[i];
-        if d > 0.0 {
-            d
-        } else {
-            f64::NAN
-        }
-    })
-    .unwrap_or(0.0)
-}
-
-/// The `missing` flags of a log's dropout cells: one per run of consecutive rows of one
-/// channel, naming the channel, its lines and the first cell as written.
-fn missing_flags(log: &Log, dropouts: &[Dropout]) -> Vec<Flag> {
-    let mut cells: Vec<&Dropout> = dropouts.iter().collect();
-    cells.sort_by_key(|d| (d.slot, d.row));
-    let mut flags = Vec::new();
-    let mut k = 0;
-    while k < cells.len() {
-        let first = cells[k];
-        let mut last = k;
-        while cells
-            .get(last + 1)
-            .is_some_and(|d| d.slot == first.slot && d.row == cells[last].row + 1)
-        {
-            last += 1;
-        }
-        let n = last - k + 1;
-        let Some(c) = log.channels.get(first.slot) else {
-            k = last + 1;
-            continue;
-        };
-        let spelled = if first.cell.is_empty() {
-            "an empty cell".to_string()
-        } else {
-            format!("\"{}\"", first.cell)
-        };
-        let rows = (first.row, cells[last].row);
-        let message = if n == 1 {
-            format!(
-                "\"{}\" has no {} value on this line ({spelled}): a dropout, left missing",
-                c.name,
-                c.quantity.name()
-            )
-        } else {
-            format!(
-                "\"{}\" has no {} values on {n} lines in a row (the first {spelled}): dropouts, left missing",
-                c.name,
-                c.quantity.name()
-            )
-        };
-        let mut f = flag(log, FlagKind::Missing, &c.name, rows, message);
-        f.cell = Some(first.cell.clone());
-        flags.push(f);
-        k = last + 1;
-    }
-    flags
 }
 
 /// One displacement, force or pressure channel's flags: runs of x10 decimal jumps and

@@ -256,6 +256,7 @@ mod flags;
 mod header;
 mod lines;
 mod lvm;
+mod missing;
 mod names;
 mod pages;
 mod read;

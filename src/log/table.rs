@@ -1,9 +1,10 @@
 //! The data rows, read at once in pieces: one reused field buffer per piece, numbers
 //! parsed straight from the line's slices into each channel's values, in place.
 
-use super::dialect::{is_dropout, parse_number, split_into};
+use super::dialect::{parse_number, split_into};
 use super::fastrow::{read_row, RowPlan};
 use super::lines::RowLines;
+use super::missing::{is_dropout, not_a_number, Dropout, Missing};
 use super::rowmask::{self, read_row_masked};
 use super::Quantity;
 use crate::{Error, Result};
@@ -41,18 +42,6 @@ pub(crate) struct Table {
     pub values: Vec<Vec<f64>>,
     pub row_lines: RowLines,
     pub dropouts: Vec<Dropout>,
-}
-
-/// A canonical channel's cell written as one of the dropout spellings
-/// ([`super::dialect::DROPOUT_SPELLINGS`]); its value reads as NaN.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Dropout {
-    /// the data row, 0-based
-    pub row: usize,
-    /// the column's place among the columns read
-    pub slot: usize,
-    /// the cell as written (unquoted, trimmed)
-    pub cell: String,
 }
 
 /// Texts shorter than this are read on one thread: below it, starting threads costs more
@@ -243,10 +232,10 @@ fn close_gaps<T: Copy>(all: &mut [Vec<T>], lines: &[usize], rows: &[usize]) {
 }
 
 /// A row that cannot be read: its 0-based line within the piece, column and message.
-struct BadRow {
-    line: usize,
-    column: usize,
-    message: String,
+pub(crate) struct BadRow {
+    pub line: usize,
+    pub column: usize,
+    pub message: String,
 }
 
 /// How many rows one after another [`read_row_masked`] may decline before a piece stops
@@ -341,13 +330,6 @@ fn read_piece(
     Ok((lines, dropouts))
 }
 
-/// Where [`general_row`] notes the dropout cells of the row it reads.
-struct Missing<'a> {
-    /// the row's index within the piece
-    row: usize,
-    cells: &'a mut Vec<Dropout>,
-}
-
 /// The fields of a row as [`read_row`] fills them, or None when the columns read are not
 /// distinct fields of the row (then every row takes [`general_row`]).
 fn row_plan(layout: &Layout, cols: &[Column<'_>]) -> Option<RowPlan> {
@@ -420,24 +402,6 @@ fn general_row<'a>(
         };
     }
     Ok(true)
-}
-
-/// The error for a cell of a canonical channel that is not a number.
-fn not_a_number(line: usize, col: &Column<'_>, cell: &str) -> BadRow {
-    let found = if cell.is_empty() {
-        "an empty cell".to_string()
-    } else {
-        format!("\"{cell}\"")
-    };
-    BadRow {
-        line,
-        column: col.index + 1,
-        message: format!(
-            "expected a number for the {} channel \"{}\", found {found}",
-            col.quantity.name(),
-            col.name
-        ),
-    }
 }
 
 #[cfg(test)]
