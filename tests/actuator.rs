@@ -86,6 +86,7 @@ fn each_effect_alone() {
         (Effect::DeadVolume, 10.0, 0.15, true),
         (Effect::Polytropic, 1.12, 0.03, false),
         (Effect::Leak, 90.0, 0.20, true),
+        (Effect::ActuatorLeak, 90.0, 0.20, true),
     ];
     for (e, value, tol, relative) in cases {
         let f = fit(&config(2, 221.0, 33.0).with_effect(e, &[value]), &[e]);

@@ -91,6 +91,7 @@ fn tolerance(e: Effect, name: &str, truth: f64) -> f64 {
         (Effect::ValveCracking, _) => 0.15 * truth,
         (Effect::Polytropic, _) => 0.03,
         (Effect::Leak, _) => 0.20 * truth,
+        (Effect::ActuatorLeak, _) => 0.20 * truth,
         (Effect::ValveDelay, _) => 1.0,
         (Effect::PressureDependence, _) => 0.05,
         (Effect::LineResonance, "f_r") => 0.03 * truth,
@@ -267,7 +268,7 @@ fn pump_cases() -> [Case; 14] {
 }
 
 /// The hidden-effect cases of actuator logs: each effect twice, in different rigs.
-fn actuator_cases() -> [Case; 12] {
+fn actuator_cases() -> [Case; 14] {
     [
         (Effect::SealFriction, &[2.5], 31, &[("V_t", 190.0)]),
         (Effect::SealFriction, &[1.4], 131, &[("bore_pa", 32.0)]),
@@ -279,6 +280,8 @@ fn actuator_cases() -> [Case; 12] {
         (Effect::Polytropic, &[1.1], 134, &[("bore_pa", 33.5)]),
         (Effect::Leak, &[90.0], 35, &[("V_t", 210.0)]),
         (Effect::Leak, &[200.0], 135, &[]),
+        (Effect::ActuatorLeak, &[40.0], 38, &[("V_t", 205.0)]),
+        (Effect::ActuatorLeak, &[150.0], 138, &[("bore_pa", 32.6)]),
         (Effect::LoadCellOffset, &[0.7], 36, &[("V_t", 195.0)]),
         (Effect::LoadCellOffset, &[-0.6], 136, &[("bore_pa", 32.8)]),
     ]

@@ -52,7 +52,14 @@ fn actuator_files() -> (ModelFile, ModelFile) {
     let mut act_all = file(
         Kind::Actuator,
         "quasi-static",
-        vec![SealFriction, ViscousFriction, DeadVolume, Polytropic, Leak],
+        vec![
+            SealFriction,
+            ViscousFriction,
+            DeadVolume,
+            Polytropic,
+            Leak,
+            ActuatorLeak,
+        ],
         &[
             ("V_t", 200.0, "mL"),
             ("bore", 32.5, "mm"),
@@ -61,6 +68,7 @@ fn actuator_files() -> (ModelFile, ModelFile) {
             ("V_d", 8.0, "mL"),
             ("n", 1.15, ""),
             ("tau", 120.0, "s"),
+            ("tau_a", 60.0, "s"),
         ],
     );
     act_all.nuisance.insert(

@@ -19,6 +19,7 @@ mod floors;
 mod fuzz_regressions;
 mod intervals;
 mod intervals_catalogue;
+mod leak_place;
 mod load_cell_offset;
 mod onset;
 mod outliers;

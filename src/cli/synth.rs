@@ -44,6 +44,9 @@ pub struct Args {
     /// initial tank gauge pressures of the actuator logs, kPa
     #[arg(long, value_name = "LIST", default_value = "100,150,200,250")]
     pub actuator_pressures: String,
+    /// extension speeds of the actuator logs, mm/s (one value, or one per pressure)
+    #[arg(long, value_name = "LIST", default_value = "5")]
+    pub actuator_speeds: String,
     /// tank gauge pressures of the transient logs, kPa
     #[arg(long, value_name = "LIST", default_value = "100,150,200,250")]
     pub transient_pressures: String,
@@ -295,6 +298,21 @@ fn runs(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
     cfg.pump.sample_hz = args.instron_hz;
     cfg.actuator.sample_hz = args.instron_hz;
     cfg.actuator.p_t0_kpa = numbers(&args.actuator_pressures, "--actuator-pressures")?;
+    let actuator_speeds = numbers(&args.actuator_speeds, "--actuator-speeds")?;
+    let n_actuator = cfg.actuator.p_t0_kpa.len();
+    match actuator_speeds.as_slice() {
+        [one] => cfg.actuator.speed_mm_s = *one,
+        many if many.len() == n_actuator => {
+            cfg.actuator.speed_mm_s = many[0];
+            cfg.actuator.speeds_mm_s = many.to_vec();
+        }
+        many => {
+            return Err(bad(format!(
+                "--actuator-speeds: give one speed or one per pressure ({n_actuator} pressures, {} speeds)",
+                many.len()
+            )))
+        }
+    }
     cfg.transient.p_t0_kpa = numbers(&args.transient_pressures, "--transient-pressures")?;
     let check = |v: &[f64], what: &str, ok: fn(f64) -> bool, want: &str| match v
         .iter()
@@ -304,6 +322,13 @@ fn runs(args: &Args, cfg: &mut SynthConfig) -> anyhow::Result<()> {
         None => Ok(()),
     };
     check(&speeds, "--pump-speeds", |x| x > 0.0, "speeds above 0 mm/s")?;
+    let above_0_mm_s = "speeds above 0 mm/s";
+    check(
+        &actuator_speeds,
+        "--actuator-speeds",
+        |x| x > 0.0,
+        above_0_mm_s,
+    )?;
     check(
         &[args.instron_hz],
         "--instron-hz",

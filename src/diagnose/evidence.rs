@@ -1,6 +1,7 @@
 //! One line of evidence per effect, in plain words, from the residual of a model without it
 //! (PHYSICS.md section 6, last column).
 
+mod leak;
 mod offset;
 
 use super::residuals;
@@ -157,6 +158,14 @@ pub fn evidence(effect: Effect, kind: Kind, base: &Evaluation) -> String {
             None => "no speed in these logs".into(),
         },
         Effect::DeadVolume => dead_volume(kind, r, base),
+        // on actuator logs, where the gas escapes: the closed phase tells tank from seal
+        Effect::Leak | Effect::ActuatorLeak if kind == Kind::Actuator => {
+            match leak::phase_trends(base) {
+                Some(t) => leak::where_it_leaks(effect, t),
+                None => "no tank pressure on both sides of the valve edge in these logs".into(),
+            }
+        }
+        Effect::ActuatorLeak => "an actuator effect, and these are not actuator logs".into(),
         Effect::ValveCracking | Effect::Leak if !base.pressure_residual.is_empty() => {
             tank(effect, r, base)
         }

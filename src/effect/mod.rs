@@ -47,8 +47,13 @@ catalogue! {
     ValveCracking,
     /// polytropic index `n` of the chamber gas (pump, actuator)
     Polytropic,
-    /// tank leak, time constant `tau` (pump, actuator)
+    /// tank leak, time constant `tau` (pump, actuator): the tank loses gas whether or not
+    /// the valve is open
     Leak,
+    /// leak at the actuator's piston seal, time constant `tau_a` (actuator): the joined
+    /// tank and actuator lose gas only while the valve is open,
+    /// `qdot = -(P - P0) V_t / tau_a`
+    ActuatorLeak,
     /// valve delay `tau_d` (transient)
     ValveDelay,
     /// pressure-dependent natural frequency, `omega_n = omega_n,ref (P_t0,gauge / 200 kPa)^beta` (transient)

@@ -197,6 +197,8 @@ pub const DP_C: Param = Param(Effect::ValveCracking, 0);
 pub const N: Param = Param(Effect::Polytropic, 0);
 /// tank leak time constant `tau`, s
 pub const TAU: Param = Param(Effect::Leak, 0);
+/// actuator (piston-seal) leak time constant `tau_a`, s
+pub const TAU_A: Param = Param(Effect::ActuatorLeak, 0);
 /// valve delay `tau_d`, ms
 pub const TAU_D: Param = Param(Effect::ValveDelay, 0);
 /// pressure exponent `beta` of `omega_n`
@@ -211,13 +213,14 @@ pub const F_OFF: Param = Param(Effect::LoadCellOffset, 0);
 pub const P_OFF: Param = Param(Effect::LoadCellOffset, 1);
 
 /// Every [`Param`] constant, in catalogue order.
-pub const ALL_PARAMS: [Param; 12] = [
+pub const ALL_PARAMS: [Param; 13] = [
     F_C,
     C_V,
     DEAD_VOLUME,
     DP_C,
     N,
     TAU,
+    TAU_A,
     TAU_D,
     BETA,
     F_R,

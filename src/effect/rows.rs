@@ -58,6 +58,11 @@ const TAU_ACT: ParamSpec = act(p("tau", "s", 1.0, 1.0, 1e6, 120.0))
     .baseline(INF)
     .scale(0.01)
     .transform(Transform::SignedRate);
+// the actuator's seal leak, held as the tank leak is (a rate of either sign)
+const TAU_A: ParamSpec = act(p("tau_a", "s", 1.0, 1.0, 1e6, 120.0))
+    .baseline(INF)
+    .scale(0.01)
+    .transform(Transform::SignedRate);
 const TAU_D: ParamSpec = tr(p("tau_d", "ms", MS, 0.0, 200.0, 12.0)).scale(10.0);
 const BETA: ParamSpec = tr(p("beta", "", 1.0, -3.0, 3.0, 0.4)).scale(0.3);
 const F_R: ParamSpec = tr(p("f_r", "Hz", 1.0, 1.0, 2000.0, 40.0))
@@ -112,6 +117,12 @@ const LEAK: Row = Row {
     meaning: "tank leak to ambient, time constant tau",
     kinds: &[(Kind::Pump, &[TAU]), (Kind::Actuator, &[TAU_ACT])],
 };
+const ACTUATOR_LEAK: Row = Row {
+    name: "actuator-leak",
+    meaning:
+        "leak at the actuator's piston seal, only while the valve is open, time constant tau_a",
+    kinds: &[(Kind::Actuator, &[TAU_A])],
+};
 const DELAY: Row = Row {
     name: "valve-delay",
     meaning: "delay tau_d from the valve command to the force",
@@ -147,6 +158,7 @@ impl Effect {
             Effect::ValveCracking => &CRACK,
             Effect::Polytropic => &POLY,
             Effect::Leak => &LEAK,
+            Effect::ActuatorLeak => &ACTUATOR_LEAK,
             Effect::ValveDelay => &DELAY,
             Effect::PressureDependence => &PRESSURE,
             Effect::LineResonance => &LINE,

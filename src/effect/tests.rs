@@ -42,7 +42,7 @@ fn applicability_is_the_rows_kinds() {
     );
     assert_eq!(
         of(Kind::Actuator),
-        "seal-friction viscous-friction dead-volume polytropic leak load-cell-offset"
+        "seal-friction viscous-friction dead-volume polytropic leak actuator-leak load-cell-offset"
     );
     assert_eq!(
         of(Kind::Transient),

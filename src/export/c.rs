@@ -197,7 +197,7 @@ fn constants(model: &Evaluator) -> (Vec<Constant>, &'static str, &'static str, &
         }
         Evaluator::Actuator(a) => {
             // every field named: a new parameter is exported here or left out on purpose
-            // (the static force: friction acts in motion and the leak over time; the file's
+            // (the static force: friction acts in motion and the leaks over time; the file's
             // starting pressure is its own constant)
             let ActuatorModel {
                 v_t,
@@ -208,6 +208,7 @@ fn constants(model: &Evaluator) -> (Vec<Constant>, &'static str, &'static str, &
                 f_c: _,
                 c_v: _,
                 tau: _,
+                tau_a: _,
                 p_t0_gauge: _,
                 effects: _,
             } = a;

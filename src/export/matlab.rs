@@ -135,7 +135,7 @@ fn parts(model: &Evaluator) -> Parts {
         }
         Evaluator::Actuator(a) => {
             // every field named: a new parameter is exported here or left out on purpose
-            // (the leak acts over time, which the static force leaves out)
+            // (the leaks act over time, which the static force leaves out)
             let ActuatorModel {
                 v_t,
                 area,
@@ -145,6 +145,7 @@ fn parts(model: &Evaluator) -> Parts {
                 f_c,
                 c_v,
                 tau: _,
+                tau_a: _,
                 p_t0_gauge,
                 effects: _,
             } = a;

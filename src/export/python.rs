@@ -141,8 +141,8 @@ fn constants(s: &Source) -> Result<(Vec<Const>, &'static str)> {
         }
         Evaluator::Actuator(a) => {
             // every field named: a new parameter is exported here or left out on purpose
-            // (the leak acts over time, which the static force leaves out)
-            let ActuatorModel { v_t, area, v_d, n, p0, f_c, c_v, tau: _, p_t0_gauge, effects: _ } = a;
+            // (the leaks act over time, which the static force leaves out)
+            let ActuatorModel { v_t, area, v_d, n, p0, f_c, c_v, tau: _, tau_a: _, p_t0_gauge, effects: _ } = a;
             let c = vec![
                 ("ACTUATOR_V_T", *v_t, "tank volume V_t, m^3"),
                 ("ACTUATOR_V_D", *v_d, "dead volume V_d, m^3"),
@@ -226,7 +226,9 @@ fn docstring(sources: &[Source], lumped: bool) -> String {
               \x20 pneumatic_dforce_dd(d, d_dot, p_tank_gauge, valve_open, delta)  N/m\n";
     }
     d += "\nNot in these functions: the tank leak (tau), a dynamic effect of the tank\n\
-          pressure the caller integrates (dP_t/dt = -(P_t - P0) / tau); the actuator's\n\
+          pressure the caller integrates (dP_t/dt = -(P_t - P0) / tau), nor the actuator's\n\
+          seal leak (tau_a), which adds -(P - P0) V_t / tau_a to the joined volume's\n\
+          inflow while the valve is open (PHYSICS.md section 4); the actuator's\n\
           friction is in actuator_force only (eq. 9 uses F_static, as sysid does).\n";
     for s in sources {
         d += &format!(

@@ -7,13 +7,17 @@
 //! - `polytropic` `n`: `P V^n = P_eq (V_t + V_d)^n`;
 //! - `leak` `tau`: `dP/dt = (n / V) (qdot - P dV/dt)`, `qdot = -(P - P0) V_t / tau`
 //!   (before the valve opens the tank alone leaks, `dP_t/dt = -(P_t - P0) / tau`);
+//! - `actuator-leak` `tau_a`: the piston seal leaks while the valve is open, from the
+//!   joined volume, `qdot = -(P - P0) V_t / tau_a` beside the tank's; before the valve
+//!   opens the actuator holds `P0` and the tank keeps its gas, so with both leaks
+//!   `qdot = -(P - P0) V_t (1 / tau + 1 / tau_a)` once open;
 //! - `seal-friction` `F_c`, `viscous-friction` `c_v`:
 //!   `F = (P - P0) A_pa - F_c sgn(dd/dt) - c_v dd/dt`.
 //!
 //! SI throughout: m, m^2, m^3, Pa (absolute unless called gauge), N, s.
 
 use crate::dataset::Kind;
-use crate::effect::param::{Param, C_V, DEAD_VOLUME, F_C, N, TAU};
+use crate::effect::param::{Param, C_V, DEAD_VOLUME, F_C, N, TAU, TAU_A};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::segment::motion::Motion;
@@ -35,8 +39,11 @@ pub struct ActuatorModel {
     pub f_c: f64,
     /// viscous friction c_v, N*s/m (0 without `viscous-friction`)
     pub c_v: f64,
-    /// leak time constant tau, s (infinite without `leak`)
+    /// tank leak time constant tau, s (infinite without `leak`)
     pub tau: f64,
+    /// actuator (piston-seal) leak time constant tau_a, s, acting only while the valve is
+    /// open (infinite without `actuator-leak`)
+    pub tau_a: f64,
     /// ambient pressure P0, Pa absolute
     pub p0: f64,
     /// the tank pressure before opening that [`ActuatorModel::force_static`] uses, Pa gauge
@@ -62,6 +69,7 @@ impl ActuatorModel {
             f_c: 0.0,
             c_v: 0.0,
             tau: f64::INFINITY,
+            tau_a: f64::INFINITY,
             p0,
             p_t0_gauge,
             effects: vec![],
@@ -117,6 +125,7 @@ impl ActuatorModel {
                 Effect::DeadVolume => a.v_d = si(DEAD_VOLUME)?,
                 Effect::Polytropic => a.n = si(N)?,
                 Effect::Leak => a.tau = si(TAU)?,
+                Effect::ActuatorLeak => a.tau_a = si(TAU_A)?,
                 // the readings' offsets (`model::offset`), not the actuator's force
                 Effect::LoadCellOffset => {}
                 Effect::ValveCracking
@@ -127,8 +136,9 @@ impl ActuatorModel {
                 }
             }
         }
-        if !(a.v_t > 0.0 && a.area > 0.0 && a.v_t + a.v_d > 0.0 && a.n > 0.0 && a.tau > 0.0) {
-            return Err(bad("the parameters are outside the physical range (V_t, bore, n, tau must be positive)".into()));
+        let positive = a.v_t > 0.0 && a.area > 0.0 && a.v_t + a.v_d > 0.0 && a.n > 0.0;
+        if !(positive && a.tau > 0.0 && a.tau_a > 0.0) {
+            return Err(bad("the parameters are outside the physical range (V_t, bore, n, tau, tau_a must be positive)".into()));
         }
         Ok(a)
     }
@@ -197,6 +207,9 @@ impl ActuatorModel {
         let p_t0 = self.p0 + p_t0_gauge;
         let t_open = t.get(edge).copied().unwrap_or(f64::INFINITY);
         let leak = self.tau.is_finite();
+        // once open, the tank's leak and the seal's drain the joined volume together
+        let tau_open = self.tau_open();
+        let open_leak = tau_open.is_finite();
         let friction =
             |i: usize| self.f_c * motion.extension_dir(i) + self.c_v * motion.extension_speed(i);
         for i in 0..edge.min(n) {
@@ -215,8 +228,8 @@ impl ActuatorModel {
         // pressure at the opening, referred to d = 0, then carried along the measured d
         let mut p = self.p_eq(p_t0) * (v0 / self.volume(d[edge])).powf(self.n);
         for i in edge..n {
-            if i > edge && leak {
-                p = self.leak_step(p, t[i - 1], t[i], d[i - 1], d[i]);
+            if i > edge && open_leak {
+                p = self.leak_step(p, tau_open, t[i - 1], t[i], d[i - 1], d[i]);
             } else if i > edge {
                 p *= (self.volume(d[i - 1]) / self.volume(d[i])).powf(self.n);
             }
@@ -226,9 +239,23 @@ impl ActuatorModel {
         (force, pressure)
     }
 
+    /// The time constant of the leaks while the valve is open, s: `tau` and `tau_a` in
+    /// parallel, `1 / (1 / tau + 1 / tau_a)` (`tau` itself without `actuator-leak`;
+    /// infinite without either).
+    pub fn tau_open(&self) -> f64 {
+        if self.tau_a.is_infinite() {
+            self.tau
+        } else if self.tau.is_infinite() {
+            self.tau_a
+        } else {
+            1.0 / (1.0 / self.tau + 1.0 / self.tau_a)
+        }
+    }
+
     /// One sample interval of `dP/dt = (n / V)(-(P - P0) V_t / tau - P dV/dt)` with `d`
-    /// linear in time over the interval (RK4 on `Q = P V^n`, which only the leak changes).
-    fn leak_step(&self, p: f64, t0: f64, t1: f64, d0: f64, d1: f64) -> f64 {
+    /// linear in time over the interval (RK4 on `Q = P V^n`, which only the leak changes),
+    /// `tau` the open valve's leak time constant ([`ActuatorModel::tau_open`]).
+    fn leak_step(&self, p: f64, tau: f64, t0: f64, t1: f64, d0: f64, d1: f64) -> f64 {
         let h_all = t1 - t0;
         if h_all <= 0.0 {
             return p * (self.volume(d0) / self.volume(d1)).powf(self.n);
@@ -237,9 +264,9 @@ impl ActuatorModel {
         let dq = |s: f64, q: f64| {
             let v = vol(s);
             let pp = q / v.powf(self.n);
-            -self.n * (pp - self.p0) * self.v_t * v.powf(self.n - 1.0) / self.tau
+            -self.n * (pp - self.p0) * self.v_t * v.powf(self.n - 1.0) / tau
         };
-        let steps = ((h_all / (0.05 * self.tau)).ceil() as usize).clamp(1, 1000);
+        let steps = ((h_all / (0.05 * tau)).ceil() as usize).clamp(1, 1000);
         let h = h_all / steps as f64;
         let mut q = p * vol(0.0).powf(self.n);
         for k in 0..steps {
@@ -293,7 +320,7 @@ mod tests {
         let mut a = nominal();
         a.tau = 120.0;
         // at rest the combined volume decays with time constant tau V / V_t (n = 1)
-        let p = a.leak_step(a.p0 + 150e3, 0.0, 10.0, 0.0, 0.0);
+        let p = a.leak_step(a.p0 + 150e3, a.tau, 0.0, 10.0, 0.0, 0.0);
         let want = 150e3 * (-10.0 / 120.0_f64).exp();
         assert!(
             ((p - a.p0) - want).abs() < 1e-6 * want,
@@ -303,9 +330,39 @@ mod tests {
         // a very long tau is Boyle's law
         a.tau = 1e12;
         a.n = 1.2;
-        let p = a.leak_step(a.p0 + 150e3, 0.0, 1.0, 0.0, 0.05);
+        let p = a.leak_step(a.p0 + 150e3, a.tau, 0.0, 1.0, 0.0, 0.05);
         let want = (a.p0 + 150e3) * (a.volume(0.0) / a.volume(0.05)).powf(1.2);
         assert!((p - want).abs() < 1e-6 * want);
+    }
+
+    #[test]
+    fn the_seal_leak_holds_the_closed_tank_and_drains_the_open_one() {
+        // a log at rest: 1 s shut, then open at d = 0
+        let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.01).collect();
+        let d = vec![0.0; t.len()];
+        let m = crate::segment::motion::motion(&t, &d);
+        let (edge, g) = (100, 150e3);
+        let mut seal = nominal();
+        seal.tau_a = 40.0;
+        let (_, p) = seal.simulate(&t, &d, edge, g, &m);
+        assert!(p[..edge].iter().all(|&x| x == g), "the closed tank holds");
+        // open at rest, n = 1: the joined volume V_t decays with tau_a
+        let want = g * (-(t[199] - t[edge]) / 40.0).exp();
+        assert!((p[199] - want).abs() < 1e-6 * want, "{} vs {want}", p[199]);
+        // the tank's leak, the same tau, empties the closed tank and then drains alike
+        let mut tank = nominal();
+        tank.tau = 40.0;
+        let (_, q) = tank.simulate(&t, &d, edge, g, &m);
+        assert!(
+            q[0] > g * 1.02,
+            "before the opening the tank held more: {}",
+            q[0]
+        );
+        assert!((q[199] - p[199]).abs() < 1e-6 * want);
+        // both at once: the rates add once open
+        let mut both = seal.clone();
+        both.tau = 40.0;
+        assert!((both.tau_open() - 20.0).abs() < 1e-12);
     }
 
     #[test]

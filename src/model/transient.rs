@@ -119,7 +119,8 @@ impl TransientModel {
                 | Effect::DeadVolume
                 | Effect::ValveCracking
                 | Effect::Polytropic
-                | Effect::Leak => {
+                | Effect::Leak
+                | Effect::ActuatorLeak => {
                     return Err(bad(format!("effect `{e}` does not apply to the transient")))
                 }
             }

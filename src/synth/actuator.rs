@@ -2,7 +2,8 @@
 //!
 //! Valve shut at d = 0 (the tank alone, isothermal, leaking), the valve opens and the tank
 //! equalises isothermally with the dead volume, a short hold, then a constant-speed
-//! extension to d_max with tank and actuator as one volume of index n, and a rest.
+//! extension to d_max with tank and actuator as one volume of index n, and a rest. The
+//! actuator's seal leaks (`actuator-leak`) only once the valve is open.
 
 use super::config::SynthConfig;
 use super::integrate::{decay, on_corner, rk4, Recorder};
@@ -12,16 +13,22 @@ use crate::dataset::Kind;
 use crate::effect::sgn;
 use crate::units::{KPA, ML, MM};
 
-/// One actuator log, noise-free, starting from tank gauge pressure `p_t0_kpa`: sample
-/// times, channels (Extension, Load, Tank pressure, Valve) and its events.
-pub(crate) fn simulate(cfg: &SynthConfig, p_t0_kpa: f64) -> (Vec<f64>, Channels, ActuatorTruth) {
-    simulate_stepped(cfg, p_t0_kpa, 1.0)
+/// One actuator log, noise-free, starting from tank gauge pressure `p_t0_kpa` and
+/// extending at `speed_mm_s`: sample times, channels (Extension, Load, Tank pressure,
+/// Valve) and its events.
+pub(crate) fn simulate(
+    cfg: &SynthConfig,
+    p_t0_kpa: f64,
+    speed_mm_s: f64,
+) -> (Vec<f64>, Channels, ActuatorTruth) {
+    simulate_stepped(cfg, p_t0_kpa, speed_mm_s, 1.0)
 }
 
 /// [`simulate`] with the integration step multiplied by `step` (the step-halving check).
 pub(crate) fn simulate_stepped(
     cfg: &SynthConfig,
     p_t0_kpa: f64,
+    speed_mm_s: f64,
     step: f64,
 ) -> (Vec<f64>, Channels, ActuatorTruth) {
     let r = &cfg.truth;
@@ -33,14 +40,15 @@ pub(crate) fn simulate_stepped(
     let a_pa = std::f64::consts::PI * (0.5 * r.actuator_bore_mm * MM).powi(2);
     let d0 = r.actuator_d0_mm * MM;
     let d_max = r.actuator_d_max_mm * MM;
-    let speed = plan.speed_mm_s * MM;
-    let (n, tau) = (ph.n, ph.tau);
+    let speed = speed_mm_s * MM;
+    let (n, tau, tau_a) = (ph.n, ph.tau, ph.tau_a);
     // F = (P - P0) A_pa - F_c sgn(dd/dt) - c_v dd/dt, pushing positive; logged Load = -F
     let force = |p: f64, dd: f64| (p - p0) * a_pa - ph.f_c * sgn(dd) - ph.c_v * dd;
-    // chamber equation of the joined volume V = V_t + V_d + A_pa d, leak qdot = -(P - P0) V_t / tau
+    // chamber equation of the joined volume V = V_t + V_d + A_pa d (the valve open), the
+    // tank's leak qdot = -(P - P0) V_t / tau and the seal's -(P - P0) V_t / tau_a
     let rate = |d: f64, dd: f64, p: f64| {
         let v = v_t + v_d + a_pa * d;
-        n / v * (-(p - p0) * v_t / tau - p * a_pa * dd)
+        n / v * (-(p - p0) * v_t / tau - (p - p0) * v_t / tau_a - p * a_pa * dd)
     };
     let h = step * (1e-3f64).min(1e-5 / speed);
     let mut rec = Recorder::new(plan.sample_hz, 4);

@@ -93,6 +93,9 @@ pub struct Physics {
     pub n: f64,
     /// tank leak time constant tau, s (infinity: no leak)
     pub tau: f64,
+    /// the actuator's seal leak time constant tau_a, s, while the valve is open
+    /// (infinity: no leak)
+    pub tau_a: f64,
     /// valve delay tau_d, s
     pub tau_d: f64,
     /// pressure-dependence exponent beta
@@ -114,6 +117,7 @@ impl Physics {
         dp_c: 0.0,
         n: 1.0,
         tau: f64::INFINITY,
+        tau_a: f64::INFINITY,
         tau_d: 0.0,
         beta: 0.0,
         line: None,
@@ -180,6 +184,7 @@ impl SynthConfig {
                 Effect::ValveCracking => p.dp_c = si(0),
                 Effect::Polytropic => p.n = si(0),
                 Effect::Leak => p.tau = si(0),
+                Effect::ActuatorLeak => p.tau_a = si(0),
                 Effect::ValveDelay => p.tau_d = si(0),
                 Effect::PressureDependence => p.beta = si(0),
                 Effect::LineResonance => p.line = Some((v[0], v[1])),
@@ -282,13 +287,15 @@ impl SynthConfig {
         if self.kinds.contains(&Kind::Actuator)
             && (a.p_t0_kpa.is_empty()
                 || !a.p_t0_kpa.iter().all(|v| nonneg(*v))
+                || !(a.speeds_mm_s.is_empty() || a.speeds_mm_s.len() == a.p_t0_kpa.len())
+                || !a.speeds_mm_s.iter().all(|v| pos(*v))
                 || !(pos(a.speed_mm_s)
                     && pos(a.sample_hz)
                     && pos(a.shut_s)
                     && nonneg(a.hold_s)
                     && nonneg(a.tail_s)))
         {
-            return err("the actuator plan needs pressures >= 0, a positive speed, rate and shut time, hold and tail >= 0".into());
+            return err("the actuator plan needs pressures >= 0, positive speeds (none or one per pressure), a positive rate and shut time, hold and tail >= 0".into());
         }
         let t = &self.transient;
         if self.kinds.contains(&Kind::Transient)

@@ -189,8 +189,9 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     }
     if cfg.kinds.contains(&Kind::Actuator) {
         for (i, p) in cfg.actuator.p_t0_kpa.iter().enumerate() {
-            let (t, ch, tr) = actuator::simulate(cfg, *p);
-            let what = (*p, cfg.actuator.speed_mm_s, cfg.actuator.sample_hz);
+            let speed = cfg.actuator.speed_of(i);
+            let (t, ch, tr) = actuator::simulate(cfg, *p, speed);
+            let what = (*p, speed, cfg.actuator.sample_hz);
             let mut log = sim_log(cfg, (Kind::Actuator, i), t, ch, what);
             log.truth.actuator = Some(tr);
             logs.push(log);
@@ -363,8 +364,8 @@ mod tests {
                 max_diff(&a.p_tank, &b.p_tank)
             );
         }
-        let (_, a, _) = actuator::simulate_stepped(&cfg, 250.0, 1.0);
-        let (_, b, _) = actuator::simulate_stepped(&cfg, 250.0, 0.5);
+        let (_, a, _) = actuator::simulate_stepped(&cfg, 250.0, cfg.actuator.speed_mm_s, 1.0);
+        let (_, b, _) = actuator::simulate_stepped(&cfg, 250.0, cfg.actuator.speed_mm_s, 0.5);
         assert!(max_diff(&a.load, &b.load) < 5e-5 && max_diff(&a.p_tank, &b.p_tank) < 0.15);
         let (_, a, _) = transient::simulate_stepped(&cfg, 250.0, 1.0);
         let (_, b, _) = transient::simulate_stepped(&cfg, 250.0, 0.5);

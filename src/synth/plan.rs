@@ -193,6 +193,10 @@ pub struct ActuatorPlan {
     pub p_t0_kpa: Vec<f64>,
     /// extension speed, mm/s
     pub speed_mm_s: f64,
+    /// per log, its extension speed, mm/s (one per pressure of `p_t0_kpa`); empty: every
+    /// log at `speed_mm_s`
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub speeds_mm_s: Vec<f64>,
     /// sampling rate, Hz
     pub sample_hz: f64,
     /// valve shut at d = 0 before it opens, s
@@ -208,11 +212,19 @@ impl Default for ActuatorPlan {
         ActuatorPlan {
             p_t0_kpa: vec![100.0, 150.0, 200.0, 250.0],
             speed_mm_s: 5.0,
+            speeds_mm_s: vec![],
             sample_hz: 50.0,
             shut_s: 2.0,
             hold_s: 1.0,
             tail_s: 0.5,
         }
+    }
+}
+
+impl ActuatorPlan {
+    /// The extension speed of log `i`, mm/s: its own of `speeds_mm_s`, else `speed_mm_s`.
+    pub fn speed_of(&self, i: usize) -> f64 {
+        self.speeds_mm_s.get(i).copied().unwrap_or(self.speed_mm_s)
     }
 }
 

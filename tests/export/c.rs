@@ -92,12 +92,13 @@ fn sigma_variants_compile_together_and_each_evaluates_its_shifted_parameters() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    // the model of each kind and form with the most effects (the nominal test runs all)
+    // the model of each kind and form with the most effects (the nominal test runs all;
+    // the actuator's seven: every actuator effect)
     let all = models();
     let pick = [&all[0], &all[2], &all[3], &all[6]];
     assert_eq!(
         pick.map(|s| (s.file.kind.name(), s.file.effects.len())),
-        [("pump", 7), ("pump", 0), ("actuator", 6), ("transient", 4)]
+        [("pump", 7), ("pump", 0), ("actuator", 7), ("transient", 4)]
     );
     for (k, s) in pick.into_iter().enumerate() {
         // 1 % standard errors, correlated within the file

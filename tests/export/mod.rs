@@ -144,6 +144,7 @@ fn actuator_models() -> [Source; 2] {
             DeadVolume,
             Polytropic,
             Leak,
+            ActuatorLeak,
             LoadCellOffset,
         ],
         &[
@@ -154,6 +155,7 @@ fn actuator_models() -> [Source; 2] {
             ("V_d", 8.0, "mL"),
             ("n", 1.15, ""),
             ("tau", 120.0, "s"),
+            ("tau_a", 60.0, "s"),
             ("F_off", -0.4, "N"),
             ("P_off", 0.8, "kPa"),
         ],

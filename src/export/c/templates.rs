@@ -200,7 +200,7 @@ dforce_dd_at; the paper's eq. 6 with dead volume and polytropic index):
 F_static(d) = A_pa (P_eq ((V_t + V_d) / (V_t + V_d + A_pa d))^n - P0),
 P_eq = (P_t0 V_t + P0 V_d) / (V_t + V_d), P_t0 = P0 + p_t0_gauge (the tank before the
 valve opens). SI: d m, p_t0_gauge Pa gauge, force N, dF/dd N/m. Friction and leak are
-not part of the quasi-static force (see the model file's F_c, c_v, tau).";
+not part of the quasi-static force (see the model file's F_c, c_v, tau, tau_a).";
 
 pub const ACTUATOR_H: &str = "\
 /** F_static(d, p_t0_gauge), N */

@@ -127,8 +127,8 @@ fn prepare(logs: &[ActuatorLog]) -> Result<Vec<Prepared<'_>>> {
         .collect()
 }
 
-/// Internal parameter layout: V_t mL, bore mm, effect parameters (leak as a rate 1/tau
-/// in 1/s, `F_off` N and `P_off` kPa for the offset), then P_t0 kPa gauge per log.
+/// Internal parameter layout: V_t mL, bore mm, effect parameters (each leak as a rate,
+/// 1/tau or 1/tau_a in 1/s, `F_off` N and `P_off` kPa for the offset), then P_t0 kPa gauge per log.
 struct Layout {
     effects: Vec<Effect>,
     n_logs: usize,
@@ -175,6 +175,7 @@ impl Layout {
                 Effect::DeadVolume => a.v_d = si(0),
                 Effect::Polytropic => a.n = si(0),
                 Effect::Leak => a.tau = si(0),
+                Effect::ActuatorLeak => a.tau_a = si(0),
                 // the readings' offsets, not the actuator's physics: see `offset`
                 Effect::LoadCellOffset => {}
                 Effect::ValveCracking

@@ -67,11 +67,12 @@ fn recovers_tank_volume_and_bore_from_clean_logs() {
 
 #[test]
 fn each_effect_alone_is_recovered() {
-    let cases: [(Effect, f64, f64); 4] = [
+    let cases: [(Effect, f64, f64); 5] = [
         (Effect::SealFriction, 2.3, 0.1),
         (Effect::DeadVolume, 9.0, 0.15),
         (Effect::Polytropic, 1.17, 0.03),
         (Effect::Leak, 100.0, 0.2),
+        (Effect::ActuatorLeak, 100.0, 0.2),
     ];
     for (e, value, tol) in cases {
         let mut a = truth();
@@ -80,6 +81,7 @@ fn each_effect_alone_is_recovered() {
             Effect::DeadVolume => a.v_d = value * ML,
             Effect::Polytropic => a.n = value,
             Effect::Leak => a.tau = value,
+            Effect::ActuatorLeak => a.tau_a = value,
             Effect::ViscousFriction
             | Effect::ValveCracking
             | Effect::ValveDelay

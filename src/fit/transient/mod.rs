@@ -206,7 +206,8 @@ impl Layout {
                 | Effect::DeadVolume
                 | Effect::ValveCracking
                 | Effect::Polytropic
-                | Effect::Leak => return None,
+                | Effect::Leak
+                | Effect::ActuatorLeak => return None,
             }
             j += e.params(Kind::Transient).len();
         }

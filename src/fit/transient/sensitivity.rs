@@ -190,7 +190,8 @@ fn log_rows(
                 | Effect::DeadVolume
                 | Effect::ValveCracking
                 | Effect::Polytropic
-                | Effect::Leak => {}
+                | Effect::Leak
+                | Effect::ActuatorLeak => {}
             }
             j += e.params(crate::dataset::Kind::Transient).len();
         }

@@ -164,7 +164,8 @@ pub(super) fn start(
             | Effect::DeadVolume
             | Effect::ValveCracking
             | Effect::Polytropic
-            | Effect::Leak => {
+            | Effect::Leak
+            | Effect::ActuatorLeak => {
                 return Err(Error::Data(format!(
                     "effect `{e}` does not apply to transient logs"
                 )))

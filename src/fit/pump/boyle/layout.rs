@@ -146,9 +146,10 @@ impl BoyleLayout {
                 Effect::Leak => leak_rate = v,
                 // the readings' offsets, not the pump's physics: see `offset`
                 Effect::LoadCellOffset => {}
-                Effect::ValveDelay | Effect::PressureDependence | Effect::LineResonance => {
-                    return None
-                }
+                Effect::ActuatorLeak
+                | Effect::ValveDelay
+                | Effect::PressureDependence
+                | Effect::LineResonance => return None,
             }
         }
         if !(l2 > 0.0) || !(0.5..=2.0).contains(&n) || !v_t.is_finite() {

@@ -47,6 +47,7 @@ fn effect_lane(e: Effect) -> Option<(usize, f64)> {
         Effect::Polytropic => Some((9, 1.0)),
         Effect::Leak => Some((10, 1.0)),
         Effect::LoadCellOffset
+        | Effect::ActuatorLeak
         | Effect::ValveDelay
         | Effect::PressureDependence
         | Effect::LineResonance => None,
