@@ -22,6 +22,7 @@ mod formula;
 mod fuzz_regressions;
 mod intervals;
 mod intervals_catalogue;
+mod leak_place;
 mod load_cell_offset;
 mod motion;
 mod onset;
