@@ -20,6 +20,7 @@ mod fuzz_regressions;
 mod intervals;
 mod intervals_catalogue;
 mod load_cell_offset;
+mod nist;
 mod onset;
 mod outliers;
 mod path_spelling;

@@ -25,6 +25,20 @@
 //! - gtol: `max_j |g_j| / sqrt(A_jj c) <= gtol` (0 here, as `levenberg-marquardt`'s
 //!   `with_tol`: only an exactly orthogonal residual stops it);
 //! - at most `patience (k + 1)` residual evaluations.
+//!
+//! Where that loop loses patience, or ends with a parameter whose sensitivity has
+//! collapsed (`A_jj <= eps^2 max_iterations A_jj`: the residuals no longer depend on it,
+//! as after a run to an asymptote such as `exp(-b x)` with `b -> inf`), it starts again
+//! from `x0` with its steps held in a trust region (MINPACK's rule on `|D^1/2 delta|`:
+//! at first [`RESTART_RADIUS`] `|D^1/2 x0|`, halved after a step rejected or a poor one
+//! (`rho < 1/4`), at least doubled on a good one (`rho > 3/4`), `mu` raised until the
+//! step fits) and keeps the lower of the two optima. A loop that converges with every
+//! sensitivity alive, as every fit of the catalogue does, is never restarted.
+//!
+//! With [`SolveOptions::polish`] a converged optimum is then polished by Gauss-Newton
+//! steps to rounding ([`polish`]): the ftol rule stops where the cost is within `tol` of
+//! its minimum, which leaves a parameter `~ sqrt(tol (m - k))` standard errors away (more
+//! than the statistics need, fewer digits than a reference suite asks).
 
 use super::nonlinear::{Problem, SolveOptions};
 use super::normal::NormalEquations;
@@ -49,15 +63,62 @@ struct State {
     d2: Vec<f64>,
     mu: f64,
     nu: f64,
+    /// the largest `A_jj` met so far (0 while the residuals ignore parameter j)
+    peak: Vec<f64>,
 }
 
 impl State {
+    /// The state at the start `x0` with its equations `ne`: `mu = tau max_j A_jj / D_jj`.
+    fn start(x0: &[f64], ne: NormalEquations, tau: f64) -> State {
+        let k = x0.len();
+        let d2: Vec<f64> = (0..k)
+            .map(|a| if ne.at(a, a) > 0.0 { ne.at(a, a) } else { 1.0 })
+            .collect();
+        let mu = tau
+            * (0..k)
+                .map(|a| ne.at(a, a) / d2[a])
+                .fold(0.0, f64::max)
+                .max(1e-300);
+        State {
+            x: x0.to_vec(),
+            peak: (0..k).map(|a| ne.at(a, a).max(0.0)).collect(),
+            ne,
+            d2,
+            mu,
+            nu: 2.0,
+        }
+    }
+
     fn rescale(&mut self) {
         for (a, d) in self.d2.iter_mut().enumerate() {
             let v = self.ne.at(a, a);
             *d = d.max(v);
+            self.peak[a] = self.peak[a].max(v);
         }
     }
+
+    /// Whether a parameter the residuals once depended on no longer moves them:
+    /// `A_jj <= eps^2 max A_jj` (its Jacobian column below rounding of its largest).
+    fn collapsed(&self) -> bool {
+        (0..self.x.len())
+            .any(|a| self.peak[a] > 0.0 && self.ne.at(a, a) <= f64::EPSILON.powi(2) * self.peak[a])
+    }
+}
+
+/// The trust region of a restart, at first this fraction of `|D^1/2 x0|` (MINPACK's
+/// `factor`, at 1 rather than its 100: the restart is there because the free steps ran
+/// away).
+pub const RESTART_RADIUS: f64 = 1.0;
+
+/// What one descent from `x0` ended with.
+struct Descent {
+    s: State,
+    stop: Stop,
+    /// the cost at `s.x`
+    c: f64,
+    evaluations: usize,
+    /// the residuals at `s.x` where the last trial was taken, else empty
+    r: Vec<f64>,
 }
 
 /// The cost `r^T r` at `x`, None outside the model's domain or off the residual count.
@@ -95,25 +156,63 @@ pub fn solve_lm<P: Problem + ?Sized>(
         .or_else(|| problem.normal_equations(x0, opts.fd_step))
         .filter(finite)
         .ok_or_else(|| Error::NoConvergence("no Jacobian at the starting point".into()))?;
-    let mut evaluations = ne.evaluations;
-    let d2: Vec<f64> = (0..k)
-        .map(|a| if ne.at(a, a) > 0.0 { ne.at(a, a) } else { 1.0 })
-        .collect();
-    let mu = 1e-3
-        * (0..k)
-            .map(|a| ne.at(a, a) / d2[a])
-            .fold(0.0, f64::max)
-            .max(1e-300);
-    let mut s = State {
-        x: x0.to_vec(),
-        ne,
-        d2,
-        mu,
-        nu: 2.0,
-    };
+    let start_evaluations = ne.evaluations;
+    let (r0, ne0) = (buf.clone(), ne.clone());
+    let start = State::start(x0, ne, 1e-3);
+    let mut d = descend(
+        problem,
+        opts,
+        start,
+        c0,
+        m,
+        start_evaluations,
+        buf,
+        None,
+        &meter,
+    );
+    let mut restarted = false;
+    if d.stop == Stop::LostPatience || d.s.collapsed() {
+        let start = State::start(x0, ne0, 1e-3);
+        let radius = Some(RESTART_RADIUS);
+        let again = descend(problem, opts, start, c0, m, 0, r0, radius, &meter);
+        let evaluations = d.evaluations + again.evaluations;
+        if again.c < d.c {
+            d = again;
+            restarted = true;
+        }
+        d.evaluations = evaluations;
+    }
+    if opts.polish && matches!(d.stop, Stop::Converged { .. }) {
+        polish(problem, &mut d, m, opts.fd_step, fused);
+    }
+    finish(problem, d, c0, meter, restarted)
+}
+
+/// The loop of Levenberg-Marquardt steps from `s` (cost `c0`, `m` residuals, `buf` those
+/// at `s.x`, `evaluations` spent so far) until a stopping rule holds; with `radius`, each step held in a trust region
+/// of that fraction of `|D^1/2 x|` at first (the restart's).
+#[allow(clippy::too_many_arguments)]
+fn descend<P: Problem + ?Sized>(
+    problem: &P,
+    opts: &SolveOptions,
+    mut s: State,
+    c0: f64,
+    m: usize,
+    mut evaluations: usize,
+    mut buf: Vec<f64>,
+    radius: Option<f64>,
+    meter: &Option<FitMeter>,
+) -> Descent {
+    let k = s.x.len();
+    let fused = problem.fuses_residuals();
     let max_fev = opts.patience * (k + 1);
     let (ftol, xtol, gtol) = (opts.tol, opts.tol, 0.0);
     let mut fev = 1;
+    // the trust region's radius on |D^1/2 delta|, 0 for free steps
+    let mut radius = radius.map_or(0.0, |f| {
+        let xn = norm_scaled(&s.x, &s.d2);
+        f * if xn > 0.0 { xn } else { 1.0 }
+    });
     // the cost as the residuals give it (the normal equations' r^T r agrees to rounding)
     let mut c = c0;
     // whether `buf` holds the residuals at `s.x` (the last trial was taken), so the
@@ -140,7 +239,14 @@ pub fn solve_lm<P: Problem + ?Sized>(
         if fev >= max_fev {
             break Stop::LostPatience;
         }
-        let delta = s.ne.damped_step(s.mu, &s.d2);
+        let mut delta = s.ne.damped_step(s.mu, &s.d2);
+        for _ in 0..80 {
+            if radius == 0.0 || norm_scaled(&delta, &s.d2) <= radius {
+                break;
+            }
+            s.mu = (4.0 * s.mu).max(1e-12);
+            delta = s.ne.damped_step(s.mu, &s.d2);
+        }
         let trial: Vec<f64> = s.x.iter().zip(&delta).map(|(a, b)| a + b).collect();
         let (c_new, trial_ne) = if fuse_next {
             let ne = problem.residuals_and_normal_equations(&trial, opts.fd_step, &mut buf);
@@ -159,7 +265,7 @@ pub fn solve_lm<P: Problem + ?Sized>(
         buf_at_x = false;
         fev += 1;
         evaluations += 1;
-        if let Some(mt) = &meter {
+        if let Some(mt) = meter {
             mt.tick(evaluations, c_new.min(c));
         }
         let pred: f64 = (0..k)
@@ -181,7 +287,7 @@ pub fn solve_lm<P: Problem + ?Sized>(
                 break Stop::Stalled;
             };
             fuse_next = fused;
-            if let Some(mt) = &meter {
+            if let Some(mt) = meter {
                 mt.iteration();
             }
             s.x = trial;
@@ -191,9 +297,15 @@ pub fn solve_lm<P: Problem + ?Sized>(
             s.rescale();
             s.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
             s.nu = 2.0;
+            if rho < 0.25 {
+                radius *= 0.5;
+            } else if rho > 0.75 && radius > 0.0 {
+                radius = radius.max(2.0 * dnorm);
+            }
         } else {
             s.mu *= s.nu;
             s.nu *= 2.0;
+            radius = radius.min(0.5 * dnorm);
         }
         if ftol_met || xtol_met {
             break Stop::Converged {
@@ -208,7 +320,70 @@ pub fn solve_lm<P: Problem + ?Sized>(
     if !buf_at_x {
         buf.clear();
     }
-    finish(problem, s, stop, evaluations, c0, meter, &mut buf)
+    Descent {
+        s,
+        stop,
+        c,
+        evaluations,
+        r: buf,
+    }
+}
+
+/// At most this many Gauss-Newton steps polish a converged optimum ([`polish`]).
+const POLISH_STEPS: usize = 8;
+
+/// Polish the optimum of a descent that converged: Gauss-Newton steps (`mu = 0`), each
+/// taken only where it lowers the cost, until one does not, the cost falls by less than
+/// `4 eps` relative, or [`POLISH_STEPS`].
+fn polish<P: Problem + ?Sized>(problem: &P, d: &mut Descent, m: usize, fd_step: f64, fused: bool) {
+    let mut buf = std::mem::take(&mut d.r);
+    let mut at_x = !buf.is_empty();
+    for _ in 0..POLISH_STEPS {
+        if d.c == 0.0 {
+            break;
+        }
+        let delta = d.s.ne.damped_step(0.0, &d.s.d2);
+        let trial: Vec<f64> = d.s.x.iter().zip(&delta).map(|(a, b)| a + b).collect();
+        let (c_new, ne) = if fused {
+            let ne = problem.residuals_and_normal_equations(&trial, fd_step, &mut buf);
+            let defined = buf.len() == m && buf.iter().all(|v| v.is_finite());
+            d.evaluations += ne.as_ref().map_or(1, |ne| ne.evaluations);
+            match ne {
+                Some(ne) if defined => (buf.iter().map(|v| v * v).sum(), Some(ne)),
+                _ => (f64::INFINITY, None),
+            }
+        } else {
+            d.evaluations += 1;
+            (
+                cost(problem, &trial, m, &mut buf).unwrap_or(f64::INFINITY),
+                None,
+            )
+        };
+        at_x = false;
+        if c_new >= d.c || !c_new.is_finite() {
+            break;
+        }
+        let ne = ne.or_else(|| {
+            let ne = problem.normal_equations(&trial, fd_step);
+            d.evaluations += ne.as_ref().map_or(0, |ne| ne.evaluations);
+            ne
+        });
+        let Some(ne) = ne.filter(finite) else {
+            break;
+        };
+        let gain = (d.c - c_new) / d.c;
+        d.s.x = trial;
+        d.s.ne = ne;
+        d.c = c_new;
+        at_x = true;
+        if gain <= 4.0 * f64::EPSILON {
+            break;
+        }
+    }
+    if !at_x {
+        buf.clear();
+    }
+    d.r = buf;
 }
 
 /// `|D^1/2 v|`.
@@ -216,19 +391,24 @@ fn norm_scaled(v: &[f64], d2: &[f64]) -> f64 {
     v.iter().zip(d2).map(|(a, d)| a * a * d).sum::<f64>().sqrt()
 }
 
-/// The result at the loop's last point: residuals (`r` when it holds them, the loop's
-/// last trial taken; else evaluated again), and the covariance from its `J^T J`.
+/// The result at the descent's last point: residuals (those it kept, from its last
+/// trial taken; else evaluated again), and the covariance from its `J^T J`.
 fn finish<P: Problem + ?Sized>(
     problem: &P,
-    s: State,
-    stop: Stop,
-    evaluations: usize,
+    d: Descent,
     c0: f64,
     meter: Option<FitMeter>,
-    r: &mut Vec<f64>,
+    restarted: bool,
 ) -> Result<FitResult> {
+    let Descent {
+        s,
+        stop,
+        evaluations,
+        mut r,
+        ..
+    } = d;
     let k = s.x.len();
-    let have = !r.is_empty() || problem.residuals(&s.x, r);
+    let have = !r.is_empty() || problem.residuals(&s.x, &mut r);
     if !have || r.iter().any(|v| !v.is_finite()) {
         return Err(Error::NoConvergence(format!(
             "the solver ended where the model is undefined ({stop:?})"
@@ -243,14 +423,19 @@ fn finish<P: Problem + ?Sized>(
     if let Some(m) = &meter {
         m.finish(evaluations, chi2, true);
     }
+    let again = if restarted {
+        ", restarted in a trust region"
+    } else {
+        ""
+    };
     Ok(FitResult {
         params: s.x,
         covariance,
         stderr,
-        residuals: std::mem::take(r),
+        residuals: r,
         chi2,
         evaluations,
-        termination: format!("{stop:?}"),
+        termination: format!("{stop:?}{again}"),
         normal_equations: Some(s.ne),
     })
 }
@@ -282,6 +467,48 @@ mod tests {
         );
         assert_eq!(f.params[2], 0.3);
         assert!(f.covariance[2][2].is_infinite());
+    }
+
+    /// NIST StRD's BoxBOD, `y = b1 (1 - exp(-b2 x))` on its six points.
+    struct BoxBod;
+    impl Problem for BoxBod {
+        fn n_params(&self) -> usize {
+            2
+        }
+        fn residuals(&self, b: &[f64], out: &mut Vec<f64>) -> bool {
+            let (x, y) = (
+                [1., 2., 3., 5., 7., 10.],
+                [109., 149., 149., 191., 213., 224.],
+            );
+            out.clear();
+            out.extend(
+                x.iter()
+                    .zip(y)
+                    .map(|(x, y)| y - b[0] * (1.0 - (-b[1] * x).exp())),
+            );
+            true
+        }
+    }
+
+    /// From NIST's first start (1, 1) the free steps run to `b2 ~ 115`, where the model is
+    /// the constant `b1` and no longer depends on `b2`; the restart in a trust region
+    /// reaches NIST's certified optimum (213.80940889, 0.54723748542) to the tolerance's
+    /// digits, and a start near it converges without one.
+    #[test]
+    fn a_descent_run_to_an_asymptote_is_restarted_in_a_trust_region() {
+        let opts = SolveOptions::default();
+        let f = solve_lm(&BoxBod, &[1.0, 1.0], &opts).unwrap();
+        assert!(f.termination.contains("restarted"), "{}", f.termination);
+        let certified = [213.80940889, 0.54723748542];
+        for (b, c) in f.params.iter().zip(certified) {
+            assert!(((b - c) / c).abs() < 1e-5, "{:?}", f.params);
+        }
+        let near = solve_lm(&BoxBod, &[200.0, 0.5], &opts).unwrap();
+        assert!(
+            !near.termination.contains("restarted"),
+            "{}",
+            near.termination
+        );
     }
 
     /// `sqrt(x0)` to 0.01 beside `x1` to `x0`: undefined below `x0 = 0`, where the first

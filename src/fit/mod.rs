@@ -3,6 +3,7 @@
 //! errors, BIC, noise floors) are [`crate::stats`].
 
 pub mod fitter;
+pub mod formula_problem;
 pub mod linear;
 pub mod lm;
 pub mod nonlinear;

@@ -149,6 +149,11 @@ pub struct SolveOptions {
     pub loss: super::Loss,
     /// which solver minimises the sum of squares
     pub solver: Solver,
+    /// [`Solver::Lm`] only: after converging, Gauss-Newton steps to the optimum to
+    /// rounding ([`super::lm`]), for digits beyond the tolerance's (a reference suite's).
+    /// Off by default: the tolerance leaves a parameter a small fraction of its standard
+    /// error from the optimum already, and the polish costs a few more evaluations.
+    pub polish: bool,
 }
 
 impl Default for SolveOptions {
@@ -159,6 +164,7 @@ impl Default for SolveOptions {
             fd_step: 1e-6,
             loss: super::Loss::Squares,
             solver: Solver::Lm,
+            polish: false,
         }
     }
 }

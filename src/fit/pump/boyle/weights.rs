@@ -138,6 +138,7 @@ pub(super) fn solve_reweighted(
         fd_step: 1e-6,
         loss: opts.loss,
         solver: opts.solver,
+        polish: false,
     };
     let (prepared, layout) = (problem.logs, problem.layout.clone());
     problem.inv_sigma = uniform(prepared, floors.0, floors.1);
