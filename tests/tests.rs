@@ -25,6 +25,7 @@ mod intervals_catalogue;
 mod leak_place;
 mod load_cell_offset;
 mod motion;
+mod nist;
 mod onset;
 mod outliers;
 mod path_spelling;
