@@ -235,7 +235,11 @@ pub fn subject(
     Ok(match kind {
         Kind::Pump => {
             let logs = ds.pump_logs()?;
-            let ex = left_out(&logs, |l| &l.excluded);
+            // the subject leaves a row missing only its pressure out whole
+            let ex = left_out(&logs, |l| &l.excluded)
+                .iter()
+                .map(Excluded::as_whole_rows)
+                .collect();
             let s = crate::diagnose::pump::PumpSubject::new(logs, ds.rig.clone());
             (Box::new(s.with_solver(solver)), ex)
         }

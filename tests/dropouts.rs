@@ -1,6 +1,7 @@
 //! DAQ dropouts do not stop a fit (issue 26, section 2): a cell written empty, `NaN`,
 //! `nan`, `-`, `NA` or `#N/A` is flagged `missing` with its channel and line, its row is
-//! left out of the fits, `compare` and `diagnose` and listed in `"excluded"`, and
+//! left out of the fits, `compare` and `diagnose` and listed in `"excluded"` (a pump
+//! row missing only its tank pressure keeps its force in `fit-pump`), and
 //! `--keep-flagged` refuses it as before. Any other text is still an error naming the
 //! file, line and column. And two runs pasted into one file (section 5) are named as
 //! such, with the commands that split them.
@@ -269,19 +270,52 @@ fn a_pump_log_with_dropouts_fits_as_its_clean_twin_and_lists_exactly_their_lines
     );
     assert!(a["excluded"].as_array().unwrap().is_empty());
     assert_eq!(excluded_lines(&b), want, "{}", b["excluded"]);
-    assert!(b["excluded"].as_array().unwrap().iter().all(|e| {
-        e["path"].as_str().unwrap().ends_with("pump_01.csv")
-            && e["reason"].as_str().unwrap().starts_with("missing")
-    }));
+    let reasons = |v: &Value| -> Vec<(usize, String)> {
+        v["excluded"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| {
+                assert!(e["path"].as_str().unwrap().ends_with("pump_01.csv"));
+                let r = e["reason"].as_str().unwrap().to_string();
+                assert!(r.starts_with("missing"), "{r}");
+                (e["lines"][0].as_u64().unwrap() as usize, r)
+            })
+            .collect()
+    };
+    // the load's row is left out whole; the pressures' rows keep their force
+    for (line, r) in reasons(&b) {
+        let pressure_only = line != lines[0];
+        assert_eq!(
+            r.contains("only the pressure left out") && r.contains("rest of each row kept"),
+            pressure_only,
+            "line {line}: {r}"
+        );
+        assert_eq!(
+            r.contains("left out, the model bridges the gap"),
+            !pressure_only,
+            "{r}"
+        );
+    }
+    // every reading but those five: the load row's force and pressure and four
+    // pressures, the four rows' forces fitted
+    let n = |v: &Value| v["n_samples"].as_u64().unwrap();
+    assert_eq!(n(&a) - n(&b), 2 + 4, "{} vs {}", n(&a), n(&b));
     within_half_a_stderr(&a, &b, "pump");
 
-    // compare and diagnose leave the same rows out
+    // compare and diagnose, which pair every force with its pressure, leave the same
+    // rows out whole and say so
     let model = tmp.path().join("fb/pump/v0001.json");
     let model = model.to_str().unwrap();
     let c = json(tmp.path(), &["compare", model, "drop"]);
     assert_eq!(excluded_lines(&c), want);
     let d = json(tmp.path(), &["diagnose", model, "drop"]);
     assert_eq!(excluded_lines(&d), want);
+    for v in [&c, &d] {
+        assert!(reasons(v)
+            .iter()
+            .all(|(_, r)| r.contains("left out, the model bridges the gap")));
+    }
 
     // kept as written, the first is refused as before, naming file, line and column
     let out = sysid()

@@ -8,7 +8,8 @@ use sysid::log::FlagKind;
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct FlagArgs {
     /// fit every row as written, flagged ones included (by default the rows of a
-    /// `decimal-jump`, `time-backwards` or `missing` flag are left out; a missing
+    /// `decimal-jump`, `time-backwards` or `missing` flag are left out, except that
+    /// fit-pump keeps the force of a row missing only its tank pressure; a missing
     /// sample kept is refused)
     #[arg(long)]
     pub keep_flagged: bool,

@@ -1,7 +1,7 @@
 //! Which flagged rows the typed logs leave out, and the record of what was left out
 //! (FORMATS.md "Flags and the rows fits leave out").
 
-use crate::log::{FlagKind, Log};
+use crate::log::{FlagKind, Log, Quantity};
 use crate::{Error, Result};
 
 /// Which flagged rows the typed logs leave out (FORMATS.md "Flags"): the rows of every
@@ -86,6 +86,16 @@ impl FlagPolicy {
     /// lines either side; the actuator's joined volume follows `d`; the transient's
     /// response is discretised exactly over any interval of its held input.
     pub fn apply(&self, log: &Log) -> (Vec<bool>, Vec<Excluded>) {
+        self.apply_keeping(log, None)
+    }
+
+    /// [`FlagPolicy::apply`], except that a `missing` flag on the channel of quantity
+    /// `alone` (the pump's tank pressure) leaves its rows in: their other samples are
+    /// whole, the missing value stays NaN in the typed log, and each fit gives that
+    /// reading no weight (its residual 0). Its entry in `"excluded"` says that only that
+    /// channel was left out. A row missing its time or displacement (or, here, its force)
+    /// is still left out whole, as is one another flag leaves out.
+    pub fn apply_keeping(&self, log: &Log, alone: Option<Quantity>) -> (Vec<bool>, Vec<Excluded>) {
         let mut keep = vec![true; log.rows];
         let mut out = Vec::new();
         for f in &log.flags {
@@ -96,24 +106,61 @@ impl FlagPolicy {
             if a >= b {
                 continue;
             }
-            keep[a..b].iter_mut().for_each(|k| *k = false);
+            let quantity = f
+                .channel
+                .as_deref()
+                .and_then(|c| log.channels.iter().find(|ch| ch.name == c))
+                .map(|c| c.quantity);
+            let only_channel = f.kind == FlagKind::Missing && alone.is_some() && quantity == alone;
+            if !only_channel {
+                keep[a..b].iter_mut().for_each(|k| *k = false);
+            }
             let channel = f
                 .channel
                 .as_deref()
                 .map(|c| format!(" in \"{c}\""))
                 .unwrap_or_default();
+            let rows = format!("{} row{}", b - a, if b - a == 1 { "" } else { "s" });
+            let what = match quantity {
+                Some(q) if only_channel => format!("{ONLY}{} left out on {rows}{KEPT}", q.name()),
+                _ => whole(&rows),
+            };
             out.push(Excluded {
                 path: log.path.display().to_string(),
                 lines: [f.line, f.last_line.max(f.line)],
-                reason: format!(
-                    "{}{channel}: {} row{} left out, the model bridges the gap",
-                    f.kind,
-                    b - a,
-                    if b - a == 1 { "" } else { "s" }
-                ),
+                reason: format!("{}{channel}: {what}", f.kind),
             });
         }
         (keep, out)
+    }
+}
+
+/// How an [`Excluded`] reason of one channel's dropouts begins (after the flag and its
+/// channel) and ends, the other samples of those rows kept.
+const ONLY: &str = "only the ";
+const KEPT: &str = ", the rest of each row kept";
+
+/// The reason's tail for `rows` ("3 rows") left out whole.
+fn whole(rows: &str) -> String {
+    format!("{rows} left out, the model bridges the gap")
+}
+
+impl Excluded {
+    /// This entry as a consumer that leaves the rows out whole states it: one channel's
+    /// dropouts whose rows were kept ([`FlagPolicy::apply_keeping`]) read as the rows
+    /// left out; any other entry is unchanged.
+    pub fn as_whole_rows(&self) -> Excluded {
+        let mut e = self.clone();
+        if let Some((head, tail)) = self.reason.split_once(&format!(": {ONLY}")) {
+            if let Some(rows) = tail
+                .strip_suffix(KEPT)
+                .and_then(|t| t.split_once(" left out on "))
+                .map(|(_, rows)| rows)
+            {
+                e.reason = format!("{head}: {}", whole(rows));
+            }
+        }
+        e
     }
 }
 
@@ -139,4 +186,32 @@ pub(crate) fn kept<T>(v: Vec<T>, keep: &[bool]) -> Vec<T> {
         .filter(|(_, k)| **k)
         .map(|(x, _)| x)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(reason: &str) -> Excluded {
+        Excluded {
+            path: "x.csv".into(),
+            lines: [10, 12],
+            reason: reason.into(),
+        }
+    }
+
+    #[test]
+    fn a_kept_channel_reads_as_its_rows_left_out_whole_and_others_are_unchanged() {
+        let only = entry(&format!(
+            "missing in \"P\": {ONLY}pressure left out on 3 rows{KEPT}"
+        ));
+        assert_eq!(
+            only.as_whole_rows().reason,
+            "missing in \"P\": 3 rows left out, the model bridges the gap"
+        );
+        let whole = entry("missing in \"Load\": 1 row left out, the model bridges the gap");
+        assert_eq!(whole.as_whole_rows(), whole);
+        let jump = entry("decimal-jump in \"P\": 3 rows left out, the model bridges the gap");
+        assert_eq!(jump.as_whole_rows(), jump);
+    }
 }

@@ -228,7 +228,9 @@ pub struct PumpLog {
     pub d: Vec<f64>,
     /// force on the tester, compression positive (F = -Load), N
     pub force: Vec<f64>,
-    /// tank pressure, gauge, Pa
+    /// tank pressure, gauge, Pa; NaN on a row whose pressure is missing (a dropout) while
+    /// its time, displacement and force are kept ([`FlagPolicy::apply_keeping`]): the
+    /// fits give that reading no weight
     pub p_tank: Vec<f64>,
     /// 1-based file line of each row
     pub lines: Vec<usize>,
@@ -237,6 +239,26 @@ pub struct PumpLog {
 }
 
 impl PumpLog {
+    /// This log less the rows whose tank pressure is missing (NaN): for a consumer that
+    /// needs every row's pressure (`diagnose`'s signatures and held-out blocks, the
+    /// report's figures, the test planner), which leaves those rows out whole as it did
+    /// before a pressure dropout kept its force. Clean logs come back unchanged.
+    pub fn whole_rows(self) -> PumpLog {
+        if !self.p_tank.iter().any(|p| p.is_nan()) {
+            return self;
+        }
+        let keep: Vec<bool> = self.p_tank.iter().map(|p| !p.is_nan()).collect();
+        PumpLog {
+            path: self.path,
+            t: kept(self.t, &keep),
+            d: kept(self.d, &keep),
+            force: kept(self.force, &keep),
+            p_tank: kept(self.p_tank, &keep),
+            lines: kept(self.lines, &keep),
+            excluded: self.excluded,
+        }
+    }
+
     /// [`PumpLog::from_log_with`] under the default [`FlagPolicy`].
     pub fn from_log(log: &Log, rig: &Rig) -> Result<PumpLog> {
         Self::from_log_with(log, rig, &FlagPolicy::default())
@@ -251,7 +273,8 @@ impl PumpLog {
         let force = compression_positive(need(log, Quantity::Force, what)?);
         let p_tank = gauge(need(log, Quantity::Pressure, what)?, rig);
         let d: Vec<f64> = ext.iter().map(|e| rig.pump_initial_length + e).collect();
-        let (keep, excluded) = policy.apply(log);
+        // a row missing only its tank pressure keeps its force (issue 26 section 2)
+        let (keep, excluded) = policy.apply_keeping(log, Some(Quantity::Pressure));
         Ok(PumpLog {
             path: log.path.clone(),
             t: kept(t, &keep),

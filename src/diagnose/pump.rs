@@ -52,6 +52,9 @@ fn slice(log: &PumpLog, a: usize, b: usize, tag: &str) -> PumpLog {
 impl PumpSubject {
     /// Prepare the logs: find their strokes and cut them into blocks for the held-out check.
     pub fn new(logs: Vec<PumpLog>, rig: Rig) -> PumpSubject {
+        // the signatures, outliers and blocks read every row's pressure: a row whose
+        // pressure is missing is left out whole here
+        let logs: Vec<PumpLog> = logs.into_iter().map(PumpLog::whole_rows).collect();
         let (mut train, mut test) = (vec![], vec![]);
         for log in &logs {
             let m = strokes::motion(&log.t, &log.d);

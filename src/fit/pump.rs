@@ -271,10 +271,13 @@ pub fn predict_prepared(
 }
 
 /// The variables user effects act through, per sample of a prepared log, with the
-/// model's chamber gauge pressure `p_c(i)` (Pa) and active area `area(d)` (m^2).
+/// model's chamber gauge pressure `p_c(i)` (Pa) and active area `area(d)` (m^2). `P_t`
+/// is the measured tank pressure; where the log has none (a dropout on a row whose
+/// force is kept) the model's own tank pressure `p_t(i)` (Pa gauge) stands in.
 pub(crate) fn physical(
     p: &Prepared,
     p_c: impl Fn(usize) -> f64,
+    p_t: impl Fn(usize) -> f64,
     area: impl Fn(f64) -> f64,
 ) -> Vec<[f64; 7]> {
     use crate::effect_file::vars;
@@ -287,7 +290,11 @@ pub(crate) fn physical(
                 p.d[i],
                 v,
                 p_c(i),
-                p.p_tank[i],
+                if p.p_tank[i].is_nan() {
+                    p_t(i)
+                } else {
+                    p.p_tank[i]
+                },
                 p.t[i],
                 stroke[i],
                 area(p.d[i]),
@@ -304,7 +311,7 @@ pub(crate) fn summarise(
     // per regime, by its place in Regime::ALL: count, sum r^2, sum r
     let mut by = [(0usize, 0.0, 0.0); Regime::ALL.len()];
     let mut files = Vec::new();
-    let (mut sf, mut sp, mut nn) = (0.0, 0.0, 0usize);
+    let (mut sf, mut sp, mut nn, mut np) = (0.0, 0.0, 0usize, 0usize);
     for (p, pr) in prepared.iter().zip(preds) {
         let (mut fs, mut fm) = (0.0, 0.0);
         for i in 0..p.t.len() {
@@ -317,8 +324,12 @@ pub(crate) fn summarise(
             fs += r * r;
             fm += r;
             sf += r * r;
-            let rp = pr.p_tank[i] - p.p_tank[i];
-            sp += rp * rp;
+            // a missing tank pressure (NaN, its force kept) has no residual
+            if !p.p_tank[i].is_nan() {
+                let rp = pr.p_tank[i] - p.p_tank[i];
+                sp += rp * rp;
+                np += 1;
+            }
         }
         nn += p.t.len();
         let n = p.t.len().max(1) as f64;
@@ -340,6 +351,6 @@ pub(crate) fn summarise(
             mean_force_n: m / n as f64,
         })
         .collect();
-    let nn = nn.max(1) as f64;
-    (regimes, files, (sf / nn).sqrt(), (sp / nn).sqrt())
+    let (nn, np) = (nn.max(1) as f64, np.max(1) as f64);
+    (regimes, files, (sf / nn).sqrt(), (sp / np).sqrt())
 }

@@ -20,7 +20,12 @@ const BAND_COLOR: usize = 7;
 
 /// Draw the pump figures for `model` against `data` into `out_dir`; returns the files written.
 pub fn write(model: &ModelFile, data: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>> {
-    let logs = data.pump_logs()?;
+    // the figures draw every row's pressure: a row missing it is left out whole
+    let logs: Vec<PumpLog> = data
+        .pump_logs()?
+        .into_iter()
+        .map(PumpLog::whole_rows)
+        .collect();
     if logs.is_empty() {
         return Err(Error::Data(format!(
             "{}: no pump logs to draw the model against",

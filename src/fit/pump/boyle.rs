@@ -68,7 +68,7 @@ impl BoyleProblem<'_> {
             p.chamber,
             |i, f, pt, _, _, _| {
                 rf[i] = (off.force_reading(f) - p.force[i]) * sf[i];
-                rp[i] = (off.pressure_reading(pt) - p.p_tank[i]) * sp[i];
+                rp[i] = weights::weighed(off.pressure_reading(pt), p.p_tank[i], sp[i]);
             },
         );
     }
@@ -233,6 +233,7 @@ fn predictions(
                     let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
                     (sim.force[i] - params.f_c * dir - params.c_v * speed) / g.area(p.d[i])
                 },
+                |i| sim.p_tank[i],
                 |d| g.area(d),
             )
         };

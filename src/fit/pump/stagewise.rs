@@ -414,6 +414,7 @@ fn predictions(model: &Stagewise, prepared: &[Prepared]) -> Vec<PumpPrediction> 
                     Regime::Extension => 0.0,
                     _ => force[i] / g.area(p.d[i]),
                 },
+                |i| p_tank[i],
                 |d| g.area(d),
             );
             PumpPrediction {

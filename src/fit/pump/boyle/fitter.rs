@@ -122,7 +122,12 @@ impl Fitter for Boyle {
         let preds = predictions(&params, layout.offset(x), logs, &p_t0_fit, false);
         let (regimes, files, rmse_f, rmse_p) = summarise(logs, &preds);
         let (sigma_f, sigma_p, _) = prepared.floors;
-        let n_samples = res.residuals.len();
+        // a missing tank pressure (weight 0, its force kept) is no sample
+        let missing: usize = logs
+            .iter()
+            .map(|p| p.p_tank.iter().filter(|v| v.is_nan()).count())
+            .sum();
+        let n_samples = res.residuals.len() - missing;
         let metrics = Metrics {
             rmse: Channels {
                 force_n: rmse_f,

@@ -187,7 +187,7 @@ fn log_rows_n<const N: usize>(
             fill(&mut row, &f, &f_off, sf[i]);
             visit(i, (off.force_reading(f.re) - p.force[i]) * sf[i], &row);
             fill(&mut row, &pt, &p_off, sp[i]);
-            let r = (off.pressure_reading(pt.re) - p.p_tank[i]) * sp[i];
+            let r = super::weights::weighed(off.pressure_reading(pt.re), p.p_tank[i], sp[i]);
             visit(n + i, r, &row);
         },
     );

@@ -43,9 +43,31 @@ pub(super) fn uniform(logs: &[Prepared], sigma_f: f64, sigma_p: f64) -> InvSigma
             let n = p.t.len();
             let mut w = vec![1.0 / sigma_f; 2 * n];
             w[n..].fill(1.0 / sigma_p);
+            unweigh_missing(p, &mut w);
             w
         })
         .collect()
+}
+
+/// Weight 0 for every tank-pressure reading the log does not have (NaN: a dropout on a
+/// row whose force is kept), so it adds nothing to chi^2 or the normal equations.
+fn unweigh_missing(p: &Prepared, w: &mut [f64]) {
+    let n = p.t.len();
+    for (i, pt) in p.p_tank.iter().enumerate() {
+        if pt.is_nan() {
+            w[n + i] = 0.0;
+        }
+    }
+}
+
+/// A reading's weighed residual `(model - measured) w`: 0 where the weight is 0 (the
+/// reading is missing and NaN, [`unweigh_missing`]).
+pub(super) fn weighed(model: f64, measured: f64, w: f64) -> f64 {
+    if w == 0.0 {
+        0.0
+    } else {
+        (model - measured) * w
+    }
 }
 
 /// The extension channel's noise floor over the logs (m), from the data alone: the
@@ -103,6 +125,7 @@ pub(super) fn effective(
                 w[n + i] = 1.0 / sigma_p.hypot(dpt * sigma_d);
             },
         );
+        unweigh_missing(p, &mut w);
     });
     drop(parts);
     Some(out)
