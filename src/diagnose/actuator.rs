@@ -1,6 +1,6 @@
 //! Diagnosis of quasi-static actuator models; held-out halves are whole files.
 
-use super::by_file::{fit_by, set_nuisance, FileLogs, FileSubject};
+use super::by_file::{fit_by, gauss_newton_1d, set_nuisance, FileLogs, FileSubject};
 use super::evidence::var;
 use super::signature::terms::extra;
 use super::subject::{subtract, Evaluation, QuasiStatic, Variable};
@@ -110,7 +110,7 @@ fn p_t0_fitted(model: &ModelFile, logs: &[ActuatorLog]) -> Result<ModelFile> {
         }
         let one = std::slice::from_ref(log);
         let mut m = model.clone();
-        let mut weighted = |g: f64| -> Result<Vec<f64>> {
+        let weighted = |g: f64| -> Result<Vec<f64>> {
             set_nuisance(&mut m, &log.path, "P_t0", g, "kPa");
             let e = ActuatorLog::evaluate(&m, one)?;
             let mut r: Vec<f64> = e.force_residual.iter().map(|x| x / sf).collect();
@@ -119,23 +119,8 @@ fn p_t0_fitted(model: &ModelFile, logs: &[ActuatorLog]) -> Result<ModelFile> {
             }
             Ok(r)
         };
-        let mut g = predict_actuator(model, one)?[0].p_t0_gauge / KPA;
-        for _ in 0..P_T0_STEPS {
-            let h = 1e-3 * g.abs().max(1.0);
-            let (r0, r1) = (weighted(g)?, weighted(g + h)?);
-            let (jr, jj) = r0.iter().zip(&r1).fold((0.0, 0.0), |(jr, jj), (a, b)| {
-                let j = (b - a) / h;
-                (jr + j * a, jj + j * j)
-            });
-            if !(jj > 0.0) {
-                break;
-            }
-            let step = -jr / jj;
-            g += step;
-            if step.abs() <= 1e-9 * g.abs().max(1.0) {
-                break;
-            }
-        }
+        let g0 = predict_actuator(model, one)?[0].p_t0_gauge / KPA;
+        let g = gauss_newton_1d(g0, P_T0_STEPS, weighted)?;
         set_nuisance(&mut out, &log.path, "P_t0", g, "kPa");
     }
     Ok(out)

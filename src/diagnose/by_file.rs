@@ -53,6 +53,36 @@ pub(super) fn set_nuisance(model: &mut ModelFile, log: &Path, name: &str, value:
     );
 }
 
+/// One nuisance value `g` fitted by Gauss-Newton on `chi^2(g) = |r(g)|^2`, from `g0`,
+/// with the residuals `weighted(g)` (in noise floors) and a forward difference of step
+/// `1e-3 max(|g|, 1)` for `dr/dg`: `g <- g - (J^T r) / (J^T J)`, at most `steps` times,
+/// until the step is below `1e-9 max(|g|, 1)` or `J^T J` vanishes. What the held-out
+/// models of the pump and the actuator fit each log's `P_t0` with.
+pub(super) fn gauss_newton_1d(
+    g0: f64,
+    steps: usize,
+    mut weighted: impl FnMut(f64) -> Result<Vec<f64>>,
+) -> Result<f64> {
+    let mut g = g0;
+    for _ in 0..steps {
+        let h = 1e-3 * g.abs().max(1.0);
+        let (r0, r1) = (weighted(g)?, weighted(g + h)?);
+        let (jr, jj) = r0.iter().zip(&r1).fold((0.0, 0.0), |(jr, jj), (a, b)| {
+            let j = (b - a) / h;
+            (jr + j * a, jj + j * j)
+        });
+        if !(jj > 0.0) {
+            break;
+        }
+        let step = -jr / jj;
+        g += step;
+        if step.abs() <= 1e-9 * g.abs().max(1.0) {
+            break;
+        }
+    }
+    Ok(g)
+}
+
 /// What a refit of a [`FileSubject`] sets: the effects, the start and the solver.
 pub struct Refit {
     /// exactly the effects fitted

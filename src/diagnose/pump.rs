@@ -229,7 +229,7 @@ const P_T0_STEPS: usize = 8;
 /// held-out block starts mid-log; its first readings' median is off by about half the
 /// pressure's noise, held through the block.
 fn p_t0_fitted(model: &ModelFile, logs: &[PumpLog]) -> Result<ModelFile> {
-    use super::by_file::set_nuisance;
+    use super::by_file::{gauss_newton_1d, set_nuisance};
     use crate::fit::pump::{predict_prepared, prepare_logs};
     use crate::modelfile::per_log::per_log;
     if PumpModelKind::from_name(&model.model) != Some(PumpModelKind::Boyle) {
@@ -251,30 +251,15 @@ fn p_t0_fitted(model: &ModelFile, logs: &[PumpLog]) -> Result<ModelFile> {
         }
         let prepared = prepare_logs(std::slice::from_ref(log), &rig)?;
         let mut m = model.clone();
-        let mut weighted = |g: f64| -> Result<Vec<f64>> {
+        let weighted = |g: f64| -> Result<Vec<f64>> {
             set_nuisance(&mut m, &log.path, "P_t0", g, "kPa");
             let pr = predict_prepared(&m, &prepared, &rig)?.swap_remove(0);
             let rf = pr.force.iter().zip(&log.force).map(|(a, b)| (a - b) / sf);
             let rp = pr.p_tank.iter().zip(&log.p_tank).map(|(a, b)| (a - b) / sp);
             Ok(rf.chain(rp).collect())
         };
-        let mut g = (prepared[0].p_t0 - p_off) / KPA;
-        for _ in 0..P_T0_STEPS {
-            let h = 1e-3 * g.abs().max(1.0);
-            let (r0, r1) = (weighted(g)?, weighted(g + h)?);
-            let (jr, jj) = r0.iter().zip(&r1).fold((0.0, 0.0), |(jr, jj), (a, b)| {
-                let j = (b - a) / h;
-                (jr + j * a, jj + j * j)
-            });
-            if !(jj > 0.0) {
-                break;
-            }
-            let step = -jr / jj;
-            g += step;
-            if step.abs() <= 1e-9 * g.abs().max(1.0) {
-                break;
-            }
-        }
+        let g0 = (prepared[0].p_t0 - p_off) / KPA;
+        let g = gauss_newton_1d(g0, P_T0_STEPS, weighted)?;
         set_nuisance(&mut out, &log.path, "P_t0", g, "kPa");
     }
     Ok(out)
