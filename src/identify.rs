@@ -6,12 +6,12 @@
 //! from it and the user effects are the same for all three.
 
 use crate::dataset::{ActuatorLog, Dataset, Excluded, Kind, PumpLog, TransientLog};
-use crate::diagnose::user_fit::fit_user_effects;
 use crate::diagnose::Subject;
 use crate::effect_file::{EffectFile, UserEffect};
 use crate::fit::actuator::{fit_actuator, ActuatorOptions};
 use crate::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind};
 use crate::fit::transient::{fit_transient, TransientOptions};
+use crate::fit::user_terms::UserTerms;
 use crate::fit::{IntervalMethod, Loss, Solver, Start};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
@@ -63,8 +63,8 @@ pub struct FitRequest<'a> {
 }
 
 /// Fit the data set's logs of `kind` as `req` asks: the kind's fitter started from the
-/// parent's values (the rig's nominal ones without a parent), then the user effects by
-/// the joint fit of `diagnose` (`diagnose::user_fit`). The model file records the parent,
+/// parent's values (the rig's nominal ones without a parent), the user effects as terms
+/// of the same problem ([`crate::fit::user_terms`]). The model file records the parent,
 /// the data it was fitted from and the flagged-rows policy; it is not yet written.
 ///
 /// With a parent the fit also starts from the rig's nominal values and keeps that
@@ -95,6 +95,9 @@ pub fn fit(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> 
 /// [`fit`] with the parent's values keyed by the logs' paths as given.
 fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
     let solver = req.solver.unwrap_or(Solver::default_for(kind));
+    if let (Some((_, parent)), Some(user)) = (req.parent, req.user) {
+        defined_at_start(kind, ds, solver, parent, user.effects)?;
+    }
     let logs = Logs::read(kind, ds)?;
     let mut file = fit_kind(&logs, ds, req, solver, true, req.intervals)?;
     if req.parent.is_some() {
@@ -114,11 +117,130 @@ fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile>
         }
     }
     file.exclude_flags = Some(ds.flagged.exclude.clone());
-    let Some(user) = req.user.filter(|u| !u.effects.is_empty()) else {
-        return Ok(file);
-    };
+    let terms = user_terms(kind, req)?;
+    terms.store(&mut file);
+    if !terms.is_empty() {
+        no_worse_than_parent(&file, req.parent.map(|(p, m)| (p, m)), &terms)?;
+    }
+    Ok(file)
+}
+
+/// Every user effect's terms defined at every sample of the parent's evaluation at the
+/// effect's start (the parent's values where it has them, else the declared starts), or
+/// [`Error::Undefined`] (exit 2) naming the log, the line, the values and a guard.
+fn defined_at_start(
+    kind: Kind,
+    ds: &Dataset,
+    solver: Solver,
+    parent: &ModelFile,
+    effects: &[&UserEffect],
+) -> Result<()> {
+    if effects.is_empty() {
+        return Ok(());
+    }
     let (subject, _) = subject(kind, ds, solver)?;
-    fit_user_effects(subject.as_ref(), &file, user.effects, user.file, user.label)
+    let e = subject.evaluate(parent, crate::diagnose::Part::All)?;
+    for &effect in effects {
+        let u: Vec<f64> = (effect.params.iter())
+            .map(|p| parent.value(&p.name).unwrap_or(p.start))
+            .collect();
+        let force = crate::diagnose::custom::terms(effect, &e, &u);
+        let pressure = crate::diagnose::custom::pressure_terms(effect, &e, &u);
+        crate::diagnose::defined::check_terms(effect, &e, &u, &force, &pressure)?;
+    }
+    Ok(())
+}
+
+/// A fit with user effects is written only when it is no worse than its parent: it met
+/// the solver's convergence test, its `chi^2` is not above the parent's on the same
+/// samples (by more than [`CLEARLY_LOWER`], the pump's weights move with the model), and
+/// none of the user effects' parameters ends on a bound of its declared range. Otherwise
+/// [`Error::NoConvergence`] (exit 1) says which, and what to try.
+fn no_worse_than_parent(
+    file: &ModelFile,
+    parent: Option<(&Path, &ModelFile)>,
+    terms: &UserTerms,
+) -> Result<()> {
+    let solver = &file.metrics.solver;
+    if !solver.starts_with("Converged") {
+        return Err(Error::NoConvergence(format!(
+            "the solver stopped without meeting its convergence test ({solver}), so no model file was written: try other starts (start, min, max) in the effect file, or fewer parameters"
+        )));
+    }
+    for p in terms.params() {
+        let Some(v) = file.parameters.get(&p.name) else {
+            continue;
+        };
+        let near = 1e-4 * (p.upper - p.lower);
+        if v.value - p.lower <= near || p.upper - v.value <= near {
+            return Err(Error::NoConvergence(format!(
+                "the user parameter `{}` ended on a bound of its declared range ({} {} in [{}, {}]), so no model file was written: the formula cannot fit these data inside that range; widen it in the effect file if the physics allows, or reconsider the formula",
+                p.name, v.value, p.unit, p.lower, p.upper
+            )));
+        }
+    }
+    if let Some((path, m)) = parent {
+        let (new, old) = (file.metrics.chi2, m.metrics.chi2);
+        if m.metrics.n_samples == file.metrics.n_samples && new > old * (1.0 + CLEARLY_LOWER) {
+            return Err(Error::NoConvergence(format!(
+                "the fit with the user effects ends worse than its parent {} (chi^2 {new:.6e} against {old:.6e}, force RMSE {:.4} against {:.4} N), so no model file was written: the solver settled away from the parent's optimum; try the effect's declared starts near the values that switch it off, or another formula",
+                path.display(),
+                file.metrics.rmse.force_n,
+                m.metrics.rmse.force_n
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The user effects of `req` as terms of the kind's problem, each checked to apply to
+/// `kind` and to name no parameter of the model's own.
+fn user_terms(kind: Kind, req: &FitRequest<'_>) -> Result<UserTerms> {
+    let Some(user) = req.user.filter(|u| !u.effects.is_empty()) else {
+        return Ok(UserTerms::default());
+    };
+    let own: Vec<&str> = req
+        .effects
+        .iter()
+        .flat_map(|e| e.params(kind).iter().map(|p| p.name))
+        .chain(
+            match kind {
+                Kind::Pump => ["V_t", "bore1", "bore2", "l2", "l1"].as_slice(),
+                Kind::Actuator => ["V_t", "bore"].as_slice(),
+                Kind::Transient => ["k1", "k2", "k3", "F_ref"].as_slice(),
+            }
+            .iter()
+            .copied(),
+        )
+        .collect();
+    for e in user.effects {
+        if !e.kinds.contains(&kind) {
+            return Err(Error::Data(format!(
+                "user effect `{}` does not apply to {} logs (its kinds: {})",
+                e.name,
+                kind.name(),
+                e.kinds
+                    .iter()
+                    .map(|k| k.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        if let Some(p) = e.params.iter().find(|p| own.contains(&p.name.as_str())) {
+            return Err(Error::Data(format!(
+                "user effect `{}`: its parameter `{}` has the name of one of the model's own ({}); rename it in {}",
+                e.name,
+                p.name,
+                own.join(", "),
+                user.file.path.display()
+            )));
+        }
+    }
+    Ok(UserTerms::of_file(
+        user.effects.iter().copied(),
+        user.file,
+        user.label,
+    ))
 }
 
 /// The relative margin by which the rig's start must end below the parent's for [`fit`]
@@ -163,6 +285,7 @@ fn fit_kind(
     intervals: IntervalMethod,
 ) -> Result<ModelFile> {
     let parent = req.parent;
+    let user = user_terms(logs.kind(), req)?;
     // the parent recorded, its values only when started from them
     let start = |values: fn(&ModelFile, Option<&Path>) -> Start| {
         parent.map(|(p, m)| {
@@ -186,6 +309,7 @@ fn fit_kind(
                 loss: req.loss,
                 solver,
                 intervals,
+                user,
             };
             fit_pump(logs, &ds.rig, &opts)?.to_model_file()?
         }
@@ -196,7 +320,7 @@ fn fit_kind(
                 loss: req.loss,
                 solver,
                 intervals,
-                ..Default::default()
+                user,
             };
             fit_actuator(logs, &ds.rig, &opts)?.model_file
         }

@@ -26,6 +26,7 @@ mod leak_place;
 mod load_cell_offset;
 mod motion;
 mod nist;
+mod one_path;
 mod onset;
 mod outliers;
 mod path_spelling;

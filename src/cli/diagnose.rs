@@ -87,18 +87,11 @@ fn user_registry(
     args: &Args,
     ds: &Dataset,
 ) -> anyhow::Result<diagnose::custom::Registry> {
+    let _ = model;
     let mut registry = diagnose::custom::Registry::new();
-    if let Some(r) = sysid::effect_file::record::records(model)?.first() {
-        return Err(super::bad(format!(
-            "{}: the model has the user effect `{}`; diagnose refits candidates without user effects, so diagnose its parent ({}) instead",
-            args.model_file.display(),
-            r.name,
-            model.parent.as_deref().unwrap_or("the model it was refitted from")
-        )));
-    }
     if let Some(found) = args.effect_file.find(ds)? {
-        for e in found.file.effects {
-            registry.register(e);
+        for e in &found.file.effects {
+            registry.register_user(e.clone(), &found.file, &found.label);
         }
     }
     Ok(registry)
@@ -124,7 +117,7 @@ fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::
     serde_json::json!({
         "model_file": path.display().to_string(),
         "kind": m.kind.name(),
-        "effects": m.effects.iter().map(|e| e.name()).collect::<Vec<_>>(),
+        "effects": super::fit_output::effect_names(m),
         "rmse": d.rmse,
         "noise_floor": d.noise_floor,
         "bic": d.bic,
@@ -142,14 +135,11 @@ fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::
 fn table(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let effects = if m.effects.is_empty() {
+    let names = super::fit_output::effect_names(m);
+    let effects = if names.is_empty() {
         "none".into()
     } else {
-        m.effects
-            .iter()
-            .map(|e| e.name())
-            .collect::<Vec<_>>()
-            .join(", ")
+        names.join(", ")
     };
     let _ = writeln!(
         s,

@@ -91,6 +91,8 @@ pub struct Refit {
     pub start: Start,
     /// the least-squares solver
     pub solver: Solver,
+    /// the user effects fitted beside the model (the start's)
+    pub user: crate::fit::user_terms::UserTerms,
 }
 
 /// [`FileLogs::KIND`] `$kind` and [`FileLogs::fit`] for a kind whose fitter
@@ -109,9 +111,12 @@ macro_rules! fit_by {
                 effects: refit.effects,
                 start: Some(refit.start),
                 solver: refit.solver,
+                user: refit.user,
                 ..Default::default()
             };
-            Ok($fit(logs, rig, &opts)?.model_file)
+            let mut m = $fit(logs, rig, &opts)?.model_file;
+            opts.user.store(&mut m);
+            Ok(m)
         }
     };
 }
@@ -164,6 +169,7 @@ impl<L: FileLogs> Subject for FileSubject<L> {
             effects: effects.to_vec(),
             start: Start::with_nuisance(start, None),
             solver: self.solver,
+            user: crate::fit::user_terms::UserTerms::of_model_file(start)?,
         };
         L::fit(&self.logs(part), &self.rig, refit)
     }

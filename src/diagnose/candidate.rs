@@ -179,7 +179,9 @@ fn best_fit<S: Subject + ?Sized>(
     if !cornered || first.as_ref().is_ok_and(at_floor) {
         return first;
     }
-    let nominal = ModelFile::new(start.kind, &start.model, vec![], start.rig.clone());
+    let mut nominal = ModelFile::new(start.kind, &start.model, vec![], start.rig.clone());
+    // the user effects stay, from their declared starts
+    crate::fit::user_terms::UserTerms::of_model_file(start)?.store(&mut nominal);
     match (first, sound_fit(subject, effects, &nominal, part)) {
         (Ok(a), Ok(b)) => Ok(if b.metrics.chi2 < a.metrics.chi2 {
             b
@@ -311,6 +313,52 @@ fn fit_builtin<S: Subject + ?Sized>(
     })
 }
 
+/// The model plus the user effect `effect` (with its record), fitted as a term of the
+/// kind's own problem ([`crate::fit::user_terms`]) on all data and on the training half,
+/// after a check that its term is defined at every sample at its start.
+fn fit_user_effect<S: Subject + ?Sized>(
+    subject: &S,
+    model: &ModelFile,
+    base: &Baseline,
+    effect: &crate::effect_file::UserEffect,
+    record: &crate::effect_file::record::Record,
+) -> Result<Fitted> {
+    let u: Vec<f64> = effect.params.iter().map(|p| p.start).collect();
+    let (force, pressure) = (
+        super::custom::terms(effect, &base.eval, &u),
+        super::custom::pressure_terms(effect, &base.eval, &u),
+    );
+    super::defined::check_terms(effect, &base.eval, &u, &force, &pressure)?;
+    let mut start = model.clone();
+    crate::fit::user_terms::UserTerms::of_model_file(model)?
+        .and(effect, record)
+        .store(&mut start);
+    let m = best_fit(subject, &model.effects, &start, Part::All)?;
+    let eval = subject.evaluate(&m, Part::All)?;
+    let heldout = if base.hold {
+        best_fit(subject, &model.effects, &start, Part::Train)
+            .and_then(|mt| subject.evaluate(&mt, Part::Test))
+            .ok()
+            .map(|e| normalised_rms(&e))
+    } else {
+        None
+    };
+    let parameters = (effect.params.iter())
+        .filter_map(|p| {
+            m.parameters
+                .get(&p.name)
+                .map(|v| (p.name.clone(), v.clone()))
+        })
+        .collect();
+    Ok(Fitted {
+        extra_params: effect.params.len(),
+        model: m,
+        eval,
+        parameters,
+        heldout,
+    })
+}
+
 /// The model plus the custom effect `effect`, fitted jointly on all data and on the
 /// training half.
 fn fit_user<S: Subject + ?Sized>(
@@ -359,6 +407,10 @@ pub(crate) fn candidates<S: Subject + ?Sized>(
         .filter(|e| e.applies_to(kind) && !model.effects.contains(e))
         .collect();
     let custom: Vec<&dyn CustomEffect> = registry.for_kind(kind).collect();
+    let held = crate::effect_file::record::names(model);
+    let users: Vec<_> = (registry.users_for(kind))
+        .filter(|(e, _)| !held.contains(&e.name))
+        .collect();
     let all = std::thread::scope(|s| {
         let mut hs = vec![];
         for &e in &missing {
@@ -368,6 +420,23 @@ pub(crate) fn candidates<S: Subject + ?Sized>(
                     let ev = evidence(e, kind, &base.eval);
                     let fitted = fit_builtin(subject, model, base.hold, e);
                     score(base, e.name().to_string(), Some(e), ev, fitted)
+                })
+            }));
+        }
+        for &(e, r) in &users {
+            let (ctx, undefined) = (&ctx, &undefined);
+            hs.push(s.spawn(move || {
+                reported(ctx, &e.name, || {
+                    let fitted = match fit_user_effect(subject, model, base, e, r) {
+                        Err(err @ crate::Error::Undefined { .. }) => {
+                            let said = crate::Error::Data(err.to_string());
+                            let mut first = undefined.lock().expect("no thread panicked");
+                            first.get_or_insert(err);
+                            Err(said)
+                        }
+                        other => other,
+                    };
+                    score(base, e.name.clone(), None, e.evidence(&base.eval), fitted)
                 })
             }));
         }

@@ -65,6 +65,12 @@ pub trait CustomEffect: Send + Sync {
 #[derive(Default)]
 pub struct Registry {
     effects: Vec<Box<dyn CustomEffect>>,
+    /// an effect file's effects, fitted as terms of the kind's own problem
+    /// ([`crate::fit::user_terms`]), each with its model-file record
+    user: Vec<(
+        crate::effect_file::UserEffect,
+        crate::effect_file::record::Record,
+    )>,
 }
 
 impl Registry {
@@ -76,6 +82,32 @@ impl Registry {
     pub fn register(&mut self, e: impl CustomEffect + 'static) -> &mut Registry {
         self.effects.push(Box::new(e));
         self
+    }
+    /// Register a user effect of the effect file `file`, recorded in model files as
+    /// `label`: it is fitted by the kind's own solver, beside the model's parameters.
+    pub fn register_user(
+        &mut self,
+        e: crate::effect_file::UserEffect,
+        file: &crate::effect_file::EffectFile,
+        label: &str,
+    ) -> &mut Registry {
+        let r = crate::effect_file::record::Record::of(&e, file, label);
+        self.user.push((e, r));
+        self
+    }
+    /// The registered user effects that apply to `kind`, with their records.
+    pub fn users_for(
+        &self,
+        kind: Kind,
+    ) -> impl Iterator<
+        Item = &(
+            crate::effect_file::UserEffect,
+            crate::effect_file::record::Record,
+        ),
+    > {
+        self.user
+            .iter()
+            .filter(move |(e, _)| e.kinds.contains(&kind))
     }
     /// The registered effects that apply to `kind`.
     pub fn for_kind(&self, kind: Kind) -> impl Iterator<Item = &dyn CustomEffect> {

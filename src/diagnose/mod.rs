@@ -23,7 +23,6 @@ pub mod subject;
 pub mod table;
 pub mod transient;
 pub mod user_effect;
-pub mod user_fit;
 pub mod verdict;
 
 pub use engine::{diagnose, Candidate, Diagnosis};

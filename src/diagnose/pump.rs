@@ -134,9 +134,12 @@ impl Subject for PumpSubject {
             effects: effects.to_vec(),
             start: Some(Start::from_model_file(start, None)),
             solver: self.solver,
+            user: crate::fit::user_terms::UserTerms::of_model_file(start)?,
             ..Default::default()
         };
-        Ok(fit_pump(self.logs(part), &self.rig, &opts)?.to_model_file_unhashed())
+        let mut m = fit_pump(self.logs(part), &self.rig, &opts)?.to_model_file_unhashed();
+        opts.user.store(&mut m);
+        Ok(m)
     }
 
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {

@@ -2,7 +2,9 @@
 //! evaluated per sample from the physical variables of PHYSICS.md and the effect's
 //! parameters.
 
+mod derive;
 mod explain;
+mod tape;
 
 use super::syntax::{self, Node};
 use crate::effect::sgn;
@@ -59,8 +61,64 @@ pub struct Formula {
     params: Vec<String>,
     expr: FlatEx<f64, Ops>,
     slots: Vec<Slot>,
-    /// `d formula / d parameter k`, where exmex can differentiate every operator used
-    partials: Option<Vec<FlatEx<f64, Ops>>>,
+    /// `d formula / d parameter k` ([`derive`]), where every function used has a rule
+    partials: Option<Vec<Compiled>>,
+    /// `d formula / d VARIABLES[i]`, each where every function used has a rule
+    var_partials: Vec<Option<Compiled>>,
+    /// the value and its partials in one pass ([`tape`]), where every function has a rule
+    tape: Option<tape::Tape>,
+}
+
+/// A derivative compiled by exmex, with what each of its names stands for.
+#[derive(Debug, Clone)]
+struct Compiled {
+    expr: FlatEx<f64, Ops>,
+    slots: Vec<Slot>,
+}
+
+impl Compiled {
+    /// `tree` compiled (its names variables or `params`, constants by `constant`).
+    fn new(
+        tree: &Node,
+        params: &[String],
+        constant: &impl Fn(&str) -> Option<f64>,
+    ) -> Option<Compiled> {
+        let expr = FlatEx::<f64, Ops>::parse(&tree.exmex(constant)).ok()?;
+        let slots = slots_of(&expr, params)?;
+        Some(Compiled { expr, slots })
+    }
+
+    fn eval(&self, vars: &Vars, params: &[f64]) -> f64 {
+        let mut buf = [0.0; 32];
+        let n = bind(&self.slots, vars, params, &mut buf);
+        self.expr.eval(&buf[..n]).unwrap_or(f64::NAN)
+    }
+}
+
+/// What each name of `expr` stands for: a variable or one of `params`; None for a name
+/// that is neither, or more than 32 names.
+fn slots_of(expr: &FlatEx<f64, Ops>, params: &[String]) -> Option<Vec<Slot>> {
+    if expr.var_names().len() > 32 {
+        return None;
+    }
+    expr.var_names()
+        .iter()
+        .map(|name| match VARIABLES.iter().position(|v| v == name) {
+            Some(i) => Some(Slot::Var(i)),
+            None => params.iter().position(|p| p == name).map(Slot::Param),
+        })
+        .collect()
+}
+
+/// The values of `slots` at one sample into `buf`; their number.
+fn bind(slots: &[Slot], vars: &Vars, params: &[f64], buf: &mut [f64; 32]) -> usize {
+    for (b, s) in buf.iter_mut().zip(slots) {
+        *b = match *s {
+            Slot::Var(i) => vars[i],
+            Slot::Param(i) => params.get(i).copied().unwrap_or(f64::NAN),
+        };
+    }
+    slots.len()
 }
 
 /// Why an expression does not compile.
@@ -136,20 +194,21 @@ impl Formula {
                 message: "more than 32 names in one expression".into(),
             });
         }
-        let slots = expr
-            .var_names()
-            .iter()
-            .map(|name| match VARIABLES.iter().position(|v| v == name) {
-                Some(i) => Slot::Var(i),
-                None => Slot::Param(params.iter().position(|p| p == name).expect("checked")),
-            })
-            .collect::<Vec<_>>();
-        let partials = (0..params.len())
-            .map(|k| match slots.iter().position(|s| *s == Slot::Param(k)) {
-                Some(j) => expr.clone().partial(j).ok(),
-                None => FlatEx::<f64, Ops>::parse("0").ok(),
-            })
-            .collect();
+        let slots = slots_of(&expr, params).expect("every name checked above");
+        let derived = |name: &str| {
+            derive::derive(&tree, name).and_then(|d| Compiled::new(&d, params, &constant))
+        };
+        let partials = params.iter().map(|p| derived(p)).collect();
+        let tape = tape::Tape::compile(&tree, &|n: &str| {
+            if let Some(i) = VARIABLES.iter().position(|v| *v == n) {
+                return Some(tape::Name::Var(i));
+            }
+            if let Some(k) = params.iter().position(|p| p == n) {
+                return Some(tape::Name::Param(k));
+            }
+            constant(n).map(tape::Name::Constant)
+        });
+        let var_partials = VARIABLES.iter().map(|v| derived(v)).collect();
         Ok(Formula {
             text: text.to_string(),
             tree,
@@ -157,6 +216,8 @@ impl Formula {
             expr,
             slots,
             partials,
+            var_partials,
+            tape,
         })
     }
 
@@ -178,39 +239,136 @@ impl Formula {
             .is_some_and(|i| self.slots.contains(&Slot::Var(i)))
     }
 
-    fn bind(&self, vars: &Vars, params: &[f64], buf: &mut [f64; 32]) -> usize {
-        for (b, s) in buf.iter_mut().zip(&self.slots) {
-            *b = match *s {
-                Slot::Var(i) => vars[i],
-                Slot::Param(i) => params.get(i).copied().unwrap_or(f64::NAN),
-            };
-        }
-        self.slots.len()
-    }
-
     /// The value at one sample (NaN where the expression is not defined there).
     pub fn eval(&self, vars: &Vars, params: &[f64]) -> f64 {
         let mut buf = [0.0; 32];
-        let n = self.bind(vars, params, &mut buf);
+        let n = bind(&self.slots, vars, params, &mut buf);
         self.expr.eval(&buf[..n]).unwrap_or(f64::NAN)
     }
 
-    /// `d value / d params` at one sample, when exmex differentiates every operator used
-    /// and its derivative is finite there (exmex's `d(a^b) = b a^(b-1) da + a^b ln(a) db`
-    /// is NaN at `a = 0` even for a constant `b`: `exp(-(v/v_s)^2)` at rest); `None`
-    /// leaves that sample to central differences.
+    /// `d value / d params` at one sample from the symbolic partials ([`derive`]), when
+    /// every one is finite there; `None` leaves that sample to differences.
     pub fn gradient(&self, vars: &Vars, params: &[f64]) -> Option<Vec<f64>> {
-        let partials = self.partials.as_ref()?;
-        let mut buf = [0.0; 32];
-        let n = self.bind(vars, params, &mut buf);
-        let g: Vec<f64> = partials
-            .iter()
-            .map(|p| match p.var_names().len() {
-                0 => p.eval(&[]).ok(),
-                _ => p.eval(&buf[..n]).ok(),
-            })
-            .collect::<Option<_>>()?;
+        let g: Vec<f64> = (self.partials.as_ref()?.iter())
+            .map(|p| p.eval(vars, params))
+            .collect();
         g.iter().all(|x| x.is_finite()).then_some(g)
+    }
+
+    /// `(d value / d VARIABLES, d value / d params)` at one sample: each entry from its
+    /// symbolic partial ([`derive`]), and where that is not finite there (`sqrt` at 0,
+    /// `ln` of a power's base at 0) or has no rule, a central difference of step `1e-6
+    /// max(|x|, 1)`, one-sided where the value is not finite on one side (0 where it is
+    /// on neither); 0 for a name the formula does not use.
+    pub fn partials(&self, vars: &Vars, params: &[f64]) -> (Vars, Vec<f64>) {
+        let mut dv = [0.0; 7];
+        let mut du = vec![0.0; params.len()];
+        let at = |x: &Vars, u: &[f64]| self.eval(x, u);
+        let f0 = at(vars, params);
+        for (i, d) in dv.iter_mut().enumerate() {
+            if !self.slots.contains(&Slot::Var(i)) {
+                continue;
+            }
+            let exact = self.var_partials[i].as_ref().map(|p| p.eval(vars, params));
+            *d = exact.filter(|g| g.is_finite()).unwrap_or_else(|| {
+                difference(f0, vars[i], |x| {
+                    let mut v = *vars;
+                    v[i] = x;
+                    at(&v, params)
+                })
+            });
+        }
+        for (k, d) in du.iter_mut().enumerate() {
+            if !self.slots.contains(&Slot::Param(k)) {
+                continue;
+            }
+            let exact = (self.partials.as_ref()).map(|p| p[k].eval(vars, params));
+            *d = exact.filter(|g| g.is_finite()).unwrap_or_else(|| {
+                difference(f0, params[k], |x| {
+                    let mut u = params.to_vec();
+                    u[k] = x;
+                    at(vars, &u)
+                })
+            });
+        }
+        (dv, du)
+    }
+}
+
+impl Formula {
+    /// The value at one sample, its partials in the variables `want` marks (0 for the
+    /// others) and in every parameter, in one pass ([`tape`]) where the formula has a
+    /// tape and few enough of them; each partial not finite there by a difference
+    /// ([`Formula::partials`]'s rule).
+    pub fn value_partials(
+        &self,
+        vars: &Vars,
+        params: &[f64],
+        want: &[bool; 7],
+    ) -> (f64, Vars, Vec<f64>) {
+        let k = params.len();
+        let mut lane = [None; 7];
+        let mut next = k;
+        for (i, w) in want.iter().enumerate() {
+            if *w && self.slots.contains(&Slot::Var(i)) {
+                lane[i] = Some(next);
+                next += 1;
+            }
+        }
+        let Some(tape) = self.tape.as_ref().filter(|_| next <= tape::LANES) else {
+            let (mut dv, du) = self.partials(vars, params);
+            for (d, w) in dv.iter_mut().zip(want) {
+                if !w {
+                    *d = 0.0;
+                }
+            }
+            return (self.eval(vars, params), dv, du);
+        };
+        let (value, g) = tape.eval(vars, params, &lane, 0);
+        let mut du: Vec<f64> = g[..k].to_vec();
+        let mut dv = [0.0; 7];
+        for (i, l) in lane.iter().enumerate() {
+            if let Some(l) = l {
+                dv[i] = g[*l];
+            }
+        }
+        if du.iter().chain(&dv).all(|x| x.is_finite()) {
+            return (value, dv, du);
+        }
+        // a kink or a pole at this sample: differences where the pass gave no number
+        let at = |x: &Vars, u: &[f64]| self.eval(x, u);
+        for (kk, d) in du.iter_mut().enumerate() {
+            if !d.is_finite() {
+                *d = difference(value, params[kk], |x| {
+                    let mut u = params.to_vec();
+                    u[kk] = x;
+                    at(vars, &u)
+                });
+            }
+        }
+        for (i, d) in dv.iter_mut().enumerate() {
+            if !d.is_finite() {
+                *d = difference(value, vars[i], |x| {
+                    let mut v = *vars;
+                    v[i] = x;
+                    at(&v, params)
+                });
+            }
+        }
+        (value, dv, du)
+    }
+}
+
+/// `df/dx` at `x` by a central difference of step `1e-6 max(|x|, 1)`, one-sided where `f`
+/// is not finite on one side, 0 where it is on neither (or `f0` is not finite).
+fn difference(f0: f64, x: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let h = 1e-6 * x.abs().max(1.0);
+    let (fp, fm) = (f(x + h), f(x - h));
+    match (fp.is_finite(), fm.is_finite(), f0.is_finite()) {
+        (true, true, _) => (fp - fm) / (2.0 * h),
+        (true, false, true) => (fp - f0) / h,
+        (false, true, true) => (f0 - fm) / h,
+        _ => 0.0,
     }
 }
 

@@ -41,6 +41,8 @@ pub trait FitOptions {
     fn solver(&self) -> Solver;
     /// how the 95 % intervals are found
     fn intervals(&self) -> IntervalMethod;
+    /// the user effects fitted beside the model, their parameters last in the solver's vector
+    fn user(&self) -> &super::user_terms::UserTerms;
     /// The solver's options: the defaults with this loss and solver.
     fn solve_options(&self) -> SolveOptions {
         SolveOptions {
@@ -70,6 +72,9 @@ macro_rules! fit_options {
             }
             fn intervals(&self) -> IntervalMethod {
                 self.intervals
+            }
+            fn user(&self) -> &super::user_terms::UserTerms {
+                &self.user
             }
         }
     )*};
@@ -138,6 +143,12 @@ pub trait Fitter {
     /// solver's `x`; None outside the model's domain.
     fn file_values(problem: &Self::Problem<'_>, rig: &Rig, x: &[f64]) -> Option<Vec<f64>>;
 
+    /// The name of solver variable `i` for messages (`F_c`, `P_t0 of log 2`); by default
+    /// its index.
+    fn param_name(_problem: &Self::Problem<'_>, i: usize) -> String {
+        format!("parameter {i}")
+    }
+
     /// The fit at the optimum `result`: its parameters in file units, metrics and model
     /// file (the parent recorded), without intervals yet.
     fn to_fit(
@@ -171,6 +182,7 @@ pub fn run<F: Fitter>(logs: &[F::Log], rig: &Rig, opts: &F::Options) -> Result<F
     let prepared = F::prepare(logs, rig, opts, &effects)?;
     let mut problem = F::problem(&prepared, rig, &effects);
     let x0 = F::start(&prepared, &problem, rig, opts)?;
+    super::user_terms::check_rank(&problem, &x0, opts.user(), &|i| F::param_name(&problem, i))?;
     let result = F::solve(&prepared, &mut problem, x0, opts)?;
     let mut fit = F::to_fit(&prepared, &problem, result, rig, opts)?;
     let file_values = |x: &[f64]| F::file_values(&problem, rig, x);

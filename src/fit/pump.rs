@@ -64,6 +64,9 @@ pub struct PumpFitOptions {
     pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
+    /// user effects fitted beside the model, by the same solver ([`crate::fit::user_terms`];
+    /// the Boyle model only)
+    pub user: crate::fit::user_terms::UserTerms,
 }
 
 impl Default for PumpFitOptions {
@@ -75,6 +78,7 @@ impl Default for PumpFitOptions {
             loss: crate::fit::Loss::default(),
             solver: crate::fit::Solver::default_for(crate::dataset::Kind::Pump),
             intervals: crate::fit::IntervalMethod::default(),
+            user: Default::default(),
         }
     }
 }
@@ -214,6 +218,11 @@ pub struct PumpPrediction {
 /// that never rises; [`Error::NoConvergence`] when the solver fails.
 pub fn fit_pump(logs: &[PumpLog], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
     Effect::for_fit(Kind::Pump, &opts.effects).map_err(Error::Data)?;
+    if opts.model == PumpModelKind::Stagewise && !opts.user.is_empty() {
+        return Err(Error::Data(
+            "user effects are fitted with the Boyle-law pump model, not the stage-wise polynomials: refit with --model boyle".into(),
+        ));
+    }
     let mut fit = match opts.model {
         PumpModelKind::Boyle => super::fitter::run::<boyle::Boyle>(logs, rig, opts),
         PumpModelKind::Stagewise => stagewise::fit(&prepare::prepare(logs, rig)?, rig, opts),

@@ -26,6 +26,7 @@ pub struct PreparedLogs<'l> {
     logs: Vec<Prepared<'l>>,
     sigma_f: f64,
     sigma_p: f64,
+    user: crate::fit::user_terms::UserTerms,
 }
 
 impl Fitter for Actuator {
@@ -39,7 +40,7 @@ impl Fitter for Actuator {
     fn prepare<'l>(
         logs: &'l [ActuatorLog],
         _rig: &Rig,
-        _opts: &ActuatorOptions,
+        opts: &ActuatorOptions,
         _effects: &[Effect],
     ) -> Result<PreparedLogs<'l>> {
         let logs = prepare(logs)?;
@@ -52,6 +53,7 @@ impl Fitter for Actuator {
             logs,
             sigma_f,
             sigma_p,
+            user: opts.user.clone(),
         })
     }
 
@@ -66,6 +68,7 @@ impl Fitter for Actuator {
                 effects: effects.to_vec(),
                 n_logs: prepared.logs.len(),
             },
+            user: &prepared.user,
             p0: rig.p0,
             sigma_f: prepared.sigma_f,
             sigma_p: prepared.sigma_p,
@@ -96,12 +99,36 @@ impl Fitter for Actuator {
                 .and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "P_t0").copied())
                 .unwrap_or(p.p_start / KPA)
         }));
+        x0.extend(problem.user.start(start));
         Ok(x0)
     }
 
     fn file_values(problem: &ActuatorProblem<'_>, rig: &Rig, x: &[f64]) -> Option<Vec<f64>> {
         problem.layout.model(x, rig.p0)?;
-        Some(problem.layout.to_file(x).iter().map(|f| f.2).collect())
+        let mut v: Vec<f64> = problem.layout.to_file(x).iter().map(|f| f.2).collect();
+        v.extend(
+            problem
+                .user
+                .values(&x[problem.layout.n_model() + problem.logs.len()..]),
+        );
+        Some(v)
+    }
+
+    fn param_name(problem: &ActuatorProblem<'_>, i: usize) -> String {
+        let k = problem.layout.n_model();
+        match i.checked_sub(k) {
+            None => problem.layout.to_file(&vec![1.0; problem.n_params()])[i]
+                .0
+                .to_string(),
+            Some(j) => match problem.logs.get(j) {
+                Some(p) => format!("P_t0 of {}", p.log.path.display()),
+                None => problem
+                    .user
+                    .params()
+                    .get(j - problem.logs.len())
+                    .map_or_else(|| format!("parameter {i}"), |p| p.name.clone()),
+            },
+        }
     }
 
     fn to_fit(
@@ -116,7 +143,10 @@ impl Fitter for Actuator {
         let sims = problem.simulate(x).ok_or_else(|| {
             Error::NoConvergence("the optimum is outside the model's domain".into())
         })?;
-        let p_t0_gauge: Vec<f64> = x[k..].iter().map(|g| g * KPA).collect();
+        let p_t0_gauge: Vec<f64> = x[k..k + prepared.logs.len()]
+            .iter()
+            .map(|g| g * KPA)
+            .collect();
         let model = problem
             .layout
             .model(x, rig.p0)
@@ -141,7 +171,13 @@ impl Fitter for Actuator {
             .iter()
             .flat_map(|p| p.log.excluded.clone())
             .collect();
-        record_parameters(&mut mf, &problem.layout, &result, &prepared.logs);
+        record_parameters(
+            &mut mf,
+            &problem.layout,
+            problem.user,
+            &result,
+            &prepared.logs,
+        );
         mf.metrics = metrics(
             &predictions,
             prepared.sigma_f,
@@ -174,14 +210,29 @@ impl Fitter for Actuator {
 fn record_parameters(
     mf: &mut ModelFile,
     layout: &Layout,
+    user: &crate::fit::user_terms::UserTerms,
     result: &FitResult,
     prepared: &[Prepared<'_>],
 ) {
     let x = &result.params;
     let k = layout.n_model();
-    let file = layout.to_file(x);
+    // the model's, then the user terms' (their solver index after the per-log values)
+    let at = k + prepared.len();
+    let xu = &x[at..];
+    let mut file: Vec<(String, String, f64, f64)> = (layout.to_file(x).into_iter())
+        .map(|(n, u, v, d)| (n.to_string(), u.to_string(), v, d))
+        .collect();
+    file.extend(
+        (user
+            .params()
+            .iter()
+            .zip(user.values(xu))
+            .zip(user.derivatives(xu)))
+        .map(|((p, v), d)| (p.name.clone(), p.unit.clone(), v, d)),
+    );
+    let solver_index = |j: usize| if j < k { j } else { at + j - k };
     for (j, (name, unit, v, dv)) in file.iter().enumerate() {
-        let se = result.stderr[j] * dv.abs();
+        let se = result.stderr[solver_index(j)] * dv.abs();
         mf.parameters.insert(
             name.to_string(),
             ParamOwned {
@@ -193,10 +244,12 @@ fn record_parameters(
     }
     mf.covariance = Covariance {
         names: file.iter().map(|f| f.0.to_string()).collect(),
-        matrix: (0..k)
+        matrix: (0..file.len())
             .map(|i| {
-                (0..k)
-                    .map(|j| result.covariance[i][j] * file[i].3 * file[j].3)
+                (0..file.len())
+                    .map(|j| {
+                        result.covariance[solver_index(i)][solver_index(j)] * file[i].3 * file[j].3
+                    })
                     .collect()
             })
             .collect(),

@@ -43,6 +43,8 @@ pub struct ActuatorOptions {
     pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
+    /// user effects fitted beside the model, by the same solver ([`crate::fit::user_terms`])
+    pub user: crate::fit::user_terms::UserTerms,
 }
 
 /// A fitted actuator model.
@@ -224,6 +226,8 @@ impl Layout {
 pub struct ActuatorProblem<'a> {
     logs: &'a [Prepared<'a>],
     layout: Layout,
+    /// the user effects' terms, their parameters after the per-log values
+    user: &'a crate::fit::user_terms::UserTerms,
     p0: f64,
     sigma_f: f64,
     sigma_p: f64,
@@ -241,7 +245,16 @@ impl ActuatorProblem<'_> {
                 .map(|(i, p)| {
                     let sim =
                         a.simulate(&p.log.t, &p.log.d, p.edge.index, x[k + i] * KPA, &p.motion);
-                    readings(sim, off)
+                    let (mut f, mut pr) = readings(sim, off);
+                    if !self.user.is_empty() {
+                        let u = self.user.values(&x[k + self.logs.len()..]);
+                        let vars = output::physical(p, &pr, a.area);
+                        for (i, v) in vars.iter().enumerate() {
+                            f[i] += self.user.force(v, &u);
+                            pr[i] += self.user.pressure(v, &u) * KPA;
+                        }
+                    }
+                    (f, pr)
                 })
                 .collect(),
         )
@@ -250,7 +263,7 @@ impl ActuatorProblem<'_> {
 
 impl Problem for ActuatorProblem<'_> {
     fn n_params(&self) -> usize {
-        self.layout.n_model() + self.logs.len()
+        self.layout.n_model() + self.logs.len() + self.user.n()
     }
     fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
         out.clear();
@@ -277,7 +290,9 @@ impl Problem for ActuatorProblem<'_> {
         true
     }
     fn scales(&self) -> Vec<f64> {
-        self.layout.scales()
+        let mut s = self.layout.scales();
+        s.resize(self.n_params(), 1.0);
+        s
     }
 }
 

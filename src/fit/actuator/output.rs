@@ -50,7 +50,7 @@ pub(super) fn prediction(
 /// gauge pressure `pressure` (Pa) and piston area `area` (m^2): one stroke per log, the
 /// chamber at ambient (gauge 0) until the valve opens and one volume with the tank after
 /// (PHYSICS.md section 4), `v` = dd/dt of the fit's own motion (0 at rest and on a corner).
-fn physical(p: &Prepared, pressure: &[f64], area: f64) -> Vec<[f64; 7]> {
+pub(super) fn physical(p: &Prepared, pressure: &[f64], area: f64) -> Vec<[f64; 7]> {
     let log = p.log;
     (0..log.t.len())
         .map(|i| {

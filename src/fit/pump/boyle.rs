@@ -14,6 +14,8 @@
 
 use super::prepare::{stroke_infos, Prepared};
 use super::{PumpFitOptions, PumpPrediction};
+use crate::effect_file::formula::Vars;
+use crate::fit::user_terms::UserTerms;
 use crate::fit::{self, Problem};
 use crate::model::offset::SensorOffset;
 use crate::model::pump::BoyleParams;
@@ -30,6 +32,10 @@ pub use layout::BoyleLayout;
 pub struct BoyleProblem<'a> {
     logs: &'a [Prepared<'a>],
     layout: BoyleLayout,
+    /// the user effects' terms, their parameters after the layout's ([`crate::fit::user_terms`])
+    user: &'a UserTerms,
+    /// per log, each sample's stroke index (empty without user terms)
+    stroke_of: Vec<Vec<f64>>,
     /// every reading's inverse noise floor ([`weights`])
     inv_sigma: weights::InvSigma,
     /// each log's shortest pump length, m (the model's domain: [`Self::params_in_domain`])
@@ -38,14 +44,27 @@ pub struct BoyleProblem<'a> {
 
 impl<'a> BoyleProblem<'a> {
     /// The problem over `logs` in `layout`, each reading over its `inv_sigma`.
-    fn new(logs: &'a [Prepared<'a>], layout: BoyleLayout, inv_sigma: weights::InvSigma) -> Self {
+    fn new(
+        logs: &'a [Prepared<'a>],
+        layout: BoyleLayout,
+        inv_sigma: weights::InvSigma,
+        user: &'a UserTerms,
+    ) -> Self {
         let d_min = logs
             .iter()
             .map(|p| p.d.iter().copied().fold(f64::INFINITY, f64::min))
             .collect();
+        let stroke_of = match user.is_empty() {
+            true => vec![],
+            false => (logs.iter())
+                .map(|p| crate::effect_file::vars::stroke_index(&p.strokes, p.t.len()))
+                .collect(),
+        };
         BoyleProblem {
             logs,
             layout,
+            user,
+            stroke_of,
             inv_sigma,
             d_min,
         }
@@ -53,13 +72,15 @@ impl<'a> BoyleProblem<'a> {
 }
 
 impl BoyleProblem<'_> {
-    /// Residuals of log `j`: forces first, then tank pressures, each over its noise floor.
+    /// Residuals of log `j`: forces first, then tank pressures, each over its noise floor,
+    /// the user terms added to the readings.
     fn log_residuals(&self, params: &BoyleParams, x: &[f64], j: usize, out: &mut [f64]) {
         let p = &self.logs[j];
         let n = p.t.len();
         let (rf, rp) = out.split_at_mut(n);
         let (sf, sp) = self.inv_sigma[j].split_at(n);
         let off = self.layout.offset(x);
+        let u = self.user_values(x);
         params.run_from(
             &p.t,
             &p.d,
@@ -67,10 +88,40 @@ impl BoyleProblem<'_> {
             x[self.layout.n_model() + j] * KPA,
             p.chamber,
             |i, f, pt, _, _, _| {
-                rf[i] = (off.force_reading(f) - p.force[i]) * sf[i];
-                rp[i] = weights::weighed(off.pressure_reading(pt), p.p_tank[i], sp[i]);
+                let (mut fr, mut pr) = (off.force_reading(f), off.pressure_reading(pt));
+                if !self.user.is_empty() {
+                    let area = params.geometry.area(p.d[i]);
+                    let vars =
+                        self.vars(j, i, params.chamber_gauge(f, &p.motion, i, area), pt, area);
+                    fr += self.user.force(&vars, &u);
+                    pr += self.user.pressure(&vars, &u) * KPA;
+                }
+                rf[i] = (fr - p.force[i]) * sf[i];
+                rp[i] = weights::weighed(pr, p.p_tank[i], sp[i]);
             },
         );
+    }
+
+    /// The user terms' parameters at solver vector `x` (after the layout's).
+    fn user_values(&self, x: &[f64]) -> Vec<f64> {
+        self.user.values(&x[self.layout.n_params()..])
+    }
+
+    /// The variables of the user terms at sample `i` of log `j` (SI in: the chamber's
+    /// gauge pressure `p_c` and the model's tank pressure `p_t`, Pa, the active area m^2):
+    /// `P_t` is the measured tank pressure where the log has one, the model's where not.
+    fn vars(&self, j: usize, i: usize, p_c: f64, p_t: f64, area: f64) -> Vars {
+        let p = &self.logs[j];
+        let measured = p.p_tank[i];
+        crate::effect_file::vars::sample(
+            p.d[i],
+            -p.motion.speed.get(i).copied().unwrap_or(0.0),
+            p_c,
+            if measured.is_nan() { p_t } else { measured },
+            p.t[i],
+            self.stroke_of[j][i],
+            area,
+        )
     }
 }
 
@@ -106,7 +157,7 @@ fn per_log<R: Send>(n: usize, f: impl Fn(usize) -> R + Sync) -> Vec<R> {
 
 impl Problem for BoyleProblem<'_> {
     fn n_params(&self) -> usize {
-        self.layout.n_params()
+        self.layout.n_params() + self.user.n()
     }
     fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
         out.clear();
@@ -121,7 +172,9 @@ impl Problem for BoyleProblem<'_> {
         out.iter().all(|r| r.is_finite())
     }
     fn scales(&self) -> Vec<f64> {
-        self.layout.scales()
+        let mut s = self.layout.scales();
+        s.resize(self.n_params(), 1.0);
+        s
     }
     /// Analytic, along the simulation ([`sensitivity`]); checked against central
     /// differences in its tests.
@@ -203,6 +256,19 @@ fn predictions(
         let (p, pt0) = (&prepared[j], p_t0[j]);
         let mut sim = crate::model::pump::Simulation::default();
         params.simulate_into(&p.t, &p.d, &p.motion, pt0, p.chamber, &mut sim);
+        // the chamber's gauge pressure is the model's force less friction, over the area,
+        // before the readings' offsets (a tare of the load cell is not in the chamber)
+        let g = params.geometry;
+        let physical = if !with_physical {
+            vec![]
+        } else {
+            super::physical(
+                p,
+                |i| params.chamber_gauge(sim.force[i], &p.motion, i, g.area(p.d[i])),
+                |i| sim.p_tank[i],
+                |d| g.area(d),
+            )
+        };
         sim.force
             .iter_mut()
             .for_each(|f| *f = offset.force_reading(*f));
@@ -221,22 +287,6 @@ fn predictions(
             })
             .collect();
         let strokes = stroke_infos(p, &sim.force, &knees, |d| params.geometry.area(d));
-        // the chamber gauge pressure is the force less friction, over the area
-        let g = params.geometry;
-        let physical = if !with_physical {
-            vec![]
-        } else {
-            super::physical(
-                p,
-                |i| {
-                    let dir = f64::from(p.motion.dir.get(i).copied().unwrap_or(0));
-                    let speed = p.motion.speed.get(i).copied().unwrap_or(0.0);
-                    (sim.force[i] - params.f_c * dir - params.c_v * speed) / g.area(p.d[i])
-                },
-                |i| sim.p_tank[i],
-                |d| g.area(d),
-            )
-        };
         PumpPrediction {
             physical,
             path: p.path.clone(),

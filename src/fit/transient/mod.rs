@@ -54,6 +54,9 @@ pub struct TransientOptions {
     pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
+    /// user effects: none yet on the transient (its variables are not the effect
+    /// language's), so a non-empty set is refused
+    pub user: crate::fit::user_terms::UserTerms,
 }
 
 /// A fitted transient model.
@@ -329,6 +332,12 @@ pub fn fit_transient(
     rig: &Rig,
     opts: &TransientOptions,
 ) -> Result<TransientFit> {
+    if let Some(e) = opts.user.effects().first() {
+        return Err(crate::Error::Data(format!(
+            "user effect `{}`: user effects apply to pump and actuator logs, not to the valve transient",
+            e.name
+        )));
+    }
     super::fitter::run::<Transient>(logs, rig, opts)
 }
 

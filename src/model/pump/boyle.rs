@@ -63,6 +63,15 @@ struct State<T> {
 }
 
 impl<T: Real> BoyleParams<T> {
+    /// The chamber's gauge pressure at sample `i` from the model's force `f` (N) there:
+    /// the force less the seal's and the viscous friction, over the active area `area`
+    /// (m^2), `P_c = (F - F_c dir - c_v speed) / A` (PHYSICS.md section 3), Pa.
+    pub fn chamber_gauge(&self, f: T, motion: &Motion, i: usize, area: T) -> T {
+        let dir = f64::from(motion.dir.get(i).copied().unwrap_or(0));
+        let speed = motion.speed.get(i).copied().unwrap_or(0.0);
+        (f - self.f_c * dir - self.c_v * speed) / area
+    }
+
     #[inline(always)]
     fn vn(&self, v: T) -> T {
         v.pow_n(self.n)

@@ -8,7 +8,7 @@ use super::super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKin
 use super::{file_covariance, predictions, weights, BoyleLayout, BoyleProblem};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::fitter::Fitter;
-use crate::fit::FitResult;
+use crate::fit::{FitResult, Problem};
 use crate::model::Effect;
 use crate::modelfile::{Channels, Metrics, ModelFile};
 use crate::rig::Rig;
@@ -24,6 +24,8 @@ pub struct Boyle;
 pub struct PreparedLogs<'l> {
     logs: Vec<Prepared<'l>>,
     floors: (f64, f64, f64),
+    /// the user effects fitted beside the model
+    user: crate::fit::user_terms::UserTerms,
 }
 
 impl Fitter for Boyle {
@@ -37,7 +39,7 @@ impl Fitter for Boyle {
     fn prepare<'l>(
         logs: &'l [PumpLog],
         rig: &Rig,
-        _opts: &PumpFitOptions,
+        opts: &PumpFitOptions,
         _effects: &[Effect],
     ) -> Result<PreparedLogs<'l>> {
         let logs = prepare(logs, rig)?;
@@ -46,6 +48,7 @@ impl Fitter for Boyle {
         Ok(PreparedLogs {
             logs,
             floors: (sigma_f, sigma_p, sigma_d),
+            user: opts.user.clone(),
         })
     }
 
@@ -55,6 +58,7 @@ impl Fitter for Boyle {
             &prepared.logs,
             BoyleLayout::new(effects.to_vec(), prepared.logs.len(), rig),
             weights::uniform(&prepared.logs, sigma_f, sigma_p),
+            &prepared.user,
         )
     }
 
@@ -65,9 +69,14 @@ impl Fitter for Boyle {
         opts: &PumpFitOptions,
     ) -> Result<Vec<f64>> {
         let p_t0: Vec<f64> = prepared.logs.iter().map(|p| p.p_t0).collect();
-        Ok(problem
-            .layout
-            .start(rig, opts.start.as_ref().map(|s| &s.parameters), &p_t0))
+        let given = opts.start.as_ref().map(|s| &s.parameters);
+        let mut x = problem.layout.start(rig, given, &p_t0);
+        x.extend(
+            problem
+                .user
+                .start(|n| given.and_then(|g| g.get(n).copied())),
+        );
+        Ok(x)
     }
 
     /// Reweighted for the noise in `d` until the weights settle ([`weights`]).
@@ -82,15 +91,28 @@ impl Fitter for Boyle {
 
     fn file_values(problem: &BoyleProblem<'_>, _rig: &Rig, x: &[f64]) -> Option<Vec<f64>> {
         problem.layout.params(x)?;
-        Some(
-            problem
-                .layout
-                .file_values(x)
+        let mut v: Vec<f64> = (problem.layout.file_values(x).0.iter())
+            .map(|v| v.2)
+            .collect();
+        v.extend(problem.user_values(x));
+        Some(v)
+    }
+
+    fn param_name(problem: &BoyleProblem<'_>, i: usize) -> String {
+        let layout = &problem.layout;
+        match i.checked_sub(layout.n_model()) {
+            None => layout.file_values(&vec![0.0; layout.n_params()]).0[i]
                 .0
-                .iter()
-                .map(|v| v.2)
-                .collect(),
-        )
+                .to_string(),
+            Some(j) => match problem.logs.get(j) {
+                Some(p) => format!("P_t0 of {}", p.path.display()),
+                None => problem
+                    .user
+                    .params()
+                    .get(j - layout.logs)
+                    .map_or_else(|| format!("parameter {i}"), |p| p.name.clone()),
+            },
+        }
     }
 
     fn to_fit(
@@ -105,7 +127,7 @@ impl Fitter for Boyle {
         let params = layout.params(x).ok_or_else(|| {
             Error::NoConvergence("the solver ended outside the model's domain".into())
         })?;
-        let (parameters, covariance) = file_parameters(layout, &res);
+        let (parameters, covariance) = file_parameters(layout, problem.user, &res);
         let k = layout.n_model();
         let nuisance: Vec<FittedParam> = logs
             .iter()
@@ -119,7 +141,17 @@ impl Fitter for Boyle {
             .collect();
         let p_t0_fit: Vec<f64> = (0..logs.len()).map(|j| x[k + j] * KPA).collect();
         // the variables of user effects are for diagnosis, not for the fit's summary
-        let preds = predictions(&params, layout.offset(x), logs, &p_t0_fit, false);
+        let with_terms = !problem.user.is_empty();
+        let mut preds = predictions(&params, layout.offset(x), logs, &p_t0_fit, with_terms);
+        if with_terms {
+            let u = problem.user_values(x);
+            for pr in &mut preds {
+                for (i, v) in pr.physical.iter().enumerate() {
+                    pr.force[i] += problem.user.force(v, &u);
+                    pr.p_tank[i] += problem.user.pressure(v, &u) * KPA;
+                }
+            }
+        }
         let (regimes, files, rmse_f, rmse_p) = summarise(logs, &preds);
         let (sigma_f, sigma_p, _) = prepared.floors;
         // a missing tank pressure (weight 0, its force kept) is no sample
@@ -137,10 +169,10 @@ impl Fitter for Boyle {
                 force_n: sigma_f,
                 pressure_kpa: Some(sigma_p / KPA),
             },
-            bic: stats::bic(res.chi2, layout.n_params(), n_samples),
+            bic: stats::bic(res.chi2, problem.n_params(), n_samples),
             chi2: res.chi2,
             n_samples,
-            n_params: layout.n_params(),
+            n_params: problem.n_params(),
             regimes,
             files,
             solver: format!("{} after {} evaluations", res.termination, res.evaluations),
@@ -176,18 +208,44 @@ impl Fitter for Boyle {
     }
 }
 
-/// The model's parameters in file units with their standard errors, and their
-/// covariance `G C G^T` ([`file_covariance`]).
-fn file_parameters(layout: &BoyleLayout, res: &FitResult) -> (Vec<FittedParam>, Vec<Vec<f64>>) {
-    let (values, g) = layout.file_values(&res.params);
-    let cov = file_covariance(&res.covariance, &g, layout.n_model());
-    let parameters = values
-        .iter()
+/// The model's parameters in file units with their standard errors, then the user
+/// terms' (by their declared names and units), and their covariance `G C G^T`
+/// ([`file_covariance`]) over both.
+fn file_parameters(
+    layout: &BoyleLayout,
+    user: &crate::fit::user_terms::UserTerms,
+    res: &FitResult,
+) -> (Vec<FittedParam>, Vec<Vec<f64>>) {
+    let (mut values, g) = layout.file_values(&res.params);
+    let (k, at) = (layout.n_model(), layout.n_params());
+    // the solver's model block and its user block side by side, then G over both
+    let idx: Vec<usize> = (0..k).chain(at..at + user.n()).collect();
+    let sub: Vec<Vec<f64>> = (idx.iter())
+        .map(|&a| idx.iter().map(|&b| res.covariance[a][b]).collect())
+        .collect();
+    let mut g2 = vec![vec![0.0; idx.len()]; idx.len()];
+    for (a, row) in g.iter().enumerate() {
+        g2[a][..k].copy_from_slice(row);
+    }
+    let xu = &res.params[at..at + user.n()];
+    for (i, d) in user.derivatives(xu).into_iter().enumerate() {
+        g2[k + i][k + i] = d;
+    }
+    let cov = file_covariance(&sub, &g2, idx.len());
+    let named: Vec<(String, String, f64)> = (values.drain(..))
+        .map(|(n, u, v)| (n.to_string(), u.to_string(), v))
+        .chain(
+            (user.params().iter().zip(user.values(xu)))
+                .map(|(p, v)| (p.name.clone(), p.unit.clone(), v)),
+        )
+        .collect();
+    let parameters = named
+        .into_iter()
         .enumerate()
         .map(|(i, (name, unit, v))| FittedParam {
-            name: (*name).into(),
-            unit: (*unit).into(),
-            value: *v,
+            name,
+            unit,
+            value: v,
             stderr: cov[i][i].max(0.0).sqrt(),
         })
         .collect();

@@ -19,13 +19,13 @@
 //! geometric parameters, `A = pi b^2 / 4`, the file units of the effects):
 //! `J_x^T J_x = G^T A_theta G`, `J_x^T r = G^T J_theta^T r`.
 
-use super::layout::BoyleLayout;
 use super::BoyleProblem;
 use crate::fit::normal::RowBlock;
-use crate::fit::NormalEquations;
+use crate::fit::{NormalEquations, Problem};
 use crate::model::dual::{Dual, Real};
 use crate::model::pump::{BoyleParams, Geometry};
 use crate::model::Effect;
+use crate::units::KPA as PA_PER_KPA;
 use crate::units::{KPA, ML, MM, NS_PER_MM};
 
 /// Dual lanes: the physical parameters the simulation depends on.
@@ -57,6 +57,8 @@ const PT0: usize = 11;
 /// the readings' offsets, outside the simulation
 const F_OFF: usize = 12;
 const P_OFF: usize = 13;
+/// the user terms' parameters, `U0 + k` ([`crate::fit::user_terms`]), outside the simulation
+const U0: usize = 14;
 
 /// `p` over dual numbers of `N` lanes: physical lane `l` on dual lane `at[l]` (none:
 /// a constant, a parameter this fit does not move).
@@ -86,8 +88,9 @@ fn seeded<const N: usize>(p: &BoyleParams, at: &[Option<usize>; LANES]) -> Boyle
 
 /// The chain rule `G = dtheta/dx` for log `log` at solver vector `x`: the lanes the
 /// residuals depend on, in order, and `G` as one row of solver-space derivatives each.
-fn chain(layout: &BoyleLayout, x: &[f64], log: usize) -> (Vec<usize>, Vec<Vec<f64>>) {
-    let k = layout.n_params();
+fn chain(problem: &BoyleProblem<'_>, x: &[f64], log: usize) -> (Vec<usize>, Vec<Vec<f64>>) {
+    let layout = &problem.layout;
+    let k = problem.n_params();
     let mut rows: Vec<(usize, Vec<f64>)> = vec![];
     let mut put = |lane: usize, col: usize, v: f64| match rows.iter_mut().find(|r| r.0 == lane) {
         Some(r) => r.1[col] += v,
@@ -119,6 +122,10 @@ fn chain(layout: &BoyleLayout, x: &[f64], log: usize) -> (Vec<usize>, Vec<Vec<f6
         put(P_OFF, s + 1, KPA);
     }
     put(PT0, layout.n_model() + log, KPA);
+    let at = layout.n_params();
+    for (u, du) in problem.user.derivatives(&x[at..]).into_iter().enumerate() {
+        put(U0 + u, at + u, du);
+    }
     rows.sort_by_key(|r| r.0);
     rows.into_iter().unzip()
 }
@@ -177,6 +184,35 @@ fn log_rows_n<const N: usize>(
         b.iter_mut().zip(offs).for_each(|(r, o)| *r = o * s);
     };
     let dual = seeded::<N>(params, &at);
+    let user = problem.user;
+    let u = problem.user_values(x);
+    // where each user parameter's lane sits in a row
+    let u_at: Vec<Option<usize>> = (0..user.n())
+        .map(|k| live.iter().position(|l| *l == U0 + k))
+        .collect();
+    let (mut dv, mut du) = ([0.0; 7], vec![0.0; user.n()]);
+    // a term's row: its partials in the user parameters, and through the modelled
+    // variables (P_c, A, and P_t where the log has no reading) in the simulation's lanes
+    let add_term = |row: &mut [f64],
+                    dv: &[f64; 7],
+                    du: &[f64],
+                    pc: &Dual<N>,
+                    pt: &Dual<N>,
+                    a: &Dual<N>,
+                    s: f64| {
+        let mm2 = MM * MM;
+        for (l, r) in row[..sim].iter_mut().enumerate() {
+            *r += s
+                * (dv[2] * pc.du[l] / PA_PER_KPA
+                    + dv[3] * pt.du[l] / PA_PER_KPA
+                    + dv[6] * a.du[l] / mm2);
+        }
+        for (k, pos) in u_at.iter().enumerate() {
+            if let Some(pos) = pos {
+                row[*pos] += s * du[k];
+            }
+        }
+    };
     dual.run_from(
         &p.t,
         &p.d,
@@ -184,10 +220,31 @@ fn log_rows_n<const N: usize>(
         pt0,
         p.chamber,
         |i, f, pt, _, _, _| {
+            let (mut fr, mut pr) = (off.force_reading(f.re), off.pressure_reading(pt.re));
             fill(&mut row, &f, &f_off, sf[i]);
-            visit(i, (off.force_reading(f.re) - p.force[i]) * sf[i], &row);
+            let terms = (!user.is_empty()).then(|| {
+                let area = dual.geometry.area(p.d[i]);
+                let pc = dual.chamber_gauge(f, &p.motion, i, area);
+                let pt_var = if p.p_tank[i].is_nan() {
+                    pt
+                } else {
+                    Dual::cst(p.p_tank[i])
+                };
+                (problem.vars(j, i, pc.re, pt.re, area.re), pc, pt_var, area)
+            });
+            if let Some((vars, pc, pt_var, area)) = &terms {
+                fr += user.force_partials(vars, &u, &mut dv, &mut du);
+                add_term(&mut row, &dv, &du, pc, pt_var, area, sf[i]);
+            }
+            visit(i, (fr - p.force[i]) * sf[i], &row);
             fill(&mut row, &pt, &p_off, sp[i]);
-            let r = super::weights::weighed(off.pressure_reading(pt.re), p.p_tank[i], sp[i]);
+            if let Some((vars, pc, pt_var, area)) = &terms {
+                if user.acts_on_pressure() {
+                    pr += user.pressure_partials(vars, &u, &mut dv, &mut du) * KPA;
+                    add_term(&mut row, &dv, &du, pc, pt_var, area, sp[i] * KPA);
+                }
+            }
+            let r = super::weights::weighed(pr, p.p_tank[i], sp[i]);
             visit(n + i, r, &row);
         },
     );
@@ -202,7 +259,7 @@ fn log_equations(
     j: usize,
     mut residuals: Option<&mut [f64]>,
 ) -> NormalEquations {
-    let (live, g) = chain(&problem.layout, x, j);
+    let (live, g) = chain(problem, x, j);
     let l = live.len();
     let mut ne = NormalEquations::new(l);
     let mut block = RowBlock::new(l);
@@ -214,7 +271,7 @@ fn log_equations(
     });
     block.flush(&mut ne);
     ne.symmetrise();
-    let k = problem.layout.n_params();
+    let k = problem.n_params();
     let mut out = NormalEquations::new(k);
     // G^T A: k x l
     let mut ga = vec![0.0; k * l];
@@ -251,7 +308,7 @@ pub(super) fn normal_equations(
             .map(|o| o[j].lock().expect("one thread per log"));
         log_equations(problem, params, x, j, part.as_deref_mut().map(|p| &mut **p))
     });
-    let mut ne = NormalEquations::new(problem.layout.n_params());
+    let mut ne = NormalEquations::new(problem.n_params());
     parts.iter().for_each(|p| ne.merge(p));
     ne.evaluations = 1;
     ne
@@ -265,11 +322,11 @@ pub(super) fn jacobian(
     x: &[f64],
 ) -> nalgebra::DMatrix<f64> {
     let m: usize = problem.logs.iter().map(|p| 2 * p.t.len()).sum();
-    let k = problem.layout.n_params();
+    let k = problem.n_params();
     let mut jac = nalgebra::DMatrix::zeros(m, k);
     let mut at = 0;
     for j in 0..problem.logs.len() {
-        let (live, g) = chain(&problem.layout, x, j);
+        let (live, g) = chain(problem, x, j);
         log_rows(problem, params, x, j, &live, |i, _, row| {
             for (p, v) in row.iter().enumerate() {
                 if *v != 0.0 {

@@ -95,10 +95,12 @@ fn the_forward_difference_jacobian_matches_central_differences() {
         2,
         &rig,
     );
+    let none = crate::fit::user_terms::UserTerms::default();
     let problem = BoyleProblem::new(
         &prepared,
         layout.clone(),
         weights::uniform(&prepared, 0.05, 150.0),
+        &none,
     );
     let x = layout.start(&rig, None, &[1e3, 79e3]);
     let ours = problem.jacobian(&x).unwrap();

@@ -7,6 +7,7 @@ use super::super::{weights, BoyleLayout, BoyleProblem};
 use crate::dataset::PumpLog;
 use crate::fit::nonlinear::numeric_jacobian;
 use crate::fit::pump::prepare::prepare;
+use crate::fit::user_terms::UserTerms;
 use crate::fit::Problem;
 use crate::model::pump::BoyleParams;
 use crate::model::Effect;
@@ -43,6 +44,11 @@ fn check(tr: &BoyleParams, effects: &[Effect], shift: &[f64]) {
 
 /// [`check`] on `logs`.
 fn check_on(logs: &[PumpLog], effects: &[Effect], shift: &[f64]) {
+    check_with(logs, effects, shift, &UserTerms::default())
+}
+
+/// [`check_on`] with user terms beside the model (their parameters last).
+fn check_with(logs: &[PumpLog], effects: &[Effect], shift: &[f64], user: &UserTerms) {
     let rig = Rig::default();
     let prepared = prepare(logs, &rig).unwrap();
     let layout = BoyleLayout::new(effects.to_vec(), prepared.len(), &rig);
@@ -50,9 +56,11 @@ fn check_on(logs: &[PumpLog], effects: &[Effect], shift: &[f64]) {
         &prepared,
         layout.clone(),
         weights::uniform(&prepared, 0.05, 150.0),
+        user,
     );
     let p_t0: Vec<f64> = prepared.iter().map(|p| p.p_t0).collect();
     let mut x = layout.start(&rig, None, &p_t0);
+    x.extend(user.start(|_| None));
     for (v, s) in x.iter_mut().zip(shift) {
         *v += s;
     }
@@ -214,4 +222,23 @@ fn sensitivities_carry_the_start_of_a_log_that_begins_in_motion() {
         Effect::Polytropic,
     ];
     check_on(&[whole, inside], &effects, &shift);
+}
+
+/// User terms through the modelled chamber pressure and area (the chain rule through
+/// the simulation's lanes) and a pressure term, beside seal friction.
+#[test]
+fn user_terms_in_the_chamber_pressure_and_area_match_differences() {
+    let file = crate::effect_file::EffectFile::parse(
+        "[effects.u]\nkinds = [\"pump\"]\nforce = \"-(F0 + k_p * P_c) * sgn(v) + c * A / 100\"\npressure = \"g * P_c\"\n[effects.u.params]\nF0 = { unit = \"N\", start = 0.5, min = 0.0, max = 5.0 }\nc = { unit = \"N\", start = 0.2, min = -1.0, max = 1.0 }\ng = { unit = \"1\", start = 0.01, min = -1.0, max = 1.0 }\nk_p = { unit = \"N/kPa\", start = 0.01, min = -1.0, max = 1.0 }\n",
+        std::path::Path::new("effects.toml"),
+    )
+    .unwrap();
+    let user = UserTerms::of_file(&file.effects, &file, "effects.toml");
+    let tr = truth();
+    check_with(
+        &logs(&tr),
+        &[Effect::SealFriction],
+        &[0.1, -0.05, 0.05],
+        &user,
+    );
 }

@@ -1,0 +1,220 @@
+//! Issue 25's one fit path: a user effect is fitted by the kind's own solver (the same
+//! normal equations, bounds, covariance and intervals as a catalogue effect). Textbook
+//! formulas converge from their declared starts; a parameter that cannot be fitted is
+//! named before any solving (exit 2); a fit worse than its parent writes nothing; and
+//! `diagnose` of a model that holds a user effect goes on to the next effect.
+
+use crate::common::{assert_exit, run_in};
+use std::path::Path;
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "exit {:?}: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// Pump logs at 2, 5 and 12 mm/s (20 Hz) with `term` hidden, the baseline fitted as
+/// `fits/pump/v0001.json`, and `effects` written as the data set's effect file.
+fn setup(dir: &Path, seed: &str, term: &str, effects: &str) {
+    let out = run_in(
+        dir,
+        &[
+            "synth",
+            "set",
+            "--kinds",
+            "pump",
+            "--instron-hz",
+            "20",
+            "--seed",
+            seed,
+            "--pump-speeds",
+            "2,5,12",
+            "--pump-start",
+            "0,50,100",
+            "--force-term",
+            term,
+        ],
+    );
+    assert_exit(&out, 0, &[]);
+    std::fs::write(dir.join("set/effects.toml"), effects).unwrap();
+    assert_exit(&run_in(dir, &["fit-pump", "set", "--out", "fits"]), 0, &[]);
+}
+
+fn add(dir: &Path, from: &str, effect: &str) -> std::process::Output {
+    run_in(
+        dir,
+        &[
+            "fit-pump",
+            "set",
+            "--from",
+            from,
+            "--add",
+            effect,
+            "--out",
+            "fits",
+            "--intervals",
+            "covariance",
+            "--json",
+        ],
+    )
+}
+
+const STRIBECK: &str = r#"
+[effects.stribeck]
+kinds = ["pump"]
+force = "-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)"
+[effects.stribeck.params]
+Fc = { unit = "N", start = 0.5, min = 0.0, max = 20.0 }
+Fs = { unit = "N", start = 1.0, min = 0.0, max = 20.0 }
+vs = { unit = "mm/s", start = 1.0, min = 0.01, max = 100.0 }
+
+[effects.expabs]
+kinds = ["pump"]
+force = "-(Fc + (Fs - Fc) * exp(-abs(v) / vs)) * sgn(v)"
+[effects.expabs.params]
+Fc = { unit = "N", start = 0.5, min = 0.0, max = 20.0 }
+Fs = { unit = "N", start = 1.0, min = 0.0, max = 20.0 }
+vs = { unit = "mm/s", start = 1.0, min = 0.01, max = 100.0 }
+
+[effects.cancel]
+kinds = ["pump"]
+force = "-(Fc + (Fs - Fc)) * sgn(v)"
+[effects.cancel.params]
+Fc = { unit = "N", start = 0.5, min = 0.0, max = 20.0 }
+Fs = { unit = "N", start = 1.0, min = 0.0, max = 20.0 }
+
+[effects.together]
+kinds = ["pump"]
+force = "-(a + b) * sgn(v)"
+[effects.together.params]
+a = { unit = "N", start = 0.5, min = 0.0, max = 20.0 }
+b = { unit = "N", start = 0.5, min = 0.0, max = 20.0 }
+"#;
+
+/// The issue's Stribeck friction: `F_c = 0.4 N`, `F_s = 1.6 N`, `v_s = 4 mm/s`.
+const HIDDEN: &str = "-(0.4 + 1.2*exp(-(v/4)^2))*sgn(v)";
+
+#[test]
+fn the_textbook_stribeck_form_converges_from_its_declared_start() {
+    for seed in ["1", "7"] {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        setup(dir, seed, HIDDEN, STRIBECK);
+        let fit = json(&add(dir, "fits/pump/v0001.json", "stribeck"));
+        let (rmse, floor) = (&fit["rmse"], &fit["noise_floor"]);
+        let (r, f) = (
+            rmse["force_n"].as_f64().unwrap(),
+            floor["force_n"].as_f64().unwrap(),
+        );
+        assert!(r <= 1.1 * f, "seed {seed}: force {r} against the floor {f}");
+        let p = |n: &str| {
+            fit["parameters"][n]["value"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{n} in {fit}"))
+        };
+        for (name, truth) in [("Fc", 0.4), ("Fs", 1.6), ("vs", 4.0)] {
+            let v = p(name);
+            assert!(
+                (v - truth).abs() <= 0.05 * truth,
+                "seed {seed}: {name} {v} against {truth}"
+            );
+        }
+        // the other form converges to its own optimum, never above the parent's cost
+        let parent: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("fits/pump/v0001.json")).unwrap())
+                .unwrap();
+        let out = add(dir, "fits/pump/v0001.json", "expabs");
+        if out.status.success() {
+            let m: serde_json::Value = serde_json::from_slice(
+                &std::fs::read(
+                    json(&out)["model_file"]
+                        .as_str()
+                        .map(|p| dir.join(p))
+                        .unwrap(),
+                )
+                .unwrap(),
+            )
+            .unwrap();
+            let (new, old) = (
+                m["metrics"]["chi2"].as_f64().unwrap(),
+                parent["metrics"]["chi2"].as_f64().unwrap(),
+            );
+            assert!(
+                new < old,
+                "seed {seed}: chi2 {new} against the parent's {old}"
+            );
+        } else {
+            assert_exit(&out, 1, &["no model file was written"]);
+        }
+    }
+}
+
+#[test]
+fn a_parameter_that_cannot_be_fitted_is_named_before_solving() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    setup(dir, "3", HIDDEN, STRIBECK);
+    let out = add(dir, "fits/pump/v0001.json", "cancel");
+    assert_exit(&out, 2, &["`Fc` does not change the model"]);
+    let out = add(dir, "fits/pump/v0001.json", "together");
+    assert_exit(&out, 2, &["`a` and `b` change the model only together"]);
+    assert!(
+        !dir.join("fits/pump/v0002.json").exists(),
+        "nothing is written"
+    );
+}
+
+const DRIFT: &str = r#"
+[effects.zero-drift]
+kinds = ["pump"]
+force = "r * t"
+[effects.zero-drift.params]
+r = { unit = "N/s", start = 0.0, min = -1.0, max = 1.0 }
+"#;
+
+/// Seal friction and a load-cell zero drift (+0.002 N/s) hidden: after `zero-drift` from
+/// the effect file, diagnose of that model recommends `seal-friction`, and the two
+/// together reach the floor.
+#[test]
+fn the_loop_goes_on_after_a_user_effect() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = run_in(
+        dir,
+        &[
+            "synth",
+            "set",
+            "--kinds",
+            "pump",
+            "--instron-hz",
+            "20",
+            "--seed",
+            "4",
+            "--effects",
+            "pump.seal-friction",
+            "--force-term",
+            "0.002*t",
+        ],
+    );
+    assert_exit(&out, 0, &[]);
+    std::fs::write(dir.join("set/effects.toml"), DRIFT).unwrap();
+    assert_exit(&run_in(dir, &["fit-pump", "set", "--out", "fits"]), 0, &[]);
+    let v2 = json(&add(dir, "fits/pump/v0001.json", "zero-drift"));
+    let v2 = v2["model_file"].as_str().unwrap().to_string();
+    let d = json(&run_in(dir, &["diagnose", &v2, "set", "--json"]));
+    assert_eq!(d["recommended"], "seal-friction", "{}", d["verdict"]);
+    let v3 = json(&add(dir, &v2, "seal-friction"));
+    let (r, f) = (
+        v3["rmse"]["force_n"].as_f64().unwrap(),
+        v3["noise_floor"]["force_n"].as_f64().unwrap(),
+    );
+    assert!(r <= 1.1 * f, "force {r} against the floor {f}");
+    let rate = v3["parameters"]["r"]["value"]
+        .as_f64()
+        .expect("the drift's rate is kept");
+    assert!((rate - 0.002).abs() < 0.1 * 0.002, "r {rate}");
+}
