@@ -2,61 +2,32 @@
 //!
 //! A load cell whose zero drifts as its strain gauges warm up reads `F + r t` (`t` the
 //! time since the log began), at rest too. The catalogue (PHYSICS.md section 6) holds a
-//! constant `load-cell-offset` but no drift, so a library user adds one: a type that
-//! implements [`CustomEffect`] (its parameter with unit and bounds, its term, its
-//! Jacobian), registered in a [`Registry`]. `diagnose` then fits it beside the catalogue's
-//! effects, without any change to the fitting code.
+//! constant `load-cell-offset` but no drift, so a library user adds one: the formula of an
+//! effect file (its parameter with unit and bounds, its term), registered in a
+//! [`Registry`]. `diagnose` then fits it beside the catalogue's effects as a term of the
+//! pump's own problem, by the same solver, without any change to the fitting code.
 //!
 //! Run with `cargo run --release --example load_cell_drift`.
 
 use sysid::dataset::Kind;
-use sysid::diagnose::custom::{CustomEffect, CustomParam, Registry};
+use sysid::diagnose::custom::Registry;
 use sysid::diagnose::engine::{diagnose_with, Diagnosis};
 use sysid::diagnose::pump::PumpSubject;
-use sysid::diagnose::Evaluation;
+use sysid::effect_file::EffectFile;
 use sysid::fit::pump::{fit_pump, PumpFitOptions};
 use sysid::rig::Rig;
 use sysid::synth::{simulate, PumpPlan, PumpRun, SynthConfig};
 
-/// A drifting load-cell zero: `measured = model + r t`, `r` in N/s.
-pub struct LoadCellDrift;
+/// The drifting zero as an effect file declares it: `r t` newtons, `t` the time within
+/// each log, `r` in N/s.
+pub const DRIFT: &str = r#"
+[effects.load-cell-drift]
+kinds = ["pump", "actuator"]
+force = "r * t"
+[effects.load-cell-drift.params]
+r = { unit = "N/s", start = 0.0, min = -1.0, max = 1.0 }
+"#;
 
-impl CustomEffect for LoadCellDrift {
-    fn name(&self) -> &str {
-        "load-cell-drift"
-    }
-    fn applies_to(&self, _kind: Kind) -> bool {
-        true
-    }
-    fn params(&self) -> Vec<CustomParam> {
-        vec![CustomParam {
-            name: "r".into(),
-            unit: "N/s".into(),
-            lower: -1.0,
-            upper: 1.0,
-            start: 0.0,
-        }]
-    }
-    fn term(&self, e: &Evaluation, i: usize, p: &[f64]) -> f64 {
-        p[0] * e.time[i]
-    }
-    fn jacobian(&self, e: &Evaluation, i: usize, _p: &[f64]) -> Option<Vec<f64>> {
-        Some(vec![e.time[i]])
-    }
-    fn evidence(&self, e: &Evaluation) -> String {
-        // the least-squares slope of the residual against time, with an intercept
-        let (r, t) = (&e.force_residual, &e.time);
-        let n = r.len().max(1) as f64;
-        let (mt, mr) = (t.iter().sum::<f64>() / n, r.iter().sum::<f64>() / n);
-        let stt: f64 = t.iter().map(|x| (x - mt).powi(2)).sum();
-        let str_: f64 = t.iter().zip(r).map(|(x, y)| (x - mt) * (y - mr)).sum();
-        let k = if stt > 0.0 { str_ / stt } else { 0.0 };
-        format!("the residual drifts by {k:+.5} N/s through each log, whatever the motion: a drifting load-cell zero")
-    }
-}
-
-/// Simulate a pump test (seed `seed`), add `rate * t` N to every force reading, fit the
-/// baseline Boyle model and diagnose it with the load-cell drift registered.
 pub fn demo(rate: f64, seed: u64) -> sysid::Result<Diagnosis> {
     let cfg = SynthConfig {
         seed,
@@ -86,8 +57,11 @@ pub fn demo(rate: f64, seed: u64) -> sysid::Result<Diagnosis> {
         })
         .collect();
     let baseline = fit_pump(&logs, &rig, &PumpFitOptions::default())?.to_model_file_unhashed();
+    let file = EffectFile::parse(DRIFT, std::path::Path::new("effects.toml"))?;
     let mut registry = Registry::new();
-    registry.register(LoadCellDrift);
+    for e in &file.effects {
+        registry.register_user(e.clone(), &file, "effects.toml");
+    }
     diagnose_with(&PumpSubject::new(logs, rig), &baseline, &registry)
 }
 

@@ -95,9 +95,17 @@ pub fn fit(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> 
 /// [`fit`] with the parent's values keyed by the logs' paths as given.
 fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
     let solver = req.solver.unwrap_or(Solver::default_for(kind));
-    if let (Some((_, parent)), Some(user)) = (req.parent, req.user) {
-        defined_at_start(kind, ds, solver, parent, user.effects)?;
-    }
+    let seeded;
+    let req = &match (req.parent, req.user) {
+        (Some((path, parent)), Some(user)) => {
+            seeded = defined_at_start(kind, ds, solver, parent, user.effects)?;
+            FitRequest {
+                parent: Some((path, &seeded)),
+                ..req.clone()
+            }
+        }
+        _ => req.clone(),
+    };
     let logs = Logs::read(kind, ds)?;
     let mut file = fit_kind(&logs, ds, req, solver, true, req.intervals)?;
     if req.parent.is_some() {
@@ -127,16 +135,19 @@ fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile>
 
 /// Every user effect's terms defined at every sample of the parent's evaluation at the
 /// effect's start (the parent's values where it has them, else the declared starts), or
-/// [`Error::Undefined`] (exit 2) naming the log, the line, the values and a guard.
+/// [`Error::Undefined`] (exit 2) naming the log, the line, the values and a guard; then
+/// the parent with a data-driven start of each effect it does not hold
+/// ([`crate::fit::user_start`]) among its parameters, where it has none of its own.
 fn defined_at_start(
     kind: Kind,
     ds: &Dataset,
     solver: Solver,
     parent: &ModelFile,
     effects: &[&UserEffect],
-) -> Result<()> {
+) -> Result<ModelFile> {
+    let mut seeded = parent.clone();
     if effects.is_empty() {
-        return Ok(());
+        return Ok(seeded);
     }
     let (subject, _) = subject(kind, ds, solver)?;
     let e = subject.evaluate(parent, crate::diagnose::Part::All)?;
@@ -147,8 +158,15 @@ fn defined_at_start(
         let force = crate::diagnose::custom::terms(effect, &e, &u);
         let pressure = crate::diagnose::custom::pressure_terms(effect, &e, &u);
         crate::diagnose::defined::check_terms(effect, &e, &u, &force, &pressure)?;
+        if effect
+            .params
+            .iter()
+            .all(|p| parent.value(&p.name).is_none())
+        {
+            crate::diagnose::seed_user_start(&mut seeded, effect, &e, &u);
+        }
     }
-    Ok(())
+    Ok(seeded)
 }
 
 /// A fit with user effects is written only when it is no worse than its parent: it met

@@ -218,3 +218,81 @@ fn the_loop_goes_on_after_a_user_effect() {
         .expect("the drift's rate is kept");
     assert!((rate - 0.002).abs() < 0.1 * 0.002, "r {rate}");
 }
+
+const TANH: &str = r#"
+[effects.tanhf]
+kinds = ["actuator"]
+force = "-F * tanh(v / v0)"
+[effects.tanhf.params]
+F = { unit = "N", start = 0.5, min = 0.0, max = 20.0 }
+v0 = { unit = "mm/s", start = 1.0, min = 0.01, max = 100.0 }
+"#;
+
+/// Friction `-0.8 tanh(v / 3 mm/s)` hidden in actuator logs at four speeds: `fit-actuator
+/// --add` reaches the floor with both parameters inside their ranges (the old joint fit
+/// ended with both on their bounds at 2.6x the floor), and `plan` on that model scores
+/// tests positive, every standard error falling but none to zero.
+#[test]
+fn an_actuator_user_effect_fits_and_plans() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = run_in(
+        dir,
+        &[
+            "synth",
+            "a",
+            "--kinds",
+            "actuator",
+            "--seed",
+            "2",
+            "--actuator-speeds",
+            "2,5,12,3",
+            "--force-term",
+            "-0.8*tanh(v/3)",
+        ],
+    );
+    assert_exit(&out, 0, &[]);
+    std::fs::write(dir.join("a/effects.toml"), TANH).unwrap();
+    let base = json(&run_in(dir, &["fit-actuator", "a", "--out", "f", "--json"]));
+    let v1 = base["model_file"].as_str().unwrap().to_string();
+    let fit = json(&run_in(
+        dir,
+        &[
+            "fit-actuator",
+            "a",
+            "--from",
+            &v1,
+            "--add",
+            "tanhf",
+            "--out",
+            "f",
+            "--json",
+        ],
+    ));
+    let (r, f) = (
+        fit["rmse"]["force_n"].as_f64().unwrap(),
+        fit["noise_floor"]["force_n"].as_f64().unwrap(),
+    );
+    assert!(r <= 1.1 * f, "force {r} against the floor {f}");
+    for (name, truth) in [("F", 0.8), ("v0", 3.0)] {
+        let v = fit["parameters"][name]["value"].as_f64().unwrap();
+        assert!(
+            (v - truth).abs() <= 0.05 * truth,
+            "{name} {v} against {truth}"
+        );
+    }
+    let v2 = fit["model_file"].as_str().unwrap().to_string();
+    let plan = json(&run_in(dir, &["plan", &v2, "a", "--json"]));
+    let best = &plan["candidates"][0];
+    assert!(best["score"].as_f64().unwrap() > 0.0, "{best}");
+    for (name, after) in best["stderr_after"].as_object().unwrap() {
+        let (after, before) = (
+            after.as_f64().unwrap(),
+            best["stderr_before"][name].as_f64().unwrap(),
+        );
+        assert!(
+            after > 0.0 && after <= before * (1.0 + 1e-9),
+            "{name}: {before} -> {after}"
+        );
+    }
+}

@@ -3,7 +3,7 @@
 use super::by_file::{fit_by, gauss_newton_1d, set_nuisance, FileLogs, FileSubject};
 use super::evidence::var;
 use super::signature::terms::extra;
-use super::subject::{subtract, Evaluation, QuasiStatic, Variable};
+use super::subject::{Evaluation, QuasiStatic, Variable};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::actuator::{fit_actuator, predict_actuator, ActuatorOptions};
 use crate::modelfile::per_log::per_log;
@@ -78,11 +78,6 @@ impl FileLogs for ActuatorLog {
     /// Each held-out log's initial tank pressure fitted ([`p_t0_fitted`]).
     fn held_out_model(model: &ModelFile, logs: &[Self]) -> Result<ModelFile> {
         p_t0_fitted(model, logs)
-    }
-
-    fn adjusted(logs: Vec<Self>, offsets: &[f64], pressure_kpa: &[f64]) -> Vec<Self> {
-        let logs = subtract(logs, offsets, 1.0, |l: &mut ActuatorLog| &mut l.force);
-        subtract(logs, pressure_kpa, KPA, |l: &mut ActuatorLog| &mut l.p_tank)
     }
 }
 

@@ -24,11 +24,6 @@ pub trait FileLogs: Clone + Sync {
     /// Evaluate `model` on `logs`, sample by sample.
     fn evaluate(model: &ModelFile, logs: &[Self]) -> Result<Evaluation>;
 
-    /// `logs` with `offsets` (N, one per sample in the order of [`FileLogs::evaluate`])
-    /// taken off the measured force and `pressure_kpa` (kPa, the same order; empty for
-    /// none) off the measured tank pressure where the kind scores one.
-    fn adjusted(logs: Vec<Self>, offsets: &[f64], pressure_kpa: &[f64]) -> Vec<Self>;
-
     /// `model` as a held-out evaluation of `logs` scores it: the per-log nuisance values of
     /// the logs it was not fitted to fitted to them with the model's parameters held, as
     /// the fit itself fits them for its own logs (a nuisance value taken from the readings
@@ -184,13 +179,5 @@ impl<L: FileLogs> Subject for FileSubject<L> {
 
     fn can_hold_out(&self) -> bool {
         self.logs.len() >= 4
-    }
-
-    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_> {
-        Box::new(FileSubject {
-            rig: self.rig.clone(),
-            logs: L::adjusted(self.logs(part), offsets, pressure_kpa),
-            solver: self.solver,
-        })
     }
 }

@@ -3,7 +3,7 @@
 //! half, and scored against the model without it (PHYSICS.md section 7): the drop in
 //! `BIC = chi^2 + k ln N`, the cut in RMSE and the error on held-out data.
 
-use super::custom::{apply, fit_custom, param_table, CustomEffect, Registry};
+use super::custom::{CustomEffect, Registry};
 use super::engine::{analyse, bic_of, Analysis, AT_FLOOR, BIC_THRESHOLD, MIN_RMSE_CUT};
 use super::evidence::evidence;
 use super::subject::{Evaluation, Part, Subject};
@@ -313,6 +313,36 @@ fn fit_builtin<S: Subject + ?Sized>(
     })
 }
 
+/// `model` with a data-driven start of `effect`'s parameters ([`crate::fit::user_start`])
+/// among its parameters, from the residuals of `e` (the model's evaluation) and the start
+/// `given`; its standard error the declared range (a start, known to that).
+pub fn seed_user_start(
+    model: &mut ModelFile,
+    effect: &crate::effect_file::UserEffect,
+    e: &Evaluation,
+    given: &[f64],
+) {
+    let has_p = e.pressure_noise.is_finite() && e.pressure_noise > 0.0;
+    let r = crate::fit::user_start::Residuals {
+        vars: &e.physical,
+        force: &e.force_residual,
+        sigma_f: e.force_noise.max(1e-12),
+        pressure: if has_p { &e.pressure_residual } else { &[] },
+        sigma_p: e.pressure_noise,
+    };
+    let u = crate::fit::user_start::data_driven(effect, &r, given);
+    for (p, v) in effect.params.iter().zip(u) {
+        model.parameters.insert(
+            p.name.clone(),
+            ParamOwned {
+                value: v,
+                stderr: p.upper - p.lower,
+                unit: p.unit.clone(),
+            },
+        );
+    }
+}
+
 /// The model plus the user effect `effect` (with its record), fitted as a term of the
 /// kind's own problem ([`crate::fit::user_terms`]) on all data and on the training half,
 /// after a check that its term is defined at every sample at its start.
@@ -333,6 +363,7 @@ fn fit_user_effect<S: Subject + ?Sized>(
     crate::fit::user_terms::UserTerms::of_model_file(model)?
         .and(effect, record)
         .store(&mut start);
+    seed_user_start(&mut start, effect, &base.eval, &u);
     let m = best_fit(subject, &model.effects, &start, Part::All)?;
     let eval = subject.evaluate(&m, Part::All)?;
     let heldout = if base.hold {
@@ -359,36 +390,6 @@ fn fit_user_effect<S: Subject + ?Sized>(
     })
 }
 
-/// The model plus the custom effect `effect`, fitted jointly on all data and on the
-/// training half.
-fn fit_user<S: Subject + ?Sized>(
-    subject: &S,
-    model: &ModelFile,
-    hold: bool,
-    effect: &dyn CustomEffect,
-) -> Result<Fitted> {
-    let all = fit_custom(subject, effect, model, Part::All)?;
-    let heldout = if hold {
-        fit_custom(subject, effect, model, Part::Train)
-            .ok()
-            .and_then(|tr| {
-                let mut test = subject.evaluate(&tr.model, Part::Test).ok()?;
-                apply(effect, &mut test, &tr.params);
-                Some(normalised_rms(&test))
-            })
-    } else {
-        None
-    };
-    let parameters = param_table(effect, &all.params, &all.stderr);
-    Ok(Fitted {
-        extra_params: all.params.len(),
-        model: all.model,
-        eval: all.evaluation,
-        parameters,
-        heldout,
-    })
-}
-
 /// Every catalogue effect the model lacks and every registered custom effect of its kind,
 /// fitted and scored, concurrently (one thread per candidate), in catalogue order. A
 /// custom effect whose term is undefined at a sample ([`crate::Error::Undefined`]) is the
@@ -406,7 +407,6 @@ pub(crate) fn candidates<S: Subject + ?Sized>(
         .into_iter()
         .filter(|e| e.applies_to(kind) && !model.effects.contains(e))
         .collect();
-    let custom: Vec<&dyn CustomEffect> = registry.for_kind(kind).collect();
     let held = crate::effect_file::record::names(model);
     let users: Vec<_> = (registry.users_for(kind))
         .filter(|(e, _)| !held.contains(&e.name))
@@ -437,29 +437,6 @@ pub(crate) fn candidates<S: Subject + ?Sized>(
                         other => other,
                     };
                     score(base, e.name.clone(), None, e.evidence(&base.eval), fitted)
-                })
-            }));
-        }
-        for &c in &custom {
-            let (ctx, undefined) = (&ctx, &undefined);
-            hs.push(s.spawn(move || {
-                reported(ctx, c.name(), || {
-                    let fitted = match fit_user(subject, model, base.hold, c) {
-                        Err(e @ crate::Error::Undefined { .. }) => {
-                            let said = crate::Error::Data(e.to_string());
-                            let mut first = undefined.lock().expect("no thread panicked");
-                            first.get_or_insert(e);
-                            Err(said)
-                        }
-                        other => other,
-                    };
-                    score(
-                        base,
-                        c.name().to_string(),
-                        None,
-                        c.evidence(&base.eval),
-                        fitted,
-                    )
                 })
             }));
         }

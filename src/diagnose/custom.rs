@@ -1,15 +1,12 @@
-//! Effects that are not in the catalogue, added by a library user: a [`CustomEffect`] is
-//! an additive term on the measured force, and optionally one on the measured tank
-//! pressure, with its own parameters. Registered in a
-//! [`Registry`], it is fitted and diagnosed beside the catalogue's effects without
-//! touching any fitting code: Gauss-Newton steps on the term's parameters, with the
-//! model's parameters free in the linearisation, alternate with exact refits of the model
-//! on the force with the term taken off ([`super::joint`]).
+//! Effects that are not in the catalogue: an effect file's user effects, registered in a
+//! [`Registry`] with the records model files keep of them, are fitted and diagnosed
+//! beside the catalogue's effects as terms of the kind's own least-squares problem
+//! ([`crate::fit::user_terms`]), by the same solver. [`CustomEffect`] is a user effect's
+//! view of an [`Evaluation`]: its terms and partials sample by sample, for the check
+//! that a term is defined at every sample and for its evidence sentence.
 
-use super::subject::{Evaluation, Part, Subject};
+use super::subject::Evaluation;
 use crate::dataset::Kind;
-use crate::modelfile::{ModelFile, ParamOwned};
-use crate::Result;
 
 pub use crate::effect_file::CustomParam;
 
@@ -64,7 +61,6 @@ pub trait CustomEffect: Send + Sync {
 /// The custom effects `diagnose` considers beside the catalogue.
 #[derive(Default)]
 pub struct Registry {
-    effects: Vec<Box<dyn CustomEffect>>,
     /// an effect file's effects, fitted as terms of the kind's own problem
     /// ([`crate::fit::user_terms`]), each with its model-file record
     user: Vec<(
@@ -77,11 +73,6 @@ impl Registry {
     /// An empty registry.
     pub fn new() -> Registry {
         Registry::default()
-    }
-    /// Register an effect.
-    pub fn register(&mut self, e: impl CustomEffect + 'static) -> &mut Registry {
-        self.effects.push(Box::new(e));
-        self
     }
     /// Register a user effect of the effect file `file`, recorded in model files as
     /// `label`: it is fitted by the kind's own solver, beside the model's parameters.
@@ -109,13 +100,6 @@ impl Registry {
             .iter()
             .filter(move |(e, _)| e.kinds.contains(&kind))
     }
-    /// The registered effects that apply to `kind`.
-    pub fn for_kind(&self, kind: Kind) -> impl Iterator<Item = &dyn CustomEffect> {
-        self.effects
-            .iter()
-            .map(|b| b.as_ref())
-            .filter(move |e| e.applies_to(kind))
-    }
 }
 
 /// The terms of `effect` at `params` over the samples of `e`.
@@ -133,79 +117,5 @@ pub fn pressure_terms(effect: &dyn CustomEffect, e: &Evaluation, params: &[f64])
     }
     (0..e.pressure_residual.len())
         .map(|i| effect.pressure_term(e, i, params))
-        .collect()
-}
-
-/// Take `effect`'s terms at `params` off `e`'s residuals (and put the force term on its
-/// modelled force): the evaluation of model + term.
-pub fn apply(effect: &dyn CustomEffect, e: &mut Evaluation, params: &[f64]) {
-    let t = terms(effect, e, params);
-    for ((r, m), t) in e
-        .force_residual
-        .iter_mut()
-        .zip(e.force_model.iter_mut())
-        .zip(&t)
-    {
-        *r -= t;
-        *m += t;
-    }
-    let p = pressure_terms(effect, e, params);
-    for (r, t) in e.pressure_residual.iter_mut().zip(&p) {
-        *r -= t;
-    }
-}
-
-/// A custom effect fitted together with the model.
-pub struct CustomFit {
-    /// the model refitted on the force with the term taken off
-    pub model: ModelFile,
-    /// the term's parameters
-    pub params: Vec<f64>,
-    /// their standard errors
-    pub stderr: Vec<f64>,
-    /// the evaluation of model + term (residuals with the term taken off)
-    pub evaluation: Evaluation,
-}
-
-/// Fit `effect` with `start`'s model on `part` of the subject's data, jointly
-/// ([`super::joint::fit_joint`]): Gauss-Newton steps on the term's parameters with the
-/// model's parameters free, each followed by an exact refit of the model on the force
-/// with the term taken off. `diagnose` scores a candidate with this, and `fit-* --add`
-/// of a user effect fits it with this, so the two agree.
-pub fn fit_custom<S: Subject + ?Sized>(
-    subject: &S,
-    effect: &dyn CustomEffect,
-    start: &ModelFile,
-    part: Part,
-) -> Result<CustomFit> {
-    let j = super::joint::fit_joint(subject, effect, start, part)?;
-    Ok(CustomFit {
-        model: j.model,
-        params: j.params,
-        stderr: j.stderr,
-        evaluation: j.evaluation,
-    })
-}
-
-/// The fitted parameters as model files show them.
-pub fn param_table(
-    effect: &dyn CustomEffect,
-    params: &[f64],
-    stderr: &[f64],
-) -> std::collections::BTreeMap<String, ParamOwned> {
-    effect
-        .params()
-        .iter()
-        .zip(params.iter().zip(stderr))
-        .map(|(p, (v, s))| {
-            (
-                p.name.clone(),
-                ParamOwned {
-                    value: *v,
-                    stderr: *s,
-                    unit: p.unit.clone(),
-                },
-            )
-        })
         .collect()
 }

@@ -12,7 +12,6 @@ pub mod custom;
 pub mod defined;
 pub mod engine;
 pub mod evidence;
-pub mod joint;
 pub mod outliers;
 #[cfg(feature = "polars")]
 pub mod parquet;
@@ -25,6 +24,7 @@ pub mod transient;
 pub mod user_effect;
 pub mod verdict;
 
+pub use candidate::seed_user_start;
 pub use engine::{diagnose, Candidate, Diagnosis};
 pub use signature::{signature, Signature, SignatureTerm};
 pub use subject::{Evaluation, Part, Subject, Variable};

@@ -3,7 +3,7 @@
 //! from the physics as a log's is, its initial tank pressure fitted with the model held).
 
 use super::signature::terms::extra;
-use super::subject::{subtract, Evaluation, Part, QuasiStatic, Subject, Variable};
+use super::subject::{Evaluation, Part, QuasiStatic, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::pump::{fit_pump, predict_segmented, PumpFitOptions, PumpModelKind, Start};
 use crate::model::pump::evaluate::{boyle_params, stagewise_params};
@@ -201,20 +201,6 @@ impl Subject for PumpSubject {
 
     fn can_hold_out(&self) -> bool {
         self.train.len() >= 2 && self.test.len() >= 2
-    }
-
-    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_> {
-        let logs = subtract(self.logs(part).to_vec(), offsets, 1.0, |l: &mut PumpLog| {
-            &mut l.force
-        });
-        let logs = subtract(logs, pressure_kpa, KPA, |l: &mut PumpLog| &mut l.p_tank);
-        Box::new(PumpSubject {
-            rig: self.rig.clone(),
-            logs,
-            train: vec![],
-            test: vec![],
-            solver: self.solver,
-        })
     }
 }
 

@@ -192,30 +192,4 @@ pub trait Subject: Sync {
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation>;
     /// Whether the data can be split into halves for a held-out check.
     fn can_hold_out(&self) -> bool;
-    /// `part` of the data as a subject of its own, with `offsets` (one per sample, in the
-    /// order [`Subject::evaluate`] gives them, N) taken off the measured force and
-    /// `pressure_kpa` (the same order; empty for none) off the measured tank pressure:
-    /// how a term that is not in the catalogue is fitted without touching the fitting
-    /// code.
-    fn adjusted(&self, part: Part, offsets: &[f64], pressure_kpa: &[f64]) -> Box<dyn Subject + '_>;
-}
-
-/// Take `offsets` off one channel of each log (`channel` picks it), in order, each times
-/// `scale` (e.g. Pa per kPa); returns the logs.
-pub fn subtract<T>(
-    mut logs: Vec<T>,
-    offsets: &[f64],
-    scale: f64,
-    channel: impl Fn(&mut T) -> &mut Vec<f64>,
-) -> Vec<T> {
-    let mut k = 0;
-    for log in &mut logs {
-        for f in channel(log).iter_mut() {
-            if let Some(o) = offsets.get(k) {
-                *f -= o * scale;
-            }
-            k += 1;
-        }
-    }
-    logs
 }

@@ -2,7 +2,7 @@
 
 use super::by_file::{fit_by, set_nuisance, FileLogs, FileSubject};
 use super::evidence::var;
-use super::subject::{subtract, Evaluation, Variable};
+use super::subject::{Evaluation, Variable};
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::transient::{fit_transient, predict_transient, TransientOptions};
 use crate::modelfile::per_log::per_log;
@@ -60,11 +60,6 @@ impl FileLogs for TransientLog {
     /// Each held-out log's command instant fitted ([`t_c_fitted`]).
     fn held_out_model(model: &ModelFile, logs: &[Self]) -> Result<ModelFile> {
         t_c_fitted(model, logs)
-    }
-
-    fn adjusted(logs: Vec<Self>, offsets: &[f64], _pressure_kpa: &[f64]) -> Vec<Self> {
-        // the transient scores no tank pressure: a pressure term has nothing to act on
-        subtract(logs, offsets, 1.0, |l: &mut TransientLog| &mut l.force)
     }
 }
 

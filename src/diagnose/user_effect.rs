@@ -1,5 +1,6 @@
-//! A user effect as a [`CustomEffect`]: fitted and diagnosed beside the catalogue by the
-//! joint fit of [`crate::diagnose::custom::fit_custom`].
+//! A user effect as a [`CustomEffect`]: its terms on an evaluation, for the check that
+//! they are defined at every sample and for its evidence (it is fitted as a term of the
+//! kind's own problem, [`crate::fit::user_terms`]).
 
 use crate::dataset::Kind;
 use crate::diagnose::custom::{CustomEffect, CustomParam};
@@ -88,99 +89,5 @@ impl UserEffect {
             .filter_map(|(k, f)| f.as_ref().map(|f| format!("{k} = \"{}\"", f.text())))
             .collect::<Vec<_>>()
             .join(" and ")
-    }
-}
-
-/// Several user effects as one: their terms summed, their parameters side by side (in
-/// the order given), so that one joint fit takes them together.
-pub struct Sum<'a> {
-    name: String,
-    parts: Vec<&'a UserEffect>,
-}
-
-impl<'a> Sum<'a> {
-    /// The sum of `parts` (at least one).
-    pub fn new(parts: Vec<&'a UserEffect>) -> Sum<'a> {
-        let name = parts
-            .iter()
-            .map(|p| p.name.as_str())
-            .collect::<Vec<_>>()
-            .join("+");
-        Sum { name, parts }
-    }
-
-    fn split<'p>(&self, params: &'p [f64]) -> Vec<&'p [f64]> {
-        let mut out = vec![];
-        let mut at = 0;
-        for p in &self.parts {
-            let n = p.params.len().min(params.len() - at.min(params.len()));
-            out.push(&params[at..at + n]);
-            at += n;
-        }
-        out
-    }
-}
-
-impl CustomEffect for Sum<'_> {
-    fn name(&self) -> &str {
-        &self.name
-    }
-    fn applies_to(&self, kind: Kind) -> bool {
-        self.parts.iter().all(|p| p.applies_to(kind))
-    }
-    fn params(&self) -> Vec<CustomParam> {
-        self.parts.iter().flat_map(|p| p.params.clone()).collect()
-    }
-    fn term(&self, e: &Evaluation, i: usize, params: &[f64]) -> f64 {
-        self.parts
-            .iter()
-            .zip(self.split(params))
-            .map(|(p, x)| p.term(e, i, x))
-            .sum()
-    }
-    fn jacobian(&self, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
-        let mut out = vec![];
-        for (p, x) in self.parts.iter().zip(self.split(params)) {
-            out.extend(p.jacobian(e, i, x)?);
-        }
-        Some(out)
-    }
-    fn acts_on_pressure(&self) -> bool {
-        self.parts.iter().any(|p| p.acts_on_pressure())
-    }
-    fn pressure_term(&self, e: &Evaluation, i: usize, params: &[f64]) -> f64 {
-        self.parts
-            .iter()
-            .zip(self.split(params))
-            .map(|(p, x)| p.pressure_term(e, i, x))
-            .sum()
-    }
-    /// The first part whose term is not finite at the sample explains it.
-    fn why_undefined(
-        &self,
-        e: &Evaluation,
-        i: usize,
-        params: &[f64],
-        pressure: bool,
-    ) -> Option<String> {
-        self.parts
-            .iter()
-            .zip(self.split(params))
-            .find_map(|(p, x)| {
-                let v = match pressure {
-                    false => p.term(e, i, x),
-                    true => p.pressure_term(e, i, x),
-                };
-                (!v.is_finite())
-                    .then(|| p.why_undefined(e, i, x, pressure))
-                    .flatten()
-            })
-    }
-    fn pressure_jacobian(&self, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
-        let mut out = vec![];
-        for (p, x) in self.parts.iter().zip(self.split(params)) {
-            out.extend(p.pressure_jacobian(e, i, x)?);
-        }
-        Some(out)
     }
 }

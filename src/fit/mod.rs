@@ -15,6 +15,7 @@ pub mod start;
 #[cfg(test)]
 mod test_problems;
 pub mod uncertainty;
+pub mod user_start;
 pub mod user_terms;
 
 pub use nonlinear::{solve, Problem, SolveOptions, Solver};
