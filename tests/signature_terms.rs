@@ -163,3 +163,62 @@ fn a_drift_in_time_is_named_t() {
         assert_eq!(top(&d, "force"), "t", "{ctx}");
     }
 }
+
+/// Pump logs at 20 Hz with seal friction and the hidden force term `term` (`v` = dd/dt
+/// mm/s, the pump's convention), diagnosed after `seal-friction`: the signature's `v` term.
+fn velocity_term(seed: u64, term: &str) -> (f64, f64, String, Diagnosis) {
+    let mut cfg = SynthConfig {
+        seed,
+        kinds: vec![Kind::Pump],
+        force_terms: vec![term.to_string()],
+        ..SynthConfig::default()
+    }
+    .with_effect(Effect::SealFriction, &[1.5]);
+    cfg.pump = PumpPlan {
+        sample_hz: 20.0,
+        ..cfg.pump
+    };
+    let s = subject(&simulate(&cfg).unwrap());
+    let d = diagnose(&s, &fit(&s, &[Effect::SealFriction])).unwrap();
+    let t = d
+        .signature
+        .terms
+        .iter()
+        .find(|t| t.term == "v")
+        .unwrap_or_else(|| panic!("seed {seed}, {term}: no v term in {:?}", d.signature.terms))
+        .clone();
+    (t.coefficient, t.stderr, t.meaning, d)
+}
+
+#[test]
+fn friction_that_falls_with_speed_never_reads_as_damping() {
+    // -(1.5 - 0.1 |v|) sgn(v): seal friction that weakens with speed. In the pump's
+    // convention damping is -c_v v, so +0.1 v is the opposite of damping; seal friction
+    // takes the constant part, and v and sgn(v) differ at two speeds (10 and 5 mm/s).
+    for seed in [11, 111, 211] {
+        let (c, se, meaning, d) = velocity_term(seed, "0.1*v");
+        let ctx = format!("seed {seed}: {c} ± {se}: {meaning}; {}", d.verdict);
+        assert!(c > 3.0 * se, "{ctx}");
+        // the gas parameters and F_c absorb a little of it, as in the P_c*sgn(v) case
+        assert!((c - 0.1).abs() < 0.25 * 0.1, "{ctx}");
+        assert!(
+            meaning.contains("friction that falls with speed") && !meaning.contains("damping:"),
+            "{ctx}"
+        );
+        assert!(!d.verdict.contains("damping: viscous friction"), "{ctx}");
+    }
+}
+
+#[test]
+fn damping_still_reads_as_viscous_friction() {
+    // -c_v v with c_v 0.05 N*s/mm, the catalogue's viscous friction written as a term:
+    // viscous-friction earns and the signature names the same damping
+    for seed in [13, 113, 213] {
+        let (c, se, meaning, d) = velocity_term(seed, "-0.05*v");
+        let ctx = format!("seed {seed}: {c} ± {se}: {meaning}; {}", d.verdict);
+        assert!(c < -3.0 * se, "{ctx}");
+        assert!((c + 0.05).abs() < 0.25 * 0.05, "{ctx}");
+        assert!(meaning.ends_with("damping: viscous friction"), "{ctx}");
+        assert_eq!(d.recommended.as_deref(), Some("viscous-friction"), "{ctx}");
+    }
+}

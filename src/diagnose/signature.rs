@@ -18,6 +18,7 @@
 //! [`AT_FLOOR`] of its floor claims no term.
 
 pub mod terms;
+pub mod words;
 
 use super::engine::AT_FLOOR;
 use super::subject::Evaluation;
@@ -324,27 +325,24 @@ pub fn sig3(x: f64) -> String {
     format!("{x:.digits$}")
 }
 
+/// The sentence of a term: what the channel lacks, and what that means for the
+/// coefficient's sign on that channel ([`words::What::physics`]).
 fn meaning(channel: &str, t: &Term, coef: f64, unit: &str) -> String {
     let amount = format!("{} {unit}", sig3(coef));
+    let physics = t.what.physics(channel, coef);
     let channel = if channel == "pressure" {
         "tank pressure"
     } else {
         channel
     };
     if t.words.is_empty() {
-        format!(
-            "the {channel} lacks about {amount} everywhere: {}",
-            t.physics
-        )
+        format!("the {channel} lacks about {amount} everywhere: {physics}")
     } else if t.name.starts_with("1[") {
-        format!(
-            "the {channel} lacks about {amount} {}: {}",
-            t.words, t.physics
-        )
+        format!("the {channel} lacks about {amount} {}: {physics}", t.words)
     } else {
         format!(
-            "the {channel} lacks about {amount} x {}: {}",
-            t.words, t.physics
+            "the {channel} lacks about {amount} x {}: {physics}",
+            t.words
         )
     }
 }

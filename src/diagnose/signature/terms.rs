@@ -8,6 +8,7 @@
 //! within its log (0, 1, ...). The subjects sign their speed with the motion the test is
 //! about (the pump compressing, `dd/dt < 0`), so `v`'s sign is taken from `d` itself.
 
+use super::words::What;
 use crate::diagnose::evidence::var;
 use crate::diagnose::subject::Evaluation;
 
@@ -29,19 +30,20 @@ pub struct Term {
     pub unit: &'static str,
     /// the term in words, for the sentence of physics ("chamber gauge pressure x direction of motion")
     pub words: String,
-    /// what it would mean if the residual held it
-    pub physics: String,
+    /// what it would mean if the residual held it, read by channel and by the sign of its
+    /// coefficient ([`What::physics`])
+    pub what: What,
     /// its value at each sample
     pub values: Vec<f64>,
 }
 
 impl Term {
-    fn new(name: &str, unit: &'static str, words: &str, physics: &str, values: Vec<f64>) -> Term {
+    fn new(name: &str, unit: &'static str, words: &str, what: What, values: Vec<f64>) -> Term {
         Term {
             name: name.to_string(),
             unit,
             words: words.to_string(),
-            physics: physics.to_string(),
+            what,
             values,
         }
     }
@@ -161,13 +163,7 @@ fn product(a: &[f64], b: &[f64]) -> Vec<f64> {
 /// rate: a lagging load cell), then the regimes.
 pub fn library(e: &Evaluation) -> Vec<Term> {
     let n = e.force_residual.len();
-    let mut out = vec![Term::new(
-        "1",
-        "",
-        "",
-        "a constant offset, as a tare error of the sensor leaves",
-        vec![1.0; n],
-    )];
+    let mut out = vec![Term::new("1", "", "", What::Offset, vec![1.0; n])];
     let get = |name: &str| e.variable(name).filter(|v| v.len() == n);
     if let (Some(dir), Some(speed)) = (get(var::DIRECTION), get(var::SPEED)) {
         motion_terms(e, dir, speed, &mut out);
@@ -196,14 +192,14 @@ fn motion_terms(e: &Evaluation, dir: &[f64], speed: &[f64], out: &mut Vec<Term>)
         "sgn(v)",
         "",
         "direction of motion sgn(dd/dt)",
-        "friction of constant size that flips with the motion: seal friction",
+        What::Direction,
         sgn.clone(),
     ));
     out.push(Term::new(
         "v",
         "mm/s",
         "velocity dd/dt",
-        "damping: viscous friction",
+        What::Velocity,
         v.clone(),
     ));
     if let Some(d) = get(var::D) {
@@ -211,33 +207,39 @@ fn motion_terms(e: &Evaluation, dir: &[f64], speed: &[f64], out: &mut Vec<Term>)
             "d",
             "mm",
             "position d",
-            "a force that grows with position: a spring, or a gain error of the displacement",
+            What::Position,
             d.to_vec(),
         ));
     }
     if let Some(a) = get(extra::AREA) {
-        out.push(Term::new("A(d)", "mm^2", "piston area A(d)", "a pressure acting on the piston that the model lacks: an offset of the chamber pressure or of the ambient", a.to_vec()));
+        out.push(Term::new(
+            "A(d)",
+            "mm^2",
+            "piston area A(d)",
+            What::Area,
+            a.to_vec(),
+        ));
     }
     if let Some(pc) = get(extra::P_C) {
         out.push(Term::new(
             "P_c",
             "kPa",
             "chamber gauge pressure",
-            "a gain error of the modelled chamber force: area, dead volume or gas law",
+            What::ChamberPressure,
             pc.to_vec(),
         ));
         out.push(Term::new(
             "P_c*sgn(v)",
             "kPa",
             "chamber gauge pressure x direction of motion",
-            "friction that grows with pressure",
+            What::PressureFriction,
             product(pc, &sgn),
         ));
         out.push(Term::new(
             "P_c*v",
             "kPa*mm/s",
             "chamber gauge pressure x velocity",
-            "damping that grows with pressure",
+            What::PressureDamping,
             product(pc, &v),
         ));
     }
@@ -246,14 +248,14 @@ fn motion_terms(e: &Evaluation, dir: &[f64], speed: &[f64], out: &mut Vec<Term>)
             "P_t",
             "kPa",
             "tank gauge pressure",
-            "a dependence on tank pressure: a gain error of a sensor or of the tank's gas",
+            What::TankPressure,
             pt.to_vec(),
         ));
         out.push(Term::new(
             "P_t*sgn(v)",
             "kPa",
             "tank gauge pressure x direction of motion",
-            "friction that grows with tank pressure",
+            What::TankFriction,
             product(pt, &sgn),
         ));
     }
@@ -261,18 +263,24 @@ fn motion_terms(e: &Evaluation, dir: &[f64], speed: &[f64], out: &mut Vec<Term>)
         "t",
         "s",
         "time within the log",
-        "a drift within each log: a sensor warming up, or a slow leak",
+        What::Drift,
         e.time.clone(),
     ));
     out.push(Term::new(
         "stroke",
         "stroke",
         "stroke number",
-        "a drift from stroke to stroke: heating, wear, or a state the model resets",
+        What::StrokeDrift,
         stroke_index(e),
     ));
     if let Some(pt) = get(var::PRESSURE) {
-        out.push(Term::new("dP_t/dt", "kPa/s", "rate of change of the tank pressure", "a lagging pressure sensor (its reading trails the tank by the coefficient, in s, on the pressure channel)", rate(e, pt, 5)));
+        out.push(Term::new(
+            "dP_t/dt",
+            "kPa/s",
+            "rate of change of the tank pressure",
+            What::TankRate,
+            rate(e, pt, 5),
+        ));
     }
 }
 
@@ -283,7 +291,7 @@ fn transient_terms(e: &Evaluation, out: &mut Vec<Term>) {
         "t",
         "s",
         "time within the log",
-        "a drift within each log",
+        What::TransientDrift,
         e.time.clone(),
     ));
     if let Some(x) = get(var::SINCE_EDGE) {
@@ -291,7 +299,7 @@ fn transient_terms(e: &Evaluation, out: &mut Vec<Term>) {
             "t-t_e",
             "s",
             "time since the valve edge",
-            "a slow process after the valve opens: a leak, heat exchange or valve timing",
+            What::SinceEdge,
             x.to_vec(),
         ));
     }
@@ -300,7 +308,7 @@ fn transient_terms(e: &Evaluation, out: &mut Vec<Term>) {
             "P_t0",
             "kPa",
             "the log's initial tank pressure",
-            "a force that grows with the supply pressure: a gain error or an area",
+            What::SupplyPressure,
             x.to_vec(),
         ));
     }
@@ -309,7 +317,7 @@ fn transient_terms(e: &Evaluation, out: &mut Vec<Term>) {
             "dF/dt",
             "N/s",
             "rate of change of the modelled force",
-            "a lagging load cell or valve (its delay, in s)",
+            What::ForceRate,
             x.to_vec(),
         ));
     }
@@ -327,7 +335,7 @@ fn regime_terms(e: &Evaluation, out: &mut Vec<Term>) {
             &format!("1[{name}]"),
             "",
             &format!("while {name}"),
-            &format!("an offset only while {name}: that phase is modelled wrong"),
+            What::Regime(name.clone()),
             col,
         ));
     }

@@ -1,6 +1,7 @@
 //! Unit tests of the selection on constructed residuals with a known answer.
 
 use super::*;
+use crate::dataset::Kind;
 use crate::diagnose::evidence::var;
 use crate::diagnose::signature::terms::extra;
 use crate::diagnose::subject::Variable;
@@ -129,4 +130,48 @@ fn units_and_figures_read_as_printed() {
     assert_eq!(sig3(0.012345), "0.0123");
     assert_eq!(sig3(-12.345), "-12.3");
     assert_eq!(sig3(1234.5), "1234");
+}
+
+#[test]
+fn seal_friction_reads_so_in_either_kind_and_its_opposite_does_not() {
+    // The pump compresses with d falling and its friction adds to the compressive force
+    // (+F_c while compressing); the actuator extends with d rising and its friction takes
+    // from the push (-F_c while extending): evidence::friction_sign. Either way the term
+    // is -F_c sgn(dd/dt), and the reverse sign is a force along the motion.
+    let actuator = |mut e: Evaluation| {
+        for v in &mut e.variables {
+            if v.name == var::D {
+                v.values.iter_mut().for_each(|x| *x = 120.0 - *x);
+            }
+        }
+        e
+    };
+    for (kind, flip, friction) in [(Kind::Pump, false, 1.0), (Kind::Actuator, true, -1.0)] {
+        for sign in [1.0, -1.0] {
+            let f_c = 0.8 * sign;
+            let mut e = eval(11, |e, i| {
+                friction * f_c * e.variable(var::DIRECTION).unwrap()[i]
+            });
+            if flip {
+                e = actuator(e);
+            }
+            let s = signature(&e);
+            let t = s.terms.iter().find(|t| t.term == "sgn(v)");
+            let t = t.unwrap_or_else(|| panic!("{kind:?} {f_c}: {:?}", s.terms));
+            // 4800 samples of sigma 0.1
+            assert!((t.coefficient + f_c).abs() < 0.01, "{kind:?}: {t:?}");
+            assert_eq!(
+                t.meaning.ends_with("seal friction"),
+                f_c > 0.0,
+                "{kind:?}: {}",
+                t.meaning
+            );
+            assert_eq!(
+                t.meaning.contains("the opposite of friction"),
+                f_c < 0.0,
+                "{kind:?}: {}",
+                t.meaning
+            );
+        }
+    }
 }
