@@ -28,6 +28,7 @@ mod motion;
 mod nist;
 mod onset;
 mod outliers;
+mod own_fit;
 mod path_spelling;
 mod plan;
 mod pressure_term;

@@ -144,6 +144,16 @@ pub fn diagnose_with<S: Subject + ?Sized>(
         Some(refit) => (None, refit),
         None => (recommended, verdict),
     };
+    // the recommended candidate's evidence, read with its own fit where the parent's
+    // residual alone would argue against it
+    let verdict = super::evidence::own_fit::square(
+        subject.kind(),
+        recommended.as_deref(),
+        &mut candidates,
+        &base.eval,
+        model,
+        verdict,
+    );
     let outliers = super::outliers::find(&base.eval);
     let verdict = outliers.amend(verdict, recommended.is_some());
     Ok(Diagnosis {

@@ -4,7 +4,7 @@
 //! decay after the opening; the closed phase tells them apart.
 
 use super::super::subject::Evaluation;
-use super::{shown, var};
+use super::{shown, var, Evidence};
 use crate::fit::actuator::CLOSED;
 use crate::model::Effect;
 
@@ -96,7 +96,7 @@ pub(super) const HOLDS: f64 = 0.25;
 /// it loses once open, and keeps more than the model (a model that already has a tank
 /// leak) when it gains on the model by more than that. Every claim is decided on the
 /// printed figures.
-pub(super) fn where_it_leaks(effect: Effect, trends: PhaseTrends) -> String {
+pub(super) fn where_it_leaks(effect: Effect, trends: PhaseTrends) -> Evidence {
     let closed = shown(100.0 * trends.closed, 2);
     let open = shown(100.0 * trends.open, 2);
     let figures = format!(
@@ -104,6 +104,11 @@ pub(super) fn where_it_leaks(effect: Effect, trends: PhaseTrends) -> String {
     );
     let (lost_closed, lost_open) = (-closed, -open);
     let tank = effect == Effect::Leak;
+    let read = |text: String, for_it: bool| Evidence {
+        text,
+        figures: format!("the tank pressure against the model: {figures}"),
+        for_it,
+    };
     if lost_closed < 0.0 && -lost_closed > HOLDS * lost_open.abs() {
         // the model already empties the closed tank, faster than the logged one falls
         let verdict = if tank {
@@ -111,23 +116,23 @@ pub(super) fn where_it_leaks(effect: Effect, trends: PhaseTrends) -> String {
         } else {
             "a model whose tank leaks where the logged tank holds: the loss belongs to the open valve"
         };
-        format!("the logged tank keeps more of its pressure than the model before the valve opens ({figures}): {verdict}")
+        read(format!("the logged tank keeps more of its pressure than the model before the valve opens ({figures}): {verdict}"), !tank)
     } else if lost_open > 0.0 && lost_closed <= HOLDS * lost_open {
         let verdict = if tank {
             "not a tank leak, which would empty the closed tank too"
         } else {
             "gas escapes at the actuator, only while the valve is open"
         };
-        format!("the tank holds its pressure before the valve opens, then loses it against the model ({figures}): {verdict}")
+        read(format!("the tank holds its pressure before the valve opens, then loses it against the model ({figures}): {verdict}"), !tank)
     } else if lost_closed > 0.0 {
         let verdict = if tank {
             "a tank leak, active whether or not the valve is open"
         } else {
             "not the actuator's seal alone, which loses gas only while the valve is open"
         };
-        format!("the tank loses pressure against the model before the valve opens as well as after ({figures}): {verdict}")
+        read(format!("the tank loses pressure against the model before the valve opens as well as after ({figures}): {verdict}"), tank)
     } else {
-        format!("the tank pressure does not fall behind the model before or after the valve opens ({figures}): not the decay a leak leaves")
+        read(format!("the tank pressure does not fall behind the model before or after the valve opens ({figures}): not the decay a leak leaves"), false)
     }
 }
 
@@ -159,28 +164,28 @@ mod tests {
     #[test]
     fn the_words_follow_the_printed_trends() {
         let at = |closed: f64, open: f64| PhaseTrends { closed, open };
-        let seal = where_it_leaks(Effect::ActuatorLeak, at(-0.0001, -0.02));
+        let seal = where_it_leaks(Effect::ActuatorLeak, at(-0.0001, -0.02)).text;
         assert!(
             seal.contains("holds its pressure") && seal.contains("-2.00 %/s at rest once open"),
             "{seal}"
         );
         assert!(seal.contains("at the actuator"), "{seal}");
-        let tank = where_it_leaks(Effect::Leak, at(-0.0001, -0.02));
+        let tank = where_it_leaks(Effect::Leak, at(-0.0001, -0.02)).text;
         assert!(tank.contains("not a tank leak"), "{tank}");
-        let tank = where_it_leaks(Effect::Leak, at(-0.025, -0.02));
+        let tank = where_it_leaks(Effect::Leak, at(-0.025, -0.02)).text;
         assert!(
             tank.contains("before the valve opens as well") && tank.contains(": a tank leak"),
             "{tank}"
         );
-        let seal = where_it_leaks(Effect::ActuatorLeak, at(-0.025, -0.02));
+        let seal = where_it_leaks(Effect::ActuatorLeak, at(-0.025, -0.02)).text;
         assert!(seal.contains("not the actuator's seal alone"), "{seal}");
         // a model with a tank leak on logs whose tank holds: the closed tank gains on it
-        let over = where_it_leaks(Effect::ActuatorLeak, at(0.025, -0.0008));
+        let over = where_it_leaks(Effect::ActuatorLeak, at(0.025, -0.0008)).text;
         assert!(
             over.contains("keeps more of its pressure than the model"),
             "{over}"
         );
-        let none = where_it_leaks(Effect::Leak, at(0.00004, 0.00001));
+        let none = where_it_leaks(Effect::Leak, at(0.00004, 0.00001)).text;
         assert!(none.contains("does not fall behind"), "{none}");
     }
 }

@@ -2,7 +2,7 @@
 //! is zero (the top of a pump stroke, before a valve edge), where neither friction nor a
 //! refitted geometry can take an offset up; else its level by regime and direction.
 
-use super::{mean_where, shown, var};
+use super::{mean_where, shown, var, Evidence};
 use crate::dataset::Kind;
 use crate::diagnose::subject::Evaluation;
 
@@ -14,16 +14,18 @@ fn group_mean(r: &[f64], group: &[u16], g: u16) -> Option<f64> {
 
 /// The plain-words evidence for a load-cell offset in the residual of `base`. Every claim
 /// is decided by the figures the sentence prints.
-pub(super) fn offset(kind: Kind, base: &Evaluation) -> String {
+pub(super) fn offset(kind: Kind, base: &Evaluation) -> Evidence {
     let r = &base.force_residual;
     if r.is_empty() {
-        return "no force residual in these logs".into();
+        return Evidence::none("no force residual in these logs");
     }
     let mut s = at_rest(base).unwrap_or_else(|| levels(kind, base));
     if !base.pressure_residual.is_empty() {
         let n = base.pressure_residual.len() as f64;
         let p = shown(base.pressure_residual.iter().sum::<f64>() / n, 2);
-        s += &format!("; the tank-pressure residual's mean is {p:+.2} kPa");
+        let tank = format!("; the tank-pressure residual's mean is {p:+.2} kPa");
+        s.text += &tank;
+        s.figures += &tank;
     }
     s
 }
@@ -31,7 +33,7 @@ pub(super) fn offset(kind: Kind, base: &Evaluation) -> String {
 /// The residual where nothing can take the offset up: at rest (friction is zero there)
 /// and where the model's force is within a few noise floors of zero (before the valve
 /// edge, at the top of a stroke). None when too few samples are such.
-fn at_rest(base: &Evaluation) -> Option<String> {
+fn at_rest(base: &Evaluation) -> Option<Evidence> {
     let r = &base.force_residual;
     let dir = base.variable(var::DIRECTION);
     let zero = 5.0 * base.force_noise;
@@ -56,7 +58,8 @@ fn at_rest(base: &Evaluation) -> Option<String> {
     let m = at.iter().sum::<f64>() / n;
     let sd = (at.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let (m, se) = (shown(m, 2), shown(sd / n.sqrt(), 3));
-    let verdict = if m.abs() > 3.0 * se {
+    let for_it = m.abs() > 3.0 * se;
+    let verdict = if for_it {
         "the load cell reads off with no force to read, as a load-cell offset leaves"
     } else {
         "the load cell reads zero there, within its error"
@@ -67,14 +70,19 @@ fn at_rest(base: &Evaluation) -> Option<String> {
         let e = shown(rest.iter().sum::<f64>() / rest.len() as f64, 2);
         format!("; elsewhere its mean is {e:+.2} N")
     };
-    Some(format!(
-        "at rest where the model's force is zero, the residual's mean is {m:+.2} ± {se:.3} N over {} samples: {verdict}{elsewhere}",
+    let figures = format!(
+        "at rest where the model's force is zero, the residual's mean is {m:+.2} ± {se:.3} N over {} samples",
         at.len()
-    ))
+    );
+    Some(Evidence {
+        text: format!("{figures}: {verdict}{elsewhere}"),
+        figures: format!("{figures}{elsewhere}"),
+        for_it,
+    })
 }
 
 /// Pump and actuator: the mean in every regime and both directions, one level or not.
-fn levels(kind: Kind, base: &Evaluation) -> String {
+fn levels(kind: Kind, base: &Evaluation) -> Evidence {
     let r = &base.force_residual;
     let all = shown(r.iter().sum::<f64>() / r.len() as f64, 2);
     let mut means: Vec<f64> = (0..base.regime_names.len() as u16)
@@ -96,7 +104,8 @@ fn levels(kind: Kind, base: &Evaluation) -> String {
     let means: Vec<f64> = means.into_iter().map(|m| shown(m, 2)).collect();
     let lo = means.iter().copied().fold(all, f64::min);
     let hi = means.iter().copied().fold(all, f64::max);
-    let verdict = if lo * hi > 0.0 && hi - lo <= 0.5 * lo.abs().max(hi.abs()) {
+    let for_it = lo * hi > 0.0 && hi - lo <= 0.5 * lo.abs().max(hi.abs());
+    let verdict = if for_it {
         "one constant offset everywhere, as a tare error of the load cell leaves"
     } else if lo * hi > 0.0 {
         "the same sign everywhere but not one level"
@@ -108,9 +117,10 @@ fn levels(kind: Kind, base: &Evaluation) -> String {
     } else {
         format!(" ({})", ways.join(", "))
     };
-    format!(
-        "the force residual's mean is {all:+.2} N, between {lo:+.2} and {hi:+.2} N over its regimes and directions{ways}: {verdict}"
-    )
+    let figures = format!(
+        "the force residual's mean is {all:+.2} N, between {lo:+.2} and {hi:+.2} N over its regimes and directions{ways}"
+    );
+    Evidence::read(figures, ": ", verdict, for_it)
 }
 
 #[cfg(test)]
@@ -150,7 +160,7 @@ mod tests {
         for levels in [[0.7, 0.68], [-0.5, -0.1], [0.0, 0.3], [0.004, -0.4]] {
             for kind in [Kind::Pump, Kind::Actuator, Kind::Transient] {
                 // at rest with no modelled force: mean ± stderr, the claim decided on them
-                let s = offset(kind, &eval(levels, true));
+                let s = offset(kind, &eval(levels, true)).text;
                 let n = numbers(&s);
                 assert!(s.starts_with("at rest"), "{s}");
                 assert_eq!(
@@ -160,7 +170,7 @@ mod tests {
                 );
                 assert_eq!(s.contains("reads zero"), n[0].abs() <= 3.0 * n[1], "{s}");
                 // never at rest: the levels by regime and direction
-                let s = offset(kind, &eval(levels, false));
+                let s = offset(kind, &eval(levels, false)).text;
                 let n = numbers(&s);
                 let (lo, hi) = (n[1], n[2]);
                 assert!(n[3..].iter().all(|m| *m >= lo && *m <= hi), "{s}");

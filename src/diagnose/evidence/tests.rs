@@ -2,6 +2,7 @@
 //! against the figures it prints (issue 9: "flips sign" only for opposite signs).
 use super::*;
 use crate::diagnose::subject::Variable;
+use crate::fit::actuator::CLOSED;
 
 /// The numbers a sentence prints, in order (`+0.25`, `-0.69`, `0.0123`, `12`).
 pub(super) fn numbers(s: &str) -> Vec<f64> {
