@@ -184,6 +184,11 @@ pub fn read_with_fit(
     let moves = moved(parent, fitted);
     let errors = errors(base, cand);
     let name = effect.name();
+    if effect == Effect::LoadCellOffset && figures.starts_with("at rest") {
+        if let Some(reading) = at_rest(base, cand, &errors) {
+            return Some(format!("{figures}: {reading}{own}"));
+        }
+    }
     let reading = if moves.is_empty() {
         format!("the parent's residual alone does not show it, yet refitted with {name}, {errors}")
     } else {
@@ -197,9 +202,6 @@ pub fn read_with_fit(
             Effect::LoadCellOffset if figures.starts_with("the force residual's mean") => {
                 format!("its levels spread because {took} the offset")
             }
-            Effect::LoadCellOffset => {
-                format!("it shows less than the whole offset because {took} it")
-            }
             _ => format!("{took} it and left these figures"),
         };
         format!(
@@ -208,6 +210,34 @@ pub fn read_with_fit(
         )
     };
     Some(format!("{figures}: {reading}{own}"))
+}
+
+/// Whether the fitted parameter `name` stands out of zero: beyond 3 of its standard errors
+/// and the channel's noise floor `floor` (an offset below the floor is not one to name).
+fn stands_out(cand: &Candidate, name: &str, floor: f64) -> bool {
+    cand.parameters.get(name).is_some_and(|p| {
+        let least = (3.0 * p.stderr).max(if floor.is_finite() { floor } else { 0.0 });
+        p.value.abs() > least
+    })
+}
+
+/// The offset's line at rest, where the model's force is zero and no parameter of the
+/// parent can take an offset up, read with the candidate's fit: the load cell reads zero
+/// there and the fit's `F_off` agrees, so the offset is the tank-pressure sensor's
+/// `P_off`; or the fit over every sample finds the `F_off` the rest alone cannot tell
+/// from zero. None when neither stands out of its error and noise floor.
+fn at_rest(base: &Evaluation, cand: &Candidate, errors: &str) -> Option<String> {
+    let force = stands_out(cand, "F_off", base.force_noise);
+    let pressure = stands_out(cand, "P_off", base.pressure_noise);
+    if force {
+        Some(format!(
+            "the samples at rest alone cannot tell it from zero, the fit over every sample does: {errors}"
+        ))
+    } else if pressure {
+        Some(format!("the load cell reads zero there, and its fitted F_off is within its error and noise floor of zero: the offset is the tank-pressure sensor's, P_off; {errors}"))
+    } else {
+        None
+    }
 }
 
 /// The verdict with the recommended candidate's evidence read with its own fit where the
@@ -339,6 +369,75 @@ mod tests {
         assert!(judge(Effect::LoadCellOffset, Kind::Pump, &one).for_it);
         let kept = read_with_fit(Effect::LoadCellOffset, Kind::Pump, &one, &parent, &cands[0]);
         assert_eq!(kept, None);
+    }
+
+    #[test]
+    fn a_load_cell_reading_zero_at_rest_points_to_the_pressure_offset() {
+        // at rest with no modelled force the residual is zero; the candidate's F_off is
+        // within its noise floor, its P_off far outside it
+        let mut base = levels(0.0, 0.3);
+        base.force_model = (0..400)
+            .map(|i| if (i / 50) % 2 == 0 { 0.0 } else { 80.0 })
+            .collect();
+        base.variables[0].values = (0..400)
+            .map(|i| if (i / 50) % 2 == 0 { 0.0 } else { 1.0 })
+            .collect();
+        base.pressure_residual = vec![-0.14; 400];
+        base.pressure_noise = 0.15;
+        let line = judge(Effect::LoadCellOffset, Kind::Actuator, &base);
+        assert!(
+            line.text.starts_with("at rest") && line.text.contains("reads zero there"),
+            "{line:?}"
+        );
+        let p = |value: f64, stderr: f64, unit: &str| ParamOwned {
+            value,
+            stderr,
+            unit: unit.into(),
+        };
+        let parent = model(vec![], &[("V_t", 200.0, 0.05)]);
+        let cand = Candidate {
+            effect: "load-cell-offset".into(),
+            builtin: Some(Effect::LoadCellOffset),
+            rmse: crate::modelfile::Channels {
+                force_n: 0.05,
+                pressure_kpa: Some(0.15),
+            },
+            delta_bic: 1e4,
+            heldout: None,
+            parameters: [
+                ("F_off".to_string(), p(0.016, 0.004, "N")),
+                ("P_off".to_string(), p(-1.69, 0.01, "kPa")),
+            ]
+            .into_iter()
+            .collect(),
+            evidence: format!(
+                "{} (fitted F_off = 0.0160 N, P_off = -1.6900 kPa)",
+                line.text
+            ),
+            earns: true,
+            why_not: None,
+            model: Some(model(vec![Effect::LoadCellOffset], &[("V_t", 201.0, 0.05)])),
+        };
+        let ev = read_with_fit(
+            Effect::LoadCellOffset,
+            Kind::Actuator,
+            &base,
+            &parent,
+            &cand,
+        )
+        .unwrap();
+        assert!(
+            ev.contains("the offset is the tank-pressure sensor's, P_off")
+                && !ev.contains("took up")
+                && ev.ends_with("P_off = -1.6900 kPa)"),
+            "{ev}"
+        );
+        // an F_off that stands out: the fit over every sample finds it
+        let mut big = cand.clone();
+        big.parameters.insert("F_off".into(), p(0.6, 0.004, "N"));
+        let ev =
+            read_with_fit(Effect::LoadCellOffset, Kind::Actuator, &base, &parent, &big).unwrap();
+        assert!(ev.contains("the fit over every sample does"), "{ev}");
     }
 
     #[test]
