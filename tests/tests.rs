@@ -29,6 +29,7 @@ mod nist;
 mod one_path;
 mod onset;
 mod outliers;
+mod own_fit;
 mod path_spelling;
 mod plan;
 mod pressure_term;
