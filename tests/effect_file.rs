@@ -120,7 +120,7 @@ fn a_user_effect_in_effects_toml_brings_the_error_to_the_floor_and_recovers_k_p(
     }
 }
 
-/// (c) The model file works with validate --data, compare, report and history; export refuses it.
+/// (c) The model file works with validate --data, compare, report, history and export.
 fn model_file_with_a_user_effect(dir: &Path, model: &str) {
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join(model)).unwrap()).unwrap();
@@ -135,11 +135,10 @@ fn model_file_with_a_user_effect(dir: &Path, model: &str) {
     assert!(cmp.is_object());
     assert_ok(&run(&["report", model, "--out", "rep"], dir));
     assert_ok(&run(&["history", "f/pump", "--out", "rep"], dir));
-    assert_exit(
-        &run(&["export", model, "--out", "ex"], dir),
-        2,
-        &["pressure-friction"],
-    );
+    // export writes the user effect into the code (tests/export/user.rs checks its values)
+    assert_ok(&run(&["export", model, "--out", "ex"], dir));
+    let c = std::fs::read_to_string(dir.join("ex/sysid_pump.c")).unwrap();
+    assert!(c.contains("sysid_pump_user_pressure_friction_force"), "{c}");
     // an effect file edited since the fit is not silently refitted with
     std::fs::write(
         dir.join("d/effects.toml"),

@@ -79,6 +79,22 @@ impl FormulaError {
     }
 }
 
+/// The value of a named constant of the language (`PI`, `E`, `TAU`, ...), as
+/// [`Formula::compile`] reads a name that is neither a variable nor a parameter.
+pub fn constant(name: &str) -> Option<f64> {
+    vocabulary()
+        .1
+        .into_iter()
+        .find(|c| c.0 == name)
+        .map(|c| c.1)
+}
+
+/// Every function a formula may call, with its number of arguments: [`FUNCTIONS`] and
+/// the rest of exmex's (`sin`, `atan2`, `log10`, `round`, ...).
+pub fn functions() -> Vec<(String, usize)> {
+    vocabulary().0
+}
+
 /// The functions exmex evaluates with [`Ops`], each with its number of arguments
 /// (`min(a, b)` 2, `sqrt(x)` 1), and its named constants (`PI`, `E`, ...).
 fn vocabulary() -> (Vec<(String, usize)>, Vec<(String, f64)>) {
@@ -163,6 +179,13 @@ impl Formula {
     /// The expression as written.
     pub fn text(&self) -> &str {
         &self.text
+    }
+
+    /// The expression as parsed: what code generators write from (`export`), never the
+    /// text. A name in it is a variable of [`VARIABLES`], else one of the effect's
+    /// parameters, else a [`constant`].
+    pub fn tree(&self) -> &Node {
+        &self.tree
     }
 
     /// Whether the expression uses parameter `k`.

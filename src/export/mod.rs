@@ -18,8 +18,11 @@
 //! ([`variants`]).
 
 pub mod c;
+pub mod formula;
 pub mod matlab;
 pub mod python;
+pub mod user;
+pub mod user_script;
 pub mod variants;
 
 use crate::dataset::Kind;
@@ -76,6 +79,8 @@ pub struct Source {
     /// hex sha256 of the model file's bytes (read from disk), or of the JSON `sysid` would
     /// write for it (built in memory)
     pub sha256: String,
+    /// the model's user effects, checked for writing (none: the catalogue's only)
+    pub user: user::UserTerms,
 }
 
 impl Source {
@@ -89,29 +94,34 @@ impl Source {
 
     /// From a model file already in memory; `path` is what the exports say it came from.
     pub fn new(path: String, file: ModelFile) -> Result<Source> {
-        if let Some(r) = crate::effect_file::record::records(&file)?.first() {
-            return Err(Error::Data(format!(
-                "{path}: the model has the user effect `{}` ({}, from {}), which export does not write into C, MATLAB or Python; export its parent without it, or add the term to the exported code by hand",
-                r.name,
-                [("force", &r.force), ("pressure", &r.pressure)]
-                    .iter()
-                    .filter_map(|(k, v)| v.as_ref().map(|v| format!("{k} = \"{v}\"")))
-                    .collect::<Vec<_>>()
-                    .join(" and "),
-                r.file
-            )));
-        }
+        let user = user::UserTerms::of(&file, &path)?;
         let model = match file.kind {
             Kind::Pump => Evaluator::Pump(PumpModel::from_model_file(&file)?),
             Kind::Actuator => Evaluator::Actuator(ActuatorModel::from_model_file(&file)?),
             Kind::Transient => Evaluator::Transient(TransientModel::from_model_file(&file)?),
         };
+        if !user.is_empty()
+            && !matches!(
+                model,
+                Evaluator::Actuator(_) | Evaluator::Pump(PumpModel::Boyle { .. })
+            )
+        {
+            return Err(Error::ModelFile {
+                path: path.into(),
+                message: format!(
+                    "the {} model `{}` has user effects, which the exports write into boyle pump and actuator models only; export a boyle pump model",
+                    file.kind.name(),
+                    file.model
+                ),
+            });
+        }
         let json = serde_json::to_string_pretty(&file).expect("model file serialises") + "\n";
         Ok(Source {
             sha256: crate::modelfile::sha256_hex(json.as_bytes()),
             path,
             file,
             model,
+            user,
         })
     }
 
@@ -260,6 +270,7 @@ pub(crate) fn provenance(s: &Source) -> Vec<String> {
             d.path, d.rows, d.sha256
         ));
     }
+    out.extend(s.user.provenance());
     out.push("parameters (file units, value +- standard error):".into());
     for (name, p) in &f.parameters {
         out.push(format!("  {name} = {} +- {} {}", p.value, p.stderr, p.unit));
@@ -270,7 +281,8 @@ pub(crate) fn provenance(s: &Source) -> Vec<String> {
             f.nuisance.len()
         ));
     }
-    out
+    // a path, a name or a unit with a newline in it must not end a comment's line
+    out.iter().map(|l| user::comment_safe(l)).collect()
 }
 
 /// A finite number as a C / MATLAB / Python literal that reads back to the same f64.

@@ -47,6 +47,7 @@ const PUMP: &str = include_str!("python/pump.py");
 const ACTUATOR: &str = include_str!("python/actuator.py");
 const TRANSIENT: &str = include_str!("python/transient.py");
 const LUMPED: &str = include_str!("python/lumped.py");
+const USER_OPS: &str = include_str!("python/user_ops.py");
 
 /// A constant of the module: name, SI value, what it is.
 type Const = (&'static str, f64, &'static str);
@@ -58,11 +59,21 @@ pub fn render(sources: &[Source]) -> Result<(String, String)> {
         SPEED_WIDTH,
         "default width of sgn(v) = tanh(v / width), m/s",
     )];
-    let mut code = vec![OPS];
+    let mut code = vec![OPS.to_string()];
+    let mut user_consts = vec![];
     for s in sources {
         let (c, body) = constants(s)?;
         consts.extend(c);
-        code.push(body);
+        if s.user.is_empty() {
+            code.push(body.to_string());
+        } else {
+            let (c, body) = with_user(s, body)?;
+            user_consts.extend(c);
+            code.push(body);
+        }
+    }
+    if sources.iter().any(|s| !s.user.is_empty()) {
+        code.insert(1, USER_OPS.to_string());
     }
     let has = |k: Kind| sources.iter().any(|s| s.file.kind == k);
     let lumped = has(Kind::Pump) && has(Kind::Actuator) && has(Kind::Transient);
@@ -72,15 +83,33 @@ pub fn render(sources: &[Source]) -> Result<(String, String)> {
             crate::model::lumped::ACTUATOR_ZERO,
             "pump length where the actuator extension is 0, m",
         ));
-        code.push(LUMPED);
+        code.push(LUMPED.to_string());
     }
     let mut text = docstring(sources, lumped);
     text += "\nimport math\n\n";
     text += &format!("SYSID_VERSION = {}\n", py_str(env!("CARGO_PKG_VERSION")));
     text += "# the model files this module was generated from\nPROVENANCE = {\n";
     for s in sources {
+        let user = if s.user.is_empty() {
+            String::new()
+        } else {
+            let list: Vec<String> = s
+                .user
+                .terms
+                .iter()
+                .map(|t| {
+                    format!(
+                        "{{\"name\": {}, \"file\": {}, \"sha256\": {}}}",
+                        py_str(&t.ident),
+                        py_str(&t.file),
+                        t.sha256.as_deref().map_or("None".into(), py_str)
+                    )
+                })
+                .collect();
+            format!(", \"user_effects\": [{}]", list.join(", "))
+        };
         text += &format!(
-            "    {}: {{\"path\": {}, \"sha256\": {}, \"version\": {}, \"model\": {}, \"effects\": [{}]}},\n",
+            "    {}: {{\"path\": {}, \"sha256\": {}, \"version\": {}, \"model\": {}, \"effects\": [{}]{user}}},\n",
             py_str(s.file.kind.name()),
             py_str(&s.path),
             py_str(&s.sha256),
@@ -93,6 +122,12 @@ pub fn render(sources: &[Source]) -> Result<(String, String)> {
     for (name, v, what) in &consts {
         text += &format!("{name} = {}  # {what}\n", num(*v)?);
     }
+    if !user_consts.is_empty() {
+        text += "# the user effects' parameters, in their formulas' units\n";
+    }
+    for (name, v, what) in &user_consts {
+        text += &format!("{name} = {}  # {what}\n", num(*v)?);
+    }
     for s in sources {
         if let Evaluator::Transient(t) = &s.model {
             let (nx, out) = if t.line.is_some() { (4, 2) } else { (2, 0) };
@@ -101,7 +136,7 @@ pub fn render(sources: &[Source]) -> Result<(String, String)> {
     }
     for c in code {
         text += "\n\n";
-        text += c;
+        text += &c;
     }
     Ok((MODULE.into(), text))
 }
@@ -221,6 +256,9 @@ fn docstring(sources: &[Source], lumped: bool) -> String {
                                 \x20 transient_omega(p_t0_gauge)\n",
         };
     }
+    for s in sources.iter().filter(|s| !s.user.is_empty()) {
+        d += &super::user_script::python_doc(&s.user, s.file.kind.name());
+    }
     if lumped {
         d += "  pneumatic_force(d, d_dot, p_tank_gauge, valve_open, delta)  eq. 9, N\n\
               \x20 pneumatic_dforce_dd(d, d_dot, p_tank_gauge, valve_open, delta)  N/m\n";
@@ -245,7 +283,62 @@ fn docstring(sources: &[Source], lumped: bool) -> String {
     format!("\"\"\"{body}\"\"\"\n")
 }
 
-/// A Python string literal (JSON's escapes are Python's).
+/// A Python string literal (JSON's escapes are Python's; the line and paragraph
+/// separators, which JSON leaves raw, escaped too).
 fn py_str(s: &str) -> String {
-    serde_json::to_string(s).expect("a string serialises")
+    serde_json::to_string(s)
+        .expect("a string serialises")
+        .replace('\u{2028}', "\\u2028")
+        .replace('\u{2029}', "\\u2029")
 }
+
+/// The code of a boyle pump or actuator model with user effects, and the effects'
+/// constants: the kind's code with its force renamed `_<kind>_force_catalogue`, the
+/// effects' terms ([`super::user_script`]), and `<kind>_force` again as the catalogue
+/// force plus the force terms. `t` and `stroke` are keywords it passes on (`None`: a
+/// term that uses one raises).
+fn with_user(s: &Source, body: &str) -> Result<(Vec<(String, f64, String)>, String)> {
+    use super::user_script::{python_consts, python_functions};
+    let kind = s.file.kind.name();
+    let consts = python_consts(&s.user, &kind.to_ascii_uppercase());
+    let terms = python_functions(&s.user, kind)?;
+    let wrapper = match &s.model {
+        Evaluator::Pump(_) => PUMP_WITH_USER,
+        Evaluator::Actuator(_) => ACTUATOR_WITH_USER,
+        Evaluator::Transient(_) => {
+            return Err(Error::ModelFile {
+                path: s.path.clone().into(),
+                message: "a transient model holds no user effects".into(),
+            })
+        }
+    };
+    let old = format!("def {kind}_force(");
+    let renamed = body.replacen(&old, &format!("def _{kind}_force_catalogue("), 1);
+    Ok((consts, format!("{renamed}\n\n{terms}\n\n{wrapper}")))
+}
+
+const PUMP_WITH_USER: &str = r#"def pump_force(d, d_dot, p_tank_gauge, *, t=None, stroke=None, width=SPEED_WIDTH,
+               backend="math"):
+    """Pump force on the leg, compressive positive, N: the catalogue model's force
+    (_pump_force_catalogue) plus the user effects' force terms (pump_user_force), with
+    P_c the chamber's gauge pressure compressing or at rest and 0 extending, A = pump_area(d).
+    t (s) and stroke (0, 1, ...) are needed when a term uses them."""
+    o = _ops(backend)
+    pc, _ = _pump_chamber(o, d, p_tank_gauge, backend)
+    p_c = o.if_else(d_dot > 0.0, 0.0, pc - PUMP_P0)
+    return (_pump_force_catalogue(d, d_dot, p_tank_gauge, width=width, backend=backend)
+            + pump_user_force(d, d_dot, p_c, p_tank_gauge, t, stroke,
+                              pump_area(d, backend=backend), width=width, backend=backend))
+"#;
+
+const ACTUATOR_WITH_USER: &str = r#"def actuator_force(d, d_dot, p_t0_gauge, *, t=None, width=SPEED_WIDTH, backend="math"):
+    """The actuator force while moving quasi-statically, N: the catalogue's
+    (_actuator_force_catalogue) plus the user effects' force terms (actuator_user_force),
+    with P_c = P_t the actuator's gauge pressure, stroke 0 and A the piston area.
+    t (s) is needed when a term uses it."""
+    o = _ops(backend)
+    p = _actuator_pressure(o, d, p_t0_gauge, backend) - ACTUATOR_P0
+    return (_actuator_force_catalogue(d, d_dot, p_t0_gauge, width=width, backend=backend)
+            + actuator_user_force(d, d_dot, p, p, t, 0.0, ACTUATOR_AREA,
+                                  width=width, backend=backend))
+"#;

@@ -54,7 +54,7 @@ pub fn render(s: &Source, float: bool) -> Result<Vec<(String, String)>> {
     let mut comment = format!(
         "/*\n * ±1σ variants of {} (model file {}, v{:04}) for robust-control studies.\n *\n",
         s.stem(),
-        s.path.replace("*/", "* /"),
+        c::c_comment(&s.path),
         s.file.version
     );
     for line in WHY.lines() {

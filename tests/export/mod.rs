@@ -3,10 +3,13 @@
 //! with Octave when it is installed.
 //!
 //! This module holds what every export test shares (the models, their inputs and the
-//! library's values there, the error measure); `c` and `matlab` run the exports.
+//! library's values there, the error measure); `c` and `matlab` run the exports; `user`
+//! and `user_injection` export models that hold user effects.
 
 mod c;
 mod matlab;
+mod user;
+mod user_injection;
 
 use std::fmt::Write as _;
 use std::process::Command;
