@@ -8,7 +8,8 @@ use sysid::export::{self, Format, Options, Source};
 /// Arguments of `sysid export`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// the model files to export (fits/<kind>/vNNNN.json), at most one of each kind
+    /// the model files to export (fits/<kind>/vNNNN.json), at most one of each kind; a
+    /// boyle pump's or an actuator's user effects are written into the code too
     #[arg(required = true)]
     pub model_files: Vec<PathBuf>,
     /// `c` (a header and a source per model), `matlab` (a function file per model) or

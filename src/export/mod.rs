@@ -16,6 +16,15 @@
 //! exports at most one model of each kind. Every file is written whole or not at all.
 //! The C export can add ±1σ variants of each model for robust-control studies
 //! ([`variants`]).
+//!
+//! A boyle pump or an actuator model that holds user effects (an effect file's formulas,
+//! `extra.user_effects`) gets each effect's force and pressure terms written from the
+//! parsed formula ([`formula`], [`user`], [`user_script`]), and the model's force with
+//! the force terms added where it is computed. Nothing of the effect file reaches the
+//! code but numbers and checked identifiers ([`formula::ident`]: an effect's `-` as `_`,
+//! any other non-identifier refused); its path, sha256 and units reach comments only,
+//! on one line ([`user::comment_safe`]). States of user effects (issue 25, item 5) will
+//! enter here as more functions of [`user::Term`], integrated by the caller.
 
 pub mod c;
 pub mod formula;

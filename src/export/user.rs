@@ -11,6 +11,13 @@
 //! none. The formula's own variables are computed from them as the library does
 //! ([`vars::sample`](crate::effect_file::vars::sample)): `d` mm, `v` = dd/dt mm/s, `P_c`
 //! and `P_t` kPa, `t` s, `stroke`, `A` mm^2.
+//!
+//! States (issue 25, item 5, not built yet): a state of an effect will be one more
+//! argument of its term functions, after [`ARGS`], and a `user_<effect>_<state>_rate`
+//! function of the same arguments written from its `rate` tree as the terms are here,
+//! which the caller integrates (the exports keep no state outside the caller's structs,
+//! as the transient's `_state`); [`Term`] gains the states' identifiers and trees, and
+//! [`UserTerms::of`] checks their names as it checks the parameters'.
 
 use super::formula::{self, ident, is_safe, Lang};
 use crate::effect_file::formula::VARIABLES;

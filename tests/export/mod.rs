@@ -9,6 +9,7 @@
 mod c;
 mod matlab;
 mod user;
+mod user_cli;
 mod user_injection;
 
 use std::fmt::Write as _;
