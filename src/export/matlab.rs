@@ -35,7 +35,7 @@ pub fn render(s: &Source) -> Result<(String, String)> {
             usage.to_string(),
         )
     } else {
-        with_user(s, params, handles, body, usage)?
+        super::user_script::matlab_model(s, params, handles, body, usage)?
     };
     let mut out = format!(
         "function m = {stem}()\n%{} {} model exported by sysid.\n",
@@ -69,69 +69,6 @@ pub fn render(s: &Source) -> Result<(String, String)> {
     out += EACH_M;
     out += &body;
     Ok((format!("{stem}.m"), out))
-}
-
-/// [`Parts`] of a model with user effects: its parameters and the effects', the model's
-/// force with the effects' force terms added where it is computed (the pump's `m.force`,
-/// the actuator's `m.force_with_user`), and the terms' own handles
-/// ([`super::user_script`]).
-fn with_user(
-    s: &Source,
-    params: Vec<(&'static str, f64)>,
-    handles: &str,
-    body: &str,
-    usage: &str,
-) -> Result<(Vec<(String, f64)>, String, String, String)> {
-    use super::user_script::{matlab_handles, matlab_locals, matlab_params, MATLAB_USAGE};
-    let u = &s.user;
-    let pump = matches!(s.model, Evaluator::Pump(_));
-    let extra = super::user::extra_args(u, pump);
-    let mut args = vec!["d", "d_dot", "p"];
-    args.extend(&extra);
-    let xs: Vec<String> = (1..=args.len()).map(|i| format!("x{i}")).collect();
-    let pass = |a: &str| {
-        extra
-            .iter()
-            .position(|e| *e == a)
-            .map_or("0".to_string(), |i| xs[3 + i].clone())
-    };
-    let (name, local) = if pump {
-        ("force", "\nfunction F = user_model_force_(P, d, d_dot, p, t, stroke)\n% the catalogue model's force and the user effects' force terms, P_c the chamber's\n% gauge pressure compressing or at rest and 0 extending\npc = 0;\nif d_dot <= 0, pc = chamber_(P, d, p) - P.p0; end\nF = boyle_force_(P, d, d_dot, p) + user_force_(P, d, d_dot, pc, p, t, stroke, area_(P, d));\nend\n")
-    } else {
-        ("force_with_user", "\nfunction F = user_model_force_(P, d, d_dot, p, t, stroke)\n% F_static and the user effects' force terms, P_c = P_t the actuator's gauge pressure\npc = act_pressure_(P, d, P.p0 + p) - P.p0;\nF = act_force_(P, d, p) + user_force_(P, d, d_dot, pc, pc, t, stroke, P.area);\nend\n")
-    };
-    let handle = format!(
-        "m.{name} = @({}) each_(@({}) user_model_force_(P, x1, x2, x3, {}, {}), {});\n",
-        args.join(", "),
-        xs.join(", "),
-        pass("t"),
-        pass("stroke"),
-        args.join(", ")
-    );
-    let handles = if pump {
-        let old =
-            "m.force = @(d, d_dot, p) each_(@(a, b, c) boyle_force_(P, a, b, c), d, d_dot, p);\n";
-        handles.replacen(old, &handle, 1)
-    } else {
-        format!("{handles}{handle}")
-    };
-    let mut all: Vec<(String, f64)> = params
-        .into_iter()
-        .map(|(n, v)| (n.to_string(), v))
-        .collect();
-    all.extend(matlab_params(u));
-    // the pump's force now takes the user terms (and maybe more arguments): its new line below
-    let usage: Vec<&str> = usage
-        .lines()
-        .filter(|l| !(pump && l.starts_with("F = m.force(")))
-        .collect();
-    let usage = format!(
-        "{}\nF = m.{name}({})   with the user effects' force terms, N (dforce_dd: without)\n{MATLAB_USAGE}",
-        usage.join("\n"),
-        args.join(", ").replace(", p", if pump { ", p_tank_gauge" } else { ", p_t0_gauge" })
-    );
-    let body = format!("{body}{local}{}", matlab_locals(u)?);
-    Ok((all, handles + &matlab_handles(u), body, usage))
 }
 
 /// The parts of a model's MATLAB file: its parameters, the handles `m` holds, the local

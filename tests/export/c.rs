@@ -1,6 +1,7 @@
 //! The C99 export, compiled with the machine's `cc` and run against the library.
 
-use super::{case, case_as, models, which, worst};
+use super::{case, case_as, models, user, which, worst};
+use std::fmt::Write as _;
 use std::path::Path;
 use std::process::Command;
 use sysid::export::{self, variants, Format, Options, Source, Variants};
@@ -219,4 +220,84 @@ fn compile_and_run(out: &Path, sources: &[String], flags: &[&str]) -> Vec<f64> {
         .lines()
         .map(|l| l.trim().parse().unwrap())
         .collect()
+}
+
+/// The ±1σ variants of a model with user effects (tests/export/user.rs has the model).
+#[test]
+fn sigma_variants_of_user_effects_link_together_and_each_shifts_the_effects_values() {
+    if !which("cc") {
+        println!("skipped: no `cc` on this machine to compile the C export");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let s = user::source(crate::band::with_covariance(
+        user::actuator_with_user(),
+        0.01,
+        11,
+    ));
+    let out = dir.path().join("variants");
+    let opts = Options {
+        format: Format::C,
+        float: false,
+    };
+    export::export_with(std::slice::from_ref(&s), &out, opts, Variants::Sigma).unwrap();
+    let (u, axes) = variants::axes(&s).unwrap();
+    let pt = [0.04, 0.02, 150e3, 150e3, 30.0, 0.0, 8e-4];
+    let a = pt.map(|x| format!("{x:e}")).join(", ");
+    let mut c = format!(
+        "#include <stdio.h>\n#include \"{}_variants.h\"\nint main(void)\n{{\n",
+        s.stem()
+    );
+    let (mut want, mut sources) = (vec![], vec![]);
+    for (k, axis) in axes.iter().enumerate() {
+        for (plus, sign) in [(true, 1.0), (false, -1.0)] {
+            let stem = variants::stem(&s, k, plus);
+            writeln!(c, "    printf(\"%.17g\\n\", {stem}_user_force({a}));").unwrap();
+            let mut f = s.file.clone();
+            for (p, d) in u.params.iter().zip(&axis.shift) {
+                f.parameters.get_mut(&p.name).unwrap().value = p.value + sign * d;
+            }
+            want.push(user::terms(&f, &[pt]).0[0]);
+            sources.push(format!("{stem}.c"));
+        }
+    }
+    c += "    return 0;\n}\n";
+    std::fs::write(out.join("driver.c"), c).unwrap();
+    let o = Command::new("cc")
+        .current_dir(&out)
+        .args([
+            "-std=c99",
+            "-pedantic",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-O0",
+            "-o",
+            "driver",
+            "driver.c",
+        ])
+        .args(&sources)
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = Command::new(out.join("driver")).output().unwrap();
+    let got: Vec<f64> = String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect();
+    let nominal = user::terms(&s.file, &[pt]).0[0];
+    assert!(
+        want.iter()
+            .all(|w| (w - nominal).abs() > 1e-12 * nominal.abs()),
+        "{want:?} {nominal}"
+    );
+    let e = user::rel(&got, &want, "variants");
+    println!(
+        "{} variants of {}: user force {e:.1e}",
+        want.len(),
+        s.stem()
+    );
+    assert!(e <= user::TOL, "{e}");
 }

@@ -11,6 +11,7 @@ mod matlab;
 mod user;
 mod user_cli;
 mod user_injection;
+mod user_scripts;
 
 use std::fmt::Write as _;
 use std::process::Command;

@@ -1,6 +1,6 @@
-//! Exports of models that hold user effects (issue 25, item 8): the C compiled and run,
-//! the MATLAB run in Octave, the Python imported on every backend that imports here,
-//! each user term against the library's evaluation of it
+//! Exports of models that hold user effects (issue 25, item 8): the C compiled and run
+//! (here), the MATLAB run in Octave and the Python imported on every backend that imports
+//! here (`user_scripts`), each user term against the library's evaluation of it
 //! (`effect_file::record::add_terms`) within 1e-9 relative, at points spread over the
 //! variables' ranges and at and near v = 0, and the model's force with the terms added
 //! against the library's force plus them. Every function the formula language accepts is
@@ -273,7 +273,7 @@ pub(crate) fn rel(got: &[f64], want: &[f64], what: &str) -> f64 {
     worst
 }
 
-fn source(m: ModelFile) -> Source {
+pub(crate) fn source(m: ModelFile) -> Source {
     Source::new(format!("fits/{}/v0003.json", m.kind.name()), m).unwrap()
 }
 
@@ -292,7 +292,7 @@ pub(crate) fn write(s: &Source, out: &Path, format: Format) -> Vec<std::path::Pa
 
 /// The main force's extra arguments at point `p`, as the export's signature asks them
 /// (t, and stroke for the pump, where a force term uses them).
-fn extra(s: &Source, p: &[f64; 7]) -> Vec<f64> {
+pub(crate) fn extra(s: &Source, p: &[f64; 7]) -> Vec<f64> {
     let pump = matches!(s.model, Evaluator::Pump(_));
     sysid::export::user::extra_args(&s.user, pump)
         .iter()
@@ -300,7 +300,7 @@ fn extra(s: &Source, p: &[f64; 7]) -> Vec<f64> {
         .collect()
 }
 
-fn main_force_name(s: &Source) -> &'static str {
+pub(crate) fn main_force_name(s: &Source) -> &'static str {
     match s.model {
         Evaluator::Pump(_) => "force",
         _ => "force_with_user",
@@ -438,253 +438,4 @@ fn the_c_export_of_user_effects_compiles_in_float() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-}
-
-/// An Octave vector literal of one coordinate of the points.
-fn column(pts: &[[f64; 7]], k: usize) -> String {
-    pts.iter()
-        .map(|p| format!("{:e}", p[k]))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-#[test]
-fn matlab_export_of_user_effects_matches_the_library_in_octave() {
-    let dir = tempfile::tempdir().unwrap();
-    let pts = points();
-    let sources = [source(pump_with_user()), source(actuator_with_user())];
-    for s in &sources {
-        let out = dir.path().join(s.stem());
-        let text = std::fs::read_to_string(&write(s, &out, Format::Matlab)[0]).unwrap();
-        assert!(text.contains("m.user_effects = {"), "{}", s.stem());
-    }
-    if !which("octave-cli") {
-        println!("skipped running the MATLAB export: no octave-cli on this machine");
-        return;
-    }
-    for s in &sources {
-        let out = dir.path().join(s.stem());
-        let mut o = format!("m = {}();\n", s.stem());
-        let names = ["d", "dd", "pc", "pt", "t", "st", "ar"];
-        for (k, n) in names.iter().enumerate() {
-            o += &format!("{n} = [{}];\n", column(&pts, k));
-        }
-        o += "y = m.user_force(d, dd, pc, pt, t, st, ar); printf('%.17g\\n', y(:));\n";
-        o += "y = m.user_pressure(d, dd, pc, pt, t, st, ar); printf('%.17g\\n', y(:));\n";
-        let pump = matches!(s.model, Evaluator::Pump(_));
-        let mut args = vec!["d", "dd", "pt"];
-        for a in sysid::export::user::extra_args(&s.user, pump) {
-            args.push(if a == "t" { "t" } else { "st" });
-        }
-        o += &format!(
-            "y = m.{}({}); printf('%.17g\\n', y(:));\n",
-            main_force_name(s),
-            args.join(", ")
-        );
-        std::fs::write(out.join("check.m"), o).unwrap();
-        let run = Command::new("octave-cli")
-            .current_dir(&out)
-            .args(["--no-gui", "--norc", "--quiet", "check.m"])
-            .output()
-            .unwrap();
-        let got: Vec<f64> = String::from_utf8_lossy(&run.stdout)
-            .lines()
-            .filter_map(|l| match l.trim() {
-                "NaN" => Some(f64::NAN),
-                x => x.parse().ok(),
-            })
-            .collect();
-        let n = pts.len();
-        assert_eq!(
-            got.len(),
-            3 * n,
-            "{}: octave printed {} values\n{}",
-            s.stem(),
-            got.len(),
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let (f, q) = terms(&s.file, &pts);
-        let ef = rel(&got[..n], &f, "force");
-        let ep = rel(&got[n..2 * n], &q, "pressure");
-        let em = rel(&got[2 * n..], &model_force(s, &pts, false), "model force");
-        println!("octave {}: user force {ef:.1e}, user pressure {ep:.1e}, model force {em:.1e} over {n} points", s.stem());
-        assert!(
-            ef <= TOL && ep <= TOL && em <= TOL,
-            "{}: {ef} {ep} {em}",
-            s.stem()
-        );
-    }
-}
-
-/// The Python module run on every backend that imports: each prints, per point, the user
-/// force, the user pressure and the model's force (exact sign, width 0), as JSON.
-const PY_CHECK: &str = r#"
-import json, sys
-sys.path.insert(0, ".")
-import sysid_model as s
-pts = json.load(open("points.json"))
-kind, extra = sys.argv[1], sys.argv[2].split(",") if sys.argv[2] else []
-user_f, user_p, force = (getattr(s, kind + n) for n in ("_user_force", "_user_pressure", "_force"))
-
-
-def three(x, backend):
-    kw = {"t": x[4]} if "t" in extra else {}
-    if "stroke" in extra:
-        kw["stroke"] = x[5]
-    return (user_f(*x, width=0, backend=backend), user_p(*x, width=0, backend=backend),
-            force(x[0], x[1], x[3], width=0, backend=backend, **kw))
-
-
-out = {}
-for backend in ("math", "numpy", "casadi"):
-    if backend != "math":
-        try:
-            __import__(backend)
-        except ImportError:
-            print("skip", backend, file=sys.stderr)
-            continue
-    if backend == "casadi":
-        import casadi as ca
-        x = ca.SX.sym("x", 7)
-        fn = ca.Function("f", [x], list(three([x[i] for i in range(7)], "casadi")))
-        rows = [[float(v) for v in fn(p)] for p in pts]
-    elif backend == "numpy":
-        import numpy as np
-        cols = [np.array([p[i] for p in pts]) for i in range(7)]
-        rows = list(zip(*[np.broadcast_to(v, (len(pts),)).tolist() for v in three(cols, "numpy")]))
-    else:
-        rows = [[float(v) for v in three(p, "math")] for p in pts]
-    out[backend] = [[r[k] for r in rows] for k in range(3)]
-print(json.dumps(out).replace("NaN", "null"))
-"#;
-
-#[test]
-fn python_export_of_user_effects_matches_the_library_on_every_backend() {
-    if !which("python3") {
-        println!("skipped: no python3 on this machine");
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let pts = points();
-    for m in [pump_with_user(), actuator_with_user()] {
-        let s = source(m);
-        let out = dir.path().join(s.stem());
-        write(&s, &out, Format::Python);
-        std::fs::write(
-            out.join("points.json"),
-            serde_json::to_string(&pts).unwrap(),
-        )
-        .unwrap();
-        std::fs::write(out.join("check.py"), PY_CHECK).unwrap();
-        let kind = s.file.kind.name();
-        let pump = matches!(s.model, Evaluator::Pump(_));
-        let extra = sysid::export::user::extra_args(&s.user, pump).join(",");
-        let run = Command::new("python3")
-            .current_dir(&out)
-            .args(["check.py", kind, &extra])
-            .output()
-            .unwrap();
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
-        let (f, q) = terms(&s.file, &pts);
-        let want_m = model_force(&s, &pts, !pump);
-        let floats = |x: &serde_json::Value| -> Vec<f64> {
-            x.as_array()
-                .unwrap()
-                .iter()
-                .map(|y| y.as_f64().unwrap_or(f64::NAN))
-                .collect()
-        };
-        for (backend, r) in v.as_object().unwrap() {
-            let ef = rel(&floats(&r[0]), &f, &format!("{backend} force"));
-            let ep = rel(&floats(&r[1]), &q, &format!("{backend} pressure"));
-            let em = rel(&floats(&r[2]), &want_m, &format!("{backend} model force"));
-            println!("python {backend} {kind}: user force {ef:.1e}, user pressure {ep:.1e}, model force {em:.1e} over {} points", pts.len());
-            assert!(
-                ef <= TOL && ep <= TOL && em <= TOL,
-                "{backend} {kind}: {ef} {ep} {em}"
-            );
-        }
-        assert!(v.get("math").is_some());
-    }
-}
-
-#[test]
-fn sigma_variants_of_user_effects_link_together_and_each_shifts_the_effects_values() {
-    if !which("cc") {
-        println!("skipped: no `cc` on this machine to compile the C export");
-        return;
-    }
-    use sysid::export::{variants, Variants};
-    let dir = tempfile::tempdir().unwrap();
-    let s = source(crate::band::with_covariance(actuator_with_user(), 0.01, 11));
-    let out = dir.path().join("variants");
-    let opts = Options {
-        format: Format::C,
-        float: false,
-    };
-    export::export_with(std::slice::from_ref(&s), &out, opts, Variants::Sigma).unwrap();
-    let (u, axes) = variants::axes(&s).unwrap();
-    let pt = [0.04, 0.02, 150e3, 150e3, 30.0, 0.0, 8e-4];
-    let a = pt.map(|x| format!("{x:e}")).join(", ");
-    let mut c = format!(
-        "#include <stdio.h>\n#include \"{}_variants.h\"\nint main(void)\n{{\n",
-        s.stem()
-    );
-    let (mut want, mut sources) = (vec![], vec![]);
-    for (k, axis) in axes.iter().enumerate() {
-        for (plus, sign) in [(true, 1.0), (false, -1.0)] {
-            let stem = variants::stem(&s, k, plus);
-            writeln!(c, "    printf(\"%.17g\\n\", {stem}_user_force({a}));").unwrap();
-            let mut f = s.file.clone();
-            for (p, d) in u.params.iter().zip(&axis.shift) {
-                f.parameters.get_mut(&p.name).unwrap().value = p.value + sign * d;
-            }
-            want.push(terms(&f, &[pt]).0[0]);
-            sources.push(format!("{stem}.c"));
-        }
-    }
-    c += "    return 0;\n}\n";
-    std::fs::write(out.join("driver.c"), c).unwrap();
-    let o = Command::new("cc")
-        .current_dir(&out)
-        .args([
-            "-std=c99",
-            "-pedantic",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-O0",
-            "-o",
-            "driver",
-            "driver.c",
-        ])
-        .args(&sources)
-        .arg("-lm")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let run = Command::new(out.join("driver")).output().unwrap();
-    let got: Vec<f64> = String::from_utf8(run.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| l.parse().unwrap())
-        .collect();
-    let nominal = terms(&s.file, &[pt]).0[0];
-    assert!(
-        want.iter()
-            .all(|w| (w - nominal).abs() > 1e-12 * nominal.abs()),
-        "{want:?} {nominal}"
-    );
-    let e = rel(&got, &want, "variants");
-    println!(
-        "{} variants of {}: user force {e:.1e}",
-        want.len(),
-        s.stem()
-    );
-    assert!(e <= TOL, "{e}");
 }
