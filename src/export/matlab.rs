@@ -23,6 +23,20 @@ pub fn render(s: &Source) -> Result<(String, String)> {
     let stem = s.stem();
     let f = &s.file;
     let (params, handles, body, usage) = parts(&s.model);
+    let (params, handles, body, usage) = if s.user.is_empty() {
+        let params = params
+            .into_iter()
+            .map(|(n, v)| (n.to_string(), v))
+            .collect();
+        (
+            params,
+            handles.to_string(),
+            body.to_string(),
+            usage.to_string(),
+        )
+    } else {
+        super::user_script::matlab_model(s, params, handles, body, usage)?
+    };
     let mut out = format!(
         "function m = {stem}()\n%{} {} model exported by sysid.\n",
         stem.to_ascii_uppercase(),
@@ -47,13 +61,13 @@ pub fn render(s: &Source) -> Result<(String, String)> {
     out += &format!(
         "m = struct();\nm.kind = '{}';\nm.model = '{}';\nm.version = {};\nm.source = '{}';\nm.effects = {{{}}};\nm.params = P;\n{handles}end\n\n",
         f.kind.name(),
-        f.model.replace('\'', "''"),
+        super::user::comment_safe(&f.model).replace('\'', "''"),
         f.version,
-        s.path.replace('\'', "''"),
+        super::user::comment_safe(&s.path).replace('\'', "''"),
         effects.join(", ")
     );
     out += EACH_M;
-    out += body;
+    out += &body;
     Ok((format!("{stem}.m"), out))
 }
 
