@@ -40,3 +40,51 @@ fn boyle(bencher: divan::Bencher, hz: f64) {
             fit_pump(divan::black_box(&logs), &rig, &PumpFitOptions::default()).expect("fit")
         });
 }
+
+/// Issue 25's speed: a user effect (the textbook Stribeck form, three parameters, from
+/// its declared start) against a catalogue fit with as many effect parameters
+/// (seal-friction, viscous-friction, polytropic), on pump logs at 2, 5 and 12 mm/s
+/// (20 Hz) that hide Stribeck friction. `fit-pump --add` also starts the user effect
+/// from the parent's residuals (`fit::user_start`), which this library call does not.
+fn stribeck_logs() -> Vec<PumpLog> {
+    let mut cfg = SynthConfig {
+        seed: 1,
+        kinds: vec![Kind::Pump],
+        ..Default::default()
+    };
+    cfg.pump.sample_hz = 20.0;
+    cfg.pump.runs = [(2.0, 0.0), (5.0, 50.0), (12.0, 100.0)]
+        .iter()
+        .map(|&(speed_mm_s, p_start_kpa)| synth::PumpRun {
+            speed_mm_s,
+            p_start_kpa,
+        })
+        .collect();
+    cfg.force_terms = vec!["-(0.4 + 1.2*exp(-(v/4)^2))*sgn(v)".into()];
+    let data = synth::simulate(&cfg).expect("synth");
+    let rig = Rig::default();
+    data.of(Kind::Pump).map(|l| l.to_pump_log(&rig)).collect()
+}
+
+#[divan::bench(args = ["catalogue", "user"], sample_count = 3)]
+fn three_parameters(bencher: divan::Bencher, which: &str) {
+    use sysid::model::Effect;
+    let logs = stribeck_logs();
+    let rig = Rig::default();
+    let file = sysid::effect_file::EffectFile::parse(
+        "[effects.stribeck]\nkinds = [\"pump\"]\nforce = \"-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)\"\n[effects.stribeck.params]\nFc = { unit = \"N\", start = 0.5, min = 0.0, max = 20.0 }\nFs = { unit = \"N\", start = 1.0, min = 0.0, max = 20.0 }\nvs = { unit = \"mm/s\", start = 1.0, min = 0.01, max = 100.0 }\n",
+        std::path::Path::new("effects.toml"),
+    )
+    .expect("effect file");
+    let opts = match which {
+        "user" => PumpFitOptions {
+            user: sysid::fit::user_terms::UserTerms::of_file(&file.effects, &file, "effects.toml"),
+            ..Default::default()
+        },
+        _ => PumpFitOptions {
+            effects: vec![Effect::SealFriction, Effect::ViscousFriction, Effect::Polytropic],
+            ..Default::default()
+        },
+    };
+    bencher.bench(|| fit_pump(divan::black_box(&logs), &rig, &opts).ok());
+}
