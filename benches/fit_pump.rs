@@ -82,7 +82,11 @@ fn three_parameters(bencher: divan::Bencher, which: &str) {
             ..Default::default()
         },
         _ => PumpFitOptions {
-            effects: vec![Effect::SealFriction, Effect::ViscousFriction, Effect::Polytropic],
+            effects: vec![
+                Effect::SealFriction,
+                Effect::ViscousFriction,
+                Effect::Polytropic,
+            ],
             ..Default::default()
         },
     };

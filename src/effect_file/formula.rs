@@ -2,7 +2,6 @@
 //! evaluated per sample from the physical variables of PHYSICS.md and the effect's
 //! parameters.
 
-mod derive;
 mod explain;
 mod tape;
 
@@ -61,38 +60,8 @@ pub struct Formula {
     params: Vec<String>,
     expr: FlatEx<f64, Ops>,
     slots: Vec<Slot>,
-    /// `d formula / d parameter k` ([`derive`]), where every function used has a rule
-    partials: Option<Vec<Compiled>>,
-    /// `d formula / d VARIABLES[i]`, each where every function used has a rule
-    var_partials: Vec<Option<Compiled>>,
     /// the value and its partials in one pass ([`tape`]), where every function has a rule
     tape: Option<tape::Tape>,
-}
-
-/// A derivative compiled by exmex, with what each of its names stands for.
-#[derive(Debug, Clone)]
-struct Compiled {
-    expr: FlatEx<f64, Ops>,
-    slots: Vec<Slot>,
-}
-
-impl Compiled {
-    /// `tree` compiled (its names variables or `params`, constants by `constant`).
-    fn new(
-        tree: &Node,
-        params: &[String],
-        constant: &impl Fn(&str) -> Option<f64>,
-    ) -> Option<Compiled> {
-        let expr = FlatEx::<f64, Ops>::parse(&tree.exmex(constant)).ok()?;
-        let slots = slots_of(&expr, params)?;
-        Some(Compiled { expr, slots })
-    }
-
-    fn eval(&self, vars: &Vars, params: &[f64]) -> f64 {
-        let mut buf = [0.0; 32];
-        let n = bind(&self.slots, vars, params, &mut buf);
-        self.expr.eval(&buf[..n]).unwrap_or(f64::NAN)
-    }
 }
 
 /// What each name of `expr` stands for: a variable or one of `params`; None for a name
@@ -211,10 +180,6 @@ impl Formula {
             });
         }
         let slots = slots_of(&expr, params).expect("every name checked above");
-        let derived = |name: &str| {
-            derive::derive(&tree, name).and_then(|d| Compiled::new(&d, params, &constant))
-        };
-        let partials = params.iter().map(|p| derived(p)).collect();
         let tape = tape::Tape::compile(&tree, &|n: &str| {
             if let Some(i) = VARIABLES.iter().position(|v| *v == n) {
                 return Some(tape::Name::Var(i));
@@ -224,15 +189,12 @@ impl Formula {
             }
             constant(n).map(tape::Name::Constant)
         });
-        let var_partials = VARIABLES.iter().map(|v| derived(v)).collect();
         Ok(Formula {
             text: text.to_string(),
             tree,
             params: params.to_vec(),
             expr,
             slots,
-            partials,
-            var_partials,
             tape,
         })
     }
@@ -269,60 +231,28 @@ impl Formula {
         self.expr.eval(&buf[..n]).unwrap_or(f64::NAN)
     }
 
-    /// `d value / d params` at one sample from the symbolic partials ([`derive`]), when
-    /// every one is finite there; `None` leaves that sample to differences.
+    /// `d value / d params` at one sample ([`Formula::value_partials`]), when every one
+    /// is exact and finite there; `None` leaves that sample to differences.
     pub fn gradient(&self, vars: &Vars, params: &[f64]) -> Option<Vec<f64>> {
-        let g: Vec<f64> = (self.partials.as_ref()?.iter())
-            .map(|p| p.eval(vars, params))
-            .collect();
+        let tape = self.tape.as_ref().filter(|_| params.len() <= tape::LANES)?;
+        let (_, g) = tape.eval(vars, params, &[None; 7], 0);
         g.iter().all(|x| x.is_finite()).then_some(g)
     }
 
-    /// `(d value / d VARIABLES, d value / d params)` at one sample: each entry from its
-    /// symbolic partial ([`derive`]), and where that is not finite there (`sqrt` at 0,
-    /// `ln` of a power's base at 0) or has no rule, a central difference of step `1e-6
-    /// max(|x|, 1)`, one-sided where the value is not finite on one side (0 where it is
-    /// on neither); 0 for a name the formula does not use.
+    /// `(d value / d VARIABLES, d value / d params)` at one sample
+    /// ([`Formula::value_partials`] of every variable).
     pub fn partials(&self, vars: &Vars, params: &[f64]) -> (Vars, Vec<f64>) {
-        let mut dv = [0.0; 7];
-        let mut du = vec![0.0; params.len()];
-        let at = |x: &Vars, u: &[f64]| self.eval(x, u);
-        let f0 = at(vars, params);
-        for (i, d) in dv.iter_mut().enumerate() {
-            if !self.slots.contains(&Slot::Var(i)) {
-                continue;
-            }
-            let exact = self.var_partials[i].as_ref().map(|p| p.eval(vars, params));
-            *d = exact.filter(|g| g.is_finite()).unwrap_or_else(|| {
-                difference(f0, vars[i], |x| {
-                    let mut v = *vars;
-                    v[i] = x;
-                    at(&v, params)
-                })
-            });
-        }
-        for (k, d) in du.iter_mut().enumerate() {
-            if !self.slots.contains(&Slot::Param(k)) {
-                continue;
-            }
-            let exact = (self.partials.as_ref()).map(|p| p[k].eval(vars, params));
-            *d = exact.filter(|g| g.is_finite()).unwrap_or_else(|| {
-                difference(f0, params[k], |x| {
-                    let mut u = params.to_vec();
-                    u[k] = x;
-                    at(vars, &u)
-                })
-            });
-        }
+        let (_, dv, du) = self.value_partials(vars, params, &[true; 7]);
         (dv, du)
     }
-}
 
-impl Formula {
     /// The value at one sample, its partials in the variables `want` marks (0 for the
-    /// others) and in every parameter, in one pass ([`tape`]) where the formula has a
-    /// tape and few enough of them; each partial not finite there by a difference
-    /// ([`Formula::partials`]'s rule).
+    /// others) and in every parameter, in one forward-mode pass ([`tape`]: the textbook
+    /// rules, a power with a constant exponent differentiated as a power, never through
+    /// `ln` of its base). Where an entry is not finite there (`sqrt` at 0, `ln` at 0), or
+    /// the formula has no tape or more partials than its lanes, a central difference of
+    /// step `1e-6 max(|x|, 1)` stands in, one-sided where the value is not finite on one
+    /// side (0 where it is on neither); 0 for a name the formula does not use.
     pub fn value_partials(
         &self,
         vars: &Vars,
@@ -338,33 +268,35 @@ impl Formula {
                 next += 1;
             }
         }
-        let Some(tape) = self.tape.as_ref().filter(|_| next <= tape::LANES) else {
-            let (mut dv, du) = self.partials(vars, params);
-            for (d, w) in dv.iter_mut().zip(want) {
-                if !w {
-                    *d = 0.0;
+        let (value, mut dv, mut du) = match self.tape.as_ref().filter(|_| next <= tape::LANES) {
+            Some(tape) => {
+                let (value, g) = tape.eval(vars, params, &lane, 0);
+                let mut dv = [0.0; 7];
+                for (i, l) in lane.iter().enumerate() {
+                    if let Some(l) = l {
+                        dv[i] = g[*l];
+                    }
                 }
+                (value, dv, g[..k].to_vec())
             }
-            return (self.eval(vars, params), dv, du);
+            None => {
+                let mut dv = [0.0; 7];
+                lane.iter()
+                    .zip(dv.iter_mut())
+                    .for_each(|(l, d)| *d = if l.is_some() { f64::NAN } else { 0.0 });
+                let du = (0..k)
+                    .map(|j| if self.uses_param(j) { f64::NAN } else { 0.0 })
+                    .collect();
+                (self.eval(vars, params), dv, du)
+            }
         };
-        let (value, g) = tape.eval(vars, params, &lane, 0);
-        let mut du: Vec<f64> = g[..k].to_vec();
-        let mut dv = [0.0; 7];
-        for (i, l) in lane.iter().enumerate() {
-            if let Some(l) = l {
-                dv[i] = g[*l];
-            }
-        }
-        if du.iter().chain(&dv).all(|x| x.is_finite()) {
-            return (value, dv, du);
-        }
-        // a kink or a pole at this sample: differences where the pass gave no number
+        // a kink or a pole at this sample, or no tape: differences where no number came
         let at = |x: &Vars, u: &[f64]| self.eval(x, u);
-        for (kk, d) in du.iter_mut().enumerate() {
+        for (j, d) in du.iter_mut().enumerate() {
             if !d.is_finite() {
-                *d = difference(value, params[kk], |x| {
+                *d = difference(value, params[j], |x| {
                     let mut u = params.to_vec();
-                    u[kk] = x;
+                    u[j] = x;
                     at(vars, &u)
                 });
             }

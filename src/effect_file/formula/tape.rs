@@ -1,8 +1,18 @@
 //! A formula as a postfix tape evaluated in forward mode: the value and its partials in
 //! the parameters and a few variables in one pass, as a fit needs them at every sample
-//! of every iteration. The rules are [`super::derive`]'s (a power with a constant
-//! exponent differentiated as a power, never through `ln` of its base); the values are
-//! the arithmetic exmex runs on the same tree (`powf`, `f64::min`, PHYSICS.md's `sgn`).
+//! of every iteration. The rules are the textbook ones, a power whose exponent does not
+//! move differentiated as a power, never through `ln` of its base:
+//!
+//! ```text
+//! d(a^c)   = c a^(c-1) da                 d(a^b) = a^b (db ln(a) + b da / a)
+//! d|a|     = sgn(a) da        d sqrt(a) = da / (2 sqrt(a))     d ln(a) = da / a
+//! d tanh a = (1 - tanh(a)^2) da           d sgn(a) = 0 (a kink: 0 away from it)
+//! d min(a, b) = da where a < b, db where b < a, their mean at a tie (max alike)
+//! ```
+//!
+//! The values are the arithmetic exmex runs on the same tree (`powf`, or repeated
+//! products for a small integer exponent, the same to rounding; `f64::min`; PHYSICS.md's
+//! `sgn`).
 
 use super::super::syntax::{Node, NodeKind};
 use crate::effect::sgn;
@@ -275,4 +285,71 @@ fn push(n: &Node, name: &impl Fn(&str) -> Option<Name>, ops: &mut Vec<Op>) -> Op
         }
     }
     Some(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{Formula, Vars};
+
+    /// `d = 2, v = -3, P_c = 0.25, P_t = 4, t = 0.5, stroke = 1, A = 100`.
+    const X: Vars = [2.0, -3.0, 0.25, 4.0, 0.5, 1.0, 100.0];
+
+    fn central(f: &Formula, x: &Vars, u: &[f64], k: usize) -> f64 {
+        let h = 1e-6 * u[k].abs().max(1.0);
+        let (mut a, mut b) = (u.to_vec(), u.to_vec());
+        a[k] += h;
+        b[k] -= h;
+        (f.eval(x, &a) - f.eval(x, &b)) / (2.0 * h)
+    }
+
+    #[test]
+    fn the_partials_match_central_differences() {
+        let p = vec!["a".to_string(), "b".to_string()];
+        for text in [
+            "-(a + (b - a) * exp(-(v / b)^2)) * sgn(v)",
+            "a * abs(v)^b * sgn(v)",
+            "a * tanh(v / b)",
+            "a * sqrt(max(P_c + b, 0))",
+            "a * ln(1 + b * P_t)",
+            "min(a * d, b) + max(a, b * v)",
+            "a^b + b / (a + d)",
+            "2^(a * d) - (d - a)^3",
+        ] {
+            let f = Formula::compile(text, &p).unwrap();
+            let u = [1.3, 0.7];
+            let g = f.gradient(&X, &u).unwrap_or_else(|| panic!("{text}"));
+            for k in 0..2 {
+                let c = central(&f, &X, &u, k);
+                assert!(
+                    (g[k] - c).abs() <= 1e-6 * c.abs().max(1.0),
+                    "{text} d/du{k}: {} against {c}",
+                    g[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_constant_power_of_a_negative_or_zero_base_has_a_derivative() {
+        let p = vec!["vs".to_string()];
+        let f = Formula::compile("exp(-(v / vs)^2)", &p).unwrap();
+        for v in [-3.0, 0.0, 2.0] {
+            let mut x = X;
+            x[1] = v;
+            let g = f.gradient(&x, &[4.0]).expect("a finite derivative");
+            let want = central(&f, &x, &[4.0], 0);
+            assert!((g[0] - want).abs() < 1e-8, "v = {v}: {g:?} against {want}");
+        }
+    }
+
+    #[test]
+    fn variables_have_partials_too() {
+        let p = vec!["k".to_string()];
+        let f = Formula::compile("k * P_c^2 / A", &p).unwrap();
+        let (dv, du) = f.partials(&X, &[3.0]);
+        assert!((du[0] - 0.0625 / 100.0).abs() < 1e-15, "{du:?}");
+        assert!((dv[2] - 3.0 * 2.0 * 0.25 / 100.0).abs() < 1e-15, "{dv:?}");
+        assert!((dv[6] + 3.0 * 0.0625 / 1e4).abs() < 1e-15, "{dv:?}");
+        assert_eq!(dv[0], 0.0);
+    }
 }
