@@ -296,3 +296,74 @@ fn an_actuator_user_effect_fits_and_plans() {
         );
     }
 }
+
+/// Stribeck friction seen at two speeds only (3 and 8 mm/s, logs that start in motion):
+/// its three parameters cannot all be pinned. The fit still reaches the floor, names the
+/// confounded set, and no interval reaches past the effect file's declared ranges.
+#[test]
+fn a_confounded_user_effect_is_named_and_kept_inside_its_ranges() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = run_in(
+        dir,
+        &[
+            "synth",
+            "set",
+            "--kinds",
+            "pump",
+            "--seed",
+            "9",
+            "--pump-speeds",
+            "3,8",
+            "--pump-start",
+            "20,120",
+            "--pump-start-in-motion",
+            "--force-term",
+            "-(0.3 + 0.9*exp(-(v/5)^2))*sgn(v)",
+        ],
+    );
+    assert_exit(&out, 0, &[]);
+    std::fs::write(dir.join("set/effects.toml"), STRIBECK).unwrap();
+    assert_exit(&run_in(dir, &["fit-pump", "set", "--out", "fits"]), 0, &[]);
+    let fit = json(&run_in(
+        dir,
+        &[
+            "fit-pump",
+            "set",
+            "--from",
+            "fits/pump/v0001.json",
+            "--add",
+            "stribeck",
+            "--out",
+            "fits",
+            "--json",
+        ],
+    ));
+    let (r, f) = (
+        fit["rmse"]["force_n"].as_f64().unwrap(),
+        fit["noise_floor"]["force_n"].as_f64().unwrap(),
+    );
+    assert!(r <= 1.1 * f, "force {r} against the floor {f}");
+    for (name, lo, hi) in [("Fc", 0.0, 20.0), ("Fs", 0.0, 20.0), ("vs", 0.01, 100.0)] {
+        let iv = &fit["parameters"][name]["interval"];
+        let (a, b) = (iv[0].as_f64().unwrap(), iv[1].as_f64().unwrap());
+        assert!(
+            a >= lo && b <= hi && a <= b,
+            "{name}: [{a}, {b}] outside [{lo}, {hi}]"
+        );
+    }
+    let named: Vec<String> = (fit["confounded"].as_array().unwrap().iter())
+        .flat_map(|c| {
+            c["parameters"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p.to_string())
+        })
+        .collect();
+    assert!(
+        named.iter().any(|p| p.contains("vs")),
+        "confounded: {}",
+        fit["confounded"]
+    );
+}

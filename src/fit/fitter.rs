@@ -188,6 +188,8 @@ pub fn run<F: Fitter>(logs: &[F::Log], rig: &Rig, opts: &F::Options) -> Result<F
     let file_values = |x: &[f64]| F::file_values(&problem, rig, x);
     let robust = opts.loss() != Loss::Squares;
     F::with_model_file(&mut fit, &mut |mf, result| {
+        // the user effects' declared ranges bound their intervals
+        opts.user().store(mf);
         super::uncertainty::attach(mf, &problem, result, &file_values, opts.intervals(), robust)
     });
     F::after_intervals(&mut fit, &prepared, &problem);
