@@ -106,16 +106,19 @@ fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile>
         }
         _ => req.clone(),
     };
+    let terms = user_terms(kind, req)?;
     let logs = Logs::read(kind, ds)?;
-    let mut file = fit_kind(&logs, ds, req, solver, true, req.intervals)?;
+    let fit_from =
+        |from_parent, intervals| fit_kind(&logs, ds, req, &terms, solver, from_parent, intervals);
+    let mut file = fit_from(true, req.intervals)?;
     if req.parent.is_some() {
         // the alternative without intervals; refitted with them only when it wins
-        if let Ok(alt) = fit_kind(&logs, ds, req, solver, false, IntervalMethod::None) {
+        if let Ok(alt) = fit_from(false, IntervalMethod::None) {
             let (from_parent, from_rig) = (file.metrics.chi2, alt.metrics.chi2);
             if from_rig < from_parent * (1.0 - CLEARLY_LOWER) {
                 file = match req.intervals {
                     IntervalMethod::None => alt,
-                    i => fit_kind(&logs, ds, req, solver, false, i)?,
+                    i => fit_from(false, i)?,
                 };
                 file.metrics.solver = format!(
                     "{}; started from the rig's nominal values, which ended lower than the parent's (chi^2 {from_rig:.6e} against {from_parent:.6e})",
@@ -125,10 +128,9 @@ fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile>
         }
     }
     file.exclude_flags = Some(ds.flagged.exclude.clone());
-    let terms = user_terms(kind, req)?;
     terms.store(&mut file);
     if !terms.is_empty() {
-        no_worse_than_parent(&file, req.parent.map(|(p, m)| (p, m)), &terms)?;
+        no_worse_than_parent(&file, req.parent, &terms)?;
     }
     Ok(file)
 }
@@ -298,12 +300,13 @@ fn fit_kind(
     logs: &Logs,
     ds: &Dataset,
     req: &FitRequest<'_>,
+    user: &UserTerms,
     solver: Solver,
     from_parent: bool,
     intervals: IntervalMethod,
 ) -> Result<ModelFile> {
     let parent = req.parent;
-    let user = user_terms(logs.kind(), req)?;
+    let user = user.clone();
     // the parent recorded, its values only when started from them
     let start = |values: fn(&ModelFile, Option<&Path>) -> Start| {
         parent.map(|(p, m)| {

@@ -239,13 +239,6 @@ impl Formula {
         g.iter().all(|x| x.is_finite()).then_some(g)
     }
 
-    /// `(d value / d VARIABLES, d value / d params)` at one sample
-    /// ([`Formula::value_partials`] of every variable).
-    pub fn partials(&self, vars: &Vars, params: &[f64]) -> (Vars, Vec<f64>) {
-        let (_, dv, du) = self.value_partials(vars, params, &[true; 7]);
-        (dv, du)
-    }
-
     /// The value at one sample, its partials in the variables `want` marks (0 for the
     /// others) and in every parameter, in one forward-mode pass ([`tape`]: the textbook
     /// rules, a power with a constant exponent differentiated as a power, never through

@@ -346,7 +346,7 @@ mod tests {
     fn variables_have_partials_too() {
         let p = vec!["k".to_string()];
         let f = Formula::compile("k * P_c^2 / A", &p).unwrap();
-        let (dv, du) = f.partials(&X, &[3.0]);
+        let (_, dv, du) = f.value_partials(&X, &[3.0], &[true; 7]);
         assert!((du[0] - 0.0625 / 100.0).abs() < 1e-15, "{du:?}");
         assert!((dv[2] - 3.0 * 2.0 * 0.25 / 100.0).abs() < 1e-15, "{dv:?}");
         assert!((dv[6] + 3.0 * 0.0625 / 1e4).abs() < 1e-15, "{dv:?}");
