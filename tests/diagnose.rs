@@ -98,6 +98,8 @@ fn tolerance(e: Effect, name: &str, truth: f64) -> f64 {
         (Effect::LineResonance, _) => f64::INFINITY,
         // the issue's 5 % (issue 9)
         (Effect::LoadCellOffset, _) => 0.05 * truth.abs(),
+        // issue 25's 10 %; a lag that is not there within 5 ms
+        (Effect::SensorLag, _) => (0.10 * truth).max(0.005),
     }
 }
 
@@ -243,7 +245,7 @@ fn two_pump_effects_are_found_in_two_rounds_and_a_third_says_none() {
 }
 
 /// The hidden-effect cases of pump logs: each effect twice, in different rigs.
-fn pump_cases() -> [Case; 14] {
+fn pump_cases() -> [Case; 16] {
     [
         (Effect::SealFriction, &[1.0], 21, &[("V_t", 185.0)]),
         (
@@ -264,11 +266,13 @@ fn pump_cases() -> [Case; 14] {
         (Effect::Leak, &[700.0], 126, &[("l1", 57.0)]),
         (Effect::LoadCellOffset, &[0.7], 27, &[("V_t", 205.0)]),
         (Effect::LoadCellOffset, &[-0.5], 127, &[("bore2", 17.2)]),
+        (Effect::SensorLag, &[0.0, 0.15], 28, &[("V_t", 205.0)]),
+        (Effect::SensorLag, &[0.08, 0.3], 128, &[("bore2", 17.2)]),
     ]
 }
 
 /// The hidden-effect cases of actuator logs: each effect twice, in different rigs.
-fn actuator_cases() -> [Case; 14] {
+fn actuator_cases() -> [Case; 15] {
     [
         (Effect::SealFriction, &[2.5], 31, &[("V_t", 190.0)]),
         (Effect::SealFriction, &[1.4], 131, &[("bore_pa", 32.0)]),
@@ -284,6 +288,7 @@ fn actuator_cases() -> [Case; 14] {
         (Effect::ActuatorLeak, &[150.0], 138, &[("bore_pa", 32.6)]),
         (Effect::LoadCellOffset, &[0.7], 36, &[("V_t", 195.0)]),
         (Effect::LoadCellOffset, &[-0.6], 136, &[("bore_pa", 32.8)]),
+        (Effect::SensorLag, &[0.0, 0.15], 37, &[("V_t", 195.0)]),
     ]
 }
 

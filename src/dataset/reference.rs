@@ -94,8 +94,14 @@ pub(crate) fn check_actuator(rig_path: &Path, rig: &Rig, log: &ActuatorLog) -> R
         return Ok(());
     };
     let area = PI * (0.5 * rig.actuator_bore).powi(2);
-    // a few samples after the opening, before the tester moves (the hold)
-    let (a, b) = ((edge + 2).min(log.t.len()), (edge + 7).min(log.t.len()));
+    // the last few samples of the hold after the opening, before the tester moves: the
+    // readings settled there, a lagging transducer's too (sensor-lag)
+    let d0 = log.d.get(edge).copied().unwrap_or(f64::NAN);
+    let moves = (edge..log.t.len())
+        .find(|&i| !((log.d[i] - d0).abs() <= 0.05 * crate::units::MM))
+        .unwrap_or(log.t.len());
+    let b = moves.max((edge + 7).min(log.t.len()));
+    let (a, b) = ((edge + 2).max(b.saturating_sub(5)).min(log.t.len()), b);
     if b <= a {
         return Ok(());
     }

@@ -51,6 +51,12 @@ pub trait CustomEffect: Send + Sync {
     ) -> Option<String> {
         None
     }
+    /// Its terms (`pressure`: its pressure terms) over every sample of `e` at once, where
+    /// a term depends on the samples before it (an effect with states); `None` (the
+    /// default): sample by sample through [`CustomEffect::term`].
+    fn along(&self, _e: &Evaluation, _params: &[f64], _pressure: bool) -> Option<Vec<f64>> {
+        None
+    }
     /// One line of evidence for it in the residual of a model without it.
     fn evidence(&self, e: &Evaluation) -> String {
         let _ = e;
@@ -104,6 +110,9 @@ impl Registry {
 
 /// The terms of `effect` at `params` over the samples of `e`.
 pub fn terms(effect: &dyn CustomEffect, e: &Evaluation, params: &[f64]) -> Vec<f64> {
+    if let Some(t) = effect.along(e, params, false) {
+        return t;
+    }
     (0..e.force_residual.len())
         .map(|i| effect.term(e, i, params))
         .collect()
@@ -114,6 +123,9 @@ pub fn terms(effect: &dyn CustomEffect, e: &Evaluation, params: &[f64]) -> Vec<f
 pub fn pressure_terms(effect: &dyn CustomEffect, e: &Evaluation, params: &[f64]) -> Vec<f64> {
     if !effect.acts_on_pressure() {
         return vec![];
+    }
+    if let Some(t) = effect.along(e, params, true) {
+        return t;
     }
     (0..e.pressure_residual.len())
         .map(|i| effect.pressure_term(e, i, params))

@@ -3,6 +3,7 @@
 //! the recommended candidate's line is read again with its own fit where the residual
 //! alone argues against it ([`own_fit`]).
 
+mod lag;
 mod leak;
 mod offset;
 pub mod own_fit;
@@ -235,6 +236,7 @@ pub fn judge(effect: Effect, kind: Kind, base: &Evaluation) -> Evidence {
         Effect::ValveDelay => valve_delay(r, base),
         Effect::PressureDependence => pressure_dependence(r, base),
         Effect::LoadCellOffset => offset::offset(kind, base),
+        Effect::SensorLag => lag::lag(kind, base),
         Effect::LineResonance => line_resonance(r, base),
     }
 }

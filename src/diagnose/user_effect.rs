@@ -26,6 +26,16 @@ impl CustomEffect for UserEffect {
     fn jacobian(&self, e: &Evaluation, i: usize, params: &[f64]) -> Option<Vec<f64>> {
         gradient(self.force.as_ref(), e, i, params)
     }
+    /// With states, the terms along each file of `e`, its states started at each file's
+    /// first sample.
+    fn along(&self, e: &Evaluation, params: &[f64], pressure: bool) -> Option<Vec<f64>> {
+        if self.states.is_empty() || e.physical.is_empty() {
+            return None;
+        }
+        let restart = |i: usize| e.file.get(i) != e.file.get(i - 1);
+        let (f, p) = crate::fit::user_states::along(self, &e.physical, restart, params);
+        Some(if pressure { p } else { f })
+    }
     fn acts_on_pressure(&self) -> bool {
         self.pressure.is_some()
     }

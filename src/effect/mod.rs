@@ -64,6 +64,10 @@ catalogue! {
     /// and where the kind scores tank pressure (pump, actuator) measured tank pressure =
     /// model + `P_off`. A measurement defect, not physics of the robot: exports leave it out.
     LoadCellOffset,
+    /// transducer lag (pump, actuator): each logged reading follows the true one through a
+    /// first-order lag, `tau_F dF_meas/dt = F - F_meas`, `tau_P dP_meas/dt = P_t - P_meas`
+    /// ([`crate::model::lag`]). A measurement defect: exports leave it out.
+    SensorLag,
 }
 
 /// `sgn(x)` of PHYSICS.md's friction terms (`F_c sgn(v)`): -1, 0 or +1, with `sgn(0) = 0`

@@ -211,9 +211,13 @@ pub const ZETA_R: Param = Param(Effect::LineResonance, 1);
 pub const F_OFF: Param = Param(Effect::LoadCellOffset, 0);
 /// the tank pressure sensor's offset `P_off`, kPa (where the kind scores tank pressure)
 pub const P_OFF: Param = Param(Effect::LoadCellOffset, 1);
+/// the force transducer's lag `tau_F`, s
+pub const TAU_F: Param = Param(Effect::SensorLag, 0);
+/// the tank pressure transducer's lag `tau_P`, s
+pub const TAU_P: Param = Param(Effect::SensorLag, 1);
 
 /// Every [`Param`] constant, in catalogue order.
-pub const ALL_PARAMS: [Param; 13] = [
+pub const ALL_PARAMS: [Param; 15] = [
     F_C,
     C_V,
     DEAD_VOLUME,
@@ -227,4 +231,6 @@ pub const ALL_PARAMS: [Param; 13] = [
     ZETA_R,
     F_OFF,
     P_OFF,
+    TAU_F,
+    TAU_P,
 ];

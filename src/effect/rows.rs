@@ -148,6 +148,23 @@ const OFFSET: Row = Row {
     ],
 };
 
+// lags of either reading, held by their magnitude and started at the nominal 50 ms by
+// every kind: at 0 a magnitude has no derivative a central difference can see
+const TAU_F: ParamSpec = p("tau_F", "s", 1.0, 0.0, 10.0, 0.05)
+    .scale(0.05)
+    .transform(Transform::Magnitude);
+const TAU_P: ParamSpec = p("tau_P", "s", 1.0, 0.0, 10.0, 0.05)
+    .scale(0.05)
+    .transform(Transform::Magnitude);
+const LAG: Row = Row {
+    name: "sensor-lag",
+    meaning: "first-order lag of the force and tank-pressure transducers, tau_F, tau_P",
+    kinds: &[
+        (Kind::Pump, &[TAU_F, TAU_P]),
+        (Kind::Actuator, &[TAU_F, TAU_P]),
+    ],
+};
+
 impl Effect {
     /// The effect's row of the catalogue.
     pub fn row(self) -> &'static Row {
@@ -163,6 +180,7 @@ impl Effect {
             Effect::PressureDependence => &PRESSURE,
             Effect::LineResonance => &LINE,
             Effect::LoadCellOffset => &OFFSET,
+            Effect::SensorLag => &LAG,
         }
     }
 }

@@ -66,6 +66,31 @@ pub struct UserEffect {
     pub pressure: Option<Formula>,
     /// its parameters, in file order of names (alphabetical)
     pub params: Vec<CustomParam>,
+    /// its first-order states (alphabetical), integrated along each log
+    /// ([`crate::fit::user_states`]); every formula of the effect is compiled over the
+    /// names `params ++ states`, so a formula's argument slice is `[u..., s...]`
+    pub states: Vec<UserState>,
+}
+
+/// A first-order state of a user effect: `ds/dt = rate(x, u, s)`, `s(t_0) = start(x_0, u)`.
+#[derive(Debug, Clone)]
+pub struct UserState {
+    /// its name, as the effect's formulas use it
+    pub name: String,
+    /// `ds/dt`, per second, in the variables, the effect's parameters and its states
+    pub rate: Formula,
+    /// its value at a log's first sample, in the variables and the effect's parameters
+    pub start: Formula,
+}
+
+impl UserEffect {
+    /// The names every formula of the effect is compiled over: its parameters, then its
+    /// states.
+    pub fn names(&self) -> Vec<String> {
+        (self.params.iter().map(|p| p.name.clone()))
+            .chain(self.states.iter().map(|s| s.name.clone()))
+            .collect()
+    }
 }
 
 /// A checked effect file.
@@ -96,6 +121,15 @@ struct RawEffect {
     pressure: Option<Spanned<String>>,
     #[serde(default)]
     params: BTreeMap<String, Spanned<RawParam>>,
+    #[serde(default)]
+    states: BTreeMap<String, Spanned<RawState>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawState {
+    rate: Spanned<String>,
+    start: Spanned<String>,
 }
 
 #[derive(Deserialize)]
@@ -201,7 +235,37 @@ impl Checker<'_> {
                 start: s.start,
             });
         }
-        let names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
+        let mut names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
+        for (s, spec) in &raw.states {
+            let at = spec.span().start;
+            let clash = VARIABLES.contains(&s.as_str())
+                || FUNCTIONS.contains(&s.as_str())
+                || names.contains(s);
+            if clash {
+                return Err(self.at(at, format!("effect `{name}`: state `{s}` clashes with a variable, function or parameter of the same name ({}; {}); rename it", VARIABLES.join(", "), FUNCTIONS.join(", "))));
+            }
+            if !s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+                || s.starts_with(|c: char| c.is_ascii_digit())
+            {
+                return Err(self.at(at, format!("effect `{name}`: state `{s}`: a state's name holds letters, digits and `_`, and starts with a letter")));
+            }
+        }
+        let n_params = names.len();
+        names.extend(raw.states.keys().cloned());
+        let mut states = vec![];
+        for (s, spec) in &raw.states {
+            let key = format!("states.{s}.rate");
+            let rate = self.formula(name, &key, Some(&spec.get_ref().rate), &names)?;
+            // a start is a value at the first sample: no state has one before it
+            let key = format!("states.{s}.start");
+            let start =
+                self.formula(name, &key, Some(&spec.get_ref().start), &names[..n_params])?;
+            states.push(UserState {
+                name: s.clone(),
+                rate: rate.expect("given"),
+                start: start.expect("given"),
+            });
+        }
         if raw.force.is_none() && raw.pressure.is_none() {
             return Err(self.at(here, format!("effect `{name}` has neither a `force` nor a `pressure` term; give it at least one, e.g. force = \"-F0 * sgn(v)\"")));
         }
@@ -210,13 +274,32 @@ impl Checker<'_> {
         let uses = |k: usize| {
             force.as_ref().is_some_and(|f| f.uses_param(k))
                 || pressure.as_ref().is_some_and(|f| f.uses_param(k))
+                || states
+                    .iter()
+                    .any(|s| s.rate.uses_param(k) || s.start.uses_param(k))
         };
-        if let Some(k) = (0..names.len()).find(|&k| !uses(k)) {
+        if let Some(k) = (0..n_params).find(|&k| !uses(k)) {
             let at = raw.params[&names[k]].span().start;
             return Err(self.at(at, format!(
                 "effect `{name}`: parameter `{}` is declared but {} does not use it; a parameter the terms ignore cannot be fitted: remove it or use it",
                 names[k],
                 terms_text(&raw)
+            )));
+        }
+        // a state no term reads changes nothing
+        let reads = |k: usize| {
+            force.as_ref().is_some_and(|f| f.uses_param(k))
+                || pressure.as_ref().is_some_and(|f| f.uses_param(k))
+                || (states.iter().enumerate())
+                    .any(|(j, s)| j + n_params != k && s.rate.uses_param(k))
+        };
+        if let Some(k) = (n_params..names.len()).find(|&k| !reads(k)) {
+            let at = raw.states[&names[k]].span().start;
+            return Err(self.at(at, format!(
+                "effect `{name}`: state `{}` is declared but {} does not use it; use it in a term, e.g. pressure = \"{} - P_t\"",
+                names[k],
+                terms_text(&raw),
+                names[k]
             )));
         }
         Ok(UserEffect {
@@ -225,6 +308,7 @@ impl Checker<'_> {
             force,
             pressure,
             params,
+            states,
         })
     }
 

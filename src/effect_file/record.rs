@@ -11,7 +11,7 @@ use crate::modelfile::ModelFile;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
-pub use crate::modelfile::user_effects::{names, records, ParamDecl, Record, KEY};
+pub use crate::modelfile::user_effects::{names, records, ParamDecl, Record, StateDecl, KEY};
 
 impl Record {
     /// The record of `effect` from `file`, recorded as `label`.
@@ -34,6 +34,17 @@ impl Record {
                     (p.name.clone(), d)
                 })
                 .collect(),
+            states: effect
+                .states
+                .iter()
+                .map(|s| {
+                    let d = StateDecl {
+                        rate: s.rate.text().to_string(),
+                        start: s.start.text().to_string(),
+                    };
+                    (s.name.clone(), d)
+                })
+                .collect(),
             file: label.to_string(),
             sha256: file.sha256.clone(),
         }
@@ -41,21 +52,40 @@ impl Record {
 
     /// The effect compiled again from the record (`path`, the model file, for messages).
     pub fn compile(&self, path: &Path) -> Result<UserEffect> {
-        let names: Vec<String> = self.params.keys().cloned().collect();
-        let compile = |key: &str, text: &Option<String>| -> Result<Option<Formula>> {
-            let Some(text) = text else { return Ok(None) };
-            Formula::compile(text, &names)
-                .map(Some)
-                .map_err(|e| Error::ModelFile {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "user effect `{}`, {key} = \"{text}\": {}",
-                        self.name, e.message
-                    ),
-                })
-        };
+        let params: Vec<String> = self.params.keys().cloned().collect();
+        let names: Vec<String> = (params.iter().cloned())
+            .chain(self.states.keys().cloned())
+            .collect();
+        let compile_over =
+            |names: &[String], key: &str, text: &Option<String>| -> Result<Option<Formula>> {
+                let Some(text) = text else { return Ok(None) };
+                Formula::compile(text, names)
+                    .map(Some)
+                    .map_err(|e| Error::ModelFile {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "user effect `{}`, {key} = \"{text}\": {}",
+                            self.name, e.message
+                        ),
+                    })
+            };
+        let compile = |key: &str, text: &Option<String>| compile_over(&names, key, text);
         let force = compile("force", &self.force)?;
         let pressure = compile("pressure", &self.pressure)?;
+        let mut states = vec![];
+        for (s, d) in &self.states {
+            let rate = compile(&format!("states.{s}.rate"), &Some(d.rate.clone()))?;
+            let start = compile_over(
+                &params,
+                &format!("states.{s}.start"),
+                &Some(d.start.clone()),
+            )?;
+            states.push(super::UserState {
+                name: s.clone(),
+                rate: rate.expect("given"),
+                start: start.expect("given"),
+            });
+        }
         let params = self
             .params
             .iter()
@@ -73,6 +103,7 @@ impl Record {
             force,
             pressure,
             params,
+            states,
         })
     }
 }
@@ -121,6 +152,13 @@ pub fn add_terms(
     pressure_pa: &mut [f64],
 ) -> Result<()> {
     for (e, p) in fitted(m)? {
+        if !e.states.is_empty() {
+            // the states run along the log's samples, from its first
+            let (f, q) = crate::fit::user_states::along(&e, physical, |_| false, &p);
+            force.iter_mut().zip(&f).for_each(|(a, b)| *a += b);
+            (pressure_pa.iter_mut().zip(&q)).for_each(|(a, b)| *a += b * crate::units::KPA);
+            continue;
+        }
         if let Some(t) = &e.force {
             for (f, x) in force.iter_mut().zip(physical) {
                 *f += t.eval(x, &p);

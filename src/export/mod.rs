@@ -270,6 +270,13 @@ pub(crate) fn provenance(s: &Source) -> Vec<String> {
                 .into(),
         );
     }
+    if f.effects.contains(&crate::model::Effect::SensorLag) {
+        // the rig's transducers trail the robot's force and pressure (model::lag)
+        out.push(
+            "sensor-lag (tau_F, tau_P) is left out: it delays the rig's sensor readings, not the robot's force"
+                .into(),
+        );
+    }
     if f.data.is_empty() {
         out.push("data: none recorded".into());
     }

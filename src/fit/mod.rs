@@ -16,6 +16,7 @@ pub mod start;
 mod test_problems;
 pub mod uncertainty;
 pub mod user_start;
+pub mod user_states;
 pub mod user_terms;
 
 pub use nonlinear::{solve, Problem, SolveOptions, Solver};

@@ -273,16 +273,18 @@ pub fn predict_prepared(
             model.model
         ))),
     }?;
-    for pr in &mut preds {
+    // the readings' lags act on everything the model predicts, the user terms too
+    let lag = crate::model::lag::SensorLag::of_model_file(model);
+    for (pr, p) in preds.iter_mut().zip(prepared) {
         crate::effect_file::record::add_terms(model, &pr.physical, &mut pr.force, &mut pr.p_tank)?;
+        lag.apply(&p.t, &mut pr.force, &mut pr.p_tank);
     }
     Ok(preds)
 }
 
 /// The variables user effects act through, per sample of a prepared log, with the
 /// model's chamber gauge pressure `p_c(i)` (Pa) and active area `area(d)` (m^2). `P_t`
-/// is the measured tank pressure; where the log has none (a dropout on a row whose
-/// force is kept) the model's own tank pressure `p_t(i)` (Pa gauge) stands in.
+/// is the model's tank pressure `p_t(i)` (Pa gauge), before the readings' offsets.
 pub(crate) fn physical(
     p: &Prepared,
     p_c: impl Fn(usize) -> f64,
@@ -295,19 +297,7 @@ pub(crate) fn physical(
         .map(|i| {
             // the motion's speed is the compression speed, -dd/dt
             let v = -p.motion.speed.get(i).copied().unwrap_or(0.0);
-            vars::sample(
-                p.d[i],
-                v,
-                p_c(i),
-                if p.p_tank[i].is_nan() {
-                    p_t(i)
-                } else {
-                    p.p_tank[i]
-                },
-                p.t[i],
-                stroke[i],
-                area(p.d[i]),
-            )
+            vars::sample(p.d[i], v, p_c(i), p_t(i), p.t[i], stroke[i], area(p.d[i]))
         })
         .collect()
 }

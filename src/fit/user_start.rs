@@ -108,7 +108,8 @@ fn grid(p: &CustomParam) -> Vec<f64> {
 /// costs less on the parent's residuals `r`.
 pub fn data_driven(e: &UserEffect, r: &Residuals, given: &[f64]) -> Vec<f64> {
     let at = r.picked();
-    if at.is_empty() || e.params.is_empty() {
+    // a state's value at a sample needs every sample before it: the declared start
+    if at.is_empty() || e.params.is_empty() || !e.states.is_empty() {
         return given.to_vec();
     }
     let mid: Vec<f64> = e.params.iter().map(|p| 0.5 * (p.lower + p.upper)).collect();

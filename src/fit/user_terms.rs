@@ -97,6 +97,27 @@ impl UserTerms {
         m.extra[record::KEY] = serde_json::to_value(&self.records).expect("records serialise");
     }
 
+    /// One effect's terms alone, with a record that says so (for evaluating it along
+    /// samples, never stored).
+    pub fn lone(e: &UserEffect) -> UserTerms {
+        let record = Record {
+            name: e.name.clone(),
+            kinds: e.kinds.clone(),
+            force: None,
+            pressure: None,
+            params: Default::default(),
+            states: Default::default(),
+            file: String::new(),
+            sha256: String::new(),
+        };
+        UserTerms::new(std::iter::once((e.clone(), record)))
+    }
+
+    /// Where effect `e`'s parameters start in `u`.
+    pub fn offset(&self, e: usize) -> usize {
+        self.at[e]
+    }
+
     /// Whether there is no term.
     pub fn is_empty(&self) -> bool {
         self.effects.is_empty()

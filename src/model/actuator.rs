@@ -126,8 +126,9 @@ impl ActuatorModel {
                 Effect::Polytropic => a.n = si(N)?,
                 Effect::Leak => a.tau = si(TAU)?,
                 Effect::ActuatorLeak => a.tau_a = si(TAU_A)?,
-                // the readings' offsets (`model::offset`), not the actuator's force
-                Effect::LoadCellOffset => {}
+                // the readings' offsets (`model::offset`) and lags (`model::lag`), not
+                // the actuator's force
+                Effect::LoadCellOffset | Effect::SensorLag => {}
                 Effect::ValveCracking
                 | Effect::ValveDelay
                 | Effect::PressureDependence

@@ -10,6 +10,7 @@ pub use effects::{Effect, ParamSpec};
 pub mod actuator;
 pub mod band;
 pub mod dual;
+pub mod lag;
 pub mod lumped;
 pub mod offset;
 pub mod transient;

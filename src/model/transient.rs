@@ -120,6 +120,7 @@ impl TransientModel {
                 | Effect::ValveCracking
                 | Effect::Polytropic
                 | Effect::Leak
+                | Effect::SensorLag
                 | Effect::ActuatorLeak => {
                     return Err(bad(format!("effect `{e}` does not apply to the transient")))
                 }

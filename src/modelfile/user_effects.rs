@@ -27,6 +27,16 @@ pub struct ParamDecl {
     pub max: f64,
 }
 
+/// One state's declaration, as the effect file gave it: `ds/dt = rate`, `s(t_0) = start`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateDecl {
+    /// its rate, per second
+    pub rate: String,
+    /// its value at a log's first sample
+    pub start: String,
+}
+
 /// A user effect as a model file records it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -43,6 +53,9 @@ pub struct Record {
     pub pressure: Option<String>,
     /// its parameters' declarations
     pub params: BTreeMap<String, ParamDecl>,
+    /// its states' declarations (none: the effect has no state)
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub states: BTreeMap<String, StateDecl>,
     /// the effect file, as found (relative to the data set when it is the data set's own)
     pub file: String,
     /// sha256 of the effect file's bytes, hex

@@ -106,6 +106,9 @@ pub struct Physics {
     pub f_off: f64,
     /// pressure-sensor offset P_off, Pa, added to the tank-pressure reading (pump, actuator)
     pub p_off: f64,
+    /// the transducers' lags (tau_F, tau_P), s: each reading follows the true channel
+    /// through a first-order lag ([`crate::model::lag`]); 0: none
+    pub lag: (f64, f64),
 }
 
 impl Physics {
@@ -123,6 +126,7 @@ impl Physics {
         line: None,
         f_off: 0.0,
         p_off: 0.0,
+        lag: (0.0, 0.0),
     };
 }
 
@@ -188,6 +192,7 @@ impl SynthConfig {
                 Effect::ValveDelay => p.tau_d = si(0),
                 Effect::PressureDependence => p.beta = si(0),
                 Effect::LineResonance => p.line = Some((v[0], v[1])),
+                Effect::SensorLag => p.lag = (si(0), si(1)),
                 Effect::LoadCellOffset => {
                     p.f_off = si(0);
                     // the pressure sensor's offset where the kind scores tank pressure

@@ -278,7 +278,7 @@ fn sim_log(
 ) -> SimLog {
     let name = log_name(kind, i);
     let path = log_path(kind, i);
-    let clean = read_off(&cfg.physics(kind), clean);
+    let clean = read_off(&cfg.physics(kind), lagged(&cfg.physics(kind), &t, clean));
     let mut measured = add_noise(cfg, kind, i, &clean);
     let first_data_line = files::header_lines(&cfg.style) + 1;
     cfg.defects
@@ -341,6 +341,21 @@ fn truth(cfg: &SynthConfig, logs: &[SimLog]) -> Truth {
         pressure_terms: cfg.pressure_terms.clone(),
         logs: logs.iter().map(|l| l.truth.clone()).collect(),
     }
+}
+
+/// The transducers' lags (`sensor-lag`, PHYSICS.md section 6): the force and the tank
+/// pressure each follow the true channel through `tau dy/dt = u - y`, started settled,
+/// the channel taken as linear between samples ([`crate::model::lag`]).
+fn lagged(physics: &Physics, t: &[f64], mut ch: Channels) -> Channels {
+    let (tau_f, tau_p) = physics.lag;
+    let lag = crate::model::lag::SensorLag {
+        force: tau_f,
+        pressure: tau_p,
+    };
+    if lag.any() {
+        lag.apply(t, &mut ch.load, &mut ch.p_tank);
+    }
+    ch
 }
 
 /// The sensors' readings of the rig's true channels: `load-cell-offset` adds `F_off` to

@@ -162,6 +162,20 @@ impl Layout {
             })
             .unwrap_or(SensorOffset::NONE)
     }
+    /// The readings' lags at `x` (`tau_F`, `tau_P` s by their magnitudes), zero without
+    /// `sensor-lag`.
+    fn lag(&self, x: &[f64]) -> crate::model::lag::SensorLag {
+        self.slots()
+            .find(|(e, _)| *e == Effect::SensorLag)
+            .map(|(e, k)| {
+                let si = |i: usize| e.params(Kind::Actuator)[i].si(x[k + i]);
+                crate::model::lag::SensorLag {
+                    force: si(0),
+                    pressure: si(1),
+                }
+            })
+            .unwrap_or_default()
+    }
     /// The model of `x`. The tank volume and the index enter through their magnitude
     /// and the leak as a rate of either sign, so every trial step of the solver is a
     /// model it can evaluate (the solver stops outright where residuals are undefined).
@@ -178,8 +192,9 @@ impl Layout {
                 Effect::Polytropic => a.n = si(0),
                 Effect::Leak => a.tau = si(0),
                 Effect::ActuatorLeak => a.tau_a = si(0),
-                // the readings' offsets, not the actuator's physics: see `offset`
-                Effect::LoadCellOffset => {}
+                // the readings' offsets and lags, not the actuator's physics: see
+                // `offset`, `lag`
+                Effect::LoadCellOffset | Effect::SensorLag => {}
                 Effect::ValveCracking
                 | Effect::ValveDelay
                 | Effect::PressureDependence
@@ -237,6 +252,7 @@ impl ActuatorProblem<'_> {
     fn simulate(&self, x: &[f64]) -> Option<Vec<(Vec<f64>, Vec<f64>)>> {
         let a = self.layout.model(x, self.p0)?;
         let off = self.layout.offset(x);
+        let lag = self.layout.lag(x);
         let k = self.layout.n_model();
         Some(
             self.logs
@@ -249,11 +265,19 @@ impl ActuatorProblem<'_> {
                     if !self.user.is_empty() {
                         let u = self.user.values(&x[k + self.logs.len()..]);
                         let vars = output::physical(p, &pr, a.area);
+                        let mut walk = crate::fit::user_states::StateWalk::new(self.user, 0);
                         for (i, v) in vars.iter().enumerate() {
-                            f[i] += self.user.force(v, &u);
-                            pr[i] += self.user.pressure(v, &u) * KPA;
+                            if walk.is_empty() {
+                                f[i] += self.user.force(v, &u);
+                                pr[i] += self.user.pressure(v, &u) * KPA;
+                            } else {
+                                walk.advance(self.user, (v[4], v, &u), &mut |_, _, _| {});
+                                f[i] += self.user.force_in(v, &u, &walk);
+                                pr[i] += self.user.pressure_in(v, &u, &walk) * KPA;
+                            }
                         }
                     }
+                    lag.apply(&p.log.t, &mut f, &mut pr);
                     (f, pr)
                 })
                 .collect(),

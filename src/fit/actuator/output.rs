@@ -6,6 +6,7 @@ use crate::dataset::ActuatorLog;
 use crate::effect_file::{record, vars};
 use crate::fit::FitResult;
 use crate::model::actuator::ActuatorModel;
+use crate::model::lag::SensorLag;
 use crate::model::offset::SensorOffset;
 use crate::modelfile::{Channels, DataRef, Metrics, ModelFile, RegimeSummary};
 use crate::stats;
@@ -51,6 +52,7 @@ pub(super) fn prediction(
 /// chamber at ambient (gauge 0) until the valve opens and one volume with the tank after
 /// (PHYSICS.md section 4), `v` = dd/dt of the fit's own motion (0 at rest and on a corner).
 pub(super) fn physical(p: &Prepared, pressure: &[f64], area: f64) -> Vec<[f64; 7]> {
+    // `pressure` is the model's (gauge, Pa): after the valve opens the chamber's and the tank's
     let log = p.log;
     (0..log.t.len())
         .map(|i| {
@@ -60,7 +62,8 @@ pub(super) fn physical(p: &Prepared, pressure: &[f64], area: f64) -> Vec<[f64; 7
             } else {
                 p.motion.extension_speed(i)
             };
-            vars::sample(log.d[i], v, chamber, log.p_tank[i], log.t[i], 0.0, area)
+            // the model's tank pressure, as the pump's terms see it
+            vars::sample(log.d[i], v, chamber, pressure[i], log.t[i], 0.0, area)
         })
         .collect()
 }
@@ -160,6 +163,8 @@ pub fn predict_actuator(
             let mut pr = prediction(p.log, p.edge.index, g, force, pressure);
             pr.physical = physical(p, &pr.pressure, a.area);
             record::add_terms(model, &pr.physical, &mut pr.force, &mut pr.pressure)?;
+            // the readings' lags act on everything the model predicts, the user terms too
+            SensorLag::of_model_file(model).apply(&p.log.t, &mut pr.force, &mut pr.pressure);
             Ok(pr)
         })
         .collect()

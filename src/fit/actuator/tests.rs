@@ -87,7 +87,8 @@ fn each_effect_alone_is_recovered() {
             | Effect::ValveDelay
             | Effect::PressureDependence
             | Effect::LineResonance
-            | Effect::LoadCellOffset => unreachable!("no case for {e}"),
+            | Effect::LoadCellOffset
+            | Effect::SensorLag => unreachable!("no case for {e}"),
         }
         let logs = synth(&a, &[120.0, 200.0, 290.0], 2);
         let f = fit_actuator(

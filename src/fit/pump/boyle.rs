@@ -17,6 +17,7 @@ use super::{PumpFitOptions, PumpPrediction};
 use crate::effect_file::formula::Vars;
 use crate::fit::user_terms::UserTerms;
 use crate::fit::{self, Problem};
+use crate::model::lag::Lag;
 use crate::model::offset::SensorOffset;
 use crate::model::pump::BoyleParams;
 use crate::modelfile::ModelFile;
@@ -80,7 +81,10 @@ impl BoyleProblem<'_> {
         let (rf, rp) = out.split_at_mut(n);
         let (sf, sp) = self.inv_sigma[j].split_at(n);
         let off = self.layout.offset(x);
+        let lag = self.layout.lag(x);
+        let (mut lag_f, mut lag_p) = (Lag::new(lag.force), Lag::new(lag.pressure));
         let u = self.user_values(x);
+        let mut walk = crate::fit::user_states::StateWalk::new(self.user, 0);
         params.run_from(
             &p.t,
             &p.d,
@@ -93,8 +97,17 @@ impl BoyleProblem<'_> {
                     let area = params.geometry.area(p.d[i]);
                     let vars =
                         self.vars(j, i, params.chamber_gauge(f, &p.motion, i, area), pt, area);
-                    fr += self.user.force(&vars, &u);
-                    pr += self.user.pressure(&vars, &u) * KPA;
+                    if walk.is_empty() {
+                        fr += self.user.force(&vars, &u);
+                        pr += self.user.pressure(&vars, &u) * KPA;
+                    } else {
+                        walk.advance(self.user, (p.t[i], &vars, &u), &mut |_, _, _| {});
+                        fr += self.user.force_in(&vars, &u, &walk);
+                        pr += self.user.pressure_in(&vars, &u, &walk) * KPA;
+                    }
+                }
+                if lag.any() {
+                    (fr, pr) = (lag_f.step(p.t[i], fr), lag_p.step(p.t[i], pr));
                 }
                 rf[i] = (fr - p.force[i]) * sf[i];
                 rp[i] = weights::weighed(pr, p.p_tank[i], sp[i]);
@@ -109,15 +122,15 @@ impl BoyleProblem<'_> {
 
     /// The variables of the user terms at sample `i` of log `j` (SI in: the chamber's
     /// gauge pressure `p_c` and the model's tank pressure `p_t`, Pa, the active area m^2):
-    /// `P_t` is the measured tank pressure where the log has one, the model's where not.
+    /// `P_t` is the model's tank pressure, so that a term may say what the reading of it
+    /// is (a lagging transducer's state follows the model's pressure, not its own reading).
     fn vars(&self, j: usize, i: usize, p_c: f64, p_t: f64, area: f64) -> Vars {
         let p = &self.logs[j];
-        let measured = p.p_tank[i];
         crate::effect_file::vars::sample(
             p.d[i],
             -p.motion.speed.get(i).copied().unwrap_or(0.0),
             p_c,
-            if measured.is_nan() { p_t } else { measured },
+            p_t,
             p.t[i],
             self.stroke_of[j][i],
             area,

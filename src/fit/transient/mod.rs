@@ -210,6 +210,7 @@ impl Layout {
                 | Effect::ValveCracking
                 | Effect::Polytropic
                 | Effect::Leak
+                | Effect::SensorLag
                 | Effect::ActuatorLeak => return None,
             }
             j += e.params(Kind::Transient).len();

@@ -191,6 +191,7 @@ fn log_rows(
                 | Effect::ValveCracking
                 | Effect::Polytropic
                 | Effect::Leak
+                | Effect::SensorLag
                 | Effect::ActuatorLeak => {}
             }
             j += e.params(crate::dataset::Kind::Transient).len();

@@ -165,6 +165,7 @@ pub(super) fn start(
             | Effect::ValveCracking
             | Effect::Polytropic
             | Effect::Leak
+            | Effect::SensorLag
             | Effect::ActuatorLeak => {
                 return Err(Error::Data(format!(
                     "effect `{e}` does not apply to transient logs"

@@ -71,6 +71,7 @@ pub fn boyle_params(m: &ModelFile) -> Result<BoyleParams> {
             Effect::Polytropic => n = opt(N),
             Effect::Leak => tau = opt(TAU),
             Effect::LoadCellOffset
+            | Effect::SensorLag
             | Effect::ActuatorLeak
             | Effect::ValveDelay
             | Effect::PressureDependence

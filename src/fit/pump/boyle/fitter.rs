@@ -145,12 +145,24 @@ impl Fitter for Boyle {
         let mut preds = predictions(&params, layout.offset(x), logs, &p_t0_fit, with_terms);
         if with_terms {
             let u = problem.user_values(x);
+            use crate::fit::user_states::StateWalk;
             for pr in &mut preds {
+                let mut walk = StateWalk::new(problem.user, 0);
                 for (i, v) in pr.physical.iter().enumerate() {
-                    pr.force[i] += problem.user.force(v, &u);
-                    pr.p_tank[i] += problem.user.pressure(v, &u) * KPA;
+                    if walk.is_empty() {
+                        pr.force[i] += problem.user.force(v, &u);
+                        pr.p_tank[i] += problem.user.pressure(v, &u) * KPA;
+                    } else {
+                        walk.advance(problem.user, (v[4], v, &u), &mut |_, _, _| {});
+                        pr.force[i] += problem.user.force_in(v, &u, &walk);
+                        pr.p_tank[i] += problem.user.pressure_in(v, &u, &walk) * KPA;
+                    }
                 }
             }
+        }
+        let lag = layout.lag(x);
+        for (pr, p) in preds.iter_mut().zip(logs.iter()) {
+            lag.apply(&p.t, &mut pr.force, &mut pr.p_tank);
         }
         let (regimes, files, rmse_f, rmse_p) = summarise(logs, &preds);
         let (sigma_f, sigma_p, _) = prepared.floors;

@@ -125,6 +125,15 @@ impl BoyleLayout {
             })
             .unwrap_or(SensorOffset::NONE)
     }
+    /// The readings' lags at solver vector `x` (`sensor-lag`: `tau_F = |x|`, `tau_P = |x|`, s).
+    pub fn lag(&self, x: &[f64]) -> crate::model::lag::SensorLag {
+        self.slot(Effect::SensorLag)
+            .map(|k| crate::model::lag::SensorLag {
+                force: x[k].abs(),
+                pressure: x[k + 1].abs(),
+            })
+            .unwrap_or_default()
+    }
     /// The physical parameters at solver vector `x`, or None outside the domain.
     pub fn params(&self, x: &[f64]) -> Option<BoyleParams> {
         let v_t = self.geo(0, x[0]).0 * ML;
@@ -144,8 +153,8 @@ impl BoyleLayout {
                 Effect::ValveCracking => dp_c = v * KPA,
                 Effect::Polytropic => n = v,
                 Effect::Leak => leak_rate = v,
-                // the readings' offsets, not the pump's physics: see `offset`
-                Effect::LoadCellOffset => {}
+                // the readings' offsets and lags, not the pump's physics: see `offset`, `lag`
+                Effect::LoadCellOffset | Effect::SensorLag => {}
                 Effect::ActuatorLeak
                 | Effect::ValveDelay
                 | Effect::PressureDependence

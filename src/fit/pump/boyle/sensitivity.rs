@@ -20,9 +20,11 @@
 //! `J_x^T J_x = G^T A_theta G`, `J_x^T r = G^T J_theta^T r`.
 
 use super::BoyleProblem;
+use crate::effect_file::formula::Vars;
 use crate::fit::normal::RowBlock;
 use crate::fit::{NormalEquations, Problem};
 use crate::model::dual::{Dual, Real};
+use crate::model::lag::LagRows;
 use crate::model::pump::{BoyleParams, Geometry};
 use crate::model::Effect;
 use crate::units::KPA as PA_PER_KPA;
@@ -47,6 +49,7 @@ fn effect_lane(e: Effect) -> Option<(usize, f64)> {
         Effect::Polytropic => Some((9, 1.0)),
         Effect::Leak => Some((10, 1.0)),
         Effect::LoadCellOffset
+        | Effect::SensorLag
         | Effect::ActuatorLeak
         | Effect::ValveDelay
         | Effect::PressureDependence
@@ -57,8 +60,12 @@ const PT0: usize = 11;
 /// the readings' offsets, outside the simulation
 const F_OFF: usize = 12;
 const P_OFF: usize = 13;
+/// the readings' lags, outside the simulation: their columns come from the lag's
+/// recursion over the readings' rows ([`crate::model::lag::LagRows`])
+const TAU_F: usize = 14;
+const TAU_P: usize = 15;
 /// the user terms' parameters, `U0 + k` ([`crate::fit::user_terms`]), outside the simulation
-const U0: usize = 14;
+const U0: usize = 16;
 
 /// `p` over dual numbers of `N` lanes: physical lane `l` on dual lane `at[l]` (none:
 /// a constant, a parameter this fit does not move).
@@ -120,6 +127,12 @@ fn chain(problem: &BoyleProblem<'_>, x: &[f64], log: usize) -> (Vec<usize>, Vec<
     if let Some(s) = layout.slot(Effect::LoadCellOffset) {
         put(F_OFF, s, 1.0);
         put(P_OFF, s + 1, KPA);
+    }
+    if let Some(s) = layout.slot(Effect::SensorLag) {
+        // tau = |x|
+        let sign = |x: f64| if x < 0.0 { -1.0 } else { 1.0 };
+        put(TAU_F, s, sign(x[s]));
+        put(TAU_P, s + 1, sign(x[s + 1]));
     }
     put(PT0, layout.n_model() + log, KPA);
     let at = layout.n_params();
@@ -183,6 +196,12 @@ fn log_rows_n<const N: usize>(
         a.iter_mut().zip(&v.du).for_each(|(r, d)| *r = d * s);
         b.iter_mut().zip(offs).for_each(|(r, o)| *r = o * s);
     };
+    // the lags act on the readings' unscaled rows, which are scaled after them
+    let lag = problem.layout.lag(x);
+    let lagging = lag.any();
+    let lane_at = |lane: usize| live.iter().position(|l| *l == lane);
+    let mut lag_f = LagRows::new(lag.force, lane_at(TAU_F), 1.0, live.len());
+    let mut lag_p = LagRows::new(lag.pressure, lane_at(TAU_P), 1.0, live.len());
     let dual = seeded::<N>(params, &at);
     let user = problem.user;
     let u = problem.user_values(x);
@@ -191,6 +210,9 @@ fn log_rows_n<const N: usize>(
         .map(|k| live.iter().position(|l| *l == U0 + k))
         .collect();
     let (mut dv, mut du) = ([0.0; 7], vec![0.0; user.n()]);
+    let has_states = user.has_states();
+    let mut walk = crate::fit::user_states::StateWalk::new(user, live.len());
+    let mut trow = vec![0.0; live.len()];
     // a term's row: its partials in the user parameters, and through the modelled
     // variables (P_c, A, and P_t where the log has no reading) in the simulation's lanes
     let add_term = |row: &mut [f64],
@@ -221,28 +243,56 @@ fn log_rows_n<const N: usize>(
         p.chamber,
         |i, f, pt, _, _, _| {
             let (mut fr, mut pr) = (off.force_reading(f.re), off.pressure_reading(pt.re));
-            fill(&mut row, &f, &f_off, sf[i]);
+            let (s_f, s_p) = if lagging { (1.0, 1.0) } else { (sf[i], sp[i]) };
+            fill(&mut row, &f, &f_off, s_f);
             let terms = (!user.is_empty()).then(|| {
                 let area = dual.geometry.area(p.d[i]);
                 let pc = dual.chamber_gauge(f, &p.motion, i, area);
-                let pt_var = if p.p_tank[i].is_nan() {
-                    pt
-                } else {
-                    Dual::cst(p.p_tank[i])
-                };
-                (problem.vars(j, i, pc.re, pt.re, area.re), pc, pt_var, area)
+                (problem.vars(j, i, pc.re, pt.re, area.re), pc, pt, area)
             });
+            // with states: each term's row through the states' rows, the states stepped
+            // to this sample first
+            let mut stated = |vars: &Vars,
+                              (pc, pt, area): (&Dual<N>, &Dual<N>, &Dual<N>),
+                              pressure: bool,
+                              trow: &mut [f64]| {
+                let mut explicit = |dv: &Vars, du: &[f64], row: &mut [f64]| {
+                    add_term(row, dv, du, pc, pt, area, 1.0)
+                };
+                if !pressure {
+                    walk.advance(user, (p.t[i], vars, &u), &mut explicit);
+                }
+                user.term_row_in((vars, &u, pressure), &walk, &mut explicit, trow)
+            };
             if let Some((vars, pc, pt_var, area)) = &terms {
-                fr += user.force_partials(vars, &u, &mut dv, &mut du);
-                add_term(&mut row, &dv, &du, pc, pt_var, area, sf[i]);
+                if has_states {
+                    fr += stated(vars, (pc, pt_var, area), false, &mut trow);
+                    row.iter_mut().zip(&trow).for_each(|(r, t)| *r += s_f * t);
+                } else {
+                    fr += user.force_partials(vars, &u, &mut dv, &mut du);
+                    add_term(&mut row, &dv, &du, pc, pt_var, area, s_f);
+                }
+            }
+            if lagging {
+                fr = lag_f.step(p.t[i], fr, &mut row);
+                row.iter_mut().for_each(|r| *r *= sf[i]);
             }
             visit(i, (fr - p.force[i]) * sf[i], &row);
-            fill(&mut row, &pt, &p_off, sp[i]);
+            fill(&mut row, &pt, &p_off, s_p);
             if let Some((vars, pc, pt_var, area)) = &terms {
-                if user.acts_on_pressure() {
+                if user.acts_on_pressure() && has_states {
+                    pr += stated(vars, (pc, pt_var, area), true, &mut trow) * KPA;
+                    row.iter_mut()
+                        .zip(&trow)
+                        .for_each(|(r, t)| *r += s_p * KPA * t);
+                } else if user.acts_on_pressure() {
                     pr += user.pressure_partials(vars, &u, &mut dv, &mut du) * KPA;
-                    add_term(&mut row, &dv, &du, pc, pt_var, area, sp[i] * KPA);
+                    add_term(&mut row, &dv, &du, pc, pt_var, area, s_p * KPA);
                 }
+            }
+            if lagging {
+                pr = lag_p.step(p.t[i], pr, &mut row);
+                row.iter_mut().for_each(|r| *r *= sp[i]);
             }
             let r = super::weights::weighed(pr, p.p_tank[i], sp[i]);
             visit(n + i, r, &row);
