@@ -50,13 +50,21 @@ fn phis(x: f64) -> (f64, f64, f64, f64) {
 }
 
 /// A rate's affine coefficients at one sample, with their rows.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct Coef {
     t: f64,
     a: f64,
     b: f64,
     row_a: Vec<f64>,
     row_b: Vec<f64>,
+}
+
+/// Buffers reused from sample to sample.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    own: Vec<f64>,
+    du: Vec<f64>,
+    part: Vec<f64>,
 }
 
 /// The states of a fit's user effects along one log: their values at the current sample
@@ -67,8 +75,12 @@ pub struct StateWalk {
     of: Vec<(usize, usize)>,
     values: Vec<f64>,
     rows: Vec<Vec<f64>>,
-    prev: Vec<Option<Coef>>,
+    /// per state, the rate's coefficients at the last sample, and at this one
+    prev: Vec<Coef>,
+    next: Vec<Coef>,
+    started: bool,
     lanes: usize,
+    scratch: std::cell::RefCell<Scratch>,
 }
 
 /// How a formula's explicit partials map onto a row: `(dv, du, row)`, `dv` its partials
@@ -87,12 +99,24 @@ impl StateWalk {
             .flat_map(|(e, x)| (0..x.states.len()).map(move |j| (e, j)))
             .collect();
         let n = of.len();
+        let coef = Coef {
+            row_a: vec![0.0; lanes],
+            row_b: vec![0.0; lanes],
+            ..Coef::default()
+        };
         StateWalk {
             of,
             values: vec![0.0; n],
             rows: vec![vec![0.0; lanes]; n],
-            prev: vec![None; n],
+            prev: vec![coef.clone(); n],
+            next: vec![coef; n],
+            started: false,
             lanes,
+            scratch: std::cell::RefCell::new(Scratch {
+                du: vec![0.0; terms.n()],
+                part: vec![0.0; lanes],
+                ..Scratch::default()
+            }),
         }
     }
 
@@ -108,35 +132,42 @@ impl StateWalk {
             .map(|((_, v), r)| (*v, r.as_slice()))
     }
 
-    /// Effect `e`'s argument slice, `[u_e..., s_e...]`, with state `j` moved by `ds`.
-    fn own(&self, terms: &UserTerms, e: usize, u: &[f64], moved: Option<(usize, f64)>) -> Vec<f64> {
+    /// Effect `e`'s argument slice, `[u_e..., s_e...]`, with state `j` moved by `ds`, into `own`.
+    fn own(
+        &self,
+        terms: &UserTerms,
+        (e, u): (usize, &[f64]),
+        moved: Option<(usize, f64)>,
+        own: &mut Vec<f64>,
+    ) {
         let (at, k) = (terms.offset(e), terms.effects()[e].params.len());
-        let mut own = u[at..at + k].to_vec();
+        own.clear();
+        own.extend_from_slice(&u[at..at + k]);
         own.extend(self.of_effect(e).map(|(v, _)| v));
         if let Some((j, ds)) = moved {
             own[k + j] += ds;
         }
-        own
     }
 
     /// A formula's row at the current states: its explicit partials through `explicit`,
-    /// and through the effect's states but `skip`, their rows.
+    /// and through the effect's states but `skip`, their rows; `du` a buffer of the fit's
+    /// user parameters' length.
     #[allow(clippy::too_many_arguments)]
     fn row_of(
         &self,
         terms: &UserTerms,
         e: usize,
-        dv: &Vars,
-        g: &[f64],
+        (dv, g): (&Vars, &[f64]),
         skip: Option<usize>,
         explicit: &mut Explicit<'_>,
+        du: &mut [f64],
         row: &mut [f64],
     ) {
         let (at, k) = (terms.offset(e), terms.effects()[e].params.len());
-        let mut du = vec![0.0; terms.n()];
+        du.fill(0.0);
         du[at..at + k].copy_from_slice(&g[..k]);
         row.fill(0.0);
-        explicit(dv, &du, row);
+        explicit(dv, du, row);
         for (j, (_, srow)) in self.of_effect(e).enumerate() {
             if Some(j) != skip && g[k + j] != 0.0 {
                 row.iter_mut()
@@ -146,45 +177,39 @@ impl StateWalk {
         }
     }
 
-    /// State `q`'s rate coefficients at time `t` and variables `vars`, at the current states.
+    /// State `q`'s rate coefficients at time `t` and variables `vars`, at the current
+    /// states, into `c`.
     fn coef(
         &self,
         terms: &UserTerms,
         q: usize,
         (t, vars, u): (f64, &Vars, &[f64]),
         explicit: &mut Explicit<'_>,
-    ) -> Coef {
+        c: &mut Coef,
+    ) {
         let (e, j) = self.of[q];
         let k = terms.effects()[e].params.len();
         let rate = &terms.effects()[e].states[j].rate;
         let s = self.values[q];
         let want = if self.lanes > 0 { &MODELLED } else { &NONE };
-        let own = self.own(terms, e, u, None);
-        let (r, dv, g) = rate.value_partials(vars, &own, want);
+        let mut sc = self.scratch.borrow_mut();
+        let Scratch { own, du, .. } = &mut *sc;
+        self.own(terms, (e, u), None, own);
+        let (r, dv, g) = rate.value_partials(vars, own, want);
         let b = g[k + j];
-        let (mut row_a, mut row_b) = (vec![0.0; self.lanes], vec![0.0; self.lanes]);
         if self.lanes > 0 {
-            self.row_of(terms, e, &dv, &g, Some(j), explicit, &mut row_a);
+            self.row_of(terms, e, (&dv, &g), Some(j), explicit, du, &mut c.row_a);
             let ds = 1e-3 * s.abs().max(1.0);
-            let moved = self.own(terms, e, u, Some((j, ds)));
-            let (_, dv2, g2) = rate.value_partials(vars, &moved, want);
-            self.row_of(terms, e, &dv2, &g2, Some(j), explicit, &mut row_b);
-            for (rb, ra) in row_b.iter_mut().zip(&row_a) {
+            self.own(terms, (e, u), Some((j, ds)), own);
+            let (_, dv2, g2) = rate.value_partials(vars, own, want);
+            self.row_of(terms, e, (&dv2, &g2), Some(j), explicit, du, &mut c.row_b);
+            for (rb, ra) in c.row_b.iter_mut().zip(&c.row_a) {
                 *rb = (*rb - ra) / ds;
             }
             // a = r - b s at this s: its row holds s fixed
-            row_a
-                .iter_mut()
-                .zip(&row_b)
-                .for_each(|(ra, rb)| *ra -= rb * s);
+            (c.row_a.iter_mut().zip(&c.row_b)).for_each(|(ra, rb)| *ra -= rb * s);
         }
-        Coef {
-            t,
-            a: r - b * s,
-            b,
-            row_a,
-            row_b,
-        }
+        (c.t, c.a, c.b) = (t, r - b * s, b);
     }
 
     /// Step every state to the sample at time `t` with variables `vars` (the first call
@@ -199,7 +224,9 @@ impl StateWalk {
         if n == 0 {
             return;
         }
-        if self.prev[0].is_none() {
+        let mut next = std::mem::take(&mut self.next);
+        if !self.started {
+            self.started = true;
             for q in 0..n {
                 let (e, j) = self.of[q];
                 let fx = &terms.effects()[e];
@@ -211,23 +238,24 @@ impl StateWalk {
                     .value_partials(vars, &u[at..at + k], want);
                 self.values[q] = s0;
                 if self.lanes > 0 {
-                    let mut row = vec![0.0; self.lanes];
                     let mut du = vec![0.0; terms.n()];
                     du[at..at + k].copy_from_slice(&g[..k]);
-                    explicit(&dv, &du, &mut row);
-                    self.rows[q] = row;
+                    self.rows[q].fill(0.0);
+                    explicit(&dv, &du, &mut self.rows[q]);
                 }
             }
-            for q in 0..n {
-                self.prev[q] = Some(self.coef(terms, q, (t, vars, u), explicit));
+            for (q, c) in next.iter_mut().enumerate() {
+                self.coef(terms, q, (t, vars, u), explicit, c);
             }
+            std::mem::swap(&mut self.prev, &mut next);
+            self.next = next;
             return;
         }
-        let now: Vec<Coef> = (0..n)
-            .map(|q| self.coef(terms, q, (t, vars, u), explicit))
-            .collect();
-        for (q, c1) in now.into_iter().enumerate() {
-            let c0 = self.prev[q].take().expect("started");
+        for (q, c) in next.iter_mut().enumerate() {
+            self.coef(terms, q, (t, vars, u), explicit, c);
+        }
+        for (q, c1) in next.iter().enumerate() {
+            let c0 = &self.prev[q];
             let h = c1.t - c0.t;
             if h > 0.0 {
                 let b = 0.5 * (c0.b + c1.b);
@@ -248,8 +276,9 @@ impl StateWalk {
                     }
                 }
             }
-            self.prev[q] = Some(c1);
         }
+        std::mem::swap(&mut self.prev, &mut next);
+        self.next = next;
     }
 }
 
@@ -274,7 +303,9 @@ impl UserTerms {
         for (e, fx) in self.effects().iter().enumerate() {
             let f = if pressure { &fx.pressure } else { &fx.force };
             if let Some(f) = f {
-                total += f.eval(vars, &walk.own(self, e, u, None));
+                let mut sc = walk.scratch.borrow_mut();
+                walk.own(self, (e, u), None, &mut sc.own);
+                total += f.eval(vars, &sc.own);
             }
         }
         total
@@ -291,15 +322,18 @@ impl UserTerms {
         row: &mut [f64],
     ) -> f64 {
         row.fill(0.0);
-        let mut part = vec![0.0; row.len()];
+        let mut sc = walk.scratch.borrow_mut();
+        let Scratch { own, du, part } = &mut *sc;
+        part.resize(row.len(), 0.0);
         let mut total = 0.0;
         for (e, fx) in self.effects().iter().enumerate() {
             let f = if pressure { &fx.pressure } else { &fx.force };
             let Some(f) = f else { continue };
-            let (v, dv, g) = f.value_partials(vars, &walk.own(self, e, u, None), &MODELLED);
+            walk.own(self, (e, u), None, own);
+            let (v, dv, g) = f.value_partials(vars, own, &MODELLED);
             total += v;
-            walk.row_of(self, e, &dv, &g, None, explicit, &mut part);
-            row.iter_mut().zip(&part).for_each(|(r, p)| *r += p);
+            walk.row_of(self, e, (&dv, &g), None, explicit, du, part);
+            row.iter_mut().zip(part.iter()).for_each(|(r, p)| *r += p);
         }
         total
     }
