@@ -354,7 +354,7 @@ fn fit_kind(
                 loss: req.loss,
                 solver,
                 intervals,
-                ..Default::default()
+                user,
             };
             fit_transient(logs, &ds.rig, &opts)?.model_file
         }

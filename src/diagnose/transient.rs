@@ -44,6 +44,7 @@ impl FileLogs for TransientLog {
                 });
             }
             dts.extend(pr.t.windows(2).map(|w| w[1] - w[0]));
+            e.physical.extend_from_slice(&pr.physical);
         }
         e.force_noise = stats::pooled_noise_floor(logs.iter().map(|l| l.force.as_slice()));
         e.dt = stats::median(&dts);

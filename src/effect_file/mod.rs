@@ -48,9 +48,10 @@ pub struct CustomParam {
 /// The name of the effect file a data set may hold in its root folder.
 pub const FILE_NAME: &str = "effects.toml";
 
-/// The kinds a user effect may apply to: those whose fits and diagnosis give every
-/// variable (pump and actuator; the transient's subject does not yet).
-pub const KINDS: [Kind; 2] = [Kind::Pump, Kind::Actuator];
+/// The kinds a user effect may apply to. Pump and actuator logs give every variable; a
+/// transient effect may use only those a valve step gives ([`vars::TRANSIENT`]: `d`,
+/// `v` = 0, `P_t`, `t`, `A`) and has a `force` term only (the transient scores force).
+pub const KINDS: [Kind; 3] = [Kind::Pump, Kind::Actuator, Kind::Transient];
 
 /// One effect of the file, checked and compiled.
 #[derive(Debug, Clone)]
@@ -167,11 +168,16 @@ impl Checker<'_> {
             match kind {
                 Some(kind) if !kinds.contains(&kind) => kinds.push(kind),
                 Some(_) => {}
-                None => return Err(self.at(k.span().start, format!(
-                    "effect `{name}`: kind `{}` is not one a user effect applies to ({}): transient fits do not take user effects yet",
-                    k.get_ref(),
-                    KINDS.map(|k| k.name()).join(", ")
-                ))),
+                None => {
+                    return Err(self.at(
+                        k.span().start,
+                        format!(
+                            "effect `{name}`: kind `{}` is not one a user effect applies to ({})",
+                            k.get_ref(),
+                            KINDS.map(|k| k.name()).join(", ")
+                        ),
+                    ))
+                }
             }
         }
         if kinds.is_empty() {
@@ -207,6 +213,9 @@ impl Checker<'_> {
         }
         let force = self.formula(name, "force", raw.force.as_ref(), &names)?;
         let pressure = self.formula(name, "pressure", raw.pressure.as_ref(), &names)?;
+        if kinds.contains(&Kind::Transient) {
+            self.transient_terms(name, &raw, force.as_ref())?;
+        }
         let uses = |k: usize| {
             force.as_ref().is_some_and(|f| f.uses_param(k))
                 || pressure.as_ref().is_some_and(|f| f.uses_param(k))
@@ -226,6 +235,36 @@ impl Checker<'_> {
             pressure,
             params,
         })
+    }
+
+    /// A transient effect has no `pressure` term and its `force` uses only the variables
+    /// a valve step gives ([`vars::unavailable`]); otherwise the error points at the term
+    /// or at the variable in it.
+    fn transient_terms(&self, name: &str, raw: &RawEffect, force: Option<&Formula>) -> Result<()> {
+        if let Some(p) = &raw.pressure {
+            return Err(self.at(p.span().start, format!(
+                "effect `{name}`, pressure = \"{}\": a transient effect takes a `force` term only (the transient scores the force, not the tank pressure); drop \"transient\" from its kinds or the pressure term",
+                p.get_ref()
+            )));
+        }
+        let (Some(f), Some(raw_f)) = (force, &raw.force) else {
+            return Ok(());
+        };
+        let Some(var) = vars::unavailable(Kind::Transient, |v| f.uses_var(v)) else {
+            return Ok(());
+        };
+        let expr = raw_f.get_ref();
+        let at = raw_f.span().start + 1 + find_name(expr, var).unwrap_or(0);
+        Err(self.at(at, format!(
+            "effect `{name}`, force = \"{expr}\": the variable `{var}` is not one a transient log gives (it has {}); drop \"transient\" from its kinds or write the term without `{var}`",
+            VARIABLES
+                .iter()
+                .zip(vars::TRANSIENT)
+                .filter(|(_, ok)| *ok)
+                .map(|(v, _)| *v)
+                .collect::<Vec<_>>()
+                .join(", ")
+        )))
     }
 
     /// Compile the term `key = "..."` of effect `name`, if given; errors point at the
@@ -250,6 +289,19 @@ impl Checker<'_> {
             )
         })
     }
+}
+
+/// The byte offset in `expr` of the name `name` standing alone (not inside a longer name).
+fn find_name(expr: &str, name: &str) -> Option<usize> {
+    let word = |c: char| c.is_ascii_alphanumeric() || c == '_';
+    expr.match_indices(name).map(|(i, _)| i).find(|&i| {
+        let before = expr[..i].chars().next_back().is_none_or(|c| !word(c));
+        let after = expr[i + name.len()..]
+            .chars()
+            .next()
+            .is_none_or(|c| !word(c));
+        before && after
+    })
 }
 
 /// `force = "..."` and/or `pressure = "..."` of a raw effect, for messages.

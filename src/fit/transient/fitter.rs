@@ -1,12 +1,12 @@
 //! The transient's phases of the one fitter shape ([`crate::fit::fitter`]): the logs
 //! prepared at their valve edges and normalised (plateau or `F_static`), the layout
-//! `[omega_n, zeta, k3, effects.., s per log]`, the start from the step responses' shape
-//! (or the parent, with a second start from the data when it has one), and the model
-//! file whose intervals the held command instants and the plateau widen.
+//! `[omega_n, zeta, k3, effects.., s per log, user parameters..]`, the start from the step
+//! responses' shape (or the parent, with a second start from the data when it has one),
+//! and the model file whose intervals the held command instants and the plateau widen.
 
 use super::{
-    held, model_file, prediction, prepare, start, Layout, Prepared, TransientFit, TransientOptions,
-    TransientPrediction, TransientProblem,
+    held, model_file, prediction, prepare, start, Layout, Prepared, Terms, TransientFit,
+    TransientOptions, TransientPrediction, TransientProblem,
 };
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::fitter::{FitOptions, Fitter};
@@ -20,10 +20,12 @@ use crate::{Error, Result};
 /// The valve-step transient ODE (PHYSICS.md section 5) as a [`Fitter`].
 pub struct Transient;
 
-/// The transient logs prepared, with the pooled force noise floor `sigma_F` (N).
+/// The transient logs prepared, with the pooled force noise floor `sigma_F` (N) and the
+/// user effects' terms.
 pub struct PreparedLogs<'l> {
     logs: Vec<Prepared<'l>>,
     sigma: f64,
+    user: crate::fit::user_terms::UserTerms,
 }
 
 impl Fitter for Transient {
@@ -36,18 +38,23 @@ impl Fitter for Transient {
 
     fn prepare<'l>(
         logs: &'l [TransientLog],
-        _rig: &Rig,
+        rig: &Rig,
         opts: &TransientOptions,
         effects: &[Effect],
     ) -> Result<PreparedLogs<'l>> {
-        let logs = prepare(logs, opts, effects.contains(&Effect::PressureDependence))?;
+        let need_p = effects.contains(&Effect::PressureDependence);
+        let logs = prepare(logs, opts, rig, need_p)?;
         let sigma = stats::pooled_noise_floor(logs.iter().map(|p| p.log.force.as_slice()));
         if sigma.is_nan() || sigma <= 0.0 {
             return Err(Error::Data(
                 "cannot estimate the force noise floor of the transient logs".into(),
             ));
         }
-        Ok(PreparedLogs { logs, sigma })
+        Ok(PreparedLogs {
+            logs,
+            sigma,
+            user: opts.user.clone(),
+        })
     }
 
     /// With a valve delay free, every command instant is held at the middle of its edge
@@ -62,6 +69,7 @@ impl Fitter for Transient {
             layout: Layout {
                 effects: effects.to_vec(),
             },
+            user: &prepared.user,
             sigma: prepared.sigma,
             hold_edges: effects.contains(&Effect::ValveDelay),
         }
@@ -83,6 +91,13 @@ impl Fitter for Transient {
             let k = problem.layout.n_model();
             x0[k..].iter_mut().for_each(|s| *s = 0.0);
         }
+        // the user effects' parameters last: the parent's values, else the declared starts
+        let parent = opts.start.as_ref().map(|s| &s.parameters);
+        x0.extend(
+            problem
+                .user
+                .start(|name| parent.and_then(|s| s.get(name).copied())),
+        );
         Ok(x0)
     }
 
@@ -97,9 +112,10 @@ impl Fitter for Transient {
         let solve_opts = opts.solve_options();
         let mut result = crate::fit::solve(&*problem, &x0, &solve_opts)?;
         let (effects, hold) = (&problem.layout.effects, problem.hold_edges);
-        if let Some(x1) =
+        if let Some(mut x1) =
             start::second_start(&prepared.logs, effects, opts, prepared.sigma, &x0, hold)?
         {
+            x1.extend_from_slice(&x0[problem.user_at()..]);
             if let Ok(r) = crate::fit::solve(&*problem, &x1, &solve_opts) {
                 if r.chi2 < result.chi2 {
                     result = r;
@@ -111,7 +127,28 @@ impl Fitter for Transient {
     }
 
     fn file_values(problem: &TransientProblem<'_>, _rig: &Rig, x: &[f64]) -> Option<Vec<f64>> {
-        problem.layout.file_values(x)
+        let mut v = problem.layout.file_values(x)?;
+        v.extend(problem.user.values(&x[problem.user_at()..]));
+        Some(v)
+    }
+
+    /// `omega_n`, `zeta`, `k3`, the effects' rows, `t_c of LOG`, the user parameters.
+    fn param_name(problem: &TransientProblem<'_>, i: usize) -> String {
+        let k = problem.layout.n_model();
+        let heads = ["omega_n", "zeta", "k3"].into_iter();
+        let model: Vec<&str> = heads
+            .chain(problem.layout.specs().map(|s| s.name))
+            .collect();
+        match (
+            model.get(i),
+            i.checked_sub(k).and_then(|j| problem.logs.get(j)),
+        ) {
+            (Some(n), _) => n.to_string(),
+            (None, Some(p)) => format!("t_c of {}", p.log.path.display()),
+            (None, None) => (problem.user.params())
+                .get(i - problem.user_at())
+                .map_or_else(|| format!("parameter {i}"), |p| p.name.clone()),
+        }
     }
 
     fn to_fit(
@@ -126,11 +163,15 @@ impl Fitter for Transient {
             Error::NoConvergence("the optimum is outside the model's domain".into())
         })?;
         let k = problem.layout.n_model();
+        let u = problem.user.values(&x[problem.user_at()..]);
         let predictions: Vec<TransientPrediction> = prepared
             .logs
             .iter()
             .enumerate()
-            .map(|(i, p)| prediction(&model, p, x[k + i], problem.layout.offset(x)))
+            .map(|(i, p)| {
+                let terms = Terms::of(p, problem.user, &u);
+                prediction(&model, p, x[k + i], problem.layout.offset(x), &terms)
+            })
             .collect();
         let model_file = model_file(
             &model,
@@ -141,6 +182,7 @@ impl Fitter for Transient {
             opts,
             prepared.sigma,
             problem.n_params(),
+            problem.user,
         )?;
         Ok(TransientFit {
             model,

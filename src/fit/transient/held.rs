@@ -67,7 +67,8 @@ pub(super) fn widen_for_the_plateau(mf: &mut ModelFile, prepared: &[Prepared<'_>
     iv.hi = iv.hi.map(|hi| v + (hi - v).hypot(q));
 }
 
-/// The model parameters' covariance given the fitted command instants, plus, for the
+/// The model parameters' (and the user effects') covariance given the fitted command
+/// instants, the inverse of their block of `J^T J` times `chi^2 / (N - p)`, plus, for the
 /// valve delay, the variance `dt^2 / 12` of where in its sample interval a command fell:
 /// the delay and the instants are identifiable only as sums, and the instants' bounds
 /// (their sample intervals) are what separates them, so the full covariance is singular
@@ -81,9 +82,23 @@ pub(super) fn conditional_covariance(
     let Some(ne) = problem.normal_equations(&r.params, 1e-6) else {
         return;
     };
-    let cm = ne.leading(k).covariance(r.chi2);
-    for a in 0..k {
-        r.covariance[a][..k].copy_from_slice(&cm[a]);
+    // the model's parameters and the user effects' (after the command instants)
+    let kept: Vec<usize> = (0..k)
+        .chain(problem.user_at()..problem.n_params())
+        .collect();
+    let mut sub = crate::fit::NormalEquations::new(kept.len());
+    for (a, &i) in kept.iter().enumerate() {
+        for (b, &j) in kept.iter().enumerate() {
+            sub.jtj[a * kept.len() + b] = ne.at(i, j);
+        }
+        sub.jtr[a] = ne.jtr[i];
+    }
+    (sub.rtr, sub.m, sub.evaluations) = (ne.rtr, ne.m, ne.evaluations);
+    let cm = sub.covariance(r.chi2);
+    for (a, &i) in kept.iter().enumerate() {
+        for (b, &j) in kept.iter().enumerate() {
+            r.covariance[i][j] = cm[a][b];
+        }
     }
     if let Some(jd) = problem
         .layout
@@ -103,7 +118,7 @@ pub(super) fn conditional_covariance(
             / prepared.len() as f64;
         r.covariance[jd][jd] += dt_ms * dt_ms / 12.0;
     }
-    for a in 0..k {
+    for &a in &kept {
         r.stderr[a] = r.covariance[a][a].max(0.0).sqrt();
     }
 }

@@ -13,6 +13,16 @@
 //! before the step, and `F_scale` is `F_ref` for a static normalisation but the plateau
 //! less the offset (`F_ref - F_off`) for a plateau one, so that `y` still settles to
 //! `1 / k3 ~ 1` (PHYSICS.md section 6).
+//!
+//! User effects whose kinds hold `transient` add their `force` term to the reading,
+//! `F_off + F_scale y(t_i) + T(x_i, u)` ([`crate::fit::user_terms`]), in the variables a
+//! valve step gives ([`crate::effect_file::vars::TRANSIENT`]): `t` (the log's time, s),
+//! `d` (the held displacement, mm: the median of the log's extension, 0 without one),
+//! `v = 0`, `P_t` (the log's tank gauge pressure before the edge, kPa) and `A` (the
+//! piston area, mm^2: the `--static` model's, else the rig's bore). A plateau holds the
+//! term too, so for a plateau normalisation `F_scale = F_ref - F_off - mean_w T`, the
+//! term's mean over the plateau's window `w` (the log's last 15 %). Their parameters sit
+//! last in the solver's vector, after the command instants.
 
 mod fitter;
 mod held;
@@ -26,6 +36,9 @@ pub use start::spectrum;
 
 use super::{FitResult, Problem};
 use crate::dataset::{Kind, TransientLog};
+use crate::effect_file::formula::Vars;
+use crate::effect_file::vars;
+use crate::fit::user_terms::UserTerms;
 use crate::model::actuator::ActuatorModel;
 use crate::model::transient::{TransientModel, P_REF};
 use crate::model::{Effect, ParamSpec};
@@ -54,8 +67,8 @@ pub struct TransientOptions {
     pub solver: crate::fit::Solver,
     /// how the parameters' intervals are found (`--intervals`)
     pub intervals: crate::fit::IntervalMethod,
-    /// user effects: none yet on the transient (its variables are not the effect
-    /// language's), so a non-empty set is refused
+    /// user effects fitted beside the model, by the same solver
+    /// ([`crate::fit::user_terms`]); their force terms in the transient's variables
     pub user: crate::fit::user_terms::UserTerms,
 }
 
@@ -91,6 +104,9 @@ pub struct TransientPrediction {
     pub p_t0_gauge: f64,
     /// regime of each sample: `before`, `rise` or `after`
     pub regime: Vec<&'static str>,
+    /// per sample, the variables user effects act through
+    /// ([`crate::effect_file::vars::transient_sample`])
+    pub physical: Vec<Vars>,
 }
 
 pub(crate) struct Prepared<'a> {
@@ -101,6 +117,55 @@ pub(crate) struct Prepared<'a> {
     pub(crate) f_ref: f64,
     /// whether `f_ref` is the log's own plateau (a reading, so it holds the force offset)
     pub(crate) by_plateau: bool,
+    /// per sample, the variables user effects act through
+    pub(crate) vars: Vec<Vars>,
+}
+
+/// The rows `plateau` averages: the last 15 % of those after the valve edge.
+pub(crate) fn plateau_window(n: usize, edge_index: usize) -> std::ops::Range<usize> {
+    let w = (n - edge_index) * 15 / 100;
+    n - w..n
+}
+
+/// The held displacement of a log, m: the median of its extension readings, 0 without any.
+fn d_hold(log: &TransientLog) -> f64 {
+    let d: Vec<f64> = log.d.iter().copied().filter(|v| v.is_finite()).collect();
+    if d.is_empty() {
+        0.0
+    } else {
+        stats::median(&d)
+    }
+}
+
+/// The variables of each sample of `log` for user effects: `t`, the held `d`, `v = 0`,
+/// the tank pressure `p_t0` (Pa gauge) and the area `area` (m^2).
+pub(crate) fn log_vars(log: &TransientLog, p_t0: f64, area: f64) -> Vec<Vars> {
+    let d = d_hold(log);
+    log.t
+        .iter()
+        .map(|&t| vars::transient_sample(d, p_t0, t, area))
+        .collect()
+}
+
+/// The user terms of one log at the physical values `u`: the term at each sample, N
+/// (empty without user effects), and its mean over the plateau's window.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Terms {
+    pub(crate) at: Vec<f64>,
+    pub(crate) plateau: f64,
+}
+
+impl Terms {
+    /// `T(x_i, u)` of `user` at each sample of `p`, and its mean over the plateau window.
+    pub(crate) fn of(p: &Prepared<'_>, user: &UserTerms, u: &[f64]) -> Terms {
+        if user.is_empty() {
+            return Terms::default();
+        }
+        let at: Vec<f64> = p.vars.iter().map(|x| user.force(x, u)).collect();
+        let w = plateau_window(at.len(), p.edge.index);
+        let plateau = at[w.clone()].iter().sum::<f64>() / w.len().max(1) as f64;
+        Terms { at, plateau }
+    }
 }
 
 /// The plateau of a log: the mean of its last 15 %, which must agree with the 15 %
@@ -130,9 +195,12 @@ pub fn plateau(log: &TransientLog, edge: &ValveEdge, sigma: f64) -> Result<f64> 
     Ok(last)
 }
 
+/// Each log at its valve edge, with its tank pressure, plateau, `F_ref` and the variables
+/// of user effects (`A` from the `--static` model, else from `rig`'s bore).
 pub(crate) fn prepare<'a>(
     logs: &'a [TransientLog],
     opts: &TransientOptions,
+    rig: &Rig,
     need_p: bool,
 ) -> Result<Vec<Prepared<'a>>> {
     if logs.is_empty() {
@@ -145,6 +213,15 @@ pub(crate) fn prepare<'a>(
         .as_ref()
         .map(ActuatorModel::from_model_file)
         .transpose()?;
+    let area = actuator.as_ref().map_or(
+        std::f64::consts::PI * 0.25 * rig.actuator_bore * rig.actuator_bore,
+        |a| a.area,
+    );
+    let uses_p = opts
+        .user
+        .effects()
+        .iter()
+        .find(|e| e.force.as_ref().is_some_and(|f| f.uses_var("P_t")));
     logs.iter()
         .map(|log| {
             let edge = valve_edge(&log.t, &log.valve, &log.lines, &log.path)?;
@@ -156,6 +233,12 @@ pub(crate) fn prepare<'a>(
                     message: "needs a positive tank pressure before the valve edge (for --static or pressure-dependence), found none".into(),
                 });
             }
+            if let Some(e) = uses_p.filter(|_| p_t0.is_nan()) {
+                return Err(Error::File {
+                    path: log.path.clone(),
+                    message: format!("the user effect `{}` uses P_t, the tank pressure before the valve edge, and this log has none: add the tank pressure channel, or write the term without P_t", e.name),
+                });
+            }
             let sigma = stats::noise_floor(&log.force);
             let plateau = match &actuator {
                 None => plateau(log, &edge, sigma)?,
@@ -163,13 +246,10 @@ pub(crate) fn prepare<'a>(
             };
             let f_ref = match &actuator {
                 None => plateau,
-                Some(a) => {
-                    let d: Vec<f64> = log.d.iter().copied().filter(|v| v.is_finite()).collect();
-                    let d_hold = if d.is_empty() { 0.0 } else { stats::median(&d) };
-                    a.force_static_at(d_hold, p_t0)
-                }
+                Some(a) => a.force_static_at(d_hold(log), p_t0),
             };
-            Ok(Prepared { log, edge, p_t0, plateau, f_ref, by_plateau: actuator.is_none() })
+            let vars = log_vars(log, p_t0, area);
+            Ok(Prepared { log, edge, p_t0, plateau, f_ref, by_plateau: actuator.is_none(), vars })
         })
         .collect()
 }
@@ -262,31 +342,44 @@ pub(crate) fn t_c(edge: &ValveEdge, s: f64) -> f64 {
     edge.t_before + (edge.t_after - edge.t_before) * 0.5 * (1.0 + s.sin())
 }
 
-/// The force `F_scale y` scales the response by: `F_ref`, less the offset `f_off` (N) when
-/// `F_ref` is the log's plateau, a reading that holds it.
-fn scale(p: &Prepared<'_>, f_off: f64) -> f64 {
+/// The force `F_scale y` scales the response by: `F_ref`, less the offset `f_off` (N) and
+/// the user terms' plateau mean `t_plateau` (N) when `F_ref` is the log's plateau, a
+/// reading that holds both.
+fn scale(p: &Prepared<'_>, f_off: f64, t_plateau: f64) -> f64 {
     if p.by_plateau {
-        p.f_ref - f_off
+        p.f_ref - f_off - t_plateau
     } else {
         p.f_ref
     }
 }
 
-/// The force reading the model predicts for log `p`: `f_off + F_scale y(t)`, N.
-pub(crate) fn simulate(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64) -> Vec<f64> {
+/// The force reading the model predicts for log `p`:
+/// `f_off + F_scale y(t_i) + T_i`, N (`T_i` the user terms, `terms`).
+pub(crate) fn simulate(
+    m: &TransientModel,
+    p: &Prepared<'_>,
+    s: f64,
+    f_off: f64,
+    terms: &Terms,
+) -> Vec<f64> {
     let p_t0 = if p.p_t0.is_finite() { p.p_t0 } else { P_REF };
-    let f = scale(p, f_off);
-    m.response(&p.log.t, t_c(&p.edge, s), p_t0)
+    let f = scale(p, f_off, terms.plateau);
+    let mut out: Vec<f64> = m
+        .response(&p.log.t, t_c(&p.edge, s), p_t0)
         .into_iter()
         .map(|y| f_off + y * f)
-        .collect()
+        .collect();
+    out.iter_mut().zip(&terms.at).for_each(|(f, t)| *f += t);
+    out
 }
 
 /// The transient's least-squares problem: every force sample over the force noise
-/// floor, against the ODE's response of the solver's `x`.
+/// floor, against the ODE's response of the solver's `x` (and the user terms).
 pub struct TransientProblem<'a> {
     logs: &'a [Prepared<'a>],
     layout: Layout,
+    /// the user effects' terms, their parameters after the command instants
+    user: &'a UserTerms,
     sigma: f64,
     /// hold every command instant at the middle of its edge interval: with a valve delay
     /// free, where the command fell inside its sample interval and the delay are one
@@ -296,7 +389,7 @@ pub struct TransientProblem<'a> {
 
 impl Problem for TransientProblem<'_> {
     fn n_params(&self) -> usize {
-        self.layout.n_model() + self.logs.len()
+        self.user_at() + self.user.n()
     }
     fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
         out.clear();
@@ -304,9 +397,11 @@ impl Problem for TransientProblem<'_> {
             return false;
         };
         let k = self.layout.n_model();
+        let u = self.user.values(&x[self.user_at()..]);
         for (i, p) in self.logs.iter().enumerate() {
             let s = if self.hold_edges { 0.0 } else { x[k + i] };
-            let f = simulate(&m, p, s, self.layout.offset(x));
+            let terms = Terms::of(p, self.user, &u);
+            let f = simulate(&m, p, s, self.layout.offset(x), &terms);
             out.extend(
                 f.iter()
                     .zip(&p.log.force)
@@ -322,7 +417,17 @@ impl Problem for TransientProblem<'_> {
         sensitivity::normal_equations(self, x)
     }
     fn scales(&self) -> Vec<f64> {
-        self.layout.scales(self.logs.len())
+        let mut s = self.layout.scales(self.logs.len());
+        s.extend(std::iter::repeat_n(1.0, self.user.n()));
+        s
+    }
+}
+
+impl TransientProblem<'_> {
+    /// Where the user effects' parameters start in the solver's vector: after the model's
+    /// and the command instants.
+    pub(crate) fn user_at(&self) -> usize {
+        self.layout.n_model() + self.logs.len()
     }
 }
 
@@ -332,25 +437,26 @@ pub fn fit_transient(
     rig: &Rig,
     opts: &TransientOptions,
 ) -> Result<TransientFit> {
-    if let Some(e) = opts.user.effects().first() {
-        return Err(crate::Error::Data(format!(
-            "user effect `{}`: user effects apply to pump and actuator logs, not to the valve transient",
-            e.name
-        )));
-    }
     super::fitter::run::<Transient>(logs, rig, opts)
 }
 
-fn prediction(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64) -> TransientPrediction {
-    let force = simulate(m, p, s, f_off);
+fn prediction(
+    m: &TransientModel,
+    p: &Prepared<'_>,
+    s: f64,
+    f_off: f64,
+    terms: &Terms,
+) -> TransientPrediction {
+    let force = simulate(m, p, s, f_off, terms);
     let tc = t_c(&p.edge, s);
     let t_s = tc + m.tau_d;
-    let fin = f_off + scale(p, f_off) / m.k3;
-    // the rise ends where the model last leaves a 2 % band around its final value
-    let settle = force
-        .iter()
+    let fin = f_off + scale(p, f_off, terms.plateau) / m.k3;
+    // the rise ends where the model (its user terms aside) last leaves a 2 % band around
+    // its final value
+    let term = |i: usize| terms.at.get(i).copied().unwrap_or(0.0);
+    let settle = (force.iter().enumerate())
         .zip(&p.log.t)
-        .filter(|(f, _)| (*f - fin).abs() > 0.02 * fin.abs())
+        .filter(|((i, f), _)| (*f - term(*i) - fin).abs() > 0.02 * fin.abs())
         .map(|(_, t)| *t)
         .fold(t_s, f64::max);
     let regime = p
@@ -376,5 +482,6 @@ fn prediction(m: &TransientModel, p: &Prepared<'_>, s: f64, f_off: f64) -> Trans
         t_c: tc,
         p_t0_gauge: p.p_t0,
         regime,
+        physical: p.vars.clone(),
     }
 }

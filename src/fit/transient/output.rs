@@ -2,9 +2,12 @@
 //! propagated from the fit's omega_n, zeta, k3; omega_n and zeta as derived figures), its
 //! metrics by regime, and per-sample predictions for any logs.
 
-use super::{prediction, prepare, Layout, Prepared, TransientOptions, TransientPrediction};
+use super::{
+    log_vars, prediction, prepare, Layout, Prepared, Terms, TransientOptions, TransientPrediction,
+};
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::actuator::{data_refs, summary};
+use crate::fit::user_terms::UserTerms;
 use crate::fit::FitResult;
 use crate::model::transient::TransientModel;
 use crate::modelfile::extra::{Derived, Extra, Normalisation, TransientExtra};
@@ -26,6 +29,7 @@ pub(super) fn model_file(
     opts: &TransientOptions,
     sigma: f64,
     n_params: usize,
+    user: &UserTerms,
 ) -> Result<ModelFile> {
     let mut mf = ModelFile::new(Kind::Transient, "ode2", m.effects.clone(), rig.raw.clone());
     mf.parent = opts.start.as_ref().and_then(|s| s.parent.clone());
@@ -33,8 +37,10 @@ pub(super) fn model_file(
         .iter()
         .flat_map(|p| p.log.excluded.clone())
         .collect();
-    let cov = file_covariance(m, r);
-    let names = file_parameters(m, r);
+    // the user effects' parameters sit after the command instants in the solver's vector
+    let user_at = r.params.len() - user.n();
+    let cov = file_covariance(m, r, user, user_at);
+    let names = file_parameters(m, r, user, user_at);
     for (i, (name, unit, v)) in names.iter().enumerate() {
         mf.parameters.insert(
             name.clone(),
@@ -49,24 +55,41 @@ pub(super) fn model_file(
         names: names.iter().map(|n| n.0.clone()).collect(),
         matrix: cov,
     };
-    let extra = per_log(&mut mf, m, r, prepared, preds, opts, names.len());
+    let extra = per_log(
+        &mut mf,
+        m,
+        r,
+        prepared,
+        preds,
+        opts,
+        user_at - prepared.len(),
+    );
     mf.set_extra(&Extra::Transient(extra));
     mf.metrics = metrics(preds, sigma, n_params, r);
     mf.data = data_refs(prepared.iter().map(|p| (p.log.path.clone(), p.log.t.len())))?;
     Ok(mf)
 }
 
-/// The covariance of the file's parameters `[k1, k2, k3, effects...]`, `J C J^T`, from
-/// that of the solver's `[w, z, k3, effects...]` (`k1 = k3 / w^2`, `k2 = 2 z k3 / w`;
-/// the effects' signs as [`Layout::signs`] gives them).
-fn file_covariance(m: &TransientModel, r: &FitResult) -> Vec<Vec<f64>> {
+/// The covariance of the file's parameters `[k1, k2, k3, effects..., user...]`,
+/// `J C J^T`, from that of the solver's `[w, z, k3, effects..., user...]` (`k1 = k3 / w^2`,
+/// `k2 = 2 z k3 / w`; the effects' signs as [`Layout::signs`] gives them; a user
+/// parameter's `du/dx` of its sigmoid, its solver index from `user_at` on).
+fn file_covariance(
+    m: &TransientModel,
+    r: &FitResult,
+    user: &UserTerms,
+    user_at: usize,
+) -> Vec<Vec<f64>> {
     let k = 3 + m
         .effects
         .iter()
         .map(|e| e.params(Kind::Transient).len())
         .sum::<usize>();
+    let c = user_block(&r.covariance, k, user_at);
+    let du_dx = user.derivatives(&r.params[user_at..]);
+    let n = k + du_dx.len();
     let (w, z, k3) = (m.omega_n, m.zeta, m.k3);
-    let mut jac = vec![vec![0.0; k]; k];
+    let mut jac = vec![vec![0.0; n]; n];
     jac[0][0] = -2.0 * k3 / (w * w * w);
     jac[0][2] = 1.0 / (w * w);
     jac[1][0] = -2.0 * z * k3 / (w * w);
@@ -80,13 +103,16 @@ fn file_covariance(m: &TransientModel, r: &FitResult) -> Vec<Vec<f64>> {
     .signs(&r.params);
     jac.iter_mut()
         .for_each(|row| row.iter_mut().zip(&signs).for_each(|(v, s)| *v *= s));
-    let c = &r.covariance;
-    (0..k)
+    du_dx
+        .iter()
+        .enumerate()
+        .for_each(|(j, d)| jac[k + j][k + j] = *d);
+    (0..n)
         .map(|i| {
-            (0..k)
+            (0..n)
                 .map(|j| {
-                    (0..k)
-                        .map(|a| (0..k).map(|b| jac[i][a] * c[a][b] * jac[j][b]).sum::<f64>())
+                    (0..n)
+                        .map(|a| (0..n).map(|b| jac[i][a] * c[a][b] * jac[j][b]).sum::<f64>())
                         .sum()
                 })
                 .collect()
@@ -94,19 +120,37 @@ fn file_covariance(m: &TransientModel, r: &FitResult) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The file's parameters: name, unit and value, `k1`, `k2`, `k3` and then each effect's
-/// by its row's transform ([`Layout::file_values`]).
-fn file_parameters(m: &TransientModel, r: &FitResult) -> Vec<(String, &'static str, f64)> {
+/// The solver's covariance over the model's first `k` parameters and the user ones from
+/// `user_at` on (the command instants between them left out).
+fn user_block(c: &[Vec<f64>], k: usize, user_at: usize) -> Vec<Vec<f64>> {
+    let kept: Vec<usize> = (0..k).chain(user_at..c.len()).collect();
+    kept.iter()
+        .map(|&i| kept.iter().map(|&j| c[i][j]).collect())
+        .collect()
+}
+
+/// The file's parameters: name, unit and value, `k1`, `k2`, `k3`, then each effect's by
+/// its row's transform ([`Layout::file_values`]), then the user effects' (their solver
+/// values from `user_at` on, through the sigmoid onto their declared ranges).
+fn file_parameters(
+    m: &TransientModel,
+    r: &FitResult,
+    user: &UserTerms,
+    user_at: usize,
+) -> Vec<(String, String, f64)> {
     let layout = Layout {
         effects: m.effects.clone(),
     };
     let values = layout.file_values(&r.params).unwrap_or_default();
     let heads = [("k1", "s^2"), ("k2", "s"), ("k3", "")].into_iter();
-    heads
+    let mut out: Vec<(String, String, f64)> = heads
         .chain(layout.specs().map(|s| (s.name, s.unit)))
         .zip(values)
-        .map(|((n, u), v)| (n.to_string(), u, v))
-        .collect()
+        .map(|((n, u), v)| (n.to_string(), u.to_string(), v))
+        .collect();
+    let u = user.values(&r.params[user_at..]);
+    out.extend((user.params().iter().zip(u)).map(|(p, v)| (p.name.clone(), p.unit.clone(), v)));
+    out
 }
 
 /// Each log's command instant `t_c` (a nuisance value; the solver's `s` sits at `k + i`,
@@ -202,7 +246,8 @@ fn metrics(preds: &[TransientPrediction], sigma: f64, k: usize, r: &FitResult) -
     }
 }
 
-/// The model of `model` (a transient model file) against `logs`: per-sample predictions.
+/// The model of `model` (a transient model file) against `logs`: per-sample predictions,
+/// with the terms of the user effects the file records added to the force.
 /// A log the model file lists keeps its fitted command instant and `F_ref`; another log
 /// takes the middle of its edge interval and its own plateau (or, for a model normalised
 /// by an actuator model, that model's `F_static`, read from the path the file records).
@@ -216,6 +261,26 @@ pub fn predict_transient(
     if let Some(path) = extra.static_path() {
         opts.static_model = Some(ModelFile::load(std::path::Path::new(path))?);
     }
+    let here = std::path::PathBuf::from(format!("model file v{:04}", model.version));
+    let user = UserTerms::of_model_file(model)?;
+    // the rig gives the area `A` of user terms only
+    let rig = if user.is_empty() {
+        Rig::default()
+    } else {
+        model.rig.check(&here)?
+    };
+    let u = (user.params().iter())
+        .map(|p| {
+            model.value(&p.name).ok_or_else(|| crate::Error::ModelFile {
+                path: here.clone(),
+                message: format!("no fitted value of the user parameter `{}`", p.name),
+            })
+        })
+        .collect::<Result<Vec<f64>>>()?;
+    let area = match &opts.static_model {
+        Some(a) => crate::model::actuator::ActuatorModel::from_model_file(a)?.area,
+        None => std::f64::consts::PI * 0.25 * rig.actuator_bore * rig.actuator_bore,
+    };
     let f_ref = |log: &std::path::Path| crate::modelfile::per_log::by_log(&extra.f_ref_n, log);
     let known = |key: &str, p: &Prepared<'_>| {
         f_ref(std::path::Path::new(key))
@@ -250,9 +315,10 @@ pub fn predict_transient(
                 plateau: f64::NAN,
                 f_ref: f64::NAN,
                 by_plateau: true,
+                vars: log_vars(log, p_t0, area),
             }]
         } else {
-            prepare(one, &opts, false)?
+            prepare(one, &opts, &rig, false)?
         };
         let p = &mut prepared[0];
         p.f_ref = known(&key, p);
@@ -266,7 +332,8 @@ pub fn predict_transient(
             None => 0.0,
         };
         let f_off = crate::model::offset::SensorOffset::of_model_file(model).force;
-        out.push(prediction(&m, p, s, f_off));
+        let terms = Terms::of(p, &user, &u);
+        out.push(prediction(&m, p, s, f_off, &terms));
     }
     Ok(out)
 }

@@ -14,10 +14,15 @@
 //! depends on the step instant `t_s = t_c + tau_d` only through `t - t_s`, so
 //! `dy/dt_s = -dy/dt = -x[out + 1]` (continuous at `t_s`: the response starts with zero
 //! slope). Chain rules: `omega = omega_n (P_t0 / P_REF)^beta`,
-//! `t_c = t_before + dt (1 + sin s) / 2`, `F = F_off + F_scale y`.
+//! `t_c = t_before + dt (1 + sin s) / 2`, `F = F_off + F_scale y + T(x, u)`.
+//!
+//! A user term `T(x_i, u)` enters through its partials in its parameters (the formula's
+//! `value_partials`; the transient's variables are data, none is modelled) and, for a
+//! plateau normalisation, through `F_scale = F_ref - F_off - mean_w T`:
+//! `dF_i/du = dT_i/du - y_i mean_w dT/du`, times the sigmoid's `du/dx`.
 
-use super::{scale, t_c, Prepared, TransientProblem};
-use crate::fit::NormalEquations;
+use super::{plateau_window, scale, t_c, Prepared, TransientProblem};
+use crate::fit::{NormalEquations, Problem};
 use crate::model::transient::{discretise, same_step, Mat, TransientModel, P_REF};
 use crate::model::Effect;
 use crate::units::MS;
@@ -152,12 +157,29 @@ fn log_rows(
 ) {
     let layout = &problem.layout;
     let k = layout.n_model();
-    let n_par = k + problem.logs.len();
+    let n_par = problem.n_params();
     let signs = layout.signs(x);
     let s_i = if problem.hold_edges { 0.0 } else { x[k + i] };
     let p_t0 = if p.p_t0.is_finite() { p.p_t0 } else { P_REF };
     let f_off = layout.offset(x);
-    let fs = scale(p, f_off);
+    // the user terms: their parameters u from the solver's values, du/dx, and the mean
+    // of the term and of its partials over the plateau's window
+    let (user, at) = (problem.user, problem.user_at());
+    let (u, du_dx) = (user.values(&x[at..]), user.derivatives(&x[at..]));
+    let (mut dv, mut du) = ([0.0; 7], vec![0.0; user.n()]);
+    let (mut t_plateau, mut du_plateau) = (0.0, vec![0.0; user.n()]);
+    if !user.is_empty() {
+        let w = plateau_window(p.vars.len(), p.edge.index);
+        let n_w = w.len().max(1) as f64;
+        for x_n in &p.vars[w] {
+            t_plateau += user.force_partials(x_n, &u, &mut dv, &mut du) / n_w;
+            du_plateau
+                .iter_mut()
+                .zip(&du)
+                .for_each(|(a, b)| *a += b / n_w);
+        }
+    }
+    let fs = scale(p, f_off, t_plateau);
     let sens = response_with_sensitivities(model, &p.log.t, t_c(&p.edge, s_i), p_t0);
     let w = model.omega_at(p_t0);
     let dw_domega = if model.beta == 0.0 {
@@ -198,8 +220,21 @@ fn log_rows(
         if !problem.hold_edges {
             row[k + i] = fs * slope * dtc_ds;
         }
+        let mut term = 0.0;
+        if !user.is_empty() {
+            term = user.force_partials(&p.vars[n], &u, &mut dv, &mut du);
+            let held = if p.by_plateau { y } else { 0.0 };
+            for j in 0..user.n() {
+                row[at + j] = (du[j] - held * du_plateau[j]) * du_dx[j];
+            }
+        }
         row.iter_mut().for_each(|v| *v /= problem.sigma);
-        visit((f_off + fs * y - data) / problem.sigma, &row);
+        let model = if user.is_empty() {
+            f_off + fs * y
+        } else {
+            f_off + fs * y + term
+        };
+        visit((model - data) / problem.sigma, &row);
     }
 }
 
@@ -209,7 +244,7 @@ pub(super) fn normal_equations(
     x: &[f64],
 ) -> Option<NormalEquations> {
     let model = problem.layout.model(x)?;
-    let n_par = problem.layout.n_model() + problem.logs.len();
+    let n_par = problem.n_params();
     let one = |i: usize| {
         // row by row: the transient's optimum keeps its last digits (blocks, summed in
         // another order, move it by 3e-6 relative on the shipped data)
@@ -245,7 +280,7 @@ pub(super) fn jacobian(
 ) -> Option<nalgebra::DMatrix<f64>> {
     let model = problem.layout.model(x)?;
     let m: usize = problem.logs.iter().map(|p| p.log.t.len()).sum();
-    let n_par = problem.layout.n_model() + problem.logs.len();
+    let n_par = problem.n_params();
     let mut jac = nalgebra::DMatrix::zeros(m, n_par);
     let mut at = 0;
     for (i, p) in problem.logs.iter().enumerate() {
@@ -262,6 +297,7 @@ mod tests {
     use super::super::{prepare, Layout, TransientOptions, TransientProblem};
     use crate::dataset::Kind;
     use crate::fit::nonlinear::numeric_jacobian;
+    use crate::fit::user_terms::UserTerms;
     use crate::fit::Problem;
     use crate::model::Effect;
     use crate::rig::Rig;
@@ -293,22 +329,47 @@ mod tests {
     /// The analytic Jacobian against central differences (relative step 1e-6: truncation
     /// ~1e-12 and rounding ~1e-10 of a column's scale), at `x` for `effects`.
     fn check(effects: &[Effect], x_effects: &[f64], s: [f64; 2], hold_edges: bool) {
+        check_with(
+            effects,
+            x_effects,
+            s,
+            hold_edges,
+            &UserTerms::default(),
+            &[],
+        );
+    }
+
+    /// [`check`] with user terms `user` at the solver values `x_user` (after the instants).
+    fn check_with(
+        effects: &[Effect],
+        x_effects: &[f64],
+        s: [f64; 2],
+        hold_edges: bool,
+        user: &UserTerms,
+        x_user: &[f64],
+    ) {
         let logs = logs();
-        let opts = TransientOptions::default();
-        let prepared = prepare(&logs, &opts, true).unwrap();
+        let opts = TransientOptions {
+            user: user.clone(),
+            ..TransientOptions::default()
+        };
+        let prepared = prepare(&logs, &opts, &Rig::default(), true).unwrap();
         let problem = TransientProblem {
             logs: &prepared,
             layout: Layout {
                 effects: effects.to_vec(),
             },
+            user: &opts.user,
             sigma: 0.05,
             hold_edges,
         };
         let mut x = vec![2.0 * std::f64::consts::PI * 9.0, 0.6, 1.02];
         x.extend_from_slice(x_effects);
         x.extend(s);
+        x.extend_from_slice(x_user);
         let ours = problem.jacobian(&x).unwrap();
         let fd = numeric_jacobian(&problem, &x, 1e-6).unwrap();
+        let instants = problem.layout.n_model()..problem.user_at();
         for j in 0..x.len() {
             let col = fd.column(j).amax().max(1e-300);
             let err = (ours.column(j) - fd.column(j)).amax();
@@ -316,7 +377,7 @@ mod tests {
                 err <= 1e-5 * col,
                 "{effects:?} column {j}: {err:e} of {col:e}"
             );
-            if j < x.len() - 2 || !hold_edges {
+            if !instants.contains(&j) || !hold_edges {
                 assert!(col > 1e-6, "{effects:?} column {j} is empty");
             }
         }
@@ -357,6 +418,29 @@ mod tests {
                 false,
             );
         }
+    }
+
+    /// A user term in `t`, `P_t`, `d` and `A`, nonlinear in one parameter: its columns
+    /// (the formula's partials through the sigmoid, less the plateau's share) and every
+    /// other column with it, against central differences.
+    #[test]
+    fn user_term_columns_match_central_differences() {
+        let file = crate::effect_file::EffectFile::parse(
+            "[effects.drift]\nkinds = [\"transient\"]\nforce = \"a * P_t * t + b * exp(-t / tau) + 1e-4 * A * a + 0 * d\"\n[effects.drift.params]\na = { unit = \"N/(kPa s)\", start = 0.01, min = -0.1, max = 0.1 }\nb = { unit = \"N\", start = 0.5, min = -2.0, max = 2.0 }\ntau = { unit = \"s\", start = 0.05, min = 0.001, max = 1.0 }\n",
+            std::path::Path::new("effects.toml"),
+        )
+        .unwrap();
+        let user = UserTerms::of_file(&file.effects, &file, "effects.toml");
+        let xu = [0.4, -0.3, -2.0];
+        check_with(&[], &[], [0.3, -0.7], false, &user, &xu);
+        check_with(
+            &[Effect::ValveDelay, Effect::LoadCellOffset],
+            &[4.0, 0.3],
+            [0.3, -0.7],
+            true,
+            &user,
+            &xu,
+        );
     }
 
     #[test]
