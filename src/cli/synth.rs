@@ -77,7 +77,7 @@ pub struct Args {
     /// file line LINE of log LOG (`pump_01`); repeatable
     #[arg(long, value_name = "LOG:LINE:ROWS[:CHANNEL]")]
     pub decimal_slip: Vec<String>,
-    /// a force term hidden in the pump and actuator logs, N, in each kind's convention (pump
+    /// a force term hidden in the pump, actuator and transient logs, N, in each kind's convention (pump
     /// compressive, actuator pushing positive): an expression of d (mm), v = dd/dt (mm/s),
     /// P_c and P_t (kPa gauge), t (s), stroke and A (mm^2), with abs, sqrt, exp, tanh, min,
     /// max, sgn, e.g. "-(0.8 + 0.01*P_c)*sgn(v)" (read as an effect file's: -x^2 is
@@ -506,7 +506,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if !truth.force_terms.is_empty() {
         let _ = writeln!(
             s,
-            "  hidden force terms (pump, actuator): {}",
+            "  hidden force terms (pump, actuator, transient): {}",
             truth.force_terms.join("; ")
         );
     }

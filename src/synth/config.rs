@@ -44,7 +44,7 @@ pub struct SynthConfig {
     pub nominal: RawRig,
     /// measurement defects hidden in the logs (none by default)
     pub defects: super::defects::Defects,
-    /// force terms hidden in pump and actuator logs, as written (`synth --force-term`,
+    /// force terms hidden in pump, actuator and transient logs, as written (`synth --force-term`,
     /// [`super::force_terms`]); none by default
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub force_terms: Vec<String>,

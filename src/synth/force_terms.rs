@@ -2,8 +2,9 @@
 //! part 7), and pressure terms on the measured tank pressure (`synth --pressure-term
 //! EXPR`, kPa): an expression of the simulation's own state, in the variables of
 //! [`crate::effect_file::formula::VARIABLES`] (the true `d`, `v` = dd/dt, chamber and
-//! tank gauge pressures, time, stroke and area), added to the simulated force of pump
-//! and actuator logs in each kind's convention. The simulator evaluates it from its own
+//! tank gauge pressures, time, stroke and area), added to the simulated force of pump,
+//! actuator and transient logs in each kind's convention (a transient's state: the held
+//! `d`, `v = 0`, `P_t0`, `src/synth/transient.rs`). The simulator evaluates it from its own
 //! physics, never through a model's code. The terms are read in the language of effect
 //! files ([`crate::effect_file::syntax`]); a term that is NaN or infinite at a sample is
 //! refused ([`Undefined`]), never written.
@@ -12,9 +13,13 @@ use crate::effect_file::formula::{Formula, Vars};
 use crate::{Error, Result};
 use std::sync::OnceLock;
 
-/// The kinds a force term is added to.
-pub const KINDS: [crate::dataset::Kind; 2] =
-    [crate::dataset::Kind::Pump, crate::dataset::Kind::Actuator];
+/// The kinds a force term is added to (a pressure term: pump and actuator only, the
+/// transient's tank pressure is held).
+pub const KINDS: [crate::dataset::Kind; 3] = [
+    crate::dataset::Kind::Pump,
+    crate::dataset::Kind::Actuator,
+    crate::dataset::Kind::Transient,
+];
 
 /// What a simulation of one log gives: sample times, noise-free channels and the log's
 /// truth, or the first sample where a hidden term was not finite.

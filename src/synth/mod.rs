@@ -207,7 +207,8 @@ pub fn simulate(cfg: &SynthConfig) -> Result<SimData> {
     }
     if cfg.kinds.contains(&Kind::Transient) {
         for (i, p) in cfg.transient.p_t0_kpa.iter().enumerate() {
-            let (t, ch, tr) = transient::simulate(cfg, *p);
+            let (t, ch, tr) =
+                transient::simulate(cfg, *p).map_err(|u| u.error(&log_path(Kind::Transient, i)))?;
             let what = (*p, 0.0, cfg.transient.sample_hz);
             let mut log = sim_log(cfg, (Kind::Transient, i), t, ch, what);
             log.truth.transient = Some(tr);
@@ -424,8 +425,9 @@ mod tests {
         let (_, a, _) = actuator::simulate_stepped(&cfg, 250.0, speed, 1.0).unwrap();
         let (_, b, _) = actuator::simulate_stepped(&cfg, 250.0, speed, 0.5).unwrap();
         assert!(max_diff(&a.load, &b.load) < 5e-5 && max_diff(&a.p_tank, &b.p_tank) < 0.15);
-        let (_, a, _) = transient::simulate_stepped(&cfg, 250.0, 1.0);
-        let (_, b, _) = transient::simulate_stepped(&cfg, 250.0, 0.5);
+        let none = force_terms::ForceTerms::default();
+        let (_, a, _) = transient::simulate_stepped(&cfg, 250.0, 1.0, &none);
+        let (_, b, _) = transient::simulate_stepped(&cfg, 250.0, 0.5, &none);
         assert!(
             max_diff(&a.load, &b.load) < 2e-4,
             "transient {}",

@@ -4,9 +4,12 @@
 //! delayed by `tau_d`; the load cell sees `F = F_static(d_hold) * m(t)` where `m = delta`,
 //! or `m = H(s) delta` with the line resonance `H = w_r^2 / (s^2 + 2 zeta_r w_r s + w_r^2)`.
 //! The tank pressure stays at P_t0 (the actuator is held, the dead volume and leak do not
-//! apply to this test).
+//! apply to this test). A hidden force term (`synth --force-term`) adds to `F` in the
+//! simulation's own state: `d = d_hold`, `v = 0`, `P_t = P_t0`, `P_c` 0 gauge before the
+//! command and `P_t0` after (one volume with the tank), `t`, `stroke = 0`, `A = A_pa`.
 
 use super::config::SynthConfig;
+use super::force_terms::{ForceTerms, Simulated};
 use super::integrate::{rk4, Recorder};
 use super::truth::TransientTruth;
 use super::Channels;
@@ -15,9 +18,13 @@ use crate::units::{KPA, ML, MM};
 use std::f64::consts::PI;
 
 /// One transient log, noise-free, at tank gauge pressure `p_t0_kpa`: sample times,
-/// channels (Load, Valve, Tank pressure; no Extension) and its dynamics.
-pub(crate) fn simulate(cfg: &SynthConfig, p_t0_kpa: f64) -> (Vec<f64>, Channels, TransientTruth) {
-    simulate_stepped(cfg, p_t0_kpa, 1.0)
+/// channels (Load, Valve, Tank pressure; no Extension) and its dynamics, or the first
+/// sample where a hidden force term is not finite.
+pub(crate) fn simulate(cfg: &SynthConfig, p_t0_kpa: f64) -> Simulated<TransientTruth> {
+    let terms = ForceTerms::compile(&cfg.force_terms).unwrap_or_default();
+    let (t, ch, truth) = simulate_stepped(cfg, p_t0_kpa, 1.0, &terms);
+    terms.defined()?;
+    Ok((t, ch, truth))
 }
 
 /// [`simulate`] with the integration step multiplied by `step` (the step-halving check).
@@ -25,6 +32,7 @@ pub(crate) fn simulate_stepped(
     cfg: &SynthConfig,
     p_t0_kpa: f64,
     step: f64,
+    terms: &ForceTerms,
 ) -> (Vec<f64>, Channels, TransientTruth) {
     let r = &cfg.truth;
     let plan = &cfg.transient;
@@ -73,7 +81,20 @@ pub(crate) fn simulate_stepped(
     rec.fill_until(t_end + 0.5 / plan.sample_hz, |ts| {
         cur = (ts, advance(cur.0, cur.1, ts));
         let valve = if ts >= t_c { 1.0 } else { 0.0 };
-        vec![-f_static * cur.1[2], valve, p_t0 - p0]
+        let mut f = f_static * cur.1[2];
+        if !terms.is_empty() {
+            let p_c = if valve > 0.0 { p_t0 - p0 } else { 0.0 };
+            f += terms.at(&crate::effect_file::vars::sample(
+                d_hold,
+                0.0,
+                p_c,
+                p_t0 - p0,
+                ts,
+                0.0,
+                a_pa,
+            ));
+        }
+        vec![-f, valve, p_t0 - p0]
     });
     let mut ch = rec.ch.into_iter();
     let mut next = || ch.next().unwrap_or_default();
@@ -107,7 +128,7 @@ mod tests {
     #[test]
     fn baseline_matches_the_analytic_step_response() {
         let cfg = SynthConfig::default();
-        let (t, ch, tr) = simulate(&cfg, 200.0);
+        let (t, ch, tr) = simulate(&cfg, 200.0).unwrap();
         let (w, z) = (tr.omega_n_rad_s, tr.zeta);
         let wd = w * (1.0 - z * z).sqrt();
         for (ti, load) in t.iter().zip(&ch.load) {

@@ -26,7 +26,7 @@ pub struct Truth {
     /// the measurement defects hidden in the logs, when any
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub defects: Option<super::defects::Defects>,
-    /// the force terms hidden in pump and actuator logs (`synth --force-term`), as written
+    /// the force terms hidden in pump, actuator and transient logs (`synth --force-term`), as written
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub force_terms: Vec<String>,
     /// the tank-pressure terms hidden in them (`synth --pressure-term`), kPa, as written
