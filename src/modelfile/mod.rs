@@ -11,6 +11,7 @@ use crate::rig::RawRig;
 use crate::{Error, Result};
 
 mod bounds;
+pub mod effects;
 pub mod extra;
 pub mod matching;
 pub mod per_log;
@@ -186,8 +187,12 @@ pub struct ModelFile {
     pub kind: Kind,
     /// which model of that kind (`boyle`, `stagewise`, `quasi-static`, `ode2`)
     pub model: String,
-    /// effects included, by their stable names
+    /// the catalogue's effects included, by their stable names
     pub effects: Vec<Effect>,
+    /// every effect included, the catalogue's and the user's, each marked with its source
+    /// ([`effects::EffectEntry`]); written with every file, empty in files written before
+    #[serde(default)]
+    pub all_effects: Vec<effects::EffectEntry>,
     /// the model's parameters, by PHYSICS.md name
     pub parameters: BTreeMap<String, ParamOwned>,
     /// per-log nuisance parameters (initial tank pressures, ...), by `file:name`
@@ -266,6 +271,7 @@ impl ModelFile {
             kind,
             model: model.into(),
             effects,
+            all_effects: vec![],
             parameters: BTreeMap::new(),
             nuisance: BTreeMap::new(),
             covariance: Covariance::default(),
@@ -361,12 +367,14 @@ impl ModelFile {
     }
 
     /// Write as the next free version in `fits_dir/<kind>/`, whole or not at all, never
-    /// overwriting. Returns the path written and sets `self.version`.
+    /// overwriting, with `all_effects` listed from `effects` and `extra.user_effects`.
+    /// Returns the path written and sets `self.version`.
     pub fn write_new(&mut self, fits_dir: &Path) -> Result<PathBuf> {
         let dir = fits_dir.join(self.kind.name());
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         let tmp = dir.join(format!(".tmp-{}-{}", std::process::id(), unique()));
         let mut version = next_version(&dir)?;
+        self.all_effects = self.effect_entries();
         loop {
             self.version = version;
             let text = serde_json::to_string_pretty(self).expect("model file serialises") + "\n";
