@@ -45,5 +45,6 @@ mod signatures;
 mod simulator;
 mod solvers;
 mod transient;
+mod transient_user;
 mod validate;
 mod walkthrough;
