@@ -136,7 +136,8 @@ pub fn buildable(path: &Path, m: &ModelFile) -> Result<()> {
     })
 }
 
-/// Every parameter finite and inside its physical bounds, `l2 < l1`, a stable transient.
+/// Every parameter finite and inside its physical bounds, `all_effects` (where the file
+/// has it) what `effects` and `extra.user_effects` hold, `l2 < l1`, a stable transient.
 pub fn check_parameters(path: &Path, m: &ModelFile) -> Vec<Failure> {
     let mut out = vec![];
     let fail = |what: String| Failure {
@@ -169,6 +170,20 @@ pub fn check_parameters(path: &Path, m: &ModelFile) -> Vec<Failure> {
                 )));
             }
         }
+    }
+    if !m.all_effects_agree() {
+        let names = |v: &[crate::modelfile::effects::EffectEntry]| -> String {
+            let n: Vec<String> = v
+                .iter()
+                .map(|e| format!("{} ({})", e.name, e.source.name()))
+                .collect();
+            n.join(", ")
+        };
+        out.push(fail(format!(
+            "all_effects lists {}, but effects and extra.user_effects hold {}",
+            names(&m.all_effects),
+            names(&m.effect_entries())
+        )));
     }
     if let (Some(l1), Some(l2)) = (m.value("l1"), m.value("l2")) {
         if l2 >= l1 {

@@ -164,6 +164,20 @@ fn a_hidden_pressure_drift_is_found_again_to_the_floor_on_two_seeds() {
             "seed {seed}: compare {all} against the fit's {rmse}"
         );
         assert_exit(&run_in(dir, &["validate", "fits", "--data", "set"]), 0, &[]);
+        // a file whose all_effects says otherwise than its older fields fails validate
+        let mut edited = file.clone();
+        edited["all_effects"][0]["source"] = "catalogue".into();
+        std::fs::create_dir_all(dir.join("edited/transient")).unwrap();
+        std::fs::write(
+            dir.join("edited/transient/v0001.json"),
+            serde_json::to_string_pretty(&edited).unwrap(),
+        )
+        .unwrap();
+        assert_exit(
+            &run_in(dir, &["validate", "edited", "--data", "set"]),
+            1,
+            &["all_effects lists drift (catalogue)", "drift (user)"],
+        );
     }
 }
 

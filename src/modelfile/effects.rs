@@ -17,6 +17,16 @@ pub enum EffectSource {
     User,
 }
 
+impl EffectSource {
+    /// `catalogue` or `user`, as files write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            EffectSource::Catalogue => "catalogue",
+            EffectSource::User => "user",
+        }
+    }
+}
+
 /// One effect of a model as `all_effects` lists it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
