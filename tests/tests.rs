@@ -47,5 +47,6 @@ mod simulator;
 mod solvers;
 mod state_effect;
 mod transient;
+mod transient_user;
 mod validate;
 mod walkthrough;
