@@ -328,10 +328,22 @@ fn with_user(
     let u = &s.user;
     let (consts, terms) = c_source(u, float)?;
     let pump = matches!(s.model, Evaluator::Pump(_));
-    let extra = extra_args(u, pump);
+    let mut extra: Vec<String> = extra_args(u, pump).iter().map(|a| a.to_string()).collect();
+    // the states a force term reads, after t and stroke; the others' force terms are 0
+    let force_states = u.force_states();
+    extra.extend(force_states.iter().cloned());
     let sig_extra: String = extra.iter().map(|a| format!(", $REAL {a}")).collect();
+    let states: String = (u.state_args().into_iter())
+        .map(|(a, read)| {
+            if read {
+                format!(", {a}")
+            } else {
+                ", L_(0.0)".into()
+            }
+        })
+        .collect();
     let arg = |a: &str| {
-        if extra.contains(&a) {
+        if extra.iter().any(|e| e == a) {
             a.to_string()
         } else {
             "L_(0.0)".into()
@@ -344,7 +356,7 @@ fn with_user(
             let head = "$REAL $STEM_force($REAL d, $REAL d_dot, $REAL p_tank_gauge)\n";
             let source = source.replacen(head, "static $REAL catalogue_force($REAL d, $REAL d_dot, $REAL p_tank_gauge)\n", 1);
             let force = format!(
-                "/* the catalogue model's force and the user effects' force terms, with P_c the\n   chamber's gauge pressure compressing or at rest and 0 extending */\n$REAL $STEM_force($REAL d, $REAL d_dot, $REAL p_tank_gauge{sig_extra})\n{{\n    int open;\n    const $REAL p_c = d_dot > L_(0.0) ? L_(0.0) : chamber(d, p_tank_gauge, &open) - P0;\n    return catalogue_force(d, d_dot, p_tank_gauge)\n        + $STEM_user_force(d, d_dot, p_c, p_tank_gauge, {}, {}, area(d));\n}}\n",
+                "/* the catalogue model's force and the user effects' force terms, with P_c the\n   chamber's gauge pressure compressing or at rest and 0 extending */\n$REAL $STEM_force($REAL d, $REAL d_dot, $REAL p_tank_gauge{sig_extra})\n{{\n    int open;\n    const $REAL p_c = d_dot > L_(0.0) ? L_(0.0) : chamber(d, p_tank_gauge, &open) - P0;\n    return catalogue_force(d, d_dot, p_tank_gauge)\n        + $STEM_user_force(d, d_dot, p_c, p_tank_gauge, {}, {}, area(d){states});\n}}\n",
                 arg("t"),
                 arg("stroke")
             );
@@ -353,7 +365,7 @@ fn with_user(
         Evaluator::Actuator(_) => {
             let new = format!("/** F_static(d, p_t0_gauge) with the user effects' force terms at d_dot{}, N */\n$REAL $STEM_force_with_user($REAL d, $REAL d_dot, $REAL p_t0_gauge{sig_extra});\n", extra.iter().map(|a| format!(", {a}")).collect::<String>());
             let force = format!(
-                "/* F_static and the user effects' force terms, with P_c = P_t the actuator's gauge\n   pressure (one volume with the tank, valve open) */\n$REAL $STEM_force_with_user($REAL d, $REAL d_dot, $REAL p_t0_gauge{sig_extra})\n{{\n    const $REAL p = pressure_static(d, P0 + p_t0_gauge) - P0;\n    return $STEM_force_static(d, p_t0_gauge)\n        + $STEM_user_force(d, d_dot, p, p, {}, L_(0.0), AREA);\n}}\n",
+                "/* F_static and the user effects' force terms, with P_c = P_t the actuator's gauge\n   pressure (one volume with the tank, valve open) */\n$REAL $STEM_force_with_user($REAL d, $REAL d_dot, $REAL p_t0_gauge{sig_extra})\n{{\n    const $REAL p = pressure_static(d, P0 + p_t0_gauge) - P0;\n    return $STEM_force_static(d, p_t0_gauge)\n        + $STEM_user_force(d, d_dot, p, p, {}, L_(0.0), AREA{states});\n}}\n",
                 arg("t")
             );
             (format!("{header}{new}"), format!("{source}\n{terms}{force}"))

@@ -32,6 +32,7 @@ pub mod matlab;
 pub mod python;
 pub mod user;
 pub mod user_script;
+pub mod user_states;
 pub mod variants;
 
 use crate::dataset::Kind;

@@ -98,8 +98,14 @@ pub fn render(sources: &[Source]) -> Result<(String, String)> {
                 .terms
                 .iter()
                 .map(|t| {
+                    let states = if t.states.is_empty() {
+                        String::new()
+                    } else {
+                        let names: Vec<String> = t.states.iter().map(|s| py_str(&s.name)).collect();
+                        format!(", \"states\": [{}]", names.join(", "))
+                    };
                     format!(
-                        "{{\"name\": {}, \"file\": {}, \"sha256\": {}}}",
+                        "{{\"name\": {}, \"file\": {}, \"sha256\": {}{states}}}",
                         py_str(&t.ident),
                         py_str(&t.file),
                         t.sha256.as_deref().map_or("None".into(), py_str)
@@ -314,6 +320,7 @@ fn with_user(s: &Source, body: &str) -> Result<(Vec<(String, f64, String)>, Stri
     };
     let old = format!("def {kind}_force(");
     let renamed = body.replacen(&old, &format!("def _{kind}_force_catalogue("), 1);
+    let wrapper = super::user_states::python_wrapper(&s.user, wrapper);
     Ok((consts, format!("{renamed}\n\n{terms}\n\n{wrapper}")))
 }
 

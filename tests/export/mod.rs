@@ -12,6 +12,7 @@ mod user;
 mod user_cli;
 mod user_injection;
 mod user_scripts;
+mod user_states;
 
 use std::fmt::Write as _;
 use std::process::Command;
