@@ -124,8 +124,8 @@ pub fn is_safe(s: &str) -> bool {
 
 /// A name of the effect file as a part of identifiers: an effect's name with each `-`
 /// written `_` (the only character an effect file allows beside letters, digits and
-/// `_`), a parameter's name as it is. Anything else is refused, saying why: `what` names
-/// it in the message (`effect`, `parameter`). At most `max` characters, so that the
+/// `_`), a parameter's (or a state's) name as it is. Anything else is refused, saying
+/// why: `what` names it in the message (`effect`, `parameter`, `state`). At most `max` characters, so that the
 /// identifiers built from it stay within 63.
 pub fn ident(name: &str, what: &str, max: usize) -> std::result::Result<String, String> {
     let out = if what == "effect" {
@@ -153,8 +153,8 @@ pub fn ident(name: &str, what: &str, max: usize) -> std::result::Result<String, 
 
 /// The code of `node` in `lang`: `var(name)` is the identifier of a variable of
 /// [`VARIABLES`](crate::effect_file::formula::VARIABLES), `param(name)` that of one of
-/// the effect's parameters (`None`: not a parameter), else the name is a constant of the
-/// language, written as its value.
+/// the effect's parameters or states (`None`: neither), else the name is a constant of
+/// the language, written as its value.
 pub fn emit(
     node: &Node,
     lang: Lang,

@@ -23,8 +23,8 @@
 //! the force terms added where it is computed. Nothing of the effect file reaches the
 //! code but numbers and checked identifiers ([`formula::ident`]: an effect's `-` as `_`,
 //! any other non-identifier refused); its path, sha256 and units reach comments only,
-//! on one line ([`user::comment_safe`]). States of user effects (issue 25, item 5) will
-//! enter here as more functions of [`user::Term`], integrated by the caller.
+//! on one line ([`user::comment_safe`]). States of user effects (issue 25, item 5) are
+//! arguments and functions of [`user::Term`], integrated by the caller ([`user_states`]).
 
 pub mod c;
 pub mod formula;
