@@ -331,6 +331,11 @@ impl Checker<'_> {
                 p.get_ref()
             )));
         }
+        if let Some((s, spec)) = raw.states.iter().next() {
+            return Err(self.at(spec.span().start, format!(
+                "effect `{name}`: state `{s}`: transient fits take no states yet; drop \"transient\" from its kinds"
+            )));
+        }
         let (Some(f), Some(raw_f)) = (force, &raw.force) else {
             return Ok(());
         };
