@@ -33,7 +33,7 @@ impl CustomEffect for UserEffect {
             return None;
         }
         let restart = |i: usize| e.file.get(i) != e.file.get(i - 1);
-        let (f, p) = crate::fit::user_states::along(self, &e.physical, restart, params);
+        let (f, p) = crate::effect_file::states::along(self, &e.physical, restart, params);
         Some(if pressure { p } else { f })
     }
     fn acts_on_pressure(&self) -> bool {

@@ -18,6 +18,7 @@
 
 pub mod formula;
 pub mod record;
+pub mod states;
 pub mod syntax;
 pub mod vars;
 

@@ -154,7 +154,7 @@ pub fn add_terms(
     for (e, p) in fitted(m)? {
         if !e.states.is_empty() {
             // the states run along the log's samples, from its first
-            let (f, q) = crate::fit::user_states::along(&e, physical, |_| false, &p);
+            let (f, q) = super::states::along(&e, physical, |_| false, &p);
             force.iter_mut().zip(&f).for_each(|(a, b)| *a += b);
             (pressure_pa.iter_mut().zip(&q)).for_each(|(a, b)| *a += b * crate::units::KPA);
             continue;

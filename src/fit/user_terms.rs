@@ -113,9 +113,9 @@ impl UserTerms {
         UserTerms::new(std::iter::once((e.clone(), record)))
     }
 
-    /// Where effect `e`'s parameters start in `u`.
-    pub fn offset(&self, e: usize) -> usize {
-        self.at[e]
+    /// Where each effect's parameters start in `u`.
+    pub fn offsets(&self) -> &[usize] {
+        &self.at
     }
 
     /// Whether there is no term.

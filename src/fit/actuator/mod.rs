@@ -265,13 +265,14 @@ impl ActuatorProblem<'_> {
                     if !self.user.is_empty() {
                         let u = self.user.values(&x[k + self.logs.len()..]);
                         let vars = output::physical(p, &pr, a.area);
-                        let mut walk = crate::fit::user_states::StateWalk::new(self.user, 0);
+                        let mut walk =
+                            crate::fit::user_states::StateWalk::new(&self.user.layout(), 0);
                         for (i, v) in vars.iter().enumerate() {
                             if walk.is_empty() {
                                 f[i] += self.user.force(v, &u);
                                 pr[i] += self.user.pressure(v, &u) * KPA;
                             } else {
-                                walk.advance(self.user, (v[4], v, &u), &mut |_, _, _| {});
+                                walk.advance(&self.user.layout(), (v[4], v, &u), &mut |_, _, _| {});
                                 f[i] += self.user.force_in(v, &u, &walk);
                                 pr[i] += self.user.pressure_in(v, &u, &walk) * KPA;
                             }

@@ -84,7 +84,7 @@ impl BoyleProblem<'_> {
         let lag = self.layout.lag(x);
         let (mut lag_f, mut lag_p) = (Lag::new(lag.force), Lag::new(lag.pressure));
         let u = self.user_values(x);
-        let mut walk = crate::fit::user_states::StateWalk::new(self.user, 0);
+        let mut walk = crate::fit::user_states::StateWalk::new(&self.user.layout(), 0);
         params.run_from(
             &p.t,
             &p.d,
@@ -101,7 +101,7 @@ impl BoyleProblem<'_> {
                         fr += self.user.force(&vars, &u);
                         pr += self.user.pressure(&vars, &u) * KPA;
                     } else {
-                        walk.advance(self.user, (p.t[i], &vars, &u), &mut |_, _, _| {});
+                        walk.advance(&self.user.layout(), (p.t[i], &vars, &u), &mut |_, _, _| {});
                         fr += self.user.force_in(&vars, &u, &walk);
                         pr += self.user.pressure_in(&vars, &u, &walk) * KPA;
                     }

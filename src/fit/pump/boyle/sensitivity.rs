@@ -211,7 +211,7 @@ fn log_rows_n<const N: usize>(
         .collect();
     let (mut dv, mut du) = ([0.0; 7], vec![0.0; user.n()]);
     let has_states = user.has_states();
-    let mut walk = crate::fit::user_states::StateWalk::new(user, live.len());
+    let mut walk = crate::fit::user_states::StateWalk::new(&user.layout(), live.len());
     let mut trow = vec![0.0; live.len()];
     // a term's row: its partials in the user parameters, and through the modelled
     // variables (P_c, A, and P_t where the log has no reading) in the simulation's lanes
@@ -260,7 +260,7 @@ fn log_rows_n<const N: usize>(
                     add_term(row, dv, du, pc, pt, area, 1.0)
                 };
                 if !pressure {
-                    walk.advance(user, (p.t[i], vars, &u), &mut explicit);
+                    walk.advance(&user.layout(), (p.t[i], vars, &u), &mut explicit);
                 }
                 user.term_row_in((vars, &u, pressure), &walk, &mut explicit, trow)
             };
