@@ -62,6 +62,8 @@ pub struct Formula {
     slots: Vec<Slot>,
     /// the value and its partials in one pass ([`tape`]), where every function has a rule
     tape: Option<tape::Tape>,
+    /// whether the expression uses each of [`VARIABLES`]
+    var_used: [bool; 7],
 }
 
 /// What each name of `expr` stands for: a variable or one of `params`; None for a name
@@ -189,6 +191,7 @@ impl Formula {
             }
             constant(n).map(tape::Name::Constant)
         });
+        let var_used = std::array::from_fn(|i| slots.contains(&Slot::Var(i)));
         Ok(Formula {
             text: text.to_string(),
             tree,
@@ -196,6 +199,7 @@ impl Formula {
             expr,
             slots,
             tape,
+            var_used,
         })
     }
 
@@ -221,11 +225,16 @@ impl Formula {
         VARIABLES
             .iter()
             .position(|v| *v == name)
-            .is_some_and(|i| self.slots.contains(&Slot::Var(i)))
+            .is_some_and(|i| self.var_used[i])
     }
 
-    /// The value at one sample (NaN where the expression is not defined there).
+    /// The value at one sample (NaN where the expression is not defined there): the
+    /// tape's value pass where it has one ([`tape`], no allocation; the same value as
+    /// [`Formula::value_partials`] gives), else exmex's.
     pub fn eval(&self, vars: &Vars, params: &[f64]) -> f64 {
+        if let Some(tape) = &self.tape {
+            return tape.value(vars, params);
+        }
         let mut buf = [0.0; 32];
         let n = bind(&self.slots, vars, params, &mut buf);
         self.expr.eval(&buf[..n]).unwrap_or(f64::NAN)
@@ -235,7 +244,8 @@ impl Formula {
     /// is exact and finite there; `None` leaves that sample to differences.
     pub fn gradient(&self, vars: &Vars, params: &[f64]) -> Option<Vec<f64>> {
         let tape = self.tape.as_ref().filter(|_| params.len() <= tape::LANES)?;
-        let (_, g) = tape.eval(vars, params, &[None; 7], 0);
+        let mut g = vec![0.0; params.len()];
+        tape.eval_into(vars, params, &[None; 7], 0, &mut g);
         g.iter().all(|x| x.is_finite()).then_some(g)
     }
 
@@ -252,35 +262,51 @@ impl Formula {
         params: &[f64],
         want: &[bool; 7],
     ) -> (f64, Vars, Vec<f64>) {
+        let (mut dv, mut du) = ([0.0; 7], vec![0.0; params.len()]);
+        let value = self.value_partials_into(vars, params, want, &mut dv, &mut du);
+        (value, dv, du)
+    }
+
+    /// [`Formula::value_partials`] into `dv` (every entry written) and `du` (as long as
+    /// `params`), allocating nothing where the tape's partials are finite: the value.
+    pub fn value_partials_into(
+        &self,
+        vars: &Vars,
+        params: &[f64],
+        want: &[bool; 7],
+        dv: &mut Vars,
+        du: &mut [f64],
+    ) -> f64 {
         let k = params.len();
         let mut lane = [None; 7];
         let mut next = k;
         for (i, w) in want.iter().enumerate() {
-            if *w && self.slots.contains(&Slot::Var(i)) {
+            if *w && self.var_used[i] {
                 lane[i] = Some(next);
                 next += 1;
             }
         }
-        let (value, mut dv, mut du) = match self.tape.as_ref().filter(|_| next <= tape::LANES) {
+        *dv = [0.0; 7];
+        let value = match self.tape.as_ref().filter(|_| next <= tape::LANES) {
             Some(tape) => {
-                let (value, g) = tape.eval(vars, params, &lane, 0);
-                let mut dv = [0.0; 7];
+                let mut g = [0.0; tape::LANES];
+                let value = tape.eval_into(vars, params, &lane, 0, &mut g[..next]);
                 for (i, l) in lane.iter().enumerate() {
                     if let Some(l) = l {
                         dv[i] = g[*l];
                     }
                 }
-                (value, dv, g[..k].to_vec())
+                du.copy_from_slice(&g[..k]);
+                value
             }
             None => {
-                let mut dv = [0.0; 7];
-                lane.iter()
-                    .zip(dv.iter_mut())
-                    .for_each(|(l, d)| *d = if l.is_some() { f64::NAN } else { 0.0 });
-                let du = (0..k)
-                    .map(|j| if self.uses_param(j) { f64::NAN } else { 0.0 })
-                    .collect();
-                (self.eval(vars, params), dv, du)
+                for (l, d) in lane.iter().zip(dv.iter_mut()) {
+                    *d = if l.is_some() { f64::NAN } else { 0.0 };
+                }
+                for (j, d) in du.iter_mut().enumerate() {
+                    *d = if self.uses_param(j) { f64::NAN } else { 0.0 };
+                }
+                self.eval(vars, params)
             }
         };
         // a kink or a pole at this sample, or no tape: differences where no number came
@@ -303,7 +329,7 @@ impl Formula {
                 });
             }
         }
-        (value, dv, du)
+        value
     }
 }
 

@@ -41,6 +41,9 @@ enum Op {
     Param(usize),
     Neg,
     Bin(char),
+    /// `a^c` of a constant exponent `c` (a number of the formula, folded in when
+    /// compiled): `c`, and [`small_integer`] of `c` and of `c - 1`
+    PowConst(f64, Option<i32>, Option<i32>),
     Call(F1),
     Min,
     Max,
@@ -64,11 +67,31 @@ pub enum Name {
     Constant(f64),
 }
 
-type Slot<const N: usize> = (f64, [f64; N]);
+/// One slot of a pass's stack: a value, whether its partials may be other than 0
+/// (`live`; a number, or a variable without a lane, has none), and the partials, which
+/// hold only where `live`.
+#[derive(Clone, Copy)]
+struct Slot<const N: usize> {
+    v: f64,
+    live: bool,
+    g: [f64; N],
+}
+
+impl<const N: usize> Slot<N> {
+    /// The partials, 0 where the slot has none.
+    fn lanes(&self) -> [f64; N] {
+        if self.live {
+            self.g
+        } else {
+            [0.0; N]
+        }
+    }
+}
 
 impl Tape {
     /// The tape of `tree`, `name` resolving its names; None where it calls a function
-    /// without a rule here, or needs a deeper stack than [`DEPTH`].
+    /// without a rule here, or needs a deeper stack than [`DEPTH`]. A power of a number
+    /// (`x^2`) becomes one op that knows its exponent.
     pub fn compile(tree: &Node, name: &impl Fn(&str) -> Option<Name>) -> Option<Tape> {
         let mut ops = vec![];
         push(tree, name, &mut ops)?;
@@ -77,137 +100,218 @@ impl Tape {
             match op {
                 Op::Num(_) | Op::Var(_) | Op::Param(_) => depth += 1,
                 Op::Bin(_) | Op::Min | Op::Max => depth -= 1,
-                Op::Neg | Op::Call(_) => {}
+                Op::Neg | Op::Call(_) | Op::PowConst(..) => {}
             }
             peak = peak.max(depth);
         }
         (peak <= DEPTH).then_some(Tape { ops, peak })
     }
 
-    /// The value at one sample and its partials in the lanes: lane `l` is variable
-    /// `var_lane[i] = Some(l)` or parameter `k` at lane `param_lane + k`.
-    pub fn eval(
+    /// The value at one sample, and its partials in the lanes into `grad` (as many
+    /// lanes as `grad` is long, at most [`LANES`]): lane `l` is variable `i` where
+    /// `var_lane[i] = Some(l)`, or parameter `k` at lane `param_lane + k`. Nothing is
+    /// allocated: the stack is an array as deep as the tape's and as wide as the lanes.
+    pub fn eval_into(
         &self,
         vars: &[f64; 7],
         params: &[f64],
         var_lane: &[Option<usize>; 7],
         param_lane: usize,
-    ) -> (f64, Vec<f64>) {
-        let lanes = (var_lane.iter().flatten().map(|l| l + 1))
-            .chain(std::iter::once(param_lane + params.len()))
-            .max()
-            .unwrap_or(0);
-        fn out<const N: usize>(s: Slot<N>, n: usize) -> (f64, Vec<f64>) {
-            (s.0, s.1[..n].to_vec())
+        grad: &mut [f64],
+    ) -> f64 {
+        fn out<const N: usize>((v, g): (f64, [f64; N]), grad: &mut [f64]) -> f64 {
+            let n = grad.len();
+            grad.copy_from_slice(&g[..n]);
+            v
         }
-        match lanes {
-            0..=4 => out(self.run::<4>(vars, params, var_lane, param_lane), lanes),
-            5..=8 => out(self.run::<8>(vars, params, var_lane, param_lane), lanes),
-            _ => out(self.run::<LANES>(vars, params, var_lane, param_lane), lanes),
+        let a = (vars, params, var_lane, param_lane);
+        match (grad.len(), self.peak <= 8) {
+            (0..=4, true) => out(self.run::<4, 8>(a), grad),
+            (0..=4, false) => out(self.run::<4, DEPTH>(a), grad),
+            (5..=8, true) => out(self.run::<8, 8>(a), grad),
+            (5..=8, false) => out(self.run::<8, DEPTH>(a), grad),
+            (_, true) => out(self.run::<LANES, 8>(a), grad),
+            (_, false) => out(self.run::<LANES, DEPTH>(a), grad),
         }
     }
 
-    fn run<const N: usize>(
-        &self,
-        vars: &[f64; 7],
-        params: &[f64],
-        var_lane: &[Option<usize>; 7],
-        param_lane: usize,
-    ) -> Slot<N> {
-        let mut stack: Vec<Slot<N>> = Vec::with_capacity(self.peak);
+    /// The value at one sample alone, by the same arithmetic as [`Tape::eval_into`]'s.
+    pub fn value(&self, vars: &[f64; 7], params: &[f64]) -> f64 {
+        let mut stack = [0.0f64; DEPTH];
+        let mut top = 0usize;
         for op in &self.ops {
-            let top = stack.len();
             match *op {
-                Op::Num(x) => stack.push((x, [0.0; N])),
+                Op::Num(x) => {
+                    stack[top] = x;
+                    top += 1;
+                }
                 Op::Var(i) => {
-                    let mut g = [0.0; N];
-                    if let Some(l) = var_lane[i].filter(|l| *l < N) {
-                        g[l] = 1.0;
-                    }
-                    stack.push((vars[i], g));
+                    stack[top] = vars[i];
+                    top += 1;
                 }
                 Op::Param(k) => {
-                    let mut g = [0.0; N];
-                    if param_lane + k < N {
-                        g[param_lane + k] = 1.0;
-                    }
-                    stack.push((params.get(k).copied().unwrap_or(f64::NAN), g));
+                    stack[top] = params.get(k).copied().unwrap_or(f64::NAN);
+                    top += 1;
                 }
-                Op::Neg => {
-                    let a = &mut stack[top - 1];
-                    a.0 = -a.0;
-                    a.1.iter_mut().for_each(|d| *d = -*d);
-                }
-                Op::Call(f) => {
-                    let a = &mut stack[top - 1];
-                    let (v, d) = match f {
-                        F1::Abs => (a.0.abs(), sgn(a.0)),
-                        F1::Sqrt => {
-                            let s = a.0.sqrt();
-                            (s, 0.5 / s)
-                        }
-                        F1::Exp => {
-                            let e = a.0.exp();
-                            (e, e)
-                        }
-                        F1::Ln => (a.0.ln(), 1.0 / a.0),
-                        F1::Tanh => {
-                            let t = a.0.tanh();
-                            (t, 1.0 - t * t)
-                        }
-                        F1::Sgn => (sgn(a.0), 0.0),
-                    };
-                    a.0 = v;
-                    a.1.iter_mut()
-                        .for_each(|g| *g = if *g == 0.0 { 0.0 } else { *g * d });
-                }
+                Op::Neg => stack[top - 1] = -stack[top - 1],
+                Op::PowConst(c, n, _) => stack[top - 1] = pow_const(stack[top - 1], c, n),
+                Op::Call(f) => stack[top - 1] = call(f, stack[top - 1]).0,
                 Op::Bin(_) | Op::Min | Op::Max => {
-                    let b = stack.pop().expect("a compiled tape");
-                    let a = stack.last_mut().expect("a compiled tape");
-                    binary(*op, a, &b);
+                    top -= 1;
+                    stack[top - 1] = binary_value(*op, stack[top - 1], stack[top]);
                 }
             }
         }
         stack[0]
     }
+
+    /// The pass of [`Tape::eval_into`] on `N` lanes and a stack `D` deep: the value and
+    /// its partials. A slot without partials (`live` false) skips the lanes' arithmetic,
+    /// which would leave them 0; where one operand has partials the other's are 0s, as
+    /// the textbook rules take them.
+    fn run<const N: usize, const D: usize>(
+        &self,
+        (vars, params, var_lane, param_lane): (&[f64; 7], &[f64], &[Option<usize>; 7], usize),
+    ) -> (f64, [f64; N]) {
+        let dead = Slot {
+            v: 0.0,
+            live: false,
+            g: [0.0; N],
+        };
+        let mut stack = [dead; D];
+        let mut top = 0usize;
+        let seeded = |v: f64, lane: Option<usize>| match lane.filter(|l| *l < N) {
+            Some(l) => {
+                let mut g = [0.0; N];
+                g[l] = 1.0;
+                Slot { v, live: true, g }
+            }
+            None => Slot { v, ..dead },
+        };
+        for op in &self.ops {
+            match *op {
+                Op::Num(x) => {
+                    stack[top] = Slot { v: x, ..dead };
+                    top += 1;
+                }
+                Op::Var(i) => {
+                    stack[top] = seeded(vars[i], var_lane[i]);
+                    top += 1;
+                }
+                Op::Param(k) => {
+                    let v = params.get(k).copied().unwrap_or(f64::NAN);
+                    stack[top] = seeded(v, Some(param_lane + k));
+                    top += 1;
+                }
+                Op::Neg => {
+                    let a = &mut stack[top - 1];
+                    a.v = -a.v;
+                    if a.live {
+                        a.g.iter_mut().for_each(|d| *d = -*d);
+                    }
+                }
+                Op::PowConst(c, n, n1) => {
+                    let a = &mut stack[top - 1];
+                    let x = a.v;
+                    a.v = pow_const(x, c, n);
+                    if a.live {
+                        // the power rule, as `^` takes a constant exponent
+                        let d = c * pow_const(x, c - 1.0, n1);
+                        a.g.iter_mut().for_each(|p| *p = mul(d, *p));
+                    }
+                }
+                Op::Call(f) => {
+                    let a = &mut stack[top - 1];
+                    let (v, d) = call(f, a.v);
+                    a.v = v;
+                    if a.live {
+                        a.g.iter_mut()
+                            .for_each(|g| *g = if *g == 0.0 { 0.0 } else { *g * d });
+                    }
+                }
+                Op::Bin(_) | Op::Min | Op::Max => {
+                    top -= 1;
+                    let b = stack[top];
+                    let a = &mut stack[top - 1];
+                    if a.live || b.live {
+                        a.g = a.lanes();
+                        a.live = true;
+                        a.v = binary(*op, a.v, b.v, &mut a.g, &b.lanes());
+                    } else {
+                        a.v = binary_value(*op, a.v, b.v);
+                    }
+                }
+            }
+        }
+        (stack[0].v, stack[0].lanes())
+    }
+}
+
+/// `f(a)` and `df/da` at `a`.
+fn call(f: F1, a: f64) -> (f64, f64) {
+    match f {
+        F1::Abs => (a.abs(), sgn(a)),
+        F1::Sqrt => {
+            let s = a.sqrt();
+            (s, 0.5 / s)
+        }
+        F1::Exp => {
+            let e = a.exp();
+            (e, e)
+        }
+        F1::Ln => (a.ln(), 1.0 / a),
+        F1::Tanh => {
+            let t = a.tanh();
+            (t, 1.0 - t * t)
+        }
+        F1::Sgn => (sgn(a), 0.0),
+    }
+}
+
+/// The value of `x op y`.
+fn binary_value(op: Op, x: f64, y: f64) -> f64 {
+    match op {
+        Op::Bin('+') => x + y,
+        Op::Bin('-') => x - y,
+        Op::Bin('*') => x * y,
+        Op::Bin('/') => x / y,
+        Op::Bin(_) => pow(x, y),
+        Op::Min => x.min(y),
+        Op::Max => x.max(y),
+        _ => unreachable!("binary ops only"),
+    }
 }
 
 /// `x^y`, by repeated products where `y` is a small integer (the same value to rounding).
 fn pow(x: f64, y: f64) -> f64 {
-    if y == y.trunc() && y.abs() <= 16.0 {
-        x.powi(y as i32)
-    } else {
-        x.powf(y)
+    pow_const(x, y, small_integer(y))
+}
+
+/// `y` as an `i32` where it is an integer of at most 16 in size.
+fn small_integer(y: f64) -> Option<i32> {
+    (y == y.trunc() && y.abs() <= 16.0).then_some(y as i32)
+}
+
+/// [`pow`] of `x` and `y`, `n` being [`small_integer`] of `y`.
+fn pow_const(x: f64, y: f64, n: Option<i32>) -> f64 {
+    match n {
+        Some(n) => x.powi(n),
+        None => x.powf(y),
     }
 }
 
-/// `a op b` into `a`.
-fn binary<const N: usize>(op: Op, a: &mut Slot<N>, b: &Slot<N>) {
-    let (x, y) = (a.0, b.0);
-    let lanes = a.1.iter_mut().zip(&b.1);
+/// `x op y`, returned, and its partials into `p` (`x`'s, on entry; `q` are `y`'s).
+fn binary<const N: usize>(op: Op, x: f64, y: f64, p: &mut [f64; N], q: &[f64; N]) -> f64 {
+    let v = binary_value(op, x, y);
+    let lanes = p.iter_mut().zip(q);
     match op {
-        Op::Bin('+') => {
-            a.0 = x + y;
-            lanes.for_each(|(p, q)| *p += q);
-        }
-        Op::Bin('-') => {
-            a.0 = x - y;
-            lanes.for_each(|(p, q)| *p -= q);
-        }
-        Op::Bin('*') => {
-            a.0 = x * y;
-            lanes.for_each(|(p, q)| *p = mul(*p, y) + mul(x, *q));
-        }
-        Op::Bin('/') => {
-            a.0 = x / y;
-            lanes.for_each(|(p, q)| *p = mul(*p, 1.0 / y) - mul(x / (y * y), *q));
-        }
+        Op::Bin('+') => lanes.for_each(|(p, q)| *p += q),
+        Op::Bin('-') => lanes.for_each(|(p, q)| *p -= q),
+        Op::Bin('*') => lanes.for_each(|(p, q)| *p = mul(*p, y) + mul(x, *q)),
+        Op::Bin('/') => lanes.for_each(|(p, q)| *p = mul(*p, 1.0 / y) - mul(x / (y * y), *q)),
         Op::Bin(_) => {
             // `^`: a power of a constant exponent by the power rule alone
-            let v = pow(x, y);
-            let exponent_moves = b.1.iter().any(|q| *q != 0.0);
-            a.0 = v;
-            if exponent_moves {
+            if q.iter().any(|q| *q != 0.0) {
                 let ln = x.ln();
                 lanes.for_each(|(p, q)| *p = mul(v, mul(*q, ln) + mul(y / x, *p)));
             } else {
@@ -221,11 +325,6 @@ fn binary<const N: usize>(op: Op, a: &mut Slot<N>, b: &Slot<N>) {
                 _ => x > y,
             };
             let tie = x == y;
-            a.0 = if matches!(op, Op::Min) {
-                x.min(y)
-            } else {
-                x.max(y)
-            };
             lanes.for_each(|(p, q)| {
                 *p = if tie {
                     0.5 * (*p + q)
@@ -238,6 +337,7 @@ fn binary<const N: usize>(op: Op, a: &mut Slot<N>, b: &Slot<N>) {
         }
         _ => unreachable!("binary ops only"),
     }
+    v
 }
 
 /// `a b` with `0 x = 0` for any `x` (a lane the value does not depend on stays 0 where
@@ -265,7 +365,13 @@ fn push(n: &Node, name: &impl Fn(&str) -> Option<Name>, ops: &mut Vec<Op>) -> Op
         NodeKind::Bin(op, a, b) => {
             push(a, name, ops)?;
             push(b, name, ops)?;
-            ops.push(Op::Bin(*op));
+            match (*op, ops.last()) {
+                ('^', Some(&Op::Num(c))) => {
+                    ops.pop();
+                    ops.push(Op::PowConst(c, small_integer(c), small_integer(c - 1.0)));
+                }
+                _ => ops.push(Op::Bin(*op)),
+            }
         }
         NodeKind::Call(f, args) => {
             for a in args {
