@@ -201,10 +201,9 @@ impl UserTerms {
             let Some(f) = which(e) else { continue };
             let k = e.params.len();
             let own = &u[at..at + k];
-            let (v, dvars, g) = f.value_partials(vars, own, &MODELLED);
-            value += v;
+            let mut dvars = [0.0; 7];
+            value += f.value_partials_into(vars, own, &MODELLED, &mut dvars, &mut du[at..at + k]);
             dv.iter_mut().zip(dvars).for_each(|(a, b)| *a += b);
-            du[at..at + k].copy_from_slice(&g);
         }
         value
     }
@@ -270,22 +269,29 @@ pub fn check_rank<P: crate::fit::Problem + ?Sized>(
     }
     // a pair that moves the model alike at the start may part elsewhere (Stribeck's
     // `F_s` and `v_s` on logs of one speed each): refused only when it moves alike at
-    // the middle and at a quarter of the declared ranges too
-    let elsewhere: Vec<crate::fit::NormalEquations> = [0.0, -(3f64.ln())]
-        .iter()
-        .filter_map(|&s| {
-            let mut y = x0.to_vec();
-            y[at..].fill(s);
-            problem.normal_equations(&y, 1e-6)
-        })
-        .collect();
+    // the middle and at a quarter of the declared ranges too (those two passes made
+    // only for such a pair)
+    let mut elsewhere: Option<Vec<crate::fit::NormalEquations>> = None;
     let alike = |ne: &crate::fit::NormalEquations, i: usize, j: usize| {
         let c = ne.jtj[i * k + j] / (ne.jtj[i * k + i] * ne.jtj[j * k + j]).sqrt();
         c.abs() > 1.0 - 1e-9
     };
     for j in at..k {
         for i in 0..j {
-            if !alike(&ne, i, j) || !elsewhere.iter().all(|m| alike(m, i, j)) {
+            if !alike(&ne, i, j) {
+                continue;
+            }
+            let others = elsewhere.get_or_insert_with(|| {
+                [0.0, -(3f64.ln())]
+                    .iter()
+                    .filter_map(|&s| {
+                        let mut y = x0.to_vec();
+                        y[at..].fill(s);
+                        problem.normal_equations(&y, 1e-6)
+                    })
+                    .collect()
+            });
+            if !others.iter().all(|m| alike(m, i, j)) {
                 continue;
             }
             let c = a(i, j) / (a(i, i) * a(j, j)).sqrt();
