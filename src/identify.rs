@@ -96,9 +96,12 @@ pub fn fit(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> 
 fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
     let solver = req.solver.unwrap_or(Solver::default_for(kind));
     let seeded;
+    // the logs are read once: for the start's check and for the fits
+    let mut read = None;
     let req = &match (req.parent, req.user) {
         (Some((path, parent)), Some(user)) => {
-            seeded = defined_at_start(kind, ds, solver, parent, user.effects)?;
+            let logs = read.insert(Logs::read(kind, ds)?);
+            seeded = defined_at_start(logs, ds, solver, parent, user.effects)?;
             FitRequest {
                 parent: Some((path, &seeded)),
                 ..req.clone()
@@ -107,7 +110,10 @@ fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile>
         _ => req.clone(),
     };
     let terms = user_terms(kind, req)?;
-    let logs = Logs::read(kind, ds)?;
+    let logs = match read {
+        Some(logs) => logs,
+        None => Logs::read(kind, ds)?,
+    };
     let fit_from =
         |from_parent, intervals| fit_kind(&logs, ds, req, &terms, solver, from_parent, intervals);
     let mut file = fit_from(true, req.intervals)?;
@@ -141,7 +147,7 @@ fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile>
 /// the parent with a data-driven start of each effect it does not hold
 /// ([`crate::fit::user_start`]) among its parameters, where it has none of its own.
 fn defined_at_start(
-    kind: Kind,
+    logs: &Logs,
     ds: &Dataset,
     solver: Solver,
     parent: &ModelFile,
@@ -151,7 +157,7 @@ fn defined_at_start(
     if effects.is_empty() {
         return Ok(seeded);
     }
-    let (subject, _) = subject(kind, ds, solver)?;
+    let (subject, _) = subject_of(logs.clone(), ds, solver);
     let e = subject.evaluate(parent, crate::diagnose::Part::All)?;
     for &effect in effects {
         let u: Vec<f64> = (effect.params.iter())
@@ -268,7 +274,9 @@ fn user_terms(kind: Kind, req: &FitRequest<'_>) -> Result<UserTerms> {
 /// (1e-8 relative in the cost), so a margin far above it never trades one for the other.
 pub const CLEARLY_LOWER: f64 = 1e-3;
 
-/// One kind's logs of a data set, read once for both starts of [`fit`].
+/// One kind's logs of a data set, read once for the check of the user effects' start
+/// and both starts of [`fit`].
+#[derive(Clone)]
 enum Logs {
     Pump(Vec<PumpLog>),
     Actuator(Vec<ActuatorLog>),
@@ -295,7 +303,11 @@ impl Logs {
 
 /// The kind's fitter on its logs, started from the parent's values (`from_parent`, when
 /// `req` has one) or from the rig's nominal ones, the parent recorded either way;
-/// `intervals` as given.
+/// `intervals` as given. The user effects' parameters start from the parent's values
+/// either way (the data-driven start [`fit`] puts there, [`crate::fit::user_start`]):
+/// the rig's start is for the model's own parameters, and a user effect's declared start
+/// can lie far from the data (a Stribeck `v_s` of 1 against 4 mm/s took the solver 86
+/// evaluations, its data-driven start 31).
 fn fit_kind(
     logs: &Logs,
     ds: &Dataset,
@@ -314,8 +326,9 @@ fn fit_kind(
             if from_parent {
                 s
             } else {
+                let own = |name: &String| user.params().iter().any(|u| u.name == *name);
                 Start {
-                    parameters: Default::default(),
+                    parameters: s.parameters.into_iter().filter(|(k, _)| own(k)).collect(),
                     parent: s.parent,
                 }
             }
@@ -374,12 +387,16 @@ pub fn subject(
     ds: &Dataset,
     solver: Solver,
 ) -> Result<(Box<dyn Subject>, Vec<Excluded>)> {
+    Ok(subject_of(Logs::read(kind, ds)?, ds, solver))
+}
+
+/// [`subject`] of logs already read.
+fn subject_of(logs: Logs, ds: &Dataset, solver: Solver) -> (Box<dyn Subject>, Vec<Excluded>) {
     fn left_out<T>(logs: &[T], f: impl Fn(&T) -> &[Excluded]) -> Vec<Excluded> {
         logs.iter().flat_map(|l| f(l).to_vec()).collect()
     }
-    Ok(match kind {
-        Kind::Pump => {
-            let logs = ds.pump_logs()?;
+    match logs {
+        Logs::Pump(logs) => {
             // the subject leaves a row missing only its pressure out whole
             let ex = left_out(&logs, |l| &l.excluded)
                 .iter()
@@ -388,19 +405,17 @@ pub fn subject(
             let s = crate::diagnose::pump::PumpSubject::new(logs, ds.rig.clone());
             (Box::new(s.with_solver(solver)), ex)
         }
-        Kind::Actuator => {
-            let logs = ds.actuator_logs()?;
+        Logs::Actuator(logs) => {
             let ex = left_out(&logs, |l| &l.excluded);
             let s = crate::diagnose::actuator::ActuatorSubject::new(logs, ds.rig.clone());
             (Box::new(s.with_solver(solver)), ex)
         }
-        Kind::Transient => {
-            let logs = ds.transient_logs()?;
+        Logs::Transient(logs) => {
             let ex = left_out(&logs, |l| &l.excluded);
             let s = crate::diagnose::transient::TransientSubject::new(logs, ds.rig.clone());
             (Box::new(s.with_solver(solver)), ex)
         }
-    })
+    }
 }
 
 /// The catalogue effects of a refit: `effects` (a list of names) when given, else the
