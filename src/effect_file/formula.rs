@@ -467,6 +467,37 @@ mod tests {
     }
 
     #[test]
+    fn the_tapes_value_is_exmexs_to_rounding() {
+        // `eval` takes the tape's value pass; exmex, on the same tree, is the reference
+        let p = vec!["a".to_string(), "b".to_string()];
+        for text in [
+            "-(a + (b - a) * exp(-(v / b)^2)) * sgn(v)",
+            "a * abs(v)^1.5 * sgn(v) + b * d^3 - d^16 / 1e4",
+            "a * tanh(v / 3) + b * ln(1 + max(P_c, 0)) + sqrt(max(P_t, 0))",
+            "min(a * d, b) + max(a, b * v) - A^0.5 * stroke / (t + 1)",
+            "2^(a * d) - (d - a)^3 + a^b + signum(v) * 2 * PI",
+        ] {
+            let f = Formula::compile(text, &p).unwrap();
+            for (x, u) in [
+                (X, [2.0, 0.5]),
+                ([0.0, 4.0, -7.0, 0.0, 3.0, 2.0, 50.0], [1.3, 0.7]),
+            ] {
+                let mut buf = [0.0; 32];
+                let n = bind(&f.slots, &x, &u, &mut buf);
+                let want = f.expr.eval(&buf[..n]).unwrap();
+                let got = f.eval(&x, &u);
+                assert!(
+                    (got - want).abs() <= 1e-14 * want.abs().max(1.0),
+                    "{text} at {x:?}: tape {got}, exmex {want}"
+                );
+                // and the value of the partials' pass is the same number
+                let (v, _, _) = f.value_partials(&x, &u, &[true; 7]);
+                assert_eq!(v.to_bits(), got.to_bits(), "{text}");
+            }
+        }
+    }
+
+    #[test]
     fn the_gradient_follows_the_rewritten_precedence() {
         // d/da of -(d/a)^2 = 2 d^2 / a^3, d/db of b^-1 = -1/b^2
         let p = vec!["a".to_string(), "b".to_string()];
