@@ -92,3 +92,35 @@ fn three_parameters(bencher: divan::Bencher, which: &str) {
     };
     bencher.bench(|| fit_pump(divan::black_box(&logs), &rig, &opts).ok());
 }
+
+/// Three user effects of one effect file, on pump logs: Stribeck friction (force, three
+/// parameters), friction that grows with the chamber pressure (force through the
+/// modelled `P_c`, two) and a drift of the tank-pressure sensor (pressure, one).
+const THREE_EFFECTS: &str = "[effects.stribeck]\nkinds = [\"pump\"]\nforce = \"-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)\"\n[effects.stribeck.params]\nFc = { unit = \"N\", start = 0.5, min = 0.0, max = 20.0 }\nFs = { unit = \"N\", start = 1.0, min = 0.0, max = 20.0 }\nvs = { unit = \"mm/s\", start = 1.0, min = 0.01, max = 100.0 }\n\n[effects.pressure-friction]\nkinds = [\"pump\"]\nforce = \"-(F0 + k_p * P_c) * sgn(v)\"\n[effects.pressure-friction.params]\nF0 = { unit = \"N\", start = 0.5, min = 0.0, max = 50.0 }\nk_p = { unit = \"N/kPa\", start = 0.0, min = -1.0, max = 1.0 }\n\n[effects.sensor-drift]\nkinds = [\"pump\"]\npressure = \"c_t * t\"\n[effects.sensor-drift.params]\nc_t = { unit = \"kPa/s\", start = 0.0, min = -1.0, max = 1.0 }\n";
+
+/// Issue 25's second figure: `diagnose` of the Boyle baseline (no effects) fitted to the
+/// Stribeck logs of [`three_parameters`], without user effects (the catalogue's
+/// candidates alone) and with [`THREE_EFFECTS`] in the effect file (each also fitted
+/// as a candidate, on all data and on the training half). The library call that
+/// `sysid diagnose` makes after reading the logs.
+#[divan::bench(args = ["without", "three_user_effects"], sample_count = 3)]
+fn diagnose(bencher: divan::Bencher, which: &str) {
+    use sysid::diagnose::{custom::Registry, engine, pump::PumpSubject};
+    let logs = stribeck_logs();
+    let rig = Rig::default();
+    let model = fit_pump(&logs, &rig, &PumpFitOptions::default())
+        .expect("baseline")
+        .to_model_file_unhashed();
+    let subject = PumpSubject::new(logs, rig)
+        .with_solver(sysid::fit::Solver::default_for(sysid::dataset::Kind::Pump));
+    let file =
+        sysid::effect_file::EffectFile::parse(THREE_EFFECTS, std::path::Path::new("effects.toml"))
+            .expect("effect file");
+    let mut registry = Registry::new();
+    if which == "three_user_effects" {
+        for e in &file.effects {
+            registry.register_user(e.clone(), &file, "effects.toml");
+        }
+    }
+    bencher.bench(|| engine::diagnose_with(divan::black_box(&subject), &model, &registry).ok());
+}
