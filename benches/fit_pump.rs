@@ -93,6 +93,57 @@ fn three_parameters(bencher: divan::Bencher, which: &str) {
     bencher.bench(|| fit_pump(divan::black_box(&logs), &rig, &opts).ok());
 }
 
+/// [`three_parameters`] as `fit-pump --from v0001.json --add` makes its first fit: the
+/// Boyle baseline fitted first (outside the timing), and both fits started from its
+/// values, the user effect from its data-driven start on the baseline's residuals
+/// (`diagnose::seed_user_start`, as `identify::fit` does).
+#[divan::bench(args = ["catalogue", "user"], sample_count = 3)]
+fn three_parameters_from_parent(bencher: divan::Bencher, which: &str) {
+    use sysid::diagnose::{pump::PumpSubject, Part, Subject};
+    use sysid::fit::Start;
+    use sysid::model::Effect;
+    let logs = stribeck_logs();
+    let rig = Rig::default();
+    let parent = fit_pump(&logs, &rig, &PumpFitOptions::default())
+        .expect("baseline")
+        .to_model_file_unhashed();
+    let file = sysid::effect_file::EffectFile::parse(
+        "[effects.stribeck]\nkinds = [\"pump\"]\nforce = \"-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)\"\n[effects.stribeck.params]\nFc = { unit = \"N\", start = 0.5, min = 0.0, max = 20.0 }\nFs = { unit = \"N\", start = 1.0, min = 0.0, max = 20.0 }\nvs = { unit = \"mm/s\", start = 1.0, min = 0.01, max = 100.0 }\n",
+        std::path::Path::new("effects.toml"),
+    )
+    .expect("effect file");
+    let opts = match which {
+        "user" => {
+            let e = PumpSubject::new(logs.clone(), rig.clone())
+                .evaluate(&parent, Part::All)
+                .expect("the parent's evaluation");
+            let effect = &file.effects[0];
+            let declared: Vec<f64> = effect.params.iter().map(|p| p.start).collect();
+            let mut seeded = parent.clone();
+            sysid::diagnose::seed_user_start(&mut seeded, effect, &e, &declared);
+            PumpFitOptions {
+                start: Some(Start::from_model_file(&seeded, None)),
+                user: sysid::fit::user_terms::UserTerms::of_file(
+                    &file.effects,
+                    &file,
+                    "effects.toml",
+                ),
+                ..Default::default()
+            }
+        }
+        _ => PumpFitOptions {
+            start: Some(Start::from_model_file(&parent, None)),
+            effects: vec![
+                Effect::SealFriction,
+                Effect::ViscousFriction,
+                Effect::Polytropic,
+            ],
+            ..Default::default()
+        },
+    };
+    bencher.bench(|| fit_pump(divan::black_box(&logs), &rig, &opts).ok());
+}
+
 /// Three user effects of one effect file, on pump logs: Stribeck friction (force, three
 /// parameters), friction that grows with the chamber pressure (force through the
 /// modelled `P_c`, two) and a drift of the tank-pressure sensor (pressure, one).
