@@ -67,9 +67,10 @@ pub struct FitRequest<'a> {
 /// of the same problem ([`crate::fit::user_terms`]). The model file records the parent,
 /// the data it was fitted from and the flagged-rows policy; it is not yet written.
 ///
-/// With a parent the fit also starts from the rig's nominal values and keeps that
-/// optimum when its `chi^2` ends lower by more than [`CLEARLY_LOWER`] (its model file's
-/// `solver` line says so). A parent fitted without an effect the data hold has bent its
+/// With a parent the fit also starts from the rig's nominal values (the user effects'
+/// parameters from the same start as the first fit's) and keeps that optimum when its
+/// `chi^2` ends lower by more than [`CLEARLY_LOWER`] (its model file's `solver` line says
+/// so). A parent fitted without an effect the data hold has bent its
 /// other parameters to stand in for it (a tank volume at its bound for a leak): from
 /// there the solver can settle in another basin than the one the model with the effect
 /// has its optimum in (a pump's geometry at its bounds, 11x the noise floor, where the
