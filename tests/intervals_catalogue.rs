@@ -130,6 +130,7 @@ fn pump_cases() -> Vec<Case> {
         case(Effect::Polytropic, vec![1.2]),
         case(Effect::Leak, vec![300.0]),
         case(Effect::LoadCellOffset, vec![0.5, 1.0]),
+        case(Effect::SensorLag, vec![0.05, 0.15]),
     ]
 }
 
@@ -301,12 +302,13 @@ fn ratio((hit, n): (usize, usize)) -> f64 {
     hit as f64 / n.max(1) as f64
 }
 
-/// Every pump effect of the Boyle model, alone, over `SEEDS` seeds a case: 7 cases, 8
-/// effect parameters (the offset has two), 8 x 24 = 192 effect intervals, and the base
-/// geometry (5 parameters x 7 x 24 = 840). The cases' seeds are disjoint, so the counts
-/// are binomial (the parameters of one fit are correlated, which inflates the spread a
-/// little): for a true 95 %, the standard error is sqrt(0.95 0.05 / 1032) = 0.7 % pooled
-/// (-+ 3 % is 4.4 standard errors) and 1.6 % for the effects alone.
+/// Every pump effect of the Boyle model, alone, over `SEEDS` seeds a case: 8 cases, 10
+/// effect parameters (the offset and the lag have two each), 10 x 24 = 240 effect
+/// intervals, and the base geometry (5 parameters x 8 x 24 = 960). The cases' seeds are
+/// disjoint, so the counts are binomial (the parameters of one fit are correlated, which
+/// inflates the spread a little): for a true 95 %, the standard error is
+/// sqrt(0.95 0.05 / 1200) = 0.6 % pooled (-+ 3 % is 4.8 standard errors) and 1.4 % for
+/// the effects alone.
 ///
 /// Each effect's own parameters are held to 95 % -+ 3 % where the seed count makes that
 /// a fair test, and to -+ 4 binomial standard errors where it does not:

@@ -38,11 +38,11 @@ fn applicability_is_the_rows_kinds() {
     };
     assert_eq!(
         of(Kind::Pump),
-        "seal-friction viscous-friction dead-volume valve-cracking polytropic leak load-cell-offset"
+        "seal-friction viscous-friction dead-volume valve-cracking polytropic leak load-cell-offset sensor-lag"
     );
     assert_eq!(
         of(Kind::Actuator),
-        "seal-friction viscous-friction dead-volume polytropic leak actuator-leak load-cell-offset"
+        "seal-friction viscous-friction dead-volume polytropic leak actuator-leak load-cell-offset sensor-lag"
     );
     assert_eq!(
         of(Kind::Transient),
