@@ -66,6 +66,8 @@ struct Scratch {
     own: Vec<f64>,
     du: Vec<f64>,
     part: Vec<f64>,
+    /// a formula's partials in `own`
+    g: Vec<f64>,
 }
 
 /// The states of a fit's user effects along one log: their values at the current sample
@@ -194,16 +196,18 @@ impl StateWalk {
         let s = self.values[q];
         let want = if self.lanes > 0 { &MODELLED } else { &NONE };
         let mut sc = self.scratch.borrow_mut();
-        let Scratch { own, du, .. } = &mut *sc;
+        let Scratch { own, du, g, .. } = &mut *sc;
         self.own(terms, (e, u), None, own);
-        let (r, dv, g) = rate.value_partials(vars, own, want);
+        let mut dv = [0.0; 7];
+        g.resize(own.len(), 0.0);
+        let r = rate.value_partials_into(vars, own, want, &mut dv, g);
         let b = g[k + j];
         if self.lanes > 0 {
-            self.row_of(terms, e, (&dv, &g), Some(j), explicit, du, &mut c.row_a);
+            self.row_of(terms, e, (&dv, g), Some(j), explicit, du, &mut c.row_a);
             let ds = 1e-3 * s.abs().max(1.0);
             self.own(terms, (e, u), Some((j, ds)), own);
-            let (_, dv2, g2) = rate.value_partials(vars, own, want);
-            self.row_of(terms, e, (&dv2, &g2), Some(j), explicit, du, &mut c.row_b);
+            rate.value_partials_into(vars, own, want, &mut dv, g);
+            self.row_of(terms, e, (&dv, g), Some(j), explicit, du, &mut c.row_b);
             for (rb, ra) in c.row_b.iter_mut().zip(&c.row_a) {
                 *rb = (*rb - ra) / ds;
             }
@@ -344,16 +348,18 @@ impl Layout<'_> {
     ) -> f64 {
         row.fill(0.0);
         let mut sc = walk.scratch.borrow_mut();
-        let Scratch { own, du, part } = &mut *sc;
+        let Scratch { own, du, part, g } = &mut *sc;
         part.resize(row.len(), 0.0);
         let mut total = 0.0;
+        let mut dv = [0.0; 7];
         for (e, fx) in self.effects().iter().enumerate() {
             let f = if pressure { &fx.pressure } else { &fx.force };
             let Some(f) = f else { continue };
             walk.own(self, (e, u), None, own);
-            let (v, dv, g) = f.value_partials(vars, own, &MODELLED);
+            g.resize(own.len(), 0.0);
+            let v = f.value_partials_into(vars, own, &MODELLED, &mut dv, g);
             total += v;
-            walk.row_of(self, e, (&dv, &g), None, explicit, du, part);
+            walk.row_of(self, e, (&dv, g), None, explicit, du, part);
             row.iter_mut().zip(part.iter()).for_each(|(r, p)| *r += p);
         }
         total
