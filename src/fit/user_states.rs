@@ -20,6 +20,19 @@ impl UserTerms {
         }
     }
 
+    /// The summed force (N) and tank-pressure (kPa) terms at the sample at time `t` with
+    /// variables `vars`: with states, `walk` stepped to that sample first (value only).
+    pub fn terms_at(&self, walk: &mut StateWalk, (t, vars, u): (f64, &Vars, &[f64])) -> (f64, f64) {
+        if walk.is_empty() {
+            return (self.force(vars, u), self.pressure(vars, u));
+        }
+        walk.advance(&self.layout(), (t, vars, u), &mut |_, _, _| {});
+        (
+            self.force_in(vars, u, walk),
+            self.pressure_in(vars, u, walk),
+        )
+    }
+
     /// The summed force term (N) at one sample, the states at `walk`'s.
     pub fn force_in(&self, vars: &Vars, u: &[f64], walk: &StateWalk) -> f64 {
         self.layout().force_in(vars, u, walk)

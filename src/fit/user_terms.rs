@@ -213,8 +213,7 @@ impl UserTerms {
         du: &mut [f64],
         which: impl Fn(&UserEffect) -> Option<&crate::effect_file::formula::Formula>,
     ) -> f64 {
-        // the variables a model moves: P_c, P_t (where a log has no reading) and A
-        const MODELLED: [bool; 7] = [false, false, true, true, false, false, true];
+        use crate::effect_file::states::MODELLED;
         *dv = [0.0; 7];
         du.fill(0.0);
         let mut value = 0.0;

@@ -268,14 +268,9 @@ impl ActuatorProblem<'_> {
                         let mut walk =
                             crate::fit::user_states::StateWalk::new(&self.user.layout(), 0);
                         for (i, v) in vars.iter().enumerate() {
-                            if walk.is_empty() {
-                                f[i] += self.user.force(v, &u);
-                                pr[i] += self.user.pressure(v, &u) * KPA;
-                            } else {
-                                walk.advance(&self.user.layout(), (v[4], v, &u), &mut |_, _, _| {});
-                                f[i] += self.user.force_in(v, &u, &walk);
-                                pr[i] += self.user.pressure_in(v, &u, &walk) * KPA;
-                            }
+                            let (tf, tp) = self.user.terms_at(&mut walk, (v[4], v, &u));
+                            f[i] += tf;
+                            pr[i] += tp * KPA;
                         }
                     }
                     lag.apply(&p.log.t, &mut f, &mut pr);

@@ -97,14 +97,9 @@ impl BoyleProblem<'_> {
                     let area = params.geometry.area(p.d[i]);
                     let vars =
                         self.vars(j, i, params.chamber_gauge(f, &p.motion, i, area), pt, area);
-                    if walk.is_empty() {
-                        fr += self.user.force(&vars, &u);
-                        pr += self.user.pressure(&vars, &u) * KPA;
-                    } else {
-                        walk.advance(&self.user.layout(), (p.t[i], &vars, &u), &mut |_, _, _| {});
-                        fr += self.user.force_in(&vars, &u, &walk);
-                        pr += self.user.pressure_in(&vars, &u, &walk) * KPA;
-                    }
+                    let (tf, tp) = self.user.terms_at(&mut walk, (p.t[i], &vars, &u));
+                    fr += tf;
+                    pr += tp * KPA;
                 }
                 if lag.any() {
                     (fr, pr) = (lag_f.step(p.t[i], fr), lag_p.step(p.t[i], pr));

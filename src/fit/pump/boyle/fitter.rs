@@ -149,14 +149,9 @@ impl Fitter for Boyle {
             for pr in &mut preds {
                 let mut walk = StateWalk::new(&problem.user.layout(), 0);
                 for (i, v) in pr.physical.iter().enumerate() {
-                    if walk.is_empty() {
-                        pr.force[i] += problem.user.force(v, &u);
-                        pr.p_tank[i] += problem.user.pressure(v, &u) * KPA;
-                    } else {
-                        walk.advance(&problem.user.layout(), (v[4], v, &u), &mut |_, _, _| {});
-                        pr.force[i] += problem.user.force_in(v, &u, &walk);
-                        pr.p_tank[i] += problem.user.pressure_in(v, &u, &walk) * KPA;
-                    }
+                    let (tf, tp) = problem.user.terms_at(&mut walk, (v[4], v, &u));
+                    pr.force[i] += tf;
+                    pr.p_tank[i] += tp * KPA;
                 }
             }
         }

@@ -214,7 +214,7 @@ fn log_rows_n<const N: usize>(
     let mut walk = crate::fit::user_states::StateWalk::new(&user.layout(), live.len());
     let mut trow = vec![0.0; live.len()];
     // a term's row: its partials in the user parameters, and through the modelled
-    // variables (P_c, A, and P_t where the log has no reading) in the simulation's lanes
+    // variables (P_c, P_t and A) in the simulation's lanes
     let add_term = |row: &mut [f64],
                     dv: &[f64; 7],
                     du: &[f64],
