@@ -6,8 +6,9 @@
 //! `--solver lm` with `--solver minpack`)
 
 use sysid::dataset::{ActuatorLog, Kind, TransientLog};
-use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
-use sysid::fit::transient::{fit_transient, TransientOptions};
+use sysid::fit::actuator::fit_actuator;
+use sysid::fit::transient::fit_transient;
+use sysid::fit::FitOptions;
 use sysid::model::Effect;
 use sysid::rig::Rig;
 use sysid::synth::{simulate, SynthConfig};
@@ -49,13 +50,13 @@ fn transient_logs(rows_x: f64) -> Vec<TransientLog> {
 #[divan::bench(args = [1.0, 10.0], sample_count = 10)]
 fn actuator_baseline(bencher: divan::Bencher, rows_x: f64) {
     let logs = actuator_logs(rows_x);
-    bencher.bench(|| fit_actuator(&logs, &Rig::default(), &ActuatorOptions::default()).unwrap());
+    bencher.bench(|| fit_actuator(&logs, &Rig::default(), &FitOptions::default()).unwrap());
 }
 
 #[divan::bench(args = [1.0, 10.0], sample_count = 10)]
 fn actuator_with_leak(bencher: divan::Bencher, rows_x: f64) {
     let logs = actuator_logs(rows_x);
-    let opts = ActuatorOptions {
+    let opts = FitOptions {
         effects: vec![Effect::Leak],
         start: None,
         ..Default::default()
@@ -66,13 +67,13 @@ fn actuator_with_leak(bencher: divan::Bencher, rows_x: f64) {
 #[divan::bench(args = [1.0, 10.0], sample_count = 10)]
 fn transient_baseline(bencher: divan::Bencher, rows_x: f64) {
     let logs = transient_logs(rows_x);
-    bencher.bench(|| fit_transient(&logs, &Rig::default(), &TransientOptions::default()).unwrap());
+    bencher.bench(|| fit_transient(&logs, &Rig::default(), &FitOptions::default()).unwrap());
 }
 
 #[divan::bench(args = [1.0, 10.0], sample_count = 5)]
 fn transient_line_resonance(bencher: divan::Bencher, rows_x: f64) {
     let logs = transient_logs(rows_x);
-    let opts = TransientOptions {
+    let opts = FitOptions {
         effects: vec![Effect::LineResonance],
         ..Default::default()
     };
@@ -83,7 +84,7 @@ fn transient_line_resonance(bencher: divan::Bencher, rows_x: f64) {
 #[divan::bench(args = ["lm", "minpack"], sample_count = 5)]
 fn transient_line_resonance_by_solver(bencher: divan::Bencher, solver: &str) {
     let logs = transient_logs(1.0);
-    let opts = TransientOptions {
+    let opts = FitOptions {
         effects: vec![Effect::LineResonance],
         solver: sysid::fit::Solver::from_name(solver).unwrap(),
         ..Default::default()

@@ -4,7 +4,8 @@
 //! `cargo bench --bench fit_pump`; for one core: `taskset -c 0 cargo bench --bench fit_pump`.
 
 use sysid::dataset::{Kind, PumpLog};
-use sysid::fit::pump::{fit_pump, PumpFitOptions};
+use sysid::fit::pump::fit_pump;
+use sysid::fit::FitOptions;
 use sysid::rig::Rig;
 use sysid::synth::{self, SynthConfig};
 
@@ -36,9 +37,7 @@ fn boyle(bencher: divan::Bencher, hz: f64) {
         .counter(divan::counter::ItemsCount::new(
             logs.iter().map(|l| l.t.len()).sum::<usize>(),
         ))
-        .bench(|| {
-            fit_pump(divan::black_box(&logs), &rig, &PumpFitOptions::default()).expect("fit")
-        });
+        .bench(|| fit_pump(divan::black_box(&logs), &rig, &FitOptions::default()).expect("fit"));
 }
 
 /// Issue 25's speed: a user effect (the textbook Stribeck form, three parameters, from
@@ -77,11 +76,11 @@ fn three_parameters(bencher: divan::Bencher, which: &str) {
     )
     .expect("effect file");
     let opts = match which {
-        "user" => PumpFitOptions {
+        "user" => FitOptions {
             user: sysid::fit::user_terms::UserTerms::of_file(&file.effects, &file, "effects.toml"),
             ..Default::default()
         },
-        _ => PumpFitOptions {
+        _ => FitOptions {
             effects: vec![
                 Effect::SealFriction,
                 Effect::ViscousFriction,
@@ -104,7 +103,7 @@ fn three_parameters_from_parent(bencher: divan::Bencher, which: &str) {
     use sysid::model::Effect;
     let logs = stribeck_logs();
     let rig = Rig::default();
-    let parent = fit_pump(&logs, &rig, &PumpFitOptions::default())
+    let parent = fit_pump(&logs, &rig, &FitOptions::default())
         .expect("baseline")
         .to_model_file_unhashed();
     let file = sysid::effect_file::EffectFile::parse(
@@ -121,7 +120,7 @@ fn three_parameters_from_parent(bencher: divan::Bencher, which: &str) {
             let declared: Vec<f64> = effect.params.iter().map(|p| p.start).collect();
             let mut seeded = parent.clone();
             sysid::diagnose::seed_user_start(&mut seeded, effect, &e, &declared);
-            PumpFitOptions {
+            FitOptions {
                 start: Some(Start::from_model_file(&seeded, None)),
                 user: sysid::fit::user_terms::UserTerms::of_file(
                     &file.effects,
@@ -131,7 +130,7 @@ fn three_parameters_from_parent(bencher: divan::Bencher, which: &str) {
                 ..Default::default()
             }
         }
-        _ => PumpFitOptions {
+        _ => FitOptions {
             start: Some(Start::from_model_file(&parent, None)),
             effects: vec![
                 Effect::SealFriction,
@@ -159,7 +158,7 @@ fn diagnose(bencher: divan::Bencher, which: &str) {
     use sysid::diagnose::{custom::Registry, engine, pump::PumpSubject};
     let logs = stribeck_logs();
     let rig = Rig::default();
-    let model = fit_pump(&logs, &rig, &PumpFitOptions::default())
+    let model = fit_pump(&logs, &rig, &FitOptions::default())
         .expect("baseline")
         .to_model_file_unhashed();
     let subject = PumpSubject::new(logs, rig)

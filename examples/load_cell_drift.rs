@@ -14,7 +14,8 @@ use sysid::diagnose::custom::Registry;
 use sysid::diagnose::engine::{diagnose_with, Diagnosis};
 use sysid::diagnose::pump::PumpSubject;
 use sysid::effect_file::EffectFile;
-use sysid::fit::pump::{fit_pump, PumpFitOptions};
+use sysid::fit::pump::fit_pump;
+use sysid::fit::FitOptions;
 use sysid::rig::Rig;
 use sysid::synth::{simulate, PumpPlan, PumpRun, SynthConfig};
 
@@ -56,7 +57,7 @@ pub fn demo(rate: f64, seed: u64) -> sysid::Result<Diagnosis> {
             log
         })
         .collect();
-    let baseline = fit_pump(&logs, &rig, &PumpFitOptions::default())?.to_model_file_unhashed();
+    let baseline = fit_pump(&logs, &rig, &FitOptions::default())?.to_model_file_unhashed();
     let file = EffectFile::parse(DRIFT, std::path::Path::new("effects.toml"))?;
     let mut registry = Registry::new();
     for e in &file.effects {

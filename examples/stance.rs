@@ -9,9 +9,10 @@
 
 use std::path::Path;
 use sysid::dataset::Kind;
-use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
-use sysid::fit::pump::{fit_pump, PumpFitOptions};
-use sysid::fit::transient::{fit_transient, TransientOptions};
+use sysid::fit::actuator::fit_actuator;
+use sysid::fit::pump::fit_pump;
+use sysid::fit::transient::fit_transient;
+use sysid::fit::FitOptions;
 use sysid::model::lumped::{PneuState, PneumaticModel};
 use sysid::modelfile::{versions, ModelFile};
 use sysid::rig::Rig;
@@ -37,9 +38,9 @@ fn model_files() -> sysid::Result<(ModelFile, ModelFile, ModelFile, &'static str
         .of(Kind::Transient)
         .map(|l| l.to_transient_log(&rig))
         .collect();
-    let p = fit_pump(&pump, &rig, &PumpFitOptions::default())?.to_model_file_unhashed();
-    let a = fit_actuator(&act, &rig, &ActuatorOptions::default())?.model_file;
-    let t = fit_transient(&tr, &rig, &TransientOptions::default())?.model_file;
+    let p = fit_pump(&pump, &rig, &FitOptions::default())?.to_model_file_unhashed();
+    let a = fit_actuator(&act, &rig, &FitOptions::default())?.model_file;
+    let t = fit_transient(&tr, &rig, &FitOptions::default())?.model_file;
     Ok((p, a, t, "models fitted to a simulated nominal rig"))
 }
 

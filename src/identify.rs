@@ -8,10 +8,11 @@
 use crate::dataset::{ActuatorLog, Dataset, Excluded, Kind, PumpLog, TransientLog};
 use crate::diagnose::Subject;
 use crate::effect_file::{EffectFile, UserEffect};
-use crate::fit::actuator::{fit_actuator, ActuatorOptions};
-use crate::fit::pump::{fit_pump, PumpFitOptions, PumpModelKind};
-use crate::fit::transient::{fit_transient, TransientOptions};
+use crate::fit::actuator::fit_actuator;
+use crate::fit::pump::{fit_pump, PumpModelKind};
+use crate::fit::transient::fit_transient;
 use crate::fit::user_terms::UserTerms;
+use crate::fit::FitOptions;
 use crate::fit::{IntervalMethod, Loss, Solver, Start};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
@@ -319,7 +320,6 @@ fn fit_kind(
     intervals: IntervalMethod,
 ) -> Result<ModelFile> {
     let parent = req.parent;
-    let user = user.clone();
     // the parent recorded, its values only when started from them
     let start = |values: fn(&ModelFile, Option<&Path>) -> Start| {
         parent.map(|(p, m)| {
@@ -335,41 +335,29 @@ fn fit_kind(
             }
         })
     };
+    // one set of options for every kind; each kind reads its own fields beside the common ones
+    let mut opts = FitOptions {
+        effects: req.effects.clone(),
+        loss: req.loss,
+        solver,
+        intervals,
+        user: user.clone(),
+        ..FitOptions::default()
+    };
     Ok(match (logs, &req.options) {
         (Logs::Pump(logs), KindOptions::Pump(model)) => {
-            let opts = PumpFitOptions {
-                model: *model,
-                effects: req.effects.clone(),
-                start: start(Start::from_model_file),
-                loss: req.loss,
-                solver,
-                intervals,
-                user,
-            };
+            opts.pump_model = *model;
+            opts.start = start(Start::from_model_file);
             fit_pump(logs, &ds.rig, &opts)?.to_model_file()?
         }
         (Logs::Actuator(logs), KindOptions::Actuator) => {
-            let opts = ActuatorOptions {
-                effects: req.effects.clone(),
-                start: start(Start::with_nuisance),
-                loss: req.loss,
-                solver,
-                intervals,
-                user,
-            };
+            opts.start = start(Start::with_nuisance);
             fit_actuator(logs, &ds.rig, &opts)?.model_file
         }
         (Logs::Transient(logs), KindOptions::Transient(static_model)) => {
-            let opts = TransientOptions {
-                effects: req.effects.clone(),
-                static_model: static_model.as_ref().map(|(_, m)| m.clone()),
-                static_path: static_model.as_ref().map(|(p, _)| p.clone()),
-                start: start(Start::with_nuisance),
-                loss: req.loss,
-                solver,
-                intervals,
-                user,
-            };
+            opts.static_model = static_model.as_ref().map(|(_, m)| m.clone());
+            opts.static_path = static_model.as_ref().map(|(p, _)| p.clone());
+            opts.start = start(Start::with_nuisance);
             fit_transient(logs, &ds.rig, &opts)?.model_file
         }
         (logs, options) => {

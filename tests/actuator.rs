@@ -3,7 +3,8 @@
 //! logs it must refuse. Start values come from rig.toml and the data, never the truth.
 
 use sysid::dataset::{ActuatorLog, Kind};
-use sysid::fit::actuator::{fit_actuator, ActuatorFit, ActuatorOptions};
+use sysid::fit::actuator::{fit_actuator, ActuatorFit};
+use sysid::fit::FitOptions;
 use sysid::model::Effect;
 use sysid::rig::Rig;
 use sysid::synth::{simulate, SynthConfig};
@@ -32,7 +33,7 @@ fn fit(cfg: &SynthConfig, effects: &[Effect]) -> ActuatorFit {
     fit_actuator(
         &logs(cfg),
         &Rig::default(),
-        &ActuatorOptions {
+        &FitOptions {
             effects: effects.to_vec(),
             start: None,
             ..Default::default()
@@ -136,7 +137,7 @@ fn refuses_logs_without_an_edge_or_already_open() {
     let base = logs(&config(1, 200.0, 32.5));
     let mut no_edge = base.clone();
     no_edge[0].valve.iter_mut().for_each(|v| *v = 0.0);
-    let e = fit_actuator(&no_edge, &Rig::default(), &ActuatorOptions::default())
+    let e = fit_actuator(&no_edge, &Rig::default(), &FitOptions::default())
         .unwrap_err()
         .to_string();
     assert!(
@@ -145,7 +146,7 @@ fn refuses_logs_without_an_edge_or_already_open() {
     );
     let mut open = base;
     open[3].valve.iter_mut().for_each(|v| *v = 1.0);
-    let e = fit_actuator(&open, &Rig::default(), &ActuatorOptions::default())
+    let e = fit_actuator(&open, &Rig::default(), &FitOptions::default())
         .unwrap_err()
         .to_string();
     assert!(
@@ -162,7 +163,7 @@ fn a_refit_from_a_parent_lands_on_the_same_optimum() {
     let again = fit_actuator(
         &logs(&cfg),
         &Rig::default(),
-        &ActuatorOptions {
+        &FitOptions {
             effects: vec![Effect::DeadVolume],
             start: Some(start),
             ..Default::default()

@@ -3,8 +3,9 @@
 //! open end, and two parameters the data cannot separate are named as confounded.
 
 use sysid::dataset::Kind;
-use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
-use sysid::fit::transient::{fit_transient, TransientOptions};
+use sysid::fit::actuator::fit_actuator;
+use sysid::fit::transient::fit_transient;
+use sysid::fit::FitOptions;
 use sysid::fit::IntervalMethod;
 use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
@@ -36,7 +37,7 @@ pub(crate) fn fit_actuator_profiled(cfg: &SynthConfig, effects: &[Effect]) -> Mo
     fit_actuator(
         &logs,
         &rig,
-        &ActuatorOptions {
+        &FitOptions {
             effects: effects.to_vec(),
             intervals: IntervalMethod::Profile,
             ..Default::default()
@@ -78,7 +79,7 @@ pub(crate) fn fit_transient_profiled(cfg: &SynthConfig, effects: &[Effect]) -> M
     fit_transient(
         &logs,
         &rig,
-        &TransientOptions {
+        &FitOptions {
             effects: effects.to_vec(),
             intervals: IntervalMethod::Profile,
             ..Default::default()

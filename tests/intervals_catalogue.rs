@@ -10,7 +10,8 @@ use crate::intervals::{
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use sysid::dataset::Kind;
-use sysid::fit::pump::{fit_pump, PumpFitOptions};
+use sysid::fit::pump::fit_pump;
+use sysid::fit::FitOptions;
 use sysid::fit::IntervalMethod;
 use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
@@ -58,7 +59,7 @@ fn fit_pump_profiled(cfg: &SynthConfig, effects: &[Effect]) -> ModelFile {
     let fit = fit_pump(
         &logs,
         &rig,
-        &PumpFitOptions {
+        &FitOptions {
             effects: effects.to_vec(),
             intervals: IntervalMethod::Profile,
             ..Default::default()

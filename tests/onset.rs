@@ -6,8 +6,9 @@
 //! mislabelled sample of `F_c = 3 N` in 4000 rows at 0.05 N noise would give 1.39.
 
 use sysid::dataset::{ActuatorLog, Kind, PumpLog};
-use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
-use sysid::fit::pump::{fit_pump, PumpFitOptions};
+use sysid::fit::actuator::fit_actuator;
+use sysid::fit::pump::fit_pump;
+use sysid::fit::FitOptions;
 use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
 use sysid::rig::Rig;
@@ -65,7 +66,7 @@ fn actuator_onsets_between_samples_leave_every_file_at_the_floor() {
         let fit = fit_actuator(
             &logs,
             &Rig::default(),
-            &ActuatorOptions {
+            &FitOptions {
                 effects: vec![Effect::SealFriction],
                 start: None,
                 ..Default::default()
@@ -128,7 +129,7 @@ fn pump_reversals_between_samples_leave_every_file_at_the_floor() {
     let fit = fit_pump(
         &logs,
         &rig,
-        &PumpFitOptions {
+        &FitOptions {
             effects: vec![Effect::SealFriction],
             ..Default::default()
         },

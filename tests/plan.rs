@@ -4,7 +4,8 @@
 //! errors plan predicted.
 
 use sysid::dataset::{ActuatorLog, Kind};
-use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
+use sysid::fit::actuator::fit_actuator;
+use sysid::fit::FitOptions;
 use sysid::model::Effect;
 use sysid::plan::{plan, PlanOptions, TestPlan};
 use sysid::rig::Rig;
@@ -26,7 +27,7 @@ fn logs(cfg: &SynthConfig, prefix: &str) -> Vec<ActuatorLog> {
 }
 
 fn fit_both(logs: &[ActuatorLog]) -> sysid::fit::actuator::ActuatorFit {
-    let opts = ActuatorOptions {
+    let opts = FitOptions {
         effects: vec![Effect::SealFriction, Effect::ViscousFriction],
         ..Default::default()
     };

@@ -5,7 +5,8 @@
 use crate::common::{assert_ok, sysid};
 use std::collections::BTreeMap;
 use sysid::dataset::{Kind, PumpLog};
-use sysid::fit::pump::{fit_pump, predict, PumpFit, PumpFitOptions, PumpModelKind, Start};
+use sysid::fit::pump::{fit_pump, predict, PumpFit, PumpModelKind, Start};
+use sysid::fit::FitOptions;
 use sysid::model::pump::PumpModel;
 use sysid::model::Effect;
 use sysid::rig::Rig;
@@ -118,7 +119,7 @@ fn check_rig(fit: &PumpFit, c: &Case, what: &str) {
 fn boyle_recovers_rigs_that_differ_from_nominal() {
     for c in &CASES {
         let (logs, _) = logs(&config(c, &[]));
-        let fit = fit_pump(&logs, &Rig::default(), &PumpFitOptions::default()).unwrap();
+        let fit = fit_pump(&logs, &Rig::default(), &FitOptions::default()).unwrap();
         check_rig(&fit, c, &format!("seed {}", c.seed));
     }
 }
@@ -131,7 +132,7 @@ fn effect_alone(e: Effect, v: f64, tol: f64, rel: bool, k: usize) {
     let fit = fit_pump(
         &logs,
         &Rig::default(),
-        &PumpFitOptions {
+        &FitOptions {
             effects: vec![e],
             ..Default::default()
         },
@@ -184,14 +185,14 @@ fn a_refit_starts_from_the_parent_and_records_it() {
     let c = &CASES[0];
     let (logs, _) = logs(&config(c, &[(Effect::SealFriction, 1.5)]));
     let rig = Rig::default();
-    let base = fit_pump(&logs, &rig, &PumpFitOptions::default()).unwrap();
+    let base = fit_pump(&logs, &rig, &FitOptions::default()).unwrap();
     let mut parent = base.to_model_file_unhashed();
     parent.version = 7;
     let start = Start::from_model_file(&parent, None);
     let fit = fit_pump(
         &logs,
         &rig,
-        &PumpFitOptions {
+        &FitOptions {
             effects: vec![Effect::SealFriction],
             start: Some(start),
             ..Default::default()
@@ -216,8 +217,8 @@ fn stagewise_knees_match_the_simulator() {
     let fit = fit_pump(
         &logs,
         &Rig::default(),
-        &PumpFitOptions {
-            model: PumpModelKind::Stagewise,
+        &FitOptions {
+            pump_model: PumpModelKind::Stagewise,
             ..Default::default()
         },
     )
@@ -274,8 +275,8 @@ fn the_evaluator_reproduces_the_fit_for_both_models() {
         let fit = fit_pump(
             &logs,
             &rig,
-            &PumpFitOptions {
-                model,
+            &FitOptions {
+                pump_model: model,
                 ..Default::default()
             },
         )
@@ -318,7 +319,7 @@ fn thin_or_wrong_input_is_an_error_that_says_so() {
     let c = &CASES[0];
     let (good, _) = logs(&config(c, &[]));
     let rig = Rig::default();
-    let opts = PumpFitOptions::default();
+    let opts = FitOptions::default();
     let mut still = good[0].clone();
     let d0 = still.d[0];
     still.d.iter_mut().for_each(|d| *d = d0);

@@ -10,9 +10,10 @@
 //! a parameter difference of 1e-6 leaves the RMSE equal to ~1e-12.
 
 use sysid::dataset::Kind;
-use sysid::fit::actuator::{fit_actuator, ActuatorOptions};
-use sysid::fit::pump::{fit_pump, PumpFitOptions};
-use sysid::fit::transient::{fit_transient, TransientOptions};
+use sysid::fit::actuator::fit_actuator;
+use sysid::fit::pump::fit_pump;
+use sysid::fit::transient::fit_transient;
+use sysid::fit::FitOptions;
 use sysid::fit::{IntervalMethod, Solver};
 use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
@@ -28,7 +29,7 @@ fn fit(kind: Kind, cfg: &SynthConfig, effects: &[Effect], solver: Solver) -> Mod
     match kind {
         Kind::Pump => {
             let logs: Vec<_> = set.of(kind).map(|l| l.to_pump_log(&rig)).collect();
-            let opts = PumpFitOptions {
+            let opts = FitOptions {
                 effects,
                 intervals,
                 solver,
@@ -40,7 +41,7 @@ fn fit(kind: Kind, cfg: &SynthConfig, effects: &[Effect], solver: Solver) -> Mod
         }
         Kind::Actuator => {
             let logs: Vec<_> = set.of(kind).map(|l| l.to_actuator_log(&rig)).collect();
-            let opts = ActuatorOptions {
+            let opts = FitOptions {
                 effects,
                 intervals,
                 solver,
@@ -50,7 +51,7 @@ fn fit(kind: Kind, cfg: &SynthConfig, effects: &[Effect], solver: Solver) -> Mod
         }
         Kind::Transient => {
             let logs: Vec<_> = set.of(kind).map(|l| l.to_transient_log(&rig)).collect();
-            let opts = TransientOptions {
+            let opts = FitOptions {
                 effects,
                 intervals,
                 solver,

@@ -3,7 +3,8 @@
 //! logs it must refuse. Start values come from rig.toml and the data, never the truth.
 
 use sysid::dataset::{Kind, TransientLog};
-use sysid::fit::transient::{fit_transient, TransientFit, TransientOptions};
+use sysid::fit::transient::{fit_transient, TransientFit};
+use sysid::fit::FitOptions;
 use sysid::model::Effect;
 use sysid::rig::Rig;
 use sysid::synth::{simulate, SynthConfig};
@@ -34,7 +35,7 @@ fn fit(cfg: &SynthConfig, effects: &[Effect]) -> TransientFit {
     fit_transient(
         &logs(cfg),
         &Rig::default(),
-        &TransientOptions {
+        &FitOptions {
             effects: effects.to_vec(),
             ..Default::default()
         },
@@ -142,7 +143,7 @@ fn a_model_without_the_effect_stays_above_the_noise() {
 #[test]
 fn refuses_logs_without_an_edge_already_open_or_never_settling() {
     let base = logs(&config(8, 10.0, 0.7));
-    let opts = TransientOptions::default();
+    let opts = FitOptions::default();
     let mut no_edge = base.clone();
     no_edge[1].valve.iter_mut().for_each(|v| *v = 0.0);
     let e = fit_transient(&no_edge, &Rig::default(), &opts)
@@ -246,7 +247,7 @@ fn a_refit_from_a_parent_lands_on_the_same_optimum() {
     let again = fit_transient(
         &logs(&cfg),
         &Rig::default(),
-        &TransientOptions {
+        &FitOptions {
             effects: vec![Effect::ValveDelay],
             start,
             ..Default::default()

@@ -1,11 +1,12 @@
 //! Diagnosis of quasi-static actuator models; held-out halves are whole files.
 
-use super::by_file::{fit_by, gauss_newton_1d, set_nuisance, FileLogs, FileSubject};
+use super::by_file::{gauss_newton_1d, set_nuisance, FileLogs, FileSubject};
 use super::evidence::var;
 use super::signature::terms::extra;
 use super::subject::{Evaluation, QuasiStatic, Variable};
 use crate::dataset::{ActuatorLog, Kind};
-use crate::fit::actuator::{fit_actuator, predict_actuator, ActuatorOptions};
+use crate::fit::actuator::{fit_actuator, predict_actuator};
+use crate::fit::FitOptions;
 use crate::modelfile::per_log::per_log;
 use crate::modelfile::ModelFile;
 use crate::stats;
@@ -16,7 +17,11 @@ use crate::Result;
 pub type ActuatorSubject = FileSubject<ActuatorLog>;
 
 impl FileLogs for ActuatorLog {
-    fit_by!(Kind::Actuator, ActuatorOptions, fit_actuator);
+    const KIND: Kind = Kind::Actuator;
+
+    fn fit(logs: &[Self], rig: &crate::rig::Rig, opts: &FitOptions) -> Result<ModelFile> {
+        Ok(fit_actuator(logs, rig, opts)?.model_file)
+    }
 
     fn evaluate(model: &ModelFile, logs: &[Self]) -> Result<Evaluation> {
         let preds = predict_actuator(model, logs)?;

@@ -1,10 +1,10 @@
 //! The subjects whose held-out halves are whole files, alternating (actuator and transient
 //! logs): one [`FileSubject`] over any such kind's logs, the kind ([`FileLogs`]) giving
-//! its fit, its evaluation and its adjusted logs.
+//! its fit and its evaluation.
 
 use super::subject::{Evaluation, Part, Subject};
 use crate::dataset::Kind;
-use crate::fit::{Solver, Start};
+use crate::fit::{FitOptions, Solver, Start};
 use crate::model::Effect;
 use crate::modelfile::{ModelFile, ParamOwned};
 use crate::rig::Rig;
@@ -16,10 +16,9 @@ pub trait FileLogs: Clone + Sync {
     /// the kind of model these logs identify
     const KIND: Kind;
 
-    /// Fit the model with exactly `refit.effects` on `logs`, started from `refit.start`,
-    /// by `refit.solver`; returns the model file (not written). `fit_by!` writes it for a
-    /// kind whose fitter takes options with those three fields.
-    fn fit(logs: &[Self], rig: &Rig, refit: Refit) -> Result<ModelFile>;
+    /// Fit the model on `logs` with `opts` (exactly its effects and user effects, from its
+    /// start); returns the model file (not written).
+    fn fit(logs: &[Self], rig: &Rig, opts: &FitOptions) -> Result<ModelFile>;
 
     /// Evaluate `model` on `logs`, sample by sample.
     fn evaluate(model: &ModelFile, logs: &[Self]) -> Result<Evaluation>;
@@ -78,45 +77,6 @@ pub(super) fn gauss_newton_1d(
     Ok(g)
 }
 
-/// What a refit of a [`FileSubject`] sets: the effects, the start and the solver.
-pub struct Refit {
-    /// exactly the effects fitted
-    pub effects: Vec<Effect>,
-    /// the parent's parameters and per-log nuisance values
-    pub start: Start,
-    /// the least-squares solver
-    pub solver: Solver,
-    /// the user effects fitted beside the model (the start's)
-    pub user: crate::fit::user_terms::UserTerms,
-}
-
-/// [`FileLogs::KIND`] `$kind` and [`FileLogs::fit`] for a kind whose fitter
-/// `$fit(logs, rig, &$options)` takes options with the fields `effects`, `start` (an
-/// `Option`) and `solver`, the rest default, and returns a fit with its `model_file`.
-macro_rules! fit_by {
-    ($kind:expr, $options:ident, $fit:path) => {
-        const KIND: $crate::dataset::Kind = $kind;
-
-        fn fit(
-            logs: &[Self],
-            rig: &$crate::rig::Rig,
-            refit: $crate::diagnose::by_file::Refit,
-        ) -> $crate::Result<$crate::modelfile::ModelFile> {
-            let opts = $options {
-                effects: refit.effects,
-                start: Some(refit.start),
-                solver: refit.solver,
-                user: refit.user,
-                ..Default::default()
-            };
-            let mut m = $fit(logs, rig, &opts)?.model_file;
-            opts.user.store(&mut m);
-            Ok(m)
-        }
-    };
-}
-pub(super) use fit_by;
-
 /// A kind's logs, whole and split by file into two halves.
 pub struct FileSubject<L> {
     rig: Rig,
@@ -160,13 +120,14 @@ impl<L: FileLogs> Subject for FileSubject<L> {
     }
 
     fn fit(&self, effects: &[Effect], start: &ModelFile, part: Part) -> Result<ModelFile> {
-        let refit = Refit {
+        let opts = FitOptions {
             effects: effects.to_vec(),
-            start: Start::with_nuisance(start, None),
+            start: Some(Start::with_nuisance(start, None)),
             solver: self.solver,
             user: crate::fit::user_terms::UserTerms::of_model_file(start)?,
+            ..FitOptions::default()
         };
-        L::fit(&self.logs(part), &self.rig, refit)
+        L::fit(&self.logs(part), &self.rig, &opts)
     }
 
     fn evaluate(&self, model: &ModelFile, part: Part) -> Result<Evaluation> {

@@ -5,7 +5,8 @@
 use super::signature::terms::extra;
 use super::subject::{Evaluation, Part, QuasiStatic, Subject, Variable};
 use crate::dataset::{Kind, PumpLog};
-use crate::fit::pump::{fit_pump, predict_segmented, PumpFitOptions, PumpModelKind, Start};
+use crate::fit::pump::{fit_pump, predict_segmented, PumpModelKind, Start};
+use crate::fit::FitOptions;
 use crate::model::pump::evaluate::{boyle_params, stagewise_params};
 use crate::model::pump::{BoyleParams, Geometry, Regime};
 use crate::model::Effect;
@@ -129,8 +130,8 @@ impl Subject for PumpSubject {
                 start.model
             ))
         })?;
-        let opts = PumpFitOptions {
-            model,
+        let opts = FitOptions {
+            pump_model: model,
             effects: effects.to_vec(),
             start: Some(Start::from_model_file(start, None)),
             solver: self.solver,

@@ -1,10 +1,11 @@
 //! Diagnosis of valve-step transient models; held-out halves are whole files.
 
-use super::by_file::{fit_by, set_nuisance, FileLogs, FileSubject};
+use super::by_file::{set_nuisance, FileLogs, FileSubject};
 use super::evidence::var;
 use super::subject::{Evaluation, Variable};
 use crate::dataset::{Kind, TransientLog};
-use crate::fit::transient::{fit_transient, predict_transient, TransientOptions};
+use crate::fit::transient::{fit_transient, predict_transient};
+use crate::fit::FitOptions;
 use crate::modelfile::per_log::per_log;
 use crate::modelfile::ModelFile;
 use crate::segment::valve::valve_edge;
@@ -16,7 +17,11 @@ use crate::Result;
 pub type TransientSubject = FileSubject<TransientLog>;
 
 impl FileLogs for TransientLog {
-    fit_by!(Kind::Transient, TransientOptions, fit_transient);
+    const KIND: Kind = Kind::Transient;
+
+    fn fit(logs: &[Self], rig: &crate::rig::Rig, opts: &FitOptions) -> Result<ModelFile> {
+        Ok(fit_transient(logs, rig, opts)?.model_file)
+    }
 
     fn evaluate(model: &ModelFile, logs: &[Self]) -> Result<Evaluation> {
         let preds = predict_transient(model, logs)?;

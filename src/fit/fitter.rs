@@ -21,70 +21,12 @@
 //! (`fit::pump::boyle::Boyle`, `fit::actuator::Actuator`, `fit::transient::Transient`);
 //! the paper's stage-wise pump polynomials are linear and solved in closed form.
 
-use super::{FitResult, IntervalMethod, Loss, Problem, SolveOptions, Solver, Start};
+use super::{FitOptions, FitResult, Loss, Problem};
 use crate::dataset::Kind;
 use crate::effect::Effect;
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::{Error, Result};
-
-/// What every kind's options hold: the effects, the start, the loss, the solver and the
-/// intervals.
-pub trait FitOptions {
-    /// the catalogue effects beyond the baseline
-    fn effects(&self) -> &[Effect];
-    /// the parent's values to start from, and its path
-    fn start(&self) -> Option<&Start>;
-    /// the loss minimised
-    fn loss(&self) -> Loss;
-    /// the least-squares solver
-    fn solver(&self) -> Solver;
-    /// how the 95 % intervals are found
-    fn intervals(&self) -> IntervalMethod;
-    /// the user effects fitted beside the model, their parameters last in the solver's vector
-    fn user(&self) -> &super::user_terms::UserTerms;
-    /// The solver's options: the defaults with this loss and solver.
-    fn solve_options(&self) -> SolveOptions {
-        SolveOptions {
-            loss: self.loss(),
-            solver: self.solver(),
-            ..SolveOptions::default()
-        }
-    }
-}
-
-/// [`FitOptions`] for option structs with the fields `effects`, `start`, `loss`,
-/// `solver` and `intervals`.
-macro_rules! fit_options {
-    ($($options:ty),*) => {$(
-        impl FitOptions for $options {
-            fn effects(&self) -> &[Effect] {
-                &self.effects
-            }
-            fn start(&self) -> Option<&Start> {
-                self.start.as_ref()
-            }
-            fn loss(&self) -> Loss {
-                self.loss
-            }
-            fn solver(&self) -> Solver {
-                self.solver
-            }
-            fn intervals(&self) -> IntervalMethod {
-                self.intervals
-            }
-            fn user(&self) -> &super::user_terms::UserTerms {
-                &self.user
-            }
-        }
-    )*};
-}
-
-fit_options!(
-    super::actuator::ActuatorOptions,
-    super::transient::TransientOptions,
-    super::pump::PumpFitOptions
-);
 
 /// One kind's fitter, in the phases of the module documentation.
 pub trait Fitter {
@@ -92,8 +34,6 @@ pub trait Fitter {
     const KIND: Kind;
     /// the kind's logs, in SI units
     type Log;
-    /// what it takes: the common [`FitOptions`] and the kind's own
-    type Options: FitOptions;
     /// the logs made ready once
     type Prepared<'l>
     where
@@ -109,7 +49,7 @@ pub trait Fitter {
     fn prepare<'l>(
         logs: &'l [Self::Log],
         rig: &Rig,
-        opts: &Self::Options,
+        opts: &FitOptions,
         effects: &[Effect],
     ) -> Result<Self::Prepared<'l>>;
 
@@ -125,7 +65,7 @@ pub trait Fitter {
         prepared: &Self::Prepared<'_>,
         problem: &Self::Problem<'_>,
         rig: &Rig,
-        opts: &Self::Options,
+        opts: &FitOptions,
     ) -> Result<Vec<f64>>;
 
     /// Solve from `x0`; `problem` may change on the way (the pump's weights), and is
@@ -134,7 +74,7 @@ pub trait Fitter {
         _prepared: &Self::Prepared<'_>,
         problem: &mut Self::Problem<'_>,
         x0: Vec<f64>,
-        opts: &Self::Options,
+        opts: &FitOptions,
     ) -> Result<FitResult> {
         super::solve(&*problem, &x0, &opts.solve_options())
     }
@@ -156,7 +96,7 @@ pub trait Fitter {
         problem: &Self::Problem<'_>,
         result: FitResult,
         rig: &Rig,
-        opts: &Self::Options,
+        opts: &FitOptions,
     ) -> Result<Self::Fit>;
 
     /// Give the fit's model file and the solver's result to `attach`, which fills the
@@ -177,20 +117,20 @@ pub trait Fitter {
 ///
 /// Errors: [`Error::Data`] for an effect of another kind or logs the kind cannot use;
 /// [`Error::NoConvergence`] when the solver fails.
-pub fn run<F: Fitter>(logs: &[F::Log], rig: &Rig, opts: &F::Options) -> Result<F::Fit> {
-    let effects = Effect::for_fit(F::KIND, opts.effects()).map_err(Error::Data)?;
+pub fn run<F: Fitter>(logs: &[F::Log], rig: &Rig, opts: &FitOptions) -> Result<F::Fit> {
+    let effects = Effect::for_fit(F::KIND, &opts.effects).map_err(Error::Data)?;
     let prepared = F::prepare(logs, rig, opts, &effects)?;
     let mut problem = F::problem(&prepared, rig, &effects);
     let x0 = F::start(&prepared, &problem, rig, opts)?;
-    super::user_terms::check_rank(&problem, &x0, opts.user(), &|i| F::param_name(&problem, i))?;
+    super::user_terms::check_rank(&problem, &x0, &opts.user, &|i| F::param_name(&problem, i))?;
     let result = F::solve(&prepared, &mut problem, x0, opts)?;
     let mut fit = F::to_fit(&prepared, &problem, result, rig, opts)?;
     let file_values = |x: &[f64]| F::file_values(&problem, rig, x);
-    let robust = opts.loss() != Loss::Squares;
+    let robust = opts.loss != Loss::Squares;
     F::with_model_file(&mut fit, &mut |mf, result| {
         // the user effects' declared ranges bound their intervals
-        opts.user().store(mf);
-        super::uncertainty::attach(mf, &problem, result, &file_values, opts.intervals(), robust)
+        opts.user.store(mf);
+        super::uncertainty::attach(mf, &problem, result, &file_values, opts.intervals, robust)
     });
     F::after_intervals(&mut fit, &prepared, &problem);
     Ok(fit)

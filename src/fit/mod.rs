@@ -8,6 +8,7 @@ pub mod linear;
 pub mod lm;
 pub mod nonlinear;
 pub mod normal;
+pub mod options;
 pub mod profile;
 pub mod pump;
 pub mod robust;
@@ -21,6 +22,7 @@ pub mod user_terms;
 
 pub use nonlinear::{solve, Problem, SolveOptions, Solver};
 pub use normal::NormalEquations;
+pub use options::{FitOptions, PumpModelKind};
 pub use robust::Loss;
 pub use start::{start_values, Start};
 pub use uncertainty::{IntervalMethod, Uncertainty};

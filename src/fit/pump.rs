@@ -7,11 +7,13 @@ mod boyle;
 mod prepare;
 mod stagewise;
 
+pub use crate::fit::options::PumpModelKind;
 pub use crate::fit::start::Start;
 pub use boyle::BoyleLayout;
 pub use prepare::{LogFloors, Prepared, StrokeInfo};
 
 use crate::dataset::{Kind, PumpLog};
+use crate::fit::FitOptions;
 use crate::fit::FitResult;
 use crate::model::pump::Regime;
 use crate::model::Effect;
@@ -20,68 +22,6 @@ use crate::modelfile::{Covariance, DataRef, Metrics, ModelFile, ParamOwned, Regi
 use crate::rig::Rig;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
-
-/// Which pump model to fit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum PumpModelKind {
-    /// the Boyle-law check-valve model of PHYSICS.md section 3
-    #[default]
-    Boyle,
-    /// the paper's stage-wise polynomials (eq. 4 and the lumped pump force)
-    Stagewise,
-}
-
-impl PumpModelKind {
-    /// `boyle` or `stagewise`, as model files and the command line spell it.
-    pub fn name(self) -> &'static str {
-        match self {
-            PumpModelKind::Boyle => "boyle",
-            PumpModelKind::Stagewise => "stagewise",
-        }
-    }
-    /// Parse `boyle` or `stagewise`.
-    pub fn from_name(s: &str) -> Option<PumpModelKind> {
-        match s.trim() {
-            "boyle" => Some(PumpModelKind::Boyle),
-            "stagewise" => Some(PumpModelKind::Stagewise),
-            _ => None,
-        }
-    }
-}
-
-/// What to fit.
-#[derive(Debug, Clone)]
-pub struct PumpFitOptions {
-    /// boyle or stagewise
-    pub model: PumpModelKind,
-    /// the effects to add (pump effects only; ignored by `stagewise`)
-    pub effects: Vec<Effect>,
-    /// start from a parent model's parameters instead of the rig's nominal values
-    pub start: Option<Start>,
-    /// the loss minimised (`--loss`; the stage-wise fit is linear and always squares)
-    pub loss: crate::fit::Loss,
-    /// the least-squares solver (`--solver`; default [`crate::fit::Solver::default_for`])
-    pub solver: crate::fit::Solver,
-    /// how the parameters' intervals are found (`--intervals`)
-    pub intervals: crate::fit::IntervalMethod,
-    /// user effects fitted beside the model, by the same solver ([`crate::fit::user_terms`];
-    /// the Boyle model only)
-    pub user: crate::fit::user_terms::UserTerms,
-}
-
-impl Default for PumpFitOptions {
-    fn default() -> Self {
-        PumpFitOptions {
-            model: PumpModelKind::default(),
-            effects: vec![],
-            start: None,
-            loss: crate::fit::Loss::default(),
-            solver: crate::fit::Solver::default_for(crate::dataset::Kind::Pump),
-            intervals: crate::fit::IntervalMethod::default(),
-            user: Default::default(),
-        }
-    }
-}
 
 /// One fitted parameter, file units.
 #[derive(Debug, Clone, PartialEq)]
@@ -216,14 +156,14 @@ pub struct PumpPrediction {
 ///
 /// Errors: [`Error::Data`] when the logs hold no strokes, no tank pressure, or a pressure
 /// that never rises; [`Error::NoConvergence`] when the solver fails.
-pub fn fit_pump(logs: &[PumpLog], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
+pub fn fit_pump(logs: &[PumpLog], rig: &Rig, opts: &FitOptions) -> Result<PumpFit> {
     Effect::for_fit(Kind::Pump, &opts.effects).map_err(Error::Data)?;
-    if opts.model == PumpModelKind::Stagewise && !opts.user.is_empty() {
+    if opts.pump_model == PumpModelKind::Stagewise && !opts.user.is_empty() {
         return Err(Error::Data(
             "user effects are fitted with the Boyle-law pump model, not the stage-wise polynomials: refit with --model boyle".into(),
         ));
     }
-    let mut fit = match opts.model {
+    let mut fit = match opts.pump_model {
         PumpModelKind::Boyle => super::fitter::run::<boyle::Boyle>(logs, rig, opts),
         PumpModelKind::Stagewise => stagewise::fit(&prepare::prepare(logs, rig)?, rig, opts),
     }?;

@@ -4,11 +4,10 @@
 //! and the model file with each log's `P_t0` as a nuisance parameter.
 
 use super::output::{data_refs, metrics, prediction};
-use super::{
-    prepare, ActuatorFit, ActuatorOptions, ActuatorPrediction, ActuatorProblem, Layout, Prepared,
-};
+use super::{prepare, ActuatorFit, ActuatorPrediction, ActuatorProblem, Layout, Prepared};
 use crate::dataset::{ActuatorLog, Kind};
 use crate::fit::fitter::Fitter;
+use crate::fit::FitOptions;
 use crate::fit::{FitResult, Problem};
 use crate::model::Effect;
 use crate::modelfile::{Covariance, ModelFile, ParamOwned};
@@ -32,7 +31,6 @@ pub struct PreparedLogs<'l> {
 impl Fitter for Actuator {
     const KIND: Kind = Kind::Actuator;
     type Log = ActuatorLog;
-    type Options = ActuatorOptions;
     type Prepared<'l> = PreparedLogs<'l>;
     type Problem<'p> = ActuatorProblem<'p>;
     type Fit = ActuatorFit;
@@ -40,7 +38,7 @@ impl Fitter for Actuator {
     fn prepare<'l>(
         logs: &'l [ActuatorLog],
         _rig: &Rig,
-        opts: &ActuatorOptions,
+        opts: &FitOptions,
         _effects: &[Effect],
     ) -> Result<PreparedLogs<'l>> {
         let logs = prepare(logs)?;
@@ -82,7 +80,7 @@ impl Fitter for Actuator {
         prepared: &PreparedLogs<'_>,
         problem: &ActuatorProblem<'_>,
         rig: &Rig,
-        opts: &ActuatorOptions,
+        opts: &FitOptions,
     ) -> Result<Vec<f64>> {
         let parent = opts.start.as_ref().map(|s| &s.parameters);
         let start = |name: &str| parent.and_then(|s| s.get(name).copied());
@@ -136,7 +134,7 @@ impl Fitter for Actuator {
         problem: &ActuatorProblem<'_>,
         result: FitResult,
         rig: &Rig,
-        opts: &ActuatorOptions,
+        opts: &FitOptions,
     ) -> Result<ActuatorFit> {
         let x = &result.params;
         let k = problem.layout.n_model();

@@ -17,6 +17,7 @@ pub use output::{force_noise_floor, predict_actuator};
 
 use super::{FitResult, Problem};
 use crate::dataset::{ActuatorLog, Kind};
+use crate::fit::FitOptions;
 use crate::model::actuator::ActuatorModel;
 use crate::model::offset::SensorOffset;
 use crate::model::{Effect, ParamSpec};
@@ -28,24 +29,6 @@ use crate::stats;
 use crate::units::{KPA, ML, MM};
 use crate::{Error, Result};
 use std::path::PathBuf;
-
-/// What to fit.
-#[derive(Debug, Clone, Default)]
-pub struct ActuatorOptions {
-    /// effects beyond the baseline (actuator effects only)
-    pub effects: Vec<Effect>,
-    /// start from these parameter values (file units, by name; a parent model's), else
-    /// from the rig's nominal values and the baseline (no effect)
-    pub start: Option<crate::fit::Start>,
-    /// the loss minimised (`--loss`)
-    pub loss: crate::fit::Loss,
-    /// the least-squares solver (`--solver`)
-    pub solver: crate::fit::Solver,
-    /// how the parameters' intervals are found (`--intervals`)
-    pub intervals: crate::fit::IntervalMethod,
-    /// user effects fitted beside the model, by the same solver ([`crate::fit::user_terms`])
-    pub user: crate::fit::user_terms::UserTerms,
-}
 
 /// A fitted actuator model.
 #[derive(Debug, Clone)]
@@ -333,11 +316,7 @@ pub fn pressure_regime(p_t0_gauge: f64) -> String {
 }
 
 /// Fit the quasi-static actuator to `logs` on `rig` ([`crate::fit::fitter::run`] with [`Actuator`]).
-pub fn fit_actuator(
-    logs: &[ActuatorLog],
-    rig: &Rig,
-    opts: &ActuatorOptions,
-) -> Result<ActuatorFit> {
+pub fn fit_actuator(logs: &[ActuatorLog], rig: &Rig, opts: &FitOptions) -> Result<ActuatorFit> {
     super::fitter::run::<Actuator>(logs, rig, opts)
 }
 

@@ -51,7 +51,7 @@ fn truth() -> ActuatorModel {
 #[test]
 fn recovers_tank_volume_and_bore_from_clean_logs() {
     let logs = synth(&truth(), &[120.0, 200.0, 290.0], 1);
-    let f = fit_actuator(&logs, &Rig::default(), &ActuatorOptions::default()).unwrap();
+    let f = fit_actuator(&logs, &Rig::default(), &FitOptions::default()).unwrap();
     let m = &f.model_file;
     let vt = m.value("V_t").unwrap();
     let bore = m.value("bore").unwrap();
@@ -94,7 +94,7 @@ fn each_effect_alone_is_recovered() {
         let f = fit_actuator(
             &logs,
             &Rig::default(),
-            &ActuatorOptions {
+            &FitOptions {
                 effects: vec![e],
                 start: None,
                 ..Default::default()
@@ -122,7 +122,7 @@ fn each_effect_alone_is_recovered() {
 fn a_log_without_an_edge_is_refused() {
     let mut logs = synth(&truth(), &[200.0], 3);
     logs[0].valve.iter_mut().for_each(|v| *v = 0.0);
-    let e = fit_actuator(&logs, &Rig::default(), &ActuatorOptions::default())
+    let e = fit_actuator(&logs, &Rig::default(), &FitOptions::default())
         .unwrap_err()
         .to_string();
     assert!(e.contains("no valve edge"), "{e}");

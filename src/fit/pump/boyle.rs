@@ -13,7 +13,7 @@
 //! initial tank pressure (kPa gauge) per log.
 
 use super::prepare::{stroke_infos, Prepared};
-use super::{PumpFitOptions, PumpPrediction};
+use super::PumpPrediction;
 use crate::effect_file::formula::Vars;
 use crate::fit::user_terms::UserTerms;
 use crate::fit::{self, Problem};

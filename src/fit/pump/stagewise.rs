@@ -13,8 +13,9 @@
 //! Polynomials are fitted with d in mm (their file units) and converted to SI after.
 
 use super::prepare::{noise_floors, stroke_infos, Prepared};
-use super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind, PumpPrediction};
+use super::{summarise, FittedParam, PumpFit, PumpModelKind, PumpPrediction};
 use crate::fit::linear;
+use crate::fit::FitOptions;
 use crate::model::pump::{Geometry, Regime, Stagewise};
 use crate::modelfile::{Channels, Metrics, ModelFile};
 use crate::rig::Rig;
@@ -82,7 +83,7 @@ impl Sums {
 }
 
 /// Fit the stage-wise model.
-pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &PumpFitOptions) -> Result<PumpFit> {
+pub fn fit(prepared: &[Prepared], rig: &Rig, opts: &FitOptions) -> Result<PumpFit> {
     let (sigma_f, sigma_p) = noise_floors(prepared);
     let closed = closed_samples(prepared, rig)?;
     let (l2, l1) = breakpoints(&closed)?;

@@ -6,10 +6,11 @@
 
 use super::{
     held, model_file, prediction, prepare, start, Layout, Prepared, Terms, TransientFit,
-    TransientOptions, TransientPrediction, TransientProblem,
+    TransientPrediction, TransientProblem,
 };
 use crate::dataset::{Kind, TransientLog};
-use crate::fit::fitter::{FitOptions, Fitter};
+use crate::fit::fitter::Fitter;
+use crate::fit::FitOptions;
 use crate::fit::{FitResult, Problem};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
@@ -31,7 +32,6 @@ pub struct PreparedLogs<'l> {
 impl Fitter for Transient {
     const KIND: Kind = Kind::Transient;
     type Log = TransientLog;
-    type Options = TransientOptions;
     type Prepared<'l> = PreparedLogs<'l>;
     type Problem<'p> = TransientProblem<'p>;
     type Fit = TransientFit;
@@ -39,7 +39,7 @@ impl Fitter for Transient {
     fn prepare<'l>(
         logs: &'l [TransientLog],
         rig: &Rig,
-        opts: &TransientOptions,
+        opts: &FitOptions,
         effects: &[Effect],
     ) -> Result<PreparedLogs<'l>> {
         let need_p = effects.contains(&Effect::PressureDependence);
@@ -79,7 +79,7 @@ impl Fitter for Transient {
         prepared: &PreparedLogs<'_>,
         problem: &TransientProblem<'_>,
         _rig: &Rig,
-        opts: &TransientOptions,
+        opts: &FitOptions,
     ) -> Result<Vec<f64>> {
         let mut x0 = start::start(
             &prepared.logs,
@@ -107,7 +107,7 @@ impl Fitter for Transient {
         prepared: &PreparedLogs<'_>,
         problem: &mut TransientProblem<'_>,
         x0: Vec<f64>,
-        opts: &TransientOptions,
+        opts: &FitOptions,
     ) -> Result<FitResult> {
         let solve_opts = opts.solve_options();
         let mut result = crate::fit::solve(&*problem, &x0, &solve_opts)?;
@@ -156,7 +156,7 @@ impl Fitter for Transient {
         problem: &TransientProblem<'_>,
         result: FitResult,
         rig: &Rig,
-        opts: &TransientOptions,
+        opts: &FitOptions,
     ) -> Result<TransientFit> {
         let x = &result.params;
         let model = problem.layout.model(x).ok_or_else(|| {

@@ -39,6 +39,7 @@ use crate::dataset::{Kind, TransientLog};
 use crate::effect_file::formula::Vars;
 use crate::effect_file::vars;
 use crate::fit::user_terms::UserTerms;
+use crate::fit::FitOptions;
 use crate::model::actuator::ActuatorModel;
 use crate::model::transient::{TransientModel, P_REF};
 use crate::model::{Effect, ParamSpec};
@@ -48,29 +49,6 @@ use crate::segment::valve::{valve_edge, ValveEdge};
 use crate::stats;
 use crate::{Error, Result};
 use std::path::PathBuf;
-
-/// What to fit.
-#[derive(Debug, Clone, Default)]
-pub struct TransientOptions {
-    /// effects beyond the baseline (transient effects only)
-    pub effects: Vec<Effect>,
-    /// normalise by this actuator model's `F_static(d_hold)` instead of each log's plateau
-    pub static_model: Option<ModelFile>,
-    /// where `static_model` was read from (recorded in the model file)
-    pub static_path: Option<PathBuf>,
-    /// start from these parameter values (file units, by name: `k1`, `k2`, `k3`, `tau_d`,
-    /// ...; a parent model's), else from data-derived guesses
-    pub start: Option<crate::fit::Start>,
-    /// the loss minimised (`--loss`)
-    pub loss: crate::fit::Loss,
-    /// the least-squares solver (`--solver`)
-    pub solver: crate::fit::Solver,
-    /// how the parameters' intervals are found (`--intervals`)
-    pub intervals: crate::fit::IntervalMethod,
-    /// user effects fitted beside the model, by the same solver
-    /// ([`crate::fit::user_terms`]); their force terms in the transient's variables
-    pub user: crate::fit::user_terms::UserTerms,
-}
 
 /// A fitted transient model.
 #[derive(Debug, Clone)]
@@ -199,7 +177,7 @@ pub fn plateau(log: &TransientLog, edge: &ValveEdge, sigma: f64) -> Result<f64> 
 /// of user effects (`A` from the `--static` model, else from `rig`'s bore).
 pub(crate) fn prepare<'a>(
     logs: &'a [TransientLog],
-    opts: &TransientOptions,
+    opts: &FitOptions,
     rig: &Rig,
     need_p: bool,
 ) -> Result<Vec<Prepared<'a>>> {
@@ -433,11 +411,7 @@ impl TransientProblem<'_> {
 }
 
 /// Fit the transient ODE to `logs` on `rig` ([`crate::fit::fitter::run`] with [`Transient`]).
-pub fn fit_transient(
-    logs: &[TransientLog],
-    rig: &Rig,
-    opts: &TransientOptions,
-) -> Result<TransientFit> {
+pub fn fit_transient(logs: &[TransientLog], rig: &Rig, opts: &FitOptions) -> Result<TransientFit> {
     super::fitter::run::<Transient>(logs, rig, opts)
 }
 

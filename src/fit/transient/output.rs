@@ -2,12 +2,11 @@
 //! propagated from the fit's omega_n, zeta, k3; omega_n and zeta as derived figures), its
 //! metrics by regime, and per-sample predictions for any logs.
 
-use super::{
-    log_vars, prediction, prepare, Layout, Prepared, Terms, TransientOptions, TransientPrediction,
-};
+use super::{log_vars, prediction, prepare, Layout, Prepared, Terms, TransientPrediction};
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::actuator::{data_refs, summary};
 use crate::fit::user_terms::UserTerms;
+use crate::fit::FitOptions;
 use crate::fit::FitResult;
 use crate::model::transient::TransientModel;
 use crate::modelfile::extra::{Derived, Extra, Normalisation, TransientExtra};
@@ -26,7 +25,7 @@ pub(super) fn model_file(
     prepared: &[Prepared<'_>],
     preds: &[TransientPrediction],
     rig: &Rig,
-    opts: &TransientOptions,
+    opts: &FitOptions,
     sigma: f64,
     n_params: usize,
     user: &UserTerms,
@@ -163,7 +162,7 @@ fn per_log(
     r: &FitResult,
     prepared: &[Prepared<'_>],
     preds: &[TransientPrediction],
-    opts: &TransientOptions,
+    opts: &FitOptions,
     k: usize,
 ) -> TransientExtra {
     let finite = |v: f64| v.is_finite().then_some(v);
@@ -256,7 +255,7 @@ pub fn predict_transient(
     logs: &[TransientLog],
 ) -> Result<Vec<TransientPrediction>> {
     let m = TransientModel::from_model_file(model)?;
-    let mut opts = TransientOptions::default();
+    let mut opts = FitOptions::default();
     let extra = model.transient_extra()?;
     if let Some(path) = extra.static_path() {
         opts.static_model = Some(ModelFile::load(std::path::Path::new(path))?);

@@ -295,10 +295,11 @@ pub(super) fn jacobian(
 
 #[cfg(test)]
 mod tests {
-    use super::super::{prepare, Layout, TransientOptions, TransientProblem};
+    use super::super::{prepare, Layout, TransientProblem};
     use crate::dataset::Kind;
     use crate::fit::nonlinear::numeric_jacobian;
     use crate::fit::user_terms::UserTerms;
+    use crate::fit::FitOptions;
     use crate::fit::Problem;
     use crate::model::Effect;
     use crate::rig::Rig;
@@ -350,9 +351,9 @@ mod tests {
         x_user: &[f64],
     ) {
         let logs = logs();
-        let opts = TransientOptions {
+        let opts = FitOptions {
             user: user.clone(),
-            ..TransientOptions::default()
+            ..FitOptions::default()
         };
         let prepared = prepare(&logs, &opts, &Rig::default(), true).unwrap();
         let problem = TransientProblem {

@@ -3,7 +3,8 @@
 //! delay from the onset, beta from how the rise time orders with pressure, and the line
 //! resonance from the spectral peak of a fit without it.
 
-use super::{fit_transient, Layout, Prepared, TransientOptions};
+use super::{fit_transient, Layout, Prepared};
+use crate::fit::FitOptions;
 use crate::model::transient::{TransientModel, P_REF};
 use crate::model::Effect;
 use crate::{Error, Result};
@@ -99,7 +100,7 @@ fn median(v: &mut [f64]) -> f64 {
 pub(super) fn start(
     prepared: &[Prepared<'_>],
     effects: &[Effect],
-    opts: &TransientOptions,
+    opts: &FitOptions,
     sigma: f64,
 ) -> Result<Vec<f64>> {
     let shapes: Vec<Shape> = prepared.iter().filter_map(shape).collect();
@@ -238,7 +239,7 @@ fn delay(prepared: &[Prepared<'_>], shapes: &[Shape], omega: f64, zeta: f64) -> 
 pub(super) fn second_start(
     prepared: &[Prepared<'_>],
     effects: &[Effect],
-    opts: &TransientOptions,
+    opts: &FitOptions,
     sigma: f64,
     x0: &[f64],
     hold_edges: bool,
@@ -263,7 +264,7 @@ pub(super) fn second_start(
     from.retain(|k, _| ["tau_d", "beta", "F_off"].contains(&k.as_str()));
     from.insert("f_r".into(), x0[j]);
     from.insert("zeta_r".into(), x0[j + 1]);
-    let fresh = TransientOptions {
+    let fresh = FitOptions {
         start: Some(crate::fit::Start {
             parameters: from,
             parent: None,
@@ -283,7 +284,7 @@ pub(super) fn second_start(
 fn resonance_peak(
     prepared: &[Prepared<'_>],
     effects: &[Effect],
-    opts: &TransientOptions,
+    opts: &FitOptions,
     _sigma: f64,
 ) -> Result<f64> {
     let logs: Vec<_> = prepared.iter().map(|p| p.log.clone()).collect();

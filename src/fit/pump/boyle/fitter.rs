@@ -4,10 +4,11 @@
 //! reweighted for the noise in `d` ([`weights`]), and the pump fit with its model file.
 
 use super::super::prepare::{noise_floors, prepare, Prepared};
-use super::super::{summarise, FittedParam, PumpFit, PumpFitOptions, PumpModelKind};
+use super::super::{summarise, FittedParam, PumpFit, PumpModelKind};
 use super::{file_covariance, predictions, weights, BoyleLayout, BoyleProblem};
 use crate::dataset::{Kind, PumpLog};
 use crate::fit::fitter::Fitter;
+use crate::fit::FitOptions;
 use crate::fit::{FitResult, Problem};
 use crate::model::Effect;
 use crate::modelfile::{Channels, Metrics, ModelFile};
@@ -31,7 +32,6 @@ pub struct PreparedLogs<'l> {
 impl Fitter for Boyle {
     const KIND: Kind = Kind::Pump;
     type Log = PumpLog;
-    type Options = PumpFitOptions;
     type Prepared<'l> = PreparedLogs<'l>;
     type Problem<'p> = BoyleProblem<'p>;
     type Fit = PumpFit;
@@ -39,7 +39,7 @@ impl Fitter for Boyle {
     fn prepare<'l>(
         logs: &'l [PumpLog],
         rig: &Rig,
-        opts: &PumpFitOptions,
+        opts: &FitOptions,
         _effects: &[Effect],
     ) -> Result<PreparedLogs<'l>> {
         let logs = prepare(logs, rig)?;
@@ -66,7 +66,7 @@ impl Fitter for Boyle {
         prepared: &PreparedLogs,
         problem: &BoyleProblem<'_>,
         rig: &Rig,
-        opts: &PumpFitOptions,
+        opts: &FitOptions,
     ) -> Result<Vec<f64>> {
         let p_t0: Vec<f64> = prepared.logs.iter().map(|p| p.p_t0).collect();
         let given = opts.start.as_ref().map(|s| &s.parameters);
@@ -84,7 +84,7 @@ impl Fitter for Boyle {
         prepared: &PreparedLogs,
         problem: &mut BoyleProblem<'_>,
         x0: Vec<f64>,
-        opts: &PumpFitOptions,
+        opts: &FitOptions,
     ) -> Result<FitResult> {
         weights::solve_reweighted(problem, x0, prepared.floors, opts)
     }
@@ -120,7 +120,7 @@ impl Fitter for Boyle {
         problem: &BoyleProblem<'_>,
         res: FitResult,
         rig: &Rig,
-        opts: &PumpFitOptions,
+        opts: &FitOptions,
     ) -> Result<PumpFit> {
         let (layout, logs) = (&problem.layout, &prepared.logs);
         let x = &res.params;

@@ -3,7 +3,8 @@
 
 use super::*;
 use crate::dataset::PumpLog;
-use crate::fit::pump::{fit_pump, PumpFitOptions};
+use crate::fit::pump::fit_pump;
+use crate::fit::FitOptions;
 use crate::model::pump::Geometry;
 use crate::model::Effect;
 use crate::segment::strokes;
@@ -136,7 +137,7 @@ fn a_log_cut_inside_a_stroke_starts_from_its_first_force() {
         log.d[0],
         log.force[0]
     );
-    let fit = fit_pump(&[log], &Rig::default(), &PumpFitOptions::default()).unwrap();
+    let fit = fit_pump(&[log], &Rig::default(), &FitOptions::default()).unwrap();
     let m = &fit.metrics;
     assert!(m.rmse.force_n < 1.2 * m.noise_floor.force_n, "{m:?}");
 }
@@ -154,7 +155,7 @@ fn recovers_its_own_forward_model_with_seal_friction() {
     let fit = fit_pump(
         &logs,
         &rig,
-        &PumpFitOptions {
+        &FitOptions {
             effects: vec![Effect::SealFriction],
             ..Default::default()
         },

@@ -25,7 +25,8 @@
 //! dwell's fitted level, shared by the samples of one re-expansion (about
 //! `1.25 sigma_d / sqrt(n)` for `n` dwell samples), which diagonal weights cannot carry.
 
-use super::{BoyleLayout, BoyleProblem, Prepared, PumpFitOptions};
+use super::{BoyleLayout, BoyleProblem, Prepared};
+use crate::fit::FitOptions;
 use crate::fit::{self, SolveOptions};
 use crate::model::pump::boyle::RestLevel;
 use crate::stats;
@@ -153,7 +154,7 @@ pub(super) fn solve_reweighted(
     problem: &mut BoyleProblem<'_>,
     x0: Vec<f64>,
     floors: (f64, f64, f64),
-    opts: &PumpFitOptions,
+    opts: &FitOptions,
 ) -> Result<fit::FitResult> {
     let solve_opts = SolveOptions {
         tol: 1e-8,
