@@ -27,6 +27,8 @@ enum Command {
     FitActuator(cli::fit_actuator::Args),
     /// Fit the valve-step transient ODE k1 d'' + k2 d' + k3 d = s_v(t) to transient logs.
     FitTransient(cli::fit_transient::Args),
+    /// Fit every kind of a data set jointly: one model of the whole rig, the shared tank and bore once, the kinds compared.
+    FitRig(cli::fit_rig::Args),
     /// Draw SVG figures of a model against its data.
     Report(cli::report::Args),
     /// Compare a model with measurements: RMSE and fit % per file and regime, the worst stretch.
@@ -75,6 +77,7 @@ fn main() -> ExitCode {
         Command::FitPump(a) => cli::fit_pump::run(a),
         Command::FitActuator(a) => cli::fit_actuator::run(a),
         Command::FitTransient(a) => cli::fit_transient::run(a),
+        Command::FitRig(a) => cli::fit_rig::run(a),
         Command::Report(a) => cli::report::run(a),
         Command::Validate(a) => cli::validate::run(a),
         Command::Diagnose(a) => cli::diagnose::run(a),

@@ -315,6 +315,49 @@ pub fn model_files(fits_dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
+/// Every rig model file below `fits_dir` (`rig/vNNNN.json`), in version order.
+pub fn rig_model_files(fits_dir: &Path) -> Result<Vec<PathBuf>> {
+    Ok(crate::modelfile::versions(&fits_dir.join("rig"))?
+        .into_iter()
+        .map(|(_, p)| p)
+        .collect())
+}
+
+/// The checks of a rig model file: each kind's model as [`check_model`] checks a kind's
+/// file (named `PATH#KIND`), and the shared parameters: each kind's value fitted alone
+/// must agree with the others' within [`crate::modelfile::rig::AGREE_SIGMAS`] standard
+/// errors of their difference (a disagreement is the mark of an effect only one kind's
+/// logs see: `sysid diagnose` of the file names it).
+pub fn check_rig(path: &Path, m: &crate::modelfile::rig::RigModelFile) -> Vec<Failure> {
+    let mut out = vec![];
+    for (kind, model) in &m.models {
+        let at = PathBuf::from(format!("{}#{kind}", path.display()));
+        out.extend(check_model(&at, model));
+    }
+    for p in &m.shared {
+        let (agree, sigmas) = crate::modelfile::rig::SharedParam::compare(&p.alone);
+        if !agree {
+            let alone: Vec<String> = p
+                .alone
+                .iter()
+                .map(|(k, e)| format!("{k} {:.4} ± {:.4}", e.value, e.stderr))
+                .collect();
+            out.push(Failure {
+                file: path.to_path_buf(),
+                what: format!(
+                    "the kinds disagree on {} ({}: {} {}, {sigmas:.0} standard errors apart): an effect only one kind sees is missing; `sysid diagnose {}` names it",
+                    p.name,
+                    p.unit,
+                    alone.join(" against "),
+                    p.unit,
+                    path.display()
+                ),
+            });
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

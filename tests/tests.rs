@@ -38,6 +38,7 @@ mod pump;
 mod reader_props;
 mod realworld;
 mod residual_table;
+mod rig;
 mod roundtrip;
 mod schema;
 mod sensor_lag;

@@ -8,7 +8,7 @@ use sysid::diagnose::Part;
 use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid compare`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone)]
 pub struct Args {
     /// the model file (fits/<kind>/vNNNN.json)
     pub model_file: PathBuf,
@@ -32,6 +32,35 @@ pub struct Args {
 
 /// Run `sysid compare`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // a rig model: each kind's model in turn (`RIG#KIND`)
+    if let Some(kinds) = super::rig_kinds(&args.model_file) {
+        // each kind's residual table beside the others, FILE_KIND.EXT
+        for model_file in kinds {
+            let kind = model_file
+                .to_string_lossy()
+                .rsplit('#')
+                .next()
+                .unwrap_or("")
+                .to_string();
+            let residuals = args.residuals.as_ref().map(|p| {
+                let stem = p
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                let ext = p
+                    .extension()
+                    .map(|e| format!(".{}", e.to_string_lossy()))
+                    .unwrap_or_default();
+                p.with_file_name(format!("{stem}_{kind}{ext}"))
+            });
+            run(Args {
+                model_file,
+                residuals,
+                ..args.clone()
+            })?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     if !(args.window.is_finite() && args.window > 0.0) {
         return Err(super::bad(format!(
             "--window: expected a positive length in seconds, found {}",

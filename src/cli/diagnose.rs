@@ -9,7 +9,7 @@ use sysid::modelfile::ModelFile;
 /// Arguments of `sysid diagnose`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// the model file to diagnose (fits/<kind>/vNNNN.json)
+    /// the model file to diagnose (fits/<kind>/vNNNN.json, or a rig model fits/rig/vNNNN.json)
     pub model_file: PathBuf,
     /// the data set to diagnose it on
     pub dataset: PathBuf,
@@ -48,6 +48,11 @@ pub fn subject_with(
 
 /// Run `sysid diagnose`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let is_rig = std::fs::read_to_string(&args.model_file)
+        .is_ok_and(|t| sysid::modelfile::rig::RigModelFile::is_rig(&t));
+    if is_rig {
+        return super::diagnose_rig::run(args);
+    }
     let _progress = super::progress::show(args.json);
     let model = super::load_model(&args.model_file)?;
     let ds = super::open_with(&args.dataset, model.kind, &args.flags)?;
@@ -97,7 +102,7 @@ fn user_registry(
     Ok(registry)
 }
 
-fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::Value {
+pub fn to_json(path: &std::path::Path, m: &ModelFile, d: &Diagnosis) -> serde_json::Value {
     let candidates: Vec<serde_json::Value> = d
         .candidates
         .iter()

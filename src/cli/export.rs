@@ -8,7 +8,8 @@ use sysid::export::{self, Format, Options, Source};
 /// Arguments of `sysid export`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// the model files to export (fits/<kind>/vNNNN.json), at most one of each kind; a
+    /// the model files to export (fits/<kind>/vNNNN.json, or a rig model fits/rig/vNNNN.json
+    /// for every kind in it), at most one of each kind; a
     /// boyle pump's or an actuator's user effects are written into the code too
     #[arg(required = true)]
     pub model_files: Vec<PathBuf>,
@@ -43,14 +44,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.variants
         ))
     })?;
-    let sources = args
-        .model_files
-        .iter()
-        .map(|p| {
+    // a rig model file stands for each kind's model in it, and adds its own file
+    let mut sources = vec![];
+    let mut rigs = vec![];
+    for p in &args.model_files {
+        let is_rig = std::fs::read_to_string(p)
+            .is_ok_and(|t| sysid::modelfile::rig::RigModelFile::is_rig(&t));
+        if is_rig {
+            let (rig, kinds) = export::rig::sources(p)?;
+            let n = sources.len();
+            sources.extend(kinds);
+            rigs.push((p.display().to_string(), rig, n..sources.len()));
+        } else {
             super::load_model(p)?;
-            Ok(Source::load(p)?)
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
+            sources.push(Source::load(p)?);
+        }
+    }
     for f in export::export_with(
         &sources,
         &args.out,
@@ -61,6 +70,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         variants,
     )? {
         super::print(&format!("{}\n", f.display()))?;
+    }
+    for (label, rig, range) in &rigs {
+        if let Some((name, text)) =
+            export::rig::render(label, rig, &sources[range.clone()], format)?
+        {
+            let path = args.out.join(name);
+            sysid::files::write_atomic(&path, text.as_bytes())?;
+            super::print(&format!("{}\n", path.display()))?;
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

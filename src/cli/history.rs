@@ -12,7 +12,8 @@ use sysid::stats;
 /// Arguments of `sysid history`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// the folder of one kind's model files (fits/pump, fits/actuator, fits/transient)
+    /// the folder of one kind's model files (fits/pump, fits/actuator, fits/transient), or
+    /// of the rig's (fits/rig)
     pub dir: PathBuf,
     /// also evaluate every version on this data set (held-out RMSE: data a version was not
     /// fitted to); each version's per-log values are matched to its logs (`"unmatched"`
@@ -35,6 +36,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "{}: no model files (vNNNN.json); give a kind's folder (fits/pump, fits/actuator, fits/transient) or fit one first, e.g. `sysid fit-pump data/`",
             args.dir.display()
         )));
+    }
+    let is_rig = std::fs::read_to_string(&vs[0].1)
+        .is_ok_and(|t| sysid::modelfile::rig::RigModelFile::is_rig(&t));
+    if is_rig {
+        return rig_history(&args, vs);
     }
     let models: Vec<(PathBuf, ModelFile)> = vs
         .into_iter()
@@ -131,6 +137,98 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             );
         }
         let _ = writeln!(s, "noise floor {noise:.4} N; waterfall: {}", svg.display());
+        super::print(&s)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `sysid history fits/rig`: every version of the rig model, each kind's effects and
+/// force RMSE against its floor, the shared parameters' agreement, and one waterfall
+/// per kind (`OUT/rig-KIND-history.svg`).
+fn rig_history(args: &Args, vs: Vec<(u32, PathBuf)>) -> anyhow::Result<ExitCode> {
+    use std::fmt::Write as _;
+    let rigs: Vec<(PathBuf, sysid::modelfile::rig::RigModelFile)> = vs
+        .into_iter()
+        .map(|(_, p)| sysid::modelfile::rig::RigModelFile::load(&p).map(|m| (p, m)))
+        .collect::<Result<_, _>>()?;
+    let mut rows = vec![];
+    let mut s = String::new();
+    let mut rungs: std::collections::BTreeMap<String, Vec<Rung>> = Default::default();
+    let mut floors: std::collections::BTreeMap<String, f64> = Default::default();
+    for (p, r) in &rigs {
+        let mut kinds = serde_json::Map::new();
+        let mut cells = vec![];
+        for (kind, m) in &r.models {
+            let (rmse, floor) = (m.metrics.rmse.force_n, m.metrics.noise_floor.force_n);
+            kinds.insert(
+                kind.clone(),
+                serde_json::json!({"effects": super::fit_output::effect_names(m), "rmse": m.metrics.rmse, "noise_floor": m.metrics.noise_floor}),
+            );
+            cells.push(format!(
+                "{kind} [{}] {rmse:.4} N ({:.2}x)",
+                m.effects_label(),
+                rmse / floor
+            ));
+            rungs.entry(kind.clone()).or_default().push(Rung {
+                label: format!("v{:04}", r.version),
+                effects: m.effects_label(),
+                rmse,
+                heldout: None,
+            });
+            floors.insert(kind.clone(), floor);
+        }
+        let agree: Vec<String> = r
+            .shared
+            .iter()
+            .map(|sp| {
+                format!(
+                    "{} {}",
+                    sp.name,
+                    if sp.agree { "agree" } else { "DISAGREE" }
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "v{:04}  parent {}  {}  shared: {}",
+            r.version,
+            r.parent
+                .as_deref()
+                .map(|p| p.rsplit('/').next().unwrap_or(p))
+                .unwrap_or("-"),
+            cells.join("; "),
+            if agree.is_empty() {
+                "-".into()
+            } else {
+                agree.join(", ")
+            }
+        );
+        rows.push(serde_json::json!({
+            "model_file": p.display().to_string(),
+            "version": r.version,
+            "parent": r.parent,
+            "kinds": kinds,
+            "shared": r.shared,
+            "created": r.created,
+        }));
+    }
+    let mut svgs = vec![];
+    for (kind, rungs) in &rungs {
+        let svg = args.out.join(format!("rig-{kind}-history.svg"));
+        write_waterfall(
+            &svg,
+            &format!("rig, {kind} model: force RMSE per version"),
+            rungs,
+            floors[kind],
+        )?;
+        svgs.push(svg.display().to_string());
+    }
+    if args.json {
+        super::print_json(
+            &serde_json::json!({"kind": "rig", "versions": rows, "waterfalls": svgs}),
+        )?;
+    } else {
+        let _ = writeln!(s, "waterfalls: {}", svgs.join(", "));
         super::print(&s)?;
     }
     Ok(ExitCode::SUCCESS)

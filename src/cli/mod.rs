@@ -3,12 +3,14 @@
 pub mod catalogue;
 pub mod compare;
 pub mod diagnose;
+pub mod diagnose_rig;
 pub mod effect_file;
 pub mod export;
 pub mod fit_actuator;
 pub mod fit_args;
 pub mod fit_output;
 pub mod fit_pump;
+pub mod fit_rig;
 pub mod fit_transient;
 pub mod flagged;
 pub mod history;
@@ -111,10 +113,57 @@ pub fn open_with(
 
 /// Load the model file at `path` and check its model can be built from it: a file that
 /// does not load, or lacks a parameter its model needs, is bad input naming `path`.
+/// `RIG#KIND` names one kind's model of a rig model file (`fits/rig/v0001.json#actuator`);
+/// a rig file named bare is bad input that says so.
 pub fn load_model(path: &std::path::Path) -> anyhow::Result<sysid::modelfile::ModelFile> {
+    use sysid::modelfile::rig::RigModelFile;
+    if let Some((file, kind)) = rig_kind(path) {
+        let rig = RigModelFile::load(&file)?;
+        let m = rig.models.get(kind.name()).cloned().ok_or_else(|| {
+            bad(format!(
+                "{}: the rig model holds no {} model (it holds {})",
+                file.display(),
+                kind.name(),
+                rig.models.keys().cloned().collect::<Vec<_>>().join(", ")
+            ))
+        })?;
+        sysid::validate::buildable(path, &m)?;
+        return Ok(m);
+    }
+    if rig_kinds(path).is_some() {
+        return Err(bad(format!(
+            "{}: a rig model holds one model per kind: name one as {}#pump, #actuator or #transient",
+            path.display(),
+            path.display()
+        )));
+    }
     let m = sysid::modelfile::ModelFile::load(path)?;
     sysid::validate::buildable(path, &m)?;
     Ok(m)
+}
+
+/// `RIG#KIND` split into the rig model file and the kind, when `path` reads so and the
+/// file exists.
+pub fn rig_kind(path: &std::path::Path) -> Option<(std::path::PathBuf, sysid::dataset::Kind)> {
+    let (file, kind) = path.to_str()?.rsplit_once('#')?;
+    let kind = sysid::dataset::Kind::from_name(kind)?;
+    let file = std::path::PathBuf::from(file);
+    file.is_file().then_some((file, kind))
+}
+
+/// Each kind's `RIG#KIND` of the rig model file `path`, when it is one (None otherwise).
+pub fn rig_kinds(path: &std::path::Path) -> Option<Vec<std::path::PathBuf>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    if !sysid::modelfile::rig::RigModelFile::is_rig(&text) {
+        return None;
+    }
+    let rig = sysid::modelfile::rig::RigModelFile::load(path).ok()?;
+    Some(
+        rig.models
+            .keys()
+            .map(|k| std::path::PathBuf::from(format!("{}#{k}", path.display())))
+            .collect(),
+    )
 }
 
 /// `model` (read from `path`) ready for lookups by the logs of its kind in `ds`: its

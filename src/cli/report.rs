@@ -7,7 +7,7 @@ use sysid::diagnose::Part;
 use sysid::modelfile::ModelFile;
 
 /// Arguments of `sysid report`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone)]
 pub struct Args {
     /// the model file to report on (fits/<kind>/vNNNN.json)
     pub model_file: PathBuf,
@@ -22,6 +22,24 @@ pub struct Args {
 
 /// Run `sysid report`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // a rig model: each kind's model in turn (`RIG#KIND`)
+    if let Some(kinds) = super::rig_kinds(&args.model_file) {
+        // each kind's figures in its own folder, OUT/KIND
+        for model_file in kinds {
+            let kind = model_file
+                .to_string_lossy()
+                .rsplit('#')
+                .next()
+                .unwrap_or("")
+                .to_string();
+            run(Args {
+                model_file,
+                out: args.out.join(kind),
+                ..args.clone()
+            })?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let model = super::load_model(&args.model_file)?;
     let data = match &args.data {
         Some(d) => d.clone(),

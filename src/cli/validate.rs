@@ -29,7 +29,8 @@ pub struct Args {
 /// Run `sysid validate`: exit 0 when every check holds, 1 when any fails (one line each).
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut files = validate::model_files(&args.fits_dir)?;
-    if files.is_empty() {
+    let rigs = validate::rig_model_files(&args.fits_dir)?;
+    if files.is_empty() && rigs.is_empty() {
         return Err(super::bad(format!(
             "{}: no model files (<kind>/vNNNN.json) to validate; give the folder that holds pump/, actuator/ or transient/ (e.g. fits)",
             args.fits_dir.display()
@@ -89,20 +90,35 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             failures.extend(super::refit::check_refit(f, &m, d, found)?);
         }
     }
+    // rig models: each kind's model as a kind's file is checked, and the kinds' agreement
+    let rigs = if args.latest {
+        rigs.last().cloned().into_iter().collect()
+    } else {
+        rigs
+    };
+    for f in &rigs {
+        match sysid::modelfile::rig::RigModelFile::load(f) {
+            Ok(m) => failures.extend(validate::check_rig(f, &m)),
+            Err(e) => failures.push(Failure {
+                file: f.clone(),
+                what: e.to_string(),
+            }),
+        }
+    }
+    let n_files = files.len() + rigs.len();
     use std::fmt::Write as _;
     let mut s = String::new();
     for fl in &failures {
         let _ = writeln!(s, "FAIL {}: {}", fl.file.display(), fl.what);
     }
     let code = if failures.is_empty() {
-        let _ = writeln!(s, "ok: {} model file(s) hold", files.len());
+        let _ = writeln!(s, "ok: {n_files} model file(s) hold");
         ExitCode::SUCCESS
     } else {
         let _ = writeln!(
             s,
-            "{} failure(s) in {} model file(s)",
-            failures.len(),
-            files.len()
+            "{} failure(s) in {n_files} model file(s)",
+            failures.len()
         );
         ExitCode::from(1)
     };

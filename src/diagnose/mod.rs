@@ -17,6 +17,7 @@ pub mod outliers;
 pub mod parquet;
 pub mod pump;
 pub mod residuals;
+pub mod rig;
 pub mod signature;
 pub mod subject;
 pub mod table;

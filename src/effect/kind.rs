@@ -25,6 +25,10 @@ impl Kind {
             Kind::Transient => "transient",
         }
     }
+    /// The kind named `name` ([`Kind::name`]).
+    pub fn from_name(name: &str) -> Option<Kind> {
+        Kind::ALL.into_iter().find(|k| k.name() == name.trim())
+    }
     /// Where this kind's logs sit inside a data set.
     pub fn subdir(self) -> &'static str {
         match self {

@@ -30,6 +30,7 @@ pub mod c;
 pub mod formula;
 pub mod matlab;
 pub mod python;
+pub mod rig;
 pub mod user;
 pub mod user_script;
 pub mod user_states;

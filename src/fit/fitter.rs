@@ -103,6 +103,17 @@ pub trait Fitter {
     /// file's uncertainty section.
     fn with_model_file(fit: &mut Self::Fit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult));
 
+    /// The fit's model file, whole (the pump's hashes its data files).
+    fn model_file(fit: &Self::Fit) -> Result<ModelFile>;
+
+    /// Where the model parameter `name` (as the model file names it: `V_t`, `bore`) sits
+    /// in the solver's vector, and the map between its solver value and its file value:
+    /// what a joint fit of kinds that share it ([`super::joint`]) maps it through. None
+    /// where the kind has no such parameter (the default).
+    fn slot(_problem: &Self::Problem<'_>, _name: &str) -> Option<Slot> {
+        None
+    }
+
     /// What the kind does after the intervals (the transient widens some); nothing by
     /// default.
     fn after_intervals(
@@ -113,6 +124,52 @@ pub trait Fitter {
     }
 }
 
+/// A model parameter's place in a kind's solver vector ([`Fitter::slot`]): its index,
+/// `v = to_file(x)` with `dv/dx`, and `x = from_file(v)`.
+pub struct Slot {
+    /// the index in the solver's vector
+    pub index: usize,
+    /// the file value `v(x)` and `dv/dx` at solver value `x`
+    pub to_file: Box<dyn Fn(f64) -> (f64, f64) + Send + Sync>,
+    /// the solver value of file value `v` (inside the parameter's range)
+    pub from_file: Box<dyn Fn(f64) -> f64 + Send + Sync>,
+}
+
+/// A kind's problem solved alone: `F`'s phases 1 to 4 of the module documentation, the
+/// prepared logs and the problem left to the caller (whose locals they borrow).
+///
+/// Errors: those of [`run`].
+pub fn start_of<F: Fitter>(
+    problem: &F::Problem<'_>,
+    prepared: &F::Prepared<'_>,
+    rig: &Rig,
+    opts: &FitOptions,
+) -> Result<Vec<f64>> {
+    let x0 = F::start(prepared, problem, rig, opts)?;
+    super::user_terms::check_rank(problem, &x0, &opts.user, &|i| F::param_name(problem, i))?;
+    Ok(x0)
+}
+
+/// Phase 5 of the module documentation: the fit at `result` with its intervals.
+pub fn finish<F: Fitter>(
+    prepared: &F::Prepared<'_>,
+    problem: &F::Problem<'_>,
+    result: FitResult,
+    rig: &Rig,
+    opts: &FitOptions,
+) -> Result<F::Fit> {
+    let mut fit = F::to_fit(prepared, problem, result, rig, opts)?;
+    let file_values = |x: &[f64]| F::file_values(problem, rig, x);
+    let robust = opts.loss != Loss::Squares;
+    F::with_model_file(&mut fit, &mut |mf, result| {
+        // the user effects' declared ranges bound their intervals
+        opts.user.store(mf);
+        super::uncertainty::attach(mf, problem, result, &file_values, opts.intervals, robust)
+    });
+    F::after_intervals(&mut fit, prepared, problem);
+    Ok(fit)
+}
+
 /// Fit `logs` on `rig` with `F`, phase by phase (module documentation).
 ///
 /// Errors: [`Error::Data`] for an effect of another kind or logs the kind cannot use;
@@ -121,17 +178,7 @@ pub fn run<F: Fitter>(logs: &[F::Log], rig: &Rig, opts: &FitOptions) -> Result<F
     let effects = Effect::for_fit(F::KIND, &opts.effects).map_err(Error::Data)?;
     let prepared = F::prepare(logs, rig, opts, &effects)?;
     let mut problem = F::problem(&prepared, rig, &effects);
-    let x0 = F::start(&prepared, &problem, rig, opts)?;
-    super::user_terms::check_rank(&problem, &x0, &opts.user, &|i| F::param_name(&problem, i))?;
+    let x0 = start_of::<F>(&problem, &prepared, rig, opts)?;
     let result = F::solve(&prepared, &mut problem, x0, opts)?;
-    let mut fit = F::to_fit(&prepared, &problem, result, rig, opts)?;
-    let file_values = |x: &[f64]| F::file_values(&problem, rig, x);
-    let robust = opts.loss != Loss::Squares;
-    F::with_model_file(&mut fit, &mut |mf, result| {
-        // the user effects' declared ranges bound their intervals
-        opts.user.store(mf);
-        super::uncertainty::attach(mf, &problem, result, &file_values, opts.intervals, robust)
-    });
-    F::after_intervals(&mut fit, &prepared, &problem);
-    Ok(fit)
+    finish::<F>(&prepared, &problem, result, rig, opts)
 }

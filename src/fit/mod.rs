@@ -4,6 +4,7 @@
 
 pub mod fitter;
 pub mod formula_problem;
+pub mod joint;
 pub mod linear;
 pub mod lm;
 pub mod nonlinear;
@@ -11,6 +12,7 @@ pub mod normal;
 pub mod options;
 pub mod profile;
 pub mod pump;
+pub mod rig;
 pub mod robust;
 pub mod start;
 #[cfg(test)]

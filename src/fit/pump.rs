@@ -9,7 +9,7 @@ mod stagewise;
 
 pub use crate::fit::options::PumpModelKind;
 pub use crate::fit::start::Start;
-pub use boyle::BoyleLayout;
+pub use boyle::{Boyle, BoyleLayout};
 pub use prepare::{LogFloors, Prepared, StrokeInfo};
 
 use crate::dataset::{Kind, PumpLog};

@@ -17,7 +17,6 @@
 //! SI throughout: m, m^2, m^3, Pa (absolute unless called gauge), N, s.
 
 use crate::dataset::Kind;
-use crate::effect::param::{Param, C_V, DEAD_VOLUME, F_C, N, TAU, TAU_A};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::segment::motion::Motion;
@@ -110,31 +109,12 @@ impl ActuatorModel {
         };
         let mut a = ActuatorModel::baseline(v_t, bore, p0, p_t0_gauge);
         a.effects = m.effects.clone();
-        // an effect's parameter in SI, read by its catalogue name
-        let si = |p: Param| match p.spec(Kind::Actuator) {
-            Some(s) => Ok(get(s.name)? * s.to_si),
-            None => Err(bad(format!(
-                "effect `{}` does not apply to the actuator",
-                p.0
-            ))),
-        };
-        for e in &m.effects {
-            match e {
-                Effect::SealFriction => a.f_c = si(F_C)?,
-                Effect::ViscousFriction => a.c_v = si(C_V)?,
-                Effect::DeadVolume => a.v_d = si(DEAD_VOLUME)?,
-                Effect::Polytropic => a.n = si(N)?,
-                Effect::Leak => a.tau = si(TAU)?,
-                Effect::ActuatorLeak => a.tau_a = si(TAU_A)?,
-                // the readings' offsets (`model::offset`) and lags (`model::lag`), not
-                // the actuator's force
-                Effect::LoadCellOffset | Effect::SensorLag => {}
-                Effect::ValveCracking
-                | Effect::ValveDelay
-                | Effect::PressureDependence
-                | Effect::LineResonance => {
-                    return Err(bad(format!("effect `{e}` does not apply to the actuator")))
-                }
+        // each effect's parameters in SI, read by their catalogue names
+        for &e in &m.effects {
+            let specs = e.params(Kind::Actuator);
+            let si = |i: usize| Ok(get(specs[i].name)? * specs[i].to_si);
+            if !a.set_effect(e, si)? {
+                return Err(bad(format!("effect `{e}` does not apply to the actuator")));
             }
         }
         let positive = a.v_t > 0.0 && a.area > 0.0 && a.v_t + a.v_d > 0.0 && a.n > 0.0;
@@ -142,6 +122,36 @@ impl ActuatorModel {
             return Err(bad("the parameters are outside the physical range (V_t, bore, n, tau, tau_a must be positive)".into()));
         }
         Ok(a)
+    }
+
+    /// Set effect `e`'s fields from its parameters in SI, `si(i)` the `i`-th of the
+    /// effect's row for the actuator ([`Effect::params`]): seal friction `F_c`, viscous
+    /// friction `c_v`, dead volume `V_d`, polytropic index `n`, the leaks' `tau` and
+    /// `tau_a`; the readings' offset and lag set nothing here. The one map from an
+    /// effect's parameters to the model, for the fit (its solver vector through each
+    /// row's transform) and for the model file alike. Ok(false) for an effect that does
+    /// not apply to the actuator.
+    pub fn set_effect<E>(
+        &mut self,
+        e: Effect,
+        si: impl Fn(usize) -> std::result::Result<f64, E>,
+    ) -> std::result::Result<bool, E> {
+        match e {
+            Effect::SealFriction => self.f_c = si(0)?,
+            Effect::ViscousFriction => self.c_v = si(0)?,
+            Effect::DeadVolume => self.v_d = si(0)?,
+            Effect::Polytropic => self.n = si(0)?,
+            Effect::Leak => self.tau = si(0)?,
+            Effect::ActuatorLeak => self.tau_a = si(0)?,
+            // the readings' offsets (`model::offset`) and lags (`model::lag`), not the
+            // actuator's force
+            Effect::LoadCellOffset | Effect::SensorLag => {}
+            Effect::ValveCracking
+            | Effect::ValveDelay
+            | Effect::PressureDependence
+            | Effect::LineResonance => return Ok(false),
+        }
+        Ok(true)
     }
 
     /// The same model at another tank pressure before opening (Pa gauge).

@@ -15,6 +15,7 @@ pub mod effects;
 pub mod extra;
 pub mod matching;
 pub mod per_log;
+pub mod rig;
 pub mod uncertainty;
 pub mod user_effects;
 use serde::{Deserialize, Serialize};
@@ -371,32 +372,47 @@ impl ModelFile {
     /// Returns the path written and sets `self.version`.
     pub fn write_new(&mut self, fits_dir: &Path) -> Result<PathBuf> {
         let dir = fits_dir.join(self.kind.name());
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-        let tmp = dir.join(format!(".tmp-{}-{}", std::process::id(), unique()));
-        let mut version = next_version(&dir)?;
         self.all_effects = self.effect_entries();
-        loop {
+        let (path, version) = write_versioned(&dir, |version| {
             self.version = version;
-            let text = serde_json::to_string_pretty(self).expect("model file serialises") + "\n";
-            {
-                let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-                f.write_all(text.as_bytes())
-                    .map_err(|e| Error::io(&tmp, e))?;
-                f.sync_all().map_err(|e| Error::io(&tmp, e))?;
+            serde_json::to_string_pretty(self).expect("model file serialises") + "\n"
+        })?;
+        self.version = version;
+        Ok(path)
+    }
+}
+
+/// Write the text `text_of(version)` as `dir/vNNNN.json` at the next free version, whole
+/// or not at all and never overwriting (a temporary file, synced, then hard-linked to
+/// its name; a version taken meanwhile moves it to the next). Returns the path and the
+/// version.
+pub(crate) fn write_versioned(
+    dir: &Path,
+    mut text_of: impl FnMut(u32) -> String,
+) -> Result<(PathBuf, u32)> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let tmp = dir.join(format!(".tmp-{}-{}", std::process::id(), unique()));
+    let mut version = next_version(dir)?;
+    loop {
+        let text = text_of(version);
+        {
+            let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+            f.write_all(text.as_bytes())
+                .map_err(|e| Error::io(&tmp, e))?;
+            f.sync_all().map_err(|e| Error::io(&tmp, e))?;
+        }
+        let target = dir.join(format!("v{version:04}.json"));
+        match std::fs::hard_link(&tmp, &target) {
+            Ok(()) => {
+                let _ = std::fs::remove_file(&tmp);
+                return Ok((target, version));
             }
-            let target = dir.join(format!("v{version:04}.json"));
-            match std::fs::hard_link(&tmp, &target) {
-                Ok(()) => {
-                    let _ = std::fs::remove_file(&tmp);
-                    return Ok(target);
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    version += 1;
-                }
-                Err(e) => {
-                    let _ = std::fs::remove_file(&tmp);
-                    return Err(Error::io(&target, e));
-                }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                version += 1;
+            }
+            Err(e) => {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(Error::io(&target, e));
             }
         }
     }

@@ -198,6 +198,20 @@ impl Fitter for Actuator {
         })
     }
 
+    fn model_file(fit: &ActuatorFit) -> Result<ModelFile> {
+        Ok(fit.model_file.clone())
+    }
+
+    /// `V_t` (mL, index 0) and `bore` (mm, index 1), each by its magnitude ([`Layout`]).
+    fn slot(_problem: &ActuatorProblem<'_>, name: &str) -> Option<crate::fit::fitter::Slot> {
+        let index = ["V_t", "bore"].iter().position(|n| *n == name)?;
+        Some(crate::fit::fitter::Slot {
+            index,
+            to_file: Box::new(|x| (x.abs(), if x < 0.0 { -1.0 } else { 1.0 })),
+            from_file: Box::new(|v| v),
+        })
+    }
+
     fn with_model_file(fit: &mut ActuatorFit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult)) {
         attach(&mut fit.model_file, &fit.result)
     }

@@ -167,21 +167,10 @@ impl Layout {
         a.effects = self.effects.clone();
         for (e, k) in self.slots() {
             // SI through the row's transform (`n` by its magnitude, the leak `tau = 1 / x`)
-            let si = |i: usize| e.params(Kind::Actuator)[i].si(x[k + i]);
-            match e {
-                Effect::SealFriction => a.f_c = si(0),
-                Effect::ViscousFriction => a.c_v = si(0),
-                Effect::DeadVolume => a.v_d = si(0),
-                Effect::Polytropic => a.n = si(0),
-                Effect::Leak => a.tau = si(0),
-                Effect::ActuatorLeak => a.tau_a = si(0),
-                // the readings' offsets and lags, not the actuator's physics: see
-                // `offset`, `lag`
-                Effect::LoadCellOffset | Effect::SensorLag => {}
-                Effect::ValveCracking
-                | Effect::ValveDelay
-                | Effect::PressureDependence
-                | Effect::LineResonance => return None,
+            let specs = e.params(Kind::Actuator);
+            let si = |i: usize| Ok::<f64, ()>(specs[i].si(x[k + i]));
+            if !a.set_effect(e, si).ok()? {
+                return None;
             }
         }
         let ok = x.iter().all(|v| v.is_finite())

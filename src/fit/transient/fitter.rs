@@ -192,6 +192,10 @@ impl Fitter for Transient {
         })
     }
 
+    fn model_file(fit: &TransientFit) -> Result<ModelFile> {
+        Ok(fit.model_file.clone())
+    }
+
     fn with_model_file(fit: &mut TransientFit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult)) {
         attach(&mut fit.model_file, &fit.result)
     }

@@ -41,6 +41,46 @@ pub struct BoyleParams<T = f64> {
     pub leak_rate: T,
 }
 
+impl BoyleParams {
+    /// Set effect `e`'s fields from its parameters in SI, `si(i)` the `i`-th of the
+    /// effect's row for the pump ([`crate::model::Effect::params`]): dead volume `V_c`,
+    /// seal friction `F_c`, viscous friction `c_v`, cracking pressure `dP_c`, polytropic
+    /// index `n`, and the leak's `tau` as its rate `1 / tau` (0 for an infinite or zero
+    /// `tau`: no leak); the readings' offset and lag set nothing here. The one map from
+    /// an effect's parameters to the model, for the fit (its solver vector through each
+    /// row's transform) and for the model file alike. Ok(false) for an effect that does
+    /// not apply to the pump.
+    pub fn set_effect<E>(
+        &mut self,
+        e: crate::model::Effect,
+        si: impl Fn(usize) -> std::result::Result<f64, E>,
+    ) -> std::result::Result<bool, E> {
+        use crate::model::Effect;
+        match e {
+            Effect::DeadVolume => self.geometry.v_c = si(0)?,
+            Effect::SealFriction => self.f_c = si(0)?,
+            Effect::ViscousFriction => self.c_v = si(0)?,
+            Effect::ValveCracking => self.dp_c = si(0)?,
+            Effect::Polytropic => self.n = si(0)?,
+            Effect::Leak => {
+                let tau = si(0)?;
+                self.leak_rate = if tau.is_finite() && tau != 0.0 {
+                    1.0 / tau
+                } else {
+                    0.0
+                };
+            }
+            // the readings' offsets and lags, not the pump's physics
+            Effect::LoadCellOffset | Effect::SensorLag => {}
+            Effect::ActuatorLeak
+            | Effect::ValveDelay
+            | Effect::PressureDependence
+            | Effect::LineResonance => return Ok(false),
+        }
+        Ok(true)
+    }
+}
+
 /// A simulated log.
 #[derive(Debug, Clone, Default)]
 pub struct Simulation {

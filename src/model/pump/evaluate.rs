@@ -11,8 +11,7 @@ use super::boyle::BoyleParams;
 use super::geometry::Geometry;
 use super::stagewise::Stagewise;
 use crate::dataset::Kind;
-use crate::effect::param::{Param, C_V, DEAD_VOLUME, DP_C, F_C, N, TAU};
-use crate::effect::{sgn, Effect};
+use crate::effect::sgn;
 use crate::modelfile::ModelFile;
 use crate::units::{ML, MM};
 use crate::{Error, Result};
@@ -48,36 +47,6 @@ pub fn boyle_params(m: &ModelFile) -> Result<BoyleParams> {
             .filter(|v| v.is_finite())
             .ok_or_else(|| file_err(m, format!("a boyle pump model needs parameter `{name}`")))
     };
-    // an effect's parameter in SI, read by its catalogue name; absent, its baseline
-    let opt =
-        |p: Param| p.si_or_baseline(Kind::Pump, |name| m.value(name).filter(|v| v.is_finite()));
-    let base = |p: Param| p.si_or_baseline(Kind::Pump, |_| None);
-    let (mut v_c, mut f_c, mut c_v, mut dp_c, mut n, mut tau) = (
-        base(DEAD_VOLUME),
-        base(F_C),
-        base(C_V),
-        base(DP_C),
-        base(N),
-        base(TAU),
-    );
-    // the baseline, then each effect the file lists (the offsets and the transient's
-    // effects are not the pump's physics)
-    for e in &m.effects {
-        match e {
-            Effect::DeadVolume => v_c = opt(DEAD_VOLUME),
-            Effect::SealFriction => f_c = opt(F_C),
-            Effect::ViscousFriction => c_v = opt(C_V),
-            Effect::ValveCracking => dp_c = opt(DP_C),
-            Effect::Polytropic => n = opt(N),
-            Effect::Leak => tau = opt(TAU),
-            Effect::LoadCellOffset
-            | Effect::SensorLag
-            | Effect::ActuatorLeak
-            | Effect::ValveDelay
-            | Effect::PressureDependence
-            | Effect::LineResonance => {}
-        }
-    }
     let (l2, l1) = (need("l2")? * MM, need("l1")? * MM);
     if !(l2 < l1) {
         return Err(file_err(
@@ -85,20 +54,32 @@ pub fn boyle_params(m: &ModelFile) -> Result<BoyleParams> {
             format!("l2 ({}) must be below l1 ({})", l2 / MM, l1 / MM),
         ));
     }
-    Ok(BoyleParams {
+    let mut params = BoyleParams {
         p0: rig.p0,
         v_t: need("V_t")? * ML,
-        geometry: Geometry::new(need("bore1")? * MM, need("bore2")? * MM, l2, l1, v_c),
-        f_c,
-        c_v,
-        dp_c,
-        n,
-        leak_rate: if tau.is_finite() && tau != 0.0 {
-            1.0 / tau
-        } else {
-            0.0
-        },
-    })
+        geometry: Geometry::new(need("bore1")? * MM, need("bore2")? * MM, l2, l1, 0.0),
+        f_c: 0.0,
+        c_v: 0.0,
+        dp_c: 0.0,
+        n: 1.0,
+        leak_rate: 0.0,
+    };
+    // each effect the file lists, its parameters in SI read by their catalogue names
+    // (absent: the row's baseline); the offsets, lags and other kinds' effects set nothing
+    for &e in &m.effects {
+        let specs = e.params(Kind::Pump);
+        let si = |i: usize| {
+            let s = &specs[i];
+            Ok::<f64, ()>(
+                m.value(s.name)
+                    .filter(|v| v.is_finite())
+                    .unwrap_or(s.baseline)
+                    * s.to_si,
+            )
+        };
+        let _ = params.set_effect(e, si);
+    }
+    Ok(params)
 }
 
 /// The coefficients of a stagewise model file, SI.

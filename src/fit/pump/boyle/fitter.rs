@@ -203,6 +203,22 @@ impl Fitter for Boyle {
     }
 
     /// The pump fit builds its model file when asked; the intervals are kept on the fit.
+    fn model_file(fit: &PumpFit) -> Result<ModelFile> {
+        fit.to_model_file()
+    }
+
+    /// `V_t` (mL): index 0, through the layout's log-sigmoid over its range.
+    fn slot(problem: &BoyleProblem<'_>, name: &str) -> Option<crate::fit::fitter::Slot> {
+        (name == "V_t").then(|| {
+            let (a, b) = (problem.layout.clone(), problem.layout.clone());
+            crate::fit::fitter::Slot {
+                index: 0,
+                to_file: Box::new(move |x| a.geo(0, x)),
+                from_file: Box::new(move |v| b.geo_inv(0, v)),
+            }
+        })
+    }
+
     fn with_model_file(fit: &mut PumpFit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult)) {
         let mut mf = fit.to_model_file_unhashed();
         attach(

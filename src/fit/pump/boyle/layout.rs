@@ -7,7 +7,7 @@ use crate::model::offset::SensorOffset;
 use crate::model::pump::{BoyleParams, Geometry};
 use crate::model::Effect;
 use crate::rig::Rig;
-use crate::units::{KPA, ML, MM, NS_PER_MM};
+use crate::units::{KPA, ML, MM};
 
 /// Where each parameter sits in the solver's vector for a set of effects.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,7 +65,7 @@ impl BoyleLayout {
     }
 
     /// Geometric parameter `i` (file units) at solver value `x`, and its derivative.
-    pub(super) fn geo(&self, i: usize, x: f64) -> (f64, f64) {
+    pub(crate) fn geo(&self, i: usize, x: f64) -> (f64, f64) {
         let (lo, hi, log) = self.bounds[i];
         let s = sigmoid(x);
         if log {
@@ -78,7 +78,7 @@ impl BoyleLayout {
     }
 
     /// The solver value of geometric parameter `i` at file value `v` (clamped inside its range).
-    fn geo_inv(&self, i: usize, v: f64) -> f64 {
+    pub(crate) fn geo_inv(&self, i: usize, v: f64) -> f64 {
         let (lo, hi, log) = self.bounds[i];
         let u = if log {
             (v.max(1e-300).ln() - lo.ln()) / (hi.ln() - lo.ln())
@@ -141,39 +141,30 @@ impl BoyleLayout {
         let l2 = self.geo(3, x[3]).0;
         let l1 = self.l1_of(l2, x[4]).0 * MM;
         let l2 = l2 * MM;
-        // the baseline (no effect), then each effect's parameter in SI
-        let (mut v_c, mut f_c, mut c_v, mut dp_c, mut n, mut leak_rate) =
-            (0.0, 0.0, 0.0, 0.0, 1.0, 0.0);
-        for &e in &self.effects {
-            let v = self.slot(e).map(|k| x[k])?;
-            match e {
-                Effect::DeadVolume => v_c = v * ML,
-                Effect::SealFriction => f_c = v,
-                Effect::ViscousFriction => c_v = v * NS_PER_MM,
-                Effect::ValveCracking => dp_c = v * KPA,
-                Effect::Polytropic => n = v,
-                Effect::Leak => leak_rate = v,
-                // the readings' offsets and lags, not the pump's physics: see `offset`, `lag`
-                Effect::LoadCellOffset | Effect::SensorLag => {}
-                Effect::ActuatorLeak
-                | Effect::ValveDelay
-                | Effect::PressureDependence
-                | Effect::LineResonance => return None,
-            }
-        }
-        if !(l2 > 0.0) || !(0.5..=2.0).contains(&n) || !v_t.is_finite() {
-            return None;
-        }
-        Some(BoyleParams {
+        let mut params = BoyleParams {
             p0: self.p0,
             v_t,
-            geometry: Geometry::new(b1, b2, l2, l1, v_c),
-            f_c,
-            c_v,
-            dp_c,
-            n,
-            leak_rate,
-        })
+            geometry: Geometry::new(b1, b2, l2, l1, 0.0),
+            f_c: 0.0,
+            c_v: 0.0,
+            dp_c: 0.0,
+            n: 1.0,
+            leak_rate: 0.0,
+        };
+        // the baseline (no effect), then each effect's parameters in SI through its
+        // row's transform (the leak's rate `x` as `tau = 1 / x`)
+        for &e in &self.effects {
+            let k = self.slot(e)?;
+            let specs = e.params(Kind::Pump);
+            let si = |i: usize| Ok::<f64, ()>(specs[i].si(x[k + i]));
+            if !params.set_effect(e, si).ok()? {
+                return None;
+            }
+        }
+        if !(l2 > 0.0) || !(0.5..=2.0).contains(&params.n) || !v_t.is_finite() {
+            return None;
+        }
+        Some(params)
     }
     /// File-unit values and names of the model parameters, and the Jacobian of the map
     /// from solver vector to them (for the covariance).

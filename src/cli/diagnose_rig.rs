@@ -1,0 +1,166 @@
+//! `sysid diagnose RIG_MODEL DATA`: a rig model diagnosed. The rig is refitted on the
+//! data (each kind alone and jointly) and the kinds compared on what they share; each
+//! kind's model is diagnosed as `sysid diagnose` diagnoses a kind's model; the effects
+//! that would explain a disagreement are refitted on the whole rig and scored
+//! (`sysid::diagnose::rig`). `--json` has `recommended` as `KIND.NAME`.
+
+use std::collections::BTreeMap;
+use std::process::ExitCode;
+use sysid::dataset::{Dataset, Kind};
+use sysid::diagnose::rig::{disagreements, score, verdict};
+use sysid::fit::rig::{fit_rig, RigLogs, RigOptions};
+use sysid::fit::{FitOptions, Start};
+use sysid::modelfile::rig::RigModelFile;
+
+/// Run `sysid diagnose` on a rig model file.
+pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
+    let file = RigModelFile::load(&args.model_file)?;
+    let mut ds = Dataset::open(&args.dataset)?;
+    args.flags.apply(&mut ds)?;
+    let read = |kind: Kind| !file.models.contains_key(kind.name()) || ds.files(kind).is_empty();
+    let pump = if read(Kind::Pump) {
+        vec![]
+    } else {
+        ds.pump_logs()?
+    };
+    let actuator = if read(Kind::Actuator) {
+        vec![]
+    } else {
+        ds.actuator_logs()?
+    };
+    let transient = if read(Kind::Transient) {
+        vec![]
+    } else {
+        ds.transient_logs()?
+    };
+    let logs = RigLogs {
+        pump: &pump,
+        actuator: &actuator,
+        transient: &transient,
+    };
+    let solver = args.solver.solver(Kind::Pump)?;
+    let options = |kind: Kind| {
+        let m = file.models.get(kind.name());
+        FitOptions {
+            effects: m.map(|m| m.effects.clone()).unwrap_or_default(),
+            start: m.map(|m| match kind {
+                Kind::Pump => Start::from_model_file(m, None),
+                Kind::Actuator | Kind::Transient => Start::with_nuisance(m, None),
+            }),
+            solver,
+            intervals: sysid::fit::IntervalMethod::Covariance,
+            ..FitOptions::default()
+        }
+    };
+    let opts = RigOptions {
+        pump: options(Kind::Pump),
+        actuator: options(Kind::Actuator),
+        transient: options(Kind::Transient),
+    };
+    eprintln!(
+        "diagnosing the rig model {} on {}: each kind alone and jointly ...",
+        args.model_file.display(),
+        args.dataset.display()
+    );
+    let base = fit_rig(logs, &ds.rig, &opts)?;
+    let found = disagreements(&base.shared);
+    let (candidates, skipped) = score(logs, &ds.rig, &opts, &base, &found);
+    // each kind's own diagnosis, of its model fitted alone (the joint one is a compromise
+    // between the kinds, not the optimum of its own logs)
+    let mut kinds = BTreeMap::new();
+    let mut reports = serde_json::Map::new();
+    let mut text = String::new();
+    for (kind, m) in base.alone.iter() {
+        eprintln!("diagnosing the rig's {} model ...", kind.name());
+        let (subj, _) = super::diagnose::subject_with(*kind, &ds, solver)?;
+        let registry = sysid::diagnose::custom::Registry::new();
+        let d = sysid::diagnose::engine::diagnose_with(subj.as_ref(), m, &registry)?;
+        let bic = d
+            .recommended
+            .as_ref()
+            .and_then(|r| d.candidates.iter().find(|c| &c.effect == r))
+            .map_or(f64::NAN, |c| c.delta_bic);
+        kinds.insert(*kind, (d.recommended.clone(), bic));
+        let path = args.model_file.join(kind.name());
+        reports.insert(kind.name().into(), super::diagnose::to_json(&path, m, &d));
+        text += &format!(
+            "  {}: {}\n",
+            kind.name(),
+            d.verdict.lines().next().unwrap_or("")
+        );
+    }
+    let (recommended, sentence) = verdict(&found, &candidates, &kinds);
+    if args.json {
+        super::print_json(&serde_json::json!({
+            "model_file": args.model_file.display().to_string(),
+            "recommended": recommended,
+            "verdict": sentence,
+            "shared": base.shared,
+            "disagreements": found,
+            "candidates": candidates,
+            "skipped": skipped,
+            "kinds": reports,
+        }))?;
+    } else {
+        let mut s = format!(
+            "{} (rig model v{:04})\n",
+            args.model_file.display(),
+            file.version
+        );
+        s += "the kinds compared on what they share:\n";
+        for p in &base.shared {
+            let alone: Vec<String> = p
+                .alone
+                .iter()
+                .map(|(k, e)| format!("{k} {:.4} ± {:.4}", e.value, e.stderr))
+                .collect();
+            s += &format!(
+                "  {} ({}): {}; joint {:.4} ± {:.4}: {}\n",
+                p.name,
+                p.unit,
+                alone.join(", "),
+                p.joint.value,
+                p.joint.stderr,
+                if p.alone.len() < 2 {
+                    "only one kind measures it alone".to_string()
+                } else if p.agree {
+                    format!("they agree ({:.1} standard errors apart)", p.sigmas)
+                } else {
+                    format!("they DISAGREE ({:.0} standard errors apart)", p.sigmas)
+                }
+            );
+        }
+        for d in &found {
+            s += &format!("  {}\n", d.sentence);
+        }
+        if !candidates.is_empty() {
+            s += "the effects that would explain it, refitted on the whole rig:\n";
+        }
+        for c in &candidates {
+            s += &format!(
+                "  {:<28} {} agree after ({:.1} standard errors), its kind's BIC drops by {:.1}{}\n",
+                c.effect,
+                c.explains,
+                c.sigmas,
+                c.delta_bic,
+                if c.earns { "" } else { "  (does not earn its place)" }
+            );
+        }
+        for w in &skipped {
+            s += &format!("  skipped: {w}\n");
+        }
+        s += "each kind's own diagnosis:\n";
+        s += &text;
+        s += &format!("verdict: {sentence}\n");
+        if let Some(r) = &recommended {
+            s += &format!(
+                "next: sysid fit-rig {} --from {} --add {r}\n",
+                args.dataset.display(),
+                args.model_file.display()
+            );
+        }
+        super::print(&s)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

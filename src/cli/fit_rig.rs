@@ -1,0 +1,238 @@
+//! `sysid fit-rig`: fit every kind a data set holds jointly, the tank volume shared by the
+//! pump and the actuator and the bore by the actuator and the transient
+//! (`sysid::fit::rig`), and write `fits/rig/vNNNN.json`.
+
+use anyhow::Context;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use sysid::dataset::{Dataset, Kind};
+use sysid::fit::rig::{fit_rig, parse_effects, RigLogs, RigOptions};
+use sysid::fit::{FitOptions, Start};
+use sysid::modelfile::rig::{RigModelFile, SharedParam};
+
+/// Arguments of `sysid fit-rig`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// the data set: a folder with rig.toml and any of instron/pump, instron/actuator, transient
+    pub path: PathBuf,
+    /// effects of the kinds, KIND.NAME,... (`pump.seal-friction,actuator.seal-friction`)
+    #[arg(long, value_name = "LIST", default_value = "")]
+    pub effects: String,
+    /// start from this rig model file (fits/rig/vNNNN.json): keep its kinds' effects, start
+    /// from their values, and record it as the parent
+    #[arg(long, value_name = "RIG_MODEL_FILE")]
+    pub from: Option<PathBuf>,
+    /// add this effect, KIND.NAME (`actuator.dead-volume`), to the parent's or to
+    /// `--effects` (repeatable)
+    #[arg(long, value_name = "KIND.NAME")]
+    pub add: Vec<String>,
+    /// where rig model files go (`OUT/rig/vNNNN.json`)
+    #[arg(long, default_value = "fits")]
+    pub out: PathBuf,
+    /// print the result as one JSON object
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub loss: super::loss::LossArg,
+    #[command(flatten)]
+    pub solver: super::solver::SolverArg,
+    #[command(flatten)]
+    pub intervals: super::intervals::IntervalsArg,
+}
+
+/// Run `sysid fit-rig`.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _progress = super::progress::show(args.json);
+    let ds = Dataset::open(&args.path)?;
+    let parent = match &args.from {
+        Some(p) => Some(RigModelFile::load(p)?),
+        None => None,
+    };
+    let mut effects = parse_effects(&args.effects).map_err(super::bad)?;
+    if let Some(parent) = &parent {
+        for (kind, m) in &parent.models {
+            let kind = Kind::from_name(kind).unwrap_or(Kind::Pump);
+            effects
+                .entry(kind)
+                .or_default()
+                .extend(m.effects.iter().copied());
+        }
+    }
+    for a in &args.add {
+        for (kind, e) in parse_effects(a).map_err(super::bad)? {
+            effects.entry(kind).or_default().extend(e);
+        }
+    }
+    let (loss, intervals) = (args.loss.loss()?, args.intervals.method()?);
+    let solver = args.solver.solver(Kind::Pump)?;
+    let options = |kind: Kind| {
+        let start = parent
+            .as_ref()
+            .and_then(|p| p.models.get(kind.name()))
+            .map(|m| match kind {
+                Kind::Pump => Start::from_model_file(m, None),
+                Kind::Actuator | Kind::Transient => Start::with_nuisance(m, None),
+            });
+        FitOptions {
+            effects: effects.get(&kind).cloned().unwrap_or_default(),
+            start,
+            loss,
+            solver,
+            intervals,
+            ..FitOptions::default()
+        }
+    };
+    let opts = RigOptions {
+        pump: options(Kind::Pump),
+        actuator: options(Kind::Actuator),
+        transient: options(Kind::Transient),
+    };
+    let read = |kind: Kind, has: bool| if has { Some(kind) } else { None };
+    let pump = match read(Kind::Pump, !ds.pump.is_empty()) {
+        Some(_) => ds.pump_logs()?,
+        None => vec![],
+    };
+    let actuator = match read(Kind::Actuator, !ds.actuator.is_empty()) {
+        Some(_) => ds.actuator_logs()?,
+        None => vec![],
+    };
+    let transient = match read(Kind::Transient, !ds.transient.is_empty()) {
+        Some(_) => ds.transient_logs()?,
+        None => vec![],
+    };
+    let logs = RigLogs {
+        pump: &pump,
+        actuator: &actuator,
+        transient: &transient,
+    };
+    let fit = fit_rig(logs, &ds.rig, &opts)
+        .with_context(|| format!("fitting the rig to {}", args.path.display()))?;
+    let mut models = BTreeMap::new();
+    for (kind, mut m) in fit.models {
+        args.loss.record(&mut m)?;
+        models.insert(kind.name().to_string(), m);
+    }
+    let mut file = RigModelFile::new(models, fit.shared);
+    file.parent = args.from.as_ref().map(|p| p.display().to_string());
+    let path = file.write_new(&args.out)?;
+    if args.json {
+        super::print_json(&rig_json(&path, &file))?;
+    } else {
+        super::print(&rig_table(&path, &file))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The `--json` object of issue 27: `model_file`, `parameters` (shared ones plain, the
+/// rest `KIND.NAME`), `rmse` and `noise_floor` (`{KIND: {"force_n", "pressure_kpa"}}`),
+/// `shared`, `effects` (`KIND.NAME`), and each kind's own `fit-*` object under `kinds`.
+pub fn rig_json(path: &std::path::Path, file: &RigModelFile) -> serde_json::Value {
+    let shared: Vec<&str> = file.shared.iter().map(|s| s.name.as_str()).collect();
+    let mut parameters = serde_json::Map::new();
+    let (mut rmse, mut floor, mut kinds) = (
+        serde_json::Map::new(),
+        serde_json::Map::new(),
+        serde_json::Map::new(),
+    );
+    let mut effects = vec![];
+    for (kind, m) in &file.models {
+        for (name, p) in &m.parameters {
+            let key = if shared.contains(&name.as_str()) {
+                name.clone()
+            } else {
+                format!("{kind}.{name}")
+            };
+            parameters.entry(key).or_insert(
+                serde_json::json!({"value": p.value, "stderr": p.stderr, "unit": p.unit}),
+            );
+        }
+        rmse.insert(kind.clone(), serde_json::json!(m.metrics.rmse));
+        floor.insert(kind.clone(), serde_json::json!(m.metrics.noise_floor));
+        effects.extend(
+            super::fit_output::effect_names(m)
+                .into_iter()
+                .map(|e| format!("{kind}.{e}")),
+        );
+        kinds.insert(kind.clone(), super::fit_output::fit_json(path, m));
+    }
+    serde_json::json!({
+        "model_file": path.display().to_string(),
+        "version": file.version,
+        "parent": file.parent,
+        "parameters": parameters,
+        "rmse": rmse,
+        "noise_floor": floor,
+        "shared": file.shared,
+        "effects": effects,
+        "kinds": kinds,
+    })
+}
+
+/// The table: each kind's effects and errors against its floors, then the shared
+/// parameters, alone and joint, and any disagreement in words.
+fn rig_table(path: &std::path::Path, file: &RigModelFile) -> String {
+    let mut s = format!("rig model {} (v{:04})\n", path.display(), file.version);
+    s += &format!(
+        "{:<10} {:<32} {:>22} {:>24}\n",
+        "kind", "effects", "force RMSE (floor), N", "pressure RMSE (floor), kPa"
+    );
+    for (kind, m) in &file.models {
+        let (r, f) = (m.metrics.rmse, m.metrics.noise_floor);
+        let p = match (r.pressure_kpa, f.pressure_kpa) {
+            (Some(a), Some(b)) => format!("{a:.4} ({b:.4})"),
+            _ => "-".into(),
+        };
+        s += &format!(
+            "{kind:<10} {:<32} {:>22} {:>24}\n",
+            m.effects_label(),
+            format!("{:.4} ({:.4})", r.force_n, f.force_n),
+            p
+        );
+    }
+    if !file.shared.is_empty() {
+        s += "\nshared parameters (each kind alone, and jointly):\n";
+    }
+    for p in &file.shared {
+        let alone: Vec<String> = p
+            .alone
+            .iter()
+            .map(|(k, e)| format!("{k} {:.4} ± {:.4}", e.value, e.stderr))
+            .collect();
+        s += &format!(
+            "  {} ({}): {}; joint {:.4} ± {:.4}; {}\n",
+            p.name,
+            p.unit,
+            if alone.is_empty() {
+                "-".into()
+            } else {
+                alone.join(", ")
+            },
+            p.joint.value,
+            p.joint.stderr,
+            if p.agree {
+                format!("the kinds agree ({:.1} standard errors apart)", p.sigmas)
+            } else {
+                disagreement(p)
+            }
+        );
+    }
+    if file.shared.iter().any(|p| !p.agree) {
+        s += &format!(
+            "\nthe kinds disagree: `sysid diagnose {}` names the effect that would explain it\n",
+            path.display()
+        );
+    }
+    s
+}
+
+/// "the kinds disagree by 7.3 mL, 310 standard errors: actuator 212.3, pump 205.0".
+fn disagreement(p: &SharedParam) -> String {
+    let v: Vec<f64> = p.alone.values().map(|e| e.value).collect();
+    let spread =
+        v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+    format!(
+        "the kinds DISAGREE by {spread:.3} {}, {:.0} standard errors",
+        p.unit, p.sigmas
+    )
+}

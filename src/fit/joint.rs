@@ -1,0 +1,300 @@
+//! One least-squares problem over several kinds' problems that share parameters: the
+//! joint fit of the whole rig (PHYSICS.md section 7 summed over the kinds).
+//!
+//! The joint vector `z` holds every kind's own parameters once and each shared parameter
+//! once, in the coordinates of the first kind that names it. Kind `b`'s vector is
+//! `x_b = x_b(z)`: an own entry is its entry of `z`; a shared entry is the other kind's
+//! parameter carried through the file value they share,
+//! `x_b,i = from_file_b(to_file_a(z_j))`, with `dx_b,i / dz_j = v'_a(z_j) / v'_b(x_b,i)`
+//! ([`super::fitter::Slot`]). The cost is the kinds' sum,
+//! `chi^2(z) = sum_b |r_b(x_b(z))|^2`, so its normal equations are the kinds' own,
+//! each streamed as the kind streams it, carried through the chain `D_b = dx_b / dz`:
+//! `J^T J = sum_b D_b^T (J_b^T J_b) D_b`, `J^T r = sum_b D_b^T (J_b^T r_b)`. A joint fit
+//! costs about one pass over each kind's data per evaluation, as the kinds' own fits do.
+
+use super::fitter::Slot;
+use super::{FitResult, NormalEquations, Problem};
+
+/// Where one of a block's parameters comes from in the joint vector.
+pub enum Link {
+    /// its own entry `z_j`
+    Own(usize),
+    /// a parameter shared with the kind that owns `z_j`: that kind's slot, then this one's
+    Shared {
+        /// the joint index
+        z: usize,
+        /// the owner's slot (its file value of `z_j`)
+        owner: Slot,
+        /// this kind's slot (its solver value of that file value)
+        own: Slot,
+    },
+}
+
+/// One kind's problem inside the joint one, with the link of each of its parameters.
+pub struct Block<'a> {
+    /// the kind's problem
+    pub problem: &'a dyn Problem,
+    /// one link per parameter of `problem`
+    pub links: Vec<Link>,
+}
+
+impl Block<'_> {
+    /// `x_b(z)` and the chain's diagonal `(j, dx_b,i / dz_j)` of each entry.
+    pub fn x_of(&self, z: &[f64]) -> (Vec<f64>, Vec<(usize, f64)>) {
+        self.links
+            .iter()
+            .map(|l| match l {
+                Link::Own(j) => (z[*j], (*j, 1.0)),
+                Link::Shared { z: j, owner, own } => {
+                    let (v, dv) = (owner.to_file)(z[*j]);
+                    let x = (own.from_file)(v);
+                    let (_, dx) = (own.to_file)(x);
+                    (x, (*j, dv / dx))
+                }
+            })
+            .unzip()
+    }
+}
+
+/// The kinds' problems as one ([`Problem`]), over `n` joint parameters.
+pub struct JointProblem<'a> {
+    /// the kinds' blocks
+    pub blocks: Vec<Block<'a>>,
+    /// joint parameters
+    pub n: usize,
+    /// each joint parameter's scale (its owner's)
+    pub scales: Vec<f64>,
+}
+
+impl JointProblem<'_> {
+    /// Scatter block `b`'s equations at `x_b` into the joint ones through its chain.
+    fn scatter(&self, chain: &[(usize, f64)], ne: &NormalEquations, out: &mut NormalEquations) {
+        let k = chain.len();
+        for (a, &(ja, ca)) in chain.iter().enumerate() {
+            out.jtr[ja] += ca * ne.jtr[a];
+            for (b, &(jb, cb)) in chain.iter().enumerate() {
+                out.jtj[ja * self.n + jb] += ca * cb * ne.jtj[a * k + b];
+            }
+        }
+        out.rtr += ne.rtr;
+        out.m += ne.m;
+        out.evaluations = out.evaluations.max(ne.evaluations);
+    }
+
+    /// Kind `b`'s part of the joint result `res`: its parameters `x_b(z)`, the covariance
+    /// carried through the chain (`C_b = D_b C_z D_b^T`), its own residuals and chi^2,
+    /// the joint solver's evaluations and stop; no normal equations (the block's alone
+    /// are not the joint's).
+    pub fn part(&self, b: usize, res: &FitResult) -> FitResult {
+        let (x, chain) = self.blocks[b].x_of(&res.params);
+        let k = x.len();
+        let mut covariance = vec![vec![0.0; k]; k];
+        for (a, &(ja, ca)) in chain.iter().enumerate() {
+            for (c, &(jc, cc)) in chain.iter().enumerate() {
+                covariance[a][c] = ca * cc * res.covariance[ja][jc];
+            }
+        }
+        let offset: usize = self.blocks[..b]
+            .iter()
+            .map(|bl| self.len_of(bl, &res.params))
+            .sum();
+        let residuals =
+            res.residuals[offset..offset + self.len_of(&self.blocks[b], &res.params)].to_vec();
+        FitResult {
+            stderr: (0..k).map(|i| covariance[i][i].max(0.0).sqrt()).collect(),
+            params: x,
+            covariance,
+            chi2: residuals.iter().map(|r| r * r).sum(),
+            residuals,
+            evaluations: res.evaluations,
+            termination: res.termination.clone(),
+            normal_equations: None,
+        }
+    }
+
+    fn len_of(&self, block: &Block<'_>, z: &[f64]) -> usize {
+        let mut out = vec![];
+        block.problem.residuals(&block.x_of(z).0, &mut out);
+        out.len()
+    }
+}
+
+impl Problem for JointProblem<'_> {
+    fn n_params(&self) -> usize {
+        self.n
+    }
+
+    fn residuals(&self, z: &[f64], out: &mut Vec<f64>) -> bool {
+        out.clear();
+        let mut part = vec![];
+        for b in &self.blocks {
+            if !b.problem.residuals(&b.x_of(z).0, &mut part) {
+                return false;
+            }
+            out.extend_from_slice(&part);
+        }
+        true
+    }
+
+    fn normal_equations(&self, z: &[f64], fd_step: f64) -> Option<NormalEquations> {
+        let mut out = NormalEquations::new(self.n);
+        for b in &self.blocks {
+            let (x, chain) = b.x_of(z);
+            let ne = b.problem.normal_equations(&x, fd_step)?;
+            self.scatter(&chain, &ne, &mut out);
+        }
+        Some(out)
+    }
+
+    fn residuals_and_normal_equations(
+        &self,
+        z: &[f64],
+        fd_step: f64,
+        out: &mut Vec<f64>,
+    ) -> Option<NormalEquations> {
+        out.clear();
+        let mut eq = NormalEquations::new(self.n);
+        let mut part = vec![];
+        for b in &self.blocks {
+            let (x, chain) = b.x_of(z);
+            let ne = b
+                .problem
+                .residuals_and_normal_equations(&x, fd_step, &mut part)?;
+            out.extend_from_slice(&part);
+            self.scatter(&chain, &ne, &mut eq);
+        }
+        Some(eq)
+    }
+
+    fn fuses_residuals(&self) -> bool {
+        self.blocks.iter().all(|b| b.problem.fuses_residuals())
+    }
+
+    fn streams_normal_equations(&self) -> bool {
+        self.blocks
+            .iter()
+            .all(|b| b.problem.streams_normal_equations())
+    }
+
+    fn scales(&self) -> Vec<f64> {
+        self.scales.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::{solve, SolveOptions};
+
+    /// `y = a + b t` sampled twice: as one problem, and as two kinds that share `a`
+    /// (one of them holding it as `ln a`).
+    struct Line {
+        t: Vec<f64>,
+        y: Vec<f64>,
+        log_a: bool,
+    }
+    impl Problem for Line {
+        fn n_params(&self) -> usize {
+            2
+        }
+        fn residuals(&self, x: &[f64], out: &mut Vec<f64>) -> bool {
+            out.clear();
+            let a = if self.log_a { x[0].exp() } else { x[0] };
+            out.extend(self.t.iter().zip(&self.y).map(|(t, y)| a + x[1] * t - y));
+            true
+        }
+    }
+
+    #[test]
+    fn a_shared_parameter_is_fitted_once_from_both_kinds() {
+        let t: Vec<f64> = (0..20).map(f64::from).collect();
+        let noise = |i: usize| ((i * 7919) % 13) as f64 / 13.0 - 0.5;
+        let y1: Vec<f64> = t
+            .iter()
+            .enumerate()
+            .map(|(i, t)| 2.0 + 0.5 * t + 0.1 * noise(i))
+            .collect();
+        let y2: Vec<f64> = t
+            .iter()
+            .enumerate()
+            .map(|(i, t)| 2.0 - 0.3 * t + 0.1 * noise(i + 5))
+            .collect();
+        let (p1, p2) = (
+            Line {
+                t: t.clone(),
+                y: y1.clone(),
+                log_a: true,
+            },
+            Line {
+                t: t.clone(),
+                y: y2.clone(),
+                log_a: false,
+            },
+        );
+        let slot = |log: bool| Slot {
+            index: 0,
+            to_file: if log {
+                Box::new(|x: f64| (x.exp(), x.exp()))
+            } else {
+                Box::new(|x| (x, 1.0))
+            },
+            from_file: if log {
+                Box::new(|v: f64| v.ln())
+            } else {
+                Box::new(|v| v)
+            },
+        };
+        let joint = JointProblem {
+            blocks: vec![
+                Block {
+                    problem: &p1,
+                    links: vec![Link::Own(0), Link::Own(1)],
+                },
+                Block {
+                    problem: &p2,
+                    links: vec![
+                        Link::Shared {
+                            z: 0,
+                            owner: slot(true),
+                            own: slot(false),
+                        },
+                        Link::Own(2),
+                    ],
+                },
+            ],
+            n: 3,
+            scales: vec![1.0; 3],
+        };
+        let res = solve(&joint, &[0.0, 0.0, 0.0], &SolveOptions::default()).unwrap();
+        // the same fit written by hand: y = a + b1 t (first half), a + b2 t (second)
+        let mut rows = vec![];
+        for (i, t) in t.iter().enumerate() {
+            rows.push(([1.0, *t, 0.0], y1[i]));
+            rows.push(([1.0, 0.0, *t], y2[i]));
+        }
+        let a = nalgebra::DMatrix::from_fn(rows.len(), 3, |i, j| rows[i].0[j]);
+        let y = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|r| r.1));
+        let want = (a.transpose() * &a)
+            .lu()
+            .solve(&(a.transpose() * y))
+            .unwrap();
+        assert!(
+            (res.params[0].exp() - want[0]).abs() < 1e-8,
+            "{} {}",
+            res.params[0].exp(),
+            want[0]
+        );
+        assert!((res.params[1] - want[1]).abs() < 1e-8);
+        assert!((res.params[2] - want[2]).abs() < 1e-8);
+        // the second kind's part carries a = exp(z0) with d a / d z0 = a
+        let part = joint.part(1, &res);
+        assert!((part.params[0] - want[0]).abs() < 1e-8);
+        let c = &res.covariance;
+        let a0 = res.params[0].exp();
+        assert!(
+            (part.covariance[0][0] - a0 * a0 * c[0][0]).abs()
+                <= 1e-12 * c[0][0].abs().max(1e-30) * a0 * a0
+        );
+        assert_eq!(part.residuals.len(), 20);
+    }
+}

@@ -1,0 +1,310 @@
+//! The joint fit of a whole rig ([`fit_rig`]): the pump and the actuator logs of one day
+//! measure the same tank, the actuator and the valve-step logs the same actuator.
+//!
+//! 1. Each kind is fitted alone, as its own `fit-*` fits it (the pump reweighted for the
+//!    noise in `d` until its weights settle).
+//! 2. The pump and the actuator are then solved jointly over their summed normal
+//!    equations ([`super::joint`]), their shared tank volume `V_t` one entry of the
+//!    joint vector (in the pump's coordinates), from the alone optima, `V_t` started at
+//!    the alone values' inverse-variance mean. The pump's weights stay those its alone
+//!    fit settled on.
+//! 3. The transient is fitted with the joint actuator model as its `--static`
+//!    normalisation: its reference force is `F_static(d_hold)` of the rig's actuator
+//!    (`P_t0 A` and the seal), so it uses the rig's bore. The transient's own logs carry
+//!    no information on the bore apart from `k3` (a scale of the response), so adding
+//!    its equations to the joint block would move nothing but `k3`: it is solved after
+//!    the block, given it.
+//! 4. The shared parameters are compared: each kind's alone value against the others'
+//!    ([`SharedParam::compare`]).
+//!
+//! The joint kinds' models get the joint covariance's blocks (`C_b = D_b C_z D_b^T`), so
+//! their intervals are covariance intervals; a profile of a joint fit is not computed.
+
+use super::actuator::Actuator;
+use super::fitter::{finish, start_of, Fitter};
+use super::joint::{Block, JointProblem, Link};
+use super::pump::Boyle;
+use super::transient::fit_transient;
+use super::{FitOptions, FitResult, IntervalMethod, Problem};
+use crate::dataset::{ActuatorLog, Kind, PumpLog, TransientLog};
+use crate::model::Effect;
+use crate::modelfile::rig::{Estimate, SharedParam};
+use crate::modelfile::ModelFile;
+use crate::rig::Rig;
+use crate::{Error, Result};
+use std::collections::BTreeMap;
+
+/// A data set's logs of each kind (empty where it holds none).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RigLogs<'a> {
+    /// pump logs
+    pub pump: &'a [PumpLog],
+    /// actuator logs
+    pub actuator: &'a [ActuatorLog],
+    /// transient logs
+    pub transient: &'a [TransientLog],
+}
+
+/// What a rig fit takes: each kind's options (its effects, user effects and start).
+/// The loss, the solver and the intervals are the pump's (`pump`) for every kind.
+#[derive(Debug, Clone, Default)]
+pub struct RigOptions {
+    /// the pump's options
+    pub pump: FitOptions,
+    /// the actuator's options
+    pub actuator: FitOptions,
+    /// the transient's options (its `static_model` is the joint actuator's)
+    pub transient: FitOptions,
+}
+
+/// A fitted rig: each kind's model from the joint fit, each kind's model fitted alone,
+/// and the shared parameters compared.
+#[derive(Debug, Clone)]
+pub struct RigFit {
+    /// the joint fit's model of each kind the logs hold
+    pub models: BTreeMap<Kind, ModelFile>,
+    /// each kind's model fitted alone
+    pub alone: BTreeMap<Kind, ModelFile>,
+    /// the parameters the kinds share, their alone values against the joint one
+    pub shared: Vec<SharedParam>,
+    /// the joint solver's result (pump and actuator), where both were fitted
+    pub joint: Option<FitResult>,
+}
+
+/// The parameters the pump and the actuator share, with their units.
+pub const PUMP_ACTUATOR: &[(&str, &str)] = &[("V_t", "mL")];
+
+/// Fit every kind `logs` holds on `rig`, jointly (module documentation).
+///
+/// Errors: those of the kinds' fits, and [`Error::Data`] when the logs hold no kind.
+pub fn fit_rig(logs: RigLogs<'_>, rig: &Rig, opts: &RigOptions) -> Result<RigFit> {
+    let shared_opts = |o: &FitOptions| FitOptions {
+        loss: opts.pump.loss,
+        solver: opts.pump.solver,
+        intervals: opts.pump.intervals,
+        ..o.clone()
+    };
+    let (po, ao) = (shared_opts(&opts.pump), shared_opts(&opts.actuator));
+    let mut out = RigFit {
+        models: BTreeMap::new(),
+        alone: BTreeMap::new(),
+        shared: vec![],
+        joint: None,
+    };
+    match (logs.pump.is_empty(), logs.actuator.is_empty()) {
+        (false, false) => {
+            let pair = joint_pair::<Boyle, Actuator>(logs.pump, logs.actuator, rig, &po, &ao)?;
+            let excluded = |m: &mut ModelFile| {
+                m.excluded = logs.pump.iter().flat_map(|l| l.excluded.clone()).collect();
+            };
+            let (mut pj, mut pa) = (pair.models.0, pair.alone.0);
+            excluded(&mut pj);
+            excluded(&mut pa);
+            out.models.insert(Kind::Pump, pj);
+            out.models.insert(Kind::Actuator, pair.models.1);
+            out.alone.insert(Kind::Pump, pa);
+            out.alone.insert(Kind::Actuator, pair.alone.1);
+            out.joint = Some(pair.joint);
+        }
+        (false, true) => {
+            let m = super::pump::fit_pump(logs.pump, rig, &po)?.to_model_file()?;
+            out.alone.insert(Kind::Pump, m.clone());
+            out.models.insert(Kind::Pump, m);
+        }
+        (true, false) => {
+            let m = super::actuator::fit_actuator(logs.actuator, rig, &ao)?.model_file;
+            out.alone.insert(Kind::Actuator, m.clone());
+            out.models.insert(Kind::Actuator, m);
+        }
+        (true, true) => {}
+    }
+    if !logs.transient.is_empty() {
+        let mut to = shared_opts(&opts.transient);
+        if let Some(a) = out.models.get(&Kind::Actuator) {
+            // the rig's own actuator, recorded as `static` (its model sits beside it in
+            // the rig file, not at a path of its own)
+            to.static_model = Some(a.clone());
+            to.static_path = None;
+        }
+        let m = fit_transient(logs.transient, rig, &to)?.model_file;
+        out.alone.insert(Kind::Transient, m.clone());
+        out.models.insert(Kind::Transient, m);
+    }
+    if out.models.is_empty() {
+        return Err(Error::Data(
+            "no logs to fit: the data set needs instron/pump, instron/actuator or transient logs"
+                .into(),
+        ));
+    }
+    out.shared = shared(&out);
+    Ok(out)
+}
+
+/// The shared parameters of a rig fit: `V_t` (pump, actuator) and `bore` (actuator,
+/// transient), each kind's alone value where its model holds one, and the joint value
+/// (the actuator's model where both hold it).
+pub fn shared(fit: &RigFit) -> Vec<SharedParam> {
+    let mut out = vec![];
+    for (name, unit, kinds) in [
+        ("V_t", "mL", [Kind::Pump, Kind::Actuator]),
+        ("bore", "mm", [Kind::Actuator, Kind::Transient]),
+    ] {
+        let present: Vec<Kind> = kinds
+            .into_iter()
+            .filter(|k| fit.models.contains_key(k))
+            .collect();
+        if present.len() < 2 {
+            continue;
+        }
+        let estimate = |m: &ModelFile| {
+            m.parameters.get(name).map(|p| Estimate {
+                value: p.value,
+                stderr: p.stderr,
+            })
+        };
+        let alone: BTreeMap<String, Estimate> = present
+            .iter()
+            .filter_map(|k| Some((k.name().to_string(), estimate(fit.alone.get(k)?)?)))
+            .collect();
+        let Some(joint) = present.iter().find_map(|k| estimate(fit.models.get(k)?)) else {
+            continue;
+        };
+        let (agree, sigmas) = SharedParam::compare(&alone);
+        out.push(SharedParam {
+            name: name.into(),
+            unit: unit.into(),
+            kinds: present.iter().map(|k| k.name().to_string()).collect(),
+            alone,
+            joint,
+            agree,
+            sigmas,
+        });
+    }
+    out
+}
+
+/// Two kinds' model files from a joint fit and from their alone fits, and the joint result.
+struct Pair {
+    models: (ModelFile, ModelFile),
+    alone: (ModelFile, ModelFile),
+    joint: FitResult,
+}
+
+/// Kinds `A` and `B` fitted alone, then jointly over [`PUMP_ACTUATOR`]'s shared
+/// parameters (module documentation, steps 1 and 2).
+fn joint_pair<A: Fitter, B: Fitter>(
+    logs_a: &[A::Log],
+    logs_b: &[B::Log],
+    rig: &Rig,
+    oa: &FitOptions,
+    ob: &FitOptions,
+) -> Result<Pair> {
+    let ea = Effect::for_fit(A::KIND, &oa.effects).map_err(Error::Data)?;
+    let eb = Effect::for_fit(B::KIND, &ob.effects).map_err(Error::Data)?;
+    let pa = A::prepare(logs_a, rig, oa, &ea)?;
+    let pb = B::prepare(logs_b, rig, ob, &eb)?;
+    let mut qa = A::problem(&pa, rig, &ea);
+    let mut qb = B::problem(&pb, rig, &eb);
+    let xa = start_of::<A>(&qa, &pa, rig, oa)?;
+    let xb = start_of::<B>(&qb, &pb, rig, ob)?;
+    let ra = A::solve(&pa, &mut qa, xa, oa)?;
+    let rb = B::solve(&pb, &mut qb, xb, ob)?;
+    // alone: covariance intervals are what the comparison reads
+    let cov = |o: &FitOptions| FitOptions {
+        intervals: IntervalMethod::Covariance,
+        ..o.clone()
+    };
+    let alone_a = A::model_file(&finish::<A>(&pa, &qa, ra.clone(), rig, &cov(oa))?)?;
+    let alone_b = B::model_file(&finish::<B>(&pb, &qb, rb.clone(), rig, &cov(ob))?)?;
+
+    // the joint vector: A's parameters, then B's own; each shared one in A's coordinates
+    let (na, nb) = (qa.n_params(), qb.n_params());
+    let mut links_b: Vec<Option<Link>> = (0..nb).map(|_| None).collect();
+    let mut z0 = ra.params.clone();
+    for (name, _) in PUMP_ACTUATOR {
+        let (Some(sa), Some(sb)) = (A::slot(&qa, name), B::slot(&qb, name)) else {
+            continue;
+        };
+        // the start: the alone values' inverse-variance mean (file units)
+        let (va, vb) = (
+            (sa.to_file)(ra.params[sa.index]),
+            (sb.to_file)(rb.params[sb.index]),
+        );
+        let (sea, seb) = (
+            ra.stderr[sa.index] * va.1.abs(),
+            rb.stderr[sb.index] * vb.1.abs(),
+        );
+        let (wa, wb) = (1.0 / (sea * sea), 1.0 / (seb * seb));
+        let mean = if wa.is_finite() && wb.is_finite() && wa + wb > 0.0 {
+            (wa * va.0 + wb * vb.0) / (wa + wb)
+        } else {
+            va.0
+        };
+        z0[sa.index] = (sa.from_file)(mean);
+        let at = sb.index;
+        links_b[at] = Some(Link::Shared {
+            z: sa.index,
+            owner: sa,
+            own: sb,
+        });
+    }
+    let mut scales = qa.scales();
+    let sb_scales = qb.scales();
+    let mut n = na;
+    let links_b: Vec<Link> = links_b
+        .into_iter()
+        .enumerate()
+        .map(|(i, l)| {
+            l.unwrap_or_else(|| {
+                z0.push(rb.params[i]);
+                scales.push(sb_scales[i]);
+                n += 1;
+                Link::Own(n - 1)
+            })
+        })
+        .collect();
+    let joint = JointProblem {
+        blocks: vec![
+            Block {
+                problem: &qa,
+                links: (0..na).map(Link::Own).collect(),
+            },
+            Block {
+                problem: &qb,
+                links: links_b,
+            },
+        ],
+        n,
+        scales,
+    };
+    let res = super::solve(&joint, &z0, &oa.solve_options())?;
+    let (part_a, part_b) = (joint.part(0, &res), joint.part(1, &res));
+    let model_a = A::model_file(&finish::<A>(&pa, &qa, part_a, rig, &cov(oa))?)?;
+    let model_b = B::model_file(&finish::<B>(&pb, &qb, part_b, rig, &cov(ob))?)?;
+    Ok(Pair {
+        models: (model_a, model_b),
+        alone: (alone_a, alone_b),
+        joint: res,
+    })
+}
+
+/// Parse `KIND.NAME,...` (`pump.seal-friction,actuator.dead-volume`) into each kind's
+/// catalogue effects; the error names the bad entry and what a name may be.
+pub fn parse_effects(list: &str) -> std::result::Result<BTreeMap<Kind, Vec<Effect>>, String> {
+    let mut out: BTreeMap<Kind, Vec<Effect>> = BTreeMap::new();
+    for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (kind, name) = item.split_once('.').ok_or_else(|| {
+            format!("`{item}`: a rig's effects are named KIND.NAME (`pump.seal-friction`, `actuator.dead-volume`)")
+        })?;
+        let kind = Kind::from_name(kind).ok_or_else(|| {
+            format!("`{item}`: unknown kind `{kind}`; the kinds are pump, actuator, transient")
+        })?;
+        let e = Effect::parse_list(name, kind).map_err(|e| format!("`{item}`: {e}"))?;
+        out.entry(kind).or_default().extend(e);
+    }
+    for v in out.values_mut() {
+        v.sort();
+        v.dedup();
+    }
+    Ok(out)
+}

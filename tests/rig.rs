@@ -1,0 +1,205 @@
+//! One model of the whole rig (issue 27): `fit-rig` fits the pump, the actuator and the
+//! transient of one data set jointly, the tank volume `V_t` once; `diagnose` of a rig
+//! model compares the kinds and names the effect only one of them sees. Every data set is
+//! `sysid synth` (V_t = 205 mL, bore 32.5 mm), several seeds.
+
+use crate::common::{assert_exit, ok_in, run_in};
+use serde_json::Value;
+use std::path::Path;
+
+const V_T: f64 = 205.0;
+
+fn synth(dir: &Path, name: &str, effects: &str, seed: u64) {
+    let seed = seed.to_string();
+    let args = [
+        "synth",
+        name,
+        "--effects",
+        effects,
+        "--seed",
+        &seed,
+        "--rig",
+        "V_t=205",
+    ];
+    ok_in(&args, dir);
+}
+
+fn json(args: &[&str], dir: &Path) -> Value {
+    serde_json::from_str(&ok_in(args, dir)).unwrap()
+}
+
+/// Every kind's force (and pressure, where it has one) at most `x` times its floor.
+fn at_floor(fit: &Value, x: f64, ctx: &str) {
+    let rmse = fit["rmse"].as_object().unwrap();
+    assert_eq!(rmse.len(), 3, "{ctx}: {rmse:?}");
+    for (kind, r) in rmse {
+        let f = &fit["noise_floor"][kind];
+        for ch in ["force_n", "pressure_kpa"] {
+            if let (Some(a), Some(b)) = (r[ch].as_f64(), f[ch].as_f64()) {
+                assert!(a <= x * b, "{ctx}: {kind} {ch} {a} against a floor of {b}");
+            }
+        }
+    }
+}
+
+fn shared<'a>(fit: &'a Value, name: &str) -> &'a Value {
+    fit["shared"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == name)
+        .unwrap_or_else(|| panic!("no shared {name} in {}", fit["shared"]))
+}
+
+/// A clean rig with seal friction in the pump and in the actuator: the joint `V_t` lies
+/// within 3 of its standard errors of the truth (measured: -0.5, -1.7 and -1.6 standard
+/// errors over seeds 1-3), every kind is at its floor, the kinds agree, and the joint
+/// standard error is no larger than the best single kind's (the two kinds' information
+/// adds).
+#[test]
+fn a_clean_rig_gives_one_tank_volume_at_every_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    for seed in 1..=3 {
+        let name = format!("clean{seed}");
+        synth(dir.path(), &name, "seal-friction", seed);
+        let fit = json(
+            &[
+                "fit-rig",
+                &name,
+                "--effects",
+                "pump.seal-friction,actuator.seal-friction",
+                "--json",
+            ],
+            dir.path(),
+        );
+        let ctx = format!("seed {seed}");
+        let v = &fit["parameters"]["V_t"];
+        let (value, se) = (v["value"].as_f64().unwrap(), v["stderr"].as_f64().unwrap());
+        assert!((value - V_T).abs() <= 3.0 * se, "{ctx}: V_t {value} ± {se}");
+        at_floor(&fit, 1.1, &ctx);
+        let s = shared(&fit, "V_t");
+        assert_eq!(s["agree"], true, "{ctx}: {s}");
+        let best = ["pump", "actuator"]
+            .iter()
+            .map(|k| s["alone"][k]["stderr"].as_f64().unwrap())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            se <= best * (1.0 + 1e-9),
+            "{ctx}: joint {se} against the best alone {best}"
+        );
+        assert!(
+            fit["parameters"]["pump.F_c"]["value"].as_f64().is_some(),
+            "{ctx}: {}",
+            fit["parameters"]
+        );
+        assert!(fit["model_file"]
+            .as_str()
+            .unwrap()
+            .ends_with(&format!("rig/v{seed:04}.json")));
+    }
+}
+
+/// An 8 mL dead volume between the valve and the actuator, which only the actuator logs
+/// see: the kinds disagree on `V_t`, `diagnose` says so in words and recommends
+/// `actuator.dead-volume`, and with it added `V_t` is within 0.1 % and `V_d` within 5 %,
+/// every kind at its floor.
+#[test]
+fn a_volume_only_the_actuator_sees_is_found_by_comparing_the_kinds() {
+    let dir = tempfile::tempdir().unwrap();
+    for seed in [2, 3] {
+        let name = format!("hose{seed}");
+        let out = format!("fits{seed}");
+        synth(
+            dir.path(),
+            &name,
+            "seal-friction,actuator.dead-volume=8",
+            seed,
+        );
+        let base = json(
+            &[
+                "fit-rig",
+                &name,
+                "--effects",
+                "pump.seal-friction,actuator.seal-friction",
+                "--out",
+                &out,
+                "--json",
+            ],
+            dir.path(),
+        );
+        let ctx = format!("seed {seed}");
+        assert_eq!(
+            shared(&base, "V_t")["agree"],
+            false,
+            "{ctx}: {}",
+            base["shared"]
+        );
+        let model = base["model_file"].as_str().unwrap().to_string();
+        let d = json(&["diagnose", &model, &name, "--json"], dir.path());
+        assert_eq!(
+            d["recommended"], "actuator.dead-volume",
+            "{ctx}: {}",
+            d["verdict"]
+        );
+        let said = d["disagreements"][0]["sentence"].as_str().unwrap();
+        assert!(
+            said.contains("the actuator's logs see") && said.contains("more gas than the pump's"),
+            "{ctx}: {said}"
+        );
+        let after = json(
+            &[
+                "fit-rig",
+                &name,
+                "--from",
+                &model,
+                "--add",
+                "actuator.dead-volume",
+                "--out",
+                &out,
+                "--json",
+            ],
+            dir.path(),
+        );
+        let p = &after["parameters"];
+        let (v, vd) = (
+            p["V_t"]["value"].as_f64().unwrap(),
+            p["actuator.V_d"]["value"].as_f64().unwrap(),
+        );
+        assert!((v - V_T).abs() <= 1e-3 * V_T, "{ctx}: V_t {v}");
+        assert!((vd - 8.0).abs() <= 0.05 * 8.0, "{ctx}: V_d {vd}");
+        at_floor(&after, 1.1, &ctx);
+        assert_eq!(
+            shared(&after, "V_t")["agree"],
+            true,
+            "{ctx}: {}",
+            after["shared"]
+        );
+        assert_eq!(after["parent"], model, "{ctx}");
+        let v = run_in(dir.path(), &["validate", &out]);
+        assert_exit(&v, 1, &["the kinds disagree on V_t"]);
+    }
+}
+
+/// A rig's effects are `KIND.NAME`: a bare name, an unknown kind or an effect of another
+/// kind is refused with exit 2 and what to write instead.
+#[test]
+fn rig_effects_are_named_by_kind() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), "set", "seal-friction", 1);
+    let cases: [(&str, &[&str]); 3] = [
+        ("seal-friction", &["KIND.NAME", "pump.seal-friction"]),
+        ("tank.leak", &["unknown kind `tank`"]),
+        (
+            "transient.seal-friction",
+            &["does not apply to transient logs"],
+        ),
+    ];
+    for (effects, says) in cases {
+        let out = run_in(dir.path(), &["fit-rig", "set", "--effects", effects]);
+        assert_exit(&out, 2, says);
+    }
+    assert!(
+        !dir.path().join("fits/rig").exists(),
+        "nothing written on a refusal"
+    );
+}
