@@ -26,6 +26,30 @@ pub struct RawRig {
     pub actuator: RawActuator,
     /// `[columns]`: canonical quantity name -> the name a log uses
     pub columns: std::collections::BTreeMap<String, String>,
+    /// `[sensors]` (absent from files that do not set it)
+    #[serde(skip_serializing_if = "RawSensors::is_default")]
+    pub sensors: RawSensors,
+}
+
+/// `[sensors]`: whether one tank-pressure transducer served every kind's logs.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawSensors {
+    /// "separate" (each kind's logs their own transducer, the default) or "shared" (one
+    /// transducer for every kind: a joint fit holds its offset `P_off` once)
+    pub pressure: String,
+}
+impl Default for RawSensors {
+    fn default() -> Self {
+        RawSensors {
+            pressure: "separate".into(),
+        }
+    }
+}
+impl RawSensors {
+    fn is_default(&self) -> bool {
+        *self == RawSensors::default()
+    }
 }
 
 /// `[ambient]`
@@ -158,6 +182,10 @@ pub struct Rig {
     pub actuator_bore: f64,
     /// actuator extension where an actuator log's Extension is 0, m
     pub actuator_initial_length: f64,
+    /// one tank-pressure transducer served every kind (`[sensors] pressure = "shared"`):
+    /// a rig fit holds the pressure offset `P_off` once
+    #[serde(default)]
+    pub pressure_shared: bool,
     /// extra channel names
     #[serde(skip)]
     pub columns: ColumnMap,
@@ -226,6 +254,16 @@ impl RawRig {
         if !self.actuator.initial_length_mm.is_finite() {
             return Err(err("actuator.initial_length_mm", "must be a finite number"));
         }
+        let pressure_shared = match self.sensors.pressure.as_str() {
+            "separate" => false,
+            "shared" => true,
+            other => {
+                return Err(err(
+                    "sensors.pressure",
+                    &format!("expected \"separate\" or \"shared\", found \"{other}\""),
+                ))
+            }
+        };
         let mut columns = ColumnMap::new();
         for (k, v) in &self.columns {
             let q = match k.as_str() {
@@ -253,6 +291,7 @@ impl RawRig {
             tank_volume,
             actuator_bore,
             actuator_initial_length: self.actuator.initial_length_mm * MM,
+            pressure_shared,
             columns,
             raw: self.clone(),
         })

@@ -203,3 +203,59 @@ fn rig_effects_are_named_by_kind() {
         "nothing written on a refusal"
     );
 }
+
+/// One tank-pressure transducer for every kind (`[sensors] pressure = "shared"`), 2 kPa
+/// off: its offset is one parameter of the joint fit, the same in both kinds' models,
+/// within 3 standard errors of the truth; without the line each kind keeps its own.
+#[test]
+fn a_shared_transducer_has_one_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), "set", "seal-friction,load-cell-offset=0.5:2", 4);
+    let effects =
+        "pump.seal-friction,actuator.seal-friction,pump.load-cell-offset,actuator.load-cell-offset";
+    let apart = json(
+        &["fit-rig", "set", "--effects", effects, "--json"],
+        dir.path(),
+    );
+    assert!(
+        apart["parameters"]["pump.P_off"].is_object(),
+        "{}",
+        apart["parameters"]
+    );
+    let rig = dir.path().join("set/rig.toml");
+    let text = std::fs::read_to_string(&rig).unwrap();
+    std::fs::write(&rig, format!("{text}\n[sensors]\npressure = \"shared\"\n")).unwrap();
+    let fit = json(
+        &["fit-rig", "set", "--effects", effects, "--json"],
+        dir.path(),
+    );
+    let p = &fit["parameters"]["P_off"];
+    let (v, se) = (p["value"].as_f64().unwrap(), p["stderr"].as_f64().unwrap());
+    assert!((v - 2.0).abs() <= 3.0 * se, "P_off {v} ± {se}");
+    assert!(
+        fit["parameters"]["pump.P_off"].is_null(),
+        "{}",
+        fit["parameters"]
+    );
+    let s = shared(&fit, "P_off");
+    assert_eq!(s["alone"].as_object().unwrap().len(), 2, "{s}");
+    let file: Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join(fit["model_file"].as_str().unwrap())).unwrap(),
+    )
+    .unwrap();
+    let (a, b) = (
+        file["models"]["pump"]["parameters"]["P_off"]["value"]
+            .as_f64()
+            .unwrap(),
+        file["models"]["actuator"]["parameters"]["P_off"]["value"]
+            .as_f64()
+            .unwrap(),
+    );
+    assert!(
+        (a - b).abs() <= 1e-9 * a.abs().max(1e-9),
+        "pump {a}, actuator {b}"
+    );
+    std::fs::write(&rig, format!("{text}\n[sensors]\npressure = \"one\"\n")).unwrap();
+    let bad = run_in(dir.path(), &["fit-rig", "set", "--effects", effects]);
+    assert_exit(&bad, 2, &["sensors.pressure", "\"separate\" or \"shared\""]);
+}

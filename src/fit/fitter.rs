@@ -135,6 +135,17 @@ pub struct Slot {
     pub from_file: Box<dyn Fn(f64) -> f64 + Send + Sync>,
 }
 
+impl Slot {
+    /// A parameter held as its file value, `v = x`, at `index`.
+    pub fn linear(index: usize) -> Slot {
+        Slot {
+            index,
+            to_file: Box::new(|x| (x, 1.0)),
+            from_file: Box::new(|v| v),
+        }
+    }
+}
+
 /// A kind's problem solved alone: `F`'s phases 1 to 4 of the module documentation, the
 /// prepared logs and the problem left to the caller (whose locals they borrow).
 ///

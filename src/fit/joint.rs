@@ -112,6 +112,43 @@ impl JointProblem<'_> {
         }
     }
 
+    /// The joint optimum of the kinds' quadratic models about their own optima: one
+    /// Gauss-Newton step from `z0` in which block `b`'s equations at its own optimum
+    /// `x_b*` (`own[b]`: `x_b*` and `J_b^T J_b`, `J_b^T r_b` there) stand in for those at
+    /// `x_b(z0)`, `z1 = z0 - H^-1 g` with `H = sum_b D_b^T H_b D_b` and
+    /// `g = sum_b D_b^T (g_b + H_b (x_b(z0) - x_b*))`. It costs no pass over the data; a
+    /// joint fit started there has only the kinds' curvature beyond the quadratic left
+    /// to find. None where `H` is singular.
+    pub fn quadratic_start(
+        &self,
+        z0: &[f64],
+        own: &[(&[f64], &NormalEquations)],
+    ) -> Option<Vec<f64>> {
+        let mut eq = NormalEquations::new(self.n);
+        for (b, (x_star, ne)) in self.blocks.iter().zip(own) {
+            let (x, chain) = b.x_of(z0);
+            let k = x.len();
+            let mut moved = (*ne).clone();
+            for a in 0..k {
+                moved.jtr[a] += (0..k)
+                    .map(|c| ne.jtj[a * k + c] * (x[c] - x_star[c]))
+                    .sum::<f64>();
+            }
+            self.scatter(&chain, &moved, &mut eq);
+        }
+        // scaled by the diagonal, then Cholesky
+        let n = self.n;
+        let d: Vec<f64> = (0..n).map(|a| eq.jtj[a * n + a].max(0.0).sqrt()).collect();
+        if d.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
+            return None;
+        }
+        let h = nalgebra::DMatrix::from_fn(n, n, |a, c| eq.jtj[a * n + c] / (d[a] * d[c]));
+        let g = nalgebra::DVector::from_fn(n, |a, _| eq.jtr[a] / d[a]);
+        let step = h.cholesky()?.solve(&g);
+        let z1: Vec<f64> = (0..n).map(|a| z0[a] - step[a] / d[a]).collect();
+        z1.iter().all(|v| v.is_finite()).then_some(z1)
+    }
+
     fn len_of(&self, block: &Block<'_>, z: &[f64]) -> usize {
         let mut out = vec![];
         block.problem.residuals(&block.x_of(z).0, &mut out);
@@ -166,8 +203,11 @@ impl Problem for JointProblem<'_> {
         Some(eq)
     }
 
+    /// Whenever one block fuses its residuals and equations (the pump's streamed pass):
+    /// a trial then costs that block one pass, not a value pass and, taken, a second one
+    /// for its equations; a block that does not fuse makes its two calls either way.
     fn fuses_residuals(&self) -> bool {
-        self.blocks.iter().all(|b| b.problem.fuses_residuals())
+        self.blocks.iter().any(|b| b.problem.fuses_residuals())
     }
 
     fn streams_normal_equations(&self) -> bool {
@@ -296,5 +336,25 @@ mod tests {
                 <= 1e-12 * c[0][0].abs().max(1e-30) * a0 * a0
         );
         assert_eq!(part.residuals.len(), 20);
+        // each line fitted alone, then the quadratic start: for lines it is the optimum
+        let r1 = solve(&p1, &[0.0, 0.0], &SolveOptions::default()).unwrap();
+        let r2 = solve(&p2, &[0.0, 0.0], &SolveOptions::default()).unwrap();
+        let (n1, n2) = (
+            r1.normal_equations.clone().unwrap(),
+            r2.normal_equations.clone().unwrap(),
+        );
+        let z0 = [r1.params[0], r1.params[1], r2.params[1]];
+        let z1 = joint
+            .quadratic_start(&z0, &[(&r1.params, &n1), (&r2.params, &n2)])
+            .unwrap();
+        // the first line's intercept is held as ln a: its quadratic model is exact to
+        // first order only, so one step lands within the curvature's reach
+        assert!(
+            (z1[0].exp() - want[0]).abs() < 1e-3,
+            "{} {}",
+            z1[0].exp(),
+            want[0]
+        );
+        assert!((z1[2] - want[2]).abs() < 1e-3, "{} {}", z1[2], want[2]);
     }
 }

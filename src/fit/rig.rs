@@ -6,7 +6,11 @@
 //! 2. The pump and the actuator are then solved jointly over their summed normal
 //!    equations ([`super::joint`]), their shared tank volume `V_t` one entry of the
 //!    joint vector (in the pump's coordinates), from the alone optima, `V_t` started at
-//!    the alone values' inverse-variance mean. The pump's weights stay those its alone
+//!    the alone values' inverse-variance mean and then moved to the joint optimum of the
+//!    kinds' quadratic models about their own optima (one Gauss-Newton step on the alone
+//!    fits' normal equations, no pass over the data). Where `rig.toml` says one tank-pressure
+//!    transducer served both (`[sensors] pressure = "shared"`) and both fit
+//!    `load-cell-offset`, its offset `P_off` is one entry too. The pump's weights stay those its alone
 //!    fit settled on.
 //! 3. The transient is fitted with the joint actuator model as its `--static`
 //!    normalisation: its reference force is `F_static(d_hold)` of the rig's actuator
@@ -71,8 +75,16 @@ pub struct RigFit {
     pub joint: Option<FitResult>,
 }
 
-/// The parameters the pump and the actuator share, with their units.
-pub const PUMP_ACTUATOR: &[(&str, &str)] = &[("V_t", "mL")];
+/// The parameters the pump and the actuator share, with their units: the tank volume,
+/// and where the rig says one tank-pressure transducer served both (`[sensors] pressure
+/// = "shared"`, [`Rig::pressure_shared`]) and both fit `load-cell-offset`, its offset.
+pub fn pump_actuator(rig: &Rig) -> Vec<(&'static str, &'static str)> {
+    let mut out = vec![("V_t", "mL")];
+    if rig.pressure_shared {
+        out.push(("P_off", "kPa"));
+    }
+    out
+}
 
 /// Fit every kind `logs` holds on `rig`, jointly (module documentation).
 ///
@@ -136,19 +148,24 @@ pub fn fit_rig(logs: RigLogs<'_>, rig: &Rig, opts: &RigOptions) -> Result<RigFit
                 .into(),
         ));
     }
-    out.shared = shared(&out);
+    out.shared = shared(&out, rig);
     Ok(out)
 }
 
-/// The shared parameters of a rig fit: `V_t` (pump, actuator) and `bore` (actuator,
-/// transient), each kind's alone value where its model holds one, and the joint value
-/// (the actuator's model where both hold it).
-pub fn shared(fit: &RigFit) -> Vec<SharedParam> {
+/// The shared parameters of a rig fit on `rig`: `V_t` (pump, actuator), `bore`
+/// (actuator, transient) and, with a shared transducer, `P_off` (pump, actuator); each
+/// kind's alone value where its model holds one, and the joint value (the first kind's
+/// model that holds it).
+pub fn shared(fit: &RigFit, rig: &Rig) -> Vec<SharedParam> {
     let mut out = vec![];
-    for (name, unit, kinds) in [
+    let mut table = vec![
         ("V_t", "mL", [Kind::Pump, Kind::Actuator]),
         ("bore", "mm", [Kind::Actuator, Kind::Transient]),
-    ] {
+    ];
+    if rig.pressure_shared {
+        table.push(("P_off", "kPa", [Kind::Pump, Kind::Actuator]));
+    }
+    for (name, unit, kinds) in table {
         let present: Vec<Kind> = kinds
             .into_iter()
             .filter(|k| fit.models.contains_key(k))
@@ -190,7 +207,7 @@ struct Pair {
     joint: FitResult,
 }
 
-/// Kinds `A` and `B` fitted alone, then jointly over [`PUMP_ACTUATOR`]'s shared
+/// Kinds `A` and `B` fitted alone, then jointly over [`pump_actuator`]'s shared
 /// parameters (module documentation, steps 1 and 2).
 fn joint_pair<A: Fitter, B: Fitter>(
     logs_a: &[A::Log],
@@ -221,7 +238,7 @@ fn joint_pair<A: Fitter, B: Fitter>(
     let (na, nb) = (qa.n_params(), qb.n_params());
     let mut links_b: Vec<Option<Link>> = (0..nb).map(|_| None).collect();
     let mut z0 = ra.params.clone();
-    for (name, _) in PUMP_ACTUATOR {
+    for (name, _) in pump_actuator(rig) {
         let (Some(sa), Some(sb)) = (A::slot(&qa, name), B::slot(&qb, name)) else {
             continue;
         };
@@ -276,6 +293,15 @@ fn joint_pair<A: Fitter, B: Fitter>(
         ],
         n,
         scales,
+    };
+    // from the joint optimum of the kinds' quadratic models about their own optima, where
+    // both solvers left their equations there (and the model is defined)
+    let z0 = match (&ra.normal_equations, &rb.normal_equations) {
+        (Some(na), Some(nb)) => joint
+            .quadratic_start(&z0, &[(&ra.params, na), (&rb.params, nb)])
+            .filter(|z1| joint.residuals(z1, &mut vec![]))
+            .unwrap_or(z0),
+        _ => z0,
     };
     let res = super::solve(&joint, &z0, &oa.solve_options())?;
     let (part_a, part_b) = (joint.part(0, &res), joint.part(1, &res));

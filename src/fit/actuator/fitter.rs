@@ -202,8 +202,16 @@ impl Fitter for Actuator {
         Ok(fit.model_file.clone())
     }
 
-    /// `V_t` (mL, index 0) and `bore` (mm, index 1), each by its magnitude ([`Layout`]).
-    fn slot(_problem: &ActuatorProblem<'_>, name: &str) -> Option<crate::fit::fitter::Slot> {
+    /// `V_t` (mL, index 0) and `bore` (mm, index 1), each by its magnitude ([`Layout`]);
+    /// `P_off` (kPa, with `load-cell-offset`): as it is.
+    fn slot(problem: &ActuatorProblem<'_>, name: &str) -> Option<crate::fit::fitter::Slot> {
+        if name == "P_off" {
+            return problem
+                .layout
+                .slots()
+                .find(|(e, _)| *e == Effect::LoadCellOffset)
+                .map(|(_, k)| crate::fit::fitter::Slot::linear(k + 1));
+        }
         let index = ["V_t", "bore"].iter().position(|n| *n == name)?;
         Some(crate::fit::fitter::Slot {
             index,

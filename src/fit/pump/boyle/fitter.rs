@@ -203,20 +203,32 @@ impl Fitter for Boyle {
     }
 
     /// The pump fit builds its model file when asked; the intervals are kept on the fit.
+    /// The data files hashed where they exist (logs built in memory are named bare, as
+    /// the actuator's and the transient's are).
     fn model_file(fit: &PumpFit) -> Result<ModelFile> {
-        fit.to_model_file()
+        let mut m = fit.to_model_file_unhashed();
+        m.data = crate::modelfile::DataRef::of_all(&fit.files, true)?;
+        Ok(m)
     }
 
-    /// `V_t` (mL): index 0, through the layout's log-sigmoid over its range.
+    /// `V_t` (mL): index 0, through the layout's log-sigmoid over its range; `P_off`
+    /// (kPa, with `load-cell-offset`): as it is.
     fn slot(problem: &BoyleProblem<'_>, name: &str) -> Option<crate::fit::fitter::Slot> {
-        (name == "V_t").then(|| {
-            let (a, b) = (problem.layout.clone(), problem.layout.clone());
-            crate::fit::fitter::Slot {
-                index: 0,
-                to_file: Box::new(move |x| a.geo(0, x)),
-                from_file: Box::new(move |v| b.geo_inv(0, v)),
+        match name {
+            "V_t" => {
+                let (a, b) = (problem.layout.clone(), problem.layout.clone());
+                Some(crate::fit::fitter::Slot {
+                    index: 0,
+                    to_file: Box::new(move |x| a.geo(0, x)),
+                    from_file: Box::new(move |v| b.geo_inv(0, v)),
+                })
             }
-        })
+            "P_off" => problem
+                .layout
+                .slot(Effect::LoadCellOffset)
+                .map(|k| crate::fit::fitter::Slot::linear(k + 1)),
+            _ => None,
+        }
     }
 
     fn with_model_file(fit: &mut PumpFit, attach: &mut dyn FnMut(&mut ModelFile, &FitResult)) {
