@@ -221,6 +221,18 @@ fn no_worse_than_parent(
     Ok(())
 }
 
+/// `user` as terms of `kind`'s problem beside the catalogue's `effects`, each checked to
+/// apply to `kind` and to name no parameter of the model's own: what a rig fit gives each
+/// kind ([`crate::fit::rig`]).
+pub fn user_terms_of(kind: Kind, effects: &[Effect], user: UserEffects<'_>) -> Result<UserTerms> {
+    let req = FitRequest {
+        effects: effects.to_vec(),
+        user: Some(user),
+        ..FitRequest::default()
+    };
+    user_terms(kind, &req)
+}
+
 /// The user effects of `req` as terms of the kind's problem, each checked to apply to
 /// `kind` and to name no parameter of the model's own.
 fn user_terms(kind: Kind, req: &FitRequest<'_>) -> Result<UserTerms> {

@@ -259,3 +259,64 @@ fn a_shared_transducer_has_one_offset() {
     let bad = run_in(dir.path(), &["fit-rig", "set", "--effects", effects]);
     assert_exit(&bad, 2, &["sensors.pressure", "\"separate\" or \"shared\""]);
 }
+
+const DRIFT: &str = r#"
+[effects.zero-drift]
+kinds = ["pump", "actuator"]
+force = "r * t"
+[effects.zero-drift.params]
+r = { unit = "N/s", start = 0.0, min = -1.0, max = 1.0 }
+"#;
+
+/// A load-cell zero drift of +0.002 N/s hidden in every kind's logs, written in the
+/// effect file: `KIND.zero-drift` joins the rig fit as a catalogue effect does, each
+/// kind's `r` recovered (within 10 % and 3 standard errors) and the pump and the actuator
+/// at their floors; an unknown name lists the user effects too.
+#[test]
+fn user_effects_join_the_rig_by_kind() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "synth",
+        "set",
+        "--effects",
+        "seal-friction",
+        "--seed",
+        "5",
+        "--rig",
+        "V_t=205",
+        "--force-term",
+        "0.002*t",
+    ];
+    ok_in(&args, dir.path());
+    std::fs::write(dir.path().join("set/effects.toml"), DRIFT).unwrap();
+    let effects = "pump.seal-friction,actuator.seal-friction,pump.zero-drift,actuator.zero-drift";
+    let fit = json(
+        &["fit-rig", "set", "--effects", effects, "--json"],
+        dir.path(),
+    );
+    for kind in ["pump", "actuator"] {
+        let r = &fit["parameters"][format!("{kind}.r")];
+        let (v, se) = (r["value"].as_f64().unwrap(), r["stderr"].as_f64().unwrap());
+        assert!(
+            (v - 0.002).abs() <= (0.1 * 0.002f64).max(3.0 * se),
+            "{kind}: r {v} ± {se}"
+        );
+        let (a, b) = (
+            fit["rmse"][kind]["force_n"].as_f64().unwrap(),
+            fit["noise_floor"][kind]["force_n"].as_f64().unwrap(),
+        );
+        assert!(a <= 1.1 * b, "{kind}: force {a} against {b}");
+    }
+    let bad = run_in(
+        dir.path(),
+        &["fit-rig", "set", "--effects", "pump.zero-drfit"],
+    );
+    assert_exit(
+        &bad,
+        2,
+        &[
+            "unknown effect `zero-drfit`",
+            "user effects are: zero-drift",
+        ],
+    );
+}

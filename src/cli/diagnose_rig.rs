@@ -40,9 +40,9 @@ pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
         transient: &transient,
     };
     let solver = args.solver.solver(Kind::Pump)?;
-    let options = |kind: Kind| {
+    let options = |kind: Kind| -> anyhow::Result<FitOptions> {
         let m = file.models.get(kind.name());
-        FitOptions {
+        Ok(FitOptions {
             effects: m.map(|m| m.effects.clone()).unwrap_or_default(),
             start: m.map(|m| match kind {
                 Kind::Pump => Start::from_model_file(m, None),
@@ -50,13 +50,18 @@ pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
             }),
             solver,
             intervals: sysid::fit::IntervalMethod::Covariance,
+            // the user effects the kind's model holds, refitted as it was
+            user: match m {
+                Some(m) => sysid::fit::user_terms::UserTerms::of_model_file(m)?,
+                None => Default::default(),
+            },
             ..FitOptions::default()
-        }
+        })
     };
     let opts = RigOptions {
-        pump: options(Kind::Pump),
-        actuator: options(Kind::Actuator),
-        transient: options(Kind::Transient),
+        pump: options(Kind::Pump)?,
+        actuator: options(Kind::Actuator)?,
+        transient: options(Kind::Transient)?,
     };
     eprintln!(
         "diagnosing the rig model {} on {}: each kind alone and jointly ...",

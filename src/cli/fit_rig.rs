@@ -7,8 +7,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
-use sysid::fit::rig::{fit_rig, parse_effects, RigLogs, RigOptions};
+use sysid::fit::rig::{fit_rig, parse_effects, RigEffects, RigLogs, RigOptions};
 use sysid::fit::{FitOptions, Start};
+use sysid::identify::UserEffects;
 use sysid::modelfile::rig::{RigModelFile, SharedParam};
 
 /// Arguments of `sysid fit-rig`.
@@ -16,7 +17,8 @@ use sysid::modelfile::rig::{RigModelFile, SharedParam};
 pub struct Args {
     /// the data set: a folder with rig.toml and any of instron/pump, instron/actuator, transient
     pub path: PathBuf,
-    /// effects of the kinds, KIND.NAME,... (`pump.seal-friction,actuator.seal-friction`)
+    /// effects of the kinds, KIND.NAME,... (`pump.seal-friction,actuator.seal-friction`): a
+    /// catalogue effect, or a user effect of the effect file whose kinds hold KIND
     #[arg(long, value_name = "LIST", default_value = "")]
     pub effects: String,
     /// start from this rig model file (fits/rig/vNNNN.json): keep its kinds' effects, start
@@ -34,6 +36,8 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
+    pub effect_file: super::effect_file::EffectFileArg,
+    #[command(flatten)]
     pub loss: super::loss::LossArg,
     #[command(flatten)]
     pub solver: super::solver::SolverArg,
@@ -49,24 +53,38 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         Some(p) => Some(RigModelFile::load(p)?),
         None => None,
     };
-    let mut effects = parse_effects(&args.effects).map_err(super::bad)?;
+    // the effect file's user effects, by name and kind
+    let found = args.effect_file.find(&ds)?;
+    let user_names: Vec<String> = found
+        .iter()
+        .flat_map(|f| f.file.effects.iter().map(|e| e.name.clone()))
+        .collect();
+    let is_user = |kind: Kind, name: &str| {
+        found.as_ref().is_some_and(|f| {
+            f.file
+                .effects
+                .iter()
+                .any(|e| e.name == name && e.kinds.contains(&kind))
+        })
+    };
+    let mut effects = parse_effects(&args.effects, &is_user, &user_names).map_err(super::bad)?;
     if let Some(parent) = &parent {
         for (kind, m) in &parent.models {
-            let kind = Kind::from_name(kind).unwrap_or(Kind::Pump);
-            effects
-                .entry(kind)
-                .or_default()
-                .extend(m.effects.iter().copied());
+            let Some(kind) = Kind::from_name(kind) else {
+                continue;
+            };
+            effects.extend(RigEffects {
+                catalogue: [(kind, m.effects.clone())].into(),
+                user: [(kind, sysid::modelfile::user_effects::names(m))].into(),
+            });
         }
     }
     for a in &args.add {
-        for (kind, e) in parse_effects(a).map_err(super::bad)? {
-            effects.entry(kind).or_default().extend(e);
-        }
+        effects.extend(parse_effects(a, &is_user, &user_names).map_err(super::bad)?);
     }
     let (loss, intervals) = (args.loss.loss()?, args.intervals.method()?);
     let solver = args.solver.solver(Kind::Pump)?;
-    let options = |kind: Kind| {
+    let options = |kind: Kind| -> anyhow::Result<FitOptions> {
         let start = parent
             .as_ref()
             .and_then(|p| p.models.get(kind.name()))
@@ -74,19 +92,52 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 Kind::Pump => Start::from_model_file(m, None),
                 Kind::Actuator | Kind::Transient => Start::with_nuisance(m, None),
             });
-        FitOptions {
-            effects: effects.get(&kind).cloned().unwrap_or_default(),
+        let catalogue = effects.catalogue.get(&kind).cloned().unwrap_or_default();
+        let names = effects.user.get(&kind).cloned().unwrap_or_default();
+        let user = match (&found, names.is_empty()) {
+            (_, true) => Default::default(),
+            (None, false) => {
+                return Err(super::bad(format!(
+                    "the {} model has user effects ({}), and the data set has no effect file: give it with --effect-file",
+                    kind.name(),
+                    names.join(", ")
+                )))
+            }
+            (Some(f), false) => {
+                let chosen: Vec<&sysid::effect_file::UserEffect> = names
+                    .iter()
+                    .map(|n| {
+                        f.file.effects.iter().find(|e| &e.name == n).ok_or_else(|| {
+                            super::bad(format!(
+                                "the user effect `{n}` of the {} model is not in {}",
+                                kind.name(),
+                                f.label
+                            ))
+                        })
+                    })
+                    .collect::<anyhow::Result<_>>()?;
+                let u = UserEffects {
+                    effects: &chosen,
+                    file: &f.file,
+                    label: &f.label,
+                };
+                sysid::identify::user_terms_of(kind, &catalogue, u)?
+            }
+        };
+        Ok(FitOptions {
+            effects: catalogue,
             start,
             loss,
             solver,
             intervals,
+            user,
             ..FitOptions::default()
-        }
+        })
     };
     let opts = RigOptions {
-        pump: options(Kind::Pump),
-        actuator: options(Kind::Actuator),
-        transient: options(Kind::Transient),
+        pump: options(Kind::Pump)?,
+        actuator: options(Kind::Actuator)?,
+        transient: options(Kind::Transient)?,
     };
     let read = |kind: Kind, has: bool| if has { Some(kind) } else { None };
     let pump = match read(Kind::Pump, !ds.pump.is_empty()) {

@@ -314,10 +314,44 @@ fn joint_pair<A: Fitter, B: Fitter>(
     })
 }
 
-/// Parse `KIND.NAME,...` (`pump.seal-friction,actuator.dead-volume`) into each kind's
-/// catalogue effects; the error names the bad entry and what a name may be.
-pub fn parse_effects(list: &str) -> std::result::Result<BTreeMap<Kind, Vec<Effect>>, String> {
-    let mut out: BTreeMap<Kind, Vec<Effect>> = BTreeMap::new();
+/// A rig's effects by kind: the catalogue's, and the user effects' names.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RigEffects {
+    /// each kind's catalogue effects, sorted, each once
+    pub catalogue: BTreeMap<Kind, Vec<Effect>>,
+    /// each kind's user effects, by name, in the order given, each once
+    pub user: BTreeMap<Kind, Vec<String>>,
+}
+
+impl RigEffects {
+    /// Add `other`'s effects to these.
+    pub fn extend(&mut self, other: RigEffects) {
+        for (k, e) in other.catalogue {
+            let v = self.catalogue.entry(k).or_default();
+            v.extend(e);
+            v.sort();
+            v.dedup();
+        }
+        for (k, names) in other.user {
+            let v = self.user.entry(k).or_default();
+            for n in names {
+                if !v.contains(&n) {
+                    v.push(n);
+                }
+            }
+        }
+    }
+}
+
+/// Parse `KIND.NAME,...` (`pump.seal-friction,actuator.dead-volume`): a catalogue
+/// effect of that kind, or a user effect `is_user(kind, name)` knows. The error names the
+/// bad entry and what a name may be (`user` lists the user effects there are).
+pub fn parse_effects(
+    list: &str,
+    is_user: &dyn Fn(Kind, &str) -> bool,
+    user: &[String],
+) -> std::result::Result<RigEffects, String> {
+    let mut out = RigEffects::default();
     for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let (kind, name) = item.split_once('.').ok_or_else(|| {
             format!("`{item}`: a rig's effects are named KIND.NAME (`pump.seal-friction`, `actuator.dead-volume`)")
@@ -325,12 +359,28 @@ pub fn parse_effects(list: &str) -> std::result::Result<BTreeMap<Kind, Vec<Effec
         let kind = Kind::from_name(kind).ok_or_else(|| {
             format!("`{item}`: unknown kind `{kind}`; the kinds are pump, actuator, transient")
         })?;
-        let e = Effect::parse_list(name, kind).map_err(|e| format!("`{item}`: {e}"))?;
-        out.entry(kind).or_default().extend(e);
-    }
-    for v in out.values_mut() {
-        v.sort();
-        v.dedup();
+        let one = if Effect::from_name(name).is_none() && is_user(kind, name) {
+            RigEffects {
+                user: [(kind, vec![name.to_string()])].into(),
+                ..RigEffects::default()
+            }
+        } else {
+            let e = Effect::parse_list(name, kind).map_err(|e| {
+                if user.is_empty() {
+                    format!("`{item}`: {e}")
+                } else {
+                    format!(
+                        "`{item}`: {e}; the effect file's user effects are: {}",
+                        user.join(", ")
+                    )
+                }
+            })?;
+            RigEffects {
+                catalogue: [(kind, e)].into(),
+                ..RigEffects::default()
+            }
+        };
+        out.extend(one);
     }
     Ok(out)
 }
