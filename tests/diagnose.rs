@@ -99,7 +99,8 @@ fn tolerance(e: Effect, name: &str, truth: f64) -> f64 {
         // the issue's 5 % (issue 9)
         (Effect::LoadCellOffset, _) => 0.05 * truth.abs(),
         // issue 25's 10 %; a lag that is not there within 5 ms
-        (Effect::SensorLag, _) => (0.10 * truth).max(0.005),
+        (Effect::SensorLag, _) if truth == 0.0 => 0.005,
+        (Effect::SensorLag, _) => 0.10 * truth,
     }
 }
 
@@ -293,7 +294,7 @@ fn actuator_cases() -> [Case; 15] {
 }
 
 /// The hidden-effect cases of transient logs: each effect twice, in different rigs.
-fn transient_cases() -> [Case; 8] {
+fn transient_cases() -> [Case; 10] {
     [
         (Effect::ValveDelay, &[15.0], 41, &[("f_n", 9.0)]),
         (Effect::ValveDelay, &[6.0], 141, &[("zeta", 0.75)]),
@@ -303,6 +304,10 @@ fn transient_cases() -> [Case; 8] {
         (Effect::LineResonance, &[35.0, 0.05], 143, &[("f_n", 10.5)]),
         (Effect::LoadCellOffset, &[0.7], 44, &[("zeta", 0.72)]),
         (Effect::LoadCellOffset, &[-0.8], 144, &[("f_n", 9.5)]),
+        // load-cell lags against rises of 34 ms and 42 ms (a valve delay in their place
+        // leaves 2.5x and 1.5x the floor)
+        (Effect::SensorLag, &[0.008], 45, &[("zeta", 0.72)]),
+        (Effect::SensorLag, &[0.005], 145, &[("f_n", 8.0)]),
     ]
 }
 

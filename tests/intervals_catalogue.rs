@@ -145,7 +145,8 @@ fn the_pump_cases_cover_every_pump_effect() {
     }
 }
 
-/// Line resonance and the load-cell offsets of the actuator and the transient.
+/// Line resonance, the load-cell offsets of the actuator and the transient, and the
+/// transient's load-cell lag.
 fn other_cases() -> Vec<Case> {
     let t = SynthConfig::default().truth;
     let (w, z) = (
@@ -169,6 +170,7 @@ fn other_cases() -> Vec<Case> {
             vec![("f_r", 40.0), ("zeta_r", 0.06)],
         ),
         transient(Effect::LoadCellOffset, vec![0.5], vec![("F_off", 0.5)]),
+        transient(Effect::SensorLag, vec![0.008], vec![("tau_F", 0.008)]),
         Case {
             kind: Kind::Actuator,
             effect: Effect::LoadCellOffset,
@@ -356,13 +358,13 @@ fn pump_profile_intervals_cover_the_truth_95_percent_of_the_time() {
     assert!((ratio(all) - 0.95).abs() <= 0.03, "{summary}");
 }
 
-/// Line resonance (`f_r`, `zeta_r`) and the load-cell offsets of the transient (`F_off`)
-/// and the actuator (`F_off`, `P_off`), each alone with its kind's base parameters, over
-/// `SEEDS` seeds a case (disjoint): 13 parameters (5 of them the effects'), 13 x 32 =
-/// 416 intervals; the binomial standard error of a true 95 % is
-/// sqrt(0.95 0.05 / 416) = 1.1 %, so -+ 3 % is 2.8 standard errors. Each effect's own
-/// parameters (32 or 64 intervals) only against gross failure: below 75 % is 5.2
-/// standard errors (3.9 %) under 95 % for 32.
+/// Line resonance (`f_r`, `zeta_r`), the load-cell offsets of the transient (`F_off`)
+/// and the actuator (`F_off`, `P_off`) and the transient's load-cell lag (`tau_F`), each
+/// alone with its kind's base parameters, over `SEEDS` seeds a case (disjoint): 17
+/// parameters (6 of them the effects'), 17 x 32 = 544 intervals; the binomial standard
+/// error of a true 95 % is sqrt(0.95 0.05 / 544) = 0.93 %, so -+ 3 % is 3.2 standard
+/// errors. Each effect's own parameters (32 or 64 intervals) only against gross failure:
+/// below 75 % is 5.2 standard errors (3.9 %) under 95 % for 32.
 #[test]
 fn line_resonance_and_offset_intervals_cover_the_truth_95_percent_of_the_time() {
     const SEEDS: u64 = 32;

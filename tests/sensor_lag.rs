@@ -2,10 +2,14 @@
 //! 0.15 s, on clean physics otherwise. `diagnose` of the baseline recommends the lag, from
 //! the lag's own mark (each residual against the model's rate of change), and adding it
 //! reaches the pressure floor with `tau_P` recovered; on the pump and on the actuator.
+//! On the transient, a load cell behind a lag of 8 ms (the step's 10-90 % rise is 34 ms):
+//! the look-alikes that also delay and smooth a step (`valve-delay`, `line-resonance`)
+//! stay well above the floor, the lag is recommended and reaches it with `tau_F`.
 
 use sysid::dataset::Kind;
 use sysid::diagnose::actuator::ActuatorSubject;
 use sysid::diagnose::pump::PumpSubject;
+use sysid::diagnose::transient::TransientSubject;
 use sysid::diagnose::{diagnose, Part, Subject};
 use sysid::model::Effect;
 use sysid::modelfile::{Metrics, ModelFile};
@@ -118,4 +122,96 @@ fn a_lagging_pressure_sensor_is_found_on_actuator_logs() {
         .unwrap();
     at_the_floor(&fitted.metrics, &ctx);
     recovered(&fitted, &ctx);
+}
+
+/// The load cell's lag hidden in the transient logs, s.
+const TAU_F: f64 = 0.008;
+
+/// The simulator lags a transient's force reading and nothing else: its clean load is the
+/// lag's exact step (`model::lag`) of the same log without the lag, sample for sample, and
+/// its tank pressure is untouched (the transient's row has no `tau_P`).
+#[test]
+fn synth_lags_the_transient_force_reading() {
+    let plain = SynthConfig {
+        seed: 4,
+        kinds: vec![Kind::Transient],
+        ..SynthConfig::default()
+    };
+    let lagged = config(Kind::Transient, 4, &[TAU_F]);
+    let (a, b) = (simulate(&plain).unwrap(), simulate(&lagged).unwrap());
+    for (a, b) in a.of(Kind::Transient).zip(b.of(Kind::Transient)) {
+        let mut want = a.clean.load.clone();
+        sysid::model::lag::Lag::apply(TAU_F, &a.t, &mut want);
+        let peak = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (i, (w, got)) in want.iter().zip(&b.clean.load).enumerate() {
+            assert!(
+                (w - got).abs() <= 1e-12 * peak,
+                "{} row {i}: {got} vs {w}",
+                b.path
+            );
+        }
+        // the reading trails: a lag of 8 ms moves the rise by many noise floors
+        let moved = (a.clean.load.iter().zip(&b.clean.load))
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(moved > 0.05 * peak, "{}: moved {moved} of {peak}", b.path);
+        assert_eq!(a.clean.p_tank, b.clean.p_tank, "{}", b.path);
+    }
+}
+
+/// The candidates' fits on transient logs with a load-cell lag of 8 ms (two seeds): a
+/// valve delay and a line filter each delay and smooth the step as the lag does, yet
+/// neither reaches 1.5x the noise floor (they leave 2.6x and 5.5x or more: the lag's
+/// rise starts later and rounder than a delayed second-order step, and no damped line
+/// filter keeps the plateau's approach); `sensor-lag` is recommended, and the fit with it
+/// reaches the floor within the 5 % with `tau_F` within 10 % of the truth, five
+/// of its standard errors at most. The evidence is the lag's own: the parent's rate, or,
+/// where the parent's dynamics took the lag up, the candidate's own fit.
+#[test]
+fn a_lagging_load_cell_is_found_on_transient_logs_not_a_valve_delay() {
+    for seed in [5, 6] {
+        let cfg = config(Kind::Transient, seed, &[TAU_F]);
+        let rig = Rig::default();
+        let sim = simulate(&cfg).unwrap();
+        let s = TransientSubject::new(
+            sim.of(Kind::Transient)
+                .map(|l| l.to_transient_log(&rig))
+                .collect(),
+            rig,
+        );
+        let start = ModelFile::new(Kind::Transient, "ode2", vec![], Rig::default().raw);
+        let base = s.fit(&[], &start, Part::All).unwrap();
+        let d = diagnose(&s, &base).unwrap();
+        let floor = d.noise_floor.force_n;
+        let rmse = |name: &str| {
+            (d.candidates.iter())
+                .find(|c| c.effect == name)
+                .unwrap_or_else(|| panic!("seed {seed}: no candidate {name}"))
+                .rmse
+                .force_n
+        };
+        let ctx = format!(
+            "transient seed {seed}: floor {floor}, sensor-lag {}, valve-delay {}, line-resonance {}; {}",
+            rmse("sensor-lag"),
+            rmse("valve-delay"),
+            rmse("line-resonance"),
+            d.verdict
+        );
+        assert!(rmse("valve-delay") > 1.5 * floor, "{ctx}");
+        assert!(rmse("line-resonance") > 1.5 * floor, "{ctx}");
+        assert_eq!(d.recommended.as_deref(), Some("sensor-lag"), "{ctx}");
+        assert!(d.verdict.contains("tau_F"), "{ctx}");
+        let fitted = s.fit(&[Effect::SensorLag], &base, Part::All).unwrap();
+        let (r, f) = (
+            fitted.metrics.rmse.force_n,
+            fitted.metrics.noise_floor.force_n,
+        );
+        assert!(r <= 1.05 * f, "{ctx}: with the lag {r} N against {f} N");
+        let p = &fitted.parameters["tau_F"];
+        assert!((p.value / TAU_F - 1.0).abs() < 0.1, "{ctx}: tau_F {p:?}");
+        assert!(
+            (p.value - TAU_F).abs() < 5.0 * p.stderr,
+            "{ctx}: tau_F {p:?}"
+        );
+    }
 }

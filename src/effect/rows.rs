@@ -149,7 +149,9 @@ const OFFSET: Row = Row {
 };
 
 // lags of either reading, held by their magnitude and started at the nominal 50 ms by
-// every kind: at 0 a magnitude has no derivative a central difference can see
+// the pump and the actuator (at 0 a magnitude has no derivative a central difference can
+// see); the transient scores force only, so it takes `tau_F` alone, started from the
+// data (a tenth of the rise: 50 ms is longer than a valve step's whole rise)
 const TAU_F: ParamSpec = p("tau_F", "s", 1.0, 0.0, 10.0, 0.05)
     .scale(0.05)
     .transform(Transform::Magnitude);
@@ -162,6 +164,7 @@ const LAG: Row = Row {
     kinds: &[
         (Kind::Pump, &[TAU_F, TAU_P]),
         (Kind::Actuator, &[TAU_F, TAU_P]),
+        (Kind::Transient, &[tr(TAU_F)]),
     ],
 };
 

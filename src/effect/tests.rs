@@ -46,7 +46,7 @@ fn applicability_is_the_rows_kinds() {
     );
     assert_eq!(
         of(Kind::Transient),
-        "valve-delay pressure-dependence line-resonance load-cell-offset"
+        "valve-delay pressure-dependence line-resonance load-cell-offset sensor-lag"
     );
     for e in Effect::ALL {
         for k in Kind::ALL {

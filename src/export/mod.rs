@@ -272,11 +272,15 @@ pub(crate) fn provenance(s: &Source) -> Vec<String> {
         );
     }
     if f.effects.contains(&crate::model::Effect::SensorLag) {
-        // the rig's transducers trail the robot's force and pressure (model::lag)
-        out.push(
-            "sensor-lag (tau_F, tau_P) is left out: it delays the rig's sensor readings, not the robot's force"
-                .into(),
-        );
+        // the rig's transducers trail the robot's force and pressure (model::lag); the
+        // kind's own lags (the transient's tau_F alone)
+        let names: Vec<&str> = (crate::model::Effect::SensorLag.params(f.kind).iter())
+            .map(|p| p.name)
+            .collect();
+        out.push(format!(
+            "sensor-lag ({}) is left out: it delays the rig's sensor readings, not the robot's force",
+            names.join(", ")
+        ));
     }
     if f.data.is_empty() {
         out.push("data: none recorded".into());

@@ -112,15 +112,15 @@ impl TransientModel {
                 Effect::ValveDelay => t.tau_d = si(TAU_D)?,
                 Effect::PressureDependence => t.beta = si(BETA)?,
                 Effect::LineResonance => t.line = Some((si(F_R)?, si(ZETA_R)?)),
-                // the reading's offset (`model::offset`), not the transient's dynamics
-                Effect::LoadCellOffset => {}
+                // the reading's offset and lag (`model::offset`, `model::lag`), not the
+                // transient's dynamics
+                Effect::LoadCellOffset | Effect::SensorLag => {}
                 Effect::SealFriction
                 | Effect::ViscousFriction
                 | Effect::DeadVolume
                 | Effect::ValveCracking
                 | Effect::Polytropic
                 | Effect::Leak
-                | Effect::SensorLag
                 | Effect::ActuatorLeak => {
                     return Err(bad(format!("effect `{e}` does not apply to the transient")))
                 }

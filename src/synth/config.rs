@@ -7,7 +7,7 @@
 use super::plan::{ActuatorPlan, Noise, PumpPlan, RigTruth, TransientPlan};
 use super::writer::WriterStyle;
 use crate::dataset::Kind;
-use crate::effect::param::P_OFF;
+use crate::effect::param::{P_OFF, TAU_P};
 use crate::model::effects::Effect;
 use crate::rig::RawRig;
 use crate::{Error, Result};
@@ -192,7 +192,17 @@ impl SynthConfig {
                 Effect::ValveDelay => p.tau_d = si(0),
                 Effect::PressureDependence => p.beta = si(0),
                 Effect::LineResonance => p.line = Some((v[0], v[1])),
-                Effect::SensorLag => p.lag = (si(0), si(1)),
+                // the transient scores force only: its row has `tau_F` alone
+                Effect::SensorLag => {
+                    p.lag = (
+                        si(0),
+                        if TAU_P.spec(kind).is_some() {
+                            si(1)
+                        } else {
+                            0.0
+                        },
+                    );
+                }
                 Effect::LoadCellOffset => {
                     p.f_off = si(0);
                     // the pressure sensor's offset where the kind scores tank pressure

@@ -77,18 +77,19 @@ fn channel(what: &str, r: &[f64], modelled: &[f64], base: &Evaluation) -> Option
 }
 
 /// The plain-words evidence for a transducer lag in the residuals of `base`: each
-/// channel's lag read from its residual's slope on the model's rate of change. Every claim
-/// is decided by the figures the sentence prints.
+/// channel's lag read from its residual's slope on the model's rate of change (the
+/// transient scores force only: its force channel alone). Every claim is decided by the
+/// figures the sentence prints.
 pub(super) fn lag(kind: Kind, base: &Evaluation) -> Evidence {
-    if kind == Kind::Transient {
-        return Evidence::none("a pump and actuator effect, and these are transient logs");
-    }
     let mut parts = vec![];
     if let Some(p) = channel("force", &base.force_residual, &base.force_model, base) {
         parts.push(p);
     }
     let rp = &base.pressure_residual;
-    if let Some(p) = base.variable(var::PRESSURE).filter(|p| p.len() == rp.len()) {
+    let pressure = base
+        .variable(var::PRESSURE)
+        .filter(|_| kind != Kind::Transient);
+    if let Some(p) = pressure.filter(|p| p.len() == rp.len()) {
         let modelled: Vec<f64> = p.iter().zip(rp).map(|(p, r)| p - r).collect();
         if let Some(c) = channel("tank-pressure", rp, &modelled, base) {
             parts.push(c);

@@ -5,7 +5,7 @@
 //! and the model file whose intervals the held command instants and the plateau widen.
 
 use super::{
-    held, model_file, prediction, prepare, start, Layout, Prepared, Terms, TransientFit,
+    held, model_file, prediction, prepare, start, Layout, Prepared, Reading, Terms, TransientFit,
     TransientOptions, TransientPrediction, TransientProblem,
 };
 use crate::dataset::{Kind, TransientLog};
@@ -170,7 +170,7 @@ impl Fitter for Transient {
             .enumerate()
             .map(|(i, p)| {
                 let terms = Terms::of(p, problem.user, &u);
-                prediction(&model, p, x[k + i], problem.layout.offset(x), &terms)
+                prediction(&model, p, x[k + i], Reading::of(&problem.layout, x), &terms)
             })
             .collect();
         let model_file = model_file(

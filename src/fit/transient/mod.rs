@@ -14,6 +14,11 @@
 //! less the offset (`F_ref - F_off`) for a plateau one, so that `y` still settles to
 //! `1 / k3 ~ 1` (PHYSICS.md section 6).
 //!
+//! With `sensor-lag` that reading goes through the load cell's first-order lag,
+//! `tau_F dF_meas/dt = F - F_meas`, started settled at each log's first sample and
+//! integrated exactly for `F` linear between samples ([`crate::model::lag`]), as the
+//! simulator lags its logs; the plateau is a settled reading, so `F_scale` is unchanged.
+//!
 //! User effects whose kinds hold `transient` add their `force` term to the reading,
 //! `F_off + F_scale y(t_i) + T(x_i, u)` ([`crate::fit::user_terms`]), in the variables a
 //! valve step gives ([`crate::effect_file::vars::TRANSIENT`]): `t` (the log's time, s),
@@ -255,7 +260,7 @@ pub(crate) fn prepare<'a>(
 }
 
 /// Internal layout: `omega_n` rad/s, `zeta`, `k3`, effects (`tau_d` ms, `beta`, `f_r` Hz,
-/// `zeta_r`, `F_off` N), then per log `s` with `t_c = t_before + dt (1 + sin s) / 2`.
+/// `zeta_r`, `F_off` N, `tau_F` s), then per log `s` with `t_c = t_before + dt (1 + sin s) / 2`.
 pub(crate) struct Layout {
     pub(crate) effects: Vec<Effect>,
 }
@@ -282,15 +287,15 @@ impl Layout {
                 Effect::ValveDelay => m.tau_d = si(0),
                 Effect::PressureDependence => m.beta = si(0),
                 Effect::LineResonance => m.line = Some((si(0), si(1))),
-                // the reading's offset, not the transient's dynamics: see `offset`
-                Effect::LoadCellOffset => {}
+                // the reading's offset and lag, not the transient's dynamics: see
+                // `offset`, `lag`
+                Effect::LoadCellOffset | Effect::SensorLag => {}
                 Effect::SealFriction
                 | Effect::ViscousFriction
                 | Effect::DeadVolume
                 | Effect::ValveCracking
                 | Effect::Polytropic
                 | Effect::Leak
-                | Effect::SensorLag
                 | Effect::ActuatorLeak => return None,
             }
             j += e.params(Kind::Transient).len();
@@ -305,16 +310,26 @@ impl Layout {
             .iter()
             .flat_map(|e| e.params(Kind::Transient).iter())
     }
-    /// The force offset `F_off` at `x`, N (0 without `load-cell-offset`).
-    pub(crate) fn offset(&self, x: &[f64]) -> f64 {
+    /// Where `effect`'s parameters start in the solver's vector, None without it.
+    pub(crate) fn at(&self, effect: Effect) -> Option<usize> {
         let mut j = 3;
         for e in &self.effects {
-            if *e == Effect::LoadCellOffset {
-                return x[j];
+            if *e == effect {
+                return Some(j);
             }
             j += e.params(Kind::Transient).len();
         }
-        0.0
+        None
+    }
+    /// The force offset `F_off` at `x`, N (0 without `load-cell-offset`).
+    pub(crate) fn offset(&self, x: &[f64]) -> f64 {
+        self.at(Effect::LoadCellOffset).map_or(0.0, |j| x[j])
+    }
+    /// The force reading's lag `tau_F` at `x`, s, by its magnitude (0 without
+    /// `sensor-lag`).
+    pub(crate) fn lag(&self, x: &[f64]) -> f64 {
+        let spec = &Effect::SensorLag.params(Kind::Transient)[0];
+        self.at(Effect::SensorLag).map_or(0.0, |j| spec.si(x[j]))
     }
     /// d(magnitude)/d(x) of each model parameter: the sign of those that enter as `|x|`.
     pub(crate) fn signs(&self, x: &[f64]) -> Vec<f64> {
@@ -354,16 +369,37 @@ fn scale(p: &Prepared<'_>, f_off: f64, t_plateau: f64) -> f64 {
     }
 }
 
-/// The force reading the model predicts for log `p`:
-/// `f_off + F_scale y(t_i) + T_i`, N (`T_i` the user terms, `terms`).
+/// What the load cell adds to the force it reads: the offset `F_off`, N, and the lag
+/// `tau_F`, s (`sensor-lag`; 0: none), PHYSICS.md section 6.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Reading {
+    pub(crate) f_off: f64,
+    pub(crate) tau_f: f64,
+}
+
+impl Reading {
+    /// The reading at the solver's `x`.
+    pub(crate) fn of(layout: &Layout, x: &[f64]) -> Reading {
+        Reading {
+            f_off: layout.offset(x),
+            tau_f: layout.lag(x),
+        }
+    }
+}
+
+/// The force reading the model predicts for log `p`: `F_i = f_off + F_scale y(t_i) + T_i`,
+/// N (`T_i` the user terms, `terms`), then, with a lag `tau_F`, read through
+/// `tau_F dF_meas/dt = F - F_meas` from settled at the first sample, `F` linear between
+/// samples ([`crate::model::lag::Lag`]).
 pub(crate) fn simulate(
     m: &TransientModel,
     p: &Prepared<'_>,
     s: f64,
-    f_off: f64,
+    reading: Reading,
     terms: &Terms,
 ) -> Vec<f64> {
     let p_t0 = if p.p_t0.is_finite() { p.p_t0 } else { P_REF };
+    let f_off = reading.f_off;
     let f = scale(p, f_off, terms.plateau);
     let mut out: Vec<f64> = m
         .response(&p.log.t, t_c(&p.edge, s), p_t0)
@@ -371,6 +407,9 @@ pub(crate) fn simulate(
         .map(|y| f_off + y * f)
         .collect();
     out.iter_mut().zip(&terms.at).for_each(|(f, t)| *f += t);
+    if reading.tau_f != 0.0 {
+        crate::model::lag::Lag::apply(reading.tau_f, &p.log.t, &mut out);
+    }
     out
 }
 
@@ -402,7 +441,7 @@ impl Problem for TransientProblem<'_> {
         for (i, p) in self.logs.iter().enumerate() {
             let s = if self.hold_edges { 0.0 } else { x[k + i] };
             let terms = Terms::of(p, self.user, &u);
-            let f = simulate(&m, p, s, self.layout.offset(x), &terms);
+            let f = simulate(&m, p, s, Reading::of(&self.layout, x), &terms);
             out.extend(
                 f.iter()
                     .zip(&p.log.force)
@@ -445,10 +484,11 @@ fn prediction(
     m: &TransientModel,
     p: &Prepared<'_>,
     s: f64,
-    f_off: f64,
+    reading: Reading,
     terms: &Terms,
 ) -> TransientPrediction {
-    let force = simulate(m, p, s, f_off, terms);
+    let force = simulate(m, p, s, reading, terms);
+    let f_off = reading.f_off;
     let tc = t_c(&p.edge, s);
     let t_s = tc + m.tau_d;
     let fin = f_off + scale(p, f_off, terms.plateau) / m.k3;

@@ -3,7 +3,8 @@
 //! metrics by regime, and per-sample predictions for any logs.
 
 use super::{
-    log_vars, prediction, prepare, Layout, Prepared, Terms, TransientOptions, TransientPrediction,
+    log_vars, prediction, prepare, Layout, Prepared, Reading, Terms, TransientOptions,
+    TransientPrediction,
 };
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::actuator::{data_refs, summary};
@@ -331,9 +332,12 @@ pub fn predict_transient(
             }
             None => 0.0,
         };
-        let f_off = crate::model::offset::SensorOffset::of_model_file(model).force;
+        let reading = Reading {
+            f_off: crate::model::offset::SensorOffset::of_model_file(model).force,
+            tau_f: crate::model::lag::SensorLag::of_model_file(model).force,
+        };
         let terms = Terms::of(p, &user, &u);
-        out.push(prediction(&m, p, s, f_off, &terms));
+        out.push(prediction(&m, p, s, reading, &terms));
     }
     Ok(out)
 }

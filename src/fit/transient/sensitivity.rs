@@ -20,9 +20,17 @@
 //! `value_partials`; the transient's variables are data, none is modelled) and, for a
 //! plateau normalisation, through `F_scale = F_ref - F_off - mean_w T`:
 //! `dF_i/du = dT_i/du - y_i mean_w dT/du`, times the sigmoid's `du/dx`.
+//!
+//! With `sensor-lag` the reading is the lag's exact step on `F` linear between samples,
+//! `F_meas,i = e F_meas,i-1 + b0 F_i-1 + b1 F_i` ([`crate::model::lag`]), linear in `F`:
+//! each row is lagged by the same recursion, `dF_meas,i/dtheta = e dF_meas,i-1/dtheta +
+//! b0 dF_i-1/dtheta + b1 dF_i/dtheta`, and `tau_F`'s column adds the coefficients'
+//! derivatives, `de/dtau F_meas,i-1 + db0/dtau F_i-1 + db1/dtau F_i` ([`LagRows`], as the
+//! pump's sensitivities do).
 
 use super::{plateau_window, scale, t_c, Prepared, TransientProblem};
 use crate::fit::{NormalEquations, Problem};
+use crate::model::lag::LagRows;
 use crate::model::transient::{discretise, same_step, Mat, TransientModel, P_REF};
 use crate::model::Effect;
 use crate::units::MS;
@@ -189,6 +197,12 @@ fn log_rows(
     };
     let dtc_ds = (p.edge.t_after - p.edge.t_before) * 0.5 * s_i.cos();
     let mut row = vec![0.0; n_par];
+    // the load cell's lag: the reading and its row through the lag's recursion, `tau_F`'s
+    // own column from its coefficients' derivatives (`tau = |x|`: times the sign)
+    let mut lag = layout.at(Effect::SensorLag).map(|j| {
+        let to_si = Effect::SensorLag.params(crate::dataset::Kind::Transient)[0].to_si;
+        LagRows::new(layout.lag(x), Some(j), signs[j] * to_si, n_par)
+    });
     for (n, (&y, &data)) in sens.y.iter().zip(&p.log.force).enumerate() {
         let dy = &sens.dy[n * sens.p..(n + 1) * sens.p];
         let slope = -sens.dy_dt[n];
@@ -206,6 +220,8 @@ fn log_rows(
                     row[j + 1] = fs * dy[3] * signs[j + 1];
                 }
                 Effect::LoadCellOffset => row[j] = if p.by_plateau { 1.0 - y } else { 1.0 },
+                // the lag's column is the lag's own recursion, below
+                Effect::SensorLag => {}
                 // not transient effects: Layout::model refuses them
                 Effect::SealFriction
                 | Effect::ViscousFriction
@@ -213,7 +229,6 @@ fn log_rows(
                 | Effect::ValveCracking
                 | Effect::Polytropic
                 | Effect::Leak
-                | Effect::SensorLag
                 | Effect::ActuatorLeak => {}
             }
             j += e.params(crate::dataset::Kind::Transient).len();
@@ -229,12 +244,15 @@ fn log_rows(
                 row[at + j] = (du[j] - held * du_plateau[j]) * du_dx[j];
             }
         }
-        row.iter_mut().for_each(|v| *v /= problem.sigma);
-        let model = if user.is_empty() {
+        let mut model = if user.is_empty() {
             f_off + fs * y
         } else {
             f_off + fs * y + term
         };
+        if let Some(lag) = lag.as_mut() {
+            model = lag.step(p.log.t[n], model, &mut row);
+        }
+        row.iter_mut().for_each(|v| *v /= problem.sigma);
         visit((model - data) / problem.sigma, &row);
     }
 }
@@ -407,14 +425,18 @@ mod tests {
             check(&[Effect::PressureDependence], &[0.3], s, false);
             check(&[Effect::LineResonance], &[38.0, 0.07], s, false);
             check(&[Effect::LoadCellOffset], &[0.3], s, false);
+            check(&[Effect::SensorLag], &[0.008], s, false);
+            // a magnitude stepped through zero carries its sign
+            check(&[Effect::SensorLag], &[-0.03], s, false);
             check(
                 &[
                     Effect::ValveDelay,
                     Effect::PressureDependence,
                     Effect::LineResonance,
                     Effect::LoadCellOffset,
+                    Effect::SensorLag,
                 ],
-                &[6.0, 0.2, 41.0, 0.05, 0.35],
+                &[6.0, 0.2, 41.0, 0.05, 0.35, 0.006],
                 s,
                 false,
             );
@@ -439,6 +461,15 @@ mod tests {
             &[4.0, 0.3],
             [0.3, -0.7],
             true,
+            &user,
+            &xu,
+        );
+        // the user term is read through the load cell's lag with the rest
+        check_with(
+            &[Effect::LoadCellOffset, Effect::SensorLag],
+            &[0.3, 0.01],
+            [0.3, -0.7],
+            false,
             &user,
             &xu,
         );

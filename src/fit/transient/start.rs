@@ -1,7 +1,9 @@
 //! Starting values for the transient fit, from the data alone (never the truth):
 //! damping from the overshoot, natural frequency from the 10-90 % rise time, the valve
-//! delay from the onset, beta from how the rise time orders with pressure, and the line
-//! resonance from the spectral peak of a fit without it.
+//! delay from the onset, beta from how the rise time orders with pressure, the line
+//! resonance from the spectral peak of a fit without it, and the load cell's lag at a
+//! tenth of the rise time (from the parent's instants the fit converged from any start
+//! of 0.5-10 ms on 34 ms rises with 5-10 ms lags; from 50 ms it did not).
 
 use super::{fit_transient, Layout, Prepared, TransientOptions};
 use crate::model::transient::{TransientModel, P_REF};
@@ -66,6 +68,8 @@ struct Shape {
     zeta: f64,
     omega: f64,
     t10: f64,
+    /// the 10-90 % rise time, s
+    rise: f64,
     p: f64,
 }
 
@@ -87,6 +91,7 @@ fn shape(p: &Prepared<'_>) -> Option<Shape> {
         zeta,
         omega,
         t10,
+        rise: tr,
         p: p.p_t0,
     })
 }
@@ -159,13 +164,16 @@ pub(super) fn start(
                 };
                 x.extend([f_r, zeta_r]);
             }
+            // the load cell's lag: the parent's, else a tenth of the median 10-90 % rise
+            Effect::SensorLag => x.push(from_parent("tau_F").unwrap_or_else(|| {
+                0.1 * median(&mut shapes.iter().map(|s| s.rise).collect::<Vec<_>>())
+            })),
             Effect::SealFriction
             | Effect::ViscousFriction
             | Effect::DeadVolume
             | Effect::ValveCracking
             | Effect::Polytropic
             | Effect::Leak
-            | Effect::SensorLag
             | Effect::ActuatorLeak => {
                 return Err(Error::Data(format!(
                     "effect `{e}` does not apply to transient logs"
@@ -173,9 +181,17 @@ pub(super) fn start(
             }
         }
     }
-    // each command instant from the parent's when it lists the log, else mid-interval
+    // each command instant from the parent's when it lists the log, else mid-interval;
+    // mid-interval too where the lag is new: a parent without it pushed its instants to
+    // the ends of their intervals to trail the data, where `dt_c/ds = 0` and the solver's
+    // first step in `s` is unbounded
+    let new_lag = effects.contains(&Effect::SensorLag) && from_parent("tau_F").is_none();
     x.extend(prepared.iter().map(|p| {
-        let parent = opts.start.as_ref().map(|s| &s.parameters);
+        let parent = opts
+            .start
+            .as_ref()
+            .map(|s| &s.parameters)
+            .filter(|_| !new_lag);
         let t_c = parent.and_then(|s| crate::modelfile::per_log::per_log(s, &p.log.path, "t_c"));
         t_c.copied().map_or(0.0, |ms| {
             let frac = (ms * 1e-3 - p.edge.t_before) / (p.edge.t_after - p.edge.t_before);
@@ -260,7 +276,7 @@ pub(super) fn second_start(
         return Ok(None);
     }
     let mut from = parent.clone();
-    from.retain(|k, _| ["tau_d", "beta", "F_off"].contains(&k.as_str()));
+    from.retain(|k, _| ["tau_d", "beta", "F_off", "tau_F"].contains(&k.as_str()));
     from.insert("f_r".into(), x0[j]);
     from.insert("zeta_r".into(), x0[j + 1]);
     let fresh = TransientOptions {
