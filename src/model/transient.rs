@@ -17,7 +17,6 @@
 //! between samples.
 
 use crate::dataset::Kind;
-use crate::effect::param::{Param, BETA, F_R, TAU_D, ZETA_R};
 use crate::model::Effect;
 use crate::modelfile::ModelFile;
 use crate::units::KPA;
@@ -99,34 +98,44 @@ impl TransientModel {
         }
         let mut t = TransientModel::from_k(k1, k2, k3);
         t.effects = m.effects.clone();
-        // an effect's parameter in SI, read by its catalogue name
-        let si = |p: Param| match p.spec(Kind::Transient) {
-            Some(s) => Ok(get(s.name)? * s.to_si),
-            None => Err(bad(format!(
-                "effect `{}` does not apply to the transient",
-                p.0
-            ))),
-        };
-        for e in &m.effects {
-            match e {
-                Effect::ValveDelay => t.tau_d = si(TAU_D)?,
-                Effect::PressureDependence => t.beta = si(BETA)?,
-                Effect::LineResonance => t.line = Some((si(F_R)?, si(ZETA_R)?)),
-                // the reading's offset (`model::offset`), not the transient's dynamics
-                Effect::LoadCellOffset => {}
-                Effect::SealFriction
-                | Effect::ViscousFriction
-                | Effect::DeadVolume
-                | Effect::ValveCracking
-                | Effect::Polytropic
-                | Effect::Leak
-                | Effect::SensorLag
-                | Effect::ActuatorLeak => {
-                    return Err(bad(format!("effect `{e}` does not apply to the transient")))
-                }
+        // each effect's parameters in SI, read by their catalogue names
+        for &e in &m.effects {
+            let specs = e.params(Kind::Transient);
+            let si = |i: usize| Ok(get(specs[i].name)? * specs[i].to_si);
+            if !t.set_effect(e, si)? {
+                return Err(bad(format!("effect `{e}` does not apply to the transient")));
             }
         }
         Ok(t)
+    }
+
+    /// Set effect `e`'s fields from its parameters in SI, `si(i)` the `i`-th of the
+    /// effect's row for the transient ([`Effect::params`]): the valve delay `tau_d`, the
+    /// pressure dependence `beta`, the line's `f_r` and `zeta_r`; the reading's offset
+    /// and lag set nothing here. The one map from an effect's parameters to the model,
+    /// for the fit (its solver vector through each row's transform) and for the model
+    /// file alike. Ok(false) for an effect that does not apply to the transient.
+    pub fn set_effect<E>(
+        &mut self,
+        e: Effect,
+        si: impl Fn(usize) -> std::result::Result<f64, E>,
+    ) -> std::result::Result<bool, E> {
+        match e {
+            Effect::ValveDelay => self.tau_d = si(0)?,
+            Effect::PressureDependence => self.beta = si(0)?,
+            Effect::LineResonance => self.line = Some((si(0)?, si(1)?)),
+            // the reading's offset and lag (`model::offset`, `model::lag`), not the
+            // transient's dynamics
+            Effect::LoadCellOffset | Effect::SensorLag => {}
+            Effect::SealFriction
+            | Effect::ViscousFriction
+            | Effect::DeadVolume
+            | Effect::ValveCracking
+            | Effect::Polytropic
+            | Effect::Leak
+            | Effect::ActuatorLeak => return Ok(false),
+        }
+        Ok(true)
     }
 
     /// omega_n at a tank pressure (Pa gauge); omega_n,ref when beta = 0.

@@ -2,7 +2,7 @@
 //! propagated from the fit's omega_n, zeta, k3; omega_n and zeta as derived figures), its
 //! metrics by regime, and per-sample predictions for any logs.
 
-use super::{log_vars, prediction, prepare, Layout, Prepared, Terms, TransientPrediction};
+use super::{log_vars, prediction, prepare, Layout, Prepared, Reading, Terms, TransientPrediction};
 use crate::dataset::{Kind, TransientLog};
 use crate::fit::actuator::{data_refs, summary};
 use crate::fit::user_terms::UserTerms;
@@ -330,9 +330,12 @@ pub fn predict_transient(
             }
             None => 0.0,
         };
-        let f_off = crate::model::offset::SensorOffset::of_model_file(model).force;
+        let reading = Reading {
+            f_off: crate::model::offset::SensorOffset::of_model_file(model).force,
+            tau_f: crate::model::lag::SensorLag::of_model_file(model).force,
+        };
         let terms = Terms::of(p, &user, &u);
-        out.push(prediction(&m, p, s, f_off, &terms));
+        out.push(prediction(&m, p, s, reading, &terms));
     }
     Ok(out)
 }
