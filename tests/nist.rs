@@ -11,8 +11,8 @@
 //! certified value, `LRE = -log10(|b - c| / |c|)` (at most the 11 digits NIST certifies),
 //! and a run's score is its worst parameter's. Issue 25 asks that every one of the 54 runs
 //! reach 4 correct digits and at least 50 reach 6 (MINPACK: 53 and 47, scipy's `trf` 52
-//! and 49); one run still misses 4 ([`SHORT_OF_4`]). The MINPACK port runs through the
-//! same problem for comparison, not asserted.
+//! and 49); the test asserts both ([`SHORT_OF_4`] is empty). The MINPACK port runs
+//! through the same problem for comparison, not asserted.
 
 use std::path::Path;
 use sysid::effect_file::formula::{Formula, Vars, VARIABLES};
@@ -371,12 +371,12 @@ fn eckerle4_as_translated_is_the_model() {
     }
 }
 
-/// The runs not yet at 4 digits (issue 25's target is none): MGH10 from NIST's first
-/// start, where the descent, restarted in a trust region or not, slides down the valley
-/// `b1 exp(b2 / (x + b3))` with `b1 -> 0`, `b2, b3 -> inf` and loses patience (MINPACK's
-/// port reaches it). The test fails when another run falls short, or when this one
-/// reaches 4 digits and stays listed.
-const SHORT_OF_4: &[(&str, usize)] = &[("MGH10", 1)];
+/// The runs not yet at 4 digits: none (issue 25's target). MGH10 from NIST's first start
+/// was one until the restart became MINPACK's `lmder` trust region (`fit/lm/trust.rs`):
+/// the free steps slide down the valley `b1 exp(b2 / (x + b3))` with `b1 -> 0`,
+/// `b2, b3 -> inf` and lose patience, and the restart climbs out of it. A run listed
+/// here would be excused the 4 digits; the test fails when a listed one reaches them.
+const SHORT_OF_4: &[(&str, usize)] = &[];
 
 #[test]
 fn the_solver_meets_the_nist_reference_suite() {
@@ -421,6 +421,7 @@ fn the_solver_meets_the_nist_reference_suite() {
         "runs short of 4 digits:\n{}",
         short.join("\n")
     );
+    assert_eq!(lm4, 54, "every run at 4 digits");
     assert!(lm6 >= 50, "only {lm6} of 54 runs reach 6 digits");
     let reached: Vec<_> = table
         .iter()

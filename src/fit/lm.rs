@@ -29,11 +29,10 @@
 //! Where that loop loses patience, or ends with a parameter whose sensitivity has
 //! collapsed (`A_jj <= eps^2 max_iterations A_jj`: the residuals no longer depend on it,
 //! as after a run to an asymptote such as `exp(-b x)` with `b -> inf`), it starts again
-//! from `x0` with its steps held in a trust region (MINPACK's rule on `|D^1/2 delta|`:
-//! at first [`RESTART_RADIUS`] `|D^1/2 x0|`, halved after a step rejected or a poor one
-//! (`rho < 1/4`), at least doubled on a good one (`rho > 3/4`), `mu` raised until the
-//! step fits) and keeps the lower of the two optima. A loop that converges with every
-//! sensitivity alive, as every fit of the catalogue does, is never restarted.
+//! from `x0` as MINPACK's `lmder` does, in a trust region on `|D^1/2 delta|` whose
+//! radius follows the gain ratio and whose `mu` is solved to meet it ([`trust`]), and
+//! keeps the lower of the two optima. A loop that converges with every sensitivity
+//! alive, as every fit of the catalogue does, is never restarted.
 //!
 //! With [`SolveOptions::polish`] a converged optimum is then polished by Gauss-Newton
 //! steps to rounding ([`polish`]): the ftol rule stops where the cost is within `tol` of
@@ -45,6 +44,8 @@ use super::normal::NormalEquations;
 use super::FitResult;
 use crate::progress::FitMeter;
 use crate::{Error, Result};
+
+mod trust;
 
 /// Why the loop stopped.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,7 +108,7 @@ impl State {
 
 /// The trust region of a restart, at first this fraction of `|D^1/2 x0|` (MINPACK's
 /// `factor`, at 1 rather than its 100: the restart is there because the free steps ran
-/// away).
+/// away; `lmder` caps it by the first step's length either way).
 pub const RESTART_RADIUS: f64 = 1.0;
 
 /// What one descent from `x0` ended with.
@@ -159,22 +160,11 @@ pub fn solve_lm<P: Problem + ?Sized>(
     let start_evaluations = ne.evaluations;
     let (r0, ne0) = (buf.clone(), ne.clone());
     let start = State::start(x0, ne, 1e-3);
-    let mut d = descend(
-        problem,
-        opts,
-        start,
-        c0,
-        m,
-        start_evaluations,
-        buf,
-        None,
-        &meter,
-    );
+    let mut d = descend(problem, opts, start, c0, m, start_evaluations, buf, &meter);
     let mut restarted = false;
     if d.stop == Stop::LostPatience || d.s.collapsed() {
         let start = State::start(x0, ne0, 1e-3);
-        let radius = Some(RESTART_RADIUS);
-        let again = descend(problem, opts, start, c0, m, 0, r0, radius, &meter);
+        let again = trust::descend(problem, opts, start, c0, m, r0, &meter);
         let evaluations = d.evaluations + again.evaluations;
         if again.c < d.c {
             d = again;
@@ -189,8 +179,7 @@ pub fn solve_lm<P: Problem + ?Sized>(
 }
 
 /// The loop of Levenberg-Marquardt steps from `s` (cost `c0`, `m` residuals, `buf` those
-/// at `s.x`, `evaluations` spent so far) until a stopping rule holds; with `radius`, each step held in a trust region
-/// of that fraction of `|D^1/2 x|` at first (the restart's).
+/// at `s.x`, `evaluations` spent so far) until a stopping rule holds.
 #[allow(clippy::too_many_arguments)]
 fn descend<P: Problem + ?Sized>(
     problem: &P,
@@ -200,7 +189,6 @@ fn descend<P: Problem + ?Sized>(
     m: usize,
     mut evaluations: usize,
     mut buf: Vec<f64>,
-    radius: Option<f64>,
     meter: &Option<FitMeter>,
 ) -> Descent {
     let k = s.x.len();
@@ -208,11 +196,6 @@ fn descend<P: Problem + ?Sized>(
     let max_fev = opts.patience * (k + 1);
     let (ftol, xtol, gtol) = (opts.tol, opts.tol, 0.0);
     let mut fev = 1;
-    // the trust region's radius on |D^1/2 delta|, 0 for free steps
-    let mut radius = radius.map_or(0.0, |f| {
-        let xn = norm_scaled(&s.x, &s.d2);
-        f * if xn > 0.0 { xn } else { 1.0 }
-    });
     // the cost as the residuals give it (the normal equations' r^T r agrees to rounding)
     let mut c = c0;
     // whether `buf` holds the residuals at `s.x` (the last trial was taken), so the
@@ -239,14 +222,7 @@ fn descend<P: Problem + ?Sized>(
         if fev >= max_fev {
             break Stop::LostPatience;
         }
-        let mut delta = s.ne.damped_step(s.mu, &s.d2);
-        for _ in 0..80 {
-            if radius == 0.0 || norm_scaled(&delta, &s.d2) <= radius {
-                break;
-            }
-            s.mu = (4.0 * s.mu).max(1e-12);
-            delta = s.ne.damped_step(s.mu, &s.d2);
-        }
+        let delta = s.ne.damped_step(s.mu, &s.d2);
         let trial: Vec<f64> = s.x.iter().zip(&delta).map(|(a, b)| a + b).collect();
         let (c_new, trial_ne) = if fuse_next {
             let ne = problem.residuals_and_normal_equations(&trial, opts.fd_step, &mut buf);
@@ -297,15 +273,9 @@ fn descend<P: Problem + ?Sized>(
             s.rescale();
             s.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
             s.nu = 2.0;
-            if rho < 0.25 {
-                radius *= 0.5;
-            } else if rho > 0.75 && radius > 0.0 {
-                radius = radius.max(2.0 * dnorm);
-            }
         } else {
             s.mu *= s.nu;
             s.nu *= 2.0;
-            radius = radius.min(0.5 * dnorm);
         }
         if ftol_met || xtol_met {
             break Stop::Converged {

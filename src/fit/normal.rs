@@ -131,6 +131,15 @@ impl NormalEquations {
     /// `1e-14` of the largest (a pseudo-inverse). Parameters with a zero diagonal (no
     /// sensitivity, no damping) do not move.
     pub fn damped_step(&self, mu: f64, d2: &[f64]) -> Vec<f64> {
+        let minus_g: Vec<f64> = self.jtr.iter().map(|g| -g).collect();
+        self.damped_solve(mu, d2, &minus_g)
+    }
+
+    /// Solve `(A + mu diag(d2)) y = rhs` as [`NormalEquations::damped_step`] does (which
+    /// is this with `rhs = -g`); an entry of `y` with a zero diagonal is 0. The trust region's
+    /// Levenberg-Marquardt parameter takes `w^T (A + mu D)^-1 w` from it
+    /// ([`crate::fit::lm`]).
+    pub fn damped_solve(&self, mu: f64, d2: &[f64], rhs: &[f64]) -> Vec<f64> {
         let k = self.k;
         let diag: Vec<f64> = (0..k).map(|a| self.at(a, a) + mu * d2[a]).collect();
         let live: Vec<usize> = (0..k).filter(|&a| diag[a] > 0.0).collect();
@@ -141,13 +150,13 @@ impl NormalEquations {
             let damp = if a == b { mu * d2[a] } else { 0.0 };
             (self.at(a, b) + damp) / (s[i] * s[j])
         });
-        let rhs = faer::Mat::<f64>::from_fn(n, 1, |i, _| -self.jtr[live[i]] / s[i]);
-        let y = solve_spd(&m, &rhs, 1e-14);
-        let mut delta = vec![0.0; k];
+        let scaled = faer::Mat::<f64>::from_fn(n, 1, |i, _| rhs[live[i]] / s[i]);
+        let y = solve_spd(&m, &scaled, 1e-14);
+        let mut out = vec![0.0; k];
         for (i, &a) in live.iter().enumerate() {
-            delta[a] = y[i] / s[i];
+            out[a] = y[i] / s[i];
         }
-        delta
+        out
     }
 
     /// Covariance `s^2 A^-1`, `s^2 = chi2 / (m - k)`, inverted at a unit diagonal as
