@@ -1,5 +1,5 @@
-//! `--effect-file` and a data set's `effects.toml`: which `--add` names are user effects,
-//! and fitting them beside a `fit-*` command's model.
+//! `--effect-file` and a data set's `effects.toml`: which `--effects` and `--add` names
+//! are user effects, and fitting them beside a `fit-*` command's model.
 
 use std::path::{Path, PathBuf};
 use sysid::dataset::{Dataset, Kind};
@@ -46,7 +46,8 @@ impl EffectFileArg {
 }
 
 /// A fit's lineage, resolved: the parent, the data set, the effect file found, the
-/// catalogue effects to fit and the user effects (the parent's, then the `--add`ed ones).
+/// catalogue effects to fit and the user effects (`--effects`' when it is given, else the
+/// parent's; then the `--add`ed ones).
 pub struct Lineage {
     /// the `--from` model file
     pub parent: Option<ModelFile>,
@@ -63,7 +64,9 @@ pub struct Lineage {
 impl Lineage {
     /// Resolve `r` for its kind. The data set is opened first only when an effect file may
     /// be needed, so that a bad `--effects` or `--add` name is refused before the logs are
-    /// read; every user effect named is found in the effect file or refused.
+    /// read; every user effect named is found in the effect file or refused. `--effects`,
+    /// when given, lists the model's effects, catalogue and user alike, in place of the
+    /// parent's (its parameters still start the fit).
     pub fn resolve<K: super::fit_args::FitKind>(
         r: &super::fit_args::FitArgs<K>,
     ) -> anyhow::Result<Lineage> {
@@ -72,17 +75,32 @@ impl Lineage {
         let user_lineage = parent
             .as_ref()
             .is_some_and(|m| !record::names(m).is_empty());
-        let (ds, found) =
-            if wants_user(&r.add) || user_lineage || r.effect_file.effect_file.is_some() {
-                let ds = super::open_with(&r.path, kind, &r.flags)?;
-                let found = r.effect_file.find(&ds)?;
-                (Some(ds), found)
-            } else {
-                (None, None)
-            };
-        let (add, user_add) = split_add(kind, &r.add, found.as_ref())?;
-        let effects = sysid::identify::catalogue_effects(kind, &r.effects, parent.as_ref(), &add)?;
-        let user = lineage(parent.as_ref(), &user_add, found.as_ref())?
+        let listed = std::slice::from_ref(&r.effects);
+        let (ds, found) = if wants_user(&r.add)
+            || wants_user(listed)
+            || user_lineage
+            || r.effect_file.effect_file.is_some()
+        {
+            let ds = super::open_with(&r.path, kind, &r.flags)?;
+            let found = r.effect_file.find(&ds)?;
+            (Some(ds), found)
+        } else {
+            (None, None)
+        };
+        let (add, user_add) = split_names("--add", kind, &r.add, found.as_ref())?;
+        let (cat, user_listed) = split_names("--effects", kind, listed, found.as_ref())?;
+        let given = !r.effects.trim().is_empty();
+        let effects = if given && cat.is_empty() {
+            // user effects only: no catalogue effect of the parent's, which is still
+            // checked for its kind
+            let other_kind = parent.as_ref().filter(|p| p.kind != kind);
+            sysid::identify::catalogue_effects(kind, "", other_kind, &add)?
+        } else {
+            sysid::identify::catalogue_effects(kind, &cat.join(","), parent.as_ref(), &add)?
+        };
+        let user_parent = parent.as_ref().filter(|_| !given);
+        let user_names: Vec<String> = user_listed.into_iter().chain(user_add).collect();
+        let user = lineage(user_parent, &user_names, found.as_ref())?
             .into_iter()
             .map(|e| e.name.clone())
             .collect();
@@ -109,9 +127,11 @@ impl Lineage {
     }
 }
 
-/// Split `--add` names into the catalogue's and the user effects' (those `found` declares);
-/// a name in neither is an error that lists both.
-pub fn split_add(
+/// Split the effect names of `flag` (`--effects` or `--add`, each value `NAME,...`) into
+/// the catalogue's and the user effects' (those `found` declares); a name in neither is an
+/// error that lists both.
+pub fn split_names(
+    flag: &str,
     kind: Kind,
     add: &[String],
     found: Option<&Found>,
@@ -126,7 +146,7 @@ pub fn split_add(
         match found.and_then(|f| f.file.get(a)) {
             Some(e) if !e.kinds.contains(&kind) => {
                 return Err(super::bad(format!(
-                    "--add {a}: the user effect in {} applies to {} logs, not {}",
+                    "{flag} {a}: the user effect in {} applies to {} logs, not {}",
                     found.map_or(String::new(), |f| f.file.path.display().to_string()),
                     e.kinds
                         .iter()
@@ -137,13 +157,13 @@ pub fn split_add(
                 )))
             }
             Some(_) if user.iter().any(|u| u == a) => {
-                return Err(super::bad(format!("--add {a}: given twice")))
+                return Err(super::bad(format!("{flag} {a}: given twice")))
             }
             Some(_) => user.push(a.to_string()),
             None if Effect::from_name(a).is_none() && found.is_some() => {
                 let f = found.expect("checked");
                 return Err(super::bad(format!(
-                    "--add {a}: unknown effect; {} effects are: {}; the user effects of {} are: {}",
+                    "{flag} {a}: unknown effect; {} effects are: {}; the user effects of {} are: {}",
                     kind.name(),
                     Effect::names_for(kind).join(", "),
                     f.file.path.display(),
@@ -156,7 +176,8 @@ pub fn split_add(
     Ok((cat, user))
 }
 
-/// Whether any `--add` name is not in the catalogue (so an effect file is needed).
+/// Whether any `--effects` or `--add` name is not in the catalogue (so an effect file is
+/// needed).
 pub fn wants_user(add: &[String]) -> bool {
     add.iter()
         .flat_map(|a| a.split(','))

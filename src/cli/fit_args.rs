@@ -30,7 +30,8 @@ impl FitKind for Pump {
     const KIND: Kind = Kind::Pump;
     const PATH_HELP: &'static str =
         "the data set (a folder with rig.toml), or a folder of pump logs below one";
-    const EFFECTS_HELP: &'static str = "effects to add to the boyle model, NAME,...";
+    const EFFECTS_HELP: &'static str =
+        "effects to add to the boyle model, NAME,...: catalogue effects or user effects of the effect file (--effect-file); given, they replace --from's";
 }
 
 /// `fit-actuator`'s kind.
@@ -40,7 +41,8 @@ impl FitKind for Actuator {
     const KIND: Kind = Kind::Actuator;
     const PATH_HELP: &'static str =
         "the data set (a folder with rig.toml), or its instron/actuator folder";
-    const EFFECTS_HELP: &'static str = "effects to add, NAME,...";
+    const EFFECTS_HELP: &'static str =
+        "effects to add, NAME,...: catalogue effects or user effects of the effect file (--effect-file); given, they replace --from's";
 }
 
 /// `fit-transient`'s kind.
@@ -50,7 +52,8 @@ impl FitKind for Transient {
     const KIND: Kind = Kind::Transient;
     const PATH_HELP: &'static str =
         "the data set (a folder with rig.toml), or its transient folder";
-    const EFFECTS_HELP: &'static str = "effects to add, NAME,...";
+    const EFFECTS_HELP: &'static str =
+        "effects to add, NAME,...: catalogue effects or user effects of the effect file (--effect-file); given, they replace --from's";
 }
 
 /// The flags of every `fit-*` command, flattened into each one's own.
