@@ -13,6 +13,7 @@ mod custom_effect;
 mod diagnose;
 mod dropouts;
 mod effect_file;
+mod effects_list;
 mod export;
 mod export_python;
 mod export_python_cli;

@@ -2,7 +2,9 @@
 
 use sysid::modelfile::ModelFile;
 
-/// The `--json` object: `{"model_file", "kind", "model", "effects", "rmse", "noise_floor", "parameters", ...}`.
+/// The `--json` object: `{"model_file", "kind", "model", "effects", "all_effects", "rmse",
+/// "noise_floor", "parameters", ...}`; `all_effects` is the model file's list, every effect
+/// as `{"name", "source": "catalogue" | "user"}` (a user effect with its `"file"` too).
 pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
     let mut params = serde_json::Map::new();
     let u = m.uncertainty.as_ref();
@@ -22,6 +24,7 @@ pub fn fit_json(path: &std::path::Path, m: &ModelFile) -> serde_json::Value {
         "kind": m.kind.name(),
         "model": m.model,
         "effects": effect_names(m),
+        "all_effects": m.effect_entries(),
         "rmse": m.metrics.rmse,
         "noise_floor": m.metrics.noise_floor,
         "bic": m.metrics.bic,
