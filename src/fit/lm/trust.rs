@@ -180,7 +180,7 @@ pub(super) fn descend<P: Problem + ?Sized>(
                 } else {
                     0.5 * dirder / (dirder + 0.5 * actred)
                 };
-                if c_new >= 100.0 * c || !(t >= 0.1) {
+                if c_new >= 100.0 * c || t.is_nan() || t < 0.1 {
                     t = 0.1;
                 }
                 delta = t * delta.min(pnorm / 0.1);
@@ -222,7 +222,7 @@ pub(super) fn descend<P: Problem + ?Sized>(
             if fev >= max_fev {
                 break 'outer Stop::LostPatience;
             }
-            if !(delta > 0.0) || !s.mu.is_finite() {
+            if delta.is_nan() || delta <= 0.0 || !s.mu.is_finite() {
                 break 'outer Stop::Stalled;
             }
             if taken {
