@@ -25,6 +25,8 @@
 #         logs); linear when the time per row stays that of 1x.
 # diagnose  whole `sysid diagnose` of the pump fit on the same set, and of a transient
 #         fit over 5 logs with line resonance, beside the issue's targets (2 s and 1 s).
+# rig     `sysid fit-rig` of a 3-kind set against the kinds' own fits summed (issue 27's
+#         target: 1.3x).
 # memory  peak RSS of `fit-pump` on a set of about 1.6M rows (/usr/bin/time -v) beside the
 #         size of the parsed columns, rows x 4 channels x 8 bytes (target: at most 4x).
 #
@@ -170,6 +172,21 @@ TRANS="$WORK/t5"
 TRANS_MODEL=$(ls "$WORK"/fits/transient/v*.json | head -1)
 T_DIAG_TRANS=$(best_of 2 "$SYSID" diagnose "$TRANS_MODEL" "$TRANS")
 line "diagnose: transient (5 logs, line resonance)" "$T_DIAG_TRANS" s "target" 1.0
+
+# --- the rig fit (issue 27) --------------------------------------------------------------
+# `sysid fit-rig` on a set of all three kinds against fit-pump + fit-actuator +
+# fit-transient (--static the actuator's model, as the rig normalises the transient); the
+# library's own figure is `cargo bench --bench fit_rig` (docs/PERFORMANCE.md)
+RIG="$WORK/rig"
+"$SYSID" synth "$RIG" --effects seal-friction --rig V_t=205 --seed 1 >/dev/null
+"$SYSID" fit-actuator "$RIG" --effects seal-friction --out "$WORK/fits_a" >/dev/null
+ACT_MODEL=$(ls "$WORK"/fits_a/actuator/v*.json | head -1)
+T_KINDS=$(python3 -c "print($(best_of 3 "$SYSID" fit-pump "$RIG" --effects seal-friction --intervals covariance --out "$WORK/fits_k") + \
+    $(best_of 3 "$SYSID" fit-actuator "$RIG" --effects seal-friction --intervals covariance --out "$WORK/fits_k") + \
+    $(best_of 3 "$SYSID" fit-transient "$RIG" --static "$ACT_MODEL" --intervals covariance --out "$WORK/fits_k"))")
+T_RIG=$(best_of 3 "$SYSID" fit-rig "$RIG" --effects pump.seal-friction,actuator.seal-friction --intervals covariance --out "$WORK/fits_r")
+line "rig: fit-rig, all three kinds" "$T_RIG" s "the kinds' fits, summed" "$T_KINDS"
+line "rig: fit-rig, all three kinds" "$T_RIG" s "target: 1.3x the kinds' fits" "$(python3 -c "print(1.3 * $T_KINDS)")"
 
 # --- memory ----------------------------------------------------------------------------
 BIG="$WORK/pump_mem"

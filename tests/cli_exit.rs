@@ -260,6 +260,15 @@ const ROWS: &[Row] = &[
         "cannot be the parent",
     ),
     row("fit-actuator data --from corrupt.json", 2, "corrupt.json"),
+    // fit-rig
+    row("fit-rig missing", 2, "missing"),
+    row("fit-rig data --effects seal-friction", 2, "KIND.NAME"),
+    row("fit-rig data --effects pump.bogus", 2, "bogus"),
+    row(
+        "fit-rig data --from fits/pump/v0001.json",
+        2,
+        "not a sysid rig model file",
+    ),
     // fit-transient
     row("fit-transient missing", 2, "missing"),
     row("fit-transient pumponly", 2, "no transient logs"),

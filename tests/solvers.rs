@@ -70,6 +70,13 @@ fn config(kind: Kind, effect: Option<Effect>, seed: u64) -> SynthConfig {
         Kind::Transient => crate::intervals::transient_config(seed, None),
     };
     match effect {
+        // the row's nominal 50 ms is longer than a step's rise (34 ms): the lag then stands
+        // in for the dynamics (k1's standard error 200x its value) and the optimum lies in a
+        // flat valley whose bottom each solver's tolerance stops at differently; 8 ms is a
+        // lag the steps tell apart (tests/sensor_lag.rs)
+        Some(Effect::SensorLag) if kind == Kind::Transient => {
+            cfg.with_effect(Effect::SensorLag, &[0.008])
+        }
         Some(e) => {
             let nominal: Vec<f64> = e.params(kind).iter().map(|p| p.nominal).collect();
             cfg.with_effect(e, &nominal)

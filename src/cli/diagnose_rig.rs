@@ -8,8 +8,8 @@ use std::collections::BTreeMap;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
 use sysid::diagnose::rig::{disagreements, score, verdict};
-use sysid::fit::rig::{fit_rig, RigLogs, RigOptions};
-use sysid::fit::{FitOptions, Start};
+use sysid::fit::rig::{fit_rig, start_from, RigLogs, RigOptions};
+use sysid::fit::FitOptions;
 use sysid::modelfile::rig::RigModelFile;
 
 /// Run `sysid diagnose` on a rig model file.
@@ -44,10 +44,7 @@ pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
         let m = file.models.get(kind.name());
         Ok(FitOptions {
             effects: m.map(|m| m.effects.clone()).unwrap_or_default(),
-            start: m.map(|m| match kind {
-                Kind::Pump => Start::from_model_file(m, None),
-                Kind::Actuator | Kind::Transient => Start::with_nuisance(m, None),
-            }),
+            start: m.map(|m| start_from(kind, m)),
             solver,
             intervals: sysid::fit::IntervalMethod::Covariance,
             // the user effects the kind's model holds, refitted as it was
@@ -115,26 +112,7 @@ pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
         );
         s += "the kinds compared on what they share:\n";
         for p in &base.shared {
-            let alone: Vec<String> = p
-                .alone
-                .iter()
-                .map(|(k, e)| format!("{k} {:.4} ± {:.4}", e.value, e.stderr))
-                .collect();
-            s += &format!(
-                "  {} ({}): {}; joint {:.4} ± {:.4}: {}\n",
-                p.name,
-                p.unit,
-                alone.join(", "),
-                p.joint.value,
-                p.joint.stderr,
-                if p.alone.len() < 2 {
-                    "only one kind measures it alone".to_string()
-                } else if p.agree {
-                    format!("they agree ({:.1} standard errors apart)", p.sigmas)
-                } else {
-                    format!("they DISAGREE ({:.0} standard errors apart)", p.sigmas)
-                }
-            );
+            s += &format!("  {}\n", super::fit_rig::shared_line(p));
         }
         for d in &found {
             s += &format!("  {}\n", d.sentence);

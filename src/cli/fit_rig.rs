@@ -7,8 +7,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
-use sysid::fit::rig::{fit_rig, parse_effects, RigEffects, RigLogs, RigOptions};
-use sysid::fit::{FitOptions, Start};
+use sysid::fit::rig::{fit_rig, parse_effects, start_from, RigEffects, RigLogs, RigOptions};
+use sysid::fit::FitOptions;
 use sysid::identify::UserEffects;
 use sysid::modelfile::rig::{RigModelFile, SharedParam};
 
@@ -88,10 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let start = parent
             .as_ref()
             .and_then(|p| p.models.get(kind.name()))
-            .map(|m| match kind {
-                Kind::Pump => Start::from_model_file(m, None),
-                Kind::Actuator | Kind::Transient => Start::with_nuisance(m, None),
-            });
+            .map(|m| start_from(kind, m));
         let catalogue = effects.catalogue.get(&kind).cloned().unwrap_or_default();
         let names = effects.user.get(&kind).cloned().unwrap_or_default();
         let user = match (&found, names.is_empty()) {
@@ -139,18 +136,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         actuator: options(Kind::Actuator)?,
         transient: options(Kind::Transient)?,
     };
-    let read = |kind: Kind, has: bool| if has { Some(kind) } else { None };
-    let pump = match read(Kind::Pump, !ds.pump.is_empty()) {
-        Some(_) => ds.pump_logs()?,
-        None => vec![],
+    // each kind's logs, where the data set holds some
+    let pump = if ds.pump.is_empty() {
+        vec![]
+    } else {
+        ds.pump_logs()?
     };
-    let actuator = match read(Kind::Actuator, !ds.actuator.is_empty()) {
-        Some(_) => ds.actuator_logs()?,
-        None => vec![],
+    let actuator = if ds.actuator.is_empty() {
+        vec![]
+    } else {
+        ds.actuator_logs()?
     };
-    let transient = match read(Kind::Transient, !ds.transient.is_empty()) {
-        Some(_) => ds.transient_logs()?,
-        None => vec![],
+    let transient = if ds.transient.is_empty() {
+        vec![]
+    } else {
+        ds.transient_logs()?
     };
     let logs = RigLogs {
         pump: &pump,
@@ -245,28 +245,7 @@ fn rig_table(path: &std::path::Path, file: &RigModelFile) -> String {
         s += "\nshared parameters (each kind alone, and jointly):\n";
     }
     for p in &file.shared {
-        let alone: Vec<String> = p
-            .alone
-            .iter()
-            .map(|(k, e)| format!("{k} {:.4} ± {:.4}", e.value, e.stderr))
-            .collect();
-        s += &format!(
-            "  {} ({}): {}; joint {:.4} ± {:.4}; {}\n",
-            p.name,
-            p.unit,
-            if alone.is_empty() {
-                "-".into()
-            } else {
-                alone.join(", ")
-            },
-            p.joint.value,
-            p.joint.stderr,
-            if p.agree {
-                format!("the kinds agree ({:.1} standard errors apart)", p.sigmas)
-            } else {
-                disagreement(p)
-            }
-        );
+        s += &format!("  {}\n", shared_line(p));
     }
     if file.shared.iter().any(|p| !p.agree) {
         s += &format!(
@@ -277,13 +256,41 @@ fn rig_table(path: &std::path::Path, file: &RigModelFile) -> String {
     s
 }
 
-/// "the kinds disagree by 7.3 mL, 310 standard errors: actuator 212.3, pump 205.0".
-fn disagreement(p: &SharedParam) -> String {
-    let v: Vec<f64> = p.alone.values().map(|e| e.value).collect();
-    let spread =
-        v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+/// One shared parameter for people: each kind's value alone, the joint one, and whether
+/// they agree: "V_t (mL): actuator 209.1641 ± 0.1192, pump 204.9960 ± 0.0047; joint
+/// 205.4441 ± 0.0118; the kinds DISAGREE by 4.168 mL, 35 standard errors".
+pub fn shared_line(p: &SharedParam) -> String {
+    let alone: Vec<String> = p
+        .alone
+        .iter()
+        .map(|(k, e)| format!("{k} {:.4} ± {:.4}", e.value, e.stderr))
+        .collect();
+    let verdict = match p.alone.len() {
+        0 | 1 => format!(
+            "only the {} measures it alone",
+            p.alone.keys().next().map_or("one kind", |k| k.as_str())
+        ),
+        _ if p.agree => format!("the kinds agree ({:.1} standard errors apart)", p.sigmas),
+        _ => {
+            let v: Vec<f64> = p.alone.values().map(|e| e.value).collect();
+            let spread = v.iter().copied().fold(f64::MIN, f64::max)
+                - v.iter().copied().fold(f64::MAX, f64::min);
+            format!(
+                "the kinds DISAGREE by {spread:.3} {}, {:.0} standard errors",
+                p.unit, p.sigmas
+            )
+        }
+    };
     format!(
-        "the kinds DISAGREE by {spread:.3} {}, {:.0} standard errors",
-        p.unit, p.sigmas
+        "{} ({}): {}; joint {:.4} ± {:.4}; {verdict}",
+        p.name,
+        p.unit,
+        if alone.is_empty() {
+            "-".into()
+        } else {
+            alone.join(", ")
+        },
+        p.joint.value,
+        p.joint.stderr
     )
 }

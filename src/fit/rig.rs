@@ -152,6 +152,16 @@ pub fn fit_rig(logs: RigLogs<'_>, rig: &Rig, opts: &RigOptions) -> Result<RigFit
     Ok(out)
 }
 
+/// A rig model's `kind` model `m` as the start of a refit: its parameters, and for the
+/// actuator and the transient each log's nuisance values too (as `fit-*` starts each kind
+/// from its parent).
+pub fn start_from(kind: Kind, m: &ModelFile) -> super::Start {
+    match kind {
+        Kind::Pump => super::Start::from_model_file(m, None),
+        Kind::Actuator | Kind::Transient => super::Start::with_nuisance(m, None),
+    }
+}
+
 /// The shared parameters of a rig fit on `rig`: `V_t` (pump, actuator), `bore`
 /// (actuator, transient) and, with a shared transducer, `P_off` (pump, actuator); each
 /// kind's alone value where its model holds one, and the joint value (the first kind's

@@ -106,7 +106,7 @@ impl RigModelFile {
         }
     }
 
-    /// Whether the text at `path` is a rig model file (its `schema`), without checking the rest.
+    /// Whether `text` is a rig model file's (its `schema`), without checking the rest.
     pub fn is_rig(text: &str) -> bool {
         serde_json::from_str::<serde_json::Value>(text)
             .ok()
