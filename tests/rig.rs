@@ -28,18 +28,12 @@ fn json(args: &[&str], dir: &Path) -> Value {
     serde_json::from_str(&ok_in(args, dir)).unwrap()
 }
 
-/// Every kind's force (and pressure, where it has one) at most `x` times its floor.
+/// Every kind's force (and pressure, where it has one) at most `x` times its floor, all
+/// three kinds fitted.
 fn at_floor(fit: &Value, x: f64, ctx: &str) {
     let rmse = fit["rmse"].as_object().unwrap();
     assert_eq!(rmse.len(), 3, "{ctx}: {rmse:?}");
-    for (kind, r) in rmse {
-        let f = &fit["noise_floor"][kind];
-        for ch in ["force_n", "pressure_kpa"] {
-            if let (Some(a), Some(b)) = (r[ch].as_f64(), f[ch].as_f64()) {
-                assert!(a <= x * b, "{ctx}: {kind} {ch} {a} against a floor of {b}");
-            }
-        }
-    }
+    at_floor_of(fit, x, ctx);
 }
 
 fn shared<'a>(fit: &'a Value, name: &str) -> &'a Value {
@@ -319,4 +313,69 @@ fn user_effects_join_the_rig_by_kind() {
             "user effects are: zero-drift",
         ],
     );
+}
+
+/// A data set of one kind, or of the actuator and the transient only, fits as a rig too:
+/// each kind alone, nothing shared where no two kinds measure the same parameter.
+#[test]
+fn a_rig_of_fewer_kinds_fits_what_it_holds() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, kinds, effects, models, shared) in [
+        ("p", "pump", "pump.seal-friction", vec!["pump"], vec![]),
+        (
+            "at",
+            "actuator,transient",
+            "actuator.seal-friction",
+            vec!["actuator", "transient"],
+            vec!["bore"],
+        ),
+    ] {
+        ok_in(
+            &[
+                "synth",
+                name,
+                "--kinds",
+                kinds,
+                "--effects",
+                "seal-friction",
+                "--seed",
+                "6",
+            ],
+            dir.path(),
+        );
+        let fit = json(
+            &[
+                "fit-rig",
+                name,
+                "--effects",
+                effects,
+                "--out",
+                name,
+                "--json",
+            ],
+            dir.path(),
+        );
+        let got: Vec<&String> = fit["rmse"].as_object().unwrap().keys().collect();
+        assert_eq!(got, models, "{name}");
+        let names: Vec<&str> = fit["shared"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, shared, "{name}");
+        at_floor_of(&fit, 1.1, name);
+    }
+}
+
+/// Each kind the fit holds at most `x` times its floor, force and pressure.
+fn at_floor_of(fit: &Value, x: f64, ctx: &str) {
+    for (kind, r) in fit["rmse"].as_object().unwrap() {
+        let f = &fit["noise_floor"][kind];
+        for ch in ["force_n", "pressure_kpa"] {
+            if let (Some(a), Some(b)) = (r[ch].as_f64(), f[ch].as_f64()) {
+                assert!(a <= x * b, "{ctx}: {kind} {ch} {a} against a floor of {b}");
+            }
+        }
+    }
 }

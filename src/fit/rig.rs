@@ -119,7 +119,8 @@ pub fn fit_rig(logs: RigLogs<'_>, rig: &Rig, opts: &RigOptions) -> Result<RigFit
             out.joint = Some(pair.joint);
         }
         (false, true) => {
-            let m = super::pump::fit_pump(logs.pump, rig, &po)?.to_model_file()?;
+            // the data files hashed where they exist, as in the joint path
+            let m = Boyle::model_file(&super::pump::fit_pump(logs.pump, rig, &po)?)?;
             out.alone.insert(Kind::Pump, m.clone());
             out.models.insert(Kind::Pump, m);
         }
