@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
 use sysid::diagnose::rig::{disagreements, score, verdict};
-use sysid::fit::rig::{fit_rig, start_from, RigLogs, RigOptions};
+use sysid::fit::rig::{fit_rig, start_from, RigOptions};
 use sysid::fit::FitOptions;
 use sysid::modelfile::rig::RigModelFile;
 
@@ -18,27 +18,9 @@ pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
     let file = RigModelFile::load(&args.model_file)?;
     let mut ds = Dataset::open(&args.dataset)?;
     args.flags.apply(&mut ds)?;
-    let read = |kind: Kind| !file.models.contains_key(kind.name()) || ds.files(kind).is_empty();
-    let pump = if read(Kind::Pump) {
-        vec![]
-    } else {
-        ds.pump_logs()?
-    };
-    let actuator = if read(Kind::Actuator) {
-        vec![]
-    } else {
-        ds.actuator_logs()?
-    };
-    let transient = if read(Kind::Transient) {
-        vec![]
-    } else {
-        ds.transient_logs()?
-    };
-    let logs = RigLogs {
-        pump: &pump,
-        actuator: &actuator,
-        transient: &transient,
-    };
+    // the logs of each kind the rig model holds
+    let read = super::fit_rig::KindLogs::read(&ds, |kind| file.models.contains_key(kind.name()))?;
+    let logs = read.rig();
     let solver = args.solver.solver(Kind::Pump)?;
     let options = |kind: Kind| -> anyhow::Result<FitOptions> {
         let m = file.models.get(kind.name());

@@ -137,26 +137,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         transient: options(Kind::Transient)?,
     };
     // each kind's logs, where the data set holds some
-    let pump = if ds.pump.is_empty() {
-        vec![]
-    } else {
-        ds.pump_logs()?
-    };
-    let actuator = if ds.actuator.is_empty() {
-        vec![]
-    } else {
-        ds.actuator_logs()?
-    };
-    let transient = if ds.transient.is_empty() {
-        vec![]
-    } else {
-        ds.transient_logs()?
-    };
-    let logs = RigLogs {
-        pump: &pump,
-        actuator: &actuator,
-        transient: &transient,
-    };
+    let read = KindLogs::read(&ds, |_| true)?;
+    let logs = read.rig();
     let fit = fit_rig(logs, &ds.rig, &opts)
         .with_context(|| format!("fitting the rig to {}", args.path.display()))?;
     let mut models = BTreeMap::new();
@@ -293,4 +275,45 @@ pub fn shared_line(p: &SharedParam) -> String {
         p.joint.value,
         p.joint.stderr
     )
+}
+
+/// Each kind's logs of a data set, read where `wanted(kind)` and the data set holds some
+/// (else none): what `fit-rig` and the diagnosis of a rig model fit.
+pub struct KindLogs {
+    pump: Vec<sysid::dataset::PumpLog>,
+    actuator: Vec<sysid::dataset::ActuatorLog>,
+    transient: Vec<sysid::dataset::TransientLog>,
+}
+
+impl KindLogs {
+    /// Read them from `ds`.
+    pub fn read(ds: &Dataset, wanted: impl Fn(Kind) -> bool) -> anyhow::Result<KindLogs> {
+        let has = |kind: Kind| wanted(kind) && !ds.files(kind).is_empty();
+        Ok(KindLogs {
+            pump: if has(Kind::Pump) {
+                ds.pump_logs()?
+            } else {
+                vec![]
+            },
+            actuator: if has(Kind::Actuator) {
+                ds.actuator_logs()?
+            } else {
+                vec![]
+            },
+            transient: if has(Kind::Transient) {
+                ds.transient_logs()?
+            } else {
+                vec![]
+            },
+        })
+    }
+
+    /// As the rig fit takes them.
+    pub fn rig(&self) -> RigLogs<'_> {
+        RigLogs {
+            pump: &self.pump,
+            actuator: &self.actuator,
+            transient: &self.transient,
+        }
+    }
 }
