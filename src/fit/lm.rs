@@ -24,7 +24,9 @@
 //! - xtol: `|D^1/2 delta| <= xtol |D^1/2 x|`;
 //! - gtol: `max_j |g_j| / sqrt(A_jj c) <= gtol` (0 here, as `levenberg-marquardt`'s
 //!   `with_tol`: only an exactly orthogonal residual stops it);
-//! - at most `patience (k + 1)` residual evaluations.
+//! - at most `patience (k + 1)` residual evaluations;
+//! - where [`SolveOptions::offset_tol`] asks, Bates and Watts' relative offset
+//!   `sqrt((g^T A^-1 g / k) / (c / (m - k)))` at most that, checked at each new point.
 //!
 //! Where that loop loses patience, or ends with a parameter whose sensitivity has
 //! collapsed (`A_jj <= eps^2 max_iterations A_jj`: the residuals no longer depend on it,
@@ -50,7 +52,12 @@ mod trust;
 /// Why the loop stopped.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Stop {
-    Converged { ftol: bool, xtol: bool },
+    Converged {
+        ftol: bool,
+        xtol: bool,
+    },
+    /// the relative offset (first) met its tolerance (second)
+    Offset(f64, f64),
     Orthogonal,
     LostPatience,
     Stalled,
@@ -205,6 +212,8 @@ fn descend<P: Problem + ?Sized>(
     // taken, as most are (the equations are then ready); after one rejected, the
     // residuals alone, since the damping grows until a step is taken
     let mut fuse_next = fused;
+    // whether `s.ne` was built at a point the offset rule has not yet looked at
+    let mut fresh = true;
     let stop = loop {
         if c == 0.0 {
             break Stop::Converged {
@@ -222,6 +231,12 @@ fn descend<P: Problem + ?Sized>(
         if fev >= max_fev {
             break Stop::LostPatience;
         }
+        if fresh && opts.offset_tol > 0.0 {
+            if let Some(o) = s.ne.relative_offset().filter(|o| *o <= opts.offset_tol) {
+                break Stop::Offset(o, opts.offset_tol);
+            }
+        }
+        fresh = false;
         let delta = s.ne.damped_step(s.mu, &s.d2);
         let trial: Vec<f64> = s.x.iter().zip(&delta).map(|(a, b)| a + b).collect();
         let (c_new, trial_ne) = if fuse_next {
@@ -268,6 +283,7 @@ fn descend<P: Problem + ?Sized>(
             }
             s.x = trial;
             s.ne = ne;
+            fresh = true;
             c = c_new;
             buf_at_x = true;
             s.rescale();
@@ -405,7 +421,12 @@ fn finish<P: Problem + ?Sized>(
         residuals: r,
         chi2,
         evaluations,
-        termination: format!("{stop:?}{again}"),
+        termination: match stop {
+            Stop::Offset(o, tol) => {
+                format!("Converged {{ relative offset {o:.3e} <= {tol:.3e} }}{again}")
+            }
+            _ => format!("{stop:?}{again}"),
+        },
         normal_equations: Some(s.ne),
     })
 }

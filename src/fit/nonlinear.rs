@@ -154,6 +154,12 @@ pub struct SolveOptions {
     /// Off by default: the tolerance leaves a parameter a small fraction of its standard
     /// error from the optimum already, and the polish costs a few more evaluations.
     pub polish: bool,
+    /// [`Solver::Lm`] only: also stop once Bates and Watts' relative offset of the current
+    /// point ([`NormalEquations::relative_offset`], the root-mean-square distance in
+    /// standard errors to the optimum of the cost's quadratic model) is at most this. 0
+    /// (the default) leaves the stopping rules MINPACK's. The joint fit of a rig sets it
+    /// ([`super::rig::JOINT_OFFSET`]).
+    pub offset_tol: f64,
 }
 
 impl Default for SolveOptions {
@@ -165,6 +171,7 @@ impl Default for SolveOptions {
             loss: super::Loss::Squares,
             solver: Solver::Lm,
             polish: false,
+            offset_tol: 0.0,
         }
     }
 }

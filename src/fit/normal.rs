@@ -159,6 +159,26 @@ impl NormalEquations {
         out
     }
 
+    /// Bates and Watts' relative offset of the point these equations were built at: the
+    /// Gauss-Newton step's predicted reduction of the cost per parameter, against the
+    /// residual variance,
+    ///
+    /// `offset = sqrt( (g^T A^-1 g / k) / (r^T r / (m - k)) )`
+    ///
+    /// (Bates and Watts, *Nonlinear regression analysis and its applications*, 1988,
+    /// section 2.2.3): the root-mean-square distance, in standard errors, from this point
+    /// to the optimum of the cost's quadratic model. None where `m <= k` or the cost is 0.
+    pub fn relative_offset(&self) -> Option<f64> {
+        let k = self.k;
+        if self.m <= k || self.rtr <= 0.0 || k == 0 {
+            return None;
+        }
+        let step = self.damped_step(0.0, &vec![1.0; k]);
+        let pred: f64 = -step.iter().zip(&self.jtr).map(|(d, g)| d * g).sum::<f64>();
+        let s2 = self.rtr / (self.m - k) as f64;
+        Some((pred.max(0.0) / k as f64 / s2).sqrt())
+    }
+
     /// Covariance `s^2 A^-1`, `s^2 = chi2 / (m - k)`, inverted at a unit diagonal as
     /// [`crate::stats::covariance_from_jacobian`] does (Cholesky, else a pseudo-inverse
     /// dropping eigenvalues below 1e-12). A parameter the residuals do not depend on
@@ -250,6 +270,31 @@ mod tests {
     fn small() -> (Vec<f64>, nalgebra::DMatrix<f64>) {
         let j = nalgebra::DMatrix::from_row_slice(3, 2, &[1.0, 2.0, 0.0, 1.0, 1.0, 0.0]);
         (vec![1.0, -1.0, 2.0], j)
+    }
+
+    /// A linear model's residuals `r* + J delta`, `r*` orthogonal to `J`'s columns: the
+    /// relative offset is `sqrt((delta^T A delta / k) / (r^T r / (m - k)))`, 0 at the
+    /// optimum.
+    #[test]
+    fn the_relative_offset_is_the_distance_to_the_optimum_in_standard_errors() {
+        let (_, j) = small();
+        // orthogonal to (1, 0, 1) and (2, 1, 0)
+        let r_star = nalgebra::DVector::from_vec(vec![-1.0, 2.0, 1.0]);
+        let at = |delta: [f64; 2]| {
+            let r = &r_star + &j * nalgebra::DVector::from_vec(delta.to_vec());
+            NormalEquations::from_jacobian(r.as_slice(), &j)
+        };
+        assert!(at([0.0, 0.0]).relative_offset().unwrap() < 1e-14);
+        let delta = [0.1, -0.2];
+        let ne = at(delta);
+        let quad: f64 = (0..2)
+            .flat_map(|a| (0..2).map(move |b| (a, b)))
+            .map(|(a, b)| delta[a] * ne.at(a, b) * delta[b])
+            .sum();
+        let want = ((quad / 2.0) / (ne.rtr / 1.0)).sqrt();
+        let got = ne.relative_offset().unwrap();
+        assert!((got - want).abs() < 1e-12 * want, "{got} against {want}");
+        assert!(got > 0.1, "{got}");
     }
 
     #[test]

@@ -8,7 +8,15 @@
 //!    joint vector (in the pump's coordinates), from the alone optima, `V_t` started at
 //!    the alone values' inverse-variance mean and then moved to the joint optimum of the
 //!    kinds' quadratic models about their own optima (one Gauss-Newton step on the alone
-//!    fits' normal equations, no pass over the data). Where `rig.toml` says one tank-pressure
+//!    fits' normal equations, no pass over the data). The solve stops there, or later, once
+//!    Bates and Watts' relative offset ([`super::NormalEquations::relative_offset`]) is at most
+//!    [`JOINT_OFFSET`]: the step that remains moves the parameters by less than a
+//!    twentieth of a standard error. The pump's cost is rough below that scale (its
+//!    regimes switch at samples as `l1` and `l2` move: at 0.001 standard errors, central
+//!    differences of its cost give 5-15x the Gauss-Newton curvature in them), so MINPACK's
+//!    relative tolerance on the cost alone had the solve wander there for 50-300
+//!    evaluations, as long as the pump's own fit, to move the result by less than 0.1
+//!    standard error. Where `rig.toml` says one tank-pressure
 //!    transducer served both (`[sensors] pressure = "shared"`) and both fit
 //!    `load-cell-offset`, its offset `P_off` is one entry too. The pump's weights stay those its alone
 //!    fit settled on.
@@ -211,6 +219,11 @@ pub fn shared(fit: &RigFit, rig: &Rig) -> Vec<SharedParam> {
     out
 }
 
+/// The joint solve stops once Bates and Watts' relative offset is at most this: the
+/// Gauss-Newton step that remains moves the parameters by a twentieth of a standard
+/// error, root-mean-square (module documentation, step 2).
+pub const JOINT_OFFSET: f64 = 0.05;
+
 /// Two kinds' model files from a joint fit and from their alone fits, and the joint result.
 struct Pair {
     models: (ModelFile, ModelFile),
@@ -314,7 +327,13 @@ fn joint_pair<A: Fitter, B: Fitter>(
             .unwrap_or(z0),
         _ => z0,
     };
-    let res = super::solve(&joint, &z0, &oa.solve_options())?;
+    // stopped once within a twentieth of a standard error of its optimum (module
+    // documentation, step 2)
+    let solve_opts = super::SolveOptions {
+        offset_tol: JOINT_OFFSET,
+        ..oa.solve_options()
+    };
+    let res = super::solve(&joint, &z0, &solve_opts)?;
     let (part_a, part_b) = (joint.part(0, &res), joint.part(1, &res));
     let model_a = A::model_file(&finish::<A>(&pa, &qa, part_a, rig, &cov(oa))?)?;
     let model_b = B::model_file(&finish::<B>(&pb, &qb, part_b, rig, &cov(ob))?)?;

@@ -163,6 +163,7 @@ pub(super) fn solve_reweighted(
         loss: opts.loss,
         solver: opts.solver,
         polish: false,
+        offset_tol: 0.0,
     };
     let (prepared, layout) = (problem.logs, problem.layout.clone());
     problem.inv_sigma = uniform(prepared, floors.0, floors.1);
