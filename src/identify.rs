@@ -182,43 +182,130 @@ fn defined_at_start(
 /// A fit with user effects is written only when it is no worse than its parent: it met
 /// the solver's convergence test, its `chi^2` is not above the parent's on the same
 /// samples (by more than [`CLEARLY_LOWER`], the pump's weights move with the model), and
-/// none of the user effects' parameters ends on a bound of its declared range. Otherwise
-/// [`Error::NoConvergence`] (exit 1) says which, and what to try.
+/// none of the user effects' parameters ends on a bound of its declared range
+/// ([`worse_than_parent`]). Otherwise [`Error::NoConvergence`] (exit 1) says which, and
+/// what to try.
 fn no_worse_than_parent(
     file: &ModelFile,
     parent: Option<(&Path, &ModelFile)>,
     terms: &UserTerms,
 ) -> Result<()> {
+    let ranges: Vec<Range> = terms
+        .params()
+        .iter()
+        .map(|p| Range {
+            name: p.name.clone(),
+            lower: p.lower,
+            upper: p.upper,
+            near: 1e-4 * (p.upper - p.lower),
+        })
+        .collect();
+    let Some(worse) = worse_than_parent(file, parent.map(|(_, m)| m), &ranges) else {
+        return Ok(());
+    };
+    Err(Error::NoConvergence(match worse {
+        Worse::NotConverged(solver) => format!(
+            "the solver stopped without meeting its convergence test ({solver}), so no model file was written: try other starts (start, min, max) in the effect file, or fewer parameters"
+        ),
+        Worse::OnBound { name, value, range } => format!(
+            "the user parameter `{name}` ended on a bound of its declared range ({value} {} in [{}, {}]), so no model file was written: the formula cannot fit these data inside that range; widen it in the effect file if the physics allows, or reconsider the formula",
+            (terms.params().iter())
+                .find(|p| p.name == name)
+                .map_or("", |p| p.unit.as_str()),
+            range.lower,
+            range.upper
+        ),
+        Worse::Costlier { new, old } => format!(
+            "the fit with the user effects ends worse than its parent {} (chi^2 {new:.6e} against {old:.6e}, force RMSE {:.4} against {:.4} N), so no model file was written: the solver settled away from the parent's optimum; try the effect's declared starts near the values that switch it off, or another formula",
+            parent.map_or(String::new(), |(p, _)| p.display().to_string()),
+            file.metrics.rmse.force_n,
+            parent.map_or(f64::NAN, |(_, m)| m.metrics.rmse.force_n)
+        ),
+    }))
+}
+
+/// A parameter's range, as [`worse_than_parent`] checks it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Range {
+    /// the parameter's name in the model file
+    pub name: String,
+    /// its lower bound (may be -inf)
+    pub lower: f64,
+    /// its upper bound (may be +inf)
+    pub upper: f64,
+    /// how near a finite end counts as on it (a user effect's: `1e-4 (upper - lower)`)
+    pub near: f64,
+}
+
+impl Range {
+    /// Whether `v` lies on a bound of the range or beyond it: `v - lower <= near` or
+    /// `upper - v <= near`, at a finite end.
+    pub fn on_bound(&self, v: f64) -> bool {
+        (self.lower.is_finite() && v - self.lower <= self.near)
+            || (self.upper.is_finite() && self.upper - v <= self.near)
+    }
+}
+
+/// How a refit is worse than its parent ([`worse_than_parent`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Worse {
+    /// the solver stopped without meeting its convergence test (its line)
+    NotConverged(String),
+    /// a parameter ended on a bound of its range, or beyond it
+    OnBound {
+        /// the parameter
+        name: String,
+        /// its value
+        value: f64,
+        /// the range it ended on a bound of
+        range: Range,
+    },
+    /// `chi^2` above the parent's on as many samples, by more than [`CLEARLY_LOWER`]
+    Costlier {
+        /// the refit's `chi^2`
+        new: f64,
+        /// the parent's
+        old: f64,
+    },
+}
+
+/// The check every refit passes before its model file is written (issue 25 item 4;
+/// the `fit-*` commands with user effects, `fit-rig --from` for each kind): the first of
+/// - the solver's line does not say `Converged` (its convergence test did not pass);
+/// - a parameter of `ranges` ends on a bound of its range or beyond ([`Range::on_bound`]);
+/// - with a parent fitted to as many samples, `chi^2 > (1 + CLEARLY_LOWER) chi^2_parent`
+///   (two starts in one basin end within the solver's tolerance of each other, and the
+///   pump's weights move a little with the model).
+///
+/// None when the refit is no worse.
+pub fn worse_than_parent(
+    file: &ModelFile,
+    parent: Option<&ModelFile>,
+    ranges: &[Range],
+) -> Option<Worse> {
     let solver = &file.metrics.solver;
     if !solver.starts_with("Converged") {
-        return Err(Error::NoConvergence(format!(
-            "the solver stopped without meeting its convergence test ({solver}), so no model file was written: try other starts (start, min, max) in the effect file, or fewer parameters"
-        )));
+        return Some(Worse::NotConverged(solver.clone()));
     }
-    for p in terms.params() {
-        let Some(v) = file.parameters.get(&p.name) else {
+    for r in ranges {
+        let Some(v) = file.parameters.get(&r.name) else {
             continue;
         };
-        let near = 1e-4 * (p.upper - p.lower);
-        if v.value - p.lower <= near || p.upper - v.value <= near {
-            return Err(Error::NoConvergence(format!(
-                "the user parameter `{}` ended on a bound of its declared range ({} {} in [{}, {}]), so no model file was written: the formula cannot fit these data inside that range; widen it in the effect file if the physics allows, or reconsider the formula",
-                p.name, v.value, p.unit, p.lower, p.upper
-            )));
+        if r.on_bound(v.value) {
+            return Some(Worse::OnBound {
+                name: r.name.clone(),
+                value: v.value,
+                range: r.clone(),
+            });
         }
     }
-    if let Some((path, m)) = parent {
+    if let Some(m) = parent {
         let (new, old) = (file.metrics.chi2, m.metrics.chi2);
         if m.metrics.n_samples == file.metrics.n_samples && new > old * (1.0 + CLEARLY_LOWER) {
-            return Err(Error::NoConvergence(format!(
-                "the fit with the user effects ends worse than its parent {} (chi^2 {new:.6e} against {old:.6e}, force RMSE {:.4} against {:.4} N), so no model file was written: the solver settled away from the parent's optimum; try the effect's declared starts near the values that switch it off, or another formula",
-                path.display(),
-                file.metrics.rmse.force_n,
-                m.metrics.rmse.force_n
-            )));
+            return Some(Worse::Costlier { new, old });
         }
     }
-    Ok(())
+    None
 }
 
 /// `user` as terms of `kind`'s problem beside the catalogue's `effects`, each checked to

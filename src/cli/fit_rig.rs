@@ -7,7 +7,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
-use sysid::fit::rig::{fit_rig, parse_effects, start_from, RigEffects, RigLogs, RigOptions};
+use sysid::fit::rig::{
+    fit_rig, no_worse_than_parent, parse_effects, start_from, RigEffects, RigLogs, RigOptions,
+};
 use sysid::fit::FitOptions;
 use sysid::identify::UserEffects;
 use sysid::modelfile::rig::{RigModelFile, SharedParam};
@@ -141,6 +143,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let logs = read.rig();
     let fit = fit_rig(logs, &ds.rig, &opts)
         .with_context(|| format!("fitting the rig to {}", args.path.display()))?;
+    // a refit no worse than its parent, kind by kind, or nothing is written
+    if let (Some(p), Some(path)) = (&parent, &args.from) {
+        no_worse_than_parent(&fit, p, path)?;
+    }
     let mut models = BTreeMap::new();
     for (kind, mut m) in fit.models {
         args.loss.record(&mut m)?;

@@ -32,11 +32,12 @@ use super::transient::fit_transient;
 use super::{FitOptions, FitResult, IntervalMethod, Problem};
 use crate::dataset::{ActuatorLog, Kind, PumpLog, TransientLog};
 use crate::model::Effect;
-use crate::modelfile::rig::{Estimate, SharedParam};
+use crate::modelfile::rig::{Estimate, RigModelFile, SharedParam};
 use crate::modelfile::ModelFile;
 use crate::rig::Rig;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// A data set's logs of each kind (empty where it holds none).
 #[derive(Debug, Clone, Copy, Default)]
@@ -139,7 +140,7 @@ pub fn fit_rig(logs: RigLogs<'_>, rig: &Rig, opts: &RigOptions) -> Result<RigFit
             to.static_model = Some(a.clone());
             to.static_path = None;
         }
-        let m = fit_transient(logs.transient, rig, &to)?.model_file;
+        let m = transient_from_both(logs.transient, rig, &to)?;
         out.alone.insert(Kind::Transient, m.clone());
         out.models.insert(Kind::Transient, m);
     }
@@ -151,6 +152,123 @@ pub fn fit_rig(logs: RigLogs<'_>, rig: &Rig, opts: &RigOptions) -> Result<RigFit
     }
     out.shared = shared(&out, rig);
     Ok(out)
+}
+
+/// The transient fitted from `to`'s start and, where it has one (a refit), from the rig's
+/// nominal one too, the one whose `chi^2` ends lower by more than
+/// [`crate::identify::CLEARLY_LOWER`] kept, as a kind's refit keeps it
+/// ([`crate::identify::fit`]; its solver line says so). A start from the parent's per-log
+/// values can stall once the static model under it moved: with an actuator dead volume
+/// added, the parent's start stopped 6.7 % above the optimum the nominal start reaches
+/// (seed 2 of the hose test), after 5 evaluations.
+fn transient_from_both(logs: &[TransientLog], rig: &Rig, to: &FitOptions) -> Result<ModelFile> {
+    let m = fit_transient(logs, rig, to)?.model_file;
+    if to.start.is_none() {
+        return Ok(m);
+    }
+    // the alternative without intervals; refitted with them only when it wins
+    let nominal = |intervals| FitOptions {
+        start: None,
+        intervals,
+        ..to.clone()
+    };
+    let Ok(alt) = fit_transient(logs, rig, &nominal(IntervalMethod::None)) else {
+        return Ok(m);
+    };
+    let (from_parent, from_rig) = (m.metrics.chi2, alt.model_file.metrics.chi2);
+    if !(from_rig < from_parent * (1.0 - crate::identify::CLEARLY_LOWER)) {
+        return Ok(m);
+    }
+    let mut kept = match to.intervals {
+        IntervalMethod::None => alt.model_file,
+        i => fit_transient(logs, rig, &nominal(i))?.model_file,
+    };
+    kept.metrics.solver = format!(
+        "{}; started from the rig's nominal values, which ended lower than the parent's (chi^2 {from_rig:.6e} against {from_parent:.6e})",
+        kept.metrics.solver
+    );
+    Ok(kept)
+}
+
+/// A rig refit checked against its parent `parent` (read from `path`) before it is
+/// written, kind by kind (issue 25 item 4): each kind's model passes
+/// [`crate::identify::worse_than_parent`] against the parent's model of that kind (a kind
+/// the parent lacks, against none), the ranges checked each parameter's physical bounds
+/// ([`ModelFile::physical_bounds`]) where the parent's value is not on one. On a bound
+/// is the model file's `at_bound`: within `near = 1e-3 se + 1e-9 max(1, |bounds|)` of
+/// it, or beyond. Otherwise [`Error::NoConvergence`] (exit 1) naming the kind, what
+/// happened and what to try.
+pub fn no_worse_than_parent(fit: &RigFit, parent: &RigModelFile, path: &Path) -> Result<()> {
+    use crate::identify::{worse_than_parent, Range, Worse};
+    let effects: Vec<String> = fit
+        .models
+        .iter()
+        .flat_map(|(k, m)| {
+            (m.effects.iter().map(|e| e.name().to_string()))
+                .chain(crate::modelfile::user_effects::names(m))
+                .map(move |e| format!("{}.{e}", k.name()))
+        })
+        .collect();
+    let scratch = format!(
+        "`sysid fit-rig DATA{}` (no --from) fits from the rig's nominal values",
+        if effects.is_empty() {
+            String::new()
+        } else {
+            format!(" --effects {}", effects.join(","))
+        }
+    );
+    for (kind, m) in &fit.models {
+        let before = parent.models.get(kind.name());
+        let range = |name: &str, se: f64| {
+            let (lower, upper) = m.physical_bounds(name)?;
+            let scale = [lower, upper]
+                .iter()
+                .filter(|b| b.is_finite())
+                .fold(1.0f64, |a, b| a.max(b.abs()));
+            let se = if se.is_finite() { se } else { 0.0 };
+            Some(Range {
+                name: name.to_string(),
+                lower,
+                upper,
+                near: 1e-3 * se + 1e-9 * scale,
+            })
+        };
+        let ranges: Vec<Range> = (m.parameters.iter())
+            .filter_map(|(name, p)| range(name, p.stderr))
+            .filter(|r| {
+                // a parameter the parent had on the same bound is no new failure
+                let had = before.and_then(|b| b.parameters.get(&r.name));
+                !had.is_some_and(|q| range(&r.name, q.stderr).is_some_and(|b| b.on_bound(q.value)))
+            })
+            .collect();
+        let Some(worse) = worse_than_parent(m, before, &ranges) else {
+            continue;
+        };
+        let k = kind.name();
+        let p = path.display();
+        return Err(Error::NoConvergence(match worse {
+            Worse::NotConverged(solver) => format!(
+                "the {k}'s fit of the rig refit stopped without meeting the solver's convergence test ({solver}), so no model file was written: try another --solver, or {scratch}"
+            ),
+            Worse::OnBound { name, value, range } => {
+                let of = (m.effects.iter())
+                    .find(|e| e.params(*kind).iter().any(|s| s.name == name))
+                    .map_or(String::new(), |e| format!(" (of {k}.{})", e.name()));
+                format!(
+                    "the {k}'s parameter `{name}`{of} ended on a bound of its physical range ({value} {} in [{}, {}]), where the parent {p} did not have it, so no model file was written: an effect the {k}'s logs do not hold fits to its bound; `sysid diagnose {p} DATA` says which effects the data support",
+                    m.parameters.get(&name).map_or("", |q| q.unit.as_str()),
+                    range.lower,
+                    range.upper
+                )
+            }
+            Worse::Costlier { new, old } => format!(
+                "the {k}'s fit of the rig refit ends worse than in its parent {p} (chi^2 {new:.6e} against {old:.6e}, force RMSE {:.4} against {:.4} N), so no model file was written: the solver settled away from the parent's optimum; {scratch}",
+                m.metrics.rmse.force_n,
+                before.map_or(f64::NAN, |b| b.metrics.rmse.force_n)
+            ),
+        }));
+    }
+    Ok(())
 }
 
 /// A rig model's `kind` model `m` as the start of a refit: its parameters, and for the
