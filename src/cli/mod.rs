@@ -18,6 +18,7 @@ pub mod inspect;
 pub mod intervals;
 pub mod loss;
 pub mod plan;
+pub mod plan_rig;
 pub mod progress;
 pub mod refit;
 pub mod report;

@@ -2,7 +2,7 @@
 
 use super::bad;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use sysid::model::Effect;
 use sysid::modelfile::ModelFile;
@@ -16,7 +16,8 @@ Fisher information it adds to the model file's covariance, with the noise floors
 Write the best test with --plan-out and play it with `sysid synth OUT --plan FILE` to check the prediction."
 )]
 pub struct Args {
-    /// the model file (fits/<kind>/vNNNN.json)
+    /// the model file (fits/<kind>/vNNNN.json), or a rig model (fits/rig/vNNNN.json:
+    /// each kind in turn, and which kind's test tightens each shared parameter)
     pub model_file: PathBuf,
     /// a data set whose own tests (speeds, pressures, sampling rate) join the candidates
     pub dataset: Option<PathBuf>,
@@ -27,12 +28,13 @@ pub struct Args {
     /// along the most confounded direction)
     #[arg(long, value_name = "C", default_value = "d-optimal")]
     pub criterion: String,
-    /// effects still in question, NAME,... : simulated at the catalogue's nominal magnitude
-    /// (--help lists the catalogue)
+    /// effects still in question, NAME,... (KIND.NAME,... for a rig model): simulated at
+    /// the catalogue's nominal magnitude (--help lists the catalogue)
     #[arg(long, value_name = "LIST",
-          long_help = super::catalogue::all_effects_help("effects still in question, NAME,... of the model file's kind: simulated at the catalogue's nominal magnitude"))]
+          long_help = super::catalogue::all_effects_help("effects still in question, NAME,... of the model file's kind (KIND.NAME,... for a rig model): simulated at the catalogue's nominal magnitude"))]
     pub effects: Option<String>,
-    /// write the best test as a test plan `sysid synth --plan` reads (a new file)
+    /// write the best test as a test plan `sysid synth --plan` reads (a new file; for a
+    /// rig model each kind's best to FILE_KIND.EXT)
     #[arg(long, value_name = "FILE")]
     pub plan_out: Option<PathBuf>,
     /// print one JSON object instead of sentences
@@ -40,7 +42,8 @@ pub struct Args {
     pub json: bool,
 }
 
-fn options(args: &Args, model: &ModelFile) -> anyhow::Result<PlanOptions> {
+/// The options of `args` for a model of `kind`, its effects in question `effects`.
+pub(super) fn options_with(args: &Args, effects: Vec<Effect>) -> anyhow::Result<PlanOptions> {
     let criterion = match args.criterion.as_str() {
         "d-optimal" => Criterion::DOptimal,
         "confounded" => Criterion::Confounded,
@@ -53,12 +56,6 @@ fn options(args: &Args, model: &ModelFile) -> anyhow::Result<PlanOptions> {
     if args.top == 0 {
         return Err(bad("--top: expected at least 1".into()));
     }
-    let effects = match &args.effects {
-        Some(list) => {
-            Effect::parse_list(list, model.kind).map_err(|e| bad(format!("--effects: {e}")))?
-        }
-        None => Vec::new(),
-    };
     Ok(PlanOptions {
         criterion,
         effects,
@@ -66,17 +63,37 @@ fn options(args: &Args, model: &ModelFile) -> anyhow::Result<PlanOptions> {
     })
 }
 
+/// The options of `args` for `model`: its `--effects` of the model's kind.
+fn options(args: &Args, model: &ModelFile) -> anyhow::Result<PlanOptions> {
+    let effects = match &args.effects {
+        Some(list) => {
+            Effect::parse_list(list, model.kind).map_err(|e| bad(format!("--effects: {e}")))?
+        }
+        None => Vec::new(),
+    };
+    options_with(args, effects)
+}
+
+/// `--plan-out`, refused when it exists.
+pub(super) fn new_file(p: &Path) -> anyhow::Result<()> {
+    if p.exists() {
+        return Err(bad(format!(
+            "--plan-out: {} exists; name a new file",
+            p.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Run `sysid plan`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    if super::rig_kinds(&args.model_file).is_some() {
+        return super::plan_rig::run(&args);
+    }
     let model = super::load_model(&args.model_file)?;
     let opts = options(&args, &model)?;
     if let Some(p) = &args.plan_out {
-        if p.exists() {
-            return Err(bad(format!(
-                "--plan-out: {} exists; name a new file",
-                p.display()
-            )));
-        }
+        new_file(p)?;
     }
     let ds = match &args.dataset {
         Some(d) => {
@@ -100,9 +117,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .map_err(|e| bad(format!("--plan-out: cannot write {}: {e}", p.display())))?;
     }
     if args.json {
-        super::print_json(&json(&args, &result))?;
+        super::print_json(&json(&args.model_file, &result))?;
     } else {
-        super::print(&text(&args, &result))?;
+        super::print(&text(&args.model_file, args.plan_out.as_deref(), &result))?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -125,22 +142,24 @@ fn candidate_json(c: &Candidate) -> serde_json::Value {
     })
 }
 
-fn json(args: &Args, p: &Plan) -> serde_json::Value {
+/// The `--json` object of one model's plan (`model_file` the model file's path).
+pub fn json(model_file: &Path, p: &Plan) -> serde_json::Value {
     serde_json::json!({
         "candidates": p.candidates.iter().map(candidate_json).collect::<Vec<_>>(),
-        "model_file": args.model_file.display().to_string(),
+        "model_file": model_file.display().to_string(),
         "criterion": p.criterion.name(),
         "effects": p.effects.iter().map(|e| e.name()).collect::<Vec<_>>(),
         "evaluated": p.evaluated,
     })
 }
 
-fn text(args: &Args, p: &Plan) -> String {
+/// One model's plan in sentences (`plan_out`: where the best test was written).
+pub fn text(model_file: &Path, plan_out: Option<&Path>, p: &Plan) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
         "{}: {} candidate tests scored ({}), the best {}:",
-        args.model_file.display(),
+        model_file.display(),
         p.evaluated,
         p.criterion.name(),
         p.candidates.len()
@@ -156,7 +175,7 @@ fn text(args: &Args, p: &Plan) -> String {
             );
         }
     }
-    if let Some(out) = &args.plan_out {
+    if let Some(out) = plan_out {
         let _ = writeln!(
             s,
             "\nwrote the best test to {}: `sysid synth OUT --plan {}` plays it",
