@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::Dataset;
-use sysid::diagnose::Part;
+use sysid::diagnose::{Part, Subject};
 use sysid::modelfile::{versions, ModelFile};
 use sysid::report::history::{write_waterfall, Rung};
 use sysid::stats;
@@ -142,15 +142,53 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The data set of `history fits/rig --data D` and a diagnosis subject for each kind of
+/// the rig models that it holds logs of (by kind name); one that holds none of them is
+/// bad input.
+fn rig_data(
+    d: &std::path::Path,
+    rigs: &[(PathBuf, sysid::modelfile::rig::RigModelFile)],
+) -> anyhow::Result<(
+    Dataset,
+    std::collections::BTreeMap<String, Box<dyn Subject>>,
+)> {
+    let ds = Dataset::open(d)?;
+    let mut subjects = std::collections::BTreeMap::new();
+    let kinds: std::collections::BTreeSet<&String> =
+        rigs.iter().flat_map(|(_, r)| r.models.keys()).collect();
+    for k in &kinds {
+        let Some(kind) = sysid::dataset::Kind::from_name(k) else {
+            continue;
+        };
+        if !ds.files(kind).is_empty() {
+            subjects.insert(k.to_string(), super::diagnose::subject(kind, &ds)?);
+        }
+    }
+    if subjects.is_empty() {
+        return Err(super::bad(format!(
+            "{}: no logs of the rig models' kinds ({}); give a data set with instron/pump, instron/actuator or transient logs",
+            d.display(),
+            kinds.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    Ok((ds, subjects))
+}
+
 /// `sysid history fits/rig`: every version of the rig model, each kind's effects and
-/// force RMSE against its floor, the shared parameters' agreement, and one waterfall
-/// per kind (`OUT/rig-KIND-history.svg`).
+/// force RMSE against its floor (and with `--data`, on that data set, as a kind's
+/// history evaluates each version: `heldout_rmse_force_n` and `unmatched` of each kind
+/// in `--json`), the shared parameters' agreement, and one waterfall per kind
+/// (`OUT/rig-KIND-history.svg`).
 fn rig_history(args: &Args, vs: Vec<(u32, PathBuf)>) -> anyhow::Result<ExitCode> {
     use std::fmt::Write as _;
     let rigs: Vec<(PathBuf, sysid::modelfile::rig::RigModelFile)> = vs
         .into_iter()
         .map(|(_, p)| sysid::modelfile::rig::RigModelFile::load(&p).map(|m| (p, m)))
         .collect::<Result<_, _>>()?;
+    let data = match &args.data {
+        Some(d) => Some(rig_data(d, &rigs)?),
+        None => None,
+    };
     let mut rows = vec![];
     let mut s = String::new();
     let mut rungs: std::collections::BTreeMap<String, Vec<Rung>> = Default::default();
@@ -160,12 +198,28 @@ fn rig_history(args: &Args, vs: Vec<(u32, PathBuf)>) -> anyhow::Result<ExitCode>
         let mut cells = vec![];
         for (kind, m) in &r.models {
             let (rmse, floor) = (m.metrics.rmse.force_n, m.metrics.noise_floor.force_n);
-            kinds.insert(
-                kind.clone(),
-                serde_json::json!({"effects": super::fit_output::effect_names(m), "rmse": m.metrics.rmse, "noise_floor": m.metrics.noise_floor}),
-            );
+            // on the data set, where it holds this kind's logs, as a kind's history does
+            let (heldout, unmatched) = match data
+                .as_ref()
+                .and_then(|(ds, subjects)| Some((ds, subjects.get(kind.as_str())?)))
+            {
+                Some((ds, subject)) => {
+                    let path = PathBuf::from(format!("{}#{kind}", p.display()));
+                    let (m, unmatched) = super::matched(&path, m, ds)?;
+                    let e = subject.evaluate(&m, Part::All)?;
+                    (Some(stats::rmse(&e.force_residual)), Some(unmatched))
+                }
+                None => (None, None),
+            };
+            let mut row = serde_json::json!({"effects": super::fit_output::effect_names(m), "rmse": m.metrics.rmse, "noise_floor": m.metrics.noise_floor});
+            if data.is_some() {
+                row["heldout_rmse_force_n"] = serde_json::json!(heldout);
+                row["unmatched"] = serde_json::to_value(unmatched.unwrap_or_default())?;
+            }
+            kinds.insert(kind.clone(), row);
+            let held = heldout.map_or(String::new(), |h| format!(", data {h:.4} N"));
             cells.push(format!(
-                "{kind} [{}] {rmse:.4} N ({:.2}x)",
+                "{kind} [{}] {rmse:.4} N ({:.2}x{held})",
                 m.effects_label(),
                 rmse / floor
             ));
@@ -173,7 +227,7 @@ fn rig_history(args: &Args, vs: Vec<(u32, PathBuf)>) -> anyhow::Result<ExitCode>
                 label: format!("v{:04}", r.version),
                 effects: m.effects_label(),
                 rmse,
-                heldout: None,
+                heldout,
             });
             floors.insert(kind.clone(), floor);
         }
