@@ -86,8 +86,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The user effects of the effect file that apply to the model's kind, as candidates.
-fn user_registry(
+/// The effect file's user effects, as candidates of the kinds they apply to (the
+/// registry keeps each to its kinds); the diagnosis of a rig model registers them too.
+pub fn user_registry(
     model: &ModelFile,
     args: &Args,
     ds: &Dataset,

@@ -1,6 +1,7 @@
 //! `sysid diagnose RIG_MODEL DATA`: a rig model diagnosed. The rig is refitted on the
 //! data (each kind alone and jointly) and the kinds compared on what they share; each
-//! kind's model is diagnosed as `sysid diagnose` diagnoses a kind's model; the effects
+//! kind's model is diagnosed as `sysid diagnose` diagnoses a kind's model (the effect
+//! file's user effects among its candidates); the effects
 //! that would explain a disagreement are refitted on the whole rig and scored
 //! (`sysid::diagnose::rig`). `--json` has `recommended` as `KIND.NAME`.
 
@@ -55,10 +56,14 @@ pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
     let mut kinds = BTreeMap::new();
     let mut reports = serde_json::Map::new();
     let mut text = String::new();
+    // the effect file's user effects join each kind's candidates, as in `sysid diagnose`
+    let registry = match base.alone.values().next() {
+        Some(m) => super::diagnose::user_registry(m, &args, &ds)?,
+        None => sysid::diagnose::custom::Registry::new(),
+    };
     for (kind, m) in base.alone.iter() {
         eprintln!("diagnosing the rig's {} model ...", kind.name());
         let (subj, _) = super::diagnose::subject_with(*kind, &ds, solver)?;
-        let registry = sysid::diagnose::custom::Registry::new();
         let d = sysid::diagnose::engine::diagnose_with(subj.as_ref(), m, &registry)?;
         let bic = d
             .recommended
