@@ -46,6 +46,8 @@ fn synth_and_fit(dir: &Path) {
     for fit in ["fit-pump", "fit-actuator", "fit-transient"] {
         ok(&[fit, "data", "--out", "fits"], dir);
     }
+    // a rig model beside them, out of fits/ (whose rows take kinds' folders)
+    ok(&["fit-rig", "data", "--out", "rfits"], dir);
 }
 
 /// The inputs broken as written: a truncated model, an effect file naming an unknown
@@ -361,6 +363,12 @@ const ROWS: &[Row] = &[
         "holey/pump/v0001.json: a boyle pump model needs parameter `V_t`",
     ),
     row("history fits/pump --data missing --out rep", 2, "missing"),
+    row("history rfits/rig --data missing --out rep", 2, "missing"),
+    row(
+        "history rfits/rig --data empty --out rep",
+        2,
+        "rig.toml",
+    ),
     // plan
     row("plan missing.json", 2, "missing.json"),
     row("plan corrupt.json", 2, "corrupt.json"),
@@ -387,6 +395,12 @@ const ROWS: &[Row] = &[
         2,
         "exists",
     ),
+    row(
+        "plan rfits/rig/v0001.json --effects valve-cracking",
+        2,
+        "KIND.NAME",
+    ),
+    row("plan rfits/rig/v0001.json missing", 2, "missing"),
     row("synth out-pl --plan corrupt.json", 2, "not a test plan"),
     // validate
     row("validate missing", 2, "no model files"),

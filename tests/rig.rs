@@ -379,3 +379,310 @@ fn at_floor_of(fit: &Value, x: f64, ctx: &str) {
         }
     }
 }
+
+/// The rig model files written in `dir/OUT/rig`, by name.
+fn rig_versions(dir: &Path, out: &str) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir.join(out).join("rig"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Nothing worse than its parent is written (issue 25 item 4, for rig refits), and the
+/// refusal exits 1 saying what happened and what to try. The pump's logs hold a force
+/// of +0.5 N along the motion (`+0.5 sgn(v)` in the pump's convention, the opposite of
+/// friction, 10x the force noise):
+/// - `--add pump.seal-friction` fits `F_c` to about -0.5 N, beyond its lower bound of 0,
+///   where the parent had no `F_c`;
+/// - a parent whose recorded `chi^2` is 1 % below the optimum of its own model on its own
+///   data cannot be matched by a refit of that model (the refit starts at that optimum
+///   and the solver stops within 1e-8 of it), so the refit ends worse than it.
+///
+/// A refit of the same model from the true parent reaches its cost and is written.
+#[test]
+fn a_rig_refit_worse_than_its_parent_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok_in(
+        &[
+            "synth",
+            "set",
+            "--kinds",
+            "pump",
+            "--seed",
+            "7",
+            "--pump-speeds",
+            "10",
+            "--pump-start",
+            "0",
+            "--force-term",
+            "0.5*sgn(v)",
+        ],
+        d,
+    );
+    ok_in(&["fit-rig", "set"], d);
+    let parent = "fits/rig/v0001.json";
+    let on_bound = run_in(
+        d,
+        &[
+            "fit-rig",
+            "set",
+            "--from",
+            parent,
+            "--add",
+            "pump.seal-friction",
+        ],
+    );
+    assert_exit(
+        &on_bound,
+        1,
+        &[
+            "the pump's parameter `F_c` (of pump.seal-friction) ended on a bound",
+            "no model file was written",
+            "sysid diagnose fits/rig/v0001.json",
+        ],
+    );
+    assert_eq!(rig_versions(d, "fits"), ["v0001.json"]);
+
+    // the parent's pump said to reach 1 % less than its optimum
+    let text = std::fs::read_to_string(d.join(parent)).unwrap();
+    let mut low: Value = serde_json::from_str(&text).unwrap();
+    let chi2 = &mut low["models"]["pump"]["metrics"]["chi2"];
+    *chi2 = serde_json::json!(chi2.as_f64().unwrap() * 0.99);
+    std::fs::write(d.join("low.json"), low.to_string()).unwrap();
+    let costlier = run_in(d, &["fit-rig", "set", "--from", "low.json"]);
+    assert_exit(
+        &costlier,
+        1,
+        &[
+            "the pump's fit of the rig refit ends worse than in its parent low.json",
+            "no model file was written",
+            "`sysid fit-rig DATA` (no --from)",
+        ],
+    );
+    assert_eq!(rig_versions(d, "fits"), ["v0001.json"]);
+
+    let good = json(&["fit-rig", "set", "--from", parent, "--json"], d);
+    assert_eq!(good["parent"], parent);
+    assert_eq!(rig_versions(d, "fits"), ["v0001.json", "v0002.json"]);
+}
+
+/// A small data set of every kind: one pump log, two actuator logs, the transient's
+/// default steps.
+fn small_set(dir: &Path, name: &str, effects: &str, seed: u64) {
+    let seed = seed.to_string();
+    ok_in(
+        &[
+            "synth",
+            name,
+            "--effects",
+            effects,
+            "--seed",
+            &seed,
+            "--pump-speeds",
+            "10",
+            "--pump-start",
+            "0",
+            "--actuator-pressures",
+            "100,200",
+        ],
+        dir,
+    );
+}
+
+/// `plan` of a rig model whole: each kind's plan as `plan RIG#KIND` gives it (which still
+/// works), under `kinds`; for `V_t` the kind named under `shared` is the one with the
+/// smallest `se_after / se_before` over every candidate of the pump's and the actuator's
+/// own plans, each kind's `se_before` being the joint fit's standard error the rig file
+/// records, and a test only adds information (`se_after < se_before`). `bore` has only
+/// the actuator to tighten it: the transient's model does not hold it.
+#[test]
+fn a_rig_is_planned_kind_by_kind_and_for_what_the_kinds_share() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_set(d, "set", "seal-friction", 8);
+    let fit = json(
+        &[
+            "fit-rig",
+            "set",
+            "--effects",
+            "pump.seal-friction,actuator.seal-friction",
+            "--json",
+        ],
+        d,
+    );
+    let rig = fit["model_file"].as_str().unwrap();
+    let all = ["--top", "1000", "--json"];
+    let whole = json(&[&["plan", rig][..], &all].concat(), d);
+    let mut best = (f64::INFINITY, String::new());
+    for kind in ["pump", "actuator", "transient"] {
+        let one = json(&[&["plan", &format!("{rig}#{kind}")][..], &all].concat(), d);
+        let mine = &whole["kinds"][kind];
+        assert_eq!(mine["candidates"], one["candidates"], "{kind}");
+        assert_eq!(mine["model_file"], format!("{rig}#{kind}"));
+        for c in one["candidates"].as_array().unwrap() {
+            let Some(after) = c["stderr_after"]["V_t"].as_f64() else {
+                continue;
+            };
+            let before = c["stderr_before"]["V_t"].as_f64().unwrap();
+            let joint = fit["parameters"]["V_t"]["stderr"].as_f64().unwrap();
+            assert!(
+                (before - joint).abs() <= 1e-9 * joint,
+                "{kind}: {before} {joint}"
+            );
+            assert!(after < before, "{kind}: {after} against {before}");
+            if after / before < best.0 {
+                best = (after / before, kind.to_string());
+            }
+        }
+    }
+    let shared = |name: &str| {
+        whole["shared"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == name)
+            .unwrap_or_else(|| panic!("{}", whole["shared"]))
+            .clone()
+    };
+    let v = shared("V_t");
+    assert_eq!(v["tightened_by"], best.1.as_str(), "{v}");
+    let t = &v["by_kind"][best.1.as_str()];
+    let ratio = t["stderr_after"].as_f64().unwrap() / t["stderr_before"].as_f64().unwrap();
+    assert!(
+        (ratio - best.0).abs() <= 1e-12,
+        "{ratio} against {}",
+        best.0
+    );
+    let bore = shared("bore");
+    assert_eq!(bore["tightened_by"], "actuator", "{bore}");
+    assert!(bore["by_kind"]["transient"].is_null(), "{bore}");
+    let text = ok_in(&["plan", rig, "--top", "1"], d);
+    assert!(
+        text.contains(&format!(
+            "V_t (mL): the {}'s next test tightens it most",
+            best.1
+        )) && text.contains("the transient's model does not hold it"),
+        "{text}"
+    );
+}
+
+/// `history fits/rig --data D` evaluates every version's kinds on `D`, as a kind's
+/// history does: on the data set fitted, each kind's RMSE there is its recorded one
+/// (within 1 %: the actuator's fit scores its samples from the valve's edge on); on
+/// another seed with an 8 mL hose before the actuator, the pump stays within 1.1x its
+/// floor and the actuator, whose logs see the hose, is over 10x its floor (measured:
+/// 1.01x and 65x); on a data set holding the transient's logs alone, only the transient
+/// is evaluated.
+#[test]
+fn a_rig_history_evaluates_every_version_on_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_set(d, "set", "seal-friction", 9);
+    small_set(d, "hose", "seal-friction,actuator.dead-volume=8", 10);
+    ok_in(
+        &["synth", "steps", "--kinds", "transient", "--seed", "11"],
+        d,
+    );
+    let effects = "pump.seal-friction,actuator.seal-friction";
+    ok_in(&["fit-rig", "set", "--effects", effects], d);
+    ok_in(&["fit-rig", "set", "--from", "fits/rig/v0001.json"], d);
+    let history = |data: &str| {
+        json(
+            &[
+                "history", "fits/rig", "--data", data, "--out", "rep", "--json",
+            ],
+            d,
+        )
+    };
+    let heldout = |row: &Value, kind: &str| row["kinds"][kind]["heldout_rmse_force_n"].as_f64();
+    for row in history("set")["versions"].as_array().unwrap() {
+        for kind in ["pump", "actuator", "transient"] {
+            let m = &row["kinds"][kind];
+            let got = heldout(row, kind).unwrap_or_else(|| panic!("{kind}: {m}"));
+            let rmse = m["rmse"]["force_n"].as_f64().unwrap();
+            assert!(
+                (got - rmse).abs() <= 0.01 * rmse,
+                "{kind}: {got} against {rmse}"
+            );
+            assert_eq!(m["unmatched"], serde_json::json!([]), "{kind}");
+        }
+    }
+    let h = history("hose");
+    let versions = h["versions"].as_array().unwrap();
+    assert_eq!(versions.len(), 2);
+    for row in versions {
+        let times = |kind: &str| {
+            heldout(row, kind).unwrap()
+                / row["kinds"][kind]["noise_floor"]["force_n"]
+                    .as_f64()
+                    .unwrap()
+        };
+        assert!(times("pump") <= 1.1, "pump: {}x", times("pump"));
+        assert!(times("actuator") > 10.0, "actuator: {}x", times("actuator"));
+        assert!(heldout(row, "transient").is_some());
+    }
+    let h = history("steps");
+    let row = &h["versions"][0];
+    assert!(heldout(row, "transient").is_some(), "{row}");
+    assert!(heldout(row, "pump").is_none() && heldout(row, "actuator").is_none());
+    let text = ok_in(&["history", "fits/rig", "--data", "set", "--out", "rep"], d);
+    // each kind of each version, in the table too
+    assert_eq!(text.matches(", data ").count(), 6, "{text}");
+}
+
+/// The kinds' diagnoses inside a rig diagnosis list the effect file's user effects as
+/// candidates, as a kind's own `diagnose` does: with a load-cell drift of +0.002 N/s in
+/// every log and `zero-drift` in the data set's effects.toml, the pump's and the
+/// actuator's candidates hold it (the effect's kinds), and in the pump, whose logs
+/// it dominates, it earns, with `r` within 10 % (or 3 standard errors) of the truth.
+#[test]
+fn a_rig_diagnosis_lists_the_user_effects() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok_in(
+        &[
+            "synth",
+            "set",
+            "--kinds",
+            "pump,actuator",
+            "--effects",
+            "seal-friction",
+            "--seed",
+            "5",
+            "--pump-speeds",
+            "10",
+            "--pump-start",
+            "0",
+            "--actuator-pressures",
+            "100,200",
+            "--force-term",
+            "0.002*t",
+        ],
+        d,
+    );
+    std::fs::write(d.join("set/effects.toml"), DRIFT).unwrap();
+    let effects = "pump.seal-friction,actuator.seal-friction";
+    ok_in(&["fit-rig", "set", "--effects", effects], d);
+    let diag = json(&["diagnose", "fits/rig/v0001.json", "set", "--json"], d);
+    let drift = |kind: &str| {
+        diag["kinds"][kind]["candidates"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["effect"] == "zero-drift")
+            .unwrap_or_else(|| panic!("{kind}: {}", diag["kinds"][kind]["candidates"]))
+            .clone()
+    };
+    let _ = drift("actuator");
+    let p = drift("pump");
+    assert_eq!(p["earns"], true, "{p}");
+    let r = &p["parameters"]["r"];
+    let (v, se) = (r["value"].as_f64().unwrap(), r["stderr"].as_f64().unwrap());
+    assert!(
+        (v - 0.002).abs() <= (0.1 * 0.002f64).max(3.0 * se),
+        "r {v} ± {se}"
+    );
+}
