@@ -364,11 +364,7 @@ const ROWS: &[Row] = &[
     ),
     row("history fits/pump --data missing --out rep", 2, "missing"),
     row("history rfits/rig --data missing --out rep", 2, "missing"),
-    row(
-        "history rfits/rig --data empty --out rep",
-        2,
-        "rig.toml",
-    ),
+    row("history rfits/rig --data empty --out rep", 2, "rig.toml"),
     // plan
     row("plan missing.json", 2, "missing.json"),
     row("plan corrupt.json", 2, "corrupt.json"),
