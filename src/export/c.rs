@@ -316,7 +316,8 @@ pub(crate) fn c_comment(text: &str) -> String {
 
 /// The header body, source body, user constants and API text of a model with user
 /// effects: each effect's terms ([`super::user`]) and the model's force with them added
-/// where it is computed (the pump's `force`, the actuator's `force_with_user`).
+/// where it is computed (the pump's `force`, the actuator's `force_with_user`, the
+/// transient's `force`, [`super::user_transient::c_force`]).
 fn with_user(
     s: &Source,
     header: &str,
@@ -370,14 +371,21 @@ fn with_user(
             );
             (format!("{header}{new}"), format!("{source}\n{terms}{force}"))
         }
-        _ => {
+        Evaluator::Transient(_) => {
+            let (decl, def) = super::user_transient::c_force(u);
+            (format!("{header}{decl}"), format!("{source}\n{terms}{def}"))
+        }
+        Evaluator::Pump(PumpModel::Stagewise(_)) => {
             return Err(crate::Error::ModelFile {
                 path: s.path.clone().into(),
-                message: "the export writes user effects into boyle pump and actuator models; this model has user effects but is neither (export a boyle pump model)".into(),
+                message: "the export writes user effects into boyle pump, actuator and transient models; this model has user effects but is a stagewise pump (export a boyle pump model)".into(),
             })
         }
     };
-    let doc = format!("{api_doc}\n{}", USER_DOC);
+    let doc = match &s.model {
+        Evaluator::Transient(_) => format!("{api_doc}\n{}", super::user_transient::DOC),
+        _ => format!("{api_doc}\n{}", USER_DOC),
+    };
     Ok((format!("{header}{}", c_header(u)), source, consts, doc))
 }
 

@@ -8,7 +8,9 @@
 //! - actuator: `m.force_static(d, p_t0_gauge)`, `m.dforce_dd(d, p_t0_gauge)`;
 //! - transient: `m.state_space(p)` -> `[A, B, C]`, `m.discretise(p, dt)` -> `[Phi, Gamma]`,
 //!   `m.response(t, t_c, p)` (as [`TransientModel::response`], valve delay included),
-//!   `s = m.init(p, dt)` and `[delta, s] = m.step(s, u)` (as the C evaluator).
+//!   `s = m.init(p, dt)` and `[delta, s] = m.step(s, u)` (as the C evaluator); with user
+//!   effects also `m.force(delta, f_scale, p, ...)`, `F_scale delta + T`
+//!   ([`super::user_transient`]).
 //!
 //! [`TransientModel::response`]: crate::model::transient::TransientModel::response
 
@@ -34,6 +36,8 @@ pub fn render(s: &Source) -> Result<(String, String)> {
             body.to_string(),
             usage.to_string(),
         )
+    } else if let Evaluator::Transient(_) = &s.model {
+        super::user_transient::matlab_model(s, params, handles, body, usage)?
     } else {
         super::user_script::matlab_model(s, params, handles, body, usage)?
     };

@@ -17,10 +17,11 @@
 //! The C export can add ±1σ variants of each model for robust-control studies
 //! ([`variants`]).
 //!
-//! A boyle pump or an actuator model that holds user effects (an effect file's formulas,
-//! `extra.user_effects`) gets each effect's force and pressure terms written from the
-//! parsed formula ([`formula`], [`user`], [`user_script`]), and the model's force with
-//! the force terms added where it is computed. Nothing of the effect file reaches the
+//! A boyle pump, an actuator or a transient model that holds user effects (an effect
+//! file's formulas, `extra.user_effects`) gets each effect's force and pressure terms
+//! written from the parsed formula ([`formula`], [`user`], [`user_script`]), and the
+//! model's force with the force terms added where it is computed (the transient's
+//! `F = F_scale delta + T`, [`user_transient`]). Nothing of the effect file reaches the
 //! code but numbers and checked identifiers ([`formula::ident`]: an effect's `-` as `_`,
 //! any other non-identifier refused); its path, sha256 and units reach comments only,
 //! on one line ([`user::comment_safe`]). States of user effects (issue 25, item 5) are
@@ -34,6 +35,7 @@ pub mod rig;
 pub mod user;
 pub mod user_script;
 pub mod user_states;
+pub mod user_transient;
 pub mod variants;
 
 use crate::dataset::Kind;
@@ -111,20 +113,21 @@ impl Source {
             Kind::Actuator => Evaluator::Actuator(ActuatorModel::from_model_file(&file)?),
             Kind::Transient => Evaluator::Transient(TransientModel::from_model_file(&file)?),
         };
-        if !user.is_empty()
-            && !matches!(
-                model,
-                Evaluator::Actuator(_) | Evaluator::Pump(PumpModel::Boyle { .. })
-            )
-        {
-            return Err(Error::ModelFile {
-                path: path.into(),
-                message: format!(
-                    "the {} model `{}` has user effects, which the exports write into boyle pump and actuator models only; export a boyle pump model",
-                    file.kind.name(),
-                    file.model
-                ),
-            });
+        if !user.is_empty() {
+            match &model {
+                Evaluator::Pump(PumpModel::Stagewise(_)) => {
+                    return Err(Error::ModelFile {
+                        path: path.into(),
+                        message: format!(
+                            "the {} model `{}` has user effects, which the exports write into boyle pump, actuator and transient models only; export a boyle pump model",
+                            file.kind.name(),
+                            file.model
+                        ),
+                    })
+                }
+                Evaluator::Transient(_) => user_transient::check(&user, &path)?,
+                Evaluator::Pump(PumpModel::Boyle { .. }) | Evaluator::Actuator(_) => {}
+            }
         }
         let json = serde_json::to_string_pretty(&file).expect("model file serialises") + "\n";
         Ok(Source {

@@ -10,6 +10,7 @@
 //! - transient: the right-hand side `x' = A(p) x + B(p) u` of
 //!   [`TransientModel::state_space`] (`transient_rhs`, with the delayed valve input
 //!   `transient_valve`), and the exact step response `transient_delta` on numbers;
+//!   with user effects `transient_force`, `F_scale delta + T` ([`super::user_transient`]);
 //! - with all three: `pneumatic_force` and `pneumatic_dforce_dd`, eq. 9 as
 //!   [`PneumaticModel`], with `delta` an argument (the optimiser's transient state).
 //!
@@ -263,6 +264,9 @@ fn docstring(sources: &[Source], lumped: bool) -> String {
         };
     }
     for s in sources.iter().filter(|s| !s.user.is_empty()) {
+        if s.file.kind == Kind::Transient {
+            d += super::user_transient::python_doc();
+        }
         d += &super::user_script::python_doc(&s.user, s.file.kind.name());
     }
     if lumped {
@@ -301,7 +305,8 @@ fn py_str(s: &str) -> String {
 /// The code of a boyle pump or actuator model with user effects, and the effects'
 /// constants: the kind's code with its force renamed `_<kind>_force_catalogue`, the
 /// effects' terms ([`super::user_script`]), and `<kind>_force` again as the catalogue
-/// force plus the force terms. `t` and `stroke` are keywords it passes on (`None`: a
+/// force plus the force terms; a transient's code, the terms and `transient_force`
+/// ([`super::user_transient::python_force`]). `t` and `stroke` are keywords it passes on (`None`: a
 /// term that uses one raises).
 fn with_user(s: &Source, body: &str) -> Result<(Vec<(String, f64, String)>, String)> {
     use super::user_script::{python_consts, python_functions};
@@ -312,10 +317,9 @@ fn with_user(s: &Source, body: &str) -> Result<(Vec<(String, f64, String)>, Stri
         Evaluator::Pump(_) => PUMP_WITH_USER,
         Evaluator::Actuator(_) => ACTUATOR_WITH_USER,
         Evaluator::Transient(_) => {
-            return Err(Error::ModelFile {
-                path: s.path.clone().into(),
-                message: "a transient model holds no user effects".into(),
-            })
+            // no catalogue force to rename: the step's delta, and its force with the terms
+            let force = super::user_transient::python_force(&s.user);
+            return Ok((consts, format!("{body}\n\n{terms}\n\n{force}")));
         }
     };
     let old = format!("def {kind}_force(");

@@ -215,11 +215,7 @@ impl UserTerms {
 
     /// Whether a force term uses the variable `name`.
     pub fn force_uses(&self, name: &str) -> bool {
-        self.terms.iter().any(|t| {
-            t.force
-                .as_ref()
-                .is_some_and(|f| f.names().iter().any(|(n, _)| n == name) && !t.is_param(name))
-        })
+        self.terms.iter().any(|t| t.force_uses(name))
     }
 
     /// The provenance lines of the effects: identifier, terms, file, sha256.
@@ -253,6 +249,14 @@ impl Term {
     /// variable: the effect file refuses that clash).
     fn is_param(&self, name: &str) -> bool {
         self.params.iter().any(|(p, _)| p == name)
+    }
+
+    /// Whether its force term uses the variable `name` (a parameter of that name is not
+    /// the variable).
+    pub fn force_uses(&self, name: &str) -> bool {
+        self.force
+            .as_ref()
+            .is_some_and(|f| f.names().iter().any(|(n, _)| n == name) && !self.is_param(name))
     }
 
     /// Whether `node` reads the name `name` (a parameter or a state).
