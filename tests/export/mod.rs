@@ -4,13 +4,16 @@
 //!
 //! This module holds what every export test shares (the models, their inputs and the
 //! library's values there, the error measure); `c` and `matlab` run the exports; `user`
-//! and `user_injection` export models that hold user effects.
+//! and `user_injection` export models that hold user effects, `transient_user` a fitted
+//! transient model that holds them (`user_injection_transient`: its refusals).
 
 mod c;
 mod matlab;
+mod transient_user;
 mod user;
 mod user_cli;
 mod user_injection;
+mod user_injection_transient;
 mod user_scripts;
 mod user_states;
 

@@ -12,10 +12,10 @@ use sysid::export::{Format, Source};
 /// Each line breaks out of a comment or a string in one of the three languages: a C
 /// preprocessor line (an `#error` fails the compile if it is ever read as code), a
 /// MATLAB shell escape and a Python statement that would each leave a file behind.
-const PAYLOAD: &str = "x*/ \" ; ' \n#error PWNED\n#include <stdlib.h>\n!touch PWNED_M\nimport os; os.system('touch PWNED_PY')\r\n\u{2028}*/ int pwned; /*";
+pub(super) const PAYLOAD: &str = "x*/ \" ; ' \n#error PWNED\n#include <stdlib.h>\n!touch PWNED_M\nimport os; os.system('touch PWNED_PY')\r\n\u{2028}*/ int pwned; /*";
 
 /// Names that are not identifiers, each as an effect's name and as a parameter's.
-const BAD_NAMES: [&str; 9] = [
+pub(super) const BAD_NAMES: [&str; 9] = [
     "a*/b",
     "x\ny",
     "x;y",
@@ -190,7 +190,7 @@ fn poisoned() -> Source {
 
 /// No line of `text` starts (past blanks and a comment's `*` or `%`) with what the
 /// payload would run.
-fn no_line_runs_the_payload(text: &str, file: &str) {
+pub(super) fn no_line_runs_the_payload(text: &str, file: &str) {
     for line in text.lines() {
         let l = line.trim_start();
         for bad in [
