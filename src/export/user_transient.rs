@@ -119,6 +119,10 @@ pub fn c_force(u: &UserTerms) -> (String, String) {
     (decl, def)
 }
 
+/// A MATLAB model file's parts: its parameters `(field of P, value)`, the handles, the
+/// local functions and the usage lines.
+pub type MatlabModel = (Vec<(String, f64)>, String, String, String);
+
 /// The MATLAB parts of a transient model with user effects: its parameters and the
 /// effects', its handles with `m.force(delta, f_scale, p_t0_gauge[, d][, t][, area])`
 /// and the terms' own, the local functions, and the usage lines.
@@ -128,7 +132,7 @@ pub fn matlab_model(
     handles: &str,
     body: &str,
     usage: &str,
-) -> Result<(Vec<(String, f64)>, String, String, String)> {
+) -> Result<MatlabModel> {
     let u = &s.user;
     let extra = extra_args(u);
     let mut args = vec!["delta", "f_scale", "p"];
