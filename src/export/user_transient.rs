@@ -103,9 +103,9 @@ force adds them to the step's as sysid's transient fit models a log's reading:
 F = f_scale delta + user_force(d, 0, 0, p_t0_gauge, t, 0, area), with f_scale the force the
 step settles to (F_static(d) of an actuator model; for a plateau-normalised fit the log's
 plateau less the terms' mean over the last 15 % of its rows after the valve edge), d the
-held displacement, v = 0, t the
-log's time (s, the clock the fit read, not the time since the valve command) and area the
-piston area; it takes d, t and area only where a force term uses them.";
+held displacement, v = 0, t the log's time (s, the clock the fit read, not the time since
+the valve command) and area the piston area; it takes d, t and area only where a force term
+uses them.";
 
 /// The C declaration (header) and definition (source) of the transient's force with the
 /// user terms, `$STEM_force(delta, f_scale, p_t0_gauge[, d][, t][, area])`.
