@@ -10,6 +10,7 @@ pub mod lm;
 pub mod nonlinear;
 pub mod normal;
 pub mod options;
+pub mod parent;
 pub mod profile;
 pub mod pump;
 pub mod rig;

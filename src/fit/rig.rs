@@ -164,7 +164,7 @@ pub fn fit_rig(logs: RigLogs<'_>, rig: &Rig, opts: &RigOptions) -> Result<RigFit
 
 /// The transient fitted from `to`'s start and, where it has one (a refit), from the rig's
 /// nominal one too, the one whose `chi^2` ends lower by more than
-/// [`crate::identify::CLEARLY_LOWER`] kept, as a kind's refit keeps it
+/// [`super::parent::CLEARLY_LOWER`] kept, as a kind's refit keeps it
 /// ([`crate::identify::fit`]; its solver line says so). A start from the parent's per-log
 /// values can stall once the static model under it moved: with an actuator dead volume
 /// added, the parent's start stopped 6.7 % above the optimum the nominal start reaches
@@ -184,7 +184,7 @@ fn transient_from_both(logs: &[TransientLog], rig: &Rig, to: &FitOptions) -> Res
         return Ok(m);
     };
     let (from_parent, from_rig) = (m.metrics.chi2, alt.model_file.metrics.chi2);
-    if !(from_rig < from_parent * (1.0 - crate::identify::CLEARLY_LOWER)) {
+    if !(from_rig < from_parent * (1.0 - super::parent::CLEARLY_LOWER)) {
         return Ok(m);
     }
     let mut kept = match to.intervals {
@@ -200,14 +200,14 @@ fn transient_from_both(logs: &[TransientLog], rig: &Rig, to: &FitOptions) -> Res
 
 /// A rig refit checked against its parent `parent` (read from `path`) before it is
 /// written, kind by kind (issue 25 item 4): each kind's model passes
-/// [`crate::identify::worse_than_parent`] against the parent's model of that kind (a kind
+/// [`super::parent::worse_than_parent`] against the parent's model of that kind (a kind
 /// the parent lacks, against none), the ranges checked each parameter's physical bounds
 /// ([`ModelFile::physical_bounds`]) where the parent's value is not on one. On a bound
 /// is the model file's `at_bound`: within `near = 1e-3 se + 1e-9 max(1, |bounds|)` of
 /// it, or beyond. Otherwise [`Error::NoConvergence`] (exit 1) naming the kind, what
 /// happened and what to try.
 pub fn no_worse_than_parent(fit: &RigFit, parent: &RigModelFile, path: &Path) -> Result<()> {
-    use crate::identify::{worse_than_parent, Range, Worse};
+    use super::parent::{worse_than_parent, Range, Worse};
     let effects: Vec<String> = fit
         .models
         .iter()
