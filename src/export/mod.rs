@@ -269,11 +269,15 @@ pub(crate) fn provenance(s: &Source) -> Vec<String> {
         ),
     ];
     if f.effects.contains(&crate::model::Effect::LoadCellOffset) {
-        // a tare error of the rig's sensors, not a force on the robot (model::offset)
-        out.push(
-            "load-cell-offset (F_off, P_off) is left out: it offsets the rig's sensor readings, not the robot's force"
-                .into(),
-        );
+        // a tare error of the rig's sensors, not a force on the robot (model::offset); the
+        // kind's own offsets (the transient's F_off alone)
+        let names: Vec<&str> = (crate::model::Effect::LoadCellOffset.params(f.kind).iter())
+            .map(|p| p.name)
+            .collect();
+        out.push(format!(
+            "load-cell-offset ({}) is left out: it offsets the rig's sensor readings, not the robot's force",
+            names.join(", ")
+        ));
     }
     if f.effects.contains(&crate::model::Effect::SensorLag) {
         // the rig's transducers trail the robot's force and pressure (model::lag); the
