@@ -8,7 +8,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
 use sysid::fit::rig::{
-    fit_rig, no_worse_than_parent, parse_effects, start_from, RigEffects, RigLogs, RigOptions,
+    fit_rig, no_worse_than_parent, parse_effects, start_from, within_physical_range, RigEffects,
+    RigLogs, RigOptions,
 };
 use sysid::fit::FitOptions;
 use sysid::identify::UserEffects;
@@ -143,7 +144,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let logs = read.rig();
     let fit = fit_rig(logs, &ds.rig, &opts)
         .with_context(|| format!("fitting the rig to {}", args.path.display()))?;
-    // a refit no worse than its parent, kind by kind, or nothing is written
+    // every kind within its physical range, as `fit-*` writes a kind's model, and a refit
+    // no worse than its parent, kind by kind, or nothing is written
+    within_physical_range(&fit)?;
     if let (Some(p), Some(path)) = (&parent, &args.from) {
         no_worse_than_parent(&fit, p, path)?;
     }
