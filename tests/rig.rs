@@ -638,6 +638,11 @@ fn a_rig_history_evaluates_every_version_on_data() {
 /// every log and `zero-drift` in the data set's effects.toml, the pump's and the
 /// actuator's candidates hold it (the effect's kinds), and in the pump, whose logs
 /// it dominates, it earns, with `r` within 10 % (or 3 standard errors) of the truth.
+/// The drift the pump's model lacks bends its `V_t` (measured: 9.07 mL, 194 standard
+/// errors from the actuator's), no catalogue effect brings the kinds together, and the
+/// rig's verdict follows the pump's own pick, `pump.zero-drift`; refitted with it, the
+/// kinds' gap falls more than tenfold in standard errors (measured: 194 -> 4; the
+/// actuator's logs drift too).
 #[test]
 fn a_rig_diagnosis_lists_the_user_effects() {
     let dir = tempfile::tempdir().unwrap();
@@ -684,5 +689,35 @@ fn a_rig_diagnosis_lists_the_user_effects() {
     assert!(
         (v - 0.002).abs() <= (0.1 * 0.002f64).max(3.0 * se),
         "r {v} ± {se}"
+    );
+    // the verdict follows the kinds' own pick, user effects included
+    assert_eq!(
+        diag["recommended"], "pump.zero-drift",
+        "{}",
+        diag["verdict"]
+    );
+    let verdict = diag["verdict"].as_str().unwrap();
+    assert!(
+        verdict.contains("recommends zero-drift") && !verdict.contains("effect file)"),
+        "{verdict}"
+    );
+    let gap = |fit: &Value| shared(fit, "V_t")["sigmas"].as_f64().unwrap();
+    let before = gap(&diag);
+    let after = json(
+        &[
+            "fit-rig",
+            "set",
+            "--from",
+            "fits/rig/v0001.json",
+            "--add",
+            "pump.zero-drift",
+            "--json",
+        ],
+        d,
+    );
+    assert!(
+        before > 10.0 && gap(&after) < before / 10.0,
+        "V_t {before} -> {} standard errors apart",
+        gap(&after)
     );
 }

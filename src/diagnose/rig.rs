@@ -188,8 +188,13 @@ fn scored(name: &str, d: &Disagreement, kind: Kind, base: &RigFit, fit: RigFit) 
 }
 
 /// The rig's verdict: the first candidate that earns, as `KIND.NAME`, with a sentence;
-/// else, without a disagreement, the kinds' own recommendations (`kinds`: each kind's
-/// recommended effect and its BIC drop), the largest drop first.
+/// else the kinds' own recommendations (`kinds`: each kind's recommended effect, a
+/// catalogue or a user effect, and its BIC drop), the largest drop first, as
+/// `KIND.NAME`. With a disagreement no candidate explains, the kind's pick still leads:
+/// an effect a kind's logs hold and its model lacks bends what that kind shares (a
+/// load-cell drift fitted away moves the pump's `V_t`), so it is added first and the rig
+/// diagnosed again; only where no kind recommends anything is the disagreement left to
+/// an effect outside the catalogue.
 pub fn verdict(
     found: &[Disagreement],
     candidates: &[RigCandidate],
@@ -204,29 +209,41 @@ pub fn verdict(
             ),
         );
     }
-    if !found.is_empty() {
-        let names: Vec<&str> = found.iter().map(|d| d.name.as_str()).collect();
-        return (
-            None,
-            format!(
-                "the kinds disagree on {} and no catalogue effect tried brings them together: an effect only one kind sees is missing (write it in the effect file)",
-                names.join(", ")
-            ),
-        );
-    }
     let best = kinds
         .iter()
         .filter_map(|(k, (r, bic))| Some((k, r.as_ref()?, bic)))
         .max_by(|a, b| a.2.total_cmp(b.2));
-    match best {
-        Some((k, r, bic)) => (
+    let names: Vec<&str> = found.iter().map(|d| d.name.as_str()).collect();
+    match (best, found.is_empty()) {
+        (Some((k, r, bic)), true) => (
             Some(format!("{}.{r}", k.name())),
             format!(
                 "the kinds agree on what they share; the {}'s diagnosis recommends {r} (BIC drops by {bic:.1})",
                 k.name()
             ),
         ),
-        None => (
+        (Some((k, r, bic)), false) => (
+            Some(format!("{}.{r}", k.name())),
+            format!(
+                "the kinds disagree on {}{}; the {}'s own diagnosis recommends {r} (BIC drops by {bic:.1}): an effect a kind's logs hold and its model lacks bends what it shares, so add {}.{r} and diagnose the rig again",
+                names.join(", "),
+                if candidates.is_empty() {
+                    String::new()
+                } else {
+                    ", and no catalogue effect tried brings them together".to_string()
+                },
+                k.name(),
+                k.name()
+            ),
+        ),
+        (None, false) => (
+            None,
+            format!(
+                "the kinds disagree on {} and no catalogue effect tried brings them together: an effect only one kind sees is missing (write it in the effect file)",
+                names.join(", ")
+            ),
+        ),
+        (None, true) => (
             None,
             "the kinds agree on what they share, and no kind's diagnosis recommends an effect".into(),
         ),
