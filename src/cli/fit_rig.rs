@@ -144,12 +144,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let logs = read.rig();
     let fit = fit_rig(logs, &ds.rig, &opts)
         .with_context(|| format!("fitting the rig to {}", args.path.display()))?;
-    // every kind within its physical range, as `fit-*` writes a kind's model, and a refit
-    // no worse than its parent, kind by kind, or nothing is written
-    within_physical_range(&fit)?;
+    // a refit no worse than its parent (whose diagnosis it names), and every kind within
+    // its physical range, as `fit-*` writes a kind's model, kind by kind, or nothing is
+    // written
     if let (Some(p), Some(path)) = (&parent, &args.from) {
         no_worse_than_parent(&fit, p, path)?;
     }
+    within_physical_range(&fit)?;
     let mut models = BTreeMap::new();
     for (kind, mut m) in fit.models {
         args.loss.record(&mut m)?;
