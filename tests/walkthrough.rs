@@ -93,6 +93,84 @@ fn the_walkthrough_finds_the_two_hidden_effects_of_the_demo_data() {
     assert!(reports.join("pump-history.svg").is_file());
 }
 
+/// The README's "One model of the whole rig" on the demo data: `fit-rig` with the effect
+/// the demo hides in the pump, `diagnose` of it, whose verdict is the transient's own
+/// pick (the kinds agree on the tank), the refit with it, and `validate` of both rig
+/// files against the lab's limits. The README's former command, which also fitted
+/// seal friction to the actuator (whose demo logs have none), exits 1 and writes nothing:
+/// its `F_c` ended at -0.0004 N, outside the physical range; so does a refit adding it.
+#[test]
+fn the_rig_walkthrough_runs_clean_on_the_demo_data() {
+    use crate::common::assert_exit;
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (data, fits) = (data(), tmp.path().join("fits"));
+    let (data, fits_s) = (data.to_str().unwrap(), fits.to_str().unwrap());
+    let both = "pump.seal-friction,actuator.seal-friction";
+    let out = sysid()
+        .args(["fit-rig", data, "--effects", both, "--out", fits_s])
+        .output()
+        .unwrap();
+    assert_exit(&out, 1, &["actuator", "F_c", "actuator.seal-friction"]);
+    assert!(!fits.join("rig").exists());
+    let first = run_json(&[
+        "fit-rig",
+        data,
+        "--effects",
+        "pump.seal-friction",
+        "--out",
+        fits_s,
+        "--json",
+    ]);
+    let v1 = first["model_file"].as_str().unwrap().to_string();
+    let v_t = first["shared"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "V_t")
+        .unwrap();
+    assert_eq!(v_t["agree"], true, "{v_t}");
+    // a refit adding it is refused alike, and writes nothing
+    let out = sysid()
+        .args([
+            "fit-rig",
+            data,
+            "--from",
+            &v1,
+            "--add",
+            "actuator.seal-friction",
+            "--out",
+            fits_s,
+        ])
+        .output()
+        .unwrap();
+    assert_exit(&out, 1, &["actuator", "F_c", "actuator.seal-friction"]);
+    assert!(!fits.join("rig/v0002.json").exists());
+    let d = run_json(&["diagnose", &v1, data, "--json"]);
+    let effect = d["recommended"].as_str().unwrap_or_else(|| panic!("{d}"));
+    assert_eq!(effect, "transient.valve-delay", "{}", d["verdict"]);
+    let second = run_json(&[
+        "fit-rig", data, "--from", &v1, "--add", effect, "--out", fits_s, "--json",
+    ]);
+    assert_eq!(second["parent"].as_str(), Some(v1.as_str()));
+    let limits = root.join("fits/limits.toml");
+    let out = sysid()
+        .args(["validate", fits_s, "--limits", limits.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "validate {fits_s}: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("2 model file(s) hold"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+}
+
 /// The README's "Which test next" on the shipped fits and demo data: for every kind,
 /// `plan --json` proposes tests of that kind whose standard errors can only fall (a test
 /// adds information), and `synth --plan` plays the best one alone.
