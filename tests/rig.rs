@@ -571,7 +571,11 @@ fn a_rig_is_planned_kind_by_kind_and_for_what_the_kinds_share() {
 
 /// `history fits/rig --data D` evaluates every version's kinds on `D`, as a kind's
 /// history does: on the data set fitted, each kind's RMSE there is its recorded one
-/// (within 1 %: the actuator's fit scores its samples from the valve's edge on); on
+/// (within 1e-9 relative: the same model on the same samples). The actuator's recorded
+/// RMSE is over the samples its fit scores, the force from each valve edge on, while
+/// its evaluation holds the `closed` samples before the edge too: so `compare`'s
+/// regimes less `closed`, pooled, give the recorded figure, and with `closed` the
+/// history's (both within 1e-9; the two differ by about 0.1 %); on
 /// another seed with an 8 mL hose before the actuator, the pump stays within 1.1x its
 /// floor and the actuator, whose logs see the hose, is over 10x its floor (measured:
 /// 1.01x and 65x); on a data set holding the transient's logs alone, only the transient
@@ -598,16 +602,42 @@ fn a_rig_history_evaluates_every_version_on_data() {
         )
     };
     let heldout = |row: &Value, kind: &str| row["kinds"][kind]["heldout_rmse_force_n"].as_f64();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
     for row in history("set")["versions"].as_array().unwrap() {
         for kind in ["pump", "actuator", "transient"] {
             let m = &row["kinds"][kind];
             let got = heldout(row, kind).unwrap_or_else(|| panic!("{kind}: {m}"));
             let rmse = m["rmse"]["force_n"].as_f64().unwrap();
-            assert!(
-                (got - rmse).abs() <= 0.01 * rmse,
-                "{kind}: {got} against {rmse}"
-            );
             assert_eq!(m["unmatched"], serde_json::json!([]), "{kind}");
+            if kind != "actuator" {
+                assert!(close(got, rmse), "{kind}: {got} against {rmse}");
+                continue;
+            }
+            // the actuator: pooled over compare's regimes, with and without `closed`
+            let at = format!("{}#actuator", row["model_file"].as_str().unwrap());
+            let c = json(&["compare", &at, "set", "--json"], d);
+            let pooled = |closed: bool| {
+                let (mut n, mut ss) = (0.0, 0.0);
+                for r in c["regimes"].as_array().unwrap() {
+                    if r["name"] == "closed" && !closed {
+                        continue;
+                    }
+                    let k = r["n"].as_f64().unwrap();
+                    n += k;
+                    ss += k * r["rmse_force_n"].as_f64().unwrap().powi(2);
+                }
+                (ss / n).sqrt()
+            };
+            assert!(
+                close(pooled(false), rmse),
+                "actuator: {} against {rmse}",
+                pooled(false)
+            );
+            assert!(
+                close(pooled(true), got),
+                "actuator: {} against {got}",
+                pooled(true)
+            );
         }
     }
     let h = history("hose");
