@@ -571,7 +571,11 @@ fn a_rig_is_planned_kind_by_kind_and_for_what_the_kinds_share() {
 
 /// `history fits/rig --data D` evaluates every version's kinds on `D`, as a kind's
 /// history does: on the data set fitted, each kind's RMSE there is its recorded one
-/// (within 1 %: the actuator's fit scores its samples from the valve's edge on); on
+/// (within 1e-9 relative: the same model on the same samples). The actuator's recorded
+/// RMSE is over the samples its fit scores, the force from each valve edge on, while
+/// its evaluation holds the `closed` samples before the edge too: so `compare`'s
+/// regimes less `closed`, pooled, give the recorded figure, and with `closed` the
+/// history's (both within 1e-9; the two differ by about 0.1 %); on
 /// another seed with an 8 mL hose before the actuator, the pump stays within 1.1x its
 /// floor and the actuator, whose logs see the hose, is over 10x its floor (measured:
 /// 1.01x and 65x); on a data set holding the transient's logs alone, only the transient
@@ -598,16 +602,42 @@ fn a_rig_history_evaluates_every_version_on_data() {
         )
     };
     let heldout = |row: &Value, kind: &str| row["kinds"][kind]["heldout_rmse_force_n"].as_f64();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
     for row in history("set")["versions"].as_array().unwrap() {
         for kind in ["pump", "actuator", "transient"] {
             let m = &row["kinds"][kind];
             let got = heldout(row, kind).unwrap_or_else(|| panic!("{kind}: {m}"));
             let rmse = m["rmse"]["force_n"].as_f64().unwrap();
-            assert!(
-                (got - rmse).abs() <= 0.01 * rmse,
-                "{kind}: {got} against {rmse}"
-            );
             assert_eq!(m["unmatched"], serde_json::json!([]), "{kind}");
+            if kind != "actuator" {
+                assert!(close(got, rmse), "{kind}: {got} against {rmse}");
+                continue;
+            }
+            // the actuator: pooled over compare's regimes, with and without `closed`
+            let at = format!("{}#actuator", row["model_file"].as_str().unwrap());
+            let c = json(&["compare", &at, "set", "--json"], d);
+            let pooled = |closed: bool| {
+                let (mut n, mut ss) = (0.0, 0.0);
+                for r in c["regimes"].as_array().unwrap() {
+                    if r["name"] == "closed" && !closed {
+                        continue;
+                    }
+                    let k = r["n"].as_f64().unwrap();
+                    n += k;
+                    ss += k * r["rmse_force_n"].as_f64().unwrap().powi(2);
+                }
+                (ss / n).sqrt()
+            };
+            assert!(
+                close(pooled(false), rmse),
+                "actuator: {} against {rmse}",
+                pooled(false)
+            );
+            assert!(
+                close(pooled(true), got),
+                "actuator: {} against {got}",
+                pooled(true)
+            );
         }
     }
     let h = history("hose");
@@ -638,6 +668,11 @@ fn a_rig_history_evaluates_every_version_on_data() {
 /// every log and `zero-drift` in the data set's effects.toml, the pump's and the
 /// actuator's candidates hold it (the effect's kinds), and in the pump, whose logs
 /// it dominates, it earns, with `r` within 10 % (or 3 standard errors) of the truth.
+/// The drift the pump's model lacks bends its `V_t` (measured: 9.07 mL, 194 standard
+/// errors from the actuator's), no catalogue effect brings the kinds together, and the
+/// rig's verdict follows the pump's own pick, `pump.zero-drift`; refitted with it, the
+/// kinds' gap falls more than tenfold in standard errors (measured: 194 -> 4; the
+/// actuator's logs drift too).
 #[test]
 fn a_rig_diagnosis_lists_the_user_effects() {
     let dir = tempfile::tempdir().unwrap();
@@ -684,5 +719,35 @@ fn a_rig_diagnosis_lists_the_user_effects() {
     assert!(
         (v - 0.002).abs() <= (0.1 * 0.002f64).max(3.0 * se),
         "r {v} ± {se}"
+    );
+    // the verdict follows the kinds' own pick, user effects included
+    assert_eq!(
+        diag["recommended"], "pump.zero-drift",
+        "{}",
+        diag["verdict"]
+    );
+    let verdict = diag["verdict"].as_str().unwrap();
+    assert!(
+        verdict.contains("recommends zero-drift") && !verdict.contains("effect file)"),
+        "{verdict}"
+    );
+    let gap = |fit: &Value| shared(fit, "V_t")["sigmas"].as_f64().unwrap();
+    let before = gap(&diag);
+    let after = json(
+        &[
+            "fit-rig",
+            "set",
+            "--from",
+            "fits/rig/v0001.json",
+            "--add",
+            "pump.zero-drift",
+            "--json",
+        ],
+        d,
+    );
+    assert!(
+        before > 10.0 && gap(&after) < before / 10.0,
+        "V_t {before} -> {} standard errors apart",
+        gap(&after)
     );
 }
