@@ -8,8 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
 use sysid::fit::rig::{
-    fit_rig, no_worse_than_parent, parse_effects, start_from, within_physical_range, RigEffects,
-    RigLogs, RigOptions,
+    fit_rig, no_worse_than_parent, parse_effects, start_from, RigEffects, RigLogs, RigOptions,
 };
 use sysid::fit::FitOptions;
 use sysid::identify::UserEffects;
@@ -150,7 +149,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let (Some(p), Some(path)) = (&parent, &args.from) {
         no_worse_than_parent(&fit, p, path)?;
     }
-    within_physical_range(&fit)?;
+    sysid::validate::within_physical_range(&fit)?;
     let mut models = BTreeMap::new();
     for (kind, mut m) in fit.models {
         args.loss.record(&mut m)?;

@@ -198,52 +198,6 @@ fn transient_from_both(logs: &[TransientLog], rig: &Rig, to: &FitOptions) -> Res
     Ok(kept)
 }
 
-/// Each kind's model of a rig fit checked as `fit-*` checks a kind's before it writes it
-/// (issue 27): every parameter finite and within its physical bounds `lower <= value <=
-/// upper` ([`ModelFile::physical_bounds`]), and the rest of
-/// [`crate::validate::check_parameters`], the very checks `sysid validate` makes of a
-/// rig file's kinds. A first fit and a refit alike; otherwise [`Error::NoConvergence`]
-/// (exit 1) naming the kind, the parameter (and the effect it belongs to) and what to
-/// try, and no file is written.
-pub fn within_physical_range(fit: &RigFit) -> Result<()> {
-    for (kind, m) in &fit.models {
-        let failures = crate::validate::check_parameters(Path::new("the fit"), m);
-        if failures.is_empty() {
-            continue;
-        }
-        let k = kind.name();
-        // the effects whose parameters are named in the failures
-        let of: Vec<String> = (m.effects.iter())
-            .filter(|e| {
-                e.params(*kind).iter().any(|s| {
-                    let named = format!("parameter {} ", s.name);
-                    failures.iter().any(|f| f.what.starts_with(&named))
-                })
-            })
-            .map(|e| format!("{k}.{}", e.name()))
-            .collect();
-        let what: Vec<String> = failures.iter().map(|f| f.what.clone()).collect();
-        let try_ = if of.is_empty() {
-            format!("`sysid fit-{k} DATA` and `sysid diagnose` of its model say which effects the {k}'s logs support")
-        } else {
-            format!(
-                "fit the rig without {} (`sysid fit-{k} DATA` and `sysid diagnose` of its model say which effects the {k}'s logs support)",
-                of.join(", ")
-            )
-        };
-        return Err(Error::NoConvergence(format!(
-            "the {k}'s model of the rig fit ended outside the physical range, so no model file was written: {}{}; an effect the {k}'s logs do not hold fits to an unphysical value: {try_}",
-            what.join("; "),
-            if of.is_empty() {
-                String::new()
-            } else {
-                format!(" (of {})", of.join(", "))
-            }
-        )));
-    }
-    Ok(())
-}
-
 /// A rig refit checked against its parent `parent` (read from `path`) before it is
 /// written, kind by kind (issue 25 item 4): each kind's model passes
 /// [`super::parent::worse_than_parent`] against the parent's model of that kind (a kind
