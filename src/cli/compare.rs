@@ -1,6 +1,6 @@
 //! `sysid compare`: a model against measurements, per file and per regime.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use sysid::diagnose::compare::{compare, Comparison, GroupFit};
 use sysid::diagnose::table::{ResidualTable, TableFormat};
@@ -42,17 +42,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 .next()
                 .unwrap_or("")
                 .to_string();
-            let residuals = args.residuals.as_ref().map(|p| {
-                let stem = p
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default();
-                let ext = p
-                    .extension()
-                    .map(|e| format!(".{}", e.to_string_lossy()))
-                    .unwrap_or_default();
-                p.with_file_name(format!("{stem}_{kind}{ext}"))
-            });
+            let residuals = args.residuals.as_ref().map(|p| kind_path(p, &kind));
             run(Args {
                 model_file,
                 residuals,
@@ -202,4 +192,17 @@ fn table(path: &std::path::Path, m: &ModelFile, c: &Comparison) -> String {
         );
     }
     s
+}
+
+/// A file of one kind of a rig: `FILE_KIND.EXT` (`compare --residuals`, `plan --plan-out`).
+pub(super) fn kind_path(p: &Path, kind: &str) -> PathBuf {
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = p
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    p.with_file_name(format!("{stem}_{kind}{ext}"))
 }

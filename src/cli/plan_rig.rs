@@ -9,10 +9,11 @@
 //! in that covariance already).
 
 use super::bad;
+use super::compare::kind_path;
 use super::plan::{new_file, options_with, Args};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use sysid::dataset::{Dataset, Kind};
 use sysid::modelfile::rig::RigModelFile;
@@ -85,19 +86,6 @@ fn shared(file: &RigModelFile, plans: &BTreeMap<String, (PathBuf, Plan)>) -> Vec
             }
         })
         .collect()
-}
-
-/// `--plan-out FILE` for a kind of a rig: `FILE_KIND.EXT` (as `compare --residuals`).
-fn kind_path(p: &Path, kind: &str) -> PathBuf {
-    let stem = p
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = p
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    p.with_file_name(format!("{stem}_{kind}{ext}"))
 }
 
 /// Run `sysid plan` on a rig model file: each kind in turn, then the shared parameters.

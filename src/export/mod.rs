@@ -268,27 +268,21 @@ pub(crate) fn provenance(s: &Source) -> Vec<String> {
                 .unwrap_or_default()
         ),
     ];
-    if f.effects.contains(&crate::model::Effect::LoadCellOffset) {
-        // a tare error of the rig's sensors, not a force on the robot (model::offset); the
-        // kind's own offsets (the transient's F_off alone)
-        let names: Vec<&str> = (crate::model::Effect::LoadCellOffset.params(f.kind).iter())
-            .map(|p| p.name)
-            .collect();
-        out.push(format!(
-            "load-cell-offset ({}) is left out: it offsets the rig's sensor readings, not the robot's force",
-            names.join(", ")
-        ));
-    }
-    if f.effects.contains(&crate::model::Effect::SensorLag) {
-        // the rig's transducers trail the robot's force and pressure (model::lag); the
-        // kind's own lags (the transient's tau_F alone)
-        let names: Vec<&str> = (crate::model::Effect::SensorLag.params(f.kind).iter())
-            .map(|p| p.name)
-            .collect();
-        out.push(format!(
-            "sensor-lag ({}) is left out: it delays the rig's sensor readings, not the robot's force",
-            names.join(", ")
-        ));
+    // the rig's sensor defects, not forces on the robot: a tare error (model::offset) and
+    // transducers that trail the force and pressure (model::lag); each kind's own
+    // parameters (the transient's F_off and tau_F alone)
+    for (effect, does) in [
+        (crate::model::Effect::LoadCellOffset, "offsets"),
+        (crate::model::Effect::SensorLag, "delays"),
+    ] {
+        if f.effects.contains(&effect) {
+            let names: Vec<&str> = effect.params(f.kind).iter().map(|p| p.name).collect();
+            out.push(format!(
+                "{} ({}) is left out: it {does} the rig's sensor readings, not the robot's force",
+                effect.name(),
+                names.join(", ")
+            ));
+        }
     }
     if f.data.is_empty() {
         out.push("data: none recorded".into());
