@@ -92,6 +92,63 @@ fn three_parameters(bencher: divan::Bencher, which: &str) {
     bencher.bench(|| fit_pump(divan::black_box(&logs), &rig, &opts).ok());
 }
 
+/// Issue 25's speed as a user meets it without a parent: `fit-pump SET --effects
+/// stribeck` against `fit-pump SET --effects seal-friction,viscous-friction,polytropic`,
+/// both through `identify::fit` (the logs read from the files written by `synth`, covariance
+/// intervals, as the commands do). Without a parent the user effect starts from its
+/// data-driven start on the residuals of a first fit without it (the catalogue effects of
+/// the request alone), as a refit from a parent does.
+#[divan::bench(args = ["catalogue", "user"], sample_count = 5)]
+fn three_parameters_as_the_command(bencher: divan::Bencher, which: &str) {
+    use sysid::identify::{fit, FitRequest, KindOptions, UserEffects};
+    use sysid::model::Effect;
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let mut cfg = SynthConfig {
+        seed: 1,
+        kinds: vec![Kind::Pump],
+        ..Default::default()
+    };
+    cfg.pump.sample_hz = 20.0;
+    cfg.pump.runs = [(2.0, 0.0), (5.0, 50.0), (12.0, 100.0)]
+        .iter()
+        .map(|&(speed_mm_s, p_start_kpa)| synth::PumpRun {
+            speed_mm_s,
+            p_start_kpa,
+        })
+        .collect();
+    cfg.force_terms = vec!["-(0.4 + 1.2*exp(-(v/4)^2))*sgn(v)".into()];
+    synth::write(&cfg, dir.path()).expect("synth");
+    let ds = sysid::dataset::Dataset::open(dir.path()).expect("the data set");
+    let file =
+        sysid::effect_file::EffectFile::parse(STRIBECK, std::path::Path::new("effects.toml"))
+            .expect("effect file");
+    let effects: Vec<&sysid::effect_file::UserEffect> = file.effects.iter().collect();
+    let req = match which {
+        "user" => FitRequest {
+            user: Some(UserEffects {
+                effects: &effects,
+                file: &file,
+                label: "effects.toml",
+            }),
+            options: KindOptions::Pump(Default::default()),
+            ..Default::default()
+        },
+        _ => FitRequest {
+            effects: vec![
+                Effect::SealFriction,
+                Effect::ViscousFriction,
+                Effect::Polytropic,
+            ],
+            options: KindOptions::Pump(Default::default()),
+            ..Default::default()
+        },
+    };
+    bencher.bench(|| fit(Kind::Pump, divan::black_box(&ds), &req).ok());
+}
+
+/// The textbook Stribeck form, from a declared `v_s` 4x below the data's.
+const STRIBECK: &str = "[effects.stribeck]\nkinds = [\"pump\"]\nforce = \"-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)\"\n[effects.stribeck.params]\nFc = { unit = \"N\", start = 0.5, min = 0.0, max = 20.0 }\nFs = { unit = \"N\", start = 1.0, min = 0.0, max = 20.0 }\nvs = { unit = \"mm/s\", start = 1.0, min = 0.01, max = 100.0 }\n";
+
 /// [`three_parameters`] as `fit-pump --from v0001.json --add` makes its first fit: the
 /// Boyle baseline fitted first (outside the timing), and both fits started from its
 /// values, the user effect from its data-driven start on the baseline's residuals
@@ -173,4 +230,51 @@ fn diagnose(bencher: divan::Bencher, which: &str) {
         }
     }
     bencher.bench(|| engine::diagnose_with(divan::black_box(&subject), &model, &registry).ok());
+}
+
+/// The Stribeck force term's value and partials in its three parameters at 72 000
+/// samples, one call per sample (`Formula::value_partials_into`, what a fit does where a
+/// term reads a modelled variable) against one call over them all
+/// (`Formula::param_partials_block`, what the pump's sensitivities take otherwise).
+#[divan::bench(args = ["per_sample", "block"], sample_count = 10)]
+fn stribeck_term(bencher: divan::Bencher, how: &str) {
+    use sysid::effect_file::formula::{Formula, Vars};
+    let names: Vec<String> = ["Fc", "Fs", "vs"].iter().map(|s| s.to_string()).collect();
+    let f = Formula::compile("-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)", &names)
+        .expect("the formula");
+    let speeds = [-2.0, -5.0, -12.0, 2.0, 5.0, 12.0, 0.0];
+    let vars: Vec<Vars> = (0..72_000)
+        .map(|i| {
+            [
+                1.0,
+                speeds[i % 7] + 1e-3 * (i % 13) as f64,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ]
+        })
+        .collect();
+    let u = [0.4, 1.6, 4.0];
+    let (mut value, mut du) = (vec![0.0; vars.len()], vec![0.0; 3 * vars.len()]);
+    bencher
+        .counter(divan::counter::ItemsCount::new(vars.len()))
+        .bench_local(|| match how {
+            "block" => {
+                f.param_partials_block(divan::black_box(&vars), &u, &mut value, &mut du);
+            }
+            _ => {
+                let mut dv = [0.0; 7];
+                for (i, x) in divan::black_box(&vars).iter().enumerate() {
+                    value[i] = f.value_partials_into(
+                        x,
+                        &u,
+                        &[false; 7],
+                        &mut dv,
+                        &mut du[3 * i..3 * i + 3],
+                    );
+                }
+            }
+        });
 }

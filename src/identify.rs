@@ -99,6 +99,8 @@ pub fn fit(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> 
 fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile> {
     let solver = req.solver.unwrap_or(Solver::default_for(kind));
     let seeded;
+    // without a parent: the user effects' data-driven start, from the model without them
+    let mut first = None;
     // the logs are read once: for the start's check and for the fits
     let mut read = None;
     let req = &match (req.parent, req.user) {
@@ -110,6 +112,11 @@ fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile>
                 ..req.clone()
             }
         }
+        (None, Some(user)) if !user.effects.is_empty() => {
+            let logs = read.insert(Logs::read(kind, ds)?);
+            first = start_without_parent(logs, ds, req, solver, user.effects)?;
+            req.clone()
+        }
         _ => req.clone(),
     };
     let terms = user_terms(kind, req)?;
@@ -117,8 +124,13 @@ fn fit_logs(kind: Kind, ds: &Dataset, req: &FitRequest<'_>) -> Result<ModelFile>
         Some(logs) => logs,
         None => Logs::read(kind, ds)?,
     };
-    let fit_from =
-        |from_parent, intervals| fit_kind(&logs, ds, req, &terms, solver, from_parent, intervals);
+    let fit_from = |from_parent, intervals| {
+        let start = Starts {
+            from_parent,
+            without_parent: first.as_ref(),
+        };
+        fit_kind(&logs, ds, req, &terms, solver, start, intervals)
+    };
     let mut file = fit_from(true, req.intervals)?;
     if req.parent.is_some() {
         // the alternative without intervals; refitted with them only when it wins
@@ -178,6 +190,47 @@ fn defined_at_start(
         }
     }
     Ok(seeded)
+}
+
+/// Without a parent, the user effects' start: the model with the request's catalogue
+/// effects alone fitted first (from the rig's nominal values, no intervals), each user
+/// effect's terms checked to be defined at its declared start on that model's
+/// evaluation, and a data-driven start of its parameters from that model's residuals
+/// ([`crate::fit::user_start`]), kept where it costs less than the declared start there.
+/// None when that first fit fails: the user effects then start where they are declared.
+///
+/// The same start a refit from a parent gets ([`defined_at_start`]): a declared start far
+/// from the data (a Stribeck `v_s` of 1 against 4 mm/s) leaves the solver in a valley
+/// where the friction's parameters barely change the model, and it pays 4-5 catalogue
+/// fits' time to leave it (docs/PERFORMANCE.md).
+fn start_without_parent(
+    logs: &Logs,
+    ds: &Dataset,
+    req: &FitRequest<'_>,
+    solver: Solver,
+    effects: &[&UserEffect],
+) -> Result<Option<ModelFile>> {
+    let without = FitRequest {
+        user: None,
+        ..req.clone()
+    };
+    let none = Starts {
+        from_parent: false,
+        without_parent: None,
+    };
+    let nothing = UserTerms::default();
+    match fit_kind(
+        logs,
+        ds,
+        &without,
+        &nothing,
+        solver,
+        none,
+        IntervalMethod::None,
+    ) {
+        Ok(model) => defined_at_start(logs, ds, solver, &model, effects).map(Some),
+        Err(_) => Ok(None),
+    }
 }
 
 /// A fit with user effects is written only when it is no worse than its parent: it met
@@ -314,37 +367,52 @@ impl Logs {
     }
 }
 
+/// Where [`fit_kind`] starts.
+#[derive(Clone, Copy)]
+struct Starts<'a> {
+    /// from the parent's values (when the request has a parent), else the rig's nominal
+    from_parent: bool,
+    /// without a parent: a model whose user effects' values the user effects start from
+    /// ([`start_without_parent`]), recorded as no parent
+    without_parent: Option<&'a ModelFile>,
+}
+
 /// The kind's fitter on its logs, started from the parent's values (`from_parent`, when
 /// `req` has one) or from the rig's nominal ones, the parent recorded either way;
 /// `intervals` as given. The user effects' parameters start from the parent's values
-/// either way (the data-driven start [`fit`] puts there, [`crate::fit::user_start`]):
-/// the rig's start is for the model's own parameters, and a user effect's declared start
-/// can lie far from the data (a Stribeck `v_s` of 1 against 4 mm/s took the solver 86
-/// evaluations, its data-driven start 31).
+/// either way (the data-driven start [`fit`] puts there, [`crate::fit::user_start`]),
+/// or without a parent from `without_parent`'s: the rig's start is for the model's own
+/// parameters, and a user effect's declared start can lie far from the data (a Stribeck
+/// `v_s` of 1 against 4 mm/s took the solver 86 evaluations, its data-driven start 31).
 fn fit_kind(
     logs: &Logs,
     ds: &Dataset,
     req: &FitRequest<'_>,
     user: &UserTerms,
     solver: Solver,
-    from_parent: bool,
+    starts: Starts<'_>,
     intervals: IntervalMethod,
 ) -> Result<ModelFile> {
-    let parent = req.parent;
+    let own = |name: &String| user.params().iter().any(|u| u.name == *name);
     // the parent recorded, its values only when started from them
-    let start = |values: fn(&ModelFile, Option<&Path>) -> Start| {
-        parent.map(|(p, m)| {
+    let start = |values: fn(&ModelFile, Option<&Path>) -> Start| match req.parent {
+        Some((p, m)) => {
             let s = values(m, Some(p));
-            if from_parent {
+            Some(if starts.from_parent {
                 s
             } else {
-                let own = |name: &String| user.params().iter().any(|u| u.name == *name);
                 Start {
                     parameters: s.parameters.into_iter().filter(|(k, _)| own(k)).collect(),
                     parent: s.parent,
                 }
-            }
-        })
+            })
+        }
+        None => starts.without_parent.map(|m| Start {
+            parameters: (values(m, None).parameters.into_iter())
+                .filter(|(k, _)| own(k))
+                .collect(),
+            parent: None,
+        }),
     };
     // one set of options for every kind; each kind reads its own fields beside the common ones
     let mut opts = FitOptions {

@@ -153,6 +153,64 @@ fn the_textbook_stribeck_form_converges_from_its_declared_start() {
     }
 }
 
+/// The textbook form with a start so far below the data's `v_s` (0.05 mm/s, against
+/// logs at 2 mm/s and up) that `F_s` and `v_s` do not change the model there.
+const STRIBECK_FAR: &str = r#"
+[effects.stribeck]
+kinds = ["pump"]
+force = "-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)"
+[effects.stribeck.params]
+Fc = { unit = "N", start = 0.5, min = 0.0, max = 20.0 }
+Fs = { unit = "N", start = 1.0, min = 0.0, max = 20.0 }
+vs = { unit = "mm/s", start = 0.05, min = 0.01, max = 100.0 }
+"#;
+
+/// Without a parent a user effect starts where the data put it, as a refit from a parent
+/// does: the model without it is fitted first, and its parameters start from the linear
+/// solve on that model's residuals over a grid of `v_s`. From the declared start alone
+/// `F_s` and `v_s` change nothing, and the rank check refuses the fit.
+#[test]
+fn without_a_parent_a_user_effect_starts_from_the_data() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    setup(dir, "5", HIDDEN, STRIBECK_FAR);
+    let fit = json(&run_in(
+        dir,
+        &[
+            "fit-pump",
+            "set",
+            "--effects",
+            "stribeck",
+            "--out",
+            "alone",
+            "--intervals",
+            "covariance",
+            "--json",
+        ],
+    ));
+    assert!(fit["parent"].is_null(), "{}", fit["parent"]);
+    let (r, f) = (
+        fit["rmse"]["force_n"].as_f64().unwrap(),
+        fit["noise_floor"]["force_n"].as_f64().unwrap(),
+    );
+    assert!(r <= 1.1 * f, "force {r} against the floor {f}");
+    // the same optimum as the refit from the baseline, to a small part of a standard error
+    let refit = json(&add(dir, "fits/pump/v0001.json", "stribeck"));
+    for (name, truth) in [("Fc", 0.4), ("Fs", 1.6), ("vs", 4.0)] {
+        let p = &fit["parameters"][name];
+        let (v, se) = (p["value"].as_f64().unwrap(), p["stderr"].as_f64().unwrap());
+        let w = refit["parameters"][name]["value"].as_f64().unwrap();
+        assert!(
+            (v - truth).abs() <= 0.05 * truth,
+            "{name} {v} against {truth}"
+        );
+        assert!(
+            (v - w).abs() <= 0.05 * se,
+            "{name} {v} against the refit's {w} (se {se})"
+        );
+    }
+}
+
 #[test]
 fn a_parameter_that_cannot_be_fitted_is_named_before_solving() {
     let tmp = tempfile::tempdir().unwrap();

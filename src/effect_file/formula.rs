@@ -240,6 +240,38 @@ impl Formula {
         self.expr.eval(&buf[..n]).unwrap_or(f64::NAN)
     }
 
+    /// [`Formula::value_partials_into`] at every sample of `vars`, for a caller that wants
+    /// the partials in the parameters alone (the formula reads none of the variables it
+    /// wants partials in): values into `value`, partials into `du` (`params.len()` per
+    /// sample, sample after sample), each to the bit what one call per sample gives. The
+    /// tape runs over blocks of samples ([`tape::Tape::eval_params_block`]); a sample
+    /// where a partial is not finite is done again alone, with its differences. False,
+    /// with nothing written, where the formula has no tape or more parameters than its
+    /// lanes.
+    pub fn param_partials_block(
+        &self,
+        vars: &[Vars],
+        params: &[f64],
+        value: &mut [f64],
+        du: &mut [f64],
+    ) -> bool {
+        let Some(tape) = &self.tape else {
+            return false;
+        };
+        if !tape.eval_params_block(vars, params, value, du) {
+            return false;
+        }
+        let k = params.len();
+        for (i, x) in vars.iter().enumerate() {
+            let d = &mut du[i * k..(i + 1) * k];
+            if d.iter().any(|v| !v.is_finite()) {
+                let mut dv = [0.0; 7];
+                value[i] = self.value_partials_into(x, params, &[false; 7], &mut dv, d);
+            }
+        }
+        true
+    }
+
     /// `d value / d params` at one sample ([`Formula::value_partials`]), when every one
     /// is exact and finite there; `None` leaves that sample to differences.
     pub fn gradient(&self, vars: &Vars, params: &[f64]) -> Option<Vec<f64>> {
@@ -296,7 +328,7 @@ impl Formula {
                         dv[i] = g[*l];
                     }
                 }
-                du.copy_from_slice(&g[..k]);
+                du.iter_mut().zip(g).for_each(|(o, x)| *o = x);
                 value
             }
             None => {

@@ -194,6 +194,64 @@ impl UserTerms {
             .sum()
     }
 
+    /// Whether the terms' rows can be computed for a whole log before the model runs
+    /// ([`Self::force_block`]): no effect has a state, and no term reads a modelled
+    /// variable (`P_c`, `P_t`, `A`, whose partials chain through the model's own).
+    pub fn blockable(&self) -> bool {
+        use crate::effect_file::formula::VARIABLES;
+        use crate::effect_file::states::MODELLED;
+        let modelled = |f: &crate::effect_file::formula::Formula| {
+            (VARIABLES.iter().zip(MODELLED)).any(|(name, m)| m && f.uses_var(name))
+        };
+        self.effects.iter().all(|e| {
+            e.states.is_empty()
+                && e.force.as_ref().is_none_or(|f| !modelled(f))
+                && e.pressure.as_ref().is_none_or(|f| !modelled(f))
+        })
+    }
+
+    /// [`Self::force_partials`] at every sample of `vars` where the terms are
+    /// [`Self::blockable`]: the summed force term (N) per sample and its partials in `u`
+    /// ([`Self::n`] per sample, sample after sample), each to the bit what one call per
+    /// sample gives, the formulas run over blocks of samples
+    /// ([`crate::effect_file::formula::Formula::param_partials_block`]). None where a
+    /// formula cannot run so.
+    pub fn force_block(&self, vars: &[Vars], u: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+        self.block(vars, u, |e| e.force.as_ref())
+    }
+
+    /// [`Self::force_block`] of the tank-pressure term (kPa).
+    pub fn pressure_block(&self, vars: &[Vars], u: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+        self.block(vars, u, |e| e.pressure.as_ref())
+    }
+
+    fn block(
+        &self,
+        vars: &[Vars],
+        u: &[f64],
+        which: impl Fn(&UserEffect) -> Option<&crate::effect_file::formula::Formula>,
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
+        if !self.blockable() {
+            return None;
+        }
+        let (n, nu) = (vars.len(), self.n());
+        let (mut value, mut du) = (vec![0.0; n], vec![0.0; n * nu]);
+        let (mut v, mut g) = (vec![0.0; n], vec![]);
+        for (e, &at) in self.effects.iter().zip(&self.at) {
+            let Some(f) = which(e) else { continue };
+            let k = e.params.len();
+            g.resize(n * k, 0.0);
+            if !f.param_partials_block(vars, &u[at..at + k], &mut v, &mut g) {
+                return None;
+            }
+            for i in 0..n {
+                value[i] += v[i];
+                du[i * nu + at..i * nu + at + k].copy_from_slice(&g[i * k..(i + 1) * k]);
+            }
+        }
+        Some((value, du))
+    }
+
     /// The force term at one sample, with its partials in the variables (into `dv`) and
     /// in `u` (into `du`, which has [`Self::n`] entries).
     pub fn force_partials(&self, vars: &Vars, u: &[f64], dv: &mut Vars, du: &mut [f64]) -> f64 {

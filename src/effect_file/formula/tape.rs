@@ -21,6 +21,8 @@ use crate::effect::sgn;
 pub const LANES: usize = 16;
 /// At most this deep a stack.
 const DEPTH: usize = 32;
+/// Samples per block of [`Tape::eval_params_block`].
+pub const BLOCK: usize = 16;
 
 #[derive(Debug, Clone, Copy)]
 enum F1 {
@@ -67,27 +69,6 @@ pub enum Name {
     Constant(f64),
 }
 
-/// One slot of a pass's stack: a value, whether its partials may be other than 0
-/// (`live`; a number, or a variable without a lane, has none), and the partials, which
-/// hold only where `live`.
-#[derive(Clone, Copy)]
-struct Slot<const N: usize> {
-    v: f64,
-    live: bool,
-    g: [f64; N],
-}
-
-impl<const N: usize> Slot<N> {
-    /// The partials, 0 where the slot has none.
-    fn lanes(&self) -> [f64; N] {
-        if self.live {
-            self.g
-        } else {
-            [0.0; N]
-        }
-    }
-}
-
 impl Tape {
     /// The tape of `tree`, `name` resolving its names; None where it calls a function
     /// without a rule here, or needs a deeper stack than [`DEPTH`]. A power of a number
@@ -120,8 +101,7 @@ impl Tape {
         grad: &mut [f64],
     ) -> f64 {
         fn out<const N: usize>((v, g): (f64, [f64; N]), grad: &mut [f64]) -> f64 {
-            let n = grad.len();
-            grad.copy_from_slice(&g[..n]);
+            grad.iter_mut().zip(g).for_each(|(o, x)| *o = x);
             v
         }
         let a = (vars, params, var_lane, param_lane);
@@ -132,6 +112,137 @@ impl Tape {
             (5..=8, false) => out(self.run::<8, DEPTH>(a), grad),
             (_, true) => out(self.run::<LANES, 8>(a), grad),
             (_, false) => out(self.run::<LANES, DEPTH>(a), grad),
+        }
+    }
+
+    /// [`Tape::eval_into`] at many samples in one pass, the partials in the parameters
+    /// alone (lane `k` is parameter `k`, `param_lane` 0, no variable has a lane): the
+    /// values into `value` (one per sample of `vars`) and the partials into `grad`
+    /// (`params.len()` per sample, sample after sample). Each sample gets the arithmetic
+    /// of [`Tape::eval_into`], to the bit; the tape's ops are read once per block of
+    /// [`BLOCK`] samples instead of once per sample. False, with nothing written, where
+    /// the tape has more parameters than [`LANES`].
+    pub fn eval_params_block(
+        &self,
+        vars: &[[f64; 7]],
+        params: &[f64],
+        value: &mut [f64],
+        grad: &mut [f64],
+    ) -> bool {
+        let k = params.len();
+        let a = (vars, params, value, grad);
+        match (k, self.peak <= 8) {
+            (0..=4, true) => self.block::<4, 8>(a),
+            (0..=4, false) => self.block::<4, DEPTH>(a),
+            (5..=8, true) => self.block::<8, 8>(a),
+            (5..=8, false) => self.block::<8, DEPTH>(a),
+            (9..=LANES, true) => self.block::<LANES, 8>(a),
+            (9..=LANES, false) => self.block::<LANES, DEPTH>(a),
+            _ => return false,
+        }
+        true
+    }
+
+    /// [`Tape::eval_params_block`] on `N` lanes and a stack `D` deep, [`Tape::run`]'s
+    /// rules sample by sample over each block.
+    fn block<const N: usize, const D: usize>(
+        &self,
+        (vars, params, value, grad): (&[[f64; 7]], &[f64], &mut [f64], &mut [f64]),
+    ) {
+        let k = params.len();
+        let mut val = [[0.0f64; BLOCK]; D];
+        let mut live = [false; D];
+        let mut g = [[[0.0f64; N]; BLOCK]; D];
+        for (c, chunk) in vars.chunks(BLOCK).enumerate() {
+            let m = chunk.len();
+            let mut top = 0usize;
+            for op in &self.ops {
+                match *op {
+                    Op::Num(x) => {
+                        val[top] = [x; BLOCK];
+                        live[top] = false;
+                        top += 1;
+                    }
+                    Op::Var(i) => {
+                        for (v, x) in val[top].iter_mut().zip(chunk) {
+                            *v = x[i];
+                        }
+                        live[top] = false;
+                        top += 1;
+                    }
+                    Op::Param(p) => {
+                        val[top] = [params.get(p).copied().unwrap_or(f64::NAN); BLOCK];
+                        live[top] = p < N;
+                        if p < N {
+                            let mut unit = [0.0; N];
+                            unit[p] = 1.0;
+                            g[top] = [unit; BLOCK];
+                        }
+                        top += 1;
+                    }
+                    Op::Neg => {
+                        let a = top - 1;
+                        for s in 0..m {
+                            val[a][s] = -val[a][s];
+                            if live[a] {
+                                g[a][s].iter_mut().for_each(|d| *d = -*d);
+                            }
+                        }
+                    }
+                    Op::PowConst(cst, n, n1) => {
+                        let a = top - 1;
+                        for s in 0..m {
+                            let x = val[a][s];
+                            val[a][s] = pow_const(x, cst, n);
+                            if live[a] {
+                                let d = cst * pow_const(x, cst - 1.0, n1);
+                                g[a][s].iter_mut().for_each(|p| *p = mul(d, *p));
+                            }
+                        }
+                    }
+                    Op::Call(f) => {
+                        let a = top - 1;
+                        for s in 0..m {
+                            let (v, d) = call(f, val[a][s]);
+                            val[a][s] = v;
+                            if live[a] {
+                                g[a][s]
+                                    .iter_mut()
+                                    .for_each(|g| *g = if *g == 0.0 { 0.0 } else { *g * d });
+                            }
+                        }
+                    }
+                    Op::Bin(_) | Op::Min | Op::Max => {
+                        top -= 1;
+                        let (a, b) = (top - 1, top);
+                        let (vlo, vhi) = val.split_at_mut(b);
+                        let (va, vb) = (&mut vlo[a], &vhi[0]);
+                        if live[a] || live[b] {
+                            if !live[a] {
+                                g[a] = [[0.0; N]; BLOCK];
+                            }
+                            live[a] = true;
+                            let (lo, hi) = g.split_at_mut(b);
+                            for s in 0..m {
+                                let q = if live[b] { hi[0][s] } else { [0.0; N] };
+                                va[s] = binary(*op, va[s], vb[s], &mut lo[a][s], &q);
+                            }
+                        } else {
+                            for s in 0..m {
+                                va[s] = binary_value(*op, va[s], vb[s]);
+                            }
+                        }
+                    }
+                }
+            }
+            let at = c * BLOCK;
+            value[at..at + m].copy_from_slice(&val[0][..m]);
+            for s in 0..m {
+                let out = &mut grad[(at + s) * k..(at + s + 1) * k];
+                for (l, o) in out.iter_mut().enumerate() {
+                    *o = if live[0] { g[0][s][l] } else { 0.0 };
+                }
+            }
         }
     }
 
@@ -166,88 +277,93 @@ impl Tape {
     }
 
     /// The pass of [`Tape::eval_into`] on `N` lanes and a stack `D` deep: the value and
-    /// its partials. A slot without partials (`live` false) skips the lanes' arithmetic,
-    /// which would leave them 0; where one operand has partials the other's are 0s, as
-    /// the textbook rules take them.
+    /// its partials. A slot without partials (`live` false) skips the lanes' arithmetic
+    /// and its lanes are not read (they count as 0s); where one operand has partials the
+    /// other's are 0s, as the textbook rules take them. The stack is held as columns
+    /// (values, `live`, partials) and worked in place, so a pass copies no slot.
     fn run<const N: usize, const D: usize>(
         &self,
         (vars, params, var_lane, param_lane): (&[f64; 7], &[f64], &[Option<usize>; 7], usize),
     ) -> (f64, [f64; N]) {
-        let dead = Slot {
-            v: 0.0,
-            live: false,
-            g: [0.0; N],
-        };
-        let mut stack = [dead; D];
+        let mut val = [0.0f64; D];
+        let mut live = [false; D];
+        let mut g = [[0.0f64; N]; D];
         let mut top = 0usize;
-        let seeded = |v: f64, lane: Option<usize>| match lane.filter(|l| *l < N) {
-            Some(l) => {
-                let mut g = [0.0; N];
-                g[l] = 1.0;
-                Slot { v, live: true, g }
-            }
-            None => Slot { v, ..dead },
-        };
         for op in &self.ops {
+            // a leaf: its value, and the lane its partial is 1 in
+            let leaf = match *op {
+                Op::Num(x) => Some((x, None)),
+                Op::Var(i) => Some((vars[i], var_lane[i])),
+                Op::Param(k) => Some((
+                    params.get(k).copied().unwrap_or(f64::NAN),
+                    Some(param_lane + k),
+                )),
+                _ => None,
+            };
+            if let Some((v, lane)) = leaf {
+                val[top] = v;
+                live[top] = match lane.filter(|l| *l < N) {
+                    Some(l) => {
+                        g[top] = [0.0; N];
+                        g[top][l] = 1.0;
+                        true
+                    }
+                    None => false,
+                };
+                top += 1;
+                continue;
+            }
             match *op {
-                Op::Num(x) => {
-                    stack[top] = Slot { v: x, ..dead };
-                    top += 1;
-                }
-                Op::Var(i) => {
-                    stack[top] = seeded(vars[i], var_lane[i]);
-                    top += 1;
-                }
-                Op::Param(k) => {
-                    let v = params.get(k).copied().unwrap_or(f64::NAN);
-                    stack[top] = seeded(v, Some(param_lane + k));
-                    top += 1;
-                }
                 Op::Neg => {
-                    let a = &mut stack[top - 1];
-                    a.v = -a.v;
-                    if a.live {
-                        a.g.iter_mut().for_each(|d| *d = -*d);
+                    let a = top - 1;
+                    val[a] = -val[a];
+                    if live[a] {
+                        g[a].iter_mut().for_each(|d| *d = -*d);
                     }
                 }
                 Op::PowConst(c, n, n1) => {
-                    let a = &mut stack[top - 1];
-                    let x = a.v;
-                    a.v = pow_const(x, c, n);
-                    if a.live {
+                    let a = top - 1;
+                    let x = val[a];
+                    val[a] = pow_const(x, c, n);
+                    if live[a] {
                         // the power rule, as `^` takes a constant exponent
                         let d = c * pow_const(x, c - 1.0, n1);
-                        a.g.iter_mut().for_each(|p| *p = mul(d, *p));
+                        g[a].iter_mut().for_each(|p| *p = mul(d, *p));
                     }
                 }
                 Op::Call(f) => {
-                    let a = &mut stack[top - 1];
-                    let (v, d) = call(f, a.v);
-                    a.v = v;
-                    if a.live {
-                        a.g.iter_mut()
+                    let a = top - 1;
+                    let (v, d) = call(f, val[a]);
+                    val[a] = v;
+                    if live[a] {
+                        g[a].iter_mut()
                             .for_each(|g| *g = if *g == 0.0 { 0.0 } else { *g * d });
                     }
                 }
                 Op::Bin(_) | Op::Min | Op::Max => {
                     top -= 1;
-                    let b = stack[top];
-                    let a = &mut stack[top - 1];
-                    if a.live || b.live {
-                        a.g = a.lanes();
-                        a.live = true;
-                        a.v = binary(*op, a.v, b.v, &mut a.g, &b.lanes());
+                    let (a, b) = (top - 1, top);
+                    if live[a] || live[b] {
+                        if !live[a] {
+                            g[a] = [0.0; N];
+                        }
+                        live[a] = true;
+                        let (lo, hi) = g.split_at_mut(b);
+                        let q = if live[b] { &hi[0] } else { &[0.0; N] };
+                        val[a] = binary(*op, val[a], val[b], &mut lo[a], q);
                     } else {
-                        a.v = binary_value(*op, a.v, b.v);
+                        val[a] = binary_value(*op, val[a], val[b]);
                     }
                 }
+                Op::Num(_) | Op::Var(_) | Op::Param(_) => unreachable!("leaves are pushed above"),
             }
         }
-        (stack[0].v, stack[0].lanes())
+        (val[0], if live[0] { g[0] } else { [0.0; N] })
     }
 }
 
 /// `f(a)` and `df/da` at `a`.
+#[inline(always)]
 fn call(f: F1, a: f64) -> (f64, f64) {
     match f {
         F1::Abs => (a.abs(), sgn(a)),
@@ -269,6 +385,7 @@ fn call(f: F1, a: f64) -> (f64, f64) {
 }
 
 /// The value of `x op y`.
+#[inline(always)]
 fn binary_value(op: Op, x: f64, y: f64) -> f64 {
     match op {
         Op::Bin('+') => x + y,
@@ -293,10 +410,34 @@ fn small_integer(y: f64) -> Option<i32> {
 }
 
 /// [`pow`] of `x` and `y`, `n` being [`small_integer`] of `y`.
+#[inline]
 fn pow_const(x: f64, y: f64, n: Option<i32>) -> f64 {
     match n {
-        Some(n) => x.powi(n),
+        Some(n) => powi(x, n),
         None => x.powf(y),
+    }
+}
+
+/// `x^n` by repeated squaring, the arithmetic of `f64::powi` at a run-time exponent
+/// (compiler-builtins' `__powidf2`, the same value to the bit) without its call.
+#[inline]
+fn powi(mut x: f64, n: i32) -> f64 {
+    let mut k = n.unsigned_abs();
+    let mut r = 1.0;
+    loop {
+        if k & 1 != 0 {
+            r *= x;
+        }
+        k >>= 1;
+        if k == 0 {
+            break;
+        }
+        x *= x;
+    }
+    if n < 0 {
+        1.0 / r
+    } else {
+        r
     }
 }
 
@@ -406,6 +547,82 @@ mod tests {
         a[k] += h;
         b[k] -= h;
         (f.eval(x, &a) - f.eval(x, &b)) / (2.0 * h)
+    }
+
+    #[test]
+    fn the_inline_power_is_powi_to_the_bit() {
+        for n in -16..=16 {
+            for x in [
+                0.0,
+                -0.0,
+                1e-300,
+                0.3,
+                -1.7,
+                2.5,
+                -3.25,
+                1e10,
+                f64::INFINITY,
+                f64::NAN,
+            ] {
+                let (a, b) = (super::powi(x, n), x.powi(n));
+                assert!(
+                    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                    "{x}^{n}"
+                );
+            }
+        }
+    }
+
+    /// The block pass gives every sample what one pass per sample gives, to the bit:
+    /// values, partials, and the differences where a partial is not finite (a kink at
+    /// `v = 0`, `sqrt` and `ln` at 0), blocks and a ragged tail alike.
+    #[test]
+    fn a_block_is_the_samples_one_by_one() {
+        let p = vec!["a".to_string(), "b".to_string(), "c".to_string()];
+        let vars: Vec<Vars> = (0..37)
+            .map(|i| {
+                let x = i as f64;
+                let v = if i % 9 == 0 {
+                    0.0
+                } else {
+                    (x * 0.11).cos() * 12.0 - 1.0
+                };
+                let d = if i % 7 == 0 {
+                    0.0
+                } else {
+                    (x * 0.37).sin().abs() * 3.0
+                };
+                [d, v, 0.0, 0.0, x * 0.01, (i % 4) as f64, 0.0]
+            })
+            .collect();
+        for text in [
+            "-(a + (b - a) * exp(-(v / c)^2)) * sgn(v)",
+            "a * abs(v)^b * sgn(v)",
+            "a * sqrt(d) + b^c * t - c / (1 + v^2)",
+            "a * ln(d) + min(a * d, b) + max(a, b * v) + d^0.5 + (t - b)^-2",
+            "-a^2 + 2^3^b + c * stroke",
+            "3 + t",
+        ] {
+            let f = Formula::compile(text, &p).unwrap();
+            let u = [0.4, 1.6, 2.0];
+            let (mut v, mut g) = (vec![0.0; vars.len()], vec![0.0; 3 * vars.len()]);
+            assert!(f.param_partials_block(&vars, &u, &mut v, &mut g), "{text}");
+            for (i, x) in vars.iter().enumerate() {
+                let (mut dv, mut du) = ([0.0; 7], [0.0; 3]);
+                let w = f.value_partials_into(x, &u, &[false; 7], &mut dv, &mut du);
+                let same =
+                    |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+                assert!(same(w, v[i]), "{text} at sample {i}: {w} against {}", v[i]);
+                for k in 0..3 {
+                    assert!(
+                        same(du[k], g[3 * i + k]),
+                        "{text} d/du{k} at {i}: {} against {}",
+                        du[k],
+                        g[3 * i + k]
+                    );
+                }
+            }
+        }
     }
 
     #[test]

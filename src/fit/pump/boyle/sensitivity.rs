@@ -235,6 +235,27 @@ fn log_rows_n<const N: usize>(
             }
         }
     };
+    // terms that read nothing the model runs: their rows for the whole log at once
+    type Rows = (Vec<f64>, Vec<f64>);
+    let blocked: Option<(Rows, Option<Rows>)> = (!user.is_empty() && user.blockable())
+        .then(|| {
+            let vars: Vec<Vars> = (0..n).map(|i| problem.vars(j, i, 0.0, 0.0, 0.0)).collect();
+            let force = user.force_block(&vars, &u)?;
+            let pressure = match user.acts_on_pressure() {
+                true => Some(user.pressure_block(&vars, &u)?),
+                false => None,
+            };
+            Some((force, pressure))
+        })
+        .flatten();
+    let nu = user.n();
+    let add_block = |row: &mut [f64], du: &[f64], i: usize, s: f64| {
+        for (k, pos) in u_at.iter().enumerate() {
+            if let Some(pos) = pos {
+                row[*pos] += s * du[i * nu + k];
+            }
+        }
+    };
     dual.run_from(
         &p.t,
         &p.d,
@@ -245,7 +266,11 @@ fn log_rows_n<const N: usize>(
             let (mut fr, mut pr) = (off.force_reading(f.re), off.pressure_reading(pt.re));
             let (s_f, s_p) = if lagging { (1.0, 1.0) } else { (sf[i], sp[i]) };
             fill(&mut row, &f, &f_off, s_f);
-            let terms = (!user.is_empty()).then(|| {
+            if let Some(((value, du), _)) = &blocked {
+                fr += value[i];
+                add_block(&mut row, du, i, s_f);
+            }
+            let terms = (!user.is_empty() && blocked.is_none()).then(|| {
                 let area = dual.geometry.area(p.d[i]);
                 let pc = dual.chamber_gauge(f, &p.motion, i, area);
                 (problem.vars(j, i, pc.re, pt.re, area.re), pc, pt, area)
@@ -279,6 +304,10 @@ fn log_rows_n<const N: usize>(
             }
             visit(i, (fr - p.force[i]) * sf[i], &row);
             fill(&mut row, &pt, &p_off, s_p);
+            if let Some((_, Some((value, du)))) = &blocked {
+                pr += value[i] * KPA;
+                add_block(&mut row, du, i, s_p * KPA);
+            }
             if let Some((vars, pc, pt_var, area)) = &terms {
                 if user.acts_on_pressure() && has_states {
                     pr += stated(vars, (pc, pt_var, area), true, &mut trow) * KPA;
