@@ -108,14 +108,7 @@ pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
             s += "the effects that would explain it, refitted on the whole rig:\n";
         }
         for c in &candidates {
-            s += &format!(
-                "  {:<28} {} agree after ({:.1} standard errors), its kind's BIC drops by {:.1}{}\n",
-                c.effect,
-                c.explains,
-                c.sigmas,
-                c.delta_bic,
-                if c.earns { "" } else { "  (does not earn its place)" }
-            );
+            s += &format!("  {}\n", candidate_line(c));
         }
         for w in &skipped {
             s += &format!("  skipped: {w}\n");
@@ -133,4 +126,57 @@ pub fn run(args: super::diagnose::Args) -> anyhow::Result<ExitCode> {
         super::print(&s)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One rig candidate for people: the effect, whether the kinds agree on what it was to
+/// explain once it is added (and how many standard errors apart they are then), and
+/// its kind's BIC drop.
+fn candidate_line(c: &sysid::diagnose::rig::RigCandidate) -> String {
+    format!(
+        "{:<28} the kinds {} on {} after ({:.1} standard errors), its kind's BIC drops by {:.1}{}",
+        c.effect,
+        if c.resolves {
+            "agree"
+        } else {
+            "still disagree"
+        },
+        c.explains,
+        c.sigmas,
+        c.delta_bic,
+        if c.earns {
+            ""
+        } else {
+            "  (does not earn its place)"
+        }
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use sysid::diagnose::rig::RigCandidate;
+
+    #[test]
+    fn a_candidate_line_says_whether_the_kinds_agree_after_it() {
+        let c = |resolves, sigmas| RigCandidate {
+            effect: "actuator.dead-volume".into(),
+            explains: "V_t".into(),
+            resolves,
+            sigmas,
+            delta_bic: 12.5,
+            force_ratio: Default::default(),
+            earns: resolves,
+            shared: vec![],
+        };
+        let yes = super::candidate_line(&c(true, 0.8));
+        assert!(
+            yes.contains("the kinds agree on V_t after (0.8 standard errors)"),
+            "{yes}"
+        );
+        let no = super::candidate_line(&c(false, 99.0));
+        assert!(
+            no.contains("the kinds still disagree on V_t after (99.0 standard errors)")
+                && no.ends_with("(does not earn its place)"),
+            "{no}"
+        );
+    }
 }

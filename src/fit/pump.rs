@@ -154,6 +154,10 @@ pub struct PumpPrediction {
 
 /// Fit a pump model to pump logs.
 ///
+/// User effects (`opts.user`) start from `opts.start`'s values where it has them, else
+/// from their declared starts; [`crate::identify::fit`], the path of every command, puts a
+/// data-driven start there first ([`crate::fit::user_start`]), with or without a parent.
+///
 /// Errors: [`Error::Data`] when the logs hold no strokes, no tank pressure, or a pressure
 /// that never rises; [`Error::NoConvergence`] when the solver fails.
 pub fn fit_pump(logs: &[PumpLog], rig: &Rig, opts: &FitOptions) -> Result<PumpFit> {

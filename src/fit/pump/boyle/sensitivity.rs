@@ -235,19 +235,7 @@ fn log_rows_n<const N: usize>(
             }
         }
     };
-    // terms that read nothing the model runs: their rows for the whole log at once
-    type Rows = (Vec<f64>, Vec<f64>);
-    let blocked: Option<(Rows, Option<Rows>)> = (!user.is_empty() && user.blockable())
-        .then(|| {
-            let vars: Vec<Vars> = (0..n).map(|i| problem.vars(j, i, 0.0, 0.0, 0.0)).collect();
-            let force = user.force_block(&vars, &u)?;
-            let pressure = match user.acts_on_pressure() {
-                true => Some(user.pressure_block(&vars, &u)?),
-                false => None,
-            };
-            Some((force, pressure))
-        })
-        .flatten();
+    let blocked = terms_ahead(problem, j, &u);
     let nu = user.n();
     let add_block = |row: &mut [f64], du: &[f64], i: usize, s: f64| {
         for (k, pos) in u_at.iter().enumerate() {
@@ -327,6 +315,29 @@ fn log_rows_n<const N: usize>(
             visit(n + i, r, &row);
         },
     );
+}
+
+/// A term's values and its partials in the user parameters, over a log's samples.
+type Rows = (Vec<f64>, Vec<f64>);
+
+/// The user terms' force and (where they act on it) tank-pressure rows for every sample
+/// of log `j` at user values `u`, before the model runs: where the terms read nothing
+/// the model runs ([`UserTerms::blockable`](crate::fit::user_terms::UserTerms::blockable)),
+/// so that their variables are the log's own (`d`, `v`, `t`, `stroke`). None otherwise,
+/// and the rows are made sample by sample, through the model's sensitivities.
+fn terms_ahead(problem: &BoyleProblem<'_>, j: usize, u: &[f64]) -> Option<(Rows, Option<Rows>)> {
+    let user = problem.user;
+    if user.is_empty() || !user.blockable() {
+        return None;
+    }
+    let n = problem.logs[j].t.len();
+    let vars: Vec<Vars> = (0..n).map(|i| problem.vars(j, i, 0.0, 0.0, 0.0)).collect();
+    let force = user.force_block(&vars, u)?;
+    let pressure = match user.acts_on_pressure() {
+        true => Some(user.pressure_block(&vars, u)?),
+        false => None,
+    };
+    Some((force, pressure))
 }
 
 /// Log `j`'s normal equations over the solver vector: summed over its lanes, then
