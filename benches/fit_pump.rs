@@ -40,12 +40,9 @@ fn boyle(bencher: divan::Bencher, hz: f64) {
         .bench(|| fit_pump(divan::black_box(&logs), &rig, &FitOptions::default()).expect("fit"));
 }
 
-/// Issue 25's speed: a user effect (the textbook Stribeck form, three parameters, from
-/// its declared start) against a catalogue fit with as many effect parameters
-/// (seal-friction, viscous-friction, polytropic), on pump logs at 2, 5 and 12 mm/s
-/// (20 Hz) that hide Stribeck friction. `fit-pump --add` also starts the user effect
-/// from the parent's residuals (`fit::user_start`), which this library call does not.
-fn stribeck_logs() -> Vec<PumpLog> {
+/// The issue's Stribeck set: pump logs at 2, 5 and 12 mm/s from 0, 50 and 100 kPa (20 Hz),
+/// seed 1, with `F_c = 0.4 N`, `F_s = 1.6 N`, `v_s = 4 mm/s` hidden.
+fn stribeck_config() -> SynthConfig {
     let mut cfg = SynthConfig {
         seed: 1,
         kinds: vec![Kind::Pump],
@@ -60,21 +57,31 @@ fn stribeck_logs() -> Vec<PumpLog> {
         })
         .collect();
     cfg.force_terms = vec!["-(0.4 + 1.2*exp(-(v/4)^2))*sgn(v)".into()];
-    let data = synth::simulate(&cfg).expect("synth");
+    cfg
+}
+
+/// The Stribeck set's pump logs, in memory.
+fn stribeck_logs() -> Vec<PumpLog> {
+    let data = synth::simulate(&stribeck_config()).expect("synth");
     let rig = Rig::default();
     data.of(Kind::Pump).map(|l| l.to_pump_log(&rig)).collect()
 }
 
+/// Issue 25's speed: a user effect (the textbook Stribeck form, three parameters, from
+/// its declared start) against a catalogue fit with as many effect parameters
+/// (seal-friction, viscous-friction, polytropic), on pump logs at 2, 5 and 12 mm/s
+/// (20 Hz) that hide Stribeck friction. `fit-pump` also starts the user effect from the
+/// residuals of a first fit without it (`fit::user_start`, through `identify::fit`, with
+/// or without a parent), which this library call does not
+/// ([`three_parameters_as_the_command`] times that).
 #[divan::bench(args = ["catalogue", "user"], sample_count = 3)]
 fn three_parameters(bencher: divan::Bencher, which: &str) {
     use sysid::model::Effect;
     let logs = stribeck_logs();
     let rig = Rig::default();
-    let file = sysid::effect_file::EffectFile::parse(
-        "[effects.stribeck]\nkinds = [\"pump\"]\nforce = \"-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)\"\n[effects.stribeck.params]\nFc = { unit = \"N\", start = 0.5, min = 0.0, max = 20.0 }\nFs = { unit = \"N\", start = 1.0, min = 0.0, max = 20.0 }\nvs = { unit = \"mm/s\", start = 1.0, min = 0.01, max = 100.0 }\n",
-        std::path::Path::new("effects.toml"),
-    )
-    .expect("effect file");
+    let file =
+        sysid::effect_file::EffectFile::parse(STRIBECK, std::path::Path::new("effects.toml"))
+            .expect("effect file");
     let opts = match which {
         "user" => FitOptions {
             user: sysid::fit::user_terms::UserTerms::of_file(&file.effects, &file, "effects.toml"),
@@ -103,21 +110,7 @@ fn three_parameters_as_the_command(bencher: divan::Bencher, which: &str) {
     use sysid::identify::{fit, FitRequest, KindOptions, UserEffects};
     use sysid::model::Effect;
     let dir = tempfile::tempdir().expect("a temporary folder");
-    let mut cfg = SynthConfig {
-        seed: 1,
-        kinds: vec![Kind::Pump],
-        ..Default::default()
-    };
-    cfg.pump.sample_hz = 20.0;
-    cfg.pump.runs = [(2.0, 0.0), (5.0, 50.0), (12.0, 100.0)]
-        .iter()
-        .map(|&(speed_mm_s, p_start_kpa)| synth::PumpRun {
-            speed_mm_s,
-            p_start_kpa,
-        })
-        .collect();
-    cfg.force_terms = vec!["-(0.4 + 1.2*exp(-(v/4)^2))*sgn(v)".into()];
-    synth::write(&cfg, dir.path()).expect("synth");
+    synth::write(&stribeck_config(), dir.path()).expect("synth");
     let ds = sysid::dataset::Dataset::open(dir.path()).expect("the data set");
     let file =
         sysid::effect_file::EffectFile::parse(STRIBECK, std::path::Path::new("effects.toml"))
@@ -163,11 +156,9 @@ fn three_parameters_from_parent(bencher: divan::Bencher, which: &str) {
     let parent = fit_pump(&logs, &rig, &FitOptions::default())
         .expect("baseline")
         .to_model_file_unhashed();
-    let file = sysid::effect_file::EffectFile::parse(
-        "[effects.stribeck]\nkinds = [\"pump\"]\nforce = \"-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)\"\n[effects.stribeck.params]\nFc = { unit = \"N\", start = 0.5, min = 0.0, max = 20.0 }\nFs = { unit = \"N\", start = 1.0, min = 0.0, max = 20.0 }\nvs = { unit = \"mm/s\", start = 1.0, min = 0.01, max = 100.0 }\n",
-        std::path::Path::new("effects.toml"),
-    )
-    .expect("effect file");
+    let file =
+        sysid::effect_file::EffectFile::parse(STRIBECK, std::path::Path::new("effects.toml"))
+            .expect("effect file");
     let opts = match which {
         "user" => {
             let e = PumpSubject::new(logs.clone(), rig.clone())
