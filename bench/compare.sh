@@ -27,6 +27,10 @@
 #         fit over 5 logs with line resonance, beside the issue's targets (2 s and 1 s).
 # rig     `sysid fit-rig` of a 3-kind set against the kinds' own fits summed (issue 27's
 #         target: 1.3x).
+# user    a user effect's `fit-pump` (the textbook Stribeck form) against a catalogue fit
+#         with as many parameters, without and with a parent, and `diagnose` with three
+#         user effects in the effect file against `diagnose` without (issue 25's
+#         targets: 2x).
 # memory  peak RSS of `fit-pump` on a set of about 1.6M rows (/usr/bin/time -v) beside the
 #         size of the parsed columns, rows x 4 channels x 8 bytes (target: at most 4x).
 #
@@ -187,6 +191,51 @@ T_KINDS=$(python3 -c "print($(best_of 3 "$SYSID" fit-pump "$RIG" --effects seal-
 T_RIG=$(best_of 3 "$SYSID" fit-rig "$RIG" --effects pump.seal-friction,actuator.seal-friction --intervals covariance --out "$WORK/fits_r")
 line "rig: fit-rig, all three kinds" "$T_RIG" s "the kinds' fits, summed" "$T_KINDS"
 line "rig: fit-rig, all three kinds" "$T_RIG" s "target: 1.3x the kinds' fits" "$(python3 -c "print(1.3 * $T_KINDS)")"
+
+# --- user effects (issue 25) ----------------------------------------------------------
+# A user effect's fit against a catalogue fit with as many effect parameters (3) on the
+# same data, without a parent and from one, and `diagnose` with three user effects in
+# the effect file against `diagnose` without one (targets: 2x). The set hides Stribeck
+# friction; the user effect is its textbook form from v_s = 1 mm/s (tests/one_path.rs),
+# beside friction through the modelled P_c and a tank-sensor drift (benches/fit_pump.rs).
+UE="$WORK/stribeck"
+"$SYSID" synth "$UE" --kinds pump --instron-hz 20 --seed 1 --pump-speeds 2,5,12 \
+    --pump-start 0,50,100 --force-term '-(0.4 + 1.2*exp(-(v/4)^2))*sgn(v)' >/dev/null
+cp -r "$UE" "$WORK/stribeck0" # the same logs without an effect file
+cat >"$UE/effects.toml" <<'TOML'
+[effects.stribeck]
+kinds = ["pump"]
+force = "-(Fc + (Fs - Fc) * exp(-(v / vs)^2)) * sgn(v)"
+[effects.stribeck.params]
+Fc = { unit = "N", start = 0.5, min = 0.0, max = 20.0 }
+Fs = { unit = "N", start = 1.0, min = 0.0, max = 20.0 }
+vs = { unit = "mm/s", start = 1.0, min = 0.01, max = 100.0 }
+
+[effects.pressure-friction]
+kinds = ["pump"]
+force = "-(F0 + k_p * P_c) * sgn(v)"
+[effects.pressure-friction.params]
+F0 = { unit = "N", start = 0.5, min = 0.0, max = 50.0 }
+k_p = { unit = "N/kPa", start = 0.0, min = -1.0, max = 1.0 }
+
+[effects.sensor-drift]
+kinds = ["pump"]
+pressure = "c_t * t"
+[effects.sensor-drift.params]
+c_t = { unit = "kPa/s", start = 0.0, min = -1.0, max = 1.0 }
+TOML
+"$SYSID" fit-pump "$UE" --out "$WORK/fits_u" >/dev/null
+BASE_U=$(ls "$WORK"/fits_u/pump/v*.json | head -1)
+CAT3=seal-friction,polytropic,load-cell-offset
+T_U=$(best_of 3 "$SYSID" fit-pump "$UE" --effects stribeck --intervals covariance --out "$WORK/fits_u1")
+T_C=$(best_of 3 "$SYSID" fit-pump "$UE" --effects "$CAT3" --intervals covariance --out "$WORK/fits_u1")
+line "user effect: fit-pump --effects stribeck" "$T_U" s "target: 2x --effects $CAT3" "$(python3 -c "print(2 * $T_C)")"
+T_U=$(best_of 3 "$SYSID" fit-pump "$UE" --from "$BASE_U" --add stribeck --intervals covariance --out "$WORK/fits_u2")
+T_C=$(best_of 3 "$SYSID" fit-pump "$UE" --from "$BASE_U" --add "$CAT3" --intervals covariance --out "$WORK/fits_u2")
+line "user effect: the same --from the baseline" "$T_U" s "target: 2x the catalogue's --add" "$(python3 -c "print(2 * $T_C)")"
+T_U=$(best_of 2 "$SYSID" diagnose "$BASE_U" "$UE")
+T_C=$(best_of 2 "$SYSID" diagnose "$BASE_U" "$WORK/stribeck0")
+line "user effect: diagnose, 3 in the effect file" "$T_U" s "target: 2x diagnose without them" "$(python3 -c "print(2 * $T_C)")"
 
 # --- memory ----------------------------------------------------------------------------
 BIG="$WORK/pump_mem"
